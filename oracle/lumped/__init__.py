@@ -1,0 +1,38 @@
+"""Lumped verification models that go through the same CEA code as the FE oracle.
+
+* :mod:`.hoffmann` — Hoffmann's 2-dof mode-coupling model and its closed-form onsets;
+* :mod:`.oscillator_grid` — a grid of friction oscillators on a sliding plate (after Zhang et al.);
+* :mod:`.onset` — critical friction coefficient of any such model by bisection with the dense CEA.
+"""
+
+from .hoffmann import (
+    hoffmann_char_poly,
+    hoffmann_onset,
+    hoffmann_onset_equal_damping,
+    hoffmann_onset_undamped,
+    hoffmann_qep,
+)
+from .onset import ONSET_UNSTABLE_TOL, critical_friction_by_cea, is_unstable
+from .oscillator_grid import (
+    OscillatorGrid,
+    grid_dofs,
+    grid_hoffmann_blocks,
+    grid_laplacian,
+    oscillator_grid_qep,
+)
+
+__all__ = [
+    "hoffmann_qep",
+    "hoffmann_char_poly",
+    "hoffmann_onset",
+    "hoffmann_onset_undamped",
+    "hoffmann_onset_equal_damping",
+    "critical_friction_by_cea",
+    "is_unstable",
+    "ONSET_UNSTABLE_TOL",
+    "OscillatorGrid",
+    "oscillator_grid_qep",
+    "grid_laplacian",
+    "grid_hoffmann_blocks",
+    "grid_dofs",
+]
