@@ -66,9 +66,19 @@ def _expected_formats() -> str:
     return ", ".join(SUFFIXES[:-1]) + " or " + SUFFIXES[-1]
 
 
+def _mm_call(function, path: Path):
+    """``function(path)`` of scipy.io's Matrix Market readers, gunzipping ``.gz`` whatever its case
+    (scipy only checks a lower-case ``.gz``; passing it a plain file object aborts the process in
+    scipy 1.17's mminfo, so plain files are passed by name)."""
+    if path.name.lower().endswith(".gz"):
+        with gzip.open(path, "rb") as handle:
+            return function(handle)
+    return function(str(path))
+
+
 def _read_mtx(path: Path):
     try:
-        info = sio.mminfo(str(path))
+        info = _mm_call(sio.mminfo, path)
     except (ValueError, OSError, EOFError) as exc:
         raise MatrixInputError(f"{path}: not a readable Matrix Market file ({exc})") from exc
     field = info[4]
@@ -79,7 +89,7 @@ def _read_mtx(path: Path):
             f"{path}: Matrix Market field {field!r} holds no usable values; expected 'real' or 'integer'"
         )
     try:
-        return sio.mmread(str(path))
+        return _mm_call(sio.mmread, path)
     except (ValueError, OSError, EOFError) as exc:
         raise MatrixInputError(f"{path}: not a readable Matrix Market file ({exc})") from exc
 
@@ -111,7 +121,7 @@ def _read_mat(path: Path):
         raise MatrixInputError(
             f"{path}: MATLAB v7.3 (HDF5) files are not supported; save with `save(..., '-v7')`"
         ) from exc
-    except (ValueError, TypeError, OSError) as exc:
+    except (ValueError, TypeError, OSError, sio.matlab.MatReadError) as exc:
         raise MatrixInputError(f"{path}: not a readable MATLAB .mat file ({exc})") from exc
     variables = {k: v for k, v in contents.items() if not k.startswith("__")}
     matrices = {k: v for k, v in variables.items() if _is_matrix_variable(v)}

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from oracle.matrix_io import MatrixInputError
@@ -102,6 +103,10 @@ def format_table(summary: dict) -> str:
 def _check_args(args) -> None:
     if not args.mass or not args.stiffness:
         raise CLIError("--mass FILE and at least one --stiffness FILE[:SCALE] are required")
+    if args.json not in (None, "-"):
+        folder = os.path.dirname(os.path.abspath(args.json))
+        if not os.path.isdir(folder):  # fail before a long solve, not after
+            raise CLIError(f"--json {args.json}: folder {folder} does not exist")
 
 
 def run(args) -> int:
