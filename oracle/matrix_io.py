@@ -195,7 +195,8 @@ def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
         what = "is a directory" if path.is_dir() else "not found"
         hint = ""
         if ":" in path.name:
-            hint = " (a scale after ':' must be a number or an expression of pi, + - * / ** and parentheses)"
+            hint = (" (a scale after ':' must be a number or an expression of pi, + - * / ** and "
+                    "parentheses)")
         raise MatrixInputError(f"{path}: {what}; expected an existing matrix file{hint}")
     suffix = _suffix(path)
     if suffix is None:

@@ -39,7 +39,8 @@ def system():
 
 def analytic_eigenvalues() -> np.ndarray:
     """Positive-frequency eigenvalues from the closed forms, sorted by frequency [1/s + i rad/s]."""
-    lam = [-c / (2 * m) + 1j * math.sqrt(k / m - (c / (2 * m)) ** 2) for m, c, k in zip(M_OSC, C_OSC, K_OSC)]
+    lam = [-c / (2 * m) + 1j * math.sqrt(k / m - (c / (2 * m)) ** 2)
+           for m, c, k in zip(M_OSC, C_OSC, K_OSC)]
     for kappa in (K_HOFF + 1j * B_HOFF, K_HOFF - 1j * B_HOFF):
         disc = np.sqrt(complex(C_HOFF**2 - 4 * kappa))
         lam += [(-C_HOFF + disc) / 2, (-C_HOFF - disc) / 2]
@@ -133,7 +134,8 @@ def test_band_limits_select_modes(tmp_path, capsys):
     lam = analytic_eigenvalues()
     f = lam.imag / (2 * math.pi)
     fmin, fmax = 0.5 * (f[0] + f[1]), 0.5 * (f[1] + f[2])  # keeps exactly the second mode
-    assert main(_argv(files, "--method", "dense", "--fmin", str(fmin), "--fmax", str(fmax), "--json", "-")) == 0
+    assert main(_argv(files, "--method", "dense", "--fmin", str(fmin), "--fmax", str(fmax),
+                      "--json", "-")) == 0
     rows = json.loads(capsys.readouterr().out)["eigenvalues"]
     assert len(rows) == 1 and rows[0]["freq_hz"] == pytest.approx(f[1], rel=1e-12)
 
@@ -141,12 +143,14 @@ def test_band_limits_select_modes(tmp_path, capsys):
 def test_library_function_and_projection(tmp_path):
     files = _write_system(tmp_path, ".npz")
     ref = matrix_cea(files["mass"], files["stiffness"], files["damping"], method="dense")
-    # projection on 3 of 4 real modes cannot be exact; on a 4-DOF system the largest allowed basis
-    # is n - 1 = 3 modes, so only check the run is honest about its size and sorted output
+    _assert_matches_analytic(ref, rtol=1e-10)
+    # projection on the 3 lowest real modes (omega^2 = 100, 400, 900 of the symmetrised problem):
+    # the two oscillators are decoupled real modes inside the basis, so their eigenvalues are exact;
+    # the circulatory block keeps only one of its two DOFs and cannot be.
     proj = matrix_cea(files["mass"], files["stiffness"], files["damping"], method="projection", n_modes=3)
     assert proj["method"] == "projection" and proj["diagnostics"]["basis_size"] == 3
-    assert len(proj["eigenvalues"]) <= 3
-    _assert_matches_analytic(ref, rtol=1e-10)
+    lam = np.array([r["real"] + 1j * r["imag"] for r in proj["eigenvalues"]])
+    np.testing.assert_allclose(lam[:2], analytic_eigenvalues()[:2], rtol=1e-10)
     # full-space runs are reproducible bit for bit with the same seed
     a = matrix_cea(files["mass"], files["stiffness"], files["damping"], method="full", fmax=20, seed=5)
     b = matrix_cea(files["mass"], files["stiffness"], files["damping"], method="full", fmax=20, seed=5)
@@ -190,24 +194,32 @@ def _bad(tmp_path):
     return files
 
 
+DENSE = ("--method", "dense")
+
+
+def _swap(files, **changes):
+    """argv of the good files with some replaced, solved densely."""
+    return _argv({**files, **changes}, *DENSE)
+
+
 BAD_CASES = [
-    # (name, how to change the good argv, text that must appear in the message)
-    ("missing file", lambda f, d: _argv({**f, "mass": f"{d}/nope.mtx"}, "--method", "dense"), "nope.mtx"),
-    ("non-square", lambda f, d: _argv({**f, "stiffness": [f"{d}/rect.npz"]}, "--method", "dense"), "rect.npz"),
-    ("mismatched sizes", lambda f, d: _argv({**f, "stiffness": [f"{d}/K3.mtx"]}, "--method", "dense"), "K3.mtx"),
-    ("mismatched terms", lambda f, d: _argv({**f, "stiffness": [*f["stiffness"], f"{d}/K3.mtx:2"]}, "--method", "dense"), "K3.mtx"),
-    ("NaN", lambda f, d: _argv({**f, "damping": [f"{d}/nan.npz"]}, "--method", "dense"), "nan.npz"),
-    ("unknown format", lambda f, d: _argv({**f, "stiffness": [f"{d}/K.csv"]}, "--method", "dense"), "K.csv"),
-    ("bad scale", lambda f, d: _argv({**f, "stiffness": [f["stiffness"][0] + ":2*W"]}, "--method", "dense"), "scale"),
-    ("fmax <= fmin", lambda f, d: _argv(f, "--method", "dense", "--fmin", "10", "--fmax", "10"), "--fmax"),
-    ("negative fmin", lambda f, d: _argv(f, "--method", "dense", "--fmin", "-1"), "--fmin"),
+    # (name, argv from (good files, folder), text that must appear in the message)
+    ("missing file", lambda f, d: _swap(f, mass=f"{d}/nope.mtx"), "nope.mtx"),
+    ("non-square", lambda f, d: _swap(f, stiffness=[f"{d}/rect.npz"]), "rect.npz"),
+    ("mismatched sizes", lambda f, d: _swap(f, stiffness=[f"{d}/K3.mtx"]), "K3.mtx"),
+    ("mismatched terms", lambda f, d: _swap(f, stiffness=[*f["stiffness"], f"{d}/K3.mtx:2"]), "K3.mtx"),
+    ("NaN", lambda f, d: _swap(f, damping=[f"{d}/nan.npz"]), "nan.npz"),
+    ("unknown format", lambda f, d: _swap(f, stiffness=[f"{d}/K.csv"]), "K.csv"),
+    ("bad scale", lambda f, d: _swap(f, stiffness=[f["stiffness"][0] + ":2*W"]), "scale"),
+    ("fmax <= fmin", lambda f, d: _argv(f, *DENSE, "--fmin", "10", "--fmax", "10"), "--fmax"),
+    ("negative fmin", lambda f, d: _argv(f, *DENSE, "--fmin", "-1"), "--fmin"),
     ("full without fmax", lambda f, d: _argv(f, "--method", "full"), "--fmax"),
     ("modes < 1", lambda f, d: _argv(f, "--method", "projection", "--modes", "0"), "--modes"),
     ("projection without modes", lambda f, d: _argv(f, "--method", "projection"), "--modes"),
     ("projection modes >= n", lambda f, d: _argv(f, "--method", "projection", "--modes", "4"), "--modes"),
-    ("no mass", lambda f, d: ["cea", *_argv(f, "--method", "dense")[3:]], "--mass"),
+    ("no mass", lambda f, d: ["cea", *_argv(f, *DENSE)[3:]], "--mass"),
     ("no stiffness", lambda f, d: ["cea", "--mass", str(f["mass"])], "--stiffness"),
-    ("unwritable json", lambda f, d: _argv(f, "--method", "dense", "--json", f"{d}/no/dir/x.json"), "--json"),
+    ("unwritable json", lambda f, d: _argv(f, *DENSE, "--json", f"{d}/no/dir/x.json"), "--json"),
 ]
 
 
@@ -225,6 +237,6 @@ def test_expected_value_is_stated(tmp_path, capsys):
     files = _bad(tmp_path)
     main(_argv(files, "--method", "projection", "--modes", "4"))
     assert "1 <= n_modes < 4" in capsys.readouterr().err
-    main(_argv({**files, "stiffness": [f"{tmp_path}/K3.mtx"]}, "--method", "dense"))
+    main(_swap(files, stiffness=[f"{tmp_path}/K3.mtx"]))
     err = capsys.readouterr().err
     assert "3 x 3" in err and "4 x 4" in err and "M.npz" in err

@@ -69,7 +69,7 @@ def test_missing_file_and_unknown_format(tmp_path):
     (tmp_path / "K.txt").write_text("1 2\n3 4\n")
     with pytest.raises(MatrixInputError) as e:
         read_matrix(tmp_path / "K.txt")
-    assert "K.txt" in _message(e) and ".mtx" in _message(e) and ".npz" in _message(e) and ".mat" in _message(e)
+    assert all(word in _message(e) for word in ("K.txt", ".mtx", ".npz", ".mat"))
     with pytest.raises(MatrixInputError, match="directory"):
         (tmp_path / "dir.mtx").mkdir()
         read_matrix(tmp_path / "dir.mtx")

@@ -28,7 +28,7 @@ import scipy.sparse as sp
 
 from oracle.cea import CEAResult, solve_cea
 from oracle.cea.dense import MAX_DENSE_DOF
-from oracle.matrix_io import MatrixInputError, MatrixTerm, parse_term, read_matrix, sum_terms
+from oracle.matrix_io import MatrixInputError, parse_term, read_matrix, sum_terms
 
 __all__ = ["matrix_cea", "cea_summary", "check_cea_options", "METHODS"]
 

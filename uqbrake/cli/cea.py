@@ -71,7 +71,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                              "pencil, for systems up to a few thousand DOFs (default full)")
     solver.add_argument("--modes", type=int, default=None, metavar="N",
                         help="real-mode cut-off of --method projection, 1 <= N < number of DOFs "
-                             "(required there; take at least twice the number of modes below fmax)")
+                             "(required there, ignored otherwise; take at least twice the number of "
+                             "modes below fmax)")
     solver.add_argument("--seed", type=int, default=0, metavar="S",
                         help="seed of the Arnoldi start vectors of --method full (default 0)")
     out = p.add_argument_group("output")
@@ -92,8 +93,8 @@ def format_table(summary: dict) -> str:
     ]
     for i, row in enumerate(rows, 1):
         flag = "  UNSTABLE" if row["unstable"] else ""
-        lines.append(f"{i:>4} {row['freq_hz']:>14.6g} {row['real']:>14.6g} "
-                     f"{row['damping_ratio']:>14.6g}{flag}")
+        real, zeta = row["real"] + 0.0, row["damping_ratio"] + 0.0  # + 0.0 prints -0.0 as 0
+        lines.append(f"{i:>4} {row['freq_hz']:>14.6g} {real:>14.6g} {zeta:>14.6g}{flag}")
     t = summary["timings"]
     lines.append(f"unstable modes: {summary['n_unstable']}   (read {sum(t['read_s'].values()):.3g} s, "
                  f"assembly {t['assembly_s']:.3g} s, solve {t['solve_s']:.3g} s)")
