@@ -57,11 +57,14 @@ the grid is the smallest Hoffmann onset over the blocks.
 
 Defaults: ``m = 0.01`` kg and stiffnesses of 1e5-2e6 N/m put the modes at 2-3 kHz. ``k_x`` is
 chosen so that :math:`k_{11} - k_{22} = (3 - \\ell)\\cdot 10^5` N/m; the 3x3 grid has
-:math:`\\ell \\in \\{0,1,1,2,3,3,4,4,6\\}`, so the undamped Coulomb onsets range from
-:math:`k_d/(2k_c) = 0.4` (:math:`\\ell = 3`) to about 0.456 (:math:`\\ell = 0, 6`), inside the
-paper's friction range. At ``v0 = 1`` m/s the velocity-dependent law with ``mu_s = 0.45``,
-``mu_k = 0.35``, ``v_s = 1`` m/s has :math:`\\mu' \\approx -0.074` s/m, a friction damping of about
--7.4 N s/m per oscillator (a damping ratio of about -1 % of these modes).
+:math:`\\ell \\in \\{0,1,1,2,3,3,4,4,6\\}`, so the undamped Coulomb onsets of the blocks are
+:math:`((3-\\ell)^2 10^{10} + k_d^2)/(2 k_d k_c)`: from :math:`k_d/(2k_c) = 0.4` (:math:`\\ell = 3`) to
+0.45625 (:math:`\\ell = 0, 6`), inside the paper's friction range [0.30, 0.55]. At ``v0 = 1`` m/s
+the velocity-dependent law with ``mu_s = 0.45``, ``mu_k = 0.35``, ``v_s = 1`` m/s has
+:math:`\\mu = 0.35 + 0.1/e \\approx 0.387` (below the Coulomb onset) and
+:math:`\\mu' = -0.2/e \\approx -0.074` s/m, a friction damping :math:`N_0\\mu' \\approx -7.4` N s/m per
+oscillator; without structural damping every mode then has a negative damping ratio (between
+about -0.1 % for normal-dominated and -2.4 % for tangential-dominated modes).
 """
 
 from __future__ import annotations
