@@ -1,0 +1,61 @@
+"""``uqbrake run``: run (or resume) a study into a run store."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``run`` sub-command."""
+    p = subparsers.add_parser(
+        "run",
+        help="run a study into a resumable store (local processes or Dask)",
+        description="Run every realisation of a study spec and store one record per realisation in "
+                    "DIR. Re-running the same command resumes: finished records are kept, failed ones "
+                    "are tried again. Same seed, same records, whatever the backend or worker count.",
+    )
+    p.add_argument("spec", help="study spec (TOML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="run store folder")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="Dask scheduler address, e.g. tcp://host:8786 (instead of local workers)")
+    p.add_argument("--n", type=int, default=None, help="sample size instead of the spec's study.n")
+    p.add_argument("--retries", type=int, default=None, help="extra attempts per failing realisation")
+    p.add_argument("--chunk-size", type=int, default=None, help="realisations per task (0: automatic)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.oracles import OracleUnavailable
+    from uqbrake.runner import run_study
+    from uqbrake.spec import SpecError, load_spec
+    from uqbrake.store import StoreError
+
+    for name in ("workers", "n"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise CLIError(f"--{name} {v}: expected an integer >= 1")
+    for name in ("retries", "chunk_size"):
+        v = getattr(args, name)
+        if v is not None and v < 0:
+            raise CLIError(f"--{name.replace('_', '-')} {v}: expected an integer >= 0")
+    try:
+        spec = load_spec(args.spec)
+        summary = run_study(spec, args.out, workers=args.workers, scheduler=args.scheduler, retries=args.retries,
+                            n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None)
+    except (SpecError, StoreError, OracleUnavailable, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from None
+    if args.json:
+        print(json.dumps(summary.to_dict(), indent=2))
+    else:
+        print(f"{summary.n_done}/{summary.n_design} done, {summary.n_failed} failed, {summary.n_computed} computed "
+              f"now ({summary.backend}, {summary.wall_s:.2f} s) -> {summary.store}")
+    return 0 if summary.n_failed == 0 else 1

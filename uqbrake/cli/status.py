@@ -1,0 +1,42 @@
+"""``uqbrake status``: progress of a run store."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``status`` sub-command."""
+    p = subparsers.add_parser(
+        "status",
+        help="progress of a run store: design size, done, failed (with messages)",
+        description="Report a run store's progress. JSON keys: store, study, spec_hash, n_design, n_done, "
+                    "n_failed, n_pending, n_records, failures [{index, key, error, attempts, params}], last_run.",
+    )
+    p.add_argument("dir", metavar="DIR", help="run store folder")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--max-failures", type=int, default=None, help="list at most this many failures")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.store import RunStore, StoreError
+
+    try:
+        st = RunStore.read(args.dir).status(max_failures=args.max_failures)
+    except StoreError as exc:
+        raise CLIError(str(exc)) from None
+    if args.json:
+        print(json.dumps(st, indent=2))
+        return 0
+    print(f"{st['study']}: {st['n_done']}/{st['n_design']} done, {st['n_failed']} failed, "
+          f"{st['n_pending']} pending ({st['store']})")
+    for f in st["failures"]:
+        print(f"  failed #{f['index']} ({f['key']}, {f['attempts']} attempts): {f['error']}")
+    return 0
