@@ -1,0 +1,215 @@
+"""Brake model specs: a TOML file of quantities with units, read into SI floats.
+
+The schema (:data:`SCHEMA`) names every field of every section with its SI dimension; unknown or
+missing fields are errors. Choices (strings) and tables (arrays) have their own small schemas. The
+default spec, ``default_brake.toml`` beside this module, documents every dimension.
+
+A :class:`BrakeSpec` is flat and frozen: ``spec["rotor.outer_radius"]`` is a float in metres,
+``spec.choice("rotor.mounting")`` a string, ``spec.table("damping.table_frequency")`` an array.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from .units import quantity
+
+__all__ = ["BrakeSpec", "load_spec", "default_spec_path", "SCHEMA", "LEVELS"]
+
+LEVELS = ("coarse", "default", "fine")
+
+#: section -> field -> SI dimension
+SCHEMA: dict[str, dict[str, str]] = {
+    "rotor": {
+        "outer_radius": "m", "ring_inner_radius": "m", "ring_thickness": "m",
+        "hat_wall_thickness": "m", "hat_height": "m", "flange_thickness": "m",
+        "hub_radius": "m", "bolt_circle_radius": "m", "hub_stiffness": "N/m",
+    },
+    "rotor.ring_material": {
+        "density": "kg/m^3", "E_in_plane": "Pa", "E_normal": "Pa", "G_transverse": "Pa",
+        "nu_in_plane": "1", "nu_normal": "1",
+    },
+    "rotor.hat_material": {"density": "kg/m^3", "E": "Pa", "nu": "1"},
+    "pads": {
+        "inner_radius": "m", "outer_radius": "m", "arc": "rad", "centre_angle": "rad",
+        "ear_arc": "rad", "lining_thickness": "m", "backplate_thickness": "m",
+    },
+    "pads.lining": {"density": "kg/m^3", "E_x": "Pa", "E_z": "Pa", "G_xz": "Pa", "nu_xy": "1", "nu_zx": "1"},
+    "pads.backplate": {"density": "kg/m^3", "E": "Pa", "nu": "1"},
+    "abutment": {"tangential_stiffness": "N/m", "radial_stiffness": "N/m", "axial_stiffness": "N/m"},
+    "calliper": {"mass": "kg", "piston_stiffness": "N/m", "finger_stiffness": "N/m",
+                 "pin_stiffness": "N/m", "pin_axial_stiffness": "N/m"},
+    "bracket": {"mass": "kg", "mount_stiffness": "N/m"},
+    "contact": {"stiffness_per_area": "N/m^3", "max_iterations": "1"},
+    "operating": {"pressure": "Pa", "vehicle_speed": "m/s", "rolling_radius": "m", "rotation_sign": "1"},
+    "friction": {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s"},
+    "damping": {"rayleigh_alpha": "1/s", "rayleigh_beta": "s"},
+    "cea": {"fmin": "Hz", "fmax": "Hz", "cutoff_factor": "1", "shift": "Hz"},
+    "mesh.coarse": {"n_theta": "1", "h_radial": "m", "h_axial": "m"},
+    "mesh.default": {"n_theta": "1", "h_radial": "m", "h_axial": "m"},
+    "mesh.fine": {"n_theta": "1", "h_radial": "m", "h_axial": "m"},
+}
+
+#: string fields and their allowed values
+CHOICES: dict[str, tuple[str, ...]] = {
+    "mesh.level": LEVELS,
+    "rotor.mounting": ("bolt_circle", "hub_spring", "free"),
+    "friction.law": ("coulomb", "velocity"),
+    "damping.model": ("modal_table", "rayleigh", "none"),
+}
+
+#: array fields and their SI dimension
+TABLES: dict[str, str] = {"damping.table_frequency": "Hz", "damping.table_ratio": "1"}
+
+
+def default_spec_path() -> Path:
+    """Path of the default spec shipped with the package (``oracle/fe/default_brake.toml``)."""
+    return Path(str(resources.files("oracle.fe").joinpath("default_brake.toml")))
+
+
+def _flatten(doc: Mapping, prefix: str = "") -> dict:
+    out = {}
+    for k, v in doc.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+@dataclass(frozen=True)
+class BrakeSpec:
+    """A validated brake model spec in SI units.
+
+    Attributes
+    ----------
+    values : dict of str -> float
+        ``"section.field"`` -> SI value, for every field of :data:`SCHEMA`.
+    choices : dict of str -> str
+        The string fields of :data:`CHOICES`.
+    tables : dict of str -> tuple of float
+        The array fields of :data:`TABLES`, SI.
+    source : str
+        Where the spec came from (path or ``"<dict>"``).
+    """
+
+    values: Mapping[str, float]
+    choices: Mapping[str, str]
+    tables: Mapping[str, tuple]
+    source: str = "<dict>"
+    raw: Mapping = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        expected = {f"{s}.{f}" for s, fields in SCHEMA.items() for f in fields}
+        missing = sorted(expected - set(self.values))
+        if missing:
+            raise ValueError(f"spec {self.source} lacks fields: {', '.join(missing)}")
+        for key, allowed in CHOICES.items():
+            if self.choices.get(key) not in allowed:
+                raise ValueError(f"spec {self.source}: {key} must be one of {allowed}, got {self.choices.get(key)!r}")
+        for key in TABLES:
+            if key not in self.tables:
+                raise ValueError(f"spec {self.source} lacks the table {key}")
+        object.__setattr__(self, "values", dict(self.values))
+        object.__setattr__(self, "choices", dict(self.choices))
+        object.__setattr__(self, "tables", {k: tuple(float(x) for x in v) for k, v in self.tables.items()})
+
+    def __getitem__(self, key: str) -> float:
+        try:
+            return self.values[key]
+        except KeyError:
+            raise KeyError(f"no quantity {key!r} in the spec; known: {', '.join(sorted(self.values))}") from None
+
+    def choice(self, key: str) -> str:
+        return self.choices[key]
+
+    def table(self, key: str) -> np.ndarray:
+        return np.asarray(self.tables[key], float)
+
+    @property
+    def level(self) -> str:
+        """Mesh refinement level, one of :data:`LEVELS`."""
+        return self.choices["mesh.level"]
+
+    def mesh_params(self) -> dict:
+        """``n_theta``, ``h_radial`` [m], ``h_axial`` [m] of the current level."""
+        lv = self.level
+        return {
+            "n_theta": int(round(self[f"mesh.{lv}.n_theta"])),
+            "h_radial": self[f"mesh.{lv}.h_radial"],
+            "h_axial": self[f"mesh.{lv}.h_axial"],
+        }
+
+    def replace(self, *, level: str | None = None, values: Mapping[str, float] | None = None,
+                choices: Mapping[str, str] | None = None) -> "BrakeSpec":
+        """Copy with some SI values, choices or the mesh level replaced (keys must exist)."""
+        vals = dict(self.values)
+        for k, v in (values or {}).items():
+            if k not in vals:
+                raise KeyError(f"cannot set unknown quantity {k!r}")
+            vals[k] = float(v)
+        ch = dict(self.choices)
+        for k, v in (choices or {}).items():
+            if k not in ch:
+                raise KeyError(f"cannot set unknown choice {k!r}")
+            ch[k] = v
+        if level is not None:
+            ch["mesh.level"] = level
+        return BrakeSpec(values=vals, choices=ch, tables=self.tables, source=self.source, raw=self.raw)
+
+    def topology_key(self) -> str:
+        """Hash of everything that fixes the mesh and DOFs (geometry and mesh level)."""
+        keys = sorted(k for k in self.values if k.startswith(("rotor.", "pads.", "mesh.")) and "material" not in k
+                      and not k.startswith("pads.lining") and not k.startswith("pads.backplate"))
+        payload = json.dumps({"v": [(k, self.values[k]) for k in keys], "c": self.choices}, sort_keys=True)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def _from_document(doc: Mapping, source: str) -> BrakeSpec:
+    flat = _flatten(doc)
+    values, choices, tables = {}, {}, {}
+    known = {f"{s}.{f}": d for s, fields in SCHEMA.items() for f, d in fields.items()}
+    for key, v in flat.items():
+        if key in known:
+            values[key] = quantity(v, known[key], key)
+        elif key in CHOICES:
+            choices[key] = v
+        elif key in TABLES:
+            if not isinstance(v, list):
+                raise ValueError(f"{key} must be an array, got {v!r}")
+            tables[key] = [quantity(x, TABLES[key], key) for x in v]
+        else:
+            raise ValueError(f"spec {source}: unknown field {key!r}")
+    return BrakeSpec(values=values, choices=choices, tables=tables, source=source, raw=doc)
+
+
+def load_spec(path=None, *, level: str | None = None) -> BrakeSpec:
+    """Read a brake spec.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file; default :func:`default_spec_path`.
+    level : {"coarse", "default", "fine"}, optional
+        Override the mesh level of the file.
+
+    Returns
+    -------
+    BrakeSpec
+    """
+    p = Path(path) if path is not None else default_spec_path()
+    if not p.is_file():
+        raise FileNotFoundError(f"brake spec {p} does not exist")
+    with open(p, "rb") as fh:
+        doc = tomllib.load(fh)
+    spec = _from_document(doc, str(p))
+    return spec if level is None else spec.replace(level=level)
