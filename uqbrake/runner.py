@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -157,6 +158,11 @@ def run_chunk(oracle, items: Sequence, retries: int = 0, keep_shapes: bool = Tru
     """Worker task: run ``items`` ``(index, key, params, entropy, spawn_key)`` one after another."""
     _pin_once()
     return [_run_one(oracle, it, retries, keep_shapes) for it in items]
+
+
+def _chunk_task(items, oracle, n_retries, keep_shapes):
+    """:func:`run_chunk` with the items first, as ``Client.map`` passes them."""
+    return run_chunk(oracle, items, n_retries, keep_shapes)
 
 
 # --- the parent side -------------------------------------------------------------------------
@@ -302,8 +308,9 @@ def _run_dask(scheduler, oracle, chunks, retries, keep_shapes, take) -> None:
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
     try:
-        futures = client.map(run_chunk, chunks, oracle=oracle, retries=retries, keep_shapes=keep_shapes,
-                             pure=False)
+        # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
+        task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes)
+        futures = client.map(task, chunks, pure=False)
         try:
             for fut in dask_as_completed(futures):
                 take(fut.result())

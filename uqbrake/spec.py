@@ -101,7 +101,9 @@ def _table(ctx: _Ctx, parent: Mapping, key: str, path: str, *, required: bool) -
 def _no_unknown(ctx: _Ctx, table: Mapping, allowed, path: str) -> None:
     for k in table:
         if k not in allowed:
-            raise ctx.fail(f"{path}.{k}" if path else k, table[k], f"no such key (allowed: {sorted(allowed)})")
+            key = f"{path}.{k}" if path else k
+            raise SpecError(f"{ctx.source}: {key}: unknown key (value {table[k]!r}); "
+                            f"expected one of {sorted(allowed)}")
 
 
 def _get(ctx: _Ctx, table: Mapping, key: str, path: str, kind: str, default=_MISSING, check=None, expect=""):
@@ -434,8 +436,8 @@ def _parse_marginal(ctx: _Ctx, t: Any, path: str) -> tuple[Marginal, str]:
         if k in ("dist", "unit"):
             continue
         if k not in required and k not in optional:
-            raise ctx.fail(f"{path}.{k}", v, f"no such key for dist {kind!r} (allowed: "
-                           f"{sorted(required + optional + ('dist', 'unit'))})")
+            raise SpecError(f"{ctx.source}: {path}.{k}: unknown key (value {v!r}) for dist {kind!r}; "
+                            f"expected one of {sorted(required + optional + ('dist', 'unit'))}")
         params[k] = _get(ctx, t, k, path, "number", expect="a finite number")
     for k in required:
         if k not in params:

@@ -1,0 +1,240 @@
+"""Runner and run store: analytic check of a Hoffmann study, resume, failures, retries,
+bit-identical records across backends and worker counts, SIGKILL at random points, CLI verbs."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from uqbrake.cli import main
+from uqbrake.runner import design_table, run_study
+from uqbrake.spec import parse_spec
+from uqbrake.store import RunStore, StoreError
+
+HERE = Path(__file__).resolve().parent
+
+HOFFMANN = """
+[study]
+name = "small_hoffmann"
+seed = {seed}
+n = {n}
+[design]
+method = "mc"
+[oracle]
+name = "hoffmann"
+[fixed]
+m = 1.0
+k11 = 1.0
+k12 = 0.1
+k21 = 0.1
+k3 = 1.0
+[parameters.mu]
+dist = "uniform"
+low = 0.1
+high = 0.4
+[parameters.k22]
+dist = "uniform"
+low = 1.1
+high = 1.3
+"""
+
+PYTHON = """
+[study]
+name = "python_double"
+seed = 3
+n = {n}
+[design]
+method = "lhs"
+[oracle]
+name = "python"
+function = "study_doubles:{fn}"
+[parameters.mu]
+dist = "uniform"
+low = 0.1
+high = 0.4
+"""
+
+
+def hoffmann_spec(n=40, seed=1):
+    return parse_spec(HOFFMANN.format(n=n, seed=seed), source="hoffmann.toml")
+
+
+def python_spec(fn, n=20):
+    return parse_spec(PYTHON.format(fn=fn, n=n), source="python.toml")
+
+
+def fingerprints(store_dir):
+    store = RunStore.read(store_dir)
+    return {r.key: r.fingerprint() for r in store.iter_records()}
+
+
+def test_hoffmann_study_matches_closed_form_onset(tmp_path):
+    spec = hoffmann_spec(n=200)
+    summary = run_study(spec, tmp_path / "s", progress=False)
+    assert (summary.n_done, summary.n_failed, summary.n_computed) == (200, 0, 200)
+    res = pd.read_parquet(tmp_path / "s" / "results.parquet")
+    assert len(res) == 400 and set(res["mode"]) == {0, 1}  # two modes per realisation
+    design = pd.read_parquet(tmp_path / "s" / "design.parquet")
+    # undamped onset mu_c = ((k11 - k22)^2 + 4 k12 k21) / (4 k21 k3)
+    mu_c = ((1.0 - design["k22"]) ** 2 + 4 * 0.1 * 0.1) / (4 * 0.1 * 1.0)
+    unstable = res.groupby("index")["unstable"].any().reindex(design["index"]).to_numpy()
+    clear = np.abs(design["mu"] - mu_c).to_numpy() > 1e-6
+    assert clear.sum() > 190
+    assert np.array_equal(unstable[clear], (design["mu"] > mu_c).to_numpy()[clear])
+    assert 0 < unstable.mean() < 1
+
+
+def test_resume_recomputes_nothing_and_extending_n_reuses_records(tmp_path):
+    out = tmp_path / "s"
+    run_study(hoffmann_spec(n=20), out, progress=False)
+    before = fingerprints(out)
+    again = run_study(hoffmann_spec(n=20), out, progress=False)
+    assert (again.n_computed, again.n_skipped, again.n_done) == (0, 20, 20)
+    assert fingerprints(out) == before
+    more = run_study(hoffmann_spec(n=20), out, n=35, progress=False)  # MC rows are a prefix
+    assert (more.n_computed, more.n_done) == (15, 35)
+    after = fingerprints(out)
+    assert len(after) == 35 and all(after[k] == v for k, v in before.items())
+
+
+def test_store_refuses_another_study(tmp_path):
+    run_study(hoffmann_spec(n=5), tmp_path / "s", progress=False)
+    with pytest.raises(StoreError, match="holds study 'small_hoffmann'"):
+        run_study(hoffmann_spec(n=5, seed=2), tmp_path / "s", progress=False)
+
+
+def test_failures_are_recorded_and_the_run_goes_on(tmp_path, capsys):
+    spec = python_spec("fails_above", n=30)
+    summary = run_study(spec, tmp_path / "s", progress=False)
+    mu = design_table(spec)["mu"].to_numpy()
+    assert summary.n_failed == int((mu > 0.3).sum()) > 0
+    assert summary.n_done == int((mu <= 0.3).sum()) > 0
+    assert main(["status", str(tmp_path / "s"), "--json"]) == 0
+    st = json.loads(capsys.readouterr().out)
+    assert (st["n_design"], st["n_done"], st["n_failed"], st["n_pending"]) == (30, summary.n_done, summary.n_failed, 0)
+    for f in st["failures"]:
+        assert f["error"] == f"LinAlgError: singular pencil at mu = {f['params']['mu']:.6f}"
+        assert f["params"]["mu"] > 0.3
+    # failed rows stay out of the results table
+    res = pd.read_parquet(tmp_path / "s" / "results.parquet")
+    assert set(res["index"]) == set(np.flatnonzero(mu <= 0.3))
+
+
+def test_retries(tmp_path):
+    spec = python_spec("fails_first_attempt", n=6)
+    assert run_study(spec, tmp_path / "a", retries=0, progress=False).n_failed == 6
+    s = run_study(spec, tmp_path / "a", retries=1, progress=False)  # resume retries the failures
+    assert (s.n_done, s.n_failed, s.n_computed) == (6, 0, 6)
+    store = RunStore.read(tmp_path / "a")
+    assert [r.attempts for r in store.iter_records()] == [2] * 6
+    assert store.record_keys()[1] == set()  # superseded failures are gone
+
+
+def test_same_records_in_process_and_with_two_local_workers(tmp_path):
+    spec = hoffmann_spec(n=24)
+    a = run_study(spec, tmp_path / "one", workers=1, progress=False)
+    b = run_study(spec, tmp_path / "two", workers=2, chunk_size=5, progress=False)
+    assert a.backend == "in-process" and b.backend == "process-pool(2)"
+    fa, fb = fingerprints(tmp_path / "one"), fingerprints(tmp_path / "two")
+    assert len(fa) == 24 and fa == fb
+
+
+def test_dask_local_cluster_gives_the_same_records(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec = hoffmann_spec(n=24)
+    run_study(spec, tmp_path / "local", progress=False)
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        s = run_study(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, chunk_size=4,
+                      progress=False)
+        assert s.backend == "dask" and s.n_done == 24
+    assert fingerprints(tmp_path / "dask") == fingerprints(tmp_path / "local")
+
+
+def _cli_run_cmd(spec_path, out):
+    code = "import sys; from uqbrake.cli import main; sys.exit(main(sys.argv[1:]))"
+    return [sys.executable, "-c", code, "run", str(spec_path), "--out", str(out), "--no-progress",
+            "--chunk-size", "1"]
+
+
+def test_sigkill_at_random_points_then_resume_loses_and_duplicates_nothing(tmp_path):
+    n = 150
+    spec_path = tmp_path / "slow.toml"
+    spec_path.write_text(PYTHON.format(fn="slow", n=n))
+    out = tmp_path / "store"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    records = out / "records"
+    rng = np.random.default_rng(2024)
+    thresholds = np.sort(rng.integers(5, n - 10, size=3))
+    killed_at = []
+    for t in thresholds:
+        proc = subprocess.Popen(_cli_run_cmd(spec_path, out), env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE)
+        deadline = time.monotonic() + 120
+        while proc.poll() is None and time.monotonic() < deadline:
+            if records.is_dir() and sum(not f.startswith(".") for f in os.listdir(records)) >= t:
+                break
+            time.sleep(0.002)
+        assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        killed_at.append(sum(not f.startswith(".") for f in os.listdir(records)))
+    print("thresholds", thresholds, "records when killed", killed_at)
+    assert killed_at == sorted(killed_at) and killed_at[-1] < n
+    done = subprocess.run(_cli_run_cmd(spec_path, out), env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    names = [f for f in os.listdir(records)]
+    assert not [f for f in names if f.startswith(".")]  # no temporaries left
+    design = pd.read_parquet(out / "design.parquet")
+    assert sorted(names) == sorted(f"{k}.npz" for k in design["key"])  # each record exactly once
+    # and bit-identical to an uninterrupted in-process run
+    from uqbrake.spec import load_spec
+
+    run_study(load_spec(spec_path), tmp_path / "clean", progress=False)
+    assert fingerprints(out) == fingerprints(tmp_path / "clean")
+    res = pd.read_parquet(out / "results.parquet")
+    assert sorted(set(res["index"])) == list(range(n))
+
+
+def test_stray_temporary_is_removed_on_open(tmp_path):
+    spec = hoffmann_spec(n=3)
+    run_study(spec, tmp_path / "s", progress=False)
+    stray = tmp_path / "s" / "records" / ".tmp-999-deadbeef.npz"
+    stray.write_bytes(b"half a reco")
+    s = run_study(spec, tmp_path / "s", progress=False)
+    assert not stray.exists() and s.n_computed == 0
+
+
+def test_cli_sample_writes_the_design(tmp_path, capsys):
+    spec_path = tmp_path / "h.toml"
+    spec_path.write_text(HOFFMANN.format(n=40, seed=1))
+    assert main(["sample", str(spec_path), "--n", "7", "--out", str(tmp_path / "x.csv")]) == 0
+    table = pd.read_csv(tmp_path / "x.csv")
+    ref = design_table(hoffmann_spec(n=7))
+    assert list(table.columns) == ["index", "key", "seed_entropy", "spawn_key", "mu", "k22"]
+    assert np.array_equal(table[["mu", "k22"]].to_numpy(), ref[["mu", "k22"]].to_numpy())  # %.17g round-trips
+    assert main(["sample", str(spec_path), "--out", str(tmp_path / "x.txt")]) == 2
+    assert "expected a file ending in .csv or .parquet" in capsys.readouterr().err
+
+
+def test_cli_run_and_status(tmp_path, capsys):
+    spec_path = tmp_path / "h.toml"
+    spec_path.write_text(HOFFMANN.format(n=12, seed=1))
+    assert main(["run", str(spec_path), "--out", str(tmp_path / "s"), "--no-progress", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["n_done"] == 12 and summary["n_computed"] == 12
+    assert main(["status", str(tmp_path / "s")]) == 0
+    assert "12/12 done, 0 failed, 0 pending" in capsys.readouterr().out
+    assert main(["status", str(tmp_path / "nothing")]) == 2
+    assert "not a run store" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text(HOFFMANN.format(n=12, seed=1).replace("high = 0.4", "high = 0.05"))
+    assert main(["run", str(bad), "--out", str(tmp_path / "b")]) == 2
+    assert "parameters.mu" in capsys.readouterr().err and not (tmp_path / "b").exists()
