@@ -48,7 +48,8 @@ def dense_eigenpairs(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[np.nd
         A = np.block([[Z, I], [-Ks, -Cs]])
         B = np.block([[I, Z], [Z, Ms]])
         mu, V = sla.eig(A, B, check_finite=False)
-    lam = gamma * mu
+    with np.errstate(invalid="ignore", over="ignore"):  # infinite eigenvalues of a singular M
+        lam = gamma * mu
     ok = np.isfinite(lam)
     return lam[ok], V[:n, ok]
 

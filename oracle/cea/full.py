@@ -33,7 +33,10 @@ from .dense import finish_result
 from .qep import QEP, as_qep
 from .result import UNSTABLE_TOL, CEAResult
 
-__all__ = ["solve_full", "make_bands"]
+__all__ = ["solve_full", "make_bands", "SMALL_N"]
+
+#: Systems with at most this many DOFs are solved densely by :func:`solve_full`.
+SMALL_N = 16
 
 
 def make_bands(fmin: float, fmax: float, width_hz: float | None = None) -> list[tuple[float, float]]:
@@ -158,8 +161,14 @@ def solve_full(
         fmin, fmax = bands[0][0], bands[-1][1]
     if k < 1 or max_k < k:
         raise ValueError(f"need 1 <= k <= max_k, got k={k}, max_k={max_k}")
-    if qep.n < 3:
-        raise ValueError(f"full-space solver needs n >= 3 DOFs (ARPACK), got {qep.n}; use solve_dense")
+    if qep.n <= SMALL_N:
+        # ARPACK cannot certify coverage when k reaches 2n - 2: solve tiny systems densely
+        from .dense import dense_eigenpairs
+
+        lam, X = dense_eigenpairs(qep.M.toarray(), qep.C.toarray(), qep.K.toarray())
+        diag = {"bands_hz": bands, "solver": f"dense QZ (n <= {SMALL_N}: too small for ARPACK)",
+                "t_solve_s": time.perf_counter() - t0}
+        return finish_result(qep, lam, X, fmin, fmax, "full", observation_dofs, unstable_tol, diag)
     rng = np.random.default_rng(seed)
     stats = {"n_factorizations": 0, "n_arnoldi": 0, "n_splits": 0, "radius_margin": []}
     lams, Xs = [], []

@@ -99,7 +99,7 @@ def real_modes(K, M, n_modes: int, *, shift_hz: float = 50.0, backend: str = "au
         factor = lu_factor(A)
     t_fac = time.perf_counter() - t0
     op = spla.LinearOperator((n, n), matvec=factor.solve, dtype=float)
-    if n_modes >= n - 1 or n <= 400:
+    if n <= 400 or (4 * n_modes >= n and n <= 20000):  # dense eigh beats ARPACK for k > n/4
         import scipy.linalg as sla
 
         w2, V = sla.eigh(Ks.toarray(), M.toarray(), subset_by_index=[0, n_modes - 1])

@@ -1,0 +1,41 @@
+"""Helpers shared by the benchmark scripts: the TU Berlin brake and JSON output."""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+TUB_DIR = ROOT / "data" / "tub-brake-4669dof"
+
+
+def tub_matrices(W: float = 2 * np.pi, Wref: float = 1.0):
+    """M, C, K of the TU Berlin brake at disc speed W [rad/s] (data/tub-brake-4669dof/README.md)."""
+    from oracle.matrix_io import read_matrix
+
+    r = lambda name: read_matrix(TUB_DIR / f"{name}.mat")  # noqa: E731
+    M = r("BMLL00")
+    C = r("BDLL00") + r("BDIWLL00") * (Wref / W) + r("BYLL00") * (W / Wref)
+    K = r("BKLL00") + r("BKQLL00") + r("BWLL00") * (W / Wref) ** 2
+    return M, C, K
+
+
+def write_json(name: str, payload: dict) -> Path:
+    """Write ``payload`` with machine facts to benchmarks/results/<name>.json and return the path."""
+    import scipy
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": {"python": platform.python_version(), "numpy": np.__version__,
+                    "scipy": scipy.__version__, "processor": platform.processor() or platform.machine()},
+        **payload,
+    }
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(payload, indent=2, default=float) + "\n")
+    return path
