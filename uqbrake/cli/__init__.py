@@ -33,6 +33,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failure, 2 bad input)."""
+    import os
+
+    from uqbrake.threads import pin_blas_threads
+
+    # one BLAS thread unless asked otherwise: sparse eigensolvers gain nothing from a second one
+    # on the 2-core machines we measured, and worker pools must not oversubscribe
+    pin_blas_threads(int(os.environ.get("UQBRAKE_BLAS_THREADS", "1")))
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
