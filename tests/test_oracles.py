@@ -12,7 +12,7 @@ from uqbrake.spec import SpecError, load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 TUB = ROOT / "experiments" / "tub_speed.toml"
-TUB_DIR = ROOT.parent / "shared" / "data" / "tub-brake-4669dof"
+TUB_DIR = ROOT / "data" / "tub-brake-4669dof"
 needs_tub = pytest.mark.skipif(not TUB_DIR.is_dir(), reason=f"{TUB_DIR} not present")
 
 
@@ -81,7 +81,7 @@ def test_tub_matrices_are_the_readme_sums():
 def test_matrix_spec_errors(tmp_path):
     text = TUB.read_text()
     bad = tmp_path / "t.toml"
-    bad.write_text(text.replace('dir = "../shared/data/tub-brake-4669dof"', 'dir = "no/such/folder"'))
+    bad.write_text(text.replace('dir = "../data/tub-brake-4669dof"', 'dir = "no/such/folder"'))
     with pytest.raises(SpecError) as info:
         load_spec(bad)
     assert "oracle.dir: expected an existing folder (tried [" in str(info.value) and "'no/such/folder'" in str(info.value)
@@ -92,7 +92,7 @@ def test_matrix_spec_errors(tmp_path):
         ('file = "BKQLL00.mat"', 'file = "BKQ.mat"', ["oracle.K[1].file", "'BKQ.mat'", "existing matrix file"]),
         ('method = "full"', 'method = "qz"', ["oracle.method", "'qz'"]),
     ]:
-        bad.write_text(text.replace('dir = "../shared/data/tub-brake-4669dof"', f'dir = "{TUB_DIR}"').replace(old, new))
+        bad.write_text(text.replace('dir = "../data/tub-brake-4669dof"', f'dir = "{TUB_DIR}"').replace(old, new))
         with pytest.raises(SpecError) as info:
             load_spec(bad)
         for w in words:
