@@ -115,3 +115,28 @@ def test_tub_one_realisation_full_space(tmp_path):
     res = build_oracle(spec)({"Wref": 1.0, "W": 2 * np.pi, "f": 1.0}, seed=np.random.SeedSequence(0))
     assert res.n_modes > 0 and res.residuals.max() < 1e-10
     assert res.mode_shapes.shape == (len(range(0, 4669, 20)), res.n_modes)
+
+
+def test_oscillator_grid_refuses_unknown_parameters_and_missing_law():
+    base = """
+[study]
+name = "grid"
+seed = 0
+n = 4
+[design]
+method = "mc"
+[oracle]
+name = "oscillator_grid"
+[friction]
+law = "coulomb"
+[parameters.mu_c]
+dist = "uniform"
+low = 0.2
+high = 0.6
+[fixed]
+k_q = 1.0
+"""
+    with pytest.raises(SpecError, match=r"got unknown \['k_q'\]"):
+        build_oracle(parse_spec(base, source="g.toml"))
+    with pytest.raises(SpecError, match="g.toml: friction.law: expected 'coulomb' or 'velocity'"):
+        build_oracle(parse_spec(base.replace('[friction]\nlaw = "coulomb"\n', "").replace("k_q", "k_x"), source="g.toml"))

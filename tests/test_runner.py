@@ -238,3 +238,27 @@ def test_cli_run_and_status(tmp_path, capsys):
     bad.write_text(HOFFMANN.format(n=12, seed=1).replace("high = 0.4", "high = 0.05"))
     assert main(["run", str(bad), "--out", str(tmp_path / "b")]) == 2
     assert "parameters.mu" in capsys.readouterr().err and not (tmp_path / "b").exists()
+
+
+def test_velocity_law_sample_with_mu_s_below_mu_k_is_refused():
+    from uqbrake.spec import SpecError
+
+    text = PYTHON.format(fn="slow", n=50).replace("[parameters.mu]", """[friction]
+law = "velocity"
+[fixed]
+v_s = 7.6
+[parameters.mu_s]
+dist = "uniform"
+low = 0.36
+high = 0.55
+[parameters.mu_k]
+dist = "uniform"
+low = 0.33
+high = 0.39
+[parameters.mu]""")
+    with pytest.raises(SpecError, match=r"needs mu_s > mu_k in every sample; \d+ samples violate it, first row"):
+        design_table(parse_spec(text, source="v.toml"))
+    # the paper's ranges (ours and literal readings) never overlap: every sample passes
+    ok = text.replace("low = 0.36", "low = 0.39")
+    t = design_table(parse_spec(ok, source="v.toml"))
+    assert (t["mu_s"] > t["mu_k"]).all()

@@ -128,3 +128,8 @@ def test_fe_brake_is_known_but_needs_a_model():
 
     with pytest.raises(OracleUnavailable, match="not available yet.*issue 3"):
         build_oracle(s)
+
+
+def test_medians_for_deterministic_baselines():
+    s = spec(BASE.replace('[parameters.mu]', '[parameters.k22]\ndist = "uniform"\nlow = 1.1\nhigh = 1.3\n[parameters.mu]'))
+    assert s.medians() == {"k11": 1.0, "k22": pytest.approx(1.2), "mu": pytest.approx(0.25)}

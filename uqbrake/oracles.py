@@ -212,7 +212,7 @@ def build_oracle(spec) -> Callable:
     OracleUnavailable
         ``fe_brake`` (the FE brake oracle of issue 3 does not exist yet), or a ``python``
         function that cannot be imported.
-    ValueError
+    SpecError
         Parameters the oracle does not know.
     """
     name = spec.oracle.name
@@ -223,14 +223,19 @@ def build_oracle(spec) -> Callable:
         from oracle.lumped import OscillatorGrid
         from dataclasses import fields
 
+        from .spec import SpecError
+
         law = spec.friction_law
+        where = spec.source_path or spec.name
         if law is None:
-            raise ValueError("oracle 'oscillator_grid' needs [friction] law = 'coulomb' or 'velocity'")
+            raise SpecError(f"{where}: friction.law: expected 'coulomb' or 'velocity' for oracle 'oscillator_grid', "
+                            f"got nothing (missing)")
         law_names = {"coulomb": {"mu_c"}, "velocity": {"mu_s", "mu_k", "v_s"}}[law]
         allowed = {f.name for f in fields(OscillatorGrid)} | law_names
         unknown = sorted((set(spec.parameters) | set(spec.fixed)) - allowed)
         if unknown:
-            raise ValueError(f"oscillator_grid does not know parameter(s) {unknown}; expected some of {sorted(allowed)}")
+            raise SpecError(f"{where}: parameters: expected names of OscillatorGrid fields or of the {law!r} law "
+                            f"({sorted(allowed)}), got unknown {unknown}")
         return OscillatorGridOracle(friction_law=law, band=band, observation_dofs=obs)
     if name == "matrices":
         root = Path(spec.oracle.base_dir)

@@ -69,7 +69,8 @@ def design_table(spec, oracle=None):
     """The design of ``spec`` as a DataFrame: ``index``, ``key``, ``seed_entropy``, ``spawn_key``
     (str), one column per uncertain parameter.
 
-    Raises ``ValueError`` when a velocity friction law gets a sample with ``mu_s <= mu_k``.
+    Raises :class:`~uqbrake.spec.SpecError` when a velocity friction law gets a sample with
+    ``mu_s <= mu_k`` (the marginals' supports overlap).
     """
     import pandas as pd
 
@@ -83,7 +84,10 @@ def design_table(spec, oracle=None):
         bad = np.flatnonzero(~(cols["mu_s"] > cols["mu_k"]))
         if bad.size:
             i = int(bad[0])
-            raise ValueError(f"velocity friction law needs mu_s > mu_k in every sample; {bad.size} samples violate "
+            from .spec import SpecError
+
+            raise SpecError(f"{spec.source_path or spec.name}: parameters.mu_s, parameters.mu_k: the velocity "
+                            f"friction law needs mu_s > mu_k in every sample; {bad.size} samples violate "
                              f"it, first row {i}: mu_s = {cols['mu_s'][i]!r}, mu_k = {cols['mu_k'][i]!r}")
     seeds = realisation_seeds(spec.seed, spec.n)
     uses_seed = _oracle_uses_seed(oracle)

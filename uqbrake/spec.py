@@ -243,6 +243,11 @@ class StudySpec:
         """Design columns, in order."""
         return tuple(self.parameters)
 
+    def medians(self) -> dict:
+        """Fixed parameters plus the median of every uncertain one: the paper's deterministic
+        baselines ("deterministic smooth/rough") use the medians of all distributions."""
+        return {**self.fixed, **{k: m.median() for k, m in self.parameters.items()}}
+
     def with_n(self, n: int) -> "StudySpec":
         """Copy with another sample size (refused for grids, whose size is fixed by levels)."""
         if self.design.method == "grid" and int(n) != self.n:
@@ -587,7 +592,7 @@ _MATRIX_TERMS = ("M", "C", "K")
 #: Keys each oracle accepts in ``[oracle]`` besides ``name``.
 ORACLE_KEYS = {
     "hoffmann": (),
-    "oscillator_grid": ("model",),
+    "oscillator_grid": (),
     "matrices": ("dir", "method", "solver", *_MATRIX_TERMS),
     "fe_brake": ("model",),
     "python": ("function",),
@@ -605,13 +610,13 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness) -> 
         for k in sorted(names):
             if k not in HOFFMANN_PARAMETERS:
                 raise ctx.fail(k, k, f"a Hoffmann model parameter, one of {list(HOFFMANN_PARAMETERS)}")
-    elif name in ("fe_brake", "oscillator_grid"):
+    elif name == "fe_brake":
         model = t.get("model")
         if model is not None:
             if not isinstance(model, (str, dict)):
                 raise ctx.fail("oracle.model", model, "a model spec path (str) or table")
             options["model"] = model
-        elif name == "fe_brake":
+        else:
             raise ctx.fail("oracle.model", _MISSING, "the FE model spec (a path or a table)")
     elif name == "python":
         fn = _get(ctx, t, "function", "oracle", "str",
