@@ -32,3 +32,12 @@ def slow(params, seed=None):
     time.sleep(0.004)
     dk = 1e-3 * np.random.default_rng(seed).standard_normal()
     return hoffmann_qep(params["mu"], k22=params.get("k22", 1.2) + dk)
+
+
+def dies_above(params):
+    """Hoffmann, but the worker process dies (no exception, no clean-up) where mu > 0.3."""
+    if params["mu"] > 0.3:
+        import os
+
+        os._exit(3)
+    return _hoffmann(params)

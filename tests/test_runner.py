@@ -262,3 +262,11 @@ high = 0.39
     ok = text.replace("low = 0.36", "low = 0.39")
     t = design_table(parse_spec(ok, source="v.toml"))
     assert (t["mu_s"] > t["mu_k"]).all()
+
+
+def test_a_dying_worker_is_recorded_and_the_run_goes_on(tmp_path):
+    spec = python_spec("dies_above", n=16)
+    s = run_study(spec, tmp_path / "s", workers=2, chunk_size=2, progress=False)
+    assert s.n_done + s.n_failed == 16 and s.n_failed >= int((design_table(spec)["mu"] > 0.3).sum()) > 0
+    st = RunStore.read(tmp_path / "s").status()
+    assert all("BrokenProcessPool" in f["error"] and "lost" in f["error"] for f in st["failures"])

@@ -164,6 +164,20 @@ def run_chunk(oracle, items: Sequence, retries: int = 0, keep_shapes: bool = Tru
     return [_run_one(oracle, it, retries, keep_shapes) for it in items]
 
 
+def _chunk_result(future, chunk) -> list[RealisationRecord]:
+    """The records of a finished task, or, when the task itself failed (a worker process died:
+    ``BrokenProcessPool``, Dask's ``KilledWorker``, ...), a failed record per realisation."""
+    from . import __version__
+
+    try:
+        return future.result()
+    except Exception as exc:  # the task was lost, not one realisation: record all of it, go on
+        err = f"{type(exc).__name__}: {exc} (worker task of {len(chunk)} realisations lost)"
+        return [RealisationRecord(key=key, index=index, params=params, seed_entropy=entropy, spawn_key=sk,
+                                  status="failed", error=err, oracle_version=__version__)
+                for index, key, params, entropy, sk in chunk]
+
+
 def _chunk_task(items, oracle, n_retries, keep_shapes):
     """:func:`run_chunk` with the items first, as ``Client.map`` passes them."""
     return run_chunk(oracle, items, n_retries, keep_shapes)
@@ -278,10 +292,10 @@ def run_study(
 
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                      initializer=pin_blas_threads, initargs=(1,)) as pool:
-                futures = [pool.submit(run_chunk, oracle, c, retries, keep_shapes) for c in chunks]
+                futures = {pool.submit(run_chunk, oracle, c, retries, keep_shapes): c for c in chunks}
                 try:
                     for fut in as_completed(futures):
-                        take(fut.result())
+                        take(_chunk_result(fut, futures[fut]))
                 except BaseException:
                     for f in futures:
                         f.cancel()
@@ -315,9 +329,10 @@ def _run_dask(scheduler, oracle, chunks, retries, keep_shapes, take) -> None:
         # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
         task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes)
         futures = client.map(task, chunks, pure=False)
+        by_key = {f.key: c for f, c in zip(futures, chunks)}
         try:
             for fut in dask_as_completed(futures):
-                take(fut.result())
+                take(_chunk_result(fut, by_key[fut.key]))
         except BaseException:
             client.cancel(futures)
             raise
