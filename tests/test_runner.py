@@ -270,3 +270,18 @@ def test_a_dying_worker_is_recorded_and_the_run_goes_on(tmp_path):
     assert s.n_done + s.n_failed == 16 and s.n_failed >= int((design_table(spec)["mu"] > 0.3).sum()) > 0
     st = RunStore.read(tmp_path / "s").status()
     assert all("BrokenProcessPool" in f["error"] and "lost" in f["error"] for f in st["failures"])
+
+
+def test_output_options_and_grid_design(tmp_path):
+    text = HOFFMANN.format(n=6, seed=1).replace('method = "mc"', 'method = "grid"\nlevels = [3, 2]')
+    no_shapes = text + '[output]\nmode_shapes = false\n'
+    run_study(parse_spec(no_shapes), tmp_path / "a", progress=False)
+    recs = list(RunStore.read(tmp_path / "a").iter_records())
+    assert len(recs) == 6 and all(r.mode_shapes.shape == (0, 2) and r.observation_dofs is None for r in recs)
+    one_dof = text + '[output]\nobservation_dofs = [1]\n'
+    run_study(parse_spec(one_dof), tmp_path / "b", progress=False)
+    recs = list(RunStore.read(tmp_path / "b").iter_records())
+    assert all(r.mode_shapes.shape == (1, 2) and list(r.observation_dofs) == [1] for r in recs)
+    design = pd.read_parquet(tmp_path / "b" / "design.parquet")
+    assert sorted(design["mu"].round(12)) == sorted([0.15, 0.15, 0.25, 0.25, 0.35, 0.35])
+    assert sorted(set(design["k22"].round(12))) == [1.15, 1.25]
