@@ -123,7 +123,10 @@ def test_fe_brake_is_known_but_needs_a_model():
     text = BASE.replace('name = "hoffmann"', 'name = "fe_brake"')
     with pytest.raises(SpecError, match="oracle.model: expected the FE model spec"):
         spec(text)
-    s = spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "brake.toml"'))
+    with pytest.raises(SpecError, match="oracle.model: expected an existing file"):
+        spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "brake.toml"'))
+    s = spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "../oracle/fe/default_brake.toml"'))
+    assert s.oracle.options["model"] == "default_brake.toml" and len(s.oracle.options["model_sha256"]) == 64
     from uqbrake.oracles import OracleUnavailable, build_oracle
 
     with pytest.raises(OracleUnavailable, match="not available yet.*issue 3"):
@@ -133,3 +136,23 @@ def test_fe_brake_is_known_but_needs_a_model():
 def test_medians_for_deterministic_baselines():
     s = spec(BASE.replace('[parameters.mu]', '[parameters.k22]\ndist = "uniform"\nlow = 1.1\nhigh = 1.3\n[parameters.mu]'))
     assert s.medians() == {"k11": 1.0, "k22": pytest.approx(1.2), "mu": pytest.approx(0.25)}
+
+
+@pytest.mark.parametrize("name", ["hoffmann_mc", "tub_speed", "paper_coulomb", "paper_velocity"])
+def test_every_example_study_loads(name):
+    s = load_spec(ROOT / "experiments" / f"{name}.toml")
+    assert s.name == name
+
+
+def test_paper_studies_follow_the_paper():
+    from uqbrake.runner import design_table
+
+    c = load_spec(ROOT / "experiments" / "paper_coulomb.toml")
+    v = load_spec(ROOT / "experiments" / "paper_velocity.toml")
+    assert (c.n, v.n, c.design.method, v.design.method) == (140, 180, "lhs", "lhs")
+    assert c.friction_law == "coulomb" and set(c.parameters) == {"mu_c", "E_x", "E_z", "G_xz"}
+    assert v.friction_law == "velocity" and set(v.parameters) == {"mu_s", "mu_k", "v_s", "E_x", "E_z", "G_xz"}
+    assert c.units["pressure"] == "MPa" and c.fixed["pressure"] == 1.0 and c.units["E_x"] == "GPa"
+    assert c.roughness.model == "iid" and c.roughness.marginal.scale == 360.0
+    t = design_table(v, oracle=object())  # the design needs no oracle
+    assert len(t) == 180 and (t["mu_s"] > t["mu_k"]).all()

@@ -8,7 +8,7 @@ Layout (every table but ``[study]``, ``[design]`` and ``[oracle]`` is optional):
                  "none"; lhs only), levels (list of int; grid only)
     [oracle]     name ("hoffmann" | "oscillator_grid" | "matrices" | "fe_brake" | "python") and the
                  oracle's own keys (see ORACLE_KEYS)
-    [fixed]      name = number, ...
+    [fixed]      name = number, or name = {value = number, unit = "MPa"}, ...
     [parameters.NAME]  dist = "...", its parameters (see uqbrake.distributions), unit (str)
     [inputs]     file (path to a parameter file such as data/paper_inputs.toml), reading (str),
                  use (list of names)
@@ -260,6 +260,7 @@ class StudySpec:
         return {
             "oracle": {"name": self.oracle.name, **_canonical(self.oracle.options)},
             "fixed": dict(sorted(self.fixed.items())),
+            "units": dict(sorted((k, v) for k, v in self.units.items() if v)),
             "friction_law": self.friction_law,
             "roughness": None if self.roughness is None else _roughness_dict(self.roughness),
             "band": list(self.band),
@@ -348,9 +349,17 @@ def parse_spec(text: str, *, source: str = "<spec>", base_dir: str | Path = ".")
         n = _get(ctx, study, "n", "study", "int", check=lambda v: v >= 1, expect="an integer >= 1")
 
     fixed_t = _table(ctx, raw, "fixed", "fixed", required=False)
-    fixed = {k: _get(ctx, fixed_t, k, "fixed", "number", expect="a finite number") for k in fixed_t}
+    fixed, fixed_units = {}, {}
+    for k, v in fixed_t.items():
+        if isinstance(v, dict):  # {value = 1.0, unit = "MPa"}
+            _no_unknown(ctx, v, ("value", "unit"), f"fixed.{k}")
+            fixed[k] = _get(ctx, v, "value", f"fixed.{k}", "number", expect="a finite number")
+            fixed_units[k] = _get(ctx, v, "unit", f"fixed.{k}", "str", default="")
+        else:
+            fixed[k] = _get(ctx, fixed_t, k, "fixed", "number", expect="a finite number (or {value, unit})")
 
     parameters, units = _parse_inputs(ctx, _table(ctx, raw, "inputs", "inputs", required=False), base_dir)
+    units.update(fixed_units)
     params_t = _table(ctx, raw, "parameters", "parameters", required=False)
     for pname, ptable in params_t.items():
         if pname in parameters:
@@ -615,7 +624,13 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness) -> 
         if model is not None:
             if not isinstance(model, (str, dict)):
                 raise ctx.fail("oracle.model", model, "a model spec path (str) or table")
-            options["model"] = model
+            if isinstance(model, str):
+                path = _resolve_path(ctx, "oracle.model", model, base_dir, want_dir=False)
+                options["model_sha256"] = _file_sha256(path)
+                base_dir = path.parent
+                options["model"] = path.name
+            else:
+                options["model"] = model
         else:
             raise ctx.fail("oracle.model", _MISSING, "the FE model spec (a path or a table)")
     elif name == "python":
