@@ -113,7 +113,7 @@ def mass_matrix(mesh: SweptMesh, density: float, elements=None) -> sp.csr_matrix
         raise ValueError(f"density must be positive [kg/m^3], got {density}")
     idx = _element_selection(mesh, elements)
     b = mesh.basis
-    N = np.stack([b.basis[a][0].value[idx, :] for a in range(len(b.basis))], axis=0)  # (27, e, q)
+    N = np.stack([np.asarray(b.basis[a][0])[idx, :] for a in range(len(b.basis))], axis=0)  # (27, e, q)
     Me = density * np.einsum("aeq,beq,eq->eab", N, N, b.dx[idx], optimize=True)
     nodes = mesh.node_of_dof[b.element_dofs[:, idx]].T  # (e, 27)
     r = np.repeat(nodes, 27, axis=1).ravel()
@@ -160,7 +160,7 @@ def facet_weights(mesh: SweptMesh, plane_z: float, theta_range=None) -> np.ndarr
         raise ValueError(f"no boundary faces on the plane z = {plane_z}")
     fb = FacetBasis(m, ElementHex2(), facets=facets, intorder=4)
     w = np.zeros(mesh.n_nodes)
-    vals = np.stack([fb.basis[a][0].value for a in range(len(fb.basis))], axis=0)  # (27, f, q)
+    vals = np.stack([np.asarray(fb.basis[a][0]) for a in range(len(fb.basis))], axis=0)  # (27, f, q)
     contrib = np.einsum("afq,fq->af", vals, fb.dx)
     nodes = mesh.node_of_dof[fb.element_dofs]  # (27, f)
     np.add.at(w, nodes.ravel(), contrib.ravel())

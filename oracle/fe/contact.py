@@ -1,0 +1,258 @@
+"""Static pad-rotor contact under brake pressure: penalty springs, no tension, active set.
+
+Each contact pair ``i`` (a lining face node facing a rotor face node, see
+:class:`~oracle.fe.model.ContactPairs`) is a normal penalty spring of stiffness
+:math:`k_i = k_A A_i` (stiffness per area times tributary area) that acts only in compression.
+With :math:`s_i = \\pm 1` the pad's normal towards the rotor, the approach of the pair is
+:math:`a_i = s_i (u^{pad}_{z,i} - u^{rot}_{z,i})` and its penetration
+:math:`\\delta_i = a_i - g_i` with the initial gap :math:`g_i = r_i - \\min_j r_j` from the
+roughness heights :math:`r_i` (the pad's own minimum, so that every pad touches first with its
+highest asperity; flat lining: :math:`r = 0`). The normal force is
+:math:`N_i = k_i \\max(\\delta_i, 0)`.
+
+The static model is statically condensed onto the pair DOFs: the rotor block (clamped, fixed for
+a spec, condensed once and cached) and the pad block (pads, abutment clips in the pad plane,
+bracket; condensed per lining realisation). The calliper springs and the axial clip springs are
+left out of the preload (the hydraulic pressure and its calliper reaction are the applied
+backplate pressure; the pads slide axially in their clips), so every pad's total normal contact
+force equals pressure times its loaded area exactly. The active set :math:`A` is iterated,
+:math:`A_{k+1} = \\{i: \\delta_i(u_k) > 0\\}`, from all pairs active until it repeats.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from oracle.factorize import spd_factor
+
+from .model import BrakeModel
+
+__all__ = ["ContactState", "ContactNotConverged", "solve_contact", "condensed_stiffness", "initial_gaps"]
+
+
+class ContactNotConverged(RuntimeError):
+    """The active-set iteration did not settle within the allowed iterations."""
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Converged static contact of one realisation.
+
+    Attributes
+    ----------
+    active : ndarray of bool, shape (n_pairs,)
+    normal_force : ndarray, shape (n_pairs,) [N]
+        :math:`N_i \\ge 0`, zero off the active set.
+    stiffness : ndarray, shape (n_pairs,) [N/m]
+        Penalty stiffness :math:`k_i` of every pair (active or not).
+    penetration : ndarray, shape (n_pairs,) [m]
+        :math:`\\delta_i` (negative: open gap).
+    gap : ndarray, shape (n_pairs,) [m]
+        Initial gaps :math:`g_i`.
+    iterations : int
+    pressure : float [Pa]
+    equilibrium_error : ndarray, shape (2,)
+        Per pad :math:`|\\sum N_i - p A| / (p A)`.
+    timings : dict [s]
+    """
+
+    active: np.ndarray
+    normal_force: np.ndarray
+    stiffness: np.ndarray
+    penetration: np.ndarray
+    gap: np.ndarray
+    iterations: int
+    pressure: float
+    equilibrium_error: np.ndarray
+    history: tuple = ()
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def contact_fraction(self) -> float:
+        """Share of lining-face nodes in contact [-]."""
+        return float(self.active.mean())
+
+    @property
+    def total_force(self) -> float:
+        """Sum of the normal forces over both pads [N]."""
+        return float(self.normal_force.sum())
+
+
+def initial_gaps(roughness, pad: np.ndarray) -> np.ndarray:
+    """Initial gaps :math:`g_i = r_i - \\min_{j \\in pad(i)} r_j` [m], shape (n_pairs,).
+
+    Parameters
+    ----------
+    roughness : None or array_like, shape (n_pairs,) [m]
+        Heights of the lining-surface nodes; ``None`` is a flat lining.
+    pad : ndarray of int, shape (n_pairs,)
+        Pad of each pair.
+    """
+    if roughness is None:
+        return np.zeros(pad.size)
+    r = np.asarray(roughness, float).reshape(-1)
+    if r.size != pad.size:
+        raise ValueError(f"roughness has {r.size} heights, expected {pad.size} (one per lining-surface node)")
+    if not np.all(np.isfinite(r)):
+        raise ValueError("roughness heights must be finite")
+    g = np.empty_like(r)
+    for p in np.unique(pad):
+        sel = pad == p
+        g[sel] = r[sel] - r[sel].min()
+    return g
+
+
+def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None):
+    """Dense Schur complement of sparse SPD ``K`` onto DOFs ``c`` (and the condensed load)."""
+    n = K.shape[0]
+    mask = np.zeros(n, dtype=bool)
+    mask[c] = True
+    i = np.nonzero(~mask)[0]
+    K = K.tocsr()
+    Kii = K[i][:, i]
+    Kic = K[i][:, c]
+    fac = spd_factor(Kii)
+    X = fac.solve(Kic.toarray())
+    S = K[c][:, c].toarray() - Kic.T @ X
+    S = 0.5 * (S + S.T)
+    if f is None:
+        return S, None
+    y = fac.solve(f[i])
+    return S, f[c] - Kic.T @ y
+
+
+def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
+    """Condensed static stiffness on the pair DOFs and the condensed unit-pressure load.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    K_static : sparse, shape (n_free, n_free)
+        Static stiffness (``model.K_static_fixed`` plus the lining stiffness).
+
+    Returns
+    -------
+    S : ndarray, shape (2 n_pairs, 2 n_pairs) [N/m]
+        Unknowns ordered (pad z of every pair, rotor z of every pair).
+    f : ndarray, shape (2 n_pairs,) [N/Pa]
+    """
+    pairs = model.pairs
+    nc = pairs.n
+    sd = model.static_dofs
+    loc = np.full(model.n_dof, -1, dtype=np.int64)
+    loc[sd] = np.arange(sd.size)
+    Ks = K_static.tocsr()[sd][:, sd]
+    fs = model.f_pressure[sd]
+    rotor_static = np.nonzero(model.node_component[model.free[sd] // 3] == 0)[0]
+    pad_static = np.nonzero(model.node_component[model.free[sd] // 3] != 0)[0]
+    # rotor block: same for every realisation of a spec, cached
+    if "rotor_schur" not in model.cache:
+        Kr = Ks[rotor_static][:, rotor_static]
+        lr = np.full(sd.size, -1, dtype=np.int64)
+        lr[rotor_static] = np.arange(rotor_static.size)
+        Sr, _ = _schur(Kr, lr[loc[pairs.rotor_dof]])
+        model.cache["rotor_schur"] = Sr
+    Sr = model.cache["rotor_schur"]
+    Kp = Ks[pad_static][:, pad_static]
+    lp = np.full(sd.size, -1, dtype=np.int64)
+    lp[pad_static] = np.arange(pad_static.size)
+    Sp, fp = _schur(Kp, lp[loc[pairs.pad_dof]], fs[pad_static])
+    S = np.zeros((2 * nc, 2 * nc))
+    S[:nc, :nc] = Sp
+    S[nc:, nc:] = Sr
+    # the rotor carries no applied load (the pressure acts on the backplates only)
+    return S, np.concatenate([fp, np.zeros(nc)])
+
+
+def solve_contact(
+    model: BrakeModel,
+    K_static: sp.spmatrix,
+    *,
+    pressure: float,
+    roughness=None,
+    max_iterations: int | None = None,
+) -> ContactState:
+    """Static contact state under ``pressure`` with roughness heights.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    K_static : sparse, shape (n_free, n_free) [N/m]
+        Static stiffness of the realisation (``model.K_static_fixed`` + lining stiffness).
+    pressure : float [Pa]
+        Brake pressure on the backplates (> 0).
+    roughness : None or array_like, shape (n_pairs,) [m]
+        Lining-surface heights, one per contact pair (``model.pairs`` order).
+    max_iterations : int, optional
+        Default ``contact.max_iterations`` of the spec.
+
+    Returns
+    -------
+    ContactState
+
+    Raises
+    ------
+    ContactNotConverged
+        The active set still changed after ``max_iterations`` iterations.
+    """
+    if not pressure > 0:
+        raise ValueError(f"pressure must be positive [Pa], got {pressure}")
+    t0 = time.perf_counter()
+    pairs = model.pairs
+    nc = pairs.n
+    g = initial_gaps(roughness, pairs.pad)
+    k = model.spec["contact.stiffness_per_area"] * pairs.area
+    max_it = int(model.spec["contact.max_iterations"]) if max_iterations is None else int(max_iterations)
+    S, f1 = condensed_stiffness(model, K_static)
+    t_cond = time.perf_counter() - t0
+    f = pressure * f1
+    # b_i^T u = s_i (u_pad_i - u_rot_i): B = [diag(s), -diag(s)]
+    s = pairs.sign
+    active = np.ones(nc, dtype=bool)
+    history = []
+    u = np.zeros(2 * nc)
+    for it in range(1, max_it + 1):
+        act = active.copy()
+        for p in np.unique(pairs.pad):  # at least three points per pad keep the pad from tilting freely
+            sel = np.nonzero(pairs.pad == p)[0]
+            if act[sel].sum() < 3:
+                approach = s[sel] * (u[sel] - u[nc + sel]) - g[sel]
+                act[sel[np.argsort(-approach)[:3]]] = True
+        kA = np.where(act, k, 0.0)
+        H = S.copy()
+        idx = np.arange(nc)
+        H[idx, idx] += kA
+        H[nc + idx, nc + idx] += kA
+        H[idx, nc + idx] -= kA
+        H[nc + idx, idx] -= kA
+        rhs = f.copy()
+        rhs[:nc] += kA * g * s
+        rhs[nc:] -= kA * g * s
+        u = np.linalg.solve(H, rhs)
+        pen = s * (u[:nc] - u[nc:]) - g
+        new = pen > 0
+        history.append(int(new.sum()))
+        if np.array_equal(new, act):
+            active = new
+            break
+        active = new
+    else:
+        raise ContactNotConverged(
+            f"contact active set did not settle in {max_it} iterations (active counts of the last "
+            f"iterations: {history[-6:]}); raise contact.max_iterations or check the penalty stiffness "
+            f"and roughness scale"
+        )
+    N = np.where(active, k * pen, 0.0)
+    err = np.zeros(2)
+    for p in (0, 1):
+        PA = pressure * model.loaded_area[p]
+        err[p] = abs(N[pairs.pad == p].sum() - PA) / PA
+    return ContactState(
+        active=active, normal_force=N, stiffness=k, penetration=pen, gap=g, iterations=it,
+        pressure=float(pressure), equilibrium_error=err, history=tuple(history),
+        timings={"condense_s": t_cond, "total_s": time.perf_counter() - t0},
+    )

@@ -1,0 +1,284 @@
+"""One CEA per realisation of the FE brake: parameters + roughness -> CEAResult and extras.
+
+``evaluate(model, params, roughness)``:
+
+1. lining stiffness from ``E_x, E_z, G_xz`` (a linear combination of precomputed matrices);
+2. static contact under ``pressure`` with the roughness heights (:mod:`oracle.fe.contact`);
+3. contact stiffness, friction stiffness ``K_f`` and damping ``C_f`` from the friction law at each
+   pair's sliding speed (:mod:`oracle.fe.coupling`, laws from :mod:`oracle.friction`);
+4. CEA of :math:`M\\ddot x + (C + C_f)\\dot x + (K + K_c + K_f)x = 0`: by projection on real modes of
+   the symmetric part up to ``cutoff_factor * fmax`` (default), or the full-space solver.
+
+Parameter names (SI units): ``mu_c`` (Coulomb) or ``mu_s, mu_k, v_s`` (velocity-dependent law,
+``v_s`` in m/s), ``E_x, E_z, G_xz`` [Pa], ``pressure`` [Pa], ``speed`` (vehicle speed) [m/s].
+Missing ones take the spec's nominal values. Same inputs give the same bits.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Mapping
+
+import numpy as np
+import scipy.sparse as sp
+
+from oracle import friction as fr
+from oracle.cea import CEAResult, solve_full, solve_projection
+from oracle.cea.dense import dense_eigenpairs
+from oracle.cea.qep import band_mask, normalize_shapes
+from oracle.cea.realmodes import real_modes, symmetric_part
+
+from .contact import ContactState, solve_contact
+from .coupling import contact_stiffness, friction_matrices, sliding_speed
+from .damping import modal_damping_ratios, rayleigh_damping
+from .model import ENERGY_GROUPS, BrakeModel
+
+__all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
+
+#: parameter names a realisation accepts
+PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "E_x", "E_z", "G_xz", "pressure", "speed")
+
+
+def resolve_parameters(model: BrakeModel, params: Mapping[str, float] | None) -> dict:
+    """Complete ``params`` with the spec's nominal values and pick the friction law.
+
+    Returns
+    -------
+    dict
+        All of :data:`PARAMETERS` that apply, plus ``"law"`` (``"coulomb"`` or ``"velocity"``).
+    """
+    params = dict(params or {})
+    unknown = sorted(set(params) - set(PARAMETERS))
+    if unknown:
+        raise ValueError(f"unknown FE-brake parameter(s) {unknown}; expected names from {list(PARAMETERS)}")
+    for k, v in params.items():
+        if not np.isfinite(float(v)):
+            raise ValueError(f"parameter {k} = {v!r} is not finite")
+    s = model.spec
+    has_c = "mu_c" in params
+    has_v = bool({"mu_s", "mu_k", "v_s"} & set(params))
+    if has_c and has_v:
+        raise ValueError("give either mu_c (Coulomb) or mu_s/mu_k/v_s (velocity-dependent law), not both")
+    law = "coulomb" if has_c else "velocity" if has_v else s.choice("friction.law")
+    out = {"law": law}
+    if law == "coulomb":
+        out["mu_c"] = float(params.get("mu_c", s["friction.mu_c"]))
+    else:
+        for k in ("mu_s", "mu_k", "v_s"):
+            out[k] = float(params.get(k, s[f"friction.{k}"]))
+    out["E_x"] = float(params.get("E_x", s["pads.lining.E_x"]))
+    out["E_z"] = float(params.get("E_z", s["pads.lining.E_z"]))
+    out["G_xz"] = float(params.get("G_xz", s["pads.lining.G_xz"]))
+    out["pressure"] = float(params.get("pressure", s["operating.pressure"]))
+    out["speed"] = float(params.get("speed", s["operating.vehicle_speed"]))
+    return out
+
+
+def _friction_law(p: dict):
+    if p["law"] == "coulomb":
+        law = fr.CoulombFriction(mu_c=p["mu_c"])
+    else:
+        law = fr.VelocityDependentFriction(mu_s=p["mu_s"], mu_k=p["mu_k"], v_s=p["v_s"])
+    return law
+
+
+def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None = None, roughness=None) -> dict:
+    """The matrices of one realisation (free DOFs).
+
+    Returns
+    -------
+    dict
+        ``M`` [kg], ``K`` (elastic + springs + contact, symmetric) [N/m], ``K_f`` [N/m], ``C_f``
+        [N s/m], ``C`` (Rayleigh or zero; modal damping is applied through the basis) [N s/m],
+        ``contact`` (:class:`~oracle.fe.contact.ContactState`), ``params`` (resolved), ``timings`` [s].
+    """
+    t0 = time.perf_counter()
+    p = resolve_parameters(model, params)
+    K_lin = model.lining_stiffness(p["E_x"], p["E_z"], p["G_xz"])
+    K_stat = (model.K_static_fixed + K_lin).tocsr()
+    K_el = (model.K_fixed + K_lin).tocsr()
+    t1 = time.perf_counter()
+    state: ContactState = solve_contact(model, K_stat, pressure=p["pressure"], roughness=roughness)
+    t2 = time.perf_counter()
+    law = _friction_law(p)
+    v = sliding_speed(model.pairs.radius, p["speed"], model.spec["operating.rolling_radius"])
+    K_c = contact_stiffness(model, state)
+    dmu = law.dmu_dv(v) if p["law"] == "velocity" else None
+    K_f, C_f = friction_matrices(model, state, law.mu(v), dmu)
+    K = (K_el + K_c).tocsr()
+    dm = model.spec.choice("damping.model")
+    if dm == "rayleigh":
+        C = rayleigh_damping(model.M, K, model.spec["damping.rayleigh_alpha"], model.spec["damping.rayleigh_beta"])
+    else:
+        C = sp.csr_matrix(K.shape)
+    t3 = time.perf_counter()
+    return {
+        "M": model.M, "K": K, "K_f": K_f, "C_f": C_f, "C": C, "contact": state, "params": p,
+        "sliding_speed": v,
+        "timings": {"assembly_s": (t1 - t0) + (t3 - t2), "contact_s": t2 - t1},
+    }
+
+
+def energy_fractions(model: BrakeModel, X: np.ndarray) -> np.ndarray:
+    """Kinetic-energy share of each :data:`~oracle.fe.model.ENERGY_GROUPS` group per mode.
+
+    Parameters
+    ----------
+    X : ndarray of complex, shape (n_free, k)
+        Full mode shapes.
+
+    Returns
+    -------
+    ndarray, shape (k, n_groups) [-]
+        :math:`\\mathrm{Re}(x_g^H (Mx)_g) / x^H M x`; rows sum to 1.
+    """
+    MX = model.M @ X
+    e = np.real(np.conj(X) * MX)
+    G = sp.coo_matrix((np.ones(model.n_dof), (model.dof_group, np.arange(model.n_dof))),
+                      shape=(len(ENERGY_GROUPS), model.n_dof)).tocsr()
+    Eg = (G @ e).T
+    return Eg / Eg.sum(axis=1, keepdims=True)
+
+
+def _modal_basis(model: BrakeModel, K_sym, fcut: float, shift_hz: float):
+    n = model.cache.get("n_modes_guess", 40)
+    while True:
+        basis = real_modes(K_sym, model.M, min(n, model.n_dof - 2), shift_hz=shift_hz)
+        if basis.frequency_hz[-1] >= fcut or n >= model.n_dof - 2:
+            break
+        n = int(1.5 * n) + 8
+    below = int(np.sum(basis.frequency_hz <= fcut))
+    model.cache["n_modes_guess"] = max(below + 4, int(1.1 * below))
+    return basis
+
+
+def _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table):
+    """Projection CEA with modal damping applied in modal coordinates."""
+    t0 = time.perf_counter()
+    K_tot = (mats["K"] + mats["K_f"]).tocsr()
+    basis = _modal_basis(model, symmetric_part(K_tot), fcut, shift_hz)
+    t_basis = time.perf_counter() - t0
+    V = basis.vectors
+    w = np.sqrt(np.clip(basis.omega2, 0, None))
+    zeta = modal_damping_ratios(w / (2 * np.pi), *ratios_table) if ratios_table is not None else np.zeros(w.size)
+    Cm = np.diag(2 * zeta * w)
+    Kr = V.T @ (K_tot @ V)
+    Cr = Cm + V.T @ ((mats["C"] + mats["C_f"]) @ V)
+    Mr = V.T @ (model.M @ V)
+    lam, Q = dense_eigenpairs(Mr, Cr, Kr)
+    X = V @ Q
+    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
+    keep = band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)
+    lam, X = lam[keep], X[:, keep]
+    order = np.argsort(lam.imag, kind="stable")
+    lam, X = lam[order], normalize_shapes(X[:, order])
+    # full-space backward errors with the low-rank modal damping C_m = M V diag(2 zeta w) V^T M
+    MX = model.M @ X
+    Cs = mats["C"] + mats["C_f"]
+    MV = model.M @ V
+    CX = Cs @ X + MV @ (Cm @ (V.T @ MX))
+    R = (lam**2)[None, :] * MX + lam[None, :] * CX + K_tot @ X
+    nM = sp.linalg.norm(model.M)
+    nK = sp.linalg.norm(K_tot)
+    # ||Cs + MV Cm MV^T||_F from m x m products (the low-rank term is never formed)
+    G = MV.T @ MV
+    cross = np.sum((MV.T @ (Cs @ MV)) * Cm)
+    nC2 = (sp.linalg.norm(Cs) ** 2 if Cs.nnz else 0.0) + 2 * cross + np.trace(Cm @ G @ Cm @ G)
+    nC = float(np.sqrt(max(nC2, 0.0)))
+    res = np.linalg.norm(R, axis=0) / ((np.abs(lam) ** 2 * nM + np.abs(lam) * nC + nK) * np.linalg.norm(X, axis=0))
+    result = CEAResult(
+        eigenvalues=lam, mode_shapes=X[obs], residuals=res, method="projection", observation_dofs=obs,
+        diagnostics={"n_dof": model.n_dof, "fmin_hz": fmin, "fmax_hz": fmax, "basis_size": int(V.shape[1]),
+                     "n_real_modes": basis.n_modes, "basis": dict(basis.diagnostics), "damping": "modal_table",
+                     "t_basis_s": t_basis, "t_solve_s": time.perf_counter() - t0},
+    )
+    return result, X, basis
+
+
+def evaluate(
+    model: BrakeModel,
+    params: Mapping[str, float] | None = None,
+    roughness=None,
+    *,
+    method: str = "projection",
+    fmin: float | None = None,
+    fmax: float | None = None,
+    full_shapes: bool = False,
+    seed: int = 0,
+) -> tuple[CEAResult, dict]:
+    """CEA of one realisation of the brake.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    params : mapping of str -> float, optional
+        Names from :data:`PARAMETERS` in SI units; missing ones take the spec's nominal values.
+    roughness : None or array_like, shape (model.pairs.n,) [m]
+        Lining-surface heights in ``model.pairs`` order (inboard pad first); ``None``: flat.
+    method : {"projection", "full"}
+        ``"full"`` needs Rayleigh or no damping (modal damping exists only in a modal basis).
+    fmin, fmax : float [Hz], optional
+        Band of returned modes (default the spec's ``cea.fmin``, ``cea.fmax``).
+    full_shapes : bool
+        Also return complex shapes on all free DOFs in ``extras["mode_shapes_full"]``.
+    seed : int
+        Start vectors of the full-space solver.
+
+    Returns
+    -------
+    result : CEAResult
+        Modes in the band, shapes at ``model.observation_dofs``.
+    extras : dict
+        ``contact`` (ContactState), ``energy_fractions`` (n_modes, n_groups), ``energy_groups``,
+        ``dominant`` (group label per mode), ``params``, ``timings`` [s] (assembly, contact,
+        eigen, total), ``n_dof``, optionally ``mode_shapes_full``.
+    """
+    t0 = time.perf_counter()
+    s = model.spec
+    fmin = s["cea.fmin"] if fmin is None else float(fmin)
+    fmax = s["cea.fmax"] if fmax is None else float(fmax)
+    fcut = s["cea.cutoff_factor"] * fmax
+    shift_hz = s["cea.shift"]
+    mats = realisation_matrices(model, params, roughness)
+    obs = model.observation_dofs
+    t1 = time.perf_counter()
+    dm = s.choice("damping.model")
+    if method == "projection" and dm == "modal_table":
+        table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
+        res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table)
+    elif method == "projection":
+        res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, None)
+        res = replace(res, diagnostics={**res.diagnostics, "damping": dm})
+    elif method == "full":
+        if dm == "modal_table":
+            raise ValueError("method='full' needs damping.model = 'rayleigh' or 'none'; modal damping exists only "
+                             "in a modal basis (use method='projection')")
+        K_tot = (mats["K"] + mats["K_f"]).tocsr()
+        full = solve_full(model.M, mats["C"] + mats["C_f"], K_tot, fmin=fmin, fmax=fmax, seed=seed)
+        X = full.mode_shapes
+        res = CEAResult(eigenvalues=full.eigenvalues, mode_shapes=X[obs], residuals=full.residuals, method="full",
+                        observation_dofs=obs, diagnostics=dict(full.diagnostics), unstable_tol=full.unstable_tol)
+    else:
+        raise ValueError(f"method must be 'projection' or 'full', got {method!r}")
+    t2 = time.perf_counter()
+    ef = energy_fractions(model, X) if X.shape[1] else np.zeros((0, len(ENERGY_GROUPS)))
+    state = mats["contact"]
+    res.diagnostics.update({
+        "contact_fraction": state.contact_fraction, "contact_iterations": state.iterations,
+        "equilibrium_error": float(state.equilibrium_error.max()), "friction_law": mats["params"]["law"],
+    })
+    timings = dict(mats["timings"])
+    timings.update({"eigen_s": t2 - t1, "total_s": time.perf_counter() - t0})
+    extras = {
+        "contact": state,
+        "energy_fractions": ef,
+        "energy_groups": ENERGY_GROUPS,
+        "dominant": [ENERGY_GROUPS[i] for i in np.argmax(ef, axis=1)] if ef.size else [],
+        "params": mats["params"],
+        "timings": timings,
+        "n_dof": model.n_dof,
+    }
+    if full_shapes:
+        extras["mode_shapes_full"] = X
+    return res, extras

@@ -1,0 +1,65 @@
+"""FE brake oracle: static contact under brake pressure (issue 3, item 3)."""
+
+import numpy as np
+import pytest
+
+from oracle.fe.contact import ContactNotConverged, initial_gaps, solve_contact
+from oracle.fe.model import build_model
+from oracle.fe.spec import load_spec
+
+
+@pytest.fixture(scope="module")
+def setup():
+    m = build_model(load_spec(level="coarse"))
+    K = (m.K_static_fixed + m.lining_stiffness(10.66e9, 2.99e9, 2.48e9)).tocsr()
+    rough = 360e-6 * np.random.default_rng(7).beta(35.79, 15.39, m.pairs.n)
+    return m, K, rough
+
+
+def test_initial_gap_is_height_minus_pad_minimum():
+    pad = np.array([0, 0, 1, 1])
+    g = initial_gaps([3.0, 1.0, 5.0, 7.0], pad)
+    np.testing.assert_array_equal(g, [2.0, 0.0, 0.0, 2.0])
+    with pytest.raises(ValueError, match="expected 4"):
+        initial_gaps([1.0, 2.0], pad)
+
+
+@pytest.mark.parametrize("rough_on", [False, True])
+def test_normal_forces_balance_pressure_times_area(setup, rough_on):
+    m, K, rough = setup
+    st = solve_contact(m, K, pressure=1e6, roughness=rough if rough_on else None)
+    for p in (0, 1):
+        total = st.normal_force[m.pairs.pad == p].sum()
+        assert total == pytest.approx(1e6 * m.loaded_area[p], rel=1e-6)
+    assert np.all(st.equilibrium_error < 1e-6)
+    # no tension and no penetration off the active set
+    assert np.all(st.normal_force >= 0)
+    assert np.all(st.penetration[st.active] > 0) and np.all(st.penetration[~st.active] <= 0)
+
+
+def test_rough_lining_touches_fewer_nodes_than_flat(setup):
+    m, K, rough = setup
+    flat = solve_contact(m, K, pressure=1e6)
+    r = solve_contact(m, K, pressure=1e6, roughness=rough)
+    assert flat.contact_fraction == 1.0
+    assert r.contact_fraction < 0.6 * flat.contact_fraction
+    # every pad touches first with its highest asperity (zero gap)
+    for p in (0, 1):
+        sel = m.pairs.pad == p
+        assert r.active[sel][np.argmin(r.gap[sel])]
+
+
+def test_contact_fraction_rises_with_pressure(setup):
+    m, K, rough = setup
+    frac = [solve_contact(m, K, pressure=p, roughness=rough).contact_fraction for p in (0.25e6, 1e6, 4e6)]
+    assert frac[0] < frac[1] < frac[2], frac
+
+
+def test_contact_reports_iterations_and_fails_clearly(setup):
+    m, K, rough = setup
+    st = solve_contact(m, K, pressure=1e6, roughness=rough)
+    assert st.iterations == len(st.history) and st.iterations > 1
+    with pytest.raises(ContactNotConverged, match="did not settle in 1 iterations"):
+        solve_contact(m, K, pressure=1e6, roughness=rough, max_iterations=1)
+    with pytest.raises(ValueError, match="pressure must be positive"):
+        solve_contact(m, K, pressure=0.0)

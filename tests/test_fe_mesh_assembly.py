@@ -1,0 +1,160 @@
+"""FE brake oracle: spec, meshes, element kernel, assembled model (issue 3, items 1-2)."""
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+from scipy import optimize
+from scipy import special as sps
+
+from oracle.fe.assembly import mass_matrix, stiffness_matrices
+from oracle.fe.materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
+from oracle.fe.mesh import subdivide, swept_hex_mesh
+from oracle.fe.model import build_model
+from oracle.fe.spec import load_spec
+from oracle.fe.units import quantity
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    return build_model(load_spec(level="coarse"))
+
+
+def _annulus(a, b, h, n_theta, n_r, n_z=1):
+    return swept_hex_mesh(np.linspace(a, b, n_r + 1), np.linspace(0, 2 * np.pi, n_theta + 1), np.linspace(0, h, n_z + 1),
+                          lambda r, t, z: np.zeros(r.shape, int), full_circle=True)
+
+
+def _free_frequencies(mesh, D, rho, k=14):
+    (K,) = stiffness_matrices(mesh, [D])
+    M = mass_matrix(mesh, rho)
+    w = spla.eigsh(K, k, M, sigma=-((2 * np.pi * 5.0) ** 2), return_eigenvectors=False)
+    return np.sort(np.sqrt(np.abs(w)) / (2 * np.pi))
+
+
+def test_units_convert_and_reject_wrong_dimension():
+    assert quantity("10 km/h", "m/s") == pytest.approx(10 / 3.6)
+    assert quantity("2.99 GPa", "Pa") == pytest.approx(2.99e9)
+    with pytest.raises(ValueError, match="expected a quantity in m"):
+        quantity("30 MPa", "m", "rotor.ring_thickness")
+    with pytest.raises(ValueError, match="has no unit"):
+        quantity(0.03, "m")
+
+
+def test_subdivide_keeps_break_points_exactly():
+    g = subdivide([0.04, 0.06985, 0.092], 0.01)
+    assert 0.06985 in g and g[0] == 0.04 and g[-1] == 0.092
+    assert np.all(np.diff(g) <= 0.01 + 1e-15)
+
+
+def test_lining_D_is_linear_in_its_five_coefficients_and_inverts_compliance():
+    D = transversely_isotropic_D(10.66e9, 2.99e9, 2.48e9, 0.25, 0.1)
+    c = voigt_coefficients(D)
+    np.testing.assert_allclose(np.tensordot(c, voigt_basis(), axes=1), D, rtol=0, atol=1e-6 * D.max())
+    # uniaxial stress along z gives strain sigma / E_z and lateral strain -nu_zx sigma / E_z
+    eps = np.linalg.solve(D, np.array([0, 0, 1e6, 0, 0, 0]))
+    assert eps[2] == pytest.approx(1e6 / 2.99e9, rel=1e-12)
+    assert eps[0] == pytest.approx(-0.1 * 1e6 / 2.99e9, rel=1e-12)
+    with pytest.raises(ValueError, match="not positive definite"):
+        transversely_isotropic_D(10e9, 1e9, 1e9, 0.25, 0.9)
+
+
+def test_element_kernel_any_D_matches_linear_split():
+    """Assembling with each basis matrix and combining equals assembling the combined D."""
+    m = _annulus(0.1, 0.15, 0.01, 8, 1)
+    D = transversely_isotropic_D(10.66e9, 2.99e9, 2.48e9, 0.25, 0.1)
+    parts = stiffness_matrices(m, list(voigt_basis()))
+    (K,) = stiffness_matrices(m, [D])
+    Kc = sum(ck * Kk for ck, Kk in zip(voigt_coefficients(D), parts))
+    assert abs(K - Kc).max() <= 1e-12 * abs(K).max()
+    assert abs(K - K.T).max() <= 1e-14 * abs(K).max()
+
+
+def test_free_rotor_and_pad_have_six_rigid_body_modes(coarse):
+    for mesh, D, rho in ((coarse.geometry.rotor, isotropic_D(115e9, 0.26), 7200.0),
+                         (coarse.geometry.inner_pad, isotropic_D(210e9, 0.3), 7850.0)):
+        f = _free_frequencies(mesh, D, rho, k=8)
+        # rigid modes come out at round-off level (< 0.1 Hz), the first elastic one far above
+        assert np.all(f[:6] < 0.1), f[:6]
+        assert f[6] > 500.0, f[6]
+
+
+def test_total_mass_equals_density_times_volume_per_component(coarse):
+    m = coarse
+    rho, vol = m.densities, m.volumes
+    expected_rotor = rho["rotor_ring"] * vol["rotor_ring"] + rho["top_hat"] * vol["top_hat"]
+    assert m.masses["rotor"] == pytest.approx(expected_rotor, rel=1e-12)
+    for side in ("inner", "outer"):
+        exp = rho[f"{side}_lining"] * vol[f"{side}_lining"] + rho[f"{side}_backplate"] * vol[f"{side}_backplate"]
+        assert m.masses[f"{side}_pad"] == pytest.approx(exp, rel=1e-12)
+    s = m.spec
+    # the quadrature volume of the curved mesh matches the analytic annulus to 1e-5
+    ring = np.pi * (s["rotor.outer_radius"] ** 2 - s["rotor.ring_inner_radius"] ** 2) * s["rotor.ring_thickness"]
+    assert vol["rotor_ring"] == pytest.approx(ring, rel=1e-5)
+    lining = 0.5 * m.geometry.lining_arc * (s["pads.outer_radius"] ** 2 - s["pads.inner_radius"] ** 2) * s["pads.lining_thickness"]
+    assert vol["inner_lining"] == pytest.approx(lining, rel=1e-5)
+    assert m.masses["calliper"] == s["calliper.mass"]
+
+
+def test_lining_nodes_face_rotor_nodes_one_to_one(coarse):
+    p = coarse.pairs
+    xyz_pad = coarse.coords[coarse.free[p.pad_dof] // 3]
+    xyz_rot = coarse.coords[coarse.free[p.rotor_dof] // 3]
+    np.testing.assert_allclose(xyz_pad, xyz_rot, atol=1e-12)
+    assert np.unique(p.rotor_dof).size == p.n
+    # tributary areas are positive and add up to the two lining faces
+    assert np.all(p.area > 0)
+    s = coarse.spec
+    face = 0.5 * coarse.geometry.lining_arc * (s["pads.outer_radius"] ** 2 - s["pads.inner_radius"] ** 2)
+    assert p.area.sum() == pytest.approx(2 * face, rel=1e-5)
+
+
+def test_topology_is_fixed_per_spec_and_level():
+    a = build_model(load_spec(level="coarse"))
+    b = build_model(load_spec(level="coarse").replace(values={"pads.lining.E_z": 5e9}))
+    assert a.n_dof == b.n_dof and np.array_equal(a.pairs.pad_dof, b.pairs.pad_dof)
+    assert np.array_equal(a.observation_dofs, b.observation_dofs)
+
+
+def _kirchhoff_annulus_hz(n, a, b, h, E, nu, rho, k_lo, k_hi):
+    """Thin-plate free-free annulus: lowest root of the 4x4 Bessel determinant in [k_lo, k_hi]."""
+    D = E * h**3 / (12 * (1 - nu**2))
+
+    def rows(k, r):
+        cols = []
+        for f in (sps.jvp, sps.yvp, sps.ivp, sps.kvp):
+            R = [f(n, k * r, m) * k**m for m in range(4)]
+            Mr = R[2] + nu * (R[1] / r - n * n * R[0] / r**2)
+            Vr = (R[3] + R[2] / r - R[1] / r**2 - n * n * R[1] / r**2 + 2 * n * n * R[0] / r**3
+                  - (1 - nu) * n * n * (R[1] / r**2 - R[0] / r**3))
+            cols.append((Mr, Vr))
+        return np.array(cols).T
+
+    def det(k):
+        A = np.vstack([rows(k, a), rows(k, b)])
+        return np.linalg.det(A / np.abs(A).max(axis=0))
+
+    ks = np.linspace(k_lo, k_hi, 300)
+    d = np.array([det(k) for k in ks])
+    j = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0][0]
+    k = optimize.brentq(det, ks[j], ks[j + 1])
+    return k**2 * np.sqrt(D / (rho * h)) / (2 * np.pi)
+
+
+def test_annular_plate_converges_to_kirchhoff_reference():
+    """Thin annulus (b/a = 2, h = 4 mm): (2,0) and (3,0) doublets converge from above, the error
+    falls by at least 3x per halving of the cells (observed ~3.7-4, i.e. rate ~2 for one
+    27-node element through a thin plate), and the finest mesh lies within 0.6 % / 1.2 % of the
+    Kirchhoff value (the 3D solid sits a little below thin-plate theory; the rest is mesh error)."""
+    a, b, h, E, nu, rho = 0.08, 0.16, 0.004, 210e9, 0.3, 7850.0
+    ref = {2: _kirchhoff_annulus_hz(2, a, b, h, E, nu, rho, 6.0, 19.0),
+           3: _kirchhoff_annulus_hz(3, a, b, h, E, nu, rho, 17.0, 30.0)}
+    assert ref[3] == pytest.approx(444.7, abs=0.1)  # published-type check of the determinant itself
+    f = [_free_frequencies(_annulus(a, b, h, nt, nr), isotropic_D(E, nu), rho) for nt, nr in ((8, 1), (16, 2), (32, 4))]
+    for ndiam, idx, tol in ((2, 6, 0.006), (3, 9, 0.012)):
+        seq = np.array([fi[idx] for fi in f])
+        pairs = np.array([fi[idx + 1] for fi in f])
+        np.testing.assert_allclose(seq, pairs, rtol=1e-7)  # doublets
+        d = -np.diff(seq)
+        assert np.all(d > 0), seq  # monotone from above
+        assert d[0] / d[1] > 3.0, seq
+        assert abs(seq[-1] / ref[ndiam] - 1) < tol, (seq, ref[ndiam])
