@@ -1,0 +1,109 @@
+"""Direct MC statistics: binomial intervals against independent formulas, robustness logic,
+squeal matching, and a Hoffmann MC whose occurrence has a closed form."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from oracle.cea import solve_dense
+from oracle.lumped import hoffmann_qep
+from uqbrake.mc_stats import (
+    clopper_pearson,
+    family_statistics,
+    load_measured_squeal,
+    nearest_squeal,
+    robust_flags,
+    wilson_interval,
+)
+from uqbrake.tracking import TrackerSettings, track_modes
+
+
+def test_clopper_pearson_against_beta_quantiles_and_edge_cases():
+    lo, hi = clopper_pearson(7, 20, 0.95)
+    assert lo == pytest.approx(stats.beta(7, 14).ppf(0.025), rel=1e-12)
+    assert hi == pytest.approx(stats.beta(8, 13).ppf(0.975), rel=1e-12)
+    # k = 0: [0, 1 - (alpha/2)^(1/n)]; k = n: [(alpha/2)^(1/n), 1] (closed forms)
+    lo0, hi0 = clopper_pearson(0, 30, 0.95)
+    assert lo0 == 0.0 and hi0 == pytest.approx(1 - 0.025 ** (1 / 30), rel=1e-12)
+    lon, hin = clopper_pearson(30, 30, 0.95)
+    assert hin == 1.0 and lon == pytest.approx(0.025 ** (1 / 30), rel=1e-12)
+    # vectorised, and the interval really covers at its nominal level or more (exact binomial sum)
+    n, p = 25, 0.3
+    k = np.arange(n + 1)
+    lo, hi = clopper_pearson(k, n, 0.9)
+    coverage = stats.binom.pmf(k, n, p)[(lo <= p) & (p <= hi)].sum()
+    assert coverage >= 0.9
+
+
+def test_wilson_formula_and_its_limits():
+    k, n, z = 12, 40, stats.norm.ppf(0.975)
+    p = k / n
+    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
+    half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
+    lo, hi = wilson_interval(k, n)
+    assert (lo, hi) == pytest.approx((centre - half, centre + half), rel=1e-12)
+    lo0, hi0 = wilson_interval(0, 10)
+    assert lo0 == pytest.approx(0.0, abs=1e-15) and hi0 == pytest.approx(z**2 / (10 + z**2), rel=1e-12)
+    with pytest.raises(ValueError, match="0 <= k <= n"):
+        wilson_interval(5, 4)
+
+
+def _rows(fams_unstable: dict, n: int, law: str):
+    recs = []
+    for fam, k in fams_unstable.items():
+        for r in range(n):
+            recs.append({"realisation": f"{law}-{r}", "family": fam, "frequency_hz": 1000.0 * (fam + 1) + r,
+                         "real_part": float(r < k) - 0.5, "unstable": r < k, "law": law})
+    return pd.DataFrame(recs)
+
+
+def test_family_statistics_and_robust_flags():
+    rows = pd.concat([_rows({0: 60, 1: 75, 2: 90}, 100, "coulomb"), _rows({0: 80, 1: 71, 3: 99}, 100, "velocity")])
+    st = family_statistics(rows)
+    assert len(st) == 6
+    row = st.set_index(["law", "family"]).loc[("coulomb", 1)]
+    assert row["k_unstable"] == 75 and row["p_unstable"] == 0.75
+    assert (row["p_lo"], row["p_hi"]) == pytest.approx(clopper_pearson(75, 100), rel=1e-12)
+    assert row["freq_hz_q50"] == pytest.approx(2049.5)
+    assert row["freq_hz_unstable_median"] == pytest.approx(2037.0)
+    r5 = robust_flags(st, 0.5)
+    r7 = robust_flags(st, 0.7)
+    # family 2 and 3 each appear under one law only: occurrence 0 under the other, never robust
+    assert dict(r5) == {0: True, 1: True, 2: False, 3: False}
+    assert dict(r7) == {0: False, 1: True, 2: False, 3: False}
+    assert dict(robust_flags(st, 0.7, laws=["coulomb"])) == {0: False, 1: True, 2: True, 3: False}
+    with pytest.raises(ValueError, match=r"laws \['lugre'\] are not in"):
+        robust_flags(st, 0.5, laws=["lugre"])
+
+
+def test_nearest_squeal_with_declared_tolerance_and_paper_data():
+    meas = load_measured_squeal()
+    np.testing.assert_array_equal(meas, [4751.0, 6672.0, 8974.0])
+    m = nearest_squeal(6500.0, meas, rtol=0.03)
+    assert m.nearest_hz == 6672.0 and m.distance_hz == -172.0 and m.within  # 172 <= 200.16
+    assert not nearest_squeal(6450.0, meas, rtol=0.03).within  # 222 > 200.16
+    assert nearest_squeal(6450.0, meas, rtol=0.0, tol_hz=250.0).within
+
+
+def test_hoffmann_mc_occurrence_matches_the_closed_form_onset_probability():
+    """mu ~ U(0.1, 0.4), k22 ~ U(1.1, 1.3) as in experiments/hoffmann_mc.toml; unstable iff
+    mu > mu_c(k22) = ((1 - k22)^2 + 0.04) / 0.4, so P = (0.4 - E[mu_c]) / 0.3 with
+    E[(1 - k22)^2] = (0.3^3 - 0.1^3) / (3 * 0.2)."""
+    rng = np.random.default_rng(2026)
+    n = 300
+    mu = rng.uniform(0.1, 0.4, n)
+    k22 = rng.uniform(1.1, 1.3, n)
+    reals = [solve_dense(*hoffmann_qep(a, k22=b)) for a, b in zip(mu, k22)]
+    nominal = solve_dense(*hoffmann_qep(0.1, k22=1.2))
+    tr = track_modes(reals, reference=nominal, settings=TrackerSettings(strategy="continuation"),
+                     params=np.column_stack([mu, k22]))
+    assert tr.n_families == 1
+    rows = tr.family_rows()
+    st = family_statistics(rows, law="coulomb", n_realisations=n, confidence=0.99)
+    e_mu_c = ((0.3**3 - 0.1**3) / (3 * 0.2) + 0.04) / 0.4
+    p_exact = (0.4 - e_mu_c) / 0.3
+    assert st.loc[0, "p_lo"] <= p_exact <= st.loc[0, "p_hi"]
+    # and it counts exactly the realisations above their own onset
+    mu_c = ((1 - k22) ** 2 + 0.04) / 0.4
+    assert st.loc[0, "k_unstable"] == int(np.sum(mu > mu_c))
