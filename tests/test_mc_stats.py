@@ -107,3 +107,23 @@ def test_hoffmann_mc_occurrence_matches_the_closed_form_onset_probability():
     # and it counts exactly the realisations above their own onset
     mu_c = ((1 - k22) ** 2 + 0.04) / 0.4
     assert st.loc[0, "k_unstable"] == int(np.sum(mu > mu_c))
+
+
+def test_occurrence_plot_draws_one_panel_per_law_with_stems_at_the_occurrence(tmp_path):
+    from uqbrake.plots import plot_occurrence
+
+    rows = pd.concat([_rows({0: 60, 1: 75, 2: 0}, 40, "coulomb"), _rows({0: 20, 1: 31}, 40, "velocity")])
+    rows["unstable"] = rows.groupby(["law", "family"]).cumcount() < rows["family"].map({0: 30, 1: 12, 2: 0})
+    st = family_statistics(rows)
+    fig, written = plot_occurrence(
+        st, labels={0: "R (2,0)", 1: "IP"}, measured_hz=[4751.0, 6672.0, 8974.0], threshold=0.5,
+        baselines={"deterministic smooth": {"coulomb": [1500.0]}}, path=tmp_path / "fig5",
+    )
+    assert [p.suffix for p in written] == [".png", ".svg"] and all(p.stat().st_size > 1000 for p in written)
+    assert len(fig.axes) == 2
+    for ax, law in zip(fig.axes, ["coulomb", "velocity"]):
+        stems = [c for c in ax.collections if c.get_gid() == "stems"][0]
+        heights = sorted(seg[1, 1] for seg in stems.get_segments())
+        expect = sorted(100 * st.loc[(st["law"] == law) & (st["p_unstable"] > 0), "p_unstable"])
+        np.testing.assert_allclose(heights, expect)  # family 2 (never unstable) has no stem
+    assert len([ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == "--"]) == 3
