@@ -140,3 +140,72 @@ k_q = 1.0
         build_oracle(parse_spec(base, source="g.toml"))
     with pytest.raises(SpecError, match="g.toml: friction.law: expected 'coulomb' or 'velocity'"):
         build_oracle(parse_spec(base.replace('[friction]\nlaw = "coulomb"\n', "").replace("k_q", "k_x"), source="g.toml"))
+
+
+class _Pairs:
+    def __init__(self, n):
+        self.n = n
+        self.radius = np.linspace(0.1, 0.15, n)
+        self.theta = np.tile(np.linspace(-0.3, 0.3, n // 2), 2)
+        self.pad = np.repeat([0, 1], n // 2)
+
+
+def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
+    pytest.importorskip("oracle.fe.realisation")
+    import oracle.fe.realisation as real
+    from oracle.cea import solve_dense
+    from oracle.lumped import hoffmann_qep
+
+    from uqbrake import oracles
+
+    calls = []
+
+    def fake_evaluate(model, params, roughness, *, method, fmin, fmax, seed):
+        # records what the adapter passes; returns a real (Hoffmann) CEA so the result type is genuine
+        calls.append((dict(params), None if roughness is None else np.array(roughness), seed))
+        return solve_dense(*hoffmann_qep(0.3)), {"dominant": ["R", "IP"], "timings": {"contact": 0.1}}
+
+    monkeypatch.setattr(real, "evaluate", fake_evaluate)
+    spec = load_spec(ROOT / "experiments" / "paper_coulomb.toml")
+    oracle = build_oracle(spec)
+    monkeypatch.setitem(oracles._FE_MODELS, (oracle.model_path, None), type("M", (), {"pairs": _Pairs(40)})())
+    params = {"mu_c": 0.4, "E_x": 10.66, "E_z": 2.99, "G_xz": 2.48, "pressure": 1.0, "speed": 10.0}
+    res = oracle(params, seed=np.random.SeedSequence(1, spawn_key=(3,)))
+    si, heights, seed = calls[-1]
+    assert si["E_x"] == pytest.approx(10.66e9) and si["G_xz"] == pytest.approx(2.48e9)
+    assert si["pressure"] == pytest.approx(1e6) and si["speed"] == pytest.approx(10 / 3.6) and si["mu_c"] == 0.4
+    assert heights.shape == (40,) and 0 <= heights.min() and heights.max() <= 360e-6  # um -> m
+    assert res.diagnostics["dominant"] == ["R", "IP"] and res.diagnostics["t_fe_contact"] == 0.1
+    oracle(params, seed=np.random.SeedSequence(1, spawn_key=(3,)))
+    assert calls[-1][1].tobytes() == heights.tobytes() and calls[-1][2] == seed  # same seed, same bits
+    oracle(params, seed=np.random.SeedSequence(1, spawn_key=(4,)))
+    assert not np.allclose(calls[-1][1], heights)  # i.i.d. heights come from the realisation's seed
+
+    # KL field: heights are a function of the rough_* latents alone
+    text = (ROOT / "experiments" / "paper_coulomb.toml").read_text().replace(
+        'model = "iid"', 'model = "kl"\ncorr_length = 0.02\nn_terms = 4')
+    kl = parse_spec(text, source="kl.toml", base_dir=ROOT / "experiments")
+    assert kl.parameter_names[-4:] == ("rough_1", "rough_2", "rough_3", "rough_4")
+    ko = build_oracle(kl)
+    lat = {"rough_1": 0.5, "rough_2": -1.0, "rough_3": 0.2, "rough_4": 1.5}
+    ko({**params, **lat}, seed=np.random.SeedSequence(1, spawn_key=(3,)))
+    h1 = calls[-1][1]
+    ko({**params, **lat}, seed=np.random.SeedSequence(9, spawn_key=(7,)))
+    assert calls[-1][1].tobytes() == h1.tobytes() and "rough_1" not in calls[-1][0]
+    ko({**params, **lat, "rough_1": -0.5}, seed=None)
+    assert not np.allclose(calls[-1][1], h1)
+    with pytest.raises(SpecError, match="roughness.n_terms: expected an even number"):
+        build_oracle(parse_spec(text.replace("n_terms = 4", "n_terms = 3"), source="kl.toml",
+                                base_dir=ROOT / "experiments"))
+
+
+@pytest.mark.slow
+def test_fe_brake_one_coarse_realisation():
+    # one real FE realisation through the adapter (about 80 s here on the coarse mesh)
+    pytest.importorskip("oracle.fe.realisation")
+    text = (ROOT / "experiments" / "paper_coulomb.toml").read_text().replace(
+        'model = "../oracle/fe/default_brake.toml"', 'model = "../oracle/fe/default_brake.toml"\nlevel = "coarse"')
+    spec = parse_spec(text, source="c.toml", base_dir=ROOT / "experiments")
+    res = build_oracle(spec)(spec.medians(), seed=np.random.SeedSequence(140, spawn_key=(0,)))
+    assert res.n_modes > 0 and res.frequency_hz.min() >= 500.0 and res.frequency_hz.max() <= 10000.0
+    assert len(res.diagnostics["dominant"]) == res.n_modes

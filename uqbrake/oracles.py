@@ -27,7 +27,10 @@ __all__ = [
     "OscillatorGridOracle",
     "MatricesOracle",
     "PythonOracle",
+    "FEBrakeOracle",
     "build_oracle",
+    "si_factor",
+    "pad_surface_coords",
     "resolve_observation_dofs",
 ]
 
@@ -204,13 +207,136 @@ class PythonOracle:
         return _dense_cea(M, C, K, self.band, self.observation_dofs)
 
 
+_FE_MODELS: dict[str, Any] = {}
+
+
+def _fe_model(path: str, level: str | None = None):
+    """Build the FE brake model of a model spec once per process (keyed by path and mesh level)."""
+    model = _FE_MODELS.get((path, level))
+    if model is None:
+        from oracle.fe.model import build_model
+        from oracle.fe.spec import load_spec as load_brake_spec
+
+        model = build_model(load_brake_spec(path, level=level))
+        _FE_MODELS[(path, level)] = model
+    return model
+
+
+_DIMENSIONLESS = ("", "-", "1")
+
+
+def si_factor(unit: str) -> float:
+    """Factor from ``unit`` to SI (``oracle.fe.units.UNITS``); 1 for dimensionless ``""``, ``"-"``, ``"1"``."""
+    if unit in _DIMENSIONLESS:
+        return 1.0
+    from oracle.fe.units import UNITS
+
+    if unit not in UNITS:
+        raise ValueError(f"unknown unit {unit!r}; expected one of {sorted(UNITS)} or '-' (dimensionless)")
+    return float(UNITS[unit][0])
+
+
+def pad_surface_coords(pairs) -> np.ndarray:
+    """In-plane coordinates ``(r cos theta, r sin theta)`` of the lining-surface nodes, shape
+    (n_pairs, 2) [m]."""
+    r, th = np.asarray(pairs.radius, float), np.asarray(pairs.theta, float)
+    return np.column_stack([r * np.cos(th), r * np.sin(th)])
+
+
+@dataclass(frozen=True)
+class FEBrakeOracle:
+    """The FE brake of issue 3 (``oracle.fe``): ``evaluate(model, params_SI, roughness_m)``.
+
+    Parameters are converted to SI from their declared units; ``rough_*`` latents (KL field, one
+    independent field per pad, the latents split evenly between pads; ``corr_length`` in metres,
+    the unit of the model's coordinates) or the realisation's seed (i.i.d.) give one roughness height
+    per contact pair, converted to metres. Mode shapes are kept at the model's own observation DOFs
+    (``[output] observation_dofs`` does not apply). The model is built once per worker process.
+
+    Parameters
+    ----------
+    model_path : str
+        Absolute path of the brake model spec (TOML).
+    units : dict
+        Unit of each parameter as declared in the study spec.
+    roughness : RoughnessSpec or None
+        ``None``: flat linings.
+    method : {"projection", "full"}
+    level : {"coarse", "default", "fine"} or None
+        Mesh level instead of the model spec's own.
+    """
+
+    model_path: str
+    units: dict = field(default_factory=dict)
+    roughness: Any = None
+    method: str = "projection"
+    band: tuple = (0.0, None)
+    level: str | None = None
+
+    def heights(self, model, params: Mapping[str, float], rng) -> np.ndarray | None:
+        """Roughness heights per contact pair [m] (``None`` without a roughness model)."""
+        r = self.roughness
+        if r is None:
+            return None
+        from .roughness import iid_heights, kl_basis, kl_heights, latent_values
+
+        factor = si_factor(r.unit)
+        if r.model == "iid":
+            return factor * iid_heights(model.pairs.n, r.marginal, rng)
+        # one independent field per pad (the pads face each other at the same (x, y)): the
+        # latents are split evenly, rough_1..rough_k/2 inboard, the rest outboard
+        pad = np.asarray(model.pairs.pad)
+        pads = np.unique(pad)
+        if r.n_terms % pads.size:
+            raise ValueError(f"roughness.n_terms = {r.n_terms} must be a multiple of the number of pads ({pads.size}): "
+                             f"each pad gets its own field with n_terms / {pads.size} latents")
+        k = r.n_terms // pads.size
+        xi = latent_values(params, r.n_terms)
+        coords = pad_surface_coords(model.pairs)
+        h = np.empty(pad.size)
+        for j, p in enumerate(pads):
+            sel = pad == p
+            basis = _kl_cache((self.model_path, int(p)), coords[sel], r.corr_length, k, r.kernel, kl_basis)
+            h[sel] = kl_heights(basis, xi[j * k:(j + 1) * k], r.marginal)
+        return factor * h
+
+    def __call__(self, params: Mapping[str, float], seed=None):
+        from dataclasses import replace
+
+        from oracle.fe.realisation import evaluate
+
+        model = _fe_model(self.model_path, self.level)
+        rng = np.random.default_rng(seed)
+        heights = self.heights(model, params, rng)
+        si = {k: float(v) * si_factor(self.units.get(k, "")) for k, v in params.items() if not k.startswith("rough_")}
+        res, extras = evaluate(model, si, heights, method=self.method, fmin=self.band[0], fmax=self.band[1],
+                               seed=int(rng.integers(2**31 - 1)))
+        diag = {"dominant": [str(d) for d in extras.get("dominant", [])]}
+        if "energy_groups" in extras and "energy_fractions" in extras:
+            diag["energy_groups"] = [str(g) for g in extras["energy_groups"]]
+            diag["energy_fractions"] = np.asarray(extras["energy_fractions"], float).tolist()
+        for k, v in dict(extras.get("timings", {})).items():
+            diag[f"t_fe_{k}"] = v
+        return replace(res, diagnostics={**res.diagnostics, **diag})
+
+
+_KL_BASES: dict = {}
+
+
+def _kl_cache(model_path, coords, corr_length, n_terms, kernel, kl_basis):
+    key = (model_path, float(corr_length), int(n_terms), kernel)
+    if key not in _KL_BASES:
+        _KL_BASES[key] = kl_basis(coords, corr_length, n_terms, kernel)
+    return _KL_BASES[key]
+
+
 def build_oracle(spec) -> Callable:
     """The oracle of a :class:`~uqbrake.spec.StudySpec`.
 
     Raises
     ------
     OracleUnavailable
-        ``fe_brake`` (the FE brake oracle of issue 3 does not exist yet), or a ``python``
+        ``fe_brake`` when ``oracle.fe.realisation`` (issue 3) cannot be imported, or a ``python``
         function that cannot be imported.
     SpecError
         Parameters the oracle does not know.
@@ -248,8 +374,31 @@ def build_oracle(spec) -> Callable:
         oracle.resolve()
         return oracle
     if name == "fe_brake":
-        raise OracleUnavailable(
-            "oracle 'fe_brake' is not available yet: the FE brake oracle (mesh, assembly, rough-lining "
-            "contact) is issue 3 and has not landed; run a 'hoffmann', 'oscillator_grid' or 'matrices' study"
-        )
+        try:
+            import oracle.fe.realisation  # noqa: F401
+            import oracle.fe.model  # noqa: F401
+        except ImportError as exc:
+            raise OracleUnavailable(
+                "oracle 'fe_brake' is not available yet: the FE brake oracle (mesh, assembly, rough-lining "
+                f"contact) is issue 3 and has not landed ({exc}); run a 'hoffmann', 'oscillator_grid' or "
+                "'matrices' study"
+            ) from None
+        from .spec import SpecError
+
+        model = spec.oracle.options.get("model")
+        if not isinstance(model, str):
+            raise SpecError(f"{spec.source_path or spec.name}: oracle.model: expected a brake model spec file, "
+                            f"got {model!r}")
+        for k, u in spec.units.items():
+            try:
+                si_factor(u)
+            except ValueError as exc:
+                raise SpecError(f"{spec.source_path or spec.name}: unit of {k}: {exc}") from None
+        r = spec.roughness
+        if r is not None and r.model == "kl" and r.n_terms % 2:
+            raise SpecError(f"{spec.source_path or spec.name}: roughness.n_terms: expected an even number "
+                            f"(one field per pad, latents split between the two pads), got {r.n_terms}")
+        return FEBrakeOracle(model_path=str(Path(spec.oracle.base_dir) / model), units=dict(spec.units),
+                             roughness=spec.roughness, band=band, method=spec.oracle.options.get("method", "projection"),
+                             level=spec.oracle.options.get("level"))
     raise ValueError(f"unknown oracle {name!r}")  # pragma: no cover - the spec validator refuses it

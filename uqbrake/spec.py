@@ -603,7 +603,7 @@ ORACLE_KEYS = {
     "hoffmann": (),
     "oscillator_grid": (),
     "matrices": ("dir", "method", "solver", *_MATRIX_TERMS),
-    "fe_brake": ("model",),
+    "fe_brake": ("model", "level", "method"),
     "python": ("function",),
 }
 
@@ -633,6 +633,11 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness) -> 
                 options["model"] = model
         else:
             raise ctx.fail("oracle.model", _MISSING, "the FE model spec (a path or a table)")
+        if "level" in t:
+            options["level"] = _get(ctx, t, "level", "oracle", "str", check=lambda v: v in ("coarse", "default", "fine"),
+                                    expect="a mesh level: 'coarse', 'default' or 'fine'")
+        options["method"] = _get(ctx, t, "method", "oracle", "str", default="projection",
+                                 check=lambda v: v in ("projection", "full"), expect="'projection' or 'full'")
     elif name == "python":
         fn = _get(ctx, t, "function", "oracle", "str",
                   check=lambda v: v.count(":") == 1 and all(p.strip() for p in v.split(":")),
