@@ -91,6 +91,7 @@ unit = "um"
     assert s.parameter_names == ("mu", "rough_1", "rough_2", "rough_3")
     assert s.parameters["rough_2"].to_dict() == {"dist": "normal", "mean": 0.0, "std": 1.0}
     assert s.roughness.marginal == ROUGH
+    assert s.parameter_groups() == {"mu": ["mu"], "roughness": ["rough_1", "rough_2", "rough_3"]}
     assert np.array_equal(latent_values({"rough_1": 1.0, "rough_2": 2.0, "rough_3": 3.0, "mu": 0}, 3), [1, 2, 3])
     from uqbrake.spec import SpecError
 

@@ -122,6 +122,9 @@ def test_failures_are_recorded_and_the_run_goes_on(tmp_path, capsys):
     for f in st["failures"]:
         assert f["error"] == f"LinAlgError: singular pencil at mu = {f['params']['mu']:.6f}"
         assert f["params"]["mu"] > 0.3
+    rows = list(RunStore.read(tmp_path / "s").design_records())
+    assert [i for i, _ in rows] == list(range(30))
+    assert [r.status == "failed" for _, r in rows] == list(mu > 0.3)
     # failed rows stay out of the results table
     res = pd.read_parquet(tmp_path / "s" / "results.parquet")
     assert set(res["index"]) == set(np.flatnonzero(mu <= 0.3))

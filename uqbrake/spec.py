@@ -243,6 +243,15 @@ class StudySpec:
         """Design columns, in order."""
         return tuple(self.parameters)
 
+    def parameter_groups(self) -> dict:
+        """Groups of design columns for grouped sensitivity indices: the KL roughness latents
+        ``rough_1..rough_k`` form one group ``"roughness"``, every other parameter its own."""
+        latents = set(self.roughness.latent_names) if self.roughness is not None else set()
+        groups = {k: [k] for k in self.parameters if k not in latents}
+        if latents:
+            groups["roughness"] = [k for k in self.parameters if k in latents]
+        return groups
+
     def medians(self) -> dict:
         """Fixed parameters plus the median of every uncertain one: the paper's deterministic
         baselines ("deterministic smooth/rough") use the medians of all distributions."""

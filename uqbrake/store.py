@@ -381,6 +381,13 @@ class RunStore:
         for k in sorted(keys):
             yield self.read_record(k)
 
+    def design_records(self):
+        """``(index, record or None)`` for every design row, in design order (``None``: not run)."""
+        done, failed = self.record_keys()
+        design = self.read_design()
+        for index, key in zip(design["index"], design["key"]):
+            yield int(index), (self.read_record(key) if key in done or key in failed else None)
+
     # --- tables -------------------------------------------------------------------------------
     def build_results(self, cache: Mapping[str, RealisationRecord] | None = None):
         """Write ``results.parquet``: one row per finished realisation (design row) per mode.
