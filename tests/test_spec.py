@@ -70,7 +70,8 @@ BAD = [
     ('dist = "uniform"\nlow = 0.1\nhigh = 0.4', 'dist = "truncated_cauchy"\nloc = 0.39\nscale = -0.03\nlow = 0.3\nhigh = 0.5',
      ["parameters.mu", "scale must be > 0", "-0.03"]),
     ('dist = "uniform"', 'dist = "uniform"\nsigma = 2', ["parameters.mu.sigma", "unknown key", "'high'"]),
-    ("[parameters.mu]", "[parameters.k99]", ["k99", "Hoffmann model parameter"]),
+    ("[parameters.mu]", "[parameters.k99]", ["parameters.k99", "Hoffmann model parameter"]),
+    ("k11 = 1.0", "k1 = 1.0", ["fixed.k1", "'k1'", "Hoffmann model parameter name"]),
 ]
 
 

@@ -415,7 +415,7 @@ def parse_spec(text: str, *, source: str = "<spec>", base_dir: str | Path = ".")
     output = _parse_output(ctx, _table(ctx, raw, "output", "output", required=False))
     run = _parse_run(ctx, _table(ctx, raw, "run", "run", required=False))
     oracle = _parse_oracle(ctx, _table(ctx, raw, "oracle", "oracle", required=True), base_dir,
-                           set(parameters) | set(fixed), roughness)
+                           set(parameters) | set(fixed), roughness, set(fixed))
     try:
         return StudySpec(name=name, seed=seed, n=n, design=design, oracle=oracle, fixed=fixed,
                          parameters=parameters, units=units, friction_law=friction_law,
@@ -617,7 +617,7 @@ ORACLE_KEYS = {
 }
 
 
-def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness) -> OracleSpec:
+def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fixed_names=()) -> OracleSpec:
     name = _get(ctx, t, "name", "oracle", "str", check=lambda v: v in ORACLE_NAMES,
                 expect=f"one of {list(ORACLE_NAMES)}")
     _no_unknown(ctx, t, ("name", *ORACLE_KEYS[name]), "oracle")
@@ -627,7 +627,10 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness) -> 
     if name == "hoffmann":
         for k in sorted(names):
             if k not in HOFFMANN_PARAMETERS:
-                raise ctx.fail(k, k, f"a Hoffmann model parameter, one of {list(HOFFMANN_PARAMETERS)}")
+                where = f"fixed.{k}" if k in fixed_names else f"parameters.{k}"
+                raise ctx.fail(where, k, f"a Hoffmann model parameter name, one of {list(HOFFMANN_PARAMETERS)}")
+        if "mu" not in names:
+            raise ctx.fail("parameters.mu", _MISSING, "the friction coefficient 'mu' (fixed or uncertain)")
     elif name == "fe_brake":
         model = t.get("model")
         if model is not None:
