@@ -1,1 +1,41 @@
-"""surrogates."""
+"""Surrogates of CEA outputs on plain arrays ``X (n, d)``, ``Y (n, m)`` (scikit-learn estimators).
+
+* :mod:`.germ` — iso-probabilistic map from physical inputs to the PCE germ;
+* :mod:`.basis` — orthonormal Legendre/Hermite polynomials, q-norm truncated multi-index sets;
+* :mod:`.loo` — analytic (corrected) leave-one-out error;
+* :mod:`.pce` — sparse PCE (LAR/OMP + OLS, degree and q-norm by LOO, bootstrap);
+* :mod:`.sobol` — Sobol indices (first, total, group, second order) from PCE coefficients;
+* :mod:`.gp` — scikit-learn Matérn GP per output; :mod:`.gp_torch` — all outputs batched in torch;
+* :mod:`.coupling` — remedy for the square-root kink: surrogate of a coupling pair's invariants.
+"""
+
+from .basis import FAMILIES, design_matrix, multi_indices, univariate_table
+from .coupling import PairInvariantSurrogate, pair_invariants, pair_roots
+from .germ import InputMap, germ_family
+from .gp import GPHyperparameters, GPRegressor
+from .gp_torch import BatchedGPRegressor
+from .loo import loo_error, loo_residuals, nested_loo
+from .pce import PCERegressor
+from .sobol import group_sobol_from_coefficients, second_order_from_coefficients, sobol_from_coefficients
+
+__all__ = [
+    "FAMILIES",
+    "univariate_table",
+    "multi_indices",
+    "design_matrix",
+    "InputMap",
+    "germ_family",
+    "loo_residuals",
+    "loo_error",
+    "nested_loo",
+    "PCERegressor",
+    "sobol_from_coefficients",
+    "group_sobol_from_coefficients",
+    "second_order_from_coefficients",
+    "GPHyperparameters",
+    "GPRegressor",
+    "BatchedGPRegressor",
+    "PairInvariantSurrogate",
+    "pair_invariants",
+    "pair_roots",
+]

@@ -1,0 +1,264 @@
+"""Batched Gaussian processes in torch: every output (tracked mode) fitted at once.
+
+Same model as :class:`surrogates.gp.GPRegressor` (anisotropic Matérn, signal and noise variance
+per output, inputs scaled to the training box, outputs standardised), but the ``m`` outputs ×
+``n_restarts`` starts form one batch: kernels of shape (B, n, n), one batched Cholesky, and the
+summed negative log marginal likelihood
+
+.. math::
+
+    -\\log p(y \\mid \\theta) = \\tfrac12 y^T K_\\theta^{-1} y + \\sum_i \\log L_{ii} + \\tfrac n2 \\log 2\\pi
+
+minimised by L-BFGS (strong Wolfe line search) or Adam in float64. The problems are independent,
+so the summed gradient is each output's own. Each hyperparameter lives in its bounds through
+:math:`\\theta = \\exp(\\log a + (\\log b - \\log a)\\,\\mathrm{sigmoid}(u))`. The best start of each
+output (largest likelihood) is kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+
+from .gp import JITTER, GPHyperparameters, _Scaling
+
+__all__ = ["BatchedGPRegressor", "OPTIMIZERS"]
+
+#: Optimisers of the marginal likelihood; ``None`` keeps the given hyperparameters.
+OPTIMIZERS = ("lbfgs", "adam", None)
+
+# Elements of a (batch, rows, n) cross-covariance evaluated at once in predict.
+_CHUNK_ELEMENTS = 2**22
+
+
+def _torch():
+    import torch
+
+    return torch
+
+
+def _kernel(torch, A, B, ls, s2, nu):
+    """s2[b] * kappa_nu(r_b) between A (n1, d) and B (n2, d), batch of length scales ls (Bt, d)."""
+    a = A[None, :, :] / ls[:, None, :]
+    b = B[None, :, :] / ls[:, None, :]
+    r2 = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :] - 2.0 * a @ b.transpose(1, 2)
+    r = torch.sqrt(torch.clamp(r2, min=1e-30))
+    if nu == 2.5:
+        k = (1.0 + math.sqrt(5.0) * r + 5.0 / 3.0 * r2.clamp(min=0.0)) * torch.exp(-math.sqrt(5.0) * r)
+    elif nu == 1.5:
+        k = (1.0 + math.sqrt(3.0) * r) * torch.exp(-math.sqrt(3.0) * r)
+    else:
+        raise ValueError(f"nu must be 1.5 or 2.5, got {nu}")
+    return s2[:, None, None] * k
+
+
+def _bounded(torch, u, bounds):
+    lo, hi = math.log(bounds[0]), math.log(bounds[1])
+    return torch.exp(lo + (hi - lo) * torch.sigmoid(u))
+
+
+def _unbounded(value, bounds):
+    lo, hi = math.log(bounds[0]), math.log(bounds[1])
+    t = (np.log(np.clip(value, bounds[0], bounds[1])) - lo) / (hi - lo)
+    t = np.clip(t, 1e-9, 1 - 1e-9)
+    return np.log(t) - np.log1p(-t)
+
+
+class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
+    """All outputs' Matérn GPs fitted as one torch batch (float64).
+
+    Parameters
+    ----------
+    nu : {1.5, 2.5}
+    length_scale_bounds, signal_variance_bounds, noise_variance_bounds : (float, float)
+    noise_variance : float
+        Initial noise variance of the first start.
+    n_restarts : int
+        Extra random starts (log-uniform in the bounds), batched with the first.
+    optimizer : {"lbfgs", "adam", None}
+        ``None`` uses ``hyperparameters`` as given (no optimisation).
+    max_iter : int
+        L-BFGS iterations or Adam steps.
+    lr : float
+        Adam learning rate (on the unbounded parameters).
+    hyperparameters : GPHyperparameters or None
+        Starting point of the first start (or the fixed values with ``optimizer=None``).
+    device : str
+        Torch device, e.g. ``"cpu"`` or ``"cuda"``.
+    random_state : int, Generator or None
+
+    Attributes
+    ----------
+    hyperparameters_ : GPHyperparameters
+    log_marginal_likelihood_ : ndarray, shape (m,)
+    n_iter_ : int
+    """
+
+    def __init__(self, *, nu=2.5, length_scale_bounds=(1e-2, 1e2), signal_variance_bounds=(1e-3, 1e3),
+                 noise_variance=1e-4, noise_variance_bounds=(1e-10, 1e-1), n_restarts=2, optimizer="lbfgs",
+                 max_iter=200, lr=0.05, hyperparameters=None, device="cpu", random_state=None):
+        self.nu = nu
+        self.length_scale_bounds = length_scale_bounds
+        self.signal_variance_bounds = signal_variance_bounds
+        self.noise_variance = noise_variance
+        self.noise_variance_bounds = noise_variance_bounds
+        self.n_restarts = n_restarts
+        self.optimizer = optimizer
+        self.max_iter = max_iter
+        self.lr = lr
+        self.hyperparameters = hyperparameters
+        self.device = device
+        self.random_state = random_state
+
+    # ------------------------------------------------------------ likelihood
+    def _nlml(self, torch, X, Y, ls, s2, t2):
+        """Negative log marginal likelihood per batch member; Y (Bt, n); returns (Bt,), L, alpha."""
+        n = X.shape[0]
+        K = _kernel(torch, X, X, ls, s2, self.nu)
+        K = K + (t2 + JITTER)[:, None, None] * torch.eye(n, dtype=X.dtype, device=X.device)
+        L, info = torch.linalg.cholesky_ex(K)
+        if bool((info != 0).any()):
+            bad = int((info != 0).sum())
+            raise np.linalg.LinAlgError(
+                f"{bad} of {K.shape[0]} kernel matrices are not positive definite; raise the lower "
+                f"noise bound (now {self.noise_variance_bounds[0]:g}) or remove duplicate inputs"
+            )
+        alpha = torch.cholesky_solve(Y[:, :, None], L)[:, :, 0]
+        nll = 0.5 * (Y * alpha).sum(-1) + torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1) \
+            + 0.5 * n * math.log(2 * math.pi)
+        return nll, L, alpha
+
+    def fit(self, X, y):
+        """Fit the GPs of all columns of ``y`` (shape (n,) or (n, m)) at ``X`` (shape (n, d))."""
+        torch = _torch()
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+        Xs, Ys = self._fit_scaling(X, y)
+        n, d = Xs.shape
+        m = Ys.shape[1]
+        R = 1 + (int(self.n_restarts) if self.optimizer is not None else 0)
+        rng = np.random.default_rng(self.random_state)
+        hp = self.hyperparameters
+        if hp is None:
+            ls0, s20, t20 = np.full((m, d), 0.5), np.ones(m), np.full(m, float(self.noise_variance))
+        else:
+            if hp.length_scale.shape != (m, d):
+                raise ValueError(f"hyperparameters are for shape {hp.length_scale.shape}, data need {(m, d)}")
+            ls0, s20, t20 = hp.length_scale, hp.signal_variance, hp.noise_variance
+
+        def log_uniform(bounds, size):
+            return np.exp(rng.uniform(math.log(bounds[0]), math.log(bounds[1]), size))
+
+        ls_init = np.concatenate([ls0] + [log_uniform(self.length_scale_bounds, (m, d)) for _ in range(R - 1)])
+        s2_init = np.concatenate([s20] + [log_uniform(self.signal_variance_bounds, m) for _ in range(R - 1)])
+        t2_init = np.concatenate([t20] + [log_uniform(self.noise_variance_bounds, m) for _ in range(R - 1)])
+        kw = dict(dtype=torch.float64, device=self.device)
+        Xt = torch.as_tensor(Xs, **kw)
+        Yt = torch.as_tensor(np.tile(Ys.T, (R, 1)), **kw)
+        self.n_iter_ = 0
+        if self.optimizer is None:
+            ls, s2, t2 = (torch.as_tensor(v, **kw) for v in (ls_init, s2_init, t2_init))
+        else:
+            u = [torch.tensor(_unbounded(v, b), requires_grad=True, **kw) for v, b in (
+                (ls_init, self.length_scale_bounds), (s2_init, self.signal_variance_bounds),
+                (t2_init, self.noise_variance_bounds))]
+
+            def values():
+                return (_bounded(torch, u[0], self.length_scale_bounds),
+                        _bounded(torch, u[1], self.signal_variance_bounds),
+                        _bounded(torch, u[2], self.noise_variance_bounds))
+
+            def loss():
+                return self._nlml(torch, Xt, Yt, *values())[0].sum()
+
+            if self.optimizer == "lbfgs":
+                opt = torch.optim.LBFGS(u, lr=1.0, max_iter=int(self.max_iter), line_search_fn="strong_wolfe",
+                                        tolerance_grad=1e-9, tolerance_change=1e-12, history_size=50)
+
+                def closure():
+                    opt.zero_grad()
+                    val = loss()
+                    val.backward()
+                    return val
+
+                opt.step(closure)
+                self.n_iter_ = int(opt.state[opt._params[0]].get("n_iter", 0))
+            else:
+                opt = torch.optim.Adam(u, lr=float(self.lr))
+                for _ in range(int(self.max_iter)):
+                    opt.zero_grad()
+                    val = loss()
+                    val.backward()
+                    opt.step()
+                self.n_iter_ = int(self.max_iter)
+            with torch.no_grad():
+                ls, s2, t2 = values()
+        with torch.no_grad():
+            nll, _, _ = self._nlml(torch, Xt, Yt, ls, s2, t2)
+            best = nll.reshape(R, m).argmin(dim=0)
+            pick = best * m + torch.arange(m, device=Xt.device)
+            ls, s2, t2 = ls[pick], s2[pick], t2[pick]
+            nll, L, alpha = self._nlml(torch, Xt, Yt[pick], ls, s2, t2)
+        self.hyperparameters_ = GPHyperparameters(ls.cpu().numpy(), s2.cpu().numpy(), t2.cpu().numpy())
+        self.log_marginal_likelihood_ = -nll.cpu().numpy()
+        self._X_train = Xt
+        self._L = L
+        self._alpha = alpha
+        return self
+
+    # ------------------------------------------------------------- predict
+    def _params(self, torch):
+        kw = dict(dtype=torch.float64, device=self._X_train.device)
+        hp = self.hyperparameters_
+        return (torch.as_tensor(hp.length_scale, **kw), torch.as_tensor(hp.signal_variance, **kw))
+
+    def _latent(self, torch, Xs, full_cov=False):
+        ls, s2 = self._params(torch)
+        Xq = torch.as_tensor(Xs, dtype=torch.float64, device=self._X_train.device)
+        Ks = _kernel(torch, Xq, self._X_train, ls, s2, self.nu)  # (m, q, n)
+        mean = (Ks @ self._alpha[:, :, None])[:, :, 0]
+        V = torch.linalg.solve_triangular(self._L, Ks.transpose(1, 2), upper=False)  # (m, n, q)
+        if full_cov:
+            return mean, _kernel(torch, Xq, Xq, ls, s2, self.nu) - V.transpose(1, 2) @ V
+        return mean, torch.clamp(s2[:, None] - (V * V).sum(1), min=0.0)
+
+    def predict(self, X, return_std=False, return_cov=False):
+        """Posterior mean, shape (n,) or (n, m); optionally the latent std or covariance (m, n, n)."""
+        torch = _torch()
+        Xs = self._scale_x(X)
+        q, m = Xs.shape[0], self.y_mean_.shape[0]
+        if return_cov:
+            with torch.no_grad():
+                mean, cov = self._latent(torch, Xs, full_cov=True)
+            mean = mean.cpu().numpy().T * self.y_scale_ + self.y_mean_
+            cov = cov.cpu().numpy() * (self.y_scale_**2)[:, None, None]
+            return self._out(mean), (cov[0] if self._y_1d else cov)
+        chunk = max(1, _CHUNK_ELEMENTS // (m * self._X_train.shape[0]))
+        mean = np.empty((q, m))
+        var = np.empty((q, m))
+        with torch.no_grad():
+            for s in range(0, q, chunk):
+                mu, v = self._latent(torch, Xs[s:s + chunk])
+                mean[s:s + chunk] = mu.cpu().numpy().T
+                var[s:s + chunk] = v.cpu().numpy().T
+        mean = mean * self.y_scale_ + self.y_mean_
+        if return_std:
+            return self._out(mean), self._out(np.sqrt(var) * self.y_scale_)
+        return self._out(mean)
+
+    def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
+        """Joint posterior draws of the latent function, shape (n_draws, n, m)."""
+        from .gp import _draw
+
+        torch = _torch()
+        Xs = self._scale_x(X)
+        with torch.no_grad():
+            mean, cov = self._latent(torch, Xs, full_cov=True)
+        mean, cov = mean.cpu().numpy(), cov.cpu().numpy()
+        rng = np.random.default_rng(seed)
+        out = np.empty((int(n_draws), Xs.shape[0], mean.shape[0]))
+        for j in range(mean.shape[0]):
+            out[:, :, j] = _draw(mean[j], cov[j], int(n_draws), rng) * self.y_scale_[j] + self.y_mean_[j]
+        return out

@@ -1,0 +1,223 @@
+"""Probabilities of instability :math:`P[\\sigma > 0]` with confidence intervals.
+
+Direct Monte Carlo (``k`` of ``n`` realisations unstable) gets a binomial interval:
+
+* Wilson score interval (Wilson 1927, doi:10.1080/01621459.1927.10502953), with
+  :math:`z = \\Phi^{-1}(1 - \\alpha/2)`, :math:`\\hat p = k/n`:
+
+  .. math:: \\frac{\\hat p + z^2/2n}{1 + z^2/n} \\pm \\frac{z}{1 + z^2/n}\\sqrt{\\frac{\\hat p(1-\\hat p)}{n} + \\frac{z^2}{4n^2}};
+
+* Clopper–Pearson (exact) interval: the Beta quantiles
+  :math:`B(\\alpha/2; k, n-k+1)` and :math:`B(1-\\alpha/2; k+1, n-k)`.
+
+On a surrogate (:func:`surrogate_probability`), ``n_samples`` (>= 10^6 by default) i.i.d. inputs
+are pushed through the mean prediction in chunks, giving :math:`\\hat p` and its sampling interval;
+the surrogate's own error comes from ``n_draws`` draws of the surrogate (GP posterior or PCE
+bootstrap, ``model.predict_draws``) at ``n_draw_points`` of those inputs: draw ``b`` gives the shift
+:math:`\\delta_b = \\hat p_b - \\hat p_{\\text{mean}}` on the same points, and the interval of
+:math:`\\delta` (its ``alpha/2`` quantiles) is added to the sampling interval in quadrature
+(independent errors): :math:`\\text{half}^2 = \\text{half}_{\\text{sampling}}^2 + \\text{half}_{\\text{surrogate}}^2`
+on each side.
+
+Instability means ``value > threshold`` (``threshold = 0`` by default; the CEA itself uses
+:math:`\\sigma > 10^{-8}|\\lambda|`, see ``oracle.cea.UNSTABLE_TOL``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy import special, stats
+
+__all__ = [
+    "ProbabilityEstimate",
+    "wilson_interval",
+    "clopper_pearson_interval",
+    "binomial_interval",
+    "mc_probability",
+    "surrogate_probability",
+    "INTERVAL_METHODS",
+]
+
+#: Binomial interval methods.
+INTERVAL_METHODS = ("wilson", "clopper-pearson")
+
+
+def _z(confidence: float) -> float:
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
+    return float(special.ndtri(0.5 + confidence / 2.0))
+
+
+def _kn(k, n):
+    k = np.asarray(k, dtype=float)
+    n = np.asarray(n, dtype=float)
+    if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
+        raise ValueError(f"need 0 <= k <= n and n >= 1, got k = {k}, n = {n}")
+    return k, n
+
+
+def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of a binomial proportion; ``k``, ``n`` array_like (broadcast)."""
+    k, n = _kn(k, n)
+    z = _z(confidence)
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z / den * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+
+
+def clopper_pearson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Clopper–Pearson (exact) interval of a binomial proportion."""
+    k, n = _kn(k, n)
+    a = 1.0 - confidence
+    _z(confidence)
+    with np.errstate(invalid="ignore"):
+        lo = np.where(k > 0, stats.beta.ppf(a / 2, k, n - k + 1), 0.0)
+        hi = np.where(k < n, stats.beta.ppf(1 - a / 2, k + 1, n - k), 1.0)
+    return lo, hi
+
+
+def binomial_interval(k, n, confidence: float = 0.95, method: str = "wilson"):
+    """Interval by ``method`` (one of :data:`INTERVAL_METHODS`)."""
+    if method == "wilson":
+        return wilson_interval(k, n, confidence)
+    if method == "clopper-pearson":
+        return clopper_pearson_interval(k, n, confidence)
+    raise ValueError(f"interval method must be one of {INTERVAL_METHODS}, got {method!r}")
+
+
+@dataclass(frozen=True)
+class ProbabilityEstimate:
+    """Estimated :math:`P[\\text{value} > \\text{threshold}]` per output, with intervals.
+
+    Attributes
+    ----------
+    p : ndarray, shape (m,)
+    low, high : ndarray, shape (m,)
+        Total interval (sampling and, for surrogates, surrogate error).
+    sampling_low, sampling_high : ndarray, shape (m,)
+        Binomial interval of the ``n`` samples alone.
+    surrogate_low, surrogate_high : ndarray, shape (m,)
+        Quantiles of the draw shifts :math:`\\delta` (``nan`` for direct MC or without draws).
+    n : int
+        Number of samples behind ``p``.
+    confidence : float
+    method : str
+        Binomial interval method.
+    """
+
+    p: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    sampling_low: np.ndarray
+    sampling_high: np.ndarray
+    surrogate_low: np.ndarray
+    surrogate_high: np.ndarray
+    n: int
+    confidence: float
+    method: str
+
+    def __post_init__(self):
+        arrays = ("p", "low", "high", "sampling_low", "sampling_high", "surrogate_low", "surrogate_high")
+        for name in arrays:
+            object.__setattr__(self, name, np.atleast_1d(np.asarray(getattr(self, name), dtype=float)))
+        shapes = {name: getattr(self, name).shape for name in arrays}
+        if len(set(shapes.values())) != 1:
+            raise ValueError(f"all arrays must share one shape, got {shapes}")
+        if np.any(self.low > self.p + 1e-12) or np.any(self.high < self.p - 1e-12):
+            raise ValueError(f"interval [{self.low}, {self.high}] does not contain p = {self.p}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (lists of floats)."""
+        out = {k: getattr(self, k).tolist() for k in ("p", "low", "high", "sampling_low", "sampling_high",
+                                                      "surrogate_low", "surrogate_high")}
+        out.update(n=int(self.n), confidence=float(self.confidence), method=self.method)
+        return out
+
+
+def mc_probability(values, threshold: float = 0.0, *, confidence: float = 0.95,
+                   method: str = "wilson") -> ProbabilityEstimate:
+    """Direct Monte Carlo estimate of :math:`P[\\text{value} > \\text{threshold}]` per column.
+
+    Parameters
+    ----------
+    values : array_like, shape (n,) or (n, m)
+        E.g. growth rates :math:`\\sigma` [1/s] of ``n`` realisations, or booleans (then
+        ``threshold`` must stay below 1).
+    """
+    v = np.asarray(values, dtype=float)
+    v = v.reshape(len(v), -1)
+    n = v.shape[0]
+    k = np.sum(v > threshold, axis=0)
+    lo, hi = binomial_interval(k, n, confidence, method)
+    nan = np.full(k.shape, np.nan)
+    return ProbabilityEstimate(k / n, lo, hi, lo, hi, nan, nan, n, confidence, method)
+
+
+def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0, n_samples: int = 10**6,
+                          seed=None, chunk_size: int = 2**16, n_draws: int = 100, n_draw_points: int = 1000,
+                          confidence: float = 0.95, method: str = "wilson") -> ProbabilityEstimate:
+    """:math:`P[\\hat y(X) > \\text{threshold}]` per output of a fitted surrogate, with intervals.
+
+    Parameters
+    ----------
+    model : fitted regressor
+        ``predict(X)`` of shape (n,) or (n, m); ``predict_draws(X, n_draws, seed)`` of shape
+        (n_draws, n, m) gives the surrogate-error part (skipped with ``n_draws = 0`` or when
+        the model has no such method).
+    marginals : sequence of marginals with ``ppf``, length d
+        Input distributions (independent), sampled by inverse CDF.
+    threshold : float
+    n_samples : int
+        Monte Carlo inputs pushed through the mean prediction, ``chunk_size`` at a time.
+    seed : int, Generator or None
+    n_draws, n_draw_points : int
+        Surrogate draws, and the number of the (first) inputs they are evaluated at.
+    confidence : float
+    method : {"wilson", "clopper-pearson"}
+
+    Returns
+    -------
+    ProbabilityEstimate
+    """
+    rng = np.random.default_rng(seed)
+    d = len(marginals)
+    n_samples, chunk_size = int(n_samples), int(chunk_size)
+    if n_samples < 1 or chunk_size < 1:
+        raise ValueError(f"need n_samples >= 1 and chunk_size >= 1, got {n_samples}, {chunk_size}")
+
+    def inputs(count):
+        U = rng.random((count, d))
+        return np.column_stack([np.asarray(m.ppf(U[:, j]), dtype=float) for j, m in enumerate(marginals)])
+
+    k = None
+    X_draw = None
+    done = 0
+    while done < n_samples:
+        c = min(chunk_size, n_samples - done)
+        X = inputs(c)
+        if X_draw is None:
+            X_draw = X[: min(int(n_draw_points), c)]
+        yhat = np.asarray(model.predict(X), dtype=float).reshape(c, -1)
+        kc = np.sum(yhat > threshold, axis=0)
+        k = kc if k is None else k + kc
+        done += c
+    p = k / n_samples
+    s_lo, s_hi = binomial_interval(k, n_samples, confidence, method)
+    d_lo = np.full(p.shape, np.nan)
+    d_hi = np.full(p.shape, np.nan)
+    lo, hi = s_lo, s_hi
+    if int(n_draws) > 0 and hasattr(model, "predict_draws"):
+        draws = np.asarray(model.predict_draws(X_draw, int(n_draws), rng), dtype=float)
+        draws = draws.reshape(draws.shape[0], X_draw.shape[0], -1)
+        base = np.mean(np.asarray(model.predict(X_draw)).reshape(X_draw.shape[0], -1) > threshold, axis=0)
+        delta = np.mean(draws > threshold, axis=1) - base
+        a = 1.0 - confidence
+        d_lo, d_hi = np.quantile(delta, a / 2, axis=0), np.quantile(delta, 1 - a / 2, axis=0)
+        lo = np.clip(p - np.hypot(p - s_lo, np.maximum(-d_lo, 0.0)), 0.0, 1.0)
+        hi = np.clip(p + np.hypot(s_hi - p, np.maximum(d_hi, 0.0)), 0.0, 1.0)
+    return ProbabilityEstimate(p, lo, hi, s_lo, s_hi, d_lo, d_hi, n_samples, confidence, method)
