@@ -288,3 +288,37 @@ def test_output_options_and_grid_design(tmp_path):
     design = pd.read_parquet(tmp_path / "b" / "design.parquet")
     assert sorted(design["mu"].round(12)) == sorted([0.15, 0.15, 0.25, 0.25, 0.35, 0.35])
     assert sorted(set(design["k22"].round(12))) == [1.15, 1.25]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(") ")[1][0] not in "ZX"  # zombies have exited
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc")
+def test_sigkill_of_a_pool_run_ends_its_workers_and_resume_completes(tmp_path):
+    spec_path = tmp_path / "slow.toml"
+    spec_path.write_text(PYTHON.format(fn="slow", n=200))
+    out = tmp_path / "store"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    cmd = _cli_run_cmd(spec_path, out)[:-1] + ["5", "--workers", "2"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    records = out / "records"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (records.is_dir() and len(os.listdir(records)) >= 20):
+        time.sleep(0.01)
+    children = [int(c) for c in Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()]
+    assert len(children) >= 2  # the pool's workers (and multiprocessing's resource tracker)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.1)
+    assert not any(_alive(c) for c in children)
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    design = pd.read_parquet(out / "design.parquet")
+    assert sorted(os.listdir(records)) == sorted(f"{k}.npz" for k in design["key"])

@@ -109,6 +109,22 @@ def design_table(spec, oracle=None):
 _PINNED = False
 
 
+def _worker_init(parent_pid: int) -> None:
+    """Process-pool worker set-up: one BLAS thread, and exit when the parent dies (a SIGKILLed
+    runner would otherwise leave its workers computing queued chunks nobody collects)."""
+    import threading
+
+    _pin_once()
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, daemon=True, name="uqbrake-parent-watch").start()
+
+
 def _pin_once() -> None:
     global _PINNED
     if not _PINNED:
@@ -288,10 +304,8 @@ def run_study(
             backend = f"process-pool({workers})"
             import multiprocessing as mp
 
-            from .threads import pin_blas_threads
-
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                     initializer=pin_blas_threads, initargs=(1,)) as pool:
+                                     initializer=_worker_init, initargs=(os.getpid(),)) as pool:
                 futures = {pool.submit(run_chunk, oracle, c, retries, keep_shapes): c for c in chunks}
                 try:
                     for fut in as_completed(futures):
