@@ -27,7 +27,7 @@ from oracle import friction as fr
 from oracle.cea import CEAResult, solve_full, solve_projection
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import band_mask, normalize_shapes
-from oracle.cea.realmodes import real_modes, symmetric_part
+from oracle.cea.realmodes import ModalBasis, real_modes
 
 from .contact import ContactState, solve_contact
 from .coupling import contact_stiffness, friction_matrices, sliding_speed
@@ -141,23 +141,46 @@ def energy_fractions(model: BrakeModel, X: np.ndarray) -> np.ndarray:
     return Eg / Eg.sum(axis=1, keepdims=True)
 
 
-def _modal_basis(model: BrakeModel, K_sym, fcut: float, shift_hz: float):
-    n = model.cache.get("n_modes_guess", 40)
+def _grow_basis(model: BrakeModel, K, fcut: float, shift_hz: float, n: int):
+    """Real modes, requesting ``n`` and growing by 1.5x until the last one is above ``fcut``."""
     while True:
-        basis = real_modes(K_sym, model.M, min(n, model.n_dof - 2), shift_hz=shift_hz)
+        n = min(n, model.n_dof - 2)
+        basis = real_modes(K, model.M, n, shift_hz=shift_hz)
         if basis.frequency_hz[-1] >= fcut or n >= model.n_dof - 2:
-            break
+            return basis
         n = int(1.5 * n) + 8
-    below = int(np.sum(basis.frequency_hz <= fcut))
-    model.cache["n_modes_guess"] = max(below + 4, int(1.1 * below))
-    return basis
+
+
+def _start_size(model: BrakeModel, fcut: float, shift_hz: float) -> int:
+    """Modes to request first: 1.25 x the nominal model's count below ``fcut``, plus 8.
+
+    Computed once per model and cut-off from the *nominal* realisation (flat lining, nominal
+    parameters), so it does not depend on which realisations ran before: the same inputs give the
+    same ARPACK request and the same bits.
+    """
+    key = ("start_size", round(fcut, 6), round(shift_hz, 6))
+    if key not in model.cache:
+        mats = realisation_matrices(model, {}, None)
+        basis = _grow_basis(model, mats["K"], fcut, shift_hz, 40)
+        model.cache[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
+    return model.cache[key]
+
+
+def _modal_basis(model: BrakeModel, K, fcut: float, shift_hz: float) -> ModalBasis:
+    basis = _grow_basis(model, K, fcut, shift_hz, _start_size(model, fcut, shift_hz))
+    keep = basis.frequency_hz <= fcut
+    return ModalBasis(vectors=basis.vectors[:, keep], omega2=basis.omega2[keep],
+                      diagnostics={**basis.diagnostics, "requested": basis.n_modes, "cutoff_hz": fcut})
 
 
 def _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table):
     """Projection CEA with modal damping applied in modal coordinates."""
     t0 = time.perf_counter()
     K_tot = (mats["K"] + mats["K_f"]).tocsr()
-    basis = _modal_basis(model, symmetric_part(K_tot), fcut, shift_hz)
+    # real modes of the frictionless system (elastic + springs + contact), as commercial CEA does:
+    # the symmetric part of K_f is indefinite where mu k_n exceeds the pads' tangential stiffness,
+    # and its modes then represent the complex modes badly (measured: 8 % frequency errors)
+    basis = _modal_basis(model, mats["K"], fcut, shift_hz)
     t_basis = time.perf_counter() - t0
     V = basis.vectors
     w = np.sqrt(np.clip(basis.omega2, 0, None))

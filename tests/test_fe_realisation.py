@@ -1,0 +1,119 @@
+"""FE brake oracle: friction coupling and the per-realisation CEA (issue 3, items 4-5)."""
+
+import numpy as np
+import pytest
+
+from oracle.cea.projection import match_eigenvalues
+from oracle.fe.coupling import sliding_speed
+from oracle.fe.model import ENERGY_GROUPS, build_model
+from oracle.fe.realisation import evaluate, realisation_matrices, resolve_parameters
+from oracle.fe.spec import load_spec
+
+BAND = dict(fmin=1000.0, fmax=3000.0)  # coarse mesh, basis to 2 x 3 kHz: about 40 real modes
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_model(load_spec(level="coarse"))
+
+
+@pytest.fixture(scope="module")
+def rough(model):
+    return 360e-6 * np.random.default_rng(7).beta(35.79, 15.39, model.pairs.n)
+
+
+def test_parameters_resolve_with_units_and_reject_unknown(model):
+    p = resolve_parameters(model, {"mu_s": 0.45})
+    assert p["law"] == "velocity" and p["mu_k"] == model.spec["friction.mu_k"]
+    assert p["speed"] == pytest.approx(10 / 3.6)
+    with pytest.raises(ValueError, match="unknown FE-brake parameter"):
+        resolve_parameters(model, {"mu": 0.4})
+    with pytest.raises(ValueError, match="not both"):
+        resolve_parameters(model, {"mu_c": 0.4, "mu_s": 0.45})
+    # sliding speed: vehicle speed * node radius / rolling radius
+    assert sliding_speed(0.15, 10 / 3.6, 0.375) == pytest.approx(10 / 3.6 * 0.15 / 0.375)
+
+
+def test_symmetric_part_is_symmetric_and_friction_is_equal_and_opposite(model, rough):
+    mats = realisation_matrices(model, {"mu_c": 0.4}, rough)
+    K, Kf = mats["K"], mats["K_f"]
+    assert abs(K - K.T).max() <= 1e-14 * abs(K).max()
+    assert abs(Kf - Kf.T).max() > 0.1 * abs(Kf).max()  # genuinely non-symmetric
+    # friction forces are internal: for any displacement the x and y force sums vanish
+    n = model.n_dof
+    ex = np.zeros(n)
+    ey = np.zeros(n)
+    xy_dofs = np.concatenate([model.pairs.pad_xy, model.pairs.rotor_xy])
+    ex[xy_dofs[:, 0]] = 1.0
+    ey[xy_dofs[:, 1]] = 1.0
+    assert np.abs(ex @ Kf).max() <= 1e-9 * abs(Kf).max()
+    assert np.abs(ey @ Kf).max() <= 1e-9 * abs(Kf).max()
+    # one active pair closing by 1 um pulls its pad node along t with mu k_i * 1 um
+    st = mats["contact"]
+    i = int(np.nonzero(st.active)[0][0])
+    u = np.zeros(n)
+    u[model.pairs.pad_dof[i]] = model.pairs.sign[i] * 1e-6
+    f = -(Kf @ u)
+    th = model.pairs.theta[i]
+    t = np.array([-np.sin(th), np.cos(th)])
+    f_pad = f[model.pairs.pad_xy[i]]
+    np.testing.assert_allclose(f_pad, 0.4 * st.stiffness[i] * 1e-6 * t, rtol=1e-12)
+    np.testing.assert_allclose(f[model.pairs.rotor_xy[i]], -f_pad, rtol=1e-12)
+    assert mats["C_f"].nnz == 0  # Coulomb: no friction damping
+
+
+def test_velocity_law_gives_negative_friction_damping(model, rough):
+    mats = realisation_matrices(model, {"mu_s": 0.45, "mu_k": 0.38, "v_s": 1.0}, rough)
+    Cf = mats["C_f"]
+    assert abs(Cf - Cf.T).max() <= 1e-14 * abs(Cf).max()
+    x = np.random.default_rng(1).standard_normal((model.n_dof, 5))
+    q = np.einsum("ij,ij->j", x, Cf @ x)
+    assert np.all(q <= 0) and np.all(q < 0)
+    # trace equals sum over active pairs of 2 N_i mu'(v_i) (t has unit length on pad and rotor)
+    from oracle.friction import velocity_dmu_dv
+
+    st = mats["contact"]
+    d = velocity_dmu_dv(mats["sliding_speed"], 0.45, 0.38, 1.0)
+    assert Cf.diagonal().sum() == pytest.approx(2 * np.sum(d * st.normal_force), rel=1e-12)
+
+
+def test_no_friction_no_unstable_mode(model, rough):
+    res, ex = evaluate(model, {"mu_c": 0.0}, rough, **BAND)
+    assert res.n_modes > 5
+    assert not res.unstable.any()
+    assert np.all(res.growth_rate < 0)  # modal damping from Table 1 damps every mode
+    np.testing.assert_allclose(ex["energy_fractions"].sum(axis=1), 1.0, rtol=1e-12)
+    assert set(ex["dominant"]) <= set(ENERGY_GROUPS)
+    assert res.residuals.max() < 1e-6
+
+
+def test_evaluate_is_deterministic(model, rough):
+    a, ea = evaluate(model, {"mu_c": 0.45, "E_z": 3.5e9}, rough, **BAND)
+    b, eb = evaluate(model, {"mu_c": 0.45, "E_z": 3.5e9}, rough, **BAND)
+    np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
+    np.testing.assert_array_equal(a.mode_shapes, b.mode_shapes)
+    assert ea["contact"].iterations == eb["contact"].iterations
+    assert a.mode_shapes.shape[0] == model.observation_dofs.size
+
+
+def test_projection_agrees_with_full_space_solution():
+    """Rayleigh damping (sparse, so the full-space solver can take it), flat lining, mu = 0.39.
+
+    Tolerances: the Ritz projection on real modes of the frictionless system up to 2 x fmax gave
+    frequency errors up to 4.4e-4 and real-part errors up to 0.28 s^-1 on the unstable pair at
+    +150 s^-1 (0.2 %) on this mesh; we allow 1e-3 in frequency and 1 % + 0.05 s^-1 in real part.
+    """
+    spec = load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"})
+    m = build_model(spec)
+    p, _ = evaluate(m, {"mu_c": 0.39}, **BAND)
+    f, _ = evaluate(m, {"mu_c": 0.39}, method="full", **BAND)
+    assert p.n_modes == f.n_modes
+    i, j = match_eigenvalues(f.eigenvalues, p.eigenvalues)
+    lf, lp = f.eigenvalues[i], p.eigenvalues[j]
+    np.testing.assert_allclose(lp.imag, lf.imag, rtol=1e-3)
+    assert np.all(np.abs(lp.real - lf.real) <= 0.01 * np.abs(lf.real) + 0.05), (lf.real, lp.real)
+
+
+def test_modal_damping_rejected_by_full_solver(model):
+    with pytest.raises(ValueError, match="needs damping.model"):
+        evaluate(model, {"mu_c": 0.3}, method="full", **BAND)
