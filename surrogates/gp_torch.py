@@ -10,8 +10,10 @@ summed negative log marginal likelihood
     -\\log p(y \\mid \\theta) = \\tfrac12 y^T K_\\theta^{-1} y + \\sum_i \\log L_{ii} + \\tfrac n2 \\log 2\\pi
 
 minimised by L-BFGS (strong Wolfe line search) or Adam in float64. The problems are independent,
-so the summed gradient is each output's own. Each hyperparameter lives in its bounds through
-:math:`\\theta = \\exp(\\log a + (\\log b - \\log a)\\,\\mathrm{sigmoid}(u))`. The best start of each
+so the summed gradient is each output's own. The parameters are :math:`u = \\log\\theta`; the bounds
+:math:`[a, b]` are kept by the penalty :math:`w\\,(\\max(0, \\log a - u)^2 + \\max(0, u - \\log b)^2)` and a
+final clip (a sigmoid map into the bounds was tried first: it flattens the likelihood near a bound
+and stopped L-BFGS 0.35 nats short of scikit-learn's optimum on a test case). The best start of each
 output (largest likelihood) is kept.
 """
 
@@ -54,16 +56,17 @@ def _kernel(torch, A, B, ls, s2, nu):
     return s2[:, None, None] * k
 
 
-def _bounded(torch, u, bounds):
-    lo, hi = math.log(bounds[0]), math.log(bounds[1])
-    return torch.exp(lo + (hi - lo) * torch.sigmoid(u))
+# Weight of the quadratic penalty on log-parameters outside their bounds.
+_PENALTY = 100.0
 
 
-def _unbounded(value, bounds):
+def _penalty(torch, u, bounds):
     lo, hi = math.log(bounds[0]), math.log(bounds[1])
-    t = (np.log(np.clip(value, bounds[0], bounds[1])) - lo) / (hi - lo)
-    t = np.clip(t, 1e-9, 1 - 1e-9)
-    return np.log(t) - np.log1p(-t)
+    return _PENALTY * ((torch.relu(lo - u) ** 2).sum() + (torch.relu(u - hi) ** 2).sum())
+
+
+def _clip(torch, u, bounds):
+    return torch.exp(torch.clamp(u, math.log(bounds[0]), math.log(bounds[1])))
 
 
 class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
@@ -161,17 +164,17 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         if self.optimizer is None:
             ls, s2, t2 = (torch.as_tensor(v, **kw) for v in (ls_init, s2_init, t2_init))
         else:
-            u = [torch.tensor(_unbounded(v, b), requires_grad=True, **kw) for v, b in (
-                (ls_init, self.length_scale_bounds), (s2_init, self.signal_variance_bounds),
-                (t2_init, self.noise_variance_bounds))]
+            bounds = (self.length_scale_bounds, self.signal_variance_bounds, self.noise_variance_bounds)
+            u = [torch.tensor(np.log(np.clip(v, b[0], b[1])), requires_grad=True, **kw)
+                 for v, b in zip((ls_init, s2_init, t2_init), bounds)]
 
             def values():
-                return (_bounded(torch, u[0], self.length_scale_bounds),
-                        _bounded(torch, u[1], self.signal_variance_bounds),
-                        _bounded(torch, u[2], self.noise_variance_bounds))
+                # exp of the clamped value keeps the kernel inside the bounds during line searches
+                return tuple(_clip(torch, ui, b) for ui, b in zip(u, bounds))
 
             def loss():
-                return self._nlml(torch, Xt, Yt, *values())[0].sum()
+                pen = sum(_penalty(torch, ui, b) for ui, b in zip(u, bounds))
+                return self._nlml(torch, Xt, Yt, *values())[0].sum() + pen
 
             if self.optimizer == "lbfgs":
                 opt = torch.optim.LBFGS(u, lr=1.0, max_iter=int(self.max_iter), line_search_fn="strong_wolfe",
