@@ -280,10 +280,6 @@ def run_study(
         todo.append((int(index), key, params, int(entropy), tuple(int(s) for s in sk.split(","))))
     n_skipped = spec.n - len(todo)
 
-    n_workers = workers if scheduler is None else 8
-    if chunk_size <= 0:
-        chunk_size = max(1, min(256, math.ceil(len(todo) / (4 * max(1, n_workers)))))
-    chunks = _chunks(todo, chunk_size)
     cache: dict[str, RealisationRecord] = {}
     bar = _progress(spec.n, progress, n_skipped)
 
@@ -299,8 +295,9 @@ def run_study(
     try:
         if scheduler is not None:
             backend = "dask"
-            _run_dask(scheduler, oracle, chunks, retries, keep_shapes, take)
-        elif workers > 1 and len(chunks) > 1:
+            _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take)
+        elif workers > 1 and len(todo) > 1:
+            chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), workers))
             backend = f"process-pool({workers})"
             import multiprocessing as mp
 
@@ -316,9 +313,8 @@ def run_study(
                     raise
         else:
             _pin_once()
-            for c in chunks:
-                for item in c:
-                    take([_run_one(oracle, item, retries, keep_shapes)])
+            for item in todo:
+                take([_run_one(oracle, item, retries, keep_shapes)])
     finally:
         bar.close()
 
@@ -333,13 +329,22 @@ def run_study(
     return summary
 
 
-def _run_dask(scheduler, oracle, chunks, retries, keep_shapes, take) -> None:
+def _auto_chunk(n_todo: int, n_workers: int) -> int:
+    """About four tasks per worker (load balance), at most 256 realisations per task."""
+    return max(1, min(256, math.ceil(n_todo / (4 * max(1, n_workers)))))
+
+
+def _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
     from distributed import Client
     from distributed import as_completed as dask_as_completed
 
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
     try:
+        if not todo:
+            return
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), n_workers))
         # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
         task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes)
         futures = client.map(task, chunks, pure=False)
