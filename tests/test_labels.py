@@ -46,6 +46,13 @@ def test_radial_sign_change_gives_one_nodal_circle_also_for_travelling_waves(m):
     np.testing.assert_array_equal(nn, [1, 1, 2])
 
 
+def test_one_ring_gives_nodal_diameters_and_unknown_circles():
+    surf, R, T = _polar_grid(n_rings=1, n_theta=30)
+    mm, nn = nodal_counts(np.cos(4 * T), surf)
+    assert (mm[0], nn[0]) == (4, -1)
+    assert FamilyLabel(0, "R", 0.9, 4, -1).text == "R (4,?)"
+
+
 def test_polar_coordinates_about_each_axis():
     xyz = np.array([[0.0, 0.1, 0.5], [0.2, 0.0, -1.0]])
     th, r = polar_coordinates(xyz, axis=2)

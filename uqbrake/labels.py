@@ -27,6 +27,7 @@ import numpy as np
 
 __all__ = [
     "COMPONENTS",
+    "ENERGY_GROUP_CODES",
     "RotorSurface",
     "FamilyLabel",
     "energy_fractions",
@@ -37,6 +38,17 @@ __all__ = [
     "label_shapes",
     "label_families",
 ]
+
+#: Code of each energy group of the FE brake (``oracle.fe.model.ENERGY_GROUPS``).
+ENERGY_GROUP_CODES = {
+    "rotor_out_of_plane": "R",
+    "rotor_in_plane": "IN",
+    "top_hat": "TH",
+    "inner_pad": "IP",
+    "outer_pad": "OP",
+    "calliper": "C",
+    "bracket": "B",
+}
 
 #: Component codes of the paper's Figure 5 and what each tags.
 COMPONENTS = {
@@ -223,6 +235,7 @@ def nodal_counts(w, surface: RotorSurface, *, k_max: int | None = None, zero_tol
     Returns
     -------
     m, n : ndarray of int, shape (n_modes,)
+        ``n = -1`` (unknown) when the surface nodes lie on a single ring.
     """
     if not (0 <= zero_tol < 1):
         raise ValueError(f"zero_tol must lie in [0, 1), got {zero_tol}")
@@ -235,11 +248,11 @@ def nodal_counts(w, surface: RotorSurface, *, k_max: int | None = None, zero_tol
     energy[1:] += per_k[:K][::-1]
     m = np.argmax(energy, axis=0)
     n = np.zeros(W.shape[1], np.int64)
+    if coeffs.shape[0] < 2:  # one ring: no radial information
+        return m.astype(np.int64), np.full(W.shape[1], -1, np.int64)
     for j in range(W.shape[1]):
         cols = [K + m[j]] if m[j] == 0 else [K + m[j], K - m[j]]
         A = coeffs[:, cols, j]  # (n_rings, 1 or 2)
-        if A.shape[0] < 2:
-            continue
         _, _, vh = np.linalg.svd(A, full_matrices=False)
         p = A @ vh[0].conj()
         phase = 0.5 * np.angle(np.sum(p * p))
@@ -262,7 +275,8 @@ class FamilyLabel:
     fraction : float [-]
         Its energy fraction.
     m, n : int
-        Rotor nodal diameters and circles (-1 when no rotor surface was given).
+        Rotor nodal diameters and circles (-1: no rotor surface given, or for ``n`` a surface of
+        one ring).
     """
 
     family: int
@@ -279,8 +293,10 @@ class FamilyLabel:
 
     @property
     def mn(self) -> str | None:
-        """``"(m,n)"`` or ``None`` without a rotor surface."""
-        return None if self.m < 0 else f"({self.m},{self.n})"
+        """``"(m,n)"`` (``"(m,?)"`` with circles unknown) or ``None`` without a rotor surface."""
+        if self.m < 0:
+            return None
+        return f"({self.m},{self.n if self.n >= 0 else '?'})"
 
     @property
     def text(self) -> str:

@@ -113,7 +113,7 @@ def plot_occurrence(
         pad = 0.04 * max(hi - lo, 1.0)
         axes[-1].set_xlim(lo - pad, hi + pad)
     axes[-1].set_xlabel("frequency [Hz]")
-    axes[0].legend(fontsize=7, loc="upper left", ncol=2)
+    axes[0].legend(fontsize=7, loc="upper left", ncol=2, numpoints=1)
     if title:
         fig.suptitle(title, fontsize=11)
     written = []

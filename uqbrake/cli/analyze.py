@@ -1,0 +1,136 @@
+"""``uqbrake analyze``: occurrence of instability per tracked family, labels, robust modes, Figure 5."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from uqbrake.cli import CLIError
+from uqbrake.cli.track import add_tracker_options, read_studies, tracker_settings
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``analyze`` sub-command."""
+    p = subparsers.add_parser(
+        "analyze",
+        help="occurrence of instability per tracked family (direct MC), labels, robust modes, Figure-5 plot",
+        description="Track the stores' modes jointly (one store per friction law), then per family and law: "
+                    "occurrence of instability with a binomial interval, frequency and real-part statistics, "
+                    "robust flags (occurrence above each threshold under every law), nearest measured squeal "
+                    "frequency. JSON: {laws, n_realisations, ..., families: [{family, members, freq_hz_median, "
+                    "p_unstable {law: p}, p_ci {law: [lo, hi]}, label, component, mn, robust {threshold: bool}, "
+                    "nearest_squeal_hz, squeal_distance_hz, near_squeal, by_law}]}.",
+    )
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
+    p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the summary JSON here")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="Figure-5 chart: FILE.png and FILE.svg (suffix of FILE ignored)")
+    p.add_argument("--measured", default=None, metavar="CSV",
+                   help="measured squeal frequencies (column frequency_hz; default the paper's dyno data; 'none')")
+    p.add_argument("--rtol", type=float, default=0.03, help="relative squeal-match tolerance (default 0.03)")
+    p.add_argument("--tol-hz", type=float, default=0.0, help="absolute squeal-match tolerance [Hz] (default 0)")
+    p.add_argument("--confidence", type=float, default=0.95, help="interval coverage (default 0.95)")
+    p.add_argument("--interval", choices=("clopper-pearson", "wilson"), default="clopper-pearson")
+    p.add_argument("--thresholds", type=float, nargs="+", default=[0.5, 0.7],
+                   help="robustness thresholds (default 0.5 as in the paper, 0.7 as in Zhang et al.)")
+    p.add_argument("--baselines", action="store_true",
+                   help="also run the deterministic smooth/rough models (spec medians) through the oracle "
+                        "and tracker; they become the reference and the plot's markers")
+    p.add_argument("--no-mn", action="store_true", help="skip rotor (m, n) (needs the FE model for fe_brake)")
+    add_tracker_options(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def _spec_of(study):
+    from uqbrake.spec import SpecError, load_spec
+    from uqbrake.store import RunStore
+
+    man = RunStore.read(study.root).manifest()
+    src = man.get("spec_source")
+    if not src or not Path(src).is_file():
+        raise CLIError(f"{study.root}: the study's spec file {src!r} is not available (needed for --baselines "
+                       f"and (m, n))")
+    try:
+        return load_spec(src)
+    except (SpecError, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _rotor_surface(spec):
+    """(m, n) surface of an fe_brake study, or None for other oracles."""
+    if spec.oracle.name != "fe_brake":
+        return None
+    from uqbrake import oracles
+    from uqbrake.occurrence import fe_rotor_surface
+
+    orc = oracles.build_oracle(spec)
+    model = oracles._fe_model(orc.model_path, getattr(orc, "level", None))
+    return fe_rotor_surface(model)
+
+
+def run(args) -> int:
+    from uqbrake.mc_stats import load_measured_squeal
+    from uqbrake.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
+
+    if not (0 < args.confidence < 1):
+        raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
+    settings = tracker_settings(args)
+    studies = read_studies(args.dirs)
+    measured = None
+    if args.measured != "none":
+        try:
+            measured = load_measured_squeal(args.measured)
+        except (FileNotFoundError, ValueError) as exc:
+            raise CLIError(str(exc)) from None
+    specs = {}
+    baselines = {}
+    if args.baselines:
+        for st in studies:
+            specs[st.law] = _spec_of(st)
+            for name, res in deterministic_baselines(specs[st.law]).items():
+                baselines[f"{name}|{st.law}"] = res
+    try:
+        tr = track_studies(studies, settings=settings, reference=args.reference, baselines=baselines)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    tr.save(studies[0].root / "tracking")
+    surface = None
+    if not args.no_mn:
+        spec = specs.get(studies[0].law)
+        if spec is None:
+            try:
+                spec = _spec_of(studies[0])
+            except CLIError:
+                spec = None
+        surface = _rotor_surface(spec) if spec is not None else None
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records)}
+    labels = family_labels(tr, reals, surface=surface)
+    try:
+        stats, summary = occurrence_summary(tr, studies, labels=labels, measured_hz=measured, rtol=args.rtol,
+                                            tol_hz=args.tol_hz, thresholds=args.thresholds,
+                                            confidence=args.confidence, method=args.interval)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    out = Path(args.json_out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(summary, indent=2) + "\n")
+    if args.plot:
+        from uqbrake.plots import plot_occurrence
+
+        marks = {}
+        for rid, b in summary["baselines"].items():
+            name, _, law = rid.partition("|")
+            marks.setdefault(name, {})[law] = b["unstable_freq_hz"]
+        plot_occurrence(stats, laws=summary["laws"], labels={f: lb.text for f, lb in labels.items()},
+                        baselines=marks, measured_hz=measured,
+                        threshold=min(args.thresholds) if args.thresholds else None, path=Path(args.plot),
+                        title=" vs ".join(summary["laws"]))
+    unstable = [f for f in summary["families"] if any(p > 0 for p in f["p_unstable"].values())]
+    robust = [f["family"] for f in summary["families"] if all(f["robust"].values()) and f["robust"]]
+    print(f"{len(summary['families'])} families, {len(unstable)} unstable in some realisation, robust at all "
+          f"thresholds: {robust} -> {out}")
+    return 0

@@ -1,0 +1,94 @@
+"""``uqbrake track``: group the modes of run stores into tracked families (MAC tracker)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run", "add_tracker_options", "tracker_settings", "read_studies"]
+
+
+def add_tracker_options(p: argparse.ArgumentParser) -> None:
+    """Tracker options shared by ``track`` and ``analyze``."""
+    from uqbrake.tracking import TrackerSettings
+
+    d = TrackerSettings()
+    p.add_argument("--strategy", choices=("reference", "continuation"), default=d.strategy,
+                   help="candidates: the reference's modes, or the nearest tracked realisation in parameter "
+                        f"space (one store only; follows veering branches) (default {d.strategy})")
+    p.add_argument("--mac-threshold", type=float, default=d.mac_threshold,
+                   help=f"below this MAC a mode starts a new family (default {d.mac_threshold})")
+    p.add_argument("--freq-weight", type=float, default=d.freq_weight,
+                   help=f"weight of the relative frequency distance in the assignment cost (default {d.freq_weight})")
+    p.add_argument("--coupling-mac", type=float, default=d.coupling_mac,
+                   help=f"mutual MAC of a coalescing (mode-coupling) pair (default {d.coupling_mac})")
+    p.add_argument("--coupling-rtol", type=float, default=d.coupling_rtol,
+                   help=f"largest relative frequency gap of a coalescing pair (default {d.coupling_rtol})")
+    p.add_argument("--reference", default=None, metavar="ID",
+                   help="reference realisation 'STUDY:INDEX' (default: the deterministic smooth baseline when "
+                        "computed, else the realisation nearest the parameter medians)")
+
+
+def tracker_settings(args):
+    from uqbrake.tracking import TrackerSettings
+
+    try:
+        return TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
+                               coupling_mac=args.coupling_mac, coupling_rtol=args.coupling_rtol,
+                               strategy=args.strategy)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+
+
+def read_studies(dirs):
+    from uqbrake.occurrence import read_study
+    from uqbrake.store import StoreError
+
+    try:
+        return [read_study(d) for d in dirs]
+    except StoreError as exc:
+        raise CLIError(str(exc)) from None
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``track`` sub-command."""
+    p = subparsers.add_parser(
+        "track",
+        help="tracked mode families of run stores (MAC, Hungarian assignment, coupled pairs)",
+        description="Match every realisation's modes to reference modes by MAC (Hungarian method on "
+                    "1 - MAC plus a frequency term), start new families below a MAC threshold, merge "
+                    "mode-coupling pairs. Several stores (one per friction law) are tracked jointly. Writes "
+                    "modes.parquet, families.parquet, member_shapes.npz, tracking.json to --out "
+                    "(default DIR/tracking of the first store).",
+    )
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s)")
+    p.add_argument("--out", default=None, metavar="FOLDER", help="output folder (default DIR/tracking)")
+    add_tracker_options(p)
+    p.add_argument("--json", action="store_true", help="print the family table as JSON")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.occurrence import track_studies
+
+    settings = tracker_settings(args)
+    studies = read_studies(args.dirs)
+    try:
+        tr = track_studies(studies, settings=settings, reference=args.reference)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    out = tr.save(Path(args.out) if args.out else studies[0].root / "tracking")
+    fams = tr.families
+    n_coupled = int((fams["n_members"] > 1).sum())
+    if args.json:
+        print(json.dumps({"out": str(out), "reference": str(tr.reference), "n_families": tr.n_families,
+                          "families": json.loads(fams.to_json(orient="records"))}, indent=2))
+    else:
+        n_real = sum(st.n for st in studies)
+        print(f"{tr.n_families} families ({n_coupled} coupled) from {n_real} realisations of "
+              f"{', '.join(st.law for st in studies)}; reference {tr.reference} -> {out}")
+    return 0
