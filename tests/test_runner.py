@@ -235,6 +235,7 @@ def test_cli_run_and_status(tmp_path, capsys):
     assert summary["n_done"] == 12 and summary["n_computed"] == 12
     assert main(["status", str(tmp_path / "s")]) == 0
     assert "12/12 done, 0 failed, 0 pending" in capsys.readouterr().out
+    assert RunStore.read(tmp_path / "s").manifest()["spec_source"] == str(spec_path.resolve())
     assert main(["status", str(tmp_path / "nothing")]) == 2
     assert "not a run store" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"

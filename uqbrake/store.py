@@ -287,7 +287,7 @@ class RunStore:
             "format": _FORMAT, "study": spec.name, "spec_hash": spec.hash, "study_hash": study_hash,
             "n_design": spec.n, "seed": spec.seed, "oracle": spec.oracle.name,
             "design_method": spec.design.method, "parameters": list(spec.parameters),
-            "spec_source": spec.source_path, "uqbrake_version": __version__,
+            "spec_source": _absolute_if_file(spec.source_path), "uqbrake_version": __version__,
         })
         store.write_manifest(man)
         return store
@@ -465,6 +465,13 @@ class RunStore:
             "failures": failures,
             "last_run": man.get("last_run"),
         }
+
+
+def _absolute_if_file(path: str | None) -> str | None:
+    """``path`` made absolute when it names an existing file (so the manifest works from any folder)."""
+    if path and Path(path).is_file():
+        return str(Path(path).resolve())
+    return path
 
 
 def _study_hash(spec) -> str:
