@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
+import scipy.stats
 
 from uqbrake.calibration.fit import CalibrationProblem, FitResult, fit
 from uqbrake.calibration.model import full_theta, parameter_specs, dtheta_du
@@ -136,7 +137,7 @@ class Diagnosis:
         The named effect (verdict :data:`VERDICT_EFFECT` only).
     magnitude : float or None
     interval : tuple of float or None
-        95 % linearised interval of the magnitude.
+        Linearised interval of the magnitude at confidence ``level``.
     nominal : FitResult
         The model at its nominal parameters (error before calibration).
     baseline : ModelComparison
@@ -149,6 +150,7 @@ class Diagnosis:
         The refitted candidates.
     alpha : float
     declared : tuple of str
+    level : float
     """
 
     verdict: str
@@ -162,6 +164,7 @@ class Diagnosis:
     comparisons: tuple
     alpha: float
     declared: tuple
+    level: float = 0.95
 
     def __post_init__(self):
         if self.verdict not in (VERDICT_NOISE, VERDICT_EFFECT, VERDICT_UNEXPLAINED):
@@ -289,7 +292,7 @@ def _compare(problem, names, effects, start, folds, method) -> ModelComparison:
 
 def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = None,
              candidates: Sequence[str] | None = None, alpha: float = 0.01, holdout: int = 3,
-             top_k: int = 3, method: str = "trf", seed: int = 0) -> Diagnosis:
+             top_k: int = 3, method: str = "trf", seed: int = 0, level: float = 0.95) -> Diagnosis:
     """Calibrate, test the residual, rank and refit candidates, and give a verdict.
 
     Parameters
@@ -308,11 +311,16 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     method : {"trf", "gauss-newton"}
     seed : int
         Seeds the fold assignment.
+    level : float
+        Confidence level of the magnitude interval (linearised, normal).
 
     Returns
     -------
     Diagnosis
     """
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    z = float(scipy.stats.norm.ppf(0.5 + 0.5 * level))
     model = problem.model
     declared = tuple(p.name for p in model.parameters) if declared is None else tuple(declared)
     by_name = {c.name: c for c in model.candidates}
@@ -327,7 +335,7 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     base = _compare(problem, declared, (), None, folds, method)
     ranking = rank_candidates(problem, base.fit, cands)
     if not (base.fit.p_value < alpha):
-        return Diagnosis(VERDICT_NOISE, None, None, None, nominal, base, None, ranking, (), alpha, declared)
+        return Diagnosis(VERDICT_NOISE, None, None, None, nominal, base, None, ranking, (), alpha, declared, level)
     comps = []
     for score in ranking[: max(top_k, 0)]:
         if score.explained_chi2 <= 0.0:
@@ -336,7 +344,7 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
         start[score.name] = score.magnitude
         cmp_ = _compare(problem, declared, (score.name,), start, folds, method)
         res = cmp_.fit
-        lo, hi = res.interval(score.name)
+        lo, hi = res.interval(score.name, z)
         off = by_name[score.name].off
         reasons = []
         if not cmp_.aicc < base.aicc:
@@ -358,8 +366,8 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     accepted = [c for c in comps if c.accepted]
     if not accepted:
         return Diagnosis(VERDICT_UNEXPLAINED, None, None, None, nominal, base, None, ranking, tuple(comps),
-                         alpha, declared)
+                         alpha, declared, level)
     best = min(accepted, key=lambda c: c.aicc)
     name = best.effects[0]
-    return Diagnosis(VERDICT_EFFECT, name, float(best.fit.theta[name]), best.fit.interval(name), nominal, base,
-                     best, ranking, tuple(comps), alpha, declared)
+    return Diagnosis(VERDICT_EFFECT, name, float(best.fit.theta[name]), best.fit.interval(name, z), nominal, base,
+                     best, ranking, tuple(comps), alpha, declared, level)

@@ -153,6 +153,12 @@ def read_measured_csv(path: str | os.PathLike) -> MeasuredModes:
         rows = list(csv.DictReader(line for line in fh if not line.lstrip().startswith("#")))
     if not rows:
         raise ValueError(f"{path}: no rows")
+    for k, r in enumerate(rows):
+        if None in r:
+            raise ValueError(
+                f"{path}: data row {k + 1} has more fields than the header {list(rows[0])[:-1]}; "
+                'labels holding commas must be quoted, e.g. "(2,0)"'
+            )
     cols = set(rows[0])
     missing = {"label", "frequency_hz"} - cols
     if missing:
