@@ -98,3 +98,17 @@ def test_label_shapes_combine_component_and_nodal_counts():
     assert labs[0].text == "R (3,0)" and labs[0].fraction == pytest.approx(1.0)
     with pytest.raises(ValueError, match="component must be one of"):
         FamilyLabel(0, "XX", 0.5)
+
+
+def test_plate_model_rotor_modes_get_m_and_n_right():
+    """Kirchhoff annular rotor of uqbrake.calibration (an independent model, labels by harmonic
+    energy and radial rank): its shapes at 3 radii x 24 angles give the same (m, n), incl. (m,0)
+    for m = 2..9 and the first nodal-circle modes."""
+    annular = pytest.importorskip("uqbrake.calibration.annular_plate")
+    model = annular.AnnularRotorModel()
+    pred = model()
+    th, r = polar_coordinates(model.observation_points)
+    m, n = nodal_counts(pred.shapes, RotorSurface(np.arange(r.size), th, r))
+    ours = [f"({a},{b})" for a, b in zip(m, n)]
+    assert ours == list(pred.labels)
+    assert {f"({k},0)" for k in range(2, 10)} <= set(ours) and "(2,1)" in ours
