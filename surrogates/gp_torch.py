@@ -133,6 +133,46 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
             + 0.5 * n * math.log(2 * math.pi)
         return nll, L, alpha
 
+    def _nlml_grad(self, torch, D, Y, ls, s2, t2):
+        """NLL per member and its analytic gradient with respect to the log-parameters.
+
+        With :math:`W = \\alpha\\alpha^T - K^{-1}`, :math:`\\partial\\,\\mathrm{NLL}/\\partial\\theta =
+        -\\tfrac12 \\sum_{ij} W_{ij}\\,\\partial K_{ij}/\\partial\\theta`, and for
+        :math:`r^2 = \\sum_k D_k/\\ell_k^2`, :math:`\\partial\\kappa/\\partial\\log\\ell_k = g(r)\\,D_k/\\ell_k^2`
+        with :math:`g = -\\kappa'(r)/r`: :math:`\\tfrac53(1+\\sqrt5 r)e^{-\\sqrt5 r}` for
+        :math:`\\nu = 5/2`, :math:`3e^{-\\sqrt3 r}` for :math:`\\nu = 3/2`. ``D`` (n, n, d) holds the
+        squared coordinate differences.
+        """
+        n = D.shape[0]
+        r2 = torch.einsum("ijk,bk->bij", D, 1.0 / ls**2)
+        r = torch.sqrt(r2)
+        if self.nu == 2.5:
+            e = torch.exp(-math.sqrt(5.0) * r)
+            kap = (1.0 + math.sqrt(5.0) * r + 5.0 / 3.0 * r2) * e
+            g = 5.0 / 3.0 * (1.0 + math.sqrt(5.0) * r) * e
+        elif self.nu == 1.5:
+            e = torch.exp(-math.sqrt(3.0) * r)
+            kap = (1.0 + math.sqrt(3.0) * r) * e
+            g = 3.0 * e
+        else:
+            raise ValueError(f"nu must be 1.5 or 2.5, got {self.nu}")
+        eye = torch.eye(n, dtype=D.dtype, device=D.device)
+        K = s2[:, None, None] * kap + (t2 + JITTER)[:, None, None] * eye
+        L, info = torch.linalg.cholesky_ex(K)
+        if bool((info != 0).any()):
+            raise np.linalg.LinAlgError(
+                f"{int((info != 0).sum())} of {K.shape[0]} kernel matrices are not positive definite; raise "
+                f"the lower noise bound (now {self.noise_variance_bounds[0]:g}) or remove duplicate inputs"
+            )
+        alpha = torch.cholesky_solve(Y[:, :, None], L)[:, :, 0]
+        nll = 0.5 * (Y * alpha).sum(-1) + torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1) \
+            + 0.5 * n * math.log(2 * math.pi)
+        W = alpha[:, :, None] * alpha[:, None, :] - torch.cholesky_inverse(L)
+        g_ls = -0.5 * s2[:, None] * torch.einsum("bij,ijk->bk", W * g, D) / ls**2
+        g_s2 = -0.5 * s2 * (W * kap).sum((1, 2))
+        g_t2 = -0.5 * t2 * torch.diagonal(W, dim1=-2, dim2=-1).sum(-1)
+        return nll, (g_ls, g_s2, g_t2)
+
     def fit(self, X, y):
         """Fit the GPs of all columns of ``y`` (shape (n,) or (n, m)) at ``X`` (shape (n, d))."""
         torch = _torch()
@@ -172,28 +212,29 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
                 # exp of the clamped value keeps the kernel inside the bounds during line searches
                 return tuple(_clip(torch, ui, b) for ui, b in zip(u, bounds))
 
-            def loss():
-                pen = sum(_penalty(torch, ui, b) for ui, b in zip(u, bounds))
-                return self._nlml(torch, Xt, Yt, *values())[0].sum() + pen
+            Dt = (Xt[:, None, :] - Xt[None, :, :]) ** 2
+            logb = [(math.log(b[0]), math.log(b[1])) for b in bounds]
+
+            def closure():
+                # Analytic gradients (3-4x cheaper than autograd through the Cholesky here).
+                with torch.no_grad():
+                    nll, grads = self._nlml_grad(torch, Dt, Yt, *values())
+                    total = nll.sum()
+                    for ui, gi, b, (lo, hi) in zip(u, grads, bounds, logb):
+                        inside = (ui >= lo) & (ui <= hi)
+                        total = total + _penalty(torch, ui, b)
+                        ui.grad = gi * inside + 2 * _PENALTY * (torch.relu(ui - hi) - torch.relu(lo - ui))
+                return total
 
             if self.optimizer == "lbfgs":
                 opt = torch.optim.LBFGS(u, lr=1.0, max_iter=int(self.max_iter), line_search_fn="strong_wolfe",
                                         tolerance_grad=1e-9, tolerance_change=1e-12, history_size=50)
-
-                def closure():
-                    opt.zero_grad()
-                    val = loss()
-                    val.backward()
-                    return val
-
                 opt.step(closure)
                 self.n_iter_ = int(opt.state[opt._params[0]].get("n_iter", 0))
             else:
                 opt = torch.optim.Adam(u, lr=float(self.lr))
                 for _ in range(int(self.max_iter)):
-                    opt.zero_grad()
-                    val = loss()
-                    val.backward()
+                    closure()
                     opt.step()
                 self.n_iter_ = int(self.max_iter)
             with torch.no_grad():
