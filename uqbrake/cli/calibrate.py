@@ -1,0 +1,49 @@
+"""``uqbrake calibrate``: calibrate against measured modes, diagnose the residual, report before/after."""
+
+from __future__ import annotations
+
+import argparse
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``calibrate`` sub-command."""
+    p = subparsers.add_parser(
+        "calibrate",
+        help="calibrate a model against measured modes, trace the residual to a candidate effect",
+        description="Pair model and measured modes, calibrate the declared parameters (weighted least "
+                    "squares), test the residual against the stated noise, rank and refit candidate effects, "
+                    "select by AICc/BIC and held-out modes. JSON keys: verdict, text, effect, magnitude, "
+                    "interval, summary, nominal, calibrated, final, ranking, comparisons, modes, "
+                    "unpaired_measured.",
+    )
+    p.add_argument("spec", metavar="SPEC.toml", help="calibration spec (model kind and settings)")
+    p.add_argument("--measured", required=True, metavar="FILE", help="measured modes (.csv, .uff, .unv)")
+    p.add_argument("--candidates", default="all", help="'all' or comma-separated candidate effect names")
+    p.add_argument("--holdout", type=int, default=3, metavar="K", help="modes held out per fold (default 3)")
+    p.add_argument("--noise-rel", type=float, default=None, help="stated relative frequency noise [-]")
+    p.add_argument("--json", dest="json_out", default=None, metavar="OUT", help="write the report JSON here")
+    p.add_argument("--report", dest="report_dir", default=None, metavar="DIR",
+                   help="write report.json, report.md, errors.png into DIR")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.calibration.spec import load_calibration_spec, run_calibration
+
+    cands = None if args.candidates.strip() == "all" else [c.strip() for c in args.candidates.split(",") if c.strip()]
+    try:
+        spec = load_calibration_spec(args.spec)
+        rep = run_calibration(spec, args.measured, candidates=cands, holdout=args.holdout, noise_rel=args.noise_rel,
+                              json_out=args.json_out, report_dir=args.report_dir)
+    except (ValueError, KeyError, FileNotFoundError) as exc:
+        raise CLIError(str(exc).strip("'\"")) from None
+    s = rep["summary"]
+    print(f"{rep['text']}: mean |error| {s['mean_abs_error_pct_before']:.2f} % nominal, "
+          f"{s['mean_abs_error_pct_calibrated']:.2f} % calibrated, {s['mean_abs_error_pct_final']:.2f} % final "
+          f"({rep['n_paired']} modes, {len(rep['unpaired_measured'])} unpaired)")
+    return 0
