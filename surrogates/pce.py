@@ -233,13 +233,14 @@ class PCERegressor(RegressorMixin, BaseEstimator):
     def predict_draws(self, X, n_draws=None, seed=None) -> np.ndarray:
         """Bootstrap predictions, shape (n_draws, n, m) (``m`` kept even for 1-D ``y``).
 
-        ``n_draws`` (default all) bootstrap coefficient sets are taken in order; ``seed`` is
+        The first ``min(n_draws, n_bootstrap)`` bootstrap coefficient sets (all by default) are
+        used, so fewer than ``n_draws`` come back when ``n_bootstrap`` is smaller; ``seed`` is
         accepted for interface symmetry with the GPs and unused (the draws are fixed at fit).
         """
         B = self.bootstrap_coef_.shape[0]
-        k = B if n_draws is None else int(n_draws)
-        if not 1 <= k <= B:
-            raise ValueError(f"n_draws must be in [1, n_bootstrap = {B}], got {n_draws}")
+        k = B if n_draws is None else min(int(n_draws), B)
+        if B < 1 or k < 1:
+            raise ValueError(f"draws need n_bootstrap >= 1 and n_draws >= 1, got {B} and {n_draws}")
         Psi = self.design(X)
         return np.einsum("np,bpm->bnm", Psi, self.bootstrap_coef_[:k])
 
