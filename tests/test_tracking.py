@@ -147,6 +147,7 @@ def test_hoffmann_from_a_separate_nominal_reference_under_fixed_reference():
     nominal = solve_dense(*hoffmann_qep(0.1))
     tr = track_modes(reals, reference=nominal)
     assert tr.reference == "reference"
+    assert set(tr.modes["matched_to"]) == {"reference"} and tr.modes["realisation"].nunique() == mus.size
     assert tr.n_families == 1 and tr.families.loc[0, "n_members"] == 2
     fr = tr.family_rows()
     assert len(fr) == mus.size and fr["unstable"].all()
@@ -164,6 +165,11 @@ def test_threshold_starts_new_family_and_save_round_trip(tmp_path):
     assert tr.modes["new_family"].sum() == 1
     assert list(tr.families["origin"]) == ["reference"] * 3 + ["new"]
     back = load_tracking(tr.save(tmp_path / "tracking"))
+    # integer ids next to the string id of a separate reference survive Parquet (as strings)
+    sep = track_modes(reals[1:], reference=reals[0], settings=TrackerSettings(mac_threshold=0.5))
+    back_sep = load_tracking(sep.save(tmp_path / "sep"))
+    assert list(back_sep.modes["matched_to"].unique()) == ["reference"]
+    np.testing.assert_array_equal(back_sep.modes["family"], fam[1:].ravel())
     np.testing.assert_array_equal(back.modes["family"], tr.modes["family"])
     np.testing.assert_allclose(back.member_shapes, tr.member_shapes)
     assert back.settings == tr.settings

@@ -190,8 +190,11 @@ class TrackingResult:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         modes = self.modes.copy()
-        modes["realisation"] = modes["realisation"].astype(str) if modes["realisation"].dtype == object else modes[
-            "realisation"]
+        # Parquet columns need one type: ids of mixed types (ints and a separate "reference") are
+        # written as strings
+        for col in ("realisation", "matched_to"):
+            if modes[col].dtype == object and len({type(v) for v in modes[col]}) > 1:
+                modes[col] = modes[col].astype(str)
         modes.to_parquet(folder / "modes.parquet", index=False)
         self.families.to_parquet(folder / "families.parquet", index=False)
         np.savez(folder / "member_shapes.npz", member_shapes=self.member_shapes, member_family=self.member_family)
@@ -475,8 +478,7 @@ def track_modes(
             else:
                 nb_modes, nb_members, matched_to = ref_modes, ref_members, ref_id
             absent = np.setdiff1d(np.arange(len(m_shape)), nb_members)
-            cand_shapes = np.column_stack([nb_modes.shapes] + [m_shape[a][:, None] for a in absent]) if (
-                len(m_shape)) else np.zeros((n_obs, 0), complex)
+            cand_shapes = np.column_stack([nb_modes.shapes.reshape(n_obs, -1)] + [m_shape[a][:, None] for a in absent])
             cand_freq = np.r_[nb_modes.freq, np.array([m_freq[a] for a in absent])]
             cand_member = np.r_[nb_members, absent].astype(np.int64)
             assign, mac_of, partner = _match(m, cand_shapes, cand_freq, s)

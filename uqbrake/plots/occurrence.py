@@ -106,7 +106,7 @@ def plot_occurrence(
                        label=f"robustness threshold {100 * threshold:g} %")
         ax.set_ylim(0, 112)
         ax.set_ylabel("occurrence of instability [%]")
-        ax.set_title(f"friction law: {law}", fontsize=10, loc="left")
+        ax.set_title(str(law), fontsize=10, loc="left")
         ax.grid(True, axis="y", alpha=0.3)
     if xs_all.size:
         lo, hi = float(np.nanmin(xs_all)), float(np.nanmax(xs_all))
