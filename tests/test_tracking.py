@@ -124,7 +124,9 @@ def test_hoffmann_sweep_through_onset_is_one_coupled_family_with_the_larger_real
     ref = int(np.argmin(mus))
     tr = track_modes(reals, reference=ref, settings=TrackerSettings(strategy="continuation"), params=mus)
     assert tr.n_families == 1
-    assert tr.families.loc[0, "members"] == "0+1"
+    rec = tr.family_records()[0]
+    assert rec.members == (0, 1) and rec.coupled and rec.n_present == mus.size
+    assert rec.n_coupled == np.sum(mus > hoffmann_onset_undamped() + 1e-9)
     fr = tr.family_rows().set_index("realisation").loc[np.arange(mus.size)]
     assert np.all(fr["n_members"] == 2)
     # real part = the larger root of the characteristic quartic (independent of the CEA code)

@@ -55,6 +55,7 @@ from .mac import auto_mac, mac_matrix, subspace_mac
 
 __all__ = [
     "TrackerSettings",
+    "FamilyRecord",
     "TrackingResult",
     "track_modes",
     "family_rows",
@@ -129,6 +130,53 @@ class TrackerSettings:
 
 
 @dataclass(frozen=True)
+class FamilyRecord:
+    """One tracked family (a row of :attr:`TrackingResult.families`).
+
+    Parameters
+    ----------
+    family : int
+    members : tuple of int
+        Member families before coupling merges; more than one for a coupled family.
+    ref_frequency_hz : float [Hz]
+        Frequency of the first shape of its lowest member.
+    origin : {"reference", "new"}
+        Whether a member is a reference mode, or all started in later realisations.
+    n_present : int
+        Realisations in which it has a mode.
+    n_coupled : int
+        Realisations in which its members coalesce with an unstable member.
+    freq_hz_median : float [Hz]
+        Median frequency of its per-realisation rows (:func:`family_rows`); nan if never present.
+    mac_ref_median : float [-]
+        Median MAC of those rows with their candidates.
+    """
+
+    family: int
+    members: tuple
+    ref_frequency_hz: float
+    origin: str
+    n_present: int
+    n_coupled: int
+    freq_hz_median: float
+    mac_ref_median: float
+
+    def __post_init__(self):
+        if self.origin not in ("reference", "new"):
+            raise ValueError(f"origin must be 'reference' or 'new', got {self.origin!r}")
+        if not self.members:
+            raise ValueError(f"family {self.family} has no members")
+        if self.n_coupled > self.n_present or self.n_present < 0:
+            raise ValueError(f"need 0 <= n_coupled <= n_present, got {self.n_coupled}, {self.n_present}")
+        object.__setattr__(self, "members", tuple(int(k) for k in self.members))
+
+    @property
+    def coupled(self) -> bool:
+        """Whether it merges a mode-coupling pair."""
+        return len(self.members) > 1
+
+
+@dataclass(frozen=True)
 class TrackingResult:
     """Tracked families of a set of realisations.
 
@@ -175,6 +223,15 @@ class TrackingResult:
     @property
     def n_families(self) -> int:
         return int(len(self.families))
+
+    def family_records(self) -> list[FamilyRecord]:
+        """:attr:`families` as :class:`FamilyRecord` s, by family."""
+        return [
+            FamilyRecord(int(r.family), tuple(int(k) for k in str(r.members).split("+")), float(r.ref_frequency_hz),
+                         str(r.origin), int(r.n_present), int(r.n_coupled), float(r.freq_hz_median),
+                         float(r.mac_ref_median))
+            for r in self.families.itertuples(index=False)
+        ]
 
     def family_rows(self):
         """One row per realisation and family (:func:`family_rows`)."""
