@@ -39,8 +39,16 @@ from uqbrake.calibration.report import write_report
 
 __all__ = ["CalibrationSpec", "MODEL_KINDS", "load_calibration_spec", "build_model", "run_calibration"]
 
-#: Model factories by spec ``kind``; each takes the ``[model.options]`` table as keyword arguments.
-MODEL_KINDS: dict[str, Callable] = {"annular_rotor": AnnularRotorModel}
+def _fe_brake(**options):
+    from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
+
+    return FEBrakeCalibrationModel(**options)
+
+
+#: Model factories by spec ``kind``; each takes the ``[model.options]`` table as keyword arguments:
+#: ``annular_rotor`` (:class:`AnnularRotorModel`, the cheap test model) and ``fe_brake``
+#: (:class:`~uqbrake.calibration.fe_adapter.FEBrakeCalibrationModel`: ``spec``, ``level``, ``n_modes``...).
+MODEL_KINDS: dict[str, Callable] = {"annular_rotor": AnnularRotorModel, "fe_brake": _fe_brake}
 
 
 @dataclass(frozen=True)
