@@ -86,7 +86,12 @@ def main(argv=None):
               f"{c['lml_torch_minus_sklearn']['max']:+.3f}, rel. RMSE {c['sklearn_rel_rmse_median']:.2e} / "
               f"{c['torch_rel_rmse_median']:.2e}, predict 1e4 pts {c['sklearn_predict_1e4_s']:.2f} / "
               f"{c['torch_predict_1e4_s']:.2f} s")
+    import os
+
+    load = os.getloadavg()[0]
+    print(f"1-min load average at the end: {load:.2f} (on {os.cpu_count()} cores)")
     path = write_json("gp_batched", {"threads": 1, "torch": torch.__version__, "device": "cpu", "cases": cases,
+                                     "load_average_1min": load, "cpu_count": os.cpu_count(),
                                      "note": "shared 2-core machine with other jobs running: timings are noisy"})
     print(f"wrote {path}")
 

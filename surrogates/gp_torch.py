@@ -9,8 +9,8 @@ summed negative log marginal likelihood
 
     -\\log p(y \\mid \\theta) = \\tfrac12 y^T K_\\theta^{-1} y + \\sum_i \\log L_{ii} + \\tfrac n2 \\log 2\\pi
 
-minimised by L-BFGS (strong Wolfe line search) or Adam in float64. The problems are independent,
-so the summed gradient is each output's own. The parameters are :math:`u = \\log\\theta`; the bounds
+minimised with analytic gradients in float64, by one L-BFGS per batch member (own history, own
+backtracking line search, own stopping test; see :func:`_batched_lbfgs`) or by Adam. The parameters are :math:`u = \\log\\theta`; the bounds
 :math:`[a, b]` are kept by the penalty :math:`w\\,(\\max(0, \\log a - u)^2 + \\max(0, u - \\log b)^2)` and a
 final clip (a sigmoid map into the bounds was tried first: it flattens the likelihood near a bound
 and stopped L-BFGS 0.35 nats short of scikit-learn's optimum on a test case). The best start of each
@@ -60,13 +60,76 @@ def _kernel(torch, A, B, ls, s2, nu):
 _PENALTY = 100.0
 
 
-def _penalty(torch, u, bounds):
-    lo, hi = math.log(bounds[0]), math.log(bounds[1])
-    return _PENALTY * ((torch.relu(lo - u) ** 2).sum() + (torch.relu(u - hi) ** 2).sum())
+def _batched_lbfgs(torch, fun, x0, max_iter, history=10, gtol=1e-6, ftol=1e-12, c1=1e-4):
+    """Independent L-BFGS minimisations of B problems stacked as rows of ``x0`` (B, p).
 
-
-def _clip(torch, u, bounds):
-    return torch.exp(torch.clamp(u, math.log(bounds[0]), math.log(bounds[1])))
+    ``fun(x, idx)`` returns the values (k,) and gradients (k, p) of problems ``idx`` at their rows
+    ``x`` (k, p). Each problem has its own two-loop recursion (``history`` pairs), its own
+    backtracking (Armijo) line search and its own stopping test (``|g|_inf < gtol`` or relative
+    decrease below ``ftol``); only the problems still running are evaluated. torch's LBFGS on
+    the summed objective couples the problems through one line search and one stopping rule, and
+    took about 3x more kernel evaluations on the benchmark. Returns the minimisers and the
+    number of iterations of the slowest problem.
+    """
+    B, p = x0.shape
+    x = x0.clone()
+    all_idx = torch.arange(B, device=x.device)
+    f, g = fun(x, all_idx)
+    S = torch.zeros((B, history, p), dtype=x.dtype, device=x.device)
+    Yh = torch.zeros_like(S)
+    rho = torch.zeros((B, history), dtype=x.dtype, device=x.device)
+    active = torch.isfinite(f)
+    it = 0
+    for it in range(1, max_iter + 1):
+        idx = all_idx[active]
+        if idx.numel() == 0:
+            it -= 1
+            break
+        q = g[idx].clone()
+        Sa, Ya, ra = S[idx], Yh[idx], rho[idx]
+        alpha = torch.zeros_like(ra)
+        for j in range(history - 1, -1, -1):
+            alpha[:, j] = ra[:, j] * (Sa[:, j] * q).sum(1)
+            q = q - alpha[:, j, None] * Ya[:, j]
+        yy = (Ya[:, -1] * Ya[:, -1]).sum(1)
+        gamma = torch.where((ra[:, -1] > 0) & (yy > 0), (Sa[:, -1] * Ya[:, -1]).sum(1) / yy.clamp(min=1e-300),
+                            1.0 / torch.clamp(g[idx].abs().amax(1), min=1.0))
+        r = gamma[:, None] * q
+        for j in range(history):
+            beta = ra[:, j] * (Ya[:, j] * r).sum(1)
+            r = r + Sa[:, j] * (alpha[:, j] - beta)[:, None]
+        dvec = -r
+        slope = (dvec * g[idx]).sum(1)
+        bad = ~(slope < 0)
+        dvec[bad] = -g[idx][bad]
+        slope = torch.where(bad, -(g[idx] ** 2).sum(1), slope)
+        t = torch.ones(idx.numel(), dtype=x.dtype, device=x.device)
+        pending = torch.ones(idx.numel(), dtype=torch.bool, device=x.device)
+        x_new, f_new, g_new = x[idx].clone(), f[idx].clone(), g[idx].clone()
+        for _ in range(30):
+            sub = pending.nonzero()[:, 0]
+            xt = x[idx[sub]] + t[sub, None] * dvec[sub]
+            ft, gt = fun(xt, idx[sub])
+            ok = torch.isfinite(ft) & (ft <= f[idx[sub]] + c1 * t[sub] * slope[sub])
+            acc = sub[ok]
+            x_new[acc], f_new[acc], g_new[acc] = xt[ok], ft[ok], gt[ok]
+            pending[acc] = False
+            if not bool(pending.any()):
+                break
+            t = torch.where(pending, 0.5 * t, t)
+        s_vec, y_vec = x_new - x[idx], g_new - g[idx]
+        sy = (s_vec * y_vec).sum(1)
+        upd = sy > 1e-12
+        ui = idx[upd]
+        S[ui] = torch.roll(S[ui], -1, dims=1)
+        Yh[ui] = torch.roll(Yh[ui], -1, dims=1)
+        rho[ui] = torch.roll(rho[ui], -1, dims=1)
+        S[ui, -1], Yh[ui, -1], rho[ui, -1] = s_vec[upd], y_vec[upd], 1.0 / sy[upd]
+        decrease = f[idx] - f_new
+        x[idx], f[idx], g[idx] = x_new, f_new, g_new
+        done = pending | (g_new.abs().amax(1) < gtol) | (decrease <= ftol * torch.clamp(f_new.abs(), min=1.0))
+        active[idx[done]] = False
+    return x, it
 
 
 class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
@@ -133,7 +196,7 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
             + 0.5 * n * math.log(2 * math.pi)
         return nll, L, alpha
 
-    def _nlml_grad(self, torch, D, Y, ls, s2, t2):
+    def _nlml_grad(self, torch, D, Y, ls, s2, t2, strict=True):
         """NLL per member and its analytic gradient with respect to the log-parameters.
 
         With :math:`W = \\alpha\\alpha^T - K^{-1}`, :math:`\\partial\\,\\mathrm{NLL}/\\partial\\theta =
@@ -159,11 +222,15 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         eye = torch.eye(n, dtype=D.dtype, device=D.device)
         K = s2[:, None, None] * kap + (t2 + JITTER)[:, None, None] * eye
         L, info = torch.linalg.cholesky_ex(K)
-        if bool((info != 0).any()):
+        failed = info != 0
+        if strict and bool(failed.any()):
             raise np.linalg.LinAlgError(
-                f"{int((info != 0).sum())} of {K.shape[0]} kernel matrices are not positive definite; raise "
+                f"{int(failed.sum())} of {K.shape[0]} kernel matrices are not positive definite; raise "
                 f"the lower noise bound (now {self.noise_variance_bounds[0]:g}) or remove duplicate inputs"
             )
+        if bool(failed.any()):  # trial points of a line search: such members get nll = inf
+            eye_b = torch.eye(n, dtype=D.dtype, device=D.device).expand_as(L)
+            L = torch.where(failed[:, None, None], eye_b, L)
         alpha = torch.cholesky_solve(Y[:, :, None], L)[:, :, 0]
         nll = 0.5 * (Y * alpha).sum(-1) + torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1) \
             + 0.5 * n * math.log(2 * math.pi)
@@ -171,6 +238,7 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         g_ls = -0.5 * s2[:, None] * torch.einsum("bij,ijk->bk", W * g, D) / ls**2
         g_s2 = -0.5 * s2 * (W * kap).sum((1, 2))
         g_t2 = -0.5 * t2 * torch.diagonal(W, dim1=-2, dim2=-1).sum(-1)
+        nll = torch.where(failed, torch.full_like(nll, math.inf), nll)
         return nll, (g_ls, g_s2, g_t2)
 
     def fit(self, X, y):
@@ -204,41 +272,38 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         if self.optimizer is None:
             ls, s2, t2 = (torch.as_tensor(v, **kw) for v in (ls_init, s2_init, t2_init))
         else:
-            bounds = (self.length_scale_bounds, self.signal_variance_bounds, self.noise_variance_bounds)
-            u = [torch.tensor(np.log(np.clip(v, b[0], b[1])), requires_grad=True, **kw)
-                 for v, b in zip((ls_init, s2_init, t2_init), bounds)]
-
-            def values():
-                # exp of the clamped value keeps the kernel inside the bounds during line searches
-                return tuple(_clip(torch, ui, b) for ui, b in zip(u, bounds))
-
+            bounds = [self.length_scale_bounds] * d + [self.signal_variance_bounds, self.noise_variance_bounds]
+            lo = torch.tensor([math.log(b[0]) for b in bounds], **kw)
+            hi = torch.tensor([math.log(b[1]) for b in bounds], **kw)
+            x0 = torch.as_tensor(np.log(np.column_stack([ls_init, s2_init, t2_init])), **kw)
+            x0 = torch.minimum(torch.maximum(x0, lo), hi)
             Dt = (Xt[:, None, :] - Xt[None, :, :]) ** 2
-            logb = [(math.log(b[0]), math.log(b[1])) for b in bounds]
 
-            def closure():
-                # Analytic gradients (3-4x cheaper than autograd through the Cholesky here).
-                with torch.no_grad():
-                    nll, grads = self._nlml_grad(torch, Dt, Yt, *values())
-                    total = nll.sum()
-                    for ui, gi, b, (lo, hi) in zip(u, grads, bounds, logb):
-                        inside = (ui >= lo) & (ui <= hi)
-                        total = total + _penalty(torch, ui, b)
-                        ui.grad = gi * inside + 2 * _PENALTY * (torch.relu(ui - hi) - torch.relu(lo - ui))
-                return total
+            def fun(x, idx):
+                """NLL + bound penalty of members ``idx`` at log-parameters x (k, d + 2), and gradient."""
+                v = torch.exp(torch.minimum(torch.maximum(x, lo), hi))
+                nll, (g_ls, g_s2, g_t2) = self._nlml_grad(torch, Dt, Yt[idx], v[:, :d], v[:, d], v[:, d + 1],
+                                                          strict=False)
+                g = torch.cat([g_ls, g_s2[:, None], g_t2[:, None]], dim=1)
+                inside = (x >= lo) & (x <= hi)
+                over, under = torch.relu(x - hi), torch.relu(lo - x)
+                f = nll + _PENALTY * (over**2 + under**2).sum(1)
+                return f, g * inside + 2 * _PENALTY * (over - under)
 
-            if self.optimizer == "lbfgs":
-                opt = torch.optim.LBFGS(u, lr=1.0, max_iter=int(self.max_iter), line_search_fn="strong_wolfe",
-                                        tolerance_grad=1e-9, tolerance_change=1e-12, history_size=50)
-                opt.step(closure)
-                self.n_iter_ = int(opt.state[opt._params[0]].get("n_iter", 0))
-            else:
-                opt = torch.optim.Adam(u, lr=float(self.lr))
-                for _ in range(int(self.max_iter)):
-                    closure()
-                    opt.step()
-                self.n_iter_ = int(self.max_iter)
             with torch.no_grad():
-                ls, s2, t2 = values()
+                if self.optimizer == "lbfgs":
+                    x, self.n_iter_ = _batched_lbfgs(torch, fun, x0, int(self.max_iter))
+                else:
+                    x = x0.clone().requires_grad_(True)
+                    opt = torch.optim.Adam([x], lr=float(self.lr))
+                    idx = torch.arange(x.shape[0], device=x.device)
+                    for _ in range(int(self.max_iter)):
+                        _, x.grad = fun(x.detach(), idx)
+                        opt.step()
+                    x = x.detach()
+                    self.n_iter_ = int(self.max_iter)
+                v = torch.exp(torch.minimum(torch.maximum(x, lo), hi))
+                ls, s2, t2 = v[:, :d], v[:, d], v[:, d + 1]
         with torch.no_grad():
             nll, _, _ = self._nlml(torch, Xt, Yt, ls, s2, t2)
             best = nll.reshape(R, m).argmin(dim=0)

@@ -72,9 +72,9 @@ def test_batched_torch_matches_sklearn_on_same_hyperparameters(data, sk_gp):
 def test_batched_optimum_reaches_sklearn_likelihood(data, sk_gp):
     X, Y, Xq = data
     bt = BatchedGPRegressor(random_state=0, n_restarts=1, max_iter=150).fit(X, Y)
-    # Both maximise the same likelihood from different starts (measured deficit <= 0.051 nats, at a
-    # noise variance pressed on its lower bound where the likelihood is flat): within 0.1 nats.
-    assert np.all(bt.log_marginal_likelihood_ > sk_gp.log_marginal_likelihood_ - 0.1), (
+    # Both maximise the same likelihood from different starts (measured: equal to 1e-6 nats, one
+    # output 0.0014 nats better): within 0.01 nats.
+    assert np.all(bt.log_marginal_likelihood_ > sk_gp.log_marginal_likelihood_ - 0.01), (
         bt.log_marginal_likelihood_, sk_gp.log_marginal_likelihood_)
     rel = np.sqrt(np.mean((bt.predict(Xq) - toy(Xq)) ** 2, axis=0)) / toy(Xq).std(axis=0)
     assert np.all(rel < 0.05), rel
@@ -114,3 +114,24 @@ def test_one_dimensional_targets_and_errors(data):
     with pytest.raises(ValueError, match="hyperparameters are for shape"):
         BatchedGPRegressor(optimizer=None, hyperparameters=GPHyperparameters(
             np.ones((2, 3)), [1.0, 1.0], [0.0, 0.0])).fit(X, Y)
+
+
+@pytest.mark.parametrize("nu", [1.5, 2.5])
+def test_analytic_likelihood_gradient_matches_autograd(nu):
+    import torch
+
+    gp = BatchedGPRegressor(nu=nu)
+    gen = torch.Generator().manual_seed(0)
+    X = torch.rand(30, 3, dtype=torch.float64, generator=gen)
+    Y = torch.randn(4, 30, dtype=torch.float64, generator=gen)
+    u = [torch.randn(4, 3, dtype=torch.float64, generator=gen).requires_grad_(),
+         torch.randn(4, dtype=torch.float64, generator=gen).requires_grad_(),
+         (torch.randn(4, dtype=torch.float64, generator=gen) - 5).requires_grad_()]
+    nll, _, _ = gp._nlml(torch, X, Y, *(torch.exp(v) for v in u))
+    nll.sum().backward()
+    D = (X[:, None, :] - X[None, :, :]) ** 2
+    nll2, grads = gp._nlml_grad(torch, D, Y, *(torch.exp(v).detach() for v in u))
+    # Two evaluations of the same float64 formulas: agreement to ~1e-9 (gradients are O(10)).
+    np.testing.assert_allclose(nll2.numpy(), nll.detach().numpy(), rtol=1e-10)
+    for v, g in zip(u, grads):
+        np.testing.assert_allclose(g.numpy(), v.grad.numpy(), rtol=1e-7, atol=1e-8)
