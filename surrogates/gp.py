@@ -29,6 +29,9 @@ __all__ = ["GPHyperparameters", "GPRegressor", "JITTER", "matern"]
 #: Added to the covariance diagonal of the training points (scikit-learn's ``alpha`` default).
 JITTER = 1e-10
 
+# Elements of one (rows, n_train) cross-covariance block evaluated at once in predict.
+_CHUNK_ELEMENTS = 2**22
+
 
 @dataclass(frozen=True)
 class GPHyperparameters:
@@ -172,11 +175,13 @@ class GPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         self.log_marginal_likelihood_ = np.array([e.log_marginal_likelihood_value_ for e in self.estimators_])
         return self
 
-    def _latent(self, j, Xs, full_cov=False):
+    def _latent(self, j, Xs, full_cov=False, mean_only=False):
         e = self.estimators_[j]
         k1 = e.kernel_.k1
         Ks = k1(Xs, e.X_train_)
         mean = Ks @ e.alpha_
+        if mean_only:
+            return mean, None
         V = linalg.solve_triangular(e.L_, Ks.T, lower=True)
         if full_cov:
             return mean, k1(Xs) - V.T @ V
@@ -186,14 +191,25 @@ class GPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         """Posterior mean, shape (n,) or (n, m); optionally the latent std (same shape) or covariance
         (shape (n, n) or (m, n, n))."""
         Xs = self._scale_x(X)
-        parts = [self._latent(j, Xs, full_cov=return_cov) for j in range(len(self.estimators_))]
-        mean = np.column_stack([p[0] for p in parts]) * self.y_scale_ + self.y_mean_
+        m = len(self.estimators_)
         if return_cov:
+            parts = [self._latent(j, Xs, full_cov=True) for j in range(m)]
+            mean = np.column_stack([p[0] for p in parts]) * self.y_scale_ + self.y_mean_
             cov = np.stack([p[1] for p in parts]) * (self.y_scale_**2)[:, None, None]
             return self._out(mean), (cov[0] if self._y_1d else cov)
+        q = Xs.shape[0]
+        chunk = max(1, _CHUNK_ELEMENTS // self.estimators_[0].X_train_.shape[0])
+        mean = np.empty((q, m))
+        var = np.empty((q, m)) if return_std else None
+        for s in range(0, q, chunk):
+            for j in range(m):
+                mu, v = self._latent(j, Xs[s:s + chunk], mean_only=not return_std)
+                mean[s:s + chunk, j] = mu
+                if return_std:
+                    var[s:s + chunk, j] = v
+        mean = mean * self.y_scale_ + self.y_mean_
         if return_std:
-            std = np.sqrt(np.column_stack([p[1] for p in parts])) * self.y_scale_
-            return self._out(mean), self._out(std)
+            return self._out(mean), self._out(np.sqrt(var) * self.y_scale_)
         return self._out(mean)
 
     def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:

@@ -323,11 +323,13 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         hp = self.hyperparameters_
         return (torch.as_tensor(hp.length_scale, **kw), torch.as_tensor(hp.signal_variance, **kw))
 
-    def _latent(self, torch, Xs, full_cov=False):
+    def _latent(self, torch, Xs, full_cov=False, mean_only=False):
         ls, s2 = self._params(torch)
         Xq = torch.as_tensor(Xs, dtype=torch.float64, device=self._X_train.device)
         Ks = _kernel(torch, Xq, self._X_train, ls, s2, self.nu)  # (m, q, n)
         mean = (Ks @ self._alpha[:, :, None])[:, :, 0]
+        if mean_only:
+            return mean, None
         V = torch.linalg.solve_triangular(self._L, Ks.transpose(1, 2), upper=False)  # (m, n, q)
         if full_cov:
             return mean, _kernel(torch, Xq, Xq, ls, s2, self.nu) - V.transpose(1, 2) @ V
@@ -346,12 +348,13 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
             return self._out(mean), (cov[0] if self._y_1d else cov)
         chunk = max(1, _CHUNK_ELEMENTS // (m * self._X_train.shape[0]))
         mean = np.empty((q, m))
-        var = np.empty((q, m))
+        var = np.empty((q, m)) if return_std else None
         with torch.no_grad():
             for s in range(0, q, chunk):
-                mu, v = self._latent(torch, Xs[s:s + chunk])
+                mu, v = self._latent(torch, Xs[s:s + chunk], mean_only=not return_std)
                 mean[s:s + chunk] = mu.cpu().numpy().T
-                var[s:s + chunk] = v.cpu().numpy().T
+                if return_std:
+                    var[s:s + chunk] = v.cpu().numpy().T
         mean = mean * self.y_scale_ + self.y_mean_
         if return_std:
             return self._out(mean), self._out(np.sqrt(var) * self.y_scale_)

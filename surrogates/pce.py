@@ -16,6 +16,7 @@ evaluates them.
 from __future__ import annotations
 
 import numpy as np
+from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.linear_model import lars_path, orthogonal_mp
 
@@ -198,9 +199,12 @@ class PCERegressor(RegressorMixin, BaseEstimator):
         n = Psi.shape[0]
         for b in range(B):
             idx = rng.integers(0, n, n)
+            Pb, Yb = Psi[idx], Y[idx]
             for j in range(m):
                 s = np.flatnonzero(self.support_[:, j])
-                out[b, s, j] = np.linalg.lstsq(Psi[idx][:, s], Y[idx, j], rcond=None)[0]
+                # QR with column pivoting (gelsy): minimum-norm-like when a resample has fewer
+                # distinct rows than terms, and ~3x faster than the SVD driver here.
+                out[b, s, j] = linalg.lstsq(Pb[:, s], Yb[:, j], lapack_driver="gelsy", check_finite=False)[0]
         return out
 
     # -------------------------------------------------------------- predict

@@ -169,7 +169,7 @@ def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0,
         ``predict(X)`` of shape (n,) or (n, m); ``predict_draws(X, n_draws, seed)`` of shape
         (n_draws, n, m) gives the surrogate-error part (skipped with ``n_draws = 0`` or when
         the model has no such method).
-    marginals : sequence of marginals with ``ppf``, length d
+    marginals : sequence of marginals with ``ppf`` (length d), or a :class:`surrogates.InputMap`
         Input distributions (independent), sampled by inverse CDF.
     threshold : float
     n_samples : int
@@ -185,6 +185,7 @@ def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0,
     ProbabilityEstimate
     """
     rng = np.random.default_rng(seed)
+    marginals = tuple(getattr(marginals, "marginals", marginals))  # an InputMap or a sequence
     d = len(marginals)
     n_samples, chunk_size = int(n_samples), int(chunk_size)
     if n_samples < 1 or chunk_size < 1:

@@ -138,7 +138,7 @@ def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None
     ----------
     predict : callable
         ``predict(X)`` with X of shape (N, d), returning shape (N,) or (N, m).
-    marginals : sequence of marginals with ``ppf``, length d
+    marginals : sequence of marginals with ``ppf`` (length d), or a :class:`surrogates.InputMap`
     n_base : int
         SALib's base sample size ``N`` (a power of 2); ``N (k + 2)`` model evaluations for ``k``
         factors.
@@ -155,6 +155,7 @@ def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import sobol as sobol_sample
 
+    marginals = tuple(getattr(marginals, "marginals", marginals))  # an InputMap or a sequence
     d = len(marginals)
     names = _names(d, names)
     problem = {"num_vars": d, "names": list(names), "bounds": [[0.0, 1.0]] * d}
