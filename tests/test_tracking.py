@@ -156,6 +156,28 @@ def test_hoffmann_from_a_separate_nominal_reference_under_fixed_reference():
     np.testing.assert_allclose(fr["real_part"], [r.growth_rate.max() for r in reals], rtol=1e-12)
 
 
+def test_rotated_doublets_stay_in_their_two_families_by_subspace_mac():
+    """A rotor doublet cos(m t), sin(m t) at nearly one frequency comes out in any rotation of its
+    plane: MAC about cos^2 of the angle with each reference; the cluster's subspace MAC is 1."""
+    rng = np.random.default_rng(12)
+    th = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    other = _random_shapes(rng, 24, 1)[:, 0]
+    doublet = np.column_stack([np.cos(3 * th), np.sin(3 * th)])
+    reals = [_modes([3000.0, 3001.0, 4200.0], np.column_stack([doublet, other]))]
+    for phi in rng.uniform(np.pi / 6, np.pi / 3, 20):  # 30..60 degrees: MAC 0.25..0.75 with each
+        rot = doublet @ np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+        f = 3000.0 + rng.uniform(-5, 5) + np.array([0.0, 1.0])
+        reals.append(_modes(np.r_[f, 4200.0], np.column_stack([rot, other])))
+    tr = track_modes(reals)
+    assert tr.n_families == 3 and not tr.modes["new_family"].any()
+    fam = tr.modes["family"].to_numpy().reshape(len(reals), 3)
+    assert np.all(np.sort(fam[:, :2], axis=1) == [0, 1]) and np.all(fam[:, 2] == 2)
+    # without clusters, rotations with cos^2 and sin^2 both below 0.6 (arccos(sqrt(0.6)) to
+    # arcsin(sqrt(0.6))) start new families
+    plain = track_modes(reals, settings=TrackerSettings(cluster_rtol=0.0))
+    assert plain.n_families > 3
+
+
 def test_threshold_starts_new_family_and_save_round_trip(tmp_path):
     rng = np.random.default_rng(9)
     shapes = _random_shapes(rng, 15, 4)

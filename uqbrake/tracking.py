@@ -12,7 +12,10 @@ where :math:`\\phi_i, f_i` are the realisation's shapes and frequencies [Hz], :m
 the candidates', and :math:`w_f` is :attr:`TrackerSettings.freq_weight` (default 1: a 5 %
 frequency distance costs as much as a MAC deficit of 0.05; it breaks ties between shapes that MAC
 alone cannot tell apart and keeps the assignment from jumping across the band). A matched mode whose
-MAC with its candidate is below :attr:`TrackerSettings.mac_threshold` starts a new family instead.
+MAC with its candidate is below :attr:`TrackerSettings.mac_threshold` starts a new family instead,
+unless its subspace MAC with a *cluster* of candidates at nearly the same frequency passes
+(:attr:`TrackerSettings.cluster_rtol`): the two members of a rotor doublet ((m, 0) sine and cosine
+modes) may come out in any rotation of their plane, each with MAC about 0.5 to both references.
 
 Candidates come from one of two strategies:
 
@@ -100,6 +103,11 @@ class TrackerSettings:
         Mutual MAC above which an unstable and a stable mode of one realisation may form a pair.
     coupling_rtol : float >= 0
         Largest relative frequency gap ``|f_i - f_j| / mean(f_i, f_j)`` of a coalescing pair.
+    cluster_rtol : float >= 0
+        Candidates within this relative frequency distance of a mode's candidate form a cluster
+        (e.g. the two members of a rotor doublet, any rotation of which is an eigenbasis); a mode
+        whose MAC with its candidate fails the threshold is still accepted when its subspace MAC
+        with the cluster passes. 0 switches this off.
     strategy : {"reference", "continuation"}
         Where candidates come from (module docstring).
     """
@@ -109,6 +117,7 @@ class TrackerSettings:
     coupling_mac: float = 0.8
     coupling_mac_split: float = 0.3
     coupling_rtol: float = 0.02
+    cluster_rtol: float = 0.01
     strategy: str = "reference"
 
     def __post_init__(self):
@@ -122,6 +131,8 @@ class TrackerSettings:
             raise ValueError(f"coupling_mac_split must lie in (0, 1], got {self.coupling_mac_split}")
         if not (self.coupling_rtol >= 0 and np.isfinite(self.coupling_rtol)):
             raise ValueError(f"coupling_rtol must be finite and >= 0, got {self.coupling_rtol}")
+        if not (self.cluster_rtol >= 0 and np.isfinite(self.cluster_rtol)):
+            raise ValueError(f"cluster_rtol must be finite and >= 0, got {self.cluster_rtol}")
         if self.strategy not in _STRATEGIES:
             raise ValueError(f"strategy must be one of {_STRATEGIES}, got {self.strategy!r}")
 
@@ -397,6 +408,10 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
         p = partner[i]
         if not ok and p >= 0 and proposed[p] >= 0:
             ok = subspace_mac(m.shapes[:, i], cand_shapes[:, [c, proposed[p]]])[0] >= s.mac_threshold
+        if not ok and s.cluster_rtol > 0:
+            cluster = np.flatnonzero(np.abs(cand_freq - cand_freq[c]) <= s.cluster_rtol * cand_freq[c])
+            if cluster.size > 1:
+                ok = subspace_mac(m.shapes[:, i], cand_shapes[:, cluster])[0] >= s.mac_threshold
         if ok:
             assign[i] = c
             mac_of[i] = mac[i, c]
