@@ -54,6 +54,21 @@ def test_analyze_occurrence_equals_onset_count_and_covers_exact_probability(stor
     assert (tmp_path / "fig5.png").stat().st_size > 1000 and (tmp_path / "fig5.svg").is_file()
 
 
+def test_two_stores_compared_as_two_laws(store, tmp_path):
+    other = tmp_path / "other"
+    assert main(["run", str(SPEC), "--out", str(other), "--n", "60", "--no-progress"]) == 0
+    out = tmp_path / "two.json"
+    assert main(["analyze", str(store), str(other), "--laws", "a", "b", "--json", str(out), "--measured", "none",
+                 "--thresholds", "0.5"]) == 0
+    summary = json.loads(out.read_text())
+    assert summary["laws"] == ["a", "b"] and summary["n_realisations"] == {"a": 150, "b": 60}
+    fam = [f for f in summary["families"] if f["p_unstable"]["a"] > 0]
+    assert len(fam) == 1 and fam[0]["p_unstable"]["b"] > 0
+    p = fam[0]["p_unstable"]
+    assert fam[0]["robust"] == {"0.5": p["a"] > 0.5 and p["b"] > 0.5}
+    assert main(["analyze", str(store), "--laws", "a", "b", "--json", str(out)]) == 2
+
+
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys):
     assert main(["track", str(tmp_path / "nowhere")]) == 2
     assert "is not a run store" in capsys.readouterr().err

@@ -79,7 +79,7 @@ def run(args) -> int:
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
     settings = tracker_settings(args)
-    studies = read_studies(args.dirs)
+    studies = read_studies(args.dirs, args.laws)
     measured = None
     if args.measured != "none":
         try:

@@ -27,6 +27,11 @@ def add_tracker_options(p: argparse.ArgumentParser) -> None:
                    help=f"mutual MAC of a coalescing (mode-coupling) pair (default {d.coupling_mac})")
     p.add_argument("--coupling-rtol", type=float, default=d.coupling_rtol,
                    help=f"largest relative frequency gap of a coalescing pair (default {d.coupling_rtol})")
+    p.add_argument("--cluster-rtol", type=float, default=d.cluster_rtol,
+                   help="candidates this close in relative frequency form a cluster (rotor doublets) matched by "
+                        f"subspace MAC; 0: off (default {d.cluster_rtol})")
+    p.add_argument("--laws", nargs="+", default=None, metavar="NAME",
+                   help="names of the stores in comparisons (friction laws), in DIR order (default: study names)")
     p.add_argument("--reference", default=None, metavar="ID",
                    help="reference realisation 'STUDY:INDEX' (default: the deterministic smooth baseline when "
                         "computed, else the realisation nearest the parameter medians)")
@@ -38,17 +43,19 @@ def tracker_settings(args):
     try:
         return TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
                                coupling_mac=args.coupling_mac, coupling_rtol=args.coupling_rtol,
-                               strategy=args.strategy)
+                               cluster_rtol=args.cluster_rtol, strategy=args.strategy)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
 
 
-def read_studies(dirs):
+def read_studies(dirs, laws=None):
     from uqbrake.occurrence import read_study
     from uqbrake.store import StoreError
 
+    if laws is not None and len(laws) != len(dirs):
+        raise CLIError(f"--laws gives {len(laws)} names for {len(dirs)} stores")
     try:
-        return [read_study(d) for d in dirs]
+        return [read_study(d, law) for d, law in zip(dirs, laws or [None] * len(dirs))]
     except StoreError as exc:
         raise CLIError(str(exc)) from None
 
@@ -76,7 +83,7 @@ def run(args) -> int:
     from uqbrake.occurrence import track_studies
 
     settings = tracker_settings(args)
-    studies = read_studies(args.dirs)
+    studies = read_studies(args.dirs, args.laws)
     try:
         tr = track_studies(studies, settings=settings, reference=args.reference)
     except ValueError as exc:
