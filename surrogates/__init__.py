@@ -6,10 +6,12 @@
 * :mod:`.pce` — sparse PCE (LAR/OMP + OLS, degree and q-norm by LOO, bootstrap);
 * :mod:`.sobol` — Sobol indices (first, total, group, second order) from PCE coefficients;
 * :mod:`.gp` — scikit-learn Matérn GP per output; :mod:`.gp_torch` — all outputs batched in torch;
-* :mod:`.coupling` — remedy for the square-root kink: surrogate of a coupling pair's invariants.
+* :mod:`.coupling` — remedy for the square-root kink: surrogate of a coupling pair's invariants;
+* :mod:`.classified` — second remedy: stable/unstable classifier plus one regressor per side.
 """
 
 from .basis import FAMILIES, design_matrix, multi_indices, univariate_table
+from .classified import ClassifiedGrowthSurrogate
 from .coupling import PairInvariantSurrogate, pair_invariants, pair_roots
 from .germ import InputMap, germ_family
 from .gp import GPHyperparameters, GPRegressor
@@ -38,4 +40,5 @@ __all__ = [
     "PairInvariantSurrogate",
     "pair_invariants",
     "pair_roots",
+    "ClassifiedGrowthSurrogate",
 ]

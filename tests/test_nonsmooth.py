@@ -11,7 +11,8 @@ from scipy.stats import qmc
 
 from oracle.cea import UNSTABLE_TOL, solve_dense
 from oracle.lumped import hoffmann_onset_undamped, hoffmann_qep
-from surrogates import GPRegressor, PairInvariantSurrogate, PCERegressor, pair_invariants, pair_roots
+from surrogates import (ClassifiedGrowthSurrogate, GPRegressor, PairInvariantSurrogate, PCERegressor, pair_invariants,
+                        pair_roots)
 
 MARGINALS = [stats.uniform(0.1, 0.3), stats.uniform(1.1, 0.2)]  # mu, k22
 # sigma > UNSTABLE_TOL |lambda| as in the CEA, with |lambda| ~ 1 rad/s here.
@@ -86,16 +87,24 @@ def test_remedy_beats_plain_pce_and_gp(study):
             "plain GP": _errors(GPRegressor(random_state=0).fit(X, growth), Xt, sig, p_mc),
             "remedy PCE": _errors(PairInvariantSurrogate(pce).fit(X, pairs), Xt, sig, p_mc),
             "remedy GP": _errors(PairInvariantSurrogate(gp).fit(X, pairs), Xt, sig, p_mc),
+            "classifier+GP": _errors(ClassifiedGrowthSurrogate(gp, threshold=THRESHOLD).fit(X, growth), Xt, sig,
+                                     p_mc),
         }
     print(f"\nP exact {p_exact:.4f}, P on the 20 000 test points {p_mc:.4f}")
     for k, v in res.items():
-        print(f"{k:10s}: relative RMSE of max Re lambda {v['rmse']:.2e}, |P error| {v['p_error']:.4f}")
+        print(f"{k:13s}: relative RMSE of max Re lambda {v['rmse']:.2e}, |P error| {v['p_error']:.4f}")
     # Measured: plain PCE 1.2e-1 / 0.18, plain GP 6.3e-2 / 0.20, remedy PCE ~6e-5 / <1e-3,
     # remedy GP ~2e-6 / <1e-3. Bounds leave an order of magnitude of room.
     for base in ("PCE", "GP"):
         plain, remedy = res[f"plain {base}"], res[f"remedy {base}"]
         assert remedy["rmse"] < 0.01 * plain["rmse"], (base, remedy, plain)
         assert remedy["p_error"] < 0.005 < 0.05 < plain["p_error"], (base, remedy, plain)
+    # Classifier (GP classifier, 1.4 % of points misclassified near the onset) + GP of sigma^2 on the
+    # unstable side: measured RMSE ~1e-5 and |P error| 0.014; needs no pairing, but the onset
+    # surface is only as good as the classifier.
+    cls = res["classifier+GP"]
+    assert cls["rmse"] < 0.01 * res["plain GP"]["rmse"]
+    assert cls["p_error"] < 0.03 < 0.05 < res["plain GP"]["p_error"]
 
 
 def test_remedy_probability_interval_from_pce_bootstrap(study):

@@ -1,0 +1,105 @@
+"""Second remedy for the kink at onset: classify stable/unstable, regress the growth rate per side.
+
+The growth rate :math:`\\sigma(x)` of a mode that couples is smooth on each side of the onset
+surface but has a square-root kink across it. :class:`ClassifiedGrowthSurrogate`
+
+1. fits a classifier of :math:`1[\\sigma > \\text{threshold}]`;
+2. on the unstable samples fits a regressor of :math:`\\sigma^2` (which grows linearly, not like a
+   square root, away from the onset) and predicts :math:`\\sqrt{\\max(\\hat{\\sigma^2}, 0)}`;
+3. on the stable samples fits a regressor of :math:`\\sigma` (zero for undamped models, negative
+   and smooth with damping);
+
+and predicts with the side the classifier picks. Unlike :mod:`.coupling`, it needs no pairing of
+the two coupling eigenvalues, only the growth rate of the family.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin, clone
+
+__all__ = ["ClassifiedGrowthSurrogate"]
+
+# Fewer samples than this on one side: that side is predicted by the constant mean of its samples.
+_MIN_SIDE = 5
+
+
+class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
+    """Growth rate from a stable/unstable classifier and one regressor per side.
+
+    Parameters
+    ----------
+    regressor : regressor
+        Cloned for each side (e.g. :class:`~surrogates.gp.GPRegressor`).
+    classifier : classifier or None
+        Any scikit-learn classifier; ``None`` uses a Gaussian-process classifier with an
+        anisotropic Matérn-5/2 kernel on inputs scaled to the training box.
+    threshold : float
+        :math:`\\sigma > \\text{threshold}` is unstable [1/s].
+
+    Attributes
+    ----------
+    classifier_, unstable_regressor_, stable_regressor_ : fitted estimators (``None`` for a side
+        with fewer than 5 samples; then ``unstable_constant_`` / ``stable_constant_`` is used).
+    """
+
+    def __init__(self, regressor, classifier=None, threshold=0.0):
+        self.regressor = regressor
+        self.classifier = classifier
+        self.threshold = threshold
+
+    def _default_classifier(self, d):
+        from sklearn.gaussian_process import GaussianProcessClassifier
+        from sklearn.gaussian_process.kernels import ConstantKernel, Matern
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import MinMaxScaler
+
+        kernel = ConstantKernel(1.0, (1e-2, 1e4)) * Matern(np.full(d, 0.3), (1e-3, 1e2), nu=2.5)
+        return make_pipeline(MinMaxScaler(), GaussianProcessClassifier(kernel, random_state=0))
+
+    def fit(self, X, sigma):
+        """Fit at inputs ``X`` (shape (n, d)) to growth rates ``sigma`` (shape (n,)) [1/s]."""
+        X = np.asarray(X, dtype=float)
+        s = np.asarray(sigma, dtype=float).ravel()
+        if X.ndim != 2 or X.shape[0] != s.shape[0]:
+            raise ValueError(f"X must have shape (n, d) with n = len(sigma) = {s.shape[0]}, got {X.shape}")
+        unstable = s > self.threshold
+        self.n_features_in_ = X.shape[1]
+        self.classifier_ = None
+        self.constant_label_ = None
+        if unstable.all() or not unstable.any():
+            self.constant_label_ = bool(unstable[0])
+        else:
+            clf = self.classifier if self.classifier is not None else self._default_classifier(X.shape[1])
+            self.classifier_ = clone(clf).fit(X, unstable)
+        self.unstable_regressor_ = self.stable_regressor_ = None
+        self.unstable_constant_ = float(np.mean(s[unstable] ** 2)) if unstable.any() else 0.0
+        self.stable_constant_ = float(np.mean(s[~unstable])) if (~unstable).any() else 0.0
+        if unstable.sum() >= _MIN_SIDE:
+            self.unstable_regressor_ = clone(self.regressor).fit(X[unstable], s[unstable] ** 2)
+        if (~unstable).sum() >= _MIN_SIDE:
+            self.stable_regressor_ = clone(self.regressor).fit(X[~unstable], s[~unstable])
+        return self
+
+    def predict_unstable(self, X) -> np.ndarray:
+        """Classifier's stable/unstable decision, bool, shape (n,)."""
+        X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
+        if self.classifier_ is None:
+            return np.full(X.shape[0], self.constant_label_)
+        return np.asarray(self.classifier_.predict(X), dtype=bool)
+
+    def predict(self, X):
+        """Growth rate, shape (n,) [1/s]: above ``threshold`` exactly where the classifier says unstable."""
+        X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
+        up = self.predict_unstable(X)
+        out = np.empty(X.shape[0])
+        if up.any():
+            sq = (self.unstable_regressor_.predict(X[up]) if self.unstable_regressor_ is not None
+                  else np.full(up.sum(), self.unstable_constant_))
+            # keep the side's sign: an unstable point never drops to the threshold or below
+            out[up] = np.maximum(np.sqrt(np.maximum(np.ravel(sq), 0.0)), np.nextafter(self.threshold, np.inf))
+        if (~up).any():
+            st = (self.stable_regressor_.predict(X[~up]) if self.stable_regressor_ is not None
+                  else np.full((~up).sum(), self.stable_constant_))
+            out[~up] = np.minimum(np.ravel(st), self.threshold)
+        return out
