@@ -1,0 +1,227 @@
+"""Spec-level entry points of the FE brake: info, CEA summary as JSON, matrix and mesh export.
+
+These are the library functions behind ``uqbrake model info|export`` and ``uqbrake cea --model``.
+Overrides are ``name -> value`` where ``name`` is a realisation parameter
+(:data:`~oracle.fe.realisation.PARAMETERS`, SI or a string with units) or a spec field
+(``"rotor.outer_radius"``, ``"mesh.level"``, ``"damping.model"``, ...).
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import scipy.io
+import scipy.sparse as sp
+
+from .model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
+from .realisation import PARAMETERS, evaluate, realisation_matrices
+from .spec import CHOICES, SCHEMA, BrakeSpec, load_spec
+from .units import quantity
+
+__all__ = ["split_overrides", "load_model", "model_info", "model_cea", "export_model", "export_modes_vtu",
+           "PARAMETER_DIMENSIONS"]
+
+#: SI dimension of each realisation parameter (for values given with units)
+PARAMETER_DIMENSIONS = {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s", "E_x": "Pa", "E_z": "Pa",
+                        "G_xz": "Pa", "pressure": "Pa", "speed": "m/s"}
+
+_MODELS: dict = {}
+
+
+def _value(v, dim, name):
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return quantity(v, dim, name)
+    return float(v)
+
+
+def split_overrides(spec: BrakeSpec, overrides: Mapping | None) -> tuple[BrakeSpec, dict]:
+    """Apply spec-field overrides and return ``(spec, realisation params)``."""
+    fields = {f"{s}.{f}": d for s, fs in SCHEMA.items() for f, d in fs.items()}
+    values, choices, params, level = {}, {}, {}, None
+    for name, v in (overrides or {}).items():
+        if name in PARAMETERS:
+            params[name] = _value(v, PARAMETER_DIMENSIONS[name], name)
+        elif name in fields:
+            values[name] = _value(v, fields[name], name)
+        elif name == "mesh.level":
+            level = str(v)
+        elif name in CHOICES:
+            choices[name] = str(v)
+        else:
+            raise ValueError(f"unknown override {name!r}: expected a parameter ({', '.join(PARAMETERS)}) "
+                             f"or a spec field such as 'rotor.outer_radius' or 'mesh.level'")
+    if values or choices or level:
+        spec = spec.replace(level=level, values=values, choices=choices)
+    return spec, params
+
+
+def load_model(spec: BrakeSpec) -> BrakeModel:
+    """Build a model, cached per process by the spec contents."""
+    key = (spec.source, tuple(sorted(spec.values.items())), tuple(sorted(spec.choices.items())))
+    if key not in _MODELS:
+        _MODELS.clear()  # one model at a time: they hold hundreds of MB at the default level
+        _MODELS[key] = build_model(spec)
+    return _MODELS[key]
+
+
+def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:
+    """DOFs, elements, nodes, component masses [kg] and volumes [m^3] of a spec's model."""
+    spec, _ = split_overrides(load_spec(spec_path), overrides)
+    m = load_model(spec)
+    g = m.geometry
+    return {
+        "spec": spec.source,
+        "level": spec.level,
+        "n_dof": m.n_dof,
+        "n_nodes": m.n_nodes,
+        "n_clamped_dof": int(3 * m.n_nodes - m.n_dof),
+        "elements": {"rotor": g.rotor.n_elements, "inner_pad": g.inner_pad.n_elements, "outer_pad": g.outer_pad.n_elements},
+        "element_type": "27-node hexahedron (Hex27), quadratic geometry",
+        "contact_pairs": m.pairs.n,
+        "observation_dofs": int(m.observation_dofs.size),
+        "lining_arc_deg": float(np.degrees(g.lining_arc)),
+        "loaded_area_m2": [float(a) for a in m.loaded_area],
+        "masses_kg": dict(m.masses),
+        "volumes_m3": dict(m.volumes),
+        "timings_s": dict(m.timings),
+    }
+
+
+def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=None, method: str = "projection",
+              fmin: float | None = None, fmax: float | None = None) -> dict:
+    """CEA of a spec's model as JSON-ready dict.
+
+    Keys are those of the matrices route (``n_dof``, ``method``, ``eigenvalues`` with ``freq_hz``,
+    ``real`` [1/s], ``imag`` [rad/s], ``damping_ratio``, ``unstable``, ``residual``; ``n_unstable``,
+    ``unstable_tol``, ``timings``, ``inputs``, ``diagnostics``) plus, per eigenvalue,
+    ``energy_fractions`` (group -> share of kinetic energy) and ``dominant`` (the largest group),
+    and a top-level ``contact`` summary.
+
+    Parameters
+    ----------
+    spec_path : str or Path, optional
+        Model spec (default: the shipped default spec).
+    overrides : mapping, optional
+        See :func:`split_overrides`.
+    roughness : array_like, optional
+        Lining-surface heights [m], one per contact pair.
+    method, fmin, fmax
+        As :func:`oracle.fe.realisation.evaluate`.
+    """
+    t0 = time.perf_counter()
+    spec, params = split_overrides(load_spec(spec_path), overrides)
+    m = load_model(spec)
+    t_build = time.perf_counter() - t0
+    res, ex = evaluate(m, params, roughness, method=method, fmin=fmin, fmax=fmax)
+    d = res.to_dict()
+    for e, frac, dom in zip(d["eigenvalues"], ex["energy_fractions"], ex["dominant"]):
+        e["energy_fractions"] = {g: float(x) for g, x in zip(ENERGY_GROUPS, frac)}
+        e["dominant"] = dom
+    st = ex["contact"]
+    diag = {k: v for k, v in res.diagnostics.items() if not k.startswith("t_") and k != "basis"}
+    return {
+        "n_dof": int(m.n_dof),
+        "method": res.method,
+        "eigenvalues": d["eigenvalues"],
+        "n_unstable": int(np.count_nonzero(res.unstable)),
+        "unstable_tol": float(res.unstable_tol),
+        "timings": {"build_s": t_build, **ex["timings"]},
+        "inputs": {"spec": spec.source, "level": spec.level, "params": ex["params"],
+                   "roughness": None if roughness is None else "given"},
+        "diagnostics": {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in diag.items()},
+        "contact": {"fraction": st.contact_fraction, "iterations": st.iterations,
+                    "total_force_n": st.total_force, "equilibrium_error": float(st.equilibrium_error.max())},
+    }
+
+
+def _vtu_mesh(m: BrakeModel):
+    """Points and hexahedron cells (vertex nodes) of the three solids, with tags."""
+    offs = np.cumsum([0, m.geometry.rotor.n_nodes, m.geometry.inner_pad.n_nodes])
+    cells, comp, mat = [], [], []
+    for ci, (mesh, o) in enumerate(((m.geometry.rotor, offs[0]), (m.geometry.inner_pad, offs[1]),
+                                   (m.geometry.outer_pad, offs[2]))):
+        en = mesh.element_nodes()[:8].T + o  # vertex nodes in scikit-fem's hex order
+        # scikit-fem hex vertex order -> VTK_HEXAHEDRON order
+        cells.append(en[:, [0, 2, 4, 1, 3, 6, 7, 5]])
+        comp.append(np.full(en.shape[0], ci))
+        mat.append(mesh.element_tags + 10 * ci)
+    return np.concatenate(cells), np.concatenate(comp), np.concatenate(mat)
+
+
+def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, roughness=None) -> dict:
+    """Write the realisation's matrices and mesh to ``out_dir``.
+
+    Files: ``M.mtx``, ``K.mtx`` (elastic + springs + contact, symmetric), ``Kf.mtx``, ``Cf.mtx``,
+    ``C.mtx`` (Rayleigh or zero: modal damping lives in the modal basis only), ``nodes.csv``
+    (node, component, x, y, z [m]), ``dofs.csv`` (free DOF index, node, direction, component),
+    ``mesh.vtu`` (hexahedra with ``component`` and ``material`` cell tags).
+
+    Returns
+    -------
+    dict
+        Paths written and the matrix sizes.
+    """
+    import meshio
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    spec, params = split_overrides(load_spec(spec_path), overrides)
+    m = load_model(spec)
+    mats = realisation_matrices(m, params, roughness)
+    files = {}
+    for name, key in (("M", "M"), ("K", "K"), ("Kf", "K_f"), ("Cf", "C_f"), ("C", "C")):
+        p = out / f"{name}.mtx"
+        scipy.io.mmwrite(str(p), sp.csr_matrix(mats[key]), comment=f"uqbrake FE brake {name}, {m.n_dof} free DOFs, SI units")
+        files[name] = str(p)
+    with open(out / "nodes.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["node", "component", "x_m", "y_m", "z_m"])
+        for k in range(m.n_nodes):
+            w.writerow([k, COMPONENTS[m.node_component[k]], *(f"{c:.9g}" for c in m.coords[k])])
+    with open(out / "dofs.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["dof", "node", "direction", "component", "energy_group"])
+        for i, a in enumerate(m.free):
+            node = a // 3
+            w.writerow([i, node, "xyz"[a % 3], COMPONENTS[m.node_component[node]], ENERGY_GROUPS[m.dof_group[i]]])
+    cells, comp, mat = _vtu_mesh(m)
+    meshio.write(str(out / "mesh.vtu"), meshio.Mesh(m.coords, [("hexahedron", cells)],
+                                                    cell_data={"component": [comp], "material": [mat]}))
+    files.update({"nodes": str(out / "nodes.csv"), "dofs": str(out / "dofs.csv"), "mesh": str(out / "mesh.vtu")})
+    return {"files": files, "n_dof": m.n_dof, "n_nodes": m.n_nodes, "contact_fraction": mats["contact"].contact_fraction}
+
+
+def export_modes_vtu(model: BrakeModel, X: np.ndarray, path, labels=None) -> str:
+    """Write complex mode shapes (real and imaginary parts) on the solid mesh as VTU.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    X : ndarray of complex, shape (n_free, k)
+        Full mode shapes (``evaluate(..., full_shapes=True)``).
+    path : str or Path
+    labels : list of str, optional
+        Names of the modes (default ``mode_0``, ...).
+    """
+    import meshio
+
+    cells, comp, mat = _vtu_mesh(model)
+    n_solid = model.geometry.rotor.n_nodes + model.geometry.inner_pad.n_nodes + model.geometry.outer_pad.n_nodes
+    point_data = {}
+    labels = labels or [f"mode_{j}" for j in range(X.shape[1])]
+    for j, lab in enumerate(labels):
+        full = np.zeros(3 * model.n_nodes, complex)
+        full[model.free] = X[:, j]
+        U = full.reshape(-1, 3)[:n_solid]
+        point_data[f"{lab}_real"] = U.real
+        point_data[f"{lab}_imag"] = U.imag
+    meshio.write(str(path), meshio.Mesh(model.coords[:n_solid], [("hexahedron", cells)], point_data=point_data,
+                                        cell_data={"component": [comp], "material": [mat]}))
+    return str(path)
