@@ -10,11 +10,13 @@ summed negative log marginal likelihood
     -\\log p(y \\mid \\theta) = \\tfrac12 y^T K_\\theta^{-1} y + \\sum_i \\log L_{ii} + \\tfrac n2 \\log 2\\pi
 
 minimised with analytic gradients in float64, by one L-BFGS per batch member (own history, own
-backtracking line search, own stopping test; see :func:`_batched_lbfgs`) or by Adam. The parameters are :math:`u = \\log\\theta`; the bounds
-:math:`[a, b]` are kept by the penalty :math:`w\\,(\\max(0, \\log a - u)^2 + \\max(0, u - \\log b)^2)` and a
-final clip (a sigmoid map into the bounds was tried first: it flattens the likelihood near a bound
-and stopped L-BFGS 0.35 nats short of scikit-learn's optimum on a test case). The best start of each
-output (largest likelihood) is kept.
+backtracking line search, own stopping test; see :func:`_batched_lbfgs`) or by Adam. The
+parameters are :math:`u = \\log\\theta`; the bounds :math:`[a, b]` are kept by the penalty
+:math:`w\\,(\\max(0, \\log a - u)^2 + \\max(0, u - \\log b)^2)` and a clip of the kernel's values (a
+sigmoid map into the bounds was tried first: it flattens the likelihood near a bound and stopped
+L-BFGS 0.35 nats short of scikit-learn's optimum on a test case). The best start of each output
+(largest likelihood) is kept. On the project's 2-core CPU this fits 20 outputs 1.5-2x faster than
+a loop of scikit-learn fits (``benchmarks/gp_batched.py``).
 """
 
 from __future__ import annotations

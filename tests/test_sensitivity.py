@@ -2,8 +2,6 @@
 indices against PCE group indices, indices of Hoffmann's instability indicator against quadrature
 of the closed-form onset, and the bar charts."""
 
-import warnings
-
 import numpy as np
 import pytest
 from scipy import integrate, stats

@@ -7,7 +7,7 @@ Direct Monte Carlo (``k`` of ``n`` realisations unstable) gets a binomial interv
 
   .. math:: \\frac{\\hat p + z^2/2n}{1 + z^2/n} \\pm \\frac{z}{1 + z^2/n}\\sqrt{\\frac{\\hat p(1-\\hat p)}{n} + \\frac{z^2}{4n^2}};
 
-* Clopper–Pearson (exact) interval: the Beta quantiles
+* Clopper–Pearson (exact) interval (Clopper & Pearson 1934, doi:10.1093/biomet/26.4.404): the Beta quantiles
   :math:`B(\\alpha/2; k, n-k+1)` and :math:`B(1-\\alpha/2; k+1, n-k)`.
 
 On a surrogate (:func:`surrogate_probability`), ``n_samples`` (>= 10^6 by default) i.i.d. inputs

@@ -60,10 +60,9 @@ class SobolResult:
     def __post_init__(self):
         k, m = len(self.names), len(self.outputs)
         for name in ("S1", "ST", "S1_conf", "ST_conf"):
-            a = np.asarray(getattr(self, name), dtype=float).reshape(k, m) if np.size(getattr(self, name)) == k * m \
-                else None
-            if a is None:
-                raise ValueError(f"{name} must have shape ({k}, {m}), got {np.shape(getattr(self, name))}")
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (k, m):
+                raise ValueError(f"{name} must have shape ({k}, {m}) (factors, outputs), got {a.shape}")
             object.__setattr__(self, name, a)
         object.__setattr__(self, "names", tuple(self.names))
         object.__setattr__(self, "outputs", tuple(self.outputs))
