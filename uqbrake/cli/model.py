@@ -1,0 +1,95 @@
+"""``uqbrake model info|export``: facts and exported matrices of an FE brake model spec (a thin layer
+over :mod:`oracle.fe.service`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run_info", "run_export", "parse_sets"]
+
+_DESCRIPTION = """\
+Facts and matrices of the FE disc-brake model described by a spec (TOML with units; the shipped
+default is oracle/fe/default_brake.toml, use DEFAULT for it).
+
+  info    DOFs, elements, contact pairs, component masses [kg] and volumes [m^3]
+  export  M.mtx, K.mtx (elastic + springs + contact, symmetric part), Kf.mtx (friction stiffness),
+          Cf.mtx (friction damping), C.mtx (Rayleigh damping or zero: modal-table damping lives
+          in the modal basis only), nodes.csv, dofs.csv (free DOF -> node, direction, component)
+          and mesh.vtu (hexahedra with component/material tags, for ParaView)
+
+--set NAME=VALUE (repeatable) overrides a realisation parameter (mu_c, mu_s, mu_k, v_s, E_x, E_z,
+G_xz, pressure, speed; SI numbers or strings with units such as '3 GPa') or a spec field such as
+mesh.level=coarse or rotor.outer_radius='165 mm'.
+"""
+
+
+def parse_sets(items) -> dict:
+    """``["a=1", "b=3 GPa"]`` -> ``{"a": "1", "b": "3 GPa"}`` (values converted downstream)."""
+    out = {}
+    for it in items or ():
+        name, sep, value = it.partition("=")
+        if not sep or not name.strip():
+            raise CLIError(f"--set expects NAME=VALUE, got {it!r}")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _spec_path(arg: str):
+    return None if arg == "DEFAULT" else arg
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``model`` sub-command with its ``info`` and ``export`` actions."""
+    p = subparsers.add_parser("model", help="facts and exported matrices of an FE brake model spec",
+                              description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="action", metavar="ACTION")
+    pi = sub.add_parser("info", help="DOFs, elements, masses and volumes")
+    pi.add_argument("spec", metavar="SPEC", help="model spec TOML (DEFAULT: the shipped default)")
+    pi.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    pi.add_argument("--json", action="store_true", help="print JSON instead of a text summary")
+    pi.set_defaults(func=run_info)
+    pe = sub.add_parser("export", help="matrices (.mtx), node/DOF tables (.csv) and the mesh (.vtu)")
+    pe.add_argument("spec", metavar="SPEC", help="model spec TOML (DEFAULT: the shipped default)")
+    pe.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    pe.set_defaults(func=run_export)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    return p
+
+
+def _call(fn, *a, **k):
+    try:
+        return fn(*a, **k)
+    except (ValueError, KeyError, FileNotFoundError) as exc:
+        raise CLIError(str(exc).strip("'\"")) from None
+
+
+def run_info(args) -> int:
+    from oracle.fe.service import model_info
+
+    info = _call(model_info, _spec_path(args.spec), parse_sets(args.set))
+    if args.json:
+        json.dump(info, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"spec {info['spec']} (level {info['level']}): {info['n_dof']} free DOFs, {info['n_nodes']} nodes, "
+          f"{info['contact_pairs']} contact pairs")
+    print("elements: " + ", ".join(f"{k} {v}" for k, v in info["elements"].items()) + f" ({info['element_type']})")
+    print("masses [kg]: " + ", ".join(f"{k} {v:.4g}" for k, v in info["masses_kg"].items()))
+    print("volumes [m^3]: " + ", ".join(f"{k} {v:.4g}" for k, v in info["volumes_m3"].items()))
+    return 0
+
+
+def run_export(args) -> int:
+    from oracle.fe.service import export_model
+
+    out = _call(export_model, _spec_path(args.spec), args.out, parse_sets(args.set))
+    print(f"wrote {len(out['files'])} files for {out['n_dof']} free DOFs to {args.out} "
+          f"(contact fraction {out['contact_fraction']:.3f})")
+    for k, v in out["files"].items():
+        print(f"  {k}: {v}")
+    return 0
