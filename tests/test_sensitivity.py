@@ -73,7 +73,7 @@ def test_salib_group_indices_agree_with_pce_groups():
     X = lhs(600, marg, seed=5)
     pce = PCERegressor(marg, max_degree=12, n_bootstrap=0).fit(X, g(X))
     names = ["x1", "x2", "rough_1", "rough_2"]
-    groups = {"rough": ["rough_1", "rough_2"]}
+    groups = {"rough": "rough_*"}  # a shell pattern selects all roughness latent variables
     analytic = pce_sobol(pce, names=names, groups=groups).groups["rough"]
     res = salib_sobol(pce.predict, marg, n_base=2**13, names=names, groups=groups, seed=1)
     assert res.names == ("x1", "x2", "rough")
@@ -128,5 +128,7 @@ def test_result_validation():
     with pytest.raises(ValueError, match="must have shape"):
         SobolResult(("a", "b"), np.zeros((3, 1)), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((2, 1)),
                     ("y",), "pce")
-    with pytest.raises(ValueError, match="is not an input"):
+    with pytest.raises(ValueError, match="groups overlap"):
+        salib_sobol(lambda X: X[:, 0], ISH, names=["a", "b", "c"], groups={"g": ["a", "b"], "h": "b"}, n_base=8)
+    with pytest.raises(ValueError, match="matches no input"):
         salib_sobol(lambda X: X[:, 0], ISH, names=["a", "b", "c"], groups={"g": ["z"]}, n_base=8)

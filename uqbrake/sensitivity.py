@@ -11,14 +11,16 @@ Two routes, one record (:class:`SobolResult`):
   every marginal SALib does not know (truncated Cauchy, 4-parameter Beta) works. With
   ``indicator_threshold`` the indices are those of :math:`1[\\hat y > \\text{threshold}]`.
 
-Groups (e.g. all ``rough_*`` latent variables) are a mapping ``name -> member names``; for SALib
-every variable outside the named groups forms its own group.
+Groups (e.g. all ``rough_*`` latent variables) are a mapping ``name -> members``, members being
+input names, shell patterns (``"rough_*"``) or column indices; groups may not overlap, and for
+SALib every variable outside the named groups forms its own group.
 
 :func:`plot_sobol_bars` draws one bar chart per output (PNG and SVG).
 """
 
 from __future__ import annotations
 
+import fnmatch
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -86,17 +88,24 @@ def _names(d, names):
 
 
 def _group_indices(groups, names) -> dict:
+    """Column indices of each group; members are indices, names or shell patterns (``"rough_*"``)."""
     out = {}
     for g, members in (groups or {}).items():
+        if isinstance(members, str):
+            members = [members]
         idx = []
         for mbr in members:
             if isinstance(mbr, (int, np.integer)):
                 idx.append(int(mbr))
-            elif mbr in names:
-                idx.append(names.index(mbr))
-            else:
-                raise ValueError(f"group {g!r} member {mbr!r} is not an input; inputs are {list(names)}")
-        out[g] = idx
+                continue
+            hits = [i for i, nm in enumerate(names) if fnmatch.fnmatchcase(nm, mbr)]
+            if not hits:
+                raise ValueError(f"group {g!r} member {mbr!r} matches no input; inputs are {list(names)}")
+            idx.extend(hits)
+        out[g] = sorted(set(idx))
+    taken = [i for idx in out.values() for i in idx]
+    if len(taken) != len(set(taken)):
+        raise ValueError(f"groups overlap: {dict(out)} (each input may belong to one group)")
     return out
 
 
