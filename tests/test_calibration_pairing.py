@@ -66,3 +66,13 @@ def test_label_pairing_uses_components_when_both_sides_have_them(model):
     pr = pair_by_label(pred, meas)
     j = int(pr.model[0])
     assert pred.labels[j] == "(2,0)" and pred.components[j] == "cos"
+
+
+def test_frequency_gate_reports_implausible_pairs(model):
+    pred = model()
+    j = pred.labels.index("(3,0)")
+    meas = MeasuredModes(labels=("(3,0)", "(3,0)"), freq_hz=[pred.freq_hz[j] * 1.05, 9000.0])
+    pr = pair_by_label(pred, meas, max_rel_gap=0.3)
+    assert pr.measured.tolist() == [0] and pr.model.tolist() == [j]
+    (i, why), = pr.unpaired_measured
+    assert i == 1 and "% away (gate 30 %)" in why

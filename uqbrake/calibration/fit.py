@@ -49,18 +49,23 @@ class CalibrationProblem:
     smap : ShapeMap, optional
         Point map for MAC pairing; label pairing without it.
     min_mac : float
+    max_rel_gap : float, optional
+        Pairs further apart than this relative frequency gap at the nominal parameters are left
+        unpaired (reported in ``reference_pairing.unpaired_measured``).
     """
 
     model: object
     measured: MeasuredModes
     smap: ShapeMap | None = None
     min_mac: float = 0.5
+    max_rel_gap: float | None = None
     _reference: Pairing = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if self.measured.sigma_hz is None:
             raise ValueError("measured modes need sigma_hz (stated noise); use measured.with_sigma(rel=...)")
-        ref = pair_modes(self.model(full_theta(self.model)), self.measured, smap=self.smap, min_mac=self.min_mac)
+        ref = pair_modes(self.model(full_theta(self.model)), self.measured, smap=self.smap, min_mac=self.min_mac,
+                         max_rel_gap=self.max_rel_gap)
         if ref.n_pairs == 0:
             raise ValueError(f"no measured mode pairs with a model mode; unpaired: {ref.unpaired_measured}")
         object.__setattr__(self, "_reference", ref)

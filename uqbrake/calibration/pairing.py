@@ -61,11 +61,26 @@ def _key(label: str, component: str | None, use_component: bool):
     return (label.replace(" ", ""), component if use_component else None)
 
 
-def pair_by_label(prediction: ModalPrediction, measured: MeasuredModes) -> Pairing:
+def _gate(pairing: Pairing, prediction: ModalPrediction, measured: MeasuredModes, max_rel_gap):
+    """Move pairs whose relative frequency gap exceeds ``max_rel_gap`` to the unpaired list."""
+    if max_rel_gap is None or pairing.n_pairs == 0:
+        return pairing
+    fm = measured.freq_hz[pairing.measured]
+    gap = np.abs(prediction.freq_hz[pairing.model] - fm) / fm
+    ok = gap <= max_rel_gap
+    why = [(int(i), f"paired model mode {prediction.labels[j]} at {prediction.freq_hz[j]:.1f} Hz is "
+                    f"{100 * g:.0f} % away (gate {100 * max_rel_gap:.0f} %)")
+           for i, j, g in zip(pairing.measured[~ok], pairing.model[~ok], gap[~ok])]
+    return Pairing(pairing.measured[ok], pairing.model[ok], None if pairing.mac is None else pairing.mac[ok],
+                   tuple(sorted(pairing.unpaired_measured + tuple(why))), pairing.method)
+
+
+def pair_by_label(prediction: ModalPrediction, measured: MeasuredModes, *, max_rel_gap: float | None = None) -> Pairing:
     """Pair modes with the same label (and component, when both sides give one) in frequency order.
 
     Within one label the k-th measured mode (by frequency) takes the k-th model mode; measured modes
-    beyond the model's count for their label are unpaired.
+    beyond the model's count for their label are unpaired, and so are pairs further apart in
+    frequency than ``max_rel_gap`` (relative to the measured frequency), when given.
     """
     use_comp = measured.components is not None and prediction.components is not None
     model_groups: dict = {}
@@ -85,7 +100,8 @@ def pair_by_label(prediction: ModalPrediction, measured: MeasuredModes) -> Pairi
             else:
                 what = key[0] + (f" [{key[1]}]" if key[1] else "")
                 unpaired.append((i, f"model has {len(cand)} mode(s) labelled {what}, measured has {len(idx)}"))
-    return Pairing(np.array(a, int), np.array(b, int), None, tuple(sorted(unpaired)), "label")
+    out = Pairing(np.array(a, int), np.array(b, int), None, tuple(sorted(unpaired)), "label")
+    return _gate(out, prediction, measured, max_rel_gap)
 
 
 @dataclass(frozen=True)
@@ -115,10 +131,11 @@ def shape_map(measured: MeasuredModes, model_points, model_directions=None, *, t
 
 
 def pair_by_mac(prediction: ModalPrediction, measured: MeasuredModes, smap: ShapeMap, *,
-                min_mac: float = 0.5, freq_weight: float = 0.0) -> Pairing:
+                min_mac: float = 0.5, freq_weight: float = 0.0, max_rel_gap: float | None = None) -> Pairing:
     """Pair by the Hungarian assignment on ``1 - MAC`` (+ ``freq_weight * |relative frequency gap|``).
 
-    Pairs with MAC below ``min_mac`` are rejected and reported as unpaired.
+    Pairs with MAC below ``min_mac``, or further apart than ``max_rel_gap`` in relative frequency,
+    are rejected and reported as unpaired.
     """
     if prediction.shapes is None or measured.shapes is None:
         raise ValueError("pair_by_mac needs shapes on both sides")
@@ -133,12 +150,13 @@ def pair_by_mac(prediction: ModalPrediction, measured: MeasuredModes, smap: Shap
     good = mac[rows, cols] >= min_mac
     unpaired = [(int(i), f"best MAC {mac[i, j]:.3f} < min_mac {min_mac}") for i, j in zip(rows[~good], cols[~good])]
     unpaired += [(int(i), "more measured than model modes") for i in sorted(set(range(measured.n_modes)) - set(rows.tolist()))]
-    return Pairing(rows[good], cols[good], mac[rows[good], cols[good]], tuple(sorted(unpaired)), "mac")
+    out = Pairing(rows[good], cols[good], mac[rows[good], cols[good]], tuple(sorted(unpaired)), "mac")
+    return _gate(out, prediction, measured, max_rel_gap)
 
 
 def pair_modes(prediction: ModalPrediction, measured: MeasuredModes, *, smap: ShapeMap | None = None,
-               min_mac: float = 0.5) -> Pairing:
+               min_mac: float = 0.5, max_rel_gap: float | None = None) -> Pairing:
     """MAC pairing when both sides have shapes and ``smap`` is given, else label pairing."""
     if smap is not None and prediction.shapes is not None and measured.shapes is not None:
-        return pair_by_mac(prediction, measured, smap, min_mac=min_mac)
-    return pair_by_label(prediction, measured)
+        return pair_by_mac(prediction, measured, smap, min_mac=min_mac, max_rel_gap=max_rel_gap)
+    return pair_by_label(prediction, measured, max_rel_gap=max_rel_gap)

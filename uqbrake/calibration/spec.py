@@ -14,6 +14,7 @@ A spec names a model and the calibration settings::
     pairing = "auto"              # "auto" (MAC when both sides have shapes), "mac", "label"
     point_tol = 1e-3              # [m] measured point -> model observation point
     min_mac = 0.5
+    max_rel_gap = 0.3             # optional: pairs further apart (relative) at nominal stay unpaired
     method = "trf"                # or "gauss-newton"
     alpha = 0.01
     top_k = 3
@@ -63,6 +64,7 @@ class CalibrationSpec:
     pairing: str = "auto"
     point_tol: float = 1e-3
     min_mac: float = 0.5
+    max_rel_gap: float | None = None
     method: str = "trf"
     alpha: float = 0.01
     top_k: int = 3
@@ -134,7 +136,7 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
                          tol=spec.point_tol)
     elif spec.pairing == "mac":
         raise ValueError("pairing = 'mac' needs measured shapes and a model with observation_points")
-    problem = CalibrationProblem(model, measured, smap=smap, min_mac=spec.min_mac)
+    problem = CalibrationProblem(model, measured, smap=smap, min_mac=spec.min_mac, max_rel_gap=spec.max_rel_gap)
     d = diagnose(problem, declared=spec.declared, candidates=candidates, alpha=spec.alpha, holdout=holdout,
                  top_k=spec.top_k, method=spec.method, seed=spec.seed, level=spec.level)
     if report_dir is not None:
