@@ -271,9 +271,14 @@ def fit(problem: CalibrationProblem, names: Sequence[str], *, theta0: Mapping[st
 
 
 def _gauss_newton(resid, jac, u0, lo, hi, mu, max_iter):
-    """Regularised Gauss-Newton with step halving and projection on the bounds."""
+    """Regularised Gauss-Newton with an active set on the bounds and step halving.
+
+    A parameter sitting on a bound whose step would leave the box is held there for that
+    iteration (the step is recomputed for the others), so that a bound does not stall the descent.
+    """
     u = u0.copy()
     sq = np.sqrt(mu)
+    p = u.size
 
     def obj(v):
         r = resid(v)
@@ -282,9 +287,18 @@ def _gauss_newton(resid, jac, u0, lo, hi, mu, max_iter):
     f = obj(u)
     for it in range(max_iter):
         r, J = resid(u), jac(u)
-        A = np.vstack([J, sq * np.eye(u.size)]) if mu > 0 else J
+        A = np.vstack([J, sq * np.eye(p)]) if mu > 0 else J
         b = np.concatenate([r, sq * (u - u0)]) if mu > 0 else r
-        step = -np.linalg.lstsq(A, b, rcond=None)[0]
+        free = np.ones(p, bool)
+        step = np.zeros(p)
+        for _ in range(p + 1):
+            step[:] = 0.0
+            if free.any():
+                step[free] = -np.linalg.lstsq(A[:, free], b, rcond=None)[0]
+            out = free & (((u <= lo) & (step < 0)) | ((u >= hi) & (step > 0)))
+            if not out.any():
+                break
+            free &= ~out
         t = 1.0
         while t > 1e-6:
             cand = np.clip(u + t * step, lo, hi)
