@@ -135,3 +135,15 @@ def test_analytic_likelihood_gradient_matches_autograd(nu):
     np.testing.assert_allclose(nll2.numpy(), nll.detach().numpy(), rtol=1e-10)
     for v, g in zip(u, grads):
         np.testing.assert_allclose(g.numpy(), v.grad.numpy(), rtol=1e-7, atol=1e-8)
+
+
+def test_clone_and_seeded_refit_are_identical(data):
+    from sklearn.base import clone
+
+    X, Y, Xq = data
+    a = BatchedGPRegressor(n_restarts=2, max_iter=60, random_state=5)
+    b = clone(a)
+    assert b.get_params() == a.get_params()
+    pa, pb = a.fit(X, Y).predict(Xq), b.fit(X, Y).predict(Xq)
+    np.testing.assert_array_equal(pa, pb)
+    np.testing.assert_array_equal(a.hyperparameters_.length_scale, b.hyperparameters_.length_scale)

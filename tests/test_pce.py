@@ -204,3 +204,13 @@ def test_design_matrix_and_errors():
         design_matrix(np.zeros((4, 2)), multi_indices(3, 2), ["legendre"] * 3)
     with pytest.raises(TypeError, match="needs callable"):
         InputMap([object()])
+
+
+def test_clone_refits_identically():
+    from sklearn.base import clone
+
+    X = lhs(80, ISHIGAMI_MARGINALS, seed=2)
+    a = PCERegressor(ISHIGAMI_MARGINALS, max_degree=5, n_bootstrap=5, random_state=1).fit(X, ishigami(X))
+    b = clone(a).fit(X, ishigami(X))
+    np.testing.assert_array_equal(a.coef_, b.coef_)
+    np.testing.assert_array_equal(a.bootstrap_coef_, b.bootstrap_coef_)
