@@ -1,6 +1,5 @@
 """The calibration seam and the annular rotor test model: records, symmetry, exact sensitivities."""
 
-import math
 
 import numpy as np
 import pytest

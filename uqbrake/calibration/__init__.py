@@ -6,7 +6,9 @@ predictions), :mod:`~uqbrake.calibration.annular_plate` (a cheap test model with
 effects), :mod:`~uqbrake.calibration.pairing`, :mod:`~uqbrake.calibration.fit` (weighted least
 squares, regularised Gauss-Newton), :mod:`~uqbrake.calibration.diagnosis` (chi-square, candidate
 ranking, AICc/BIC, leave-modes-out), :mod:`~uqbrake.calibration.synthetic` (noisy "measured" data),
-:mod:`~uqbrake.calibration.report` (JSON, Markdown, plot).
+:mod:`~uqbrake.calibration.report` (JSON, Markdown, plot), :mod:`~uqbrake.calibration.spec` (TOML spec,
+the run behind ``uqbrake calibrate``), :mod:`~uqbrake.calibration.fe_adapter` (the FE brake oracle
+behind the same seam; imported on demand).
 """
 
 from uqbrake.calibration.annular_plate import AnnularRotorModel, sector_stiffness
@@ -24,6 +26,8 @@ from uqbrake.calibration.model import (
     full_theta, parameter_specs,
 )
 from uqbrake.calibration.pairing import Pairing, ShapeMap, pair_by_label, pair_by_mac, pair_modes, shape_map
+from uqbrake.calibration.report import plot_errors, report_dict, report_markdown, write_report
+from uqbrake.calibration.spec import CalibrationSpec, load_calibration_spec, run_calibration
 from uqbrake.calibration.synthetic import synthesize
 
 __all__ = [
@@ -37,4 +41,6 @@ __all__ = [
     "full_theta", "parameter_specs",
     "Pairing", "ShapeMap", "pair_by_label", "pair_by_mac", "pair_modes", "shape_map",
     "synthesize",
+    "plot_errors", "report_dict", "report_markdown", "write_report",
+    "CalibrationSpec", "load_calibration_spec", "run_calibration",
 ]

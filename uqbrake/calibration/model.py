@@ -15,7 +15,7 @@ The calibration machinery never owns the model. A *model* is any object with
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np

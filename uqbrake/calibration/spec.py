@@ -29,7 +29,7 @@ import os
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Sequence
 
 from uqbrake.calibration.annular_plate import AnnularRotorModel
 from uqbrake.calibration.diagnosis import diagnose
