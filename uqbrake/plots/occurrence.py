@@ -88,12 +88,12 @@ def plot_occurrence(
         err = 100 * np.vstack([sub["p_unstable"] - sub["p_lo"], sub["p_hi"] - sub["p_unstable"]])
         ax.vlines(x, 0, p, colors="tab:blue", linewidth=2.5, label="uncertainty analysis (MC)", gid="stems")
         ax.errorbar(x, p, yerr=err, fmt="none", ecolor="k", elinewidth=0.8, capsize=2)
-        if labels:
-            for xi, pi, fam in zip(x, p, sub["family"]):
+        if labels:  # above the interval's upper end, so text and error bar do not overlap
+            for xi, hi, fam in zip(x, 100 * sub["p_hi"].to_numpy(float), sub["family"]):
                 text = labels.get(int(fam))
                 if text:
-                    ax.annotate(text, (xi, pi), xytext=(0, 4), textcoords="offset points", ha="center",
-                                fontsize=6, rotation=90, va="bottom")
+                    ax.annotate(text, (xi, min(hi, 100.0)), xytext=(0, 3), textcoords="offset points",
+                                ha="center", fontsize=6, rotation=90, va="bottom")
         for (name, per_law), mk in zip((baselines or {}).items(), _BASELINE_MARKERS):
             f = np.asarray(per_law.get(law, []), float)
             ax.plot(f, np.full(f.size, 100.0), linestyle="none", marker=mk, markersize=6,
@@ -104,7 +104,7 @@ def plot_occurrence(
         if threshold is not None:
             ax.axhline(100 * threshold, color="0.4", linestyle=":", linewidth=1,
                        label=f"robustness threshold {100 * threshold:g} %")
-        ax.set_ylim(0, 112)
+        ax.set_ylim(0, 125 if labels else 112)
         ax.set_ylabel("occurrence of instability [%]")
         ax.set_title(str(law), fontsize=10, loc="left")
         ax.grid(True, axis="y", alpha=0.3)
