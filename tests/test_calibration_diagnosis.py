@@ -55,7 +55,8 @@ def test_each_candidate_is_named_and_recovered(model, name, level):
     d = diagnose(_problem(model, meas), level=0.99)
     _log(f"{name}={magnitude}", d)
     assert d.baseline.fit.p_value < 1e-6  # the effect is visible beyond the declared parameters
-    assert d.ranking[0].name == name
+    assert d.ranking[0].name == name  # after the refits
+    assert max(d.ranking, key=lambda s: s.explained_chi2).name == name  # by the linear projection alone
     assert d.verdict == VERDICT_EFFECT and d.effect == name
     lo, hi = d.interval
     assert lo <= magnitude <= hi, (lo, magnitude, hi)

@@ -206,7 +206,8 @@ def rank_candidates(problem: CalibrationProblem, baseline: FitResult, candidates
 
     The signature of a candidate is first the secant to its ``probe`` magnitude, then (``n_secant - 1``
     times) the secant to the magnitude the previous projection estimated, so that an effect that is
-    nonlinear in its magnitude is scored near the magnitude the data ask for.
+    nonlinear in its magnitude is scored near the magnitude the data ask for. Declared parameters
+    that the baseline fit left on a bound are not part of the projected span.
     """
     model = problem.model
     specs = parameter_specs(model)
@@ -214,7 +215,14 @@ def rank_candidates(problem: CalibrationProblem, baseline: FitResult, candidates
     theta = dict(baseline.theta)
     _, idx, _ = problem.paired(theta)
     sig = problem.measured.sigma_hz[problem.reference_pairing.measured][rows]
-    names = baseline.names
+    # a declared parameter held on a bound by the baseline fit cannot absorb more residual: its
+    # column is left out of the span that is projected away
+    def on_bound(n):
+        sp_ = specs[n]
+        tol = 1e-9 * max(abs(sp_.upper - sp_.lower), 1e-300)
+        return theta[n] <= sp_.lower + tol or theta[n] >= sp_.upper - tol
+
+    names = tuple(n for n in baseline.names if not on_bound(n))
     sens = getattr(model, "frequency_sensitivities", None)
     if names:
         if sens is not None:
