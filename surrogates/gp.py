@@ -102,10 +102,12 @@ class _Scaling:
         span = X.max(axis=0) - self.x_offset_
         self.x_scale_ = np.where(span > 0, span, 1.0)
         self.y_mean_ = Y.mean(axis=0)
-        sd = Y.std(axis=0)
-        self.y_scale_ = np.where(sd > 0, sd, 1.0)
+        # A constant output keeps y_scale_ = 0: its predictions are the constant with zero std
+        # and its draws do not scatter (a GP of all-zero data would otherwise draw at the prior).
+        self.y_scale_ = Y.std(axis=0)
         self.n_features_in_ = X.shape[1]
-        return (X - self.x_offset_) / self.x_scale_, (Y - self.y_mean_) / self.y_scale_
+        divisor = np.where(self.y_scale_ > 0, self.y_scale_, 1.0)
+        return (X - self.x_offset_) / self.x_scale_, (Y - self.y_mean_) / divisor
 
     def _scale_x(self, X):
         X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
@@ -224,19 +226,21 @@ class GPRegressor(_Scaling, RegressorMixin, BaseEstimator):
 
 
 def _draw(mean, cov, n_draws, rng) -> np.ndarray:
-    """``n_draws`` samples of N(mean, cov), shape (n_draws, n), with diagonal jitter for round-off."""
+    """``n_draws`` samples of N(mean, cov), shape (n_draws, n).
+
+    Cholesky with a diagonal jitter of 1e-12, then 1e-10 times the largest posterior variance;
+    if both fail (round-off makes a nearly singular posterior indefinite), the symmetric
+    eigendecomposition with negative eigenvalues set to zero, which adds no variance.
+    """
     n = mean.shape[0]
-    scale = max(float(np.max(np.diag(cov), initial=0.0)), 1e-300)
-    L = None
-    for jitter in (1e-10, 1e-8, 1e-6):
+    scale = max(float(np.max(np.diag(cov), initial=0.0)), 0.0)
+    for jitter in (1e-12, 1e-10):
         try:
             L = linalg.cholesky(cov + jitter * scale * np.eye(n), lower=True)
             break
         except linalg.LinAlgError:
             continue
-    if L is None:
-        raise np.linalg.LinAlgError(
-            f"posterior covariance of {n} points is not positive definite even with jitter "
-            f"{1e-6 * scale:.3g}; draw at fewer or less clustered points"
-        )
+    else:
+        w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+        L = V * np.sqrt(np.maximum(w, 0.0))
     return mean[None, :] + rng.standard_normal((n_draws, n)) @ L.T

@@ -147,3 +147,16 @@ def test_clone_and_seeded_refit_are_identical(data):
     pa, pb = a.fit(X, Y).predict(Xq), b.fit(X, Y).predict(Xq)
     np.testing.assert_array_equal(pa, pb)
     np.testing.assert_array_equal(a.hyperparameters_.length_scale, b.hyperparameters_.length_scale)
+
+
+@pytest.mark.parametrize("which", ["sklearn", "torch"])
+def test_constant_output_has_zero_spread(data, which):
+    # A coupling pair's Re(t) is exactly 0 for an undamped model: its draws must not scatter at
+    # the prior level (they would flip the sign of a growth rate of 0 in half the draws).
+    X, Y, Xq = data
+    Yc = np.column_stack([Y[:, 0], np.zeros(len(Y))])
+    gp = (GPRegressor(random_state=0) if which == "sklearn" else BatchedGPRegressor(max_iter=50)).fit(X, Yc)
+    mean, std = gp.predict(Xq, return_std=True)
+    draws = gp.predict_draws(Xq[:10], n_draws=5, seed=0)
+    assert np.all(mean[:, 1] == 0) and np.all(std[:, 1] == 0) and np.all(draws[:, :, 1] == 0)
+    assert np.all(std[:, 0] > 0)
