@@ -117,3 +117,21 @@ def test_remedy_probability_interval_from_pce_bootstrap(study):
     p = exact_probability()
     assert est.low[0] <= p <= est.high[0], (est.low, est.p, est.high, p)
     assert est.high[0] - est.low[0] < 0.01
+
+
+def test_gp_posterior_intervals_cover_only_with_the_remedy(study):
+    # The plain GP's posterior draws do not see its own kink bias: its 95 % interval on P misses
+    # the exact value by far (measured [0.78, 0.87] against 0.639), the remedy's covers it.
+    from uqbrake.probability import surrogate_probability
+
+    X, pairs, _, _ = study
+    p = exact_probability()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = GPRegressor(random_state=0).fit(X, pairs.real.max(axis=1))
+        remedy = PairInvariantSurrogate(GPRegressor(random_state=0)).fit(X, pairs)
+    kw = dict(threshold=THRESHOLD, n_samples=200_000, seed=1, n_draws=50, n_draw_points=1000)
+    est_plain = surrogate_probability(plain, MARGINALS, **kw)
+    est_remedy = surrogate_probability(remedy, MARGINALS, **kw)
+    assert est_plain.low[0] > p + 0.1, (est_plain.low, est_plain.high, p)
+    assert est_remedy.low[0] <= p <= est_remedy.high[0], (est_remedy.low, est_remedy.high, p)
