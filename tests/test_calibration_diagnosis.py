@@ -96,3 +96,18 @@ def test_information_criteria_values():
     assert aicc == pytest.approx(30 + 6 + 24 / 16)
     assert bic == pytest.approx(30 + 3 * math.log(20))
     assert information_criteria(1.0, 3, 2)[0] == math.inf
+
+
+def test_two_effects_are_added_one_at_a_time(model):
+    truth = {**_truth(model), "added_mass": 0.05, "lining_pressure": 2.0}
+    meas = synthesize(model, truth, noise_rel=NOISE, seed=31)
+    d = diagnose(_problem(model, meas), level=0.99)
+    _log("added_mass + lining_pressure", d)
+    assert d.verdict == VERDICT_EFFECT and set(d.effects) == {"added_mass", "lining_pressure"}
+    for e in d.effects:
+        lo, hi = d.interval_of(e)
+        assert lo <= truth[e] <= hi, (e, lo, truth[e], hi)
+    assert d.final.p_value >= 0.01 and d.text.startswith("effects ")
+    # with one effect at most, the same data are not explained: no single name is forced
+    one = diagnose(_problem(model, meas), max_effects=1)
+    assert one.verdict == VERDICT_UNEXPLAINED and one.effect is None

@@ -19,6 +19,9 @@
    and the refit residual passes the chi-square test. The accepted candidate with the lowest AICc is
    named; if none is accepted the verdict is *unexplained structured residual*: no effect is named
    that does not bring the held-out modes to the noise level.
+4. Forward selection (``max_effects``): when the best improving candidate still fails the
+   chi-square test, the others are ranked at its fit and the best improving one is added; the
+   verdict names the set only if the final refit passes the test.
 
 With known noise, :math:`-2\\log L = \\chi^2 + \\text{const}`, so
 :math:`\\mathrm{AIC} = \\chi^2 + 2k`, :math:`\\mathrm{AICc} = \\mathrm{AIC} + 2k(k+1)/(n-k-1)`,
@@ -173,6 +176,16 @@ class Diagnosis:
             raise ValueError(f"verdict {self.verdict!r} with effect {self.effect!r}")
 
     @property
+    def effects(self) -> tuple:
+        """All named effects, in the order they were added (empty unless the verdict is an effect)."""
+        return () if self.chosen is None else self.chosen.effects
+
+    def interval_of(self, name: str) -> tuple[float, float]:
+        """Interval of one named effect's magnitude at the diagnosis' ``level``."""
+        z = float(scipy.stats.norm.ppf(0.5 + 0.5 * self.level))
+        return self.chosen.fit.interval(name, z)
+
+    @property
     def final(self) -> FitResult:
         """The fit the verdict stands on: the chosen effect's or the baseline's."""
         return (self.chosen or self.baseline).fit
@@ -180,9 +193,11 @@ class Diagnosis:
     @property
     def text(self) -> str:
         if self.verdict == VERDICT_EFFECT:
-            lo, hi = self.interval
-            half = 0.5 * (hi - lo)
-            return f"effect {self.effect} ({self.magnitude:.4g} ± {half:.2g})"
+            parts = []
+            for e in self.effects:
+                lo, hi = self.interval_of(e)
+                parts.append(f"{e} ({self.chosen.fit.theta[e]:.4g} ± {0.5 * (hi - lo):.2g})")
+            return ("effect " if len(parts) == 1 else "effects ") + " + ".join(parts)
         return self.verdict
 
 
@@ -300,7 +315,8 @@ def _compare(problem, names, effects, start, folds, method) -> ModelComparison:
 
 def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = None,
              candidates: Sequence[str] | None = None, alpha: float = 0.01, holdout: int = 3,
-             top_k: int = 3, method: str = "trf", seed: int = 0, level: float = 0.95) -> Diagnosis:
+             top_k: int = 3, method: str = "trf", seed: int = 0, level: float = 0.95,
+             max_effects: int = 2) -> Diagnosis:
     """Calibrate, test the residual, rank and refit candidates, and give a verdict.
 
     Parameters
@@ -321,6 +337,10 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
         Seeds the fold assignment.
     level : float
         Confidence level of the magnitude interval (linearised, normal).
+    max_effects : int
+        Effects added one at a time (forward selection): while the refit with the best improving
+        candidate still fails the chi-square test, the remaining candidates are ranked at that fit
+        and the best improving one is added, up to ``max_effects``.
 
     Returns
     -------
@@ -344,38 +364,57 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     ranking = rank_candidates(problem, base.fit, cands)
     if not (base.fit.p_value < alpha):
         return Diagnosis(VERDICT_NOISE, None, None, None, nominal, base, None, ranking, (), alpha, declared, level)
-    comps = []
-    for score in ranking[: max(top_k, 0)]:
-        if score.explained_chi2 <= 0.0:
-            continue
-        start = dict(base.fit.theta)
-        start[score.name] = score.magnitude
-        cmp_ = _compare(problem, declared, (score.name,), start, folds, method)
-        res = cmp_.fit
-        lo, hi = res.interval(score.name, z)
-        off = by_name[score.name].off
-        reasons = []
-        if not cmp_.aicc < base.aicc:
-            reasons.append(f"AICc {cmp_.aicc:.1f} not below baseline {base.aicc:.1f}")
-        if not cmp_.bic < base.bic:
-            reasons.append(f"BIC {cmp_.bic:.1f} not below baseline {base.bic:.1f}")
-        if cmp_.cv is not None and not cmp_.cv.score < base.cv.score:
-            reasons.append(f"held-out score {cmp_.cv.score:.2f} not below baseline {base.cv.score:.2f}")
-        if lo <= off <= hi:
-            reasons.append(f"magnitude interval [{lo:.3g}, {hi:.3g}] contains the off value {off}")
-        if not res.p_value >= alpha:
-            reasons.append(f"refit chi2 {res.chi2:.1f} on {res.dof} dof, p = {res.p_value:.2g} < alpha {alpha}")
-        comps.append(ModelComparison(cmp_.effects, res, cmp_.aicc, cmp_.bic, cmp_.cv, not reasons, tuple(reasons)))
-    refit = {c.effects[0]: base.fit.chi2 - c.fit.chi2 for c in comps}
-    rescored = [replace(sc, refit_explained_chi2=refit[sc.name], refit_fraction=refit[sc.name] / base.fit.chi2)
-                for sc in ranking if sc.name in refit]
-    ranking = tuple(sorted(rescored, key=lambda sc: -sc.refit_explained_chi2)) + tuple(
-        sc for sc in ranking if sc.name not in refit)
-    accepted = [c for c in comps if c.accepted]
-    if not accepted:
+    comps, current, final = [], base, None
+    for step in range(max(max_effects, 0)):
+        pool = [c for c in cands if c.name not in current.effects]
+        rk = ranking if step == 0 else rank_candidates(problem, current.fit, pool)
+        improving = []
+        for score in rk[: max(top_k, 0)]:
+            if score.explained_chi2 <= 0.0:
+                continue
+            start = dict(current.fit.theta)
+            start[score.name] = score.magnitude
+            cmp_ = _compare(problem, declared, current.effects + (score.name,), start, folds, method)
+            better = _improvement_reasons(cmp_, current, by_name, z)
+            noise = [] if cmp_.fit.p_value >= alpha else [
+                f"refit chi2 {cmp_.fit.chi2:.1f} on {cmp_.fit.dof} dof, p = {cmp_.fit.p_value:.2g} < alpha {alpha}"]
+            cmp_ = replace(cmp_, accepted=not (better or noise), reasons=tuple(better + noise))
+            comps.append(cmp_)
+            if not better:
+                improving.append(cmp_)
+        if step == 0:
+            refit = {c.effects[-1]: base.fit.chi2 - c.fit.chi2 for c in comps}
+            rescored = [replace(sc, refit_explained_chi2=refit[sc.name], refit_fraction=refit[sc.name] / base.fit.chi2)
+                        for sc in ranking if sc.name in refit]
+            ranking = tuple(sorted(rescored, key=lambda sc: -sc.refit_explained_chi2)) + tuple(
+                sc for sc in ranking if sc.name not in refit)
+        if not improving:
+            break
+        current = min(improving, key=lambda c: c.aicc)
+        if current.fit.p_value >= alpha:
+            final = current
+            break
+    if final is None:
         return Diagnosis(VERDICT_UNEXPLAINED, None, None, None, nominal, base, None, ranking, tuple(comps),
                          alpha, declared, level)
-    best = min(accepted, key=lambda c: c.aicc)
-    name = best.effects[0]
-    return Diagnosis(VERDICT_EFFECT, name, float(best.fit.theta[name]), best.fit.interval(name, z), nominal, base,
-                     best, ranking, tuple(comps), alpha, declared, level)
+    name = final.effects[0]
+    return Diagnosis(VERDICT_EFFECT, name, float(final.fit.theta[name]), final.fit.interval(name, z), nominal, base,
+                     final, ranking, tuple(comps), alpha, declared, level)
+
+
+def _improvement_reasons(cmp_: ModelComparison, current: ModelComparison, by_name: dict, z: float) -> list:
+    """Why ``cmp_`` (``current`` plus one effect) does not beat ``current``; empty if it does."""
+    reasons = []
+    what = "baseline" if not current.effects else "+".join(current.effects)
+    if not cmp_.aicc < current.aicc:
+        reasons.append(f"AICc {cmp_.aicc:.1f} not below {what} {current.aicc:.1f}")
+    if not cmp_.bic < current.bic:
+        reasons.append(f"BIC {cmp_.bic:.1f} not below {what} {current.bic:.1f}")
+    if cmp_.cv is not None and not cmp_.cv.score < current.cv.score:
+        reasons.append(f"held-out score {cmp_.cv.score:.2f} not below {what} {current.cv.score:.2f}")
+    for e in cmp_.effects:
+        lo, hi = cmp_.fit.interval(e, z)
+        off = by_name[e].off
+        if lo <= off <= hi:
+            reasons.append(f"{e} interval [{lo:.3g}, {hi:.3g}] contains the off value {off}")
+    return reasons

@@ -64,6 +64,8 @@ def report_dict(diagnosis: Diagnosis, problem: CalibrationProblem) -> dict:
         "magnitude": _num(d.magnitude),
         "interval": None if d.interval is None else [_num(v) for v in d.interval],
         "interval_level": d.level,
+        "effects": [{"name": e, "magnitude": _num(d.chosen.fit.theta[e]),
+                     "interval": [_num(v) for v in d.interval_of(e)]} for e in d.effects],
         "alpha": d.alpha,
         "declared": list(d.declared),
         "n_paired": int(ref.n_pairs),
@@ -106,9 +108,10 @@ def report_markdown(rep: dict, *, title: str = "Calibration report") -> str:
     """Markdown rendering of :func:`report_dict`."""
     s = rep["summary"]
     out = [f"# {title}", "", f"**Verdict:** {rep['text']}", ""]
-    if rep["effect"]:
-        lo, hi = rep["interval"]
-        out += [f"Chosen effect `{rep['effect']}`: {rep['magnitude']:.4g}, {100 * rep['interval_level']:.0f} % interval [{lo:.4g}, {hi:.4g}].", ""]
+    for e in rep["effects"]:
+        lo, hi = e["interval"]
+        out += [f"Chosen effect `{e['name']}`: {e['magnitude']:.4g}, {100 * rep['interval_level']:.0f} % "
+                f"interval [{lo:.4g}, {hi:.4g}].", ""]
     out += [
         f"{rep['n_paired']} paired modes ({rep['pairing']} pairing), declared parameters: "
         f"{', '.join(rep['declared']) or 'none'}; chi-square test at alpha = {rep['alpha']}.", "",
