@@ -18,6 +18,7 @@ A spec names a model and the calibration settings::
     method = "trf"                # or "gauss-newton"
     alpha = 0.01
     top_k = 3
+    max_effects = 2               # forward selection: effects added one at a time, at most this many
     level = 0.95
     seed = 0
 """
@@ -68,6 +69,7 @@ class CalibrationSpec:
     method: str = "trf"
     alpha: float = 0.01
     top_k: int = 3
+    max_effects: int = 2
     level: float = 0.95
     seed: int = 0
     source: str = ""
@@ -138,7 +140,8 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
         raise ValueError("pairing = 'mac' needs measured shapes and a model with observation_points")
     problem = CalibrationProblem(model, measured, smap=smap, min_mac=spec.min_mac, max_rel_gap=spec.max_rel_gap)
     d = diagnose(problem, declared=spec.declared, candidates=candidates, alpha=spec.alpha, holdout=holdout,
-                 top_k=spec.top_k, method=spec.method, seed=spec.seed, level=spec.level)
+                 top_k=spec.top_k, method=spec.method, seed=spec.seed, level=spec.level,
+                 max_effects=spec.max_effects)
     if report_dir is not None:
         rep = write_report(d, problem, report_dir, title=f"Calibration of {spec.kind} against {Path(measured_path).name}")
     else:
