@@ -148,10 +148,12 @@ class PCERegressor(RegressorMixin, BaseEstimator):
             if not active.any():
                 break
             improved = np.zeros(m, dtype=bool)
+            seen = set()
             for q in qs:
                 cols = np.flatnonzero((l1 <= p) & (qn[q] <= p + 1e-10))
-                if self.solver == "ols" and cols.size > kmax:
-                    continue
+                if (self.solver == "ols" and cols.size > kmax) or cols.size in seen:
+                    continue  # nested sets of equal size are equal: fit each basis once
+                seen.add(cols.size)
                 Pc = Psi[:, cols]
                 for j in np.flatnonzero(active):
                     order = _entry_order(Pc, Y[:, j], self.solver, kmax)
