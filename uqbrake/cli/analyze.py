@@ -89,8 +89,8 @@ def run(args) -> int:
     specs = {}
     baselines = {}
     if args.baselines:
+        specs = {st.law: _spec_of(st) for st in studies}  # all found before any oracle runs
         for st in studies:
-            specs[st.law] = _spec_of(st)
             for name, res in deterministic_baselines(specs[st.law]).items():
                 baselines[f"{name}|{st.law}"] = res
     try:
