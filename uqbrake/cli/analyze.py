@@ -22,7 +22,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "robust flags (occurrence above each threshold under every law), nearest measured squeal "
                     "frequency. JSON: {laws, n_realisations, ..., families: [{family, members, freq_hz_median, "
                     "p_unstable {law: p}, p_ci {law: [lo, hi]}, label, component, mn, robust {threshold: bool}, "
-                    "nearest_squeal_hz, squeal_distance_hz, near_squeal, by_law}]}.",
+                    "nearest_squeal_hz, squeal_distance_hz, near_squeal, by_law}]}. The tracking is also written "
+                    "to DIR/tracking of the first store (as by 'uqbrake track').",
     )
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
     p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the summary JSON here")
