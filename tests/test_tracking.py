@@ -143,6 +143,17 @@ def test_hoffmann_sweep_through_onset_is_one_coupled_family_with_the_larger_real
     assert slope > 0 and np.max(np.abs(np.diff(fr["real_part"].to_numpy()[s]))) < 0.02
 
 
+def test_hoffmann_sweep_against_a_post_onset_reference_is_one_family():
+    """Reference past onset (its two modes a coupled pair): realisations below onset, whose upper
+    mode resembles neither reference shape, still join the coupled family by subspace MAC."""
+    mus = np.linspace(0.0, 0.4, 41)
+    reals = [solve_dense(*hoffmann_qep(mu)) for mu in mus]
+    tr = track_modes(reals, reference=solve_dense(*hoffmann_qep(0.3)))
+    assert tr.n_families == 1 and not tr.modes["new_family"].any()
+    fr = tr.family_rows()
+    np.testing.assert_allclose(fr["real_part"], [r.growth_rate.max() for r in reals], rtol=0, atol=1e-7)
+
+
 def test_hoffmann_from_a_separate_nominal_reference_under_fixed_reference():
     mus = np.linspace(0.25, 0.4, 16)  # all past onset
     reals = [solve_dense(*hoffmann_qep(mu)) for mu in mus]

@@ -40,7 +40,8 @@ or at least :attr:`TrackerSettings.coupling_mac_split` when one is unstable and 
 a mode is accepted for its candidate when the subspace MAC (:func:`uqbrake.mac.subspace_mac`) with
 the span of both candidates assigned to the pair passes the threshold. When a coalescing pair has an
 unstable member, the two families it was assigned to are merged into one *coupled family* (in every
-realisation): its members keep their own rows (column ``member``), and :func:`family_rows` gives one
+realisation; from then on a mode is also accepted by its subspace MAC with all of a coupled family's
+candidates, since past onset the pair's shapes need not resemble either member's first shape): its members keep their own rows (column ``member``), and :func:`family_rows` gives one
 row per realisation and family with the larger real part and that member's frequency.
 """
 
@@ -390,8 +391,12 @@ def _coalescing_partners(m: _Modes, s: TrackerSettings) -> np.ndarray:
     return partner
 
 
-def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: TrackerSettings):
-    """Candidate index of every mode (-1: new), its MAC, and the coalescing partners."""
+def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: TrackerSettings,
+           cand_group: np.ndarray | None = None):
+    """Candidate index of every mode (-1: new), its MAC, and the coalescing partners.
+
+    ``cand_group`` is the coupled family of each candidate: a mode failing the threshold with its
+    candidate is still accepted when it passes with the span of all candidates of that family."""
     n = m.lam.size
     assign = np.full(n, -1, np.int64)
     mac_of = np.full(n, np.nan)
@@ -408,6 +413,10 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
         p = partner[i]
         if not ok and p >= 0 and proposed[p] >= 0:
             ok = subspace_mac(m.shapes[:, i], cand_shapes[:, [c, proposed[p]]])[0] >= s.mac_threshold
+        if not ok and cand_group is not None:
+            group = np.flatnonzero(cand_group == cand_group[c])
+            if group.size > 1:
+                ok = subspace_mac(m.shapes[:, i], cand_shapes[:, group])[0] >= s.mac_threshold
         if not ok and s.cluster_rtol > 0:
             cluster = np.flatnonzero(np.abs(cand_freq - cand_freq[c]) <= s.cluster_rtol * cand_freq[c])
             if cluster.size > 1:
@@ -553,7 +562,8 @@ def track_modes(
             cand_shapes = np.column_stack([nb_modes.shapes.reshape(n_obs, -1)] + [m_shape[a][:, None] for a in absent])
             cand_freq = np.r_[nb_modes.freq, np.array([m_freq[a] for a in absent])]
             cand_member = np.r_[nb_members, absent].astype(np.int64)
-            assign, mac_of, partner = _match(m, cand_shapes, cand_freq, s)
+            cand_group = np.array([uf.find(int(k)) for k in cand_member], np.int64)
+            assign, mac_of, partner = _match(m, cand_shapes, cand_freq, s, cand_group)
             members = np.where(assign >= 0, cand_member[np.maximum(assign, 0)], -1)
             new = members < 0
             for i in np.flatnonzero(new):
