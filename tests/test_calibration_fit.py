@@ -87,3 +87,33 @@ def test_stated_noise_is_required(model):
         CalibrationProblem(model, bare)
     with pytest.raises(KeyError, match="unknown parameters"):
         fit(_problem(model, meas), ["Young"])
+
+
+class _BareModel:
+    """Only the minimal seam: parameters, candidates, __call__ (no sensitivities)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.parameters = inner.parameters
+        self.candidates = inner.candidates
+
+    def __call__(self, theta):
+        return self.inner(theta)
+
+
+def test_models_without_sensitivities_fit_by_finite_differences(model):
+    from uqbrake.calibration import diagnose
+
+    meas = synthesize(model, {"E": 1.05 * model.modulus, "rho": 0.97 * model.density, "added_mass": 0.06},
+                      noise_rel=5e-4, seed=5)
+    bare = _BareModel(model)
+    assert not hasattr(bare, "frequency_sensitivities")
+    pa = _problem(model, meas)
+    pb = CalibrationProblem(bare, meas, smap=pa.smap)
+    a = fit(pa, ["E", "rho", "added_mass"])
+    b = fit(pb, ["E", "rho", "added_mass"])
+    for n in a.names:
+        assert b.theta[n] == pytest.approx(a.theta[n], rel=1e-6)
+        assert b.std[n] == pytest.approx(a.std[n], rel=1e-4)
+    d = diagnose(pb, holdout=0, top_k=2)
+    assert d.effect == "added_mass" and d.baseline.cv is None
