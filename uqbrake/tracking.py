@@ -20,8 +20,8 @@ modes) may come out in any rotation of their plane, each with MAC about 0.5 to b
 Candidates come from one of two strategies:
 
 * ``"reference"``: the reference realisation's modes (the nominal model, or one named by id),
-  plus the first shape of every family started later. Order-independent of realisation order
-  except for the numbering of new families. A veering pair whose shapes rotate by more than 45°
+  plus the first shape of every family started later (so the realisation order matters only
+  through the families started before a realisation is visited). A veering pair whose shapes rotate by more than 45°
   is assigned by *shape* here: no single snapshot can tell veering from crossing.
 * ``"continuation"``: realisations are visited along a minimum spanning tree of the (standardised)
   input parameters grown from the reference (Prim's order); each is matched to the modes of its
