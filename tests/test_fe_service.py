@@ -74,3 +74,25 @@ def test_mode_vtu_holds_real_and_imaginary_parts(tmp_path):
     re = back.point_data["mode_0_real"].reshape(-1)[free_solid]
     np.testing.assert_allclose(re, X[: free_solid.size, 0].real, atol=1e-12)
     assert np.abs(back.point_data["mode_1_imag"]).max() > 0
+
+
+def test_rotor_mode_labels_and_picture(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from oracle.fe.modes import plot_rotor_mode, rotor_mode_labels
+
+    m = load_model(load_spec(level="coarse"))
+    res, ex = evaluate(m, {"mu_c": 0.0}, fmin=1000.0, fmax=3000.0, full_shapes=True)
+    labels = rotor_mode_labels(m, ex["mode_shapes_full"])
+    # a synthetic (3, 0) shape: w = cos(3 theta) on the whole rotor is labelled (3, 0)
+    pol = m.geometry.rotor.polar
+    x = np.zeros(m.n_dof, complex)
+    idx = m.free_index(3 * np.arange(m.geometry.rotor.n_nodes) + 2)
+    ok = idx >= 0
+    x[idx[ok]] = np.cos(3 * pol[ok, 1])
+    assert rotor_mode_labels(m, x[:, None]) == [(3, 0)]
+    assert len(labels) == res.n_modes
+    ax = plot_rotor_mode(m, ex["mode_shapes_full"][:, 0], title="mode 0")
+    ax.figure.savefig(tmp_path / "m.png")
+    assert (tmp_path / "m.png").stat().st_size > 1000

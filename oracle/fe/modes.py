@@ -13,7 +13,7 @@ import numpy as np
 
 from .model import BrakeModel
 
-__all__ = ["rotor_mode_labels"]
+__all__ = ["rotor_mode_labels", "plot_rotor_mode"]
 
 
 def rotor_mode_labels(model: BrakeModel, X: np.ndarray, max_diameters: int = 16) -> list[tuple[int, int]]:
@@ -60,3 +60,43 @@ def rotor_mode_labels(model: BrakeModel, X: np.ndarray, max_diameters: int = 16)
         sgn = np.sign(re[big])
         labels.append((m, int(np.sum(sgn[1:] != sgn[:-1]))))
     return labels
+
+
+def plot_rotor_mode(model: BrakeModel, x: np.ndarray, ax=None, *, title: str | None = None):
+    """Picture of a mode's normal displacement on the outboard rotor face (real part, phase-aligned).
+
+    Parameters
+    ----------
+    model : BrakeModel
+    x : ndarray of complex, shape (n_free,)
+        One full mode shape.
+    ax : matplotlib Axes, optional
+        Created when missing.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    import matplotlib.tri as mtri
+    from matplotlib import pyplot as plt
+
+    s = model.spec
+    pol = model.geometry.rotor.polar
+    face = np.nonzero(np.abs(pol[:, 2] - s["rotor.ring_thickness"]) < 1e-9)[0]
+    w = x[model.free_index(3 * face + 2)]
+    w = (w * np.exp(-1j * np.angle(w[np.argmax(np.abs(w))]))).real
+    xy = model.geometry.rotor.coords[face, :2]
+    tri = mtri.Triangulation(xy[:, 0], xy[:, 1])
+    c = xy[tri.triangles].mean(axis=1)
+    rc = np.hypot(c[:, 0], c[:, 1])
+    tri.set_mask((rc < s["rotor.ring_inner_radius"] - s["rotor.hat_wall_thickness"]) | (rc > s["rotor.outer_radius"]))
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.5, 4.5))
+    lim = np.abs(w).max() or 1.0
+    ax.tripcolor(tri, w, shading="gouraud", cmap="RdBu_r", vmin=-lim, vmax=lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if title:
+        ax.set_title(title)
+    return ax

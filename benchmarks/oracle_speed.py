@@ -1,0 +1,93 @@
+"""Seconds per realisation of the FE brake oracle, per mesh level, and the factorisation floor.
+
+For each level: build the model once (mesh + assembly), run one warm-up realisation (it pays the
+one-off costs: the rotor's condensed contact stiffness and the nominal basis-size estimate), then
+``--repeats`` realisations with seeded random lining moduli, friction coefficient and i.i.d. Beta
+roughness, and report the median of each stage (assembly = lining combination + coupling
+matrices, contact, eigen = real modes + projected solve, total). The floor is one sparse
+factorisation (CHOLMOD when installed) of the same shifted stiffness ``K - s M``.
+
+Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 3]``; writes
+``benchmarks/results/oracle_speed.json``. Timings depend on machine load: the JSON records the
+load average at the start of each level.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from oracle.factorize import spd_factor
+from oracle.fe.model import build_model
+from oracle.fe.realisation import evaluate, realisation_matrices
+from oracle.fe.spec import load_spec
+from uqbrake.threads import pin_blas_threads
+
+
+def _sample(rng, n_pairs):
+    params = {"mu_c": float(rng.uniform(0.3, 0.55)), "E_x": float(10.66e9 * rng.lognormal(0, 0.2)),
+              "E_z": float(2.99e9 * rng.lognormal(0, 0.2)), "G_xz": float(2.48e9 * rng.lognormal(0, 0.47))}
+    return params, 360e-6 * rng.beta(35.79, 15.39, n_pairs)
+
+
+def bench_level(level: str, repeats: int, seed: int) -> dict:
+    load = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    model = build_model(load_spec(level=level))
+    t_build = time.perf_counter() - t0
+    rng = np.random.default_rng(seed)
+    p, r = _sample(rng, model.pairs.n)
+    t0 = time.perf_counter()
+    evaluate(model, p, r)
+    t_warm = time.perf_counter() - t0
+    rows = []
+    for _ in range(repeats):
+        p, r = _sample(rng, model.pairs.n)
+        res, ex = evaluate(model, p, r)
+        rows.append({**ex["timings"], "n_modes_band": res.n_modes, "basis_size": res.diagnostics["basis_size"],
+                     "contact_fraction": ex["contact"].contact_fraction, "contact_iterations": ex["contact"].iterations})
+    mats = realisation_matrices(model, p, r)
+    s = -((2 * np.pi * model.spec["cea.shift"]) ** 2)
+    A = (mats["K"] - s * model.M).tocsc()
+    t0 = time.perf_counter()
+    fac = spd_factor(A)
+    t_fac = time.perf_counter() - t0
+    med = {k: float(np.median([row[k] for row in rows])) for k in ("assembly_s", "contact_s", "eigen_s", "total_s")}
+    return {
+        "level": level, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
+        "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats, "median": med,
+        "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend,
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--levels", nargs="+", default=["coarse", "default"])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
+    args = ap.parse_args(argv)
+    pin_blas_threads(1)
+    out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": 1},
+           "levels": []}
+    for lv in args.levels:
+        r = bench_level(lv, args.repeats, args.seed)
+        out["levels"].append(r)
+        m = r["median"]
+        print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "
+              f"per realisation: assembly {m['assembly_s']:.2f} s, contact {m['contact_s']:.2f} s, "
+              f"eigen {m['eigen_s']:.1f} s, total {m['total_s']:.1f} s  (one factorisation {r['factorisation_floor_s']:.2f} s)",
+              flush=True)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
