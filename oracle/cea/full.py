@@ -15,9 +15,18 @@ ARPACK returns the ``k`` eigenvalues :math:`\\nu` of largest modulus, i.e. the `
 *covered* when that disc contains the rectangle
 :math:`\\{\\omega_{lo} \\le \\Im\\lambda \\le \\omega_{hi},\\ |\\Re\\lambda| \\le \\rho\\}`, i.e.
 :math:`R^2 \\ge h^2 + \\rho^2` with half-width :math:`h`; :math:`\\rho = \\zeta_{max}\\omega_{hi}`
-bounds the real parts searched for (``max_damping_ratio``). An uncovered band is retried with twice
-``k`` and, past ``max_k``, split in two. Each eigenvalue is kept by the one band whose half-open
-frequency interval holds it, so every eigenvalue in the band list is returned exactly once.
+bounds the real parts searched for. The band is thereby the region
+
+.. math:: f_{min} \\le \\Im\\lambda/2\\pi \\le f_{max},\\qquad |\\zeta| = |\\Re\\lambda|/|\\lambda| \\le \\zeta_{max}
+
+(``max_damping_ratio``, default 0.15, on the stable *and* the unstable side), whose sector part in
+each sub-band lies within :math:`|\\Re\\lambda| \\le \\rho = \\omega_{hi}\\zeta_{max}/\\sqrt{1-\\zeta_{max}^2}`.
+An uncovered band is retried with twice ``k`` and, past ``max_k``, split in two (while the
+half-width exceeds :math:`\\rho`; below that splitting cannot help and ``k`` keeps doubling). Each eigenvalue is
+kept by the one band whose half-open frequency interval holds it, and only inside the region, so every
+eigenvalue of the region is returned exactly once. Heavily damped modes outside it (on the TU Berlin
+brake: three modes between 7.7 and 8.6 kHz with damping ratios 0.53-0.98) are not squeal candidates;
+raise ``max_damping_ratio`` (at the cost of more eigenvalues per shift) or use the dense solver to see them.
 """
 
 from __future__ import annotations
@@ -74,7 +83,7 @@ def _band_eigs(qep, lo, hi, k, rng, max_damping_ratio, max_k, stats):
     w_lo, w_hi = 2 * np.pi * lo, 2 * np.pi * hi
     s = 0.5j * (w_lo + w_hi)
     h = 0.5 * (w_hi - w_lo)
-    rho = max_damping_ratio * w_hi
+    rho = w_hi * max_damping_ratio / np.sqrt(1.0 - max_damping_ratio**2)
     op = _shift_invert_operator(qep, s)
     stats["n_factorizations"] += 1
     n2 = 2 * qep.n
@@ -88,7 +97,8 @@ def _band_eigs(qep, lo, hi, k, rng, max_damping_ratio, max_k, stats):
         covered = R * R >= h * h + rho * rho or kk >= n2 - 2
         if covered:
             break
-        if 2 * k <= max_k:
+        # splitting shrinks the half-width h but not rho: once h < rho only a larger k helps
+        if 2 * k <= max_k or h <= rho:
             k *= 2
             continue
         mid = 0.5 * (lo + hi)
@@ -97,7 +107,7 @@ def _band_eigs(qep, lo, hi, k, rng, max_damping_ratio, max_k, stats):
         b = _band_eigs(qep, mid, hi, k, rng, max_damping_ratio, max_k, stats)
         return np.concatenate([a[0], b[0]]), np.hstack([a[1], b[1]])
     f = lam.imag / (2 * np.pi)
-    keep = (f >= lo) & (f < hi) & (lam.imag > 0)
+    keep = (f >= lo) & (f < hi) & (lam.imag > 0) & (np.abs(lam.real) <= max_damping_ratio * np.abs(lam))
     stats["radius_margin"].append(float(R / np.hypot(h, rho)))
     return lam[keep], Z[: qep.n, keep]
 
@@ -113,7 +123,7 @@ def solve_full(
     bands: list[tuple[float, float]] | None = None,
     k: int = 24,
     max_k: int = 192,
-    max_damping_ratio: float = 0.05,
+    max_damping_ratio: float = 0.15,
     seed: int | np.random.Generator | None = 0,
     observation_dofs=None,
     unstable_tol: float = UNSTABLE_TOL,
@@ -134,8 +144,8 @@ def solve_full(
     k, max_k : int
         Eigenvalues requested per shift at first, and at most before a band is split.
     max_damping_ratio : float
-        Eigenvalues with :math:`|\\Re\\lambda| \\le \\zeta_{max}\\,\\omega_{hi}` are guaranteed to
-        be found (the coverage test above); more strongly damped ones are returned when met.
+        :math:`\\zeta_{max}` in (0, 1) of the searched region (module docstring): eigenvalues with
+        :math:`|\\Re\\lambda| \\le \\zeta_{max}|\\lambda|` are all found, the others never returned.
     seed : int, Generator or None
         Start vectors of the Arnoldi iterations (same seed, same bits).
     observation_dofs : array_like of int, optional
@@ -159,10 +169,13 @@ def solve_full(
             if a1 < b0:
                 raise ValueError(f"bands overlap: ({a0}, {b0}) and ({a1}, {b1}) Hz")
         fmin, fmax = bands[0][0], bands[-1][1]
+    if not 0.0 < max_damping_ratio < 1.0:
+        raise ValueError(f"max_damping_ratio must lie in (0, 1), got {max_damping_ratio}")
     if k < 1 or max_k < k:
         raise ValueError(f"need 1 <= k <= max_k, got k={k}, max_k={max_k}")
     if qep.n <= SMALL_N:
-        # ARPACK cannot certify coverage when k reaches 2n - 2: solve tiny systems densely
+        # ARPACK cannot certify coverage when k reaches 2n - 2: solve tiny systems densely (all
+        # eigenvalues of the band, whatever their damping)
         from .dense import dense_eigenpairs
 
         lam, X = dense_eigenpairs(qep.M.toarray(), qep.C.toarray(), qep.K.toarray())
@@ -187,6 +200,7 @@ def solve_full(
         "n_arnoldi": stats["n_arnoldi"],
         "n_splits": stats["n_splits"],
         "min_coverage_margin": min(stats["radius_margin"], default=float("nan")),
+        "max_damping_ratio": max_damping_ratio,
         "t_solve_s": time.perf_counter() - t0,
     }
     return finish_result(qep, lam, X, fmin, fmax, "full", observation_dofs, unstable_tol, diag)
