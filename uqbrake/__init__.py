@@ -1,11 +1,24 @@
 """uqbrake: stochastic complex eigenvalue analysis of disc-brake squeal.
 
-The workflow package: study specs, input distributions, designs, runners, run store, mode
-tracking, probabilities, sensitivity, calibration, reports and the ``uqbrake`` command line.
-The physics lives in :mod:`oracle`, the regressors in :mod:`surrogates`.
+The workflow package: study specs (:mod:`uqbrake.spec`), input distributions
+(:mod:`uqbrake.distributions`), designs (:mod:`uqbrake.design`), roughness fields
+(:mod:`uqbrake.roughness`), runners and the resumable run store (:mod:`uqbrake.runner`,
+:mod:`uqbrake.store`), mode tracking (:mod:`uqbrake.mac`, :mod:`uqbrake.tracking`,
+:mod:`uqbrake.labels`), instability statistics (:mod:`uqbrake.mc_stats`,
+:mod:`uqbrake.probability`), sensitivity (:mod:`uqbrake.sensitivity`), calibration against measured
+data (:mod:`uqbrake.calibration`) and the ``uqbrake`` command line (:mod:`uqbrake.cli`).
+The physics lives in :mod:`oracle`, the regressors in :mod:`surrogates`. Heavy modules
+(surrogates, calibration) are imported where used, not here.
 """
 
 from .matrix_cea import cea_summary, matrix_cea
+from .runner import run_study
+from .spec import SpecError, StudySpec, load_spec
+from .store import RealisationRecord, RunStore, StoreError
+from .tracking import TrackerSettings, TrackingResult, track_modes
 
 __version__ = "0.1.0"
-__all__ = ["__version__", "matrix_cea", "cea_summary"]
+__all__ = [
+    "__version__", "matrix_cea", "cea_summary", "load_spec", "StudySpec", "SpecError", "run_study",
+    "RunStore", "RealisationRecord", "StoreError", "track_modes", "TrackerSettings", "TrackingResult",
+]
