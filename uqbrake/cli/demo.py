@@ -1,0 +1,60 @@
+"""``uqbrake demo``: the built-in default study end to end (see :mod:`uqbrake.demo`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``demo`` sub-command."""
+    p = subparsers.add_parser(
+        "demo",
+        help="run the built-in default study end to end (run, track, MC statistics, surrogate, report)",
+        description="Sample and run the default study into resumable stores (OUT/stores), track the modes, "
+                    "compute the occurrence of instability, fit PCE surrogates with Sobol indices and write "
+                    "OUT/report/report.html. The default is the TU Berlin brake matrices (the coarse FE brake "
+                    "is too slow for ten minutes on two cores; the demo prints what it runs); --full is the "
+                    "paper-scale FE study (140 + 180 realisations, hours: use --scheduler).",
+    )
+    p.add_argument("--out", default="uqbrake-demo", metavar="DIR", help="output folder (default ./uqbrake-demo)")
+    p.add_argument("--full", action="store_true", help="the paper-scale FE study instead of the default")
+    p.add_argument("--spec", nargs="+", default=None, metavar="TOML",
+                   help="run these study specs (one per friction law) instead")
+    p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the studies in comparisons")
+    p.add_argument("--n", type=int, default=None, help="realisations per study instead of the specs' study.n")
+    p.add_argument("--no-baselines", action="store_true", help="skip the deterministic baselines")
+    p.add_argument("--measured", default=None, metavar="CSV",
+                   help="measured squeal frequencies (column frequency_hz) or 'paper' (default: 'paper' with "
+                        "--full, else none)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR", help="Dask scheduler address")
+    p.add_argument("--seed", type=int, default=0, help="seed of the PCE bootstrap and surrogate MC (default 0)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.demo import demo_plan, run_demo
+    from uqbrake.oracles import OracleUnavailable
+    from uqbrake.spec import SpecError
+    from uqbrake.store import StoreError
+
+    for name in ("n", "workers"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise CLIError(f"--{name} {v}: expected an integer >= 1")
+    if args.full and args.spec:
+        raise CLIError("--full and --spec exclude each other")
+    try:
+        plan = demo_plan(full=args.full, specs=args.spec, laws=args.laws, n=args.n,
+                         baselines=False if args.no_baselines else None, measured=args.measured)
+        result = run_demo(args.out, plan, workers=args.workers, scheduler=args.scheduler,
+                          progress=False if args.no_progress else True, seed=args.seed)
+    except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    return 0 if all(r.n_failed == 0 for r in result.runs) else 1

@@ -1,0 +1,91 @@
+"""``uqbrake report``: HTML + Markdown report of one or more run stores (one per friction law)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run", "add_report_options", "measured_from_args"]
+
+
+def add_report_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``report`` and ``demo``."""
+    p.add_argument("--measured", default=None, metavar="CSV",
+                   help="measured squeal frequencies (column frequency_hz); 'paper' for the paper's dyno data; "
+                        "default none")
+    p.add_argument("--baselines", action="store_true",
+                   help="run the deterministic smooth/rough models (spec medians) through the oracle and tracker")
+    p.add_argument("--thresholds", type=float, nargs="+", default=[0.5, 0.7],
+                   help="robustness thresholds (default 0.5 0.7); the table and chart use the lowest")
+    p.add_argument("--confidence", type=float, default=0.95, help="interval coverage (default 0.95)")
+    p.add_argument("--max-rows", type=int, default=8, help="rows of the robust-mode table (default 8)")
+    p.add_argument("--max-surrogates", type=int, default=4,
+                   help="families of the table (from the top) that get a PCE and Sobol chart (default 4)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the PCE bootstrap and surrogate MC (default 0)")
+
+
+def measured_from_args(value):
+    """Measured squeal frequencies [Hz] of ``--measured`` (``None`` for none)."""
+    from uqbrake.mc_stats import load_measured_squeal
+
+    if value is None or value == "none":
+        return None
+    try:
+        return load_measured_squeal(None if value == "paper" else value)
+    except (FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+
+
+def check_report_args(args) -> None:
+    if not (0 < args.confidence < 1):
+        raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
+    if any(not (0 <= t < 1) for t in args.thresholds):
+        raise CLIError(f"--thresholds {args.thresholds}: expected numbers in [0, 1)")
+    for name in ("max_rows", "max_surrogates"):
+        if getattr(args, name) < 0:
+            raise CLIError(f"--{name.replace('_', '-')} {getattr(args, name)}: expected an integer >= 0")
+
+
+def report_kwargs(args) -> dict:
+    """Keyword arguments of :func:`uqbrake.report.build_report` from the shared options."""
+    return dict(baselines=args.baselines, measured_hz=measured_from_args(args.measured), max_rows=args.max_rows,
+                max_surrogates=args.max_surrogates, surrogate_options={"seed": args.seed},
+                analysis_options={"thresholds": args.thresholds, "confidence": args.confidence})
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``report`` sub-command."""
+    p = subparsers.add_parser(
+        "report",
+        help="self-contained HTML + Markdown report of run stores (families, occurrence, robust modes, Sobol)",
+        description="Track the stores jointly (one per friction law), compute the direct MC occurrence of "
+                    "instability per family, fit a PCE of the growth rate of the robust (else most unstable) "
+                    "families for Sobol indices and a surrogate probability, and write report.html "
+                    "(figures embedded), report.md, report.json and figures/ to --out (default DIR/report).",
+    )
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
+    p.add_argument("--out", default=None, metavar="FOLDER", help="report folder (default DIR/report of the first)")
+    p.add_argument("--laws", nargs="+", default=None, metavar="NAME",
+                   help="names of the stores (friction laws), in DIR order (default: study names)")
+    p.add_argument("--title", default=None, help="report title")
+    add_report_options(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.report import build_report
+    from uqbrake.store import StoreError
+
+    check_report_args(args)
+    if args.laws is not None and len(args.laws) != len(args.dirs):
+        raise CLIError(f"--laws gives {len(args.laws)} names for {len(args.dirs)} stores")
+    out = Path(args.out) if args.out else Path(args.dirs[0]) / "report"
+    try:
+        files = build_report(args.dirs, out, laws=args.laws, title=args.title, **report_kwargs(args))
+    except (StoreError, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    print(f"report -> {files.html} ({len(files.figures)} figures), {files.md}")
+    return 0

@@ -1,0 +1,31 @@
+"""The study report: ``report.html`` (self-contained), ``report.md`` and ``report.json`` from run stores.
+
+* :mod:`.analysis` — tracking and direct MC statistics of the stores (the ``analyze`` functions);
+* :mod:`.surrogate` — per-family PCE of the growth rate, Sobol indices, surrogate probability;
+* :mod:`.figures` — occurrence chart, Sobol bars, surrogate validation;
+* :mod:`.render` — content record and its HTML / Markdown renderings;
+* :mod:`.build` — all of it from store folders (:func:`build_report`).
+"""
+
+from .analysis import StudyAnalysis, analyze_stores, load_store_spec, select_report_families
+from .build import ReportFiles, build_report, collect_report, package_versions, write_report
+from .render import ReportContent, render_html, render_markdown
+from .surrogate import FamilySurrogate, fit_family_surrogate, fit_family_surrogates
+
+__all__ = [
+    "StudyAnalysis",
+    "analyze_stores",
+    "load_store_spec",
+    "select_report_families",
+    "FamilySurrogate",
+    "fit_family_surrogate",
+    "fit_family_surrogates",
+    "ReportContent",
+    "render_html",
+    "render_markdown",
+    "ReportFiles",
+    "build_report",
+    "collect_report",
+    "write_report",
+    "package_versions",
+]

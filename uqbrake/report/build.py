@@ -1,0 +1,199 @@
+"""From run stores to ``report.html``, ``report.md`` and ``report.json``.
+
+:func:`build_report` = :func:`~uqbrake.report.analysis.analyze_stores` (tracking and direct MC
+statistics), :func:`~uqbrake.report.surrogate.fit_family_surrogates` (PCE, Sobol, surrogate
+probability of the table's families), the figures, and the renderings.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .analysis import StudyAnalysis, analyze_stores, select_report_families
+from .figures import occurrence_figure, sobol_figures, validation_figure
+from .render import ReportContent, render_html, render_markdown
+
+__all__ = ["ReportFiles", "collect_report", "write_report", "build_report", "package_versions"]
+
+_PACKAGES = ("uqbrake", "numpy", "scipy", "pandas", "pyarrow", "scikit-learn", "matplotlib", "scikit-fem",
+             "chaospy", "SALib", "scikit-sparse")
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    """Paths of a written report: ``html``, ``md``, ``json`` and the ``figures`` folder's PNGs."""
+
+    html: Path
+    md: Path
+    json: Path
+    figures: tuple
+
+    def __post_init__(self):
+        for p in (self.html, self.md, self.json, *self.figures):
+            if not Path(p).is_file():
+                raise ValueError(f"report file {p} was not written")
+
+
+def package_versions(names: Sequence[str] = _PACKAGES) -> dict:
+    """Installed version of each distribution (``"not installed"`` where absent), plus Python."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for nm in names:
+        try:
+            out[nm] = version(nm)
+        except PackageNotFoundError:
+            out[nm] = "not installed"
+    return out
+
+
+def _dist_text(m) -> str:
+    d = m.to_dict()
+    kind = d.pop("dist")
+    return f"{kind}(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in d.items()) + ")"
+
+
+def _model_entry(st, spec, manifest) -> dict:
+    n_dof = sorted({int(r.diagnostics["n_dof"]) for r in st.records if "n_dof" in r.diagnostics})
+    n_modes = [r.n_modes for r in st.records]
+    params = []
+    for nm in st.param_names:
+        mg = spec.parameters.get(nm) if spec is not None else None
+        params.append({"name": nm, "distribution": _dist_text(mg) if mg is not None else "(spec not available)",
+                       "unit": (spec.units.get(nm, "") if spec is not None else ""),
+                       "median": float(mg.median()) if mg is not None else float(np.median(st.params[:, st.param_names.index(nm)]))})
+    opts = {}
+    rough = None
+    band = "–"
+    fixed = {}
+    law = None
+    desc = ""
+    if spec is not None:
+        keep = ("model", "level", "method", "dir")
+        opts = {k: (Path(v).name if k in ("model", "dir") else v) for k, v in spec.oracle.options.items() if k in keep}
+        if spec.roughness is not None:
+            r = spec.roughness
+            rough = f"{r.model}, heights {_dist_text(r.marginal)} [{r.unit}]"
+        band = f"{spec.band[0]:g} – {spec.band[1]:g}" if spec.band[1] is not None else f"from {spec.band[0]:g}"
+        fixed = {k: float(v) for k, v in spec.fixed.items()}
+        law = spec.friction_law
+        desc = spec.description
+    return {"law": st.law, "study": str(manifest.get("study")), "description": desc,
+            "oracle": str(manifest.get("oracle")), "oracle_options": ", ".join(f"{k} = {v}" for k, v in opts.items()),
+            "n_dof": ", ".join(str(x) for x in n_dof) or "not recorded", "n_realisations": st.n,
+            "modes_per_realisation": f"{np.median(n_modes):g}" if n_modes else "0", "band_hz": band,
+            "friction_law": law, "roughness": rough, "fixed": fixed, "parameters": params}
+
+
+def _provenance(analysis: StudyAnalysis, timings: dict) -> dict:
+    studies = []
+    for st in analysis.studies:
+        man = analysis.manifests[st.law]
+        t = np.array([float(r.timings.get("t_realisation_s", np.nan)) for r in st.records])
+        t = t[np.isfinite(t)]
+        studies.append({"law": st.law, "store": str(st.root), "study": str(man.get("study")),
+                        "spec_hash": str(man.get("spec_hash")), "study_hash": str(man.get("study_hash")),
+                        "seed": man.get("seed"), "n": st.n, "n_design": man.get("n_design"),
+                        "created_utc": str(man.get("created_utc")), "updated_utc": str(man.get("updated_utc")),
+                        "oracle_s_total": float(t.sum()) if t.size else 0.0,
+                        "oracle_s_median": float(np.median(t)) if t.size else 0.0})
+    return {"generated_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"), "studies": studies,
+            "tracker": analysis.summary["tracker"], "timings_s": dict(timings), "versions": package_versions()}
+
+
+def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None, max_rows: int = 8,
+                   max_surrogates: int = 4, surrogate_options: dict | None = None, notes: Sequence[str] = ()
+                   ) -> ReportContent:
+    """Compute the report's content and write its figures into ``folder``.
+
+    Parameters
+    ----------
+    analysis : StudyAnalysis
+    folder : path
+        Where the PNG/SVG figures go.
+    max_rows : int
+        Rows of the robust-mode table (robust families first, then the most unstable).
+    max_surrogates : int
+        Families of the table (from the top) that get a PCE, Sobol chart and validation.
+    surrogate_options : dict, optional
+        Passed to :func:`uqbrake.report.surrogate.fit_family_surrogate` (``max_degree``,
+        ``n_bootstrap``, ``n_mc``, ``seed``).
+    notes : sequence of str
+    """
+    from .surrogate import fit_family_surrogates
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    summary = analysis.summary
+    laws = analysis.laws
+    timings = {f"analysis: {k}": v for k, v in analysis.timings.items()}
+    chosen = select_report_families(summary, max_rows=max_rows)
+    by_law = {(r["law"], int(r["family"])): r for _, r in analysis.stats.iterrows()}
+    table = []
+    for f in chosen:
+        k = {lw: int(by_law[(lw, f["family"])]["k_unstable"]) if (lw, f["family"]) in by_law else 0 for lw in laws}
+        table.append({"family": int(f["family"]), "freq_hz": f["freq_hz_median"], "label": f["label"],
+                      "p": dict(f["p_unstable"]), "k": k, "n": dict(summary["n_realisations"]),
+                      "ci": {lw: list(f["p_ci"][lw]) for lw in laws}, "robust": f["robust_all"],
+                      "nearest_squeal_hz": f["nearest_squeal_hz"], "squeal_distance_hz": f["squeal_distance_hz"],
+                      "hit": f["near_squeal"]})
+    t0 = time.perf_counter()
+    fitted, skipped = fit_family_surrogates(analysis, [r["family"] for r in table[:max_surrogates]],
+                                            **(surrogate_options or {}))
+    timings["surrogates (PCE, Sobol, P)"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    figures = {"occurrence": occurrence_figure(analysis, folder)}
+    for (fam, lw), p in sobol_figures(fitted, folder).items():
+        figures[f"sobol:{fam}:{lw}"] = p
+    val = validation_figure(fitted, folder)
+    if val is not None:
+        figures["validation"] = val
+    timings["figures"] = time.perf_counter() - t0
+    thr = min(summary["thresholds"]) if summary["thresholds"] else float("nan")
+    fams = {"n_families": int(analysis.tracking.n_families),
+            "n_unstable": sum(1 for f in summary["families"] if any(p > 0 for p in f["p_unstable"].values())),
+            "n_robust": sum(1 for r in table if r["robust"]), "laws": laws, "threshold": thr,
+            "thresholds": summary["thresholds"], "confidence": summary["confidence"],
+            "interval": summary["interval"], "reference": summary["tracker"]["reference"]}
+    base = {rid: b["unstable_freq_hz"] for rid, b in summary["baselines"].items()}
+    model = [_model_entry(st, analysis.specs[st.law], analysis.manifests[st.law]) for st in analysis.studies]
+    title = title or f"Stochastic CEA report: {' vs '.join(laws)}"
+    return ReportContent(title=title, model=model, families=fams, table=table, baselines=base,
+                         surrogates=[s.to_dict() for s in fitted], skipped_surrogates=[list(s) for s in skipped],
+                         provenance=_provenance(analysis, timings), figures=figures, notes=list(notes))
+
+
+def write_report(content: ReportContent, out) -> ReportFiles:
+    """Write ``report.html``, ``report.md`` and ``report.json`` into ``out`` (figures must lie under it)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    html_p, md_p, js_p = out / "report.html", out / "report.md", out / "report.json"
+    html_p.write_text(render_html(content), encoding="utf-8")
+    md_p.write_text(render_markdown(content, out), encoding="utf-8")
+    js_p.write_text(json.dumps(content.to_dict(), indent=2, default=float) + "\n", encoding="utf-8")
+    return ReportFiles(html_p, md_p, js_p, tuple(Path(p) for p in content.figures.values()))
+
+
+def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, baselines: bool = False,
+                 measured_hz=None, title: str | None = None, notes: Sequence[str] = (), max_rows: int = 8,
+                 max_surrogates: int = 4, surrogate_options: dict | None = None, analysis_options: dict | None = None
+                 ) -> ReportFiles:
+    """Analyse the stores and write the report into ``out`` (figures in ``out/figures``).
+
+    ``analysis_options`` go to :func:`~uqbrake.report.analysis.analyze_stores` (``thresholds``,
+    ``confidence``, ``method``, ``rtol``, ``tol_hz``, ``settings``, ``reference``, ``rotor_mn``).
+    """
+    t0 = time.perf_counter()
+    analysis = analyze_stores(dirs, laws, baselines=baselines, measured_hz=measured_hz, **(analysis_options or {}))
+    content = collect_report(analysis, Path(out) / "figures", title=title, max_rows=max_rows,
+                             max_surrogates=max_surrogates, surrogate_options=surrogate_options, notes=notes)
+    content.provenance["timings_s"]["report total"] = time.perf_counter() - t0
+    return write_report(content, out)

@@ -1,0 +1,80 @@
+"""The report's figures: occurrence chart (Figure 5 style), Sobol bars, surrogate validation.
+
+Each function writes PNG (and SVG where the underlying plot does) into a folder and returns the
+paths; the HTML embeds the PNGs, the Markdown links them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["occurrence_figure", "sobol_figures", "validation_figure"]
+
+
+def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Path:
+    """:func:`uqbrake.plots.plot_occurrence` of a :class:`~uqbrake.report.analysis.StudyAnalysis`
+    (one panel per law, deterministic-baseline markers, measured squeal lines); returns the PNG."""
+    from uqbrake.plots import plot_occurrence
+
+    summary = analysis.summary
+    marks: dict = {}
+    for rid, b in summary["baselines"].items():
+        name, _, law = rid.partition("|")
+        marks.setdefault(name, {})[law] = b["unstable_freq_hz"]
+    if threshold is None and summary["thresholds"]:
+        threshold = min(summary["thresholds"])
+    _, written = plot_occurrence(analysis.stats, laws=summary["laws"],
+                                 labels={f: lb.text for f, lb in analysis.labels.items()}, baselines=marks,
+                                 measured_hz=analysis.measured_hz, threshold=threshold,
+                                 path=Path(folder) / "occurrence", title=" vs ".join(summary["laws"]))
+    return next(p for p in written if p.suffix == ".png")
+
+
+def sobol_figures(surrogates: Sequence, folder) -> dict:
+    """One Sobol bar chart per fitted surrogate; ``{(family, law): png_path}``."""
+    from uqbrake.sensitivity import plot_sobol_bars
+
+    out = {}
+    for s in surrogates:
+        paths = plot_sobol_bars(s.sobol, folder, prefix="sobol")
+        out[(s.family, s.law)] = next(p for p in paths if p.suffix == ".png")
+    return out
+
+
+def validation_figure(surrogates: Sequence, folder) -> Path | None:
+    """Observed vs PCE-predicted growth rate at the training points, one panel per surrogate;
+    ``None`` without surrogates."""
+    if not surrogates:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    k = len(surrogates)
+    ncol = min(k, 4)
+    nrow = -(-k // ncol)
+    fig = Figure(figsize=(3.0 * ncol, 2.9 * nrow), constrained_layout=True)
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
+    for ax, s in zip(axes, surrogates):
+        lo = float(min(s.observed.min(), s.fitted.min()))
+        hi = float(max(s.observed.max(), s.fitted.max()))
+        pad = 0.05 * max(hi - lo, 1e-12)
+        ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], color="0.6", linewidth=0.8)
+        ax.axhline(0.0, color="tab:red", linewidth=0.6, linestyle=":")
+        ax.axvline(0.0, color="tab:red", linewidth=0.6, linestyle=":")
+        ax.plot(s.observed, s.fitted, "o", markersize=3)
+        ax.set_title(f"family {s.family} ({s.law}), Q²={s.q2_loo:.2f}", fontsize=8)
+        ax.set_xlabel("CEA growth rate [1/s]", fontsize=7)
+        ax.set_ylabel("PCE [1/s]", fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in axes[k:]:
+        ax.set_visible(False)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "surrogate_validation.png"
+    fig.savefig(path, dpi=130)
+    return path

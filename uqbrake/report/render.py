@@ -1,0 +1,289 @@
+"""Report content as plain data (:class:`ReportContent`) and its HTML / Markdown renderings.
+
+The HTML is self-contained (PNG figures embedded as base64 ``data:`` URIs, inline CSS); the
+Markdown links the same PNGs in the figures folder next to it. Every number in either comes from
+the :class:`ReportContent`, which :func:`uqbrake.report.build.collect_report` computes from the stores.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["ReportContent", "render_html", "render_markdown", "format_percent_ci", "format_hz"]
+
+
+@dataclass(frozen=True)
+class ReportContent:
+    """Everything a report shows, as JSON-ready data plus figure paths.
+
+    Attributes
+    ----------
+    title : str
+    model : list of dict
+        One per law: ``law, study, description, oracle, oracle_options, n_dof, n_realisations,
+        modes_per_realisation, band_hz, friction_law, roughness, fixed, parameters`` (list of
+        ``{name, distribution, unit, median}``).
+    families : dict
+        ``n_families, n_unstable, n_robust, laws, thresholds, confidence, interval, reference``.
+    table : list of dict
+        Robust-mode table rows: ``family, freq_hz, label, p {law: p}, k {law: k}, n {law: n},
+        ci {law: [lo, hi]}, robust, nearest_squeal_hz, squeal_distance_hz, hit`` (True/False/None).
+    baselines : dict
+        ``{baseline id: unstable frequencies [Hz]}``.
+    surrogates : list of dict
+        :meth:`uqbrake.report.surrogate.FamilySurrogate.to_dict` per fitted surrogate.
+    skipped_surrogates : list of [family, law, reason]
+    provenance : dict
+    figures : dict name -> Path
+        ``"occurrence"``, ``"validation"``, ``"sobol:FAMILY:LAW"`` PNGs.
+    notes : list of str
+        Sentences shown under the title (e.g. what a demo ran).
+    """
+
+    title: str
+    model: list
+    families: dict
+    table: list
+    baselines: dict
+    surrogates: list
+    skipped_surrogates: list
+    provenance: dict
+    figures: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def __post_init__(self):
+        missing = [k for k, p in self.figures.items() if not Path(p).is_file()]
+        if missing:
+            raise ValueError(f"figures {missing} do not exist: {[str(self.figures[k]) for k in missing]}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready (figure paths as strings)."""
+        return {"title": self.title, "notes": list(self.notes), "model": self.model, "families": self.families,
+                "table": self.table, "baselines": self.baselines, "surrogates": self.surrogates,
+                "skipped_surrogates": self.skipped_surrogates, "provenance": self.provenance,
+                "figures": {k: str(v) for k, v in self.figures.items()}}
+
+
+def format_percent_ci(p, ci) -> str:
+    """``"40.0 % [26.2, 55.6]"`` from a probability and its interval (fractions)."""
+    return f"{100 * p:.1f} % [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+
+
+def format_hz(v) -> str:
+    """A frequency [Hz]: whole hertz from 100 Hz up, else four significant digits."""
+    if v is None:
+        return "–"
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.4g}"
+
+
+def _hit(v) -> str:
+    return {True: "hit", False: "miss"}.get(v, "–")
+
+
+def _table_rows(c: ReportContent):
+    laws = c.families["laws"]
+    head = ["family", "frequency [Hz]", "label"] + [f"P unstable, {lw}" for lw in laws] + \
+        ["robust (all laws)", "nearest squeal [Hz]", "distance [Hz]", "squeal match"]
+    body = []
+    for r in c.table:
+        cells = [str(r["family"]), format_hz(r["freq_hz"]), r["label"] or "–"]
+        cells += [f"{format_percent_ci(r['p'][lw], r['ci'][lw])} ({r['k'][lw]}/{r['n'][lw]})" for lw in laws]
+        cells += ["yes" if r["robust"] else "no", format_hz(r["nearest_squeal_hz"]),
+                  "–" if r["squeal_distance_hz"] is None else f"{r['squeal_distance_hz']:+.0f}", _hit(r["hit"])]
+        body.append(cells)
+    return head, body
+
+
+def _surrogate_rows(c: ReportContent):
+    head = ["family", "law", "training points", "PCE degree", "Q² (LOO)", "P direct MC", "P surrogate (95 %)",
+            "largest total index"]
+    body = []
+    for s in c.surrogates:
+        st = s["sobol"]["outputs"]
+        (_, out), = st.items()
+        name, val = max(out["ST"].items(), key=lambda kv: kv[1])
+        body.append([str(s["family"]), s["law"], f"{s['n_train']}/{s['n']}", str(s["degree"]), f"{s['q2_loo']:.3f}",
+                     f"{100 * s['p_direct']:.1f} %", format_percent_ci(s["p_surrogate"], s["p_surrogate_ci"]),
+                     f"{name} ({val:.2f})"])
+    return head, body
+
+
+def _model_rows(m: dict):
+    rows = [("study", f"{m['study']} — {m['description']}" if m["description"] else m["study"]),
+            ("oracle", m["oracle"] + (f" ({m['oracle_options']})" if m["oracle_options"] else "")),
+            ("degrees of freedom", m["n_dof"]),
+            ("realisations", str(m["n_realisations"])),
+            ("modes per realisation (median)", m["modes_per_realisation"]),
+            ("frequency band [Hz]", m["band_hz"]),
+            ("friction law", m["friction_law"] or "–"),
+            ("roughness", m["roughness"] or "none"),
+            ("fixed inputs", ", ".join(f"{k} = {v:g}" for k, v in m["fixed"].items()) or "–")]
+    return rows
+
+
+# ---------------------------------------------------------------------------------------- HTML
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;
+padding:0 1.2em;color:#222;line-height:1.45}
+h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;
+margin-top:1.8em}h3{font-size:1.05em}
+table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em}
+th,td{border:1px solid #ccc;padding:.3em .6em;text-align:left;vertical-align:top}
+th{background:#f2f4f7}tr:nth-child(even) td{background:#fafbfc}
+td.num{text-align:right;font-variant-numeric:tabular-nums}
+.note{background:#fff8e1;border-left:4px solid #f0b400;padding:.5em .8em;margin:.6em 0}
+.muted{color:#666;font-size:.9em}
+img{max-width:100%;height:auto;border:1px solid #e3e3e3;margin:.4em 0}
+.grid{display:flex;flex-wrap:wrap;gap:1em}.grid figure{margin:0;flex:1 1 420px;max-width:520px}
+figcaption{font-size:.85em;color:#555}
+code{background:#f2f2f2;padding:0 .25em;border-radius:3px;font-size:.92em}
+"""
+
+
+def _e(v) -> str:
+    return html.escape(str(v))
+
+
+def _html_table(head, body, numeric=()) -> str:
+    out = ["<table><thead><tr>", *(f"<th>{_e(h)}</th>" for h in head), "</tr></thead><tbody>"]
+    for row in body:
+        out.append("<tr>" + "".join(f"<td class='num'>{_e(v)}</td>" if j in numeric else f"<td>{_e(v)}</td>"
+                                    for j, v in enumerate(row)) + "</tr>")
+    out.append("</tbody></table>")
+    return "".join(out)
+
+
+def _img(path, alt) -> str:
+    data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+    return f"<img alt='{_e(alt)}' src='data:image/png;base64,{data}'>"
+
+
+def render_html(c: ReportContent) -> str:
+    """Self-contained HTML page of the report."""
+    fam = c.families
+    p = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(c.title)}</title>",
+         f"<style>{_CSS}</style></head><body>", f"<h1>{_e(c.title)}</h1>",
+         f"<p class='muted'>spec hash {_e(c.provenance['studies'][0]['spec_hash'][:12])}… · "
+         f"generated {_e(c.provenance['generated_utc'])} · uqbrake {_e(c.provenance['versions'].get('uqbrake'))}</p>"]
+    p += [f"<div class='note'>{_e(n)}</div>" for n in c.notes]
+    p.append("<h2>Summary</h2>")
+    p.append(f"<p>{fam['n_families']} tracked mode families; {fam['n_unstable']} unstable in at least one "
+             f"realisation; {fam['n_robust']} robustly unstable (occurrence above {100 * fam['threshold']:g} % under "
+             f"every law: {_e(', '.join(fam['laws']))}). Intervals: {100 * fam['confidence']:g} % "
+             f"{_e(fam['interval'])}. Tracker reference: <code>{_e(fam['reference'])}</code>.</p>")
+    p.append("<h2>Model</h2>")
+    for m in c.model:
+        p.append(f"<h3>{_e(m['law'])}</h3>")
+        p.append(_html_table(["", ""], _model_rows(m)))
+        p.append(_html_table(["parameter", "distribution", "unit", "median"],
+                             [[q["name"], q["distribution"], q["unit"] or "–", f"{q['median']:.6g}"]
+                              for q in m["parameters"]], numeric=(3,)))
+    p.append("<h2>Occurrence of instability per mode family</h2>")
+    if "occurrence" in c.figures:
+        p.append(_img(c.figures["occurrence"], "occurrence chart"))
+        p.append("<p class='muted'>Stems: direct Monte Carlo occurrence of instability per tracked family, with "
+                 "binomial intervals; markers at 100 %: unstable modes of the deterministic baselines; dashed red: "
+                 "measured squeal frequencies; dotted: robustness threshold.</p>")
+    if c.baselines:
+        p.append(_html_table(["deterministic baseline", "unstable frequencies [Hz]"],
+                             [[k, ", ".join(format_hz(x) for x in v) or "none"] for k, v in c.baselines.items()]))
+    p.append("<h2>Robust and most unstable modes</h2>")
+    if c.table:
+        head, body = _table_rows(c)
+        p.append(_html_table(head, body, numeric=(1,)))
+    else:
+        p.append("<p>No family is unstable in any realisation.</p>")
+    p.append("<h2>Sensitivity (Sobol indices of the growth rate)</h2>")
+    sob = [(k, v) for k, v in c.figures.items() if k.startswith("sobol:")]
+    if sob:
+        p.append("<div class='grid'>")
+        for k, v in sob:
+            _, f, lw = k.split(":", 2)
+            p.append(f"<figure>{_img(v, k)}<figcaption>family {_e(f)} under {_e(lw)}: first-order and total "
+                     f"indices of Re λ from the PCE coefficients (bootstrap intervals)</figcaption></figure>")
+        p.append("</div>")
+    else:
+        p.append("<p>No surrogate could be fitted (see below).</p>")
+    p.append("<h2>Surrogate validation</h2>")
+    if c.surrogates:
+        head, body = _surrogate_rows(c)
+        p.append(_html_table(head, body))
+        p.append("<p class='muted'>P surrogate = (fraction of realisations where the family is present) × "
+                 "P[PCE growth rate &gt; 0] over fresh Monte Carlo inputs; the interval combines sampling and "
+                 "bootstrap spread.</p>")
+    if "validation" in c.figures:
+        p.append(_img(c.figures["validation"], "surrogate validation"))
+    if c.skipped_surrogates:
+        p.append(_html_table(["family", "law", "no surrogate because"], c.skipped_surrogates))
+    p.append("<h2>Provenance</h2>")
+    p.append(_html_table(["store", "study", "spec hash", "study hash", "seed", "n", "created", "oracle time [s]"],
+                         [[s["store"], s["study"], s["spec_hash"], s["study_hash"], s["seed"], s["n"],
+                           s["created_utc"], f"{s['oracle_s_total']:.1f} (median {s['oracle_s_median']:.2f})"]
+                          for s in c.provenance["studies"]]))
+    p.append(_html_table(["stage", "wall time [s]"],
+                         [[k, f"{v:.2f}"] for k, v in c.provenance["timings_s"].items()], numeric=(1,)))
+    p.append(_html_table(["package", "version"], [[k, v] for k, v in c.provenance["versions"].items()]))
+    p.append("</body></html>")
+    return "\n".join(p)
+
+
+# ------------------------------------------------------------------------------------ Markdown
+def _md_table(head, body) -> str:
+    def cell(v):
+        return str(v).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(cell(h) for h in head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in body]
+    return "\n".join(lines)
+
+
+def render_markdown(c: ReportContent, base: Path) -> str:
+    """Markdown of the report; figures are linked relative to ``base`` (the report's folder)."""
+    def rel(path):
+        return Path(path).resolve().relative_to(Path(base).resolve()).as_posix()
+
+    fam = c.families
+    out = [f"# {c.title}", ""]
+    out += [f"> {n}\n" for n in c.notes]
+    out += ["## Summary", "",
+            f"{fam['n_families']} tracked mode families; {fam['n_unstable']} unstable in at least one realisation; "
+            f"{fam['n_robust']} robustly unstable (occurrence above {100 * fam['threshold']:g} % under every law: "
+            f"{', '.join(fam['laws'])}). Intervals: {100 * fam['confidence']:g} % {fam['interval']}. "
+            f"Tracker reference: `{fam['reference']}`.", "", "## Model", ""]
+    for m in c.model:
+        out += [f"### {m['law']}", "", _md_table(["", ""], _model_rows(m)), "",
+                _md_table(["parameter", "distribution", "unit", "median"],
+                          [[q["name"], q["distribution"], q["unit"] or "–", f"{q['median']:.6g}"]
+                           for q in m["parameters"]]), ""]
+    out += ["## Occurrence of instability per mode family", ""]
+    if "occurrence" in c.figures:
+        out += [f"![occurrence chart]({rel(c.figures['occurrence'])})", ""]
+    if c.baselines:
+        out += [_md_table(["deterministic baseline", "unstable frequencies [Hz]"],
+                          [[k, ", ".join(format_hz(x) for x in v) or "none"] for k, v in c.baselines.items()]), ""]
+    out += ["## Robust and most unstable modes", ""]
+    if c.table:
+        out += [_md_table(*_table_rows(c)), ""]
+    else:
+        out += ["No family is unstable in any realisation.", ""]
+    out += ["## Sensitivity (Sobol indices of the growth rate)", ""]
+    for k, v in c.figures.items():
+        if k.startswith("sobol:"):
+            out += [f"![{k}]({rel(v)})", ""]
+    out += ["## Surrogate validation", ""]
+    if c.surrogates:
+        out += [_md_table(*_surrogate_rows(c)), ""]
+    if "validation" in c.figures:
+        out += [f"![surrogate validation]({rel(c.figures['validation'])})", ""]
+    if c.skipped_surrogates:
+        out += [_md_table(["family", "law", "no surrogate because"], c.skipped_surrogates), ""]
+    out += ["## Provenance", "",
+            _md_table(["store", "study", "spec hash", "seed", "n", "oracle time [s]"],
+                      [[s["store"], s["study"], s["spec_hash"], s["seed"], s["n"], f"{s['oracle_s_total']:.1f}"]
+                       for s in c.provenance["studies"]]), "",
+            _md_table(["stage", "wall time [s]"], [[k, f"{v:.2f}"] for k, v in c.provenance["timings_s"].items()]),
+            "", _md_table(["package", "version"], [[k, v] for k, v in c.provenance["versions"].items()]), ""]
+    return "\n".join(out)
