@@ -1,0 +1,74 @@
+"""``uqbrake demo`` at a tiny size on the cheapest oracle (Hoffmann), its resume, and its plans."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uqbrake.cli import main
+
+SPEC = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "d"
+    rc = main(["demo", "--out", str(out), "--spec", str(SPEC), "--n", "24", "--no-progress"])
+    assert rc == 0
+    return out
+
+
+def test_tiny_demo_writes_a_report_whose_numbers_are_the_store(demo):
+    from uqbrake.store import RunStore
+
+    rep = demo / "report"
+    for name in ("report.html", "report.md", "report.json"):
+        assert (rep / name).stat().st_size > 500
+    content = json.loads((rep / "report.json").read_text())
+    assert content["families"]["n_families"] == 1  # Hoffmann: one coupled pair
+    recs = list(RunStore.read(demo / "stores" / "hoffmann_mc").iter_records())
+    assert len(recs) == 24
+    k = sum(bool(np.any(r.unstable)) for r in recs)
+    (row,) = content["table"]
+    assert (row["k"]["hoffmann_mc"], row["n"]["hoffmann_mc"]) == (k, 24)
+    html = (rep / "report.html").read_text()
+    assert len(re.findall(r"<img[^>]*src='data:image/png;base64,", html)) == len(content["figures"]) >= 3
+    for p in content["figures"].values():
+        assert Path(p).is_file() and Path(p).stat().st_size > 1000
+    assert content["notes"] and "hoffmann_mc.toml" in content["notes"][0]
+
+
+def test_demo_resumes_and_extends(demo, capsys):
+    assert main(["demo", "--out", str(demo), "--spec", str(SPEC), "--n", "24", "--no-progress"]) == 0
+    assert "24/24 done, 0 failed, 0 computed now" in capsys.readouterr().out
+    assert main(["demo", "--out", str(demo), "--spec", str(SPEC), "--n", "30", "--no-progress",
+                 "--no-baselines"]) == 0
+    out = capsys.readouterr().out
+    assert "30/30 done, 0 failed, 6 computed now" in out
+    content = json.loads((demo / "report" / "report.json").read_text())
+    assert content["table"][0]["n"]["hoffmann_mc"] == 30 and content["baselines"] == {}
+
+
+def test_plans_default_and_full():
+    from uqbrake.demo import DEFAULT_SPEC, FULL_SPECS, demo_plan
+    from uqbrake.spec import load_spec
+
+    plan = demo_plan()
+    assert plan.specs == (DEFAULT_SPEC,) and plan.measured is None and plan.baselines
+    spec = load_spec(DEFAULT_SPEC)
+    assert spec.oracle.name == "matrices" and spec.n == 60 and "NOT the paper's FE brake" in plan.description
+    assert Path(spec.oracle.base_dir).is_dir()
+    full = demo_plan(full=True)
+    assert full.specs == FULL_SPECS and full.laws == ("coulomb", "velocity") and full.measured == "paper"
+    assert [load_spec(p).n for p in full.specs] == [140, 180]
+    assert {load_spec(p).oracle.name for p in full.specs} == {"fe_brake"}
+    assert demo_plan(n=5).n == 5 and "n = 5" in demo_plan(n=5).description
+
+
+def test_refused_inputs(tmp_path, capsys):
+    assert main(["demo", "--full", "--spec", str(SPEC), "--out", str(tmp_path)]) == 2
+    assert main(["demo", "--n", "0", "--out", str(tmp_path)]) == 2
+    assert main(["demo", "--spec", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.count("uqbrake: error:") == 3
