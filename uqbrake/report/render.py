@@ -132,7 +132,8 @@ h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;border-bottom:1px soli
 margin-top:1.8em}h3{font-size:1.05em}
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em}
 th,td{border:1px solid #ccc;padding:.3em .6em;text-align:left;vertical-align:top}
-th{background:#f2f4f7}tr:nth-child(even) td{background:#fafbfc}
+th{background:#f2f4f7}table.kv th{text-align:left;font-weight:600;white-space:nowrap}
+.scroll{overflow-x:auto;max-width:100%}td{overflow-wrap:anywhere}tr:nth-child(even) td{background:#fafbfc}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
 .note{background:#fff8e1;border-left:4px solid #f0b400;padding:.5em .8em;margin:.6em 0}
 .muted{color:#666;font-size:.9em}
@@ -148,12 +149,26 @@ def _e(v) -> str:
 
 
 def _html_table(head, body, numeric=()) -> str:
-    out = ["<table><thead><tr>", *(f"<th>{_e(h)}</th>" for h in head), "</tr></thead><tbody>"]
+    out = ["<div class='scroll'><table><thead><tr>", *(f"<th>{_e(h)}</th>" for h in head), "</tr></thead><tbody>"]
     for row in body:
         out.append("<tr>" + "".join(f"<td class='num'>{_e(v)}</td>" if j in numeric else f"<td>{_e(v)}</td>"
                                     for j, v in enumerate(row)) + "</tr>")
-    out.append("</tbody></table>")
+    out.append("</tbody></table></div>")
     return "".join(out)
+
+
+def _kv_table(rows) -> str:
+    """Two-column key/value table (keys as row headers)."""
+    body = "".join(f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>" for k, v in rows)
+    return f"<div class='scroll'><table class='kv'><tbody>{body}</tbody></table></div>"
+
+
+def _provenance_rows(s: dict):
+    return [("store", s["store"]), ("study", s["study"]), ("spec hash (SHA-256)", s["spec_hash"]),
+            ("study hash (spec without n)", s["study_hash"]), ("seed", s["seed"]),
+            ("realisations (design rows)", f"{s['n']} ({s['n_design']})"),
+            ("created / updated (UTC)", f"{s['created_utc']} / {s['updated_utc']}"),
+            ("oracle time [s]", f"{s['oracle_s_total']:.1f} in all, median {s['oracle_s_median']:.2f} per realisation")]
 
 
 def _img(path, alt) -> str:
@@ -177,7 +192,7 @@ def render_html(c: ReportContent) -> str:
     p.append("<h2>Model</h2>")
     for m in c.model:
         p.append(f"<h3>{_e(m['law'])}</h3>")
-        p.append(_html_table(["", ""], _model_rows(m)))
+        p.append(_kv_table(_model_rows(m)))
         p.append(_html_table(["parameter", "distribution", "unit", "median"],
                              [[q["name"], q["distribution"], q["unit"] or "–", f"{q['median']:.6g}"]
                               for q in m["parameters"]], numeric=(3,)))
@@ -219,10 +234,9 @@ def render_html(c: ReportContent) -> str:
     if c.skipped_surrogates:
         p.append(_html_table(["family", "law", "no surrogate because"], c.skipped_surrogates))
     p.append("<h2>Provenance</h2>")
-    p.append(_html_table(["store", "study", "spec hash", "study hash", "seed", "n", "created", "oracle time [s]"],
-                         [[s["store"], s["study"], s["spec_hash"], s["study_hash"], s["seed"], s["n"],
-                           s["created_utc"], f"{s['oracle_s_total']:.1f} (median {s['oracle_s_median']:.2f})"]
-                          for s in c.provenance["studies"]]))
+    for s in c.provenance["studies"]:
+        p.append(f"<h3>{_e(s['law'])}</h3>")
+        p.append(_kv_table(_provenance_rows(s)))
     p.append(_html_table(["stage", "wall time [s]"],
                          [[k, f"{v:.2f}"] for k, v in c.provenance["timings_s"].items()], numeric=(1,)))
     p.append(_html_table(["package", "version"], [[k, v] for k, v in c.provenance["versions"].items()]))
@@ -281,9 +295,7 @@ def render_markdown(c: ReportContent, base: Path) -> str:
     if c.skipped_surrogates:
         out += [_md_table(["family", "law", "no surrogate because"], c.skipped_surrogates), ""]
     out += ["## Provenance", "",
-            _md_table(["store", "study", "spec hash", "seed", "n", "oracle time [s]"],
-                      [[s["store"], s["study"], s["spec_hash"], s["seed"], s["n"], f"{s['oracle_s_total']:.1f}"]
-                       for s in c.provenance["studies"]]), "",
+            *[_md_table(["", s["law"]], _provenance_rows(s)) + "\n" for s in c.provenance["studies"]],
             _md_table(["stage", "wall time [s]"], [[k, f"{v:.2f}"] for k, v in c.provenance["timings_s"].items()]),
             "", _md_table(["package", "version"], [[k, v] for k, v in c.provenance["versions"].items()]), ""]
     return "\n".join(out)
