@@ -39,6 +39,8 @@ class StudyAnalysis:
         Measured squeal frequencies [Hz] the families were compared with.
     timings : dict
         Wall-clock seconds of the stages (``baselines``, ``tracking``, ``labels``, ``statistics``).
+    rotor_surface : :class:`uqbrake.labels.RotorSurface` or None
+        Observed rotor-face normal DOFs (``fe_brake`` studies), for (m, n) and mode-shape pictures.
     """
 
     studies: tuple
@@ -50,6 +52,7 @@ class StudyAnalysis:
     summary: dict
     measured_hz: tuple | None = None
     timings: dict = field(default_factory=dict)
+    rotor_surface: object = None
 
     def __post_init__(self):
         laws = [st.law for st in self.studies]
@@ -161,7 +164,7 @@ def analyze_stores(
     stats, summary = occurrence_summary(tr, studies, labels=labels, measured_hz=meas, rtol=rtol, tol_hz=tol_hz,
                                         thresholds=thresholds, confidence=confidence, method=method)
     timings["statistics"] = time.perf_counter() - t0
-    return StudyAnalysis(studies, specs, manifests, tr, labels, stats, summary, meas, timings)
+    return StudyAnalysis(studies, specs, manifests, tr, labels, stats, summary, meas, timings, surface)
 
 
 def select_report_families(summary: dict, *, max_rows: int = 8) -> list:

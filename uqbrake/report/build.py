@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from .analysis import StudyAnalysis, analyze_stores, select_report_families
-from .figures import occurrence_figure, sobol_figures, validation_figure
+from .figures import mode_shape_figure, occurrence_figure, sobol_figures, validation_figure
 from .render import ReportContent, render_html, render_markdown
 
 __all__ = ["ReportFiles", "collect_report", "write_report", "build_report", "package_versions"]
@@ -83,7 +83,7 @@ def _model_entry(st, spec, manifest) -> dict:
             r = spec.roughness
             rough = f"{r.model}, heights {_dist_text(r.marginal)} [{r.unit}]"
         band = f"{spec.band[0]:g} – {spec.band[1]:g}" if spec.band[1] is not None else f"from {spec.band[0]:g}"
-        fixed = {k: float(v) for k, v in spec.fixed.items()}
+        fixed = {(f"{k} [{spec.units[k]}]" if spec.units.get(k) else k): float(v) for k, v in spec.fixed.items()}
         law = spec.friction_law
         desc = spec.description
     return {"law": st.law, "study": str(manifest.get("study")), "description": desc,
@@ -153,6 +153,9 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     figures = {"occurrence": occurrence_figure(analysis, folder)}
     for (fam, lw), p in sobol_figures(fitted, folder).items():
         figures[f"sobol:{fam}:{lw}"] = p
+    shp = mode_shape_figure(analysis, [r["family"] for r in table[:max_surrogates]], folder)
+    if shp is not None:
+        figures["mode_shapes"] = shp
     val = validation_figure(fitted, folder)
     if val is not None:
         figures["validation"] = val

@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["occurrence_figure", "sobol_figures", "validation_figure"]
+__all__ = ["occurrence_figure", "sobol_figures", "validation_figure", "mode_shape_figure"]
 
 
 def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Path:
@@ -76,5 +76,56 @@ def validation_figure(surrogates: Sequence, folder) -> Path | None:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "surrogate_validation.png"
+    fig.savefig(path, dpi=130)
+    return path
+
+
+def mode_shape_figure(analysis, families: Sequence[int], folder) -> Path | None:
+    """Rotor-face normal displacement of each family's representative shape around the observed ring.
+
+    Polar picture per family: radius ``1 + 0.35 w / max|w|`` over the node angle, ``w`` the real
+    part of the phase-aligned shape (largest entry real), against the undeformed unit circle; the
+    number of sign changes shows the nodal diameters. Only for studies with a
+    :attr:`~uqbrake.report.analysis.StudyAnalysis.rotor_surface` (``fe_brake``); ``None`` otherwise.
+    """
+    surf = analysis.rotor_surface
+    families = [int(f) for f in families]
+    if surf is None or not families:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    shapes = analysis.tracking.family_shapes()
+    idx = np.asarray(surf.obs_index)
+    r = np.asarray(surf.radius)
+    ring = np.abs(r - r.max()) <= 1e-6 * r.max()  # the outermost observed ring
+    order = np.argsort(np.asarray(surf.theta)[ring])
+    th = np.asarray(surf.theta)[ring][order]
+    k = len(families)
+    ncol = min(k, 4)
+    nrow = -(-k // ncol)
+    fig = Figure(figsize=(2.9 * ncol, 3.1 * nrow), constrained_layout=True)
+    tt = np.linspace(0, 2 * np.pi, 361)
+    for j, fam in enumerate(families):
+        ax = fig.add_subplot(nrow, ncol, j + 1, projection="polar")
+        x = shapes[idx[ring][order], fam]
+        if np.abs(x).max() > 0:
+            x = x * np.exp(-1j * np.angle(x[np.argmax(np.abs(x))]))
+        w = x.real / (np.abs(x.real).max() or 1.0)
+        ax.plot(tt, np.ones_like(tt), color="0.7", linewidth=0.8)
+        ax.plot(np.append(th, th[0] + 2 * np.pi), 1 + 0.35 * np.append(w, w[0]), color="tab:blue", linewidth=1.4)
+        ax.set_ylim(0, 1.45)
+        ax.set_yticks([])
+        ax.set_xticks([])
+        lab = analysis.labels.get(fam)
+        entry = next((f for f in analysis.summary["families"] if f["family"] == fam), {})
+        fq = entry.get("freq_hz_median")
+        ax.set_title(f"family {fam}" + (f", {lab.text}" if lab is not None and lab.text else "")
+                     + (f"\n{fq:.0f} Hz" if fq is not None else ""), fontsize=8)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "mode_shapes.png"
     fig.savefig(path, dpi=130)
     return path

@@ -38,7 +38,7 @@ class ReportContent:
     skipped_surrogates : list of [family, law, reason]
     provenance : dict
     figures : dict name -> Path
-        ``"occurrence"``, ``"validation"``, ``"sobol:FAMILY:LAW"`` PNGs.
+        ``"occurrence"``, ``"validation"``, ``"mode_shapes"``, ``"sobol:FAMILY:LAW"`` PNGs.
     notes : list of str
         Sentences shown under the title (e.g. what a demo ran).
     """
@@ -211,6 +211,11 @@ def render_html(c: ReportContent) -> str:
         p.append(_html_table(head, body, numeric=(1,)))
     else:
         p.append("<p>No family is unstable in any realisation.</p>")
+    if "mode_shapes" in c.figures:
+        p.append("<h3>Mode shapes of the table's first families</h3>")
+        p.append(_img(c.figures["mode_shapes"], "mode shapes"))
+        p.append("<p class='muted'>Normal displacement (real part, phase-aligned) of each family's representative "
+                 "shape around the observed rotor ring; grey: undeformed ring.</p>")
     p.append("<h2>Sensitivity (Sobol indices of the growth rate)</h2>")
     sob = [(k, v) for k, v in c.figures.items() if k.startswith("sobol:")]
     if sob:
@@ -283,6 +288,8 @@ def render_markdown(c: ReportContent, base: Path) -> str:
         out += [_md_table(*_table_rows(c)), ""]
     else:
         out += ["No family is unstable in any realisation.", ""]
+    if "mode_shapes" in c.figures:
+        out += [f"![mode shapes]({rel(c.figures['mode_shapes'])})", ""]
     out += ["## Sensitivity (Sobol indices of the growth rate)", ""]
     for k, v in c.figures.items():
         if k.startswith("sobol:"):
