@@ -134,3 +134,20 @@ def test_format_and_refused_inputs(stores, tmp_path, capsys):
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert err.count("uqbrake: error:") == 2
+
+
+def test_ring_profile_turns_a_rotated_nodal_diameter_shape_real():
+    from uqbrake.labels import RotorSurface
+    from uqbrake.report.figures import ring_profile
+
+    rng = np.random.default_rng(3)
+    th = rng.permutation(np.linspace(-np.pi, np.pi, 36, endpoint=False))
+    # outer ring (r = 0.15) of 36 nodes plus an inner ring that must be ignored, in scrambled rows
+    surf = RotorSurface(np.arange(72), np.concatenate([th, th]), np.concatenate([np.full(36, 0.15),
+                                                                                 np.full(36, 0.1)]))
+    shape = np.concatenate([2.5 * np.cos(3 * th + 0.4), rng.normal(size=36)]) * np.exp(1.1j)
+    theta, w = ring_profile(surf, shape)
+    assert np.all(np.diff(theta) > 0) and theta.size == 36
+    c = np.cos(3 * theta + 0.4)
+    np.testing.assert_allclose(w, c / c[np.argmax(np.abs(c))], atol=1e-12)  # largest entry turned to +1
+    assert int(np.sum(np.sign(w) != np.roll(np.sign(w), 1))) == 6  # 3 nodal diameters: 6 sign changes

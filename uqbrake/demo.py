@@ -7,9 +7,10 @@ with small sample counts. Measured on the shared 2-core machine (2026-12-12), on
 recomputes), so a ten-minute budget holds about ten FE realisations including the deterministic
 baselines — too few for an occurrence estimate worth reading. The default demo therefore runs the
 same pipeline on the TU Berlin brake matrices (``uqbrake/default_study.toml``: 4669 DOF,
-full-space CEA, uncertain disc speed and friction-stiffness scale, 60 LHS realisations, about
-2.6 s each there) with its deterministic smooth baseline; it has no measured squeal data, so no
-squeal comparison. It says so in its output and in the report.
+full-space CEA, uncertain disc speed and friction-stiffness scale, 60 LHS realisations) with its
+deterministic smooth baseline; it has no measured squeal data, so no squeal comparison. It says so
+in its output and in the report. Measured on the same shared machine (2026-12-12, load ~3): the 60
+realisations took 245 s (median 3.5 s each), the whole default demo 4 min 14 s.
 
 ``--full`` is the paper-scale study: ``experiments/paper_coulomb.toml`` and
 ``experiments/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
@@ -91,11 +92,11 @@ def demo_plan(*, full: bool = False, specs: Sequence | None = None, laws: Sequen
     from .spec import load_spec
 
     n_default = load_spec(DEFAULT_SPEC).n
-    desc = ("Default demo: NOT the paper's FE brake (one coarse-mesh FE realisation took 53.7 s on the 2-core "
-            "machine this demo was sized on, too slow for a useful sample in ten minutes) but the same pipeline "
-            f"on the TU Berlin brake matrices (4669 DOF, full-space CEA), n = {n or n_default} LHS realisations of "
-            "uncertain disc speed W and friction-stiffness scale f, with the deterministic smooth baseline; no "
-            "measured squeal data for this brake. 'uqbrake demo --full' runs the paper's FE study.")
+    desc = ("Default demo: NOT the paper's FE brake (a coarse-mesh FE realisation is too slow on two cores for a "
+            "useful sample in ten minutes; see uqbrake/demo.py) but the same pipeline on the TU Berlin brake "
+            f"matrices (full-space CEA), n = {n or n_default} LHS realisations of uncertain disc speed W and "
+            "friction-stiffness scale f, with the deterministic smooth baseline; no measured squeal data for this "
+            "brake. 'uqbrake demo --full' runs the paper's FE study.")
     return DemoPlan((DEFAULT_SPEC,), tuple(laws) if laws else None, n, True if baselines is None else baselines,
                     measured, desc)
 

@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["occurrence_figure", "sobol_figures", "validation_figure", "mode_shape_figure"]
+__all__ = ["occurrence_figure", "sobol_figures", "validation_figure", "mode_shape_figure", "ring_profile"]
 
 
 def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Path:
@@ -80,6 +80,35 @@ def validation_figure(surrogates: Sequence, folder) -> Path | None:
     return path
 
 
+def ring_profile(surface, shape):
+    """Normal displacement of a shape around the outermost observed rotor ring.
+
+    Parameters
+    ----------
+    surface : :class:`uqbrake.labels.RotorSurface`
+    shape : array_like of complex, shape (n_obs,)
+        A mode shape at the observation DOFs.
+
+    Returns
+    -------
+    theta : ndarray, shape (k,) [rad]
+        Angles of the ring's nodes, increasing.
+    w : ndarray, shape (k,)
+        Real part of the shape turned so that its largest entry is real and positive, scaled to
+        ``max |w| = 1`` (zeros for a zero shape).
+    """
+    idx = np.asarray(surface.obs_index)
+    r = np.asarray(surface.radius)
+    ring = np.abs(r - r.max()) <= 1e-6 * r.max()
+    th = np.asarray(surface.theta)[ring]
+    order = np.argsort(th)
+    x = np.asarray(shape, complex)[idx[ring][order]]
+    if np.abs(x).max() > 0:
+        x = x * np.exp(-1j * np.angle(x[np.argmax(np.abs(x))]))
+    w = x.real
+    return th[order], w / (np.abs(w).max() or 1.0)
+
+
 def mode_shape_figure(analysis, families: Sequence[int], folder) -> Path | None:
     """Rotor-face normal displacement of each family's representative shape around the observed ring.
 
@@ -98,11 +127,6 @@ def mode_shape_figure(analysis, families: Sequence[int], folder) -> Path | None:
     from matplotlib.figure import Figure
 
     shapes = analysis.tracking.family_shapes()
-    idx = np.asarray(surf.obs_index)
-    r = np.asarray(surf.radius)
-    ring = np.abs(r - r.max()) <= 1e-6 * r.max()  # the outermost observed ring
-    order = np.argsort(np.asarray(surf.theta)[ring])
-    th = np.asarray(surf.theta)[ring][order]
     k = len(families)
     ncol = min(k, 4)
     nrow = -(-k // ncol)
@@ -110,10 +134,7 @@ def mode_shape_figure(analysis, families: Sequence[int], folder) -> Path | None:
     tt = np.linspace(0, 2 * np.pi, 361)
     for j, fam in enumerate(families):
         ax = fig.add_subplot(nrow, ncol, j + 1, projection="polar")
-        x = shapes[idx[ring][order], fam]
-        if np.abs(x).max() > 0:
-            x = x * np.exp(-1j * np.angle(x[np.argmax(np.abs(x))]))
-        w = x.real / (np.abs(x.real).max() or 1.0)
+        th, w = ring_profile(surf, shapes[:, fam])
         ax.plot(tt, np.ones_like(tt), color="0.7", linewidth=0.8)
         ax.plot(np.append(th, th[0] + 2 * np.pi), 1 + 0.35 * np.append(w, w[0]), color="tab:blue", linewidth=1.4)
         ax.set_ylim(0, 1.45)
