@@ -18,6 +18,7 @@ Pipeline, one module per step:
 from .contact import ContactNotConverged, ContactState, solve_contact
 from .model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
 from .realisation import PARAMETERS, evaluate, realisation_matrices
+from .service import export_model, export_modes_vtu, model_cea, model_info
 from .spec import BrakeSpec, default_spec_path, load_spec
 
 __all__ = [
@@ -34,4 +35,8 @@ __all__ = [
     "PARAMETERS",
     "evaluate",
     "realisation_matrices",
+    "model_cea",
+    "model_info",
+    "export_model",
+    "export_modes_vtu",
 ]
