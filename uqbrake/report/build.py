@@ -61,6 +61,25 @@ def _dist_text(m) -> str:
     return f"{kind}(" + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in d.items()) + ")"
 
 
+def fe_components(spec) -> str | None:
+    """One line on an ``fe_brake`` study's model (elements per component, contact pairs, masses)
+    from :func:`oracle.fe.service.model_info`; ``None`` for other oracles or when it cannot be built."""
+    if spec is None or spec.oracle.name != "fe_brake":
+        return None
+    try:
+        from oracle.fe.service import model_info
+
+        level = spec.oracle.options.get("level")
+        info = model_info(str(Path(spec.oracle.base_dir) / spec.oracle.options["model"]),
+                          {"mesh.level": level} if level else None)
+    except (ImportError, ValueError, FileNotFoundError, KeyError) as exc:
+        return f"model not available ({exc})"
+    el = ", ".join(f"{k} {v}" for k, v in info["elements"].items())
+    mass = ", ".join(f"{k} {v:.2f}" for k, v in info["masses_kg"].items())
+    return (f"{info['element_type']}: {el} elements; {info['contact_pairs']} contact pairs; "
+            f"masses [kg]: {mass}")
+
+
 def _model_entry(st, spec, manifest) -> dict:
     n_dof = sorted({int(r.diagnostics["n_dof"]) for r in st.records if "n_dof" in r.diagnostics})
     n_modes = [r.n_modes for r in st.records]
@@ -90,7 +109,8 @@ def _model_entry(st, spec, manifest) -> dict:
             "oracle": str(manifest.get("oracle")), "oracle_options": ", ".join(f"{k} = {v}" for k, v in opts.items()),
             "n_dof": ", ".join(str(x) for x in n_dof) or "not recorded", "n_realisations": st.n,
             "modes_per_realisation": f"{np.median(n_modes):g}" if n_modes else "0", "band_hz": band,
-            "friction_law": law, "roughness": rough, "fixed": fixed, "parameters": params}
+            "friction_law": law, "roughness": rough, "fixed": fixed, "parameters": params,
+            "components": fe_components(spec)}
 
 
 def _provenance(analysis: StudyAnalysis, timings: dict) -> dict:

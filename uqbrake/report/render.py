@@ -25,7 +25,7 @@ class ReportContent:
     model : list of dict
         One per law: ``law, study, description, oracle, oracle_options, n_dof, n_realisations,
         modes_per_realisation, band_hz, friction_law, roughness, fixed, parameters`` (list of
-        ``{name, distribution, unit, median}``).
+        ``{name, distribution, unit, median}``), ``components`` (FE models, else ``None``).
     families : dict
         ``n_families, n_unstable, n_robust, laws, thresholds, confidence, interval, reference``.
     table : list of dict
@@ -115,6 +115,7 @@ def _model_rows(m: dict):
     rows = [("study", f"{m['study']} — {m['description']}" if m["description"] else m["study"]),
             ("oracle", m["oracle"] + (f" ({m['oracle_options']})" if m["oracle_options"] else "")),
             ("degrees of freedom", m["n_dof"]),
+            *([("components", m["components"])] if m.get("components") else []),
             ("realisations", str(m["n_realisations"])),
             ("modes per realisation (median)", m["modes_per_realisation"]),
             ("frequency band [Hz]", m["band_hz"]),
