@@ -28,7 +28,8 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
-from scipy import stats
+
+from . import probability as _probability
 
 __all__ = [
     "clopper_pearson",
@@ -50,20 +51,9 @@ ROBUST_THRESHOLDS = {"paper": 0.5, "zhang": 0.7}
 MEASURED_SQUEAL_CSV = Path(__file__).resolve().parents[1] / "data" / "measured" / "paper_dyno_squeal.csv"
 
 
-def _kn(k, n):
-    k = np.asarray(k)
-    n = np.asarray(n)
-    if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
-        raise ValueError(f"need 0 <= k <= n and n >= 1, got k = {k.tolist()}, n = {n.tolist()}")
-    if np.any(k != np.round(k)) or np.any(n != np.round(n)):
-        raise ValueError(f"k and n must be whole numbers, got k = {k.tolist()}, n = {n.tolist()}")
-    return k.astype(float), n.astype(float)
-
-
-def _alpha(confidence: float) -> float:
-    if not (0 < confidence < 1):
-        raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
-    return 1.0 - confidence
+def _out(a):
+    a = np.asarray(a, float)
+    return float(a) if a.ndim == 0 else a
 
 
 def clopper_pearson(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
@@ -81,37 +71,22 @@ def clopper_pearson(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndar
     Returns
     -------
     lo, hi : float, or ndarray of float of the broadcast shape of ``k, n`` [-]
+        (Computed by :func:`uqbrake.probability.clopper_pearson_interval`; floats for scalar input.)
     """
-    k, n = _kn(k, n)
-    a = _alpha(confidence)
-    with np.errstate(invalid="ignore"):
-        lo = np.where(k > 0, stats.beta.ppf(a / 2, np.maximum(k, 1), n - k + 1), 0.0)
-        hi = np.where(k < n, stats.beta.ppf(1 - a / 2, k + 1, np.maximum(n - k, 1)), 1.0)
+    lo, hi = _probability.clopper_pearson_interval(k, n, confidence)
     return _out(lo), _out(hi)
 
 
-def _out(a):
-    a = np.asarray(a, float)
-    return float(a) if a.ndim == 0 else a
-
-
 def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of a binomial probability (arguments as :func:`clopper_pearson`)."""
-    k, n = _kn(k, n)
-    z = stats.norm.ppf(1 - _alpha(confidence) / 2)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return _out(np.clip(centre - half, 0.0, 1.0)), _out(np.clip(centre + half, 0.0, 1.0))
+    """Wilson score interval (:func:`uqbrake.probability.wilson_interval`; floats for scalar input)."""
+    lo, hi = _probability.wilson_interval(k, n, confidence)
+    return _out(lo), _out(hi)
 
 
 def binomial_interval(k, n, confidence: float = 0.95, method: str = "clopper-pearson"):
     """:func:`clopper_pearson` (``method="clopper-pearson"``) or :func:`wilson_interval` (``"wilson"``)."""
-    if method == "clopper-pearson":
-        return clopper_pearson(k, n, confidence)
-    if method == "wilson":
-        return wilson_interval(k, n, confidence)
-    raise ValueError(f"method must be 'clopper-pearson' or 'wilson', got {method!r}")
+    lo, hi = _probability.binomial_interval(k, n, confidence, method)
+    return _out(lo), _out(hi)
 
 
 def family_statistics(

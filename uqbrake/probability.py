@@ -56,6 +56,8 @@ def _kn(k, n):
     n = np.asarray(n, dtype=float)
     if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
         raise ValueError(f"need 0 <= k <= n and n >= 1, got k = {k}, n = {n}")
+    if np.any(k != np.round(k)) or np.any(n != np.round(n)):
+        raise ValueError(f"k and n must be whole numbers, got k = {k}, n = {n}")
     return k, n
 
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..factorize import lu_factor

@@ -32,7 +32,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 from ..factorize import NotPositiveDefiniteError, lu_factor, spd_factor
