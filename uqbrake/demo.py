@@ -22,9 +22,9 @@ friction law) through the same steps. Every step resumes: the run stores keep fi
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
 
 __all__ = ["DEFAULT_SPEC", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan", "run_demo"]
 

@@ -54,7 +54,7 @@ def run(args) -> int:
         plan = demo_plan(full=args.full, specs=args.spec, laws=args.laws, n=args.n,
                          baselines=False if args.no_baselines else None, measured=args.measured)
         result = run_demo(args.out, plan, workers=args.workers, scheduler=args.scheduler,
-                          progress=False if args.no_progress else True, seed=args.seed)
+                          progress=not args.no_progress, seed=args.seed)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     return 0 if all(r.n_failed == 0 for r in result.runs) else 1

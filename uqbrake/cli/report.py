@@ -7,7 +7,7 @@ from pathlib import Path
 
 from uqbrake.cli import CLIError
 
-__all__ = ["add_parser", "run", "add_report_options", "measured_from_args"]
+__all__ = ["add_parser", "add_report_options", "measured_from_args", "run"]
 
 
 def add_report_options(p: argparse.ArgumentParser) -> None:
@@ -50,9 +50,9 @@ def check_report_args(args) -> None:
 
 def report_kwargs(args) -> dict:
     """Keyword arguments of :func:`uqbrake.report.build_report` from the shared options."""
-    return dict(baselines=args.baselines, measured_hz=measured_from_args(args.measured), max_rows=args.max_rows,
-                max_surrogates=args.max_surrogates, surrogate_options={"seed": args.seed},
-                analysis_options={"thresholds": args.thresholds, "confidence": args.confidence})
+    return {"baselines": args.baselines, "measured_hz": measured_from_args(args.measured), "max_rows": args.max_rows,
+            "max_surrogates": args.max_surrogates, "surrogate_options": {"seed": args.seed},
+            "analysis_options": {"thresholds": args.thresholds, "confidence": args.confidence}}
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

@@ -7,25 +7,36 @@
 * :mod:`.build` — all of it from store folders (:func:`build_report`).
 """
 
-from .analysis import StudyAnalysis, analyze_stores, load_store_spec, select_report_families
-from .build import ReportFiles, build_report, collect_report, package_versions, write_report
+from .analysis import (
+    StudyAnalysis,
+    analyze_stores,
+    load_store_spec,
+    select_report_families,
+)
+from .build import (
+    ReportFiles,
+    build_report,
+    collect_report,
+    package_versions,
+    write_report,
+)
 from .render import ReportContent, render_html, render_markdown
 from .surrogate import FamilySurrogate, fit_family_surrogate, fit_family_surrogates
 
 __all__ = [
+    "FamilySurrogate",
+    "ReportContent",
+    "ReportFiles",
     "StudyAnalysis",
     "analyze_stores",
-    "load_store_spec",
-    "select_report_families",
-    "FamilySurrogate",
-    "fit_family_surrogate",
-    "fit_family_surrogates",
-    "ReportContent",
-    "render_html",
-    "render_markdown",
-    "ReportFiles",
     "build_report",
     "collect_report",
-    "write_report",
+    "fit_family_surrogate",
+    "fit_family_surrogates",
+    "load_store_spec",
     "package_versions",
+    "render_html",
+    "render_markdown",
+    "select_report_families",
+    "write_report",
 ]

@@ -10,9 +10,9 @@ and their tests read the same numbers.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 __all__ = ["StudyAnalysis", "analyze_stores", "load_store_spec", "select_report_families"]
 
@@ -125,8 +125,14 @@ def analyze_stores(
     """
     import numpy as np
 
-    from uqbrake.occurrence import (deterministic_baselines, family_labels, fe_rotor_surface,
-                                    occurrence_summary, read_study, track_studies)
+    from uqbrake.occurrence import (
+        deterministic_baselines,
+        family_labels,
+        fe_rotor_surface,
+        occurrence_summary,
+        read_study,
+        track_studies,
+    )
     from uqbrake.store import RunStore
 
     if laws is not None and len(laws) != len(dirs):

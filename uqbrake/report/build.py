@@ -9,18 +9,23 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from .analysis import StudyAnalysis, analyze_stores, select_report_families
-from .figures import mode_shape_figure, occurrence_figure, sobol_figures, validation_figure
+from .figures import (
+    mode_shape_figure,
+    occurrence_figure,
+    sobol_figures,
+    validation_figure,
+)
 from .render import ReportContent, render_html, render_markdown
 
-__all__ = ["ReportFiles", "collect_report", "write_report", "build_report", "package_versions"]
+__all__ = ["ReportFiles", "build_report", "collect_report", "fe_components", "package_versions", "write_report"]
 
 _PACKAGES = ("uqbrake", "numpy", "scipy", "pandas", "pyarrow", "scikit-learn", "matplotlib", "scikit-fem",
              "chaospy", "SALib", "scikit-sparse")

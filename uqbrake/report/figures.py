@@ -6,12 +6,12 @@ paths; the HTML embeds the PNGs, the Markdown links them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
-__all__ = ["occurrence_figure", "sobol_figures", "validation_figure", "mode_shape_figure", "ring_profile"]
+__all__ = ["mode_shape_figure", "occurrence_figure", "ring_profile", "sobol_figures", "validation_figure"]
 
 
 def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Path:

@@ -12,7 +12,7 @@ import html
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ReportContent", "render_html", "render_markdown", "format_percent_ci", "format_hz"]
+__all__ = ["ReportContent", "format_hz", "format_percent_ci", "render_html", "render_markdown"]
 
 
 @dataclass(frozen=True)
@@ -182,8 +182,8 @@ def render_html(c: ReportContent) -> str:
     fam = c.families
     p = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(c.title)}</title>",
          f"<style>{_CSS}</style></head><body>", f"<h1>{_e(c.title)}</h1>",
-         f"<p class='muted'>spec hash {_e(c.provenance['studies'][0]['spec_hash'][:12])}… · "
-         f"generated {_e(c.provenance['generated_utc'])} · uqbrake {_e(c.provenance['versions'].get('uqbrake'))}</p>"]
+         (f"<p class='muted'>spec hash {_e(c.provenance['studies'][0]['spec_hash'][:12])}… · "
+          f"generated {_e(c.provenance['generated_utc'])} · uqbrake {_e(c.provenance['versions'].get('uqbrake'))}</p>")]
     p += [f"<div class='note'>{_e(n)}</div>" for n in c.notes]
     p.append("<h2>Summary</h2>")
     p.append(f"<p>{fam['n_families']} tracked mode families; {fam['n_unstable']} unstable in at least one "
@@ -269,10 +269,10 @@ def render_markdown(c: ReportContent, base: Path) -> str:
     out = [f"# {c.title}", ""]
     out += [f"> {n}\n" for n in c.notes]
     out += ["## Summary", "",
-            f"{fam['n_families']} tracked mode families; {fam['n_unstable']} unstable in at least one realisation; "
-            f"{fam['n_robust']} robustly unstable (occurrence above {100 * fam['threshold']:g} % under every law: "
-            f"{', '.join(fam['laws'])}). Intervals: {100 * fam['confidence']:g} % {fam['interval']}. "
-            f"Tracker reference: `{fam['reference']}`.", "", "## Model", ""]
+            (f"{fam['n_families']} tracked mode families; {fam['n_unstable']} unstable in at least one realisation; "
+             f"{fam['n_robust']} robustly unstable (occurrence above {100 * fam['threshold']:g} % under every law: "
+             f"{', '.join(fam['laws'])}). Intervals: {100 * fam['confidence']:g} % {fam['interval']}. "
+             f"Tracker reference: `{fam['reference']}`."), "", "## Model", ""]
     for m in c.model:
         out += [f"### {m['law']}", "", _md_table(["", ""], _model_rows(m)), "",
                 _md_table(["parameter", "distribution", "unit", "median"],

@@ -107,7 +107,6 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
         A string says why no surrogate was fitted (too few points, constant target, no marginals).
     """
     from surrogates import PCERegressor
-
     from uqbrake.probability import surrogate_probability
     from uqbrake.sensitivity import pce_sobol
 
