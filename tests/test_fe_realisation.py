@@ -99,9 +99,12 @@ def test_evaluate_is_deterministic(model, rough):
 def test_projection_agrees_with_full_space_solution():
     """Rayleigh damping (sparse, so the full-space solver can take it), flat lining, mu = 0.39.
 
-    Tolerances: the Ritz projection on real modes of the frictionless system up to 2 x fmax gave
-    frequency errors up to 4.4e-4 and real-part errors up to 0.28 s^-1 on the unstable pair at
-    +150 s^-1 (0.2 %) on this mesh; we allow 1e-3 in frequency and 1 % + 0.05 s^-1 in real part.
+    Measured on this mesh with real modes of the frictionless system up to 2 x fmax (49 modes):
+    frequency errors up to 5e-4; real parts of the modes friction leaves alone (|sigma| < 10 s^-1,
+    Rayleigh-damped) within 3e-3 s^-1; real parts of the friction-coupled pairs (|sigma| of
+    17-44 s^-1) 5-12 % off, and still 5 % off with 4 x fmax (103 modes): real parts converge slowly
+    under projection (DESIGN.md). Tolerances: 1e-3 in frequency; 0.02 s^-1 on the uncoupled real
+    parts; 20 % and the same stability verdict on the coupled ones.
     """
     spec = load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"})
     m = build_model(spec)
@@ -111,7 +114,11 @@ def test_projection_agrees_with_full_space_solution():
     i, j = match_eigenvalues(f.eigenvalues, p.eigenvalues)
     lf, lp = f.eigenvalues[i], p.eigenvalues[j]
     np.testing.assert_allclose(lp.imag, lf.imag, rtol=1e-3)
-    assert np.all(np.abs(lp.real - lf.real) <= 0.01 * np.abs(lf.real) + 0.05), (lf.real, lp.real)
+    coupled = np.abs(lf.real) > 10.0
+    assert coupled.any() and (lf.real > 0).any()  # the case does exercise a friction instability
+    assert np.all(np.abs(lp.real - lf.real)[~coupled] <= 0.02), (lf.real, lp.real)
+    assert np.all(np.abs(lp.real - lf.real)[coupled] <= 0.2 * np.abs(lf.real[coupled])), (lf.real, lp.real)
+    np.testing.assert_array_equal(p.unstable[j], f.unstable[i])
 
 
 def test_modal_damping_rejected_by_full_solver(model):
