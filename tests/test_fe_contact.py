@@ -63,3 +63,15 @@ def test_contact_reports_iterations_and_fails_clearly(setup):
         solve_contact(m, K, pressure=1e6, roughness=rough, max_iterations=1)
     with pytest.raises(ValueError, match="pressure must be positive"):
         solve_contact(m, K, pressure=0.0)
+
+
+def test_hub_spring_mounting_and_free_rotor():
+    spec = load_spec(level="coarse").replace(choices={"rotor.mounting": "hub_spring"})
+    m = build_model(spec)
+    assert m.n_dof == 3 * m.n_nodes  # nothing clamped
+    K = (m.K_static_fixed + m.lining_stiffness(10.66e9, 2.99e9, 2.48e9)).tocsr()
+    st = solve_contact(m, K, pressure=1e6)
+    assert np.all(st.equilibrium_error < 1e-6)
+    free = build_model(spec.replace(choices={"rotor.mounting": "free"}))
+    with pytest.raises(ValueError, match="needs a supported rotor"):
+        solve_contact(free, K, pressure=1e6)

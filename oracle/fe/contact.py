@@ -201,6 +201,9 @@ def solve_contact(
     """
     if not pressure > 0:
         raise ValueError(f"pressure must be positive [Pa], got {pressure}")
+    if model.spec.choice("rotor.mounting") == "free":
+        raise ValueError("static contact needs a supported rotor: rotor.mounting = 'free' leaves it floating under "
+                         "the brake load; use 'bolt_circle' or 'hub_spring'")
     t0 = time.perf_counter()
     pairs = model.pairs
     nc = pairs.n
