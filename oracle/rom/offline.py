@@ -1,0 +1,217 @@
+"""Offline stage: full-space CEA at training points, POD of the band's eigenvectors.
+
+Snapshots are the real and imaginary parts of the complex eigenvectors in the band at each
+training point (optionally with real modes of the nominal symmetric problem). The basis is the
+M-orthonormal POD of the snapshot set by the method of snapshots: with unit-M-norm snapshots
+:math:`W` and the Gram matrix :math:`G = W^TMW = Q\\Sigma^2Q^T`,
+
+.. math:: V = W Q_r \\Sigma_r^{-1},\\qquad V^TMV = I,
+
+keeping the smallest rank ``r`` whose discarded energy :math:`\\sum_{j>r}\\sigma_j^2 / \\sum_j\\sigma_j^2`
+is at most ``1 - energy`` (and at most ``max_rank``). A second M-orthonormalisation pass removes
+the round-off of the squared Gram.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from oracle.cea import CEAResult, solve_full
+
+from .parametric import ParametricQEP
+
+__all__ = ["ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle"]
+
+
+@dataclass(frozen=True)
+class ReducedBasis:
+    """An M-orthonormal reduced basis and how it was made.
+
+    Attributes
+    ----------
+    V : ndarray of float, shape (n, r)
+        :math:`V^TMV = I`.
+    singular_values : ndarray, shape (n_snapshots,)
+        POD singular values of the unit-norm snapshot set (descending).
+    training_points : tuple of dict
+    training_results : tuple of CEAResult
+        Full-space solutions at the training points (mode shapes on all DOFs).
+    diagnostics : dict
+        Energy criterion, ranks, timings [s].
+    """
+
+    V: np.ndarray
+    singular_values: np.ndarray
+    training_points: tuple = ()
+    training_results: tuple = ()
+    diagnostics: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        V = np.array(self.V, float)
+        if V.ndim != 2 or V.shape[1] == 0:
+            raise ValueError(f"basis must have shape (n, r) with r >= 1, got {V.shape}")
+        V.setflags(write=False)
+        object.__setattr__(self, "V", V)
+
+    @property
+    def size(self) -> int:
+        """Reduced dimension r."""
+        return int(self.V.shape[1])
+
+
+def _m_orth(W: np.ndarray, M, rtol: float) -> tuple[np.ndarray, np.ndarray]:
+    G = W.T @ (M @ W)
+    G = 0.5 * (G + G.T)
+    ev, Q = np.linalg.eigh(G)
+    order = np.argsort(ev)[::-1]
+    ev, Q = ev[order], Q[:, order]
+    return ev, Q
+
+
+def pod_basis(snapshots: np.ndarray, M, *, energy: float = 1 - 1e-10, max_rank: int | None = None,
+              rtol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """M-orthonormal POD basis of real snapshots (module docstring).
+
+    Parameters
+    ----------
+    snapshots : ndarray, shape (n, s)
+        Real (complex ones are split into real and imaginary parts).
+    M : sparse, shape (n, n)
+        Symmetric positive (semi-)definite mass.
+    energy : float in (0, 1]
+        Kept fraction of the POD energy.
+    max_rank : int, optional
+    rtol : float
+        Directions with :math:`\\sigma_j^2 < rtol\\,\\sigma_1^2` are dropped regardless (dependence).
+
+    Returns
+    -------
+    V : ndarray, shape (n, r)
+    sigma : ndarray, shape (s,)
+        Singular values (descending, zero-clipped).
+    """
+    W = np.asarray(snapshots)
+    if np.iscomplexobj(W):
+        W = np.hstack([W.real, W.imag])
+    if W.ndim != 2 or W.shape[1] == 0:
+        raise ValueError(f"snapshots must have shape (n, s) with s >= 1, got {W.shape}")
+    if not 0 < energy <= 1:
+        raise ValueError(f"energy must lie in (0, 1], got {energy}")
+    nrm = np.sqrt(np.maximum(np.einsum("ij,ij->j", W, M @ W), 0.0))
+    W = W[:, nrm > 0] / nrm[nrm > 0][None, :]
+    ev, Q = _m_orth(W, M, rtol)
+    ev = np.clip(ev, 0.0, None)
+    cum = np.cumsum(ev) / ev.sum()
+    r = int(np.searchsorted(cum, energy - 1e-15) + 1)
+    r = min(r, int(np.sum(ev > rtol * ev[0])))
+    if max_rank is not None:
+        r = min(r, int(max_rank))
+    V = W @ (Q[:, :r] / np.sqrt(ev[:r])[None, :])
+    # second pass against round-off of the squared Gram
+    ev2, Q2 = _m_orth(V, M, rtol)
+    V = V @ (Q2 / np.sqrt(ev2)[None, :])
+    return V, np.sqrt(ev)
+
+
+def m_orthonormal_extend(V: np.ndarray, Y: np.ndarray, M, *, rtol: float = 1e-10) -> np.ndarray:
+    """Append the part of span(Y) M-orthogonal to span(V) to an M-orthonormal ``V``.
+
+    The columns of ``Y`` are scaled to unit M-norm and deflated against ``V``; directions whose
+    Gram eigenvalue (squared deflated M-norm) is below ``rtol`` (default: M-norm 1e-5) are dropped.
+
+    Returns
+    -------
+    ndarray, shape (n, r + p')
+    """
+    Y = np.asarray(Y)
+    if np.iscomplexobj(Y):
+        Y = np.hstack([Y.real, Y.imag])
+    nrm0 = np.sqrt(np.maximum(np.einsum("ij,ij->j", Y, M @ Y), 0.0))
+    Y = Y[:, nrm0 > 0] / nrm0[nrm0 > 0][None, :]
+    for _ in range(2):  # twice is enough (Kahan's "twice is enough" re-orthogonalisation)
+        Y = Y - V @ (V.T @ (M @ Y))
+    ev, Q = _m_orth(Y, M, rtol)
+    keep = ev > rtol
+    if not np.any(keep):
+        return V
+    Z = Y @ (Q[:, keep] / np.sqrt(ev[keep])[None, :])
+    Z = Z - V @ (V.T @ (M @ Z))
+    ev2, Q2 = _m_orth(Z, M, rtol)
+    Z = Z @ (Q2 / np.sqrt(ev2)[None, :])
+    return np.hstack([V, Z])
+
+
+def full_oracle(problem: ParametricQEP, *, fmin: float, fmax: float, seed: int = 0, **options
+                ) -> Callable[[Mapping[str, float]], CEAResult]:
+    """The full-space reference ``params -> CEAResult`` (shapes on all DOFs) of a parametric QEP."""
+
+    def solve(params):
+        M, C, K = problem.matrices(params)
+        return solve_full(M, C, K, fmin=fmin, fmax=fmax, seed=seed, **options)
+
+    return solve
+
+
+def train_basis(
+    problem: ParametricQEP,
+    training_points: Sequence[Mapping[str, float]],
+    *,
+    fmin: float,
+    fmax: float,
+    solver: Callable[[Mapping[str, float]], CEAResult] | None = None,
+    extra_vectors: np.ndarray | None = None,
+    energy: float = 1 - 1e-10,
+    max_rank: int | None = None,
+    seed: int = 0,
+) -> ReducedBasis:
+    """Full CEA at the training points, POD of the band's eigenvectors.
+
+    Parameters
+    ----------
+    problem : ParametricQEP
+    training_points : sequence of mapping
+        Parameter sets of the training realisations (a design of the study's inputs).
+    fmin, fmax : float [Hz]
+        Band whose eigenvectors are collected.
+    solver : callable, optional
+        ``params -> CEAResult`` with mode shapes on all DOFs (default :func:`full_oracle`, the
+        full-space shift-invert solver).
+    extra_vectors : ndarray (n, p), optional
+        Added to the snapshots, e.g. real modes of the nominal symmetric problem.
+    energy, max_rank
+        POD truncation, see :func:`pod_basis`.
+
+    Returns
+    -------
+    ReducedBasis
+    """
+    if not training_points:
+        raise ValueError("train_basis needs at least one training point")
+    t0 = time.perf_counter()
+    solver = solver or full_oracle(problem, fmin=fmin, fmax=fmax, seed=seed)
+    results, snaps = [], []
+    M = problem.matrices(dict(training_points[0]), remainder=None)[0]
+    for p in training_points:
+        res = solver(dict(p))
+        if res.mode_shapes.shape[0] != problem.n:
+            raise ValueError(f"the training solver must return shapes on all {problem.n} DOFs, "
+                             f"got {res.mode_shapes.shape[0]} rows")
+        results.append(res)
+        snaps.append(res.mode_shapes)
+    t_full = time.perf_counter() - t0
+    W = np.hstack(snaps)
+    W = np.hstack([W.real, W.imag])
+    if extra_vectors is not None:
+        W = np.hstack([W, np.asarray(extra_vectors, float)])
+    V, sigma = pod_basis(W, M, energy=energy, max_rank=max_rank)
+    return ReducedBasis(
+        V=V, singular_values=sigma, training_points=tuple(dict(p) for p in training_points),
+        training_results=tuple(results),
+        diagnostics={"energy": energy, "max_rank": max_rank, "n_snapshots": int(W.shape[1]),
+                     "rank": int(V.shape[1]), "n_modes_per_point": [r.n_modes for r in results],
+                     "t_full_s": t_full, "t_total_s": time.perf_counter() - t0},
+    )

@@ -1,0 +1,372 @@
+r"""Online stage: reduced solve per realisation, full-space error control, fallback and enrichment.
+
+Per realisation :math:`p`: reduced matrices :math:`\sum_i\theta_i(p)V^TA_iV` (+ the directly
+projected remainder), a dense solve of the :math:`r\times r` QEP giving eigenvalues
+:math:`\tilde\lambda`, right and left reduced vectors :math:`q, w`, lifted to
+:math:`x = Vq,\ y = Vw` (:math:`\|x\|_2 = 1`). Two numbers per eigenpair in the band, both in the
+full space:
+
+* the **indicator**, the relative backward error
+  :math:`\eta = \|P(\tilde\lambda)x\| / ((|\tilde\lambda|^2\|M\|_F + |\tilde\lambda|\|C\|_F + \|K\|_F)\|x\|)`
+  (as :func:`oracle.cea.backward_errors`);
+* the **eigenvalue error bound**
+
+  .. math:: \epsilon = \frac{\|P(\tilde\lambda)x\|_2\,\|y\|_2}{|y^H P'(\tilde\lambda) x|},
+            \qquad P'(\lambda) = 2\lambda M + C .
+
+  :math:`x` is an exact eigenvector of :math:`P(\tilde\lambda) - r x^H` (:math:`r = P(\tilde\lambda)x`),
+  a perturbation of 2-norm :math:`\|r\|`; first-order perturbation theory of a simple eigenvalue
+  bounds the distance to the nearest exact eigenvalue by :math:`\|r\|` times the condition number
+  :math:`\|y\|\|x\|/|y^HP'x|`, here evaluated with the Ritz vectors. It is not rigorous (first order,
+  approximate left vector) but pessimistic: for a Galerkin projection (:math:`V^Tr = 0`) the actual
+  error is of second order. Measured on the coarse FE brake (``tests/test_rom.py``,
+  ``benchmarks/rom_speed.py``): :math:`\epsilon` exceeds the true error by factors of 300 to 2000 at
+  training and held-out points, so it bounds it, but is too loose to decide acceptance on real parts.
+
+**Acceptance** (``control="indicator"``, default): every band mode has :math:`\eta \le` ``indicator_tol``
+and at least ``min_modes`` modes are in the band. The default tolerance is ``indicator_factor`` (10)
+times the residual floor of the basis, the largest :math:`\eta` of the ROM at its own training points
+(the backward error's scale depends on the model's matrix norms, so no absolute default fits all).
+Measured once on the coarse FE brake (band 1-3 kHz, a basis trained on mu_c and E_x only):
+:math:`\eta` was 4e-10 to 8e-9 at training points and at a held-out point inside the design
+(frequency errors < 1e-5, real parts < 0.5 %) and 1.7e-7 to 2.7e-7 at points with E_z, G_xz outside
+the design (real parts of unstable modes off by 7 to 19 %). With
+``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and, if it may be
+unstable (:math:`\Re\tilde\lambda + \epsilon > 0`),
+:math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)` (safe, falls back far more
+often). One rejected mode sends the realisation to the full oracle, whose eigenvectors enrich the
+basis (M-orthonormally) when ``enrich`` is on. Neither number can see an exact eigenvalue in the band
+with no Ritz value near it (a mode the basis misses entirely).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+import scipy.linalg as sla
+
+from oracle.cea import CEAResult, as_qep, backward_errors
+from oracle.cea.qep import band_mask
+
+from .offline import ReducedBasis, full_oracle, m_orthonormal_extend
+from .parametric import ParametricQEP
+
+__all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors"]
+
+
+def reduced_eigentriplets(M: np.ndarray, C: np.ndarray, K: np.ndarray):
+    r"""Finite eigenvalues with right *and* left eigenvectors of a small dense QEP, ``M`` invertible.
+
+    Standard companion matrix :math:`A = [[0, I], [-M^{-1}K, -M^{-1}C]]` (one LAPACK ``geev``, much
+    faster than QZ; the reduced mass :math:`V^TMV` of an M-orthonormal basis is the identity). A left
+    eigenvector :math:`w = (w_1, w_2)` of :math:`A` gives the left eigenvector
+    :math:`y = M^{-1}w_2` of the QEP, :math:`y^HP(\lambda) = 0`. Scaled by
+    :math:`\gamma = \sqrt{\|K\|/\|M\|}` (:math:`\lambda = \gamma\mu`) for balance.
+
+    Returns
+    -------
+    lam : ndarray, shape (2r,) ; Q, W : ndarray, shape (r, 2r) (right, left)
+    """
+    n = M.shape[0]
+    nM, nK = np.linalg.norm(M), np.linalg.norm(K)
+    gamma = np.sqrt(nK / nM) if nM > 0 and nK > 0 else 1.0
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-(Mi @ K) / gamma**2, -(Mi @ C) / gamma]])
+    mu, VL, VR = sla.eig(A, left=True, right=True, check_finite=False)
+    lam = gamma * mu
+    return lam, VR[:n], Mi @ VL[n:]
+
+
+def _spmm(A, X):
+    """Real sparse times complex dense, as one real product (no complex upcast of ``A``)."""
+    k = X.shape[1]
+    Y = A @ np.hstack([X.real, X.imag])
+    return Y[:, :k] + 1j * Y[:, k:]
+
+
+def eigenpair_errors(qep, lam: np.ndarray, X: np.ndarray, Y: np.ndarray):
+    r"""Backward errors and first-order eigenvalue error bounds of approximate eigentriplets.
+
+    Parameters
+    ----------
+    qep : QEP
+        Full matrices.
+    lam : ndarray, shape (k,) ; X, Y : ndarray, shape (n, k)
+        Approximate eigenvalues, right and left vectors (any scaling).
+
+    Returns
+    -------
+    eta : ndarray (k,) [-]
+        Relative backward errors (as :func:`oracle.cea.backward_errors`).
+    bound : ndarray (k,) [1/s]
+        :math:`\epsilon = \|P(\lambda)x\|\|y\|/(\|x\|\,|y^HP'(\lambda)x|)` (module docstring).
+    """
+    if lam.size == 0:
+        z = np.zeros(0)
+        return z, z
+    MX, CX, KX = _spmm(qep.M, X), _spmm(qep.C, X), _spmm(qep.K, X)
+    L = lam[None, :]
+    R = L**2 * MX + L * CX + KX
+    nM, nC, nK = (np.linalg.norm(A.data) for A in (qep.M, qep.C, qep.K))
+    al = np.abs(lam)
+    xn, yn = np.linalg.norm(X, axis=0), np.linalg.norm(Y, axis=0)
+    rn = np.linalg.norm(R, axis=0)
+    eta = rn / ((al**2 * nM + al * nC + nK) * xn)
+    den = np.abs(np.einsum("ij,ij->j", np.conj(Y), 2 * L * MX + CX))
+    bound = rn * yn / (xn * np.where(den > 0, den, np.finfo(float).tiny))
+    return eta, bound
+
+
+@dataclass(frozen=True)
+class RomSolve:
+    """One reduced solve and its error control, before any fallback (shapes (k,) unless noted).
+
+    Attributes
+    ----------
+    eigenvalues : ndarray of complex [1/s + i rad/s]
+    shapes : ndarray of complex, shape (n, k)
+        Lifted right vectors :math:`x = Vq`, unit 2-norm.
+    backward_error : ndarray [-]
+        Indicator :math:`\\eta`.
+    bound : ndarray [1/s]
+        First-order eigenvalue error bound :math:`\\epsilon` (see :func:`eigenpair_errors`).
+    accepted : ndarray of bool
+    qep : QEP
+        Full matrices at the realisation.
+    """
+
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    backward_error: np.ndarray
+    bound: np.ndarray
+    accepted: np.ndarray
+    qep: object
+
+
+@dataclass(frozen=True)
+class RomRecord:
+    """What happened in one online call.
+
+    Attributes
+    ----------
+    index : int
+        Call number of this oracle (0, 1, ...).
+    fell_back : bool
+        The full oracle answered (some mode failed the acceptance test).
+    reason : str
+        ``""`` when accepted, else why (mode, backward error, bound, tolerance).
+    basis_size : int
+        Reduced dimension used by the ROM solve.
+    n_modes : int
+        Modes in the band of the returned result.
+    max_backward_error : float [-]
+    max_rel_bound : float [-]
+        :math:`\\max_j \\epsilon_j / |\\tilde\\lambda_j|` of the ROM solve.
+    n_rejected : int
+        ROM modes failing the test.
+    n_added : int
+        Basis vectors added by the enrichment (0 without fallback).
+    t_rom_s, t_total_s : float [s]
+    """
+
+    index: int
+    fell_back: bool
+    reason: str
+    basis_size: int
+    n_modes: int
+    max_backward_error: float
+    max_rel_bound: float
+    n_rejected: int
+    n_added: int
+    t_rom_s: float
+    t_total_s: float
+
+    def __post_init__(self):
+        if self.index < 0 or self.basis_size < 1 or self.n_modes < 0 or self.n_added < 0:
+            raise ValueError(f"invalid RomRecord counts: index={self.index}, basis_size={self.basis_size}, "
+                             f"n_modes={self.n_modes}, n_added={self.n_added}")
+        if self.fell_back != bool(self.reason):
+            raise ValueError(f"fell_back={self.fell_back} but reason={self.reason!r}")
+
+
+class RomOracle:
+    """Parametric reduced-order CEA with error control (module docstring).
+
+    Parameters
+    ----------
+    problem : ParametricQEP
+    basis : ReducedBasis or ndarray (n, r)
+        M-orthonormal basis (from :func:`oracle.rom.train_basis`).
+    fmin, fmax : float [Hz]
+        Band of returned modes.
+    ftol : float
+        Frequency tolerance on :math:`\\epsilon/\\Im\\lambda` (``control="bound"``).
+    rtol_real, real_floor : float
+        Real-part tolerance and its floor (module docstring).
+    fallback : bool
+        Call the full oracle when a mode fails (else return the ROM answer and record the failure).
+    enrich : bool
+        Add the fallback's eigenvectors to the basis.
+    full_solver : callable, optional
+        ``params -> CEAResult`` with shapes on all DOFs (default the full-space solver).
+    observation_dofs : array_like of int, optional
+        Rows kept in the returned mode shapes (default all).
+    seed : int
+        Start vectors of the default full solver.
+    control : {"indicator", "bound"}
+        Acceptance test (module docstring): backward error below ``indicator_tol`` (default), or the
+        eigenvalue error bound within ``ftol`` / ``rtol_real`` (safe, falls back far more often).
+    indicator_tol : float [-], optional
+        Tolerance on the backward error :math:`\\eta`; default ``indicator_factor`` times the largest
+        :math:`\\eta` of the ROM at the basis' training points (its residual floor, stored in
+        :attr:`training_floor`): a realisation is accepted when its residuals stay within that factor
+        of what the basis achieves where it is exact up to the POD truncation.
+    indicator_factor : float
+    min_modes : int, optional
+        Fall back when the ROM finds fewer band modes (a mode the basis misses cannot be seen by
+        residuals); default one less than the fewest at the training points.
+    """
+
+    def __init__(self, problem: ParametricQEP, basis, *, fmin: float, fmax: float, ftol: float = 1e-3,
+                 rtol_real: float = 0.05, real_floor: float = 1e-4, fallback: bool = True, enrich: bool = True,
+                 full_solver: Callable[[Mapping[str, float]], CEAResult] | None = None, observation_dofs=None,
+                 seed: int = 0, control: str = "indicator", indicator_tol: float | None = None,
+                 indicator_factor: float = 10.0, min_modes: int | None = None):
+        if control not in ("indicator", "bound"):
+            raise ValueError(f"control must be 'indicator' or 'bound', got {control!r}")
+        if indicator_tol is not None and not indicator_tol > 0:
+            raise ValueError(f"indicator_tol must be > 0, got {indicator_tol}")
+        if not indicator_factor >= 1:
+            raise ValueError(f"indicator_factor must be >= 1, got {indicator_factor}")
+        self.control = control
+        if not (0 <= fmin < fmax):
+            raise ValueError(f"need 0 <= fmin < fmax, got fmin={fmin} Hz, fmax={fmax} Hz")
+        for name, v in (("ftol", ftol), ("rtol_real", rtol_real), ("real_floor", real_floor)):
+            if not v > 0:
+                raise ValueError(f"{name} must be > 0, got {v}")
+        self.problem = problem
+        V = basis.V if isinstance(basis, ReducedBasis) else np.asarray(basis, float)
+        if V.ndim != 2 or V.shape[0] != problem.n:
+            raise ValueError(f"basis must have shape ({problem.n}, r), got {V.shape}")
+        self.fmin, self.fmax = float(fmin), float(fmax)
+        self.ftol, self.rtol_real, self.real_floor = ftol, rtol_real, real_floor
+        self.fallback, self.enrich = fallback, enrich
+        self.full_solver = full_solver or full_oracle(problem, fmin=fmin, fmax=fmax, seed=seed)
+        self.observation_dofs = None if observation_dofs is None else np.asarray(observation_dofs, np.int64)
+        self.records: list[RomRecord] = []
+        self._set_basis(V)
+        train = basis.training_points if isinstance(basis, ReducedBasis) else ()
+        self.training_floor = float("nan")
+        if indicator_tol is None:
+            if not train:
+                raise ValueError("indicator_tol is needed when the basis carries no training points")
+            self.indicator_tol = 1.0  # placeholder while the floor is measured
+            self.training_floor = max(float(np.max(self.rom_solve(p).backward_error, initial=0.0)) for p in train)
+            indicator_tol = indicator_factor * self.training_floor
+        self.indicator_tol = float(indicator_tol)
+        if min_modes is None:
+            counts = [r.n_modes for r in basis.training_results] if isinstance(basis, ReducedBasis) else []
+            min_modes = max(min(counts) - 1, 0) if counts else 0
+        self.min_modes = int(min_modes)
+
+    def _set_basis(self, V):
+        self.V = np.ascontiguousarray(V)
+        self.V.setflags(write=False)
+        self.projected = self.problem.project(self.V)
+
+    @property
+    def basis_size(self) -> int:
+        return int(self.V.shape[1])
+
+    def rom_solve(self, params: Mapping[str, float]):
+        """The ROM answer and its error control at ``params``, without fallback.
+
+        Returns
+        -------
+        RomSolve
+        """
+        th = self.problem.theta(params)
+        rem = self.problem.remainder(params) if self.problem.remainder is not None else None
+        Mr, Cr, Kr = self.problem.reduced(self.projected, th, self.V, rem)
+        lam_all, Q, W = reduced_eigentriplets(Mr, Cr, Kr)
+        scale = max(1.0, float(np.max(np.abs(lam_all), initial=1.0)))
+        keep = band_mask(lam_all, self.fmin, self.fmax, imag_tol=1e-10 * scale)
+        lam, Q, W = lam_all[keep], Q[:, keep], W[:, keep]
+        order = np.argsort(lam.imag, kind="stable")
+        lam, Q, W = lam[order], Q[:, order], W[:, order]
+        X, Y = self.V @ Q, self.V @ W
+        X /= np.linalg.norm(X, axis=0, keepdims=True)
+        k = np.argmax(np.abs(X), axis=0)
+        ph = X[k, np.arange(X.shape[1])]
+        X *= (np.abs(ph) / ph)[None, :]
+        qep = as_qep(*self.problem.matrices(params, theta=th, remainder=rem))
+        eta, bound = eigenpair_errors(qep, lam, X, Y)
+        if self.control == "indicator":
+            accepted = eta <= self.indicator_tol
+        else:
+            maybe_unstable = lam.real + bound > 0
+            ok_f = bound <= self.ftol * lam.imag
+            ok_r = bound <= self.rtol_real * np.maximum(np.abs(lam.real), self.real_floor * np.abs(lam))
+            accepted = ok_f & (ok_r | ~maybe_unstable)
+        return RomSolve(lam, X, eta, bound, accepted, qep)
+
+    def solve(self, params: Mapping[str, float]) -> tuple[CEAResult, RomRecord]:
+        """CEA at ``params`` by the ROM, or the full oracle when the error control rejects it.
+
+        Returns
+        -------
+        result : CEAResult
+            ``method="projection"`` (ROM; ``diagnostics["rom_error_bound"]``) or ``"full"``.
+        record : RomRecord
+            Also appended to :attr:`records`.
+        """
+        t0 = time.perf_counter()
+        r_used = self.basis_size
+        rs = self.rom_solve(params)
+        lam, X, eta, accepted, qep = rs.eigenvalues, rs.shapes, rs.backward_error, rs.accepted, rs.qep
+        est = rs.bound
+        t_rom = time.perf_counter() - t0
+        rel = est / np.abs(lam) if lam.size else np.zeros(0)
+        n_bad = int(np.sum(~accepted))
+        too_few = lam.size < self.min_modes
+        reason, n_added = "", 0
+        obs = self.observation_dofs
+        if (n_bad or too_few) and self.fallback:
+            if n_bad:
+                j = int(np.argmax(np.where(accepted, -np.inf, eta)))
+                reason = (f"{n_bad} mode(s) rejected, e.g. {lam[j].imag / (2 * np.pi):.1f} Hz: backward error "
+                          f"{eta[j]:.3g} (tolerance {self.indicator_tol:.3g}), error bound {est[j]:.3g} 1/s "
+                          f"(Re = {lam[j].real:.3g} 1/s)")
+            else:
+                reason = f"{lam.size} band mode(s) found, expected at least {self.min_modes}"
+            full = self.full_solver(dict(params))
+            if self.enrich and full.n_modes:
+                if full.mode_shapes.shape[0] != self.problem.n:
+                    raise ValueError("the full solver must return mode shapes on all DOFs for enrichment")
+                M0 = qep.M
+                V = m_orthonormal_extend(self.V, full.mode_shapes, M0)
+                n_added = V.shape[1] - self.basis_size
+                if n_added:
+                    self._set_basis(V)
+            shapes = full.mode_shapes if obs is None else full.mode_shapes[obs]
+            result = CEAResult(eigenvalues=full.eigenvalues, mode_shapes=shapes, residuals=full.residuals,
+                               method=full.method, observation_dofs=obs,
+                               diagnostics={**full.diagnostics, "rom_fell_back": True}, unstable_tol=full.unstable_tol)
+        else:
+            result = CEAResult(
+                eigenvalues=lam, mode_shapes=X if obs is None else X[obs], residuals=eta, method="projection",
+                observation_dofs=obs,
+                diagnostics={"n_dof": self.problem.n, "fmin_hz": self.fmin, "fmax_hz": self.fmax,
+                             "basis_size": r_used, "rom": True, "rom_fell_back": False,
+                             "rom_error_bound": rs.bound.tolist(), "rom_accepted": accepted.tolist(),
+                             "t_solve_s": t_rom},
+            )
+        rec = RomRecord(index=len(self.records), fell_back=bool(reason), reason=reason, basis_size=r_used,
+                        n_modes=result.n_modes, max_backward_error=float(np.max(eta, initial=0.0)),
+                        max_rel_bound=float(np.max(rel, initial=0.0)), n_rejected=n_bad, n_added=n_added,
+                        t_rom_s=t_rom, t_total_s=time.perf_counter() - t0)
+        self.records.append(rec)
+        return result, rec

@@ -1,0 +1,239 @@
+"""Tests of the parametric reduced-order oracle (oracle.rom).
+
+Fast tests use a sparse two-chain model with a non-symmetric friction-like coupling (400 DOFs,
+full-space solve ~0.1 s); the slow test uses the coarse FE brake (full solve ~20 s per point).
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from oracle.cea import backward_errors, match_eigenvalues, solve_full
+from oracle.cea.dense import dense_eigenpairs
+from oracle.cea.qep import as_qep
+from oracle.rom import (AffineTerm, ParametricQEP, RomOracle, RomRecord, eigenpair_errors, m_orthonormal_extend,
+                        pod_basis, reduced_eigentriplets, train_basis)
+
+BAND = dict(fmin=0.0, fmax=60.0)  # Hz, 9 to 16 modes of the chain model
+
+
+def chain_problem(n_nodes: int = 100) -> ParametricQEP:
+    """Two coupled spring chains (normal u, tangential v); ``mu`` scales a one-way v<-u coupling
+    (non-symmetric, as friction), ``s`` the grounding springs of u; Rayleigh damping."""
+    rng = np.random.default_rng(1)
+    M = sp.diags(1.0 + 0.2 * rng.random(2 * n_nodes)).tocsr()
+
+    def chain(k):
+        return sp.diags([np.full(n_nodes - 1, -k), np.full(n_nodes, 2 * k), np.full(n_nodes - 1, -k)], [-1, 0, 1])
+
+    X = sp.diags(np.full(n_nodes, 2e4))
+    K0 = sp.bmat([[chain(1.0e6), X], [X, chain(1.6e6)]]).tocsr()
+    Kg = sp.block_diag([sp.diags(np.full(n_nodes, 2e5)), sp.csr_matrix((n_nodes, n_nodes))]).tocsr()
+    Kf = sp.coo_matrix((np.full(n_nodes, -1e5), (n_nodes + np.arange(n_nodes), np.arange(n_nodes))),
+                       shape=(2 * n_nodes,) * 2).tocsr()
+    terms = (AffineTerm("M", "M", M), AffineTerm("K0", "K", K0), AffineTerm("Kg", "K", Kg), AffineTerm("Kf", "K", Kf),
+             AffineTerm("CM", "C", M), AffineTerm("CK", "C", K0))
+    return ParametricQEP(terms, lambda p: {"M": 1.0, "K0": 1.0, "Kg": p.get("s", 1.0), "Kf": p.get("mu", 0.3),
+                                           "CM": 2.0, "CK": 1e-6})
+
+
+TRAIN = [{"mu": a, "s": b} for a in (0.1, 0.3, 0.5) for b in (0.5, 1.5)]
+HELD_OUT = [{"mu": 0.2, "s": 1.0}, {"mu": 0.45, "s": 0.7}, {"mu": 0.25, "s": 1.3}]
+
+
+@pytest.fixture(scope="module")
+def chain():
+    return chain_problem()
+
+
+@pytest.fixture(scope="module")
+def chain_basis(chain):
+    return train_basis(chain, TRAIN, **BAND)
+
+
+def _full(problem, params):
+    return solve_full(*problem.matrices(params), **BAND)
+
+
+def test_pod_basis_is_m_orthonormal_and_truncated_by_energy():
+    rng = np.random.default_rng(0)
+    n = 300
+    M = sp.diags(1.0 + rng.random(n)).tocsr()
+    U = np.linalg.qr(rng.standard_normal((n, 3)))[0]
+    W = U @ rng.standard_normal((3, 40)) + 1e-8 * rng.standard_normal((n, 40))
+    V, sigma = pod_basis(W, M, energy=1 - 1e-10)
+    assert V.shape[1] == 3, sigma[:5]
+    np.testing.assert_allclose(V.T @ (M @ V), np.eye(3), atol=1e-12)
+    # the kept directions span U up to the noise
+    P = V @ (V.T @ (M @ U))
+    assert np.linalg.norm(P - U) < 1e-6
+    # full energy keeps noise directions too (those the squared Gram resolves), still M-orthonormal
+    V_all, _ = pod_basis(W, M, energy=1.0, rtol=1e-30)
+    assert 3 < V_all.shape[1] <= 40
+    np.testing.assert_allclose(V_all.T @ (M @ V_all), np.eye(V_all.shape[1]), atol=1e-9)
+
+
+def test_m_orthonormal_extend_adds_only_new_directions():
+    rng = np.random.default_rng(2)
+    n = 200
+    M = sp.diags(1.0 + rng.random(n)).tocsr()
+    V, _ = pod_basis(rng.standard_normal((n, 5)), M)
+    Y = np.hstack([V[:, :2] @ rng.standard_normal((2, 3)), rng.standard_normal((n, 2))])
+    V2 = m_orthonormal_extend(V, Y, M)
+    assert V2.shape[1] == 7
+    np.testing.assert_allclose(V2.T @ (M @ V2), np.eye(7), atol=1e-11)
+    np.testing.assert_array_equal(V2[:, :5], V)
+
+
+def test_affine_assembly_equals_direct_sum_and_projection(chain):
+    p = {"mu": 0.37, "s": 0.8}
+    M, C, K = chain.matrices(p)
+    th = chain.theta(p)
+    terms = {t.name: t.matrix for t in chain.terms}
+    K_ref = terms["K0"] + 0.8 * terms["Kg"] + 0.37 * terms["Kf"]
+    C_ref = 2.0 * terms["CM"] + 1e-6 * terms["CK"]
+    assert abs(K - K_ref).max() <= 1e-12 * abs(K_ref).max()
+    assert abs(C - C_ref).max() <= 1e-12 * abs(C_ref).max()
+    V = np.linalg.qr(np.random.default_rng(3).standard_normal((chain.n, 7)))[0]
+    Mr, Cr, Kr = chain.reduced(chain.project(V), th)
+    for A, Ar in ((M, Mr), (C, Cr), (K, Kr)):
+        np.testing.assert_allclose(Ar, V.T @ (A @ V), rtol=1e-12, atol=1e-12 * np.abs(Ar).max())
+
+
+def test_parametric_qep_rejects_bad_declarations():
+    A = sp.identity(4, format="csr")
+    with pytest.raises(ValueError, match="target must be one of"):
+        AffineTerm("x", "D", A)
+    with pytest.raises(ValueError, match="unique"):
+        ParametricQEP((AffineTerm("a", "M", A), AffineTerm("a", "K", A)), lambda p: {"a": 1.0})
+    q = ParametricQEP((AffineTerm("m", "M", A), AffineTerm("k", "K", A)), lambda p: {"m": 1.0})
+    with pytest.raises(ValueError, match=r"no value for term\(s\) \['k'\]"):
+        q.matrices({})
+
+
+def test_reduced_eigentriplets_give_right_and_left_eigenvectors():
+    rng = np.random.default_rng(4)
+    r = 12
+    A = rng.standard_normal((r, r))
+    Mr = A @ A.T + r * np.eye(r)
+    Cr = 0.1 * rng.standard_normal((r, r))
+    Kr = 100 * (np.eye(r) + 0.3 * rng.standard_normal((r, r)))
+    lam, Q, W = reduced_eigentriplets(Mr, Cr, Kr)
+    assert lam.size == 2 * r
+    for j in range(lam.size):
+        P = lam[j] ** 2 * Mr + lam[j] * Cr + Kr
+        scale = np.linalg.norm(P, 2)
+        assert np.linalg.norm(P @ Q[:, j]) <= 1e-10 * scale * np.linalg.norm(Q[:, j])
+        assert np.linalg.norm(np.conj(W[:, j]) @ P) <= 1e-10 * scale * np.linalg.norm(W[:, j])
+    ref, _ = dense_eigenpairs(Mr, Cr, Kr)
+    i, k = match_eigenvalues(ref, lam)
+    np.testing.assert_allclose(lam[k], ref[i], rtol=1e-10)
+
+
+def test_indicator_equals_backward_error_and_bound_covers_a_perturbed_pair(chain):
+    full = _full(chain, {"mu": 0.3})
+    qep = as_qep(*chain.matrices({"mu": 0.3}))
+    rng = np.random.default_rng(5)
+    X = full.mode_shapes + 1e-4 * (rng.standard_normal(full.mode_shapes.shape) + 0j)
+    # left eigenvectors of the transposed problem: exact here, from a full solve of P^T
+    left = solve_full(qep.M.T, qep.C.T, qep.K.T, **BAND)
+    i, j = match_eigenvalues(full.eigenvalues, left.eigenvalues)
+    lam_pert = full.eigenvalues[i] * (1 + 1e-6)
+    eta, bound = eigenpair_errors(qep, lam_pert, X[:, i], np.conj(left.mode_shapes[:, j]))
+    np.testing.assert_allclose(eta, backward_errors(qep, lam_pert, X[:, i]), rtol=1e-10)
+    # the approximate eigenvalue is 1e-6 |lambda| off the exact one; the first-order bound holds
+    assert np.all(bound >= np.abs(lam_pert - full.eigenvalues[i])), bound / np.abs(lam_pert - full.eigenvalues[i])
+
+
+def test_rom_matches_full_at_training_and_held_out_points(chain, chain_basis):
+    """Measured: frequency errors < 1e-8 relative, eigenvalue errors < 3e-6 1/s; we allow the
+    issue's 1e-3 in frequency and 1e-3 |lambda| in real part (no unstable mode in this model)."""
+    rom = RomOracle(chain, chain_basis, **BAND)
+    for p in TRAIN[:3] + HELD_OUT:
+        full = _full(chain, p)
+        res, rec = rom.solve(p)
+        assert not rec.fell_back, rec.reason
+        assert res.method == "projection" and res.n_modes == full.n_modes
+        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
+        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
+        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-3)
+        assert np.all(np.abs(lr.real - lf.real) <= 1e-3 * np.abs(lf)), (lr - lf)
+        bound = np.asarray(res.diagnostics["rom_error_bound"])[j]
+        assert np.all(np.abs(lr - lf) <= bound), (np.abs(lr - lf), bound)
+    assert [r.index for r in rom.records] == list(range(6))
+    assert rom.basis_size == chain_basis.size  # no enrichment without fallback
+
+
+def test_fallback_triggers_with_a_too_small_basis_and_enrichment_repairs_it(chain, chain_basis):
+    p = HELD_OUT[0]
+    full = _full(chain, p)
+    rom = RomOracle(chain, chain_basis.V[:, :40], **BAND, indicator_tol=10 * _floor(chain, chain_basis), min_modes=9)
+    res, rec = rom.solve(p)
+    # measured: 40 of 54 POD vectors give the 10 band modes with backward errors ~1e-4
+    assert rec.fell_back and "rejected" in rec.reason and rec.n_added > 0 and res.method == "full", rec
+    np.testing.assert_allclose(res.eigenvalues, full.eigenvalues, rtol=1e-12)
+    assert rom.basis_size == 40 + rec.n_added
+    res2, rec2 = rom.solve(p)  # the enriched basis holds this point's modes
+    assert not rec2.fell_back, rec2.reason
+    np.testing.assert_allclose(np.sort_complex(res2.eigenvalues), np.sort_complex(full.eigenvalues), rtol=1e-8)
+
+
+def _floor(chain, basis):
+    return RomOracle(chain, basis, **BAND).training_floor
+
+
+def test_too_few_modes_triggers_fallback_and_no_fallback_mode_records_it(chain, chain_basis):
+    rom = RomOracle(chain, chain_basis.V[:, :2], **BAND, indicator_tol=1.0, min_modes=9, enrich=False)
+    res, rec = rom.solve(HELD_OUT[1])
+    assert rec.fell_back and "expected at least 9" in rec.reason and rec.n_added == 0
+    assert res.n_modes >= 9
+    quiet = RomOracle(chain, chain_basis.V[:, :40], **BAND, indicator_tol=1e-12, fallback=False)
+    res, rec = quiet.solve(HELD_OUT[1])
+    assert not rec.fell_back and rec.n_rejected == res.n_modes > 0
+
+
+def test_rom_record_validates():
+    with pytest.raises(ValueError, match="fell_back=True but reason=''"):
+        RomRecord(index=0, fell_back=True, reason="", basis_size=3, n_modes=1, max_backward_error=0.0,
+                  max_rel_bound=0.0, n_rejected=1, n_added=0, t_rom_s=0.0, t_total_s=0.0)
+
+
+# --- the FE brake ------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def fe_model():
+    from oracle.fe.model import build_model
+    from oracle.fe.spec import load_spec
+
+    return build_model(load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"}))
+
+
+def test_fe_affine_matrices_equal_realisation_matrices(fe_model):
+    from oracle.fe.realisation import realisation_matrices
+    from oracle.rom.fe import fe_parametric_qep
+
+    prob = fe_parametric_qep(fe_model)
+    s = fe_model.spec
+    rng = np.random.default_rng(6)
+    rough = 360e-6 * rng.beta(35.79, 15.39, fe_model.pairs.n)  # as in test_fe_realisation: some pairs open
+    for p in ({"mu_c": 0.45, "E_x": 1.2 * s["pads.lining.E_x"], "G_xz": 0.8 * s["pads.lining.G_xz"]},
+              {"mu_c": 0.33, "E_z": 0.9 * s["pads.lining.E_z"], "pressure": 1.5 * s["operating.pressure"]},
+              {"mu_c": 0.4, "roughness": rough}):
+        M, C, K = prob.matrices(p)
+        q = {k: v for k, v in p.items() if k != "roughness"}
+        mats = realisation_matrices(fe_model, q, p.get("roughness"))
+        K_ref = mats["K"] + mats["K_f"]
+        assert abs(K - K_ref).max() <= 1e-12 * abs(K_ref).max()
+        assert abs(C - mats["C"]).max() <= 1e-12 * abs(mats["C"]).max()
+        assert abs(M - mats["M"]).max() == 0.0
+    assert prob.remainder({"mu_c": 0.4}) is None
+    assert prob.remainder({"mu_c": 0.4, "roughness": rough}) is not None
+
+
+def test_fe_adapter_refuses_non_affine_models():
+    from oracle.fe.model import build_model
+    from oracle.fe.spec import load_spec
+    from oracle.rom.fe import fe_parametric_qep
+
+    with pytest.raises(ValueError, match="damping.model 'rayleigh' or 'none'"):
+        fe_parametric_qep(build_model(load_spec(level="coarse")))
