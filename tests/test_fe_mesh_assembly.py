@@ -158,3 +158,14 @@ def test_annular_plate_converges_to_kirchhoff_reference():
         assert np.all(d > 0), seq  # monotone from above
         assert d[0] / d[1] > 3.0, seq
         assert abs(seq[-1] / ref[ndiam] - 1) < tol, (seq, ref[ndiam])
+
+
+def test_refinement_levels_from_one_parameter():
+    from oracle.fe.geometry import build_geometry
+
+    dofs = {}
+    for lv in ("coarse", "default"):
+        g = build_geometry(load_spec(level=lv))
+        dofs[lv] = 3 * (g.rotor.n_nodes + g.inner_pad.n_nodes + g.outer_pad.n_nodes)
+    assert dofs["coarse"] < 12_000  # unit tests
+    assert dofs["default"] >= 50_000  # issue 3 speed goal is stated for at least 50k DOF
