@@ -322,7 +322,6 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     f_all = np.zeros(n)
     loaded = np.zeros(2)
     pair_lists = []
-    rot_tree = {}
     for p_id, (pm, o, back, contact, sgn) in enumerate(
         ((ip, off[1], geo.planes["inner_back"], geo.planes["inner_contact"], +1.0),
          (op, off[2], geo.planes["outer_back"], geo.planes["outer_contact"], -1.0))

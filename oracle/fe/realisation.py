@@ -17,7 +17,6 @@ Missing ones take the spec's nominal values. Same inputs give the same bits.
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 from typing import Mapping
 
 import numpy as np
@@ -271,8 +270,14 @@ def evaluate(
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
         res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table)
     elif method == "projection":
-        res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, None)
-        res = replace(res, diagnostics={**res.diagnostics, "damping": dm})
+        # sparse damping (Rayleigh or none): the generic projection solver on our basis
+        K_tot = (mats["K"] + mats["K_f"]).tocsr()
+        basis = _modal_basis(model, mats["K"], fcut, shift_hz)
+        full = solve_projection(model.M, mats["C"] + mats["C_f"], K_tot, basis=basis, fmin=fmin, fmax=fmax)
+        X = full.mode_shapes
+        res = CEAResult(eigenvalues=full.eigenvalues, mode_shapes=X[obs], residuals=full.residuals,
+                        method="projection", observation_dofs=obs,
+                        diagnostics={**full.diagnostics, "damping": dm}, unstable_tol=full.unstable_tol)
     elif method == "full":
         if dm == "modal_table":
             raise ValueError("method='full' needs damping.model = 'rayleigh' or 'none'; modal damping exists only "
