@@ -52,7 +52,7 @@ def test_demo_resumes_and_extends(demo, capsys):
 
 
 def test_plans_default_and_full():
-    from uqbrake.demo import DEFAULT_SPEC, FULL_SPECS, demo_plan
+    from uqbrake.demo import DEFAULT_SPEC, FE_SPECS, FULL_SPECS, demo_plan
     from uqbrake.spec import load_spec
 
     plan = demo_plan()
@@ -65,10 +65,20 @@ def test_plans_default_and_full():
     assert [load_spec(p).n for p in full.specs] == [140, 180]
     assert {load_spec(p).oracle.name for p in full.specs} == {"fe_brake"}
     assert demo_plan(n=5).n == 5 and "n = 5" in demo_plan(n=5).description
+    fe = demo_plan(fe=True)
+    assert fe.specs == FE_SPECS and fe.laws == ("coulomb", "velocity") and fe.measured == "paper" and fe.baselines
+    fe_specs = [load_spec(p) for p in fe.specs]
+    assert [(s.n, s.oracle.name, s.oracle.options["level"], s.friction_law) for s in fe_specs] == \
+        [(6, "fe_brake", "coarse", "coulomb"), (6, "fe_brake", "coarse", "velocity")]
+    # the paper's inputs, only the mesh and n differ from the paper-scale specs
+    assert [dict(s.parameters) for s in fe_specs] == [dict(load_spec(p).parameters) for p in full.specs]
+    with pytest.raises(ValueError, match="choose one"):
+        demo_plan(full=True, fe=True)
 
 
 def test_refused_inputs(tmp_path, capsys):
     assert main(["demo", "--full", "--spec", str(SPEC), "--out", str(tmp_path)]) == 2
+    assert main(["demo", "--full", "--fe", "--out", str(tmp_path)]) == 2
     assert main(["demo", "--n", "0", "--out", str(tmp_path)]) == 2
     assert main(["demo", "--spec", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
-    assert capsys.readouterr().err.count("uqbrake: error:") == 3
+    assert capsys.readouterr().err.count("uqbrake: error:") == 4

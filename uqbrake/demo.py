@@ -12,6 +12,10 @@ deterministic smooth baseline; it has no measured squeal data, so no squeal comp
 in its output and in the report. Measured on the same shared machine (2026-12-12, load ~3): the 60
 realisations took 245 s (median 3.5 s each), the whole default demo 4 min 14 s.
 
+``--fe`` is the issue's coarse-mesh FE demo (``uqbrake/demo_fe_coulomb.toml`` and
+``demo_fe_velocity.toml``: n = 6 per law, baselines, dyno squeal lines): a smoke-scale run of the
+paper's study whose intervals are wide; its wall time depends on the machine's load (see below).
+
 ``--full`` is the paper-scale study: ``experiments/paper_coulomb.toml`` and
 ``experiments/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
 deterministic smooth/rough baselines and the paper's dyno squeal frequencies — hours on a
@@ -26,10 +30,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["DEFAULT_SPEC", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan", "run_demo"]
+__all__ = ["DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan", "run_demo"]
 
 #: The default demo study (package data).
 DEFAULT_SPEC = Path(__file__).with_name("default_study.toml")
+#: The coarse-mesh FE studies of ``--fe`` (package data; n = 6 per law).
+FE_SPECS = tuple(Path(__file__).with_name(f"demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
 #: The paper-scale studies of ``--full`` (in a source checkout).
 FULL_SPECS = tuple(Path(__file__).resolve().parents[1] / "experiments" / f
                    for f in ("paper_coulomb.toml", "paper_velocity.toml"))
@@ -75,9 +81,11 @@ class DemoPlan:
                                     f"experiments/)")
 
 
-def demo_plan(*, full: bool = False, specs: Sequence | None = None, laws: Sequence[str] | None = None,
+def demo_plan(*, full: bool = False, fe: bool = False, specs: Sequence | None = None, laws: Sequence[str] | None = None,
               n: int | None = None, baselines: bool | None = None, measured: str | None = None) -> DemoPlan:
-    """The default demo, the paper-scale study (``full``), or given ``specs``."""
+    """The default demo, the coarse FE study (``fe``), the paper-scale study (``full``), or given ``specs``."""
+    if sum(map(bool, (full, fe, specs))) > 1:
+        raise ValueError("choose one of full, fe and specs")
     if specs:
         desc = (f"Custom demo: {', '.join(Path(s).name for s in specs)}"
                 + (f", n = {n} per study" if n else "") + ".")
@@ -91,6 +99,13 @@ def demo_plan(*, full: bool = False, specs: Sequence | None = None, laws: Sequen
                         True if baselines is None else baselines, "paper" if measured is None else measured, desc)
     from .spec import load_spec
 
+    if fe:
+        n_fe = n or load_spec(FE_SPECS[0]).n
+        desc = ("Coarse FE demo: the paper's FE brake on the coarse mesh under the Coulomb and the "
+                f"velocity-dependent law, n = {n_fe} optimised-LHS realisations each, deterministic smooth and rough "
+                "baselines, compared with the paper's dyno squeal frequencies. Smoke scale: intervals are wide.")
+        return DemoPlan(FE_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
+                        True if baselines is None else baselines, "paper" if measured is None else measured, desc)
     n_default = load_spec(DEFAULT_SPEC).n
     desc = ("Default demo: NOT the paper's FE brake (a coarse-mesh FE realisation is too slow on two cores for a "
             "useful sample in ten minutes; see uqbrake/demo.py) but the same pipeline on the TU Berlin brake "

@@ -22,6 +22,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="uqbrake-demo", metavar="DIR", help="output folder (default ./uqbrake-demo)")
     p.add_argument("--full", action="store_true", help="the paper-scale FE study instead of the default")
+    p.add_argument("--fe", action="store_true",
+                   help="the coarse-mesh FE brake under both laws, n = 6 each, with baselines and dyno squeal lines")
     p.add_argument("--spec", nargs="+", default=None, metavar="TOML",
                    help="run these study specs (one per friction law) instead")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the studies in comparisons")
@@ -48,10 +50,10 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise CLIError(f"--{name} {v}: expected an integer >= 1")
-    if args.full and args.spec:
-        raise CLIError("--full and --spec exclude each other")
+    if sum(map(bool, (args.full, args.fe, args.spec))) > 1:
+        raise CLIError("--full, --fe and --spec exclude each other")
     try:
-        plan = demo_plan(full=args.full, specs=args.spec, laws=args.laws, n=args.n,
+        plan = demo_plan(full=args.full, fe=args.fe, specs=args.spec, laws=args.laws, n=args.n,
                          baselines=False if args.no_baselines else None, measured=args.measured)
         result = run_demo(args.out, plan, workers=args.workers, scheduler=args.scheduler,
                           progress=not args.no_progress, seed=args.seed)
