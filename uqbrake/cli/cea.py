@@ -46,14 +46,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register the ``cea`` sub-command."""
     p = subparsers.add_parser(
         "cea",
-        help="complex eigenvalue analysis of user-supplied M, C, K matrices",
+        help="complex eigenvalue analysis of user-supplied M, C, K matrices or of an FE brake model spec",
         description=_DESCRIPTION,
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    model = p.add_argument_group("FE brake model (instead of matrices)")
+    model.add_argument("--model", metavar="SPEC.toml", default=None,
+                       help="CEA of the FE brake described by a model spec ('default' for the shipped "
+                            "SUV front brake, oracle/fe/default_brake.toml); the table adds each mode's "
+                            "dominant component and the JSON its energy fractions per component")
+    model.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
+                       help="override a realisation parameter (mu_c, mu_s, mu_k, v_s, E_x, E_z, G_xz, "
+                            "pressure, speed; with units, e.g. 'pressure=2 MPa') or a spec field "
+                            "(e.g. 'mesh.level=coarse', 'rotor.outer_radius=0.16 m'); repeatable")
     src = p.add_argument_group("system matrices")
-    # Not required=True here: a model specification (--model) may replace the matrix files later.
-    src.add_argument("--mass", metavar="FILE", help="mass matrix M (required)")
+    src.add_argument("--mass", metavar="FILE", help="mass matrix M (required without --model)")
     src.add_argument("--stiffness", metavar="FILE[:SCALE]", action="append", default=[],
                      help="stiffness term, summed into K (at least one; repeat for more)")
     src.add_argument("--damping", metavar="FILE[:SCALE]", action="append", default=[],
@@ -64,11 +72,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     solver.add_argument("--fmax", type=float, default=None, metavar="HZ",
                         help="highest frequency reported [Hz], > fmin; required for --method full "
                              "(default: no upper limit for dense and projection)")
-    solver.add_argument("--method", choices=METHODS, default="full",
+    solver.add_argument("--method", choices=METHODS, default=None,
                         help="full: sparse shift-invert Arnoldi in the full space (the reference); "
                              "projection: projection on --modes real modes of the symmetrised "
                              "problem, as commercial codes do; dense: QZ on the dense companion "
-                             "pencil, for systems up to a few thousand DOFs (default full)")
+                             "pencil, for systems up to a few thousand DOFs (default full for matrices, "
+                             "projection for --model)")
     solver.add_argument("--modes", type=int, default=None, metavar="N",
                         help="real-mode cut-off of --method projection, 1 <= N < number of DOFs "
                              "(required there, ignored otherwise; take at least twice the number of "
@@ -102,27 +111,78 @@ def format_table(summary: dict) -> str:
 
 
 def _check_args(args) -> None:
-    if not args.mass or not args.stiffness:
-        raise CLIError("--mass FILE and at least one --stiffness FILE[:SCALE] are required")
+    if args.model is not None:
+        if args.mass or args.stiffness or args.damping:
+            raise CLIError("give either --model SPEC or --mass/--stiffness/--damping matrices, not both")
+    elif not args.mass or not args.stiffness:
+        raise CLIError("--mass FILE and at least one --stiffness FILE[:SCALE] are required (or --model SPEC)")
+    elif args.overrides:
+        raise CLIError("--set NAME=VALUE applies to --model only")
     if args.json not in (None, "-"):
         folder = os.path.dirname(os.path.abspath(args.json))
         if not os.path.isdir(folder):  # fail before a long solve, not after
             raise CLIError(f"--json {args.json}: folder {folder} does not exist")
 
 
+def _overrides(pairs) -> dict:
+    out = {}
+    for item in pairs:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise CLIError(f"--set {item!r}: expected NAME=VALUE, e.g. 'mu_c=0.4' or 'pressure=2 MPa'")
+        value = value.strip()
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            out[name.strip()] = value  # a quantity with units or a choice, parsed by the model spec
+    return out
+
+
+def format_model_table(summary: dict) -> str:
+    """Readable table of an FE-model CEA: frequency, real part, damping ratio, dominant component."""
+    rows = summary["eigenvalues"]
+    lines = [
+        f"CEA ({summary['method']}) of the FE brake ({summary['n_dof']} DOF): {len(rows)} modes, "
+        f"{summary['n_unstable']} unstable",
+        f"{'#':>4} {'freq [Hz]':>12} {'real [1/s]':>12} {'damping ratio':>14}  dominant component",
+    ]
+    for i, row in enumerate(rows, 1):
+        flag = "  UNSTABLE" if row["unstable"] else ""
+        share = row["energy_fractions"].get(row["dominant"], float("nan"))
+        lines.append(f"{i:>4} {row['freq_hz']:>12.6g} {row['real'] + 0.0:>12.5g} "
+                     f"{row['damping_ratio'] + 0.0:>14.5g}  {row['dominant']} ({100 * share:.0f} %){flag}")
+    total = summary["timings"].get("total_s")
+    lines.append(f"unstable modes: {summary['n_unstable']}" + (f"   ({total:.3g} s)" if total else ""))
+    return "\n".join(lines)
+
+
 def run(args) -> int:
     """Run ``uqbrake cea`` on parsed arguments; returns the exit status."""
     _check_args(args)
-    try:
-        summary = matrix_cea(args.mass, args.stiffness, args.damping, fmin=args.fmin, fmax=args.fmax,
-                             method=args.method, n_modes=args.modes, seed=args.seed)
-    except MatrixInputError as exc:
-        raise CLIError(_option_names(str(exc))) from exc
-    text = json.dumps(summary, indent=2)
+    if args.model is not None:
+        from oracle.fe.service import model_cea  # the FE stack is imported only when asked for
+
+        spec = None if args.model == "default" else args.model
+        if spec is not None and not os.path.isfile(spec):
+            raise CLIError(f"--model {spec}: no such file (expected a model spec TOML, or 'default')")
+        try:
+            summary = model_cea(spec, _overrides(args.overrides), method=args.method or "projection",
+                                fmin=args.fmin if args.fmin > 0 else None, fmax=args.fmax)
+        except (ValueError, KeyError) as exc:
+            raise CLIError(f"--model {args.model}: {exc}") from exc
+        table = format_model_table(summary)
+    else:
+        try:
+            summary = matrix_cea(args.mass, args.stiffness, args.damping, fmin=args.fmin, fmax=args.fmax,
+                                 method=args.method or "full", n_modes=args.modes, seed=args.seed)
+        except MatrixInputError as exc:
+            raise CLIError(_option_names(str(exc))) from exc
+        table = format_table(summary)
+    text = json.dumps(summary, indent=2, default=float)
     if args.json == "-":
         print(text)
         return 0
-    print(format_table(summary))
+    print(table)
     if args.json is not None:
         try:
             with open(args.json, "w", encoding="utf-8") as handle:
