@@ -48,7 +48,7 @@ from typing import Callable, Mapping
 import numpy as np
 import scipy.linalg as sla
 
-from oracle.cea import CEAResult, as_qep, backward_errors
+from oracle.cea import CEAResult, as_qep, match_eigenvalues
 from oracle.cea.qep import band_mask
 
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend
@@ -221,7 +221,8 @@ class RomOracle:
         eigenvalue error bound within ``ftol`` / ``rtol_real`` (safe, falls back far more often).
     indicator_tol : float [-], optional
         Tolerance on the backward error :math:`\\eta`; default ``indicator_factor`` times the largest
-        :math:`\\eta` of the ROM at the basis' training points (its residual floor, stored in
+        :math:`\\eta` of the ROM modes paired with the full solution at the basis' training points (its
+        residual floor, stored in
         :attr:`training_floor`): a realisation is accepted when its residuals stay within that factor
         of what the basis achieves where it is exact up to the POD truncation.
     indicator_factor : float
@@ -264,13 +265,20 @@ class RomOracle:
             if not train:
                 raise ValueError("indicator_tol is needed when the basis carries no training points")
             self.indicator_tol = 1.0  # placeholder while the floor is measured
-            self.training_floor = max(float(np.max(self.rom_solve(p).backward_error, initial=0.0)) for p in train)
+            self.training_floor = max(self._floor_at(p, r) for p, r in zip(train, basis.training_results))
             indicator_tol = indicator_factor * self.training_floor
         self.indicator_tol = float(indicator_tol)
         if min_modes is None:
             counts = [r.n_modes for r in basis.training_results] if isinstance(basis, ReducedBasis) else []
             min_modes = max(min(counts) - 1, 0) if counts else 0
         self.min_modes = int(min_modes)
+
+    def _floor_at(self, params, reference: CEAResult) -> float:
+        """Largest backward error of the ROM modes paired (within 1e-3 |lambda|) with a reference's."""
+        rs = self.rom_solve(params)
+        i, j = match_eigenvalues(reference.eigenvalues, rs.eigenvalues)
+        ok = np.abs(rs.eigenvalues[j] - reference.eigenvalues[i]) <= 1e-3 * np.abs(reference.eigenvalues[i])
+        return float(np.max(rs.backward_error[j[ok]], initial=0.0))
 
     def _set_basis(self, V):
         self.V = np.ascontiguousarray(V)

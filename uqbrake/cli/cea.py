@@ -162,7 +162,7 @@ def run(args) -> int:
     if args.model is not None:
         from oracle.fe.service import model_cea  # the FE stack is imported only when asked for
 
-        spec = None if args.model == "default" else args.model
+        spec = None if args.model.lower() == "default" else args.model
         if spec is not None and not os.path.isfile(spec):
             raise CLIError(f"--model {spec}: no such file (expected a model spec TOML, or 'default')")
         try:

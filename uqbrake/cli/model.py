@@ -39,7 +39,7 @@ def parse_sets(items) -> dict:
 
 
 def _spec_path(arg: str):
-    return None if arg == "DEFAULT" else arg
+    return None if arg.lower() == "default" else arg  # "default" or "DEFAULT": the shipped spec
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
