@@ -14,7 +14,10 @@ realisations took 245 s (median 3.5 s each), the whole default demo 4 min 14 s.
 
 ``--fe`` is the issue's coarse-mesh FE demo (``uqbrake/demo_fe_coulomb.toml`` and
 ``demo_fe_velocity.toml``: n = 6 per law, baselines, dyno squeal lines): a smoke-scale run of the
-paper's study whose intervals are wide; its wall time depends on the machine's load (see below).
+paper's study whose intervals are wide. Its wall time depends on the machine's load: measured
+3 min 11 s on the shared machine at load ~2.3 (2026-12-12; median 12.4 s / 8.5 s per Coulomb /
+velocity realisation, the four baselines 41 s), when earlier that day a single coarse realisation
+had taken 53.7 s — hence not the default.
 
 ``--full`` is the paper-scale study: ``experiments/paper_coulomb.toml`` and
 ``experiments/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
