@@ -52,11 +52,11 @@ def test_demo_resumes_and_extends(demo, capsys):
 
 
 def test_plans_default_and_full():
-    from uqbrake.demo import DEFAULT_SPEC, FE_SPECS, FULL_SPECS, demo_plan
+    from uqbrake.demo import CALIBRATION_REPORT, DEFAULT_SPEC, FE_SPECS, FULL_SPECS, demo_plan
     from uqbrake.spec import load_spec
 
     plan = demo_plan()
-    assert plan.specs == (DEFAULT_SPEC,) and plan.measured is None and plan.baselines
+    assert plan.specs == (DEFAULT_SPEC,) and plan.measured is None and plan.baselines and plan.calibration is None
     spec = load_spec(DEFAULT_SPEC)
     assert spec.oracle.name == "matrices" and spec.n == 60 and "NOT the paper's FE brake" in plan.description
     assert Path(spec.oracle.base_dir).is_dir()
@@ -67,6 +67,7 @@ def test_plans_default_and_full():
     assert demo_plan(n=5).n == 5 and "n = 5" in demo_plan(n=5).description
     fe = demo_plan(fe=True)
     assert fe.specs == FE_SPECS and fe.laws == ("coulomb", "velocity") and fe.measured == "paper" and fe.baselines
+    assert fe.calibration == full.calibration == (CALIBRATION_REPORT if CALIBRATION_REPORT.is_file() else None)
     fe_specs = [load_spec(p) for p in fe.specs]
     assert [(s.n, s.oracle.name, s.oracle.options["level"], s.friction_law) for s in fe_specs] == \
         [(6, "fe_brake", "coarse", "coulomb"), (6, "fe_brake", "coarse", "velocity")]

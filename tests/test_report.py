@@ -151,3 +151,22 @@ def test_ring_profile_turns_a_rotated_nodal_diameter_shape_real():
     c = np.cos(3 * theta + 0.4)
     np.testing.assert_allclose(w, c / c[np.argmax(np.abs(c))], atol=1e-12)  # largest entry turned to +1
     assert int(np.sum(np.sign(w) != np.roll(np.sign(w), 1))) == 6  # 3 nodal diameters: 6 sign changes
+
+
+def test_calibration_summary_is_read_from_the_calibrate_report(stores, tmp_path):
+    from uqbrake.report.build import calibration_summary
+
+    rep = {"model": "fe_brake", "measured": "m.csv", "n_paired": 9, "pairing": "label", "holdout": 3,
+           "verdict": "no effect", "summary": {"mean_abs_error_pct_before": 13.5, "mean_abs_error_pct_calibrated": 11.25,
+                                              "heldout_mean_abs_error_pct_final": 14.0},
+           "final": {"parameters": {"E_z": {"value": 1.5e9, "std": 2e8}}}}
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps(rep))
+    cal = calibration_summary(path)
+    assert cal["summary"]["mean_abs_error_pct_calibrated"] == 11.25 and cal["parameters"]["E_z"]["value"] == 1.5e9
+    out = tmp_path / "r"
+    assert main(["report", str(stores[0]), "--out", str(out), "--calibration", str(path)]) == 0
+    md = (out / "report.md").read_text()
+    assert "| mean \\|frequency error\\|, calibrated | 11.25 % |" in md and "1.5e+09 ± 2e+08" in md
+    (tmp_path / "bad.json").write_text("{}")
+    assert main(["report", str(stores[0]), "--out", str(out), "--calibration", str(tmp_path / "bad.json")]) == 2

@@ -33,12 +33,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan", "run_demo"]
+__all__ = ["CALIBRATION_REPORT", "DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan", "run_demo"]
 
 #: The default demo study (package data).
 DEFAULT_SPEC = Path(__file__).with_name("default_study.toml")
 #: The coarse-mesh FE studies of ``--fe`` (package data; n = 6 per law).
 FE_SPECS = tuple(Path(__file__).with_name(f"demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
+#: The calibration of the coarse FE brake against the paper's Table 1 (shown by ``--fe`` and ``--full``).
+CALIBRATION_REPORT = Path(__file__).resolve().parents[1] / "experiments" / "results" / "calibration_table1" / "report.json"
 #: The paper-scale studies of ``--full`` (in a source checkout).
 FULL_SPECS = tuple(Path(__file__).resolve().parents[1] / "experiments" / f
                    for f in ("paper_coulomb.toml", "paper_velocity.toml"))
@@ -62,6 +64,8 @@ class DemoPlan:
         ``--measured`` of the report (``"paper"``, a CSV path, or ``None``).
     description : str
         One paragraph printed first and shown in the report.
+    calibration : Path or None
+        A ``uqbrake calibrate`` JSON report summarised in the report's model section.
     """
 
     specs: tuple
@@ -70,6 +74,7 @@ class DemoPlan:
     baselines: bool = True
     measured: str | None = None
     description: str = ""
+    calibration: Path | None = None
 
     def __post_init__(self):
         if not self.specs:
@@ -82,6 +87,10 @@ class DemoPlan:
         if missing:
             raise FileNotFoundError(f"demo spec(s) not found: {missing} (--full needs a source checkout with "
                                     f"experiments/)")
+
+
+def _calibration():
+    return CALIBRATION_REPORT if CALIBRATION_REPORT.is_file() else None
 
 
 def demo_plan(*, full: bool = False, fe: bool = False, specs: Sequence | None = None, laws: Sequence[str] | None = None,
@@ -99,7 +108,8 @@ def demo_plan(*, full: bool = False, fe: bool = False, specs: Sequence | None = 
                 "law, 140 + 180 optimised-LHS realisations" + (f" (n = {n} each instead)" if n else "")
                 + ", deterministic smooth and rough baselines, compared with the paper's dyno squeal frequencies.")
         return DemoPlan(FULL_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
-                        True if baselines is None else baselines, "paper" if measured is None else measured, desc)
+                        True if baselines is None else baselines, "paper" if measured is None else measured, desc,
+                        _calibration())
     from .spec import load_spec
 
     if fe:
@@ -108,7 +118,8 @@ def demo_plan(*, full: bool = False, fe: bool = False, specs: Sequence | None = 
                 f"velocity-dependent law, n = {n_fe} optimised-LHS realisations each, deterministic smooth and rough "
                 "baselines, compared with the paper's dyno squeal frequencies. Smoke scale: intervals are wide.")
         return DemoPlan(FE_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
-                        True if baselines is None else baselines, "paper" if measured is None else measured, desc)
+                        True if baselines is None else baselines, "paper" if measured is None else measured, desc,
+                        _calibration())
     n_default = load_spec(DEFAULT_SPEC).n
     desc = ("Default demo: NOT the paper's FE brake (a coarse-mesh FE realisation is too slow on two cores for a "
             "useful sample in ten minutes; see uqbrake/demo.py) but the same pipeline on the TU Berlin brake "
@@ -199,7 +210,8 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
     echo("[report] tracking, MC statistics, PCE surrogates and Sobol indices, figures")
     t0 = time.perf_counter()
     files = build_report(stores, out / "report", laws=plan.laws, baselines=plan.baselines, measured_hz=measured,
-                         notes=[plan.description], surrogate_options={"seed": seed}, **(report_options or {}))
+                         notes=[plan.description], surrogate_options={"seed": seed}, calibration=plan.calibration,
+                         **(report_options or {}))
     timings["report"] = time.perf_counter() - t0
     import json
 

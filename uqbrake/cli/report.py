@@ -24,6 +24,8 @@ def add_report_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-surrogates", type=int, default=4,
                    help="families of the table (from the top) that get a PCE and Sobol chart (default 4)")
     p.add_argument("--seed", type=int, default=0, help="seed of the PCE bootstrap and surrogate MC (default 0)")
+    p.add_argument("--calibration", default=None, metavar="JSON",
+                   help="a 'uqbrake calibrate' JSON report to summarise in the model section")
 
 
 def measured_from_args(value):
@@ -52,7 +54,8 @@ def report_kwargs(args) -> dict:
     """Keyword arguments of :func:`uqbrake.report.build_report` from the shared options."""
     return {"baselines": args.baselines, "measured_hz": measured_from_args(args.measured), "max_rows": args.max_rows,
             "max_surrogates": args.max_surrogates, "surrogate_options": {"seed": args.seed},
-            "analysis_options": {"thresholds": args.thresholds, "confidence": args.confidence}}
+            "analysis_options": {"thresholds": args.thresholds, "confidence": args.confidence},
+            "calibration": args.calibration}
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

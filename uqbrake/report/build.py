@@ -60,6 +60,26 @@ def package_versions(names: Sequence[str] = _PACKAGES) -> dict:
     return out
 
 
+def calibration_summary(path) -> dict:
+    """What the report shows of a ``uqbrake calibrate`` JSON report: source, model, measured data,
+    pairing, errors before/after/held out [%], verdict and calibrated parameters (value, std).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        No such file, or not a calibration report (keys missing).
+    """
+    path = Path(path)
+    d = json.loads(path.read_text())
+    need = ("model", "measured", "n_paired", "pairing", "holdout", "verdict", "summary", "final")
+    missing = [k for k in need if k not in d]
+    if missing:
+        raise ValueError(f"{path} is not a 'uqbrake calibrate' report: keys {missing} missing")
+    return {"source": str(path), "model": d["model"], "measured": d["measured"], "n_paired": d["n_paired"],
+            "pairing": d["pairing"], "holdout": d["holdout"], "verdict": d["verdict"], "summary": d["summary"],
+            "parameters": d["final"].get("parameters", {})}
+
+
 def _dist_text(m) -> str:
     d = m.to_dict()
     kind = d.pop("dist")
@@ -135,8 +155,8 @@ def _provenance(analysis: StudyAnalysis, timings: dict) -> dict:
 
 
 def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None, max_rows: int = 8,
-                   max_surrogates: int = 4, surrogate_options: dict | None = None, notes: Sequence[str] = ()
-                   ) -> ReportContent:
+                   max_surrogates: int = 4, surrogate_options: dict | None = None, notes: Sequence[str] = (),
+                   calibration=None) -> ReportContent:
     """Compute the report's content and write its figures into ``folder``.
 
     Parameters
@@ -152,6 +172,8 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
         Passed to :func:`uqbrake.report.surrogate.fit_family_surrogate` (``max_degree``,
         ``n_bootstrap``, ``n_mc``, ``seed``).
     notes : sequence of str
+    calibration : path, optional
+        A ``uqbrake calibrate`` JSON report summarised in the model section.
     """
     from .surrogate import fit_family_surrogates
 
@@ -196,7 +218,8 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     title = title or f"Stochastic CEA report: {' vs '.join(laws)}"
     return ReportContent(title=title, model=model, families=fams, table=table, baselines=base,
                          surrogates=[s.to_dict() for s in fitted], skipped_surrogates=[list(s) for s in skipped],
-                         provenance=_provenance(analysis, timings), figures=figures, notes=list(notes))
+                         provenance=_provenance(analysis, timings), figures=figures, notes=list(notes),
+                         calibration=None if calibration is None else calibration_summary(calibration))
 
 
 def write_report(content: ReportContent, out) -> ReportFiles:
@@ -212,16 +235,18 @@ def write_report(content: ReportContent, out) -> ReportFiles:
 
 def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, baselines: bool = False,
                  measured_hz=None, title: str | None = None, notes: Sequence[str] = (), max_rows: int = 8,
-                 max_surrogates: int = 4, surrogate_options: dict | None = None, analysis_options: dict | None = None
-                 ) -> ReportFiles:
+                 max_surrogates: int = 4, surrogate_options: dict | None = None, analysis_options: dict | None = None,
+                 calibration=None) -> ReportFiles:
     """Analyse the stores and write the report into ``out`` (figures in ``out/figures``).
 
     ``analysis_options`` go to :func:`~uqbrake.report.analysis.analyze_stores` (``thresholds``,
-    ``confidence``, ``method``, ``rtol``, ``tol_hz``, ``settings``, ``reference``, ``rotor_mn``).
+    ``confidence``, ``method``, ``rtol``, ``tol_hz``, ``settings``, ``reference``, ``rotor_mn``);
+    ``calibration`` is a ``uqbrake calibrate`` JSON report to summarise.
     """
     t0 = time.perf_counter()
     analysis = analyze_stores(dirs, laws, baselines=baselines, measured_hz=measured_hz, **(analysis_options or {}))
     content = collect_report(analysis, Path(out) / "figures", title=title, max_rows=max_rows,
-                             max_surrogates=max_surrogates, surrogate_options=surrogate_options, notes=notes)
+                             max_surrogates=max_surrogates, surrogate_options=surrogate_options, notes=notes,
+                             calibration=calibration)
     content.provenance["timings_s"]["report total"] = time.perf_counter() - t0
     return write_report(content, out)

@@ -41,6 +41,8 @@ class ReportContent:
         ``"occurrence"``, ``"validation"``, ``"mode_shapes"``, ``"sobol:FAMILY:LAW"`` PNGs.
     notes : list of str
         Sentences shown under the title (e.g. what a demo ran).
+    calibration : dict or None
+        :func:`uqbrake.report.build.calibration_summary` of a ``uqbrake calibrate`` report.
     """
 
     title: str
@@ -53,6 +55,7 @@ class ReportContent:
     provenance: dict
     figures: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    calibration: dict | None = None
 
     def __post_init__(self):
         missing = [k for k, p in self.figures.items() if not Path(p).is_file()]
@@ -64,7 +67,7 @@ class ReportContent:
         return {"title": self.title, "notes": list(self.notes), "model": self.model, "families": self.families,
                 "table": self.table, "baselines": self.baselines, "surrogates": self.surrogates,
                 "skipped_surrogates": self.skipped_surrogates, "provenance": self.provenance,
-                "figures": {k: str(v) for k, v in self.figures.items()}}
+                "figures": {k: str(v) for k, v in self.figures.items()}, "calibration": self.calibration}
 
 
 def format_percent_ci(p, ci) -> str:
@@ -122,6 +125,22 @@ def _model_rows(m: dict):
             ("friction law", m["friction_law"] or "–"),
             ("roughness", m["roughness"] or "none"),
             ("fixed inputs", ", ".join(f"{k} = {v:g}" for k, v in m["fixed"].items()) or "–")]
+    return rows
+
+
+def _pct(v) -> str:
+    return "–" if v is None else f"{v:.2f} %"
+
+
+def _calibration_rows(cal: dict):
+    sm = cal["summary"]
+    rows = [("calibration report", cal["source"]), ("model / measured", f"{cal['model']} / {cal['measured']}"),
+            ("paired modes", f"{cal['n_paired']} (pairing by {cal['pairing']}), {cal['holdout']} held out"),
+            ("mean |frequency error|, nominal", _pct(sm.get("mean_abs_error_pct_before"))),
+            ("mean |frequency error|, calibrated", _pct(sm.get("mean_abs_error_pct_calibrated"))),
+            ("mean |frequency error|, held-out modes", _pct(sm.get("heldout_mean_abs_error_pct_final"))),
+            ("residual diagnosis", cal["verdict"])]
+    rows += [(f"calibrated {k}", f"{v['value']:.6g} ± {v['std']:.2g}") for k, v in cal["parameters"].items()]
     return rows
 
 
@@ -197,6 +216,9 @@ def render_html(c: ReportContent) -> str:
         p.append(_html_table(["parameter", "distribution", "unit", "median"],
                              [[q["name"], q["distribution"], q["unit"] or "–", f"{q['median']:.6g}"]
                               for q in m["parameters"]], numeric=(3,)))
+    if c.calibration:
+        p.append("<h3>Calibration against measured modes</h3>")
+        p.append(_kv_table(_calibration_rows(c.calibration)))
     p.append("<h2>Occurrence of instability per mode family</h2>")
     if "occurrence" in c.figures:
         p.append(_img(c.figures["occurrence"], "occurrence chart"))
@@ -278,6 +300,8 @@ def render_markdown(c: ReportContent, base: Path) -> str:
                 _md_table(["parameter", "distribution", "unit", "median"],
                           [[q["name"], q["distribution"], q["unit"] or "–", f"{q['median']:.6g}"]
                            for q in m["parameters"]]), ""]
+    if c.calibration:
+        out += ["### Calibration against measured modes", "", _md_table(["", ""], _calibration_rows(c.calibration)), ""]
     out += ["## Occurrence of instability per mode family", ""]
     if "occurrence" in c.figures:
         out += [f"![occurrence chart]({rel(c.figures['occurrence'])})", ""]
