@@ -52,7 +52,13 @@ def test_demo_resumes_and_extends(demo, capsys):
 
 
 def test_plans_default_and_full():
-    from uqbrake.demo import CALIBRATION_REPORT, DEFAULT_SPEC, FE_SPECS, FULL_SPECS, demo_plan
+    from uqbrake.demo import (
+        CALIBRATION_REPORT,
+        DEFAULT_SPEC,
+        FE_SPECS,
+        FULL_SPECS,
+        demo_plan,
+    )
     from uqbrake.spec import load_spec
 
     plan = demo_plan()
