@@ -17,8 +17,24 @@ from .spec import SpecError, StudySpec, load_spec
 from .store import RealisationRecord, RunStore, StoreError
 from .tracking import TrackerSettings, TrackingResult, track_modes
 
+
+def run_demo(*args, **kwargs):
+    """:func:`uqbrake.demo.run_demo` (imported on call: it pulls in the surrogates and plots)."""
+    from .demo import run_demo as _run_demo
+
+    return _run_demo(*args, **kwargs)
+
+
+def build_report(*args, **kwargs):
+    """:func:`uqbrake.report.build_report` (imported on call)."""
+    from .report import build_report as _build_report
+
+    return _build_report(*args, **kwargs)
+
+
 __version__ = "0.1.0"
 __all__ = [
     "__version__", "matrix_cea", "cea_summary", "load_spec", "StudySpec", "SpecError", "run_study",
     "RunStore", "RealisationRecord", "StoreError", "track_modes", "TrackerSettings", "TrackingResult",
+    "run_demo", "build_report",
 ]
