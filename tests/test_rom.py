@@ -237,3 +237,36 @@ def test_fe_adapter_refuses_non_affine_models():
 
     with pytest.raises(ValueError, match="damping.model 'rayleigh' or 'none'"):
         fe_parametric_qep(build_model(load_spec(level="coarse")))
+
+
+@pytest.mark.slow
+def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
+    """Coarse FE brake, band 1-3 kHz (20 modes, 1-2 unstable), a 2^(3-1) design in mu_c, E_x, G_xz
+    with right and left eigenvectors in a 5 % wider band. Issue tolerances: frequency <= 0.1 %, real part <= 5 % of
+    |Re| for unstable modes; the first-order bound covers the true error; no fallback inside the design."""
+    from oracle.rom.fe import fe_parametric_qep
+
+    s = fe_model.spec
+    E, G = s["pads.lining.E_x"], s["pads.lining.G_xz"]
+    prob = fe_parametric_qep(fe_model)
+    band = dict(fmin=1000.0, fmax=3000.0)
+    train = [{"mu_c": mu, "E_x": e * E, "G_xz": g * G}
+             for mu, e, g in ((0.32, 0.85, 0.8), (0.52, 0.85, 1.2), (0.32, 1.15, 1.2), (0.52, 1.15, 0.8))]
+    held = [{"mu_c": 0.42, "E_x": E, "G_xz": G}, {"mu_c": 0.37, "E_x": 1.08 * E, "G_xz": 0.9 * G}]
+    basis = train_basis(prob, train, left=True, fmin=950.0, fmax=3150.0)  # 5 % margin (offline docstring)
+    rom = RomOracle(prob, basis, **band)
+    n_unstable = 0
+    for p in train[:1] + held:
+        full = solve_full(*prob.matrices(p), **band)
+        res, rec = rom.solve(p)
+        assert not rec.fell_back, rec.reason
+        assert res.n_modes == full.n_modes
+        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
+        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
+        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-3)
+        un = full.unstable[i]
+        n_unstable += int(un.sum())
+        assert np.all(np.abs(lr.real - lf.real)[un] <= 0.05 * np.abs(lf.real[un])), (lf[un], lr[un])
+        np.testing.assert_array_equal(res.unstable[j], full.unstable[i])
+        assert np.all(np.abs(lr - lf) <= np.asarray(res.diagnostics["rom_error_bound"])[j])
+    assert n_unstable >= 3  # the test has unstable modes to judge

@@ -167,6 +167,7 @@ def train_basis(
     energy: float = 1 - 1e-10,
     max_rank: int | None = None,
     seed: int = 0,
+    left: bool = False,
 ) -> ReducedBasis:
     """Full CEA at the training points, POD of the band's eigenvectors.
 
@@ -176,7 +177,11 @@ def train_basis(
     training_points : sequence of mapping
         Parameter sets of the training realisations (a design of the study's inputs).
     fmin, fmax : float [Hz]
-        Band whose eigenvectors are collected.
+        Band whose eigenvectors are collected. Take it a little wider than the online band (the
+        benchmark uses 5 %): a mode just outside the training band that moves into the online
+        band at another parameter point is otherwise represented badly and shows up as a Ritz
+        value with a large residual (measured on the coarse FE brake: backward error 8e-5 against
+        1e-8 for the others), which the error control then rejects.
     solver : callable, optional
         ``params -> CEAResult`` with mode shapes on all DOFs (default :func:`full_oracle`, the
         full-space shift-invert solver).
@@ -184,6 +189,13 @@ def train_basis(
         Added to the snapshots, e.g. real modes of the nominal symmetric problem.
     energy, max_rank
         POD truncation, see :func:`pod_basis`.
+    seed : int
+        Start vectors of the default full solver.
+    left : bool
+        Also collect *left* eigenvectors (right eigenvectors of :math:`P^T`, one more full-space
+        solve per point): with both in the basis the Ritz values are accurate to second order in
+        the right *and* left vector errors, which helps the real parts of the non-symmetric
+        friction problem.
 
     Returns
     -------
@@ -202,6 +214,9 @@ def train_basis(
                              f"got {res.mode_shapes.shape[0]} rows")
         results.append(res)
         snaps.append(res.mode_shapes)
+        if left:
+            Mp, Cp, Kp = problem.matrices(dict(p))
+            snaps.append(solve_full(Mp.T, Cp.T, Kp.T, fmin=fmin, fmax=fmax, seed=seed).mode_shapes)
     t_full = time.perf_counter() - t0
     W = np.hstack(snaps)
     W = np.hstack([W.real, W.imag])
@@ -212,6 +227,6 @@ def train_basis(
         V=V, singular_values=sigma, training_points=tuple(dict(p) for p in training_points),
         training_results=tuple(results),
         diagnostics={"energy": energy, "max_rank": max_rank, "n_snapshots": int(W.shape[1]),
-                     "rank": int(V.shape[1]), "n_modes_per_point": [r.n_modes for r in results],
+                     "rank": int(V.shape[1]), "left": bool(left), "n_modes_per_point": [r.n_modes for r in results],
                      "t_full_s": t_full, "t_total_s": time.perf_counter() - t0},
     )

@@ -226,23 +226,29 @@ class RomOracle:
         :attr:`training_floor`): a realisation is accepted when its residuals stay within that factor
         of what the basis achieves where it is exact up to the POD truncation.
     indicator_factor : float
+    max_damping_ratio : float
+        Modes with :math:`|\\Re\\lambda| > \\zeta_{max}|\\lambda|` are dropped, as the full-space
+        solver's search region does (its default 0.15); heavily damped Ritz values there are not
+        squeal candidates and were never in the training snapshots.
     min_modes : int, optional
         Fall back when the ROM finds fewer band modes (a mode the basis misses cannot be seen by
-        residuals); default one less than the fewest at the training points.
+        residuals); default one less than the fewest in ``[fmin, fmax]`` at the training points.
     """
 
     def __init__(self, problem: ParametricQEP, basis, *, fmin: float, fmax: float, ftol: float = 1e-3,
                  rtol_real: float = 0.05, real_floor: float = 1e-4, fallback: bool = True, enrich: bool = True,
                  full_solver: Callable[[Mapping[str, float]], CEAResult] | None = None, observation_dofs=None,
                  seed: int = 0, control: str = "indicator", indicator_tol: float | None = None,
-                 indicator_factor: float = 10.0, min_modes: int | None = None):
+                 indicator_factor: float = 10.0, min_modes: int | None = None, max_damping_ratio: float = 0.15):
         if control not in ("indicator", "bound"):
             raise ValueError(f"control must be 'indicator' or 'bound', got {control!r}")
         if indicator_tol is not None and not indicator_tol > 0:
             raise ValueError(f"indicator_tol must be > 0, got {indicator_tol}")
         if not indicator_factor >= 1:
             raise ValueError(f"indicator_factor must be >= 1, got {indicator_factor}")
-        self.control = control
+        if not 0 < max_damping_ratio < 1:
+            raise ValueError(f"max_damping_ratio must lie in (0, 1), got {max_damping_ratio}")
+        self.control, self.max_damping_ratio = control, float(max_damping_ratio)
         if not (0 <= fmin < fmax):
             raise ValueError(f"need 0 <= fmin < fmax, got fmin={fmin} Hz, fmax={fmax} Hz")
         for name, v in (("ftol", ftol), ("rtol_real", rtol_real), ("real_floor", real_floor)):
@@ -269,7 +275,8 @@ class RomOracle:
             indicator_tol = indicator_factor * self.training_floor
         self.indicator_tol = float(indicator_tol)
         if min_modes is None:
-            counts = [r.n_modes for r in basis.training_results] if isinstance(basis, ReducedBasis) else []
+            counts = [int(np.sum((r.frequency_hz >= fmin) & (r.frequency_hz <= fmax)))
+                      for r in basis.training_results] if isinstance(basis, ReducedBasis) else []
             min_modes = max(min(counts) - 1, 0) if counts else 0
         self.min_modes = int(min_modes)
 
@@ -302,6 +309,8 @@ class RomOracle:
         lam_all, Q, W = reduced_eigentriplets(Mr, Cr, Kr)
         scale = max(1.0, float(np.max(np.abs(lam_all), initial=1.0)))
         keep = band_mask(lam_all, self.fmin, self.fmax, imag_tol=1e-10 * scale)
+        # the search region of the full-space reference (oracle.cea.full): |zeta| <= max_damping_ratio
+        keep &= np.abs(lam_all.real) <= self.max_damping_ratio * np.abs(lam_all)
         lam, Q, W = lam_all[keep], Q[:, keep], W[:, keep]
         order = np.argsort(lam.imag, kind="stable")
         lam, Q, W = lam[order], Q[:, order], W[:, order]

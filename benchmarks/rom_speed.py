@@ -1,0 +1,180 @@
+"""Reduced-order FE brake oracle (oracle.rom) against the full-space oracle on held-out samples.
+
+Model: the FE brake at ``--level`` (default coarse) with Rayleigh damping (the full-space solver
+needs a sparse C) and Coulomb friction, flat lining, band ``--fmin``..``--fmax``. Inputs as in
+``benchmarks/oracle_speed.py``: mu_c ~ U(0.30, 0.55), E_x, E_z ~ nominal x LogN(0, 0.2),
+G_xz ~ nominal x LogN(0, 0.47). Training points: a seeded Latin hypercube on the 2 %..98 %
+quantile box of those inputs; held-out points: independent seeded samples of the distributions.
+The basis holds right and left eigenvectors of the training points (``--right-only``: right only)
+in a band 5 % wider than the reported one (``--train-margin``).
+
+For each held-out sample: ROM seconds (reduced solve + full-space residuals), full-space seconds
+(``solve_full``), frequency errors, real-part errors (relative to |Re| for modes the full solver
+calls unstable), backward-error indicator and first-order error bound of the ROM; then the
+oracle with fallback and enrichment run over the same samples (its full solves are the cached
+reference ones), and the instability occurrence per mode family (families = modes of the nominal
+full solution, paired by the Hungarian method) from ROM vs full.
+
+Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6]``; writes
+``benchmarks/results/rom_speed.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import lognorm, qmc
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import write_json  # noqa: E402
+
+from oracle.cea import match_eigenvalues, solve_full  # noqa: E402
+from oracle.fe.model import build_model  # noqa: E402
+from oracle.fe.spec import load_spec  # noqa: E402
+from oracle.rom import RomOracle, train_basis  # noqa: E402
+from oracle.rom.fe import fe_parametric_qep  # noqa: E402
+from uqbrake.threads import pin_blas_threads  # noqa: E402
+
+SIGMA = {"E_x": 0.2, "E_z": 0.2, "G_xz": 0.47}
+#: ROM and full eigenvalues farther apart than this fraction of |lambda| count as unmatched
+MATCH_TOL = 0.02
+
+
+def _from_unit(u, nominal):
+    """Map unit-cube points (k, 4) to parameter dicts via the inputs' quantile functions."""
+    out = []
+    for row in np.atleast_2d(u):
+        p = {"mu_c": float(0.30 + 0.25 * row[0])}
+        for x, (name, s) in zip(row[1:], SIGMA.items()):
+            p[name] = float(nominal[name] * lognorm(s).ppf(x))
+        out.append(p)
+    return out
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--level", default="coarse")
+    ap.add_argument("--fmin", type=float, default=1000.0)
+    ap.add_argument("--fmax", type=float, default=3000.0)
+    ap.add_argument("--n-train", type=int, default=8)
+    ap.add_argument("--n-test", type=int, default=10)
+    ap.add_argument("--energy", type=float, default=1 - 1e-10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--train-margin", type=float, default=0.05, help="training band = band widened by this fraction")
+    ap.add_argument("--right-only", action="store_true", help="train on right eigenvectors only (no left ones)")
+    args = ap.parse_args(argv)
+    pin_blas_threads(1)
+    load = os.getloadavg()[0]
+    band = dict(fmin=args.fmin, fmax=args.fmax)
+    spec = load_spec(level=args.level).replace(choices={"damping.model": "rayleigh"})
+    model = build_model(spec)
+    prob = fe_parametric_qep(model)
+    nominal = {k: spec[f"pads.lining.{k}"] for k in SIGMA}
+    lo, hi = 0.02, 0.98
+    u_train = lo + (hi - lo) * qmc.LatinHypercube(d=4, seed=args.seed).random(args.n_train)
+    train = _from_unit(u_train, nominal)
+    test = _from_unit(np.random.default_rng(args.seed + 1).random((args.n_test, 4)), nominal)
+
+    t0 = time.perf_counter()
+    wide = dict(fmin=args.fmin * (1 - args.train_margin), fmax=args.fmax * (1 + args.train_margin))
+    basis = train_basis(prob, train, energy=args.energy, left=not args.right_only, **wide)
+    t_train = time.perf_counter() - t0
+    print(f"training: {args.n_train} points ({'right' if args.right_only else 'right + left'} eigenvectors) + POD in {t_train:.1f} s, basis size {basis.size} "
+          f"of {basis.diagnostics['n_snapshots']} snapshots ({model.n_dof} DOFs)")
+
+    nominal_full = solve_full(*prob.matrices({}), **band)
+    rom = RomOracle(prob, basis, fallback=False, **band)
+    print(f"indicator tolerance {rom.indicator_tol:.3g} (10 x training floor {rom.training_floor:.3g})")
+    rows, fulls = [], {}
+    occ_full = np.zeros(nominal_full.n_modes)
+    occ_rom = np.zeros(nominal_full.n_modes)
+    for k, p in enumerate(test):
+        t = time.perf_counter()
+        res, rec = rom.solve(p)
+        t_rom = time.perf_counter() - t
+        t = time.perf_counter()
+        full = solve_full(*prob.matrices(p), **band)
+        t_full = time.perf_counter() - t
+        fulls[k] = full
+        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
+        close = np.abs(res.eigenvalues[j] - full.eigenvalues[i]) <= MATCH_TOL * np.abs(full.eigenvalues[i])
+        n_unmatched = int(full.n_modes - close.sum())
+        i, j = i[close], j[close]
+        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
+        ferr = np.abs(lr.imag - lf.imag) / lf.imag
+        un = full.unstable[i]
+        rerr = np.abs(lr.real - lf.real)[un] / np.abs(lf.real[un])
+        bound = np.asarray(res.diagnostics["rom_error_bound"])[j]
+        fam_f, fam_full = match_eigenvalues(nominal_full.eigenvalues, full.eigenvalues)
+        occ_full[fam_f] += full.unstable[fam_full]
+        # the ROM mode paired with the full mode of each family
+        rom_of_full = dict(zip(i.tolist(), j.tolist()))
+        for fa, fu in zip(fam_f, fam_full):
+            if fu in rom_of_full:
+                occ_rom[fa] += res.unstable[rom_of_full[fu]]
+        row = {"params": p, "t_rom_s": t_rom, "t_full_s": t_full, "n_modes_full": full.n_modes,
+               "n_modes_rom": res.n_modes, "n_full_unmatched": n_unmatched, "max_freq_rel_err": float(ferr.max()),
+               "n_unstable_full": int(full.unstable.sum()), "n_unstable_rom": int(res.unstable.sum()),
+               "max_real_rel_err_unstable": float(rerr.max()) if rerr.size else None,
+               "max_abs_err": float(np.abs(lr - lf).max()), "bound_covers_error": bool(np.all(bound >= np.abs(lr - lf))),
+               "min_bound_over_error": float(np.min(bound / np.maximum(np.abs(lr - lf), 1e-300))),
+               "max_backward_error": rec.max_backward_error, "accepted": rec.n_rejected == 0}
+        rows.append(row)
+        print(f"sample {k}: ROM {t_rom:.3f} s, full {t_full:.1f} s, modes {res.n_modes}/{full.n_modes} "
+              f"({n_unmatched} unmatched), "
+              f"freq err {row['max_freq_rel_err']:.2e}, unstable {row['n_unstable_rom']}/{row['n_unstable_full']}, "
+              f"Re err (unstable) {row['max_real_rel_err_unstable']}, eta {rec.max_backward_error:.2e}, "
+              f"accepted {row['accepted']}, bound covers {row['bound_covers_error']}")
+
+    # the controlled oracle: fallback + enrichment, reusing the reference solves
+    keyed = {tuple(sorted(p.items())): fulls[k] for k, p in enumerate(test)}
+    ctl = RomOracle(prob, basis, full_solver=lambda p: keyed[tuple(sorted(p.items()))],
+                    indicator_tol=rom.indicator_tol, **band)
+    t = time.perf_counter()
+    recs = [ctl.solve(p)[1] for p in test]
+    t_ctl = time.perf_counter() - t
+    fell = [r.index for r in recs if r.fell_back]
+    acc_rows = [r for r in rows if r["accepted"]]
+    t_rom_med = float(np.median([r["t_rom_s"] for r in rows]))
+    t_full_med = float(np.median([r["t_full_s"] for r in rows]))
+    summary = {
+        "median_t_rom_s": t_rom_med, "median_t_full_s": t_full_med, "speedup": t_full_med / t_rom_med,
+        "goal_t_rom_s": 0.2,
+        "max_freq_rel_err_all": max(r["max_freq_rel_err"] for r in rows),
+        "max_real_rel_err_unstable_all": max((r["max_real_rel_err_unstable"] or 0.0) for r in rows),
+        "max_freq_rel_err_accepted": max((r["max_freq_rel_err"] for r in acc_rows), default=None),
+        "max_real_rel_err_unstable_accepted": max(((r["max_real_rel_err_unstable"] or 0.0) for r in acc_rows),
+                                                  default=None),
+        "n_accepted": len(acc_rows), "n_test": len(rows),
+        "n_full_unmatched_all": sum(r["n_full_unmatched"] for r in rows),
+        "bound_covers_error_all": all(r["bound_covers_error"] for r in rows),
+        "controlled_fell_back": fell, "controlled_final_basis_size": ctl.basis_size,
+        "controlled_t_excluding_full_s": t_ctl,
+        "occurrence_per_family": [
+            {"nominal_freq_hz": float(f), "full": float(a / len(test)), "rom": float(b / len(test))}
+            for f, a, b in zip(nominal_full.frequency_hz, occ_full, occ_rom) if a or b],
+    }
+    print(f"median seconds per realisation: ROM {t_rom_med:.3f} s, full {t_full_med:.1f} s "
+          f"(x{summary['speedup']:.0f}); max freq err {summary['max_freq_rel_err_all']:.2e}, max Re err of "
+          f"unstable modes {summary['max_real_rel_err_unstable_all']:.2e}; accepted {len(acc_rows)}/{len(rows)}; "
+          f"controlled oracle fell back on {fell}, basis {basis.size} -> {ctl.basis_size}")
+    for o in summary["occurrence_per_family"]:
+        print(f"  family {o['nominal_freq_hz']:.0f} Hz: unstable in {o['full']:.2f} (full) vs {o['rom']:.2f} (ROM)")
+    payload = {"level": args.level, "n_dof": model.n_dof, "band_hz": [args.fmin, args.fmax], "load_avg_1min": load,
+               "n_train": args.n_train, "n_test": args.n_test, "left_vectors": not args.right_only,
+               "training_band_hz": [wide["fmin"], wide["fmax"]], "seed": args.seed, "energy": args.energy,
+               "basis_size": basis.size, "t_train_s": t_train, "indicator_tol": rom.indicator_tol,
+               "training_floor": rom.training_floor, "summary": summary, "samples": rows}
+    path = write_json("rom_speed", payload)
+    print(f"wrote {path}")
+    return payload
+
+
+if __name__ == "__main__":
+    main()
