@@ -64,7 +64,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--fmax", type=float, default=3000.0)
     ap.add_argument("--n-train", type=int, default=8)
     ap.add_argument("--n-test", type=int, default=10)
-    ap.add_argument("--energy", type=float, default=1 - 1e-10)
+    ap.add_argument("--energy", type=float, default=1 - 1e-8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train-margin", type=float, default=0.05, help="training band = band widened by this fraction")
     ap.add_argument("--right-only", action="store_true", help="train on right eigenvectors only (no left ones)")

@@ -48,7 +48,7 @@ def chain():
 
 @pytest.fixture(scope="module")
 def chain_basis(chain):
-    return train_basis(chain, TRAIN, **BAND)
+    return train_basis(chain, TRAIN, energy=1 - 1e-10, **BAND)  # rank 54
 
 
 def _full(problem, params):

@@ -164,7 +164,7 @@ def train_basis(
     fmax: float,
     solver: Callable[[Mapping[str, float]], CEAResult] | None = None,
     extra_vectors: np.ndarray | None = None,
-    energy: float = 1 - 1e-10,
+    energy: float = 1 - 1e-8,
     max_rank: int | None = None,
     seed: int = 0,
     left: bool = False,
@@ -188,7 +188,11 @@ def train_basis(
     extra_vectors : ndarray (n, p), optional
         Added to the snapshots, e.g. real modes of the nominal symmetric problem.
     energy, max_rank
-        POD truncation, see :func:`pod_basis`.
+        POD truncation, see :func:`pod_basis`. Keep noise directions out: on the coarse FE brake
+        (8 points, right + left vectors, 640 snapshots) energy 1 - 1e-8 gave rank 145 and no spurious
+        Ritz value, 1 - 1e-10 rank 239 with one spurious Ritz value in the band at half the held-out
+        points (no exact eigenvalue near it; backward error 8e-5, so the control rejects it), and
+        1 - 1e-12 rank 329 with two.
     seed : int
         Start vectors of the default full solver.
     left : bool
