@@ -27,10 +27,12 @@ full space:
 and at least ``min_modes`` modes are in the band. The default tolerance is ``indicator_factor`` (10)
 times the residual floor of the basis, the largest :math:`\eta` of the ROM at its own training points
 (the backward error's scale depends on the model's matrix norms, so no absolute default fits all).
-Measured once on the coarse FE brake (band 1-3 kHz, a basis trained on mu_c and E_x only):
-:math:`\eta` was 4e-10 to 8e-9 at training points and at a held-out point inside the design
-(frequency errors < 1e-5, real parts < 0.5 %) and 1.7e-7 to 2.7e-7 at points with E_z, G_xz outside
-the design (real parts of unstable modes off by 7 to 19 %). With
+Measured on the coarse FE brake (band 1-3 kHz): with a basis trained on mu_c and E_x only,
+:math:`\eta` was 4e-10 to 8e-9 at training points and 1.7e-7 to 2.7e-7 at points with E_z, G_xz
+outside the design (real parts of unstable modes off by 7 to 19 %), so it flags extrapolation.
+It is *not* a per-mode real-part guarantee: in ``benchmarks/rom_speed.py`` (8 training points,
+right + left vectors) one of 10 held-out samples had an unstable real part 9.7 % off at
+:math:`\eta` = 5e-8, below the tolerance 1e-6. With
 ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and, if it may be
 unstable (:math:`\Re\tilde\lambda + \epsilon > 0`),
 :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)` (safe, falls back far more
