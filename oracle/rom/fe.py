@@ -24,7 +24,6 @@ from __future__ import annotations
 from typing import Mapping
 
 import numpy as np
-import scipy.sparse as sp
 
 from oracle.fe.contact import solve_contact
 from oracle.fe.coupling import contact_stiffness, friction_matrices
