@@ -74,8 +74,8 @@ class Marginal:
     #: Name used in study specs (``dist = "..."``).
     kind: ClassVar[str] = ""
 
-    def _frozen(self):  # pragma: no cover - overridden
-        raise NotImplementedError
+    def _frozen(self):  # pragma: no cover - every subclass defines it
+        raise TypeError(f"{type(self).__name__} must define _frozen() (the scipy distribution)")
 
     @property
     def support(self) -> tuple[float, float]:
@@ -133,8 +133,8 @@ class _Truncated(Marginal):
     low: float
     high: float
 
-    def _parent(self):  # pragma: no cover - overridden
-        raise NotImplementedError
+    def _parent(self):  # pragma: no cover - every subclass defines it
+        raise TypeError(f"{type(self).__name__} must define _parent() (the untruncated scipy distribution)")
 
     def _check_mass(self, what: str) -> None:
         mass = self.mass

@@ -272,7 +272,7 @@ class RomOracle:
         if indicator_tol is None:
             if not train:
                 raise ValueError("indicator_tol is needed when the basis carries no training points")
-            self.indicator_tol = 1.0  # placeholder while the floor is measured
+            self.indicator_tol = np.inf  # no fallback while the training floor itself is measured
             self.training_floor = max(self._floor_at(p, r) for p, r in zip(train, basis.training_results))
             indicator_tol = indicator_factor * self.training_floor
         self.indicator_tol = float(indicator_tol)
