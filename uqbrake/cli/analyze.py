@@ -41,6 +41,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="also run the deterministic smooth/rough models (spec medians) through the oracle "
                         "and tracker; they become the reference and the plot's markers")
     p.add_argument("--no-mn", action="store_true", help="skip rotor (m, n) (needs the FE model for fe_brake)")
+    p.add_argument("--surrogate", choices=("pce",), default=None,
+                   help="also fit a PCE of each family's growth rate per law and add p_unstable_surrogate, "
+                        "p_ci_surrogate and sobol (S1, ST per input, groups) to every family")
+    p.add_argument("--seed", type=int, default=0, help="seed of the surrogate bootstrap and MC (default 0)")
     add_tracker_options(p)
     p.set_defaults(func=run)
     return p
@@ -116,6 +120,19 @@ def run(args) -> int:
                                             confidence=args.confidence, method=args.interval)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
+    if args.surrogate:
+        from uqbrake.fit import family_surrogate_entries, merge_surrogates
+
+        specs = {}
+        for st in studies:
+            try:
+                specs[st.law] = _spec_of(st)
+            except CLIError:
+                specs[st.law] = None
+        entries, skipped = family_surrogate_entries(studies, specs, tr.family_rows(),
+                                                    [f["family"] for f in summary["families"]], seed=args.seed)
+        merge_surrogates(summary, entries, args.surrogate)
+        summary["surrogate_skipped"] = skipped
     out = Path(args.json_out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary, indent=2) + "\n")

@@ -1,0 +1,52 @@
+"""``uqbrake fit``: surrogates of the tracked families of run stores (over :func:`uqbrake.fit.fit_store_surrogates`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from uqbrake.cli import CLIError
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "fit", help="fit surrogates (PCE) of each tracked family's growth rate, with P[unstable] and Sobol indices",
+        description="Track the stores jointly (one per friction law), fit one PCE of every family's growth rate "
+                    "Re(lambda) [1/s] per law on the design inputs, and write per family and law: the direct MC "
+                    "occurrence, the surrogate's P[unstable] with its interval (sampling + bootstrap), the "
+                    "leave-one-out Q2 and the Sobol indices (S1, ST per input, groups).")
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
+    p.add_argument("--surrogate", choices=("pce",), default="pce", help="surrogate kind (default pce)")
+    p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the stores in comparisons")
+    p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the result JSON here")
+    p.add_argument("--max-degree", type=int, default=3, help="largest PCE total degree tried (default 3)")
+    p.add_argument("--n-mc", type=int, default=20000, help="fresh inputs per surrogate probability (default 2e4)")
+    p.add_argument("--unstable-only", action="store_true", help="only families unstable in some realisation")
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap and the fresh inputs (default 0)")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.fit import fit_store_surrogates
+    from uqbrake.store import StoreError
+
+    if args.max_degree < 1 or args.n_mc < 100:
+        raise CLIError(f"need --max-degree >= 1 and --n-mc >= 100, got {args.max_degree} and {args.n_mc}")
+    try:
+        res = fit_store_surrogates(args.dirs, args.laws, surrogate=args.surrogate, unstable_only=args.unstable_only,
+                                   max_degree=args.max_degree, n_mc=args.n_mc, seed=args.seed)
+    except (StoreError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    out = Path(args.json_out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(res, indent=2, default=float) + "\n")
+    for e in res["families"]:
+        print(f"family {e['family']:4d} {e['law']}: Q2 {e['q2_loo']:.3f}, P direct {100 * e['p_unstable']:.1f} %, "
+              f"surrogate {100 * e['p_unstable_surrogate']:.1f} % [{100 * e['p_ci_surrogate'][0]:.1f}, "
+              f"{100 * e['p_ci_surrogate'][1]:.1f}]")
+    print(f"{len(res['families'])} surrogates fitted, {len(res['skipped'])} skipped -> {out}")
+    return 0
