@@ -153,7 +153,9 @@ def test_annular_plate_converges_to_kirchhoff_reference():
     for ndiam, idx, tol in ((2, 6, 0.006), (3, 9, 0.012)):
         seq = np.array([fi[idx] for fi in f])
         pairs = np.array([fi[idx + 1] for fi in f])
-        np.testing.assert_allclose(seq, pairs, rtol=1e-7)  # doublets
+        # doublets: equal up to the eigensolver's accuracy on these low modes (measured 1e-10 to 1.2e-7
+        # relative between runs; ||K|| / (omega^2 ||M||) is ~1e6 here), so 1e-6
+        np.testing.assert_allclose(seq, pairs, rtol=1e-6)
         d = -np.diff(seq)
         assert np.all(d > 0), seq  # monotone from above
         assert d[0] / d[1] > 3.0, seq
