@@ -124,3 +124,26 @@ def test_projection_agrees_with_full_space_solution():
 def test_modal_damping_rejected_by_full_solver(model):
     with pytest.raises(ValueError, match="needs damping.model"):
         evaluate(model, {"mu_c": 0.3}, method="full", **BAND)
+
+
+def test_nominal_corrected_basis_matches_the_per_realisation_basis():
+    """A rough lining with changed moduli: the nominal basis + 3 block-Krylov static corrections
+    (Rayleigh-Ritz) reproduces the per-realisation real-mode projection. Measured on the coarse
+    mesh: same mode count, frequencies within 1.4e-4, growth rates within 0.75 1/s (the unstable
+    pair: 267.16 vs 267.26 1/s), at a third of the cost or less."""
+    from oracle.cea import match_eigenvalues
+    from oracle.fe import build_model, evaluate, load_spec
+
+    model = build_model(load_spec(level="coarse"))
+    rough = np.random.default_rng(0).beta(35.79, 15.39, size=model.pairs.n) * 360e-6
+    params = {"mu_c": 0.5, "E_x": 12e9, "E_z": 2.2e9, "G_xz": 3.5e9}
+    a, _ = evaluate(model, params, rough)
+    b, _ = evaluate(model, params, rough, basis="nominal")
+    assert b.n_modes == a.n_modes
+    i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
+    assert np.max(np.abs(b.eigenvalues[j].imag / a.eigenvalues[i].imag - 1)) < 1e-3
+    assert np.max(np.abs(b.eigenvalues[j].real - a.eigenvalues[i].real)) < 2.0
+    assert np.array_equal(a.unstable[i], b.unstable[j])
+    flat, _ = evaluate(model, {"mu_c": 0.5}, None, basis="nominal")  # nominal stiffness: the basis itself
+    ref, _ = evaluate(model, {"mu_c": 0.5}, None)
+    np.testing.assert_allclose(flat.eigenvalues, ref.eigenvalues, rtol=1e-10)

@@ -160,9 +160,10 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
 
     calls = []
 
-    def fake_evaluate(model, params, roughness, *, method, fmin, fmax, seed):
+    def fake_evaluate(model, params, roughness, *, method, fmin, fmax, seed, basis):
         # records what the adapter passes; returns a real (Hoffmann) CEA so the result type is genuine
         calls.append((dict(params), None if roughness is None else np.array(roughness), seed))
+        assert basis == "realisation"  # the spec default
         return solve_dense(*hoffmann_qep(0.3)), {"dominant": ["R", "IP"], "timings": {"contact": 0.1}}
 
     monkeypatch.setattr(real, "evaluate", fake_evaluate)

@@ -264,6 +264,8 @@ class FEBrakeOracle:
     method : {"projection", "full"}
     level : {"coarse", "default", "fine"} or None
         Mesh level instead of the model spec's own.
+    basis : {"realisation", "nominal"}
+        Projection basis (:func:`oracle.fe.realisation.evaluate`).
     """
 
     model_path: str
@@ -272,6 +274,7 @@ class FEBrakeOracle:
     method: str = "projection"
     band: tuple = (0.0, None)
     level: str | None = None
+    basis: str = "realisation"
 
     def heights(self, model, params: Mapping[str, float], rng) -> np.ndarray | None:
         """Roughness heights per contact pair [m] (``None`` without a roughness model)."""
@@ -310,7 +313,7 @@ class FEBrakeOracle:
         heights = self.heights(model, params, rng)
         si = {k: float(v) * si_factor(self.units.get(k, "")) for k, v in params.items() if not k.startswith("rough_")}
         res, extras = evaluate(model, si, heights, method=self.method, fmin=self.band[0], fmax=self.band[1],
-                               seed=int(rng.integers(2**31 - 1)))
+                               seed=int(rng.integers(2**31 - 1)), basis=self.basis)
         diag = {"dominant": [str(d) for d in extras.get("dominant", [])]}
         if "energy_groups" in extras and "energy_fractions" in extras:
             diag["energy_groups"] = [str(g) for g in extras["energy_groups"]]
@@ -400,5 +403,6 @@ def build_oracle(spec) -> Callable:
                             f"(one field per pad, latents split between the two pads), got {r.n_terms}")
         return FEBrakeOracle(model_path=str(Path(spec.oracle.base_dir) / model), units=dict(spec.units),
                              roughness=spec.roughness, band=band, method=spec.oracle.options.get("method", "projection"),
-                             level=spec.oracle.options.get("level"))
+                             level=spec.oracle.options.get("level"),
+                             basis=spec.oracle.options.get("basis", "realisation"))
     raise ValueError(f"unknown oracle {name!r}")  # pragma: no cover - the spec validator refuses it

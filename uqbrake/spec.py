@@ -612,7 +612,7 @@ ORACLE_KEYS = {
     "hoffmann": (),
     "oscillator_grid": (),
     "matrices": ("dir", "method", "solver", *_MATRIX_TERMS),
-    "fe_brake": ("model", "level", "method"),
+    "fe_brake": ("model", "level", "method", "basis"),
     "python": ("function",),
 }
 
@@ -650,6 +650,10 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
                                     expect="a mesh level: 'coarse', 'default' or 'fine'")
         options["method"] = _get(ctx, t, "method", "oracle", "str", default="projection",
                                  check=lambda v: v in ("projection", "full"), expect="'projection' or 'full'")
+        options["basis"] = _get(ctx, t, "basis", "oracle", "str", default="realisation",
+                                check=lambda v: v in ("realisation", "nominal"),
+                                expect="'realisation' (real modes per realisation) or 'nominal' (nominal modes "
+                                       "corrected per realisation, much faster)")
     elif name == "python":
         fn = _get(ctx, t, "function", "oracle", "str",
                   check=lambda v: v.count(":") == 1 and all(p.strip() for p in v.split(":")),

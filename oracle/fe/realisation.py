@@ -172,14 +172,74 @@ def _modal_basis(model: BrakeModel, K, fcut: float, shift_hz: float) -> ModalBas
                       diagnostics={**basis.diagnostics, "requested": basis.n_modes, "cutoff_hz": fcut})
 
 
-def _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table):
+def _nominal_corrected_basis(model: BrakeModel, K, fcut: float, shift_hz: float, depth: int = 3) -> ModalBasis:
+    """Real modes of ``K`` by Rayleigh-Ritz on the nominal basis plus its static correction.
+
+    The nominal realisation's modes :math:`\Phi_0` (flat lining, nominal parameters) are computed
+    once per model; a realisation changes :math:`K` only through the lining moduli and the contact
+    springs, :math:`\Delta K = K - K_0`, so its modes are sought in
+    :math:`\operatorname{span}[\Phi_0,\ (K_0 - sM)^{-1}\Delta K\,\Phi_0]` (the first-order
+    correction of every mode) by a symmetric Rayleigh-Ritz solve. One sparse solve with ``m``
+    right-hand sides replaces the per-realisation eigensolve.
+    """
+    key = ("nominal_basis", round(fcut, 6), round(shift_hz, 6))
+    if key not in model.cache:
+        K0 = realisation_matrices(model, {}, None)["K"]
+        b0 = _modal_basis(model, K0, fcut, shift_hz)
+        s = -((2 * np.pi * shift_hz) ** 2)
+        from oracle.factorize import NotPositiveDefiniteError, lu_factor, spd_factor
+
+        A = (K0 - s * model.M).tocsc()
+        try:
+            F = spd_factor(A)
+        except NotPositiveDefiniteError:
+            F = lu_factor(A)
+        model.cache[key] = (K0, b0, F)
+    K0, b0, F = model.cache[key]
+    Phi = b0.vectors
+    dK = (K - K0).tocsr()
+    if dK.nnz == 0 or sp.linalg.norm(dK) <= 1e-14 * sp.linalg.norm(K0):
+        return b0
+    M = model.M
+    W, Y = Phi, Phi
+    for _ in range(depth):  # block Krylov of (K0 - sM)^-1 dK started at Phi0
+        Y = np.asarray(F.solve(dK @ Y)).reshape(Phi.shape[0], -1)
+        Y = Y - W @ (W.T @ (M @ Y))  # the part outside the current space (W is M-orthonormal)
+        Y = Y - W @ (W.T @ (M @ Y))
+        G = Y.T @ (M @ Y)
+        ev, Q = np.linalg.eigh(0.5 * (G + G.T))
+        keep = ev > 1e-10 * max(ev.max(), 1e-300)
+        Y = Y @ (Q[:, keep] / np.sqrt(ev[keep])[None, :])
+        W = np.hstack([W, Y])
+    Mr = W.T @ (M @ W)
+    Kr = W.T @ (K @ W)
+    import scipy.linalg as sla
+
+    w2, Z = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
+    V = W @ Z
+    f = np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi)
+    sel = f <= fcut
+    return ModalBasis(vectors=V[:, sel], omega2=w2[sel],
+                      diagnostics={**b0.diagnostics, "basis": "nominal+static correction",
+                                   "ritz_space": int(W.shape[1]), "cutoff_hz": fcut})
+
+
+def _basis_for(model, K, fcut, shift_hz, basis: str) -> ModalBasis:
+    if basis == "realisation":
+        return _modal_basis(model, K, fcut, shift_hz)
+    if basis == "nominal":
+        return _nominal_corrected_basis(model, K, fcut, shift_hz)
+    raise ValueError(f"basis must be 'realisation' or 'nominal', got {basis!r}")
+
+
+def _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, basis_kind="realisation"):
     """Projection CEA with modal damping applied in modal coordinates."""
     t0 = time.perf_counter()
     K_tot = (mats["K"] + mats["K_f"]).tocsr()
     # real modes of the frictionless system (elastic + springs + contact), as commercial CEA does:
     # the symmetric part of K_f is indefinite where mu k_n exceeds the pads' tangential stiffness,
     # and its modes then represent the complex modes badly (measured: 8 % frequency errors)
-    basis = _modal_basis(model, mats["K"], fcut, shift_hz)
+    basis = _basis_for(model, mats["K"], fcut, shift_hz, basis_kind)
     t_basis = time.perf_counter() - t0
     V = basis.vectors
     w = np.sqrt(np.clip(basis.omega2, 0, None))
@@ -228,6 +288,7 @@ def evaluate(
     fmax: float | None = None,
     full_shapes: bool = False,
     seed: int = 0,
+    basis: str = "realisation",
 ) -> tuple[CEAResult, dict]:
     """CEA of one realisation of the brake.
 
@@ -246,6 +307,11 @@ def evaluate(
         Also return complex shapes on all free DOFs in ``extras["mode_shapes_full"]``.
     seed : int
         Start vectors of the full-space solver.
+    basis : {"realisation", "nominal"}
+        Real-mode basis of the projection: recomputed for this realisation's stiffness, or the
+        nominal realisation's modes (computed once per model) corrected statically for this
+        realisation's lining and contact change and re-solved by Rayleigh-Ritz
+        (:func:`_nominal_corrected_basis`; much cheaper per realisation).
 
     Returns
     -------
@@ -268,12 +334,12 @@ def evaluate(
     dm = s.choice("damping.model")
     if method == "projection" and dm == "modal_table":
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
-        res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table)
+        res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table, basis)
     elif method == "projection":
         # sparse damping (Rayleigh or none): the generic projection solver on our basis
         K_tot = (mats["K"] + mats["K_f"]).tocsr()
-        basis = _modal_basis(model, mats["K"], fcut, shift_hz)
-        full = solve_projection(model.M, mats["C"] + mats["C_f"], K_tot, basis=basis, fmin=fmin, fmax=fmax)
+        rb = _basis_for(model, mats["K"], fcut, shift_hz, basis)
+        full = solve_projection(model.M, mats["C"] + mats["C_f"], K_tot, basis=rb, fmin=fmin, fmax=fmax)
         X = full.mode_shapes
         res = CEAResult(eigenvalues=full.eigenvalues, mode_shapes=X[obs], residuals=full.residuals,
                         method="projection", observation_dofs=obs,
