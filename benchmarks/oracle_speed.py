@@ -36,7 +36,7 @@ def _sample(rng, n_pairs):
     return params, 360e-6 * rng.beta(35.79, 15.39, n_pairs)
 
 
-def bench_level(level: str, repeats: int, seed: int) -> dict:
+def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation") -> dict:
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     model = build_model(load_spec(level=level))
@@ -44,12 +44,12 @@ def bench_level(level: str, repeats: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     p, r = _sample(rng, model.pairs.n)
     t0 = time.perf_counter()
-    evaluate(model, p, r)
+    evaluate(model, p, r, basis=basis)
     t_warm = time.perf_counter() - t0
     rows = []
     for _ in range(repeats):
         p, r = _sample(rng, model.pairs.n)
-        res, ex = evaluate(model, p, r)
+        res, ex = evaluate(model, p, r, basis=basis)
         rows.append({**ex["timings"], "n_modes_band": res.n_modes, "basis_size": res.diagnostics["basis_size"],
                      "contact_fraction": ex["contact"].contact_fraction, "contact_iterations": ex["contact"].iterations})
     mats = realisation_matrices(model, p, r)
@@ -60,7 +60,7 @@ def bench_level(level: str, repeats: int, seed: int) -> dict:
     t_fac = time.perf_counter() - t0
     med = {k: float(np.median([row[k] for row in rows])) for k in ("assembly_s", "contact_s", "eigen_s", "total_s")}
     return {
-        "level": level, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
+        "level": level, "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats, "median": med,
         "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend,
     }
@@ -71,13 +71,15 @@ def main(argv=None):
     ap.add_argument("--levels", nargs="+", default=["coarse", "default"])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--basis", choices=("realisation", "nominal"), default="realisation",
+                    help="projection basis of evaluate (nominal: computed once, corrected per realisation)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
     args = ap.parse_args(argv)
     pin_blas_threads(1)
     out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": 1},
            "levels": []}
     for lv in args.levels:
-        r = bench_level(lv, args.repeats, args.seed)
+        r = bench_level(lv, args.repeats, args.seed, args.basis)
         out["levels"].append(r)
         m = r["median"]
         print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "
