@@ -162,6 +162,7 @@ def _start_size(model: BrakeModel, fcut: float, shift_hz: float) -> int:
         mats = realisation_matrices(model, {}, None)
         basis = _grow_basis(model, mats["K"], fcut, shift_hz, 40)
         model.cache[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
+        model.cache[("nominal_grown", *key[1:])] = (mats["K"], basis)  # reused by the nominal basis
     return model.cache[key]
 
 
@@ -184,8 +185,11 @@ def _nominal_corrected_basis(model: BrakeModel, K, fcut: float, shift_hz: float,
     """
     key = ("nominal_basis", round(fcut, 6), round(shift_hz, 6))
     if key not in model.cache:
-        K0 = realisation_matrices(model, {}, None)["K"]
-        b0 = _modal_basis(model, K0, fcut, shift_hz)
+        _start_size(model, fcut, shift_hz)  # computes the nominal modes once (or has already)
+        K0, grown = model.cache[("nominal_grown", round(fcut, 6), round(shift_hz, 6))]
+        keep = grown.frequency_hz <= fcut
+        b0 = ModalBasis(vectors=grown.vectors[:, keep], omega2=grown.omega2[keep],
+                        diagnostics={**grown.diagnostics, "requested": grown.n_modes, "cutoff_hz": fcut})
         s = -((2 * np.pi * shift_hz) ** 2)
         from oracle.factorize import NotPositiveDefiniteError, lu_factor, spd_factor
 
