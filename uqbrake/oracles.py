@@ -405,4 +405,8 @@ def build_oracle(spec) -> Callable:
                              roughness=spec.roughness, band=band, method=spec.oracle.options.get("method", "projection"),
                              level=spec.oracle.options.get("level"),
                              basis=spec.oracle.options.get("basis", "realisation"))
+    if name == "fe_brake_rom":
+        from .rom_oracle import build_fe_rom_oracle
+
+        return build_fe_rom_oracle(spec)
     raise ValueError(f"unknown oracle {name!r}")  # pragma: no cover - the spec validator refuses it

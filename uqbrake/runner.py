@@ -265,6 +265,8 @@ def run_study(
 
     oracle = build_oracle(spec)
     store = RunStore.open(out, spec)
+    if hasattr(oracle, "bind_store"):  # e.g. fe_brake_rom keeps its trained basis in the store
+        oracle = oracle.bind_store(store.root)
     design = design_table(spec, oracle)
     store.write_design(design)
     done, failed = store.record_keys()

@@ -6,7 +6,7 @@ Layout (every table but ``[study]``, ``[design]`` and ``[oracle]`` is optional):
     [study]      name (str), seed (int >= 0), n (int >= 1; grid: optional), description (str)
     [design]     method ("lhs" | "sobol" | "mc" | "grid"), optimization ("random-cd" | "lloyd" |
                  "none"; lhs only), levels (list of int; grid only)
-    [oracle]     name ("hoffmann" | "oscillator_grid" | "matrices" | "fe_brake" | "python") and the
+    [oracle]     name ("hoffmann" | "oscillator_grid" | "matrices" | "fe_brake" | "fe_brake_rom" | "python") and the
                  oracle's own keys (see ORACLE_KEYS)
     [fixed]      name = number, or name = {value = number, unit = "MPa"}, ...
     [parameters.NAME]  dist = "...", its parameters (see uqbrake.distributions), unit (str)
@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 #: Oracles a spec may name.
-ORACLE_NAMES = ("hoffmann", "oscillator_grid", "matrices", "fe_brake", "python")
+ORACLE_NAMES = ("hoffmann", "oscillator_grid", "matrices", "fe_brake", "python", "fe_brake_rom")
 
 #: Keyword arguments of ``oracle.lumped.hoffmann_qep``: the only parameters a Hoffmann study may set.
 HOFFMANN_PARAMETERS = ("mu", "m", "k11", "k12", "k21", "k22", "k3", "c1", "c2")
@@ -613,6 +613,7 @@ ORACLE_KEYS = {
     "oscillator_grid": (),
     "matrices": ("dir", "method", "solver", *_MATRIX_TERMS),
     "fe_brake": ("model", "level", "method", "basis"),
+    "fe_brake_rom": ("model", "level", "n_train", "train_seed", "tolerance", "real_tolerance", "basis_size"),
     "python": ("function",),
 }
 
@@ -622,7 +623,7 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
                 expect=f"one of {list(ORACLE_NAMES)}")
     _no_unknown(ctx, t, ("name", *ORACLE_KEYS[name]), "oracle")
     options: dict = {}
-    if roughness is not None and name not in ("fe_brake", "python"):
+    if roughness is not None and name not in ("fe_brake", "fe_brake_rom", "python"):
         raise ctx.fail("roughness", "...", f"no [roughness] table: oracle {name!r} has no lining surface")
     if name == "hoffmann":
         for k in sorted(names):
@@ -631,7 +632,7 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
                 raise ctx.fail(where, k, f"a Hoffmann model parameter name, one of {list(HOFFMANN_PARAMETERS)}")
         if "mu" not in names:
             raise ctx.fail("parameters.mu", _MISSING, "the friction coefficient 'mu' (fixed or uncertain)")
-    elif name == "fe_brake":
+    elif name in ("fe_brake", "fe_brake_rom"):
         model = t.get("model")
         if model is not None:
             if not isinstance(model, (str, dict)):
@@ -648,12 +649,15 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
         if "level" in t:
             options["level"] = _get(ctx, t, "level", "oracle", "str", check=lambda v: v in ("coarse", "default", "fine"),
                                     expect="a mesh level: 'coarse', 'default' or 'fine'")
-        options["method"] = _get(ctx, t, "method", "oracle", "str", default="projection",
-                                 check=lambda v: v in ("projection", "full"), expect="'projection' or 'full'")
-        options["basis"] = _get(ctx, t, "basis", "oracle", "str", default="realisation",
-                                check=lambda v: v in ("realisation", "nominal"),
-                                expect="'realisation' (real modes per realisation) or 'nominal' (nominal modes "
-                                       "corrected per realisation, much faster)")
+        if name == "fe_brake_rom":
+            options.update(_parse_rom_options(ctx, t))
+        else:
+            options["method"] = _get(ctx, t, "method", "oracle", "str", default="projection",
+                                     check=lambda v: v in ("projection", "full"), expect="'projection' or 'full'")
+            options["basis"] = _get(ctx, t, "basis", "oracle", "str", default="realisation",
+                                    check=lambda v: v in ("realisation", "nominal"),
+                                    expect="'realisation' (real modes per realisation) or 'nominal' (nominal modes "
+                                           "corrected per realisation, much faster)")
     elif name == "python":
         fn = _get(ctx, t, "function", "oracle", "str",
                   check=lambda v: v.count(":") == 1 and all(p.strip() for p in v.split(":")),
@@ -711,6 +715,25 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
             raise ctx.fail("parameters", unused, "every declared parameter to appear in some oracle.M/C/K scale")
         base_dir = root
     return OracleSpec(name=name, options=options, base_dir=str(base_dir))
+
+
+def _parse_rom_options(ctx: _Ctx, t: dict) -> dict:
+    """Options of ``fe_brake_rom`` (:mod:`uqbrake.rom_oracle`): training size and seed, the error
+    indicator's tolerance and the real-part tolerance (``None``: the oracle's defaults), basis size cap."""
+    out = {"n_train": _get(ctx, t, "n_train", "oracle", "int", default=8, check=lambda v: v >= 2,
+                           expect="an integer >= 2 (training realisations of the reduced basis)"),
+           "train_seed": _get(ctx, t, "train_seed", "oracle", "int", default=0, check=lambda v: v >= 0,
+                              expect="an integer >= 0 (seed of the training design)")}
+    for key, what in (("tolerance", "backward-error tolerance of the error indicator"),
+                      ("real_tolerance", "relative real-part tolerance of unstable or marginal modes")):
+        v = _get(ctx, t, key, "oracle", "number", default=None, check=lambda v: v > 0, expect=f"a number > 0 ({what})")
+        if v is not None:
+            out[key] = v
+    v = _get(ctx, t, "basis_size", "oracle", "int", default=None, check=lambda v: v >= 1,
+             expect="an integer >= 1 (largest reduced basis kept by the POD)")
+    if v is not None:
+        out["basis_size"] = v
+    return out
 
 
 def _file_sha256(path: Path) -> str:

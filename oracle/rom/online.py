@@ -332,6 +332,19 @@ class RomOracle:
             accepted = ok_f & (ok_r | ~maybe_unstable)
         return RomSolve(lam, X, eta, bound, accepted, qep)
 
+    def rejection(self, rs: RomSolve) -> str:
+        """Why a ROM solve is not accepted (``""`` when it is): rejected modes, or too few band modes."""
+        lam, eta, accepted = rs.eigenvalues, rs.backward_error, rs.accepted
+        n_bad = int(np.sum(~accepted))
+        if n_bad:
+            j = int(np.argmax(np.where(accepted, -np.inf, eta)))
+            return (f"{n_bad} mode(s) rejected, e.g. {lam[j].imag / (2 * np.pi):.1f} Hz: backward error "
+                    f"{eta[j]:.3g} (tolerance {self.indicator_tol:.3g}), error bound {rs.bound[j]:.3g} 1/s "
+                    f"(Re = {lam[j].real:.3g} 1/s)")
+        if lam.size < self.min_modes:
+            return f"{lam.size} band mode(s) found, expected at least {self.min_modes}"
+        return ""
+
     def solve(self, params: Mapping[str, float]) -> tuple[CEAResult, RomRecord]:
         """CEA at ``params`` by the ROM, or the full oracle when the error control rejects it.
 
@@ -350,17 +363,10 @@ class RomOracle:
         t_rom = time.perf_counter() - t0
         rel = est / np.abs(lam) if lam.size else np.zeros(0)
         n_bad = int(np.sum(~accepted))
-        too_few = lam.size < self.min_modes
-        reason, n_added = "", 0
+        n_added = 0
         obs = self.observation_dofs
-        if (n_bad or too_few) and self.fallback:
-            if n_bad:
-                j = int(np.argmax(np.where(accepted, -np.inf, eta)))
-                reason = (f"{n_bad} mode(s) rejected, e.g. {lam[j].imag / (2 * np.pi):.1f} Hz: backward error "
-                          f"{eta[j]:.3g} (tolerance {self.indicator_tol:.3g}), error bound {est[j]:.3g} 1/s "
-                          f"(Re = {lam[j].real:.3g} 1/s)")
-            else:
-                reason = f"{lam.size} band mode(s) found, expected at least {self.min_modes}"
+        reason = self.rejection(rs) if self.fallback else ""
+        if reason:
             full = self.full_solver(dict(params))
             if self.enrich and full.n_modes:
                 if full.mode_shapes.shape[0] != self.problem.n:

@@ -1,0 +1,167 @@
+"""The ``fe_brake_rom`` study oracle through the runner (uqbrake.rom_oracle), coarse FE brake.
+
+Spec parsing and the oracle's plain-data set-up are fast; the studies are slow-marked (offline
+training is 3 points x 2 full-space solves, plus one ``fe_brake`` full solve per compared sample:
+about 40 s on an idle 2-core machine, 2-3 x that under load).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from oracle.cea import match_eigenvalues
+
+from uqbrake.runner import run_study
+from uqbrake.spec import SpecError, parse_spec
+from uqbrake.store import RunStore
+
+ROOT = Path(__file__).resolve().parent.parent
+
+STUDY = """
+[study]
+name = "rom_small"
+seed = 5
+n = {n}
+[design]
+method = "lhs"
+[oracle]
+name = "{oracle}"
+model = "brake.toml"
+level = "coarse"
+{extra}
+[friction]
+law = "coulomb"
+[fixed]
+pressure = {{ value = 1.0, unit = "MPa" }}
+[parameters.mu_c]
+dist = "uniform"
+low = 0.34
+high = 0.5
+[parameters.E_x]
+dist = "uniform"
+low = 9.6
+high = 11.7
+unit = "GPa"
+[parameters.G_xz]
+dist = "uniform"
+low = 2.1
+high = 2.9
+unit = "GPa"
+[band]
+fmin_hz = 1000.0
+fmax_hz = 3000.0
+"""
+
+
+@pytest.fixture(scope="module")
+def model_dir(tmp_path_factory):
+    """The default brake with Rayleigh damping (the ROM needs affine damping), in a temp folder."""
+    text = (ROOT / "oracle" / "fe" / "default_brake.toml").read_text()
+    assert 'model = "modal_table"' in text
+    d = tmp_path_factory.mktemp("model")
+    (d / "brake.toml").write_text(text.replace('model = "modal_table"', 'model = "rayleigh"', 1))
+    return d
+
+
+def study(model_dir, n=4, oracle="fe_brake_rom", extra="n_train = 3"):
+    return parse_spec(STUDY.format(n=n, oracle=oracle, extra=extra), source="rom.toml", base_dir=model_dir)
+
+
+def test_spec_accepts_rom_options_and_refuses_bad_ones(model_dir):
+    s = study(model_dir, extra="n_train = 5\ntrain_seed = 2\ntolerance = 1e-6\nreal_tolerance = 0.1\nbasis_size = 40")
+    assert s.oracle.name == "fe_brake_rom"
+    o = s.oracle.options
+    assert (o["n_train"], o["train_seed"], o["tolerance"], o["real_tolerance"], o["basis_size"]) == (5, 2, 1e-6, 0.1, 40)
+    assert study(model_dir, extra="").oracle.options["n_train"] == 8  # default
+    for bad, where in (("n_train = 1", "oracle.n_train"), ("tolerance = -1.0", "oracle.tolerance"),
+                       ("basis_size = 0", "oracle.basis_size"), ("method = 'full'", "method")):
+        with pytest.raises(SpecError, match=where):
+            study(model_dir, extra=bad)
+
+
+def test_rom_oracle_training_design_and_key(model_dir):
+    from uqbrake.oracles import build_oracle
+    from uqbrake.rom_oracle import FEBrakeRomOracle, training_key
+
+    s = study(model_dir, extra="n_train = 5\ntrain_seed = 2")
+    o = build_oracle(s)
+    assert isinstance(o, FEBrakeRomOracle) and o.full.method == "full" and o.full.level == "coarse"
+    pts = o.training_points
+    assert len(pts) == 5 and all(p["pressure"] == 1.0 for p in pts)
+    mu = sorted(p["mu_c"] for p in pts)
+    # Latin hypercube on the 2 %..98 % quantile box: one point per fifth of [0.3432, 0.4968]
+    lo, hi = 0.34 + 0.02 * 0.16, 0.34 + 0.98 * 0.16
+    edges = np.linspace(lo, hi, 6)
+    assert all(edges[k] <= m <= edges[k + 1] for k, m in enumerate(mu)), (mu, edges)
+    assert build_oracle(s).training_points == pts  # seeded
+    assert build_oracle(study(model_dir, extra="n_train = 5\ntrain_seed = 3")).training_points != pts
+    # the key ignores the acceptance tolerances and n, not the training
+    k = training_key(s)
+    assert training_key(study(model_dir, n=9, extra="n_train = 5\ntrain_seed = 2\ntolerance = 1e-5")) == k
+    assert training_key(study(model_dir, extra="n_train = 6\ntrain_seed = 2")) != k
+    assert o.bind_store("/x/s").basis_path == Path(f"/x/s/rom/basis-{k}.npz")
+
+
+def _records(out):
+    return sorted((r for r in RunStore.read(out).iter_records() if r.status == "done"), key=lambda r: r.index)
+
+
+@pytest.mark.slow
+def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_path, monkeypatch):
+    from uqbrake import rom_oracle
+    from uqbrake.rom_oracle import rom_fallbacks
+
+    s = study(model_dir, n=4)
+    out = tmp_path / "rom"
+    summary = run_study(s, out, progress=False)
+    assert summary.n_done == 4 and summary.n_failed == 0
+    recs = _records(out)
+    basis_files = list((out / "rom").glob("basis-*.npz"))
+    assert len(basis_files) == 1
+    fb = rom_fallbacks(recs)
+    assert fb["n_rom"] == 4
+    # the same samples through fe_brake, method = full (what the basis was trained on)
+    full = _records(run_study(study(model_dir, n=4, oracle="fe_brake", extra='method = "full"'),
+                              tmp_path / "full", progress=False).store)
+    assert [r.params for r in full] == [r.params for r in recs]
+    n_unstable = 0
+    for r, f in zip(recs, full):
+        assert r.mode_shapes.shape == f.mode_shapes.shape and np.array_equal(r.observation_dofs, f.observation_dofs)
+        assert len(r.diagnostics["dominant"]) == r.n_modes
+        assert r.diagnostics["rom"] and "rom_indicator_max" in r.diagnostics
+        if r.diagnostics["rom_fell_back"]:
+            assert r.method == "full" and np.array_equal(r.eigenvalues, f.eigenvalues)
+            continue
+        assert r.method == "projection" and r.n_modes == f.n_modes
+        i, j = match_eigenvalues(f.eigenvalues, r.eigenvalues)
+        lf, lr = f.eigenvalues[i], r.eigenvalues[j]
+        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-3)  # issue: frequency within 0.1 %
+        un = f.unstable[i]
+        np.testing.assert_array_equal(r.unstable[j], un)
+        # the stated real-part tolerance on modes the full solver calls unstable
+        assert np.all(np.abs(lr.real - lf.real)[un] <= 0.05 * np.abs(lf.real[un])), (lr[un], lf[un])
+        n_unstable += int(un.sum())
+    assert n_unstable >= 1 or fb["n_fell_back"] > 0
+
+    # resume / another process: the basis is loaded from the store, never retrained
+    rom_oracle._ROMS.clear()
+    monkeypatch.setattr(rom_oracle.FEBrakeRomOracle, "_train", lambda *a: pytest.fail("retrained"))
+    summary = run_study(s, out, n=5, progress=False)
+    assert summary.n_computed == 1 and summary.n_done == 5
+    (rom,) = rom_oracle._ROMS.values()
+    assert rom.offline["loaded_from"] == str(basis_files[0])
+
+
+@pytest.mark.slow
+def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path):
+    from uqbrake.rom_oracle import rom_fallbacks
+
+    s = study(model_dir, n=3, extra="n_train = 2\nbasis_size = 6")
+    run_study(s, tmp_path / "tiny", progress=False)
+    recs = _records(tmp_path / "tiny")
+    fb = rom_fallbacks(recs)
+    assert fb["n_rom"] == 3 and fb["n_fell_back"] == 3, fb
+    for r, row in zip(recs, fb["fell_back"]):
+        assert r.method == "full" and r.diagnostics["rom_basis_size"] == 6 and row["reason"]
+        assert r.n_modes > 0 and len(r.diagnostics["dominant"]) == r.n_modes
