@@ -292,9 +292,10 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     for d in (_unit_theta(th_c), _unit_r(th_c)):
         dyn.add(_dofs3(calliper_node), _dofs3(bracket_node), d, s["calliper.pin_stiffness"])
     dyn.add(_dofs3(calliper_node), _dofs3(bracket_node), ez, s["calliper.pin_axial_stiffness"])
-    for d in np.eye(3):
-        dyn.add(_dofs3(bracket_node), None, d, s["bracket.mount_stiffness"])
-        stat.add(_dofs3(bracket_node), None, d, s["bracket.mount_stiffness"])
+    if s.choice("bracket.mounting") == "grounded":  # "free": no spring to ground (free-free checks)
+        for d in np.eye(3):
+            dyn.add(_dofs3(bracket_node), None, d, s["bracket.mount_stiffness"])
+            stat.add(_dofs3(bracket_node), None, d, s["bracket.mount_stiffness"])
     # rotor mounting
     mounting = s.choice("rotor.mounting")
     on_bolt = np.nonzero((np.abs(rot.polar[:, 0] - s["rotor.bolt_circle_radius"]) < 1e-9)

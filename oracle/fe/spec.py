@@ -50,7 +50,8 @@ SCHEMA: dict[str, dict[str, str]] = {
     "bracket": {"mass": "kg", "mount_stiffness": "N/m"},
     "contact": {"stiffness_per_area": "N/m^3", "max_iterations": "1"},
     "operating": {"pressure": "Pa", "vehicle_speed": "m/s", "rolling_radius": "m", "rotation_sign": "1"},
-    "friction": {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s"},
+    "friction": {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s",
+                 "sigma0": "1/m", "sigma1": "s/m", "sigma2": "s/m"},
     "damping": {"rayleigh_alpha": "1/s", "rayleigh_beta": "s"},
     "cea": {"fmin": "Hz", "fmax": "Hz", "cutoff_factor": "1", "shift": "Hz"},
     "mesh.coarse": {"n_theta": "1", "h_radial": "m", "h_axial": "m"},
@@ -62,7 +63,8 @@ SCHEMA: dict[str, dict[str, str]] = {
 CHOICES: dict[str, tuple[str, ...]] = {
     "mesh.level": LEVELS,
     "rotor.mounting": ("bolt_circle", "hub_spring", "free"),
-    "friction.law": ("coulomb", "velocity"),
+    "bracket.mounting": ("grounded", "free"),
+    "friction.law": ("coulomb", "velocity", "lugre"),
     "damping.model": ("modal_table", "rayleigh", "none"),
 }
 
