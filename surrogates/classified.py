@@ -57,13 +57,23 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         kernel = ConstantKernel(1.0, (1e-2, 1e4)) * Matern(np.full(d, 0.3), (1e-3, 1e2), nu=2.5)
         return make_pipeline(MinMaxScaler(), GaussianProcessClassifier(kernel, random_state=0))
 
-    def fit(self, X, sigma):
-        """Fit at inputs ``X`` (shape (n, d)) to growth rates ``sigma`` (shape (n,)) [1/s]."""
+    def fit(self, X, sigma, unstable=None):
+        """Fit at inputs ``X`` (shape (n, d)) to growth rates ``sigma`` (shape (n,)) [1/s].
+
+        ``unstable`` (bool, shape (n,)), when given, are the labels the classifier learns (e.g. the
+        CEA's own flag :math:`\\sigma > 10^{-8}|\\lambda|`, which matters for undamped models whose
+        stable side is :math:`\\sigma = 0` up to round-off); default ``sigma > threshold``.
+        """
         X = np.asarray(X, dtype=float)
         s = np.asarray(sigma, dtype=float).ravel()
         if X.ndim != 2 or X.shape[0] != s.shape[0]:
             raise ValueError(f"X must have shape (n, d) with n = len(sigma) = {s.shape[0]}, got {X.shape}")
-        unstable = s > self.threshold
+        if unstable is None:
+            unstable = s > self.threshold
+        else:
+            unstable = np.asarray(unstable, dtype=bool).ravel()
+            if unstable.shape != s.shape:
+                raise ValueError(f"unstable must have shape {s.shape}, got {unstable.shape}")
         self.n_features_in_ = X.shape[1]
         self.classifier_ = None
         self.constant_label_ = None
@@ -91,7 +101,56 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
     def predict(self, X):
         """Growth rate, shape (n,) [1/s]: above ``threshold`` exactly where the classifier says unstable."""
         X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
-        up = self.predict_unstable(X)
+        return self._growth(X, self.predict_unstable(X))
+
+    def latent_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
+        """Joint posterior draws of the Gaussian-process classifier's latent function, shape (n_draws, n).
+
+        Positive means unstable (the classifier's ``predict`` is the sign of the latent mean).
+        From the Laplace approximation scikit-learn's binary ``GaussianProcessClassifier`` fits
+        (Rasmussen & Williams 2006, Algorithm 3.2): mean :math:`K_*^T(t - \\pi)`, covariance
+        :math:`K_{**} - V^T V` with :math:`V = L^{-1} W^{1/2} K_*`. Works for the default classifier
+        or any pipeline ending in a binary ``GaussianProcessClassifier``; with one label in training
+        the draws are that label's sign without spread.
+
+        Raises
+        ------
+        TypeError
+            The classifier is not a (pipeline ending in a) binary Gaussian-process classifier.
+        """
+        from scipy import linalg
+
+        from .gp import _draw
+
+        X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
+        if self.classifier_ is None:
+            return np.full((int(n_draws), X.shape[0]), 1.0 if self.constant_label_ else -1.0)
+        clf, Xt = self.classifier_, X
+        if hasattr(clf, "steps"):
+            Xt = clf[:-1].transform(X) if len(clf.steps) > 1 else X
+            clf = clf[-1]
+        base = getattr(clf, "base_estimator_", None)
+        if base is None or not hasattr(base, "W_sr_"):
+            raise TypeError(f"latent draws need a binary GaussianProcessClassifier, got {type(clf).__name__}")
+        sign = 1.0 if bool(clf.classes_[1]) else -1.0
+        Ks = base.kernel_(base.X_train_, Xt)
+        mean = Ks.T @ (base.y_train_ - base.pi_)
+        V = linalg.solve_triangular(base.L_, base.W_sr_[:, None] * Ks, lower=True)
+        cov = base.kernel_(Xt) - V.T @ V
+        return sign * _draw(mean, cov, int(n_draws), np.random.default_rng(seed))
+
+    def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
+        """Draws of the growth rate, shape (n_draws, n, 1) [1/s]: each draw takes its side from a
+        :meth:`latent_draws` draw of the classifier and its value from that side's mean regression
+        (the probability of instability depends on the side only)."""
+        X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
+        f = self.latent_draws(X, n_draws, seed)
+        up_all = np.ones(X.shape[0], bool)
+        sq = self._growth(X, up_all)
+        st = self._growth(X, ~up_all)
+        return np.where(f > 0, sq[None, :], st[None, :])[..., None]
+
+    def _growth(self, X, up):
         out = np.empty(X.shape[0])
         if up.any():
             sq = (self.unstable_regressor_.predict(X[up]) if self.unstable_regressor_ is not None

@@ -214,6 +214,19 @@ class GPRegressor(_Scaling, RegressorMixin, BaseEstimator):
             return self._out(mean), self._out(np.sqrt(var) * self.y_scale_)
         return self._out(mean)
 
+    def loo_residuals(self) -> np.ndarray:
+        """Leave-one-out residuals :math:`y_i - \\hat y_{-i}(x_i)` at the training points, shape (n,) or (n, m).
+
+        Analytic for fixed hyperparameters (Rasmussen & Williams 2006, eq. 5.12):
+        :math:`r_i = [K^{-1} y]_i / [K^{-1}]_{ii}` with :math:`K` the training covariance including
+        the noise term, in the units of ``y``.
+        """
+        cols = []
+        for e in self.estimators_:
+            Kinv = linalg.cho_solve((e.L_, True), np.eye(e.L_.shape[0]))
+            cols.append(np.ravel(e.alpha_) / np.diag(Kinv))
+        return self._out(np.column_stack(cols) * self.y_scale_)
+
     def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
         """Joint posterior draws of the latent function, shape (n_draws, n, m)."""
         Xs = self._scale_x(X)

@@ -13,7 +13,7 @@ import sys
 __all__ = ["main", "CLIError"]
 
 #: Sub-command modules, in the order ``uqbrake --help`` lists them.
-_VERBS = ["cea", "sample", "run", "status", "track", "fit", "analyze", "calibrate", "model", "report", "demo"]
+_VERBS = ["cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "calibrate", "model", "report", "demo"]
 
 
 class CLIError(Exception):

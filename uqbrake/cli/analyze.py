@@ -8,6 +8,7 @@ from pathlib import Path
 
 from uqbrake.cli import CLIError
 from uqbrake.cli.track import add_tracker_options, read_studies, tracker_settings
+from uqbrake.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
 
@@ -41,9 +42,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="also run the deterministic smooth/rough models (spec medians) through the oracle "
                         "and tracker; they become the reference and the plot's markers")
     p.add_argument("--no-mn", action="store_true", help="skip rotor (m, n) (needs the FE model for fe_brake)")
-    p.add_argument("--surrogate", choices=("pce",), default=None,
-                   help="also fit a PCE of each family's growth rate per law and add p_unstable_surrogate, "
-                        "p_ci_surrogate and sobol (S1, ST per input, groups) to every family")
+    p.add_argument("--surrogate", choices=SURROGATES, default=None,
+                   help="also fit a surrogate (pce, gp or classified, as 'uqbrake fit') of each family's growth "
+                        "rate per law and add p_unstable_surrogate, p_ci_surrogate and sobol (S1, ST per input, "
+                        "groups) to every family")
     p.add_argument("--seed", type=int, default=0, help="seed of the surrogate bootstrap and MC (default 0)")
     add_tracker_options(p)
     p.set_defaults(func=run)
@@ -130,7 +132,8 @@ def run(args) -> int:
             except CLIError:
                 specs[st.law] = None
         entries, skipped = family_surrogate_entries(studies, specs, tr.family_rows(),
-                                                    [f["family"] for f in summary["families"]], seed=args.seed)
+                                                    [f["family"] for f in summary["families"]],
+                                                    surrogate=args.surrogate, seed=args.seed)
         merge_surrogates(summary, entries, args.surrogate)
         summary["surrogate_skipped"] = skipped
     out = Path(args.json_out)

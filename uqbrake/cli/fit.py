@@ -7,19 +7,26 @@ import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
-        "fit", help="fit surrogates (PCE) of each tracked family's growth rate, with P[unstable] and Sobol indices",
-        description="Track the stores jointly (one per friction law), fit one PCE of every family's growth rate "
-                    "Re(lambda) [1/s] per law on the design inputs, and write per family and law: the direct MC "
-                    "occurrence, the surrogate's P[unstable] with its interval (sampling + bootstrap), the "
-                    "leave-one-out Q2 and the Sobol indices (S1, ST per input, groups).")
+        "fit", help="fit surrogates (PCE, GP, classified) of each tracked family's growth rate, with P[unstable] "
+                    "and Sobol indices",
+        description="Track the stores jointly (one per friction law), fit one surrogate of every family's growth "
+                    "rate Re(lambda) [1/s] per law on the design inputs, and write per family and law: the direct "
+                    "MC occurrence, the surrogate's P[unstable] with its interval (sampling error combined with the "
+                    "surrogate's error: PCE bootstrap, GP posterior draws, classifier latent draws), the "
+                    "leave-one-out Q2 (per side for classified) and the Sobol indices (S1, ST per input, groups; "
+                    "from PCE coefficients, or SALib on the GP mean). Surrogates: pce (sparse PCE), gp (Matern "
+                    "GP), classified (GP classifier of the CEA's unstable flag + GP growth rate per side: the "
+                    "remedy for the kink at onset and for undamped models). Families absent from a realisation "
+                    "count as stable there.")
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
-    p.add_argument("--surrogate", choices=("pce",), default="pce", help="surrogate kind (default pce)")
+    p.add_argument("--surrogate", choices=SURROGATES, default="pce", help="surrogate kind (default pce)")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the stores in comparisons")
     p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the result JSON here")
     p.add_argument("--max-degree", type=int, default=3, help="largest PCE total degree tried (default 3)")

@@ -1,0 +1,104 @@
+"""``uqbrake validate``: per-family surrogates of a training store against a direct MC store
+(over :func:`uqbrake.validation.validate_surrogates`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from uqbrake.cli import CLIError
+from uqbrake.family_fit import KINDS as SURROGATES
+
+__all__ = ["add_parser", "run"]
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"expected sizes >= 1, got {text!r}")
+    return sizes
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``validate`` sub-command."""
+    from uqbrake.tracking import TrackerSettings
+
+    d = TrackerSettings()
+    p = subparsers.add_parser(
+        "validate", help="validate per-family surrogates of a training store against a direct MC store",
+        description="Track a training-design store (e.g. LHS) and a direct MC store of the same inputs jointly, "
+                    "then per family: Q2 (leave-one-out; per side for classified) of the surrogate fitted on the "
+                    "whole training store, its P[unstable] with interval (sampling + surrogate error) against "
+                    "the direct MC occurrence with its Clopper-Pearson interval, and |P_surrogate - P_MC| for "
+                    "surrogates fitted on the first n training runs (--sizes). A family absent from a "
+                    "realisation counts as stable there (in n, not unstable). Writes the JSON, a Markdown table "
+                    "and, with --plot, the convergence chart (PNG + SVG). Default families: every family "
+                    "unstable in some realisation of either store.")
+    p.add_argument("train_dir", metavar="TRAIN_DIR", help="run store of the training design")
+    p.add_argument("--mc", required=True, metavar="MC_DIR", help="run store of direct Monte Carlo, same inputs")
+    p.add_argument("--law", default=None, metavar="NAME", help="name in the table (default: the study name)")
+    p.add_argument("--surrogate", nargs="+", choices=SURROGATES, default=["pce"],
+                   help="surrogate kind(s), one validation each (default pce)")
+    p.add_argument("--sizes", type=_sizes, default=[25, 50, 100, 200], metavar="N,N,...",
+                   help="training prefix sizes of the convergence study (default 25,50,100,200)")
+    p.add_argument("--families", type=int, nargs="+", default=None, metavar="F", help="only these families")
+    p.add_argument("--all-families", action="store_true", help="every family present in the training store")
+    p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the result JSON here")
+    p.add_argument("--md", default=None, metavar="FILE", help="Markdown table (default: OUT with suffix .md)")
+    p.add_argument("--plot", default=None, metavar="PREFIX", help="convergence chart PREFIX.png and PREFIX.svg")
+    p.add_argument("--n-mc", type=int, default=20000, help="fresh inputs per surrogate probability (default 2e4)")
+    p.add_argument("--max-degree", type=int, default=3, help="largest PCE total degree tried (default 3)")
+    p.add_argument("--confidence", type=float, default=0.95, help="interval coverage (default 0.95)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every fit and surrogate probability (default 0)")
+    p.add_argument("--mac-threshold", type=float, default=d.mac_threshold,
+                   help=f"tracker: below this MAC a mode starts a new family (default {d.mac_threshold})")
+    p.add_argument("--freq-weight", type=float, default=d.freq_weight,
+                   help=f"tracker: weight of the relative frequency distance (default {d.freq_weight})")
+    p.add_argument("--cluster-rtol", type=float, default=d.cluster_rtol,
+                   help=f"tracker: doublet cluster tolerance, 0 off (default {d.cluster_rtol})")
+    p.add_argument("--reference", default=None, metavar="ID",
+                   help="tracker reference realisation 'train:INDEX' or 'mc:INDEX' (default: the training "
+                        "realisation nearest the parameter medians)")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.store import StoreError
+    from uqbrake.tracking import TrackerSettings
+    from uqbrake.validation import plot_convergence, validate_surrogates, validation_markdown
+
+    if not (0 < args.confidence < 1):
+        raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
+    if args.n_mc < 100 or args.max_degree < 1:
+        raise CLIError(f"need --n-mc >= 100 and --max-degree >= 1, got {args.n_mc} and {args.max_degree}")
+    try:
+        settings = TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
+                                   cluster_rtol=args.cluster_rtol)
+        results = [validate_surrogates(args.train_dir, args.mc, law=args.law, surrogate=kind, sizes=args.sizes,
+                                       families=args.families, all_families=args.all_families,
+                                       confidence=args.confidence, seed=args.seed, n_mc=args.n_mc,
+                                       settings=settings, reference=args.reference, max_degree=args.max_degree)
+                   for kind in dict.fromkeys(args.surrogate)]
+    except (StoreError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    out = Path(args.json_out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"validations": [r.to_dict() for r in results]}, indent=2, default=float) + "\n")
+    md = Path(args.md) if args.md else out.with_suffix(".md")
+    md.parent.mkdir(parents=True, exist_ok=True)
+    md.write_text(validation_markdown(results))
+    written = [out, md]
+    if args.plot:
+        written += plot_convergence(results, args.plot)
+    for r in results:
+        for f in r.families:
+            print(f"{r.surrogate:10s} family {f.family:4d}: Q2 {f.q2:.3f}, P surrogate {100 * f.p_surrogate:.1f} % "
+                  f"[{100 * f.p_surrogate_ci[0]:.1f}, {100 * f.p_surrogate_ci[1]:.1f}], P MC {100 * f.p_mc:.1f} % "
+                  f"[{100 * f.p_mc_ci[0]:.1f}, {100 * f.p_mc_ci[1]:.1f}], |dP| {100 * f.error:.1f} %")
+    print(f"{sum(len(r.families) for r in results)} family validations -> {', '.join(str(p) for p in written)}")
+    return 0
