@@ -154,10 +154,10 @@ def _mc_occurrence(rows, mc_study, family, confidence):
     return k / mc_study.n, (float(lo), float(hi)), int(len(g)), freq
 
 
-def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate: str = "pce",
+def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate="pce",
                         sizes: Sequence[int] = DEFAULT_SIZES, families: Sequence[int] | None = None,
                         all_families: bool = False, confidence: float = 0.95, seed: int = 0, n_mc: int = 20000,
-                        settings=None, reference=None, max_degree: int = 3) -> ValidationResult:
+                        settings=None, reference=None, max_degree: int = 3):
     """Surrogates of ``train_dir``'s families against the direct MC store ``mc_dir`` (module docstring).
 
     Parameters
@@ -166,7 +166,8 @@ def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate:
         Run stores of the same study inputs (training design, direct MC).
     law : str, optional
         Name in the result (default the training store's study name).
-    surrogate : {"pce", "gp", "classified"}
+    surrogate : {"pce", "gp", "classified"} or a sequence of them
+        One validation per kind, on one joint tracking.
     sizes : sequence of int
         Training prefix sizes; sizes above the training store's size are dropped.
     families : sequence of int, optional
@@ -182,6 +183,10 @@ def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate:
     max_degree : int
         Largest PCE degree.
 
+    Returns
+    -------
+    ValidationResult, or a list of them (one per kind) when ``surrogate`` is a sequence.
+
     Raises
     ------
     ValueError
@@ -190,12 +195,14 @@ def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate:
     uqbrake.store.StoreError
         A folder that is not a store or has no finished realisation.
     """
-    from uqbrake.family_fit import KINDS, fit_family_entry, prefix_study
+    from uqbrake.family_fit import KINDS
     from uqbrake.occurrence import read_study, track_studies
     from uqbrake.report.analysis import load_store_spec
 
-    if surrogate not in KINDS:
-        raise ValueError(f"surrogate must be one of {KINDS}, got {surrogate!r}")
+    kinds = [surrogate] if isinstance(surrogate, str) else list(dict.fromkeys(surrogate))
+    bad = [k for k in kinds if k not in KINDS]
+    if bad or not kinds:
+        raise ValueError(f"surrogate must be one or more of {KINDS}, got {surrogate!r}")
     train = read_study(train_dir, "train")
     mc = read_study(mc_dir, "mc")
     if tuple(train.param_names) != tuple(mc.param_names):
@@ -217,6 +224,13 @@ def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate:
     else:
         fams = [int(f) for f in families]
     opts = dict(n_mc=n_mc, seed=seed, confidence=confidence, max_degree=max_degree)
+    results = [_validate_kind(kind, train, mc, rows, spec, fams, sizes, law, confidence, opts) for kind in kinds]
+    return results[0] if isinstance(surrogate, str) else results
+
+
+def _validate_kind(surrogate, train, mc, rows, spec, fams, sizes, law, confidence, opts) -> ValidationResult:
+    from uqbrake.family_fit import fit_family_entry, prefix_study
+
     out, skipped = [], []
     for fam in fams:
         p_mc, ci_mc, n_mc_present, freq = _mc_occurrence(rows, mc, fam, confidence)

@@ -79,11 +79,10 @@ def run(args) -> int:
     try:
         settings = TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
                                    cluster_rtol=args.cluster_rtol)
-        results = [validate_surrogates(args.train_dir, args.mc, law=args.law, surrogate=kind, sizes=args.sizes,
-                                       families=args.families, all_families=args.all_families,
-                                       confidence=args.confidence, seed=args.seed, n_mc=args.n_mc,
-                                       settings=settings, reference=args.reference, max_degree=args.max_degree)
-                   for kind in dict.fromkeys(args.surrogate)]
+        results = validate_surrogates(args.train_dir, args.mc, law=args.law, surrogate=list(args.surrogate),
+                                      sizes=args.sizes, families=args.families, all_families=args.all_families,
+                                      confidence=args.confidence, seed=args.seed, n_mc=args.n_mc,
+                                      settings=settings, reference=args.reference, max_degree=args.max_degree)
     except (StoreError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     out = Path(args.json_out)
