@@ -15,8 +15,14 @@ oracle with fallback and enrichment run over the same samples (its full solves a
 reference ones), and the instability occurrence per mode family (families = modes of the nominal
 full solution, paired by the Hungarian method) from ROM vs full.
 
-Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6]``; writes
-``benchmarks/results/rom_speed.json``.
+The error control (:mod:`oracle.rom.online`): per sample, whether the second-order error estimate
+covers the true error of every band mode, whether some possibly unstable mode's real part is off by
+more than the tolerance (5 % of max(|Re|, 1e-4 |lambda|)) and whether the control accepted the
+sample (none of those may be accepted); the mean seconds per realisation counting each rejected
+sample's full solve.
+
+Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6] [--level default] [--out NAME]``;
+writes ``benchmarks/results/rom_speed.json`` (or ``NAME.json``).
 """
 
 from __future__ import annotations
@@ -68,13 +74,16 @@ def main(argv=None) -> dict:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train-margin", type=float, default=0.05, help="training band = band widened by this fraction")
     ap.add_argument("--right-only", action="store_true", help="train on right eigenvectors only (no left ones)")
+    ap.add_argument("--out", default="rom_speed", help="result name under benchmarks/results")
     args = ap.parse_args(argv)
     pin_blas_threads(1)
     load = os.getloadavg()[0]
     band = dict(fmin=args.fmin, fmax=args.fmax)
     spec = load_spec(level=args.level).replace(choices={"damping.model": "rayleigh"})
+    t = time.perf_counter()
     model = build_model(spec)
     prob = fe_parametric_qep(model)
+    t_build = time.perf_counter() - t
     nominal = {k: spec[f"pads.lining.{k}"] for k in SIGMA}
     lo, hi = 0.02, 0.98
     u_train = lo + (hi - lo) * qmc.LatinHypercube(d=4, seed=args.seed).random(args.n_train)
@@ -83,14 +92,16 @@ def main(argv=None) -> dict:
 
     t0 = time.perf_counter()
     wide = dict(fmin=args.fmin * (1 - args.train_margin), fmax=args.fmax * (1 + args.train_margin))
-    basis = train_basis(prob, train, energy=args.energy, left=not args.right_only, **wide)
+    basis = train_basis(prob, train, energy=args.energy, left=not args.right_only, loo_band=(args.fmin, args.fmax),
+                        **wide)
     t_train = time.perf_counter() - t0
     print(f"training: {args.n_train} points ({'right' if args.right_only else 'right + left'} eigenvectors) + POD in {t_train:.1f} s, basis size {basis.size} "
           f"of {basis.diagnostics['n_snapshots']} snapshots ({model.n_dof} DOFs)")
 
     nominal_full = solve_full(*prob.matrices({}), **band)
     rom = RomOracle(prob, basis, fallback=False, **band)
-    print(f"indicator tolerance {rom.indicator_tol:.3g} (10 x training floor {rom.training_floor:.3g})")
+    print(f"indicator tolerance {rom.indicator_tol:.3g} (10 x training floor {rom.training_floor:.3g}); "
+          f"leave-one-out effectivity {basis.diagnostics.get('loo_effectivity')}, used {rom.effectivity:.3g}")
     rows, fulls = [], {}
     occ_full = np.zeros(nominal_full.n_modes)
     occ_rom = np.zeros(nominal_full.n_modes)
@@ -111,6 +122,10 @@ def main(argv=None) -> dict:
         un = full.unstable[i]
         rerr = np.abs(lr.real - lf.real)[un] / np.abs(lf.real[un])
         bound = np.asarray(res.diagnostics["rom_error_bound"])[j]
+        est = np.asarray(res.diagnostics["rom_error_estimate"])[j]
+        err = np.abs(lr - lf)
+        rtol = rom.rtol_real * np.maximum(np.abs(lf.real), rom.real_floor * np.abs(lf))
+        beyond = ((lf.real > 0) | (lr.real > 0)) & (np.abs(lr.real - lf.real) > rtol)
         fam_f, fam_full = match_eigenvalues(nominal_full.eigenvalues, full.eigenvalues)
         occ_full[fam_f] += full.unstable[fam_full]
         # the ROM mode paired with the full mode of each family
@@ -124,13 +139,18 @@ def main(argv=None) -> dict:
                "max_real_rel_err_unstable": float(rerr.max()) if rerr.size else None,
                "max_abs_err": float(np.abs(lr - lf).max()), "bound_covers_error": bool(np.all(bound >= np.abs(lr - lf))),
                "min_bound_over_error": float(np.min(bound / np.maximum(np.abs(lr - lf), 1e-300))),
-               "max_backward_error": rec.max_backward_error, "accepted": rec.n_rejected == 0}
+               "max_backward_error": rec.max_backward_error,
+               "estimate_covers_error": bool(np.all(est >= err)),
+               "min_estimate_over_error": float(np.min(est / np.maximum(err, 1e-300))),
+               "real_part_beyond_tolerance": bool(beyond.any()),
+               "accepted": rec.n_rejected == 0 and res.n_modes >= rom.min_modes}
         rows.append(row)
         print(f"sample {k}: ROM {t_rom:.3f} s, full {t_full:.1f} s, modes {res.n_modes}/{full.n_modes} "
               f"({n_unmatched} unmatched), "
               f"freq err {row['max_freq_rel_err']:.2e}, unstable {row['n_unstable_rom']}/{row['n_unstable_full']}, "
               f"Re err (unstable) {row['max_real_rel_err_unstable']}, eta {rec.max_backward_error:.2e}, "
-              f"accepted {row['accepted']}, bound covers {row['bound_covers_error']}")
+              f"estimate/error >= {row['min_estimate_over_error']:.2f}, real part beyond tolerance "
+              f"{row['real_part_beyond_tolerance']}, accepted {row['accepted']}")
 
     # the controlled oracle: fallback + enrichment, reusing the reference solves
     keyed = {tuple(sorted(p.items())): fulls[k] for k, p in enumerate(test)}
@@ -154,6 +174,12 @@ def main(argv=None) -> dict:
         "n_accepted": len(acc_rows), "n_test": len(rows),
         "n_full_unmatched_all": sum(r["n_full_unmatched"] for r in rows),
         "bound_covers_error_all": all(r["bound_covers_error"] for r in rows),
+        "estimate_covers_error_all": all(r["estimate_covers_error"] for r in rows),
+        "min_estimate_over_error": min(r["min_estimate_over_error"] for r in rows),
+        "n_real_part_beyond_tolerance": sum(r["real_part_beyond_tolerance"] for r in rows),
+        "n_real_part_beyond_tolerance_accepted": sum(r["real_part_beyond_tolerance"] and r["accepted"] for r in rows),
+        "mean_t_with_fallback_s": float(np.mean([r["t_rom_s"] + (0.0 if r["accepted"] else r["t_full_s"])
+                                                 for r in rows])),
         "controlled_fell_back": fell, "controlled_final_basis_size": ctl.basis_size,
         "controlled_t_excluding_full_s": t_ctl,
         "occurrence_per_family": [
@@ -163,15 +189,19 @@ def main(argv=None) -> dict:
     print(f"median seconds per realisation: ROM {t_rom_med:.3f} s, full {t_full_med:.1f} s "
           f"(x{summary['speedup']:.0f}); max freq err {summary['max_freq_rel_err_all']:.2e}, max Re err of "
           f"unstable modes {summary['max_real_rel_err_unstable_all']:.2e}; accepted {len(acc_rows)}/{len(rows)}; "
-          f"controlled oracle fell back on {fell}, basis {basis.size} -> {ctl.basis_size}")
+          f"controlled oracle fell back on {fell}, basis {basis.size} -> {ctl.basis_size}; samples with a real part "
+          f"beyond tolerance: {summary['n_real_part_beyond_tolerance']} (accepted: "
+          f"{summary['n_real_part_beyond_tolerance_accepted']}); mean seconds with fallback "
+          f"{summary['mean_t_with_fallback_s']:.2f}")
     for o in summary["occurrence_per_family"]:
         print(f"  family {o['nominal_freq_hz']:.0f} Hz: unstable in {o['full']:.2f} (full) vs {o['rom']:.2f} (ROM)")
     payload = {"level": args.level, "n_dof": model.n_dof, "band_hz": [args.fmin, args.fmax], "load_avg_1min": load,
                "n_train": args.n_train, "n_test": args.n_test, "left_vectors": not args.right_only,
                "training_band_hz": [wide["fmin"], wide["fmax"]], "seed": args.seed, "energy": args.energy,
                "basis_size": basis.size, "t_train_s": t_train, "indicator_tol": rom.indicator_tol,
-               "training_floor": rom.training_floor, "summary": summary, "samples": rows}
-    path = write_json("rom_speed", payload)
+               "training_floor": rom.training_floor, "loo_effectivity": basis.diagnostics.get("loo_effectivity"),
+               "effectivity_used": rom.effectivity, "t_full_build_s": t_build, "summary": summary, "samples": rows}
+    path = write_json(args.out, payload)
     print(f"wrote {path}")
     return payload
 

@@ -10,7 +10,9 @@ A spec with ``[oracle] name = "fe_brake_rom"`` takes the ``fe_brake`` keys ``mod
 * ``tolerance``: the backward-error tolerance of the error indicator (default 10 x the basis'
   residual floor at its training points, :class:`oracle.rom.RomOracle`);
 * ``real_tolerance``: relative real-part tolerance of modes that may be unstable (default 0.05,
-  :class:`oracle.rom.RomOracle` ``rtol_real``);
+  :class:`oracle.rom.RomOracle` ``rtol_real``): their second-order error estimate, whose
+  effectivity is calibrated by leave-one-out over the training points (safety factor 2), must stay
+  within it times ``max(|Re|, 1e-4 |lambda|)``;
 * ``basis_size``: a cap on the POD rank.
 
 Per realisation: the reduced solve and its error control; a realisation the control rejects is
@@ -19,8 +21,9 @@ trained on), so its record is exactly that oracle's record plus ``rom_fell_back 
 realisations give records of the same form (eigenvalues, residuals = backward errors, mode shapes at
 the model's observation DOFs, energy fractions and dominant component per mode). Every record's
 diagnostics carry ``rom`` (true), ``rom_fell_back``, ``rom_reason``, ``rom_indicator_max`` (largest
-backward error of the ROM modes), ``rom_indicator_tol``, ``rom_basis_size``; :func:`rom_fallbacks`
-counts them in a store. No enrichment: a realisation's result must not depend on which realisations
+backward error of the ROM modes), ``rom_indicator_tol``, ``rom_max_error_estimate`` [1/s],
+``rom_n_rejected``, ``rom_basis_size``; :func:`rom_fallbacks`
+counts them in a store (``python -m uqbrake.rom_oracle STORE``). No enrichment: a realisation's result must not depend on which realisations
 a worker ran before it.
 
 Offline training runs once per worker process (module cache) and, when the runner binds the oracle
@@ -167,10 +170,11 @@ class FEBrakeRomOracle:
         pts = [self._rom_params(model, p, s)[0] for p, s in zip(self.training_points, seeds)]
         t0 = time.perf_counter()
         basis = train_basis(problem, pts, left=True, fmin=fmin * (1 - self.train_margin),
-                            fmax=fmax * (1 + self.train_margin), max_rank=self.basis_size)
+                            fmax=fmax * (1 + self.train_margin), max_rank=self.basis_size, loo_band=(fmin, fmax))
         rom = RomOracle(problem, basis, fmin=fmin, fmax=fmax, fallback=False, enrich=False)
         return {"V": basis.V, "singular_values": basis.singular_values, "training_floor": rom.training_floor,
-                "min_modes": rom.min_modes, "t_train_s": time.perf_counter() - t0,
+                "min_modes": rom.min_modes, "effectivity": basis.diagnostics.get("loo_effectivity"),
+                "t_train_s": time.perf_counter() - t0,
                 "diagnostics": {k: v for k, v in basis.diagnostics.items() if not k.startswith("t_")}}
 
     def _load_or_train(self, model, problem) -> dict:
@@ -190,8 +194,8 @@ class FEBrakeRomOracle:
                         return {"V": z["V"], "singular_values": z["singular_values"], **meta["stats"],
                                 "loaded_from": str(path)}
                 d = self._train(model, problem)
-                meta = {"key": self.key, "stats": {k: d[k] for k in ("training_floor", "min_modes", "t_train_s",
-                                                                      "diagnostics")}}
+                meta = {"key": self.key, "stats": {k: d[k] for k in ("training_floor", "min_modes", "effectivity",
+                                                                      "t_train_s", "diagnostics")}}
                 tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
                 with open(tmp, "wb") as fh:
                     np.savez(fh, V=d["V"], singular_values=d["singular_values"], meta=np.array(json.dumps(meta)))
@@ -214,7 +218,7 @@ class FEBrakeRomOracle:
             kw = {} if self.real_tolerance is None else {"rtol_real": self.real_tolerance}
             fmin, fmax = self.full.band
             rom = RomOracle(problem, d["V"], fmin=fmin, fmax=fmax, fallback=False, enrich=False,
-                            indicator_tol=tol, min_modes=d["min_modes"], **kw)
+                            indicator_tol=tol, min_modes=d["min_modes"], effectivity=d["effectivity"], **kw)
             rom.training_floor = float(d["training_floor"])
             rom.offline = d
             _ROMS[ck] = rom
@@ -240,6 +244,7 @@ class FEBrakeRomOracle:
         facts = {"rom": True, "rom_fell_back": bool(reason), "rom_reason": reason,
                  "rom_indicator_max": float(np.max(rs.backward_error, initial=0.0)),
                  "rom_indicator_tol": float(rom.indicator_tol), "rom_n_rejected": int(np.sum(~rs.accepted)),
+                 "rom_max_error_estimate": float(np.max(rs.estimate, initial=0.0)),
                  "rom_basis_size": rom.basis_size}
         timings = {"t_rom_s": t_rom, "t_rom_setup_s": t_setup}
         if reason:
@@ -249,7 +254,7 @@ class FEBrakeRomOracle:
         X = rs.shapes
         ef = energy_fractions(model, X) if X.shape[1] else np.zeros((0, len(ENERGY_GROUPS)))
         diag = {"n_dof": model.n_dof, "fmin_hz": rom.fmin, "fmax_hz": rom.fmax,
-                "rom_error_bound": rs.bound.tolist(),
+                "rom_error_bound": rs.bound.tolist(), "rom_error_estimate": rs.estimate.tolist(),
                 "dominant": [str(ENERGY_GROUPS[i]) for i in np.argmax(ef, axis=1)] if ef.size else [],
                 "energy_groups": [str(g) for g in ENERGY_GROUPS], "energy_fractions": ef.tolist(),
                 **facts, **timings}
@@ -263,7 +268,7 @@ def build_fe_rom_oracle(spec) -> FEBrakeRomOracle:
     from .oracles import build_oracle
     from .spec import OracleSpec
 
-    o = spec.oracle.options
+    o = {"n_train": 8, "train_seed": 0, **spec.oracle.options}
     fe_opts = {"model": o["model"], "method": "full", "basis": "realisation"}
     for k in ("model_sha256", "level"):
         if k in o:
@@ -290,3 +295,20 @@ def rom_fallbacks(records) -> dict:
     rows.sort(key=lambda r: r["index"])
     return {"n_rom": len(rows) + len(acc), "n_fell_back": len(rows), "fell_back": rows,
             "max_indicator_accepted": max(acc, default=None)}
+
+
+def main(argv=None) -> int:
+    """``python -m uqbrake.rom_oracle STORE``: the fallback count of an ``fe_brake_rom`` run store (JSON)."""
+    import argparse
+
+    from .store import RunStore
+
+    ap = argparse.ArgumentParser(description="fallbacks of an fe_brake_rom run store")
+    ap.add_argument("store")
+    args = ap.parse_args(argv)
+    print(json.dumps(rom_fallbacks(RunStore.read(args.store).iter_records()), indent=2))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

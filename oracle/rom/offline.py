@@ -168,6 +168,8 @@ def train_basis(
     max_rank: int | None = None,
     seed: int = 0,
     left: bool = False,
+    loo: bool = True,
+    loo_band: tuple | None = None,
 ) -> ReducedBasis:
     """Full CEA at the training points, POD of the band's eigenvectors.
 
@@ -200,6 +202,12 @@ def train_basis(
         solve per point): with both in the basis the Ritz values are accurate to second order in
         the right *and* left vector errors, which helps the real parts of the non-symmetric
         friction problem.
+    loo : bool
+        With at least 2 points, calibrate the effectivity of the online error estimate by
+        leave-one-out (:func:`oracle.rom.online.loo_effectivity`, no extra full solve): stored in
+        ``diagnostics["loo_effectivity"]`` (``None`` when no mode could be paired).
+    loo_band : (fmin, fmax) [Hz], optional
+        Band of the modes the leave-one-out compares (default ``(fmin, fmax)``; give the online band).
 
     Returns
     -------
@@ -217,20 +225,31 @@ def train_basis(
             raise ValueError(f"the training solver must return shapes on all {problem.n} DOFs, "
                              f"got {res.mode_shapes.shape[0]} rows")
         results.append(res)
-        snaps.append(res.mode_shapes)
+        point = [res.mode_shapes]
         if left:
             Mp, Cp, Kp = problem.matrices(dict(p))
-            snaps.append(solve_full(Mp.T, Cp.T, Kp.T, fmin=fmin, fmax=fmax, seed=seed).mode_shapes)
+            point.append(solve_full(Mp.T, Cp.T, Kp.T, fmin=fmin, fmax=fmax, seed=seed).mode_shapes)
+        snaps.append(np.hstack(point))
     t_full = time.perf_counter() - t0
     W = np.hstack(snaps)
     W = np.hstack([W.real, W.imag])
     if extra_vectors is not None:
         W = np.hstack([W, np.asarray(extra_vectors, float)])
     V, sigma = pod_basis(W, M, energy=energy, max_rank=max_rank)
+    diag = {"energy": energy, "max_rank": max_rank, "n_snapshots": int(W.shape[1]), "rank": int(V.shape[1]),
+            "left": bool(left), "n_modes_per_point": [r.n_modes for r in results], "t_full_s": t_full}
+    if loo and len(training_points) >= 2:
+        from .online import loo_effectivity
+
+        t1 = time.perf_counter()
+        lb = (fmin, fmax) if loo_band is None else tuple(loo_band)
+        out = loo_effectivity(problem, snaps, training_points, results, fmin=lb[0], fmax=lb[1], energy=energy,
+                              max_rank=max_rank)
+        if not np.isfinite(out["loo_effectivity"]):
+            out["loo_effectivity"] = None
+        diag.update(out, t_loo_s=time.perf_counter() - t1)
+    diag["t_total_s"] = time.perf_counter() - t0
     return ReducedBasis(
         V=V, singular_values=sigma, training_points=tuple(dict(p) for p in training_points),
-        training_results=tuple(results),
-        diagnostics={"energy": energy, "max_rank": max_rank, "n_snapshots": int(W.shape[1]),
-                     "rank": int(V.shape[1]), "left": bool(left), "n_modes_per_point": [r.n_modes for r in results],
-                     "t_full_s": t_full, "t_total_s": time.perf_counter() - t0},
+        training_results=tuple(results), diagnostics=diag,
     )

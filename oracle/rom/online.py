@@ -23,22 +23,50 @@ full space:
   ``benchmarks/rom_speed.py``): :math:`\epsilon` exceeds the true error by factors of 300 to 2000 at
   training and held-out points, so it bounds it, but is too loose to decide acceptance on real parts.
 
-**Acceptance** (``control="indicator"``, default): every band mode has :math:`\eta \le` ``indicator_tol``
-and at least ``min_modes`` modes are in the band. The default tolerance is ``indicator_factor`` (10)
-times the residual floor of the basis, the largest :math:`\eta` of the ROM at its own training points
-(the backward error's scale depends on the model's matrix norms, so no absolute default fits all).
-Measured on the coarse FE brake (band 1-3 kHz): with a basis trained on mu_c and E_x only,
-:math:`\eta` was 4e-10 to 8e-9 at training points and 1.7e-7 to 2.7e-7 at points with E_z, G_xz
-outside the design (real parts of unstable modes off by 7 to 19 %), so it flags extrapolation.
-It is *not* a per-mode real-part guarantee: in ``benchmarks/rom_speed.py`` (8 training points,
-right + left vectors) one of 10 held-out samples had an unstable real part 9.7 % off at
-:math:`\eta` = 5e-8, below the tolerance 1e-6. With
-``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and, if it may be
-unstable (:math:`\Re\tilde\lambda + \epsilon > 0`),
-:math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)` (safe, falls back far more
-often). One rejected mode sends the realisation to the full oracle, whose eigenvectors enrich the
-basis (M-orthonormally) when ``enrich`` is on. Neither number can see an exact eigenvalue in the band
-with no Ritz value near it (a mode the basis misses entirely).
+* the **error estimate** of the eigenvalue, second order in the residual,
+
+  .. math:: \hat\epsilon = \epsilon\,\eta / \kappa ,
+
+  with the *effectivity* :math:`\kappa` calibrated offline by leave-one-out over the training points
+  (:func:`loo_effectivity`: the smallest ratio :math:`\epsilon\eta/|\tilde\lambda-\lambda|` over the
+  band modes of each point's ROM built without that point), divided by a safety factor (2). Why
+  second order: the basis holds right *and* left vectors, the error of a Galerkin Ritz value is
+  :math:`\approx |s^HP(\lambda)^{-1}_\perp r|/|y^HP'x|` with the left residual :math:`s` of the size
+  of :math:`r`, and :math:`\|P(\lambda)^{-1}_\perp\|` scales like
+  :math:`1/(|\lambda|^2\|M\|+|\lambda|\|C\|+\|K\|)`, leaving :math:`\epsilon\eta` times a
+  model-dependent constant, which the leave-one-out measures.
+
+**Why the backward error alone missed a 9.7 % real-part error** (``benchmarks/rom_speed.py``, coarse
+brake, held-out sample 2, the 2531 Hz pair): the mode was unstable by only 3.2 1/s (flutter pair
+close to its coalescence: 17 1/s to the nearest other eigenvalue, its stable partner), so its
+eigenvalue is ill-conditioned: a backward error of 3.6e-8, as small as at well-conditioned modes,
+moved it by 0.33 1/s, 10 % of its real part. The backward error sees the residual but not the
+condition number :math:`\|x\|\|y\|/|y^HP'x|`, nor the size of the real part the error is compared
+with. :math:`\hat\epsilon` has both: 3.1 1/s there, against a tolerance of 0.18 1/s.
+
+**Acceptance** (``control="indicator"``, default), per band mode:
+
+1. :math:`\eta \le` ``indicator_tol`` (default ``indicator_factor`` (10) times the residual floor of
+   the basis, the largest :math:`\eta` of the ROM at its own training points; it flags
+   extrapolation: with a basis trained on mu_c and E_x only, :math:`\eta` was 4e-10 to 8e-9 at
+   training points and 1.7e-7 to 2.7e-7 with E_z, G_xz outside the design);
+2. a mode that may be unstable (:math:`\Re\tilde\lambda + \hat\epsilon > 0`) must have
+   :math:`\hat\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)` (``rtol_real``
+   0.05, ``real_floor`` :math:`\phi` = 1e-4): its real part, hence its stability, is then known to
+   the stated tolerance;
+
+and at least ``min_modes`` modes are in the band. Measured on the coarse brake (8 training points,
+10 held-out samples; ``tests/test_rom.py`` checks it): :math:`\hat\epsilon` with safety 1 was at
+least the true error :math:`|\tilde\lambda - \lambda|` of every band mode (effectivity 2.6e-4 by
+leave-one-out, 2.7e-4 to 4.6e-4 observed at held-out points), and over-estimated the real-part
+errors of unstable modes by 2.3 to 10 x (median); the check sends 6 of the 10 samples to the full
+oracle (with safety 2), among them every one with an unstable real part off by more than 1 %.
+With ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and,
+if it may be unstable, :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)`
+(first order: falls back almost always). One rejected mode sends the realisation to the full
+oracle, whose eigenvectors enrich the basis (M-orthonormally) when ``enrich`` is on. No number can
+see an exact eigenvalue in the band with no Ritz value near it (a mode the basis misses entirely):
+``min_modes`` guards the count.
 """
 
 from __future__ import annotations
@@ -56,7 +84,7 @@ from oracle.cea.qep import band_mask
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend
 from .parametric import ParametricQEP
 
-__all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors"]
+__all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors", "loo_effectivity"]
 
 
 def reduced_eigentriplets(M: np.ndarray, C: np.ndarray, K: np.ndarray):
@@ -135,6 +163,8 @@ class RomSolve:
         Indicator :math:`\\eta`.
     bound : ndarray [1/s]
         First-order eigenvalue error bound :math:`\\epsilon` (see :func:`eigenpair_errors`).
+    estimate : ndarray [1/s]
+        Second-order error estimate :math:`\\hat\\epsilon = \\epsilon\\eta/\\kappa` (module docstring).
     accepted : ndarray of bool
     qep : QEP
         Full matrices at the realisation.
@@ -144,6 +174,7 @@ class RomSolve:
     shapes: np.ndarray
     backward_error: np.ndarray
     bound: np.ndarray
+    estimate: np.ndarray
     accepted: np.ndarray
     qep: object
 
@@ -235,13 +266,20 @@ class RomOracle:
     min_modes : int, optional
         Fall back when the ROM finds fewer band modes (a mode the basis misses cannot be seen by
         residuals); default one less than the fewest in ``[fmin, fmax]`` at the training points.
+    effectivity : float, optional
+        :math:`\\kappa` of the error estimate before the safety factor; default the basis'
+        leave-one-out value (``basis.diagnostics["loo_effectivity"]``, :func:`loo_effectivity`), or 1
+        (an estimate thousands of times too large on the FE brake) when the basis has none.
+    safety : float
+        The effectivity used is ``effectivity / safety`` (stored in :attr:`effectivity`).
     """
 
     def __init__(self, problem: ParametricQEP, basis, *, fmin: float, fmax: float, ftol: float = 1e-3,
                  rtol_real: float = 0.05, real_floor: float = 1e-4, fallback: bool = True, enrich: bool = True,
                  full_solver: Callable[[Mapping[str, float]], CEAResult] | None = None, observation_dofs=None,
                  seed: int = 0, control: str = "indicator", indicator_tol: float | None = None,
-                 indicator_factor: float = 10.0, min_modes: int | None = None, max_damping_ratio: float = 0.15):
+                 indicator_factor: float = 10.0, min_modes: int | None = None, max_damping_ratio: float = 0.15,
+                 effectivity: float | None = None, safety: float = 2.0):
         if control not in ("indicator", "bound"):
             raise ValueError(f"control must be 'indicator' or 'bound', got {control!r}")
         if indicator_tol is not None and not indicator_tol > 0:
@@ -256,6 +294,13 @@ class RomOracle:
         for name, v in (("ftol", ftol), ("rtol_real", rtol_real), ("real_floor", real_floor)):
             if not v > 0:
                 raise ValueError(f"{name} must be > 0, got {v}")
+        if effectivity is None:
+            effectivity = basis.diagnostics.get("loo_effectivity") if isinstance(basis, ReducedBasis) else None
+            effectivity = 1.0 if effectivity is None else effectivity
+        if not (effectivity > 0 and safety >= 1):
+            raise ValueError(f"need effectivity > 0 and safety >= 1, got {effectivity}, {safety}")
+        #: effectivity after the safety factor: estimate = bound * backward error / effectivity
+        self.effectivity = float(effectivity) / float(safety)
         self.problem = problem
         V = basis.V if isinstance(basis, ReducedBasis) else np.asarray(basis, float)
         if V.ndim != 2 or V.shape[0] != problem.n:
@@ -323,14 +368,14 @@ class RomOracle:
         X *= (np.abs(ph) / ph)[None, :]
         qep = as_qep(*self.problem.matrices(params, theta=th, remainder=rem))
         eta, bound = eigenpair_errors(qep, lam, X, Y)
+        est = bound * eta / self.effectivity
+        real_tol = self.rtol_real * np.maximum(np.abs(lam.real), self.real_floor * np.abs(lam))
         if self.control == "indicator":
-            accepted = eta <= self.indicator_tol
+            accepted = (eta <= self.indicator_tol) & ((est <= real_tol) | (lam.real + est <= 0))
         else:
-            maybe_unstable = lam.real + bound > 0
             ok_f = bound <= self.ftol * lam.imag
-            ok_r = bound <= self.rtol_real * np.maximum(np.abs(lam.real), self.real_floor * np.abs(lam))
-            accepted = ok_f & (ok_r | ~maybe_unstable)
-        return RomSolve(lam, X, eta, bound, accepted, qep)
+            accepted = ok_f & ((bound <= real_tol) | (lam.real + bound <= 0))
+        return RomSolve(lam, X, eta, bound, est, accepted, qep)
 
     def rejection(self, rs: RomSolve) -> str:
         """Why a ROM solve is not accepted (``""`` when it is): rejected modes, or too few band modes."""
@@ -339,8 +384,9 @@ class RomOracle:
         if n_bad:
             j = int(np.argmax(np.where(accepted, -np.inf, eta)))
             return (f"{n_bad} mode(s) rejected, e.g. {lam[j].imag / (2 * np.pi):.1f} Hz: backward error "
-                    f"{eta[j]:.3g} (tolerance {self.indicator_tol:.3g}), error bound {rs.bound[j]:.3g} 1/s "
-                    f"(Re = {lam[j].real:.3g} 1/s)")
+                    f"{eta[j]:.3g} (tolerance {self.indicator_tol:.3g}), error estimate {rs.estimate[j]:.3g} 1/s "
+                    f"(Re = {lam[j].real:.3g} 1/s, real-part tolerance {self.rtol_real:g} x "
+                    f"max(|Re|, {self.real_floor:g} |lambda|)), first-order bound {rs.bound[j]:.3g} 1/s")
         if lam.size < self.min_modes:
             return f"{lam.size} band mode(s) found, expected at least {self.min_modes}"
         return ""
@@ -386,7 +432,8 @@ class RomOracle:
                 observation_dofs=obs,
                 diagnostics={"n_dof": self.problem.n, "fmin_hz": self.fmin, "fmax_hz": self.fmax,
                              "basis_size": r_used, "rom": True, "rom_fell_back": False,
-                             "rom_error_bound": rs.bound.tolist(), "rom_accepted": accepted.tolist(),
+                             "rom_error_bound": rs.bound.tolist(), "rom_error_estimate": rs.estimate.tolist(),
+                             "rom_accepted": accepted.tolist(),
                              "t_solve_s": t_rom},
             )
         rec = RomRecord(index=len(self.records), fell_back=bool(reason), reason=reason, basis_size=r_used,
@@ -395,3 +442,48 @@ class RomOracle:
                         t_rom_s=t_rom, t_total_s=time.perf_counter() - t0)
         self.records.append(rec)
         return result, rec
+
+
+def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training_results, *, fmin: float,
+                    fmax: float, energy: float, max_rank: int | None = None, match_tol: float = 0.02) -> dict:
+    r"""Effectivity :math:`\kappa` of the error estimate by leave-one-out over the training points.
+
+    For each training point ``k``: the POD basis of the other points' snapshots (same truncation),
+    the ROM at point ``k`` and its true errors against the full solution there; :math:`\kappa_k` is
+    the smallest ratio :math:`\epsilon\eta/|\tilde\lambda-\lambda|` over the paired modes in
+    ``[fmin, fmax]`` (pairs farther apart than ``match_tol`` :math:`|\lambda|` are left out: a mode
+    the reduced basis misses is ``min_modes``' business). No full solve: it reuses the training ones.
+
+    Parameters
+    ----------
+    snapshots : sequence of ndarray (n, s_k)
+        Complex snapshots of each training point (right, and left, vectors).
+    training_points, training_results : sequences of the same length >= 2
+
+    Returns
+    -------
+    dict
+        ``loo_effectivity`` (min over points), ``loo_effectivity_per_point``, ``loo_max_error``
+        (largest paired error per point) [1/s].
+    """
+    from .offline import pod_basis
+
+    if len(snapshots) < 2:
+        raise ValueError(f"leave-one-out needs at least 2 training points, got {len(snapshots)}")
+    M = problem.matrices(dict(training_points[0]), remainder=None)[0]
+    per, worst = [], []
+    for k in range(len(snapshots)):
+        W = np.hstack([w for i, w in enumerate(snapshots) if i != k])
+        V, _ = pod_basis(np.hstack([W.real, W.imag]), M, energy=energy, max_rank=max_rank)
+        rom = RomOracle(problem, V, fmin=fmin, fmax=fmax, indicator_tol=1.0, min_modes=0, fallback=False,
+                        effectivity=1.0, safety=1.0)
+        rs = rom.rom_solve(dict(training_points[k]))
+        ref = training_results[k].eigenvalues
+        ref = ref[(ref.imag >= 2 * np.pi * fmin) & (ref.imag <= 2 * np.pi * fmax)]
+        i, j = match_eigenvalues(ref, rs.eigenvalues)
+        err = np.abs(rs.eigenvalues[j] - ref[i])
+        ok = err <= match_tol * np.abs(ref[i])
+        ratio = rs.bound[j[ok]] * rs.backward_error[j[ok]] / np.maximum(err[ok], np.finfo(float).tiny)
+        per.append(float(np.min(ratio, initial=np.inf)))
+        worst.append(float(np.max(err[ok], initial=0.0)))
+    return {"loo_effectivity": float(min(per)), "loo_effectivity_per_point": per, "loo_max_error": worst}
