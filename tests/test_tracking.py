@@ -224,3 +224,35 @@ def test_settings_validation_messages():
         TrackerSettings(strategy="nearest")
     with pytest.raises(ValueError, match="needs params"):
         track_modes([_modes([1.0], np.ones((2, 1)))], settings=TrackerSettings(strategy="continuation"))
+
+
+def test_mac_rows_track_by_the_stable_rows_when_other_rows_change_per_realisation(tmp_path):
+    """A 'rotor' block of rows keeps each mode's shape (small noise); a 'pad' block of equal weight is
+    redrawn in every realisation (the contact state). On all rows MAC falls near 0.5 and modes start
+    new families; on the rotor rows every identity is kept and the families keep all rows."""
+    rng = np.random.default_rng(20261215)
+    n_rot, n_pad, n_modes, n_real = 30, 30, 6, 40
+    rotor = _random_shapes(rng, n_rot, n_modes)
+    freq = np.linspace(1000.0, 6000.0, n_modes)
+    reals, truth = [], []
+    for _ in range(n_real):
+        perm = rng.permutation(n_modes)
+        noise = 0.05 * (rng.standard_normal((n_rot, n_modes)) + 1j * rng.standard_normal((n_rot, n_modes)))
+        pads = _random_shapes(rng, n_pad, n_modes)
+        shapes = np.vstack([rotor + noise / np.sqrt(n_rot), pads])
+        reals.append(_modes((freq * (1 + 0.005 * rng.standard_normal(n_modes)))[perm], shapes[:, perm]))
+        truth.append(perm)
+    rows = tuple(range(n_rot))
+    plain = track_modes(reals)
+    assert plain.n_families > 3 * n_modes
+    tr = track_modes(reals, settings=TrackerSettings(mac_rows=rows))
+    assert tr.n_families == n_modes
+    fam = tr.modes["family"].to_numpy().reshape(n_real, n_modes)
+    assert int(np.sum(fam != np.array(truth))) == 0
+    assert tr.member_shapes.shape == (n_rot + n_pad, n_modes)
+    back = load_tracking(tr.save(tmp_path / "rows"))
+    assert back.settings == tr.settings and back.settings.mac_rows == rows
+    with pytest.raises(ValueError, match="mac_rows reach row 60"):
+        track_modes(reals, settings=TrackerSettings(mac_rows=(0, 60)))
+    with pytest.raises(ValueError, match="mac_rows must be distinct"):
+        TrackerSettings(mac_rows=(1, 1))

@@ -43,6 +43,11 @@ unstable member, the two families it was assigned to are merged into one *couple
 realisation; from then on a mode is also accepted by its subspace MAC with all of a coupled family's
 candidates, since past onset the pair's shapes need not resemble either member's first shape): its members keep their own rows (column ``member``), and :func:`family_rows` gives one
 row per realisation and family with the larger real part and that member's frequency.
+
+Matching rows. :attr:`TrackerSettings.mac_rows` restricts every MAC of the matching (assignment,
+threshold, subspace tests) to some rows of the shapes, e.g. the rotor's observation DOFs of the
+FE brake, whose pads' observed shapes change with the random contact state; coalescing pairs are
+found on all rows.
 """
 
 from __future__ import annotations
@@ -111,6 +116,12 @@ class TrackerSettings:
         with the cluster passes. 0 switches this off.
     strategy : {"reference", "continuation"}
         Where candidates come from (module docstring).
+    mac_rows : tuple of int or None
+        Rows of the mode shapes (observation DOFs) on which shapes are compared in the assignment,
+        the threshold and the cluster/coupled-family subspace tests; ``None``: all rows. Coalescing
+        pairs are still found on all rows, and families keep their full shapes. For the FE brake,
+        the rotor's rows: its shape is defined by the same structure in every realisation, while
+        the pads' shapes at the observed points change with the random contact state.
     """
 
     mac_threshold: float = 0.6
@@ -120,6 +131,7 @@ class TrackerSettings:
     coupling_rtol: float = 0.02
     cluster_rtol: float = 0.01
     strategy: str = "reference"
+    mac_rows: tuple | None = None
 
     def __post_init__(self):
         if not (0 < self.mac_threshold <= 1):
@@ -136,9 +148,18 @@ class TrackerSettings:
             raise ValueError(f"cluster_rtol must be finite and >= 0, got {self.cluster_rtol}")
         if self.strategy not in _STRATEGIES:
             raise ValueError(f"strategy must be one of {_STRATEGIES}, got {self.strategy!r}")
+        if self.mac_rows is not None:
+            rows = np.asarray(self.mac_rows).reshape(-1)
+            if rows.size == 0 or not np.issubdtype(rows.dtype, np.integer) or rows.min() < 0 \
+                    or np.unique(rows).size != rows.size:
+                raise ValueError(f"mac_rows must be distinct row indices >= 0 (or None for all rows), got "
+                                 f"{rows.size} entries of dtype {rows.dtype}")
+            object.__setattr__(self, "mac_rows", tuple(int(r) for r in rows))
 
     def to_dict(self) -> dict:
-        return dict(self.__dict__)
+        d = dict(self.__dict__)
+        d["mac_rows"] = None if self.mac_rows is None else list(self.mac_rows)
+        return d
 
 
 @dataclass(frozen=True)
@@ -305,6 +326,18 @@ class _Modes:
     lam: np.ndarray  # (n,) complex
     shapes: np.ndarray  # (n_obs, n) complex
     unstable: np.ndarray  # (n,) bool
+    match: np.ndarray | None = None  # (n_rows, n): the shapes' TrackerSettings.mac_rows (None: all)
+
+    @property
+    def mshapes(self) -> np.ndarray:
+        """Shapes compared in the assignment (the ``mac_rows`` of :attr:`shapes`)."""
+        return self.shapes if self.match is None else self.match
+
+    def with_rows(self, rows) -> "_Modes":
+        if rows is None:
+            return self
+        match = self.shapes[list(rows)] if self.lam.size else np.zeros((len(rows), 0), complex)
+        return _Modes(self.lam, self.shapes, self.unstable, match)
 
     @property
     def freq(self) -> np.ndarray:
@@ -395,6 +428,8 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
            cand_group: np.ndarray | None = None):
     """Candidate index of every mode (-1: new), its MAC, and the coalescing partners.
 
+    ``cand_shapes`` are on the matching rows (:attr:`_Modes.mshapes`).
+
     ``cand_group`` is the coupled family of each candidate: a mode failing the threshold with its
     candidate is still accepted when it passes with the span of all candidates of that family."""
     n = m.lam.size
@@ -403,7 +438,7 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
     partner = _coalescing_partners(m, s)
     if n == 0 or cand_shapes.shape[1] == 0:
         return assign, mac_of, partner
-    mac = mac_matrix(m.shapes, cand_shapes)
+    mac = mac_matrix(m.mshapes, cand_shapes)
     cost = (1.0 - mac) + s.freq_weight * np.abs(m.freq[:, None] - cand_freq[None, :]) / cand_freq[None, :]
     rows, cols = linear_sum_assignment(cost)
     proposed = np.full(n, -1, np.int64)
@@ -412,15 +447,15 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
         ok = mac[i, c] >= s.mac_threshold
         p = partner[i]
         if not ok and p >= 0 and proposed[p] >= 0:
-            ok = subspace_mac(m.shapes[:, i], cand_shapes[:, [c, proposed[p]]])[0] >= s.mac_threshold
+            ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, [c, proposed[p]]])[0] >= s.mac_threshold
         if not ok and cand_group is not None:
             group = np.flatnonzero(cand_group == cand_group[c])
             if group.size > 1:
-                ok = subspace_mac(m.shapes[:, i], cand_shapes[:, group])[0] >= s.mac_threshold
+                ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, group])[0] >= s.mac_threshold
         if not ok and s.cluster_rtol > 0:
             cluster = np.flatnonzero(np.abs(cand_freq - cand_freq[c]) <= s.cluster_rtol * cand_freq[c])
             if cluster.size > 1:
-                ok = subspace_mac(m.shapes[:, i], cand_shapes[:, cluster])[0] >= s.mac_threshold
+                ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, cluster])[0] >= s.mac_threshold
         if ok:
             assign[i] = c
             mac_of[i] = mac[i, c]
@@ -507,6 +542,12 @@ def track_modes(
             raise ValueError(
                 f"realisation {rid!r} has shapes at {m.shapes.shape[0]} DOFs, the reference at {n_obs}"
             )
+    if s.mac_rows is not None:
+        if max(s.mac_rows) >= n_obs:
+            raise ValueError(f"mac_rows reach row {max(s.mac_rows)}; the shapes have {n_obs} rows")
+        modes = [m.with_rows(s.mac_rows) for m in modes]
+        ref_modes = modes[ref_pos] if ref_pos is not None else ref_modes.with_rows(s.mac_rows)
+    n_match = n_obs if s.mac_rows is None else len(s.mac_rows)
 
     # visiting order and whose modes each realisation is matched to
     if s.strategy == "continuation":
@@ -532,12 +573,14 @@ def track_modes(
 
     # member families: start with the reference modes
     uf = _UnionFind()
-    m_shape: list[np.ndarray] = []
+    m_shape: list[np.ndarray] = []  # first shape of each member, all rows
+    m_mshape: list[np.ndarray] = []  # the same on the matching rows
     m_freq: list[float] = []
     m_origin: list[str] = []
     for j in range(ref_modes.lam.size):
         uf.add()
         m_shape.append(ref_modes.shapes[:, j])
+        m_mshape.append(ref_modes.mshapes[:, j])
         m_freq.append(float(ref_modes.freq[j]))
         m_origin.append("reference")
     ref_members = np.arange(ref_modes.lam.size)
@@ -559,7 +602,8 @@ def track_modes(
             else:
                 nb_modes, nb_members, matched_to = ref_modes, ref_members, ref_id
             absent = np.setdiff1d(np.arange(len(m_shape)), nb_members)
-            cand_shapes = np.column_stack([nb_modes.shapes.reshape(n_obs, -1)] + [m_shape[a][:, None] for a in absent])
+            cand_shapes = np.column_stack([nb_modes.mshapes.reshape(n_match, -1)]
+                                          + [m_mshape[a][:, None] for a in absent])
             cand_freq = np.r_[nb_modes.freq, np.array([m_freq[a] for a in absent])]
             cand_member = np.r_[nb_members, absent].astype(np.int64)
             cand_group = np.array([uf.find(int(k)) for k in cand_member], np.int64)
@@ -569,6 +613,7 @@ def track_modes(
             for i in np.flatnonzero(new):
                 members[i] = uf.add()
                 m_shape.append(m.shapes[:, i])
+                m_mshape.append(m.mshapes[:, i])
                 m_freq.append(float(m.freq[i]))
                 m_origin.append("new")
         tracked[pos] = members
