@@ -23,6 +23,10 @@
    chi-square test, the others are ranked at its fit and the best improving one is added; the
    verdict names the set only if the final refit passes the test.
 
+With MAC terms in the objective (``CalibrationProblem.mac_weight``) the chi-square, its degrees of
+freedom and the criteria count them as data; the candidate ranking and the held-out score use the
+frequency residuals only.
+
 With known noise, :math:`-2\\log L = \\chi^2 + \\text{const}`, so
 :math:`\\mathrm{AIC} = \\chi^2 + 2k`, :math:`\\mathrm{AICc} = \\mathrm{AIC} + 2k(k+1)/(n-k-1)`,
 :math:`\\mathrm{BIC} = \\chi^2 + k\\ln n`.
@@ -308,7 +312,8 @@ def cross_validate(problem: CalibrationProblem, names: Sequence[str], start: dic
 
 def _compare(problem, names, effects, start, folds, method) -> ModelComparison:
     res = fit(problem, tuple(names) + tuple(effects), theta0=start, method=method)
-    aicc, bic = information_criteria(res.chi2, res.measured_index.size, len(res.names))
+    n_data = res.n_data if res.n_data is not None else res.measured_index.size
+    aicc, bic = information_criteria(res.chi2, n_data, len(res.names))
     cv = cross_validate(problem, res.names, res.theta, folds, method=method) if folds else None
     return ModelComparison(tuple(effects), res, aicc, bic, cv)
 

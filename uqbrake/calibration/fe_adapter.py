@@ -2,25 +2,58 @@
 
 A modal test of the brake at rest sees the real modes of :math:`(K, M)` with
 :math:`K = K_{el} + K_{lining}(E_x, E_z, G_{xz}) + K_c` (contact at the clamping ``pressure``);
-friction, which only acts while sliding, is left out. Rotor parameters enter as modifications of
-the exported matrices, restricted to the rotor block of the free DOFs:
+friction, which only acts while sliding, is left out. Declared parameters and candidate effects
+enter as modifications of the exported matrices (free DOFs):
 
 .. math::
 
-    K(\\theta) = K_0(E_z) + (s_K - 1) K_r - s_K\\,\\alpha_E \\Delta T\\, K_r^{\\xi},\\qquad
-    M(\\theta) = M_0 + (s_\\rho - 1) M_r + m_a\\, P_a,
+    K(\\theta) &= K_0(E_z) + (s_K - 1) K_r - s_K\\,\\alpha_E \\Delta T\\, K_r^{\\xi}
+                 - s_K\\, c_f\\, K_{fl} + (s_a - 1) K_{ab} + \\Big(\\frac{1}{1 + \\eta} - 1\\Big) K_{pf},\\\\
+    M(\\theta) &= M_0 + (s_\\rho - 1) M_r + m_a\\, P_a + \\Delta m_c\\, P_c,
 
-with :math:`K_r, M_r` the rotor-rotor blocks of the fixed elastic stiffness and of the mass (the
-rotor's own elements: its mounting is a clamp, so that block holds no spring),
-:math:`K_r^{\\xi}` the same entries weighted by the mean normalised radius
-:math:`\\xi = (r - r_{ring,i}) / (r_o - r_{ring,i})` (clipped to [0, 1]) of their two nodes (a
-radial modulus gradient at nodal resolution), and :math:`P_a` three unit masses at the rotor node
-nearest the added-mass position.
+with
 
-Declared parameters: ``rotor_stiffness_scale`` (rotor modulus factor), ``rotor_density_scale``,
-``E_z`` (lining normal modulus) [Pa]. Candidates: ``thermal_gradient`` [K], ``added_mass`` [kg].
-Sensitivities are exact for the matrix parameters (:math:`\\phi^T(dK - \\lambda dM)\\phi`) and use a
-central difference of the assembled matrices (not of the eigenvalues) for ``E_z``.
+- :math:`K_r, M_r` the rotor-rotor blocks of the fixed elastic stiffness and of the mass (the
+  rotor's own elements: its mounting is a clamp, so that block holds no spring);
+- :math:`K_r^{\\xi}` the same entries weighted by the mean normalised radius
+  :math:`\\xi = (r - r_{ring,i}) / (r_o - r_{ring,i})` (clipped to [0, 1]) of their two nodes (a
+  radial modulus gradient at nodal resolution);
+- :math:`K_{fl}` the stiffness of the hat-flange elements that carry the bolt-circle clamp
+  (:func:`~uqbrake.calibration.fe_effects.flange_stiffness`);
+- :math:`K_{ab}` the abutment clip springs between backplate ears and bracket
+  (:func:`~uqbrake.calibration.fe_effects.abutment_springs`);
+- :math:`K_{pf}` the piston and finger springs between the pad back faces and the calliper
+  (:func:`~uqbrake.calibration.fe_effects.calliper_springs`); a shim layer of compliance
+  :math:`\\eta` times theirs in series scales them by :math:`1/(1+\\eta)`;
+- :math:`P_a` three unit masses at the rotor node nearest the added-mass position, :math:`P_c` at the
+  lumped calliper node.
+
+Declared parameters: ``rotor_stiffness_scale`` :math:`s_K`, ``rotor_density_scale``
+:math:`s_\\rho`, ``E_z`` (lining normal modulus) [Pa]. Candidate effects (all off by default):
+
+=====================  ==========================  ====  ===========================================
+name                   symbol                      off   physics
+=====================  ==========================  ====  ===========================================
+``thermal_gradient``   :math:`\\Delta T` [K]        0     friction ring hotter than the hat (radial)
+``added_mass``         :math:`m_a` [kg]            0     point mass on the outboard rim
+``mount_compliance``   :math:`c_f` [-]             0     flange stiffness loss: bolted-joint compliance
+``abutment_stiffness`` :math:`s_a` [-]             1     abutment clip stiffness factor
+``shim_compliance``    :math:`\\eta` [-]            0     shim between backplates and piston/fingers
+``calliper_mass``      :math:`\\Delta m_c` [kg]     0     calliper mass error
+=====================  ==========================  ====  ===========================================
+
+Sensitivities are exact, :math:`d\\lambda/d\\theta = \\phi^T(dK/d\\theta - \\lambda\\, dM/d\\theta)\\phi`
+(mass-normalised :math:`\\phi`), for every matrix parameter (``shim_compliance`` by the chain rule
+:math:`dK/d\\eta = -K_{pf}/(1+\\eta)^2`); ``E_z`` enters through the lining only, with
+:math:`dK = \\sum_k c_k'(E_z) K_{lining,k}` with the five Voigt coefficients :math:`c_k` of the
+lining differentiated by a central difference of those scalars (the contact stiffness, which the
+constructor checks to be independent of ``E_z``, drops out).
+
+``basis="ritz"`` replaces the sparse eigensolve by a Rayleigh-Ritz projection on a fixed basis:
+the nominal real modes plus the static corrections :math:`K_0^{-1} D X_0` of every parameter
+direction :math:`D` above, mass-orthonormalised. Eigenvalues are then exact for the projected
+model (and its sensitivities exact for it); its error against the full eigensolve is second order
+in the parameter change and is measured by the tests.
 """
 
 from __future__ import annotations
@@ -30,8 +63,10 @@ from collections import OrderedDict
 from typing import Mapping, Sequence
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 
+from uqbrake.calibration import fe_effects
 from uqbrake.calibration.model import CandidateEffect, ModalPrediction, Parameter, full_theta
 
 __all__ = ["FEBrakeCalibrationModel"]
@@ -56,36 +91,47 @@ class FEBrakeCalibrationModel:
         Temperature coefficient of the rotor modulus for ``thermal_gradient``.
     mass_position : tuple of float [m]
         Where the ``added_mass`` candidate sits (snapped to the nearest rotor node).
+    basis : {"full", "ritz"}
+        Sparse eigensolve per evaluation, or Rayleigh-Ritz on a fixed enriched basis (module docstring).
+    n_ritz : int, optional
+        Nominal modes in the Ritz basis (default ``n_modes + 8``).
     """
 
     def __init__(self, spec=None, *, level: str | None = "coarse", n_modes: int = 40, fmax_hz: float = 10_000.0,
-                 alpha_E: float = 3.5e-4, mass_position: tuple | None = None):
+                 alpha_E: float = 3.5e-4, mass_position: tuple | None = None, basis: str = "full",
+                 n_ritz: int | None = None):
         from oracle.fe import BrakeSpec, build_model, load_spec
 
+        if basis not in ("full", "ritz"):
+            raise ValueError(f"basis must be 'full' or 'ritz', got {basis!r}")
         self.spec = spec if isinstance(spec, BrakeSpec) else load_spec(spec, level=level)
         self.model = build_model(self.spec)
         self.n_modes = int(n_modes)
         self.fmax_hz = float(fmax_hz)
         self.alpha_E = float(alpha_E)
+        self.basis = basis
         m = self.model
         s = self.spec
         node = m.free // 3
-        self._rotor = np.flatnonzero(m.node_component[node] == 0)
-        R = sp.csr_matrix((np.ones(self._rotor.size), (self._rotor, self._rotor)), shape=(m.n_dof, m.n_dof))
-        self._K_r = (R @ m.K_fixed @ R).tocsr()
-        self._M_r = (R @ m.M @ R).tocsr()
+        self._K_r = fe_effects.component_block(m, m.K_fixed, 0)
+        self._M_r = fe_effects.component_block(m, m.M, 0)
         r = np.hypot(m.coords[node, 0], m.coords[node, 1])
         r_in, r_out = s["rotor.ring_inner_radius"], s["rotor.outer_radius"]
         xi = np.clip((r - r_in) / (r_out - r_in), 0.0, 1.0)
         Kc = self._K_r.tocoo()
         self._K_rxi = sp.csr_matrix((Kc.data * 0.5 * (xi[Kc.row] + xi[Kc.col]), (Kc.row, Kc.col)), shape=Kc.shape)
         pos = np.asarray(mass_position if mass_position is not None else (-0.98 * r_out, 0.0, s["rotor.ring_thickness"]))
-        rotor_nodes = np.unique(node[self._rotor])
+        rotor_nodes = np.unique(node[m.node_component[node] == 0])
         nearest = rotor_nodes[np.argmin(np.linalg.norm(m.coords[rotor_nodes] - pos, axis=1))]
         dofs = m.free_index(3 * nearest + np.arange(3))
         dofs = dofs[dofs >= 0]
         self._P_a = sp.csr_matrix((np.ones(dofs.size), (dofs, dofs)), shape=(m.n_dof, m.n_dof))
         self.mass_node = int(nearest)
+        self._K_fc = self._fixed_plus_contact()
+        self._K_fl = fe_effects.flange_stiffness(m)
+        self._K_ab = fe_effects.abutment_springs(m)
+        self._K_pf = fe_effects.calliper_springs(m)
+        self._P_c = fe_effects.lumped_mass(m, "calliper")
         obs = m.observation_dofs
         self._obs = obs
         onode = m.free[obs] // 3
@@ -94,7 +140,28 @@ class FEBrakeCalibrationModel:
         d[np.arange(obs.size), m.free[obs] % 3] = 1.0
         self.observation_directions = d
         self._cache: OrderedDict = OrderedDict()
-        self._base_cache: OrderedDict = OrderedDict()
+        self._ritz = None
+        if basis == "ritz":
+            self._ritz = self._ritz_basis(int(n_ritz) if n_ritz is not None else self.n_modes + 8)
+
+    def _fixed_plus_contact(self, rel_tol: float = 1e-9):
+        """``K_fixed + K_c`` from the oracle's realisation matrices, checked independent of ``E_z``."""
+        from oracle.fe import realisation_matrices
+
+        m = self.model
+        parts = []
+        for factor in (1.0, 2.0):
+            E_z = factor * float(self.spec["pads.lining.E_z"])
+            K = realisation_matrices(m, {"E_z": E_z})["K"]
+            for ck, Kk in zip(self._lining_coefficients(E_z), m.K_lining):
+                K = K - ck * Kk
+            parts.append(sp.csr_matrix(K))
+        err = abs(parts[1] - parts[0]).max() / abs(parts[0]).max()
+        if err > rel_tol:
+            raise NotImplementedError(
+                f"the oracle's contact stiffness changes with E_z (relative {err:.3g} > {rel_tol}); "
+                "this adapter assumes it does not")
+        return parts[0]
 
     # ---------------------------------------------------------------- interface
     @property
@@ -108,44 +175,171 @@ class FEBrakeCalibrationModel:
 
     @property
     def candidates(self) -> tuple:
+        mc = float(self.spec["calliper.mass"])
         return (
             CandidateEffect("thermal_gradient", 0.0, 0.0, 500.0, 150.0, "K",
                             "friction-ring temperature above the hat, linear in r, softening the rotor"),
             CandidateEffect("added_mass", 0.0, 0.0, 0.5, 0.1, "kg", "point mass on the outboard rim"),
+            CandidateEffect("mount_compliance", 0.0, 0.0, 0.95, 0.5, "-",
+                            "fractional stiffness loss of the hat flange at the bolt-circle clamp (mounting compliance)"),
+            CandidateEffect("abutment_stiffness", 1.0, 0.05, 10.0, 3.0, "-",
+                            "factor on the abutment clip springs between backplate ears and bracket"),
+            CandidateEffect("shim_compliance", 0.0, 0.0, 5.0, 1.0, "-",
+                            "shim in series with piston and fingers, compliance relative to theirs"),
+            CandidateEffect("calliper_mass", 0.0, -0.5 * mc, mc, 0.5, "kg", "calliper mass error"),
         )
 
-    def _base(self, E_z: float):
-        key = float(E_z)
-        if key in self._base_cache:
-            return self._base_cache[key]
-        from oracle.fe import realisation_matrices
+    def _lining_coefficients(self, E_z: float) -> np.ndarray:
+        """Voigt coefficients (5,) [Pa] of the lining at ``E_z`` (the spec's ``E_x``, ``G_xz``, Poisson ratios)."""
+        from oracle.fe.materials import voigt_coefficients
+        from oracle.fe.model import lining_D
 
-        K = realisation_matrices(self.model, {"E_z": key})["K"]
-        self._base_cache[key] = K
-        while len(self._base_cache) > 4:
-            self._base_cache.popitem(last=False)
-        return K
+        s = self.spec
+        return voigt_coefficients(lining_D(s["pads.lining.E_x"], float(E_z), s["pads.lining.G_xz"],
+                                           s["pads.lining.nu_xy"], s["pads.lining.nu_zx"]))
+
+    def _lining_dcoefficients(self, E_z: float) -> np.ndarray:
+        """``d c / d E_z`` (5,) [-]: central difference of the scalar coefficients (error ~1e-10 relative)."""
+        h = 1e-5 * float(E_z)
+        return (self._lining_coefficients(E_z + h) - self._lining_coefficients(E_z - h)) / (2.0 * h)
+
+    def _base(self, E_z: float):
+        """``K_fixed + K_c + K_lining(E_z)`` [N/m]: the oracle's realisation stiffness at rest.
+
+        The contact stiffness ``K_c`` is taken once at the nominal ``E_z`` (the constructor checks
+        that the oracle's contact stiffness does not change with ``E_z``)."""
+        c = self._lining_coefficients(E_z)
+        K = self._K_fc
+        for ck, Kk in zip(c, self.model.K_lining):
+            K = K + ck * Kk
+        return sp.csr_matrix(K)
+
+    def _terms(self, t: Mapping[str, float]):
+        """``(coefficient, K part)`` and ``(coefficient, M part)`` lists: the module's formula."""
+        sK = t["rotor_stiffness_scale"]
+        eta = t["shim_compliance"]
+        k_terms = [
+            (sK - 1.0, self._K_r),
+            (-sK * self.alpha_E * t["thermal_gradient"], self._K_rxi),
+            (-sK * t["mount_compliance"], self._K_fl),
+            (t["abutment_stiffness"] - 1.0, self._K_ab),
+            (1.0 / (1.0 + eta) - 1.0, self._K_pf),
+        ]
+        m_terms = [
+            (t["rotor_density_scale"] - 1.0, self._M_r),
+            (t["added_mass"], self._P_a),
+            (t["calliper_mass"], self._P_c),
+        ]
+        return k_terms, m_terms
 
     def matrices(self, theta: Mapping[str, float] | None = None):
         """``(K, M)`` sparse on the free DOFs [N/m], [kg]."""
         t = full_theta(self, theta)
-        sK, sM = t["rotor_stiffness_scale"], t["rotor_density_scale"]
-        K = self._base(t["E_z"]) + (sK - 1.0) * self._K_r - sK * self.alpha_E * t["thermal_gradient"] * self._K_rxi
-        M = self.model.M + (sM - 1.0) * self._M_r + t["added_mass"] * self._P_a
-        return K.tocsr(), M.tocsr()
+        k_terms, m_terms = self._terms(t)
+        K = self._base(t["E_z"])
+        for c, A in k_terms:
+            if c != 0.0:
+                K = K + c * A
+        M = self.model.M
+        for c, A in m_terms:
+            if c != 0.0:
+                M = M + c * A
+        return sp.csr_matrix(K), sp.csr_matrix(M)
+
+    def _derivatives(self, t: Mapping[str, float], name: str):
+        """``(dK, dM)`` of the assembled matrices with respect to one parameter (None = zero)."""
+        sK, eta = t["rotor_stiffness_scale"], t["shim_compliance"]
+        if name == "rotor_stiffness_scale":
+            return self._K_r - self.alpha_E * t["thermal_gradient"] * self._K_rxi - t["mount_compliance"] * self._K_fl, None
+        if name == "rotor_density_scale":
+            return None, self._M_r
+        if name == "thermal_gradient":
+            return -sK * self.alpha_E * self._K_rxi, None
+        if name == "added_mass":
+            return None, self._P_a
+        if name == "mount_compliance":
+            return -sK * self._K_fl, None
+        if name == "abutment_stiffness":
+            return self._K_ab, None
+        if name == "shim_compliance":
+            return -self._K_pf / (1.0 + eta) ** 2, None
+        if name == "calliper_mass":
+            return None, self._P_c
+        if name == "E_z":
+            dK = None
+            for ck, Kk in zip(self._lining_dcoefficients(t["E_z"]), self.model.K_lining):
+                dK = ck * Kk if dK is None else dK + ck * Kk
+            return dK, None
+        raise KeyError(f"unknown parameter {name!r}")
+
+    # ---------------------------------------------------------------- Ritz basis
+    def _ritz_basis(self, n_ritz: int):
+        """M-orthonormal basis: nominal modes and static corrections of every parameter direction."""
+        from scipy.sparse.linalg import splu
+
+        from oracle.cea import real_modes
+
+        t0 = full_theta(self)
+        K0, M0 = self.matrices(t0)
+        b = real_modes(K0, M0, n_ritz)
+        X0 = b.vectors
+        lu = splu(sp.csc_matrix(K0))
+        blocks = [X0]
+        for name in tuple(p.name for p in self.parameters) + tuple(c.name for c in self.candidates):
+            t = dict(t0)
+            if name == "rotor_stiffness_scale":  # at the nominal, some directions vanish: use generic ones
+                t["thermal_gradient"] = 0.0
+            dK, dM = self._derivatives(t, name)
+            D = dK if dK is not None else dM
+            if name == "thermal_gradient":
+                D = self._K_rxi
+            elif name == "mount_compliance":
+                D = self._K_fl
+            blocks.append(lu.solve(np.asarray(D @ X0)))
+        V = np.hstack(blocks)
+        G = V.T @ (M0 @ V)
+        w, Q = np.linalg.eigh(0.5 * (G + G.T))
+        keep = w > 1e-12 * w.max()
+        V = V @ (Q[:, keep] / np.sqrt(w[keep]))
+        # projected parts, so that an evaluation costs one small dense eigenproblem
+        red = lambda A: V.T @ np.asarray(A @ V)  # noqa: E731
+        parts = {
+            "K_r": red(self._K_r), "K_rxi": red(self._K_rxi), "K_fl": red(self._K_fl), "K_ab": red(self._K_ab),
+            "K_pf": red(self._K_pf), "M0": red(self.model.M), "M_r": red(self._M_r), "P_a": red(self._P_a),
+            "P_c": red(self._P_c), "K_fc": red(self._K_fc),
+            "K_lining": np.stack([red(Kk) for Kk in self.model.K_lining]),
+        }
+        return {"V": V, "parts": parts, "n_nominal": int(X0.shape[1])}
+
+    def _ritz_modes(self, t):
+        R = self._ritz
+        V, P = R["V"], R["parts"]
+        Kr = P["K_fc"] + np.tensordot(self._lining_coefficients(t["E_z"]), P["K_lining"], axes=1)
+        sK, eta = t["rotor_stiffness_scale"], t["shim_compliance"]
+        Kr += (sK - 1.0) * P["K_r"] - sK * self.alpha_E * t["thermal_gradient"] * P["K_rxi"]
+        Kr += -sK * t["mount_compliance"] * P["K_fl"] + (t["abutment_stiffness"] - 1.0) * P["K_ab"]
+        Kr += (1.0 / (1.0 + eta) - 1.0) * P["K_pf"]
+        Mr = P["M0"] + (t["rotor_density_scale"] - 1.0) * P["M_r"] + t["added_mass"] * P["P_a"] + t["calliper_mass"] * P["P_c"]
+        n = min(self.n_modes, R["n_nominal"])
+        w, Y = scipy.linalg.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T), subset_by_index=(0, n - 1))
+        return w, V @ Y
 
     def _modes(self, theta):
         t = full_theta(self, theta)
         key = tuple(sorted(t.items()))
         if key in self._cache:
             return self._cache[key]
-        from oracle.cea import real_modes
+        if self._ritz is not None:
+            omega2, X = self._ritz_modes(t)
+        else:
+            from oracle.cea import real_modes
 
-        K, M = self.matrices(t)
-        basis = real_modes(K, M, self.n_modes)
-        f = np.sqrt(np.clip(basis.omega2, 0.0, None)) / _TWO_PI
+            K, M = self.matrices(t)
+            basis = real_modes(K, M, self.n_modes)
+            omega2, X = basis.omega2, basis.vectors
+        f = np.sqrt(np.clip(omega2, 0.0, None)) / _TWO_PI
         keep = f <= self.fmax_hz
-        out = (f[keep], basis.vectors[:, keep])
+        out = (f[keep], X[:, keep])
         self._cache[key] = out
         while len(self._cache) > 8:
             self._cache.popitem(last=False)
@@ -180,27 +374,17 @@ class FEBrakeCalibrationModel:
         return ModalPrediction(f, self._labels(X, comps), X[self._obs], comps)
 
     def frequency_sensitivities(self, theta: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
-        """``d f / d theta`` [Hz per unit], shape (n_modes, len(names)) (module docstring)."""
+        """``d f / d theta`` [Hz per unit], shape (n_modes, len(names)) (module docstring).
+
+        With ``basis="ritz"`` the derivative matrices act on the Ritz vectors: exact for the
+        projected model.
+        """
         t = full_theta(self, theta)
         f, X = self._modes(t)
         lam = (_TWO_PI * f) ** 2
         out = np.zeros((f.size, len(names)))
-        sK = t["rotor_stiffness_scale"]
         for j, name in enumerate(names):
-            dK = dM = None
-            if name == "rotor_stiffness_scale":
-                dK = self._K_r - self.alpha_E * t["thermal_gradient"] * self._K_rxi
-            elif name == "rotor_density_scale":
-                dM = self._M_r
-            elif name == "thermal_gradient":
-                dK = -sK * self.alpha_E * self._K_rxi
-            elif name == "added_mass":
-                dM = self._P_a
-            elif name == "E_z":
-                h = 1e-4 * t["E_z"]
-                dK = (self._base(t["E_z"] + h) - self._base(t["E_z"] - h)) / (2 * h)
-            else:
-                raise KeyError(f"unknown parameter {name!r}")
+            dK, dM = self._derivatives(t, name)
             dl = np.zeros(f.size)
             if dK is not None:
                 dl += np.einsum("ij,ij->j", X, dK @ X)

@@ -6,7 +6,22 @@ The objective is the chi-square of the paired frequencies,
 
     \\chi^2(\\theta) = \\sum_i \\left(\\frac{f_i(\\theta) - \\tilde f_i}{\\sigma_i}\\right)^2,
 
-with :math:`\\sigma_i` the stated measurement noise. Parameters live in optimiser coordinates
+with :math:`\\sigma_i` the stated measurement noise. When the modes are paired by MAC (measured shapes
+mapped to model observation points) and ``CalibrationProblem.mac_weight`` :math:`w > 0`, weighted
+:math:`1 - \\mathrm{MAC}` terms of the same pairs join it,
+
+.. math::
+
+    J(\\theta) = \\chi^2(\\theta) + w \\sum_i \\bigl(1 - \\mathrm{MAC}_i(\\theta)\\bigr),
+
+as residuals :math:`\\sqrt{w (1 - \\mathrm{MAC}_i)}` (so the squared residual is the term itself
+and, as :math:`1 - \\mathrm{MAC}` is quadratic in a small shape change, the residual is linear in
+it). A measured shape with independent noise of relative RMS :math:`\\epsilon` per point at
+:math:`n_p` points has :math:`E[1 - \\mathrm{MAC}] \\approx \\epsilon^2 (n_p - 1) / n_p`, so
+:math:`w \\approx 1/\\epsilon^2` weighs a shape like one frequency at its noise level. The MAC
+residuals use finite differences (frequencies keep the model's exact sensitivities); they separate
+parameter sets that frequencies alone cannot (mirror-symmetric structures, swapped close modes).
+Parameters live in optimiser coordinates
 ``u`` (log or scaled linear, :func:`uqbrake.calibration.model.to_unit`) with box bounds. Two
 solvers: ``"trf"`` (``scipy.optimize.least_squares``) and ``"gauss-newton"``, the regularised
 Gauss-Newton iteration of the sensitivity method (Mottershead, Link & Friswell 2011,
@@ -52,6 +67,9 @@ class CalibrationProblem:
     max_rel_gap : float, optional
         Pairs further apart than this relative frequency gap at the nominal parameters are left
         unpaired (reported in ``reference_pairing.unpaired_measured``).
+    mac_weight : float
+        Weight :math:`w` of the :math:`1 - \\mathrm{MAC}` terms (module docstring); needs ``smap``
+        and shapes on both sides. 0 fits frequencies only.
     """
 
     model: object
@@ -59,9 +77,14 @@ class CalibrationProblem:
     smap: ShapeMap | None = None
     min_mac: float = 0.5
     max_rel_gap: float | None = None
+    mac_weight: float = 0.0
     _reference: Pairing = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        if self.mac_weight < 0 or not np.isfinite(self.mac_weight):
+            raise ValueError(f"mac_weight must be finite and >= 0, got {self.mac_weight}")
+        if self.mac_weight > 0 and (self.smap is None or self.measured.shapes is None):
+            raise ValueError("mac_weight > 0 needs measured shapes and a ShapeMap (smap)")
         if self.measured.sigma_hz is None:
             raise ValueError("measured modes need sigma_hz (stated noise); use measured.with_sigma(rel=...)")
         ref = pair_modes(self.model(full_theta(self.model)), self.measured, smap=self.smap, min_mac=self.min_mac,
@@ -84,6 +107,20 @@ class CalibrationProblem:
         idx = np.array([where.get(int(i), int(j)) for i, j in zip(ref.measured, ref.model)])
         idx = np.clip(idx, 0, pred.freq_hz.size - 1)
         return pred, idx, now
+
+    @property
+    def uses_mac(self) -> bool:
+        """Whether the objective has :math:`1 - \\mathrm{MAC}` terms."""
+        return self.mac_weight > 0 and self._reference.method == "mac"
+
+    def pair_mac(self, prediction, idx) -> np.ndarray:
+        """MAC of each reference-paired measured mode with model mode ``idx`` of ``prediction``, shape (n,)."""
+        sm = self.smap
+        a = self.measured.shapes[sm.measured_rows][:, self._reference.measured]
+        b = prediction.shapes[sm.model_rows][:, idx]
+        num = np.abs(np.einsum("ij,ij->j", np.conj(a), b)) ** 2
+        den = np.real(np.einsum("ij,ij->j", np.conj(a), a)) * np.real(np.einsum("ij,ij->j", np.conj(b), b))
+        return num / den
 
 
 @dataclass(frozen=True)
@@ -114,6 +151,10 @@ class FitResult:
     method : str
     mac : ndarray, optional
         MAC of each reference pair at the optimum (MAC pairing only).
+    chi2_mac : float
+        The :math:`w \\sum (1 - \\mathrm{MAC}_i)` part of ``chi2`` over the fitted modes (0 without MAC terms).
+    n_data : int, optional
+        Residuals in the objective: fitted frequencies plus MAC terms (``dof = n_data - p``).
     """
 
     names: tuple
@@ -133,6 +174,8 @@ class FitResult:
     message: str
     method: str
     mac: np.ndarray | None = None
+    chi2_mac: float = 0.0
+    n_data: int | None = None
 
     @property
     def error_hz(self) -> np.ndarray:
@@ -154,6 +197,7 @@ def _residual_builder(problem: CalibrationProblem, names, specs, base, rows):
     f_meas = problem.measured.freq_hz[ref.measured]
     sig = problem.measured.sigma_hz[ref.measured]
     counter = {"n": 0}
+    w = problem.mac_weight if problem.uses_mac else 0.0
 
     def theta_of(u):
         t = dict(base)
@@ -161,31 +205,42 @@ def _residual_builder(problem: CalibrationProblem, names, specs, base, rows):
             t[name] = from_unit(specs[name], float(u[k]))
         return t
 
+    def mac_part(pred, idx):
+        return np.sqrt(w * np.clip(1.0 - problem.pair_mac(pred, idx), 0.0, None))[rows]
+
     def resid(u):
         counter["n"] += 1
         pred, idx, _ = problem.paired(theta_of(u))
-        return ((pred.freq_hz[idx] - f_meas) / sig)[rows]
+        r = ((pred.freq_hz[idx] - f_meas) / sig)[rows]
+        return np.concatenate([r, mac_part(pred, idx)]) if w else r
 
     def jac(u):
         t = theta_of(u)
         scale = np.array([dtheta_du(specs[n], t[n]) for n in names])
         sens = getattr(problem.model, "frequency_sensitivities", None)
-        if sens is not None:
-            pred, idx, _ = problem.paired(t)
-            S = np.asarray(sens(t, names))[idx]
-            return (S * scale[None, :] / sig[:, None])[rows]
-        # central differences in u, with the pairing of the base point
-        cols = []
         _, idx, _ = problem.paired(t)
-        for k in range(len(names)):
-            h = 1e-6
-            up, dn = u.copy(), u.copy()
-            up[k] += h
-            dn[k] -= h
-            fu = problem.model(full_theta(problem.model, theta_of(up))).freq_hz[idx]
-            fd = problem.model(full_theta(problem.model, theta_of(dn))).freq_hz[idx]
-            cols.append((fu - fd) / (2 * h) / sig)
-        return np.column_stack(cols)[rows]
+        cols, mcols = [], []
+        if sens is not None:
+            S = np.asarray(sens(t, names))[idx]
+            Jf = (S * scale[None, :] / sig[:, None])[rows]
+        # central differences in u, with the pairing of the base point
+        if sens is None or w:
+            for k in range(len(names)):
+                h = 1e-6
+                up, dn = u.copy(), u.copy()
+                up[k] += h
+                dn[k] -= h
+                pu = problem.model(full_theta(problem.model, theta_of(up)))
+                pd = problem.model(full_theta(problem.model, theta_of(dn)))
+                cols.append((pu.freq_hz[idx] - pd.freq_hz[idx]) / (2 * h) / sig)
+                if w:
+                    mcols.append((mac_part(pu, idx) - mac_part(pd, idx)) / (2 * h))
+        if sens is None:
+            Jf = np.column_stack(cols)[rows] if cols else np.zeros((rows.size, 0))
+        if w:
+            Jm = np.column_stack(mcols) if mcols else np.zeros((rows.size, 0))
+            return np.vstack([Jf, Jm])
+        return Jf
 
     return resid, jac, theta_of, counter
 
@@ -246,7 +301,11 @@ def fit(problem: CalibrationProblem, names: Sequence[str], *, theta0: Mapping[st
     f_meas = problem.measured.freq_hz[ref.measured]
     sig = problem.measured.sigma_hz[ref.measured]
     r = ((pred.freq_hz[idx] - f_meas) / sig)[rows]
-    chi2 = float(r @ r)
+    chi2_mac = 0.0
+    if problem.uses_mac:
+        chi2_mac = float(problem.mac_weight * np.sum(np.clip(1.0 - problem.pair_mac(pred, idx), 0.0, None)[rows]))
+    chi2 = float(r @ r) + chi2_mac
+    n_data = rows.size * (2 if problem.uses_mac else 1)
     p = len(names)
     if p:
         J = jac(u)
@@ -261,12 +320,12 @@ def fit(problem: CalibrationProblem, names: Sequence[str], *, theta0: Mapping[st
     if now.mac is not None:
         where = dict(zip(now.measured.tolist(), now.mac.tolist()))
         mac = np.array([where.get(int(i), np.nan) for i in ref.measured])
-    dof = rows.size - p
+    dof = n_data - p
     return FitResult(
         names=names, theta=theta, std=std, covariance=cov, measured_index=ref.measured[rows],
         all_measured_index=ref.measured.copy(), freq_model_hz=pred.freq_hz[idx], freq_measured_hz=f_meas,
         sigma_hz=sig, chi2=chi2, dof=dof, p_value=chi2_pvalue(chi2, dof), n_evaluations=counter["n"],
-        success=success, message=message, method=method, mac=mac,
+        success=success, message=message, method=method, mac=mac, chi2_mac=chi2_mac, n_data=n_data,
     )
 
 
