@@ -113,5 +113,6 @@ def test_classified_probability_agrees_with_the_undamped_closed_form(tmp_path_fa
     assert e["kind"] == "classified"
     lo, hi = e["p_ci_surrogate"]
     assert lo <= exact_probability() <= hi
-    # a plain GP of sigma is off by ~0.17 here (half the stable side predicted above 0)
+    # a plain GP of sigma is ~0.2 too high on this study (experiments/results/validation_hoffmann:
+    # its sign on the sigma = 0 side is round-off)
     assert e["p_unstable_surrogate"] == pytest.approx(exact_probability(), abs=0.03)

@@ -163,8 +163,10 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     -------
     dict or str
         ``family, law, kind, n_train, n, q2_loo, q2_method, degree, p_unstable, p_unstable_surrogate,
-        p_ci_surrogate, p_ci_sampling, n_mc, sobol {S1, ST, S1_conf, ST_conf, groups, method}``;
-        ``p_unstable`` is the direct MC occurrence of ``study`` (absent = stable).
+        p_ci_surrogate, n_mc, sobol {S1, ST, groups}``; ``p_unstable`` is the direct MC occurrence
+        of ``study`` (absent = stable), ``degree`` the PCE degree (``None`` for the GP kinds). The GP
+        kinds add ``p_ci_sampling`` (the interval without the surrogate error) and the SALib
+        bootstrap half-widths ``sobol.S1_conf``, ``sobol.ST_conf`` (and per group).
     """
     if kind == "pce":
         return _pce_entry(study, rows, spec, family, max_degree=max_degree, n_bootstrap=n_bootstrap, n_mc=n_mc,

@@ -270,7 +270,7 @@ def validation_markdown(results: Sequence[ValidationResult]) -> str:
     for r in results:
         for f in r.families:
             err = dict(zip(f.sizes, f.error_by_size))
-            cells = [r.law, r.surrogate, str(f.family), f"{f.freq_hz_median:.1f}",
+            cells = [r.law, r.surrogate, str(f.family), f"{f.freq_hz_median:.4g}",
                      f"{f.n_present_train}/{r.n_train} / {f.n_present_mc}/{r.n_mc}", f"{f.q2:.3f} ({f.q2_method})",
                      f"{_pct(f.p_surrogate)} [{_pct(f.p_surrogate_ci[0])}, {_pct(f.p_surrogate_ci[1])}]",
                      f"{_pct(f.p_mc)} [{_pct(f.p_mc_ci[0])}, {_pct(f.p_mc_ci[1])}]", _pct(f.error),
@@ -300,6 +300,7 @@ def plot_convergence(results: Sequence[ValidationResult], prefix, *, max_familie
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     results = list(results)
     prefix = Path(prefix)
@@ -315,16 +316,18 @@ def plot_convergence(results: Sequence[ValidationResult], prefix, *, max_familie
             n, e, h = map(np.array, zip(*pts))
             color = f"C{i}"
             ax.errorbar(n, 100 * e, yerr=100 * h, marker="o", capsize=3, color=color,
-                        label=f"family {f.family} ({f.freq_hz_median:.0f} Hz), P_MC {100 * f.p_mc:.1f} %")
+                        label=f"family {f.family} ({f.freq_hz_median:.4g} Hz), P_MC {100 * f.p_mc:.1f} %")
             ax.axhline(50 * (f.p_mc_ci[1] - f.p_mc_ci[0]), color=color, ls=":", lw=1)
         ax.set_xscale("log")
-        ax.set_xticks(list(r.families[0].sizes) if r.families else [])
-        ax.set_xticklabels([str(s) for s in (r.families[0].sizes if r.families else [])])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ticks = sorted({n for f in r.families for n in f.sizes})
+        ax.set_xticks(ticks, [str(t) for t in ticks])
         ax.set_xlabel("training runs n")
         ax.set_ylabel("|P_surrogate - P_MC| [%]")
         ax.set_ylim(bottom=0)
-        ax.set_title(f"{r.law}: {r.surrogate} vs direct MC ({r.n_mc} runs)")
-        ax.legend(fontsize=7, frameon=False)
+        ax.set_title(f"{r.law}: {r.surrogate} vs direct MC ({r.n_mc} runs)", fontsize=9)
+        ax.plot([], [], color="0.4", ls=":", lw=1, label="MC interval half-width")
+        ax.legend(fontsize=7, frameon=False, title="whiskers: surrogate interval half-width", title_fontsize=7)
     fig.tight_layout()
     paths = []
     for ext in ("png", "svg"):
