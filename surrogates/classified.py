@@ -63,6 +63,8 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         ``unstable`` (bool, shape (n,)), when given, are the labels the classifier learns (e.g. the
         CEA's own flag :math:`\\sigma > 10^{-8}|\\lambda|`, which matters for undamped models whose
         stable side is :math:`\\sigma = 0` up to round-off); default ``sigma > threshold``.
+        A ``nan`` growth rate marks a sample the classifier learns but no regressor sees (e.g. a
+        tracked mode absent from that realisation, labelled stable); it must not be labelled unstable.
         """
         X = np.asarray(X, dtype=float)
         s = np.asarray(sigma, dtype=float).ravel()
@@ -74,6 +76,12 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
             unstable = np.asarray(unstable, dtype=bool).ravel()
             if unstable.shape != s.shape:
                 raise ValueError(f"unstable must have shape {s.shape}, got {unstable.shape}")
+        known = np.isfinite(s)
+        if np.any(unstable & ~known):
+            raise ValueError(f"{int(np.sum(unstable & ~known))} samples are labelled unstable but have no finite "
+                             f"growth rate")
+        if not np.all(np.isfinite(X)):
+            raise ValueError("X must be finite")
         self.n_features_in_ = X.shape[1]
         self.classifier_ = None
         self.constant_label_ = None
@@ -83,12 +91,13 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
             clf = self.classifier if self.classifier is not None else self._default_classifier(X.shape[1])
             self.classifier_ = clone(clf).fit(X, unstable)
         self.unstable_regressor_ = self.stable_regressor_ = None
+        stable = ~unstable & known
         self.unstable_constant_ = float(np.mean(s[unstable] ** 2)) if unstable.any() else 0.0
-        self.stable_constant_ = float(np.mean(s[~unstable])) if (~unstable).any() else 0.0
+        self.stable_constant_ = float(np.mean(s[stable])) if stable.any() else 0.0
         if unstable.sum() >= _MIN_SIDE:
             self.unstable_regressor_ = clone(self.regressor).fit(X[unstable], s[unstable] ** 2)
-        if (~unstable).sum() >= _MIN_SIDE:
-            self.stable_regressor_ = clone(self.regressor).fit(X[~unstable], s[~unstable])
+        if stable.sum() >= _MIN_SIDE:
+            self.stable_regressor_ = clone(self.regressor).fit(X[stable], s[stable])
         return self
 
     def predict_unstable(self, X) -> np.ndarray:

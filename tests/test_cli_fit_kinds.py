@@ -125,3 +125,33 @@ def test_unknown_kind_is_refused():
 
     with pytest.raises(ValueError, match="'kriging'"):
         make_surrogate("kriging", [stats.uniform()])
+
+
+def test_classified_learns_input_dependent_absence_as_stable(tmp_path):
+    """A family 'absent' wherever mu > 0.35 (absent = stable): the classified surrogate learns the
+    band, the presence-fraction scaling of the plain regressions cannot."""
+    from pathlib import Path
+
+    from uqbrake.cli import main
+    from uqbrake.family_fit import fit_family_entry
+    from uqbrake.occurrence import read_study, track_studies
+    from uqbrake.report.analysis import load_store_spec
+
+    spec_path = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
+    lhs = tmp_path / "lhs.toml"
+    lhs.write_text(spec_path.read_text().replace('method = "mc"', 'method = "lhs"'))
+    assert main(["run", str(lhs), "--out", str(tmp_path / "s"), "--n", "100", "--no-progress"]) == 0
+    st = read_study(tmp_path / "s")
+    rows = track_studies([st]).family_rows()
+    fam = int(rows.loc[rows["unstable"], "family"].iloc[0])
+    mu = dict(zip(st.ids, st.params[:, list(st.param_names).index("mu")]))
+    rows = rows[~((rows["family"] == fam) & (rows["realisation"].map(mu) > 0.35))]
+    # exact: P[mu_c(k22) < mu < 0.35], mu_c = 2.5 (k22 - 1)^2 + 0.1 <= 0.325; E[mu_c] = 0.208333...
+    exact = (0.35 - (2.5 * (0.3**3 - 0.1**3) / 0.6 + 0.1)) / 0.3
+    e = fit_family_entry(st, rows, load_store_spec(st.root), fam, "classified", n_mc=20000, sobol=False)
+    assert e["n_train"] < st.n
+    lo, hi = e["p_ci_surrogate"]
+    assert lo <= exact <= hi
+    assert e["p_unstable_surrogate"] == pytest.approx(exact, abs=0.04)
+    with pytest.raises(ValueError, match="labelled unstable but have no finite"):
+        ClassifiedGrowthSurrogate(GPRegressor()).fit(st.params[:3], [np.nan, 1.0, 0.0], unstable=[True, True, False])

@@ -23,12 +23,16 @@ the time on the 2-core machine for the Hoffmann stores).
 
 Absent families
 ---------------
-As in :mod:`uqbrake.mc_stats`, a family absent from a realisation counts as stable there. The
-surrogate is fitted on the realisations where the family is present, and its probability is
-scaled by the presence fraction of the training store:
-:math:`\\hat P = (n_\\text{present}/n)\\, P[\\hat\\sigma(X) > 0]` (interval scaled alike). This
-treats presence as independent of the inputs; a family whose presence depends on them shows it
-as a gap between surrogate and direct MC in :mod:`uqbrake.validation`.
+As in :mod:`uqbrake.mc_stats`, a family absent from a realisation counts as stable there.
+
+* ``pce``, ``gp``: the regression is fitted on the realisations where the family is present, and
+  its probability scaled by the presence fraction of the training store,
+  :math:`\\hat P = (n_\\text{present}/n)\\, P[\\hat\\sigma(X) > 0]` (interval scaled alike). This
+  treats presence as independent of the inputs; a family whose presence depends on them shows it
+  as a gap between surrogate and direct MC in :mod:`uqbrake.validation`.
+* ``classified``: the classifier learns every realisation, absent ones labelled stable, and the
+  growth-rate regressions the present ones; :math:`\\hat P = P[\\text{classifier says unstable}]`
+  needs no independence.
 """
 
 from __future__ import annotations
@@ -65,6 +69,19 @@ def family_training_set(study, rows, family: int):
     g = rows[(rows["family"] == family) & rows["realisation"].isin(pos)]
     X = np.asarray(study.params, float)[[pos[r] for r in g["realisation"]]].reshape(len(g), len(study.param_names))
     return X, g["real_part"].to_numpy(float), g["unstable"].to_numpy(bool)
+
+
+def _with_absent(study, rows, family):
+    """All realisations of ``study``: inputs (n, d), growth rate (``nan`` where ``family`` is absent),
+    CEA flag (``False`` where absent)."""
+    pos = {rid: i for i, rid in enumerate(study.ids)}
+    g = rows[(rows["family"] == family) & rows["realisation"].isin(pos)]
+    idx = np.array([pos[r] for r in g["realisation"]], dtype=int)
+    sigma = np.full(study.n, np.nan)
+    unstable = np.zeros(study.n, bool)
+    sigma[idx] = g["real_part"].to_numpy(float)
+    unstable[idx] = g["unstable"].to_numpy(bool)
+    return np.asarray(study.params, float).reshape(study.n, -1), sigma, unstable
 
 
 def make_surrogate(kind: str, marginals, *, seed: int = 0, max_degree: int = 3, n_bootstrap: int = 20):
@@ -189,11 +206,15 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     if np.ptp(y) <= 1e-12 * max(1.0, float(np.abs(y).max())):
         return "growth rate constant over the realisations"
     marginals = [spec.parameters[nm] for nm in names]
-    model = _fit(make_surrogate(kind, marginals, seed=seed), X, y, unstable if kind == "classified" else None)
+    if kind == "classified":  # every realisation: the classifier learns absent = stable
+        model = _fit(make_surrogate(kind, marginals, seed=seed), *_with_absent(study, rows, family))
+        frac = 1.0
+    else:
+        model = _fit(make_surrogate(kind, marginals, seed=seed), X, y, None)
+        frac = n_train / study.n
     q2, q2_method = _q2(kind, model, X, y, unstable)
     pr = surrogate_probability(model, marginals, threshold=0.0, n_samples=n_mc, seed=seed, n_draws=n_draws,
                                n_draw_points=min(1000, n_mc), confidence=confidence)
-    frac = n_train / study.n
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
     sob = _salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence) if sobol else {}
     return {"family": int(family), "law": study.law, "kind": kind, "n_train": n_train, "n": study.n,

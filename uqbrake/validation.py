@@ -15,7 +15,8 @@ family:
 
 Absent families: as in :mod:`uqbrake.mc_stats`, a family absent from a realisation counts as
 stable there, in both stores: :math:`\\hat P_\\text{MC}` divides by all MC realisations, and the
-surrogate probability is scaled by the family's presence fraction in the training prefix (see
+surrogate probability is scaled by the family's presence fraction in the training prefix
+(``pce``, ``gp``) or has the classifier learn absent = stable (``classified``; see
 :mod:`uqbrake.family_fit`). A family present in fewer training realisations of a prefix than the
 surrogate needs gets no value at that size (``null``), and is listed under ``skipped`` when this
 holds for the whole store.
