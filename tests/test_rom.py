@@ -270,3 +270,77 @@ def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
         np.testing.assert_array_equal(res.unstable[j], full.unstable[i])
         assert np.all(np.abs(lr - lf) <= np.asarray(res.diagnostics["rom_error_bound"])[j])
     assert n_unstable >= 3  # the test has unstable modes to judge
+
+
+def _lhs_points(nominal, n, seed, box=(0.02, 0.98)):
+    """mu_c ~ U(0.30, 0.55), E_x, E_z ~ nominal x LogN(0, 0.2), G_xz ~ nominal x LogN(0, 0.47)
+    (as benchmarks/rom_speed.py): a Latin hypercube on a quantile box, or i.i.d. with ``box=None``."""
+    from scipy.stats import lognorm, qmc
+
+    u = (box[0] + (box[1] - box[0]) * qmc.LatinHypercube(d=4, seed=seed).random(n) if box is not None
+         else np.random.default_rng(seed).random((n, 4)))
+    return [{"mu_c": 0.30 + 0.25 * r[0], **{k: nominal[k] * float(lognorm(s).ppf(x))
+                                             for x, (k, s) in zip(r[1:], (("E_x", 0.2), ("E_z", 0.2), ("G_xz", 0.47)))}}
+            for r in u]
+
+
+@pytest.mark.slow
+def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model):
+    """Coarse FE brake, band 1-3 kHz, 6 held-out i.i.d. samples of the benchmark's inputs, two bases
+    (right + left vectors, leave-one-out effectivity): 6 training points and a deliberately weak one
+    of 3. At every held-out point the error estimate is at least the true eigenvalue error of every
+    paired band mode, and every realisation with a possibly unstable mode whose real part is off by
+    more than the stated tolerance (5 % of max(|Re|, 1e-4 |lambda|)) is rejected.
+    Measured (195 s under load 9): effectivity 2.4e-4 (6 points, basis 147) and 1.2e-4 (3 points,
+    basis 113); the 6-point basis had no real part beyond tolerance and 4 of 6 points rejected
+    anyway (the estimate is pessimistic); the 3-point one had 2 points beyond it and rejected all 6."""
+    from oracle.rom.fe import fe_parametric_qep
+
+    s = fe_model.spec
+    nominal = {k: s[f"pads.lining.{k}"] for k in ("E_x", "E_z", "G_xz")}
+    prob = fe_parametric_qep(fe_model)
+    band = dict(fmin=1000.0, fmax=3000.0)
+    held = _lhs_points(nominal, 6, 1, box=None)
+    fulls = [solve_full(*prob.matrices(p), **band) for p in held]
+    n_need = 0
+    for n_train in (6, 3):
+        basis = train_basis(prob, _lhs_points(nominal, n_train, 0), left=True, fmin=950.0, fmax=3150.0,
+                            loo_band=(1000.0, 3000.0))
+        kappa = basis.diagnostics["loo_effectivity"]
+        assert kappa is not None and 0 < kappa < 1, basis.diagnostics
+        rom = RomOracle(prob, basis, fallback=False, **band)
+        assert rom.effectivity == pytest.approx(kappa / 2)
+        n_flag = 0
+        for p, full in zip(held, fulls):
+            rs = rom.rom_solve(p)
+            i, j = match_eigenvalues(full.eigenvalues, rs.eigenvalues)
+            lf, lr = full.eigenvalues[i], rs.eigenvalues[j]
+            err = np.abs(lr - lf)
+            paired = err <= 0.02 * np.abs(lf)  # as the leave-one-out pairs them
+            assert np.all(rs.estimate[j][paired] >= err[paired]), (rs.estimate[j] / err)[paired].min()
+            tol = 0.05 * np.maximum(np.abs(lf.real), 1e-4 * np.abs(lf))
+            too_far = ((lf.real > 0) | (lr.real > 0)) & (np.abs(lr.real - lf.real) > tol)
+            reason = rom.rejection(rs)
+            n_need += int(too_far.any())
+            n_flag += int(bool(reason))
+            if too_far.any():
+                assert reason and not np.all(rs.accepted[j[too_far]]), (lf[too_far], lr[too_far], rs.estimate[j[too_far]])
+        print(f"{n_train} training points: effectivity {kappa:.3g}, basis {basis.size}, {n_flag} of 6 rejected")
+    print(f"{n_need} (point, basis) cases with a real part beyond tolerance")
+    assert n_need >= 1  # the check was exercised
+
+
+def test_loo_effectivity_makes_the_estimate_cover_held_out_errors(chain, chain_basis):
+    """The chain model: the leave-one-out effectivity (6 training points) is a ratio below 1 and the
+    second-order estimate with it (safety 2) covers the true error of every held-out band mode."""
+    kappa = chain_basis.diagnostics["loo_effectivity"]
+    assert 0 < kappa < 1 and len(chain_basis.diagnostics["loo_effectivity_per_point"]) == len(TRAIN)
+    rom = RomOracle(chain, chain_basis, **BAND)
+    assert rom.effectivity == pytest.approx(kappa / 2)
+    for p in HELD_OUT:
+        full = _full(chain, p)
+        rs = rom.rom_solve(p)
+        i, j = match_eigenvalues(full.eigenvalues, rs.eigenvalues)
+        err = np.abs(rs.eigenvalues[j] - full.eigenvalues[i])
+        assert np.all(rs.estimate[j] >= err), (rs.estimate[j] / err).min()
+        np.testing.assert_allclose(rs.estimate, rs.bound * rs.backward_error / rom.effectivity, rtol=1e-12)
