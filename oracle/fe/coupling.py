@@ -18,7 +18,9 @@ rotor) and normal-displacement row :math:`b_i^T u = s_i (u^{pad}_z - u^{rot}_z)`
 
   .. math:: C_f = \\mu'(v_i) N_i\\,(T^{pad}_i - T^{rot}_i)(T^{pad}_i - T^{rot}_i)^T,
 
-  negative where friction falls with speed.
+  negative where friction falls with speed. For LuGre friction :math:`\\mu'(v_i)` becomes the
+  bristle model's transfer function :math:`H_i(\\lambda)`; :func:`friction_damping` gives the
+  share of any set of pairs and :mod:`oracle.fe.lugre` combines them per mode.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import scipy.sparse as sp
 from .contact import ContactState
 from .model import BrakeModel
 
-__all__ = ["contact_stiffness", "friction_matrices", "sliding_speed"]
+__all__ = ["contact_stiffness", "friction_matrices", "friction_damping", "sliding_speed"]
 
 
 def sliding_speed(radius, vehicle_speed: float, rolling_radius: float) -> np.ndarray:
@@ -85,9 +87,7 @@ def friction_matrices(model: BrakeModel, state: ContactState, mu, dmu_dv=None) -
     mu = np.broadcast_to(np.asarray(mu, float), (p.n,))[a]
     if np.any(mu < 0):
         raise ValueError(f"friction coefficients must be non-negative, got min {mu.min()}")
-    sign = model.spec["operating.rotation_sign"]
-    th = p.theta[a]
-    t = sign * np.column_stack([-np.sin(th), np.cos(th)])  # (na, 2) x, y components
+    t = _tangents(model, a)  # (na, 2) x, y components
     k, s = state.stiffness[a], p.sign[a]
     # K_f: rows tangential DOFs of pad (+) and rotor (-), columns the normal DOFs (b_i)
     rows, cols, vals = [], [], []
@@ -100,6 +100,37 @@ def friction_matrices(model: BrakeModel, state: ContactState, mu, dmu_dv=None) -
     K_f = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
     if dmu_dv is None:
         return K_f, sp.csr_matrix((n, n))
+    return K_f, friction_damping(model, state, dmu_dv)
+
+
+def _tangents(model: BrakeModel, active: np.ndarray) -> np.ndarray:
+    """Unit sliding directions :math:`t_i` of the pairs ``active``, x and y components, (na, 2)."""
+    th = model.pairs.theta[active]
+    return model.spec["operating.rotation_sign"] * np.column_stack([-np.sin(th), np.cos(th)])
+
+
+def friction_damping(model: BrakeModel, state: ContactState, dmu_dv) -> sp.csr_matrix:
+    """Friction damping :math:`C_f = \\sum_{i \\in A} \\mu'_i N_i\\, g_i g_i^T`, :math:`g_i = T^{pad}_i - T^{rot}_i`.
+
+    Linear in ``dmu_dv``: an indicator of some pairs gives their share, which is how the LuGre
+    treatment (:mod:`oracle.fe.lugre`) weights pairs by a frequency-dependent slope.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    state : ContactState
+    dmu_dv : float or ndarray, shape (n_pairs,) [s/m]
+        Slope of the friction law (or any per-pair weight) at each pair's sliding speed.
+
+    Returns
+    -------
+    csr_matrix, shape (n_free, n_free) [N s/m]
+        Symmetric.
+    """
+    p = model.pairs
+    n = model.n_dof
+    a = np.nonzero(state.active)[0]
+    t = _tangents(model, a)
     d = np.broadcast_to(np.asarray(dmu_dv, float), (p.n,))[a] * state.normal_force[a]
     rows, cols, vals = [], [], []
     for xa in (0, 1):
@@ -109,5 +140,4 @@ def friction_matrices(model: BrakeModel, state: ContactState, mu, dmu_dv=None) -
                     rows.append(ra)
                     cols.append(cb)
                     vals.append(d * t[:, xa] * t[:, xb] * sa * sb)
-    C_f = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
-    return K_f, C_f
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()

@@ -10,8 +10,9 @@
    the symmetric part up to ``cutoff_factor * fmax`` (default), or the full-space solver.
 
 Parameter names (SI units): ``mu_c`` (Coulomb) or ``mu_s, mu_k, v_s`` (velocity-dependent law,
-``v_s`` in m/s), ``E_x, E_z, G_xz`` [Pa], ``pressure`` [Pa], ``speed`` (vehicle speed) [m/s].
-Missing ones take the spec's nominal values. Same inputs give the same bits.
+``v_s`` in m/s) or any of ``sigma0`` [1/m], ``sigma1``, ``sigma2`` [s/m] with ``mu_c, mu_s, v_s``
+(LuGre, :mod:`oracle.fe.lugre`), ``E_x, E_z, G_xz`` [Pa], ``pressure`` [Pa], ``speed`` (vehicle
+speed) [m/s]. Missing ones take the spec's nominal values. Same inputs give the same bits.
 """
 
 from __future__ import annotations
@@ -31,21 +32,30 @@ from oracle.cea.realmodes import ModalBasis, real_modes
 from .contact import ContactState, solve_contact
 from .coupling import contact_stiffness, friction_matrices, sliding_speed
 from .damping import modal_damping_ratios, rayleigh_damping
+from .lugre import LuGreTerms, lugre_terms, refine_modes
 from .model import ENERGY_GROUPS, BrakeModel
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
 
 #: parameter names a realisation accepts
-PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "E_x", "E_z", "G_xz", "pressure", "speed")
+PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "E_x", "E_z", "G_xz", "pressure", "speed")
+#: friction parameter names of each law
+FRICTION_LAWS = {"coulomb": ("mu_c",), "velocity": ("mu_s", "mu_k", "v_s"),
+                 "lugre": ("mu_c", "mu_s", "v_s", "sigma0", "sigma1", "sigma2")}
 
 
 def resolve_parameters(model: BrakeModel, params: Mapping[str, float] | None) -> dict:
     """Complete ``params`` with the spec's nominal values and pick the friction law.
 
+    The law follows from the friction names passed: any of ``sigma0, sigma1, sigma2`` is LuGre
+    (with ``mu_c, mu_s, v_s``; ``mu_k`` is refused), else ``mu_c`` is Coulomb and any of
+    ``mu_s, mu_k, v_s`` the velocity-dependent law; no friction name takes the spec's
+    ``friction.law``.
+
     Returns
     -------
     dict
-        All of :data:`PARAMETERS` that apply, plus ``"law"`` (``"coulomb"`` or ``"velocity"``).
+        All of :data:`PARAMETERS` that apply, plus ``"law"`` (a key of :data:`FRICTION_LAWS`).
     """
     params = dict(params or {})
     unknown = sorted(set(params) - set(PARAMETERS))
@@ -55,17 +65,22 @@ def resolve_parameters(model: BrakeModel, params: Mapping[str, float] | None) ->
         if not np.isfinite(float(v)):
             raise ValueError(f"parameter {k} = {v!r} is not finite")
     s = model.spec
+    has_l = bool({"sigma0", "sigma1", "sigma2"} & set(params))
     has_c = "mu_c" in params
     has_v = bool({"mu_s", "mu_k", "v_s"} & set(params))
-    if has_c and has_v:
-        raise ValueError("give either mu_c (Coulomb) or mu_s/mu_k/v_s (velocity-dependent law), not both")
-    law = "coulomb" if has_c else "velocity" if has_v else s.choice("friction.law")
-    out = {"law": law}
-    if law == "coulomb":
-        out["mu_c"] = float(params.get("mu_c", s["friction.mu_c"]))
+    if has_l:
+        if "mu_k" in params:
+            raise ValueError("mu_k belongs to the velocity-dependent law; LuGre (sigma0, sigma1, sigma2 given) takes "
+                             f"{list(FRICTION_LAWS['lugre'])}, its Coulomb level being mu_c")
+        law = "lugre"
+    elif has_c and has_v:
+        raise ValueError("give either mu_c (Coulomb) or mu_s/mu_k/v_s (velocity-dependent law), not both "
+                         "(or add sigma0/sigma1/sigma2 for LuGre, which takes mu_c, mu_s, v_s)")
     else:
-        for k in ("mu_s", "mu_k", "v_s"):
-            out[k] = float(params.get(k, s[f"friction.{k}"]))
+        law = "coulomb" if has_c else "velocity" if has_v else s.choice("friction.law")
+    out = {"law": law}
+    for k in FRICTION_LAWS[law]:
+        out[k] = float(params.get(k, s[f"friction.{k}"]))
     out["E_x"] = float(params.get("E_x", s["pads.lining.E_x"]))
     out["E_z"] = float(params.get("E_z", s["pads.lining.E_z"]))
     out["G_xz"] = float(params.get("G_xz", s["pads.lining.G_xz"]))
@@ -76,10 +91,13 @@ def resolve_parameters(model: BrakeModel, params: Mapping[str, float] | None) ->
 
 def _friction_law(p: dict):
     if p["law"] == "coulomb":
-        law = fr.CoulombFriction(mu_c=p["mu_c"])
-    else:
-        law = fr.VelocityDependentFriction(mu_s=p["mu_s"], mu_k=p["mu_k"], v_s=p["v_s"])
-    return law
+        return fr.CoulombFriction(mu_c=p["mu_c"])
+    if p["law"] == "velocity":
+        return fr.VelocityDependentFriction(mu_s=p["mu_s"], mu_k=p["mu_k"], v_s=p["v_s"])
+    if p["law"] == "lugre":
+        return fr.LuGreFriction(mu_c=p["mu_c"], mu_s=p["mu_s"], v_s=p["v_s"], sigma0=p["sigma0"],
+                                sigma1=p["sigma1"], sigma2=p["sigma2"])
+    raise ValueError(f"friction law must be one of {sorted(FRICTION_LAWS)}, got {p['law']!r}")
 
 
 def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None = None, roughness=None) -> dict:
@@ -90,7 +108,10 @@ def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None =
     dict
         ``M`` [kg], ``K`` (elastic + springs + contact, symmetric) [N/m], ``K_f`` [N/m], ``C_f``
         [N s/m], ``C`` (Rayleigh or zero; modal damping is applied through the basis) [N s/m],
-        ``contact`` (:class:`~oracle.fe.contact.ContactState`), ``params`` (resolved), ``timings`` [s].
+        ``contact`` (:class:`~oracle.fe.contact.ContactState`), ``params`` (resolved), ``timings`` [s],
+        ``lugre`` (:class:`~oracle.fe.lugre.LuGreTerms`, or ``None`` for the other laws). For LuGre
+        ``C_f`` is the friction damping of the steady characteristic's slope, :math:`C_f(0)`; the
+        frequency-dependent rest enters per mode (:func:`oracle.fe.lugre.refine_modes`).
     """
     t0 = time.perf_counter()
     p = resolve_parameters(model, params)
@@ -103,8 +124,9 @@ def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None =
     law = _friction_law(p)
     v = sliding_speed(model.pairs.radius, p["speed"], model.spec["operating.rolling_radius"])
     K_c = contact_stiffness(model, state)
-    dmu = law.dmu_dv(v) if p["law"] == "velocity" else None
+    dmu = law.dmu_dv(v) if p["law"] in ("velocity", "lugre") else None
     K_f, C_f = friction_matrices(model, state, law.mu(v), dmu)
+    lugre = lugre_terms(model, state, law, v) if p["law"] == "lugre" else None
     K = (K_el + K_c).tocsr()
     dm = model.spec.choice("damping.model")
     if dm == "rayleigh":
@@ -114,7 +136,7 @@ def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None =
     t3 = time.perf_counter()
     return {
         "M": model.M, "K": K, "K_f": K_f, "C_f": C_f, "C": C, "contact": state, "params": p,
-        "sliding_speed": v,
+        "sliding_speed": v, "lugre": lugre,
         "timings": {"assembly_s": (t1 - t0) + (t3 - t2), "contact_s": t2 - t1},
     }
 
@@ -282,6 +304,98 @@ def _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table
     return result, X, basis
 
 
+def _rc(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A @ B`` for real dense ``A`` and complex ``B`` without casting ``A`` to complex."""
+    return A @ B.real + 1j * (A @ B.imag)
+
+
+def _projection_space(model, mats, fmax, fcut, shift_hz, basis_kind, given=None):
+    """The real-mode space of the projection CEA and its modal damping, for the LuGre refinement.
+
+    Returns ``V`` (n, q), M-orthonormal modes of the frictionless stiffness, and ``cm`` (q,)
+    = :math:`2\\zeta\\omega` of the modal damping table (zeros for Rayleigh or no damping, which
+    are in ``mats["C"]``). The basis the projection used (``given``), else rebuilt by :func:`_basis_for` (the same
+    inputs give the same space); :func:`_lugre_result` checks that the slope-law modes lie in it.
+    """
+    s = model.spec
+    if given is None:
+        given = _basis_for(model, mats["K"], fcut, shift_hz, basis_kind)
+    V, w2 = given.vectors, given.omega2
+    w = np.sqrt(np.clip(w2, 0, None))
+    if s.choice("damping.model") == "modal_table":
+        cm = 2 * modal_damping_ratios(w / (2 * np.pi), s.table("damping.table_frequency"),
+                                      s.table("damping.table_ratio")) * w
+    else:
+        cm = np.zeros(w.size)
+    return V, cm
+
+
+def _lugre_result(model, mats, res: CEAResult, X, fmin, fmax, fcut, shift_hz, method, basis_kind, given):
+    """Replace the slope-law modes of a LuGre realisation by the LuGre ones (:mod:`oracle.fe.lugre`).
+
+    The CEA already solved with :math:`C_f(0)` (the steady characteristic's slope); each of its
+    modes in the band starts a Newton solve of the nonlinear eigenproblem with
+    :math:`C_f(\\lambda)`, on the projection's reduced matrices (``method="projection"``) or the
+    full sparse ones (``"full"``). Modes that the LuGre dynamics move out of the band are dropped.
+    """
+    t0 = time.perf_counter()
+    terms: LuGreTerms = mats["lugre"]
+    K_tot = (mats["K"] + mats["K_f"]).tocsr()
+    Cs = (mats["C"] + mats["C_f"]).tocsr()
+    M = model.M
+    lam0 = res.eigenvalues
+    if method == "full":
+        V = None
+        cm = np.zeros(0)
+        modes = refine_modes(M, Cs, K_tot, terms, lam0, X)
+        Xn = modes.vectors
+    else:
+        V, cm = _projection_space(model, mats, fmax, fcut, shift_hz, basis_kind, given)
+        MV = np.asarray(M @ V)
+        Mr = V.T @ MV
+        Kr = V.T @ (K_tot @ V)
+        Cr = V.T @ (Cs @ V) + np.diag(cm)
+        Q0 = _rc(MV.T, X)  # V is M-orthonormal
+        lost = np.linalg.norm(X - _rc(V, Q0), axis=0) / np.linalg.norm(X, axis=0)
+        R0 = Mr @ Q0 * lam0**2 + Cr @ Q0 * lam0 + Kr @ Q0
+        r0 = np.linalg.norm(R0, axis=0) / ((np.abs(lam0) ** 2 * np.linalg.norm(Mr) + np.abs(lam0) * np.linalg.norm(Cr)
+                                            + np.linalg.norm(Kr)) * np.linalg.norm(Q0, axis=0))
+        if lam0.size and (lost.max() > 1e-6 or r0.max() > 1e-8):
+            raise RuntimeError(f"LuGre refinement: the slope-law modes are not eigenpairs of the projection space "
+                               f"rebuilt here (largest part outside it {lost.max():.2e}, reduced residual "
+                               f"{r0.max():.2e}; expected <= 1e-6 and 1e-8): the projection's basis changed")
+        modes = refine_modes(Mr, Cr, Kr, terms.reduce(V), lam0, Q0)
+        Xn = _rc(V, modes.vectors)
+    lam = modes.eigenvalues
+    keep = band_mask(lam, fmin, fmax)
+    order = np.argsort(lam[keep].imag, kind="stable")
+    idx = np.nonzero(keep)[0][order]
+    lam, Xn, its, start = lam[idx], normalize_shapes(Xn[:, idx]), modes.iterations[idx], modes.start[idx]
+    # full-space backward errors of T(lambda) x, ||C(lambda)|| bounded by the triangle inequality
+    # (the LuGre groups have disjoint DOFs: ||sum_g w_g C_g||_F^2 = sum_g |w_g|^2 ||C_g||_F^2)
+    nM = float(sp.linalg.norm(M))
+    nK = float(sp.linalg.norm(K_tot))
+    nC = np.full(lam.size, float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0)
+    R = (M @ Xn) * lam**2 + (Cs @ Xn) * lam + K_tot @ Xn
+    if V is not None and np.any(cm):
+        G = MV.T @ MV
+        nC += float(np.sqrt(max(np.trace((cm[:, None] * G) @ (cm[:, None] * G)), 0.0)))
+        R += _rc(MV, cm[:, None] * _rc(MV.T, Xn)) * lam
+    if terms.n_groups and lam.size:
+        W = np.array([terms.delta_slope(lj) for lj in lam])  # (k, n_groups)
+        for g, Cg in enumerate(terms.matrices):
+            R += (Cg @ Xn) * (lam * W[:, g])
+        nC += np.sqrt(np.abs(W) ** 2 @ terms.norms() ** 2)
+    resid = np.linalg.norm(R, axis=0) / ((np.abs(lam) ** 2 * nM + np.abs(lam) * nC + nK) * np.linalg.norm(Xn, axis=0))
+    diag = {**res.diagnostics, "lugre": {
+        "groups": terms.n_groups, "speeds_m_s": terms.speeds.tolist(),
+        "newton_iterations": its.tolist(), "max_shift_per_s": float(np.max(np.abs(lam - start), initial=0.0)),
+        "dropped_out_of_band": int(lam0.size - lam.size), "t_s": time.perf_counter() - t0}}
+    out = CEAResult(eigenvalues=lam, mode_shapes=Xn[res.observation_dofs], residuals=resid, method=res.method,
+                    observation_dofs=res.observation_dofs, diagnostics=diag, unstable_tol=res.unstable_tol)
+    return out, Xn
+
+
 def evaluate(
     model: BrakeModel,
     params: Mapping[str, float] | None = None,
@@ -336,9 +450,10 @@ def evaluate(
     obs = model.observation_dofs
     t1 = time.perf_counter()
     dm = s.choice("damping.model")
+    space = rb = None
     if method == "projection" and dm == "modal_table":
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
-        res, X, _ = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table, basis)
+        res, X, space = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table, basis)
     elif method == "projection":
         # sparse damping (Rayleigh or none): the generic projection solver on our basis
         K_tot = (mats["K"] + mats["K_f"]).tocsr()
@@ -359,6 +474,9 @@ def evaluate(
                         observation_dofs=obs, diagnostics=dict(full.diagnostics), unstable_tol=full.unstable_tol)
     else:
         raise ValueError(f"method must be 'projection' or 'full', got {method!r}")
+    if mats["lugre"] is not None:
+        given = space if space is not None else rb  # the realisation basis the projection used, if any
+        res, X = _lugre_result(model, mats, res, X, fmin, fmax, fcut, shift_hz, method, basis, given)
     t2 = time.perf_counter()
     ef = energy_fractions(model, X) if X.shape[1] else np.zeros((0, len(ENERGY_GROUPS)))
     state = mats["contact"]
