@@ -3,17 +3,18 @@
 * :mod:`~oracle.rom.parametric` — the declared affine interface :class:`ParametricQEP`
   (named sparse terms, coefficient map, non-affine remainder);
 * :mod:`~oracle.rom.offline` — full CEA at training points and M-orthonormal POD (:func:`train_basis`);
-* :mod:`~oracle.rom.online` — :class:`RomOracle`: reduced solve, full-space error indicator and
-  eigenvalue error estimate, fallback to the full oracle with basis enrichment, :class:`RomRecord`;
+* :mod:`~oracle.rom.online` — :class:`RomOracle`: reduced solve, full-space error indicator,
+  first-order bound and second-order error estimate (leave-one-out effectivity,
+  :func:`loo_effectivity`), fallback to the full oracle with basis enrichment, :class:`RomRecord`;
 * :mod:`~oracle.rom.fe` — the FE brake as a :class:`ParametricQEP` (:func:`fe_parametric_qep`).
 """
 
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend, pod_basis, train_basis
-from .online import RomOracle, RomRecord, RomSolve, eigenpair_errors, reduced_eigentriplets
+from .online import RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity, reduced_eigentriplets
 from .parametric import TARGETS, AffineTerm, ParametricQEP, ProjectedTerms
 
 __all__ = [
     "AffineTerm", "ParametricQEP", "ProjectedTerms", "TARGETS",
     "ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle",
-    "RomOracle", "RomRecord", "RomSolve", "eigenpair_errors", "reduced_eigentriplets",
+    "RomOracle", "RomRecord", "RomSolve", "eigenpair_errors", "reduced_eigentriplets", "loo_effectivity",
 ]

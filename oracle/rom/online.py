@@ -3,8 +3,8 @@ r"""Online stage: reduced solve per realisation, full-space error control, fallb
 Per realisation :math:`p`: reduced matrices :math:`\sum_i\theta_i(p)V^TA_iV` (+ the directly
 projected remainder), a dense solve of the :math:`r\times r` QEP giving eigenvalues
 :math:`\tilde\lambda`, right and left reduced vectors :math:`q, w`, lifted to
-:math:`x = Vq,\ y = Vw` (:math:`\|x\|_2 = 1`). Two numbers per eigenpair in the band, both in the
-full space:
+:math:`x = Vq,\ y = Vw` (:math:`\|x\|_2 = 1`). Three numbers per eigenpair in the band, all from
+full-space residuals:
 
 * the **indicator**, the relative backward error
   :math:`\eta = \|P(\tilde\lambda)x\| / ((|\tilde\lambda|^2\|M\|_F + |\tilde\lambda|\|C\|_F + \|K\|_F)\|x\|)`
@@ -20,8 +20,8 @@ full space:
   :math:`\|y\|\|x\|/|y^HP'x|`, here evaluated with the Ritz vectors. It is not rigorous (first order,
   approximate left vector) but pessimistic: for a Galerkin projection (:math:`V^Tr = 0`) the actual
   error is of second order. Measured on the coarse FE brake (``tests/test_rom.py``,
-  ``benchmarks/rom_speed.py``): :math:`\epsilon` exceeds the true error by factors of 300 to 2000 at
-  training and held-out points, so it bounds it, but is too loose to decide acceptance on real parts.
+  ``benchmarks/rom_speed.py``, 10 held-out samples): :math:`\epsilon` exceeds the true error by
+  factors of 2300 to 6e6, so it bounds it, but is far too loose to decide acceptance on real parts.
 
 * the **error estimate** of the eigenvalue, second order in the residual,
 
@@ -40,9 +40,9 @@ full space:
 brake, held-out sample 2, the 2531 Hz pair): the mode was unstable by only 3.2 1/s (flutter pair
 close to its coalescence: 17 1/s to the nearest other eigenvalue, its stable partner), so its
 eigenvalue is ill-conditioned: a backward error of 3.6e-8, as small as at well-conditioned modes,
-moved it by 0.33 1/s, 10 % of its real part. The backward error sees the residual but not the
+moved it by 0.32 1/s, 10 % of its real part. The backward error sees the residual but not the
 condition number :math:`\|x\|\|y\|/|y^HP'x|`, nor the size of the real part the error is compared
-with. :math:`\hat\epsilon` has both: 3.1 1/s there, against a tolerance of 0.18 1/s.
+with. :math:`\hat\epsilon` has both: 2.5 1/s there (safety 2), against a tolerance of 0.18 1/s.
 
 **Acceptance** (``control="indicator"``, default), per band mode:
 
@@ -55,12 +55,13 @@ with. :math:`\hat\epsilon` has both: 3.1 1/s there, against a tolerance of 0.18 
    0.05, ``real_floor`` :math:`\phi` = 1e-4): its real part, hence its stability, is then known to
    the stated tolerance;
 
-and at least ``min_modes`` modes are in the band. Measured on the coarse brake (8 training points,
-10 held-out samples; ``tests/test_rom.py`` checks it): :math:`\hat\epsilon` with safety 1 was at
-least the true error :math:`|\tilde\lambda - \lambda|` of every band mode (effectivity 2.6e-4 by
-leave-one-out, 2.7e-4 to 4.6e-4 observed at held-out points), and over-estimated the real-part
-errors of unstable modes by 2.3 to 10 x (median); the check sends 6 of the 10 samples to the full
-oracle (with safety 2), among them every one with an unstable real part off by more than 1 %.
+and at least ``min_modes`` modes are in the band. Measured on the coarse brake
+(``benchmarks/rom_speed.py``: 8 training points, 10 held-out samples, band 1-3 kHz): leave-one-out
+effectivity 2.6e-4 (2.7e-4 to 4.6e-4 observed at the held-out points), so with the safety factor 2
+the estimate was at least 2.07 times the true error :math:`|\tilde\lambda-\lambda|` of every band
+mode; 6 of the 10 samples were rejected, among them every one with an unstable real part more than
+1 % off (the 9.7 % one, the only one beyond the tolerance, included); ``tests/test_rom.py`` checks
+both properties on held-out points with a 6- and a deliberately weak 3-point basis.
 With ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and,
 if it may be unstable, :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)`
 (first order: falls back almost always). One rejected mode sends the realisation to the full
