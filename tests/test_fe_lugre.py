@@ -172,3 +172,38 @@ def test_evaluate_lugre_end_to_end(model):
     np.testing.assert_allclose(ex["energy_fractions"].sum(axis=1), 1.0, rtol=1e-12)
     zero, _ = evaluate(model, {"mu_c": 1e-9, "mu_s": 1e-9, "v_s": 1.0, "sigma0": 1e5}, None, fmin=1000.0, fmax=2000.0)
     assert zero.n_modes > 3 and not zero.unstable.any() and np.all(zero.growth_rate < 0)
+
+
+def test_study_spec_takes_the_lugre_law_for_fe_and_python_oracles():
+    from pathlib import Path
+
+    from uqbrake.spec import SpecError, parse_spec
+
+    text = """
+[study]
+name = "t"
+seed = 1
+n = 4
+[design]
+method = "mc"
+[oracle]
+name = "python"
+function = "study_doubles:slow"
+[fixed]
+mu_s = 0.6
+v_s = {value = 1.0, unit = "m/s"}
+sigma0 = {value = 1e5, unit = "1/m"}
+[parameters.mu_c]
+dist = "uniform"
+low = 0.3
+high = 0.5
+[friction]
+law = "lugre"
+"""
+    root = Path(__file__).resolve().parents[1] / "experiments"
+    assert parse_spec(text, source="l.toml", base_dir=root).friction_law == "lugre"
+    with pytest.raises(SpecError, match="parameters.sigma0: expected a fixed or uncertain 'sigma0'"):
+        parse_spec(text.replace('sigma0 = {value = 1e5, unit = "1/m"}\n', ""), source="l.toml", base_dir=root)
+    with pytest.raises(SpecError, match="friction.law: expected 'coulomb' or 'velocity' for oracle 'oscillator_grid'"):
+        parse_spec(text.replace('name = "python"\nfunction = "study_doubles:slow"', 'name = "oscillator_grid"'),
+                   source="l.toml", base_dir=root)

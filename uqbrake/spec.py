@@ -14,7 +14,7 @@ Layout (every table but ``[study]``, ``[design]`` and ``[oracle]`` is optional):
                  use (list of names)
     [roughness]  model ("iid" | "kl"), marginal (table, or taken from [inputs]),
                  corr_length, n_terms, kernel, unit
-    [friction]   law ("coulomb" | "velocity")
+    [friction]   law ("coulomb" | "velocity" | "lugre"; lugre on oracles fe_brake and python only)
     [band]       fmin_hz, fmax_hz
     [output]     observation_dofs ("all" | list of int | {step = k}), mode_shapes (bool)
     [run]        retries, chunk_size, workers, scheduler
@@ -59,7 +59,9 @@ ORACLE_NAMES = ("hoffmann", "oscillator_grid", "matrices", "fe_brake", "python",
 HOFFMANN_PARAMETERS = ("mu", "m", "k11", "k12", "k21", "k22", "k3", "c1", "c2")
 
 _CEA_METHODS = ("dense", "full", "projection")
-_FRICTION_LAWS = {"coulomb": ("mu_c",), "velocity": ("mu_s", "mu_k", "v_s")}
+_FRICTION_LAWS = {"coulomb": ("mu_c",), "velocity": ("mu_s", "mu_k", "v_s"), "lugre": ("mu_c", "mu_s", "v_s", "sigma0")}
+#: oracles that take the LuGre law (its parameters passed through to them)
+_LUGRE_ORACLES = ("fe_brake", "python")
 _ROUGHNESS_MODELS = ("iid", "kl")
 _KL_KERNELS = ("squared_exponential", "exponential")
 
@@ -416,6 +418,9 @@ def parse_spec(text: str, *, source: str = "<spec>", base_dir: str | Path = ".")
     run = _parse_run(ctx, _table(ctx, raw, "run", "run", required=False))
     oracle = _parse_oracle(ctx, _table(ctx, raw, "oracle", "oracle", required=True), base_dir,
                            set(parameters) | set(fixed), roughness, set(fixed))
+    if friction_law == "lugre" and oracle.name not in _LUGRE_ORACLES:
+        raise ctx.fail("friction.law", friction_law, f"'coulomb' or 'velocity' for oracle {oracle.name!r} "
+                                                    f"(LuGre runs on oracles {list(_LUGRE_ORACLES)})")
     try:
         return StudySpec(name=name, seed=seed, n=n, design=design, oracle=oracle, fixed=fixed,
                          parameters=parameters, units=units, friction_law=friction_law,
