@@ -155,3 +155,23 @@ def test_classified_learns_input_dependent_absence_as_stable(tmp_path):
     assert e["p_unstable_surrogate"] == pytest.approx(exact, abs=0.04)
     with pytest.raises(ValueError, match="labelled unstable but have no finite"):
         ClassifiedGrowthSurrogate(GPRegressor()).fit(st.params[:3], [np.nan, 1.0, 0.0], unstable=[True, True, False])
+
+
+def test_salib_entry_per_input_and_groups_of_an_additive_model():
+    """f = x0 + 2 x1 + x2 on U(0, 1)^3: S1 = ST = (1, 4, 1) / 6, the group {x1, x2} 5/6."""
+    from types import SimpleNamespace
+
+    from uqbrake.family_fit import _salib_entry
+
+    model = SimpleNamespace(predict=lambda X: X[:, 0] + 2 * X[:, 1] + X[:, 2])
+    names = ["x0", "x1", "x2"]
+    out = _salib_entry(model, [stats.uniform()] * 3, names, {"g": ["x1", "x2"]}, seed=0, n_base=2**12,
+                       confidence=0.95)
+    ref = dict(zip(names, np.array([1, 4, 1]) / 6))
+    for nm in names:
+        assert out["S1"][nm] == pytest.approx(ref[nm], abs=0.03)
+        assert out["ST"][nm] == pytest.approx(ref[nm], abs=0.03)
+        assert 0 < out["S1_conf"][nm] < 0.1
+    assert set(out["groups"]) == {"g"}
+    assert out["groups"]["g"]["S1"] == pytest.approx(5 / 6, abs=0.03)
+    assert out["groups"]["g"]["ST"] == pytest.approx(5 / 6, abs=0.03)
