@@ -1,4 +1,5 @@
-"""The FE brake oracle behind the calibration seam: exact matrix sensitivities, labels, effects."""
+"""The FE brake oracle behind the calibration seam: rebuilt effect parts, exact matrix sensitivities
+(each checked against a finite difference of the eigenvalues on the coarse mesh), labels, the Ritz basis."""
 
 import numpy as np
 import pytest
@@ -7,26 +8,90 @@ from uqbrake.calibration.model import full_theta
 
 pytest.importorskip("oracle.fe")
 
+#: every parameter and candidate, at a point with every effect on (so that cross terms are exercised)
+ALL_ON = {"rotor_stiffness_scale": 1.05, "thermal_gradient": 100.0, "added_mass": 0.05, "mount_compliance": 0.2,
+          "abutment_stiffness": 1.3, "shim_compliance": 0.4, "calliper_mass": 0.3}
+NAMES = ["rotor_stiffness_scale", "rotor_density_scale", "E_z", "thermal_gradient", "added_mass",
+         "mount_compliance", "abutment_stiffness", "shim_compliance", "calliper_mass"]
+
 
 @pytest.fixture(scope="module")
 def model():
     from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
 
-    return FEBrakeCalibrationModel(level="coarse", n_modes=16)
+    return FEBrakeCalibrationModel(level="coarse", n_modes=12)
 
 
-def test_sensitivities_match_finite_differences(model):
-    theta = full_theta(model, {"thermal_gradient": 100.0, "added_mass": 0.05, "rotor_stiffness_scale": 1.05})
-    names = ["rotor_stiffness_scale", "rotor_density_scale", "thermal_gradient", "added_mass"]
-    exact = model.frequency_sensitivities(theta, names)
-    for j, n in enumerate(names):
-        h = 1e-4 * max(abs(theta[n]), 1.0)
-        up, dn = dict(theta), dict(theta)
-        up[n] += h
-        dn[n] -= h
-        fd = (model(up).freq_hz - model(dn).freq_hz) / (2 * h)
-        # eigenvalues from ARPACK at machine precision: the difference quotient is good to ~1e-6
-        assert np.max(np.abs(fd - exact[:, j])) < 1e-5 * np.max(np.abs(exact[:, j])), n
+@pytest.fixture(scope="module")
+def ritz(model):
+    from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
+
+    return FEBrakeCalibrationModel(brake_model=model.model, n_modes=12, basis="ritz")
+
+
+def test_six_candidates_off_by_default(model):
+    names = [c.name for c in model.candidates]
+    assert len(names) >= 5 and len(set(names)) == len(names)
+    K0, M0 = model.matrices()
+    K1, M1 = model.matrices({c.name: c.off for c in model.candidates})
+    assert abs(K1 - K0).max() == 0.0 and abs(M1 - M0).max() == 0.0
+    for c in model.candidates:  # each effect changes the matrices at its probe
+        K, M = model.matrices({c.name: c.probe})
+        assert abs(K - K0).max() + abs(M - M0).max() > 0.0, c.name
+
+
+def test_rebuilt_parts_match_the_oracle_entries_only_they_fill(model):
+    """Pad-bracket coupling comes only from the abutment clips, pad-calliper coupling only from the
+    piston/finger springs, the calliper node's mass only from ``calliper.mass``."""
+    from uqbrake.calibration import fe_effects as fe
+
+    m = model.model
+    comp = m.node_component[m.free // 3]
+    pad, cal, br = np.flatnonzero((comp == 1) | (comp == 2)), np.flatnonzero(comp == 3), np.flatnonzero(comp == 4)
+    Ka, Kp = fe.abutment_springs(m), fe.calliper_springs(m)
+    ref = m.K_fixed[pad][:, br].toarray()
+    assert np.abs(ref).max() > 0 and np.abs(Ka[pad][:, br].toarray() - ref).max() <= 1e-12 * np.abs(ref).max()
+    ref = m.K_fixed[pad][:, cal].toarray()
+    assert np.abs(ref).max() > 0 and np.abs(Kp[pad][:, cal].toarray() - ref).max() <= 1e-12 * np.abs(ref).max()
+    np.testing.assert_allclose(fe.lumped_mass(m, "calliper")[cal][:, cal].toarray() * m.spec["calliper.mass"],
+                               m.M[cal][:, cal].toarray(), rtol=1e-14)
+    # the flange part is symmetric, positive semi-definite, inside the rotor block and below it
+    Kf = fe.flange_stiffness(m)
+    assert abs(Kf - Kf.T).max() <= 1e-12 * abs(Kf).max()
+    assert set(np.unique(comp[Kf.tocoo().row])) == {0}
+    x = np.random.default_rng(0).standard_normal(m.n_dof)
+    x[comp != 0] = 0.0
+    assert 0.0 < x @ (Kf @ x) < x @ (m.K_fixed @ x)
+    # each spring family is a set of springs: zero energy under a rigid translation of everything
+    ones = np.zeros(3 * m.n_nodes)
+    ones[2::3] = 1.0
+    for K in (Ka, Kp):
+        assert np.abs(K @ ones[m.free]).max() <= 1e-9 * abs(K).max()
+
+
+def test_lining_modulus_matches_the_oracle_realisation(model):
+    from oracle.fe import realisation_matrices
+
+    Ez = 2.0 * model.parameters[2].nominal
+    K, _ = model.matrices({"E_z": Ez})
+    ref = realisation_matrices(model.model, {"E_z": Ez})["K"]
+    assert abs(K - ref).max() <= 1e-10 * abs(ref).max()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_sensitivity_matches_finite_difference_of_eigenvalues(model, name):
+    theta = full_theta(model, ALL_ON)
+    exact = model.frequency_sensitivities(theta, [name])[:, 0]
+    h = 1e-4 * max(abs(theta[name]), 1.0)
+    up, dn = dict(theta), dict(theta)
+    up[name] += h
+    dn[name] -= h
+    fd = (model(up).freq_hz - model(dn).freq_hz) / (2 * h)
+    scale = np.max(np.abs(exact))
+    print(f"{name}: max |df/dtheta| {scale:.4g} Hz/unit, max |exact - FD| {np.max(np.abs(fd - exact)):.3g}")
+    assert scale > 0.0
+    # eigenvalues from ARPACK at machine precision: the difference quotient is good to ~1e-6
+    assert np.max(np.abs(fd - exact)) < 1e-5 * scale, name
 
 
 def test_rotor_scaling_and_labels(model):
@@ -39,3 +104,26 @@ def test_rotor_scaling_and_labels(model):
     rel = b.freq_hz / a.freq_hz - 1
     assert np.all(rel > -1e-9) and np.all(rel < np.sqrt(1.1) - 1 + 1e-9)
     assert rel[rotor].mean() > rel[~rotor].mean()
+
+
+def test_ritz_basis_reproduces_the_full_eigensolve(model, ritz):
+    a, b = model(), ritz()
+    np.testing.assert_allclose(b.freq_hz, a.freq_hz, rtol=1e-9)
+    assert b.labels == a.labels and b.components == a.components
+    a, b = model(ALL_ON), ritz(ALL_ON)
+    err = np.max(np.abs(b.freq_hz / a.freq_hz - 1))
+    print(f"Ritz basis ({ritz._ritz['V'].shape[1]} vectors) vs full eigensolve with every effect on: {err:.2e}")
+    assert 0.0 <= err < 2e-3  # Rayleigh-Ritz: from above, second order in the change
+    assert np.all(b.freq_hz >= a.freq_hz * (1 - 1e-9))
+
+
+def test_ritz_sensitivities_are_exact_for_the_projected_model(ritz):
+    theta = full_theta(ritz, ALL_ON)
+    exact = ritz.frequency_sensitivities(theta, NAMES)
+    for j, name in enumerate(NAMES):
+        h = 1e-5 * max(abs(theta[name]), 1.0)
+        up, dn = dict(theta), dict(theta)
+        up[name] += h
+        dn[name] -= h
+        fd = (ritz(up).freq_hz - ritz(dn).freq_hz) / (2 * h)
+        assert np.max(np.abs(fd - exact[:, j])) < 1e-5 * np.max(np.abs(exact[:, j])), name

@@ -95,17 +95,22 @@ class FEBrakeCalibrationModel:
         Sparse eigensolve per evaluation, or Rayleigh-Ritz on a fixed enriched basis (module docstring).
     n_ritz : int, optional
         Nominal modes in the Ritz basis (default ``n_modes + 8``).
+    brake_model : oracle.fe.BrakeModel, optional
+        An already built model to reuse (``spec`` and ``level`` are then ignored).
     """
 
     def __init__(self, spec=None, *, level: str | None = "coarse", n_modes: int = 40, fmax_hz: float = 10_000.0,
                  alpha_E: float = 3.5e-4, mass_position: tuple | None = None, basis: str = "full",
-                 n_ritz: int | None = None):
+                 n_ritz: int | None = None, brake_model=None):
         from oracle.fe import BrakeSpec, build_model, load_spec
 
         if basis not in ("full", "ritz"):
             raise ValueError(f"basis must be 'full' or 'ritz', got {basis!r}")
-        self.spec = spec if isinstance(spec, BrakeSpec) else load_spec(spec, level=level)
-        self.model = build_model(self.spec)
+        if brake_model is not None:
+            self.spec, self.model = brake_model.spec, brake_model
+        else:
+            self.spec = spec if isinstance(spec, BrakeSpec) else load_spec(spec, level=level)
+            self.model = build_model(self.spec)
         self.n_modes = int(n_modes)
         self.fmax_hz = float(fmax_hz)
         self.alpha_E = float(alpha_E)
@@ -140,6 +145,7 @@ class FEBrakeCalibrationModel:
         d[np.arange(obs.size), m.free[obs] % 3] = 1.0
         self.observation_directions = d
         self._cache: OrderedDict = OrderedDict()
+        self._pred_cache: OrderedDict = OrderedDict()
         self._ritz = None
         if basis == "ritz":
             self._ritz = self._ritz_basis(int(n_ritz) if n_ritz is not None else self.n_modes + 8)
@@ -215,62 +221,65 @@ class FEBrakeCalibrationModel:
         return sp.csr_matrix(K)
 
     def _terms(self, t: Mapping[str, float]):
-        """``(coefficient, K part)`` and ``(coefficient, M part)`` lists: the module's formula."""
+        """``(coefficient, part name)`` lists of the stiffness and mass changes: the module's formula."""
         sK = t["rotor_stiffness_scale"]
         eta = t["shim_compliance"]
         k_terms = [
-            (sK - 1.0, self._K_r),
-            (-sK * self.alpha_E * t["thermal_gradient"], self._K_rxi),
-            (-sK * t["mount_compliance"], self._K_fl),
-            (t["abutment_stiffness"] - 1.0, self._K_ab),
-            (1.0 / (1.0 + eta) - 1.0, self._K_pf),
+            (sK - 1.0, "K_r"),
+            (-sK * self.alpha_E * t["thermal_gradient"], "K_rxi"),
+            (-sK * t["mount_compliance"], "K_fl"),
+            (t["abutment_stiffness"] - 1.0, "K_ab"),
+            (1.0 / (1.0 + eta) - 1.0, "K_pf"),
         ]
         m_terms = [
-            (t["rotor_density_scale"] - 1.0, self._M_r),
-            (t["added_mass"], self._P_a),
-            (t["calliper_mass"], self._P_c),
+            (t["rotor_density_scale"] - 1.0, "M_r"),
+            (t["added_mass"], "P_a"),
+            (t["calliper_mass"], "P_c"),
         ]
         return k_terms, m_terms
+
+    def _parts(self) -> dict:
+        """The sparse parts [N/m] or [kg] by name, free DOFs."""
+        parts = {"K_r": self._K_r, "K_rxi": self._K_rxi, "K_fl": self._K_fl, "K_ab": self._K_ab,
+                 "K_pf": self._K_pf, "M_r": self._M_r, "P_a": self._P_a, "P_c": self._P_c}
+        parts.update({f"K_lining{k}": Kk for k, Kk in enumerate(self.model.K_lining)})
+        return parts
 
     def matrices(self, theta: Mapping[str, float] | None = None):
         """``(K, M)`` sparse on the free DOFs [N/m], [kg]."""
         t = full_theta(self, theta)
         k_terms, m_terms = self._terms(t)
+        P = self._parts()
         K = self._base(t["E_z"])
-        for c, A in k_terms:
+        for c, name in k_terms:
             if c != 0.0:
-                K = K + c * A
+                K = K + c * P[name]
         M = self.model.M
-        for c, A in m_terms:
+        for c, name in m_terms:
             if c != 0.0:
-                M = M + c * A
+                M = M + c * P[name]
         return sp.csr_matrix(K), sp.csr_matrix(M)
 
     def _derivatives(self, t: Mapping[str, float], name: str):
-        """``(dK, dM)`` of the assembled matrices with respect to one parameter (None = zero)."""
+        """``(dK terms, dM terms)``: ``(coefficient, part name)`` lists of the derivative of the
+        assembled matrices with respect to one parameter."""
         sK, eta = t["rotor_stiffness_scale"], t["shim_compliance"]
-        if name == "rotor_stiffness_scale":
-            return self._K_r - self.alpha_E * t["thermal_gradient"] * self._K_rxi - t["mount_compliance"] * self._K_fl, None
-        if name == "rotor_density_scale":
-            return None, self._M_r
-        if name == "thermal_gradient":
-            return -sK * self.alpha_E * self._K_rxi, None
-        if name == "added_mass":
-            return None, self._P_a
-        if name == "mount_compliance":
-            return -sK * self._K_fl, None
-        if name == "abutment_stiffness":
-            return self._K_ab, None
-        if name == "shim_compliance":
-            return -self._K_pf / (1.0 + eta) ** 2, None
-        if name == "calliper_mass":
-            return None, self._P_c
+        table = {
+            "rotor_stiffness_scale": ([(1.0, "K_r"), (-self.alpha_E * t["thermal_gradient"], "K_rxi"),
+                                       (-t["mount_compliance"], "K_fl")], []),
+            "rotor_density_scale": ([], [(1.0, "M_r")]),
+            "thermal_gradient": ([(-sK * self.alpha_E, "K_rxi")], []),
+            "added_mass": ([], [(1.0, "P_a")]),
+            "mount_compliance": ([(-sK, "K_fl")], []),
+            "abutment_stiffness": ([(1.0, "K_ab")], []),
+            "shim_compliance": ([(-1.0 / (1.0 + eta) ** 2, "K_pf")], []),
+            "calliper_mass": ([], [(1.0, "P_c")]),
+        }
         if name == "E_z":
-            dK = None
-            for ck, Kk in zip(self._lining_dcoefficients(t["E_z"]), self.model.K_lining):
-                dK = ck * Kk if dK is None else dK + ck * Kk
-            return dK, None
-        raise KeyError(f"unknown parameter {name!r}")
+            return [(c, f"K_lining{k}") for k, c in enumerate(self._lining_dcoefficients(t["E_z"]))], []
+        if name not in table:
+            raise KeyError(f"unknown parameter {name!r}")
+        return table[name]
 
     # ---------------------------------------------------------------- Ritz basis
     def _ritz_basis(self, n_ritz: int):
@@ -284,53 +293,53 @@ class FEBrakeCalibrationModel:
         b = real_modes(K0, M0, n_ritz)
         X0 = b.vectors
         lu = splu(sp.csc_matrix(K0))
-        blocks = [X0]
-        for name in tuple(p.name for p in self.parameters) + tuple(c.name for c in self.candidates):
-            t = dict(t0)
-            if name == "rotor_stiffness_scale":  # at the nominal, some directions vanish: use generic ones
-                t["thermal_gradient"] = 0.0
-            dK, dM = self._derivatives(t, name)
-            D = dK if dK is not None else dM
-            if name == "thermal_gradient":
-                D = self._K_rxi
-            elif name == "mount_compliance":
-                D = self._K_fl
-            blocks.append(lu.solve(np.asarray(D @ X0)))
+        P = self._parts()
+        directions = ["K_r", "K_rxi", "K_fl", "K_ab", "K_pf", "M_r", "P_a", "P_c"]
+        blocks = [X0] + [lu.solve(np.asarray(P[d] @ X0)) for d in directions]
+        dK, _ = self._derivatives(t0, "E_z")
+        blocks.append(lu.solve(np.asarray(sum(c * (P[n] @ X0) for c, n in dK))))
         V = np.hstack(blocks)
         G = V.T @ (M0 @ V)
         w, Q = np.linalg.eigh(0.5 * (G + G.T))
         keep = w > 1e-12 * w.max()
         V = V @ (Q[:, keep] / np.sqrt(w[keep]))
-        # projected parts, so that an evaluation costs one small dense eigenproblem
         red = lambda A: V.T @ np.asarray(A @ V)  # noqa: E731
-        parts = {
-            "K_r": red(self._K_r), "K_rxi": red(self._K_rxi), "K_fl": red(self._K_fl), "K_ab": red(self._K_ab),
-            "K_pf": red(self._K_pf), "M0": red(self.model.M), "M_r": red(self._M_r), "P_a": red(self._P_a),
-            "P_c": red(self._P_c), "K_fc": red(self._K_fc),
-            "K_lining": np.stack([red(Kk) for Kk in self.model.K_lining]),
-        }
-        return {"V": V, "parts": parts, "n_nominal": int(X0.shape[1])}
+        parts = {name: red(A) for name, A in P.items()}
+        parts["K_fc"] = red(self._K_fc)
+        parts["M0"] = red(self.model.M)
+        MV = np.asarray(self.model.M @ V)
+        groups = self.model.dof_group
+        group_mass = np.stack([V[groups == g].T @ MV[groups == g] for g in range(int(groups.max()) + 1)])
+        return {"V": V, "V_obs": V[self._obs], "parts": parts, "group_mass": group_mass, "n_nominal": int(X0.shape[1])}
 
     def _ritz_modes(self, t):
         R = self._ritz
-        V, P = R["V"], R["parts"]
-        Kr = P["K_fc"] + np.tensordot(self._lining_coefficients(t["E_z"]), P["K_lining"], axes=1)
-        sK, eta = t["rotor_stiffness_scale"], t["shim_compliance"]
-        Kr += (sK - 1.0) * P["K_r"] - sK * self.alpha_E * t["thermal_gradient"] * P["K_rxi"]
-        Kr += -sK * t["mount_compliance"] * P["K_fl"] + (t["abutment_stiffness"] - 1.0) * P["K_ab"]
-        Kr += (1.0 / (1.0 + eta) - 1.0) * P["K_pf"]
-        Mr = P["M0"] + (t["rotor_density_scale"] - 1.0) * P["M_r"] + t["added_mass"] * P["P_a"] + t["calliper_mass"] * P["P_c"]
+        P = R["parts"]
+        k_terms, m_terms = self._terms(t)
+        c = self._lining_coefficients(t["E_z"])
+        Kr = P["K_fc"] + sum(ck * P[f"K_lining{k}"] for k, ck in enumerate(c))
+        for ck, name in k_terms:
+            if ck != 0.0:
+                Kr = Kr + ck * P[name]
+        Mr = P["M0"]
+        for ck, name in m_terms:
+            if ck != 0.0:
+                Mr = Mr + ck * P[name]
         n = min(self.n_modes, R["n_nominal"])
         w, Y = scipy.linalg.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T), subset_by_index=(0, n - 1))
-        return w, V @ Y
+        return w, Y
 
     def _modes(self, theta):
+        """``(f [Hz], X (n_free, k) or None, Y (n_ritz, k) or None)`` at ``theta``, cached: ``X`` for
+        the full eigensolve, ``Y`` (Ritz coordinates, ``X = V Y``) for the Ritz basis."""
         t = full_theta(self, theta)
         key = tuple(sorted(t.items()))
         if key in self._cache:
             return self._cache[key]
+        Y = None
         if self._ritz is not None:
-            omega2, X = self._ritz_modes(t)
+            omega2, Y = self._ritz_modes(t)
+            X = None  # full shapes only where needed (labels, observation points): see __call__
         else:
             from oracle.cea import real_modes
 
@@ -339,22 +348,34 @@ class FEBrakeCalibrationModel:
             omega2, X = basis.omega2, basis.vectors
         f = np.sqrt(np.clip(omega2, 0.0, None)) / _TWO_PI
         keep = f <= self.fmax_hz
-        out = (f[keep], X[:, keep])
+        out = (f[keep], None if X is None else X[:, keep], None if Y is None else Y[:, keep])
         self._cache[key] = out
         while len(self._cache) > 8:
             self._cache.popitem(last=False)
         return out
 
-    def _labels(self, X, comps):
+    def _energy_groups(self, X, Y):
+        """Dominant :data:`oracle.fe.ENERGY_GROUPS` index of each mode (kinetic energy share, as
+        :func:`oracle.fe.realisation.energy_fractions`; in Ritz coordinates with ``Y``)."""
+        if Y is None:
+            from oracle.fe.realisation import energy_fractions
+
+            return np.argmax(energy_fractions(self.model, X), axis=1)
+        Eg = np.sum(Y[None] * (self._ritz["group_mass"] @ Y), axis=1)
+        return np.argmax(Eg, axis=0)
+
+    def _labels(self, X_rotor, comps):
         """``"(m,n)"`` for modes dominated by out-of-plane rotor motion, else the dominant group's
         name with its rank (``"inner_pad#2"``), so that label pairing with a rotor-mode table never
-        takes a pad or calliper mode."""
+        takes a pad or calliper mode. ``X_rotor`` holds the full shapes of the
+        ``rotor_out_of_plane`` modes, in order."""
         try:
             from oracle.fe.modes import rotor_mode_labels
         except ImportError:  # labels not available in this checkout of oracle.fe
             mn = None
         else:
-            mn = rotor_mode_labels(self.model, X)
+            rotor = [k for k, c in enumerate(comps) if c == "rotor_out_of_plane"]
+            mn = dict(zip(rotor, rotor_mode_labels(self.model, X_rotor))) if rotor else {}
         out, count = [], {}
         for k, c in enumerate(comps):
             if c == "rotor_out_of_plane" and mn is not None:
@@ -366,29 +387,54 @@ class FEBrakeCalibrationModel:
 
     def __call__(self, theta: Mapping[str, float] | None = None) -> ModalPrediction:
         from oracle.fe import ENERGY_GROUPS
-        from oracle.fe.realisation import energy_fractions
 
-        f, X = self._modes(theta)
-        groups = energy_fractions(self.model, X)
-        comps = tuple(ENERGY_GROUPS[g] for g in np.argmax(groups, axis=1))
-        return ModalPrediction(f, self._labels(X, comps), X[self._obs], comps)
+        key = tuple(sorted(full_theta(self, theta).items()))
+        if key in self._pred_cache:
+            return self._pred_cache[key]
+        f, X, Y = self._modes(theta)
+        comps = tuple(ENERGY_GROUPS[g] for g in self._energy_groups(X, Y))
+        rotor = [k for k, c in enumerate(comps) if c == "rotor_out_of_plane"]
+        if Y is not None:
+            V = self._ritz["V"]
+            shapes = self._ritz["V_obs"] @ Y
+            X_rotor = V @ Y[:, rotor]  # labels read rotor-dominated modes only
+        else:
+            shapes, X_rotor = X[self._obs], X[:, rotor]
+        out = ModalPrediction(f, self._labels(X_rotor, comps), shapes, comps)
+        self._pred_cache[key] = out
+        while len(self._pred_cache) > 8:
+            self._pred_cache.popitem(last=False)
+        return out
 
     def frequency_sensitivities(self, theta: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
         """``d f / d theta`` [Hz per unit], shape (n_modes, len(names)) (module docstring).
 
-        With ``basis="ritz"`` the derivative matrices act on the Ritz vectors: exact for the
-        projected model.
+        With ``basis="ritz"`` the quadratic forms are taken in the Ritz space (exact for the
+        projected model).
         """
         t = full_theta(self, theta)
-        f, X = self._modes(t)
+        f, X, Y = self._modes(t)
         lam = (_TWO_PI * f) ** 2
+        if Y is None:
+            parts, Z = self._parts(), X
+        else:
+            parts, Z = self._ritz["parts"], Y
+        quad = {}
+
+        def q(name):
+            if name not in quad:
+                quad[name] = np.einsum("ij,ij->j", Z, np.asarray(parts[name] @ Z))
+            return quad[name]
+
         out = np.zeros((f.size, len(names)))
         for j, name in enumerate(names):
             dK, dM = self._derivatives(t, name)
             dl = np.zeros(f.size)
-            if dK is not None:
-                dl += np.einsum("ij,ij->j", X, dK @ X)
-            if dM is not None:
-                dl -= lam * np.einsum("ij,ij->j", X, dM @ X)
+            for c, part in dK:
+                if c != 0.0:
+                    dl += c * q(part)
+            for c, part in dM:
+                if c != 0.0:
+                    dl -= lam * c * q(part)
             out[:, j] = dl / (2.0 * _TWO_PI**2 * f)
         return out
