@@ -144,11 +144,15 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
         n_unstable += int(un.sum())
     assert n_unstable >= 1 or fb["n_fell_back"] > 0
 
-    # resume / another process: the basis is loaded from the store, never retrained
+    # resume in a fresh process (module cache cleared): the basis is loaded from the store, never
+    # retrained, and the recomputed realisation gives the same record
+    first = recs[0]
+    RunStore.read(out).record_path(first.key).unlink()
     rom_oracle._ROMS.clear()
     monkeypatch.setattr(rom_oracle.FEBrakeRomOracle, "_train", lambda *a: pytest.fail("retrained"))
-    summary = run_study(s, out, n=5, progress=False)
-    assert summary.n_computed == 1 and summary.n_done == 5
+    summary = run_study(s, out, progress=False)
+    assert summary.n_computed == 1 and summary.n_done == 4
+    assert RunStore.read(out).read_record(first.key).fingerprint() == first.fingerprint()
     (rom,) = rom_oracle._ROMS.values()
     assert rom.offline["loaded_from"] == str(basis_files[0])
 

@@ -215,6 +215,8 @@ class FEBrakeRomOracle:
             problem = self._problem(model)
             d = self._load_or_train(model, problem)
             tol = self.tolerance if self.tolerance is not None else 10.0 * d["training_floor"]
+            # floor 0: the basis reproduced no mode of its own training points; accept nothing
+            tol = max(tol, np.finfo(float).tiny)
             kw = {} if self.real_tolerance is None else {"rtol_real": self.real_tolerance}
             fmin, fmax = self.full.band
             rom = RomOracle(problem, d["V"], fmin=fmin, fmax=fmax, fallback=False, enrich=False,
