@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.track import add_tracker_options, tracker_settings
 from uqbrake.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
@@ -25,9 +26,6 @@ def _sizes(text: str) -> list[int]:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register the ``validate`` sub-command."""
-    from uqbrake.tracking import TrackerSettings
-
-    d = TrackerSettings()
     p = subparsers.add_parser(
         "validate", help="validate per-family surrogates of a training store against a direct MC store",
         description="Track a training-design store (e.g. LHS) and a direct MC store of the same inputs jointly, "
@@ -37,7 +35,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "surrogates fitted on the first n training runs (--sizes). A family absent from a "
                     "realisation counts as stable there (in n, not unstable). Writes the JSON, a Markdown table "
                     "and, with --plot, the convergence chart (PNG + SVG). Default families: every family "
-                    "unstable in some realisation of either store.")
+                    "unstable in some realisation of either store. Tracker options as for 'uqbrake analyze' "
+                    "(realisation ids are 'train:INDEX' and 'mc:INDEX'; --laws is not used, see --law).")
     p.add_argument("train_dir", metavar="TRAIN_DIR", help="run store of the training design")
     p.add_argument("--mc", required=True, metavar="MC_DIR", help="run store of direct Monte Carlo, same inputs")
     p.add_argument("--law", default=None, metavar="NAME", help="name in the table (default: the study name)")
@@ -54,31 +53,24 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-degree", type=int, default=3, help="largest PCE total degree tried (default 3)")
     p.add_argument("--confidence", type=float, default=0.95, help="interval coverage (default 0.95)")
     p.add_argument("--seed", type=int, default=0, help="seed of every fit and surrogate probability (default 0)")
-    p.add_argument("--mac-threshold", type=float, default=d.mac_threshold,
-                   help=f"tracker: below this MAC a mode starts a new family (default {d.mac_threshold})")
-    p.add_argument("--freq-weight", type=float, default=d.freq_weight,
-                   help=f"tracker: weight of the relative frequency distance (default {d.freq_weight})")
-    p.add_argument("--cluster-rtol", type=float, default=d.cluster_rtol,
-                   help=f"tracker: doublet cluster tolerance, 0 off (default {d.cluster_rtol})")
-    p.add_argument("--reference", default=None, metavar="ID",
-                   help="tracker reference realisation 'train:INDEX' or 'mc:INDEX' (default: the training "
-                        "realisation nearest the parameter medians)")
+    add_tracker_options(p)  # as track / analyze, so the families are the ones they report
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
     from uqbrake.store import StoreError
-    from uqbrake.tracking import TrackerSettings
     from uqbrake.validation import plot_convergence, validate_surrogates, validation_markdown
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
     if args.n_mc < 100 or args.max_degree < 1:
         raise CLIError(f"need --n-mc >= 100 and --max-degree >= 1, got {args.n_mc} and {args.max_degree}")
+    if args.laws:
+        raise CLIError(f"validate names its one law with --law, got --laws {' '.join(args.laws)}")
+    args.dirs = [args.train_dir, args.mc]  # tracker_settings reads the store(s) it needs from here
+    settings = tracker_settings(args)
     try:
-        settings = TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
-                                   cluster_rtol=args.cluster_rtol)
         results = validate_surrogates(args.train_dir, args.mc, law=args.law, surrogate=list(args.surrogate),
                                       sizes=args.sizes, families=args.families, all_families=args.all_families,
                                       confidence=args.confidence, seed=args.seed, n_mc=args.n_mc,
