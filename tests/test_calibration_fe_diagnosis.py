@@ -1,0 +1,86 @@
+"""Data with an undeclared effect, on the FE brake (coarse mesh, Ritz basis): the declared parameters
+are fitted first; the diagnosis ranks the effect that made the data first, names it, recovers its
+magnitude within its interval and improves the held-out modes; with no effect it names none."""
+
+import numpy as np
+import pytest
+
+from uqbrake.calibration import VERDICT_EFFECT, VERDICT_NOISE, CalibrationProblem, diagnose, shape_map, synthesize
+
+pytest.importorskip("oracle.fe")
+
+#: the four candidates added to the FE adapter, each at a magnitude that moves some modes by ~1-10 %
+NEW = {"mount_compliance": 0.2, "abutment_stiffness": 1.5, "shim_compliance": 0.5, "calliper_mass": 0.5}
+#: the same four at a second magnitude (slow)
+MORE = {"mount_compliance": 0.5, "abutment_stiffness": 0.7, "shim_compliance": 1.5, "calliper_mass": -0.8}
+DECLARED_TRUTH = {"rotor_stiffness_scale": 1.05}
+
+
+@pytest.fixture(scope="module")
+def model():
+    from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
+
+    return FEBrakeCalibrationModel(level="coarse", n_modes=16, basis="ritz")
+
+
+def _diagnose(model, truth, seed=1):
+    meas = synthesize(model, truth, noise_rel=2e-3, shape_noise=0.01, seed=seed)
+    smap = shape_map(meas, model.observation_points, model.observation_directions, tol=1e-9)
+    problem = CalibrationProblem(model, meas, smap=smap, max_rel_gap=0.3)
+    assert problem.reference_pairing.n_pairs >= 14, problem.reference_pairing.unpaired_measured
+    return diagnose(problem, holdout=4, top_k=2, max_effects=1)
+
+
+def _check_named(d, name, value):
+    f = d.final
+    before = np.mean(np.abs(d.baseline.fit.error_pct))
+    print(f"{name} = {value}: verdict {d.text}; mean |error| nominal {np.mean(np.abs(d.nominal.error_pct)):.3f} %, "
+          f"declared fitted {before:.3f} %, with the effect {np.mean(np.abs(f.error_pct)):.3f} %; held-out score "
+          f"{d.baseline.cv.score:.2f} -> {d.chosen.cv.score:.2f}; ranking "
+          + ", ".join(f"{s.name} {s.explained_chi2:.1f}" for s in d.ranking))
+    assert d.verdict == VERDICT_EFFECT and d.effect == name and d.effects == (name,)
+    assert d.ranking[0].name == name
+    lo, hi = d.interval
+    assert lo <= value <= hi, (lo, value, hi)
+    # the fitted modes fall to the noise level (chi-square passes); the held-out modes improve
+    # at least fourfold in mean squared z-score (a mode that only it informs stays hard to predict)
+    assert d.chosen.fit.p_value >= d.alpha
+    assert d.chosen.cv.score < 0.25 * d.baseline.cv.score
+
+
+@pytest.mark.parametrize("name", sorted(NEW))
+def test_undeclared_effect_is_ranked_first_and_named(model, name):
+    _check_named(_diagnose(model, {**DECLARED_TRUTH, name: NEW[name]}), name, NEW[name])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(MORE))
+def test_undeclared_effect_at_another_magnitude(model, name):
+    _check_named(_diagnose(model, {**DECLARED_TRUTH, name: MORE[name]}, seed=2), name, MORE[name])
+
+
+def test_no_effect_in_the_data_names_none(model):
+    d = _diagnose(model, DECLARED_TRUTH)
+    print(f"no effect: verdict {d.text}, chi2 {d.baseline.fit.chi2:.1f} on {d.baseline.fit.dof} dof")
+    assert d.verdict == VERDICT_NOISE and d.effect is None and d.effects == ()
+    assert abs(d.baseline.fit.theta["rotor_stiffness_scale"] / 1.05 - 1) < 0.01
+
+
+def test_fit_with_mac_terms_recovers_the_declared_parameters(model):
+    from uqbrake.calibration import fit
+
+    truth = {"rotor_stiffness_scale": 1.05, "rotor_density_scale": 0.97, "E_z": 1.5 * model.parameters[2].nominal}
+    meas = synthesize(model, truth, noise_rel=2e-3, shape_noise=0.01, seed=4)
+    smap = shape_map(meas, model.observation_points, model.observation_directions, tol=1e-9)
+    names = tuple(truth)
+    plain = fit(CalibrationProblem(model, meas, smap=smap, max_rel_gap=0.3), names)
+    mac = fit(CalibrationProblem(model, meas, smap=smap, max_rel_gap=0.3, mac_weight=1e4), names)
+    for res in (plain, mac):
+        for k in names:
+            lo, hi = res.interval(k)
+            assert lo <= truth[k] <= hi, (k, lo, truth[k], hi)
+    assert mac.chi2_mac > 0.0 and mac.n_data == 2 * plain.n_data
+    # the shapes carry information: no parameter is less certain with them
+    for k in names:
+        assert mac.std[k] <= plain.std[k] * (1 + 1e-6), (k, mac.std[k], plain.std[k])
+    print("std without / with MAC terms: " + ", ".join(f"{k} {plain.std[k]:.3g} / {mac.std[k]:.3g}" for k in names))
