@@ -26,6 +26,7 @@ def _fit_summary(res: FitResult) -> dict:
     return {
         "parameters": {n: {"value": _num(res.theta[n]), "std": _num(res.std[n])} for n in res.names},
         "chi2": _num(res.chi2), "dof": int(res.dof), "p_value": _num(res.p_value),
+        "chi2_mac": _num(res.chi2_mac),
         "mean_abs_error_pct": _num(np.mean(np.abs(res.error_pct))),
         "n_evaluations": int(res.n_evaluations), "method": res.method, "message": res.message,
     }

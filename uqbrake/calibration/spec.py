@@ -15,6 +15,7 @@ A spec names a model and the calibration settings::
     point_tol = 1e-3              # [m] measured point -> model observation point
     min_mac = 0.5
     max_rel_gap = 0.3             # optional: pairs further apart (relative) at nominal stay unpaired
+    mac_weight = 0.0              # weight w of the w * sum(1 - MAC) terms (needs measured shapes; 0: off)
     method = "trf"                # or "gauss-newton"
     alpha = 0.01
     top_k = 3
@@ -66,6 +67,7 @@ class CalibrationSpec:
     point_tol: float = 1e-3
     min_mac: float = 0.5
     max_rel_gap: float | None = None
+    mac_weight: float = 0.0
     method: str = "trf"
     alpha: float = 0.01
     top_k: int = 3
@@ -138,7 +140,8 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
                          tol=spec.point_tol)
     elif spec.pairing == "mac":
         raise ValueError("pairing = 'mac' needs measured shapes and a model with observation_points")
-    problem = CalibrationProblem(model, measured, smap=smap, min_mac=spec.min_mac, max_rel_gap=spec.max_rel_gap)
+    problem = CalibrationProblem(model, measured, smap=smap, min_mac=spec.min_mac, max_rel_gap=spec.max_rel_gap,
+                                 mac_weight=spec.mac_weight)
     d = diagnose(problem, declared=spec.declared, candidates=candidates, alpha=spec.alpha, holdout=holdout,
                  top_k=spec.top_k, method=spec.method, seed=spec.seed, level=spec.level,
                  max_effects=spec.max_effects)
