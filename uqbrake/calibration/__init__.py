@@ -8,7 +8,8 @@ squares, regularised Gauss-Newton), :mod:`~uqbrake.calibration.diagnosis` (chi-s
 ranking, AICc/BIC, leave-modes-out), :mod:`~uqbrake.calibration.synthetic` (noisy "measured" data),
 :mod:`~uqbrake.calibration.report` (JSON, Markdown, plot), :mod:`~uqbrake.calibration.spec` (TOML spec,
 the run behind ``uqbrake calibrate``), :mod:`~uqbrake.calibration.fe_adapter` (the FE brake oracle
-behind the same seam; imported on demand).
+behind the same seam, six candidate effects; imported on demand), :mod:`~uqbrake.calibration.fe_effects`
+(the FE parts those effects scale, rebuilt from the oracle's model).
 """
 
 from uqbrake.calibration.annular_plate import AnnularRotorModel, sector_stiffness
