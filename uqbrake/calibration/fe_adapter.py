@@ -31,16 +31,16 @@ with
 Declared parameters: ``rotor_stiffness_scale`` :math:`s_K`, ``rotor_density_scale``
 :math:`s_\\rho`, ``E_z`` (lining normal modulus) [Pa]. Candidate effects (all off by default):
 
-=====================  ==========================  ====  ===========================================
-name                   symbol                      off   physics
-=====================  ==========================  ====  ===========================================
-``thermal_gradient``   :math:`\\Delta T` [K]        0     friction ring hotter than the hat (radial)
-``added_mass``         :math:`m_a` [kg]            0     point mass on the outboard rim
-``mount_compliance``   :math:`c_f` [-]             0     flange stiffness loss: bolted-joint compliance
-``abutment_stiffness`` :math:`s_a` [-]             1     abutment clip stiffness factor
-``shim_compliance``    :math:`\\eta` [-]            0     shim between backplates and piston/fingers
-``calliper_mass``      :math:`\\Delta m_c` [kg]     0     calliper mass error
-=====================  ==========================  ====  ===========================================
+======================  ========================  ===  ==============================================
+name                    symbol                    off  physics
+======================  ========================  ===  ==============================================
+``thermal_gradient``    :math:`\\Delta T` [K]     0    friction ring hotter than the hat (radial)
+``added_mass``          :math:`m_a` [kg]          0    point mass on the outboard rim
+``mount_compliance``    :math:`c_f` [-]           0    flange stiffness loss: bolted-joint compliance
+``abutment_stiffness``  :math:`s_a` [-]           1    abutment clip stiffness factor
+``shim_compliance``     :math:`\\eta` [-]         0    shim between backplates and piston/fingers
+``calliper_mass``       :math:`\\Delta m_c` [kg]  0    calliper mass error
+======================  ========================  ===  ==============================================
 
 Sensitivities are exact, :math:`d\\lambda/d\\theta = \\phi^T(dK/d\\theta - \\lambda\\, dM/d\\theta)\\phi`
 (mass-normalised :math:`\\phi`), for every matrix parameter (``shim_compliance`` by the chain rule
