@@ -80,3 +80,11 @@ def test_mac_weight_needs_shapes(data):
         CalibrationProblem(model, meas, mac_weight=1.0)
     with pytest.raises(ValueError, match="mac_weight"):
         CalibrationProblem(model, meas, smap=data[2], mac_weight=-1.0)
+
+
+def test_spec_takes_mac_weight(tmp_path):
+    from uqbrake.calibration import load_calibration_spec
+
+    p = tmp_path / "s.toml"
+    p.write_text('[model]\nkind = "annular_rotor"\n[calibration]\nmac_weight = 250.0\n')
+    assert load_calibration_spec(p).mac_weight == 250.0
