@@ -34,8 +34,12 @@ from .coupling import contact_stiffness, friction_matrices, sliding_speed
 from .damping import modal_damping_ratios, rayleigh_damping
 from .lugre import LuGreTerms, lugre_terms, refine_modes
 from .model import ENERGY_GROUPS, BrakeModel
+from .ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
+
+#: static-correction blocks of the nominal basis (measured on the coarse mesh: tests/test_fe_realisation.py)
+NOMINAL_DEPTH = 3
 
 #: parameter names a realisation accepts
 PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "E_x", "E_z", "G_xz", "pressure", "speed")
@@ -195,23 +199,14 @@ def _modal_basis(model: BrakeModel, K, fcut: float, shift_hz: float) -> ModalBas
                       diagnostics={**basis.diagnostics, "requested": basis.n_modes, "cutoff_hz": fcut})
 
 
-def _nominal_corrected_basis(model: BrakeModel, K, fcut: float, shift_hz: float, depth: int = 3) -> ModalBasis:
-    """Real modes of ``K`` by Rayleigh-Ritz on the nominal basis plus its static correction.
-
-    The nominal realisation's modes :math:`\Phi_0` (flat lining, nominal parameters) are computed
-    once per model; a realisation changes :math:`K` only through the lining moduli and the contact
-    springs, :math:`\Delta K = K - K_0`, so its modes are sought in
-    :math:`\operatorname{span}[\Phi_0,\ (K_0 - sM)^{-1}\Delta K\,\Phi_0]` (the first-order
-    correction of every mode) by a symmetric Rayleigh-Ritz solve. One sparse solve with ``m``
-    right-hand sides replaces the per-realisation eigensolve.
-    """
-    key = ("nominal_basis", round(fcut, 6), round(shift_hz, 6))
+def _nominal_modes(model: BrakeModel, fcut: float, shift_hz: float) -> NominalModes:
+    """The nominal realisation's modes below ``fcut`` and the factor of ``K0 - sM`` (once per model)."""
+    key = ("nominal_modes", round(fcut, 6), round(shift_hz, 6))
     if key not in model.cache:
         _start_size(model, fcut, shift_hz)  # computes the nominal modes once (or has already)
         K0, grown = model.cache[("nominal_grown", round(fcut, 6), round(shift_hz, 6))]
         keep = grown.frequency_hz <= fcut
-        b0 = ModalBasis(vectors=grown.vectors[:, keep], omega2=grown.omega2[keep],
-                        diagnostics={**grown.diagnostics, "requested": grown.n_modes, "cutoff_hz": fcut})
+        Phi = np.ascontiguousarray(grown.vectors[:, keep])
         s = -((2 * np.pi * shift_hz) ** 2)
         from oracle.factorize import NotPositiveDefiniteError, lu_factor, spd_factor
 
@@ -220,41 +215,61 @@ def _nominal_corrected_basis(model: BrakeModel, K, fcut: float, shift_hz: float,
             F = spd_factor(A)
         except NotPositiveDefiniteError:
             F = lu_factor(A)
-        model.cache[key] = (K0, b0, F)
-    K0, b0, F = model.cache[key]
-    Phi = b0.vectors
-    dK = (K - K0).tocsr()
-    if dK.nnz == 0 or sp.linalg.norm(dK) <= 1e-14 * sp.linalg.norm(K0):
-        return b0
-    M = model.M
-    W, Y = Phi, Phi
-    for _ in range(depth):  # block Krylov of (K0 - sM)^-1 dK started at Phi0
-        Y = np.asarray(F.solve(dK @ Y)).reshape(Phi.shape[0], -1)
-        Y = Y - W @ (W.T @ (M @ Y))  # the part outside the current space (W is M-orthonormal)
-        Y = Y - W @ (W.T @ (M @ Y))
-        G = Y.T @ (M @ Y)
-        ev, Q = np.linalg.eigh(0.5 * (G + G.T))
-        keep = ev > 1e-10 * max(ev.max(), 1e-300)
-        Y = Y @ (Q[:, keep] / np.sqrt(ev[keep])[None, :])
-        W = np.hstack([W, Y])
-    Mr = W.T @ (M @ W)
-    Kr = W.T @ (K @ W)
-    import scipy.linalg as sla
+        model.cache[key] = NominalModes(K0=K0, Phi=Phi, omega2=grown.omega2[keep], MPhi=np.asarray(model.M @ Phi),
+                                        factor=F, s=s)
+    return model.cache[key]
 
-    w2, Z = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
-    V = W @ Z
-    f = np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi)
-    sel = f <= fcut
-    return ModalBasis(vectors=V[:, sel], omega2=w2[sel],
-                      diagnostics={**b0.diagnostics, "basis": "nominal+static correction",
-                                   "ritz_space": int(W.shape[1]), "cutoff_hz": fcut})
+
+def _nominal_ritz(model, mats, fcut, shift_hz) -> RitzSpace:
+    """This realisation's Ritz space: the nominal modes below ``fcut``, all of them starting the
+    ``NOMINAL_DEPTH`` correction blocks (a start block of the modes up to 1.25 fmax only measured
+    5-10x larger growth-rate errors on the coarse mesh)."""
+    return ritz_space(_nominal_modes(model, fcut, shift_hz), mats["K"], model.M, fcut_hz=fcut, start_hz=fcut,
+                      depth=NOMINAL_DEPTH)
+
+
+def _projection_nominal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh):
+    """Projection CEA on the nominal modes + static corrections (:mod:`oracle.fe.ritz`)."""
+    t0 = time.perf_counter()
+    nom = _nominal_modes(model, fcut, shift_hz)
+    depth = NOMINAL_DEPTH
+    rs = _nominal_ritz(model, mats, fcut, shift_hz)
+    t_basis = time.perf_counter() - t0
+    w = np.sqrt(np.clip(rs.omega2, 0, None))
+    zeta = None
+    if ratios_table is not None:
+        zeta = modal_damping_ratios(w / (2 * np.pi), *ratios_table)
+    Cs = mats["C"] + mats["C_f"]
+    norms = {"M": _norm(model, "M", model.M), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
+             "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
+    out = projected_cea(rs, K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax, modal_zeta=zeta,
+                        rayleigh=rayleigh, norms=norms)
+    X = out["X"]
+    result = CEAResult(
+        eigenvalues=out["eigenvalues"], mode_shapes=X[obs], residuals=out["residuals"], method="projection",
+        observation_dofs=obs,
+        diagnostics={"n_dof": model.n_dof, "fmin_hz": fmin, "fmax_hz": fmax, "basis_size": int(rs.Z.shape[1]),
+                     "n_real_modes": int(rs.Z.shape[1]),
+                     "basis": {"basis": "nominal+static correction", "ritz_space": rs.size,
+                               "krylov_start": rs.n_start, "depth": depth, "cutoff_hz": fcut,
+                               "n_nominal": int(nom.Phi.shape[1])},
+                     "damping": "modal_table" if ratios_table is not None else ("rayleigh" if rayleigh else "none"),
+                     "t_basis_s": t_basis, "t_solve_s": time.perf_counter() - t0},
+    )
+    return result, X
+
+
+def _norm(model, name, A) -> float:
+    """Frobenius norm of a model matrix that does not change between realisations (cached)."""
+    key = ("norm", name)
+    if key not in model.cache:
+        model.cache[key] = float(sp.linalg.norm(A))
+    return model.cache[key]
 
 
 def _basis_for(model, K, fcut, shift_hz, basis: str) -> ModalBasis:
     if basis == "realisation":
         return _modal_basis(model, K, fcut, shift_hz)
-    if basis == "nominal":
-        return _nominal_corrected_basis(model, K, fcut, shift_hz)
     raise ValueError(f"basis must be 'realisation' or 'nominal', got {basis!r}")
 
 
@@ -314,13 +329,19 @@ def _projection_space(model, mats, fmax, fcut, shift_hz, basis_kind, given=None)
 
     Returns ``V`` (n, q), M-orthonormal modes of the frictionless stiffness, and ``cm`` (q,)
     = :math:`2\\zeta\\omega` of the modal damping table (zeros for Rayleigh or no damping, which
-    are in ``mats["C"]``). The basis the projection used (``given``), else rebuilt by :func:`_basis_for` (the same
-    inputs give the same space); :func:`_lugre_result` checks that the slope-law modes lie in it.
+    are in ``mats["C"]``). Mirrors the bases of :func:`_projection_modal` (``given``) and
+    :func:`_projection_nominal` (recomputed: the same inputs give the same space);
+    :func:`_lugre_result` checks that the slope-law modes lie in it.
     """
     s = model.spec
-    if given is None:
-        given = _basis_for(model, mats["K"], fcut, shift_hz, basis_kind)
-    V, w2 = given.vectors, given.omega2
+    if given is not None:
+        V, w2 = given.vectors, given.omega2
+    elif basis_kind == "nominal":
+        rs = _nominal_ritz(model, mats, fcut, shift_hz)
+        V, w2 = rs.W @ rs.Z, rs.omega2
+    else:
+        b = _modal_basis(model, mats["K"], fcut, shift_hz)
+        V, w2 = b.vectors, b.omega2
     w = np.sqrt(np.clip(w2, 0, None))
     if s.choice("damping.model") == "modal_table":
         cm = 2 * modal_damping_ratios(w / (2 * np.pi), s.table("damping.table_frequency"),
@@ -429,7 +450,7 @@ def evaluate(
         Real-mode basis of the projection: recomputed for this realisation's stiffness, or the
         nominal realisation's modes (computed once per model) corrected statically for this
         realisation's lining and contact change and re-solved by Rayleigh-Ritz
-        (:func:`_nominal_corrected_basis`; much cheaper per realisation).
+        (:mod:`oracle.fe.ritz`; much cheaper per realisation).
 
     Returns
     -------
@@ -451,7 +472,13 @@ def evaluate(
     t1 = time.perf_counter()
     dm = s.choice("damping.model")
     space = rb = None
-    if method == "projection" and dm == "modal_table":
+    if basis not in ("realisation", "nominal"):
+        raise ValueError(f"basis must be 'realisation' or 'nominal', got {basis!r}")
+    if method == "projection" and basis == "nominal":
+        table = (s.table("damping.table_frequency"), s.table("damping.table_ratio")) if dm == "modal_table" else None
+        ray = (s["damping.rayleigh_alpha"], s["damping.rayleigh_beta"]) if dm == "rayleigh" else None
+        res, X = _projection_nominal(model, mats, fmin, fmax, fcut, shift_hz, obs, table, ray)
+    elif method == "projection" and dm == "modal_table":
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
         res, X, space = _projection_modal(model, mats, fmin, fmax, fcut, shift_hz, obs, table, basis)
     elif method == "projection":

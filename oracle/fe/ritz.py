@@ -1,0 +1,272 @@
+r"""Projection CEA of one realisation on the nominal modes plus static (block-Krylov) corrections.
+
+A realisation of the brake differs from the nominal one (flat lining, nominal moduli) only in
+the lining moduli and the contact springs, :math:`K = K_0 + \Delta K` with :math:`\Delta K`
+supported on the DOFs ``P`` of the pads' linings and the contact pairs (a few % of all DOFs).
+The nominal modes :math:`\Phi` (:math:`K_0\Phi = M\Phi\Omega^2`, :math:`\Phi^TM\Phi = I`) are
+computed once per model; per realisation the Ritz space is
+
+.. math::
+
+    W = [\Phi,\ R_1, \dots, R_d],\qquad R_k = (I - \Phi\Phi^TM)\,A^{-1}\Delta K R_{k-1},\quad
+    R_0 = \Phi_s,\quad A = K_0 - sM,
+
+with :math:`\Phi_s` the nominal modes up to ``start_factor`` times the band's top (the first-order
+correction of a mode :math:`\phi_i` is :math:`\Phi`-span plus :math:`A^{-1}\Delta K\phi_i`).
+Everything the projection needs comes without a sparse product by :math:`K`:
+:math:`K_0 R_k = \Delta K R_{k-1} + sMR_k + M\Phi(sI - \Omega^2)C_k` follows from the solve
+(:math:`C_k = \Phi^TMR^{raw}_k`), and :math:`\Delta K W` touches only the rows ``P``. So per
+realisation the cost is ``d`` sparse solves and ``d`` products by :math:`M` with
+``|start|`` columns, plus dense products of tall matrices (BLAS 3). The complex modes are those
+of the QEP projected on the real Ritz modes below ``fcut`` (modal damping in those
+coordinates, as commercial CEA does), lifted to the full space for full-space backward errors.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from oracle.cea.dense import dense_eigenpairs
+from oracle.cea.qep import band_mask, normalize_shapes
+
+__all__ = ["NominalModes", "RitzSpace", "ritz_space", "projected_cea"]
+
+
+@dataclass(frozen=True)
+class NominalModes:
+    """The nominal realisation's real modes and the factor of its shifted stiffness.
+
+    Attributes
+    ----------
+    K0 : sparse, shape (n, n) [N/m]
+        Nominal stiffness (elastic + springs + flat-lining contact), symmetric.
+    Phi : ndarray, shape (n, m)
+        Mass-normalised real modes up to the cut-off.
+    omega2 : ndarray, shape (m,) [rad^2/s^2]
+    MPhi : ndarray, shape (n, m)
+        ``M @ Phi``.
+    factor : object with ``solve(B)``
+        Factor of ``K0 - s M``.
+    s : float [rad^2/s^2]
+        Shift (``-(2 pi shift_hz)^2``; ``K0 - s M`` is positive definite).
+    """
+
+    K0: sp.spmatrix
+    Phi: np.ndarray
+    omega2: np.ndarray
+    MPhi: np.ndarray
+    factor: object
+    s: float
+
+
+@dataclass(frozen=True)
+class RitzSpace:
+    """Real Ritz modes ``V = W @ Z`` of one realisation's ``(K, M)``, kept in factored form.
+
+    Attributes
+    ----------
+    W, MW, KW : ndarray, shape (n, r)
+        Ritz space, ``M @ W`` and ``K @ W`` (the realisation's symmetric stiffness).
+    Z : ndarray, shape (r, q)
+        Ritz vectors below the cut-off, ``Z^T (W^T M W) Z = I``.
+    omega2 : ndarray, shape (q,) [rad^2/s^2]
+    n_start : int
+        Columns of the Krylov start block.
+    """
+
+    W: np.ndarray
+    MW: np.ndarray
+    KW: np.ndarray
+    Z: np.ndarray
+    omega2: np.ndarray
+    n_start: int
+
+    @property
+    def size(self) -> int:
+        return int(self.W.shape[1])
+
+
+def _rc(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A @ B`` for real ``A`` and complex ``B`` without casting ``A`` to complex."""
+    k = B.shape[1]
+    Y = A @ np.hstack([B.real, B.imag])
+    return Y[:, :k] + 1j * Y[:, k:]
+
+
+def _support(A: sp.csr_matrix) -> np.ndarray:
+    """Row indices with a stored non-zero."""
+    A = A.tocsr()
+    return np.flatnonzero(np.diff(A.indptr))
+
+
+def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: float, start_hz: float,
+               depth: int = 3, drop_tol: float = 1e-10) -> RitzSpace:
+    """Ritz modes of ``(K, M)`` in the nominal modes plus ``depth`` static-correction blocks.
+
+    Parameters
+    ----------
+    nom : NominalModes
+    K : sparse, shape (n, n) [N/m]
+        This realisation's symmetric stiffness (elastic + springs + contact).
+    M : sparse, shape (n, n) [kg]
+    fcut_hz : float [Hz]
+        Ritz modes above are dropped.
+    start_hz : float [Hz]
+        Nominal modes up to this frequency start the Krylov blocks.
+    depth : int
+        Number of correction blocks (``>= 0``).
+    drop_tol : float
+        Directions of a correction block whose Gram eigenvalue (after orthogonalisation against
+        the space so far) is below ``drop_tol`` times the block's largest are dropped (numerically
+        dependent).
+
+    Returns
+    -------
+    RitzSpace
+    """
+    if depth < 0:
+        raise ValueError(f"depth must be >= 0, got {depth}")
+    Phi, w2, MPhi, s = nom.Phi, nom.omega2, nom.MPhi, nom.s
+    n, m = Phi.shape
+    dK = (K - nom.K0).tocsr()
+    dK.eliminate_zeros()
+    P = _support(dK)
+    dKP = dK[P][:, P].tocsr()
+    SPhi = np.zeros((n, m))
+    SPhi[P] = dKP @ Phi[P]  # dK Phi, rows P only
+    KPhi = MPhi * w2[None, :] + SPhi
+    start = np.flatnonzero(np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi) <= start_hz)
+    blocks, mblocks, kblocks = [Phi], [MPhi], [KPhi]
+    if P.size and start.size and depth:
+        S_prev = SPhi[:, start]
+        for _ in range(depth):
+            R = np.asarray(nom.factor.solve(S_prev)).reshape(n, -1)
+            MR = np.asarray(M @ R)
+            # K0 R = dK R_prev + s M R (the solve); tracked through every update of R below as K0R
+            K0R = S_prev + s * MR
+            for _pass in range(2):  # block Gram-Schmidt against the space so far, twice
+                C = MPhi.T @ R
+                R -= Phi @ C
+                MR -= MPhi @ C
+                K0R -= MPhi @ (w2[:, None] * C)
+                for Rj, MRj, (_, K0Rj) in zip(blocks[1:], mblocks[1:], kblocks[1:]):
+                    Cj = MRj.T @ R
+                    R -= Rj @ Cj
+                    MR -= MRj @ Cj
+                    K0R -= K0Rj @ Cj
+            G = R.T @ MR
+            ev, U = np.linalg.eigh(0.5 * (G + G.T))
+            keep = ev > drop_tol * max(ev.max(), 1e-300)
+            if not keep.any():
+                break
+            T = U[:, keep] / np.sqrt(ev[keep])[None, :]
+            R, MR, K0R = R @ T, MR @ T, K0R @ T
+            S = np.zeros_like(R)
+            S[P] = dKP @ R[P]
+            blocks.append(R)
+            mblocks.append(MR)
+            kblocks.append((K0R + S, K0R))
+            S_prev = S
+    kblocks = [kblocks[0]] + [kb[0] for kb in kblocks[1:]]
+    W = np.hstack(blocks)
+    MW = np.hstack(mblocks)
+    KW = np.hstack(kblocks)
+    # every block is M-orthonormal and M-orthogonal to the others: W^T M W = I; K by BLAS 3
+    r = W.shape[1]
+    Kr = np.zeros((r, r))
+    Kr[:m, :m] = np.diag(w2) + Phi[P].T @ SPhi[P]
+    if r > m:
+        Wc = W[:, m:]
+        Kr[m:, m:] = Wc.T @ KW[:, m:]
+        Kr[:m, m:] = SPhi[P].T @ Wc[P]  # Phi^T K R = (K Phi)^T R = Omega^2 Phi^T M R + (dK Phi)^T R
+        Kr[m:, :m] = Kr[:m, m:].T
+    Kr = 0.5 * (Kr + Kr.T)
+    T = np.eye(r)
+    om2, Zt = sla.eigh(T.T @ Kr @ T)
+    Z = T @ Zt
+    sel = np.sqrt(np.clip(om2, 0, None)) / (2 * np.pi) <= fcut_hz
+    return RitzSpace(W=W, MW=MW, KW=KW, Z=Z[:, sel], omega2=om2[sel], n_start=int(start.size))
+
+
+def projected_cea(rs: RitzSpace, *, K_f: sp.spmatrix, C_f: sp.spmatrix, fmin: float, fmax: float,
+                  modal_zeta: np.ndarray | None = None, rayleigh: tuple[float, float] | None = None,
+                  norms: dict) -> dict:
+    """Complex modes in ``[fmin, fmax]`` of the QEP projected on the Ritz modes, lifted.
+
+    The full-space QEP is :math:`\lambda^2 M + \lambda(C + C_f + C_m) + K + K_f` with
+    :math:`C_m = MV\,\mathrm{diag}(2\zeta\omega)\,V^TM` (modal damping, ``modal_zeta``) or
+    :math:`C = \alpha M + \beta K` (``rayleigh = (alpha, beta)``), or neither.
+
+    Parameters
+    ----------
+    rs : RitzSpace
+    K_f, C_f : sparse, shape (n, n)
+        Friction stiffness [N/m] and damping [N s/m] (supported on the contact DOFs).
+    fmin, fmax : float [Hz]
+    modal_zeta : ndarray, shape (q,), optional
+        Modal damping ratio of each Ritz mode.
+    rayleigh : (float, float), optional
+        ``(alpha [1/s], beta [s])``.
+    norms : dict
+        ``"M"``, ``"K_tot"`` (Frobenius norms of ``M`` and ``K + K_f``) and ``"C_sparse"``
+        (of the sparse damping ``C + C_f``) for the backward errors.
+
+    Returns
+    -------
+    dict
+        ``eigenvalues`` (k,), ``X`` (n, k) unit-norm shapes, ``residuals`` (k,) backward errors.
+    """
+    if modal_zeta is not None and rayleigh is not None:
+        raise ValueError("give modal_zeta or rayleigh, not both")
+    W, MW, KW, Z, w2 = rs.W, rs.MW, rs.KW, rs.Z, rs.omega2
+    q = Z.shape[1]
+    w = np.sqrt(np.clip(w2, 0, None))
+    Kf = sp.csr_matrix(K_f)
+    Cf = sp.csr_matrix(C_f)
+    Pc = np.unique(np.concatenate([_support(Kf), _support(Kf.T), _support(Cf), _support(Cf.T)]))
+    VP = W[Pc] @ Z
+    Kq = np.diag(w2) + VP.T @ (Kf[Pc][:, Pc] @ VP)
+    Cq = VP.T @ (Cf[Pc][:, Pc] @ VP)
+    cm = np.zeros(q)
+    if modal_zeta is not None:
+        cm = 2.0 * np.asarray(modal_zeta, float) * w
+        Cq = Cq + np.diag(cm)
+    alpha, beta = rayleigh if rayleigh is not None else (0.0, 0.0)
+    if rayleigh is not None:
+        Cq = Cq + alpha * np.eye(q) + beta * np.diag(w2)
+    lam, Q = dense_eigenpairs(np.eye(q), Cq, Kq)
+    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
+    keep = band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)
+    lam, Q = lam[keep], Q[:, keep]
+    order = np.argsort(lam.imag, kind="stable")
+    lam, Q = lam[order], Q[:, order]
+    a = Z @ Q
+    X = _rc(W, a)
+    Xn = normalize_shapes(X)
+    if X.shape[1]:
+        k = np.argmax(np.abs(Xn), axis=0)
+        g = Xn[k, np.arange(X.shape[1])] / X[k, np.arange(X.shape[1])]
+    else:
+        g = np.ones(0)
+    a, Q, X = a * g[None, :], Q * g[None, :], Xn
+    # R = lam^2 MX + lam (C_m X + alpha MX + beta KX + C_f X) + KX + K_f X, with MX = MW a, KX = KW a,
+    # C_m X = MW Z diag(cm) Q (V^T M X = Q)
+    Bm = a * (lam**2 + lam * alpha)[None, :] + (Z @ (cm[:, None] * Q)) * lam[None, :]
+    Bk = a * (1.0 + lam * beta)[None, :]
+    R = _rc(MW, Bm) + _rc(KW, Bk)
+    R[Pc] += Kf[Pc][:, Pc] @ X[Pc] + (Cf[Pc][:, Pc] @ X[Pc]) * lam[None, :]
+    nC2 = norms["C_sparse"] ** 2
+    if modal_zeta is not None and q:
+        MV = MW @ Z
+        MVP = MV[Pc]
+        G = MV.T @ MV
+        cross = np.sum((MVP.T @ (Cf[Pc][:, Pc] @ MVP)) * np.diag(cm))
+        nC2 = nC2 + 2 * cross + np.trace((cm[:, None] * G) @ (cm[:, None] * G))
+    nC = float(np.sqrt(max(nC2, 0.0)))
+    res = np.linalg.norm(R, axis=0) / (np.abs(lam) ** 2 * norms["M"] + np.abs(lam) * nC + norms["K_tot"])
+    return {"eigenvalues": lam, "X": X, "residuals": res}
