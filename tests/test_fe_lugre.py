@@ -163,7 +163,9 @@ def test_flat_stribeck_lugre_is_coulomb(model):
 def test_evaluate_lugre_end_to_end(model):
     """The per-realisation CEA with LuGre (realisation basis, band 1-2 kHz): the modes come from
     the Newton refinement, with full-space backward errors like the projection's own; mu -> 0
-    (mu_c = mu_s = 1e-9) leaves every mode stable."""
+    (mu_c = mu_s = 1e-9) leaves every mode stable; sigma0 = 1e8 1/m gives the velocity law's
+    modes to 1e-5 |lambda| (measured 0.027 1/s = 3.0e-6 of the largest |lambda|, the O(|lambda|/b)
+    of the reduced-level test), sigma0 = 1e4 1/m moves them by more than 1 1/s."""
     res, ex = evaluate(model, {**STRIBECK, "sigma0": 1e4}, None, fmin=1000.0, fmax=2000.0)
     info = res.diagnostics["lugre"]
     assert res.diagnostics["friction_law"] == "lugre" and info["groups"] > 1
@@ -172,6 +174,12 @@ def test_evaluate_lugre_end_to_end(model):
     np.testing.assert_allclose(ex["energy_fractions"].sum(axis=1), 1.0, rtol=1e-12)
     zero, _ = evaluate(model, {"mu_c": 1e-9, "mu_s": 1e-9, "v_s": 1.0, "sigma0": 1e5}, None, fmin=1000.0, fmax=2000.0)
     assert zero.n_modes > 3 and not zero.unstable.any() and np.all(zero.growth_rate < 0)
+    # DC limit through the whole oracle: stiff bristles reproduce the velocity-dependent law
+    stiff, _ = evaluate(model, {**STRIBECK, "sigma0": 1e8}, None, fmin=1000.0, fmax=2000.0)
+    slope, _ = evaluate(model, VELOCITY, None, fmin=1000.0, fmax=2000.0)
+    assert stiff.n_modes == slope.n_modes == res.n_modes
+    assert np.max(np.abs(stiff.eigenvalues - slope.eigenvalues)) <= 1e-5 * np.max(np.abs(slope.eigenvalues))
+    assert np.max(np.abs(res.eigenvalues - slope.eigenvalues)) > 1.0  # while soft bristles do not
 
 
 def test_study_spec_takes_the_lugre_law_for_fe_and_python_oracles():
