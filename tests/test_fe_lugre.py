@@ -215,3 +215,23 @@ law = "lugre"
     with pytest.raises(SpecError, match="friction.law: expected 'coulomb' or 'velocity' for oracle 'oscillator_grid'"):
         parse_spec(text.replace('name = "python"\nfunction = "study_doubles:slow"', 'name = "oscillator_grid"'),
                    source="l.toml", base_dir=root)
+
+
+@pytest.mark.slow
+def test_lugre_full_space_agrees_with_projection():
+    """Full-space LuGre (one complex sparse LU per Newton step; 2 min on the coarse mesh on a loaded
+    2-core machine) against the projection, Rayleigh damping, flat lining, band 1-2 kHz. Measured:
+    7 modes each, frequencies within 1.0e-3, real parts within 6.3 1/s (1 % of the unstable
+    pairs' 600-680 1/s), full-space backward errors 3e-18 — the projection's own accuracy for the
+    slope laws (tests/test_fe_realisation.py)."""
+    from oracle.cea.projection import match_eigenvalues
+
+    m = build_model(load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"}))
+    p = {**STRIBECK, "sigma0": 1e4}
+    f, _ = evaluate(m, p, None, method="full", fmin=1000.0, fmax=2000.0)
+    q, _ = evaluate(m, p, None, fmin=1000.0, fmax=2000.0)
+    assert f.n_modes == q.n_modes and f.residuals.max() < 1e-12
+    i, j = match_eigenvalues(f.eigenvalues, q.eigenvalues)
+    np.testing.assert_allclose(q.eigenvalues[j].imag, f.eigenvalues[i].imag, rtol=2e-3)
+    assert np.all(np.abs(q.eigenvalues[j].real - f.eigenvalues[i].real) <= 10.0)
+    np.testing.assert_array_equal(q.unstable[j], f.unstable[i])
