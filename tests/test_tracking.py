@@ -256,3 +256,28 @@ def test_mac_rows_track_by_the_stable_rows_when_other_rows_change_per_realisatio
         track_modes(reals, settings=TrackerSettings(mac_rows=(0, 60)))
     with pytest.raises(ValueError, match="mac_rows must be distinct"):
         TrackerSettings(mac_rows=(1, 1))
+
+
+def test_coupled_span_bounds_chains_of_coalescing_pairs():
+    """Realisation j has modes j and j+1 coalescing (one unstable, shapes at MAC 0.5, frequencies
+    locked between f_j and f_j+1): unbounded, the merges chain all four reference modes (30 % apart at
+    the ends) into one family; a 15 % span keeps {0, 1} and {2, 3}."""
+    rng = np.random.default_rng(4)
+    ref = _random_shapes(rng, 20, 4)
+    f_ref = np.array([1000.0, 1100.0, 1200.0, 1300.0])
+    reals = [_modes(f_ref, ref)]
+    for j in range(3):
+        shapes, f, sigma = ref.copy(), f_ref.copy(), -np.ones(4)
+        shapes[:, j + 1] = (ref[:, j] + ref[:, j + 1]) / np.sqrt(2)
+        f[j], f[j + 1] = 0.5 * (f_ref[j] + f_ref[j + 1]) * np.array([0.997, 1.003])
+        sigma[j] = 5.0
+        reals.append(_modes(f, shapes, sigma))
+    chained = track_modes(reals)
+    assert chained.n_families == 1 and chained.families.loc[0, "members"] == "0+1+2+3"
+    bounded = track_modes(reals, settings=TrackerSettings(coupled_span_rtol=0.15))
+    assert list(bounded.families["members"]) == ["0+1", "2+3"]
+    # the blocked pair (realisation 2: modes 1 and 2) is still flagged as coalescing there
+    rows = bounded.modes[bounded.modes["realisation"] == 2]
+    assert rows["coupled"].tolist() == [False, True, True, False]
+    with pytest.raises(ValueError, match="coupled_span_rtol must be finite and > 0"):
+        TrackerSettings(coupled_span_rtol=0.0)

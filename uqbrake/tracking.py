@@ -116,6 +116,12 @@ class TrackerSettings:
         with the cluster passes. 0 switches this off.
     strategy : {"reference", "continuation"}
         Where candidates come from (module docstring).
+    coupled_span_rtol : float > 0 or None
+        Largest relative frequency span ``(f_max - f_min) / f_min`` of the first shapes of a coupled
+        family's members: a coalescing pair whose two families would together exceed it is flagged
+        ``coupled`` in that realisation but its families are not merged. With random contact a
+        flutter mode coalesces with different neighbours in different realisations, and without a
+        bound the merges chain across a whole band. ``None``: no bound.
     mac_rows : tuple of int or None
         Rows of the mode shapes (observation DOFs) on which shapes are compared in the assignment,
         the threshold and the cluster/coupled-family subspace tests; ``None``: all rows. Coalescing
@@ -131,6 +137,7 @@ class TrackerSettings:
     coupling_rtol: float = 0.02
     cluster_rtol: float = 0.01
     strategy: str = "reference"
+    coupled_span_rtol: float | None = None
     mac_rows: tuple | None = None
 
     def __post_init__(self):
@@ -148,6 +155,8 @@ class TrackerSettings:
             raise ValueError(f"cluster_rtol must be finite and >= 0, got {self.cluster_rtol}")
         if self.strategy not in _STRATEGIES:
             raise ValueError(f"strategy must be one of {_STRATEGIES}, got {self.strategy!r}")
+        if self.coupled_span_rtol is not None and not (self.coupled_span_rtol > 0 and np.isfinite(self.coupled_span_rtol)):
+            raise ValueError(f"coupled_span_rtol must be finite and > 0 (or None), got {self.coupled_span_rtol}")
         if self.mac_rows is not None:
             rows = np.asarray(self.mac_rows).reshape(-1)
             if rows.size == 0 or not np.issubdtype(rows.dtype, np.integer) or rows.min() < 0 \
@@ -463,12 +472,24 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
 
 
 class _UnionFind:
+    """Disjoint sets of members, with the lowest and highest member frequency of each set."""
+
     def __init__(self):
         self.parent: list[int] = []
+        self.lo: list[float] = []
+        self.hi: list[float] = []
 
-    def add(self) -> int:
+    def add(self, freq: float = float("nan")) -> int:
         self.parent.append(len(self.parent))
+        self.lo.append(freq)
+        self.hi.append(freq)
         return len(self.parent) - 1
+
+    def span(self, a: int, b: int) -> float:
+        """Relative frequency span ``(max - min) / min`` of the union of the sets of ``a`` and ``b``."""
+        ra, rb = self.find(a), self.find(b)
+        lo, hi = min(self.lo[ra], self.lo[rb]), max(self.hi[ra], self.hi[rb])
+        return (hi - lo) / lo
 
     def find(self, a: int) -> int:
         while self.parent[a] != a:
@@ -479,7 +500,10 @@ class _UnionFind:
     def union(self, a: int, b: int) -> None:
         ra, rb = self.find(a), self.find(b)
         if ra != rb:
-            self.parent[max(ra, rb)] = min(ra, rb)
+            keep, gone = min(ra, rb), max(ra, rb)
+            self.parent[gone] = keep
+            self.lo[keep] = min(self.lo[keep], self.lo[gone])
+            self.hi[keep] = max(self.hi[keep], self.hi[gone])
 
 
 # --- the tracker -------------------------------------------------------------------------------
@@ -578,7 +602,7 @@ def track_modes(
     m_freq: list[float] = []
     m_origin: list[str] = []
     for j in range(ref_modes.lam.size):
-        uf.add()
+        uf.add(float(ref_modes.freq[j]))
         m_shape.append(ref_modes.shapes[:, j])
         m_mshape.append(ref_modes.mshapes[:, j])
         m_freq.append(float(ref_modes.freq[j]))
@@ -611,7 +635,7 @@ def track_modes(
             members = np.where(assign >= 0, cand_member[np.maximum(assign, 0)], -1)
             new = members < 0
             for i in np.flatnonzero(new):
-                members[i] = uf.add()
+                members[i] = uf.add(float(m.freq[i]))
                 m_shape.append(m.shapes[:, i])
                 m_mshape.append(m.mshapes[:, i])
                 m_freq.append(float(m.freq[i]))
@@ -621,7 +645,9 @@ def track_modes(
         for i in np.flatnonzero(partner >= 0):
             p = partner[i]
             if p > i and (m.unstable[i] or m.unstable[p]):
-                uf.union(int(members[i]), int(members[p]))
+                mi, mp = int(members[i]), int(members[p])
+                if s.coupled_span_rtol is None or uf.span(mi, mp) <= s.coupled_span_rtol:
+                    uf.union(mi, mp)
                 coupled[i] = coupled[p] = True
         n = m.lam.size
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -34,6 +34,9 @@ def add_tracker_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cluster-rtol", type=float, default=d.cluster_rtol,
                    help="candidates this close in relative frequency form a cluster (rotor doublets) matched by "
                         f"subspace MAC; 0: off (default {d.cluster_rtol})")
+    p.add_argument("--coupled-span", type=float, default=d.coupled_span_rtol, metavar="RTOL",
+                   help="largest relative frequency span of a coupled family's members; a coalescing pair "
+                        "beyond it is flagged but not merged (default: no bound)")
     p.add_argument("--mac-dofs", choices=MAC_DOFS, default="auto",
                    help="observation DOFs on which shapes are compared: all, or the rotor's (fe_brake studies: "
                         "the pads' observed shapes change with the random contact state); auto: rotor for "
@@ -113,7 +116,8 @@ def tracker_settings(args):
     try:
         return TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
                                coupling_mac=args.coupling_mac, coupling_rtol=args.coupling_rtol,
-                               cluster_rtol=args.cluster_rtol, strategy=args.strategy, mac_rows=rows)
+                               cluster_rtol=args.cluster_rtol, strategy=args.strategy,
+                               coupled_span_rtol=getattr(args, "coupled_span", None), mac_rows=rows)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
 
