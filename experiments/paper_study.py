@@ -1,0 +1,139 @@
+"""The paper's stochastic CEA study end to end on our FE brake (issue 8).
+
+Runs, from ``experiments/paper_coulomb.toml`` and ``experiments/paper_velocity.toml`` (the paper's
+inputs as read in ``data/paper_inputs.toml``: 1 MPa, 10 km/h, uncertain friction, lining moduli and
+i.i.d. lining roughness):
+
+1. the deterministic smooth and rough baselines and the optimised-LHS studies under the Coulomb
+   (140 realisations) and the velocity-dependent law (180), through the runner (resumable stores);
+2. joint mode tracking of both laws, occurrence of instability per family with Clopper-Pearson
+   intervals, robust modes under both laws, comparison with the paper's dyno squeal frequencies,
+   PCE surrogates of each family's growth rate with Sobol indices, and the calibration loop's
+   result, as the HTML/Markdown report of ``uqbrake report`` (:func:`uqbrake.demo.run_demo`);
+3. with ``--mc N``: a direct Monte Carlo store of ``N`` realisations per law (same inputs, plain
+   MC design, another seed) and the surrogate validation of ``uqbrake validate`` (LHS store as
+   training set, nested prefixes of it, against the direct MC occurrence).
+
+The committed outputs go to ``--results`` (specs, analysis JSON, report, figures, validation);
+the stores to ``--out``. ``--level`` picks the FE mesh (``coarse``: 9,492 DOF; ``default``: 65,796
+DOF, hours per study on two cores, meant for a Dask cluster via ``--scheduler``); ``--basis``
+the oracle's projection basis (``nominal``: nominal modes with static corrections; see
+``oracle/fe/ritz.py``).
+
+Usage::
+
+    python experiments/paper_study.py --level coarse --out runs/paper_study_coarse \\
+        --results experiments/results/paper_study_coarse [--mc 500] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SPECS = {"coulomb": ROOT / "experiments" / "paper_coulomb.toml", "velocity": ROOT / "experiments" / "paper_velocity.toml"}
+PAPER_N = {"coulomb": 140, "velocity": 180}
+
+
+def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name: str, design: str | None = None,
+                 seed: int | None = None) -> Path:
+    """Write the paper spec of ``law`` into ``folder`` with the mesh level, basis, size and name set.
+
+    Relative paths of the original (model, inputs) are rewritten for the new location.
+    """
+    src = SPECS[law]
+    text = src.read_text()
+    folder = Path(folder).resolve()
+
+    def fix(m):
+        target = (src.parent / m.group(2)).resolve()
+        return f'{m.group(1)} = "{Path(os.path.relpath(target, folder)).as_posix()}"'
+
+    text = re.sub(r'^(model|file) = "(\.\./[^"]+)"', fix, text, flags=re.M)
+    text = re.sub(r'^name = "paper_[a-z]+"', f'name = "{name}"', text, count=1, flags=re.M)
+    text = re.sub(r"^n = \d+", f"n = {int(n)}", text, count=1, flags=re.M)
+    what = "plain Monte Carlo" if design == "mc" else "optimised LHS"
+    text = re.sub(r'^description = "[^"]*"', f'description = "FE brake ({level} mesh), {law} friction, paper\'s inputs, '
+                  f'{what} of {int(n)}"', text, count=1, flags=re.M)
+    if seed is not None:
+        text = re.sub(r"^seed = \d+", f"seed = {int(seed)}", text, count=1, flags=re.M)
+    if design is not None:
+        text = re.sub(r'(\[design\]\n)method = "[a-z]+"\noptimization = "[a-z-]+"', rf'\1method = "{design}"', text)
+    text = text.replace('[oracle]\nname = "fe_brake"\n', f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
+    head = (f"# Derived by experiments/paper_study.py from {src.relative_to(ROOT).as_posix()}: level {level}, basis "
+            f"{basis}, n = {n}{', design ' + design if design else ''}.\n")
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"spec_{name}.toml"
+    path.write_text(head + text)
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--level", default="coarse", choices=("coarse", "default", "fine"))
+    ap.add_argument("--basis", default="nominal", choices=("nominal", "realisation"))
+    ap.add_argument("--n-coulomb", type=int, default=PAPER_N["coulomb"])
+    ap.add_argument("--n-velocity", type=int, default=PAPER_N["velocity"])
+    ap.add_argument("--mc", type=int, default=0, help="direct MC realisations per law for the surrogate validation")
+    ap.add_argument("--out", default="runs/paper_study", help="stores and the full report (default runs/paper_study)")
+    ap.add_argument("--results", default=None, help="folder of the committed outputs")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    ap.add_argument("--surrogates", nargs="+", default=["pce", "classified"], help="kinds validated with --mc")
+    args = ap.parse_args(argv)
+
+    from uqbrake.cli import main as cli
+    from uqbrake.demo import DemoPlan, _calibration, run_demo
+
+    out = Path(args.out)
+    results = Path(args.results) if args.results else out / "results"
+    results.mkdir(parents=True, exist_ok=True)
+    n = {"coulomb": args.n_coulomb, "velocity": args.n_velocity}
+    specs = [derived_spec(law, results, level=args.level, basis=args.basis, n=n[law], name=f"{law}") for law in n]
+    desc = (f"Paper study on our FE brake ({args.level} mesh, {args.basis} basis): Coulomb and velocity-dependent "
+            f"friction, {n['coulomb']} + {n['velocity']} optimised-LHS realisations (the paper: 140 + 180), "
+            "deterministic smooth and rough baselines, compared with the paper's dyno squeal frequencies.")
+    t0 = time.perf_counter()
+    res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc, _calibration()),
+                   workers=args.workers, scheduler=args.scheduler)
+    timings = {k: float(v) for k, v in res.timings.items()}
+    report = Path(res.report.html).parent
+    dest = results / "report"
+    if dest.exists():
+        shutil.rmtree(dest)
+    shutil.copytree(report, dest)
+    summary = {"level": args.level, "basis": args.basis, "n": n, "n_families": res.n_families,
+               "stores": [str(s) for s in res.stores], "timings_s": timings}
+    if args.mc:
+        from uqbrake.runner import run_study
+        from uqbrake.spec import load_spec
+
+        summary["validation"] = {}
+        for law, spec in zip(n, specs):
+            mc_spec = derived_spec(law, results, level=args.level, basis=args.basis, n=args.mc, name=f"{law}_mc",
+                                   design="mc", seed=10_000 + PAPER_N[law])
+            store = out / "stores" / f"{law}_mc"
+            t1 = time.perf_counter()
+            s = run_study(load_spec(mc_spec), store, workers=args.workers, scheduler=args.scheduler, progress=None)
+            timings[f"run {law}_mc"] = time.perf_counter() - t1
+            sizes = ",".join(str(k) for k in (25, 50, 100, n[law]) if k <= n[law])
+            js = results / f"validation_{law}.json"
+            rc = cli(["validate", str(out / "stores" / law), "--mc", str(store), "--law", law, "--surrogate",
+                      *args.surrogates, "--sizes", sizes, "--json", str(js), "--plot",
+                      str(results / f"validation_{law}"), "--all-families"])
+            summary["validation"][law] = {"mc_done": s.n_done, "mc_failed": s.n_failed, "json": js.name, "rc": rc}
+    summary["wall_s"] = time.perf_counter() - t0
+    (results / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"[paper_study] {res.n_families} families; results in {results}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
