@@ -354,10 +354,12 @@ def _projection_space(model, mats, fmax, fcut, shift_hz, basis_kind, given=None)
 def _lugre_result(model, mats, res: CEAResult, X, fmin, fmax, fcut, shift_hz, method, basis_kind, given):
     """Replace the slope-law modes of a LuGre realisation by the LuGre ones (:mod:`oracle.fe.lugre`).
 
-    The CEA already solved with :math:`C_f(0)` (the steady characteristic's slope); each of its
-    modes in the band starts a Newton solve of the nonlinear eigenproblem with
-    :math:`C_f(\\lambda)`, on the projection's reduced matrices (``method="projection"``) or the
-    full sparse ones (``"full"``). Modes that the LuGre dynamics move out of the band are dropped.
+    Projection (``method="projection"``): on the projection's space (checked to hold the CEA's own
+    modes), the slope-law QEP with :math:`C_f(0)` (the steady characteristic's slope) is solved
+    again here, so the start pairs are exact for this space, and each of its modes up to 10 %
+    outside the band starts a Newton solve of the nonlinear eigenproblem with :math:`C_f(\\lambda)`
+    on the reduced matrices. Full space (``"full"``): the CEA's modes start Newton on the sparse
+    matrices. The LuGre modes inside the band are returned.
     """
     t0 = time.perf_counter()
     terms: LuGreTerms = mats["lugre"]
@@ -365,6 +367,7 @@ def _lugre_result(model, mats, res: CEAResult, X, fmin, fmax, fcut, shift_hz, me
     Cs = (mats["C"] + mats["C_f"]).tocsr()
     M = model.M
     lam0 = res.eigenvalues
+    mismatch = 0.0
     if method == "full":
         V = None
         cm = np.zeros(0)
@@ -376,16 +379,21 @@ def _lugre_result(model, mats, res: CEAResult, X, fmin, fmax, fcut, shift_hz, me
         Mr = V.T @ MV
         Kr = V.T @ (K_tot @ V)
         Cr = V.T @ (Cs @ V) + np.diag(cm)
-        Q0 = _rc(MV.T, X)  # V is M-orthonormal
-        lost = np.linalg.norm(X - _rc(V, Q0), axis=0) / np.linalg.norm(X, axis=0)
-        R0 = Mr @ Q0 * lam0**2 + Cr @ Q0 * lam0 + Kr @ Q0
-        r0 = np.linalg.norm(R0, axis=0) / ((np.abs(lam0) ** 2 * np.linalg.norm(Mr) + np.abs(lam0) * np.linalg.norm(Cr)
-                                            + np.linalg.norm(Kr)) * np.linalg.norm(Q0, axis=0))
-        if lam0.size and (lost.max() > 1e-6 or r0.max() > 1e-8):
-            raise RuntimeError(f"LuGre refinement: the slope-law modes are not eigenpairs of the projection space "
-                               f"rebuilt here (largest part outside it {lost.max():.2e}, reduced residual "
-                               f"{r0.max():.2e}; expected <= 1e-6 and 1e-8): the projection's basis changed")
-        modes = refine_modes(Mr, Cr, Kr, terms.reduce(V), lam0, Q0)
+        if lam0.size:
+            Q = np.linalg.solve(Mr, _rc(MV.T, X))
+            lost = np.linalg.norm(X - _rc(V, Q), axis=0) / np.linalg.norm(X, axis=0)
+            if lost.max() > 1e-6:
+                raise RuntimeError(f"LuGre refinement: the CEA's modes are not in the projection space rebuilt here "
+                                   f"(largest part outside it {lost.max():.2e}, expected <= 1e-6): the projection's "
+                                   "basis changed")
+        lam_all, Q_all = dense_eigenpairs(Mr, Cr, Kr)
+        scale = max(1.0, float(np.max(np.abs(lam_all), initial=1.0)))
+        sel = band_mask(lam_all, 0.9 * fmin, None if fmax is None else 1.1 * fmax, imag_tol=1e-10 * scale)
+        lam_s, Q_s = lam_all[sel], Q_all[:, sel]
+        inband = band_mask(lam_s, fmin, fmax)
+        if lam0.size and inband.any():  # how far the CEA's own slope-law modes are from those solved here
+            mismatch = float(np.max(np.min(np.abs(lam_s[inband][:, None] - lam0[None, :]), axis=1)))
+        modes = refine_modes(Mr, Cr, Kr, terms.reduce(V), lam_s, Q_s)
         Xn = _rc(V, modes.vectors)
     lam = modes.eigenvalues
     keep = band_mask(lam, fmin, fmax)
@@ -411,7 +419,8 @@ def _lugre_result(model, mats, res: CEAResult, X, fmin, fmax, fcut, shift_hz, me
     diag = {**res.diagnostics, "lugre": {
         "groups": terms.n_groups, "speeds_m_s": terms.speeds.tolist(),
         "newton_iterations": its.tolist(), "max_shift_per_s": float(np.max(np.abs(lam - start), initial=0.0)),
-        "dropped_out_of_band": int(lam0.size - lam.size), "t_s": time.perf_counter() - t0}}
+        "n_refined": int(modes.eigenvalues.size), "slope_law_mismatch_per_s": mismatch,
+        "t_s": time.perf_counter() - t0}}
     out = CEAResult(eigenvalues=lam, mode_shapes=Xn[res.observation_dofs], residuals=resid, method=res.method,
                     observation_dofs=res.observation_dofs, diagnostics=diag, unstable_tol=res.unstable_tol)
     return out, Xn
