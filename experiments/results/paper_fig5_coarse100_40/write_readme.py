@@ -88,6 +88,20 @@ def main(stores) -> str:
              f"that close in frequency), shapes compared on "
              + (f"the rotor's {n_rows} observation DOFs (`--mac-dofs auto`)" if n_rows else "all observation DOFs")
              + ".")
+    diag = HERE / "mac_subsets.txt"
+    if diag.is_file():
+        L.append("")
+        L.append("Why these settings: `mac_subsets.py` on the Coulomb store (output in `mac_subsets.txt`) compares each "
+                 "realisation's modes with the first realisation's, on three sets of observation rows:")
+        L.append("")
+        L.extend("    " + line for line in diag.read_text().splitlines())
+        L.append("")
+        L.append("The pads' observed shapes change with the random contact state of every realisation, so on all rows "
+                 "fewer than half of the assigned modes pass the tracker's MAC threshold and the rest start new "
+                 "families. On the rotor's rows most modes that fail are mixtures of reference modes close in "
+                 "frequency (split doublets, dense clusters above 6 kHz), which the cluster window accepts by subspace "
+                 "MAC. A flutter mode coalesces with different neighbours in different realisations; without a bound "
+                 "on the members' frequency span (`--coupled-span`) those merges chain many families into one.")
     L.append("")
     L.append("## Families")
     L.append("")
@@ -104,7 +118,7 @@ def main(stores) -> str:
     L.append(f"{len(unstable)} families are unstable in at least one realisation, {len(both)} under both laws. Robust "
              + ", ".join(f"at {t}: {', '.join(map(str, v)) if v else 'none'}" for t, v in robust.items())
              + f". Dominant component from the modal energy fractions; nearest dyno squeal frequency to the median "
-             f"frequency where unstable (tolerance {100 * a['tolerance']['rtol']:g} %); {100 * a['confidence']:g} % "
+             f"frequency where unstable (signed distance in brackets; tolerance {100 * a['tolerance']['rtol']:g} %); {100 * a['confidence']:g} % "
              f"{a['interval']} intervals:")
     L.append("")
     L.append("| family | median f [Hz] | label | " + " | ".join(f"{lw} k/n, interval" for lw in laws)
@@ -127,7 +141,8 @@ def main(stores) -> str:
         L.append(f"* baseline `{name}`: {len(fl)} unstable modes"
                  + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"])) if fl else "."))
     L.append("")
-    L.append("Files: `analysis.json`, `occurrence.png`, `occurrence.svg`, the two specs, this script.")
+    L.append("Files: `analysis.json`, `occurrence.png`, `occurrence.svg`, the two specs, `write_readme.py` (this "
+             "README), `mac_subsets.py` and its output `mac_subsets.txt`.")
     return "\n".join(L) + "\n"
 
 
