@@ -106,6 +106,12 @@ def test_lugre_parameters_resolve_with_units(model):
     with pytest.raises(ValueError, match="mu_k belongs to the velocity-dependent law"):
         resolve_parameters(model, {"sigma0": 1e5, "mu_k": 0.3})
     assert quantity("2 1/um", "1/m") == pytest.approx(2e6) and quantity("0.01 s/m", "s/m") == 0.01
+    from oracle.fe.realisation import PARAMETERS
+    from oracle.fe.service import PARAMETER_DIMENSIONS, split_overrides
+
+    assert set(PARAMETER_DIMENSIONS) == set(PARAMETERS)  # every parameter can be given with a unit (--set)
+    _, params = split_overrides(s, {"sigma0": "2 1/um", "sigma1": "0.01 s/m"})
+    assert params == {"sigma0": pytest.approx(2e6), "sigma1": 0.01}
     assert load_spec(level="coarse").replace(choices={"friction.law": "lugre"}).choice("friction.law") == "lugre"
 
 

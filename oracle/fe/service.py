@@ -26,8 +26,8 @@ __all__ = ["split_overrides", "load_model", "model_info", "model_cea", "export_m
            "PARAMETER_DIMENSIONS"]
 
 #: SI dimension of each realisation parameter (for values given with units)
-PARAMETER_DIMENSIONS = {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s", "E_x": "Pa", "E_z": "Pa",
-                        "G_xz": "Pa", "pressure": "Pa", "speed": "m/s"}
+PARAMETER_DIMENSIONS = {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s", "sigma0": "1/m", "sigma1": "s/m",
+                        "sigma2": "s/m", "E_x": "Pa", "E_z": "Pa", "G_xz": "Pa", "pressure": "Pa", "speed": "m/s"}
 
 _MODELS: dict = {}
 
