@@ -1,6 +1,6 @@
 """How well each realisation's modes find their reference mode, by MAC on a subset of observation rows.
 
-    python experiments/results/paper_fig5_coarse100_40/mac_subsets.py STORE
+    python experiments/results/<this folder>/mac_subsets.py STORE
 
 Reference: the store's first realisation. For every other realisation, modes are assigned to the
 reference modes by the Hungarian method on ``1 - MAC + |df|/f`` (the tracker's cost at its default

@@ -1,6 +1,6 @@
 """Write README.md of this folder from analysis.json and the tracker's tables of the run.
 
-    python experiments/results/paper_fig5_coarse100_40/write_readme.py STORE [STORE ...]
+    python experiments/results/<this folder>/write_readme.py STORE [STORE ...]
 
 The stores of the run (the first holds the ``tracking`` folder that ``uqbrake analyze`` wrote).
 Every number in the README is read here: from analysis.json, the tracker's tables and the records'
@@ -23,20 +23,22 @@ def _ci(p):
     return f"[{100 * p[0]:.1f}, {100 * p[1]:.1f}] %"
 
 
-def _realisation_seconds(stores) -> tuple[float, int]:
+def _realisation_seconds(stores) -> tuple[float, int, set]:
+    """Summed realisation wall time [s], record count, and the observation-DOF counts of the records."""
     from uqbrake.store import RunStore
 
-    total, count = 0.0, 0
+    total, count, n_obs = 0.0, 0, set()
     for root in stores:
         for rec in RunStore.read(root).iter_records():
             total += float(rec.timings.get("t_realisation_s", 0.0))
             count += 1
-    return total, count
+            n_obs.add(int(rec.mode_shapes.shape[0]))
+    return total, count, n_obs
 
 
 def main(stores) -> str:
     tracking = Path(stores[0]) / "tracking"
-    seconds, n_rec = _realisation_seconds(stores)
+    seconds, n_rec, n_obs = _realisation_seconds(stores)
     a = json.loads((HERE / "analysis.json").read_text())
     fams = pd.read_parquet(tracking / "families.parquet")
     meta = json.loads((tracking / "tracking.json").read_text())
@@ -71,17 +73,20 @@ def main(stores) -> str:
              f"instead of 140 and 180 (one worker on a shared 2-core machine: {seconds / 60:.0f} min of realisation "
              f"time for the {n_rec} records, {seconds / n_rec:.1f} s each on average, the nominal basis included). "
              f"The FE model observes the rotor's friction faces on three rings (inner, middle, outer radius of the ring), "
-             f"one top-hat ring and 3 x 5 grids on both faces of each pad (690 DOFs on the coarse mesh), so rotor "
+             f"one top-hat ring and 3 x 5 grids on both faces of each pad ({'/'.join(map(str, sorted(n_obs)))} DOFs "
+             f"on the coarse mesh), so rotor "
              f"labels carry nodal circles.")
     L.append("")
-    L.append("    uqbrake run experiments/results/paper_fig5_coarse100_40/spec_coulomb.toml --out stores/paper_coulomb_coarse100")
-    L.append("    uqbrake run experiments/results/paper_fig5_coarse100_40/spec_velocity.toml --out stores/paper_velocity_coarse40")
-    L.append("    uqbrake analyze stores/paper_coulomb_coarse100 stores/paper_velocity_coarse40 --laws coulomb velocity \\")
+    rel = f"experiments/results/{HERE.name}"
+    st = [f"stores/{Path(s).name}" for s in stores]
+    for law, s in zip(laws, st):
+        L.append(f"    uqbrake run {rel}/spec_{law}.toml --out {s}")
+    L.append(f"    uqbrake analyze {' '.join(st)} --laws {' '.join(laws)} \\")
     L.append(f"        --cluster-rtol {tr['cluster_rtol']:g} --coupled-span {tr['coupled_span_rtol']:g} --baselines \\")
-    L.append("        --json experiments/results/paper_fig5_coarse100_40/analysis.json \\")
-    L.append("        --plot experiments/results/paper_fig5_coarse100_40/occurrence")
-    L.append("    python experiments/results/paper_fig5_coarse100_40/write_readme.py stores/paper_coulomb_coarse100 "
-             "stores/paper_velocity_coarse40")
+    L.append(f"        --json {rel}/analysis.json \\")
+    L.append(f"        --plot {rel}/occurrence")
+    L.append(f"    python {rel}/mac_subsets.py {st[0]} > {rel}/mac_subsets.txt")
+    L.append(f"    python {rel}/write_readme.py {' '.join(st)}")
     L.append("")
     L.append(f"Tracker: reference `{meta['reference']}`, MAC threshold {tr['mac_threshold']:g}, frequency weight "
              f"{tr['freq_weight']:g}, cluster window {100 * tr['cluster_rtol']:g} % (subspace MAC with the candidates "
