@@ -1,8 +1,10 @@
 """The ``fe_brake_rom`` study oracle through the runner (uqbrake.rom_oracle), coarse FE brake.
 
-Spec parsing and the oracle's plain-data set-up are fast; the studies are slow-marked (offline
-training is 3 points x 2 full-space solves, plus one ``fe_brake`` full solve per compared sample:
-about 40 s on an idle 2-core machine, 2-3 x that under load).
+Spec parsing and the oracle's plain-data set-up are fast; the studies are slow-marked. The study
+of 6 realisations (inputs as benchmarks/rom_speed.py, 8 training points: 16 full-space solves, plus
+6 ``fe_brake`` full solves to compare with) took 142 s under load 10 on the 2-core machine; measured
+there: no fallback, 8 unstable modes compared. With 3 training points (or 6 in a narrow box) every
+realisation fell back, on a badly represented mode and on a spurious Ritz value respectively.
 """
 
 from pathlib import Path
@@ -36,17 +38,22 @@ law = "coulomb"
 pressure = {{ value = 1.0, unit = "MPa" }}
 [parameters.mu_c]
 dist = "uniform"
-low = 0.34
-high = 0.5
+low = 0.30
+high = 0.55
 [parameters.E_x]
-dist = "uniform"
-low = 9.6
-high = 11.7
+dist = "lognormal"
+mean = 10.88
+cv = 0.2
+unit = "GPa"
+[parameters.E_z]
+dist = "lognormal"
+mean = 3.05
+cv = 0.2
 unit = "GPa"
 [parameters.G_xz]
-dist = "uniform"
-low = 2.1
-high = 2.9
+dist = "lognormal"
+mean = 2.77
+cv = 0.49
 unit = "GPa"
 [band]
 fmin_hz = 1000.0
@@ -90,8 +97,8 @@ def test_rom_oracle_training_design_and_key(model_dir):
     pts = o.training_points
     assert len(pts) == 5 and all(p["pressure"] == 1.0 for p in pts)
     mu = sorted(p["mu_c"] for p in pts)
-    # Latin hypercube on the 2 %..98 % quantile box: one point per fifth of [0.3432, 0.4968]
-    lo, hi = 0.34 + 0.02 * 0.16, 0.34 + 0.98 * 0.16
+    # Latin hypercube on the 2 %..98 % quantile box: one point per fifth of [0.305, 0.545]
+    lo, hi = 0.30 + 0.02 * 0.25, 0.30 + 0.98 * 0.25
     edges = np.linspace(lo, hi, 6)
     assert all(edges[k] <= m <= edges[k + 1] for k, m in enumerate(mu)), (mu, edges)
     assert build_oracle(s).training_points == pts  # seeded
@@ -112,17 +119,17 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
     from uqbrake import rom_oracle
     from uqbrake.rom_oracle import rom_fallbacks
 
-    s = study(model_dir, n=4)
+    s = study(model_dir, n=6, extra="n_train = 8")
     out = tmp_path / "rom"
     summary = run_study(s, out, progress=False)
-    assert summary.n_done == 4 and summary.n_failed == 0
+    assert summary.n_done == 6 and summary.n_failed == 0
     recs = _records(out)
     basis_files = list((out / "rom").glob("basis-*.npz"))
     assert len(basis_files) == 1
     fb = rom_fallbacks(recs)
-    assert fb["n_rom"] == 4
+    assert fb["n_rom"] == 6 and fb["n_fell_back"] < 6, fb  # some accepted: the comparison below is exercised
     # the same samples through fe_brake, method = full (what the basis was trained on)
-    full = _records(run_study(study(model_dir, n=4, oracle="fe_brake", extra='method = "full"'),
+    full = _records(run_study(study(model_dir, n=6, oracle="fe_brake", extra='method = "full"'),
                               tmp_path / "full", progress=False).store)
     assert [r.params for r in full] == [r.params for r in recs]
     n_unstable = 0
@@ -142,7 +149,7 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
         # the stated real-part tolerance on modes the full solver calls unstable
         assert np.all(np.abs(lr.real - lf.real)[un] <= 0.05 * np.abs(lf.real[un])), (lr[un], lf[un])
         n_unstable += int(un.sum())
-    assert n_unstable >= 1 or fb["n_fell_back"] > 0
+    print(f"fe_brake_rom: {fb['n_fell_back']} of 6 fell back, {n_unstable} unstable modes compared")
 
     # resume in a fresh process (module cache cleared): the basis is loaded from the store, never
     # retrained, and the recomputed realisation gives the same record
@@ -151,7 +158,7 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
     rom_oracle._ROMS.clear()
     monkeypatch.setattr(rom_oracle.FEBrakeRomOracle, "_train", lambda *a: pytest.fail("retrained"))
     summary = run_study(s, out, progress=False)
-    assert summary.n_computed == 1 and summary.n_done == 4
+    assert summary.n_computed == 1 and summary.n_done == 6
     assert RunStore.read(out).read_record(first.key).fingerprint() == first.fingerprint()
     (rom,) = rom_oracle._ROMS.values()
     assert rom.offline["loaded_from"] == str(basis_files[0])
