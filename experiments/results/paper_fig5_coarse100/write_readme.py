@@ -86,6 +86,9 @@ def main(stores) -> str:
     L.append(f"        --json {rel}/analysis.json \\")
     L.append(f"        --plot {rel}/occurrence")
     L.append(f"    python {rel}/mac_subsets.py {st[0]} > {rel}/mac_subsets.txt")
+    L.append(f"    for opt in '--mac-dofs all' '' '--cluster-rtol 0.05 --coupled-span 0.05'; do  # into /tmp/track_1..3")
+    L.append(f"        uqbrake track {' '.join(st)} --laws {' '.join(laws)} $opt --out /tmp/track_$((++k)); done")
+    L.append(f"    python {rel}/compare_trackers.py /tmp/track_1 /tmp/track_2 /tmp/track_3 > {rel}/compare_trackers.txt")
     L.append(f"    python {rel}/write_readme.py {' '.join(st)}")
     L.append("")
     L.append(f"Tracker: reference `{meta['reference']}`, MAC threshold {tr['mac_threshold']:g}, frequency weight "
@@ -107,6 +110,14 @@ def main(stores) -> str:
                  "frequency (split doublets, dense clusters above 6 kHz), which the cluster window accepts by subspace "
                  "MAC. A flutter mode coalesces with different neighbours in different realisations; without a bound "
                  "on the members' frequency span (`--coupled-span`) those merges chain many families into one.")
+    cmp_file = HERE / "compare_trackers.txt"
+    if cmp_file.is_file():
+        L.append("")
+        L.append("The same 200 realisations tracked by `uqbrake track` (no baselines, so the reference is the realisation "
+                 "nearest the parameter medians) with the old defaults (all rows, 1 % window, no span bound), with "
+                 "rotor rows only, and with this run's settings (`compare_trackers.py`, output in `compare_trackers.txt`):")
+        L.append("")
+        L.extend("    " + line for line in cmp_file.read_text().splitlines())
     L.append("")
     L.append("## Families")
     L.append("")
@@ -147,7 +158,7 @@ def main(stores) -> str:
                  + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"])) if fl else "."))
     L.append("")
     L.append("Files: `analysis.json`, `occurrence.png`, `occurrence.svg`, the two specs, `write_readme.py` (this "
-             "README), `mac_subsets.py` and its output `mac_subsets.txt`.")
+             "README), `mac_subsets.py`, `compare_trackers.py` and their outputs.")
     return "\n".join(L) + "\n"
 
 
