@@ -105,7 +105,7 @@ def _support(A: sp.csr_matrix) -> np.ndarray:
 
 
 def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: float, start_hz: float,
-               depth: int = 3, drop_tol: float = 1e-10) -> RitzSpace:
+               depth: int = 3, drop_tol: float = 1e-4) -> RitzSpace:
     """Ritz modes of ``(K, M)`` in the nominal modes plus ``depth`` static-correction blocks.
 
     Parameters
@@ -121,9 +121,11 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
     depth : int
         Number of correction blocks (``>= 0``).
     drop_tol : float
-        Directions of a correction block whose Gram eigenvalue (after orthogonalisation against
-        the space so far) is below ``drop_tol`` times the block's largest are dropped (numerically
-        dependent).
+        A direction of a correction block is kept only if orthogonalisation against the space so
+        far left at least ``drop_tol`` of the block's largest raw M-norm: the products ``MW`` and
+        ``KW``, updated alongside ``W``, then stay consistent with ``M @ W``, ``K @ W`` (measured on
+        the coarse mesh, 1-3 and 1-10 kHz bands: column errors <= 1e-8 at 1e-4, up to 100 % at
+        1e-7, where round-off amplified by Gram-Schmidt breaks the Ritz bound).
 
     Returns
     -------
@@ -149,6 +151,7 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
             MR = np.asarray(M @ R)
             # K0 R = dK R_prev + s M R (the solve); tracked through every update of R below as K0R
             K0R = S_prev + s * MR
+            raw2 = float(np.max(np.einsum("ij,ij->j", R, MR), initial=0.0))  # largest raw M-norm^2
             for _pass in range(2):  # block Gram-Schmidt against the space so far, twice
                 C = MPhi.T @ R
                 R -= Phi @ C
@@ -161,7 +164,9 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
                     K0R -= K0Rj @ Cj
             G = R.T @ MR
             ev, U = np.linalg.eigh(0.5 * (G + G.T))
-            keep = ev > drop_tol * max(ev.max(), 1e-300)
+            # a direction that Gram-Schmidt shrank by a factor t carries round-off eps / t relative to
+            # its size in R, MR and K0R alike, differently in each: keep t >= drop_tol only
+            keep = ev > drop_tol**2 * max(raw2, 1e-300)
             if not keep.any():
                 break
             T = U[:, keep] / np.sqrt(ev[keep])[None, :]
@@ -196,7 +201,7 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
 def projected_cea(rs: RitzSpace, *, K_f: sp.spmatrix, C_f: sp.spmatrix, fmin: float, fmax: float,
                   modal_zeta: np.ndarray | None = None, rayleigh: tuple[float, float] | None = None,
                   norms: dict) -> dict:
-    """Complex modes in ``[fmin, fmax]`` of the QEP projected on the Ritz modes, lifted.
+    r"""Complex modes in ``[fmin, fmax]`` of the QEP projected on the Ritz modes, lifted.
 
     The full-space QEP is :math:`\lambda^2 M + \lambda(C + C_f + C_m) + K + K_f` with
     :math:`C_m = MV\,\mathrm{diag}(2\zeta\omega)\,V^TM` (modal damping, ``modal_zeta``) or
