@@ -86,6 +86,11 @@ def main(argv=None) -> int:
     ap.add_argument("--results", default=None, help="folder of the committed outputs")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    ap.add_argument("--n-mc", type=int, default=1_000_000, help="surrogate samples per probability (default 1e6)")
+    ap.add_argument("--validate-only", action="store_true",
+                    help="keep the report of an earlier run (its summary.json); only the MC stores and validation")
+    ap.add_argument("--cluster-rtol", type=float, default=0.05, help="tracker cluster window (default 0.05)")
+    ap.add_argument("--coupled-span", type=float, default=0.05, help="tracker coupled-family span (default 0.05)")
     ap.add_argument("--surrogates", nargs="+", default=["pce", "classified"], help="kinds validated with --mc")
     args = ap.parse_args(argv)
 
@@ -101,20 +106,44 @@ def main(argv=None) -> int:
             f"friction, {n['coulomb']} + {n['velocity']} optimised-LHS realisations (the paper: 140 + 180), "
             "deterministic smooth and rough baselines, compared with the paper's dyno squeal frequencies.")
     t0 = time.perf_counter()
-    res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc, _calibration()),
-                   workers=args.workers, scheduler=args.scheduler)
-    timings = {k: float(v) for k, v in res.timings.items()}
-    report = Path(res.report.html).parent
-    dest = results / "report"
-    if dest.exists():
-        shutil.rmtree(dest)
-    shutil.copytree(report, dest)
-    summary = {"level": args.level, "basis": args.basis, "n": n, "n_families": res.n_families,
-               "stores": [str(s) for s in res.stores], "timings_s": timings}
-    if args.mc:
-        from uqbrake.runner import run_study
-        from uqbrake.spec import load_spec
+    from uqbrake.cli.track import _store_mac_rows
+    from uqbrake.runner import run_study
+    from uqbrake.spec import load_spec
+    from uqbrake.tracking import TrackerSettings
 
+    for spec in specs:  # the stores first (resumable), so that the tracker can read their observation rows
+        sp = load_spec(spec)
+        print(f"[run] {sp.name}: {sp.n} realisations", flush=True)
+        run_study(sp, out / "stores" / sp.name, workers=args.workers, scheduler=args.scheduler, progress=None)
+    # FE stores: MAC on the rotor's observation rows, 5 % cluster window and coupled span (measured on the
+    # coarse FE study: experiments/results/paper_fig5_coarse100/README.md)
+    settings = TrackerSettings(cluster_rtol=args.cluster_rtol, coupled_span_rtol=args.coupled_span,
+                               mac_rows=_store_mac_rows(out / "stores" / "coulomb", "auto"))
+    summary_path = results / "summary.json"
+    if args.validate_only:
+        if summary_path.is_file():
+            summary = json.loads(summary_path.read_text())
+        else:  # an earlier run stopped after its report
+            rep = json.loads((results / "report" / "report.json").read_text())
+            summary = {"n_families": rep["families"]["n_families"]}
+        timings = summary.get("timings_s", {})
+    else:
+        res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc, _calibration()),
+                       workers=args.workers, scheduler=args.scheduler,
+                       report_options={"analysis_options": {"settings": settings}})
+        timings = {k: float(v) for k, v in res.timings.items()}
+        report = Path(res.report.html).parent
+        dest = results / "report"
+        if dest.exists():
+            shutil.rmtree(dest)
+        shutil.copytree(report, dest)
+        summary = {"n_families": res.n_families, "stores": [str(st) for st in res.stores]}
+    summary = {**summary, "level": args.level, "basis": args.basis, "n": n,
+               "tracker": {"cluster_rtol": args.cluster_rtol, "coupled_span_rtol": args.coupled_span,
+                           "mac_rows": "rotor" if settings.mac_rows is not None else "all"},
+               "timings_s": timings}
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    if args.mc:
         summary["validation"] = {}
         for law, spec in zip(n, specs):
             mc_spec = derived_spec(law, results, level=args.level, basis=args.basis, n=args.mc, name=f"{law}_mc",
@@ -127,11 +156,12 @@ def main(argv=None) -> int:
             js = results / f"validation_{law}.json"
             rc = cli(["validate", str(out / "stores" / law), "--mc", str(store), "--law", law, "--surrogate",
                       *args.surrogates, "--sizes", sizes, "--json", str(js), "--plot",
-                      str(results / f"validation_{law}"), "--all-families"])
+                      str(results / f"validation_{law}"), "--n-mc", str(args.n_mc),
+                      "--cluster-rtol", str(args.cluster_rtol), "--coupled-span", str(args.coupled_span)])
             summary["validation"][law] = {"mc_done": s.n_done, "mc_failed": s.n_failed, "json": js.name, "rc": rc}
     summary["wall_s"] = time.perf_counter() - t0
-    (results / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"[paper_study] {res.n_families} families; results in {results}")
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"[paper_study] {summary['n_families']} families; results in {results}")
     return 0
 
 

@@ -75,8 +75,9 @@ def test_plans_default_and_full():
     assert fe.specs == FE_SPECS and fe.laws == ("coulomb", "velocity") and fe.measured == "paper" and fe.baselines
     assert fe.calibration == full.calibration == (CALIBRATION_REPORT if CALIBRATION_REPORT.is_file() else None)
     fe_specs = [load_spec(p) for p in fe.specs]
-    assert [(s.n, s.oracle.name, s.oracle.options["level"], s.friction_law) for s in fe_specs] == \
-        [(6, "fe_brake", "coarse", "coulomb"), (6, "fe_brake", "coarse", "velocity")]
+    assert [(s.n, s.oracle.name, s.oracle.options["level"], s.oracle.options["basis"], s.friction_law)
+            for s in fe_specs] == [(24, "fe_brake", "coarse", "nominal", "coulomb"),
+                                   (24, "fe_brake", "coarse", "nominal", "velocity")]
     # the paper's inputs, only the mesh and n differ from the paper-scale specs
     assert [dict(s.parameters) for s in fe_specs] == [dict(load_spec(p).parameters) for p in full.specs]
     with pytest.raises(ValueError, match="choose one"):

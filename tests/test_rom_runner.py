@@ -165,7 +165,7 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
 
 
 @pytest.mark.slow
-def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path):
+def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path, capsys):
     from uqbrake.rom_oracle import rom_fallbacks
 
     s = study(model_dir, n=3, extra="n_train = 2\nbasis_size = 6")
@@ -176,3 +176,11 @@ def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path):
     for r, row in zip(recs, fb["fell_back"]):
         assert r.method == "full" and r.diagnostics["rom_basis_size"] == 6 and row["reason"]
         assert r.n_modes > 0 and len(r.diagnostics["dominant"]) == r.n_modes
+    # uqbrake status shows the count
+    import json
+
+    from uqbrake.cli import main
+
+    main(["status", str(tmp_path / "tiny"), "--json"])
+    st = json.loads(capsys.readouterr().out)
+    assert st["rom"]["n_fell_back"] == 3 and st["rom"]["n_rom"] == 3

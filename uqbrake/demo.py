@@ -13,11 +13,12 @@ in its output and in the report. Measured on the same shared machine (2026-12-12
 realisations took 245 s (median 3.5 s each), the whole default demo 4 min 14 s.
 
 ``--fe`` is the issue's coarse-mesh FE demo (``uqbrake/demo_fe_coulomb.toml`` and
-``demo_fe_velocity.toml``: n = 6 per law, baselines, dyno squeal lines): a smoke-scale run of the
-paper's study whose intervals are wide. Its wall time depends on the machine's load: measured
-3 min 11 s on the shared machine at load ~2.3 (2026-12-12; median 12.4 s / 8.5 s per Coulomb /
-velocity realisation, the four baselines 41 s), when earlier that day a single coarse realisation
-had taken 53.7 s — hence not the default.
+``demo_fe_velocity.toml``: n = 24 per law on the nominal corrected basis (``oracle/fe/ritz.py``),
+baselines, dyno squeal lines): a small-scale run of the paper's study whose intervals are wide.
+Measured 2026-12-15 on the shared machine with two workers busy: about 2.3 s per coarse
+realisation and worker after a warm-up of about 20 s per worker (the nominal modes), so the 52
+realisations take about 2 min; not yet the default because its full wall time, report included,
+was not measured on a quiet machine this session.
 
 ``--full`` is the paper-scale study: ``experiments/paper_coulomb.toml`` and
 ``experiments/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
@@ -37,7 +38,7 @@ __all__ = ["CALIBRATION_REPORT", "DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "Demo
 
 #: The default demo study (package data).
 DEFAULT_SPEC = Path(__file__).with_name("default_study.toml")
-#: The coarse-mesh FE studies of ``--fe`` (package data; n = 6 per law).
+#: The coarse-mesh FE studies of ``--fe`` (package data; n = 24 per law, nominal basis).
 FE_SPECS = tuple(Path(__file__).with_name(f"demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
 #: The calibration of the coarse FE brake against the paper's Table 1 (shown by ``--fe`` and ``--full``).
 CALIBRATION_REPORT = Path(__file__).resolve().parents[1] / "experiments" / "results" / "calibration_table1" / "report.json"

@@ -23,7 +23,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default="uqbrake-demo", metavar="DIR", help="output folder (default ./uqbrake-demo)")
     p.add_argument("--full", action="store_true", help="the paper-scale FE study instead of the default")
     p.add_argument("--fe", action="store_true",
-                   help="the coarse-mesh FE brake under both laws, n = 6 each, with baselines and dyno squeal lines")
+                   help="the coarse-mesh FE brake under both laws, n = 24 each (nominal basis), with baselines and dyno squeal lines")
     p.add_argument("--spec", nargs="+", default=None, metavar="TOML",
                    help="run these study specs (one per friction law) instead")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the studies in comparisons")

@@ -16,7 +16,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "status",
         help="progress of a run store: design size, done, failed (with messages)",
         description="Report a run store's progress. JSON keys: store, study, spec_hash, n_design, n_done, "
-                    "n_failed, n_pending, n_records, failures [{index, key, error, attempts, params}], last_run.",
+                    "n_failed, n_pending, n_records, failures [{index, key, error, attempts, params}], last_run; "
+                    "for fe_brake_rom stores also rom {n_rom, n_fell_back, fell_back [{index, indicator_max, "
+                    "reason}], max_indicator_accepted}.",
     )
     p.add_argument("dir", metavar="DIR", help="run store folder")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -29,7 +31,12 @@ def run(args) -> int:
     from uqbrake.store import RunStore, StoreError
 
     try:
-        st = RunStore.read(args.dir).status(max_failures=args.max_failures)
+        store = RunStore.read(args.dir)
+        st = store.status(max_failures=args.max_failures)
+        if store.manifest().get("oracle") == "fe_brake_rom":
+            from uqbrake.rom_oracle import rom_fallbacks
+
+            st["rom"] = rom_fallbacks(store.iter_records())
     except StoreError as exc:
         raise CLIError(str(exc)) from None
     if args.json:
@@ -37,6 +44,10 @@ def run(args) -> int:
         return 0
     print(f"{st['study']}: {st['n_done']}/{st['n_design']} done, {st['n_failed']} failed, "
           f"{st['n_pending']} pending ({st['store']})")
+    if "rom" in st:
+        r = st["rom"]
+        print(f"  reduced-order oracle: {r['n_fell_back']} of {r['n_rom']} realisations fell back to the full FE oracle"
+              + "".join(f"\n    #{f['index']}: {f['reason']}" for f in r["fell_back"]))
     for f in st["failures"]:
         print(f"  failed #{f['index']} ({f['key']}, {f['attempts']} attempts): {f['error']}")
     return 0
