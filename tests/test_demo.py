@@ -61,7 +61,8 @@ def test_plans_default_and_full():
     )
     from uqbrake.spec import load_spec
 
-    plan = demo_plan()
+    assert demo_plan() == demo_plan(fe=True)  # the default is the coarse FE study
+    plan = demo_plan(tub=True)
     assert plan.specs == (DEFAULT_SPEC,) and plan.measured is None and plan.baselines and plan.calibration is None
     spec = load_spec(DEFAULT_SPEC)
     assert spec.oracle.name == "matrices" and spec.n == 60 and "NOT the paper's FE brake" in plan.description
@@ -87,6 +88,7 @@ def test_plans_default_and_full():
 def test_refused_inputs(tmp_path, capsys):
     assert main(["demo", "--full", "--spec", str(SPEC), "--out", str(tmp_path)]) == 2
     assert main(["demo", "--full", "--fe", "--out", str(tmp_path)]) == 2
+    assert main(["demo", "--tub", "--fe", "--out", str(tmp_path)]) == 2
     assert main(["demo", "--n", "0", "--out", str(tmp_path)]) == 2
     assert main(["demo", "--spec", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
-    assert capsys.readouterr().err.count("uqbrake: error:") == 4
+    assert capsys.readouterr().err.count("uqbrake: error:") == 5

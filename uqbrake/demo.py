@@ -2,23 +2,18 @@
 surrogate + Sobol, report.
 
 What the default demo runs, and why. The issue asks for the paper's FE brake on its coarse mesh
-with small sample counts. Measured on the shared 2-core machine (2026-12-12), one coarse-mesh
-``fe_brake`` realisation took 53.7 s (49.7 s of it the real-mode basis that every realisation
-recomputes), so a ten-minute budget holds about ten FE realisations including the deterministic
-baselines — too few for an occurrence estimate worth reading. The default demo therefore runs the
-same pipeline on the TU Berlin brake matrices (``uqbrake/default_study.toml``: 4669 DOF,
-full-space CEA, uncertain disc speed and friction-stiffness scale, 60 LHS realisations) with its
-deterministic smooth baseline; it has no measured squeal data, so no squeal comparison. It says so
-in its output and in the report. Measured on the same shared machine (2026-12-12, load ~3): the 60
-realisations took 245 s (median 3.5 s each), the whole default demo 4 min 14 s.
+with small sample counts, within ten minutes on this 2-core machine. With the nominal corrected
+basis (``oracle/fe/ritz.py``) a coarse realisation costs about 2.3 s per worker after a warm-up of
+about 20 s per worker (measured 2026-12-15 with two other workers busy), so the default demo is the
+coarse FE study (``uqbrake/demo_fe_coulomb.toml`` and ``demo_fe_velocity.toml``: n = 24 per law,
+deterministic smooth/rough baselines, the paper's dyno squeal lines); ``--fe`` names it explicitly.
+Measured 2026-12-15 on the shared machine while two workers of another study ran alongside: 3 min 55 s
+from scratch (the 48 realisations and four baselines about 3 min, the report under a minute).
 
-``--fe`` is the issue's coarse-mesh FE demo (``uqbrake/demo_fe_coulomb.toml`` and
-``demo_fe_velocity.toml``: n = 24 per law on the nominal corrected basis (``oracle/fe/ritz.py``),
-baselines, dyno squeal lines): a small-scale run of the paper's study whose intervals are wide.
-Measured 2026-12-15 on the shared machine with two workers busy: about 2.3 s per coarse
-realisation and worker after a warm-up of about 20 s per worker (the nominal modes), so the 52
-realisations take about 2 min; not yet the default because its full wall time, report included,
-was not measured on a quiet machine this session.
+``--tub`` runs the same pipeline on the TU Berlin brake matrices (``uqbrake/default_study.toml``:
+4669 DOF, full-space CEA, uncertain disc speed and friction-stiffness scale, 60 LHS realisations,
+deterministic smooth baseline; no measured squeal data), the default of the first session: measured
+then 4 min 14 s on the shared machine (median 3.5 s per realisation).
 
 ``--full`` is the paper-scale study: ``experiments/paper_coulomb.toml`` and
 ``experiments/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
@@ -34,9 +29,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["CALIBRATION_REPORT", "DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan", "run_demo"]
+__all__ = ["CALIBRATION_REPORT", "DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan",
+           "fe_tracker_settings", "run_demo"]
 
-#: The default demo study (package data).
+#: The TU Berlin matrices study of ``--tub`` (package data; the default of the first session).
 DEFAULT_SPEC = Path(__file__).with_name("default_study.toml")
 #: The coarse-mesh FE studies of ``--fe`` (package data; n = 24 per law, nominal basis).
 FE_SPECS = tuple(Path(__file__).with_name(f"demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
@@ -94,11 +90,13 @@ def _calibration():
     return CALIBRATION_REPORT if CALIBRATION_REPORT.is_file() else None
 
 
-def demo_plan(*, full: bool = False, fe: bool = False, specs: Sequence | None = None, laws: Sequence[str] | None = None,
-              n: int | None = None, baselines: bool | None = None, measured: str | None = None) -> DemoPlan:
-    """The default demo, the coarse FE study (``fe``), the paper-scale study (``full``), or given ``specs``."""
-    if sum(map(bool, (full, fe, specs))) > 1:
-        raise ValueError("choose one of full, fe and specs")
+def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs: Sequence | None = None,
+              laws: Sequence[str] | None = None, n: int | None = None, baselines: bool | None = None,
+              measured: str | None = None) -> DemoPlan:
+    """The default demo (the coarse FE study; ``fe`` says so explicitly), the TU Berlin matrices
+    (``tub``), the paper-scale study (``full``), or given ``specs``."""
+    if sum(map(bool, (full, fe, tub, specs))) > 1:
+        raise ValueError("choose one of full, fe, tub and specs")
     if specs:
         desc = (f"Custom demo: {', '.join(Path(s).name for s in specs)}"
                 + (f", n = {n} per study" if n else "") + ".")
@@ -113,20 +111,20 @@ def demo_plan(*, full: bool = False, fe: bool = False, specs: Sequence | None = 
                         _calibration())
     from .spec import load_spec
 
-    if fe:
+    if not tub:
         n_fe = n or load_spec(FE_SPECS[0]).n
-        desc = ("Coarse FE demo: the paper's FE brake on the coarse mesh under the Coulomb and the "
+        desc = ("Default demo: the paper's FE brake on the coarse mesh under the Coulomb and the "
                 f"velocity-dependent law, n = {n_fe} optimised-LHS realisations each, deterministic smooth and rough "
-                "baselines, compared with the paper's dyno squeal frequencies. Smoke scale: intervals are wide.")
+                "baselines, compared with the paper's dyno squeal frequencies. Small samples: intervals are wide.")
         return DemoPlan(FE_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
                         True if baselines is None else baselines, "paper" if measured is None else measured, desc,
                         _calibration())
     n_default = load_spec(DEFAULT_SPEC).n
-    desc = ("Default demo: NOT the paper's FE brake (a coarse-mesh FE realisation is too slow on two cores for a "
-            "useful sample in ten minutes; see uqbrake/demo.py) but the same pipeline on the TU Berlin brake "
+    desc = ("TU Berlin brake demo: NOT the paper's FE brake but the same pipeline on the TU Berlin brake "
             f"matrices (full-space CEA), n = {n or n_default} LHS realisations of uncertain disc speed W and "
             "friction-stiffness scale f, with the deterministic smooth baseline; no measured squeal data for this "
-            "brake. 'uqbrake demo --full' runs the paper's FE study.")
+            "brake. 'uqbrake demo' runs the paper's FE brake on the coarse mesh, 'uqbrake demo --full' the "
+            "paper-scale FE study.")
     return DemoPlan((DEFAULT_SPEC,), tuple(laws) if laws else None, n, True if baselines is None else baselines,
                     measured, desc)
 
@@ -155,6 +153,17 @@ class DemoResult:
     @property
     def wall_s(self) -> float:
         return float(sum(self.timings.values()))
+
+
+def fe_tracker_settings(store):
+    """Tracker settings for FE brake stores: MAC on the rotor's observation rows (the pads' observed
+    shapes change with every realisation's contact state), a 5 % cluster window and a 5 % bound on
+    coupled families (measured on 200 coarse realisations: 129 families instead of 688;
+    ``experiments/results/paper_fig5_coarse100/README.md``)."""
+    from .cli.track import _store_mac_rows
+    from .tracking import TrackerSettings
+
+    return TrackerSettings(cluster_rtol=0.05, coupled_span_rtol=0.05, mac_rows=_store_mac_rows(store, "auto"))
 
 
 def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, scheduler=None,
@@ -210,9 +219,13 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
         measured = load_measured_squeal(None if plan.measured == "paper" else plan.measured)
     echo("[report] tracking, MC statistics, PCE surrogates and Sobol indices, figures")
     t0 = time.perf_counter()
+    report_options = dict(report_options or {})
+    if all(sp.oracle.name == "fe_brake" for sp in specs) and "settings" not in report_options.get("analysis_options", {}):
+        report_options["analysis_options"] = {**report_options.get("analysis_options", {}),
+                                              "settings": fe_tracker_settings(stores[0])}
     files = build_report(stores, out / "report", laws=plan.laws, baselines=plan.baselines, measured_hz=measured,
                          notes=[plan.description], surrogate_options={"seed": seed}, calibration=plan.calibration,
-                         **(report_options or {}))
+                         **report_options)
     timings["report"] = time.perf_counter() - t0
     import json
 

@@ -16,14 +16,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="run the built-in default study end to end (run, track, MC statistics, surrogate, report)",
         description="Sample and run the default study into resumable stores (OUT/stores), track the modes, "
                     "compute the occurrence of instability, fit PCE surrogates with Sobol indices and write "
-                    "OUT/report/report.html. The default is the TU Berlin brake matrices (the coarse FE brake "
-                    "is too slow for ten minutes on two cores; the demo prints what it runs); --full is the "
-                    "paper-scale FE study (140 + 180 realisations, hours: use --scheduler).",
+                    "OUT/report/report.html. The default is the paper's FE brake on the coarse mesh under both "
+                    "friction laws (n = 24 each, nominal basis, baselines, dyno squeal lines; a few minutes on "
+                    "two cores); --tub runs the TU Berlin brake matrices instead; --full is the paper-scale FE "
+                    "study (140 + 180 realisations on the default mesh, hours: use --scheduler).",
     )
     p.add_argument("--out", default="uqbrake-demo", metavar="DIR", help="output folder (default ./uqbrake-demo)")
     p.add_argument("--full", action="store_true", help="the paper-scale FE study instead of the default")
     p.add_argument("--fe", action="store_true",
-                   help="the coarse-mesh FE brake under both laws, n = 24 each (nominal basis), with baselines and dyno squeal lines")
+                   help="the coarse-mesh FE brake under both laws, n = 24 each (nominal basis), with baselines and "
+                        "dyno squeal lines (the default)")
+    p.add_argument("--tub", action="store_true",
+                   help="the TU Berlin brake matrices (4669 DOF, full-space CEA, 60 LHS realisations) instead")
     p.add_argument("--spec", nargs="+", default=None, metavar="TOML",
                    help="run these study specs (one per friction law) instead")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the studies in comparisons")
@@ -50,10 +54,10 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise CLIError(f"--{name} {v}: expected an integer >= 1")
-    if sum(map(bool, (args.full, args.fe, args.spec))) > 1:
-        raise CLIError("--full, --fe and --spec exclude each other")
+    if sum(map(bool, (args.full, args.fe, args.tub, args.spec))) > 1:
+        raise CLIError("--full, --fe, --tub and --spec exclude each other")
     try:
-        plan = demo_plan(full=args.full, fe=args.fe, specs=args.spec, laws=args.laws, n=args.n,
+        plan = demo_plan(full=args.full, tub=args.tub, specs=args.spec, laws=args.laws, n=args.n,
                          baselines=False if args.no_baselines else None, measured=args.measured)
         result = run_demo(args.out, plan, workers=args.workers, scheduler=args.scheduler,
                           progress=not args.no_progress, seed=args.seed)
