@@ -1,0 +1,113 @@
+"""Write README.md of this folder from report/report.json, summary.json and validation_*.json.
+
+Usage: ``python experiments/results/paper_study_coarse/write_readme.py``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SQUEAL_HZ = None  # read from the report
+
+
+def pct(p):
+    return f"{100 * p:.1f} %"
+
+
+def ci(c):
+    return f"[{100 * c[0]:.1f}, {100 * c[1]:.1f}] %"
+
+
+def main() -> None:
+    rep = json.loads((HERE / "report" / "report.json").read_text())
+    summ = json.loads((HERE / "summary.json").read_text())
+    fam = rep["families"]
+    laws = fam["laws"]
+    n = summ["n"]
+    tr = summ.get("tracker", {})
+    lines = [f"# The paper's study on our FE brake ({summ['level']} mesh, {summ['basis']} basis)", ""]
+    lines += [
+        "Made by `experiments/paper_study.py` (command below) from `experiments/paper_coulomb.toml` and "
+        "`experiments/paper_velocity.toml` (the paper's inputs: 1 MPa, 10 km/h, uncertain friction, lining moduli "
+        "and i.i.d. Beta lining roughness per surface node) with `[oracle] level = "
+        f"\"{summ['level']}\"`, `basis = \"{summ['basis']}\"`: Coulomb n = {n['coulomb']}, velocity-dependent "
+        f"n = {n['velocity']} optimised-LHS realisations (the paper's 140 and 180), the deterministic smooth and "
+        "rough baselines, joint tracking of both laws (MAC on the rotor's observation rows, cluster window "
+        f"{tr.get('cluster_rtol')}, coupled span {tr.get('coupled_span_rtol')}), the paper's dyno squeal frequencies.",
+        "",
+        "    python experiments/paper_study.py --level coarse --out runs/paper_study_coarse \\",
+        "        --results experiments/results/paper_study_coarse --mc 500 --workers 2 --n-mc 200000",
+        "",
+        "`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.",
+        "",
+        "## Families and robust modes",
+        "",
+        f"* {fam['n_families']} tracked families; {fam['n_unstable']} unstable in at least one realisation; "
+        f"robust (P[unstable] > {fam['threshold']} under both laws): {fam['n_robust']}.",
+    ]
+    bl = rep.get("baselines", {})
+    n_bl = sum(len(v) for v in bl.values())
+    lines.append(f"* Deterministic baselines ({', '.join(sorted(bl))}): {n_bl} unstable modes in all.")
+    lines += ["", f"Families unstable in some realisation ({fam['confidence']:.0%} {fam['interval']} intervals; "
+              "nearest dyno squeal frequency to the family's median frequency, hit = within the report's tolerance):",
+              "", "| family | median f [Hz] | label | " + " | ".join(f"{lw} k/n, interval" for lw in laws)
+              + " | nearest squeal [Hz] | hit |", "|---:|---:|:--|" + "---|" * len(laws) + "---:|:-:|"]
+    for r in rep["table"]:
+        cells = [f"{r['k'][lw]}/{r['n'][lw]}, {ci(r['ci'][lw])}" for lw in laws]
+        ns = r.get("nearest_squeal_hz")
+        lines.append(f"| {r['family']} | {r['freq_hz']:.0f} | {r['label']} | " + " | ".join(cells)
+                     + f" | {ns:.0f} ({r.get('squeal_distance_hz', 0):+.0f}) | {'yes' if r.get('hit') else 'no'} |")
+    lines += ["", "The paper reports 3 of its 4 squeal frequencies robustly unstable. Here no family is robust "
+              "under either law at this mesh level: the most frequent one is unstable in about a fifth of the "
+              "realisations. The deterministic baselines have no unstable mode in the band.", ""]
+    if rep.get("surrogates"):
+        lines += ["## Surrogates in the report", "",
+                  "| family | law | Q2 (LOO) | P surrogate | P direct |", "|---:|:--|---:|---:|---:|"]
+        direct = {r["family"]: r["p"] for r in rep["table"]}
+        for s in rep["surrogates"]:
+            pd = direct.get(s["family"], {}).get(s["law"])
+            lines.append(f"| {s['family']} | {s['law']} | {s['q2_loo']:.3f} | {pct(s['p_surrogate'])} | "
+                         + (pct(pd) if pd is not None else "-") + " |")
+        lines += ["", "The declared inputs (friction, lining moduli) explain little of a family's growth rate: the "
+                  "i.i.d. roughness of every lining node, which is not a surrogate input, dominates (Q2 near 0), so "
+                  "a regression of the growth rate on the declared inputs is no estimator of P here; see the "
+                  "validation below.", ""]
+    vals = sorted(HERE.glob("validation_*.json"))
+    if vals:
+        lines += ["## Surrogates against direct Monte Carlo", ""]
+        for vp in vals:
+            d = json.loads(vp.read_text())
+            for v in d["validations"]:
+                lines += [f"### {v['law']}, {v['surrogate']}: training LHS {v['n_train']}, direct MC {v['n_mc']}", "",
+                          "| family | f [Hz] | Q2 | P direct MC | P surrogate (largest n) | |error| by n |",
+                          "|---:|---:|---:|---|---|---|"]
+                for f in v["families"]:
+                    conv = ", ".join(f"{c['n_train']}: {100 * c['error']:.1f}" for c in f["convergence"])
+                    lines.append(f"| {f['family']} | {f['freq_hz_median']:.0f} | {f['q2']:.2f} | {pct(f['p_mc'])} "
+                                 f"{ci(f['p_mc_ci'])} | {pct(f['p_surrogate'])} {ci(f['p_surrogate_ci'])} | {conv} |")
+                lines.append("")
+        lines += ["Convergence plots: `validation_<law>.png`/`.svg`; tables also in `validation_<law>.md`.", ""]
+    stores = [Path(p) for p in summ.get("stores", [])]
+    stores += [Path(summ["stores"][0]).parent / f"{lw}_mc" for lw in ("coulomb", "velocity")] if stores else []
+    rows = []
+    for st in stores:
+        if not (st / "records").is_dir():
+            continue
+        from uqbrake.store import RunStore
+
+        t = [r.timings.get("t_realisation_s", float("nan")) for r in RunStore.read(st).iter_records()]
+        if t:
+            import numpy as np
+
+            rows.append(f"* {st.name}: {len(t)} realisations, median {np.median(t):.2f} s, total {np.sum(t) / 60:.1f} "
+                        "min of worker time")
+    if rows:
+        lines += ["## Oracle time per realisation (shared 2-core machine, two workers, other work alongside)", "",
+                  *rows, ""]
+    (HERE / "README.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
