@@ -192,13 +192,13 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         raise ValueError(f"surrogate kind must be one of {KINDS}, got {kind!r}")
     from uqbrake.probability import surrogate_probability
 
+    from uqbrake.report.surrogate import inputs_problem
+
     names = list(study.param_names)
     d = len(names)
-    if d == 0:
-        return "no uncertain parameters in the design"
-    missing = [nm for nm in names if nm not in spec.parameters]
-    if missing:
-        return f"design columns {missing} have no marginal in the spec"
+    problem = inputs_problem(study, spec)
+    if problem:
+        return problem
     X, y, unstable = family_training_set(study, rows, family)
     n_train = len(y)
     if n_train < d + 3:

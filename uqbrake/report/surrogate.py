@@ -82,6 +82,18 @@ class FamilySurrogate:
                 "n_mc": self.n_mc, "sobol": self.sobol.to_dict()}
 
 
+def inputs_problem(study, spec) -> str | None:
+    """Why a surrogate of ``study``'s families cannot be fitted on its design (``None`` if it can):
+    no uncertain parameter, or design columns without a marginal in ``spec``."""
+    names = list(study.param_names)
+    if not names:
+        return "no uncertain parameters in the design"
+    missing = [nm for nm in names if nm not in spec.parameters]
+    if missing:
+        return f"design columns {missing} have no marginal in the spec"
+    return None
+
+
 def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3, n_bootstrap: int = 20,
                          n_mc: int = 20000, seed: int = 0, confidence: float = 0.95):
     """Fit the PCE of ``family``'s growth rate on ``study`` (see the module docstring).
@@ -112,11 +124,9 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
 
     names = list(study.param_names)
     d = len(names)
-    if d == 0:
-        return "no uncertain parameters in the design"
-    missing = [nm for nm in names if nm not in spec.parameters]
-    if missing:
-        return f"design columns {missing} have no marginal in the spec"
+    problem = inputs_problem(study, spec)
+    if problem:
+        return problem
     pos = {rid: i for i, rid in enumerate(study.ids)}
     g = rows[(rows["family"] == family) & rows["realisation"].isin(pos)]
     n_train = len(g)
