@@ -13,11 +13,11 @@ computed once per model; per realisation the Ritz space is
 
 with :math:`\Phi_s` the nominal modes up to ``start_factor`` times the band's top (the first-order
 correction of a mode :math:`\phi_i` is :math:`\Phi`-span plus :math:`A^{-1}\Delta K\phi_i`).
-Everything the projection needs comes without a sparse product by :math:`K`:
-:math:`K_0 R_k = \Delta K R_{k-1} + sMR_k + M\Phi(sI - \Omega^2)C_k` follows from the solve
-(:math:`C_k = \Phi^TMR^{raw}_k`), and :math:`\Delta K W` touches only the rows ``P``. So per
-realisation the cost is ``d`` sparse solves and ``d`` products by :math:`M` with
-``|start|`` columns, plus dense products of tall matrices (BLAS 3). The complex modes are those
+The nominal block needs no sparse product (:math:`K\Phi = M\Phi\Omega^2 + \Delta K\Phi`, and
+:math:`\Delta K` touches only the rows ``P``); each correction block costs one sparse solve and one
+product by :math:`M` and by :math:`K` of the orthogonalised block (products tracked through
+Gram-Schmidt instead drift from the block where it cancels most of it, which broke the Ritz bound
+in a narrow band), plus dense products of tall matrices (BLAS 3). The complex modes are those
 of the QEP projected on the real Ritz modes below ``fcut`` (modal damping in those
 coordinates, as commercial CEA does), lifted to the full space for full-space backward errors.
 """
@@ -105,7 +105,7 @@ def _support(A: sp.csr_matrix) -> np.ndarray:
 
 
 def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: float, start_hz: float,
-               depth: int = 3, drop_tol: float = 1e-4) -> RitzSpace:
+               depth: int = 3, drop_tol: float = 1e-10) -> RitzSpace:
     """Ritz modes of ``(K, M)`` in the nominal modes plus ``depth`` static-correction blocks.
 
     Parameters
@@ -121,11 +121,8 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
     depth : int
         Number of correction blocks (``>= 0``).
     drop_tol : float
-        A direction of a correction block is kept only if orthogonalisation against the space so
-        far left at least ``drop_tol`` of the block's largest raw M-norm: the products ``MW`` and
-        ``KW``, updated alongside ``W``, then stay consistent with ``M @ W``, ``K @ W`` (measured on
-        the coarse mesh, 1-3 and 1-10 kHz bands: column errors <= 1e-8 at 1e-4, up to 100 % at
-        1e-7, where round-off amplified by Gram-Schmidt breaks the Ritz bound).
+        Directions of a correction block whose Gram eigenvalue (after orthogonalisation against the
+        space so far) is below ``drop_tol`` times the block's largest are dropped (dependent).
 
     Returns
     -------
@@ -148,50 +145,50 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
         S_prev = SPhi[:, start]
         for _ in range(depth):
             R = np.asarray(nom.factor.solve(S_prev)).reshape(n, -1)
-            MR = np.asarray(M @ R)
-            # K0 R = dK R_prev + s M R (the solve); tracked through every update of R below as K0R
-            K0R = S_prev + s * MR
-            raw2 = float(np.max(np.einsum("ij,ij->j", R, MR), initial=0.0))  # largest raw M-norm^2
             for _pass in range(2):  # block Gram-Schmidt against the space so far, twice
-                C = MPhi.T @ R
-                R -= Phi @ C
-                MR -= MPhi @ C
-                K0R -= MPhi @ (w2[:, None] * C)
-                for Rj, MRj, (_, K0Rj) in zip(blocks[1:], mblocks[1:], kblocks[1:]):
-                    Cj = MRj.T @ R
-                    R -= Rj @ Cj
-                    MR -= MRj @ Cj
-                    K0R -= K0Rj @ Cj
+                R -= Phi @ (MPhi.T @ R)
+                for Rj, MRj in zip(blocks[1:], mblocks[1:]):
+                    R -= Rj @ (MRj.T @ R)
+            # the products by M and K of the orthogonalised block itself: consistent with it whatever
+            # Gram-Schmidt cancelled, so the Rayleigh-Ritz values stay upper bounds
+            MR = np.asarray(M @ R)
             G = R.T @ MR
             ev, U = np.linalg.eigh(0.5 * (G + G.T))
-            # a direction that Gram-Schmidt shrank by a factor t carries round-off eps / t relative to
-            # its size in R, MR and K0R alike, differently in each: keep t >= drop_tol only
-            keep = ev > drop_tol**2 * max(raw2, 1e-300)
+            keep = ev > drop_tol * max(ev.max(), 1e-300)
             if not keep.any():
                 break
             T = U[:, keep] / np.sqrt(ev[keep])[None, :]
-            R, MR, K0R = R @ T, MR @ T, K0R @ T
+            R, MR = R @ T, MR @ T
             S = np.zeros_like(R)
             S[P] = dKP @ R[P]
             blocks.append(R)
             mblocks.append(MR)
-            kblocks.append((K0R + S, K0R))
+            kblocks.append(np.asarray(K @ R))
             S_prev = S
-    kblocks = [kblocks[0]] + [kb[0] for kb in kblocks[1:]]
     W = np.hstack(blocks)
     MW = np.hstack(mblocks)
     KW = np.hstack(kblocks)
-    # every block is M-orthonormal and M-orthogonal to the others: W^T M W = I; K by BLAS 3
+    # Gram matrices by BLAS 3 (the blocks are M-orthonormal only to the round-off that Gram-Schmidt
+    # amplifies in nearly dependent directions: W^T M W is formed, not assumed)
     r = W.shape[1]
+    Mr = np.eye(r)
     Kr = np.zeros((r, r))
     Kr[:m, :m] = np.diag(w2) + Phi[P].T @ SPhi[P]
     if r > m:
         Wc = W[:, m:]
+        PhiMWc = MPhi.T @ Wc
+        Mr[:m, m:] = PhiMWc
+        Mr[m:, :m] = PhiMWc.T
+        Mr[m:, m:] = Wc.T @ MW[:, m:]
         Kr[m:, m:] = Wc.T @ KW[:, m:]
-        Kr[:m, m:] = SPhi[P].T @ Wc[P]  # Phi^T K R = (K Phi)^T R = Omega^2 Phi^T M R + (dK Phi)^T R
+        Kr[:m, m:] = w2[:, None] * PhiMWc + SPhi[P].T @ Wc[P]  # (K Phi)^T W_c
         Kr[m:, :m] = Kr[:m, m:].T
+    Mr = 0.5 * (Mr + Mr.T)
     Kr = 0.5 * (Kr + Kr.T)
-    T = np.eye(r)
+    d = 1.0 / np.sqrt(np.clip(np.diag(Mr), 1e-300, None))
+    ev, U = np.linalg.eigh(d[:, None] * Mr * d[None, :])
+    keep = ev > 1e-12 * ev.max()
+    T = d[:, None] * (U[:, keep] / np.sqrt(ev[keep])[None, :])
     om2, Zt = sla.eigh(T.T @ Kr @ T)
     Z = T @ Zt
     sel = np.sqrt(np.clip(om2, 0, None)) / (2 * np.pi) <= fcut_hz
