@@ -164,7 +164,7 @@ class FEBrakeCalibrationModel:
             parts.append(sp.csr_matrix(K))
         err = abs(parts[1] - parts[0]).max() / abs(parts[0]).max()
         if err > rel_tol:
-            raise NotImplementedError(
+            raise RuntimeError(
                 f"the oracle's contact stiffness changes with E_z (relative {err:.3g} > {rel_tol}); "
                 "this adapter assumes it does not")
         return parts[0]
