@@ -82,6 +82,8 @@ def main(argv=None) -> int:
     ap.add_argument("--n-coulomb", type=int, default=PAPER_N["coulomb"])
     ap.add_argument("--n-velocity", type=int, default=PAPER_N["velocity"])
     ap.add_argument("--mc", type=int, default=0, help="direct MC realisations per law for the surrogate validation")
+    ap.add_argument("--mc-velocity", type=int, default=None, help="direct MC realisations of the velocity law "
+                    "(default --mc)")
     ap.add_argument("--out", default="runs/paper_study", help="stores and the full report (default runs/paper_study)")
     ap.add_argument("--results", default=None, help="folder of the committed outputs")
     ap.add_argument("--workers", type=int, default=None)
@@ -145,8 +147,9 @@ def main(argv=None) -> int:
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     if args.mc:
         summary["validation"] = {}
+        n_mc_law = {"coulomb": args.mc, "velocity": args.mc_velocity or args.mc}
         for law, spec in zip(n, specs):
-            mc_spec = derived_spec(law, results, level=args.level, basis=args.basis, n=args.mc, name=f"{law}_mc",
+            mc_spec = derived_spec(law, results, level=args.level, basis=args.basis, n=n_mc_law[law], name=f"{law}_mc",
                                    design="mc", seed=10_000 + PAPER_N[law])
             store = out / "stores" / f"{law}_mc"
             t1 = time.perf_counter()

@@ -42,6 +42,11 @@ def main() -> None:
         "",
         "`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.",
         "",
+        "Oracle code of these stores: commit c025863 (nominal basis with products tracked through Gram-Schmidt, "
+        "1e-4 cut; on the test case of `tests/test_fe_realisation.py` its growth rates are within 2.5 1/s of the "
+        "per-realisation basis, the current code's within 0.75 1/s). The velocity-law MC store has 300 "
+        "realisations instead of 500 (machine time).",
+        "",
         "## Families and robust modes",
         "",
         f"* {fam['n_families']} tracked families; {fam['n_unstable']} unstable in at least one realisation; "
@@ -84,7 +89,7 @@ def main() -> None:
                           "| family | f [Hz] | Q2 | P direct MC | P surrogate (largest n) | |error| by n |",
                           "|---:|---:|---:|---|---|---|"]
                 for f in v["families"]:
-                    conv = ", ".join(f"{c['n_train']}: {100 * c['error']:.1f}" for c in f["convergence"])
+                    conv = ", ".join(f"{c['n_train']}: " + ("-" if c['error'] is None else f"{100 * c['error']:.1f}") for c in f["convergence"])
                     lines.append(f"| {f['family']} | {f['freq_hz_median']:.0f} | {f['q2']:.2f} | {pct(f['p_mc'])} "
                                  f"{ci(f['p_mc_ci'])} | {pct(f['p_surrogate'])} {ci(f['p_surrogate_ci'])} | {conv} |")
                 lines.append("")
