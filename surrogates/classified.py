@@ -22,6 +22,8 @@ __all__ = ["ClassifiedGrowthSurrogate"]
 
 # Fewer samples than this on one side: that side is predicted by the constant mean of its samples.
 _MIN_SIDE = 5
+# Upper bound of the default classifier's latent variance (see _default_classifier).
+_MAX_AMPLITUDE = 25.0
 
 
 class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
@@ -54,7 +56,12 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import MinMaxScaler
 
-        kernel = ConstantKernel(1.0, (1e-2, 1e4)) * Matern(np.full(d, 0.3), (1e-3, 1e2), nu=2.5)
+        # latent amplitude at most 5^2: a std of 5 already spans probabilities from 0.7 % to 99.3 %
+        # within one std; larger amplitudes only arise on separable data, where the Laplace
+        # posterior variance does not shrink at saturated points and E[sigmoid(f)] drifts back to
+        # 1/2 away from the boundary (label 1[x0 > 0.3] on U(0, 1)^2, 100 points: mean
+        # probability 0.54 with the bound 1e4, 0.68 with 25; exact 0.70)
+        kernel = ConstantKernel(1.0, (1e-2, _MAX_AMPLITUDE)) * Matern(np.full(d, 0.3), (1e-3, 1e2), nu=2.5)
         return make_pipeline(MinMaxScaler(), GaussianProcessClassifier(kernel, random_state=0))
 
     def fit(self, X, sigma, unstable=None):
@@ -148,16 +155,51 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         cov = base.kernel_(Xt) - V.T @ V
         return sign * _draw(mean, cov, int(n_draws), np.random.default_rng(seed))
 
-    def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
-        """Draws of the growth rate, shape (n_draws, n, 1) [1/s]: each draw takes its side from a
-        :meth:`latent_draws` draw of the classifier and its value from that side's mean regression
-        (the probability of instability depends on the side only)."""
+    def probability(self, X) -> np.ndarray:
+        """Probability of instability :math:`P[\\text{unstable} \\mid x]` from the classifier, shape (n,).
+
+        The classifier's ``predict_proba`` of the unstable class; for the default Gaussian-process
+        classifier that is the posterior mean :math:`E[\\varsigma(f(x))]` of the logistic link of
+        the latent function (scikit-learn's probit approximation of the integral). Unlike
+        :meth:`predict_unstable` (the sign of the latent mean) it does not round a label that stays
+        random given ``x`` (e.g. i.i.d. roughness that is not an input) to 0 or 1. With one label in
+        training it is that label, 0.0 or 1.0.
+        """
         X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
-        f = self.latent_draws(X, n_draws, seed)
+        if self.classifier_ is None:
+            return np.full(X.shape[0], 1.0 if self.constant_label_ else 0.0)
+        classes = [bool(c) for c in self.classifier_.classes_]
+        return np.asarray(self.classifier_.predict_proba(X), dtype=float)[:, classes.index(True)]
+
+    def probability_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
+        """Posterior draws of :math:`P[\\text{unstable} \\mid x]`, shape (n_draws, n): each
+        :meth:`latent_draws` draw pushed through the logistic link the classifier was fitted with.
+
+        Their mean over draws tends to the exact posterior mean :math:`E[\\varsigma(f)]`, of which
+        :meth:`probability` is scikit-learn's probit approximation (the two differ by well under
+        0.01 for the latent variances seen here). Raises ``TypeError`` like :meth:`latent_draws`.
+        """
+        from scipy.special import expit
+
+        return expit(self.latent_draws(X, n_draws, seed))
+
+    def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
+        """Draws of the growth rate, shape (n_draws, n, 1) [1/s].
+
+        Draw ``b`` at ``x`` is unstable with probability :math:`\\varsigma(f_b(x))`, a Bernoulli
+        draw of the label given the ``b``-th :meth:`probability_draws` draw (uniforms from the same
+        generator, after the latent draws), and takes its value from that side's mean regression.
+        So the fraction of unstable draws at ``x`` tends to the probability of instability,
+        not to 0 or 1 as the sign of the latent function would give where the label stays random.
+        """
+        X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
+        rng = np.random.default_rng(seed)
+        p = self.probability_draws(X, n_draws, rng)
+        up = rng.random(p.shape) < p
         up_all = np.ones(X.shape[0], bool)
         sq = self._growth(X, up_all)
         st = self._growth(X, ~up_all)
-        return np.where(f > 0, sq[None, :], st[None, :])[..., None]
+        return np.where(up, sq[None, :], st[None, :])[..., None]
 
     def _growth(self, X, up):
         out = np.empty(X.shape[0])

@@ -63,11 +63,13 @@ def test_classified_latent_draws_match_the_classifier():
     clear = np.abs(frac_up - 0.5) > 0.1
     assert clear.sum() > 200
     assert np.all((frac_up[clear] > 0.5) == model.predict_unstable(Xt)[clear])
-    # same seed, same draws; growth-rate draws take each side's mean regression
+    # same seed, same draws; growth-rate draws take each side's mean regression, their side a
+    # Bernoulli draw given sigmoid(f): unstable wherever the latent draw is far above 0
     np.testing.assert_array_equal(f, model.latent_draws(Xt, n_draws=4000, seed=2))
     d = model.predict_draws(Xt[:5], n_draws=3, seed=0)
     assert d.shape == (3, 5, 1)
-    assert np.all((d[..., 0] > 0) == (model.latent_draws(Xt[:5], n_draws=3, seed=0) > 0))
+    f5 = model.latent_draws(Xt[:5], n_draws=3, seed=0)
+    assert np.all((d[..., 0] > 0)[np.abs(f5) > 10] == (f5 > 0)[np.abs(f5) > 10])
 
 
 def test_classified_latent_draws_need_a_gp_classifier():

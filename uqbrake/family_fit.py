@@ -15,8 +15,11 @@ CEA instability flag (``unstable`` of :func:`uqbrake.tracking.family_rows`). Kin
   of the CEA flag decides stable/unstable, GP regressions give the growth rate on each side (the
   remedy for the kink, and for undamped models whose stable side is :math:`\\sigma \\equiv 0`,
   where the sign of any regression of :math:`\\sigma` is round-off); :math:`Q^2` from the sides' GP
-  leave-one-out residuals (classifier not left out), interval from latent draws of the classifier,
-  Sobol by SALib.
+  leave-one-out residuals (classifier not left out); the probability is the mean over fresh inputs
+  of the classifier's :math:`p(x) = P[\\text{unstable} \\mid x]` (``ClassifiedGrowthSurrogate.probability``,
+  not the fraction of inputs where the most likely label is unstable, which is 0 for a label
+  that stays random given the inputs), its surrogate error from latent draws of the classifier
+  pushed through its link; Sobol by SALib.
 
 GPs are fitted from one start of the likelihood optimiser (restarts were measured to cost 3-7x
 the time on the 2-core machine for the Hoffmann stores).
@@ -31,8 +34,7 @@ As in :mod:`uqbrake.mc_stats`, a family absent from a realisation counts as stab
   treats presence as independent of the inputs; a family whose presence depends on them shows it
   as a gap between surrogate and direct MC in :mod:`uqbrake.validation`.
 * ``classified``: the classifier learns every realisation, absent ones labelled stable, and the
-  growth-rate regressions the present ones; :math:`\\hat P = P[\\text{classifier says unstable}]`
-  needs no independence.
+  growth-rate regressions the present ones; :math:`\\hat P = E[p(X)]` needs no independence.
 """
 
 from __future__ import annotations

@@ -19,6 +19,18 @@ bootstrap, ``model.predict_draws``) at ``n_draw_points`` of those inputs: draw `
 (independent errors): :math:`\\text{half}^2 = \\text{half}_{\\text{sampling}}^2 + \\text{half}_{\\text{surrogate}}^2`
 on each side.
 
+A model with a ``probability(X)`` method (a classifier of the label, e.g.
+:class:`surrogates.ClassifiedGrowthSurrogate`) gives :math:`p(x) = P[\\text{unstable} \\mid x]`
+instead: :math:`\\hat p = \\frac1n \\sum_i p(x_i)`, the mean of the classifier's probabilities over
+the inputs, not the fraction of inputs where the most likely label is "unstable" (which is 0 for a
+label that stays random given the inputs and is unstable with probability below 1/2 everywhere).
+Its sampling interval treats each input as a Bernoulli(:math:`p(x_i)`) label: the mixture has
+variance :math:`\\hat p(1-\\hat p)`, so the binomial interval is taken at :math:`k = n\\hat p`
+(a whole number only by chance; both interval formulas extend to real ``k``). Its surrogate error
+comes from ``model.probability_draws(X, n_draws, seed)`` (posterior draws of :math:`p(x)`, shape
+(n_draws, n) or (n_draws, n, m)): :math:`\\delta_b = \\overline{p_b} - \\overline{p}` over the
+draw points, combined as above.
+
 Instability means ``value > threshold`` (``threshold = 0`` by default; the CEA itself uses
 :math:`\\sigma > 10^{-8}|\\lambda|`, see ``oracle.cea.UNSTABLE_TOL``).
 """
@@ -51,19 +63,21 @@ def _z(confidence: float) -> float:
     return float(special.ndtri(0.5 + confidence / 2.0))
 
 
-def _kn(k, n):
+def _kn(k, n, whole=True):
     k = np.asarray(k, dtype=float)
     n = np.asarray(n, dtype=float)
     if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
         raise ValueError(f"need 0 <= k <= n and n >= 1, got k = {k}, n = {n}")
-    if np.any(k != np.round(k)) or np.any(n != np.round(n)):
+    if whole and (np.any(k != np.round(k)) or np.any(n != np.round(n))):
         raise ValueError(f"k and n must be whole numbers, got k = {k}, n = {n}")
     return k, n
 
 
-def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of a binomial proportion; ``k``, ``n`` array_like (broadcast)."""
-    k, n = _kn(k, n)
+def wilson_interval(k, n, confidence: float = 0.95, *, whole: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of a binomial proportion; ``k``, ``n`` array_like (broadcast).
+
+    ``whole=False`` accepts a real ``k`` (an expected count, :math:`n\\hat p`)."""
+    k, n = _kn(k, n, whole)
     z = _z(confidence)
     p = k / n
     den = 1.0 + z * z / n
@@ -72,9 +86,9 @@ def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndar
     return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
 
-def clopper_pearson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Clopper–Pearson (exact) interval of a binomial proportion."""
-    k, n = _kn(k, n)
+def clopper_pearson_interval(k, n, confidence: float = 0.95, *, whole: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Clopper–Pearson (exact) interval of a binomial proportion (``whole=False``: real ``k``)."""
+    k, n = _kn(k, n, whole)
     a = 1.0 - confidence
     _z(confidence)
     with np.errstate(invalid="ignore"):
@@ -83,12 +97,12 @@ def clopper_pearson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray
     return lo, hi
 
 
-def binomial_interval(k, n, confidence: float = 0.95, method: str = "wilson"):
-    """Interval by ``method`` (one of :data:`INTERVAL_METHODS`)."""
+def binomial_interval(k, n, confidence: float = 0.95, method: str = "wilson", *, whole: bool = True):
+    """Interval by ``method`` (one of :data:`INTERVAL_METHODS`); ``whole=False`` accepts a real ``k``."""
     if method == "wilson":
-        return wilson_interval(k, n, confidence)
+        return wilson_interval(k, n, confidence, whole=whole)
     if method == "clopper-pearson":
-        return clopper_pearson_interval(k, n, confidence)
+        return clopper_pearson_interval(k, n, confidence, whole=whole)
     raise ValueError(f"interval method must be one of {INTERVAL_METHODS}, got {method!r}")
 
 
@@ -170,7 +184,10 @@ def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0,
     model : fitted regressor
         ``predict(X)`` of shape (n,) or (n, m); ``predict_draws(X, n_draws, seed)`` of shape
         (n_draws, n, m) gives the surrogate-error part (skipped with ``n_draws = 0`` or when
-        the model has no such method).
+        the model has no such method). A model with ``probability(X)`` (shape (n,) or (n, m),
+        :math:`P[\\text{unstable} \\mid x]`) is averaged instead, with ``probability_draws`` for the
+        surrogate error (see the module docstring); ``threshold`` must then equal the model's own
+        ``threshold`` (the classifier learnt one labelling).
     marginals : sequence of marginals with ``ppf`` (length d), or a :class:`surrogates.InputMap`
         Input distributions (independent), sampled by inverse CDF.
     threshold : float
@@ -192,10 +209,20 @@ def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0,
     n_samples, chunk_size = int(n_samples), int(chunk_size)
     if n_samples < 1 or chunk_size < 1:
         raise ValueError(f"need n_samples >= 1 and chunk_size >= 1, got {n_samples}, {chunk_size}")
+    probabilistic = callable(getattr(model, "probability", None))
+    if probabilistic and getattr(model, "threshold", threshold) != threshold:
+        raise ValueError(f"threshold {threshold} differs from the classifier's own threshold {model.threshold}: "
+                         f"its probabilities are of the labels it was fitted on")
 
     def inputs(count):
         U = rng.random((count, d))
         return np.column_stack([np.asarray(m.ppf(U[:, j]), dtype=float) for j, m in enumerate(marginals)])
+
+    def per_point(X):
+        """Per-input instability, shape (len(X), m): p(x) or the 0/1 indicator of the mean prediction."""
+        if probabilistic:
+            return np.asarray(model.probability(X), dtype=float).reshape(len(X), -1)
+        return (np.asarray(model.predict(X), dtype=float).reshape(len(X), -1) > threshold).astype(float)
 
     k = None
     X_draw = None
@@ -205,20 +232,22 @@ def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0,
         X = inputs(c)
         if X_draw is None:
             X_draw = X[: min(int(n_draw_points), c)]
-        yhat = np.asarray(model.predict(X), dtype=float).reshape(c, -1)
-        kc = np.sum(yhat > threshold, axis=0)
+        kc = np.sum(per_point(X), axis=0)
         k = kc if k is None else k + kc
         done += c
+    if probabilistic:
+        k = np.clip(k, 0.0, float(n_samples))  # round-off of a sum of probabilities
     p = k / n_samples
-    s_lo, s_hi = binomial_interval(k, n_samples, confidence, method)
+    s_lo, s_hi = binomial_interval(k, n_samples, confidence, method, whole=not probabilistic)
     d_lo = np.full(p.shape, np.nan)
     d_hi = np.full(p.shape, np.nan)
     lo, hi = s_lo, s_hi
-    if int(n_draws) > 0 and hasattr(model, "predict_draws"):
-        draws = np.asarray(model.predict_draws(X_draw, int(n_draws), rng), dtype=float)
+    draw_name = "probability_draws" if probabilistic else "predict_draws"
+    if int(n_draws) > 0 and hasattr(model, draw_name):
+        draws = np.asarray(getattr(model, draw_name)(X_draw, int(n_draws), rng), dtype=float)
         draws = draws.reshape(draws.shape[0], X_draw.shape[0], -1)
-        base = np.mean(np.asarray(model.predict(X_draw)).reshape(X_draw.shape[0], -1) > threshold, axis=0)
-        delta = np.mean(draws > threshold, axis=1) - base
+        base = np.mean(per_point(X_draw), axis=0)
+        delta = np.mean(draws if probabilistic else draws > threshold, axis=1) - base
         a = 1.0 - confidence
         d_lo, d_hi = np.quantile(delta, a / 2, axis=0), np.quantile(delta, 1 - a / 2, axis=0)
         lo = np.clip(p - np.hypot(p - s_lo, np.maximum(-d_lo, 0.0)), 0.0, 1.0)
