@@ -101,6 +101,12 @@ def test_analyze_surrogate_gp_merges_the_fit(damped, gp_fit, tmp_path):
         assert fam["p_unstable_surrogate"][law] == e["p_unstable_surrogate"]
         assert fam["p_ci_surrogate"][law] == e["p_ci_surrogate"]
         assert fam["sobol"][law] == e["sobol"]
+    # the instability indicator's indices next to the growth rate's, with bootstrap half-widths
+    dominant = next(f for f in merged if f["p_unstable"][law] > 0)
+    ind = dominant["sobol"][law]["indicator"]
+    assert ind["of"].startswith("1[GP mean > 0]")
+    assert set(ind["S1"]) == set(ind["ST"]) == set(ind["S1_conf"]) == {"mu", "k22"}
+    assert ind["S1"]["mu"] > ind["S1"]["k22"] > 0  # friction dominates the onset
 
 
 def test_classified_probability_agrees_with_the_undamped_closed_form(tmp_path_factory):

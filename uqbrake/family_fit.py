@@ -10,7 +10,8 @@ CEA instability flag (``unstable`` of :func:`uqbrake.tracking.family_rows`). Kin
   bootstrap interval);
 * ``"gp"`` — :class:`surrogates.GPRegressor` (anisotropic Matérn 5/2 + noise); :math:`Q^2` from the
   analytic GP leave-one-out residuals, interval from joint posterior draws, Sobol by SALib
-  (``sample.sobol`` + ``analyze.sobol``) on the posterior mean with bootstrap intervals;
+  (``sample.sobol`` + ``analyze.sobol``) on the posterior mean with bootstrap intervals, and of
+  the instability indicator :math:`1[\\hat\\sigma > 0]` of that mean (``sobol.indicator``);
 * ``"classified"`` — :class:`surrogates.ClassifiedGrowthSurrogate` with GP sides: a GP classifier
   of the CEA flag decides stable/unstable, GP regressions give the growth rate on each side (the
   remedy for the kink, and for undamped models whose stable side is :math:`\\sigma \\equiv 0`,
@@ -19,7 +20,8 @@ CEA instability flag (``unstable`` of :func:`uqbrake.tracking.family_rows`). Kin
   of the classifier's :math:`p(x) = P[\\text{unstable} \\mid x]` (``ClassifiedGrowthSurrogate.probability``,
   not the fraction of inputs where the most likely label is unstable, which is 0 for a label
   that stays random given the inputs), its surrogate error from latent draws of the classifier
-  pushed through its link; Sobol by SALib.
+  pushed through its link; Sobol by SALib of the growth rate and, as the indicator's, of
+  :math:`p(x)` (``sobol.indicator``: the classifier's smooth version of the 0/1 label).
 
 GPs are fitted from one start of the likelihood optimiser (restarts were measured to cost 3-7x
 the time on the 2-core machine for the Hoffmann stores).
@@ -44,7 +46,7 @@ from dataclasses import replace
 
 import numpy as np
 
-__all__ = ["KINDS", "family_training_set", "fit_family_entry", "prefix_study", "make_surrogate"]
+__all__ = ["KINDS", "INDICATOR_OF", "family_training_set", "fit_family_entry", "prefix_study", "make_surrogate"]
 
 #: Surrogate kinds of :func:`fit_family_entry`.
 KINDS = ("pce", "gp", "classified")
@@ -133,20 +135,45 @@ def _q2(kind, model, X, y, unstable):
     return float(1.0 - np.mean(r * r) / var), "loo per side"
 
 
-def _salib_entry(model, marginals, names, groups, seed, n_base, confidence):
+#: What the instability-indicator Sobol indices of each kind are of (``sobol.indicator.of``).
+INDICATOR_OF = {
+    "gp": "1[GP mean > 0]: the indicator of instability of the posterior-mean growth rate",
+    "classified": "p(x) = P[unstable | x] of the classifier (ClassifiedGrowthSurrogate.probability)",
+}
+
+
+def _salib_indices(predict, marginals, names, groups, seed, n_base, confidence, **options) -> dict:
+    """``{S1, ST, S1_conf, ST_conf: {input: value}, groups: {group: {...}}}`` by SALib on ``predict``."""
     from uqbrake.sensitivity import salib_sobol
 
-    res = salib_sobol(model.predict, marginals, n_base=n_base, names=names, seed=seed, confidence=confidence)
+    res = salib_sobol(predict, marginals, n_base=n_base, names=names, seed=seed, confidence=confidence, **options)
     out = {key: dict(zip(res.names, getattr(res, key)[:, 0].tolist())) for key in ("S1", "ST", "S1_conf", "ST_conf")}
     out["groups"] = {}
     if groups:
-        gres = salib_sobol(model.predict, marginals, n_base=n_base, names=names, groups=groups, seed=seed,
-                           confidence=confidence)
+        gres = salib_sobol(predict, marginals, n_base=n_base, names=names, groups=groups, seed=seed,
+                           confidence=confidence, **options)
         for j, g in enumerate(gres.names):
             if g in groups:
                 out["groups"][g] = {"S1": float(gres.S1[j, 0]), "ST": float(gres.ST[j, 0]),
                                     "S1_conf": float(gres.S1_conf[j, 0]), "ST_conf": float(gres.ST_conf[j, 0])}
+    return out
+
+
+def _salib_entry(model, marginals, names, groups, seed, n_base, confidence, kind=None):
+    """SALib Sobol indices of the growth rate ``model.predict`` and, for ``kind`` in
+    :data:`INDICATOR_OF`, of the instability indicator under ``"indicator"`` (with ``of`` saying
+    what it is of; ``reason`` instead of indices where it is constant over the SALib sample)."""
+    out = _salib_indices(model.predict, marginals, names, groups, seed, n_base, confidence)
     out["method"] = "salib"
+    if kind in INDICATOR_OF:
+        if kind == "classified":
+            ind = _salib_indices(model.probability, marginals, names, groups, seed, n_base, confidence)
+        else:
+            ind = _salib_indices(model.predict, marginals, names, groups, seed, n_base, confidence,
+                                 indicator_threshold=0.0)
+        if all(np.isnan(v) for v in ind["S1"].values()):
+            ind = {"reason": "constant over the SALib sample (stable or unstable everywhere): indices undefined"}
+        out["indicator"] = {"of": INDICATOR_OF[kind], **ind}
     return out
 
 
@@ -184,8 +211,12 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         ``family, law, kind, n_train, n, q2_loo, q2_method, degree, p_unstable, p_unstable_surrogate,
         p_ci_surrogate, n_mc, sobol {S1, ST, groups}``; ``p_unstable`` is the direct MC occurrence
         of ``study`` (absent = stable), ``degree`` the PCE degree (``None`` for the GP kinds). The GP
-        kinds add ``p_ci_sampling`` (the interval without the surrogate error) and the SALib
-        bootstrap half-widths ``sobol.S1_conf``, ``sobol.ST_conf`` (and per group).
+        kinds add ``p_ci_sampling`` (the interval without the surrogate error), the SALib
+        bootstrap half-widths ``sobol.S1_conf``, ``sobol.ST_conf`` (and per group), and
+        ``sobol.indicator`` (``of``, ``S1``, ``ST``, ``S1_conf``, ``ST_conf``, ``groups``): the
+        same indices of the instability indicator, of :math:`1[\\hat\\sigma > 0]` for ``gp`` and of
+        the classifier's :math:`P[\\text{unstable} \\mid x]` for ``classified``
+        (:data:`INDICATOR_OF`).
     """
     if kind == "pce":
         return _pce_entry(study, rows, spec, family, max_degree=max_degree, n_bootstrap=n_bootstrap, n_mc=n_mc,
@@ -218,7 +249,7 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     pr = surrogate_probability(model, marginals, threshold=0.0, n_samples=n_mc, seed=seed, n_draws=n_draws,
                                n_draw_points=min(1000, n_mc), confidence=confidence)
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
-    sob = _salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence) if sobol else {}
+    sob = _salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence, kind) if sobol else {}
     return {"family": int(family), "law": study.law, "kind": kind, "n_train": n_train, "n": study.n,
             "q2_loo": q2, "q2_method": q2_method, "degree": None,
             "p_unstable": int(unstable.sum()) / study.n,

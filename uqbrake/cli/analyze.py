@@ -45,7 +45,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--surrogate", choices=SURROGATES, default=None,
                    help="also fit a surrogate (pce, gp or classified, as 'uqbrake fit') of each family's growth "
                         "rate per law and add p_unstable_surrogate, p_ci_surrogate and sobol (S1, ST per input, "
-                        "groups) to every family")
+                        "groups) to every family; for gp and classified also sobol.indicator, the same indices "
+                        "of the instability indicator (of 1[GP mean > 0] for gp, of the classifier's "
+                        "P[unstable | x] for classified, as its 'of' says)")
     p.add_argument("--seed", type=int, default=0, help="seed of the surrogate bootstrap and MC (default 0)")
     add_tracker_options(p)
     p.set_defaults(func=run)
