@@ -1,17 +1,15 @@
 """FE brake oracle: the free-free assembly (issue 3 verification: six rigid-body modes, total mass).
 
 Every connection to ground removed: ``rotor.mounting = "free"`` (no bolt-circle clamp, no hub
-springs) and ``bracket.mounting = "free"`` (no bracket mount springs). Contact springs are
-normal-only in operation, which lets the rotor slide and spin in its plane against the pads
-(three more zero-energy motions), so the rigid-body check ties every contact pair in all three
-directions with the penalty stiffness (a standard assembly check: the parts then form one body).
+springs) and ``bracket.mounting = "free"`` (no bracket mount). Contact springs are normal-only in
+operation, which lets the rotor slide and spin in its plane against the pads (three more
+zero-energy motions), so the rigid-body check ties every contact pair in all three directions with
+the penalty stiffness (a standard assembly check: the parts then form one body).
 
-Found on the way (kept as a strict xfail below): the lumped calliper and bracket nodes carry only
-translations, and their springs (abutment clips, piston and fingers, guide pins) join
-non-coincident points along fixed directions. A rigid rotation stretches such a spring, so the
-complete free-free assembly has three zero modes (the translations), not six; the rotations come
-out as modes at 146, 209 and 336 Hz on the coarse mesh (94-96 % of each is rigid-body motion, by
-M-weighted projection). The solid parts with the tied contact do have exactly six.
+The lumped calliper and bracket are rigid bodies of 6 DOFs whose springs attach through rigid-body
+kinematics (:mod:`oracle.fe.model`). With translation-only lumped nodes (model versions before
+the rotation nodes) the complete free-free assembly had three zero modes, its rotations came out
+at 146, 209 and 336 Hz on the coarse mesh; now it has six.
 """
 
 import numpy as np
@@ -19,7 +17,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from oracle.fe.model import build_model
+from oracle.fe.model import COMPONENTS, build_model
 from oracle.fe.spec import load_spec
 
 #: spring elements of the lumped parts (abutment clips, calliper) [N/m]
@@ -39,14 +37,20 @@ def free():
 
 
 def _rigid(model, dofs=None):
-    """Rigid translations x, y, z and rotations about x, y, z (about the origin), (n, 6)."""
+    """Rigid translations x, y, z and rotations about the x, y, z axes through the origin, (n, 6),
+    built here from the coordinates and the DOF map (independently of the model's own
+    :meth:`~oracle.fe.model.BrakeModel.rigid_body_motions`): a displacement DOF of a node at ``X``
+    gets ``e_j`` and ``e_j x X``, a rotation DOF of a lumped body gets 0 and ``e_j``."""
     dofs = np.arange(model.n_dof) if dofs is None else dofs
-    X = model.coords[model.free[dofs] // 3]
+    node = model.free[dofs] // 3
+    X = model.coords[node]
     d = model.free[dofs] % 3
+    is_rot = np.isin(np.asarray(COMPONENTS)[model.node_component[node]], ["calliper_rotation", "bracket_rotation"])
     R = np.zeros((dofs.size, 6))
     for j in range(3):
-        R[d == j, j] = 1.0
-        R[:, 3 + j] = np.cross(np.eye(3)[j], X)[np.arange(dofs.size), d]
+        R[(d == j) & ~is_rot, j] = 1.0
+        R[~is_rot, 3 + j] = np.cross(np.eye(3)[j], X)[np.arange(dofs.size), d][~is_rot]
+        R[(d == j) & is_rot, 3 + j] = 1.0
     return R
 
 
@@ -108,9 +112,58 @@ def test_free_free_solid_assembly_has_six_rigid_body_modes():
     assert np.all(np.linalg.norm(K @ R, axis=0) <= 1e-12 * nK * np.linalg.norm(R, axis=0))
 
 
-@pytest.mark.xfail(strict=True, reason="lumped calliper/bracket springs join non-coincident nodes along fixed "
-                   "directions, so rigid rotations strain them: 3 zero modes, the rotations at 146, 209, 336 Hz "
-                   "(coarse); a fix needs rotational DOFs (or rigid offsets) on the lumped nodes")
+def test_free_free_model_rigid_motions_match_the_models_own_and_rotary_inertia_is_declared(free):
+    np.testing.assert_allclose(free.rigid_body_motions(), _rigid(free), rtol=0, atol=1e-15)
+    s = free.spec
+    for name, body in free.lumped.items():
+        rd = free.free_index(3 * body.rotation_node + np.arange(3))
+        M_rot = free.M[rd][:, rd].toarray()
+        np.testing.assert_allclose(M_rot, body.inertia, rtol=1e-14)
+        k = [s[f"{name}.gyration_radius_{a}"] for a in ("radial", "tangential", "axial")]
+        np.testing.assert_allclose(np.linalg.eigvalsh(M_rot), np.sort(s[f"{name}.mass"] * np.square(k)), rtol=1e-12)
+        # the rotation DOFs carry no translational mass and couple to nothing else in M
+        others = np.setdiff1d(np.arange(free.n_dof), rd)
+        assert abs(free.M[rd][:, others]).max() == 0.0
+
+
 def test_free_free_complete_assembly_has_six_rigid_body_modes(free):
-    w2 = _lowest(_stiffness(free), free.M, k=10)
-    assert np.all(np.abs(w2[:6]) <= 1e-9 * w2[6]), np.sqrt(np.abs(w2)) / (2 * np.pi)
+    """Rotor, pads, calliper and bracket, every spring on, contact tied: exactly six modes below
+    1 Hz (measured: all below 1.5e-3 Hz, |omega^2| <= 3.2e-11 omega_7^2), the seventh elastic
+    (measured 250 Hz, a calliper mode on its springs; asserted > 100 Hz), and the six computed
+    modes span the analytic rigid-body space: every M-normalised rigid motion lies in their span to
+    1e-6 (the principal angles between the two 6-dimensional spaces are below 1e-3 rad)."""
+    K, M = _stiffness(free), free.M
+    w2, V = spla.eigsh(K, 10, M, sigma=-((2 * np.pi * 5.0) ** 2))
+    order = np.argsort(w2)
+    w2, V = w2[order], V[:, order]
+    f = np.sqrt(np.abs(w2)) / (2 * np.pi)
+    assert np.count_nonzero(f < 1.0) == 6 and f[6] > 100.0, f
+    # M-orthonormal rigid basis from the analytic motions, projected onto the six computed modes
+    R = _rigid(free)
+    L = np.linalg.cholesky(R.T @ (M @ R))
+    Rn = np.linalg.solve(L, R.T).T  # Rn^T M Rn = I
+    C = V[:, :6].T @ (M @ Rn)  # V^T M V = I from eigsh: C is the projection of Rn on span(V_6)
+    s = np.linalg.svd(C, compute_uv=False)
+    assert np.all(np.abs(s - 1.0) <= 1e-6), s
+    # and every spring of the lumped bodies is unstrained by a rigid motion
+    nK = sp.linalg.norm(K)
+    assert np.all(np.linalg.norm(K @ R, axis=0) <= 1e-12 * nK * np.linalg.norm(R, axis=0))
+    for name, Ks in free.springs.items():
+        assert np.abs(Ks @ R).max() <= 1e-12 * max(abs(Ks).max(), 1.0) * np.abs(R).max(), name
+
+
+def test_grounded_model_has_no_zero_energy_motion_and_the_lumped_bodies_take_part():
+    """The default (grounded) mounting, nominal contact, no friction: the 6-DOF bracket mount and the
+    two guide pins leave no free motion (measured lowest mode 463 Hz, a calliper mode, coarse;
+    asserted > 100 Hz), and the lowest mode is a calliper motion (over half its kinetic energy)."""
+    from oracle.fe.realisation import energy_fractions, realisation_matrices
+
+    m = build_model(load_spec(level="coarse"))
+    K = realisation_matrices(m, {})["K"]
+    w2, V = spla.eigsh(K.tocsc(), 3, m.M.tocsc(), sigma=-((2 * np.pi * 5.0) ** 2))
+    f = np.sort(np.sqrt(np.abs(w2)) / (2 * np.pi))
+    assert f[0] > 100.0, f
+    e = energy_fractions(m, V[:, [np.argmin(w2)]])[0]
+    from oracle.fe.model import ENERGY_GROUPS
+
+    assert e[ENERGY_GROUPS.index("calliper")] > 0.5, dict(zip(ENERGY_GROUPS, e))

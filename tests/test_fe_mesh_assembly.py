@@ -171,3 +171,58 @@ def test_refinement_levels_from_one_parameter():
         dofs[lv] = 3 * (g.rotor.n_nodes + g.inner_pad.n_nodes + g.outer_pad.n_nodes)
     assert dofs["coarse"] < 12_000  # unit tests
     assert dofs["default"] >= 50_000  # issue 3 speed goal is stated for at least 50k DOF
+
+
+def test_lumped_bodies_have_six_dofs_last_and_outside_the_observation_dofs(coarse):
+    """Each lumped body adds a rotation node after every other node: its 3 rotation DOFs are the
+    last free DOFs, so the indices of all other DOFs (observation and contact DOFs included) are
+    those of a model without them; observation DOFs hold the lumped translations only."""
+    m = coarse
+    rd = m.rotation_dofs
+    np.testing.assert_array_equal(rd, np.arange(m.n_dof - 6, m.n_dof))
+    assert np.intersect1d(m.observation_dofs, rd).size == 0
+    for b in m.lumped.values():
+        for node in (b.node, b.rotation_node):
+            np.testing.assert_array_equal(m.coords[node], b.position)
+            assert np.all(m.free_index(3 * node + np.arange(3)) >= 0)
+
+
+def test_rigid_attachment_moves_a_point_with_the_body():
+    from oracle.fe.model import LumpedBody, rigid_attachment
+
+    body = LumpedBody("calliper", node=7, rotation_node=9, position=np.array([0.1, 0.2, 0.015]), mass=1.0,
+                      inertia=np.eye(3))
+    x = body.position + np.array([0.03, -0.05, 0.02])
+    dofs, G = rigid_attachment(body, x)
+    np.testing.assert_array_equal(dofs, [21, 22, 23, 27, 28, 29])
+    q = np.random.default_rng(3).standard_normal(6)
+    np.testing.assert_allclose(G @ q, q[:3] + np.cross(q[3:], x - body.position), rtol=1e-14)
+
+
+def test_spring_families_add_up_and_give_the_declared_rotational_stiffnesses(coarse):
+    """``springs`` holds every spring of ``K_fixed`` (the lumped rows are springs only); the clip,
+    piston/finger and pin springs are unstrained by rigid motions; the bracket mount is
+    ``mount_stiffness`` per translation and ``mount_stiffness * mount_lever^2`` per rotation; a calliper
+    yaw (about the axis, bracket at rest) strains the radial springs of the two guide pins:
+    2 (pin_stiffness / 2) (pin_spacing / 2)^2."""
+    m, s = coarse, coarse.spec
+    lumped_rows = np.nonzero(m.node_component[m.free // 3] >= 3)[0]
+    S = sum(m.springs.values())
+    assert abs(m.K_fixed[lumped_rows] - S[lumped_rows]).max() <= 1e-12 * abs(m.K_fixed[lumped_rows]).max()
+    R = m.rigid_body_motions()
+    for name in ("abutment", "piston_finger", "pins"):
+        Ks = m.springs[name]
+        assert abs(Ks).max() > 0 and np.abs(Ks @ R).max() <= 1e-9 * abs(Ks).max() * np.abs(R).max(), name
+    br, cal = m.lumped["bracket"], m.lumped["calliper"]
+    Km = m.springs["mount"]
+    for j in range(3):
+        q = np.zeros(m.n_dof)
+        q[m.free_index(3 * br.node + j)] = 1.0
+        assert q @ (Km @ q) == pytest.approx(s["bracket.mount_stiffness"], rel=1e-12)
+        q[:] = 0.0
+        q[m.free_index(3 * br.rotation_node + j)] = 1.0
+        assert q @ (Km @ q) == pytest.approx(s["bracket.mount_stiffness"] * s["bracket.mount_lever"] ** 2, rel=1e-12)
+    q = np.zeros(m.n_dof)
+    q[m.free_index(3 * cal.rotation_node + 2)] = 1.0
+    expected = s["calliper.pin_stiffness"] * (0.5 * s["calliper.pin_spacing"]) ** 2
+    assert q @ (m.springs["pins"] @ q) == pytest.approx(expected, rel=1e-12)

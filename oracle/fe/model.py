@@ -6,10 +6,30 @@ stiffness matrices of :func:`oracle.fe.materials.voigt_basis` (so any lining
 ``E_x, E_z, G_xz`` costs a linear combination), springs (abutment clips, calliper, bracket, hub),
 the pressure load per pascal, the node-to-node contact pairs and the observation DOFs.
 
-DOF layout: node ``k`` of the whole model owns DOFs ``3k, 3k+1, 3k+2`` (x, y, z). Nodes are
-numbered rotor, inboard pad, outboard pad, calliper (one lumped node), bracket (one lumped node).
-Matrices are returned on the *free* DOFs (``BrakeModel.free``; the bolt-circle clamp removes the
-rest); ``observation_dofs`` and the contact-pair DOFs are free-DOF indices.
+DOF layout: node ``k`` of the whole model owns DOFs ``3k, 3k+1, 3k+2``. Nodes are numbered rotor,
+inboard pad, outboard pad, calliper, bracket, calliper rotation, bracket rotation. The solid nodes
+and the two lumped *translation* nodes carry displacements (x, y, z) [m]; the two *rotation* nodes
+(:data:`COMPONENTS` ``"calliper_rotation"``, ``"bracket_rotation"``, last, so the DOF indices of
+everything else do not depend on them) carry the small rotations (about x, y, z) [rad] of the
+lumped body. Matrices are returned on the *free* DOFs (``BrakeModel.free``; the bolt-circle clamp
+removes the rest); ``observation_dofs`` and the contact-pair DOFs are free-DOF indices.
+
+Lumped bodies (calliper, bracket) are rigid bodies of 6 DOFs: translation ``u`` of a reference
+point ``x_b`` (its centre of mass) and rotation ``theta``, with mass ``m`` and a diagonal rotary
+inertia ``m k_i^2`` about the radial, tangential and axial axes at the pads' centre angle
+(radii of gyration ``k_i`` from the spec). Every spring of a lumped body is a zero-length spring
+between a point ``x`` of another part and the body's material point at the same place, which moves
+by rigid-body kinematics,
+
+.. math:: u(x) = u_b + \\theta \\times (x - x_b),
+
+so a rigid motion of the whole brake strains no spring: abutment clips act at the backplate-ear
+nodes, piston and fingers at the backplate back-face nodes, the two guide pins at two points
+``pin_spacing`` apart tangentially, shared by calliper and bracket. The grounded bracket sits on a
+6-DOF bushing at its reference point (``mount_stiffness`` per direction, ``mount_stiffness *
+mount_lever**2`` per rotation axis). A body whose rotations were left out would be a point that
+cannot turn, i.e. rotations held by ground: a free-free brake would then have three rigid modes,
+not six.
 """
 
 from __future__ import annotations
@@ -25,10 +45,13 @@ from .geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry
 from .materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
 from .spec import BrakeSpec
 
-__all__ = ["BrakeModel", "ContactPairs", "build_model", "lining_D", "COMPONENTS", "ENERGY_GROUPS"]
+__all__ = ["BrakeModel", "ContactPairs", "LumpedBody", "build_model", "lining_D", "rigid_body_motions",
+           "rigid_attachment", "COMPONENTS", "ENERGY_GROUPS", "LUMPED_BODIES"]
 
-#: component labels, in node-numbering order
-COMPONENTS = ("rotor", "inner_pad", "outer_pad", "calliper", "bracket")
+#: component labels, in node-numbering order; the last two label the rotation nodes of the lumped bodies
+COMPONENTS = ("rotor", "inner_pad", "outer_pad", "calliper", "bracket", "calliper_rotation", "bracket_rotation")
+#: the lumped rigid bodies: name -> (translation component, rotation component), indices into COMPONENTS
+LUMPED_BODIES = {"calliper": (3, 5), "bracket": (4, 6)}
 #: finer labels for modal energy fractions (DESIGN.md: rotor, in-plane, top hat, pads, calliper, bracket)
 ENERGY_GROUPS = ("rotor_out_of_plane", "rotor_in_plane", "top_hat", "inner_pad", "outer_pad", "calliper", "bracket")
 
@@ -74,6 +97,32 @@ class ContactPairs:
 
 
 @dataclass(frozen=True)
+class LumpedBody:
+    """A lumped rigid body (calliper or bracket) of the model.
+
+    Attributes
+    ----------
+    name : str
+        ``"calliper"`` or ``"bracket"``.
+    node, rotation_node : int
+        Whole-model node of its translations (x, y, z) [m] and of its rotations (about x, y, z) [rad].
+    position : ndarray, shape (3,) [m]
+        Reference point (centre of mass); also the coordinates of both nodes.
+    mass : float [kg]
+    inertia : ndarray, shape (3, 3) [kg m^2]
+        Rotary inertia about the reference point in global axes, ``Q diag(m k^2) Q^T`` with ``Q``
+        the radial, tangential and axial unit vectors at the pads' centre angle.
+    """
+
+    name: str
+    node: int
+    rotation_node: int
+    position: np.ndarray
+    mass: float
+    inertia: np.ndarray
+
+
+@dataclass(frozen=True)
 class BrakeModel:
     """Everything of the brake FE model that no realisation changes.
 
@@ -109,6 +158,14 @@ class BrakeModel:
         Index into :data:`ENERGY_GROUPS`.
     volumes : dict of str -> float [m^3]
     densities : dict of str -> float [kg/m^3]
+    masses : dict of str -> float [kg]
+        Per component of :data:`COMPONENTS` but the rotation nodes, from ``M`` (translations).
+    lumped : dict of str -> LumpedBody
+        ``"calliper"`` and ``"bracket"``.
+    springs : dict of str -> csr_matrix, each (n_free, n_free) [N/m]
+        The spring families summed into ``K_fixed`` (dynamic model): ``"abutment"`` (clips),
+        ``"piston_finger"``, ``"pins"``, ``"mount"`` (bracket to ground, zero when free) and
+        ``"hub"`` (rotor hub springs, zero unless ``rotor.mounting = "hub_spring"``).
     """
 
     spec: BrakeSpec
@@ -130,6 +187,8 @@ class BrakeModel:
     volumes: dict
     densities: dict
     masses: dict
+    lumped: dict = field(default_factory=dict)
+    springs: dict = field(default_factory=dict, repr=False, compare=False)
     timings: dict = field(default_factory=dict)
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -146,6 +205,20 @@ class BrakeModel:
             K = K + Kk * ck
         return K.tocsr()
 
+    @property
+    def rotation_dofs(self) -> np.ndarray:
+        """Free DOFs that are rotations [rad] of the lumped bodies (the rest are displacements [m])."""
+        comp = self.node_component[self.free // 3]
+        return np.nonzero(np.isin(comp, [r for _, r in LUMPED_BODIES.values()]))[0]
+
+    def rigid_body_motions(self, about=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """The six analytic rigid-body motions on the free DOFs, shape (n_free, 6).
+
+        See :func:`rigid_body_motions`; clamped DOFs are dropped (the vectors are then rigid
+        motions of the free-free model only).
+        """
+        return rigid_body_motions(self.coords, self.node_component, about)[self.free]
+
     def free_index(self, all_dofs) -> np.ndarray:
         """Free-DOF index of all-DOF indices (-1 where clamped)."""
         inv = np.full(3 * self.n_nodes, -1, dtype=np.int64)
@@ -153,22 +226,88 @@ class BrakeModel:
         return inv[np.asarray(all_dofs, dtype=np.int64)]
 
 
+def _skew(r) -> np.ndarray:
+    """Cross-product matrix of ``r``: ``_skew(r) @ v == np.cross(r, v)``, shape (3, 3)."""
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def rigid_attachment(body: LumpedBody, point) -> tuple[np.ndarray, np.ndarray]:
+    """DOFs and kinematics of the material point of a rigid lumped body at ``point``.
+
+    Parameters
+    ----------
+    body : LumpedBody
+    point : array_like, shape (3,) [m]
+
+    Returns
+    -------
+    dofs : ndarray of int, shape (6,)
+        All-DOF indices (translations, then rotations of the body).
+    G : ndarray, shape (3, 6)
+        ``u(point) = G @ q`` with ``q`` the six body DOFs: ``[I | -skew(point - position)]``,
+        i.e. :math:`u_b + \\theta \\times (x - x_b)`.
+    """
+    r = np.asarray(point, float) - body.position
+    dofs = np.concatenate([_dofs3(body.node), _dofs3(body.rotation_node)])
+    return dofs, np.hstack([np.eye(3), -_skew(r)])
+
+
+def rigid_body_motions(coords, node_component, about=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The six rigid-body motions of the whole model on all DOFs, shape (3 n_nodes, 6).
+
+    Columns: unit translations along x, y, z [m]; unit rotations [rad] about the x, y, z axes
+    through ``about``, i.e. :math:`e_j \\times (x - a)` on every displacement node and the unit
+    rotation ``e_j`` on the rotation nodes of the lumped bodies (their translation nodes move
+    like any point at their reference position).
+
+    Parameters
+    ----------
+    coords : ndarray, shape (n_nodes, 3) [m]
+    node_component : ndarray of int, shape (n_nodes,)
+        Index into :data:`COMPONENTS`.
+    about : array_like, shape (3,) [m]
+    """
+    X = np.asarray(coords, float) - np.asarray(about, float)
+    is_rot = np.isin(node_component, [r for _, r in LUMPED_BODIES.values()])
+    n = X.shape[0]
+    R = np.zeros((n, 3, 6))
+    for j in range(3):
+        e = np.eye(3)[j]
+        R[~is_rot, j, j] = 1.0
+        R[~is_rot, :, 3 + j] = np.cross(e, X[~is_rot])
+        R[is_rot, j, 3 + j] = 1.0
+    return R.reshape(3 * n, 6)
+
+
 class _Springs:
-    """Collects spring stiffness triplets between DOF triples (or to ground)."""
+    """Collects spring stiffness triplets between attachment points (or to ground).
+
+    An *end* is ``(dofs, G)``: the displacement of the spring's end point is ``G @ q[dofs]``
+    (``G`` of shape (3, len(dofs))); a solid node is ``(its 3 DOFs, I)``, a point of a lumped
+    rigid body :func:`rigid_attachment`. A spring of stiffness ``k`` along unit ``d`` stores the
+    energy ``k/2 (d . (u_a - u_b))^2``.
+    """
 
     def __init__(self):
         self.r, self.c, self.v = [], [], []
 
-    def add(self, a3, b3, d, k):
-        """Spring of stiffness ``k`` along unit ``d`` between node DOFs ``a3`` and ``b3`` (None = ground)."""
+    def add(self, a, b, d, k):
+        """Spring of stiffness ``k`` [N/m] along unit ``d`` between the ends ``a`` and ``b`` (None = ground).
+
+        ``a`` and ``b`` are ends (see the class docstring) or bare DOF triples (a node, ``G = I``).
+        """
         d = np.asarray(d, float)
-        kd = k * np.outer(d, d)
-        ends = [(np.asarray(a3), 1.0)] + ([] if b3 is None else [(np.asarray(b3), -1.0)])
-        for da, sa in ends:
-            for db, sb in ends:
-                self.r.append(np.repeat(da, 3))
-                self.c.append(np.tile(db, 3))
-                self.v.append((sa * sb * kd).ravel())
+        dofs, coef = [], []
+        for end, sgn in ((a, 1.0), (b, -1.0)):
+            if end is None:
+                continue
+            dd, G = end if isinstance(end, tuple) else (np.asarray(end), np.eye(3))
+            dofs.append(np.asarray(dd, dtype=np.int64))
+            coef.append(sgn * (d @ G))
+        dofs, coef = np.concatenate(dofs), np.concatenate(coef)
+        self.r.append(np.repeat(dofs, dofs.size))
+        self.c.append(np.tile(dofs, dofs.size))
+        self.v.append(k * np.outer(coef, coef).ravel())
 
     def matrix(self, n):
         if not self.r:
@@ -281,19 +420,28 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     geo: BrakeGeometry = build_geometry(spec)
     t_mesh = time.perf_counter() - t0
     rot, ip, op = geo.rotor, geo.inner_pad, geo.outer_pad
-    off = np.cumsum([0, rot.n_nodes, ip.n_nodes, op.n_nodes, 1, 1])
+    off = np.cumsum([0, rot.n_nodes, ip.n_nodes, op.n_nodes, 1, 1, 1, 1])
     n_nodes = int(off[-1])
     n = 3 * n_nodes
-    calliper_node, bracket_node = int(off[3]), int(off[4])
     coords = np.zeros((n_nodes, 3))
     coords[off[0]:off[1]] = rot.coords
     coords[off[1]:off[2]] = ip.coords
     coords[off[2]:off[3]] = op.coords
     th_c = 0.5 * (geo.lining_theta[0] + geo.lining_theta[1])
     r_c = 0.5 * (s["pads.inner_radius"] + s["pads.outer_radius"])
-    coords[calliper_node] = [r_c * np.cos(th_c), r_c * np.sin(th_c), 0.5 * s["rotor.ring_thickness"]]
-    coords[bracket_node] = [(r_c - 0.05) * np.cos(th_c), (r_c - 0.05) * np.sin(th_c), 0.5 * s["rotor.ring_thickness"]]
-    node_component = np.repeat(np.arange(5), np.diff(off))
+    z_mid = 0.5 * s["rotor.ring_thickness"]
+    axes = np.column_stack([_unit_r(th_c), _unit_theta(th_c), [0.0, 0.0, 1.0]])  # radial, tangential, axial
+    lumped = {}
+    for name, r_ref in (("calliper", r_c), ("bracket", r_c - 0.05)):
+        tc, rc = LUMPED_BODIES[name]
+        k = np.array([s[f"{name}.gyration_radius_{a}"] for a in ("radial", "tangential", "axial")])
+        m_b = s[f"{name}.mass"]
+        lumped[name] = LumpedBody(name=name, node=int(off[tc]), rotation_node=int(off[rc]),
+                                  position=np.array([r_ref * np.cos(th_c), r_ref * np.sin(th_c), z_mid]),
+                                  mass=m_b, inertia=axes @ np.diag(m_b * k**2) @ axes.T)
+        coords[off[tc]] = coords[off[rc]] = lumped[name].position
+    calliper, bracket = lumped["calliper"], lumped["bracket"]
+    node_component = np.repeat(np.arange(len(COMPONENTS)), np.diff(off))
 
     # --- materials
     D_ring = transversely_isotropic_D(s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"],
@@ -328,13 +476,20 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
         vol[f"{name}_lining"] = float(v[lin_el].sum())
         vol[f"{name}_backplate"] = float(v[~lin_el].sum())
     md = np.zeros(n)
-    md[_dofs3(calliper_node)] = s["calliper.mass"]
-    md[_dofs3(bracket_node)] = s["bracket.mass"]
-    M_all = (M_all + sp.diags(md)).tocsr()
+    rr, cc, vv = [], [], []
+    for b in lumped.values():
+        md[_dofs3(b.node)] = b.mass
+        rd = _dofs3(b.rotation_node)
+        rr.append(np.repeat(rd, 3))
+        cc.append(np.tile(rd, 3))
+        vv.append(b.inertia.ravel())
+    M_rotary = sp.coo_matrix((np.concatenate(vv), (np.concatenate(rr), np.concatenate(cc))), shape=(n, n))
+    M_all = (M_all + sp.diags(md) + M_rotary).tocsr()
     t_asm = time.perf_counter() - t1
 
-    # --- springs
-    dyn, stat = _Springs(), _Springs()
+    # --- springs: zero-length, from a solid node (or a point) to the lumped body's material point there
+    families = {name: _Springs() for name in ("abutment", "piston_finger", "pins", "mount", "hub")}
+    stat = _Springs()
     ez = np.array([0.0, 0.0, 1.0])
     for pm, o in ((ip, off[1]), (op, off[2])):
         pol = pm.polar
@@ -345,27 +500,36 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
             w = 1.0 / ear.size
             for nd in ear:
                 a3 = _dofs3(o + nd)
-                b3 = _dofs3(bracket_node)
+                b6 = rigid_attachment(bracket, coords[o + nd])
                 for d, k, in_static in ((_unit_theta(th_end), s["abutment.tangential_stiffness"], True),
                                         (_unit_r(th_end), s["abutment.radial_stiffness"], True),
                                         (ez, s["abutment.axial_stiffness"], False)):
-                    dyn.add(a3, b3, d, k * w)
+                    families["abutment"].add(a3, b6, d, k * w)
                     if in_static:
-                        stat.add(a3, b3, d, k * w)
+                        stat.add(a3, b6, d, k * w)
     # calliper: piston on the inboard back face, fingers on the outboard back face (dynamic only)
     for pm, o, plane, kname in ((ip, off[1], geo.planes["inner_back"], "calliper.piston_stiffness"),
                                 (op, off[2], geo.planes["outer_back"], "calliper.finger_stiffness")):
         w = facet_weights(pm, plane, geo.lining_theta)
         idx = np.nonzero(w > 0)[0]
         for nd, wi in zip(idx, w[idx] / w.sum()):
-            dyn.add(_dofs3(o + nd), _dofs3(calliper_node), ez, s[kname] * wi)
-    for d in (_unit_theta(th_c), _unit_r(th_c)):
-        dyn.add(_dofs3(calliper_node), _dofs3(bracket_node), d, s["calliper.pin_stiffness"])
-    dyn.add(_dofs3(calliper_node), _dofs3(bracket_node), ez, s["calliper.pin_axial_stiffness"])
+            families["piston_finger"].add(_dofs3(o + nd), rigid_attachment(calliper, coords[o + nd]), ez, s[kname] * wi)
+    # guide pins: two points pin_spacing apart tangentially about the calliper's reference point,
+    # each joining the calliper to the bracket with half the pin stiffnesses
+    for sgn in (-1.0, 1.0):
+        x_pin = calliper.position + sgn * 0.5 * s["calliper.pin_spacing"] * _unit_theta(th_c)
+        a6, b6 = rigid_attachment(calliper, x_pin), rigid_attachment(bracket, x_pin)
+        for d, kname in ((_unit_theta(th_c), "calliper.pin_stiffness"), (_unit_r(th_c), "calliper.pin_stiffness"),
+                         (ez, "calliper.pin_axial_stiffness")):
+            families["pins"].add(a6, b6, d, 0.5 * s[kname])
     if s.choice("bracket.mounting") == "grounded":  # "free": no spring to ground (free-free checks)
+        # a 6-DOF bushing at the reference point: translations and rotations (lever^2 x stiffness)
+        k_t = s["bracket.mount_stiffness"]
+        k_r = k_t * s["bracket.mount_lever"] ** 2
         for d in np.eye(3):
-            dyn.add(_dofs3(bracket_node), None, d, s["bracket.mount_stiffness"])
-            stat.add(_dofs3(bracket_node), None, d, s["bracket.mount_stiffness"])
+            for ends, k in (((_dofs3(bracket.node), None), k_t), ((_dofs3(bracket.rotation_node), None), k_r)):
+                families["mount"].add(*ends, d, k)
+                stat.add(*ends, d, k)
     # rotor mounting
     mounting = s.choice("rotor.mounting")
     on_bolt = np.nonzero((np.abs(rot.polar[:, 0] - s["rotor.bolt_circle_radius"]) < 1e-9)
@@ -377,7 +541,7 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
         k_node = s["rotor.hub_stiffness"] / on_bolt.size
         for nd in on_bolt:
             for d in np.eye(3):
-                dyn.add(_dofs3(nd), None, d, k_node)
+                families["hub"].add(_dofs3(nd), None, d, k_node)
                 stat.add(_dofs3(nd), None, d, k_node)
     free = np.nonzero(~fixed)[0]
     inv = np.full(n, -1, dtype=np.int64)
@@ -386,7 +550,8 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     def red(A):
         return A.tocsr()[free][:, free].tocsr()
 
-    K_dyn_springs = dyn.matrix(n)
+    spring_parts = {name: f.matrix(n) for name, f in families.items()}
+    K_dyn_springs = sum(spring_parts.values(), sp.csr_matrix((n, n)))
     K_stat_springs = stat.matrix(n)
 
     # --- pressure load and contact pairs
@@ -424,8 +589,10 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
         sign=cat["sign"], area=cat["area"], radius=cat["radius"], theta=cat["theta"], pad=cat["pad"].astype(np.int64),
     )
 
-    # --- observation DOFs (see _observation_nodes)
-    obs_nodes = _observation_nodes(s, geo, off, (r_c, th_c)) + [calliper_node, bracket_node]
+    # --- observation DOFs (see _observation_nodes); the lumped bodies' translations, not their
+    # rotations (observations are displacements; the count and indices are those of the
+    # translation-only lumped nodes of earlier model versions)
+    obs_nodes = _observation_nodes(s, geo, off, (r_c, th_c)) + [calliper.node, bracket.node]
     obs_all = (3 * np.asarray(obs_nodes)[:, None] + np.arange(3)).ravel()
     observation_dofs = np.unique(inv[obs_all])
     observation_dofs = observation_dofs[observation_dofs >= 0]
@@ -446,12 +613,14 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     group[is_rot & hat_node] = 2
     for c in (1, 2, 3, 4):
         group[comp == c] = c + 2
+    for name, (tc, rc) in LUMPED_BODIES.items():  # a body's rotary kinetic energy is its own
+        group[comp == rc] = ENERGY_GROUPS.index(name)
 
-    # --- static model: everything but the calliper node
-    static_dofs = np.nonzero(node_component[free // 3] != 3)[0]
+    # --- static model: everything but the calliper (its translations and rotations)
+    static_dofs = np.nonzero(~np.isin(node_component[free // 3], LUMPED_BODIES["calliper"]))[0]
     masses = {}
     M_red = red(M_all)
-    for name in ("rotor", "inner_pad", "outer_pad", "calliper", "bracket"):
+    for name in ("rotor", "inner_pad", "outer_pad", "calliper", "bracket"):  # translation DOFs: the mass
         ci = COMPONENTS.index(name)
         d = np.nonzero(node_component[np.arange(n) // 3] == ci)[0]
         masses[name] = float(M_all[d][:, d].sum() / 3.0)
@@ -462,6 +631,7 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
         M=M_red, K_fixed=red(K_el + K_dyn_springs), K_lining=tuple(red(K) for K in K_lin),
         K_static_fixed=red(K_el + K_stat_springs), static_dofs=static_dofs, f_pressure=f_all[free],
         loaded_area=loaded, pairs=pairs, observation_dofs=observation_dofs, dof_group=group,
-        volumes=vol, densities=dens, masses=masses,
+        volumes=vol, densities=dens, masses=masses, lumped=lumped,
+        springs={name: red(K) for name, K in spring_parts.items()},
         timings={"mesh_s": t_mesh, "assembly_s": t_asm, "total_s": time.perf_counter() - t0},
     )

@@ -45,9 +45,14 @@ SCHEMA: dict[str, dict[str, str]] = {
     "pads.lining": {"density": "kg/m^3", "E_x": "Pa", "E_z": "Pa", "G_xz": "Pa", "nu_xy": "1", "nu_zx": "1"},
     "pads.backplate": {"density": "kg/m^3", "E": "Pa", "nu": "1"},
     "abutment": {"tangential_stiffness": "N/m", "radial_stiffness": "N/m", "axial_stiffness": "N/m"},
-    "calliper": {"mass": "kg", "piston_stiffness": "N/m", "finger_stiffness": "N/m",
-                 "pin_stiffness": "N/m", "pin_axial_stiffness": "N/m"},
-    "bracket": {"mass": "kg", "mount_stiffness": "N/m"},
+    # lumped rigid bodies (6 DOFs each, see oracle.fe.model): mass, radii of gyration about the
+    # body's reference point along the radial / tangential / axial axes at the pads' centre angle
+    # (rotary inertia = mass * radius^2), and where their springs attach
+    "calliper": {"mass": "kg", "gyration_radius_radial": "m", "gyration_radius_tangential": "m",
+                 "gyration_radius_axial": "m", "piston_stiffness": "N/m", "finger_stiffness": "N/m",
+                 "pin_stiffness": "N/m", "pin_axial_stiffness": "N/m", "pin_spacing": "m"},
+    "bracket": {"mass": "kg", "gyration_radius_radial": "m", "gyration_radius_tangential": "m",
+                "gyration_radius_axial": "m", "mount_stiffness": "N/m", "mount_lever": "m"},
     "contact": {"stiffness_per_area": "N/m^3", "max_iterations": "1"},
     "operating": {"pressure": "Pa", "vehicle_speed": "m/s", "rolling_radius": "m", "rotation_sign": "1"},
     "friction": {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s",
