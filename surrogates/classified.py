@@ -181,6 +181,9 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         """
         from scipy.special import expit
 
+        if self.classifier_ is None:  # one label in training: that label's probability, without spread
+            X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
+            return np.full((int(n_draws), X.shape[0]), 1.0 if self.constant_label_ else 0.0)
         return expit(self.latent_draws(X, n_draws, seed))
 
     def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:

@@ -107,8 +107,11 @@ def test_constant_label_and_threshold_mismatch():
     X = rng.random((20, 2))
     model = _fit(X, np.zeros(20, bool), -1.0 - X[:, 0])
     assert np.all(model.probability(X) == 0.0)
+    np.testing.assert_array_equal(model.probability_draws(X, n_draws=3), np.zeros((3, 20)))
     est = surrogate_probability(model, UNIFORMS, n_samples=1000, seed=0, n_draws=10)
-    assert est.p[0] == 0.0 and est.high[0] > 0.0
+    # no surrogate spread: the interval is the sampling one (a zero count of 1000)
+    assert est.p[0] == 0.0 and est.surrogate_low[0] == est.surrogate_high[0] == 0.0
+    assert est.high[0] == est.sampling_high[0] == pytest.approx(wilson_interval(0, 1000)[1], rel=1e-12)
     with pytest.raises(ValueError, match="threshold 0.5 differs"):
         surrogate_probability(model, UNIFORMS, threshold=0.5, n_samples=10)
 

@@ -198,7 +198,7 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     timings["surrogates (PCE, Sobol, P)"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     figures = {"occurrence": occurrence_figure(analysis, folder)}
-    for (fam, lw), p in sobol_figures(fitted, folder).items():
+    for (fam, lw), p in sobol_figures([s for s in fitted if s.usable], folder).items():  # unusable: no chart
         figures[f"sobol:{fam}:{lw}"] = p
     shp = mode_shape_figure(analysis, [r["family"] for r in table[:max_surrogates]], folder)
     if shp is not None:

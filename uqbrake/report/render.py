@@ -108,10 +108,33 @@ def _surrogate_rows(c: ReportContent):
         st = s["sobol"]["outputs"]
         (_, out), = st.items()
         name, val = max(out["ST"].items(), key=lambda kv: kv[1])
+        verdict = _verdict(s)
         body.append([str(s["family"]), s["law"], f"{s['n_train']}/{s['n']}", str(s["degree"]), f"{s['q2_loo']:.3f}",
-                     f"{100 * s['p_direct']:.1f} %", format_percent_ci(s["p_surrogate"], s["p_surrogate_ci"]),
-                     f"{name} ({val:.2f})"])
+                     f"{100 * s['p_direct']:.1f} %",
+                     verdict or format_percent_ci(s["p_surrogate"], s["p_surrogate_ci"]),
+                     verdict or f"{name} ({val:.2f})"])
     return head, body
+
+
+def _verdict(s: dict) -> str | None:
+    """``"unusable (Q2 = x)"`` for a surrogate entry flagged unusable, else ``None``."""
+    if s.get("surrogate_usable", True):
+        return None
+    return s.get("verdict") or f"unusable (Q2 = {s['q2_loo']:.2f})"
+
+
+def _unusable(c: ReportContent) -> list:
+    """``(family, law, verdict)`` of the surrogates flagged unusable."""
+    return [(s["family"], s["law"], _verdict(s)) for s in c.surrogates if _verdict(s)]
+
+
+def _unusable_sentence(c: ReportContent) -> str:
+    from .surrogate import MIN_USABLE_Q2, UNUSABLE_REASON
+
+    q2_min = next((s.get("q2_min_usable") for s in c.surrogates if s.get("q2_min_usable") is not None),
+                  MIN_USABLE_Q2)
+    which = "; ".join(f"family {f} under {lw}: {v}" for f, lw, v in _unusable(c))
+    return f"{UNUSABLE_REASON.format(q2_min=q2_min)} Unusable here: {which}."
 
 
 def _model_rows(m: dict):
@@ -248,12 +271,16 @@ def render_html(c: ReportContent) -> str:
             p.append(f"<figure>{_img(v, k)}<figcaption>family {_e(f)} under {_e(lw)}: first-order and total "
                      f"indices of Re λ from the PCE coefficients (bootstrap intervals)</figcaption></figure>")
         p.append("</div>")
-    else:
+    for f, lw, v in _unusable(c):
+        p.append(f"<p>family {_e(f)} under {_e(lw)}: Sobol indices {_e(v)} (see the surrogate validation).</p>")
+    if not sob and not _unusable(c):
         p.append("<p>No surrogate could be fitted (see below).</p>")
     p.append("<h2>Surrogate validation</h2>")
     if c.surrogates:
         head, body = _surrogate_rows(c)
         p.append(_html_table(head, body))
+        if _unusable(c):
+            p.append(f"<div class='note'>{_e(_unusable_sentence(c))}</div>")
         p.append("<p class='muted'>P surrogate = (fraction of realisations where the family is present) × "
                  "P[PCE growth rate &gt; 0] over fresh Monte Carlo inputs; the interval combines sampling and "
                  "bootstrap spread.</p>")
@@ -319,9 +346,13 @@ def render_markdown(c: ReportContent, base: Path) -> str:
     for k, v in c.figures.items():
         if k.startswith("sobol:"):
             out += [f"![{k}]({rel(v)})", ""]
+    for f, lw, v in _unusable(c):
+        out += [f"family {f} under {lw}: Sobol indices {v} (see the surrogate validation).", ""]
     out += ["## Surrogate validation", ""]
     if c.surrogates:
         out += [_md_table(*_surrogate_rows(c)), ""]
+        if _unusable(c):
+            out += [f"> {_unusable_sentence(c)}", ""]
     if "validation" in c.figures:
         out += [f"![surrogate validation]({rel(c.figures['validation'])})", ""]
     if c.skipped_surrogates:

@@ -9,6 +9,13 @@ from fresh Monte Carlo inputs (:func:`uqbrake.probability.surrogate_probability`
 against the direct MC occurrence of the same store. Randomness the design does not carry (e.g.
 i.i.d. lining roughness drawn from each realisation's seed) is noise to the surrogate: it shows as
 a low leave-one-out :math:`Q^2`.
+
+Usability
+---------
+A surrogate whose leave-one-out :math:`Q^2` is below :data:`MIN_USABLE_Q2` (0.5) explains less
+than half of the growth rate's variance over the declared inputs; its instability probability and
+Sobol indices are then no estimates of the study's, and the report shows them as
+``"unusable (Q2 = x)"`` (:func:`surrogate_verdict`; JSON: ``surrogate_usable``, ``q2``).
 """
 
 from __future__ import annotations
@@ -17,7 +24,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FamilySurrogate", "fit_family_surrogate", "fit_family_surrogates"]
+__all__ = ["FamilySurrogate", "MIN_USABLE_Q2", "UNUSABLE_REASON", "fit_family_surrogate", "fit_family_surrogates",
+           "surrogate_usable", "surrogate_verdict"]
+
+#: Leave-one-out Q^2 below which a family's surrogate is reported as unusable.
+MIN_USABLE_Q2 = 0.5
+
+#: The report's sentence saying why (formatted with the threshold).
+UNUSABLE_REASON = ("A surrogate whose leave-one-out Q² is below {q2_min:g} explains less than half of the "
+                   "growth rate's variance over the declared inputs (e.g. where randomness that is not an input, "
+                   "such as i.i.d. lining roughness, decides the growth rate), so its probability of instability "
+                   "and its Sobol indices are no estimates of the study's: they are shown as unusable and the "
+                   "direct Monte Carlo occurrence is the estimate.")
+
+
+def surrogate_usable(q2, q2_min: float = MIN_USABLE_Q2) -> bool:
+    """Whether a surrogate with leave-one-out ``q2`` is usable: finite and at least ``q2_min``."""
+    return bool(np.isfinite(q2) and q2 >= q2_min)
+
+
+def surrogate_verdict(q2, q2_min: float = MIN_USABLE_Q2) -> str | None:
+    """``None`` for a usable surrogate, else ``"unusable (Q2 = -0.02)"`` (two decimals)."""
+    return None if surrogate_usable(q2, q2_min) else f"unusable (Q2 = {q2:.2f})"
 
 
 @dataclass(frozen=True)
@@ -74,10 +102,21 @@ class FamilySurrogate:
             raise ValueError(f"surrogate interval [{self.p_surrogate_lo}, {self.p_surrogate_hi}] does not contain "
                              f"{self.p_surrogate}")
 
+    @property
+    def usable(self) -> bool:
+        """Leave-one-out :math:`Q^2` at least :data:`MIN_USABLE_Q2` (see the module docstring)."""
+        return surrogate_usable(self.q2_loo)
+
     def to_dict(self) -> dict:
-        """JSON-ready summary (no arrays)."""
+        """JSON-ready summary (no arrays).
+
+        ``surrogate_usable`` and ``q2`` (= ``q2_loo``) say whether ``p_surrogate`` and ``sobol``
+        are estimates; where not, ``verdict`` is the report's ``"unusable (Q2 = x)"`` and the
+        numbers are kept for diagnosis only."""
         return {"family": self.family, "law": self.law, "n_train": self.n_train, "n": self.n,
-                "q2_loo": self.q2_loo, "degree": self.degree, "p_direct": self.p_direct,
+                "q2_loo": self.q2_loo, "q2": self.q2_loo, "surrogate_usable": self.usable,
+                "q2_min_usable": MIN_USABLE_Q2, "verdict": surrogate_verdict(self.q2_loo),
+                "degree": self.degree, "p_direct": self.p_direct,
                 "p_surrogate": self.p_surrogate, "p_surrogate_ci": [self.p_surrogate_lo, self.p_surrogate_hi],
                 "n_mc": self.n_mc, "sobol": self.sobol.to_dict()}
 

@@ -1,0 +1,19 @@
+"""Oracle functions for the report's surrogate-usability test (``oracle.name = "python"``,
+``function = "report_doubles:NAME"``; this folder is on ``sys.path`` under pytest)."""
+
+import numpy as np
+
+from oracle.lumped import hoffmann_qep
+
+
+def declared(params):
+    """Damped Hoffmann model at the declared inputs: the growth rate is a smooth function of them."""
+    return hoffmann_qep(params["mu"], k22=params["k22"], c1=0.08, c2=0.08)
+
+
+def seed_driven(params, seed=None):
+    """Damped Hoffmann model whose friction and stiffness are drawn from the realisation's seed,
+    ignoring the declared inputs: to a surrogate of those inputs the growth rate is pure noise
+    (as i.i.d. roughness that is not an input is)."""
+    u = np.random.default_rng(seed).random(2)
+    return hoffmann_qep(0.1 + 0.3 * u[0], k22=1.1 + 0.2 * u[1], c1=0.08, c2=0.08)
