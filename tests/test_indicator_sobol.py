@@ -29,17 +29,32 @@ def exact_indicator_indices(c: float, n: int = 4000):
     return p, {"mu": s_mu, "k22": s_k}, {"mu": 1 - s_k, "k22": 1 - s_mu}
 
 
-def _entry(tmp_path_factory, c, kind):
-    from uqbrake.family_fit import fit_family_entry
+def _store(tmp_path_factory, c):
     from uqbrake.occurrence import read_study, track_studies
-    from uqbrake.report.analysis import load_store_spec
 
-    tmp = tmp_path_factory.mktemp(kind)
+    tmp = tmp_path_factory.mktemp(f"hoffmann_c{c}")
     text = SPEC.read_text().replace('method = "mc"', 'method = "lhs"')
     (tmp / "s.toml").write_text(text.replace("c1 = 0.0", f"c1 = {c}").replace("c2 = 0.0", f"c2 = {c}"))
     assert main(["run", str(tmp / "s.toml"), "--out", str(tmp / "store"), "--n", "100", "--no-progress"]) == 0
     st = read_study(tmp / "store")
-    rows = track_studies([st]).family_rows()
+    return st, track_studies([st]).family_rows()
+
+
+@pytest.fixture(scope="module")
+def damped(tmp_path_factory):
+    return _store(tmp_path_factory, DAMPING)
+
+
+@pytest.fixture(scope="module")
+def undamped(tmp_path_factory):
+    return _store(tmp_path_factory, 0.0)
+
+
+def _entry(store, kind):
+    from uqbrake.family_fit import fit_family_entry
+    from uqbrake.report.analysis import load_store_spec
+
+    st, rows = store
     fam = int(rows.loc[rows["unstable"], "family"].iloc[0])
     return fit_family_entry(st, rows, load_store_spec(st.root), fam, kind, n_mc=2000, sobol_n_base=2**12)
 
@@ -52,8 +67,8 @@ def test_closed_form_quadrature_matches_the_undamped_onset():
     assert s1["mu"] > 0.5 > s1["k22"] > 0.1
 
 
-def test_gp_indicator_indices_agree_with_the_closed_form(tmp_path_factory):
-    e = _entry(tmp_path_factory, DAMPING, "gp")
+def test_gp_indicator_indices_agree_with_the_closed_form(damped):
+    e = _entry(damped, "gp")
     ind = e["sobol"]["indicator"]
     assert ind["of"].startswith("1[GP mean > 0]")
     _, s1, st = exact_indicator_indices(DAMPING)
@@ -68,8 +83,8 @@ def test_gp_indicator_indices_agree_with_the_closed_form(tmp_path_factory):
     assert abs(e["sobol"]["S1"]["k22"] - ind["S1"]["k22"]) > 0.05
 
 
-def test_classified_indicator_indices_are_those_of_its_probability(tmp_path_factory):
-    e = _entry(tmp_path_factory, 0.0, "classified")
+def test_classified_indicator_indices_are_those_of_its_probability(undamped):
+    e = _entry(undamped, "classified")
     ind = e["sobol"]["indicator"]
     assert ind["of"].startswith("p(x) = P[unstable | x]")
     _, s1, st = exact_indicator_indices(0.0)
@@ -80,3 +95,16 @@ def test_classified_indicator_indices_are_those_of_its_probability(tmp_path_fact
         assert ind["S1"][name] == pytest.approx(s1[name], abs=0.12), name
         assert ind["ST"][name] == pytest.approx(st[name], abs=0.12), name
     assert ind["S1"]["mu"] > 0.5 > ind["S1"]["k22"] > 0.1  # friction dominates, stiffness matters
+
+
+def test_pce_indicator_indices_on_the_damped_model_not_the_undamped(damped, undamped):
+    _, s1, st = exact_indicator_indices(DAMPING)
+    ind = _entry(damped, "pce")["sobol"]["indicator"]
+    assert ind["of"].startswith("1[PCE > 0]")
+    for name in ("mu", "k22"):  # measured |error| <= 0.008
+        assert ind["S1"][name] == pytest.approx(s1[name], abs=0.04), name
+        assert ind["ST"][name] == pytest.approx(st[name], abs=0.04), name
+    # undamped, sigma = 0 on the stable side: the PCE's sign there is ringing and so are its
+    # indicator indices (measured S1_mu 0.30 against 0.52): what the classified kind is for
+    _, s1u, _ = exact_indicator_indices(0.0)
+    assert abs(_entry(undamped, "pce")["sobol"]["indicator"]["S1"]["mu"] - s1u["mu"]) > 0.1

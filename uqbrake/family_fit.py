@@ -7,7 +7,8 @@ CEA instability flag (``unstable`` of :func:`uqbrake.tracking.family_rows`). Kin
 
 * ``"pce"`` — :class:`surrogates.PCERegressor` (delegated to
   :func:`uqbrake.report.surrogate.fit_family_surrogate`: LOO :math:`Q^2`, Sobol from coefficients,
-  bootstrap interval);
+  bootstrap interval; the instability indicator :math:`1[\\hat\\sigma > 0]`'s Sobol indices by
+  SALib on the PCE, ``sobol.indicator``);
 * ``"gp"`` — :class:`surrogates.GPRegressor` (anisotropic Matérn 5/2 + noise); :math:`Q^2` from the
   analytic GP leave-one-out residuals, interval from joint posterior draws, Sobol by SALib
   (``sample.sobol`` + ``analyze.sobol``) on the posterior mean with bootstrap intervals, and of
@@ -137,6 +138,7 @@ def _q2(kind, model, X, y, unstable):
 
 #: What the instability-indicator Sobol indices of each kind are of (``sobol.indicator.of``).
 INDICATOR_OF = {
+    "pce": "1[PCE > 0]: the indicator of instability of the PCE growth rate (SALib on the PCE)",
     "gp": "1[GP mean > 0]: the indicator of instability of the posterior-mean growth rate",
     "classified": "p(x) = P[unstable | x] of the classifier (ClassifiedGrowthSurrogate.probability)",
 }
@@ -166,15 +168,21 @@ def _salib_entry(model, marginals, names, groups, seed, n_base, confidence, kind
     out = _salib_indices(model.predict, marginals, names, groups, seed, n_base, confidence)
     out["method"] = "salib"
     if kind in INDICATOR_OF:
-        if kind == "classified":
-            ind = _salib_indices(model.probability, marginals, names, groups, seed, n_base, confidence)
-        else:
-            ind = _salib_indices(model.predict, marginals, names, groups, seed, n_base, confidence,
-                                 indicator_threshold=0.0)
-        if all(np.isnan(v) for v in ind["S1"].values()):
-            ind = {"reason": "constant over the SALib sample (stable or unstable everywhere): indices undefined"}
-        out["indicator"] = {"of": INDICATOR_OF[kind], **ind}
+        out["indicator"] = _indicator_indices(kind, model, marginals, names, groups, seed, n_base, confidence)
     return out
+
+
+def _indicator_indices(kind, model, marginals, names, groups, seed, n_base, confidence) -> dict:
+    """``sobol.indicator`` of a fitted ``model`` of ``kind``: SALib indices of ``model.probability``
+    (classified) or of :math:`1[\\text{model.predict} > 0]`, with ``of`` from :data:`INDICATOR_OF`."""
+    if kind == "classified":
+        ind = _salib_indices(model.probability, marginals, names, groups, seed, n_base, confidence)
+    else:
+        ind = _salib_indices(model.predict, marginals, names, groups, seed, n_base, confidence,
+                             indicator_threshold=0.0)
+    if all(np.isnan(v) for v in ind["S1"].values()):
+        ind = {"reason": "constant over the SALib sample (stable or unstable everywhere): indices undefined"}
+    return {"of": INDICATOR_OF[kind], **ind}
 
 
 def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_degree: int = 3,
@@ -211,16 +219,16 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         ``family, law, kind, n_train, n, q2_loo, q2_method, degree, p_unstable, p_unstable_surrogate,
         p_ci_surrogate, n_mc, sobol {S1, ST, groups}``; ``p_unstable`` is the direct MC occurrence
         of ``study`` (absent = stable), ``degree`` the PCE degree (``None`` for the GP kinds). The GP
-        kinds add ``p_ci_sampling`` (the interval without the surrogate error), the SALib
-        bootstrap half-widths ``sobol.S1_conf``, ``sobol.ST_conf`` (and per group), and
-        ``sobol.indicator`` (``of``, ``S1``, ``ST``, ``S1_conf``, ``ST_conf``, ``groups``): the
-        same indices of the instability indicator, of :math:`1[\\hat\\sigma > 0]` for ``gp`` and of
-        the classifier's :math:`P[\\text{unstable} \\mid x]` for ``classified``
-        (:data:`INDICATOR_OF`).
+        kinds add ``p_ci_sampling`` (the interval without the surrogate error) and the SALib
+        bootstrap half-widths ``sobol.S1_conf``, ``sobol.ST_conf`` (and per group). Every kind
+        adds (with ``sobol``) ``sobol.indicator`` (``of``, ``S1``, ``ST``, ``S1_conf``,
+        ``ST_conf``, ``groups``): SALib indices of the instability indicator, of
+        :math:`1[\\hat\\sigma > 0]` for ``pce`` and ``gp``, of the classifier's
+        :math:`P[\\text{unstable} \\mid x]` for ``classified`` (:data:`INDICATOR_OF`).
     """
     if kind == "pce":
         return _pce_entry(study, rows, spec, family, max_degree=max_degree, n_bootstrap=n_bootstrap, n_mc=n_mc,
-                          seed=seed, confidence=confidence)
+                          seed=seed, confidence=confidence, sobol=sobol, sobol_n_base=sobol_n_base)
     if kind not in KINDS:
         raise ValueError(f"surrogate kind must be one of {KINDS}, got {kind!r}")
     from uqbrake.probability import surrogate_probability
@@ -259,15 +267,21 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
             "n_mc": int(n_mc), "sobol": sob}
 
 
-def _pce_entry(study, rows, spec, family, **options):
+def _pce_entry(study, rows, spec, family, *, sobol=True, sobol_n_base=2**10, **options):
     from uqbrake.report.surrogate import fit_family_surrogate
 
     res = fit_family_surrogate(study, rows, spec, int(family), **options)
     if isinstance(res, str):
         return res
     sob = next(iter(res.sobol.to_dict()["outputs"].values()))  # one output: this family
+    sob = {"S1": sob.get("S1", {}), "ST": sob.get("ST", {}), "groups": sob.get("groups", {})}
+    if sobol:
+        names = list(study.param_names)
+        marginals = [spec.parameters[nm] for nm in names]
+        groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
+        sob["indicator"] = _indicator_indices("pce", res.model, marginals, names, groups, options.get("seed", 0),
+                                              sobol_n_base, options.get("confidence", 0.95))
     return {"family": res.family, "law": res.law, "kind": "pce", "n_train": res.n_train, "n": res.n,
             "q2_loo": res.q2_loo, "q2_method": "loo", "degree": res.degree, "p_unstable": res.p_direct,
             "p_unstable_surrogate": res.p_surrogate, "p_ci_surrogate": [res.p_surrogate_lo, res.p_surrogate_hi],
-            "n_mc": res.n_mc,
-            "sobol": {"S1": sob.get("S1", {}), "ST": sob.get("ST", {}), "groups": sob.get("groups", {})}}
+            "n_mc": res.n_mc, "sobol": sob}

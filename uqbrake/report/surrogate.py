@@ -20,7 +20,7 @@ Sobol indices are then no estimates of the study's, and the report shows them as
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -75,6 +75,8 @@ class FamilySurrogate:
         (sampling and bootstrap spread) scaled the same way: the family's presence is taken from the
         store, its instability from the surrogate.
     n_mc : int
+    model : PCERegressor or None
+        The fitted PCE (not serialised), e.g. for SALib indices of its instability indicator.
     """
 
     family: int
@@ -91,6 +93,7 @@ class FamilySurrogate:
     p_surrogate_lo: float
     p_surrogate_hi: float
     n_mc: int
+    model: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         if not (0 < self.n_train <= self.n):
@@ -190,7 +193,7 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
         q2_loo=float(1.0 - np.ravel(pce.loo_error_)[0]), degree=int(np.ravel(pce.degree_)[0]), sobol=sob,
         observed=y, fitted=np.asarray(pce.predict(X), float).ravel(), p_direct=k / study.n,
         p_surrogate=float(frac * pr.p[0]), p_surrogate_lo=float(frac * pr.low[0]),
-        p_surrogate_hi=float(frac * pr.high[0]), n_mc=int(n_mc))
+        p_surrogate_hi=float(frac * pr.high[0]), n_mc=int(n_mc), model=pce)
 
 
 def fit_family_surrogates(analysis, families, **options):
