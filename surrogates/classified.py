@@ -90,6 +90,7 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         if not np.all(np.isfinite(X)):
             raise ValueError("X must be finite")
         self.n_features_in_ = X.shape[1]
+        self.n_labels_, self.n_unstable_ = int(unstable.size), int(unstable.sum())
         self.classifier_ = None
         self.constant_label_ = None
         if unstable.all() or not unstable.any():
@@ -176,14 +177,21 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         :meth:`latent_draws` draw pushed through the logistic link the classifier was fitted with.
 
         Their mean over draws tends to the exact posterior mean :math:`E[\\varsigma(f)]`, of which
-        :meth:`probability` is scikit-learn's probit approximation (the two differ by well under
-        0.01 for the latent variances seen here). Raises ``TypeError`` like :meth:`latent_draws`.
+        :meth:`probability` is scikit-learn's probit approximation (within 0.01 in
+        ``tests/test_classified_probability.py``). Raises ``TypeError`` like :meth:`latent_draws`.
+
+        With one label in training (:math:`k = 0` or :math:`k = n` of :math:`n` unstable) there is
+        no classifier; each draw is then a rate constant in ``x`` from the Jeffreys posterior
+        :math:`\\mathrm{Beta}(k + 1/2, n - k + 1/2)`: ``n`` labels alike bound the rate, they do not
+        make it 0 or 1 (while :meth:`probability` stays the label, :math:`k/n`).
         """
         from scipy.special import expit
 
-        if self.classifier_ is None:  # one label in training: that label's probability, without spread
+        if self.classifier_ is None:
             X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
-            return np.full((int(n_draws), X.shape[0]), 1.0 if self.constant_label_ else 0.0)
+            k, n = self.n_unstable_, self.n_labels_
+            rate = np.random.default_rng(seed).beta(k + 0.5, n - k + 0.5, size=int(n_draws))
+            return np.repeat(rate[:, None], X.shape[0], axis=1)
         return expit(self.latent_draws(X, n_draws, seed))
 
     def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:

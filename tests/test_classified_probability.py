@@ -107,11 +107,16 @@ def test_constant_label_and_threshold_mismatch():
     X = rng.random((20, 2))
     model = _fit(X, np.zeros(20, bool), -1.0 - X[:, 0])
     assert np.all(model.probability(X) == 0.0)
-    np.testing.assert_array_equal(model.probability_draws(X, n_draws=3), np.zeros((3, 20)))
-    est = surrogate_probability(model, UNIFORMS, n_samples=1000, seed=0, n_draws=10)
-    # no surrogate spread: the interval is the sampling one (a zero count of 1000)
-    assert est.p[0] == 0.0 and est.surrogate_low[0] == est.surrogate_high[0] == 0.0
-    assert est.high[0] == est.sampling_high[0] == pytest.approx(wilson_interval(0, 1000)[1], rel=1e-12)
+    # no classifier: draws of a rate constant in x, Jeffreys Beta(1/2, 20 + 1/2) for 0 of 20
+    pd = model.probability_draws(X[:3], n_draws=20000, seed=1)
+    assert pd.shape == (20000, 3) and np.all(pd[:, 0] == pd[:, 2])
+    assert pd.mean() == pytest.approx(0.5 / 21, rel=0.03)
+    assert np.quantile(pd[:, 0], 0.975) == pytest.approx(stats.beta.ppf(0.975, 0.5, 20.5), rel=0.03)
+    est = surrogate_probability(model, UNIFORMS, n_samples=1000, seed=0, n_draws=4000)
+    # P is the label, 0; its interval reaches the Jeffreys bound of 0 unstable of 20 labels
+    assert est.p[0] == 0.0 and 0.0 <= est.surrogate_low[0] < 1e-3 and est.low[0] == 0.0
+    assert est.surrogate_high[0] == pytest.approx(stats.beta.ppf(0.975, 0.5, 20.5), rel=0.05)
+    assert est.high[0] == pytest.approx(np.hypot(wilson_interval(0, 1000)[1], est.surrogate_high[0]), rel=1e-12)
     with pytest.raises(ValueError, match="threshold 0.5 differs"):
         surrogate_probability(model, UNIFORMS, threshold=0.5, n_samples=10)
 
