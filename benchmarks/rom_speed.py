@@ -8,7 +8,10 @@ quantile box of those inputs; held-out points: independent seeded samples of the
 The basis holds right and left eigenvectors of the training points (``--right-only``: right only)
 in a band 5 % wider than the reported one (``--train-margin``).
 
-For each held-out sample: ROM seconds (reduced solve + full-space residuals), full-space seconds
+For each held-out sample: ROM seconds (reduced solve + full-space residuals from the offline
+reduced forms of :mod:`oracle.rom.residual`, shapes lifted at the observation DOFs), the same with
+explicitly formed residuals (``residual="explicit"``) and how far its backward errors are from the
+reduced ones, full-space seconds
 (``solve_full``), frequency errors, real-part errors (relative to |Re| for modes the full solver
 calls unstable), backward-error indicator and first-order error bound of the ROM; then the
 oracle with fallback and enrichment run over the same samples (its full solves are the cached
@@ -45,6 +48,7 @@ from oracle.fe.model import build_model  # noqa: E402
 from oracle.fe.spec import load_spec  # noqa: E402
 from oracle.rom import RomOracle, train_basis  # noqa: E402
 from oracle.rom.fe import fe_parametric_qep  # noqa: E402
+from oracle.rom.residual import residual_forms  # noqa: E402
 from uqbrake.threads import pin_blas_threads  # noqa: E402
 
 SIGMA = {"E_x": 0.2, "E_z": 0.2, "G_xz": 0.47}
@@ -99,7 +103,15 @@ def main(argv=None) -> dict:
           f"of {basis.diagnostics['n_snapshots']} snapshots ({model.n_dof} DOFs)")
 
     nominal_full = solve_full(*prob.matrices({}), **band)
-    rom = RomOracle(prob, basis, fallback=False, **band)
+    obs = model.observation_dofs  # shapes lifted there only, as the fe_brake_rom study oracle does
+    t = time.perf_counter()
+    rom = RomOracle(prob, basis, fallback=False, observation_dofs=obs, **band)
+    t_rom_setup = time.perf_counter() - t
+    t = time.perf_counter()
+    residual_forms(prob, basis.V)
+    t_forms = time.perf_counter() - t
+    explicit = RomOracle(prob, basis, fallback=False, observation_dofs=obs, residual="explicit",
+                         indicator_tol=rom.indicator_tol, min_modes=rom.min_modes, **band)
     print(f"indicator tolerance {rom.indicator_tol:.3g} (10 x training floor {rom.training_floor:.3g}); "
           f"leave-one-out effectivity {basis.diagnostics.get('loo_effectivity')}, used {rom.effectivity:.3g}")
     rows, fulls = [], {}
@@ -109,6 +121,12 @@ def main(argv=None) -> dict:
         t = time.perf_counter()
         res, rec = rom.solve(p)
         t_rom = time.perf_counter() - t
+        t = time.perf_counter()
+        rs_explicit = explicit.rom_solve(p)
+        t_rom_explicit = time.perf_counter() - t
+        rs_fast = rom.rom_solve(p)
+        eta_rel_diff = float(np.max(np.abs(rs_fast.backward_error - rs_explicit.backward_error)
+                                    / rs_explicit.backward_error, initial=0.0))
         t = time.perf_counter()
         full = solve_full(*prob.matrices(p), **band)
         t_full = time.perf_counter() - t
@@ -133,7 +151,8 @@ def main(argv=None) -> dict:
         for fa, fu in zip(fam_f, fam_full):
             if fu in rom_of_full:
                 occ_rom[fa] += res.unstable[rom_of_full[fu]]
-        row = {"params": p, "t_rom_s": t_rom, "t_full_s": t_full, "n_modes_full": full.n_modes,
+        row = {"params": p, "t_rom_s": t_rom, "t_rom_explicit_residual_s": t_rom_explicit,
+               "max_rel_diff_backward_error_reduced_vs_explicit": eta_rel_diff, "t_full_s": t_full, "n_modes_full": full.n_modes,
                "n_modes_rom": res.n_modes, "n_full_unmatched": n_unmatched, "max_freq_rel_err": float(ferr.max()),
                "n_unstable_full": int(full.unstable.sum()), "n_unstable_rom": int(res.unstable.sum()),
                "max_real_rel_err_unstable": float(rerr.max()) if rerr.size else None,
@@ -145,7 +164,8 @@ def main(argv=None) -> dict:
                "real_part_beyond_tolerance": bool(beyond.any()),
                "accepted": rec.n_rejected == 0 and res.n_modes >= rom.min_modes}
         rows.append(row)
-        print(f"sample {k}: ROM {t_rom:.3f} s, full {t_full:.1f} s, modes {res.n_modes}/{full.n_modes} "
+        print(f"sample {k}: ROM {t_rom:.3f} s (explicit residuals {t_rom_explicit:.3f} s, backward errors equal to "
+              f"{eta_rel_diff:.1e} relative), full {t_full:.1f} s, modes {res.n_modes}/{full.n_modes} "
               f"({n_unmatched} unmatched), "
               f"freq err {row['max_freq_rel_err']:.2e}, unstable {row['n_unstable_rom']}/{row['n_unstable_full']}, "
               f"Re err (unstable) {row['max_real_rel_err_unstable']}, eta {rec.max_backward_error:.2e}, "
@@ -155,7 +175,7 @@ def main(argv=None) -> dict:
     # the controlled oracle: fallback + enrichment, reusing the reference solves
     keyed = {tuple(sorted(p.items())): fulls[k] for k, p in enumerate(test)}
     ctl = RomOracle(prob, basis, full_solver=lambda p: keyed[tuple(sorted(p.items()))],
-                    indicator_tol=rom.indicator_tol, **band)
+                    indicator_tol=rom.indicator_tol, observation_dofs=obs, **band)
     t = time.perf_counter()
     recs = [ctl.solve(p)[1] for p in test]
     t_ctl = time.perf_counter() - t
@@ -165,6 +185,10 @@ def main(argv=None) -> dict:
     t_full_med = float(np.median([r["t_full_s"] for r in rows]))
     summary = {
         "median_t_rom_s": t_rom_med, "median_t_full_s": t_full_med, "speedup": t_full_med / t_rom_med,
+        "median_t_rom_explicit_residual_s": float(np.median([r["t_rom_explicit_residual_s"] for r in rows])),
+        "max_rel_diff_backward_error_reduced_vs_explicit": max(
+            r["max_rel_diff_backward_error_reduced_vs_explicit"] for r in rows),
+        "t_residual_forms_s": t_forms, "t_rom_setup_s": t_rom_setup,
         "goal_t_rom_s": 0.2,
         "max_freq_rel_err_all": max(r["max_freq_rel_err"] for r in rows),
         "max_real_rel_err_unstable_all": max((r["max_real_rel_err_unstable"] or 0.0) for r in rows),
@@ -186,6 +210,8 @@ def main(argv=None) -> dict:
             {"nominal_freq_hz": float(f), "full": float(a / len(test)), "rom": float(b / len(test))}
             for f, a, b in zip(nominal_full.frequency_hz, occ_full, occ_rom) if a or b],
     }
+    print(f"offline residual forms {t_forms:.1f} s; ROM with explicit residuals "
+          f"{summary['median_t_rom_explicit_residual_s']:.3f} s (median)")
     print(f"median seconds per realisation: ROM {t_rom_med:.3f} s, full {t_full_med:.1f} s "
           f"(x{summary['speedup']:.0f}); max freq err {summary['max_freq_rel_err_all']:.2e}, max Re err of "
           f"unstable modes {summary['max_real_rel_err_unstable_all']:.2e}; accepted {len(acc_rows)}/{len(rows)}; "

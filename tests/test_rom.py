@@ -344,3 +344,91 @@ def test_loo_effectivity_makes_the_estimate_cover_held_out_errors(chain, chain_b
         err = np.abs(rs.eigenvalues[j] - full.eigenvalues[i])
         assert np.all(rs.estimate[j] >= err), (rs.estimate[j] / err).min()
         np.testing.assert_allclose(rs.estimate, rs.bound * rs.backward_error / rom.effectivity, rtol=1e-12)
+
+
+def _perturbed_problem(chain, n_pert=6):
+    """The chain model with a non-affine remainder on a few DOFs (declared in remainder_dofs)."""
+    dofs = np.array([3, 17, 120, 121, 150, 199])[:n_pert]
+
+    def remainder(p):
+        a = p.get("bump", 0.0)
+        if a == 0.0:
+            return None
+        A = sp.coo_matrix((a * np.array([2e5, -1e5, 3e4, 1e5, -2e4, 5e4]), (dofs, np.roll(dofs, 1))),
+                          shape=(chain.n, chain.n)).tocsr() + sp.diags(np.bincount(dofs, minlength=chain.n) * a * 1e5)
+        return {"K": A.tocsr(), "C": (1e-6 * A).tocsr()}
+
+    return ParametricQEP(chain.terms, chain.coefficients, remainder, remainder_dofs=dofs)
+
+
+@pytest.mark.parametrize("size", [54, 40])
+def test_reduced_residuals_equal_explicit_full_space_residuals(chain, chain_basis, size):
+    """The offline-form residuals (oracle.rom.residual) against the explicit full-space ones, with
+    a non-affine remainder on declared DOFs. They agree to round-off of the residual's own terms:
+    relative 1e-10 for backward errors above 1e-5 (the remainder, which the basis was not trained
+    on, or the truncated 40-vector basis) and 1e-8 for all (round-off of the residual's terms is
+    ~eps/eta relative; measured 1.1e-11 at eta = 5e-8, the full basis at trained parameters);
+    bounds likewise; eigenvalues identical, shapes to round-off."""
+    prob = _perturbed_problem(chain)
+    V = chain_basis.V[:, :size]
+    fast = RomOracle(prob, V, **BAND, indicator_tol=1.0, min_modes=0, fallback=False)
+    slow = RomOracle(prob, V, **BAND, indicator_tol=1.0, min_modes=0, fallback=False, residual="explicit")
+    assert fast.forms is not None and slow.forms is None
+    n_big = n_small = 0
+    for p in ({"mu": 0.2, "s": 1.0, "bump": 1.0}, {"mu": 0.45, "s": 0.7}, {"mu": 0.3, "s": 1.2, "bump": -0.5}):
+        a, b = fast.rom_solve(p), slow.rom_solve(p)
+        np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
+        assert a.eigenvalues.size >= 5
+        big = b.backward_error > 1e-5
+        np.testing.assert_allclose(a.backward_error[big], b.backward_error[big], rtol=1e-10)
+        np.testing.assert_allclose(a.bound[big], b.bound[big], rtol=1e-10)
+        np.testing.assert_allclose(a.backward_error, b.backward_error, rtol=1e-8)
+        np.testing.assert_allclose(a.bound, b.bound, rtol=1e-8)
+        np.testing.assert_allclose(a.shapes, b.shapes, rtol=0, atol=1e-12)  # same normalisation and phase
+        np.testing.assert_allclose(a.coordinates, b.coordinates, rtol=0, atol=1e-12)
+        n_big, n_small = n_big + int(big.sum()), n_small + int((b.backward_error < 1e-6).sum())
+        if p.get("bump"):
+            assert prob.remainder(p) is not None
+    assert n_big > 0 and (n_small > 0) == (size == 54), (n_big, n_small)  # both regimes exercised
+    with pytest.raises(ValueError, match="outside the declared remainder_dofs"):
+        bad = ParametricQEP(chain.terms, chain.coefficients, lambda p: {"K": sp.eye(chain.n, format="csr")},
+                            remainder_dofs=[0, 1])
+        RomOracle(bad, V, **BAND, indicator_tol=1.0, min_modes=0, fallback=False).rom_solve({"mu": 0.3})
+
+
+def test_lift_and_observation_dofs(chain, chain_basis):
+    obs = np.array([0, 5, 100, 150])
+    rom = RomOracle(chain, chain_basis, **BAND, observation_dofs=obs, fallback=False)
+    rs = rom.rom_solve(HELD_OUT[0])
+    X = rom.lift(rs)
+    np.testing.assert_allclose(np.linalg.norm(X, axis=0), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(rs.shapes, X[obs], rtol=0, atol=1e-14)
+    k = np.argmax(np.abs(rs.shapes), axis=0)  # phase convention on the lifted rows
+    top = rs.shapes[k, np.arange(rs.shapes.shape[1])]
+    np.testing.assert_allclose(top.imag, 0.0, atol=1e-14)
+    assert np.all(top.real > 0)
+
+
+def test_fe_reduced_residuals_equal_explicit_with_roughness(fe_model):
+    """The FE brake's remainder (contact state changed by roughness) lies on the declared
+    contact-pair DOFs, and the offline-form residuals equal the explicit full-space ones there:
+    basis = 40 real modes of the nominal brake (no friction in it: backward errors ~1e-3, where
+    round-off is ~1e-13 relative), rtol 1e-10."""
+    from oracle.cea.realmodes import real_modes
+    from oracle.rom.fe import fe_parametric_qep
+
+    prob = fe_parametric_qep(fe_model)
+    M, _, K = prob.matrices({})
+    V = real_modes(K, M, 40, shift_hz=500.0).vectors
+    rough = 360e-6 * np.random.default_rng(6).beta(35.79, 15.39, fe_model.pairs.n)  # some pairs open
+    p = {"mu_c": 0.4, "E_x": 1.1 * fe_model.spec["pads.lining.E_x"], "roughness": rough}
+    rem = prob.remainder(p)
+    assert rem is not None and rem["K"].nnz > 0
+    kw = dict(fmin=500.0, fmax=6000.0, indicator_tol=1.0, min_modes=0, fallback=False)
+    a = RomOracle(prob, V, **kw).rom_solve(p)
+    b = RomOracle(prob, V, **kw, residual="explicit").rom_solve(p)
+    assert a.eigenvalues.size >= 5
+    np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
+    assert np.all(b.backward_error > 1e-6), b.backward_error.min()
+    np.testing.assert_allclose(a.backward_error, b.backward_error, rtol=1e-10)
+    np.testing.assert_allclose(a.bound, b.bound, rtol=1e-10)

@@ -184,3 +184,49 @@ def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path, capsys):
     main(["status", str(tmp_path / "tiny"), "--json"])
     st = json.loads(capsys.readouterr().out)
     assert st["rom"]["n_fell_back"] == 3 and st["rom"]["n_rom"] == 3
+
+
+def test_reduced_energy_fractions_equal_lifted_ones():
+    from oracle.fe.model import build_model
+    from oracle.fe.realisation import energy_fractions
+    from oracle.fe.spec import load_spec
+
+    from uqbrake.rom_oracle import energy_forms, reduced_energy_fractions
+
+    model = build_model(load_spec(level="coarse"))
+    rng = np.random.default_rng(0)
+    V = rng.standard_normal((model.n_dof, 12))
+    Q = rng.standard_normal((12, 5)) + 1j * rng.standard_normal((12, 5))
+    ref = energy_fractions(model, V @ Q)
+    np.testing.assert_allclose(reduced_energy_fractions(energy_forms(model, V), Q), ref, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(ref.sum(axis=1), 1.0)
+
+
+@pytest.mark.slow
+def test_rom_study_with_two_workers_trains_once_and_matches_one_worker(model_dir, tmp_path):
+    """A process pool of 2 (the runner's local pool, spawned workers) gives bit-identical records
+    to the in-process run, and trains the basis once: one line in the training log, every record
+    computed by the training worker says so, the others come from the second worker, which loaded
+    the persisted basis (waiting on the file lock while it was trained) after the training ended. Coarse mesh,
+    2 training points, 6 realisations, tolerances wide open (no fallback: only the ROM answers)."""
+    from uqbrake.rom_oracle import training_log
+
+    extra = "n_train = 2\ntolerance = 1.0\nreal_tolerance = 1e6"
+    one = run_study(study(model_dir, n=6, extra=extra), tmp_path / "one", workers=1, progress=False)
+    two = run_study(study(model_dir, n=6, extra=extra), tmp_path / "two", workers=2, progress=False)
+    assert (one.n_done, two.n_done) == (6, 6) and two.backend == "process-pool(2)", (one, two)
+    r1, r2 = _records(tmp_path / "one"), _records(tmp_path / "two")
+    assert [r.key for r in r1] == [r.key for r in r2]
+    assert [r.fingerprint() for r in r1] == [r.fingerprint() for r in r2]
+    assert not any(r.diagnostics["rom_fell_back"] for r in r2)
+    assert len(training_log(tmp_path / "one")) == 1
+    (run,) = training_log(tmp_path / "two")
+    pids = {r.timings["t_rom_pid"] for r in r2}
+    assert len(pids) == 2 and run["pid"] in pids, (pids, run)
+    for r in r2:
+        t = r.timings
+        if t["t_rom_pid"] == run["pid"]:
+            assert t["t_rom_basis_trained_s"] > 0 and t["t_rom_basis_ready_unix"] >= run["end_unix"]
+        else:  # waited for the lock and loaded
+            assert t["t_rom_basis_trained_s"] == 0.0
+            assert t["t_rom_basis_ready_unix"] >= run["end_unix"]

@@ -29,7 +29,13 @@ a worker ran before it.
 Offline training runs once per worker process (module cache) and, when the runner binds the oracle
 to its store (:meth:`FEBrakeRomOracle.bind_store`), once per store: the basis is written to
 ``STORE/rom/basis-KEY.npz`` (``KEY``: hash of everything the training depends on,
-:func:`training_key`) under an exclusive file lock, so resumed runs and other workers load it.
+:func:`training_key`) under an exclusive file lock, so resumed runs and other workers load it;
+each training run appends a line to ``STORE/rom/basis-KEY.log`` (:func:`training_log`), and every
+record's timings say which process answered it and whether that process trained or loaded
+(``t_rom_pid``, ``t_rom_basis_trained_s``, ``t_rom_basis_wait_s``, ``t_rom_basis_ready_unix``; not in
+the record fingerprint). The error indicator's residuals come from the offline reduced forms of the
+basis (:mod:`oracle.rom.residual`, recomputed per process), shapes and energy fractions from the
+reduced vectors (:func:`energy_forms`): no full-size work per accepted realisation.
 """
 
 from __future__ import annotations
@@ -46,7 +52,7 @@ from typing import Any, Mapping
 import numpy as np
 
 __all__ = ["FEBrakeRomOracle", "build_fe_rom_oracle", "training_key", "training_design", "rom_fallbacks",
-           "TRAIN_QUANTILES"]
+           "energy_forms", "reduced_energy_fractions", "training_log", "TRAIN_QUANTILES"]
 
 #: quantile box of the training design (keeps the design off the tails of unbounded marginals)
 TRAIN_QUANTILES = (0.02, 0.98)
@@ -178,12 +184,29 @@ class FEBrakeRomOracle:
                 "diagnostics": {k: v for k, v in basis.diagnostics.items() if not k.startswith("t_")}}
 
     def _load_or_train(self, model, problem) -> dict:
+        """The offline data, trained here or loaded; ``origin`` ("trained"/"loaded"), ``pid``,
+        ``lock_wait_s`` (seconds spent waiting for the lock) and ``ready_unix`` (time.time() when
+        the basis was ready in this process) say which."""
+        t_ask = time.time()
+        d = self._load_or_train_locked(model, problem)
+        now = time.time()
+        d.setdefault("lock_wait_s", 0.0)
+        return {**d, "pid": os.getpid(), "ready_unix": now, "asked_unix": t_ask}
+
+    @property
+    def training_log_path(self) -> Path | None:
+        """``cache_dir/basis-KEY.log``: one JSON line per training run (pid, start/end time.time())."""
+        return None if self.cache_dir is None else Path(self.cache_dir) / f"basis-{self.key}.log"
+
+    def _load_or_train_locked(self, model, problem) -> dict:
         path = self.basis_path
         if path is None:
-            return self._train(model, problem)
+            return {**self._train(model, problem), "origin": "trained"}
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path.with_suffix(".lock"), "w") as lock:
+            t0 = time.time()
             fcntl.flock(lock, fcntl.LOCK_EX)  # one process trains, the others wait and load
+            wait = time.time() - t0
             try:
                 if path.is_file():
                     with np.load(path, allow_pickle=False) as z:
@@ -192,8 +215,13 @@ class FEBrakeRomOracle:
                             raise ValueError(f"{path}: basis of key {meta.get('key')!r} with {z['V'].shape[0]} "
                                              f"rows, expected key {self.key!r} and {problem.n} DOFs")
                         return {"V": z["V"], "singular_values": z["singular_values"], **meta["stats"],
-                                "loaded_from": str(path)}
+                                "loaded_from": str(path), "origin": "loaded", "lock_wait_s": wait}
+                start = time.time()
                 d = self._train(model, problem)
+                with open(self.training_log_path, "a") as log:
+                    log.write(json.dumps({"pid": os.getpid(), "start_unix": start, "end_unix": time.time(),
+                                          "t_train_s": d["t_train_s"]}) + "\n")
+                d = {**d, "origin": "trained", "lock_wait_s": wait}
                 meta = {"key": self.key, "stats": {k: d[k] for k in ("training_floor", "min_modes", "effectivity",
                                                                       "t_train_s", "diagnostics")}}
                 tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -220,9 +248,11 @@ class FEBrakeRomOracle:
             kw = {} if self.real_tolerance is None else {"rtol_real": self.real_tolerance}
             fmin, fmax = self.full.band
             rom = RomOracle(problem, d["V"], fmin=fmin, fmax=fmax, fallback=False, enrich=False,
-                            indicator_tol=tol, min_modes=d["min_modes"], effectivity=d["effectivity"], **kw)
+                            indicator_tol=tol, min_modes=d["min_modes"], effectivity=d["effectivity"],
+                            observation_dofs=model.observation_dofs, **kw)
             rom.training_floor = float(d["training_floor"])
             rom.offline = d
+            rom.energy_forms = energy_forms(model, rom.V)
             _ROMS[ck] = rom
         return rom
 
@@ -232,7 +262,6 @@ class FEBrakeRomOracle:
 
         from oracle.cea import CEAResult
         from oracle.fe.model import ENERGY_GROUPS
-        from oracle.fe.realisation import energy_fractions
 
         t0 = time.perf_counter()
         rom = self.rom()
@@ -248,20 +277,59 @@ class FEBrakeRomOracle:
                  "rom_indicator_tol": float(rom.indicator_tol), "rom_n_rejected": int(np.sum(~rs.accepted)),
                  "rom_max_error_estimate": float(np.max(rs.estimate, initial=0.0)),
                  "rom_basis_size": rom.basis_size}
-        timings = {"t_rom_s": t_rom, "t_rom_setup_s": t_setup}
+        off = rom.offline
+        # per-process provenance of the basis: "t_" keys are timings, kept out of the record fingerprint
+        timings = {"t_rom_s": t_rom, "t_rom_setup_s": t_setup, "t_rom_pid": off["pid"],
+                   "t_rom_basis_ready_unix": off["ready_unix"], "t_rom_basis_wait_s": off["lock_wait_s"],
+                   "t_rom_basis_trained_s": off["t_train_s"] if off["origin"] == "trained" else 0.0}
         if reason:
             res = self.full(params, seed=seed)
             return dc_replace(res, diagnostics={**res.diagnostics, **facts, **timings})
         obs = model.observation_dofs
-        X = rs.shapes
-        ef = energy_fractions(model, X) if X.shape[1] else np.zeros((0, len(ENERGY_GROUPS)))
+        ef = (reduced_energy_fractions(rom.energy_forms, rs.coordinates) if rs.coordinates.shape[1]
+              else np.zeros((0, len(ENERGY_GROUPS))))
         diag = {"n_dof": model.n_dof, "fmin_hz": rom.fmin, "fmax_hz": rom.fmax,
                 "rom_error_bound": rs.bound.tolist(), "rom_error_estimate": rs.estimate.tolist(),
                 "dominant": [str(ENERGY_GROUPS[i]) for i in np.argmax(ef, axis=1)] if ef.size else [],
                 "energy_groups": [str(g) for g in ENERGY_GROUPS], "energy_fractions": ef.tolist(),
                 **facts, **timings}
-        return CEAResult(eigenvalues=rs.eigenvalues, mode_shapes=X[obs], residuals=rs.backward_error,
+        return CEAResult(eigenvalues=rs.eigenvalues, mode_shapes=rs.shapes, residuals=rs.backward_error,
                          method="projection", observation_dofs=obs, diagnostics=diag)
+
+
+def energy_forms(model, V: np.ndarray) -> np.ndarray:
+    """Reduced kinetic-energy forms :math:`V_g^T (MV)_g` per energy group, shape (n_groups, r, r).
+
+    :math:`\\mathrm{Re}(q^H F_g q)` is the group's share :math:`\\mathrm{Re}(x_g^H (Mx)_g)` of
+    :func:`oracle.fe.realisation.energy_fractions` for :math:`x = Vq`, without lifting ``x``.
+    """
+    from oracle.fe.model import ENERGY_GROUPS
+
+    MV = model.M @ V
+    out = np.zeros((len(ENERGY_GROUPS), V.shape[1], V.shape[1]))
+    for g in range(len(ENERGY_GROUPS)):
+        idx = np.flatnonzero(model.dof_group == g)
+        out[g] = V[idx].T @ MV[idx]
+    return out
+
+
+def reduced_energy_fractions(forms: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Energy fractions of the modes :math:`Vq` (columns of ``Q``, shape (r, k)) from
+    :func:`energy_forms`; shape (k, n_groups), rows sum to 1."""
+    E = np.real(np.einsum("ik,gij,jk->kg", np.conj(Q), forms, Q))
+    return E / E.sum(axis=1, keepdims=True)
+
+
+def training_log(path) -> list:
+    """The training runs recorded in a store's ``rom`` folder (or a ``basis-KEY.log`` file): list of
+    ``{pid, start_unix, end_unix, t_train_s, key}`` sorted by start."""
+    path = Path(path)
+    files = [path] if path.is_file() else sorted((path / "rom").glob("basis-*.log"))
+    rows = []
+    for f in files:
+        key = f.stem[len("basis-"):]
+        rows += [{**json.loads(line), "key": key} for line in f.read_text().splitlines() if line.strip()]
+    return sorted(rows, key=lambda r: r["start_unix"])
 
 
 def build_fe_rom_oracle(spec) -> FEBrakeRomOracle:

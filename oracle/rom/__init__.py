@@ -6,15 +6,19 @@
 * :mod:`~oracle.rom.online` — :class:`RomOracle`: reduced solve, full-space error indicator,
   first-order bound and second-order error estimate (leave-one-out effectivity,
   :func:`loo_effectivity`), fallback to the full oracle with basis enrichment, :class:`RomRecord`;
+* :mod:`~oracle.rom.residual` — full-space residual norms from offline reduced forms
+  (:func:`residual_forms`, :func:`reduced_errors`), no size-``n`` work per realisation;
 * :mod:`~oracle.rom.fe` — the FE brake as a :class:`ParametricQEP` (:func:`fe_parametric_qep`).
 """
 
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend, pod_basis, train_basis
 from .online import RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity, reduced_eigentriplets
 from .parametric import TARGETS, AffineTerm, ParametricQEP, ProjectedTerms
+from .residual import ResidualForms, reduced_errors, residual_forms, term_groups
 
 __all__ = [
     "AffineTerm", "ParametricQEP", "ProjectedTerms", "TARGETS",
     "ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle",
     "RomOracle", "RomRecord", "RomSolve", "eigenpair_errors", "reduced_eigentriplets", "loo_effectivity",
+    "ResidualForms", "residual_forms", "reduced_errors", "term_groups",
 ]

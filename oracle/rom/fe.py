@@ -13,7 +13,8 @@ Affine terms (Coulomb friction, Rayleigh or no damping):
 Remainder: with a ``"roughness"`` entry (array, shape (n_pairs,) [m]) in the parameters the static
 contact is solved for that realisation and
 :math:`\\Delta K = (K_c - K_{c0}) + \\mu_c(K_{f} - K_{f0})`, :math:`\\Delta C = \\beta(K_c - K_{c0})` are
-projected directly. Without roughness the contact state of the flat lining is the nominal one (on
+projected directly; it is zero outside the rows and columns of the contact-pair DOFs (pad and rotor
+normal and tangential DOFs: ``remainder_dofs``). Without roughness the contact state of the flat lining is the nominal one (on
 the coarse mesh all 90 pairs closed with the same penalty stiffness for any lining moduli and
 pressure; ``tests/test_rom.py`` checks the assembled matrices against ``realisation_matrices``).
 The velocity-dependent law and modal-table damping are not affine and are refused.
@@ -110,4 +111,7 @@ def fe_parametric_qep(model: BrakeModel) -> ParametricQEP:
             out["C"] = (beta * dKc).tocsr()
         return out
 
-    return ParametricQEP(terms=tuple(terms), coefficients=coefficients, remainder=remainder)
+    p_ = model.pairs
+    pair_dofs = np.concatenate([p_.pad_dof, p_.rotor_dof, np.ravel(p_.pad_xy), np.ravel(p_.rotor_xy)])
+    return ParametricQEP(terms=tuple(terms), coefficients=coefficients, remainder=remainder,
+                         remainder_dofs=pair_dofs)

@@ -44,6 +44,12 @@ moved it by 0.32 1/s, 10 % of its real part. The backward error sees the residua
 condition number :math:`\|x\|\|y\|/|y^HP'x|`, nor the size of the real part the error is compared
 with. :math:`\hat\epsilon` has both: 2.5 1/s there (safety 2), against a tolerance of 0.18 1/s.
 
+**Cost.** The residuals are full-space ones, but formed from offline reduced forms of the basis
+(:mod:`oracle.rom.residual`: the triangular factor of the affine terms times ``V`` and the rows of
+``V`` at the remainder's DOFs), and the shapes are lifted on the observation DOFs only
+(:meth:`RomOracle.lift` on request): per realisation nothing of size ``n`` is assembled or
+multiplied; ``residual="explicit"`` gives the same numbers (up to round-off) the direct way.
+
 **Acceptance** (``control="indicator"``, default), per band mode:
 
 1. :math:`\eta \le` ``indicator_tol`` (default ``indicator_factor`` (10) times the residual floor of
@@ -84,6 +90,7 @@ from oracle.cea.qep import band_mask
 
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend
 from .parametric import ParametricQEP
+from .residual import _rc, reduced_errors, residual_forms
 
 __all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors", "loo_effectivity"]
 
@@ -158,8 +165,12 @@ class RomSolve:
     Attributes
     ----------
     eigenvalues : ndarray of complex [1/s + i rad/s]
-    shapes : ndarray of complex, shape (n, k)
-        Lifted right vectors :math:`x = Vq`, unit 2-norm.
+    coordinates : ndarray of complex, shape (r, k)
+        Reduced right vectors :math:`q`, scaled so that :math:`x = Vq` has unit 2-norm and its
+        largest-modulus entry among the lifted rows is real and positive
+        (:meth:`RomOracle.lift` gives ``x`` on any rows).
+    shapes : ndarray of complex, shape (n_obs, k)
+        :math:`x` at the oracle's ``observation_dofs`` (all DOFs when it has none).
     backward_error : ndarray [-]
         Indicator :math:`\\eta`.
     bound : ndarray [1/s]
@@ -167,17 +178,15 @@ class RomSolve:
     estimate : ndarray [1/s]
         Second-order error estimate :math:`\\hat\\epsilon = \\epsilon\\eta/\\kappa` (module docstring).
     accepted : ndarray of bool
-    qep : QEP
-        Full matrices at the realisation.
     """
 
     eigenvalues: np.ndarray
+    coordinates: np.ndarray
     shapes: np.ndarray
     backward_error: np.ndarray
     bound: np.ndarray
     estimate: np.ndarray
     accepted: np.ndarray
-    qep: object
 
 
 @dataclass(frozen=True)
@@ -273,6 +282,12 @@ class RomOracle:
         (an estimate thousands of times too large on the FE brake) when the basis has none.
     safety : float
         The effectivity used is ``effectivity / safety`` (stored in :attr:`effectivity`).
+    residual : {"reduced", "explicit"}
+        How the full-space residuals are formed: from offline reduced forms
+        (:mod:`oracle.rom.residual`, default: no size-``n`` work per realisation; the forms cost one
+        blocked QR of an ``n x (g r)`` matrix per basis, redone after an enrichment), or explicitly
+        from the assembled full matrices and lifted vectors (:func:`eigenpair_errors`). A problem
+        with a remainder but no ``remainder_dofs`` is always handled explicitly.
     """
 
     def __init__(self, problem: ParametricQEP, basis, *, fmin: float, fmax: float, ftol: float = 1e-3,
@@ -280,7 +295,12 @@ class RomOracle:
                  full_solver: Callable[[Mapping[str, float]], CEAResult] | None = None, observation_dofs=None,
                  seed: int = 0, control: str = "indicator", indicator_tol: float | None = None,
                  indicator_factor: float = 10.0, min_modes: int | None = None, max_damping_ratio: float = 0.15,
-                 effectivity: float | None = None, safety: float = 2.0):
+                 effectivity: float | None = None, safety: float = 2.0, residual: str = "reduced"):
+        if residual not in ("reduced", "explicit"):
+            raise ValueError(f"residual must be 'reduced' or 'explicit', got {residual!r}")
+        if residual == "reduced" and problem.remainder is not None and problem.remainder_dofs is None:
+            residual = "explicit"
+        self.residual = residual
         if control not in ("indicator", "bound"):
             raise ValueError(f"control must be 'indicator' or 'bound', got {control!r}")
         if indicator_tol is not None and not indicator_tol > 0:
@@ -339,6 +359,12 @@ class RomOracle:
         self.V = np.ascontiguousarray(V)
         self.V.setflags(write=False)
         self.projected = self.problem.project(self.V)
+        self.forms = residual_forms(self.problem, self.V) if self.residual == "reduced" else None
+
+    def lift(self, rs: "RomSolve", dofs=None) -> np.ndarray:
+        """Mode shapes :math:`Vq` of a :class:`RomSolve` on ``dofs`` (default all), shape (len(dofs), k)."""
+        V = self.V if dofs is None else self.V[np.asarray(dofs, np.int64)]
+        return _rc(V, rs.coordinates)
 
     @property
     def basis_size(self) -> int:
@@ -362,13 +388,25 @@ class RomOracle:
         lam, Q, W = lam_all[keep], Q[:, keep], W[:, keep]
         order = np.argsort(lam.imag, kind="stable")
         lam, Q, W = lam[order], Q[:, order], W[:, order]
-        X, Y = self.V @ Q, self.V @ W
-        X /= np.linalg.norm(X, axis=0, keepdims=True)
-        k = np.argmax(np.abs(X), axis=0)
-        ph = X[k, np.arange(X.shape[1])]
-        X *= (np.abs(ph) / ph)[None, :]
-        qep = as_qep(*self.problem.matrices(params, theta=th, remainder=rem))
-        eta, bound = eigenpair_errors(qep, lam, X, Y)
+        obs = self.observation_dofs
+        if self.forms is not None:
+            eta, bound, xn = reduced_errors(self.forms, self.problem, th, rem, lam, Q, W, Mr, Cr)
+            Q = Q / np.where(xn > 0, xn, 1.0)[None, :]
+            X = _rc(self.V if obs is None else self.V[obs], Q)
+        else:
+            X, Y = _rc(self.V, Q), _rc(self.V, W)
+            qep = as_qep(*self.problem.matrices(params, theta=th, remainder=rem))
+            eta, bound = eigenpair_errors(qep, lam, X, Y)
+            xn = np.linalg.norm(X, axis=0)
+            Q = Q / np.where(xn > 0, xn, 1.0)[None, :]
+            X = X / np.where(xn > 0, xn, 1.0)[None, :]
+            if obs is not None:
+                X = X[obs]
+        if X.size:  # deterministic phase: the largest-modulus lifted entry real and positive
+            k = np.argmax(np.abs(X), axis=0)
+            ph = X[k, np.arange(X.shape[1])]  # non-zero: x has unit norm and this is its largest entry
+            u = np.abs(ph) / ph
+            X, Q = X * u[None, :], Q * u[None, :]
         est = bound * eta / self.effectivity
         real_tol = self.rtol_real * np.maximum(np.abs(lam.real), self.real_floor * np.abs(lam))
         if self.control == "indicator":
@@ -376,7 +414,7 @@ class RomOracle:
         else:
             ok_f = bound <= self.ftol * lam.imag
             accepted = ok_f & ((bound <= real_tol) | (lam.real + bound <= 0))
-        return RomSolve(lam, X, eta, bound, est, accepted, qep)
+        return RomSolve(lam, Q, X, eta, bound, est, accepted)
 
     def rejection(self, rs: RomSolve) -> str:
         """Why a ROM solve is not accepted (``""`` when it is): rejected modes, or too few band modes."""
@@ -405,7 +443,7 @@ class RomOracle:
         t0 = time.perf_counter()
         r_used = self.basis_size
         rs = self.rom_solve(params)
-        lam, X, eta, accepted, qep = rs.eigenvalues, rs.shapes, rs.backward_error, rs.accepted, rs.qep
+        lam, X, eta, accepted = rs.eigenvalues, rs.shapes, rs.backward_error, rs.accepted
         est = rs.bound
         t_rom = time.perf_counter() - t0
         rel = est / np.abs(lam) if lam.size else np.zeros(0)
@@ -418,7 +456,7 @@ class RomOracle:
             if self.enrich and full.n_modes:
                 if full.mode_shapes.shape[0] != self.problem.n:
                     raise ValueError("the full solver must return mode shapes on all DOFs for enrichment")
-                M0 = qep.M
+                M0 = self.problem.matrices(dict(params))[0]
                 V = m_orthonormal_extend(self.V, full.mode_shapes, M0)
                 n_added = V.shape[1] - self.basis_size
                 if n_added:
@@ -429,7 +467,7 @@ class RomOracle:
                                diagnostics={**full.diagnostics, "rom_fell_back": True}, unstable_tol=full.unstable_tol)
         else:
             result = CEAResult(
-                eigenvalues=lam, mode_shapes=X if obs is None else X[obs], residuals=eta, method="projection",
+                eigenvalues=lam, mode_shapes=X, residuals=eta, method="projection",
                 observation_dofs=obs,
                 diagnostics={"n_dof": self.problem.n, "fmin_hz": self.fmin, "fmax_hz": self.fmax,
                              "basis_size": r_used, "rom": True, "rom_fell_back": False,
@@ -477,7 +515,7 @@ def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training
         W = np.hstack([w for i, w in enumerate(snapshots) if i != k])
         V, _ = pod_basis(np.hstack([W.real, W.imag]), M, energy=energy, max_rank=max_rank)
         rom = RomOracle(problem, V, fmin=fmin, fmax=fmax, indicator_tol=1.0, min_modes=0, fallback=False,
-                        effectivity=1.0, safety=1.0)
+                        effectivity=1.0, safety=1.0, residual="explicit")  # one solve: forms not worth it
         rs = rom.rom_solve(dict(training_points[k]))
         ref = training_results[k].eigenvalues
         ref = ref[(ref.imag >= 2 * np.pi * fmin) & (ref.imag <= 2 * np.pi * fmax)]

@@ -78,11 +78,17 @@ class ParametricQEP:
     remainder : callable or None
         ``remainder(params) -> None or {"C": sparse, "K": sparse}`` (missing keys: zero); the
         non-affine part at ``params``.
+    remainder_dofs : array_like of int or None
+        DOFs outside whose rows and columns the remainder is zero (the FE brake: the contact-pair
+        DOFs). With it the reduced-order oracle forms the remainder's share of the full-space
+        residual on these rows only (:mod:`oracle.rom.residual`); ``None`` with a remainder: the
+        residual is computed in the full space.
     """
 
     terms: tuple
     coefficients: Callable[[Mapping[str, float]], Mapping[str, float]]
     remainder: Callable[[Mapping[str, float]], Mapping[str, sp.spmatrix] | None] | None = None
+    remainder_dofs: np.ndarray | None = None
 
     def __post_init__(self):
         terms = tuple(self.terms)
@@ -97,6 +103,12 @@ class ParametricQEP:
         if not any(t.target == "M" for t in terms):
             raise ValueError("no term targets the mass matrix M")
         object.__setattr__(self, "terms", terms)
+        if self.remainder_dofs is not None:
+            d = np.unique(np.asarray(self.remainder_dofs, np.int64))
+            if d.size and (d[0] < 0 or d[-1] >= self.n):
+                raise ValueError(f"remainder_dofs must lie in [0, {self.n}), got range [{d[0]}, {d[-1]}]")
+            d.setflags(write=False)
+            object.__setattr__(self, "remainder_dofs", d)
 
     @property
     def n(self) -> int:
@@ -174,11 +186,21 @@ class ParametricQEP:
         return ProjectedTerms({t.name: V.T @ (t.matrix @ V) for t in self.terms}, int(V.shape[1]))
 
     def reduced(self, projected: ProjectedTerms, theta: Mapping[str, float], V=None, remainder=None):
-        """Reduced ``(Mr, Cr, Kr)`` from projected terms plus the directly projected remainder."""
+        """Reduced ``(Mr, Cr, Kr)`` from projected terms plus the directly projected remainder.
+
+        The remainder is projected through the rows of ``V`` at its non-zero rows and columns only
+        (no size-``n`` product).
+        """
         r = projected.basis_size
         out = {k: np.zeros((r, r)) for k in TARGETS}
         for t in self.terms:
             out[t.target] += theta[t.name] * projected.matrices[t.name]
         for k, A in (remainder or {}).items():
-            out[k] += V.T @ (A @ V)
+            A = sp.csr_matrix(A)
+            A.eliminate_zeros()
+            if A.nnz == 0:
+                continue
+            rows = np.flatnonzero(np.diff(A.indptr))
+            cols = np.unique(A.indices)
+            out[k] += V[rows].T @ (A[rows][:, cols] @ V[cols])
         return out["M"], out["C"], out["K"]
