@@ -47,14 +47,16 @@ def test_rebuilt_parts_match_the_oracle_entries_only_they_fill(model):
 
     m = model.model
     comp = m.node_component[m.free // 3]
-    pad, cal, br = np.flatnonzero((comp == 1) | (comp == 2)), np.flatnonzero(comp == 3), np.flatnonzero(comp == 4)
+    # a lumped body's DOFs: its translations (3, 4) and, where it is rigid, its rotations (5, 6)
+    pad, cal, br = (np.flatnonzero((comp == 1) | (comp == 2)), np.flatnonzero((comp == 3) | (comp == 5)),
+                    np.flatnonzero((comp == 4) | (comp == 6)))
     Ka, Kp = fe.abutment_springs(m), fe.calliper_springs(m)
     ref = m.K_fixed[pad][:, br].toarray()
     assert np.abs(ref).max() > 0 and np.abs(Ka[pad][:, br].toarray() - ref).max() <= 1e-12 * np.abs(ref).max()
     ref = m.K_fixed[pad][:, cal].toarray()
     assert np.abs(ref).max() > 0 and np.abs(Kp[pad][:, cal].toarray() - ref).max() <= 1e-12 * np.abs(ref).max()
     np.testing.assert_allclose(fe.lumped_mass(m, "calliper")[cal][:, cal].toarray() * m.spec["calliper.mass"],
-                               m.M[cal][:, cal].toarray(), rtol=1e-14)
+                               m.M[cal][:, cal].toarray(), rtol=1e-14, atol=1e-14 * m.spec["calliper.mass"])
     # the flange part is symmetric, positive semi-definite, inside the rotor block and below it
     Kf = fe.flange_stiffness(m)
     assert abs(Kf - Kf.T).max() <= 1e-12 * abs(Kf).max()
@@ -62,11 +64,16 @@ def test_rebuilt_parts_match_the_oracle_entries_only_they_fill(model):
     x = np.random.default_rng(0).standard_normal(m.n_dof)
     x[comp != 0] = 0.0
     assert 0.0 < x @ (Kf @ x) < x @ (m.K_fixed @ x)
-    # each spring family is a set of springs: zero energy under a rigid translation of everything
-    ones = np.zeros(3 * m.n_nodes)
-    ones[2::3] = 1.0
+    # each spring family is a set of springs: zero energy under a rigid motion of everything
+    # (with rigid lumped bodies all six; with point bodies a translation)
+    if hasattr(m, "rigid_body_motions"):
+        R = m.rigid_body_motions()
+    else:
+        R = np.zeros((3 * m.n_nodes, 1))
+        R[2::3] = 1.0
+        R = R[m.free]
     for K in (Ka, Kp):
-        assert np.abs(K @ ones[m.free]).max() <= 1e-9 * abs(K).max()
+        assert np.abs(K @ R).max() <= 1e-9 * abs(K).max()
 
 
 def test_lining_modulus_matches_the_oracle_realisation(model):

@@ -8,8 +8,10 @@ enter as modifications of the exported matrices (free DOFs):
 .. math::
 
     K(\\theta) &= K_0(E_z) + (s_K - 1) K_r - s_K\\,\\alpha_E \\Delta T\\, K_r^{\\xi}
-                 - s_K\\, c_f\\, K_{fl} + (s_a - 1) K_{ab} + \\Big(\\frac{1}{1 + \\eta} - 1\\Big) K_{pf},\\\\
-    M(\\theta) &= M_0 + (s_\\rho - 1) M_r + m_a\\, P_a + \\Delta m_c\\, P_c,
+                 - s_K\\, c_f\\, K_{fl} + (s_a - 1) K_{ab} + \\Big(\\frac{1}{1 + \\eta} - 1\\Big) K_{pf}
+                 - s_\\rho (s\\Omega_0)^2 M_{xy},\\\\
+    M(\\theta) &= M_0 + (s_\\rho - 1) M_r + m_a\\, P_a + \\Delta m_c\\, P_c,\\\\
+    G(\\theta) &= s_\\rho\\, s\\Omega_0\\, G_1,
 
 with
 
@@ -25,8 +27,14 @@ with
 - :math:`K_{pf}` the piston and finger springs between the pad back faces and the calliper
   (:func:`~uqbrake.calibration.fe_effects.calliper_springs`); a shim layer of compliance
   :math:`\\eta` times theirs in series scales them by :math:`1/(1+\\eta)`;
-- :math:`P_a` three unit masses at the rotor node nearest the added-mass position, :math:`P_c` at the
-  lumped calliper node.
+- :math:`P_a` three unit masses at the rotor node nearest the added-mass position, :math:`P_c` the
+  lumped calliper's mass matrix per kg (translations and, for the rigid calliper, its rotary inertia
+  at the same radii of gyration);
+- :math:`G_1` and :math:`M_{xy}` the rotor's gyroscopic matrix at unit spin and its in-plane mass
+  (:mod:`uqbrake.calibration.fe_rotation`): the rotor spinning at :math:`\\Omega = s\\Omega_0`,
+  :math:`\\Omega_0 = V/R` the study's spin [rad/s] (``spin_rate``), adds Coriolis coupling and spin
+  softening (not the centrifugal stress stiffening; see that module). With :math:`s \\ne 0` the modes
+  are those of :math:`M\\ddot u + G\\dot u + Ku = 0` (complex shapes, real frequencies).
 
 Declared parameters: ``rotor_stiffness_scale`` :math:`s_K`, ``rotor_density_scale``
 :math:`s_\\rho`, ``E_z`` (lining normal modulus) [Pa]. Candidate effects (all off by default):
@@ -40,10 +48,12 @@ name                    symbol                    off  physics
 ``abutment_stiffness``  :math:`s_a` [-]           1    abutment clip stiffness factor
 ``shim_compliance``     :math:`\\eta` [-]         0    shim between backplates and piston/fingers
 ``calliper_mass``       :math:`\\Delta m_c` [kg]  0    calliper mass error
+``rotor_rotation``      :math:`s` [-]             0    rotor spin :math:`s\\Omega_0`: gyroscopic + spin softening
 ======================  ========================  ===  ==============================================
 
 Sensitivities are exact, :math:`d\\lambda/d\\theta = \\phi^T(dK/d\\theta - \\lambda\\, dM/d\\theta)\\phi`
-(mass-normalised :math:`\\phi`), for every matrix parameter (``shim_compliance`` by the chain rule
+(mass-normalised :math:`\\phi`; with rotation the gyroscopic form of
+:func:`uqbrake.calibration.fe_rotation.frequency_derivative`), for every matrix parameter (``shim_compliance`` by the chain rule
 :math:`dK/d\\eta = -K_{pf}/(1+\\eta)^2`); ``E_z`` enters through the lining only, with
 :math:`dK = \\sum_k c_k'(E_z) K_{lining,k}` with the five Voigt coefficients :math:`c_k` of the
 lining differentiated by a central difference of those scalars (the contact stiffness, which the
@@ -51,7 +61,7 @@ constructor checks to be independent of ``E_z``, drops out).
 
 ``basis="ritz"`` replaces the sparse eigensolve by a Rayleigh-Ritz projection on a fixed basis:
 the nominal real modes plus the static corrections :math:`K_0^{-1} D X_0` of every parameter
-direction :math:`D` above, mass-orthonormalised. Eigenvalues are then exact for the projected
+direction :math:`D` above (:math:`G_1` and :math:`M_{xy}` included), mass-orthonormalised. Eigenvalues are then exact for the projected
 model (and its sensitivities exact for it); its error against the full eigensolve is second order
 in the parameter change and is measured by the tests.
 """
@@ -66,7 +76,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from uqbrake.calibration import fe_effects
+from uqbrake.calibration import fe_effects, fe_rotation
 from uqbrake.calibration.model import CandidateEffect, ModalPrediction, Parameter, full_theta
 
 __all__ = ["FEBrakeCalibrationModel"]
@@ -137,6 +147,10 @@ class FEBrakeCalibrationModel:
         self._K_ab = fe_effects.abutment_springs(m)
         self._K_pf = fe_effects.calliper_springs(m)
         self._P_c = fe_effects.lumped_mass(m, "calliper")
+        #: the study's rotor spin Omega_0 = V / R [rad/s] (signed); rotor_rotation multiplies it
+        self.spin_rate = fe_rotation.study_spin_rate(s)
+        self._G_1 = fe_rotation.gyroscopic_matrix(m, self._M_r)
+        self._M_xy = fe_rotation.in_plane_mass(m, self._M_r)
         obs = m.observation_dofs
         self._obs = obs
         onode = m.free[obs] // 3
@@ -193,6 +207,9 @@ class FEBrakeCalibrationModel:
             CandidateEffect("shim_compliance", 0.0, 0.0, 5.0, 1.0, "-",
                             "shim in series with piston and fingers, compliance relative to theirs"),
             CandidateEffect("calliper_mass", 0.0, -0.5 * mc, mc, 0.5, "kg", "calliper mass error"),
+            CandidateEffect("rotor_rotation", 0.0, 0.0, 400.0, 200.0, "-",
+                            f"rotor spin as a factor of the study's {abs(self.spin_rate):.4g} rad/s (V/R): "
+                            "gyroscopic coupling and spin softening of the rotor"),
         )
 
     def _lining_coefficients(self, E_z: float) -> np.ndarray:
@@ -236,12 +253,19 @@ class FEBrakeCalibrationModel:
             (t["added_mass"], "P_a"),
             (t["calliper_mass"], "P_c"),
         ]
+        spin = t["rotor_rotation"] * self.spin_rate
+        k_terms.append((-t["rotor_density_scale"] * spin**2, "M_xy"))
         return k_terms, m_terms
+
+    def _gyro_coefficient(self, t: Mapping[str, float]) -> float:
+        """``G = c G_1`` with ``c = s_rho s Omega_0`` [rad/s]."""
+        return t["rotor_density_scale"] * t["rotor_rotation"] * self.spin_rate
 
     def _parts(self) -> dict:
         """The sparse parts [N/m] or [kg] by name, free DOFs."""
         parts = {"K_r": self._K_r, "K_rxi": self._K_rxi, "K_fl": self._K_fl, "K_ab": self._K_ab,
-                 "K_pf": self._K_pf, "M_r": self._M_r, "P_a": self._P_a, "P_c": self._P_c}
+                 "K_pf": self._K_pf, "M_r": self._M_r, "P_a": self._P_a, "P_c": self._P_c,
+                 "M_xy": self._M_xy, "G_1": self._G_1}
         parts.update({f"K_lining{k}": Kk for k, Kk in enumerate(self.model.K_lining)})
         return parts
 
@@ -260,23 +284,29 @@ class FEBrakeCalibrationModel:
                 M = M + c * P[name]
         return sp.csr_matrix(K), sp.csr_matrix(M)
 
+    def gyroscopic(self, theta: Mapping[str, float] | None = None) -> sp.csr_matrix:
+        """Gyroscopic matrix ``G`` [kg/s] on the free DOFs (zero unless ``rotor_rotation`` is on)."""
+        return sp.csr_matrix(self._gyro_coefficient(full_theta(self, theta)) * self._G_1)
+
     def _derivatives(self, t: Mapping[str, float], name: str):
-        """``(dK terms, dM terms)``: ``(coefficient, part name)`` lists of the derivative of the
-        assembled matrices with respect to one parameter."""
-        sK, eta = t["rotor_stiffness_scale"], t["shim_compliance"]
+        """``(dK terms, dM terms, dG terms)``: ``(coefficient, part name)`` lists of the derivative
+        of the assembled matrices with respect to one parameter."""
+        sK, eta, srho = t["rotor_stiffness_scale"], t["shim_compliance"], t["rotor_density_scale"]
+        spin = t["rotor_rotation"] * self.spin_rate
         table = {
             "rotor_stiffness_scale": ([(1.0, "K_r"), (-self.alpha_E * t["thermal_gradient"], "K_rxi"),
-                                       (-t["mount_compliance"], "K_fl")], []),
-            "rotor_density_scale": ([], [(1.0, "M_r")]),
-            "thermal_gradient": ([(-sK * self.alpha_E, "K_rxi")], []),
-            "added_mass": ([], [(1.0, "P_a")]),
-            "mount_compliance": ([(-sK, "K_fl")], []),
-            "abutment_stiffness": ([(1.0, "K_ab")], []),
-            "shim_compliance": ([(-1.0 / (1.0 + eta) ** 2, "K_pf")], []),
-            "calliper_mass": ([], [(1.0, "P_c")]),
+                                       (-t["mount_compliance"], "K_fl")], [], []),
+            "rotor_density_scale": ([(-spin**2, "M_xy")], [(1.0, "M_r")], [(spin, "G_1")]),
+            "thermal_gradient": ([(-sK * self.alpha_E, "K_rxi")], [], []),
+            "added_mass": ([], [(1.0, "P_a")], []),
+            "mount_compliance": ([(-sK, "K_fl")], [], []),
+            "abutment_stiffness": ([(1.0, "K_ab")], [], []),
+            "shim_compliance": ([(-1.0 / (1.0 + eta) ** 2, "K_pf")], [], []),
+            "calliper_mass": ([], [(1.0, "P_c")], []),
+            "rotor_rotation": ([(-2.0 * srho * spin * self.spin_rate, "M_xy")], [], [(srho * self.spin_rate, "G_1")]),
         }
         if name == "E_z":
-            return [(c, f"K_lining{k}") for k, c in enumerate(self._lining_dcoefficients(t["E_z"]))], []
+            return [(c, f"K_lining{k}") for k, c in enumerate(self._lining_dcoefficients(t["E_z"]))], [], []
         if name not in table:
             raise KeyError(f"unknown parameter {name!r}")
         return table[name]
@@ -294,9 +324,9 @@ class FEBrakeCalibrationModel:
         X0 = b.vectors
         lu = splu(sp.csc_matrix(K0))
         P = self._parts()
-        directions = ["K_r", "K_rxi", "K_fl", "K_ab", "K_pf", "M_r", "P_a", "P_c"]
+        directions = ["K_r", "K_rxi", "K_fl", "K_ab", "K_pf", "M_r", "P_a", "P_c", "M_xy", "G_1"]
         blocks = [X0] + [lu.solve(np.asarray(P[d] @ X0)) for d in directions]
-        dK, _ = self._derivatives(t0, "E_z")
+        dK, _, _ = self._derivatives(t0, "E_z")
         blocks.append(lu.solve(np.asarray(sum(c * (P[n] @ X0) for c, n in dK))))
         V = np.hstack(blocks)
         G = V.T @ (M0 @ V)
@@ -326,6 +356,10 @@ class FEBrakeCalibrationModel:
             if ck != 0.0:
                 Mr = Mr + ck * P[name]
         n = min(self.n_modes, R["n_nominal"])
+        g = self._gyro_coefficient(t)
+        if g != 0.0:
+            omega, Y = fe_rotation.gyroscopic_modes(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T), g * P["G_1"], n)
+            return omega**2, Y
         w, Y = scipy.linalg.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T), subset_by_index=(0, n - 1))
         return w, Y
 
@@ -344,8 +378,13 @@ class FEBrakeCalibrationModel:
             from oracle.cea import real_modes
 
             K, M = self.matrices(t)
-            basis = real_modes(K, M, self.n_modes)
-            omega2, X = basis.omega2, basis.vectors
+            g = self._gyro_coefficient(t)
+            if g != 0.0:
+                omega, X = fe_rotation.sparse_gyroscopic_modes(K, M, g * self._G_1, self.n_modes)
+                omega2 = omega**2
+            else:
+                basis = real_modes(K, M, self.n_modes)
+                omega2, X = basis.omega2, basis.vectors
         f = np.sqrt(np.clip(omega2, 0.0, None)) / _TWO_PI
         keep = f <= self.fmax_hz
         out = (f[keep], None if X is None else X[:, keep], None if Y is None else Y[:, keep])
@@ -361,7 +400,7 @@ class FEBrakeCalibrationModel:
             from oracle.fe.realisation import energy_fractions
 
             return np.argmax(energy_fractions(self.model, X), axis=1)
-        Eg = np.sum(Y[None] * (self._ritz["group_mass"] @ Y), axis=1)
+        Eg = np.real(np.sum(np.conj(Y)[None] * (self._ritz["group_mass"] @ Y), axis=1))
         return np.argmax(Eg, axis=0)
 
     def _labels(self, X_rotor, comps):
@@ -410,11 +449,15 @@ class FEBrakeCalibrationModel:
         """``d f / d theta`` [Hz per unit], shape (n_modes, len(names)) (module docstring).
 
         With ``basis="ritz"`` the quadratic forms are taken in the Ritz space (exact for the
-        projected model).
+        projected model). With the rotor spinning, the gyroscopic form
+        :math:`d\\omega = \\omega\\, x^H(dK - \\omega^2 dM + i\\omega\\, dG)x / (2\\omega^2 - i\\omega\\, x^H G x)`
+        (mass-normalised :math:`x`; :func:`uqbrake.calibration.fe_rotation.frequency_derivative`
+        with :math:`x^H K x` eliminated by the eigenvalue equation).
         """
         t = full_theta(self, theta)
         f, X, Y = self._modes(t)
-        lam = (_TWO_PI * f) ** 2
+        omega = _TWO_PI * f
+        lam = omega**2
         if Y is None:
             parts, Z = self._parts(), X
         else:
@@ -423,18 +466,24 @@ class FEBrakeCalibrationModel:
 
         def q(name):
             if name not in quad:
-                quad[name] = np.einsum("ij,ij->j", Z, np.asarray(parts[name] @ Z))
+                v = np.einsum("ij,ij->j", np.conj(Z), np.asarray(parts[name] @ Z))
+                quad[name] = v if np.iscomplexobj(v) else v.astype(complex)
             return quad[name]
 
+        g = self._gyro_coefficient(t)
+        den = 2.0 * lam - (np.real(1j * omega * g * q("G_1")) if g != 0.0 else 0.0)
         out = np.zeros((f.size, len(names)))
         for j, name in enumerate(names):
-            dK, dM = self._derivatives(t, name)
-            dl = np.zeros(f.size)
+            dK, dM, dG = self._derivatives(t, name)
+            num = np.zeros(f.size, complex)
             for c, part in dK:
                 if c != 0.0:
-                    dl += c * q(part)
+                    num += c * q(part)
             for c, part in dM:
                 if c != 0.0:
-                    dl -= lam * c * q(part)
-            out[:, j] = dl / (2.0 * _TWO_PI**2 * f)
+                    num -= lam * c * q(part)
+            for c, part in dG:
+                if c != 0.0:
+                    num += 1j * omega * c * q(part)
+            out[:, j] = omega * np.real(num) / den / _TWO_PI
         return out

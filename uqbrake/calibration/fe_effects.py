@@ -1,10 +1,12 @@
 """Enrichment matrices of the FE brake, rebuilt from what :class:`oracle.fe.BrakeModel` exposes.
 
-The FE oracle stores its springs summed into ``K_fixed`` and does not keep them apart. The
-candidate effects of :mod:`uqbrake.calibration.fe_adapter` need single parts of it (one spring
-family, one element group); each function here rebuilds that part from the model's geometry and
-spec the way :func:`oracle.fe.build_model` assembles it, on the model's free DOFs. Tests check
-each rebuilt part against the entries of ``K_fixed`` / ``M`` that only it fills.
+The candidate effects of :mod:`uqbrake.calibration.fe_adapter` need single parts of ``K_fixed``
+and ``M`` (one spring family, one element group, one lumped body). Where the model exposes a part
+(``BrakeModel.springs``: the spring families; ``BrakeModel.lumped``: the rigid calliper and
+bracket with their rotary inertia) it is taken from there; otherwise it is rebuilt from the
+model's geometry and spec the way :func:`oracle.fe.build_model` assembled it before the lumped
+bodies had rotations (point springs, point masses). Tests check each part against the entries of
+``K_fixed`` / ``M`` that only it fills.
 
 All functions are pure: a model in, a sparse matrix (shape ``(n_free, n_free)``) out.
 """
@@ -26,7 +28,8 @@ __all__ = [
 
 
 def node_offsets(model) -> np.ndarray:
-    """First node of rotor, inner pad, outer pad, calliper, bracket and the node count, shape (6,)."""
+    """First node of rotor, inner pad, outer pad, calliper, bracket, shape (6,) (the last entry is
+    the node after the bracket's translation node)."""
     geo = model.geometry
     return np.cumsum([0, geo.rotor.n_nodes, geo.inner_pad.n_nodes, geo.outer_pad.n_nodes, 1, 1])
 
@@ -92,9 +95,14 @@ def abutment_springs(model) -> sp.csr_matrix:
     """Abutment clip springs between the backplate ears and the bracket [N/m], free DOFs.
 
     Tangential, radial and axial springs (``abutment.*_stiffness`` of the spec), shared equally by
-    the ear nodes of each backplate end, as in the dynamic model of :func:`oracle.fe.build_model`.
+    the ear nodes of each backplate end: ``model.springs["abutment"]`` where the model has it
+    (attached to the rigid bracket), else rebuilt as springs to the bracket's point node.
     """
     from oracle.fe.geometry import PAD_TAGS
+
+    springs = getattr(model, "springs", None) or {}
+    if "abutment" in springs:
+        return sp.csr_matrix(springs["abutment"])
 
     s, geo = model.spec, model.geometry
     off = node_offsets(model)
@@ -118,8 +126,13 @@ def abutment_springs(model) -> sp.csr_matrix:
 
 def calliper_springs(model) -> sp.csr_matrix:
     """Piston (inboard back face) and finger (outboard back face) springs to the calliper node
-    [N/m], free DOFs: axial springs weighted by the consistent back-face area."""
+    [N/m], free DOFs: axial springs weighted by the consistent back-face area
+    (``model.springs["piston_finger"]`` where the model has it)."""
     from oracle.fe.assembly import facet_weights
+
+    springs = getattr(model, "springs", None) or {}
+    if "piston_finger" in springs:
+        return sp.csr_matrix(springs["piston_finger"])
 
     s, geo = model.spec, model.geometry
     off = node_offsets(model)
@@ -136,11 +149,25 @@ def calliper_springs(model) -> sp.csr_matrix:
 
 
 def lumped_mass(model, component: str) -> sp.csr_matrix:
-    """Unit mass [kg per kg] on the three free DOFs of a lumped node (``"calliper"`` or ``"bracket"``)."""
-    off = node_offsets(model)
-    node = {"calliper": int(off[3]), "bracket": int(off[4])}
-    if component not in node:
+    """Mass matrix of a lumped body per kg of its mass [kg per kg], free DOFs.
+
+    ``component`` is ``"calliper"`` or ``"bracket"``: unit mass on its three translations and,
+    where the body is rigid with rotations (``model.lumped``), its rotary inertia divided by its
+    mass on the rotation DOFs (the radii of gyration held: a mass error of the whole body).
+    """
+    lumped = getattr(model, "lumped", None) or {}
+    if component not in ("calliper", "bracket"):
         raise ValueError(f"lumped component must be 'calliper' or 'bracket', got {component!r}")
-    dofs = model.free_index(_dofs3(node[component]))
-    dofs = dofs[dofs >= 0]
-    return sp.csr_matrix((np.ones(dofs.size), (dofs, dofs)), shape=(model.n_dof, model.n_dof))
+    n = 3 * model.n_nodes
+    if component in lumped:
+        b = lumped[component]
+        t, r = _dofs3(b.node), _dofs3(b.rotation_node)
+        rows = np.concatenate([t, np.repeat(r, 3)])
+        cols = np.concatenate([t, np.tile(r, 3)])
+        vals = np.concatenate([np.ones(3), (np.asarray(b.inertia, float) / b.mass).ravel()])
+    else:
+        off = node_offsets(model)
+        node = {"calliper": int(off[3]), "bracket": int(off[4])}[component]
+        rows = cols = _dofs3(node)
+        vals = np.ones(3)
+    return free_projector(model, sp.coo_matrix((vals, (rows, cols)), shape=(n, n)))
