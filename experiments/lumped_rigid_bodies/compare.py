@@ -1,7 +1,9 @@
 """Before/after comparison of two :mod:`nominal_modes` files: frequency shifts of matched modes.
 
-Each mode of the *before* file in ``[--fmin, --fmax]`` is paired with the *after* mode of the
-largest MAC on the common observation DOFs (the files must share ``observation_dofs``); prints
+Each mode of the *before* file in ``[--fmin, --fmax]`` is paired with an *after* mode by MAC on
+the DOFs both share: all free DOFs of the *before* model when both files hold ``full_shapes``
+(the *after* model may add DOFs after them, as the lumped rotation DOFs are), else the common
+observation DOFs (the files must share ``observation_dofs``); prints
 the median and maximum relative frequency shift over the pairs, the pairs with MAC below
 ``--mac``, and the after modes nobody paired with (new motions) with their dominant energy group.
 
@@ -54,7 +56,12 @@ def compare(before: dict, after: dict, fmin: float, fmax: float, mac_min: float)
         raise ValueError("the two files observe different DOFs")
     fb, fa = before["frequency_hz"], after["frequency_hz"]
     sb = np.nonzero((fb >= fmin) & (fb <= fmax))[0]
-    mac = subspace_mac(before["shapes"][:, sb], after["shapes"], fa)
+    if "full_shapes" in before and "full_shapes" in after:
+        nb = before["full_shapes"].shape[0]
+        B, A = before["full_shapes"][:, sb].astype(float), after["full_shapes"][:nb].astype(float)
+    else:
+        B, A = before["shapes"][:, sb], after["shapes"]
+    mac = subspace_mac(B, A, fa)
     score = mac - 2.0 * np.abs(np.log(fa[None, :] / fb[sb, None]))
     i, j = linear_sum_assignment(-score)
     ok = mac[i, j] >= mac_min

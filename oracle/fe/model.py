@@ -153,7 +153,8 @@ class BrakeModel:
     pairs : ContactPairs
     observation_dofs : ndarray of int
         Free DOFs kept in mode shapes of every realisation (all 3 DOFs of the nodes of
-        :func:`_observation_nodes` and of the two lumped nodes), sorted.
+        :func:`_observation_nodes` and the translations of the two lumped bodies; their
+        rotations are not observed), sorted.
     dof_group : ndarray of int, shape (n_free,)
         Index into :data:`ENERGY_GROUPS`.
     volumes : dict of str -> float [m^3]
