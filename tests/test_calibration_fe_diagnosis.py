@@ -84,3 +84,36 @@ def test_fit_with_mac_terms_recovers_the_declared_parameters(model):
     for k in names:
         assert mac.std[k] <= plain.std[k] * (1 + 1e-6), (k, mac.std[k], plain.std[k])
     print("std without / with MAC terms: " + ", ".join(f"{k} {plain.std[k]:.3g} / {mac.std[k]:.3g}" for k in names))
+
+
+@pytest.mark.slow
+def test_change_outside_the_library_is_not_attributed(model):
+    """A 60-degree sector of the friction ring at 30 % stiffness (a flaw no candidate models: it
+    breaks the axial symmetry), added to the exported stiffness of the truth model: the verdict is
+    "unexplained structured residual" and no effect is named, although a wrong candidate improves
+    AICc, BIC and the held-out modes (a verdict that named the best-ranked or best-improving
+    candidate fails here); only the chi-square test of its refit stops it."""
+    from uqbrake.calibration import VERDICT_UNEXPLAINED
+    from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
+    from uqbrake.calibration.fe_effects import ring_sector_stiffness
+
+    dk = ring_sector_stiffness(model.model, factor=0.3, theta_range=(-np.pi / 6, np.pi / 6))
+    truth_model = FEBrakeCalibrationModel(brake_model=model.model, n_modes=16, basis="ritz", extra_k=dk)
+    meas = synthesize(truth_model, DECLARED_TRUTH, noise_rel=2e-3, shape_noise=0.01, seed=8)
+    smap = shape_map(meas, model.observation_points, model.observation_directions, tol=1e-9)
+    problem = CalibrationProblem(model, meas, smap=smap, max_rel_gap=0.3)
+    d = diagnose(problem, holdout=4, top_k=2, max_effects=1)
+    print(f"ring sector x0.3: verdict {d.text}; declared fitted chi2 {d.baseline.fit.chi2:.1f} on {d.baseline.fit.dof} "
+          f"dof, held-out {d.baseline.cv.score:.2f}; refits: "
+          + "; ".join(f"{c.effects[0]} chi2 {c.fit.chi2:.1f} held-out {c.cv.score:.2f} ({', '.join(c.reasons)})"
+                      for c in d.comparisons))
+    assert d.baseline.fit.p_value < 1e-6
+    assert d.verdict == VERDICT_UNEXPLAINED and d.effect is None and d.chosen is None and d.effects == ()
+    assert d.comparisons and not any(c.accepted for c in d.comparisons)
+    # the best-ranked candidate does explain part of the residual ...
+    assert d.ranking[0].refit_explained_chi2 > 0.0
+    # ... and some wrong candidate beats the declared-only fit on every relative criterion
+    base = d.baseline
+    assert any(c.aicc < base.aicc and c.bic < base.bic and c.cv.score < base.cv.score for c in d.comparisons)
+    # yet every refit leaves a residual far above the noise
+    assert min(c.fit.chi2 for c in d.comparisons) > 10 * d.baseline.fit.dof

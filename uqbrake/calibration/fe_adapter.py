@@ -107,11 +107,15 @@ class FEBrakeCalibrationModel:
         Nominal modes in the Ritz basis (default ``n_modes + 8``).
     brake_model : oracle.fe.BrakeModel, optional
         An already built model to reuse (``spec`` and ``level`` are then ignored).
+    extra_k : sparse matrix, shape (n_free, n_free), optional
+        A stiffness change [N/m] outside the candidate library, added to the fixed stiffness of every
+        evaluation (the "truth" of a synthetic test, e.g.
+        :func:`~uqbrake.calibration.fe_effects.ring_sector_stiffness`); no parameter touches it.
     """
 
     def __init__(self, spec=None, *, level: str | None = "coarse", n_modes: int = 40, fmax_hz: float = 10_000.0,
                  alpha_E: float = 3.5e-4, mass_position: tuple | None = None, basis: str = "full",
-                 n_ritz: int | None = None, brake_model=None):
+                 n_ritz: int | None = None, brake_model=None, extra_k=None):
         from oracle.fe import BrakeSpec, build_model, load_spec
 
         if basis not in ("full", "ritz"):
@@ -143,6 +147,10 @@ class FEBrakeCalibrationModel:
         self._P_a = sp.csr_matrix((np.ones(dofs.size), (dofs, dofs)), shape=(m.n_dof, m.n_dof))
         self.mass_node = int(nearest)
         self._K_fc = self._fixed_plus_contact()
+        if extra_k is not None:
+            if extra_k.shape != self._K_fc.shape:
+                raise ValueError(f"extra_k must have shape {self._K_fc.shape}, got {extra_k.shape}")
+            self._K_fc = sp.csr_matrix(self._K_fc + extra_k)
         self._K_fl = fe_effects.flange_stiffness(m)
         self._K_ab = fe_effects.abutment_springs(m)
         self._K_pf = fe_effects.calliper_springs(m)

@@ -24,6 +24,7 @@ __all__ = [
     "calliper_springs",
     "lumped_mass",
     "free_projector",
+    "ring_sector_stiffness",
 ]
 
 
@@ -171,3 +172,34 @@ def lumped_mass(model, component: str) -> sp.csr_matrix:
         rows = cols = _dofs3(node)
         vals = np.ones(3)
     return free_projector(model, sp.coo_matrix((vals, (rows, cols)), shape=(n, n)))
+
+
+def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, float]) -> sp.csr_matrix:
+    """Stiffness change [N/m] of scaling the friction-ring elements of one angular sector by ``factor``.
+
+    A local modification *outside* the candidate library (a casting flaw, a crack-weakened or a
+    locally stiffer region of the ring): ``(factor - 1)`` times the elastic stiffness of the ring
+    elements whose centroid angle lies in ``theta_range`` [rad] (``(lo, hi)``, ``-pi <= lo < hi <= pi``),
+    free DOFs. It breaks the rotor's axial symmetry, which no candidate does.
+    """
+    from oracle.fe.assembly import stiffness_matrices
+    from oracle.fe.geometry import ROTOR_TAGS
+    from oracle.fe.materials import transversely_isotropic_D
+
+    lo, hi = theta_range
+    if not (-np.pi <= lo < hi <= np.pi):
+        raise ValueError(f"theta_range must satisfy -pi <= lo < hi <= pi [rad], got {theta_range}")
+    s, rot = model.spec, model.geometry.rotor
+    nodes = rot.element_nodes()  # (27, n_el)
+    c = rot.coords[nodes].mean(axis=0)  # (n_el, 3) centroids
+    th = np.arctan2(c[:, 1], c[:, 0])
+    sel = (rot.element_tags == ROTOR_TAGS["ring"]) & (th >= lo) & (th <= hi)
+    if not sel.any():
+        raise ValueError(f"no ring element has its centroid in theta_range {theta_range}")
+    D = transversely_isotropic_D(s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"],
+                                 s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"],
+                                 s["rotor.ring_material.nu_normal"])
+    (K,) = stiffness_matrices(rot, [D], sel)
+    n = 3 * model.n_nodes
+    K = K.tocoo()
+    return (float(factor) - 1.0) * free_projector(model, sp.coo_matrix((K.data, (K.row, K.col)), shape=(n, n)))
