@@ -134,3 +134,34 @@ def test_ritz_sensitivities_are_exact_for_the_projected_model(ritz):
         dn[name] -= h
         fd = (ritz(up).freq_hz - ritz(dn).freq_hz) / (2 * h)
         assert np.max(np.abs(fd - exact[:, j])) < 1e-5 * np.max(np.abs(exact[:, j])), name
+
+
+def test_ring_sector_stiffness_is_a_local_ring_change(model):
+    """The outside-the-library change: symmetric, only on ring DOFs inside its sector, no rigid-motion
+    energy, negative semi-definite below factor 1, and (factor - 1) times the sector's share of the
+    rotor's own stiffness."""
+    from uqbrake.calibration.fe_effects import ring_sector_stiffness
+
+    m = model.model
+    dk = ring_sector_stiffness(m, factor=0.3, theta_range=(-np.pi / 6, np.pi / 6))
+    up = ring_sector_stiffness(m, factor=2.0, theta_range=(-np.pi / 6, np.pi / 6))
+    assert abs(dk - dk.T).max() <= 1e-12 * abs(dk).max()
+    assert abs(up / 1.0 - dk / -0.7).max() <= 1e-12 * abs(up).max()  # linear in factor - 1
+    rows = np.unique(dk.tocoo().row)
+    node = m.free[rows] // 3
+    assert set(np.unique(m.node_component[node])) == {0}
+    th = np.arctan2(m.coords[node, 1], m.coords[node, 0])
+    assert np.all(np.abs(th) <= np.pi / 6 + 0.2)  # nodes of elements centred in the sector
+    R = m.rigid_body_motions() if hasattr(m, "rigid_body_motions") else None
+    if R is not None:
+        assert np.abs(dk @ R).max() <= 1e-8 * abs(dk).max()
+    x = np.random.default_rng(1).standard_normal(m.n_dof)
+    assert x @ (dk @ x) < 0.0 < x @ (up @ x)
+    # the adapter adds it to every evaluation: the ring softens, frequencies drop
+    from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
+
+    soft = FEBrakeCalibrationModel(brake_model=m, n_modes=12, extra_k=dk)
+    K0, _ = model.matrices()
+    K1, _ = soft.matrices()
+    assert abs((K1 - K0) - dk).max() <= 1e-12 * abs(K0).max()
+    assert np.all(soft().freq_hz <= model().freq_hz * (1 + 1e-9))

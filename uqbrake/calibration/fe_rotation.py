@@ -155,12 +155,17 @@ def gyroscopic_modes(K: np.ndarray, M: np.ndarray, G: np.ndarray, n_modes: int):
     return w, _mass_normalise(align_phase(X), M)
 
 
-def sparse_gyroscopic_modes(K: sp.spmatrix, M: sp.spmatrix, G: sp.spmatrix, n_modes: int, *, tol: float = 0.0):
+def sparse_gyroscopic_modes(K: sp.spmatrix, M: sp.spmatrix, G: sp.spmatrix, n_modes: int, *, tol: float = 0.0,
+                            maxiter: int = 3000):
     """As :func:`gyroscopic_modes`, for sparse matrices: ARPACK on :math:`T = A^{-1} B`, whose
     eigenvalues :math:`i/\\omega` put the lowest frequencies first.
 
     With :math:`A^{-1} = \\begin{pmatrix} 0 & -K^{-1} \\\\ K^{-1} & K^{-1} G K^{-1}\\end{pmatrix}`,
     :math:`T (v_1, v_2) = (-v_2,\\; K^{-1}(M v_1 + G v_2))`: one solve with ``K`` per product.
+
+    Meant for ``G != 0``: on the coarse FE brake at ``G = 0`` one call did not converge in an hour
+    (not investigated); the adapter uses the real-mode solver there. ``maxiter`` bounds the
+    Arnoldi restarts (``scipy.sparse.linalg.ArpackNoConvergence`` beyond).
 
     Returns ``(omega [rad/s] ascending, X complex (n, n_modes))``.
     """
@@ -176,7 +181,7 @@ def sparse_gyroscopic_modes(K: sp.spmatrix, M: sp.spmatrix, G: sp.spmatrix, n_mo
 
     op = LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=float)
     k = min(2 * n_modes + 2, 2 * n - 2)
-    mu, Z = eigs(op, k=k, which="LM", tol=tol, ncv=min(2 * n - 1, max(2 * k + 1, 40)))
+    mu, Z = eigs(op, k=k, which="LM", tol=tol, ncv=min(2 * n - 1, max(2 * k + 1, 40)), maxiter=maxiter)
     # (lambda B + A) z = 0  =>  A^{-1} B z = -z / lambda = (i / omega) z  with  lambda = i omega
     keep = mu.imag > 0
     omega = 1.0 / mu.imag[keep]
