@@ -29,7 +29,7 @@ def ritz(model):
     return FEBrakeCalibrationModel(brake_model=model.model, n_modes=12, basis="ritz")
 
 
-def test_six_candidates_off_by_default(model):
+def test_candidates_off_by_default(model):
     names = [c.name for c in model.candidates]
     assert len(names) >= 5 and len(set(names)) == len(names)
     K0, M0 = model.matrices()
