@@ -68,6 +68,12 @@ the estimate was at least 2.07 times the true error :math:`|\tilde\lambda-\lambd
 mode; 6 of the 10 samples were rejected, among them every one with an unstable real part more than
 1 % off (the 9.7 % one, the only one beyond the tolerance, included); ``tests/test_rom.py`` checks
 both properties on held-out points with a 6- and a deliberately weak 3-point basis.
+With the lumped calliper and bracket bodies of the FE brake (9,498 DOFs coarse, 65,802 default) the
+same benchmark measured an effectivity of 1.6e-5 (coarse; 1.1e-6 default), the estimate still at
+least 2.7 (3.0) times every true error, but 1 of 10 (0 of 4) samples accepted: 6 of the 10 coarse
+and all default samples carry spurious Ritz values in the band (21 ROM vs 20 full modes, backward
+error ~5e-5 coarse; 18 vs 16, ~1e-5 default) with no exact eigenvalue near them, which the control
+rejects as it should; enrichment with the fallbacks' vectors did not remove them.
 With ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and,
 if it may be unstable, :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)`
 (first order: falls back almost always). One rejected mode sends the realisation to the full
