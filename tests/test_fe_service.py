@@ -50,6 +50,12 @@ def test_export_writes_readable_matrices_tables_and_mesh(tmp_path, capsys):
     assert set(np.unique(mesh.cell_data["component"][0])) == {0, 1, 2}
     dofs = (tmp_path / "dofs.csv").read_text().splitlines()
     assert len(dofs) == m.n_dof + 1
+    rows = [r.split(",") for r in dofs[1:]]
+    rot = [r for r in rows if r[3].endswith("_rotation")]
+    # the two lumped rigid bodies: three rotations each, labelled as such; every other DOF a translation
+    assert sorted((r[3], r[2]) for r in rot) == sorted((c, a) for c in ("calliper_rotation", "bracket_rotation")
+                                                       for a in ("rx", "ry", "rz"))
+    assert {r[2] for r in rows if not r[3].endswith("_rotation")} == {"x", "y", "z"}
 
 
 def test_model_cea_lists_modes_with_energy_fractions():

@@ -190,7 +190,10 @@ def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, 
         w.writerow(["dof", "node", "direction", "component", "energy_group"])
         for i, a in enumerate(m.free):
             node = a // 3
-            w.writerow([i, node, "xyz"[a % 3], COMPONENTS[m.node_component[node]], ENERGY_GROUPS[m.dof_group[i]]])
+            comp = COMPONENTS[m.node_component[node]]
+            # the lumped bodies' rotation nodes carry rotations [rad] about x, y, z, not translations
+            axis = ("rx", "ry", "rz") if comp.endswith("_rotation") else ("x", "y", "z")
+            w.writerow([i, node, axis[a % 3], comp, ENERGY_GROUPS[m.dof_group[i]]])
     cells, comp, mat = _vtu_mesh(m)
     meshio.write(str(out / "mesh.vtu"), meshio.Mesh(m.coords, [("hexahedron", cells)],
                                                     cell_data={"component": [comp], "material": [mat]}))
