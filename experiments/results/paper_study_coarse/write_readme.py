@@ -37,14 +37,20 @@ def main() -> None:
         "rough baselines, joint tracking of both laws (MAC on the rotor's observation rows, cluster window "
         f"{tr.get('cluster_rtol')}, coupled span {tr.get('coupled_span_rtol')}), the paper's dyno squeal frequencies.",
         "",
-        "    python experiments/paper_study.py --level coarse --out runs/paper_study_coarse \\",
-        "        --results experiments/results/paper_study_coarse --mc 500 --workers 2 --n-mc 200000",
+        f"    python experiments/paper_study.py --level coarse --out {Path(summ['stores'][0]).parent.parent.as_posix()} \\",
+        "        --results experiments/results/paper_study_coarse --workers 2 --n-mc 200000",
+        "",
+        "The validation files (`validation_*`) come from the earlier run of the same command with `--out "
+        "runs/paper_study_coarse --mc 500` (velocity-law MC store stopped at 300).",
         "",
         "`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.",
         "",
-        "Oracle code of these stores: commit c025863 (nominal basis with products tracked through Gram-Schmidt, "
-        "1e-4 cut; on the test case of `tests/test_fe_realisation.py` its growth rates are within 2.5 1/s of the "
-        "per-realisation basis, the current code's within 0.75 1/s). The velocity-law MC store has 300 "
+        f"The LHS stores of the report ({', '.join(f'`{p}`' for p in summ.get('stores', []))}) were computed with "
+        "the current FE model (lumped calliper and bracket as 6-DOF rigid bodies, commit d775feb; rotor-dominated "
+        "nominal modes moved by a median 0.001 % against the earlier 3-DOF lumped points, "
+        "`experiments/lumped_rigid_bodies/`). The surrogate validation below used the earlier stores "
+        "(`runs/paper_study_coarse/stores/{coulomb,velocity}` and their `_mc` direct-MC stores, oracle code of "
+        "commit c025863, 3-DOF lumped points), so its family numbers are its own. The velocity-law MC store has 300 "
         "realisations instead of 500 (machine time).",
         "",
         "## Families and robust modes",
@@ -64,9 +70,16 @@ def main() -> None:
         ns = r.get("nearest_squeal_hz")
         lines.append(f"| {r['family']} | {r['freq_hz']:.0f} | {r['label']} | " + " | ".join(cells)
                      + f" | {ns:.0f} ({r.get('squeal_distance_hz', 0):+.0f}) | {'yes' if r.get('hit') else 'no'} |")
-    lines += ["", "The paper reports 3 of its 4 squeal frequencies robustly unstable. Here no family is robust "
-              "under either law at this mesh level: the most frequent one is unstable in about a fifth of the "
-              "realisations. The deterministic baselines have no unstable mode in the band.", ""]
+    top = max(rep["table"], key=lambda r: max(r["k"][lw] / r["n"][lw] for lw in laws)) if rep["table"] else None
+    hits = sorted({r["nearest_squeal_hz"] for r in rep["table"] if r.get("hit")})
+    lines += ["", f"The paper reports 3 of its 4 squeal frequencies robustly unstable. Here {fam['n_robust']} "
+              "families are robust at this mesh level"
+              + (f"; the most frequent, family {top['family']} ({top['label']}, {top['freq_hz']:.0f} Hz), is unstable in "
+                 + ", ".join(f"{pct(top['k'][lw] / top['n'][lw])} ({lw})" for lw in laws) + " of the realisations"
+                 if top else "")
+              + (f"; families of the table hit the squeal frequencies {', '.join(f'{h:.0f}' for h in hits)} Hz"
+                 if hits else "")
+              + f". The deterministic baselines have {n_bl} unstable modes in the band.", ""]
     if rep.get("surrogates"):
         lines += ["## Surrogates in the report", "",
                   "| family | law | Q2 (LOO) | P surrogate | P direct |", "|---:|:--|---:|---:|---:|"]
@@ -75,17 +88,23 @@ def main() -> None:
             pd = direct.get(s["family"], {}).get(s["law"])
             lines.append(f"| {s['family']} | {s['law']} | {s['q2_loo']:.3f} | {pct(s['p_surrogate'])} | "
                          + (pct(pd) if pd is not None else "-") + " |")
-        lines += ["", "The declared inputs (friction, lining moduli) explain little of a family's growth rate: the "
-                  "i.i.d. roughness of every lining node, which is not a surrogate input, dominates (Q2 near 0), so "
-                  "a regression of the growth rate on the declared inputs is no estimator of P here; see the "
-                  "validation below.", ""]
-    vals = sorted(HERE.glob("validation_*.json"))
+        n_bad = sum(1 for s in rep["surrogates"] if not s.get("surrogate_usable", s["q2_loo"] >= 0.5))
+        lines += ["", f"{n_bad} of {len(rep['surrogates'])} report surrogates have Q2 below the report's bar of 0.5 and "
+                  "are shown there as unusable: the declared inputs (friction, lining moduli) explain little of a "
+                  "family's growth rate, since the i.i.d. roughness of every lining node, which is not a surrogate "
+                  "input, dominates, so a regression of the growth rate on the declared inputs is no estimator of P "
+                  "here. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: see "
+                  "`validation_classified_fix/` and, with the roughness as a surrogate input (KL field), "
+                  "`../kl_roughness_coarse/`.", ""]
+    vals = sorted(HERE.glob("validation_*.json")) + sorted((HERE / "validation_classified_fix").glob("validation_*.json"))
     if vals:
         lines += ["## Surrogates against direct Monte Carlo", ""]
         for vp in vals:
             d = json.loads(vp.read_text())
             for v in d["validations"]:
-                lines += [f"### {v['law']}, {v['surrogate']}: training LHS {v['n_train']}, direct MC {v['n_mc']}", "",
+                note = (" (before the probability fix)" if v["surrogate"] == "classified" and vp.parent == HERE else "")
+                lines += [f"### {v['law']}, {v['surrogate']}{note}: training LHS {v['n_train']}, direct MC {v['n_mc']} "
+                          f"(`{vp.relative_to(HERE).as_posix()}`)", "",
                           "| family | f [Hz] | Q2 | P direct MC | P surrogate (largest n) | |error| by n |",
                           "|---:|---:|---:|---|---|---|"]
                 for f in v["families"]:
@@ -95,7 +114,7 @@ def main() -> None:
                 lines.append("")
         lines += ["Convergence plots: `validation_<law>.png`/`.svg`; tables also in `validation_<law>.md`.", ""]
     stores = [Path(p) for p in summ.get("stores", [])]
-    stores += [Path(summ["stores"][0]).parent / f"{lw}_mc" for lw in ("coulomb", "velocity")] if stores else []
+    stores += [Path("runs/paper_study_coarse/stores") / f"{lw}_mc" for lw in ("coulomb", "velocity")]
     rows = []
     for st in stores:
         if not (st / "records").is_dir():
