@@ -6,7 +6,8 @@ needs a sparse C) and Coulomb friction, flat lining, band ``--fmin``..``--fmax``
 G_xz ~ nominal x LogN(0, 0.47). Training points: a seeded Latin hypercube on the 2 %..98 %
 quantile box of those inputs; held-out points: independent seeded samples of the distributions.
 The basis holds right and left eigenvectors of the training points (``--right-only``: right only)
-in a band 5 % wider than the reported one (``--train-margin``).
+in a band 5 % wider than the reported one (``--train-margin``), and the nominal frictionless real
+modes below that band (:func:`oracle.rom.modes_below`).
 
 For each held-out sample: ROM seconds (reduced solve + full-space residuals from the offline
 reduced forms of :mod:`oracle.rom.residual`, shapes lifted at the observation DOFs), the same with
@@ -46,7 +47,7 @@ from _common import write_json  # noqa: E402
 from oracle.cea import match_eigenvalues, solve_full  # noqa: E402
 from oracle.fe.model import build_model  # noqa: E402
 from oracle.fe.spec import load_spec  # noqa: E402
-from oracle.rom import RomOracle, train_basis  # noqa: E402
+from oracle.rom import RomOracle, modes_below, train_basis  # noqa: E402
 from oracle.rom.fe import fe_parametric_qep  # noqa: E402
 from oracle.rom.residual import residual_forms  # noqa: E402
 from uqbrake.threads import pin_blas_threads  # noqa: E402
@@ -96,8 +97,9 @@ def main(argv=None) -> dict:
 
     t0 = time.perf_counter()
     wide = dict(fmin=args.fmin * (1 - args.train_margin), fmax=args.fmax * (1 + args.train_margin))
+    low = modes_below(prob, {"mu_c": 0.0}, wide["fmin"])  # no spurious interior Ritz values (modes_below)
     basis = train_basis(prob, train, energy=args.energy, left=not args.right_only, loo_band=(args.fmin, args.fmax),
-                        **wide)
+                        extra_vectors=low, **wide)
     t_train = time.perf_counter() - t0
     print(f"training: {args.n_train} points ({'right' if args.right_only else 'right + left'} eigenvectors) + POD in {t_train:.1f} s, basis size {basis.size} "
           f"of {basis.diagnostics['n_snapshots']} snapshots ({model.n_dof} DOFs)")

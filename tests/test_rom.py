@@ -432,3 +432,20 @@ def test_fe_reduced_residuals_equal_explicit_with_roughness(fe_model):
     assert np.all(b.backward_error > 1e-6), b.backward_error.min()
     np.testing.assert_allclose(a.backward_error, b.backward_error, rtol=1e-10)
     np.testing.assert_allclose(a.bound, b.bound, rtol=1e-10)
+
+
+def test_modes_below_are_the_real_modes_under_the_frequency(chain):
+    from oracle.rom import modes_below
+
+    params = {"mu": 0.0, "s": 1.0}
+    M, _, K = chain.matrices(params)
+    Md, Kd = M.toarray(), 0.5 * (K + K.T).toarray()
+    w2 = np.sort(np.linalg.eigvalsh(np.linalg.solve(np.linalg.cholesky(Md), np.linalg.solve(np.linalg.cholesky(Md), Kd).T)))
+    f = np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi)
+    f_cut = 0.5 * (f[24] + f[25])  # 25 modes below, more than the 20 first requested (one doubling)
+    V = modes_below(chain, params, f_cut)
+    assert V.shape == (chain.n, 25)
+    np.testing.assert_allclose(V.T @ (M @ V), np.eye(25), atol=1e-10)  # mass-normalised
+    np.testing.assert_allclose(np.sort(np.diag(V.T @ (K @ V))), w2[:25], rtol=1e-9)
+    with pytest.raises(ValueError, match="f_hz must be > 0"):
+        modes_below(chain, params, 0.0)

@@ -5,10 +5,11 @@ of 6 realisations (inputs as benchmarks/rom_speed.py, 8 training points: 16 full
 6 ``fe_brake`` full solves to compare with) took 142 s under load 10 on the 2-core machine; measured
 there: no fallback, 8 unstable modes compared. With 3 training points (or 6 in a narrow box) every
 realisation fell back, on a badly represented mode and on a spurious Ritz value respectively.
-Since the lumped calliper and bracket bodies (commit d775feb) every realisation falls back with 8
-training points too: one spurious Ritz value per solve (backward error 5.6e-5, 21 ROM vs 20 full
-modes; POD energy 1 - 1e-7 and 1 - 1e-6 move it, 1248 Hz and 1930 Hz, without removing it), so that
-test xfails after checking the fallback records and the resume.
+Since the lumped calliper and bracket bodies (commit d775feb) every realisation fell back with 8
+training points too: one spurious interior Ritz value per solve (backward error 5.6e-5, 21 ROM vs 20
+full modes; POD energy 1 - 1e-7 and 1 - 1e-6 moved it, 1248 Hz and 1930 Hz, without removing it),
+from the calliper modes at 370-750 Hz below the band that the band's eigenvectors do not hold; the
+basis now also holds the nominal real modes below the training band (oracle.rom.modes_below).
 """
 
 from pathlib import Path
@@ -166,11 +167,10 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
     assert RunStore.read(out).read_record(first.key).fingerprint() == first.fingerprint()
     (rom,) = rom_oracle._ROMS.values()
     assert rom.offline["loaded_from"] == str(basis_files[0])
-    if fb["n_fell_back"] == 6:  # the accepted-mode comparison above was not exercised
-        assert all("rejected" in row["reason"] for row in fb["fell_back"]), fb
-        pytest.xfail("all 6 realisations fell back: since the lumped calliper and bracket bodies (d775feb) each "
-                     "ROM solve has one spurious Ritz value in the band (backward error ~5e-5, no full-space "
-                     "mode near it, 21 ROM vs 20 full modes), which the error control rightly rejects")
+    # with the nominal modes below the band in the basis (oracle.rom.modes_below) the spurious interior
+    # Ritz value of the rigid-body calliper model is gone: most realisations are accepted again
+    assert fb["n_fell_back"] <= 2, fb
+    assert n_unstable >= 1
 
 
 @pytest.mark.slow

@@ -57,7 +57,8 @@ __all__ = ["FEBrakeRomOracle", "build_fe_rom_oracle", "training_key", "training_
 #: quantile box of the training design (keeps the design off the tails of unbounded marginals)
 TRAIN_QUANTILES = (0.02, 0.98)
 
-_BASIS_FORMAT = 1
+#: 2: the basis holds the nominal frictionless real modes below the training band (oracle.rom.modes_below)
+_BASIS_FORMAT = 2
 
 
 def training_key(spec) -> str:
@@ -169,14 +170,18 @@ class FEBrakeRomOracle:
 
     def _train(self, model, problem):
         """Offline stage: full solves (right and left vectors) at the training points, POD, floor."""
-        from oracle.rom import RomOracle, train_basis
+        from oracle.rom import RomOracle, modes_below, train_basis
 
         fmin, fmax = self.full.band
         seeds = np.random.SeedSequence(int(self.train_seed)).spawn(len(self.training_points))
         pts = [self._rom_params(model, p, s)[0] for p, s in zip(self.training_points, seeds)]
         t0 = time.perf_counter()
+        # the spectrum below the band in the basis too: without it the projected problem carried
+        # spurious interior Ritz values in the band (see modes_below)
+        low = modes_below(problem, {"mu_c": 0.0}, fmin * (1 - self.train_margin))
         basis = train_basis(problem, pts, left=True, fmin=fmin * (1 - self.train_margin),
-                            fmax=fmax * (1 + self.train_margin), max_rank=self.basis_size, loo_band=(fmin, fmax))
+                            fmax=fmax * (1 + self.train_margin), max_rank=self.basis_size, loo_band=(fmin, fmax),
+                            extra_vectors=low)
         rom = RomOracle(problem, basis, fmin=fmin, fmax=fmax, fallback=False, enrich=False)
         return {"V": basis.V, "singular_values": basis.singular_values, "training_floor": rom.training_floor,
                 "min_modes": rom.min_modes, "effectivity": basis.diagnostics.get("loo_effectivity"),

@@ -11,14 +11,14 @@
 * :mod:`~oracle.rom.fe` — the FE brake as a :class:`ParametricQEP` (:func:`fe_parametric_qep`).
 """
 
-from .offline import ReducedBasis, full_oracle, m_orthonormal_extend, pod_basis, train_basis
+from .offline import ReducedBasis, full_oracle, m_orthonormal_extend, modes_below, pod_basis, train_basis
 from .online import RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity, reduced_eigentriplets
 from .parametric import TARGETS, AffineTerm, ParametricQEP, ProjectedTerms
 from .residual import ResidualForms, reduced_errors, residual_forms, term_groups
 
 __all__ = [
     "AffineTerm", "ParametricQEP", "ProjectedTerms", "TARGETS",
-    "ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle",
+    "ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle", "modes_below",
     "RomOracle", "RomRecord", "RomSolve", "eigenpair_errors", "reduced_eigentriplets", "loo_effectivity",
     "ResidualForms", "residual_forms", "reduced_errors", "term_groups",
 ]

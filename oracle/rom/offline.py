@@ -24,7 +24,7 @@ from oracle.cea import CEAResult, solve_full
 
 from .parametric import ParametricQEP
 
-__all__ = ["ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle"]
+__all__ = ["ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle", "modes_below"]
 
 
 @dataclass(frozen=True)
@@ -154,6 +154,50 @@ def full_oracle(problem: ParametricQEP, *, fmin: float, fmax: float, seed: int =
         return solve_full(M, C, K, fmin=fmin, fmax=fmax, seed=seed, **options)
 
     return solve
+
+
+def modes_below(problem: ParametricQEP, params: Mapping[str, float], f_hz: float, *, n_start: int = 20,
+                shift_hz: float = 1.0) -> np.ndarray:
+    """Real modes of the symmetric part of ``(K, M)`` at ``params`` below ``f_hz``, for the basis.
+
+    A Galerkin basis built from band eigenvectors only lacks the spectrum below the band, and the
+    projected problem can then carry *spurious interior* Ritz values in the band: combinations of
+    basis vectors whose Rayleigh quotient falls between true eigenvalues (measured on the coarse FE
+    brake with the rigid-body calliper, whose modes at 370-750 Hz lie below a 1-3 kHz band: one
+    spurious value near 2.9 kHz in 3 of 4 held-out realisations, backward error 4-5e-5, none once
+    these modes were added; ``benchmarks/rom_speed.py``). Pass the result as ``extra_vectors`` of
+    :func:`train_basis`.
+
+    Parameters
+    ----------
+    problem : ParametricQEP
+    params : mapping
+        Parameter point (e.g. nominal, friction off, so that the symmetric part is definite).
+    f_hz : float [Hz]
+        Modes strictly below are returned.
+    n_start : int
+        Modes requested first; doubled until the highest one reaches ``f_hz``.
+    shift_hz : float [Hz]
+        Shift of the shift-invert iteration (see :func:`oracle.cea.realmodes.real_modes`).
+
+    Returns
+    -------
+    ndarray, shape (n, k)
+        Mass-normalised real modes, ``k >= 0``.
+    """
+    from oracle.cea.realmodes import real_modes
+
+    if not f_hz > 0:
+        raise ValueError(f"f_hz must be > 0 Hz, got {f_hz!r}")
+    M, _, K = problem.matrices(dict(params))
+    n = max(1, int(n_start))
+    while True:
+        n = min(n, problem.n - 2)
+        basis = real_modes(K, M, n, shift_hz=shift_hz)
+        if basis.frequency_hz[-1] >= f_hz or n >= problem.n - 2:
+            break
+        n *= 2
+    return np.asarray(basis.vectors[:, basis.frequency_hz < f_hz])
 
 
 def train_basis(
