@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from uqbrake.calibration.model import full_theta
+from fd_helpers import central_difference
 
 pytest.importorskip("oracle.fe")
 
@@ -128,11 +129,7 @@ def test_ritz_sensitivities_are_exact_for_the_projected_model(ritz):
     theta = full_theta(ritz, ALL_ON)
     exact = ritz.frequency_sensitivities(theta, NAMES)
     for j, name in enumerate(NAMES):
-        h = 1e-5 * max(abs(theta[name]), 1.0)
-        up, dn = dict(theta), dict(theta)
-        up[name] += h
-        dn[name] -= h
-        fd = (ritz(up).freq_hz - ritz(dn).freq_hz) / (2 * h)
+        fd = central_difference(ritz, theta, name)
         assert np.max(np.abs(fd - exact[:, j])) < 1e-5 * np.max(np.abs(exact[:, j])), name
 
 

@@ -11,6 +11,7 @@ import scipy.sparse as sp
 
 from uqbrake.calibration import fe_rotation as fr
 from uqbrake.calibration.model import full_theta
+from fd_helpers import central_difference
 
 #: the speed factor of the synthetic data: s = 200 is Omega = 1481 rad/s (14,100 rpm) for the
 #: study's 7.41 rad/s (10 km/h, 375 mm tyre); at the study's own speed the effect is ~1e-5 of the
@@ -112,11 +113,7 @@ def test_rotation_sensitivities_match_finite_differences(model):
              "calliper_mass", "thermal_gradient"]
     exact = model.frequency_sensitivities(theta, names)
     for j, name in enumerate(names):
-        h = 1e-5 * max(abs(theta[name]), 1.0)
-        up, dn = dict(theta), dict(theta)
-        up[name] += h
-        dn[name] -= h
-        fd = (model(up).freq_hz - model(dn).freq_hz) / (2 * h)
+        fd = central_difference(model, theta, name)
         scale = np.max(np.abs(exact[:, j]))
         print(f"{name}: max |df/dtheta| {scale:.4g} Hz/unit, max |exact - FD| {np.max(np.abs(fd - exact[:, j])):.3g}")
         assert scale > 0.0
