@@ -3,10 +3,9 @@
 The candidate effects of :mod:`uqbrake.calibration.fe_adapter` need single parts of ``K_fixed``
 and ``M`` (one spring family, one element group, one lumped body). Where the model exposes a part
 (``BrakeModel.springs``: the spring families; ``BrakeModel.lumped``: the rigid calliper and
-bracket with their rotary inertia) it is taken from there; otherwise it is rebuilt from the
-model's geometry and spec the way :func:`oracle.fe.build_model` assembled it before the lumped
-bodies had rotations (point springs, point masses). Tests check each part against the entries of
-``K_fixed`` / ``M`` that only it fills.
+bracket with their rotary inertia) it is taken from there, else rebuilt from the model's
+geometry and spec. Tests check each part against the entries of ``K_fixed`` / ``M`` that only
+it fills.
 
 All functions are pure: a model in, a sparse matrix (shape ``(n_free, n_free)``) out.
 """
@@ -17,7 +16,6 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = [
-    "node_offsets",
     "component_block",
     "flange_stiffness",
     "abutment_springs",
@@ -26,13 +24,6 @@ __all__ = [
     "free_projector",
     "ring_sector_stiffness",
 ]
-
-
-def node_offsets(model) -> np.ndarray:
-    """First node of rotor, inner pad, outer pad, calliper, bracket, shape (6,) (the last entry is
-    the node after the bracket's translation node)."""
-    geo = model.geometry
-    return np.cumsum([0, geo.rotor.n_nodes, geo.inner_pad.n_nodes, geo.outer_pad.n_nodes, 1, 1])
 
 
 def free_projector(model, all_dof_matrix: sp.spmatrix) -> sp.csr_matrix:
@@ -67,86 +58,30 @@ def flange_stiffness(model) -> sp.csr_matrix:
     return free_projector(model, sp.coo_matrix((K.data, (K.row, K.col)), shape=(n, n)))
 
 
-def _spring_triplets(a3, b3, d, k):
-    """Triplets of a spring ``k`` along unit ``d`` between DOF triples ``a3`` and ``b3``."""
-    kd = k * np.outer(d, d)
-    ends = ((np.asarray(a3), 1.0), (np.asarray(b3), -1.0))
-    rows, cols, vals = [], [], []
-    for da, sa in ends:
-        for db, sb in ends:
-            rows.append(np.repeat(da, 3))
-            cols.append(np.tile(db, 3))
-            vals.append((sa * sb * kd).ravel())
-    return rows, cols, vals
+def abutment_springs(model) -> sp.csr_matrix:
+    """Abutment clip springs between the backplate ears and the rigid bracket [N/m], free DOFs
+    (``model.springs["abutment"]``: tangential, radial and axial ``abutment.*_stiffness`` shared
+    equally by the ear nodes of each backplate end)."""
+    return sp.csr_matrix(_spring_family(model, "abutment"))
 
 
-def _assemble(model, triplets) -> sp.csr_matrix:
-    n = 3 * model.n_nodes
-    r = np.concatenate([t[0] for t in triplets]) if triplets else np.zeros(0, int)
-    c = np.concatenate([t[1] for t in triplets]) if triplets else np.zeros(0, int)
-    v = np.concatenate([t[2] for t in triplets]) if triplets else np.zeros(0)
-    return free_projector(model, sp.coo_matrix((v, (r, c)), shape=(n, n)))
+def calliper_springs(model) -> sp.csr_matrix:
+    """Piston (inboard back face) and finger (outboard back face) springs to the rigid calliper
+    [N/m], free DOFs (``model.springs["piston_finger"]``: axial springs weighted by the consistent
+    back-face area)."""
+    return sp.csr_matrix(_spring_family(model, "piston_finger"))
+
+
+def _spring_family(model, name: str):
+    springs = getattr(model, "springs", None) or {}
+    if name not in springs:
+        raise ValueError(f"the model exposes no spring family {name!r} (BrakeModel.springs has "
+                         f"{sorted(springs)}); expected an oracle.fe BrakeModel with rigid lumped bodies")
+    return springs[name]
 
 
 def _dofs3(node: int) -> np.ndarray:
     return 3 * int(node) + np.arange(3)
-
-
-def abutment_springs(model) -> sp.csr_matrix:
-    """Abutment clip springs between the backplate ears and the bracket [N/m], free DOFs.
-
-    Tangential, radial and axial springs (``abutment.*_stiffness`` of the spec), shared equally by
-    the ear nodes of each backplate end: ``model.springs["abutment"]`` where the model has it
-    (attached to the rigid bracket), else rebuilt as springs to the bracket's point node.
-    """
-    from oracle.fe.geometry import PAD_TAGS
-
-    springs = getattr(model, "springs", None) or {}
-    if "abutment" in springs:
-        return sp.csr_matrix(springs["abutment"])
-
-    s, geo = model.spec, model.geometry
-    off = node_offsets(model)
-    bracket = int(off[4])
-    trip = []
-    for pm, o in ((geo.inner_pad, off[1]), (geo.outer_pad, off[2])):
-        pol = pm.polar
-        zb = pol[pm.element_nodes()[:, pm.element_tags == PAD_TAGS["backplate"]].ravel(), 2]
-        zlo, zhi = zb.min(), zb.max()
-        for th in geo.backplate_theta:
-            ear = np.nonzero((np.abs(pol[:, 1] - th) < 1e-9) & (pol[:, 2] >= zlo - 1e-12) & (pol[:, 2] <= zhi + 1e-12))[0]
-            w = 1.0 / ear.size
-            dirs = ((np.array([-np.sin(th), np.cos(th), 0.0]), s["abutment.tangential_stiffness"]),
-                    (np.array([np.cos(th), np.sin(th), 0.0]), s["abutment.radial_stiffness"]),
-                    (np.array([0.0, 0.0, 1.0]), s["abutment.axial_stiffness"]))
-            for nd in ear:
-                for d, k in dirs:
-                    trip.append(_spring_triplets(_dofs3(o + nd), _dofs3(bracket), d, k * w))
-    return _assemble(model, [tuple(np.concatenate(x) for x in t) for t in trip])
-
-
-def calliper_springs(model) -> sp.csr_matrix:
-    """Piston (inboard back face) and finger (outboard back face) springs to the calliper node
-    [N/m], free DOFs: axial springs weighted by the consistent back-face area
-    (``model.springs["piston_finger"]`` where the model has it)."""
-    from oracle.fe.assembly import facet_weights
-
-    springs = getattr(model, "springs", None) or {}
-    if "piston_finger" in springs:
-        return sp.csr_matrix(springs["piston_finger"])
-
-    s, geo = model.spec, model.geometry
-    off = node_offsets(model)
-    calliper = int(off[3])
-    ez = np.array([0.0, 0.0, 1.0])
-    trip = []
-    for pm, o, plane, kname in ((geo.inner_pad, off[1], geo.planes["inner_back"], "calliper.piston_stiffness"),
-                                (geo.outer_pad, off[2], geo.planes["outer_back"], "calliper.finger_stiffness")):
-        w = facet_weights(pm, plane, geo.lining_theta)
-        idx = np.nonzero(w > 0)[0]
-        for nd, wi in zip(idx, w[idx] / w.sum()):
-            trip.append(_spring_triplets(_dofs3(o + nd), _dofs3(calliper), ez, s[kname] * wi))
-    return _assemble(model, [tuple(np.concatenate(x) for x in t) for t in trip])
 
 
 def lumped_mass(model, component: str) -> sp.csr_matrix:
@@ -159,18 +94,15 @@ def lumped_mass(model, component: str) -> sp.csr_matrix:
     lumped = getattr(model, "lumped", None) or {}
     if component not in ("calliper", "bracket"):
         raise ValueError(f"lumped component must be 'calliper' or 'bracket', got {component!r}")
+    if component not in lumped:
+        raise ValueError(f"the model exposes no lumped body {component!r} (BrakeModel.lumped has "
+                         f"{sorted(lumped)}); expected an oracle.fe BrakeModel with rigid lumped bodies")
     n = 3 * model.n_nodes
-    if component in lumped:
-        b = lumped[component]
-        t, r = _dofs3(b.node), _dofs3(b.rotation_node)
-        rows = np.concatenate([t, np.repeat(r, 3)])
-        cols = np.concatenate([t, np.tile(r, 3)])
-        vals = np.concatenate([np.ones(3), (np.asarray(b.inertia, float) / b.mass).ravel()])
-    else:
-        off = node_offsets(model)
-        node = {"calliper": int(off[3]), "bracket": int(off[4])}[component]
-        rows = cols = _dofs3(node)
-        vals = np.ones(3)
+    b = lumped[component]
+    t, r = _dofs3(b.node), _dofs3(b.rotation_node)
+    rows = np.concatenate([t, np.repeat(r, 3)])
+    cols = np.concatenate([t, np.tile(r, 3)])
+    vals = np.concatenate([np.ones(3), (np.asarray(b.inertia, float) / b.mass).ravel()])
     return free_projector(model, sp.coo_matrix((vals, (rows, cols)), shape=(n, n)))
 
 
