@@ -3,7 +3,10 @@
 Model: the FE brake at ``--level`` (default coarse) with Rayleigh damping (the full-space solver
 needs a sparse C) and Coulomb friction, flat lining, band ``--fmin``..``--fmax``. Inputs as in
 ``benchmarks/oracle_speed.py``: mu_c ~ U(0.30, 0.55), E_x, E_z ~ nominal x LogN(0, 0.2),
-G_xz ~ nominal x LogN(0, 0.47). Training points: a seeded Latin hypercube on the 2 %..98 %
+G_xz ~ nominal x LogN(0, 0.47); ``--mu-min``/``--mu-max`` widen or move the friction range
+(default 0.30, 0.55, as above; the default brake's 7.46 kHz pair is unstable already at
+mu_c = 0.30 with nominal moduli, so a lower ``--mu-min`` gives held-out samples on both sides of
+its threshold). Training points: a seeded Latin hypercube on the 2 %..98 %
 quantile box of those inputs; held-out points: independent seeded samples of the distributions.
 The basis holds right and left eigenvectors of the training points (``--right-only``: right only)
 in a band 5 % wider than the reported one (``--train-margin``), and the nominal frictionless real
@@ -25,8 +28,10 @@ more than the tolerance (5 % of max(|Re|, 1e-4 |lambda|)) and whether the contro
 sample (none of those may be accepted); the mean seconds per realisation counting each rejected
 sample's full solve.
 
-Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6] [--level default] [--out NAME]``;
-writes ``benchmarks/results/rom_speed.json`` (or ``NAME.json``).
+Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6] [--level default] [--fmin F1 --fmax F2]
+[--mu-min 0.30 --mu-max 0.55] [--out NAME]``; writes ``benchmarks/results/rom_speed.json`` (or ``NAME.json``).
+``benchmarks/results/rom_speed_default_unstable.json`` is the default mesh in a band holding an
+unstable family (the command is in its ``"command"`` entry).
 """
 
 from __future__ import annotations
@@ -55,13 +60,33 @@ from uqbrake.threads import pin_blas_threads  # noqa: E402
 SIGMA = {"E_x": 0.2, "E_z": 0.2, "G_xz": 0.47}
 #: ROM and full eigenvalues farther apart than this fraction of |lambda| count as unmatched
 MATCH_TOL = 0.02
+#: default friction coefficient range of mu_c ~ U(lo, hi) [-]
+MU_RANGE = (0.30, 0.55)
 
 
-def _from_unit(u, nominal):
-    """Map unit-cube points (k, 4) to parameter dicts via the inputs' quantile functions."""
+def _from_unit(u, nominal, mu_range=MU_RANGE):
+    """Map unit-cube points to parameter dicts via the inputs' quantile functions.
+
+    Parameters
+    ----------
+    u : array_like, shape (k, 4) or (4,)
+        Points of the unit cube: (mu_c, E_x, E_z, G_xz) quantiles.
+    nominal : dict
+        Nominal ``E_x, E_z, G_xz`` [Pa] (the medians of their log-normal laws).
+    mu_range : (float, float)
+        ``(lo, hi)`` of mu_c ~ U(lo, hi) [-], ``0 <= lo < hi``.
+
+    Returns
+    -------
+    list of dict
+        One ``{"mu_c", "E_x", "E_z", "G_xz"}`` per row of ``u``.
+    """
+    lo, hi = (float(m) for m in mu_range)
+    if not 0.0 <= lo < hi:
+        raise ValueError(f"mu_c range must satisfy 0 <= lo < hi, got lo={lo}, hi={hi}")
     out = []
     for row in np.atleast_2d(u):
-        p = {"mu_c": float(0.30 + 0.25 * row[0])}
+        p = {"mu_c": float(lo + (hi - lo) * row[0])}
         for x, (name, s) in zip(row[1:], SIGMA.items()):
             p[name] = float(nominal[name] * lognorm(s).ppf(x))
         out.append(p)
@@ -79,8 +104,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train-margin", type=float, default=0.05, help="training band = band widened by this fraction")
     ap.add_argument("--right-only", action="store_true", help="train on right eigenvectors only (no left ones)")
+    ap.add_argument("--mu-min", type=float, default=MU_RANGE[0], help="mu_c ~ U(mu_min, mu_max)")
+    ap.add_argument("--mu-max", type=float, default=MU_RANGE[1], help="mu_c ~ U(mu_min, mu_max)")
     ap.add_argument("--out", default="rom_speed", help="result name under benchmarks/results")
     args = ap.parse_args(argv)
+    mu_range = (args.mu_min, args.mu_max)
+    _from_unit(np.zeros(4), {k: 1.0 for k in SIGMA}, mu_range)  # refuse a bad range before any solve
     pin_blas_threads(1)
     load = os.getloadavg()[0]
     band = dict(fmin=args.fmin, fmax=args.fmax)
@@ -92,8 +121,8 @@ def main(argv=None) -> dict:
     nominal = {k: spec[f"pads.lining.{k}"] for k in SIGMA}
     lo, hi = 0.02, 0.98
     u_train = lo + (hi - lo) * qmc.LatinHypercube(d=4, seed=args.seed).random(args.n_train)
-    train = _from_unit(u_train, nominal)
-    test = _from_unit(np.random.default_rng(args.seed + 1).random((args.n_test, 4)), nominal)
+    train = _from_unit(u_train, nominal, mu_range)
+    test = _from_unit(np.random.default_rng(args.seed + 1).random((args.n_test, 4)), nominal, mu_range)
 
     t0 = time.perf_counter()
     wide = dict(fmin=args.fmin * (1 - args.train_margin), fmax=args.fmax * (1 + args.train_margin))
@@ -224,7 +253,9 @@ def main(argv=None) -> dict:
     for o in summary["occurrence_per_family"]:
         print(f"  family {o['nominal_freq_hz']:.0f} Hz: unstable in {o['full']:.2f} (full) vs {o['rom']:.2f} (ROM)")
     payload = {"level": args.level, "n_dof": model.n_dof, "band_hz": [args.fmin, args.fmax], "load_avg_1min": load,
-               "n_train": args.n_train, "n_test": args.n_test, "left_vectors": not args.right_only,
+               "n_train": args.n_train, "n_test": args.n_test, "mu_c_range": list(mu_range),
+               "command": " ".join(["python", "benchmarks/rom_speed.py", *(sys.argv[1:] if argv is None else argv)]),
+               "left_vectors": not args.right_only,
                "training_band_hz": [wide["fmin"], wide["fmax"]], "seed": args.seed, "energy": args.energy,
                "basis_size": basis.size, "t_train_s": t_train, "indicator_tol": rom.indicator_tol,
                "training_floor": rom.training_floor, "loo_effectivity": basis.diagnostics.get("loo_effectivity"),
