@@ -9,10 +9,16 @@ from uqbrake.calibration import VERDICT_EFFECT, VERDICT_NOISE, CalibrationProble
 
 pytest.importorskip("oracle.fe")
 
-#: the four candidates added to the FE adapter, each at a magnitude that moves some modes by ~1-10 %
-NEW = {"mount_compliance": 0.2, "abutment_stiffness": 1.5, "shim_compliance": 0.5, "calliper_mass": 0.5}
-#: the same four at a second magnitude (slow)
-MORE = {"mount_compliance": 0.5, "abutment_stiffness": 0.7, "shim_compliance": 1.5, "calliper_mass": -0.8}
+#: six of the FE adapter's seven candidates, each at a magnitude that moves some modes by ~1-10 %
+#: (the seventh, rotor_rotation, has its own tests in test_calibration_fe_rotation.py).
+#: thermal_gradient starts at 250 K: the declared rotor stiffness absorbs most of a radial gradient,
+#: and at 150 K (seed 1) the declared-only fit leaves chi2 14.3 on 13 dof (p = 0.35), at 200 K 23.6
+#: (p = 0.035): within the 0.2 % noise, so "explained by noise" is then the right verdict
+NEW = {"thermal_gradient": 250.0, "added_mass": 0.1, "mount_compliance": 0.2, "abutment_stiffness": 1.5,
+       "shim_compliance": 0.5, "calliper_mass": 0.5}
+#: the same six at a second magnitude (slow)
+MORE = {"thermal_gradient": 450.0, "added_mass": 0.3, "mount_compliance": 0.5, "abutment_stiffness": 0.7,
+        "shim_compliance": 1.5, "calliper_mass": -0.8}
 DECLARED_TRUTH = {"rotor_stiffness_scale": 1.05}
 
 

@@ -17,6 +17,12 @@ from fd_helpers import central_difference
 #: study's 7.41 rad/s (10 km/h, 375 mm tyre); at the study's own speed the effect is ~1e-5 of the
 #: frequencies, far below any measurement noise, so the test uses a magnitude the data can show
 SPIN = 200.0
+#: the second magnitude: 1.5 times SPIN, inside the candidate's bound 400. The shift grows about as
+#: s^2 (spin softening): measured on this model (16 Ritz modes, coarse), the largest frequency shift
+#: is 1.08 % at s = 200 (2 of 16 modes beyond 0.4 %) and 2.34 % at s = 300 (6 of 16), a clearly
+#: different data set. A lower second speed is not used: at s = 120 the largest shift is 0.40 % and
+#: at s = 100 0.28 %, one or two noise widths (0.2 %) on a single mode, too little to name the effect
+SPIN_2 = 300.0
 
 
 def test_spinning_point_mass_splits_by_the_spin():
@@ -123,26 +129,36 @@ def test_rotation_sensitivities_match_finite_differences(model):
     assert np.max(np.abs(at_rest)) < 1e-9 * np.max(np.abs(exact[:, 0]))
 
 
-def test_spinning_rotor_in_the_data_is_ranked_first_and_named(model):
-    """Data from the rotor spinning at SPIN times the study's speed (and a 5 % stiffer rotor), 0.2 %
-    frequency noise: the declared parameters cannot absorb it; rotor_rotation is ranked first, named,
-    its speed factor recovered within its interval, the held-out modes predicted far better."""
+def _check_spinning_rotor(model, spin, seed):
+    """Data from the rotor spinning at ``spin`` times the study's speed (and a 5 % stiffer rotor),
+    0.2 % frequency noise: the declared parameters cannot absorb it; rotor_rotation is ranked first,
+    named, its speed factor recovered within its interval, the fitted modes at the noise level
+    (chi-square passes) and the held-out modes predicted at least fourfold better."""
     from uqbrake.calibration import VERDICT_EFFECT, CalibrationProblem, diagnose, shape_map, synthesize
 
-    truth = {"rotor_stiffness_scale": 1.05, "rotor_rotation": SPIN}
-    meas = synthesize(model, truth, noise_rel=2e-3, shape_noise=0.01, seed=1)
+    truth = {"rotor_stiffness_scale": 1.05, "rotor_rotation": spin}
+    meas = synthesize(model, truth, noise_rel=2e-3, shape_noise=0.01, seed=seed)
     smap = shape_map(meas, model.observation_points, model.observation_directions, tol=1e-9)
     problem = CalibrationProblem(model, meas, smap=smap, max_rel_gap=0.3)
     assert problem.reference_pairing.n_pairs >= 14, problem.reference_pairing.unpaired_measured
     d = diagnose(problem, holdout=4, top_k=2, max_effects=1)
-    print(f"rotor_rotation = {SPIN}: verdict {d.text}; mean |error| nominal {np.mean(np.abs(d.nominal.error_pct)):.3f} %, "
+    lo, hi = d.interval if d.chosen else (float("nan"), float("nan"))
+    print(f"rotor_rotation = {spin}: verdict {d.text}; mean |error| nominal {np.mean(np.abs(d.nominal.error_pct)):.3f} %, "
           f"declared fitted {np.mean(np.abs(d.baseline.fit.error_pct)):.3f} % (chi2 {d.baseline.fit.chi2:.1f} on "
-          f"{d.baseline.fit.dof} dof), with the effect {np.mean(np.abs(d.final.error_pct)):.3f} %; held-out score "
+          f"{d.baseline.fit.dof} dof), with the effect {np.mean(np.abs(d.final.error_pct)):.3f} % (chi2 "
+          f"{d.final.chi2:.1f} on {d.final.dof} dof); interval [{lo:.1f}, {hi:.1f}]; held-out score "
           f"{d.baseline.cv.score:.2f} -> {d.chosen.cv.score if d.chosen else float('nan'):.2f}; ranking "
           + ", ".join(f"{sc.name} {sc.explained_chi2:.1f}" for sc in d.ranking))
     assert d.ranking[0].name == "rotor_rotation"
     assert d.verdict == VERDICT_EFFECT and d.effects == ("rotor_rotation",)
-    lo, hi = d.interval
-    assert lo <= SPIN <= hi, (lo, SPIN, hi)
+    assert lo <= spin <= hi, (lo, spin, hi)
     assert d.chosen.fit.p_value >= d.alpha
     assert d.chosen.cv.score < 0.25 * d.baseline.cv.score
+
+
+def test_spinning_rotor_in_the_data_is_ranked_first_and_named(model):
+    _check_spinning_rotor(model, SPIN, seed=1)
+
+
+def test_spinning_rotor_at_another_speed_is_ranked_first_and_named(model):
+    _check_spinning_rotor(model, SPIN_2, seed=2)
