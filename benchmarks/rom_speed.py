@@ -25,7 +25,8 @@ full solution, paired by the Hungarian method) from ROM vs full.
 The error control (:mod:`oracle.rom.online`): per sample, whether the second-order error estimate
 covers the true error of every band mode, whether some possibly unstable mode's real part is off by
 more than the tolerance (5 % of max(|Re|, 1e-4 |lambda|)) and whether the control accepted the
-sample (none of those may be accepted); the mean seconds per realisation counting each rejected
+sample (none of those may be accepted) and, if not, why (``"rejection"``, from
+:meth:`oracle.rom.RomOracle.rejection`); the mean seconds per realisation counting each rejected
 sample's full solve.
 
 Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6] [--level default] [--fmin F1 --fmax F2]
@@ -193,7 +194,8 @@ def main(argv=None) -> dict:
                "estimate_covers_error": bool(np.all(est >= err)),
                "min_estimate_over_error": float(np.min(est / np.maximum(err, 1e-300))),
                "real_part_beyond_tolerance": bool(beyond.any()),
-               "accepted": rec.n_rejected == 0 and res.n_modes >= rom.min_modes}
+               "accepted": rec.n_rejected == 0 and res.n_modes >= rom.min_modes,
+               "rejection": rom.rejection(rs_fast)}
         rows.append(row)
         print(f"sample {k}: ROM {t_rom:.3f} s (explicit residuals {t_rom_explicit:.3f} s, backward errors equal to "
               f"{eta_rel_diff:.1e} relative), full {t_full:.1f} s, modes {res.n_modes}/{full.n_modes} "
@@ -236,6 +238,7 @@ def main(argv=None) -> dict:
         "mean_t_with_fallback_s": float(np.mean([r["t_rom_s"] + (0.0 if r["accepted"] else r["t_full_s"])
                                                  for r in rows])),
         "controlled_fell_back": fell, "controlled_final_basis_size": ctl.basis_size,
+        "controlled_reasons": [r.reason for r in recs],
         "controlled_t_excluding_full_s": t_ctl,
         "occurrence_per_family": [
             {"nominal_freq_hz": float(f), "full": float(a / len(test)), "rom": float(b / len(test))}
@@ -259,6 +262,7 @@ def main(argv=None) -> dict:
                "training_band_hz": [wide["fmin"], wide["fmax"]], "seed": args.seed, "energy": args.energy,
                "basis_size": basis.size, "t_train_s": t_train, "indicator_tol": rom.indicator_tol,
                "training_floor": rom.training_floor, "loo_effectivity": basis.diagnostics.get("loo_effectivity"),
+               "loo_effectivity_per_point": basis.diagnostics.get("loo_effectivity_per_point"),
                "effectivity_used": rom.effectivity, "t_full_build_s": t_build, "summary": summary, "samples": rows}
     path = write_json(args.out, payload)
     print(f"wrote {path}")
