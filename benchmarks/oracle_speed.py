@@ -71,7 +71,7 @@ def main(argv=None):
     ap.add_argument("--levels", nargs="+", default=["coarse", "default"])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--basis", choices=("realisation", "nominal"), default="realisation",
+    ap.add_argument("--basis", choices=("realisation", "nominal", "static"), default="realisation",
                     help="projection basis of evaluate (nominal: computed once, corrected per realisation)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
     args = ap.parse_args(argv)

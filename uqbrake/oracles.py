@@ -264,7 +264,7 @@ class FEBrakeOracle:
     method : {"projection", "full"}
     level : {"coarse", "default", "fine"} or None
         Mesh level instead of the model spec's own.
-    basis : {"realisation", "nominal"}
+    basis : {"realisation", "nominal", "static"}
         Projection basis (:func:`oracle.fe.realisation.evaluate`).
     """
 

@@ -660,9 +660,10 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
             options["method"] = _get(ctx, t, "method", "oracle", "str", default="projection",
                                      check=lambda v: v in ("projection", "full"), expect="'projection' or 'full'")
             options["basis"] = _get(ctx, t, "basis", "oracle", "str", default="realisation",
-                                    check=lambda v: v in ("realisation", "nominal"),
-                                    expect="'realisation' (real modes per realisation) or 'nominal' (nominal modes "
-                                           "corrected per realisation, much faster)")
+                                    check=lambda v: v in ("realisation", "nominal", "static"),
+                                    expect="'realisation' (real modes per realisation), 'nominal' (nominal modes "
+                                           "corrected per realisation, much faster) or 'static' (one fixed basis of "
+                                           "nominal and static modes per model, the fastest)")
     elif name == "python":
         fn = _get(ctx, t, "function", "oracle", "str",
                   check=lambda v: v.count(":") == 1 and all(p.strip() for p in v.split(":")),

@@ -198,9 +198,15 @@ class BrakeModel:
         """Number of free DOFs."""
         return int(self.free.size)
 
+    def lining_coefficients(self, E_x: float, E_z: float, G_xz: float) -> np.ndarray:
+        """Coefficients [Pa] of ``K_lining`` for the given moduli [Pa]: the lining stiffness is
+        ``sum_k c[k] * K_lining[k]`` (Poisson ratios from the spec)."""
+        return np.asarray(voigt_coefficients(lining_D(E_x, E_z, G_xz, self.spec["pads.lining.nu_xy"],
+                                                      self.spec["pads.lining.nu_zx"])), float)
+
     def lining_stiffness(self, E_x: float, E_z: float, G_xz: float) -> sp.csr_matrix:
         """Lining stiffness of both pads for the given moduli [Pa], Poisson ratios from the spec."""
-        c = voigt_coefficients(lining_D(E_x, E_z, G_xz, self.spec["pads.lining.nu_xy"], self.spec["pads.lining.nu_zx"]))
+        c = self.lining_coefficients(E_x, E_z, G_xz)
         K = self.K_lining[0] * c[0]
         for ck, Kk in zip(c[1:], self.K_lining[1:]):
             K = K + Kk * ck

@@ -21,6 +21,7 @@ import time
 from typing import Mapping
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from oracle import friction as fr
@@ -35,11 +36,15 @@ from .damping import modal_damping_ratios, rayleigh_damping
 from .lugre import LuGreTerms, lugre_terms, refine_modes
 from .model import ENERGY_GROUPS, BrakeModel
 from .ritz import NominalModes, RitzSpace, projected_cea, ritz_space
+from .static_basis import RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness, static_cea
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
 
 #: static-correction blocks of the nominal basis (measured on the coarse mesh: tests/test_fe_realisation.py)
 NOMINAL_DEPTH = 3
+
+#: real-mode bases of the projection CEA
+BASES = ("realisation", "nominal", "static")
 
 #: parameter names a realisation accepts
 PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "E_x", "E_z", "G_xz", "pressure", "speed")
@@ -259,6 +264,64 @@ def _projection_nominal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tab
     return result, X
 
 
+def static_basis(model: BrakeModel, fcut: float | None = None, shift_hz: float | None = None,
+                 rank_tol: float = RANK_TOL) -> StaticBasis:
+    """The model's fixed static basis (:mod:`oracle.fe.static_basis`), built once and cached.
+
+    ``fcut`` [Hz] and ``shift_hz`` [Hz] default to the spec's ``cea.cutoff_factor * cea.fmax`` and
+    ``cea.shift``.
+    """
+    s = model.spec
+    fcut = s["cea.cutoff_factor"] * s["cea.fmax"] if fcut is None else float(fcut)
+    shift_hz = s["cea.shift"] if shift_hz is None else float(shift_hz)
+    key = ("static_basis", round(fcut, 6), round(shift_hz, 6), float(rank_tol))
+    if key not in model.cache:
+        nom = _nominal_modes(model, fcut, shift_hz)
+        model.cache[key] = build_static_basis(model, nom, fcut_hz=fcut, rank_tol=rank_tol)
+    return model.cache[key]
+
+
+def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh, full_shapes):
+    """Projection CEA on the fixed static basis (:mod:`oracle.fe.static_basis`): no size-n work
+    unless full shapes are asked for (or LuGre refines the modes)."""
+    t0 = time.perf_counter()
+    sb = static_basis(model, fcut, shift_hz)
+    t_basis = time.perf_counter() - t0
+    p = mats["params"]
+    state = mats["contact"]
+    k = np.where(state.active, state.stiffness, 0.0)
+    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k)
+    dK = (mats["K"] - sb.K0_sparse).tocsr()
+    dK.eliminate_zeros()
+    outside = np.setdiff1d(np.flatnonzero(np.diff(dK.indptr)), sb.P)
+    if outside.size:
+        raise RuntimeError(f"basis='static': the realisation changes the stiffness on {outside.size} DOFs outside the "
+                           "lining and contact DOFs the static basis was built for (expected none)")
+    zeta = None
+    if ratios_table is not None:
+        def zeta(f):
+            return modal_damping_ratios(f, *ratios_table)
+    Cs = mats["C"] + mats["C_f"]
+    norms = {"M": _norm(model, "M", model.M), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
+             "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
+    out = static_cea(sb, Kr, dK_PP=dK[sb.P][:, sb.P], K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax,
+                     fcut_hz=fcut, modal_zeta=zeta, rayleigh=rayleigh, norms=norms)
+    lam, a = out.eigenvalues, out.coefficients
+    X = (sb.T @ a.real + 1j * (sb.T @ a.imag)) if (full_shapes or mats["lugre"] is not None) else None
+    result = CEAResult(
+        eigenvalues=lam, mode_shapes=sb.T_obs @ a.real + 1j * (sb.T_obs @ a.imag),
+        residuals=out.residuals, method="projection", observation_dofs=obs,
+        diagnostics={"n_dof": model.n_dof, "fmin_hz": fmin, "fmax_hz": fmax, "basis_size": int(out.Z.shape[1]),
+                     "n_real_modes": int(out.Z.shape[1]),
+                     "basis": {"basis": "nominal+static modes", "static_basis": sb.size,
+                               "n_nominal": sb.n_nominal, "n_attachment": sb.diagnostics["n_attachment"],
+                               "cutoff_hz": fcut},
+                     "damping": "modal_table" if ratios_table is not None else ("rayleigh" if rayleigh else "none"),
+                     "t_basis_s": t_basis, "t_solve_s": time.perf_counter() - t0},
+    )
+    return result, X, out
+
+
 def _norm(model, name, A) -> float:
     """Frobenius norm of a model matrix that does not change between realisations (cached)."""
     key = ("norm", name)
@@ -339,6 +402,13 @@ def _projection_space(model, mats, fmax, fcut, shift_hz, basis_kind, given=None)
     elif basis_kind == "nominal":
         rs = _nominal_ritz(model, mats, fcut, shift_hz)
         V, w2 = rs.W @ rs.Z, rs.omega2
+    elif basis_kind == "static":
+        sb = static_basis(model, fcut, shift_hz)
+        p = mats["params"]
+        k = np.where(mats["contact"].active, mats["contact"].stiffness, 0.0)
+        w2, Z = sla.eigh(reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k),
+                         subset_by_value=(-np.inf, (2 * np.pi * fcut) ** 2))
+        V = sb.T @ Z
     else:
         b = _modal_basis(model, mats["K"], fcut, shift_hz)
         V, w2 = b.vectors, b.omega2
@@ -455,11 +525,13 @@ def evaluate(
         Also return complex shapes on all free DOFs in ``extras["mode_shapes_full"]``.
     seed : int
         Start vectors of the full-space solver.
-    basis : {"realisation", "nominal"}
+    basis : {"realisation", "nominal", "static"}
         Real-mode basis of the projection: recomputed for this realisation's stiffness, or the
         nominal realisation's modes (computed once per model) corrected statically for this
         realisation's lining and contact change and re-solved by Rayleigh-Ritz
-        (:mod:`oracle.fe.ritz`; much cheaper per realisation).
+        (:mod:`oracle.fe.ritz`; much cheaper per realisation), or one fixed basis of the nominal
+        modes and the static modes of the lining and contact DOFs built once per model
+        (:mod:`oracle.fe.static_basis`; no work of size n per realisation, the cheapest).
 
     Returns
     -------
@@ -481,9 +553,15 @@ def evaluate(
     t1 = time.perf_counter()
     dm = s.choice("damping.model")
     space = rb = None
-    if basis not in ("realisation", "nominal"):
-        raise ValueError(f"basis must be 'realisation' or 'nominal', got {basis!r}")
-    if method == "projection" and basis == "nominal":
+    if basis not in BASES:
+        raise ValueError(f"basis must be one of {list(BASES)}, got {basis!r}")
+    ef = None
+    if method == "projection" and basis == "static":
+        table = (s.table("damping.table_frequency"), s.table("damping.table_ratio")) if dm == "modal_table" else None
+        ray = (s["damping.rayleigh_alpha"], s["damping.rayleigh_beta"]) if dm == "rayleigh" else None
+        res, X, st = _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, table, ray, full_shapes)
+        ef = st.energy
+    elif method == "projection" and basis == "nominal":
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio")) if dm == "modal_table" else None
         ray = (s["damping.rayleigh_alpha"], s["damping.rayleigh_beta"]) if dm == "rayleigh" else None
         res, X = _projection_nominal(model, mats, fmin, fmax, fcut, shift_hz, obs, table, ray)
@@ -513,8 +591,10 @@ def evaluate(
     if mats["lugre"] is not None:
         given = space if space is not None else rb  # the realisation basis the projection used, if any
         res, X = _lugre_result(model, mats, res, X, fmin, fmax, fcut, shift_hz, method, basis, given)
+        ef = None
     t2 = time.perf_counter()
-    ef = energy_fractions(model, X) if X.shape[1] else np.zeros((0, len(ENERGY_GROUPS)))
+    if ef is None:
+        ef = energy_fractions(model, X) if X.shape[1] else np.zeros((0, len(ENERGY_GROUPS)))
     state = mats["contact"]
     res.diagnostics.update({
         "contact_fraction": state.contact_fraction, "contact_iterations": state.iterations,

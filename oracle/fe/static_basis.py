@@ -1,0 +1,384 @@
+r"""Projection CEA on one fixed basis: the nominal modes plus static modes of the lining and contact DOFs.
+
+A realisation of the brake differs from the nominal one only in the stiffness on the DOFs ``P`` of
+the pads' linings and of the contact pairs (lining moduli, contact springs, :math:`K = K_0 +
+\Delta K`, :math:`\Delta K = E_P \Delta K_{PP} E_P^T`) and in the friction terms :math:`K_f, C_f`
+on the pair DOFs. Every static correction :math:`A^{-1}\Delta K x` of every realisation
+(:math:`A = K_0 - sM`) therefore lies in the span of :math:`S = A^{-1}E_P`, and the space
+:math:`[\Phi,\ \hat S]`, :math:`\hat S = (I - \Phi\Phi^TM)S`, contains the block-Krylov Ritz space
+of :mod:`oracle.fe.ritz` of *any* realisation. That space is built once per model:
+
+* :math:`\Phi^TMS = D^{-1}\Phi_P^T` with :math:`D = \Omega^2 - s` (from :math:`A\Phi = M\Phi D`),
+  :math:`S^TAS = S_P` (the rows ``P`` of ``S``), so
+  :math:`\hat S^TM\hat S = S^TMS - \Phi_P D^{-2}\Phi_P^T` and
+  :math:`\hat S^TK_0\hat S = S_P + s\,S^TMS - \Phi_P\Omega^2D^{-2}\Phi_P^T`: one Gram
+  :math:`S^TMS` of size ``|P|``;
+* the pencil :math:`(\hat S^TK_0\hat S, \hat S^TM\hat S)` gives M-orthonormal *static modes* of
+  the space; those up to ``static_factor`` times the cut-off frequency are kept (the ones above
+  are local stiff deformations that move the band's eigenvalues little; the truncation is the
+  price of a fixed basis and is measured, :func:`truncation_error` and the tests);
+* the basis :math:`T = [\Phi, \hat S Y]` is M-orthonormalised, and every matrix a realisation
+  needs is formed in it offline: :math:`T^TK_{fixed}T`, the lining's Voigt matrices
+  :math:`T^TK^{(k)}_{lin}T` (the lining stiffness is linear in its Voigt coefficients), the pair
+  rows of ``T`` (contact springs :math:`k_ib_ib_i^T` and friction are pair terms), Grams of
+  :math:`[MT, K_0T]` and their ``P`` rows (full-space residual norms), per-group energy Grams and
+  the observation rows.
+
+Per realisation the reduced stiffness is a sum of those pieces (no product of size ``n``), the real
+Ritz modes below ``fcut`` come from one dense symmetric eigenproblem, the complex modes from the QEP
+projected on them (modal damping in those coordinates, as in :mod:`oracle.fe.ritz`), the backward
+errors from the Grams (a floor of about :math:`\sqrt{\epsilon}` times the terms' size relative to
+the Frobenius normaliser: below ~1e-10 they are round-off), energy fractions from the group Grams
+and shapes from the observation rows; full shapes (``n`` x modes) only on request.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from oracle.cea.dense import dense_eigenpairs
+from oracle.cea.qep import band_mask
+
+__all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA"]
+
+#: relative M-Gram eigenvalue below which a correction direction is dropped as dependent
+RANK_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class StaticBasis:
+    r"""The fixed basis ``T = [Phi, S_hat Y]`` of a model and everything a realisation needs in it.
+
+    Attributes
+    ----------
+    T : ndarray, shape (n, N)
+        M-orthonormal basis (``T^T M T = I`` to round-off); the first ``n_nominal`` columns are the
+        nominal modes.
+    P : ndarray of int, shape (p,)
+        The lining and contact-pair DOFs (free-DOF indices, sorted).
+    T_P : ndarray, shape (p, N)
+        Rows ``P`` of ``T``.
+    K_fixed : ndarray, shape (N, N) [N/m]
+        :math:`T^T K_{fixed} T` (everything but lining and contact).
+    K_lining : ndarray, shape (n_voigt, N, N) [m]
+        :math:`T^T K^{(k)}_{lin} T` per Voigt coefficient.
+    K0 : ndarray, shape (N, N) [N/m]
+        :math:`T^T K_0 T` of the nominal realisation (diagnostics).
+    pad_z, rotor_z : ndarray, shape (n_pairs, N)
+        Rows of the pairs' normal DOFs.
+    H_MM, H_MK, H_KK : ndarray, shape (N, N)
+        :math:`(MT)^T MT`, :math:`(MT)^T K_0T`, :math:`(K_0T)^T K_0T`.
+    MT_P, KT_P : ndarray, shape (p, N)
+        Rows ``P`` of :math:`MT` and :math:`K_0T`.
+    H_TT : ndarray, shape (N, N)
+        :math:`T^T T` (2-norms of lifted shapes).
+    B_groups : ndarray, shape (n_groups, N, N) [kg]
+        :math:`T^T\,\mathrm{sym}(E_g M)\,T` per energy group (kinetic-energy shares).
+    T_obs : ndarray, shape (n_obs, N)
+        Rows of the observation DOFs.
+    n_nominal : int
+    K0_sparse : csr_matrix, shape (n, n) [N/m]
+        The nominal realisation's stiffness (a realisation's change is ``K - K0_sparse``).
+    diagnostics : dict
+        ``p``, ``n_static_space`` (rank of S_hat kept), ``n_static`` (kept modes), cut-offs, timings.
+    """
+
+    T: np.ndarray
+    P: np.ndarray
+    T_P: np.ndarray
+    K_fixed: np.ndarray
+    K_lining: np.ndarray
+    K0: np.ndarray
+    pad_z: np.ndarray
+    rotor_z: np.ndarray
+    H_MM: np.ndarray
+    H_MK: np.ndarray
+    H_KK: np.ndarray
+    MT_P: np.ndarray
+    KT_P: np.ndarray
+    H_TT: np.ndarray
+    B_groups: np.ndarray
+    T_obs: np.ndarray
+    n_nominal: int
+    K0_sparse: sp.csr_matrix
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        return int(self.T.shape[1])
+
+
+def _rows(A: sp.spmatrix) -> np.ndarray:
+    A = sp.csr_matrix(A)
+    return np.flatnonzero(np.diff(A.indptr))
+
+
+def static_dofs(model) -> np.ndarray:
+    """The DOFs ``P`` a realisation changes: rows of the lining matrices and every contact-pair DOF."""
+    p = model.pairs
+    parts = [_rows(K) for K in model.K_lining]
+    parts += [p.pad_dof, p.rotor_dof, p.pad_xy.ravel(), p.rotor_xy.ravel()]
+    return np.unique(np.concatenate(parts).astype(np.int64))
+
+
+def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL, chunk: int = 512,
+                       progress=None) -> StaticBasis:
+    r"""Build the fixed basis of ``model`` from its nominal modes (once per model and cut-off).
+
+    Parameters
+    ----------
+    model : BrakeModel
+    nom : oracle.fe.ritz.NominalModes
+        Nominal modes below ``fcut_hz`` and the factor of ``K0 - sM``.
+    fcut_hz : float [Hz]
+        Cut-off of the Ritz modes (diagnostics).
+    rank_tol : float
+        Directions of the corrections whose M-Gram eigenvalue is below ``rank_tol`` times the
+        largest are dropped (dependent, or in the span of :math:`\Phi`).
+    chunk : int
+        Right-hand sides per sparse solve.
+    progress : callable, optional
+        ``progress(stage: str)`` called at each stage (for a log or bar).
+
+    Returns
+    -------
+    StaticBasis
+    """
+    t0 = time.perf_counter()
+    say = progress or (lambda _s: None)
+    M = sp.csr_matrix(model.M)
+    K0 = sp.csr_matrix(nom.K0)
+    Phi, w2 = nom.Phi, nom.omega2
+    n, m = Phi.shape
+    P = static_dofs(model)
+    pairs = model.pairs
+    npair = pairs.n
+    # right-hand sides: the pairs' normal loads b_i and the lining's Voigt matrices times the nominal
+    # modes, each scaled by its nominal coefficient (a unit relative change of that modulus term)
+    c0 = model.lining_coefficients(model.spec["pads.lining.E_x"], model.spec["pads.lining.E_z"],
+                                   model.spec["pads.lining.G_xz"])
+    say(f"attachment modes ({npair} pair loads, {len(model.K_lining)} x {m} lining corrections)")
+    blocks = []
+    B = np.zeros((n, npair))
+    B[pairs.pad_dof, np.arange(npair)] = 1.0
+    B[pairs.rotor_dof, np.arange(npair)] = -1.0
+    blocks.append(B)
+    for ck, Kk in zip(c0, model.K_lining):
+        blocks.append(ck * np.asarray(sp.csr_matrix(Kk) @ Phi))
+    F = np.hstack(blocks)
+    del blocks, B
+    S = np.empty_like(F)
+    for j in range(0, F.shape[1], chunk):
+        S[:, j:j + chunk] = np.asarray(nom.factor.solve(F[:, j:j + chunk])).reshape(n, -1)
+    del F
+    t_solve = time.perf_counter() - t0
+    say("orthonormalise")
+    MPhi = nom.MPhi
+    for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice
+        S -= Phi @ (MPhi.T @ S)
+    # every column scaled to unit M-norm: the rank cut keeps each load's response, however small
+    MS = np.asarray(M @ S)
+    cn = np.sqrt(np.maximum(np.sum(S * MS, axis=0), 1e-300))
+    S /= cn[None, :]
+    MS /= cn[None, :]
+    G = S.T @ MS
+    ev, U = np.linalg.eigh(0.5 * (G + G.T))
+    keep = ev > rank_tol * ev.max()
+    Ts = S @ (U[:, keep] / np.sqrt(ev[keep])[None, :])
+    del S, MS, U
+    T = np.hstack([Phi, Ts])
+    del Ts
+    # M-orthonormalise the whole basis (Cholesky of the formed Gram; the nominal block stays first)
+    Gt = T.T @ np.asarray(M @ T)
+    L = np.linalg.cholesky(0.5 * (Gt + Gt.T))
+    T = np.ascontiguousarray(sla.solve_triangular(L, T.T, lower=True).T)
+    MT = np.asarray(M @ T)
+    K0T = np.asarray(K0 @ T)
+    t_basis = time.perf_counter() - t0 - t_solve
+    say("reduced forms")
+    Kr_fixed = T.T @ np.asarray(model.K_fixed @ T)
+    T_P = T[P]
+    Klin = np.stack([_sym(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)) for Kk in model.K_lining])
+    groups = np.asarray(model.dof_group)
+    ng = int(groups.max()) + 1
+    Bg = np.empty((ng, T.shape[1], T.shape[1]))
+    for g in range(ng):
+        rows = np.flatnonzero(groups == g)
+        Bg[g] = _sym(T[rows].T @ MT[rows])
+    return StaticBasis(
+        T=T, P=P, T_P=T_P, K_fixed=_sym(Kr_fixed), K_lining=Klin, K0=_sym(T.T @ K0T),
+        pad_z=T[pairs.pad_dof], rotor_z=T[pairs.rotor_dof],
+        H_MM=_sym(MT.T @ MT), H_MK=MT.T @ K0T, H_KK=_sym(K0T.T @ K0T), MT_P=MT[P], KT_P=K0T[P],
+        H_TT=_sym(T.T @ T), B_groups=Bg, T_obs=T[model.observation_dofs], n_nominal=m,
+        K0_sparse=K0,
+        diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(cn.size),
+                     "n_attachment": int(keep.sum()), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
+                     "rank_tol": float(rank_tol), "t_solves_s": t_solve, "t_basis_s": t_basis,
+                     "t_total_s": time.perf_counter() - t0},
+    )
+
+
+def _rc(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A @ B`` for real ``A`` and complex ``B`` by one real product."""
+    k = B.shape[1]
+    Y = A @ np.hstack([B.real, B.imag])
+    return Y[:, :k] + 1j * Y[:, k:]
+
+
+def _qf(x: np.ndarray, A: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``Re(x_j^H A y_j)`` per column ``j`` for real ``A``."""
+    return np.real(np.sum(np.conj(x) * _rc(A, y), axis=0))
+
+
+def _sym(A: np.ndarray) -> np.ndarray:
+    return 0.5 * (A + A.T)
+
+
+def reduced_stiffness(sb: StaticBasis, voigt: np.ndarray, pair_stiffness: np.ndarray) -> np.ndarray:
+    """:math:`T^TKT` of a realisation from its lining Voigt coefficients and contact springs.
+
+    Parameters
+    ----------
+    sb : StaticBasis
+    voigt : ndarray, shape (n_voigt,) [Pa]
+        Coefficients of the lining matrices (``BrakeModel.lining_coefficients``).
+    pair_stiffness : ndarray, shape (n_pairs,) [N/m]
+        Contact spring of each pair (0 where open).
+
+    Returns
+    -------
+    ndarray, shape (N, N) [N/m]
+    """
+    voigt = np.asarray(voigt, float)
+    if voigt.shape != (sb.K_lining.shape[0],):
+        raise ValueError(f"voigt coefficients: expected shape ({sb.K_lining.shape[0]},), got {voigt.shape}")
+    k = np.asarray(pair_stiffness, float)
+    if k.shape != (sb.pad_z.shape[0],):
+        raise ValueError(f"pair stiffness: expected shape ({sb.pad_z.shape[0]},), got {k.shape}")
+    Kr = sb.K_fixed + np.tensordot(voigt, sb.K_lining, axes=1)
+    a = np.flatnonzero(k)
+    Db = sb.pad_z[a] - sb.rotor_z[a]
+    Kr = Kr + Db.T @ (k[a][:, None] * Db)
+    return _sym(Kr)
+
+
+@dataclass(frozen=True)
+class StaticCEA:
+    """Complex modes of one realisation on a :class:`StaticBasis`.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray of complex, shape (k,) [1/s]
+    coefficients : ndarray of complex, shape (N, k)
+        Shapes in the basis: ``x = T @ coefficients``, unit full-space 2-norm, phase fixed by the
+        largest observed entry.
+    residuals : ndarray, shape (k,)
+        Full-space backward errors.
+    energy : ndarray, shape (k, n_groups)
+        Kinetic-energy share per group (rows sum to 1).
+    Z : ndarray, shape (N, q)
+        Real Ritz modes below the cut-off in the basis.
+    omega2 : ndarray, shape (q,) [rad^2/s^2]
+    """
+
+    eigenvalues: np.ndarray
+    coefficients: np.ndarray
+    residuals: np.ndarray
+    energy: np.ndarray
+    Z: np.ndarray
+    omega2: np.ndarray
+
+
+def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.spmatrix, C_f: sp.spmatrix,
+               fmin: float, fmax: float, fcut_hz: float, modal_zeta=None, rayleigh=None, norms: dict) -> StaticCEA:
+    r"""Complex modes in ``[fmin, fmax]`` of a realisation projected on the fixed basis.
+
+    Parameters
+    ----------
+    sb : StaticBasis
+    Kr : ndarray, shape (N, N) [N/m]
+        :math:`T^TKT` (:func:`reduced_stiffness`).
+    dK_PP : sparse, shape (p, p) [N/m]
+        :math:`K - K_0` on ``sb.P`` (for the residuals).
+    K_f, C_f : sparse, shape (n, n)
+        Friction stiffness [N/m] and damping [N s/m], supported on ``sb.P``.
+    fmin, fmax, fcut_hz : float [Hz]
+    modal_zeta : callable, optional
+        ``modal_zeta(f_hz) -> zeta`` of the Ritz modes (modal damping table).
+    rayleigh : (float, float), optional
+        ``(alpha [1/s], beta [s])`` of :math:`C = \alpha M + \beta K`.
+    norms : dict
+        ``"M"``, ``"K_tot"`` (Frobenius norms of ``M`` and ``K + K_f``) and ``"C_sparse"`` (of
+        ``C + C_f``) for the backward errors.
+
+    Returns
+    -------
+    StaticCEA
+    """
+    if modal_zeta is not None and rayleigh is not None:
+        raise ValueError("give modal_zeta or rayleigh, not both")
+    P = sb.P
+    N = sb.size
+    om2, Z = sla.eigh(Kr, subset_by_value=(-np.inf, (2 * np.pi * fcut_hz) ** 2))
+    q = Z.shape[1]
+    w = np.sqrt(np.clip(om2, 0, None))
+    Kf = sp.csr_matrix(K_f)[P][:, P]
+    Cf = sp.csr_matrix(C_f)[P][:, P]
+    ZP = sb.T_P @ Z
+    Kq = np.diag(om2) + ZP.T @ (Kf @ ZP)
+    Cq = ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q))
+    cm = np.zeros(q)
+    if modal_zeta is not None:
+        cm = 2.0 * np.asarray(modal_zeta(w / (2 * np.pi)), float) * w
+        Cq = Cq + np.diag(cm)
+    alpha, beta = rayleigh if rayleigh is not None else (0.0, 0.0)
+    if rayleigh is not None:
+        Cq = Cq + alpha * np.eye(q) + beta * np.diag(om2)
+    lam, Q = dense_eigenpairs(np.eye(q), Cq, Kq)
+    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
+    keep = band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)
+    lam, Q = lam[keep], Q[:, keep]
+    order = np.argsort(lam.imag, kind="stable")
+    lam, Q = lam[order], Q[:, order]
+    k = lam.size
+    a = _rc(Z, Q)
+    # unit full-space 2-norm, phase: the largest observed entry real and positive
+    nrm = np.sqrt(np.maximum(_qf(a, sb.H_TT, a), 1e-300))
+    a, Q = a / nrm[None, :], Q / nrm[None, :]
+    if k:
+        xo = _rc(sb.T_obs, a)
+        j = np.argmax(np.abs(xo), axis=0)
+        ph = xo[j, np.arange(k)]
+        g = np.abs(ph) / ph
+        a, Q = a * g[None, :], Q * g[None, :]
+    # residual R = MT u + K0T v + E_P w (T^T M T = I, so V^T M x = Q and C_m x = MT Z diag(cm) Q)
+    u = a * (lam**2 + lam * alpha)[None, :] + _rc(Z, cm[:, None] * Q) * lam[None, :]
+    v = a * (1.0 + lam * beta)[None, :]
+    xP = _rc(sb.T_P, a)
+    dK = sp.csr_matrix(dK_PP)
+    wv = (dK @ xP) * (1.0 + lam * beta)[None, :] + Kf @ xP + (Cf @ xP) * lam[None, :]
+    r2 = (_qf(u, sb.H_MM, u) + 2 * _qf(u, sb.H_MK, v) + _qf(v, sb.H_KK, v)
+          + 2 * _qf(wv, sb.MT_P, u) + 2 * _qf(wv, sb.KT_P, v) + np.sum(np.abs(wv) ** 2, axis=0))
+    nC2 = norms["C_sparse"] ** 2
+    if modal_zeta is not None and q:
+        # ||C_s + MV diag(cm) V^T M||_F^2 with MV = MT Z: the cross and low-rank terms from Grams
+        G = Z.T @ sb.H_MM @ Z
+        MVP = sb.MT_P @ Z
+        cross = np.sum((MVP.T @ (Cf @ MVP)) * np.diag(cm)) if Cf.nnz else 0.0
+        nC2 = nC2 + 2 * cross + np.trace((cm[:, None] * G) @ (cm[:, None] * G))
+    nC = float(np.sqrt(max(nC2, 0.0)))
+    res = np.sqrt(np.maximum(r2, 0.0)) / (np.abs(lam) ** 2 * norms["M"] + np.abs(lam) * nC + norms["K_tot"])
+    # kinetic-energy shares Re(x_g^H (M x)_g) = a^H B_g a, all groups in one real product
+    ng = sb.B_groups.shape[0]
+    if k:
+        Ba = _rc(sb.B_groups.reshape(ng * N, N), a).reshape(ng, N, k)
+        e = np.real(np.sum(np.conj(a)[None, :, :] * Ba, axis=1)).T
+        e = e / e.sum(axis=1, keepdims=True)
+    else:
+        e = np.zeros((0, ng))
+    return StaticCEA(eigenvalues=lam, coefficients=a, residuals=res, energy=e, Z=Z, omega2=om2)

@@ -1,0 +1,174 @@
+"""The fixed static basis of the FE oracle (oracle/fe/static_basis.py) against explicit full-space work."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from oracle.cea import match_eigenvalues
+from oracle.fe import build_model, evaluate, load_spec
+from oracle.fe import realisation as R
+from oracle.fe.damping import modal_damping_ratios
+from oracle.fe.static_basis import reduced_stiffness, static_cea, static_dofs
+
+PARAMS = {"mu_c": 0.5, "E_x": 12e9, "E_z": 2.2e9, "G_xz": 3.5e9}
+
+
+@pytest.fixture(scope="module")
+def case():
+    model = build_model(load_spec(level="coarse"))
+    rough = np.random.default_rng(0).beta(35.79, 15.39, size=model.pairs.n) * 360e-6
+    mats = R.realisation_matrices(model, PARAMS, rough)
+    s = model.spec
+    fcut = s["cea.cutoff_factor"] * s["cea.fmax"]
+    nom = R._nominal_modes(model, fcut, s["cea.shift"])
+    sb = R.static_basis(model)
+    return model, rough, mats, nom, sb, fcut
+
+
+def _pair_k(mats):
+    st = mats["contact"]
+    return np.where(st.active, st.stiffness, 0.0)
+
+
+def test_basis_is_m_orthonormal_and_starts_with_the_nominal_modes(case):
+    model, _, _, nom, sb, _ = case
+    T = sb.T
+    np.testing.assert_allclose(T.T @ (model.M @ T), np.eye(sb.size), atol=1e-10)
+    m = nom.Phi.shape[1]
+    assert sb.n_nominal == m and sb.size > m
+    # Cholesky re-orthonormalisation keeps the nominal block (up to round-off)
+    assert np.abs(np.abs(np.sum(T[:, :m] * (model.M @ nom.Phi), axis=0)) - 1).max() < 1e-10
+
+
+def test_first_order_static_corrections_of_a_realisation_lie_in_the_basis(case):
+    """(I - Phi Phi^T M) A^{-1} (K - K0) Phi is in span T for any realisation (the basis holds the
+    pair loads' and the lining terms' static responses): its part outside T is below 1e-6 of the
+    unit-M-norm mode it corrects (what the rank cut drops; measured 4e-7), while the corrections
+    themselves reach 5e-2."""
+    model, _, mats, nom, sb, _ = case
+    dK = (mats["K"] - nom.K0).tocsr()
+    X = np.asarray(nom.factor.solve(np.asarray(dK @ nom.Phi))).reshape(model.n_dof, -1)
+    X -= nom.Phi @ (nom.MPhi.T @ X)
+    MX = model.M @ X
+    out = X - sb.T @ (sb.T.T @ MX)
+    nx = np.sqrt(np.sum(X * MX, axis=0))
+    no = np.sqrt(np.abs(np.sum(out * (model.M @ out), axis=0)))
+    assert nx.max() > 1e-2
+    assert no.max() < 1e-6, no.max()
+
+
+def test_reduced_stiffness_from_pieces_equals_the_projected_sparse_stiffness(case):
+    model, _, mats, _, sb, _ = case
+    p = mats["params"]
+    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), _pair_k(mats))
+    ref = sb.T.T @ (mats["K"] @ sb.T)
+    assert np.abs(Kr - ref).max() <= 1e-10 * np.abs(ref).max()
+    assert static_dofs(model).size == sb.P.size
+    with pytest.raises(ValueError, match="expected shape"):
+        reduced_stiffness(sb, np.ones(2), _pair_k(mats))
+
+
+def test_ritz_values_are_upper_bounds_close_to_the_realisation_modes(case):
+    """Rayleigh-Ritz on the fixed basis: every Ritz value bounds the exact eigenvalue of the same
+    index of (K, M) from above, and the lowest 40 frequencies are within 2e-4 of the exact ones
+    (measured on this rough realisation: 5.8e-5 largest, 5e-6 median; the three-block Krylov space
+    of oracle/fe/ritz.py reaches 1e-4; both well below the ~3e-3 by which the projected complex
+    modes differ from the full-space solver's)."""
+    model, _, mats, _, sb, fcut = case
+    exact = R._modal_basis(model, mats["K"], fcut, model.spec["cea.shift"]).omega2[:40]
+    p = mats["params"]
+    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), _pair_k(mats))
+    w2 = sla.eigh(Kr, eigvals_only=True)[:40]
+    assert np.all(w2 >= exact * (1 - 1e-9))
+    assert np.max(np.sqrt(w2 / exact) - 1) < 2e-4
+
+
+def _explicit(model, mats, lam, X, Cm=None):
+    Kt = mats["K"] + mats["K_f"]
+    C = mats["C"] + mats["C_f"]
+    CX = C @ X if Cm is None else C @ X + Cm(X)
+    res = np.linalg.norm((model.M @ X) * lam**2 + CX * lam + Kt @ X, axis=0)
+    return res, spla.norm(model.M), spla.norm(Kt), spla.norm(C)
+
+
+def test_backward_errors_energy_and_shapes_equal_the_lifted_modes():
+    """Undamped structure, velocity law (friction damping C_f): the backward errors, energy shares
+    and observed shapes the static basis gives without size-n work equal those of its lifted
+    modes in the full space; the lifted shapes have unit 2-norm."""
+    model = build_model(load_spec(level="coarse").replace(choices={"damping.model": "none"}))
+    rough = 360e-6 * np.random.default_rng(7).beta(35.79, 15.39, model.pairs.n)
+    p = {"mu_k": 0.382, "mu_s": 0.449, "v_s": 7.62}
+    mats = R.realisation_matrices(model, p, rough)
+    r, e = evaluate(model, p, rough, basis="static", full_shapes=True)
+    X, lam = e["mode_shapes_full"], r.eigenvalues
+    assert r.n_modes > 20 and mats["C_f"].nnz
+    res, nM, nK, nC = _explicit(model, mats, lam, X)
+    be = res / (np.abs(lam) ** 2 * nM + np.abs(lam) * nC + nK)
+    np.testing.assert_allclose(r.residuals, be, rtol=1e-3, atol=1e-11)
+    np.testing.assert_allclose(np.linalg.norm(X, axis=0), 1.0, rtol=1e-10)
+    np.testing.assert_allclose(e["energy_fractions"], R.energy_fractions(model, X), atol=1e-10)
+    np.testing.assert_allclose(r.mode_shapes, X[model.observation_dofs], atol=1e-12)
+
+
+def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(case):
+    """Modal damping C_m = M V diag(2 zeta w) V^T M in the Ritz modes V = T Z (the default spec):
+    backward errors with the low-rank term and its Frobenius norm from Grams = explicit ones."""
+    model, _, mats, nom, sb, fcut = case
+    s = model.spec
+    p = mats["params"]
+    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), _pair_k(mats))
+    table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
+    dK = (mats["K"] - nom.K0).tocsr()
+    Cs = mats["C"] + mats["C_f"]
+    norms = {"M": spla.norm(model.M), "K_tot": spla.norm(mats["K"] + mats["K_f"]), "C_sparse": spla.norm(Cs) if Cs.nnz else 0.0}
+    out = static_cea(sb, Kr, dK_PP=dK[sb.P][:, sb.P], K_f=mats["K_f"], C_f=mats["C_f"], fmin=1000.0, fmax=10000.0,
+                     fcut_hz=fcut, modal_zeta=lambda f: modal_damping_ratios(f, *table), norms=norms)
+    V = sb.T @ out.Z
+    MV = model.M @ V
+    w = np.sqrt(out.omega2)
+    cm = 2 * modal_damping_ratios(w / (2 * np.pi), *table) * w
+    X = sb.T @ out.coefficients
+    res, nM, nK, _ = _explicit(model, mats, out.eigenvalues, X, Cm=lambda Y: MV @ (cm[:, None] * (MV.T @ Y)))
+    Cfull = Cs.toarray() + MV @ (cm[:, None] * MV.T)
+    lam = out.eigenvalues
+    be = res / (np.abs(lam) ** 2 * nM + np.abs(lam) * np.linalg.norm(Cfull) + nK)
+    assert lam.size > 50
+    np.testing.assert_allclose(out.residuals, be, rtol=1e-3, atol=1e-11)
+
+
+def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(case):
+    """Same rough realisation as tests/test_fe_realisation.py: the fixed basis gives the same mode
+    count and stability verdicts as the nominal basis with three Krylov blocks, frequencies within
+    1e-3 and growth rates within 4 1/s, the unstable pair's within 5 %. Measured on the coarse mesh
+    against the per-realisation real-mode basis: frequencies 3.5e-4 (Krylov 1.5e-4), growth rates
+    9.3 1/s largest, 4e-3 1/s median (Krylov 1.0 and 2e-3), unstable pair 258.1 vs 267.4 1/s
+    (Krylov 266.4): the fixed basis lacks the Krylov space's higher-order lining terms. Against
+    nominal: 1e-3 and 2.8 1/s. Repeated calls give the same bits."""
+    model, rough, _, _, _, _ = case
+    a, _ = evaluate(model, PARAMS, rough, basis="nominal")
+    b, eb = evaluate(model, PARAMS, rough, basis="static")
+    assert b.n_modes == a.n_modes
+    i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
+    la, lb = a.eigenvalues[i], b.eigenvalues[j]
+    assert np.max(np.abs(lb.imag / la.imag - 1)) < 1e-3
+    assert np.max(np.abs(lb.real - la.real)) < 4.0
+    assert np.array_equal(a.unstable[i], b.unstable[j]) and a.unstable.any()
+    u = a.unstable[i]
+    assert np.all(np.abs(lb.real[u] / la.real[u] - 1) < 0.05)
+    c, ec = evaluate(model, PARAMS, rough, basis="static")
+    np.testing.assert_array_equal(b.eigenvalues, c.eigenvalues)
+    np.testing.assert_array_equal(eb["energy_fractions"], ec["energy_fractions"])
+    assert b.diagnostics["basis"]["basis"] == "nominal+static modes"
+
+
+def test_a_change_outside_the_basis_dofs_is_refused(case):
+    model, rough, mats, _, _, fcut = case
+    bad = dict(mats)
+    n = model.n_dof
+    i = int(np.setdiff1d(np.arange(n), R.static_basis(model).P)[0])
+    bad["K"] = (mats["K"] + sp.csr_matrix(([1.0], ([i], [i])), shape=(n, n))).tocsr()
+    with pytest.raises(RuntimeError, match="outside the lining and contact DOFs"):
+        R._projection_static(model, bad, 1000.0, 10000.0, fcut, model.spec["cea.shift"], model.observation_dofs,
+                             None, None, False)
