@@ -75,3 +75,34 @@ def test_hub_spring_mounting_and_free_rotor():
     free = build_model(spec.replace(choices={"rotor.mounting": "free"}))
     with pytest.raises(ValueError, match="needs a supported rotor"):
         solve_contact(free, K, pressure=1e6)
+
+
+def test_condensed_stiffness_equals_the_dense_schur_complement(setup):
+    """The pad-side condensation eliminates each pad's interior on its own (the bracket kept, then
+    condensed densely): equal to the Schur complement of the whole static stiffness formed densely,
+    onto the pad contact DOFs, with its condensed load; the rotor block likewise."""
+    import scipy.sparse as sp
+
+    from oracle.fe.contact import condensed_stiffness
+
+    model, K_static = setup[0], setup[1]
+    sd = model.static_dofs
+    Ks = sp.csr_matrix(K_static)[sd][:, sd].toarray()
+    fs = model.f_pressure[sd]
+    loc = np.full(model.n_dof, -1)
+    loc[sd] = np.arange(sd.size)
+    rotor = model.node_component[model.free[sd] // 3] == 0
+    S, f = condensed_stiffness(model, K_static)
+    nc = model.pairs.n
+    for part, dofs, Sblk, fblk in ((~rotor, model.pairs.pad_dof, S[:nc, :nc], f[:nc]),
+                                   (rotor, model.pairs.rotor_dof, S[nc:, nc:], f[nc:])):
+        idx = np.nonzero(part)[0]
+        c = np.searchsorted(idx, loc[dofs])
+        A = Ks[np.ix_(idx, idx)]
+        i = np.setdiff1d(np.arange(idx.size), c)
+        X = np.linalg.solve(A[np.ix_(i, i)], np.column_stack([A[np.ix_(i, c)], fs[idx][i]]))
+        Sref = A[np.ix_(c, c)] - A[np.ix_(c, i)] @ X[:, :c.size]
+        fref = fs[idx][c] - A[np.ix_(c, i)] @ X[:, c.size]
+        assert np.abs(Sblk - Sref).max() <= 1e-9 * np.abs(Sref).max()
+        assert np.abs(fblk - fref).max() <= 1e-9 * max(np.abs(fref).max(), 1e-300) or not np.any(fref)
+    assert np.array_equal(S[:nc, nc:], np.zeros((nc, nc)))

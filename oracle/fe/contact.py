@@ -29,7 +29,7 @@ import scipy.sparse as sp
 
 from oracle.factorize import spd_factor
 
-from .model import BrakeModel
+from .model import LUMPED_BODIES, BrakeModel
 
 __all__ = ["ContactState", "ContactNotConverged", "solve_contact", "condensed_stiffness", "initial_gaps"]
 
@@ -106,23 +106,57 @@ def initial_gaps(roughness, pad: np.ndarray) -> np.ndarray:
     return g
 
 
-def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None):
-    """Dense Schur complement of sparse SPD ``K`` onto DOFs ``c`` (and the condensed load)."""
+def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None, via: np.ndarray | None = None):
+    """Dense Schur complement of sparse SPD ``K`` onto DOFs ``c`` (and the condensed load).
+
+    The interior is eliminated per connected block (each block solves only for the kept DOFs it
+    touches). ``via`` are DOFs kept through the sparse elimination and condensed densely after it:
+    the few DOFs of a body that couples otherwise separate parts (the bracket holding both pads),
+    so the pads' interiors are eliminated one pad at a time. The result is exact either way.
+    """
+    from scipy.sparse.csgraph import connected_components
+
     n = K.shape[0]
+    c = np.asarray(c, dtype=np.int64)
+    via = np.zeros(0, dtype=np.int64) if via is None else np.setdiff1d(np.asarray(via, dtype=np.int64), c)
+    keep = np.concatenate([c, via])
     mask = np.zeros(n, dtype=bool)
-    mask[c] = True
+    mask[keep] = True
     i = np.nonzero(~mask)[0]
     K = K.tocsr()
-    Kii = K[i][:, i]
-    Kic = K[i][:, c]
-    fac = spd_factor(Kii)
-    X = fac.solve(Kic.toarray())
-    S = K[c][:, c].toarray() - Kic.T @ X
+    Kii = K[i][:, i].tocsr()
+    Kic = K[i][:, keep].tocsc()
+    S = K[keep][:, keep].toarray()
+    fi = None if f is None else np.asarray(f, float)[i]
+    fk = None if f is None else np.asarray(f, float)[keep].copy()
+    nb, lab = connected_components(Kii, directed=False)
+    for b in range(nb):
+        rows = np.nonzero(lab == b)[0]
+        Kb = Kii[rows][:, rows]
+        Cb = Kic[rows]
+        cols = np.flatnonzero(np.diff(Cb.tocsc().indptr))
+        if cols.size == 0 and f is None:
+            continue
+        fac = spd_factor(Kb.tocsc())
+        if cols.size:
+            Cbc = Cb[:, cols].toarray()
+            X = np.asarray(fac.solve(Cbc)).reshape(rows.size, -1)
+            S[np.ix_(cols, cols)] -= Cbc.T @ X
+        if f is not None:
+            y = np.asarray(fac.solve(fi[rows])).ravel()
+            fk -= Cb.T @ y
     S = 0.5 * (S + S.T)
+    nc = c.size
+    if via.size:  # condense the coupling DOFs densely
+        Scc, Scv, Svv = S[:nc, :nc], S[:nc, nc:], S[nc:, nc:]
+        Y = np.linalg.solve(Svv, np.column_stack([Scv.T] + ([] if f is None else [fk[nc:]])))
+        S = Scc - Scv @ Y[:, :nc]
+        S = 0.5 * (S + S.T)
+        if f is not None:
+            fk = fk[:nc] - Scv @ Y[:, nc]
     if f is None:
         return S, None
-    y = fac.solve(f[i])
-    return S, f[c] - Kic.T @ y
+    return S, fk[:nc]
 
 
 def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
@@ -160,7 +194,11 @@ def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
     Kp = Ks[pad_static][:, pad_static]
     lp = np.full(sd.size, -1, dtype=np.int64)
     lp[pad_static] = np.arange(pad_static.size)
-    Sp, fp = _schur(Kp, lp[loc[pairs.pad_dof]], fs[pad_static])
+    # the bracket couples the two pads: kept through the sparse elimination so each pad's interior
+    # is eliminated on its own, then condensed densely
+    bracket = np.nonzero(np.isin(model.node_component[model.free[sd[pad_static]] // 3],
+                                 LUMPED_BODIES["bracket"]))[0]
+    Sp, fp = _schur(Kp, lp[loc[pairs.pad_dof]], fs[pad_static], via=bracket)
     S = np.zeros((2 * nc, 2 * nc))
     S[:nc, :nc] = Sp
     S[nc:, nc:] = Sr
