@@ -7,9 +7,14 @@ roughness, and report the median of each stage (assembly = lining combination + 
 matrices, contact, eigen = real modes + projected solve, total). The floor is one sparse
 factorisation (CHOLMOD when installed) of the same shifted stiffness ``K - s M``.
 
-Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 3]``; writes
-``benchmarks/results/oracle_speed.json``. Timings depend on machine load: the JSON records the
-load average at the start of each level.
+With ``--basis static`` the warm-up also builds the model's fixed static basis
+(:mod:`oracle.fe.static_basis`); its build time is recorded separately (``static_basis``).
+``--blas-threads`` sets the BLAS pool of the process (default 1, as a study worker runs; 2 uses
+both cores for one realisation).
+
+Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 3] [--basis static]
+[--blas-threads 2] [--out FILE]``; writes ``benchmarks/results/oracle_speed.json`` by default.
+Timings depend on machine load: the JSON records the load average at the start of each level.
 """
 
 from __future__ import annotations
@@ -46,6 +51,11 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation")
     t0 = time.perf_counter()
     evaluate(model, p, r, basis=basis)
     t_warm = time.perf_counter() - t0
+    extra = {}
+    if basis == "static":
+        from oracle.fe.realisation import static_basis
+
+        extra["static_basis"] = dict(static_basis(model).diagnostics)
     rows = []
     for _ in range(repeats):
         p, r = _sample(rng, model.pairs.n)
@@ -62,7 +72,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation")
     return {
         "level": level, "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats, "median": med,
-        "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend,
+        "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
     }
 
 
@@ -73,10 +83,11 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--basis", choices=("realisation", "nominal", "static"), default="realisation",
                     help="projection basis of evaluate (nominal: computed once, corrected per realisation)")
+    ap.add_argument("--blas-threads", type=int, default=1, help="BLAS threads of this process")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
     args = ap.parse_args(argv)
-    pin_blas_threads(1)
-    out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": 1},
+    pin_blas_threads(args.blas_threads)
+    out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": args.blas_threads},
            "levels": []}
     for lv in args.levels:
         r = bench_level(lv, args.repeats, args.seed, args.basis)

@@ -141,11 +141,11 @@ def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(case):
 def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(case):
     """Same rough realisation as tests/test_fe_realisation.py: the fixed basis gives the same mode
     count and stability verdicts as the nominal basis with three Krylov blocks, frequencies within
-    1e-3 and growth rates within 4 1/s, the unstable pair's within 5 %. Measured on the coarse mesh
-    against the per-realisation real-mode basis: frequencies 3.5e-4 (Krylov 1.5e-4), growth rates
-    9.3 1/s largest, 4e-3 1/s median (Krylov 1.0 and 2e-3), unstable pair 258.1 vs 267.4 1/s
-    (Krylov 266.4): the fixed basis lacks the Krylov space's higher-order lining terms. Against
-    nominal: 1e-3 and 2.8 1/s. Repeated calls give the same bits."""
+    1e-3 and growth rates within 2 1/s, the unstable pair's within 1 %. Measured on the coarse mesh
+    against the per-realisation real-mode basis: frequencies 3.2e-5 (Krylov 1.5e-4), growth rates
+    0.70 1/s largest, 2.5e-4 1/s median (Krylov 0.98 and 2.2e-3), unstable pair 266.7 vs 267.4 1/s
+    (Krylov 266.4); without the second-order pair terms (``enrich=()``) 3.5e-4, 9.3 1/s and 258.1.
+    Repeated calls give the same bits."""
     model, rough, _, _, _, _ = case
     a, _ = evaluate(model, PARAMS, rough, basis="nominal")
     b, eb = evaluate(model, PARAMS, rough, basis="static")
@@ -153,10 +153,10 @@ def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(
     i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
     la, lb = a.eigenvalues[i], b.eigenvalues[j]
     assert np.max(np.abs(lb.imag / la.imag - 1)) < 1e-3
-    assert np.max(np.abs(lb.real - la.real)) < 4.0
+    assert np.max(np.abs(lb.real - la.real)) < 2.0
     assert np.array_equal(a.unstable[i], b.unstable[j]) and a.unstable.any()
     u = a.unstable[i]
-    assert np.all(np.abs(lb.real[u] / la.real[u] - 1) < 0.05)
+    assert np.all(np.abs(lb.real[u] / la.real[u] - 1) < 0.01)
     c, ec = evaluate(model, PARAMS, rough, basis="static")
     np.testing.assert_array_equal(b.eigenvalues, c.eigenvalues)
     np.testing.assert_array_equal(eb["energy_fractions"], ec["energy_fractions"])

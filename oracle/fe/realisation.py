@@ -7,7 +7,10 @@
 3. contact stiffness, friction stiffness ``K_f`` and damping ``C_f`` from the friction law at each
    pair's sliding speed (:mod:`oracle.fe.coupling`, laws from :mod:`oracle.friction`);
 4. CEA of :math:`M\\ddot x + (C + C_f)\\dot x + (K + K_c + K_f)x = 0`: by projection on real modes of
-   the symmetric part up to ``cutoff_factor * fmax`` (default), or the full-space solver.
+   the symmetric part up to ``cutoff_factor * fmax`` (default), or the full-space solver. The real
+   modes come from the realisation itself (``basis="realisation"``), from the nominal modes with
+   block-Krylov static corrections (``"nominal"``, :mod:`oracle.fe.ritz`) or from Rayleigh-Ritz
+   on one fixed basis per model (``"static"``, :mod:`oracle.fe.static_basis`, the cheapest).
 
 Parameter names (SI units): ``mu_c`` (Coulomb) or ``mu_s, mu_k, v_s`` (velocity-dependent law,
 ``v_s`` in m/s) or any of ``sigma0`` [1/m], ``sigma1``, ``sigma2`` [s/m] with ``mu_c, mu_s, v_s``
@@ -36,7 +39,7 @@ from .damping import modal_damping_ratios, rayleigh_damping
 from .lugre import LuGreTerms, lugre_terms, refine_modes
 from .model import ENERGY_GROUPS, BrakeModel
 from .ritz import NominalModes, RitzSpace, projected_cea, ritz_space
-from .static_basis import RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness, static_cea
+from .static_basis import ENRICH, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness, static_cea
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
 
@@ -265,7 +268,7 @@ def _projection_nominal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tab
 
 
 def static_basis(model: BrakeModel, fcut: float | None = None, shift_hz: float | None = None,
-                 rank_tol: float = RANK_TOL) -> StaticBasis:
+                 rank_tol: float = RANK_TOL, enrich: tuple = ENRICH) -> StaticBasis:
     """The model's fixed static basis (:mod:`oracle.fe.static_basis`), built once and cached.
 
     ``fcut`` [Hz] and ``shift_hz`` [Hz] default to the spec's ``cea.cutoff_factor * cea.fmax`` and
@@ -274,10 +277,10 @@ def static_basis(model: BrakeModel, fcut: float | None = None, shift_hz: float |
     s = model.spec
     fcut = s["cea.cutoff_factor"] * s["cea.fmax"] if fcut is None else float(fcut)
     shift_hz = s["cea.shift"] if shift_hz is None else float(shift_hz)
-    key = ("static_basis", round(fcut, 6), round(shift_hz, 6), float(rank_tol))
+    key = ("static_basis", round(fcut, 6), round(shift_hz, 6), float(rank_tol), tuple(enrich))
     if key not in model.cache:
         nom = _nominal_modes(model, fcut, shift_hz)
-        model.cache[key] = build_static_basis(model, nom, fcut_hz=fcut, rank_tol=rank_tol)
+        model.cache[key] = build_static_basis(model, nom, fcut_hz=fcut, rank_tol=rank_tol, enrich=tuple(enrich))
     return model.cache[key]
 
 

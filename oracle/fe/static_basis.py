@@ -48,6 +48,10 @@ __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffnes
 
 #: relative M-Gram eigenvalue below which a correction direction is dropped as dependent
 RANK_TOL = 1e-12
+#: second-order terms of the pair responses in the default basis (coarse mesh, rough lining: the
+#: unstable pair's growth rate 3.5 % off the per-realisation basis without them, 0.26 % with both;
+#: tests/test_fe_static_basis.py)
+ENRICH = ("lining", "mass")
 
 
 @dataclass(frozen=True)
@@ -126,8 +130,8 @@ def static_dofs(model) -> np.ndarray:
     return np.unique(np.concatenate(parts).astype(np.int64))
 
 
-def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL, chunk: int = 512,
-                       progress=None) -> StaticBasis:
+def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL, enrich: tuple = ENRICH,
+                       chunk: int = 512, progress=None) -> StaticBasis:
     r"""Build the fixed basis of ``model`` from its nominal modes (once per model and cut-off).
 
     Parameters
@@ -140,6 +144,9 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     rank_tol : float
         Directions of the corrections whose M-Gram eigenvalue is below ``rank_tol`` times the
         largest are dropped (dependent, or in the span of :math:`\Phi`).
+    enrich : tuple of {"lining", "mass"}
+        Second-order terms added for the pair loads: :math:`A^{-1}K_{lin,0}\hat S_B` (the nominal
+        lining stiffness on the pair responses) and/or :math:`A^{-1}M\hat S_B` (their inertia).
     chunk : int
         Right-hand sides per sparse solve.
     progress : callable, optional
@@ -176,11 +183,30 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     for j in range(0, F.shape[1], chunk):
         S[:, j:j + chunk] = np.asarray(nom.factor.solve(F[:, j:j + chunk])).reshape(n, -1)
     del F
-    t_solve = time.perf_counter() - t0
-    say("orthonormalise")
     MPhi = nom.MPhi
     for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice
         S -= Phi @ (MPhi.T @ S)
+    extra = []
+    for kind in enrich:
+        # second-order terms of the pair responses: the nominal lining stiffness or the mass
+        SB = S[:, :npair]
+        if kind == "lining":
+            Klin0 = model.lining_stiffness(model.spec["pads.lining.E_x"], model.spec["pads.lining.E_z"],
+                                           model.spec["pads.lining.G_xz"])
+            R = np.asarray(Klin0 @ SB)
+        elif kind == "mass":
+            R = np.asarray(M @ SB)
+        else:
+            raise ValueError(f"enrich: unknown kind {kind!r}; expected 'lining' or 'mass'")
+        X = np.asarray(nom.factor.solve(R)).reshape(n, -1)
+        for _pass in range(2):
+            X -= Phi @ (MPhi.T @ X)
+        extra.append(X)
+    if extra:
+        S = np.hstack([S] + extra)
+        del extra
+    t_solve = time.perf_counter() - t0
+    say("orthonormalise")
     # every column scaled to unit M-norm: the rank cut keeps each load's response, however small
     MS = np.asarray(M @ S)
     cn = np.sqrt(np.maximum(np.sum(S * MS, axis=0), 1e-300))
@@ -218,7 +244,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         K0_sparse=K0,
         diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(cn.size),
                      "n_attachment": int(keep.sum()), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
-                     "rank_tol": float(rank_tol), "t_solves_s": t_solve, "t_basis_s": t_basis,
+                     "rank_tol": float(rank_tol), "enrich": list(enrich), "t_solves_s": t_solve, "t_basis_s": t_basis,
                      "t_total_s": time.perf_counter() - t0},
     )
 
