@@ -1,15 +1,17 @@
-"""Accuracy and cost of the FE oracle's nominal basis against the per-realisation basis.
+"""Accuracy and cost of the FE oracle's nominal (or static) basis against the per-realisation basis.
 
 For seeded random realisations (friction coefficient, lining moduli, i.i.d. Beta roughness, as in
 ``oracle_speed.py``) the projection CEA runs twice: on the real modes recomputed for the
 realisation's stiffness (``basis="realisation"``, the reference) and on the nominal modes with
-static corrections (``basis="nominal"``, :mod:`oracle.fe.ritz`). Eigenvalues are paired by
+static corrections (``basis="nominal"``, :mod:`oracle.fe.ritz`), or with ``--basis static`` on the
+model's fixed static basis (:mod:`oracle.fe.static_basis`). Eigenvalues are paired by
 :func:`oracle.cea.match_eigenvalues`; the script reports the mode counts, the largest relative
 frequency difference, the largest growth-rate difference [1/s] (all modes, and the unstable ones
 relative to their growth rate), whether the unstable sets agree, and the seconds of each stage.
 
-Usage: ``python benchmarks/nominal_basis_accuracy.py [--level default] [--n 2] [--cache FILE]``;
-writes ``benchmarks/results/nominal_basis_accuracy_<level>.json``. ``--cache`` keeps the nominal
+Usage: ``python benchmarks/nominal_basis_accuracy.py [--level default] [--n 2] [--basis static]
+[--cache FILE]``; writes ``benchmarks/results/nominal_basis_accuracy_<level>.json`` (``static_basis_
+accuracy_<level>.json`` for ``--basis static``). ``--cache`` keeps the nominal
 modes (the one-off cost, minutes on the default mesh) in a pickle between runs of this script;
 the timings of the realisations do not include that cost either way.
 """
@@ -59,6 +61,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--n", type=int, default=2, help="realisations (default 2)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--cache", default=None, help="pickle of the nominal modes, reused between runs")
+    ap.add_argument("--basis", default="nominal", choices=("nominal", "static"), help="the basis compared")
     args = ap.parse_args(argv)
     pin_blas_threads(1)
     model = build_model(load_spec(level=args.level))
@@ -67,6 +70,8 @@ def main(argv=None) -> dict:
         with open(args.cache, "rb") as fh:
             model.cache.update(pickle.load(fh))
     evaluate(model, {}, None, basis="nominal")  # one-off: nominal modes and factor
+    if args.basis == "static":
+        evaluate(model, {}, None, basis="static")  # one-off: the static basis
     t_once = time.perf_counter() - t0
     if args.cache and not os.path.exists(args.cache):
         with open(args.cache, "wb") as fh:
@@ -76,21 +81,22 @@ def main(argv=None) -> dict:
     for k in range(args.n):
         p, r = _sample(rng, model.pairs.n)
         load = os.getloadavg()[0]
-        b, eb = evaluate(model, p, r, basis="nominal")
+        b, eb = evaluate(model, p, r, basis=args.basis)
         a, ea = evaluate(model, p, r, basis="realisation")
         row = {"realisation": k, "params": p, "load_average_1min": load, **compare(a, b),
                "nominal_timings_s": eb["timings"], "reference_timings_s": ea["timings"],
-               "ritz_space": b.diagnostics["basis"]["ritz_space"], "basis_size": b.diagnostics["basis_size"]}
+               "ritz_space": b.diagnostics["basis"].get("ritz_space", b.diagnostics["basis"].get("static_basis")),
+               "basis_size": b.diagnostics["basis_size"]}
         rows.append(row)
         print(f"realisation {k}: {row['n_modes_nominal']}/{row['n_modes_reference']} modes, "
               f"freq {row['max_rel_freq_diff']:.2e}, growth {row['max_growth_diff_per_s']:.3g} 1/s, "
-              f"unstable agree {row['unstable_sets_agree']}; nominal {eb['timings']['total_s']:.1f} s "
+              f"unstable agree {row['unstable_sets_agree']}; {args.basis} {eb['timings']['total_s']:.1f} s "
               f"(eigen {eb['timings']['eigen_s']:.1f} s) vs reference {ea['timings']['total_s']:.1f} s", flush=True)
-    out = {"level": args.level, "n_dof": int(model.n_dof), "one_off_s": t_once, "blas_threads": 1,
+    out = {"level": args.level, "basis": args.basis, "n_dof": int(model.n_dof), "one_off_s": t_once, "blas_threads": 1,
            "cpus": os.cpu_count(), "realisations": rows,
            "median_nominal_total_s": float(np.median([r["nominal_timings_s"]["total_s"] for r in rows])),
            "median_reference_total_s": float(np.median([r["reference_timings_s"]["total_s"] for r in rows]))}
-    path = write_json(f"nominal_basis_accuracy_{args.level}", out)
+    path = write_json(f"{args.basis}_basis_accuracy_{args.level}", out)
     print(f"wrote {path}")
     return out
 

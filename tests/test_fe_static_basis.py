@@ -108,7 +108,7 @@ def test_backward_errors_energy_and_shapes_equal_the_lifted_modes():
     be = res / (np.abs(lam) ** 2 * nM + np.abs(lam) * nC + nK)
     np.testing.assert_allclose(r.residuals, be, rtol=1e-3, atol=1e-11)
     np.testing.assert_allclose(np.linalg.norm(X, axis=0), 1.0, rtol=1e-10)
-    np.testing.assert_allclose(e["energy_fractions"], R.energy_fractions(model, X), atol=1e-10)
+    np.testing.assert_allclose(e["energy_fractions"], R.energy_fractions(model, X), atol=2e-6)  # float32 Grams
     np.testing.assert_allclose(r.mode_shapes, X[model.observation_dofs], atol=1e-12)
 
 
@@ -142,9 +142,9 @@ def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(
     """Same rough realisation as tests/test_fe_realisation.py: the fixed basis gives the same mode
     count and stability verdicts as the nominal basis with three Krylov blocks, frequencies within
     1e-3 and growth rates within 2 1/s, the unstable pair's within 1 %. Measured on the coarse mesh
-    against the per-realisation real-mode basis: frequencies 3.2e-5 (Krylov 1.5e-4), growth rates
-    0.70 1/s largest, 2.5e-4 1/s median (Krylov 0.98 and 2.2e-3), unstable pair 266.7 vs 267.4 1/s
-    (Krylov 266.4); without the second-order pair terms (``enrich=()``) 3.5e-4, 9.3 1/s and 258.1.
+    against the per-realisation real-mode basis: frequencies 9.2e-5 (Krylov 1.5e-4), growth rates
+    1.27 1/s largest, 5.8e-4 1/s median (Krylov 0.98 and 2.2e-3), unstable pair 266.1 vs 267.4 1/s
+    (Krylov 266.4); without the second-order pair terms (``enrich=()``) 3.2e-4, 3.7 1/s and 263.6.
     Repeated calls give the same bits."""
     model, rough, _, _, _, _ = case
     a, _ = evaluate(model, PARAMS, rough, basis="nominal")

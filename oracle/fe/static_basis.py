@@ -49,9 +49,11 @@ __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffnes
 #: relative M-Gram eigenvalue below which a correction direction is dropped as dependent
 RANK_TOL = 1e-12
 #: second-order terms of the pair responses in the default basis (coarse mesh, rough lining: the
-#: unstable pair's growth rate 3.5 % off the per-realisation basis without them, 0.26 % with both;
+#: unstable pair's growth rate 1.4 % off the per-realisation basis without them, 0.5 % with both;
 #: tests/test_fe_static_basis.py)
 ENRICH = ("lining", "mass")
+#: second-order directions new by less than sqrt(ENRICH_TOL) of their own norm are dropped
+ENRICH_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -81,8 +83,9 @@ class StaticBasis:
         Rows ``P`` of :math:`MT` and :math:`K_0T`.
     H_TT : ndarray, shape (N, N)
         :math:`T^T T` (2-norms of lifted shapes).
-    B_groups : ndarray, shape (n_groups, N, N) [kg]
-        :math:`T^T\,\mathrm{sym}(E_g M)\,T` per energy group (kinetic-energy shares).
+    B_groups : ndarray of float32, shape (n_groups - 1, N, N) [kg]
+        :math:`T^T\,\mathrm{sym}(E_g M)\,T` per energy group but the first (kinetic-energy shares;
+        the first group's is the total :math:`a^Ha` minus the others).
     T_obs : ndarray, shape (n_obs, N)
         Rows of the observation DOFs.
     n_nominal : int
@@ -131,7 +134,7 @@ def static_dofs(model) -> np.ndarray:
 
 
 def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL, enrich: tuple = ENRICH,
-                       chunk: int = 512, progress=None) -> StaticBasis:
+                       enrich_tol: float = ENRICH_TOL, chunk: int = 512, progress=None) -> StaticBasis:
     r"""Build the fixed basis of ``model`` from its nominal modes (once per model and cut-off).
 
     Parameters
@@ -147,6 +150,9 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     enrich : tuple of {"lining", "mass"}
         Second-order terms added for the pair loads: :math:`A^{-1}K_{lin,0}\hat S_B` (the nominal
         lining stiffness on the pair responses) and/or :math:`A^{-1}M\hat S_B` (their inertia).
+    enrich_tol : float
+        A second-order direction is kept when its part beyond the first-order space has an M-Gram
+        eigenvalue above ``enrich_tol`` (each term scaled to unit M-norm first).
     chunk : int
         Right-hand sides per sparse solve.
     progress : callable, optional
@@ -202,21 +208,30 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         for _pass in range(2):
             X -= Phi @ (MPhi.T @ X)
         extra.append(X)
-    if extra:
-        S = np.hstack([S] + extra)
-        del extra
     t_solve = time.perf_counter() - t0
     say("orthonormalise")
-    # every column scaled to unit M-norm: the rank cut keeps each load's response, however small
-    MS = np.asarray(M @ S)
-    cn = np.sqrt(np.maximum(np.sum(S * MS, axis=0), 1e-300))
-    S /= cn[None, :]
-    MS /= cn[None, :]
-    G = S.T @ MS
-    ev, U = np.linalg.eigh(0.5 * (G + G.T))
-    keep = ev > rank_tol * ev.max()
-    Ts = S @ (U[:, keep] / np.sqrt(ev[keep])[None, :])
-    del S, MS, U
+    n_corr = S.shape[1]
+    Ts = _orthonormal(M, S, rank_tol)
+    del S
+    n_first = Ts.shape[1]
+    if extra:
+        # second-order terms: only what is new beyond the first-order space, by more than
+        # sqrt(enrich_tol) of each term's own M-norm
+        X = np.hstack(extra)
+        del extra
+        cx = np.sqrt(np.maximum(np.sum(X * np.asarray(M @ X), axis=0), 1e-300))
+        X /= cx[None, :]
+        MTs = np.asarray(M @ Ts)
+        for _pass in range(2):
+            X -= Ts @ (MTs.T @ X)
+            X -= Phi @ (MPhi.T @ X)
+        del MTs
+        MX = np.asarray(M @ X)
+        ev, U = np.linalg.eigh(_sym(X.T @ MX))
+        keep2 = ev > enrich_tol
+        Ts = np.hstack([Ts, X @ (U[:, keep2] / np.sqrt(ev[keep2])[None, :])])
+        del X, MX, U
+    n_second = Ts.shape[1] - n_first
     T = np.hstack([Phi, Ts])
     del Ts
     # M-orthonormalise the whole basis (Cholesky of the formed Gram; the nominal block stays first)
@@ -232,18 +247,19 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     Klin = np.stack([_sym(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)) for Kk in model.K_lining])
     groups = np.asarray(model.dof_group)
     ng = int(groups.max()) + 1
-    Bg = np.empty((ng, T.shape[1], T.shape[1]))
-    for g in range(ng):
+    # groups 1.. in single precision (shares to ~1e-6); group 0 is the total a^H a minus the rest
+    Bg = np.empty((ng - 1, T.shape[1], T.shape[1]), dtype=np.float32)
+    for g in range(1, ng):
         rows = np.flatnonzero(groups == g)
-        Bg[g] = _sym(T[rows].T @ MT[rows])
+        Bg[g - 1] = _sym(T[rows].T @ MT[rows])
     return StaticBasis(
         T=T, P=P, T_P=T_P, K_fixed=_sym(Kr_fixed), K_lining=Klin, K0=_sym(T.T @ K0T),
         pad_z=T[pairs.pad_dof], rotor_z=T[pairs.rotor_dof],
         H_MM=_sym(MT.T @ MT), H_MK=MT.T @ K0T, H_KK=_sym(K0T.T @ K0T), MT_P=MT[P], KT_P=K0T[P],
         H_TT=_sym(T.T @ T), B_groups=Bg, T_obs=T[model.observation_dofs], n_nominal=m,
         K0_sparse=K0,
-        diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(cn.size),
-                     "n_attachment": int(keep.sum()), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
+        diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(n_corr),
+                     "n_attachment": int(n_first), "n_second_order": int(n_second), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
                      "rank_tol": float(rank_tol), "enrich": list(enrich), "t_solves_s": t_solve, "t_basis_s": t_basis,
                      "t_total_s": time.perf_counter() - t0},
     )
@@ -259,6 +275,18 @@ def _rc(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 def _qf(x: np.ndarray, A: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``Re(x_j^H A y_j)`` per column ``j`` for real ``A``."""
     return np.real(np.sum(np.conj(x) * _rc(A, y), axis=0))
+
+
+def _orthonormal(M, S: np.ndarray, rank_tol: float) -> np.ndarray:
+    """M-orthonormal basis of the columns of ``S`` (each scaled to unit M-norm first, so the rank cut
+    at ``rank_tol`` times the largest Gram eigenvalue keeps every column's response, however small)."""
+    MS = np.asarray(M @ S)
+    cn = np.sqrt(np.maximum(np.sum(S * MS, axis=0), 1e-300))
+    S = S / cn[None, :]
+    MS /= cn[None, :]
+    ev, U = np.linalg.eigh(_sym(S.T @ MS))
+    keep = ev > rank_tol * ev.max()
+    return S @ (U[:, keep] / np.sqrt(ev[keep])[None, :])
 
 
 def _sym(A: np.ndarray) -> np.ndarray:
@@ -400,10 +428,13 @@ def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.s
     nC = float(np.sqrt(max(nC2, 0.0)))
     res = np.sqrt(np.maximum(r2, 0.0)) / (np.abs(lam) ** 2 * norms["M"] + np.abs(lam) * nC + norms["K_tot"])
     # kinetic-energy shares Re(x_g^H (M x)_g) = a^H B_g a, all groups in one real product
-    ng = sb.B_groups.shape[0]
+    ng = sb.B_groups.shape[0] + 1
     if k:
-        Ba = _rc(sb.B_groups.reshape(ng * N, N), a).reshape(ng, N, k)
-        e = np.real(np.sum(np.conj(a)[None, :, :] * Ba, axis=1)).T
+        a32 = np.hstack([a.real, a.imag]).astype(np.float32)
+        Ba = (sb.B_groups.reshape((ng - 1) * N, N) @ a32).reshape(ng - 1, N, 2 * k).astype(np.float64)
+        rest = (np.sum(a.real[None, :, :] * Ba[:, :, :k], axis=1) + np.sum(a.imag[None, :, :] * Ba[:, :, k:], axis=1)).T
+        total = np.real(np.sum(np.conj(a) * a, axis=0))  # T^T M T = I
+        e = np.column_stack([total - rest.sum(axis=1), rest])
         e = e / e.sum(axis=1, keepdims=True)
     else:
         e = np.zeros((0, ng))
