@@ -449,3 +449,28 @@ def test_modes_below_are_the_real_modes_under_the_frequency(chain):
     np.testing.assert_allclose(np.sort(np.diag(V.T @ (K @ V))), w2[:25], rtol=1e-9)
     with pytest.raises(ValueError, match="f_hz must be > 0"):
         modes_below(chain, params, 0.0)
+
+
+def test_loo_bases_hold_the_extra_vectors_of_the_online_basis(chain, monkeypatch):
+    """The leave-one-out calibration builds each basis from the other points' snapshots *and* the
+    extra vectors (modes below the band) that the online basis holds: every POD input has the
+    extra columns, and train_basis passes them on."""
+    import oracle.rom.offline as off
+
+    seen = []
+    real_pod = off.pod_basis
+
+    def spy(W, M, **kw):
+        seen.append(W.shape[1])
+        return real_pod(W, M, **kw)
+
+    monkeypatch.setattr(off, "pod_basis", spy)
+    extra = np.random.default_rng(0).standard_normal((chain.n, 3))
+    train_basis(chain, TRAIN[:3], energy=1 - 1e-10, extra_vectors=extra, **BAND)
+    # the first call is the online basis (all snapshots + extras), then one per left-out point
+    assert len(seen) == 4
+    n_all = seen[0]
+    n_snap = n_all - 3
+    # each LOO input: the other two points' snapshots (about 2/3 of them) + the 3 extra columns
+    assert all(3 < s < n_all for s in seen[1:])
+    assert sum(s - 3 for s in seen[1:]) == 2 * n_snap

@@ -288,7 +288,7 @@ def train_basis(
         t1 = time.perf_counter()
         lb = (fmin, fmax) if loo_band is None else tuple(loo_band)
         out = loo_effectivity(problem, snaps, training_points, results, fmin=lb[0], fmax=lb[1], energy=energy,
-                              max_rank=max_rank)
+                              max_rank=max_rank, extra_vectors=extra_vectors)
         if not np.isfinite(out["loo_effectivity"]):
             out["loo_effectivity"] = None
         diag.update(out, t_loo_s=time.perf_counter() - t1)

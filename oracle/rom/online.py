@@ -490,7 +490,8 @@ class RomOracle:
 
 
 def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training_results, *, fmin: float,
-                    fmax: float, energy: float, max_rank: int | None = None, match_tol: float = 0.02) -> dict:
+                    fmax: float, energy: float, max_rank: int | None = None, match_tol: float = 0.02,
+                    extra_vectors: np.ndarray | None = None) -> dict:
     r"""Effectivity :math:`\kappa` of the error estimate by leave-one-out over the training points.
 
     For each training point ``k``: the POD basis of the other points' snapshots (same truncation),
@@ -504,6 +505,9 @@ def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training
     snapshots : sequence of ndarray (n, s_k)
         Complex snapshots of each training point (right, and left, vectors).
     training_points, training_results : sequences of the same length >= 2
+    extra_vectors : ndarray (n, p), optional
+        Real vectors the online basis holds besides the snapshots (:func:`oracle.rom.modes_below`):
+        added to every leave-one-out basis, so the calibration sees the basis it is applied to.
 
     Returns
     -------
@@ -519,7 +523,8 @@ def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training
     per, worst = [], []
     for k in range(len(snapshots)):
         W = np.hstack([w for i, w in enumerate(snapshots) if i != k])
-        V, _ = pod_basis(np.hstack([W.real, W.imag]), M, energy=energy, max_rank=max_rank)
+        W = np.hstack([W.real, W.imag] + ([] if extra_vectors is None else [np.asarray(extra_vectors, float)]))
+        V, _ = pod_basis(W, M, energy=energy, max_rank=max_rank)
         rom = RomOracle(problem, V, fmin=fmin, fmax=fmax, indicator_tol=1.0, min_modes=0, fallback=False,
                         effectivity=1.0, safety=1.0, residual="explicit")  # one solve: forms not worth it
         rs = rom.rom_solve(dict(training_points[k]))
