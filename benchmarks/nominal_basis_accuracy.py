@@ -61,7 +61,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--n", type=int, default=2, help="realisations (default 2)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--cache", default=None, help="pickle of the nominal modes, reused between runs")
-    ap.add_argument("--basis", default="nominal", choices=("nominal", "static"), help="the basis compared")
+    ap.add_argument("--basis", default="nominal", choices=("nominal", "static", "static2"), help="the basis compared")
     args = ap.parse_args(argv)
     pin_blas_threads(1)
     model = build_model(load_spec(level=args.level))
@@ -70,8 +70,8 @@ def main(argv=None) -> dict:
         with open(args.cache, "rb") as fh:
             model.cache.update(pickle.load(fh))
     evaluate(model, {}, None, basis="nominal")  # one-off: nominal modes and factor
-    if args.basis == "static":
-        evaluate(model, {}, None, basis="static")  # one-off: the static basis
+    if args.basis != "nominal":
+        evaluate(model, {}, None, basis=args.basis)  # one-off: the static basis
     t_once = time.perf_counter() - t0
     if args.cache and not os.path.exists(args.cache):
         with open(args.cache, "wb") as fh:

@@ -52,10 +52,10 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation")
     evaluate(model, p, r, basis=basis)
     t_warm = time.perf_counter() - t0
     extra = {}
-    if basis == "static":
-        from oracle.fe.realisation import static_basis
+    if basis in ("static", "static2"):
+        from oracle.fe.realisation import ENRICH, ENRICH_SECOND, static_basis
 
-        extra["static_basis"] = dict(static_basis(model).diagnostics)
+        extra["static_basis"] = dict(static_basis(model, enrich=ENRICH_SECOND if basis == "static2" else ENRICH).diagnostics)
     rows = []
     for _ in range(repeats):
         p, r = _sample(rng, model.pairs.n)
@@ -81,7 +81,7 @@ def main(argv=None):
     ap.add_argument("--levels", nargs="+", default=["coarse", "default"])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--basis", choices=("realisation", "nominal", "static"), default="realisation",
+    ap.add_argument("--basis", choices=("realisation", "nominal", "static", "static2"), default="realisation",
                     help="projection basis of evaluate (nominal: computed once, corrected per realisation)")
     ap.add_argument("--blas-threads", type=int, default=1, help="BLAS threads of this process")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))

@@ -78,7 +78,7 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", default="coarse", choices=("coarse", "default", "fine"))
-    ap.add_argument("--basis", default="nominal", choices=("nominal", "realisation", "static"))
+    ap.add_argument("--basis", default="nominal", choices=("nominal", "realisation", "static", "static2"))
     ap.add_argument("--n-coulomb", type=int, default=PAPER_N["coulomb"])
     ap.add_argument("--n-velocity", type=int, default=PAPER_N["velocity"])
     ap.add_argument("--mc", type=int, default=0, help="direct MC realisations per law for the surrogate validation")

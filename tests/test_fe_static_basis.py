@@ -138,26 +138,27 @@ def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(case):
     np.testing.assert_allclose(out.residuals, be, rtol=1e-3, atol=1e-11)
 
 
-def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(case):
+@pytest.mark.parametrize("basis, tol_re, tol_unstable", [("static", 4.0, 0.03), ("static2", 2.0, 0.01)])
+def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(case, basis, tol_re, tol_unstable):
     """Same rough realisation as tests/test_fe_realisation.py: the fixed basis gives the same mode
     count and stability verdicts as the nominal basis with three Krylov blocks, frequencies within
-    1e-3 and growth rates within 2 1/s, the unstable pair's within 1 %. Measured on the coarse mesh
-    against the per-realisation real-mode basis: frequencies 9.2e-5 (Krylov 1.5e-4), growth rates
-    1.27 1/s largest, 5.8e-4 1/s median (Krylov 0.98 and 2.2e-3), unstable pair 266.1 vs 267.4 1/s
-    (Krylov 266.4); without the second-order pair terms (``enrich=()``) 3.2e-4, 3.7 1/s and 263.6.
-    Repeated calls give the same bits."""
+    1e-3, growth rates within 4 1/s and the unstable pair's within 3 % (with the second-order pair
+    terms, ``static2``: 2 1/s and 1 %). Measured on the coarse mesh against the per-realisation
+    real-mode basis: ``static`` frequencies 3.2e-4, growth rates 3.7 1/s largest, 2.3e-3 median,
+    unstable pair 263.6 vs 267.4 1/s; ``static2`` 9.2e-5, 1.27 and 5.8e-4 1/s, 266.1; the Krylov
+    basis 1.5e-4, 0.98 and 2.2e-3 1/s, 266.4. Repeated calls give the same bits."""
     model, rough, _, _, _, _ = case
     a, _ = evaluate(model, PARAMS, rough, basis="nominal")
-    b, eb = evaluate(model, PARAMS, rough, basis="static")
+    b, eb = evaluate(model, PARAMS, rough, basis=basis)
     assert b.n_modes == a.n_modes
     i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
     la, lb = a.eigenvalues[i], b.eigenvalues[j]
     assert np.max(np.abs(lb.imag / la.imag - 1)) < 1e-3
-    assert np.max(np.abs(lb.real - la.real)) < 2.0
+    assert np.max(np.abs(lb.real - la.real)) < tol_re
     assert np.array_equal(a.unstable[i], b.unstable[j]) and a.unstable.any()
     u = a.unstable[i]
-    assert np.all(np.abs(lb.real[u] / la.real[u] - 1) < 0.01)
-    c, ec = evaluate(model, PARAMS, rough, basis="static")
+    assert np.all(np.abs(lb.real[u] / la.real[u] - 1) < tol_unstable)
+    c, ec = evaluate(model, PARAMS, rough, basis=basis)
     np.testing.assert_array_equal(b.eigenvalues, c.eigenvalues)
     np.testing.assert_array_equal(eb["energy_fractions"], ec["energy_fractions"])
     assert b.diagnostics["basis"]["basis"] == "nominal+static modes"

@@ -264,7 +264,7 @@ class FEBrakeOracle:
     method : {"projection", "full"}
     level : {"coarse", "default", "fine"} or None
         Mesh level instead of the model spec's own.
-    basis : {"realisation", "nominal", "static"}
+    basis : {"realisation", "nominal", "static", "static2"}
         Projection basis (:func:`oracle.fe.realisation.evaluate`).
     """
 

@@ -660,10 +660,11 @@ def _parse_oracle(ctx: _Ctx, t: dict, base_dir: Path, names: set, roughness, fix
             options["method"] = _get(ctx, t, "method", "oracle", "str", default="projection",
                                      check=lambda v: v in ("projection", "full"), expect="'projection' or 'full'")
             options["basis"] = _get(ctx, t, "basis", "oracle", "str", default="realisation",
-                                    check=lambda v: v in ("realisation", "nominal", "static"),
+                                    check=lambda v: v in ("realisation", "nominal", "static", "static2"),
                                     expect="'realisation' (real modes per realisation), 'nominal' (nominal modes "
-                                           "corrected per realisation, much faster) or 'static' (one fixed basis of "
-                                           "nominal and static modes per model, the fastest)")
+                                           "corrected per realisation, much faster), 'static' (one fixed basis of "
+                                           "nominal and static modes per model, the fastest) or 'static2' (that "
+                                           "basis with second-order contact terms)")
     elif name == "python":
         fn = _get(ctx, t, "function", "oracle", "str",
                   check=lambda v: v.count(":") == 1 and all(p.strip() for p in v.split(":")),

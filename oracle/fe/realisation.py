@@ -10,7 +10,8 @@
    the symmetric part up to ``cutoff_factor * fmax`` (default), or the full-space solver. The real
    modes come from the realisation itself (``basis="realisation"``), from the nominal modes with
    block-Krylov static corrections (``"nominal"``, :mod:`oracle.fe.ritz`) or from Rayleigh-Ritz
-   on one fixed basis per model (``"static"``, :mod:`oracle.fe.static_basis`, the cheapest).
+   on one fixed basis per model (``"static"``, :mod:`oracle.fe.static_basis`, the cheapest;
+   ``"static2"`` adds second-order terms of the contact-pair responses, more accurate).
 
 Parameter names (SI units): ``mu_c`` (Coulomb) or ``mu_s, mu_k, v_s`` (velocity-dependent law,
 ``v_s`` in m/s) or any of ``sigma0`` [1/m], ``sigma1``, ``sigma2`` [s/m] with ``mu_c, mu_s, v_s``
@@ -39,7 +40,8 @@ from .damping import modal_damping_ratios, rayleigh_damping
 from .lugre import LuGreTerms, lugre_terms, refine_modes
 from .model import ENERGY_GROUPS, BrakeModel
 from .ritz import NominalModes, RitzSpace, projected_cea, ritz_space
-from .static_basis import ENRICH, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness, static_cea
+from .static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
+                           static_cea)
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
 
@@ -47,7 +49,7 @@ __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS",
 NOMINAL_DEPTH = 3
 
 #: real-mode bases of the projection CEA
-BASES = ("realisation", "nominal", "static")
+BASES = ("realisation", "nominal", "static", "static2")
 
 #: parameter names a realisation accepts
 PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "E_x", "E_z", "G_xz", "pressure", "speed")
@@ -284,11 +286,12 @@ def static_basis(model: BrakeModel, fcut: float | None = None, shift_hz: float |
     return model.cache[key]
 
 
-def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh, full_shapes):
+def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh, full_shapes,
+                       enrich=ENRICH):
     """Projection CEA on the fixed static basis (:mod:`oracle.fe.static_basis`): no size-n work
     unless full shapes are asked for (or LuGre refines the modes)."""
     t0 = time.perf_counter()
-    sb = static_basis(model, fcut, shift_hz)
+    sb = static_basis(model, fcut, shift_hz, enrich=enrich)
     t_basis = time.perf_counter() - t0
     p = mats["params"]
     state = mats["contact"]
@@ -405,8 +408,8 @@ def _projection_space(model, mats, fmax, fcut, shift_hz, basis_kind, given=None)
     elif basis_kind == "nominal":
         rs = _nominal_ritz(model, mats, fcut, shift_hz)
         V, w2 = rs.W @ rs.Z, rs.omega2
-    elif basis_kind == "static":
-        sb = static_basis(model, fcut, shift_hz)
+    elif basis_kind in ("static", "static2"):
+        sb = static_basis(model, fcut, shift_hz, enrich=ENRICH_SECOND if basis_kind == "static2" else ENRICH)
         p = mats["params"]
         k = np.where(mats["contact"].active, mats["contact"].stiffness, 0.0)
         w2, Z = sla.eigh(reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k),
@@ -528,13 +531,15 @@ def evaluate(
         Also return complex shapes on all free DOFs in ``extras["mode_shapes_full"]``.
     seed : int
         Start vectors of the full-space solver.
-    basis : {"realisation", "nominal", "static"}
+    basis : {"realisation", "nominal", "static", "static2"}
         Real-mode basis of the projection: recomputed for this realisation's stiffness, or the
         nominal realisation's modes (computed once per model) corrected statically for this
         realisation's lining and contact change and re-solved by Rayleigh-Ritz
         (:mod:`oracle.fe.ritz`; much cheaper per realisation), or one fixed basis of the nominal
         modes and the static modes of the lining and contact DOFs built once per model
-        (:mod:`oracle.fe.static_basis`; no work of size n per realisation, the cheapest).
+        (:mod:`oracle.fe.static_basis`; no work of size n per realisation, the cheapest), or that
+        basis with second-order terms of the contact-pair responses (``"static2"``: closer to the
+        per-realisation basis, ~1.7x the basis size).
 
     Returns
     -------
@@ -559,10 +564,12 @@ def evaluate(
     if basis not in BASES:
         raise ValueError(f"basis must be one of {list(BASES)}, got {basis!r}")
     ef = None
-    if method == "projection" and basis == "static":
+    if method == "projection" and basis in ("static", "static2"):
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio")) if dm == "modal_table" else None
         ray = (s["damping.rayleigh_alpha"], s["damping.rayleigh_beta"]) if dm == "rayleigh" else None
-        res, X, st = _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, table, ray, full_shapes)
+        enrich = ENRICH_SECOND if basis == "static2" else ENRICH
+        res, X, st = _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, table, ray, full_shapes,
+                                        enrich=enrich)
         ef = st.energy
     elif method == "projection" and basis == "nominal":
         table = (s.table("damping.table_frequency"), s.table("damping.table_ratio")) if dm == "modal_table" else None

@@ -48,10 +48,13 @@ __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffnes
 
 #: relative M-Gram eigenvalue below which a correction direction is dropped as dependent
 RANK_TOL = 1e-12
-#: second-order terms of the pair responses in the default basis (coarse mesh, rough lining: the
-#: unstable pair's growth rate 1.4 % off the per-realisation basis without them, 0.5 % with both;
-#: tests/test_fe_static_basis.py)
-ENRICH = ("lining", "mass")
+#: second-order terms of the pair responses of the default basis: none (``basis="static"``); the
+#: ``basis="static2"`` of :func:`oracle.fe.realisation.evaluate` adds :data:`ENRICH_SECOND` (coarse
+#: mesh, rough lining: the unstable pair's growth rate 1.4 % off the per-realisation basis without
+#: them, 0.5 % with them; on the default mesh 2617 instead of 1536 basis vectors, about 1.5 s more per
+#: realisation; tests/test_fe_static_basis.py)
+ENRICH = ()
+ENRICH_SECOND = ("lining", "mass")
 #: second-order directions new by less than sqrt(ENRICH_TOL) of their own norm are dropped
 ENRICH_TOL = 1e-4
 
