@@ -34,7 +34,7 @@ import scipy.sparse as sp
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import band_mask, normalize_shapes
 
-__all__ = ["NominalModes", "RitzSpace", "ritz_space", "projected_cea"]
+__all__ = ["NominalModes", "RitzSpace", "ritz_space", "projected_cea", "ritz_qep"]
 
 
 @dataclass(frozen=True)
@@ -195,6 +195,46 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
     return RitzSpace(W=W, MW=MW, KW=KW, Z=Z[:, sel], omega2=om2[sel], n_start=int(start.size))
 
 
+def ritz_qep(w2: np.ndarray, Kfq: np.ndarray, Cfq: np.ndarray, *, fmin: float, fmax: float,
+             cm: np.ndarray | None = None, rayleigh: tuple[float, float] | None = None):
+    r"""Complex modes in ``[fmin, fmax]`` of the QEP in M-orthonormal real Ritz coordinates.
+
+    :math:`\lambda^2 I + \lambda(C_{fq} + \mathrm{diag}(c_m) + \alpha I + \beta\Omega^2) + \Omega^2 + K_{fq}`.
+
+    Parameters
+    ----------
+    w2 : ndarray, shape (q,) [rad^2/s^2]
+        Ritz values (:math:`\Omega^2`).
+    Kfq, Cfq : ndarray, shape (q, q)
+        Friction stiffness [N/m] and damping [N s/m] in Ritz coordinates.
+    fmin, fmax : float [Hz]
+    cm : ndarray, shape (q,), optional
+        Modal damping :math:`2\zeta\omega` [1/s] of each Ritz mode.
+    rayleigh : (float, float), optional
+        ``(alpha [1/s], beta [s])``.
+
+    Returns
+    -------
+    lam : ndarray of complex, shape (k,)
+        In the band, by increasing frequency.
+    Q : ndarray of complex, shape (q, k)
+    """
+    q = w2.size
+    Kq = np.diag(w2) + Kfq
+    Cq = np.array(Cfq, dtype=float, copy=True)
+    if cm is not None:
+        Cq += np.diag(cm)
+    if rayleigh is not None:
+        alpha, beta = rayleigh
+        Cq += alpha * np.eye(q) + beta * np.diag(w2)
+    lam, Q = dense_eigenpairs(np.eye(q), Cq, Kq)
+    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
+    keep = band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)
+    lam, Q = lam[keep], Q[:, keep]
+    order = np.argsort(lam.imag, kind="stable")
+    return lam[order], Q[:, order]
+
+
 def projected_cea(rs: RitzSpace, *, K_f: sp.spmatrix, C_f: sp.spmatrix, fmin: float, fmax: float,
                   modal_zeta: np.ndarray | None = None, rayleigh: tuple[float, float] | None = None,
                   norms: dict) -> dict:
@@ -232,21 +272,10 @@ def projected_cea(rs: RitzSpace, *, K_f: sp.spmatrix, C_f: sp.spmatrix, fmin: fl
     Cf = sp.csr_matrix(C_f)
     Pc = np.unique(np.concatenate([_support(Kf), _support(Kf.T), _support(Cf), _support(Cf.T)]))
     VP = W[Pc] @ Z
-    Kq = np.diag(w2) + VP.T @ (Kf[Pc][:, Pc] @ VP)
-    Cq = VP.T @ (Cf[Pc][:, Pc] @ VP)
-    cm = np.zeros(q)
-    if modal_zeta is not None:
-        cm = 2.0 * np.asarray(modal_zeta, float) * w
-        Cq = Cq + np.diag(cm)
+    cm = np.zeros(q) if modal_zeta is None else 2.0 * np.asarray(modal_zeta, float) * w
     alpha, beta = rayleigh if rayleigh is not None else (0.0, 0.0)
-    if rayleigh is not None:
-        Cq = Cq + alpha * np.eye(q) + beta * np.diag(w2)
-    lam, Q = dense_eigenpairs(np.eye(q), Cq, Kq)
-    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
-    keep = band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)
-    lam, Q = lam[keep], Q[:, keep]
-    order = np.argsort(lam.imag, kind="stable")
-    lam, Q = lam[order], Q[:, order]
+    lam, Q = ritz_qep(w2, VP.T @ (Kf[Pc][:, Pc] @ VP), VP.T @ (Cf[Pc][:, Pc] @ VP), fmin=fmin, fmax=fmax, cm=cm,
+                      rayleigh=rayleigh)
     a = Z @ Q
     X = _rc(W, a)
     Xn = normalize_shapes(X)

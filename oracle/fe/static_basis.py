@@ -41,8 +41,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from oracle.cea.dense import dense_eigenpairs
-from oracle.cea.qep import band_mask
+from .ritz import ritz_qep
 
 __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA"]
 
@@ -387,21 +386,10 @@ def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.s
     Kf = sp.csr_matrix(K_f)[P][:, P]
     Cf = sp.csr_matrix(C_f)[P][:, P]
     ZP = sb.T_P @ Z
-    Kq = np.diag(om2) + ZP.T @ (Kf @ ZP)
-    Cq = ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q))
-    cm = np.zeros(q)
-    if modal_zeta is not None:
-        cm = 2.0 * np.asarray(modal_zeta(w / (2 * np.pi)), float) * w
-        Cq = Cq + np.diag(cm)
+    cm = np.zeros(q) if modal_zeta is None else 2.0 * np.asarray(modal_zeta(w / (2 * np.pi)), float) * w
     alpha, beta = rayleigh if rayleigh is not None else (0.0, 0.0)
-    if rayleigh is not None:
-        Cq = Cq + alpha * np.eye(q) + beta * np.diag(om2)
-    lam, Q = dense_eigenpairs(np.eye(q), Cq, Kq)
-    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
-    keep = band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)
-    lam, Q = lam[keep], Q[:, keep]
-    order = np.argsort(lam.imag, kind="stable")
-    lam, Q = lam[order], Q[:, order]
+    lam, Q = ritz_qep(om2, ZP.T @ (Kf @ ZP), ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q)), fmin=fmin,
+                      fmax=fmax, cm=cm, rayleigh=rayleigh)
     k = lam.size
     a = _rc(Z, Q)
     # unit full-space 2-norm, phase: the largest observed entry real and positive
