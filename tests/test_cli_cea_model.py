@@ -13,6 +13,7 @@ from uqbrake.cli import main
     (["cea", "--model", "no/such/spec.toml"], "no such file"),
     (["cea", "--mass", "M.mtx", "--stiffness", "K.mtx", "--set", "mu_c=0.4"], "--model only"),
     (["cea", "--model", "default", "--set", "mesh.level=coarse", "--set", "warp=1"], "unknown override"),
+    (["cea", "--mass", "M.mtx", "--stiffness", "K.mtx", "--basis", "static"], "--model only"),
 ])
 def test_model_route_bad_input(argv, needle, capsys):
     assert main(argv) == 2
@@ -34,3 +35,19 @@ def test_model_route_lists_modes_with_components(tmp_path, capsys):
         assert abs(sum(e["energy_fractions"].values()) - 1) < 1e-9
         assert e["dominant"] == max(e["energy_fractions"], key=e["energy_fractions"].get)
     assert f"{len(freqs)} modes, 0 unstable" in table and d["eigenvalues"][0]["dominant"] in table
+
+
+def test_model_route_with_the_static_basis(tmp_path):
+    """``--basis static``: the same frictionless coarse-mesh modes as the per-realisation basis
+    (no friction, flat lining: the nominal stiffness, which the static basis spans exactly through
+    its nominal modes) to 1e-8 in frequency, with the basis recorded in the JSON."""
+    runs = {}
+    for basis in ("realisation", "static"):
+        out = tmp_path / f"{basis}.json"
+        assert main(["cea", "--model", "default", "--set", "mesh.level=coarse", "--set", "mu_c=0", "--fmax", "4000",
+                     "--basis", basis, "--json", str(out)]) == 0
+        runs[basis] = json.loads(out.read_text())
+    a, b = ([e["freq_hz"] for e in runs[k]["eigenvalues"]] for k in ("realisation", "static"))
+    assert len(a) == len(b) > 10
+    assert max(abs(x / y - 1) for x, y in zip(a, b)) < 1e-8
+    assert runs["static"]["inputs"]["basis"] == "static" and runs["static"]["n_unstable"] == 0

@@ -95,7 +95,7 @@ def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:
 
 
 def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=None, method: str = "projection",
-              fmin: float | None = None, fmax: float | None = None) -> dict:
+              fmin: float | None = None, fmax: float | None = None, basis: str = "realisation") -> dict:
     """CEA of a spec's model as JSON-ready dict.
 
     Keys are those of the matrices route (``n_dof``, ``method``, ``eigenvalues`` with ``freq_hz``,
@@ -112,14 +112,14 @@ def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=Non
         See :func:`split_overrides`.
     roughness : array_like, optional
         Lining-surface heights [m], one per contact pair.
-    method, fmin, fmax
+    method, fmin, fmax, basis
         As :func:`oracle.fe.realisation.evaluate`.
     """
     t0 = time.perf_counter()
     spec, params = split_overrides(load_spec(spec_path), overrides)
     m = load_model(spec)
     t_build = time.perf_counter() - t0
-    res, ex = evaluate(m, params, roughness, method=method, fmin=fmin, fmax=fmax)
+    res, ex = evaluate(m, params, roughness, method=method, fmin=fmin, fmax=fmax, basis=basis)
     d = res.to_dict()
     for e, frac, dom in zip(d["eigenvalues"], ex["energy_fractions"], ex["dominant"]):
         e["energy_fractions"] = {g: float(x) for g, x in zip(ENERGY_GROUPS, frac)}
@@ -133,7 +133,7 @@ def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=Non
         "n_unstable": int(np.count_nonzero(res.unstable)),
         "unstable_tol": float(res.unstable_tol),
         "timings": {"build_s": t_build, **ex["timings"]},
-        "inputs": {"spec": spec.source, "level": spec.level, "params": ex["params"],
+        "inputs": {"spec": spec.source, "level": spec.level, "params": ex["params"], "basis": basis,
                    "roughness": None if roughness is None else "given"},
         "diagnostics": {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in diag.items()},
         "contact": {"fraction": st.contact_fraction, "iterations": st.iterations,

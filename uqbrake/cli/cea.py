@@ -56,6 +56,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                        help="CEA of the FE brake described by a model spec ('default' for the shipped "
                             "SUV front brake, oracle/fe/default_brake.toml); the table adds each mode's "
                             "dominant component and the JSON its energy fractions per component")
+    model.add_argument("--basis", choices=("realisation", "nominal", "static", "static2"), default=None,
+                       help="real-mode basis of the projection (default realisation: the modes of each "
+                            "realisation; nominal: nominal modes + Krylov corrections; static/static2: one "
+                            "fixed basis per model, the fastest per realisation after a one-time build)")
     model.add_argument("--set", metavar="NAME=VALUE", action="append", default=[], dest="overrides",
                        help="override a realisation parameter (mu_c, mu_s, mu_k, v_s, E_x, E_z, G_xz, "
                             "pressure, speed; with units, e.g. 'pressure=2 MPa') or a spec field "
@@ -118,6 +122,8 @@ def _check_args(args) -> None:
         raise CLIError("--mass FILE and at least one --stiffness FILE[:SCALE] are required (or --model SPEC)")
     elif args.overrides:
         raise CLIError("--set NAME=VALUE applies to --model only")
+    elif args.basis is not None:
+        raise CLIError(f"--basis {args.basis} applies to --model only")
     if args.json not in (None, "-"):
         folder = os.path.dirname(os.path.abspath(args.json))
         if not os.path.isdir(folder):  # fail before a long solve, not after
@@ -167,7 +173,8 @@ def run(args) -> int:
             raise CLIError(f"--model {spec}: no such file (expected a model spec TOML, or 'default')")
         try:
             summary = model_cea(spec, _overrides(args.overrides), method=args.method or "projection",
-                                fmin=args.fmin if args.fmin > 0 else None, fmax=args.fmax)
+                                fmin=args.fmin if args.fmin > 0 else None, fmax=args.fmax,
+                                basis=args.basis or "realisation")
         except (ValueError, KeyError) as exc:
             raise CLIError(f"--model {args.model}: {exc}") from exc
         table = format_model_table(summary)
