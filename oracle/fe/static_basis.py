@@ -1,35 +1,34 @@
-r"""Projection CEA on one fixed basis: the nominal modes plus static modes of the lining and contact DOFs.
+r"""Projection CEA on one fixed basis: the nominal modes plus attachment modes of the lining and contact DOFs.
 
 A realisation of the brake differs from the nominal one only in the stiffness on the DOFs ``P`` of
 the pads' linings and of the contact pairs (lining moduli, contact springs, :math:`K = K_0 +
-\Delta K`, :math:`\Delta K = E_P \Delta K_{PP} E_P^T`) and in the friction terms :math:`K_f, C_f`
-on the pair DOFs. Every static correction :math:`A^{-1}\Delta K x` of every realisation
-(:math:`A = K_0 - sM`) therefore lies in the span of :math:`S = A^{-1}E_P`, and the space
-:math:`[\Phi,\ \hat S]`, :math:`\hat S = (I - \Phi\Phi^TM)S`, contains the block-Krylov Ritz space
-of :mod:`oracle.fe.ritz` of *any* realisation. That space is built once per model:
+\Delta K`) and in the friction terms :math:`K_f, C_f` on the pair DOFs. The lining stiffness is
+linear in its Voigt coefficients, :math:`K_{lin} = \sum_k c_k K^{(k)}_{lin}`, and the contact
+stiffness is :math:`\sum_i k_i b_ib_i^T` with :math:`b_i` the normal difference of pair ``i``. The
+first-order static correction of the nominal modes :math:`\Phi` for *any* realisation,
+:math:`(I - \Phi\Phi^TM)A^{-1}\Delta K\Phi` (:math:`A = K_0 - sM`, as in the block-Krylov space of
+:mod:`oracle.fe.ritz`), therefore lies in the span of
 
-* :math:`\Phi^TMS = D^{-1}\Phi_P^T` with :math:`D = \Omega^2 - s` (from :math:`A\Phi = M\Phi D`),
-  :math:`S^TAS = S_P` (the rows ``P`` of ``S``), so
-  :math:`\hat S^TM\hat S = S^TMS - \Phi_P D^{-2}\Phi_P^T` and
-  :math:`\hat S^TK_0\hat S = S_P + s\,S^TMS - \Phi_P\Omega^2D^{-2}\Phi_P^T`: one Gram
-  :math:`S^TMS` of size ``|P|``;
-* the pencil :math:`(\hat S^TK_0\hat S, \hat S^TM\hat S)` gives M-orthonormal *static modes* of
-  the space; those up to ``static_factor`` times the cut-off frequency are kept (the ones above
-  are local stiff deformations that move the band's eigenvalues little; the truncation is the
-  price of a fixed basis and is measured, :func:`truncation_error` and the tests);
-* the basis :math:`T = [\Phi, \hat S Y]` is M-orthonormalised, and every matrix a realisation
-  needs is formed in it offline: :math:`T^TK_{fixed}T`, the lining's Voigt matrices
-  :math:`T^TK^{(k)}_{lin}T` (the lining stiffness is linear in its Voigt coefficients), the pair
-  rows of ``T`` (contact springs :math:`k_ib_ib_i^T` and friction are pair terms), Grams of
-  :math:`[MT, K_0T]` and their ``P`` rows (full-space residual norms), per-group energy Grams and
-  the observation rows.
+* :math:`A^{-1}b_i`, the static responses to the pair loads (attachment modes), and
+* :math:`A^{-1}K^{(k)}_{lin}\Phi`, the responses to the lining terms of the nominal modes,
+
+both with :math:`\Phi` projected out. Optionally (``enrich``) second-order terms of the pair
+responses are added: :math:`A^{-1}K_{lin,0}\hat S_B` and :math:`A^{-1}M\hat S_B` (only what is new
+beyond the first-order space). The basis :math:`T = [\Phi, \ldots]` is M-orthonormalised once per
+model (each column scaled to unit M-norm before a rank cut, so every load's response is kept), and
+every matrix a realisation needs is formed in it offline: :math:`T^TK_{fixed}T`, the lining's
+:math:`T^TK^{(k)}_{lin}T`, the pair rows of ``T``, Grams of :math:`[MT, K_0T]` and their ``P`` rows
+(full-space residual norms), per-group energy Grams and the observation rows.
 
 Per realisation the reduced stiffness is a sum of those pieces (no product of size ``n``), the real
 Ritz modes below ``fcut`` come from one dense symmetric eigenproblem, the complex modes from the QEP
-projected on them (modal damping in those coordinates, as in :mod:`oracle.fe.ritz`), the backward
-errors from the Grams (a floor of about :math:`\sqrt{\epsilon}` times the terms' size relative to
-the Frobenius normaliser: below ~1e-10 they are round-off), energy fractions from the group Grams
-and shapes from the observation rows; full shapes (``n`` x modes) only on request.
+projected on them (modal damping in those coordinates, :func:`oracle.fe.ritz.ritz_qep`), the
+backward errors from the Grams (a floor of about :math:`\sqrt{\epsilon}` times the terms' size
+relative to the Frobenius normaliser: below ~1e-10 they are round-off), energy fractions from the
+group Grams and shapes from the observation rows; full shapes (``n`` x modes) only on request. The
+basis is fixed, so it represents a realisation less well than the Krylov space built for it: the
+measured differences are in ``tests/test_fe_static_basis.py`` and
+``benchmarks/results/static*_basis_accuracy_default.json``.
 """
 
 from __future__ import annotations
@@ -60,7 +59,7 @@ ENRICH_TOL = 1e-4
 
 @dataclass(frozen=True)
 class StaticBasis:
-    r"""The fixed basis ``T = [Phi, S_hat Y]`` of a model and everything a realisation needs in it.
+    r"""The fixed basis ``T = [Phi, attachment modes]`` of a model and everything a realisation needs in it.
 
     Attributes
     ----------
@@ -75,8 +74,6 @@ class StaticBasis:
         :math:`T^T K_{fixed} T` (everything but lining and contact).
     K_lining : ndarray, shape (n_voigt, N, N) [m]
         :math:`T^T K^{(k)}_{lin} T` per Voigt coefficient.
-    K0 : ndarray, shape (N, N) [N/m]
-        :math:`T^T K_0 T` of the nominal realisation (diagnostics).
     pad_z, rotor_z : ndarray, shape (n_pairs, N)
         Rows of the pairs' normal DOFs.
     H_MM, H_MK, H_KK : ndarray, shape (N, N)
@@ -102,7 +99,6 @@ class StaticBasis:
     T_P: np.ndarray
     K_fixed: np.ndarray
     K_lining: np.ndarray
-    K0: np.ndarray
     pad_z: np.ndarray
     rotor_z: np.ndarray
     H_MM: np.ndarray
@@ -255,7 +251,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         rows = np.flatnonzero(groups == g)
         Bg[g - 1] = _sym(T[rows].T @ MT[rows])
     return StaticBasis(
-        T=T, P=P, T_P=T_P, K_fixed=_sym(Kr_fixed), K_lining=Klin, K0=_sym(T.T @ K0T),
+        T=T, P=P, T_P=T_P, K_fixed=_sym(Kr_fixed), K_lining=Klin,
         pad_z=T[pairs.pad_dof], rotor_z=T[pairs.rotor_dof],
         H_MM=_sym(MT.T @ MT), H_MK=MT.T @ K0T, H_KK=_sym(K0T.T @ K0T), MT_P=MT[P], KT_P=K0T[P],
         H_TT=_sym(T.T @ T), B_groups=Bg, T_obs=T[model.observation_dofs], n_nominal=m,
