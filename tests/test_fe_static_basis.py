@@ -173,3 +173,16 @@ def test_a_change_outside_the_basis_dofs_is_refused(case):
     with pytest.raises(RuntimeError, match="outside the lining and contact DOFs"):
         R._projection_static(model, bad, 1000.0, 10000.0, fcut, model.spec["cea.shift"], model.observation_dofs,
                              None, None, False)
+
+
+def test_lugre_friction_on_the_static_basis_matches_the_krylov_basis(case):
+    """LuGre (modes refined per mode on the projection's space, rebuilt from the static basis):
+    same mode count and frequencies within 1e-3 of the nominal Krylov basis in a narrow band."""
+    model, rough, _, _, _, _ = case
+    p = {"mu_c": 0.3, "mu_s": 0.6, "v_s": 1.0, "sigma0": 1e4}
+    a, _ = evaluate(model, p, rough, fmin=1000.0, fmax=2000.0, basis="nominal")
+    b, eb = evaluate(model, p, rough, fmin=1000.0, fmax=2000.0, basis="static")
+    assert b.n_modes == a.n_modes > 3 and "lugre" in b.diagnostics
+    i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
+    assert np.max(np.abs(b.eigenvalues[j].imag / a.eigenvalues[i].imag - 1)) < 1e-3
+    assert eb["energy_fractions"].shape == (b.n_modes, 7)
