@@ -40,7 +40,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .ritz import ritz_qep
+from .ritz import _rc, _support, ritz_qep
 
 __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA"]
 
@@ -118,15 +118,10 @@ class StaticBasis:
         return int(self.T.shape[1])
 
 
-def _rows(A: sp.spmatrix) -> np.ndarray:
-    A = sp.csr_matrix(A)
-    return np.flatnonzero(np.diff(A.indptr))
-
-
 def static_dofs(model) -> np.ndarray:
     """The DOFs ``P`` a realisation changes: rows of the lining matrices and every contact-pair DOF."""
     p = model.pairs
-    parts = [_rows(K) for K in model.K_lining]
+    parts = [_support(sp.csr_matrix(K)) for K in model.K_lining]
     parts += [p.pad_dof, p.rotor_dof, p.pad_xy.ravel(), p.rotor_xy.ravel()]
     return np.unique(np.concatenate(parts).astype(np.int64))
 
@@ -261,13 +256,6 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
                      "rank_tol": float(rank_tol), "enrich": list(enrich), "t_solves_s": t_solve, "t_basis_s": t_basis,
                      "t_total_s": time.perf_counter() - t0},
     )
-
-
-def _rc(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A @ B`` for real ``A`` and complex ``B`` by one real product."""
-    k = B.shape[1]
-    Y = A @ np.hstack([B.real, B.imag])
-    return Y[:, :k] + 1j * Y[:, k:]
 
 
 def _qf(x: np.ndarray, A: np.ndarray, y: np.ndarray) -> np.ndarray:
