@@ -13,16 +13,20 @@ With ``--basis static`` the warm-up also builds the model's fixed static basis
 both cores for one realisation).
 
 Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 3] [--basis static]
-[--blas-threads 2] [--out FILE]``; writes ``benchmarks/results/oracle_speed.json`` by default.
-Timings depend on machine load: the JSON records the load average at the start of each level.
+[--blas-threads 2] [--out FILE] [--trace-every SECONDS]``; writes ``benchmarks/results/oracle_speed.json`` by default.
+Timings depend on machine load: the JSON records the load average at the start of each level and
+the process's peak resident memory (``peak_rss_gib``, cumulative over the levels of one run).
 """
 
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import os
 import platform
+import resource
+import sys
 import time
 from pathlib import Path
 
@@ -73,6 +77,8 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation")
         "level": level, "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats, "median": med,
         "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
+        # the process's peak resident memory so far (includes earlier levels of the same run)
+        "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
     }
 
 
@@ -85,7 +91,11 @@ def main(argv=None):
                     help="projection basis of evaluate (nominal: computed once, corrected per realisation)")
     ap.add_argument("--blas-threads", type=int, default=1, help="BLAS threads of this process")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
+    ap.add_argument("--trace-every", type=float, default=0.0,
+                    help="dump the Python stack to stderr every this many seconds (0: never), to follow long runs")
     args = ap.parse_args(argv)
+    if args.trace_every > 0:
+        faulthandler.dump_traceback_later(args.trace_every, repeat=True, file=sys.stderr)
     pin_blas_threads(args.blas_threads)
     out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": args.blas_threads},
            "levels": []}

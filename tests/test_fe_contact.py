@@ -106,3 +106,24 @@ def test_condensed_stiffness_equals_the_dense_schur_complement(setup):
         assert np.abs(Sblk - Sref).max() <= 1e-9 * np.abs(Sref).max()
         assert np.abs(fblk - fref).max() <= 1e-9 * max(np.abs(fref).max(), 1e-300) or not np.any(fref)
     assert np.array_equal(S[:nc, nc:], np.zeros((nc, nc)))
+
+
+def test_chunked_schur_equals_the_dense_one(setup, monkeypatch):
+    """The condensation of a large block solves its kept columns in chunks (the fine mesh's rotor);
+    forced on the coarse mesh (chunks of a few columns): the same condensed stiffness and load, and
+    the same contact state, to round-off."""
+    import oracle.fe.contact as C
+
+    m, K, rough = setup
+    m.cache.pop("rotor_schur", None)
+    S0, f0 = C.condensed_stiffness(m, K)
+    st0 = solve_contact(m, K, pressure=1e6, roughness=rough)
+    monkeypatch.setattr(C, "SCHUR_DENSE_BYTES", 200_000)
+    m.cache.pop("rotor_schur", None)
+    S1, f1 = C.condensed_stiffness(m, K)
+    st1 = solve_contact(m, K, pressure=1e6, roughness=rough)
+    m.cache.pop("rotor_schur", None)
+    assert np.abs(S1 - S0).max() <= 1e-12 * np.abs(S0).max()
+    np.testing.assert_allclose(f1, f0, rtol=1e-12, atol=1e-15 * np.abs(f0).max())
+    np.testing.assert_array_equal(st1.active, st0.active)
+    np.testing.assert_allclose(st1.normal_force, st0.normal_force, rtol=1e-9, atol=1e-12 * st0.normal_force.max())

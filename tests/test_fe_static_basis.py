@@ -186,3 +186,52 @@ def test_lugre_friction_on_the_static_basis_matches_the_krylov_basis(case):
     i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
     assert np.max(np.abs(b.eigenvalues[j].imag / a.eigenvalues[i].imag - 1)) < 1e-3
     assert eb["energy_fractions"].shape == (b.n_modes, 7)
+
+
+def test_out_of_core_build_equals_the_in_ram_build(case, tmp_path):
+    """The disk-streamed build (oracle/fe/static_ooc.py, forced on the coarse mesh with 10 column
+    chunks and 2 row blocks) gives the in-RAM basis: same size, M-orthonormal, the same span
+    (principal cosines 1 to 1e-8; measured 9e-11), the same Ritz values of a rough realisation
+    (measured 1.7e-10) and complex modes (5e-10), backward errors and energy shares (6e-8); no
+    temporary file is left behind. The reduced pieces equal the in-RAM ones in rotated coordinates
+    to 1e-4 of their largest entry (measured 1e-6 to 9e-6: the directions near the rank cut, 1e-12
+    of the largest M-Gram eigenvalue, are fixed only to about that)."""
+    model, _, mats, nom, sb, fcut = case
+    ob = R.build_static_basis(model, nom, fcut_hz=fcut, out_of_core=True, ooc_chunk=128, workdir=str(tmp_path))
+    assert isinstance(ob.T, np.memmap) or isinstance(ob.T.base, np.memmap)
+    assert not list(tmp_path.iterdir())
+    assert ob.diagnostics["out_of_core"] and not sb.diagnostics["out_of_core"]
+    assert ob.size == sb.size and ob.n_nominal == sb.n_nominal
+    T = np.asarray(ob.T)
+    np.testing.assert_allclose(T.T @ (model.M @ T), np.eye(ob.size), atol=1e-10)
+    cos = np.linalg.svd(sb.T.T @ (model.M @ T), compute_uv=False)
+    assert np.abs(cos - 1).max() < 1e-8, np.abs(cos - 1).max()
+    p = mats["params"]
+    voigt = model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"])
+    k = _pair_k(mats)
+    w_ram = sla.eigh(reduced_stiffness(sb, voigt, k), eigvals_only=True)
+    w_ooc = sla.eigh(reduced_stiffness(ob, voigt, k), eigvals_only=True)
+    low = w_ram < (2 * np.pi * fcut) ** 2
+    np.testing.assert_allclose(w_ooc[low], w_ram[low], rtol=1e-9)
+    # every reduced piece is the in-RAM one in the rotated coordinates Q = T_ram^T M T_ooc
+    Q = sb.T.T @ (model.M @ T)
+    for name in ("K_fixed", "H_MM", "H_MK", "H_KK", "H_TT"):
+        a, b = getattr(sb, name), getattr(ob, name)
+        assert np.abs(Q.T @ a @ Q - b).max() <= 1e-4 * np.abs(a).max(), name
+    for name in ("T_P", "MT_P", "KT_P", "pad_z", "rotor_z", "T_obs"):
+        a, b = getattr(sb, name), getattr(ob, name)
+        assert np.abs(a @ Q - b).max() <= 1e-4 * np.abs(a).max(), name
+    dK = (mats["K"] - nom.K0).tocsr()
+    Cs = mats["C"] + mats["C_f"]
+    norms = {"M": spla.norm(model.M), "K_tot": spla.norm(mats["K"] + mats["K_f"]),
+             "C_sparse": spla.norm(Cs) if Cs.nnz else 0.0}
+    table = (model.spec.table("damping.table_frequency"), model.spec.table("damping.table_ratio"))
+    outs = [static_cea(b, reduced_stiffness(b, voigt, k), dK_PP=dK[b.P][:, b.P], K_f=mats["K_f"], C_f=mats["C_f"],
+                       fmin=1000.0, fmax=10000.0, fcut_hz=fcut, modal_zeta=lambda f: modal_damping_ratios(f, *table),
+                       norms=norms) for b in (sb, ob)]
+    assert outs[0].eigenvalues.size == outs[1].eigenvalues.size > 50
+    np.testing.assert_allclose(outs[1].eigenvalues, outs[0].eigenvalues, rtol=1e-8)
+    np.testing.assert_allclose(outs[1].residuals, outs[0].residuals, rtol=1e-3, atol=1e-11)
+    np.testing.assert_allclose(outs[1].energy, outs[0].energy, atol=1e-6)  # float32 group Grams
+    with pytest.raises(ValueError, match="out-of-core"):
+        R.build_static_basis(model, nom, fcut_hz=fcut, out_of_core=True, enrich=("mass",))

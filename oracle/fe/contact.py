@@ -106,6 +106,12 @@ def initial_gaps(roughness, pad: np.ndarray) -> np.ndarray:
     return g
 
 
+#: size [bytes] of the dense coupling block of one interior block above which :func:`_schur`
+#: solves its kept columns in chunks (the fine mesh's rotor: 300k interior DOFs x 1950 pair DOFs
+#: would be 4.7 GB twice over); coarse and default meshes stay below it
+SCHUR_DENSE_BYTES = 2**30
+
+
 def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None, via: np.ndarray | None = None):
     """Dense Schur complement of sparse SPD ``K`` onto DOFs ``c`` (and the condensed load).
 
@@ -138,10 +144,17 @@ def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None, via: np.n
         if cols.size == 0 and f is None:
             continue
         fac = spd_factor(Kb.tocsc())
-        if cols.size:
+        if cols.size and rows.size * cols.size * 8 <= SCHUR_DENSE_BYTES:
             Cbc = Cb[:, cols].toarray()
             X = np.asarray(fac.solve(Cbc)).reshape(rows.size, -1)
             S[np.ix_(cols, cols)] -= Cbc.T @ X
+        elif cols.size:  # large block (fine mesh rotor): the kept columns in chunks, sparse products
+            Cbs = Cb[:, cols].tocsc()
+            step = max(1, SCHUR_DENSE_BYTES // (8 * rows.size))
+            for a in range(0, cols.size, step):
+                X = np.asarray(fac.solve(Cbs[:, a:a + step].toarray())).reshape(rows.size, -1)
+                S[np.ix_(cols, cols[a:a + step])] -= np.asarray(Cbs.T @ X)
+                del X
         if f is not None:
             y = np.asarray(fac.solve(fi[rows])).ravel()
             fk -= Cb.T @ y

@@ -55,6 +55,10 @@ ENRICH = ()
 ENRICH_SECOND = ("lining", "mass")
 #: second-order directions new by less than sqrt(ENRICH_TOL) of their own norm are dropped
 ENRICH_TOL = 1e-4
+#: size [bytes] of the float64 corrections ``S`` (n x n_corrections) above which the basis is built
+#: out of core (:mod:`oracle.fe.static_ooc`): the in-RAM build holds about five such arrays (coarse
+#: 0.09 GB and default 0.9 GB stay in RAM; the fine mesh's 10.8 GB streams through disk)
+IN_RAM_BYTES = 4 * 2**30
 
 
 @dataclass(frozen=True)
@@ -65,7 +69,9 @@ class StaticBasis:
     ----------
     T : ndarray, shape (n, N)
         M-orthonormal basis (``T^T M T = I`` to round-off); the first ``n_nominal`` columns are the
-        nominal modes.
+        nominal modes. A read-only ``numpy.memmap`` (transposed view, on an unlinked temporary
+        file) when the basis was built out of core (``diagnostics["out_of_core"]``); only full
+        shapes on request read it.
     P : ndarray of int, shape (p,)
         The lining and contact-pair DOFs (free-DOF indices, sorted).
     T_P : ndarray, shape (p, N)
@@ -127,7 +133,8 @@ def static_dofs(model) -> np.ndarray:
 
 
 def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL, enrich: tuple = ENRICH,
-                       enrich_tol: float = ENRICH_TOL, chunk: int = 512, progress=None) -> StaticBasis:
+                       enrich_tol: float = ENRICH_TOL, chunk: int = 512, progress=None,
+                       out_of_core: bool | None = None, ooc_chunk: int = 128, workdir: str | None = None) -> StaticBasis:
     r"""Build the fixed basis of ``model`` from its nominal modes (once per model and cut-off).
 
     Parameters
@@ -150,6 +157,15 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         Right-hand sides per sparse solve.
     progress : callable, optional
         ``progress(stage: str)`` called at each stage (for a log or bar).
+    out_of_core : bool, optional
+        Stream the tall arrays through disk (:mod:`oracle.fe.static_ooc`; same algorithm, results
+        equal to round-off, RAM ``O(n x ooc_chunk + N^2)``). Default: when the corrections would
+        take more than :data:`IN_RAM_BYTES`. Refused with ``enrich``.
+    ooc_chunk : int
+        Columns per sparse solve and product of the out-of-core build.
+    workdir : str, optional
+        Directory of the out-of-core build's temporary maps (unlinked at once; default: the system
+        temp dir).
 
     Returns
     -------
@@ -169,6 +185,24 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     c0 = model.lining_coefficients(model.spec["pads.lining.E_x"], model.spec["pads.lining.E_z"],
                                    model.spec["pads.lining.G_xz"])
     say(f"attachment modes ({npair} pair loads, {len(model.K_lining)} x {m} lining corrections)")
+    n_corr_all = npair + len(model.K_lining) * m
+    if out_of_core is None:
+        out_of_core = n * n_corr_all * 8 > IN_RAM_BYTES
+    if out_of_core:
+        if enrich:
+            raise ValueError(f"enrich={enrich!r}: the out-of-core build (n = {n}, {n_corr_all} corrections) makes "
+                             "only the first-order basis; use enrich=() or out_of_core=False")
+        from .static_ooc import build_static_basis_ooc
+
+        f = build_static_basis_ooc(model, nom, P=P, c0=c0, rank_tol=rank_tol, chunk=ooc_chunk, directory=workdir,
+                                   say=say)
+        d = f.pop("_diag")
+        N = int(f["T"].shape[1])
+        return StaticBasis(**f, diagnostics={
+            "p": int(P.size), "n_pairs": int(npair), "n_corrections": d["n_corrections"],
+            "n_attachment": d["n_attachment"], "n_second_order": 0, "basis_size": N, "fcut_hz": float(fcut_hz),
+            "rank_tol": float(rank_tol), "enrich": [], "t_solves_s": d["t_solves_s"], "t_basis_s": d["t_basis_s"],
+            "t_total_s": time.perf_counter() - t0, "out_of_core": True})
     blocks = []
     B = np.zeros((n, npair))
     B[pairs.pad_dof, np.arange(npair)] = 1.0
@@ -254,7 +288,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(n_corr),
                      "n_attachment": int(n_first), "n_second_order": int(n_second), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
                      "rank_tol": float(rank_tol), "enrich": list(enrich), "t_solves_s": t_solve, "t_basis_s": t_basis,
-                     "t_total_s": time.perf_counter() - t0},
+                     "t_total_s": time.perf_counter() - t0, "out_of_core": False},
     )
 
 

@@ -1,0 +1,221 @@
+r"""Out-of-core build of the fixed static basis (:mod:`oracle.fe.static_basis`) for large meshes.
+
+The in-RAM build holds the right-hand sides ``F``, their solves ``S`` and ``T, MT, K_0T`` (each
+``n`` x ~``N`` float64) at once: 11 GB apiece on the fine mesh (433k DOFs, 3105 corrections). This
+module computes the same basis with the same algorithm, but streams every tall array through
+float64 memory maps on disk and keeps only ``O(n x chunk) + O(N^2)`` in RAM:
+
+1. *solves*, per column chunk: right-hand sides, :math:`A^{-1}F`, :math:`\Phi` projected out twice,
+   the chunk and its mass product written to disk (stored transposed, one column per row of the
+   map, so both column chunks and row blocks are contiguous runs);
+2. *Gram*, per row block: :math:`G = S^TMS`; the rank cut of the unit-M-norm columns gives
+   :math:`W` (``n_corr`` x ``r``) with :math:`S W` M-orthonormal (as :func:`_orthonormal`);
+3. *basis*, per row block: :math:`T' = [\Phi, SW]`; then per column chunk :math:`MT', K_0T',
+   K_{fixed}T'` to disk;
+4. *reduced forms*, per row block: every Gram of ``T'`` (the M-Gram, ``K_fixed``, ``H_MM, H_MK,
+   H_KK, H_TT``, the energy groups) and the rows at ``P``, the pairs and the observation DOFs;
+5. the Cholesky factor ``L`` of the M-Gram maps all of them to the M-orthonormal
+   :math:`T = T'L^{-T}` (``L`` is close to the identity: ``S W`` is M-orthonormal and
+   M-orthogonal to :math:`\Phi`), and ``T`` itself is written over ``T'`` per row block.
+
+The in-RAM build forms :math:`MT = M(T'L^{-T})`, this one :math:`(MT')L^{-T}`: the two agree to
+round-off (``tests/test_fe_static_basis.py`` compares both builds on the coarse mesh). The temporary
+files are unlinked as soon as they are mapped (Linux keeps the pages until the map is closed), so
+nothing is left on disk after the process ends; the returned ``StaticBasis.T`` is such a
+read-only map (full shapes on request read it; nothing per realisation does).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+__all__ = ["build_static_basis_ooc", "tall_map"]
+
+#: rows per block of the row passes
+ROW_BLOCK = 8192
+
+
+def tall_map(shape: tuple, directory: str | None = None) -> np.memmap:
+    """A float64 read-write memory map of ``shape`` on an already unlinked temporary file.
+
+    The file lives in ``directory`` (default: the system temp dir) only until it is mapped; its disk
+    space is freed when the map is garbage collected.
+    """
+    fd, path = tempfile.mkstemp(prefix="uqbrake-static-", suffix=".f64", dir=directory)
+    try:
+        nbytes = int(np.prod(shape)) * 8
+        os.ftruncate(fd, max(nbytes, 8))
+        mm = np.memmap(path, dtype=np.float64, mode="r+", shape=tuple(int(s) for s in shape))
+    finally:
+        os.close(fd)
+        os.unlink(path)
+    return mm
+
+
+def _rows(n: int, block: int):
+    for r0 in range(0, n, block):
+        yield slice(r0, min(r0 + block, n))
+
+
+def _rhs(model, Phi, c0, j0: int, j1: int) -> np.ndarray:
+    """Columns ``j0:j1`` of ``F = [B, c_1 K_1 Phi, ..., c_k K_k Phi]`` (as the in-RAM build)."""
+    n, m = Phi.shape
+    pairs = model.pairs
+    npair = pairs.n
+    F = np.zeros((n, j1 - j0))
+    jp = np.arange(j0, min(j1, npair))
+    F[pairs.pad_dof[jp], jp - j0] = 1.0
+    F[pairs.rotor_dof[jp], jp - j0] = -1.0
+    for k, (ck, Kk) in enumerate(zip(c0, model.K_lining)):
+        a, b = max(j0, npair + k * m), min(j1, npair + (k + 1) * m)
+        if a < b:
+            i0, i1 = a - npair - k * m, b - npair - k * m
+            F[:, a - j0:b - j0] = ck * np.asarray(sp.csr_matrix(Kk) @ Phi[:, i0:i1])
+    return F
+
+
+def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, chunk: int = 128,
+                           row_block: int = ROW_BLOCK, directory: str | None = None, say=None):
+    r"""The fields of a :class:`~oracle.fe.static_basis.StaticBasis`, built through disk.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    nom : oracle.fe.ritz.NominalModes
+    P : ndarray of int, shape (p,)
+        :func:`~oracle.fe.static_basis.static_dofs` of the model.
+    c0 : sequence of float, length n_voigt [Pa]
+        Nominal lining Voigt coefficients (the right-hand sides' scales).
+    rank_tol : float
+        Relative M-Gram eigenvalue cut (as the in-RAM build).
+    chunk : int
+        Columns per sparse solve / sparse product (RAM: a few ``n x chunk`` arrays).
+    row_block : int
+        Rows per block of the row passes (RAM: a few ``row_block x N`` arrays).
+    directory : str, optional
+        Where the (immediately unlinked) temporary maps are created.
+    say : callable, optional
+        ``say(stage: str)`` progress callback.
+
+    Returns
+    -------
+    dict
+        Keyword arguments of ``StaticBasis`` but ``diagnostics``, plus ``"_diag"`` (counts, timings).
+    """
+    t0 = time.perf_counter()
+    say = say or (lambda _s: None)
+    M = sp.csr_matrix(model.M)
+    K0 = sp.csr_matrix(nom.K0)
+    Kfix = sp.csr_matrix(model.K_fixed)
+    Phi, MPhi = nom.Phi, nom.MPhi
+    n, m = Phi.shape
+    pairs = model.pairs
+    ncol = pairs.n + len(model.K_lining) * m
+    # 1. solves (columns of S and MS stored as rows of St, MSt)
+    St = tall_map((ncol, n), directory)
+    MSt = tall_map((ncol, n), directory)
+    for j0 in range(0, ncol, chunk):
+        j1 = min(j0 + chunk, ncol)
+        say(f"solves {j0}-{j1} of {ncol}")
+        X = np.asarray(nom.factor.solve(_rhs(model, Phi, c0, j0, j1))).reshape(n, -1)
+        for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice
+            X -= Phi @ (MPhi.T @ X)
+        St[j0:j1] = X.T
+        MSt[j0:j1] = np.asarray(M @ X).T
+        del X
+    t_solve = time.perf_counter() - t0
+    # 2. Gram of S and the rank cut of its unit-M-norm columns
+    say("Gram of the corrections")
+    G = np.zeros((ncol, ncol))
+    for r in _rows(n, row_block):
+        s, ms = np.array(St[:, r]), np.array(MSt[:, r])
+        G += s @ ms.T
+    del MSt
+    cn = np.sqrt(np.maximum(np.diag(G).copy(), 1e-300))
+    ev, U = np.linalg.eigh(_sym(G / np.outer(cn, cn)))
+    keep = ev > rank_tol * ev.max()
+    W = U[:, keep] / np.sqrt(ev[keep])[None, :] / cn[:, None]
+    r_kept = W.shape[1]
+    N = m + r_kept
+    del G, U
+    # 3. T' = [Phi, S W] (rows), then its sparse products (columns)
+    say(f"basis ({N} columns)")
+    Tt = tall_map((N, n), directory)
+    for r in _rows(n, row_block):
+        Tt[:m, r] = Phi[r].T
+        Tt[m:, r] = W.T @ np.array(St[:, r])
+    del St
+    MTt, KTt, KfTt = (tall_map((N, n), directory) for _ in range(3))
+    for j0 in range(0, N, chunk):
+        j1 = min(j0 + chunk, N)
+        X = np.array(Tt[j0:j1]).T
+        MTt[j0:j1] = np.asarray(M @ X).T
+        KTt[j0:j1] = np.asarray(K0 @ X).T
+        KfTt[j0:j1] = np.asarray(Kfix @ X).T
+        del X
+    t_basis = time.perf_counter() - t0 - t_solve
+    # 4. Grams and rows of T' (row blocks)
+    say("reduced forms")
+    groups = np.asarray(model.dof_group)
+    ng = int(groups.max()) + 1
+    Gt, Kf_r, H_MM, H_MK, H_KK, H_TT = (np.zeros((N, N)) for _ in range(6))
+    Bg = np.zeros((ng - 1, N, N))
+    # rows of T', MT', K_0T' at P, the pairs and the observation DOFs, picked up block by block
+    picks = {"T_P": (P, 0), "MT_P": (P, 1), "KT_P": (P, 2), "pad_z": (pairs.pad_dof, 0),
+             "rotor_z": (pairs.rotor_dof, 0), "T_obs": (model.observation_dofs, 0)}
+    picked = {k: np.empty((np.asarray(idx).size, N)) for k, (idx, _w) in picks.items()}
+    for r in _rows(n, row_block):
+        t, mt, kt, kft = (np.array(A[:, r]).T for A in (Tt, MTt, KTt, KfTt))
+        for k, (idx, w) in picks.items():
+            idx = np.asarray(idx, dtype=np.int64)
+            inb = np.flatnonzero((idx >= r.start) & (idx < r.stop))
+            picked[k][inb] = (t, mt, kt)[w][idx[inb] - r.start]
+        Gt += t.T @ mt
+        Kf_r += t.T @ kft
+        H_MM += mt.T @ mt
+        H_MK += mt.T @ kt
+        H_KK += kt.T @ kt
+        H_TT += t.T @ t
+        g = groups[r]
+        for gi in range(1, ng):
+            sel = np.flatnonzero(g == gi)
+            if sel.size:
+                Bg[gi - 1] += t[sel].T @ mt[sel]
+        del t, mt, kt, kft
+    del KfTt, MTt, KTt
+    T_P, MT_P, KT_P = picked["T_P"], picked["MT_P"], picked["KT_P"]
+    pad_z, rotor_z, T_obs = picked["pad_z"], picked["rotor_z"], picked["T_obs"]
+    # 5. M-orthonormalise: T = T' L^{-T}, every form mapped by L
+    L = np.linalg.cholesky(0.5 * (Gt + Gt.T))
+
+    def right(A):  # A L^{-T}
+        return sla.solve_triangular(L, A.T, lower=True).T
+
+    def both(A):  # L^{-1} A L^{-T}
+        return right(right(A).T).T
+
+    for r in _rows(n, row_block):
+        Tt[:, r] = sla.solve_triangular(L, np.array(Tt[:, r]), lower=True)
+    Tt.flush()
+    T = Tt.T
+    T.setflags(write=False)
+    return {
+        "T": T, "P": P, "T_P": right(T_P), "K_fixed": _sym(both(Kf_r)),
+        "K_lining": np.stack([_sym(both(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)))
+                              for Kk in model.K_lining]),
+        "pad_z": right(pad_z), "rotor_z": right(rotor_z), "H_MM": _sym(both(H_MM)), "H_MK": both(H_MK),
+        "H_KK": _sym(both(H_KK)), "MT_P": right(MT_P), "KT_P": right(KT_P), "H_TT": _sym(both(H_TT)),
+        "B_groups": np.stack([_sym(both(B)) for B in Bg]).astype(np.float32), "T_obs": right(T_obs),
+        "n_nominal": m, "K0_sparse": K0,
+        "_diag": {"n_corrections": int(ncol), "n_attachment": int(r_kept), "t_solves_s": t_solve, "t_basis_s": t_basis},
+    }
+
+
+def _sym(A: np.ndarray) -> np.ndarray:
+    return 0.5 * (A + A.T)
