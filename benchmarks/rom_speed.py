@@ -53,7 +53,7 @@ from _common import write_json  # noqa: E402
 from oracle.cea import match_eigenvalues, solve_full  # noqa: E402
 from oracle.fe.model import build_model  # noqa: E402
 from oracle.fe.spec import load_spec  # noqa: E402
-from oracle.rom import RomOracle, modes_below, train_basis  # noqa: E402
+from oracle.rom import LOO_KEYS, RomOracle, modes_below, train_basis  # noqa: E402
 from oracle.rom.fe import fe_parametric_qep  # noqa: E402
 from oracle.rom.residual import residual_forms  # noqa: E402
 from uqbrake.threads import pin_blas_threads  # noqa: E402
@@ -92,6 +92,14 @@ def _from_unit(u, nominal, mu_range=MU_RANGE):
             p[name] = float(nominal[name] * lognorm(s).ppf(x))
         out.append(p)
     return out
+
+
+def _accepted_with(rom, rs, estimate) -> bool:
+    """Whether ``rom``'s acceptance rule (``control="indicator"``) passes ``rs`` with another estimate."""
+    lam = rs.eigenvalues
+    real_tol = rom.rtol_real * np.maximum(np.abs(lam.real), rom.real_floor * np.abs(lam))
+    ok = (rs.backward_error <= rom.indicator_tol) & ((estimate <= real_tol) | (lam.real + estimate <= 0))
+    return bool(np.all(ok) and lam.size >= rom.min_modes)
 
 
 def main(argv=None) -> dict:
@@ -144,8 +152,11 @@ def main(argv=None) -> dict:
     t_forms = time.perf_counter() - t
     explicit = RomOracle(prob, basis, fallback=False, observation_dofs=obs, residual="explicit",
                          indicator_tol=rom.indicator_tol, min_modes=rom.min_modes, **band)
+    kappa_product = (basis.diagnostics.get("loo_effectivity") or 1.0) / 2.0
     print(f"indicator tolerance {rom.indicator_tol:.3g} (10 x training floor {rom.training_floor:.3g}); "
-          f"leave-one-out effectivity {basis.diagnostics.get('loo_effectivity')}, used {rom.effectivity:.3g}")
+          f"estimator {rom.estimator}: leave-one-out effectivity "
+          f"{basis.diagnostics.get(LOO_KEYS[rom.estimator])}, used {rom.effectivity:.3g} "
+          f"(product estimator: {basis.diagnostics.get('loo_effectivity')})")
     rows, fulls = [], {}
     occ_full = np.zeros(nominal_full.n_modes)
     occ_rom = np.zeros(nominal_full.n_modes)
@@ -174,6 +185,9 @@ def main(argv=None) -> dict:
         bound = np.asarray(res.diagnostics["rom_error_bound"])[j]
         est = np.asarray(res.diagnostics["rom_error_estimate"])[j]
         err = np.abs(lr - lf)
+        # the other estimator on the same solve: eps * eta over its own leave-one-out effectivity
+        acc_product = _accepted_with(rom, rs_fast, rs_fast.bound * rs_fast.backward_error / kappa_product)
+        meas = rs_fast.measure[j] if rs_fast.measure is not None else np.full(j.size, np.nan)
         rtol = rom.rtol_real * np.maximum(np.abs(lf.real), rom.real_floor * np.abs(lf))
         beyond = ((lf.real > 0) | (lr.real > 0)) & (np.abs(lr.real - lf.real) > rtol)
         fam_f, fam_full = match_eigenvalues(nominal_full.eigenvalues, full.eigenvalues)
@@ -194,6 +208,13 @@ def main(argv=None) -> dict:
                "estimate_covers_error": bool(np.all(est >= err)),
                "min_estimate_over_error": float(np.min(est / np.maximum(err, 1e-300))),
                "real_part_beyond_tolerance": bool(beyond.any()),
+               "min_measure_over_error": float(np.min(meas / np.maximum(err, 1e-300))),
+               "max_measure_over_error": float(np.max(meas / np.maximum(err, 1e-300))),
+               "min_product_over_error": float(np.min(rs_fast.bound[j] * rs_fast.backward_error[j]
+                                                      / np.maximum(err, 1e-300))),
+               "max_product_over_error": float(np.max(rs_fast.bound[j] * rs_fast.backward_error[j]
+                                                      / np.maximum(err, 1e-300))),
+               "accepted_product_estimator": acc_product,
                "accepted": rec.n_rejected == 0 and res.n_modes >= rom.min_modes,
                "rejection": rom.rejection(rs_fast)}
         rows.append(row)
@@ -202,8 +223,11 @@ def main(argv=None) -> dict:
               f"({n_unmatched} unmatched), "
               f"freq err {row['max_freq_rel_err']:.2e}, unstable {row['n_unstable_rom']}/{row['n_unstable_full']}, "
               f"Re err (unstable) {row['max_real_rel_err_unstable']}, eta {rec.max_backward_error:.2e}, "
-              f"estimate/error >= {row['min_estimate_over_error']:.2f}, real part beyond tolerance "
-              f"{row['real_part_beyond_tolerance']}, accepted {row['accepted']}")
+              f"estimate/error >= {row['min_estimate_over_error']:.2f} (scaled measure/error "
+              f"{row['min_measure_over_error']:.2g}..{row['max_measure_over_error']:.2g}, product/error "
+              f"{row['min_product_over_error']:.2g}..{row['max_product_over_error']:.2g}), real part beyond tolerance "
+              f"{row['real_part_beyond_tolerance']}, accepted {row['accepted']} (product estimator: "
+              f"{row['accepted_product_estimator']})")
 
     # the controlled oracle: fallback + enrichment, reusing the reference solves
     keyed = {tuple(sorted(p.items())): fulls[k] for k, p in enumerate(test)}
@@ -229,6 +253,11 @@ def main(argv=None) -> dict:
         "max_real_rel_err_unstable_accepted": max(((r["max_real_rel_err_unstable"] or 0.0) for r in acc_rows),
                                                   default=None),
         "n_accepted": len(acc_rows), "n_test": len(rows),
+        "n_accepted_product_estimator": sum(r["accepted_product_estimator"] for r in rows),
+        "measure_over_error_range": [min(r["min_measure_over_error"] for r in rows),
+                                     max(r["max_measure_over_error"] for r in rows)],
+        "product_over_error_range": [min(r["min_product_over_error"] for r in rows),
+                                     max(r["max_product_over_error"] for r in rows)],
         "n_full_unmatched_all": sum(r["n_full_unmatched"] for r in rows),
         "bound_covers_error_all": all(r["bound_covers_error"] for r in rows),
         "estimate_covers_error_all": all(r["estimate_covers_error"] for r in rows),
@@ -263,6 +292,9 @@ def main(argv=None) -> dict:
                "basis_size": basis.size, "t_train_s": t_train, "indicator_tol": rom.indicator_tol,
                "training_floor": rom.training_floor, "loo_effectivity": basis.diagnostics.get("loo_effectivity"),
                "loo_effectivity_per_point": basis.diagnostics.get("loo_effectivity_per_point"),
+               "estimator": rom.estimator,
+               "loo_effectivity_scaled": basis.diagnostics.get("loo_effectivity_scaled"),
+               "loo_effectivity_scaled_per_point": basis.diagnostics.get("loo_effectivity_scaled_per_point"),
                "effectivity_used": rom.effectivity, "t_full_build_s": t_build, "summary": summary, "samples": rows}
     path = write_json(args.out, payload)
     print(f"wrote {path}")

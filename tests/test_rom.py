@@ -11,7 +11,7 @@ import scipy.sparse as sp
 from oracle.cea import backward_errors, match_eigenvalues, solve_full
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import as_qep
-from oracle.rom import (AffineTerm, ParametricQEP, RomOracle, RomRecord, eigenpair_errors, m_orthonormal_extend,
+from oracle.rom import (ESTIMATORS, LOO_KEYS, AffineTerm, ParametricQEP, RomOracle, RomRecord, eigenpair_errors, m_orthonormal_extend,
                         pod_basis, reduced_eigentriplets, train_basis)
 
 BAND = dict(fmin=0.0, fmax=60.0)  # Hz, 9 to 16 modes of the chain model
@@ -306,8 +306,8 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
     for n_train in (6, 3):
         basis = train_basis(prob, _lhs_points(nominal, n_train, 0), left=True, fmin=950.0, fmax=3150.0,
                             loo_band=(1000.0, 3000.0))
-        kappa = basis.diagnostics["loo_effectivity"]
-        assert kappa is not None and 0 < kappa < 1, basis.diagnostics
+        kappa = basis.diagnostics["loo_effectivity_scaled"]  # the default estimator's
+        assert kappa is not None and 0 < kappa < 10, basis.diagnostics
         rom = RomOracle(prob, basis, fallback=False, **band)
         assert rom.effectivity == pytest.approx(kappa / 2)
         n_flag = 0
@@ -330,12 +330,15 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
     assert n_need >= 1  # the check was exercised
 
 
-def test_loo_effectivity_makes_the_estimate_cover_held_out_errors(chain, chain_basis):
-    """The chain model: the leave-one-out effectivity (6 training points) is a ratio below 1 and the
-    second-order estimate with it (safety 2) covers the true error of every held-out band mode."""
-    kappa = chain_basis.diagnostics["loo_effectivity"]
-    assert 0 < kappa < 1 and len(chain_basis.diagnostics["loo_effectivity_per_point"]) == len(TRAIN)
-    rom = RomOracle(chain, chain_basis, **BAND)
+@pytest.mark.parametrize("estimator", ESTIMATORS)
+def test_loo_effectivity_makes_the_estimate_cover_held_out_errors(chain, chain_basis, estimator):
+    """The chain model: the leave-one-out effectivity (6 training points) of each estimator is a
+    ratio below 1 (the scaled one) or far below (the product eps * eta), and the second-order
+    estimate with it (safety 2) covers the true error of every held-out band mode."""
+    key = LOO_KEYS[estimator]
+    kappa = chain_basis.diagnostics[key]
+    assert 0 < kappa < 1 and len(chain_basis.diagnostics[f"{key}_per_point"]) == len(TRAIN)
+    rom = RomOracle(chain, chain_basis, **BAND, estimator=estimator)
     assert rom.effectivity == pytest.approx(kappa / 2)
     for p in HELD_OUT:
         full = _full(chain, p)
@@ -343,7 +346,64 @@ def test_loo_effectivity_makes_the_estimate_cover_held_out_errors(chain, chain_b
         i, j = match_eigenvalues(full.eigenvalues, rs.eigenvalues)
         err = np.abs(rs.eigenvalues[j] - full.eigenvalues[i])
         assert np.all(rs.estimate[j] >= err), (rs.estimate[j] / err).min()
-        np.testing.assert_allclose(rs.estimate, rs.bound * rs.backward_error / rom.effectivity, rtol=1e-12)
+        measure = rs.measure if estimator == "scaled" else rs.bound * rs.backward_error
+        np.testing.assert_allclose(rs.estimate, measure / rom.effectivity, rtol=1e-12)
+
+
+def test_scaled_measure_is_the_size_of_the_true_error(chain, chain_basis):
+    """The scaled two-sided measure ||Dr|| ||Ds|| / |y^H P' x| (D = diag(K)^(-1/2)) is within a small
+    factor of the true eigenvalue error of every held-out band mode of the chain with no calibration
+    (measured 0.74 to 53: never below half the error), where eps * eta, uncalibrated, is 0.008 to 0.75
+    of it; and it is what second_order_measure gives on the lifted vectors."""
+    from oracle.cea import as_qep
+    from oracle.rom import jacobi_weights, second_order_measure
+
+    rom = RomOracle(chain, chain_basis, **BAND, effectivity=1.0, safety=1.0)
+    np.testing.assert_allclose(rom.weights, 1.0 / np.sqrt(chain.matrices({})[2].diagonal()), rtol=1e-14)
+    ratios, products = [], []
+    for p in HELD_OUT:
+        full = _full(chain, p)
+        rs = rom.rom_solve(p)
+        i, j = match_eigenvalues(full.eigenvalues, rs.eigenvalues)
+        err = np.abs(rs.eigenvalues[j] - full.eigenvalues[i])
+        ratios.append(rs.measure[j] / err)
+        products.append((rs.bound * rs.backward_error)[j] / err)
+        # the explicit measure on lifted right and left vectors
+        Mr, Cr, Kr = chain.reduced(rom.projected, chain.theta(p), rom.V)
+        lam, Q, W = reduced_eigentriplets(Mr, Cr, Kr)
+        k = [int(np.argmin(np.abs(lam - z))) for z in rs.eigenvalues]
+        explicit = second_order_measure(as_qep(*chain.matrices(p)), lam[k], rom.V @ Q[:, k], rom.V @ W[:, k],
+                                        jacobi_weights(chain.matrices({})[2]))
+        np.testing.assert_allclose(rs.measure, explicit, rtol=1e-8)
+    ratios, products = np.concatenate(ratios), np.concatenate(products)
+    assert ratios.size >= 10
+    print(f"scaled measure / error {ratios.min():.3g}..{ratios.max():.3g}, "
+          f"eps eta / error {products.min():.3g}..{products.max():.3g}")
+    assert 0.5 <= ratios.min() and ratios.max() <= 100.0, (ratios.min(), ratios.max())
+    assert products.min() < 0.05, products.min()  # uncalibrated, eps * eta underestimates
+
+
+def test_loo_leaves_out_pairs_at_the_reference_round_off(chain, chain_basis, monkeypatch):
+    """A decoupled oscillator (30 Hz, in the band) added to the chain is exact in every basis: its
+    leave-one-out "error" is the full solver's round-off and its measure smaller still. With the
+    noise floor the effectivities equal the plain chain's (within 30 %: the POD truncation moves);
+    without it (noise_floor 0) that one pair made them 1e3 to 1e5 times smaller (measured)."""
+    import oracle.rom.online as online
+
+    k = (2 * np.pi * 30.0) ** 2
+    pad = {"M": 1.0, "K0": k, "CM": 1.0, "CK": k}
+    terms = tuple(AffineTerm(t.name, t.target, sp.block_diag([t.matrix, sp.csr_matrix([[pad.get(t.name, 0.0)]])]).tocsr())
+                  for t in chain.terms)
+    prob = ParametricQEP(terms, chain.coefficients)
+    with_floor = train_basis(prob, TRAIN, energy=1 - 1e-10, **BAND).diagnostics
+    for key in LOO_KEYS.values():
+        np.testing.assert_allclose(with_floor[f"{key}_per_point"], chain_basis.diagnostics[f"{key}_per_point"],
+                                   rtol=0.3)
+    plain = online.loo_effectivity
+    monkeypatch.setattr(online, "loo_effectivity", lambda *a, **kw: plain(*a, **{**kw, "noise_floor": 0.0}))
+    without = train_basis(prob, TRAIN, energy=1 - 1e-10, **BAND).diagnostics
+    for key in LOO_KEYS.values():
+        assert without[key] < 1e-2 * with_floor[key], (key, without[key], with_floor[key])
 
 
 def _perturbed_problem(chain, n_pert=6):
@@ -384,6 +444,9 @@ def test_reduced_residuals_equal_explicit_full_space_residuals(chain, chain_basi
         np.testing.assert_allclose(a.bound[big], b.bound[big], rtol=1e-10)
         np.testing.assert_allclose(a.backward_error, b.backward_error, rtol=1e-8)
         np.testing.assert_allclose(a.bound, b.bound, rtol=1e-8)
+        # the scaled two-sided measure (right and left residuals, friction's transpose) likewise
+        np.testing.assert_allclose(a.measure[big], b.measure[big], rtol=1e-10)
+        np.testing.assert_allclose(a.measure, b.measure, rtol=1e-8)
         np.testing.assert_allclose(a.shapes, b.shapes, rtol=0, atol=1e-12)  # same normalisation and phase
         np.testing.assert_allclose(a.coordinates, b.coordinates, rtol=0, atol=1e-12)
         n_big, n_small = n_big + int(big.sum()), n_small + int((b.backward_error < 1e-6).sum())
@@ -432,6 +495,8 @@ def test_fe_reduced_residuals_equal_explicit_with_roughness(fe_model):
     assert np.all(b.backward_error > 1e-6), b.backward_error.min()
     np.testing.assert_allclose(a.backward_error, b.backward_error, rtol=1e-10)
     np.testing.assert_allclose(a.bound, b.bound, rtol=1e-10)
+    np.testing.assert_allclose(a.measure, b.measure, rtol=1e-10)
+    assert a.measure is not None and np.all(a.measure > 0)
 
 
 def test_modes_below_are_the_real_modes_under_the_frequency(chain):

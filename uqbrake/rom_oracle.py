@@ -10,9 +10,10 @@ A spec with ``[oracle] name = "fe_brake_rom"`` takes the ``fe_brake`` keys ``mod
 * ``tolerance``: the backward-error tolerance of the error indicator (default 10 x the basis'
   residual floor at its training points, :class:`oracle.rom.RomOracle`);
 * ``real_tolerance``: relative real-part tolerance of modes that may be unstable (default 0.05,
-  :class:`oracle.rom.RomOracle` ``rtol_real``): their second-order error estimate, whose
-  effectivity is calibrated by leave-one-out over the training points (safety factor 2), must stay
-  within it times ``max(|Re|, 1e-4 |lambda|)``;
+  :class:`oracle.rom.RomOracle` ``rtol_real``): their second-order error estimate (the scaled
+  two-sided residual measure, :func:`oracle.rom.second_order_measure`), whose effectivity is
+  calibrated by leave-one-out over the training points (safety factor 2), must stay within it times
+  ``max(|Re|, 1e-4 |lambda|)``;
 * ``basis_size``: a cap on the POD rank.
 
 Per realisation: the reduced solve and its error control; a realisation the control rejects is
@@ -57,8 +58,9 @@ __all__ = ["FEBrakeRomOracle", "build_fe_rom_oracle", "training_key", "training_
 #: quantile box of the training design (keeps the design off the tails of unbounded marginals)
 TRAIN_QUANTILES = (0.02, 0.98)
 
-#: 2: the basis holds the nominal frictionless real modes below the training band (oracle.rom.modes_below)
-_BASIS_FORMAT = 2
+#: 2: the basis holds the nominal frictionless real modes below the training band (oracle.rom.modes_below);
+#: 3: its stored effectivity is that of the scaled two-sided estimator (oracle.rom.second_order_measure)
+_BASIS_FORMAT = 3
 
 
 def training_key(spec) -> str:
@@ -170,7 +172,7 @@ class FEBrakeRomOracle:
 
     def _train(self, model, problem):
         """Offline stage: full solves (right and left vectors) at the training points, POD, floor."""
-        from oracle.rom import RomOracle, modes_below, train_basis
+        from oracle.rom import LOO_KEYS, RomOracle, modes_below, train_basis
 
         fmin, fmax = self.full.band
         seeds = np.random.SeedSequence(int(self.train_seed)).spawn(len(self.training_points))
@@ -184,7 +186,7 @@ class FEBrakeRomOracle:
                             extra_vectors=low)
         rom = RomOracle(problem, basis, fmin=fmin, fmax=fmax, fallback=False, enrich=False)
         return {"V": basis.V, "singular_values": basis.singular_values, "training_floor": rom.training_floor,
-                "min_modes": rom.min_modes, "effectivity": basis.diagnostics.get("loo_effectivity"),
+                "min_modes": rom.min_modes, "effectivity": basis.diagnostics.get(LOO_KEYS[rom.estimator]),
                 "t_train_s": time.perf_counter() - t0,
                 "diagnostics": {k: v for k, v in basis.diagnostics.items() if not k.startswith("t_")}}
 

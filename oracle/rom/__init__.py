@@ -12,13 +12,15 @@
 """
 
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend, modes_below, pod_basis, train_basis
-from .online import RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity, reduced_eigentriplets
+from .online import (ESTIMATORS, LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity,
+                     reduced_eigentriplets, second_order_measure)
 from .parametric import TARGETS, AffineTerm, ParametricQEP, ProjectedTerms
-from .residual import ResidualForms, reduced_errors, residual_forms, term_groups
+from .residual import ResidualForms, jacobi_weights, reduced_errors, residual_forms, term_groups
 
 __all__ = [
     "AffineTerm", "ParametricQEP", "ProjectedTerms", "TARGETS",
     "ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle", "modes_below",
     "RomOracle", "RomRecord", "RomSolve", "eigenpair_errors", "reduced_eigentriplets", "loo_effectivity",
+    "second_order_measure", "ESTIMATORS", "LOO_KEYS", "LOO_NOISE_FLOOR", "jacobi_weights",
     "ResidualForms", "residual_forms", "reduced_errors", "term_groups",
 ]

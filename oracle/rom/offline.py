@@ -249,7 +249,8 @@ def train_basis(
     loo : bool
         With at least 2 points, calibrate the effectivity of the online error estimate by
         leave-one-out (:func:`oracle.rom.online.loo_effectivity`, no extra full solve): stored in
-        ``diagnostics["loo_effectivity"]`` (``None`` when no mode could be paired).
+        ``diagnostics["loo_effectivity"]`` and ``["loo_effectivity_scaled"]`` per estimator (``None``
+        when no mode could be paired).
     loo_band : (fmin, fmax) [Hz], optional
         Band of the modes the leave-one-out compares (default ``(fmin, fmax)``; give the online band).
 
@@ -289,8 +290,9 @@ def train_basis(
         lb = (fmin, fmax) if loo_band is None else tuple(loo_band)
         out = loo_effectivity(problem, snaps, training_points, results, fmin=lb[0], fmax=lb[1], energy=energy,
                               max_rank=max_rank, extra_vectors=extra_vectors)
-        if not np.isfinite(out["loo_effectivity"]):
-            out["loo_effectivity"] = None
+        for key in ("loo_effectivity", "loo_effectivity_scaled"):
+            if not np.isfinite(out[key]):
+                out[key] = None
         diag.update(out, t_loo_s=time.perf_counter() - t1)
     diag["t_total_s"] = time.perf_counter() - t0
     return ReducedBasis(

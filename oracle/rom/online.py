@@ -96,9 +96,22 @@ from oracle.cea.qep import band_mask
 
 from .offline import ReducedBasis, full_oracle, m_orthonormal_extend
 from .parametric import ParametricQEP
-from .residual import _rc, reduced_errors, residual_forms
+from .residual import _rc, jacobi_weights, reduced_errors, residual_forms
 
-__all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors", "loo_effectivity"]
+__all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors", "loo_effectivity",
+           "second_order_measure", "ESTIMATORS", "LOO_KEYS", "LOO_NOISE_FLOOR"]
+
+#: error estimators of the online control: ``"scaled"`` (default), :math:`\|Dr\|\|Ds\|/|y^HP'x|`
+#: over its effectivity; ``"product"``, :math:`\epsilon\eta` over its effectivity (module docstring)
+ESTIMATORS = ("scaled", "product")
+#: relative difference below which a leave-one-out pair is the reference's round-off, not the ROM's
+#: error: the full-space solver's eigenvalues were within 2.3e-12 relative of Rayleigh-quotient-refined
+#: ones on the coarse FE brake (1-3 kHz), and on the default mesh a mode the basis holds exactly
+#: (7695 Hz, backward error 1e-14) differed from them by 1e-14 relative, its measure by 1e-19: such a
+#: pair made the minimum ratio, hence the effectivity, 1e4-1e5 times too small (module docstring)
+LOO_NOISE_FLOOR = 1e-11
+#: the basis diagnostics key holding each estimator's leave-one-out effectivity
+LOO_KEYS = {"scaled": "loo_effectivity_scaled", "product": "loo_effectivity"}
 
 
 def reduced_eigentriplets(M: np.ndarray, C: np.ndarray, K: np.ndarray):
@@ -164,6 +177,34 @@ def eigenpair_errors(qep, lam: np.ndarray, X: np.ndarray, Y: np.ndarray):
     return eta, bound
 
 
+def second_order_measure(qep, lam: np.ndarray, X: np.ndarray, Y: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    r"""The error measure :math:`\|Dr\|\,\|Ds\|/|y^HP'(\lambda)x|` of approximate eigentriplets [1/s].
+
+    :math:`r = P(\lambda)x`, :math:`s = P(\lambda)^Hy` (right and left residuals), :math:`D` the row
+    scaling ``weights`` (:func:`oracle.rom.residual.jacobi_weights`); invariant to the scaling of ``x``
+    and ``y`` (module docstring, "error estimate").
+
+    Parameters
+    ----------
+    qep : QEP
+    lam : ndarray, shape (k,) ; X, Y : ndarray, shape (n, k)
+    weights : ndarray, shape (n,)
+
+    Returns
+    -------
+    ndarray, shape (k,) [1/s]
+    """
+    if lam.size == 0:
+        return np.zeros(0)
+    L = lam[None, :]
+    R = L**2 * _spmm(qep.M, X) + L * _spmm(qep.C, X) + _spmm(qep.K, X)
+    Lc = np.conj(L)
+    S = Lc**2 * _spmm(qep.M.T.tocsr(), Y) + Lc * _spmm(qep.C.T.tocsr(), Y) + _spmm(qep.K.T.tocsr(), Y)
+    d = np.asarray(weights, float)[:, None]
+    den = np.abs(np.einsum("ij,ij->j", np.conj(Y), 2 * L * _spmm(qep.M, X) + _spmm(qep.C, X)))
+    return np.linalg.norm(d * R, axis=0) * np.linalg.norm(d * S, axis=0) / np.where(den > 0, den, np.finfo(float).tiny)
+
+
 @dataclass(frozen=True)
 class RomSolve:
     """One reduced solve and its error control, before any fallback (shapes (k,) unless noted).
@@ -182,8 +223,11 @@ class RomSolve:
     bound : ndarray [1/s]
         First-order eigenvalue error bound :math:`\\epsilon` (see :func:`eigenpair_errors`).
     estimate : ndarray [1/s]
-        Second-order error estimate :math:`\\hat\\epsilon = \\epsilon\\eta/\\kappa` (module docstring).
+        Second-order error estimate: the estimator's measure over the effectivity :math:`\\kappa`
+        (module docstring).
     accepted : ndarray of bool
+    measure : ndarray [1/s] or None
+        The scaled two-sided measure :math:`\\|Dr\\|\\|Ds\\|/|y^HP'x|` (:func:`second_order_measure`), when formed.
     """
 
     eigenvalues: np.ndarray
@@ -193,6 +237,7 @@ class RomSolve:
     bound: np.ndarray
     estimate: np.ndarray
     accepted: np.ndarray
+    measure: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -282,10 +327,18 @@ class RomOracle:
     min_modes : int, optional
         Fall back when the ROM finds fewer band modes (a mode the basis misses cannot be seen by
         residuals); default one less than the fewest in ``[fmin, fmax]`` at the training points.
+    estimator : {"scaled", "product"}
+        The measure behind the error estimate (module docstring): the scaled two-sided residuals
+        (default) or the product of the first-order bound and the backward error.
+    weights : ndarray, shape (n,), optional
+        Row scaling of the ``"scaled"`` measure; default :func:`oracle.rom.residual.jacobi_weights` of
+        the problem's stiffness at ``{}`` (its default parameters) or, if those are incomplete, at the
+        basis' first training point.
     effectivity : float, optional
         :math:`\\kappa` of the error estimate before the safety factor; default the basis'
-        leave-one-out value (``basis.diagnostics["loo_effectivity"]``, :func:`loo_effectivity`), or 1
-        (an estimate thousands of times too large on the FE brake) when the basis has none.
+        leave-one-out value for the estimator (``basis.diagnostics[LOO_KEYS[estimator]]``,
+        :func:`loo_effectivity`), or 1 when the basis has none (for ``"product"`` an estimate thousands
+        of times too large on the FE brake; the ``"scaled"`` measure is of the size of the error).
     safety : float
         The effectivity used is ``effectivity / safety`` (stored in :attr:`effectivity`).
     residual : {"reduced", "explicit"}
@@ -301,7 +354,8 @@ class RomOracle:
                  full_solver: Callable[[Mapping[str, float]], CEAResult] | None = None, observation_dofs=None,
                  seed: int = 0, control: str = "indicator", indicator_tol: float | None = None,
                  indicator_factor: float = 10.0, min_modes: int | None = None, max_damping_ratio: float = 0.15,
-                 effectivity: float | None = None, safety: float = 2.0, residual: str = "reduced"):
+                 effectivity: float | None = None, safety: float = 2.0, residual: str = "reduced",
+                 estimator: str = "scaled", weights: np.ndarray | None = None):
         if residual not in ("reduced", "explicit"):
             raise ValueError(f"residual must be 'reduced' or 'explicit', got {residual!r}")
         if residual == "reduced" and problem.remainder is not None and problem.remainder_dofs is None:
@@ -321,8 +375,11 @@ class RomOracle:
         for name, v in (("ftol", ftol), ("rtol_real", rtol_real), ("real_floor", real_floor)):
             if not v > 0:
                 raise ValueError(f"{name} must be > 0, got {v}")
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+        self.estimator = estimator
         if effectivity is None:
-            effectivity = basis.diagnostics.get("loo_effectivity") if isinstance(basis, ReducedBasis) else None
+            effectivity = basis.diagnostics.get(LOO_KEYS[estimator]) if isinstance(basis, ReducedBasis) else None
             effectivity = 1.0 if effectivity is None else effectivity
         if not (effectivity > 0 and safety >= 1):
             raise ValueError(f"need effectivity > 0 and safety >= 1, got {effectivity}, {safety}")
@@ -338,6 +395,22 @@ class RomOracle:
         self.full_solver = full_solver or full_oracle(problem, fmin=fmin, fmax=fmax, seed=seed)
         self.observation_dofs = None if observation_dofs is None else np.asarray(observation_dofs, np.int64)
         self.records: list[RomRecord] = []
+        self.weights = None
+        if estimator == "scaled":
+            if weights is None:
+                try:
+                    K = problem.matrices({}, remainder=None)[2]
+                except (KeyError, ValueError, TypeError):
+                    pts = basis.training_points if isinstance(basis, ReducedBasis) else ()
+                    if not pts:
+                        raise ValueError("the scaled estimator needs weights: the problem has no default "
+                                         "parameters and the basis no training points") from None
+                    K = problem.matrices(dict(pts[0]), remainder=None)[2]
+                weights = jacobi_weights(K)
+            weights = np.asarray(weights, float)
+            if weights.shape != (problem.n,):
+                raise ValueError(f"weights must have shape ({problem.n},), got {weights.shape}")
+            self.weights = weights
         self._set_basis(V)
         train = basis.training_points if isinstance(basis, ReducedBasis) else ()
         self.training_floor = float("nan")
@@ -365,7 +438,8 @@ class RomOracle:
         self.V = np.ascontiguousarray(V)
         self.V.setflags(write=False)
         self.projected = self.problem.project(self.V)
-        self.forms = residual_forms(self.problem, self.V) if self.residual == "reduced" else None
+        self.forms = (residual_forms(self.problem, self.V, weights=self.weights) if self.residual == "reduced"
+                      else None)
 
     def lift(self, rs: "RomSolve", dofs=None) -> np.ndarray:
         """Mode shapes :math:`Vq` of a :class:`RomSolve` on ``dofs`` (default all), shape (len(dofs), k)."""
@@ -396,13 +470,15 @@ class RomOracle:
         lam, Q, W = lam[order], Q[:, order], W[:, order]
         obs = self.observation_dofs
         if self.forms is not None:
-            eta, bound, xn = reduced_errors(self.forms, self.problem, th, rem, lam, Q, W, Mr, Cr)
+            eta, bound, xn, measure = reduced_errors(self.forms, self.problem, th, rem, lam, Q, W, Mr, Cr)
             Q = Q / np.where(xn > 0, xn, 1.0)[None, :]
             X = _rc(self.V if obs is None else self.V[obs], Q)
         else:
             X, Y = _rc(self.V, Q), _rc(self.V, W)
             qep = as_qep(*self.problem.matrices(params, theta=th, remainder=rem))
             eta, bound = eigenpair_errors(qep, lam, X, Y)
+            measure = (second_order_measure(qep, lam, X, Y, self.weights) if self.weights is not None
+                       else np.full(lam.size, np.nan))
             xn = np.linalg.norm(X, axis=0)
             Q = Q / np.where(xn > 0, xn, 1.0)[None, :]
             X = X / np.where(xn > 0, xn, 1.0)[None, :]
@@ -413,14 +489,14 @@ class RomOracle:
             ph = X[k, np.arange(X.shape[1])]  # non-zero: x has unit norm and this is its largest entry
             u = np.abs(ph) / ph
             X, Q = X * u[None, :], Q * u[None, :]
-        est = bound * eta / self.effectivity
+        est = (measure if self.estimator == "scaled" else bound * eta) / self.effectivity
         real_tol = self.rtol_real * np.maximum(np.abs(lam.real), self.real_floor * np.abs(lam))
         if self.control == "indicator":
             accepted = (eta <= self.indicator_tol) & ((est <= real_tol) | (lam.real + est <= 0))
         else:
             ok_f = bound <= self.ftol * lam.imag
             accepted = ok_f & ((bound <= real_tol) | (lam.real + bound <= 0))
-        return RomSolve(lam, Q, X, eta, bound, est, accepted)
+        return RomSolve(lam, Q, X, eta, bound, est, accepted, measure=measure if self.weights is not None else None)
 
     def rejection(self, rs: RomSolve) -> str:
         """Why a ROM solve is not accepted (``""`` when it is): rejected modes, or too few band modes."""
@@ -491,14 +567,19 @@ class RomOracle:
 
 def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training_results, *, fmin: float,
                     fmax: float, energy: float, max_rank: int | None = None, match_tol: float = 0.02,
-                    extra_vectors: np.ndarray | None = None) -> dict:
+                    extra_vectors: np.ndarray | None = None, weights: np.ndarray | None = None,
+                    noise_floor: float = LOO_NOISE_FLOOR) -> dict:
     r"""Effectivity :math:`\kappa` of the error estimate by leave-one-out over the training points.
 
     For each training point ``k``: the POD basis of the other points' snapshots (same truncation),
     the ROM at point ``k`` and its true errors against the full solution there; :math:`\kappa_k` is
-    the smallest ratio :math:`\epsilon\eta/|\tilde\lambda-\lambda|` over the paired modes in
-    ``[fmin, fmax]`` (pairs farther apart than ``match_tol`` :math:`|\lambda|` are left out: a mode
-    the reduced basis misses is ``min_modes``' business). No full solve: it reuses the training ones.
+    the smallest ratio of an estimator's measure to :math:`|\tilde\lambda-\lambda|` over the paired
+    modes in ``[fmin, fmax]`` (pairs farther apart than ``match_tol`` :math:`|\lambda|` are left out:
+    a mode the reduced basis misses is ``min_modes``' business; so are pairs closer than
+    ``noise_floor`` :math:`|\lambda|`, whose difference is the reference solver's own round-off, not
+    the ROM's error), for both estimators
+    (:data:`ESTIMATORS`): :math:`\epsilon\eta` and the scaled measure (``weights`` as in
+    :class:`RomOracle`). No full solve: it reuses the training ones.
 
     Parameters
     ----------
@@ -508,32 +589,40 @@ def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training
     extra_vectors : ndarray (n, p), optional
         Real vectors the online basis holds besides the snapshots (:func:`oracle.rom.modes_below`):
         added to every leave-one-out basis, so the calibration sees the basis it is applied to.
+    weights : ndarray (n,), optional
+        Row scaling of the scaled measure (default as :class:`RomOracle`).
+    noise_floor : float
+        Relative eigenvalue difference below which a pair is left out (:data:`LOO_NOISE_FLOOR`).
 
     Returns
     -------
     dict
-        ``loo_effectivity`` (min over points), ``loo_effectivity_per_point``, ``loo_max_error``
-        (largest paired error per point) [1/s].
+        ``loo_effectivity`` (:math:`\epsilon\eta`, min over points), ``loo_effectivity_per_point``,
+        ``loo_effectivity_scaled`` and ``loo_effectivity_scaled_per_point`` (the scaled measure),
+        ``loo_max_error`` (largest paired error per point) [1/s].
     """
     from .offline import pod_basis
 
     if len(snapshots) < 2:
         raise ValueError(f"leave-one-out needs at least 2 training points, got {len(snapshots)}")
     M = problem.matrices(dict(training_points[0]), remainder=None)[0]
-    per, worst = [], []
+    per, per_s, worst = [], [], []
     for k in range(len(snapshots)):
         W = np.hstack([w for i, w in enumerate(snapshots) if i != k])
         W = np.hstack([W.real, W.imag] + ([] if extra_vectors is None else [np.asarray(extra_vectors, float)]))
         V, _ = pod_basis(W, M, energy=energy, max_rank=max_rank)
         rom = RomOracle(problem, V, fmin=fmin, fmax=fmax, indicator_tol=1.0, min_modes=0, fallback=False,
-                        effectivity=1.0, safety=1.0, residual="explicit")  # one solve: forms not worth it
+                        effectivity=1.0, safety=1.0, residual="explicit", weights=weights)  # one solve: no forms
         rs = rom.rom_solve(dict(training_points[k]))
         ref = training_results[k].eigenvalues
         ref = ref[(ref.imag >= 2 * np.pi * fmin) & (ref.imag <= 2 * np.pi * fmax)]
         i, j = match_eigenvalues(ref, rs.eigenvalues)
         err = np.abs(rs.eigenvalues[j] - ref[i])
-        ok = err <= match_tol * np.abs(ref[i])
-        ratio = rs.bound[j[ok]] * rs.backward_error[j[ok]] / np.maximum(err[ok], np.finfo(float).tiny)
-        per.append(float(np.min(ratio, initial=np.inf)))
+        ok = (err <= match_tol * np.abs(ref[i])) & (err > noise_floor * np.abs(ref[i]))
+        e = np.maximum(err[ok], np.finfo(float).tiny)
+        per.append(float(np.min(rs.bound[j[ok]] * rs.backward_error[j[ok]] / e, initial=np.inf)))
+        per_s.append(float(np.min(rs.measure[j[ok]] / e, initial=np.inf)))
         worst.append(float(np.max(err[ok], initial=0.0)))
-    return {"loo_effectivity": float(min(per)), "loo_effectivity_per_point": per, "loo_max_error": worst}
+    return {"loo_effectivity": float(min(per)), "loo_effectivity_per_point": per,
+            "loo_effectivity_scaled": float(min(per_s)), "loo_effectivity_scaled_per_point": per_s,
+            "loo_max_error": worst}

@@ -29,6 +29,12 @@ error) from the term Gram :math:`\langle D_a, D_b\rangle_F` plus the remainder's
 ``S x S``, and :math:`y^HP'(\lambda)x = w^H(2\lambda M_r + C_r)q` from the reduced matrices: the
 backward error and first-order bound of :func:`oracle.rom.online.eigenpair_errors`, equal to it up
 to round-off (``tests/test_rom.py``).
+
+**Scaled residuals of both sides** (``weights``, the error measure of the online estimate,
+:func:`oracle.rom.online.second_order_measure`): the same construction with every row ``i`` scaled
+by :math:`d_i = 1/\sqrt{K_{ii}}` (:func:`jacobi_weights`) gives :math:`\|Dr\|`, and, with the
+columns :math:`D_g^TV` added for the groups whose matrix is not symmetric (the friction term), the
+scaled *left* residual :math:`\|Ds\|`, :math:`s = P(\lambda)^Hy`, from one more triangular factor.
 """
 
 from __future__ import annotations
@@ -42,7 +48,7 @@ import scipy.sparse as sp
 
 from .parametric import TARGETS, ParametricQEP
 
-__all__ = ["ResidualForms", "residual_forms", "term_groups", "reduced_errors"]
+__all__ = ["ResidualForms", "residual_forms", "term_groups", "reduced_errors", "jacobi_weights"]
 
 _POWER = {"M": 2, "C": 1, "K": 0}
 
@@ -93,6 +99,15 @@ class ResidualForms:
         :math:`D_g` restricted to ``S x S`` (Frobenius products with the remainder).
     position : ndarray of int, shape (n,)
         Index of each DOF in ``rows``, -1 outside.
+    weights : ndarray, shape (n,), or None
+        Row scaling :math:`d` of the scaled residuals (``None``: not formed).
+    transposed : tuple of int
+        Groups whose matrix is not symmetric: their :math:`D_g^TV` follow the ``g`` blocks in the
+        scaled forms (left residuals).
+    Rw : ndarray, shape (m', (g + t) r), or None
+        Triangular factor of :math:`\\mathrm{diag}(d)[D_1V,\\dots,D_gV,D_{t_1}^TV,\\dots]` outside ``rows``.
+    BSw : ndarray, shape (s, (g + t) r), or None
+        Its rows ``S`` (scaled).
     """
 
     groups: tuple
@@ -104,13 +119,50 @@ class ResidualForms:
     fro: np.ndarray
     DSS: tuple
     position: np.ndarray
+    weights: np.ndarray | None = None
+    transposed: tuple = ()
+    Rw: np.ndarray | None = None
+    BSw: np.ndarray | None = None
 
     @property
     def basis_size(self) -> int:
         return int(self.VS.shape[1])
 
 
-def residual_forms(problem: ParametricQEP, V: np.ndarray, *, block_rows: int = 8192) -> ResidualForms:
+def jacobi_weights(K) -> np.ndarray:
+    r"""Row scaling :math:`d_i = 1/\sqrt{|K_{ii}|}` of the scaled residuals, shape (n,) [sqrt(m/N)].
+
+    A residual in force units scaled so by the stiffness diagonal weighs every DOF by its local
+    compliance: stiff components (contact springs, the lining's through-thickness terms) that barely
+    move an eigenvalue count less than in the plain 2-norm (an inexpensive stand-in for the
+    :math:`K^{-1}` norm, which it matched within a factor 1.4 on the coarse FE brake). DOFs with a
+    zero diagonal get the median weight.
+
+    Parameters
+    ----------
+    K : sparse matrix, shape (n, n) [N/m]
+    """
+    d = np.abs(np.asarray(sp.csr_matrix(K).diagonal(), float))
+    if d.size == 0 or not np.any(d > 0):
+        raise ValueError(f"stiffness diagonal must have a positive entry, got {d.size} entries, max {d.max(initial=0)}")
+    w = np.zeros_like(d)
+    w[d > 0] = 1.0 / np.sqrt(d[d > 0])
+    w[d <= 0] = np.median(w[d > 0])
+    return w
+
+
+def _tsqr(outside: np.ndarray, block, ncol: int, block_rows: int) -> np.ndarray:
+    """Triangular factor of the rows ``outside`` of a matrix given by ``block(rows) -> dense rows``."""
+    R = np.zeros((0, ncol))
+    for start in range(0, outside.size, int(block_rows)):
+        B = block(outside[start:start + int(block_rows)])
+        R = sla.qr(np.vstack([R, B]), mode="r", check_finite=False)[0]
+        R = R[: min(R.shape)]
+    return np.ascontiguousarray(R)
+
+
+def residual_forms(problem: ParametricQEP, V: np.ndarray, *, block_rows: int = 8192,
+                   weights: np.ndarray | None = None) -> ResidualForms:
     """The offline forms of basis ``V`` (module docstring).
 
     Parameters
@@ -120,6 +172,8 @@ def residual_forms(problem: ParametricQEP, V: np.ndarray, *, block_rows: int = 8
     V : ndarray, shape (n, r)
     block_rows : int
         Rows per block of the blocked (TSQR) factorisation; memory ~ ``(block_rows + g r) g r`` floats.
+    weights : ndarray, shape (n,), optional
+        Row scaling of the scaled right and left residuals (:func:`jacobi_weights`); not formed when omitted.
 
     Returns
     -------
@@ -136,17 +190,24 @@ def residual_forms(problem: ParametricQEP, V: np.ndarray, *, block_rows: int = 8
     position = np.full(n, -1, np.int64)
     position[rows] = np.arange(rows.size)
     outside = np.flatnonzero(position < 0)
-    R = np.zeros((0, len(D) * r))
-    for start in range(0, outside.size, int(block_rows)):
-        blk = outside[start:start + int(block_rows)]
-        B = np.hstack([A[blk] @ V for A in D])
-        R = sla.qr(np.vstack([R, B]), mode="r", check_finite=False)[0]
-        R = R[: min(R.shape)]
+    R = _tsqr(outside, lambda blk: np.hstack([A[blk] @ V for A in D]), len(D) * r, block_rows)
     BS = np.hstack([A[rows] @ V for A in D]) if rows.size else np.zeros((0, len(D) * r))
     fro = np.array([[float(A.multiply(B).sum()) for B in D] for A in D])
     DSS = tuple(sp.csr_matrix(A[rows][:, rows]) for A in D)
-    return ResidualForms(groups=groups, R=np.ascontiguousarray(R), rows=rows, BS=BS, VS=V[rows].copy(),
-                         gram=V.T @ V, fro=fro, DSS=DSS, position=position)
+    extra = {}
+    if weights is not None:
+        d = np.asarray(weights, float)
+        if d.shape != (n,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
+            raise ValueError(f"weights must be {n} positive finite numbers, got shape {d.shape}")
+        transposed = tuple(a for a, A in enumerate(D) if (abs(A - A.T) > 0).nnz)
+        DT = [sp.csr_matrix(D[a].T) for a in transposed]
+        ext = D + DT
+        R_w = _tsqr(outside, lambda blk: d[blk, None] * np.hstack([A[blk] @ V for A in ext]), len(ext) * r,
+                    block_rows)
+        BS_w = (d[rows, None] * np.hstack([A[rows] @ V for A in ext])) if rows.size else np.zeros((0, len(ext) * r))
+        extra = dict(weights=d.copy(), transposed=transposed, Rw=R_w, BSw=BS_w)
+    return ResidualForms(groups=groups, R=R, rows=rows, BS=BS, VS=V[rows].copy(),
+                         gram=V.T @ V, fro=fro, DSS=DSS, position=position, **extra)
 
 
 def _restrict(forms: ResidualForms, A) -> sp.csr_matrix:
@@ -196,11 +257,14 @@ def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[
     bound : ndarray (k,) [1/s]
     xnorm : ndarray (k,)
         :math:`\|Vq\|_2` per column.
+    measure : ndarray (k,) [1/s]
+        :math:`\|Dr\|\,\|Ds\|/|y^HP'x|` from the scaled forms (NaN when they were not formed), as
+        :func:`oracle.rom.online.second_order_measure`.
     """
     k = lam.size
     if k == 0:
         z = np.zeros(0)
-        return z, z, z
+        return z, z, z, z
     g, r = len(forms.groups), forms.basis_size
     terms = problem.terms
     # group weights w_g(lambda), shape (g, k), and per-target coefficients per group
@@ -238,5 +302,38 @@ def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[
     al = np.abs(lam)
     eta = rn / ((al**2 * nrm["M"] + al * nrm["C"] + nrm["K"]) * xn)
     den = np.abs(np.einsum("ij,ij->j", np.conj(W), 2 * lam[None, :] * (Mr @ Q) + Cr @ Q))
-    bound = rn * yn / (xn * np.where(den > 0, den, np.finfo(float).tiny))
-    return eta, bound, xn
+    den = np.where(den > 0, den, np.finfo(float).tiny)
+    bound = rn * yn / (xn * den)
+    measure = np.full(k, np.nan)
+    if forms.Rw is not None:
+        measure = _scaled_norm(forms, w, Q, lam, rem, left=False) * _scaled_norm(forms, w, W, lam, rem, left=True) / den
+    return eta, bound, xn, measure
+
+
+def _scaled_norm(forms: ResidualForms, w: np.ndarray, Z: np.ndarray, lam: np.ndarray, rem: dict,
+                 left: bool) -> np.ndarray:
+    r""":math:`\|D\,P(\lambda)Vz\|` (right) or :math:`\|D\,P(\lambda)^HVz\|` (left) per column."""
+    g, r, k = len(forms.groups), forms.basis_size, lam.size
+    t = forms.transposed
+    c = np.conj(w) if left else w
+    U = c[:, None, :] * Z[None, :, :]  # (g, r, k)
+    UT = np.zeros((len(t), r, k), complex)
+    if left and t:  # non-symmetric groups: D_g^T V z instead of D_g V z
+        UT[:] = U[list(t)]
+        U[list(t)] = 0.0
+    Ue = np.concatenate([U, UT]).reshape((g + len(t)) * r, k)
+    rc = _rc(forms.Rw, Ue)
+    n2 = np.einsum("ij,ij->j", rc.real, rc.real) + np.einsum("ij,ij->j", rc.imag, rc.imag)
+    if forms.rows.size:
+        rs = _rc(forms.BSw, Ue)
+        if rem:
+            VSZ = _rc(forms.VS, Z)
+            ds = forms.weights[forms.rows][:, None]
+            for key, A in rem.items():
+                p = _POWER[key]
+                if left:
+                    rs += ds * ((np.conj(lam)[None, :] ** p) * (A.T @ VSZ))
+                else:
+                    rs += ds * ((lam[None, :] ** p) * (A @ VSZ))
+        n2 += np.einsum("ij,ij->j", rs.real, rs.real) + np.einsum("ij,ij->j", rs.imag, rs.imag)
+    return np.sqrt(n2)
