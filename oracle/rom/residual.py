@@ -108,6 +108,9 @@ class ResidualForms:
         Triangular factor of :math:`\\mathrm{diag}(d)[D_1V,\\dots,D_gV,D_{t_1}^TV,\\dots]` outside ``rows``.
     BSw : ndarray, shape (s, (g + t) r), or None
         Its rows ``S`` (scaled).
+    R_all, Rw_all : ndarray or None
+        Triangular factors over *all* rows (``R`` with ``BS``, ``Rw`` with ``BSw``): a realisation
+        without remainder needs one triangular product per residual instead of two products.
     """
 
     groups: tuple
@@ -123,6 +126,8 @@ class ResidualForms:
     transposed: tuple = ()
     Rw: np.ndarray | None = None
     BSw: np.ndarray | None = None
+    R_all: np.ndarray | None = None
+    Rw_all: np.ndarray | None = None
 
     @property
     def basis_size(self) -> int:
@@ -159,6 +164,24 @@ def _tsqr(outside: np.ndarray, block, ncol: int, block_rows: int) -> np.ndarray:
         R = sla.qr(np.vstack([R, B]), mode="r", check_finite=False)[0]
         R = R[: min(R.shape)]
     return np.ascontiguousarray(R)
+
+
+def _stack_qr(R: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Triangular factor of ``[R; B]`` (``R`` already triangular)."""
+    if not B.shape[0]:
+        return R
+    Ra = sla.qr(np.vstack([R, B]), mode="r", check_finite=False)[0]
+    return np.ascontiguousarray(Ra[: min(Ra.shape)])
+
+
+def _trc(R: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Upper-triangular (square) real ``R`` times complex ``X`` by one BLAS ``trmm`` (else a product)."""
+    if R.shape[0] != R.shape[1]:
+        return _rc(R, X)
+    k = X.shape[1]
+    # R.T is Fortran-ordered (no copy): R @ B as op(R.T) @ B with trans_a
+    Y = sla.blas.dtrmm(1.0, R.T, np.hstack([X.real, X.imag]), lower=1, trans_a=1)
+    return Y[:, :k] + 1j * Y[:, k:]
 
 
 def residual_forms(problem: ParametricQEP, V: np.ndarray, *, block_rows: int = 8192,
@@ -205,7 +228,8 @@ def residual_forms(problem: ParametricQEP, V: np.ndarray, *, block_rows: int = 8
         R_w = _tsqr(outside, lambda blk: d[blk, None] * np.hstack([A[blk] @ V for A in ext]), len(ext) * r,
                     block_rows)
         BS_w = (d[rows, None] * np.hstack([A[rows] @ V for A in ext])) if rows.size else np.zeros((0, len(ext) * r))
-        extra = dict(weights=d.copy(), transposed=transposed, Rw=R_w, BSw=BS_w)
+        extra = dict(weights=d.copy(), transposed=transposed, Rw=R_w, BSw=BS_w, Rw_all=_stack_qr(R_w, BS_w))
+    extra["R_all"] = _stack_qr(R, BS)
     return ResidualForms(groups=groups, R=R, rows=rows, BS=BS, VS=V[rows].copy(),
                          gram=V.T @ V, fro=fro, DSS=DSS, position=position, **extra)
 
@@ -276,10 +300,11 @@ def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[
             w[a] += th * lam ** _POWER[terms[i].target]
             tcoef[terms[i].target][a] += th
     U = (w[:, None, :] * Q[None, :, :]).reshape(g * r, k)
-    rc = _rc(forms.R, U)
-    rn2 = np.einsum("ij,ij->j", rc.real, rc.real) + np.einsum("ij,ij->j", rc.imag, rc.imag)
     rem = {key: _restrict(forms, A) for key, A in (remainder or {}).items()}
-    if forms.rows.size:
+    rem = {key: A for key, A in rem.items() if A.nnz}
+    rc = _trc(forms.R if rem or forms.R_all is None else forms.R_all, U)
+    rn2 = np.einsum("ij,ij->j", rc.real, rc.real) + np.einsum("ij,ij->j", rc.imag, rc.imag)
+    if forms.rows.size and (rem or forms.R_all is None):
         rs = _rc(forms.BS, U)
         if rem:
             VSQ = _rc(forms.VS, Q)
@@ -322,9 +347,9 @@ def _scaled_norm(forms: ResidualForms, w: np.ndarray, Z: np.ndarray, lam: np.nda
         UT[:] = U[list(t)]
         U[list(t)] = 0.0
     Ue = np.concatenate([U, UT]).reshape((g + len(t)) * r, k)
-    rc = _rc(forms.Rw, Ue)
+    rc = _trc(forms.Rw if rem or forms.Rw_all is None else forms.Rw_all, Ue)
     n2 = np.einsum("ij,ij->j", rc.real, rc.real) + np.einsum("ij,ij->j", rc.imag, rc.imag)
-    if forms.rows.size:
+    if forms.rows.size and (rem or forms.Rw_all is None):
         rs = _rc(forms.BSw, Ue)
         if rem:
             VSZ = _rc(forms.VS, Z)
