@@ -53,7 +53,7 @@ from _common import write_json  # noqa: E402
 from oracle.cea import match_eigenvalues, solve_full  # noqa: E402
 from oracle.fe.model import build_model  # noqa: E402
 from oracle.fe.spec import load_spec  # noqa: E402
-from oracle.rom import LOO_KEYS, RomOracle, modes_below, train_basis  # noqa: E402
+from oracle.rom import LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, modes_below, train_basis  # noqa: E402
 from oracle.rom.fe import fe_parametric_qep  # noqa: E402
 from oracle.rom.residual import residual_forms  # noqa: E402
 from uqbrake.threads import pin_blas_threads  # noqa: E402
@@ -92,6 +92,21 @@ def _from_unit(u, nominal, mu_range=MU_RANGE):
             p[name] = float(nominal[name] * lognorm(s).ppf(x))
         out.append(p)
     return out
+
+
+def _ratio(a, b, mask, f) -> float | None:
+    """``f`` of ``a / b`` over ``mask`` (None when the mask is empty)."""
+    return float(f(a[mask] / b[mask])) if np.any(mask) else None
+
+
+def _fmt(x) -> str:
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def _opt(f, rows, key):
+    """``f`` over the rows' non-None ``key`` values (None when there are none)."""
+    v = [r[key] for r in rows if r[key] is not None]
+    return f(v) if v else None
 
 
 def _accepted_with(rom, rs, estimate) -> bool:
@@ -188,6 +203,8 @@ def main(argv=None) -> dict:
         # the other estimator on the same solve: eps * eta over its own leave-one-out effectivity
         acc_product = _accepted_with(rom, rs_fast, rs_fast.bound * rs_fast.backward_error / kappa_product)
         meas = rs_fast.measure[j] if rs_fast.measure is not None else np.full(j.size, np.nan)
+        prod = rs_fast.bound[j] * rs_fast.backward_error[j]
+        sig = err > LOO_NOISE_FLOOR * np.abs(lf)
         rtol = rom.rtol_real * np.maximum(np.abs(lf.real), rom.real_floor * np.abs(lf))
         beyond = ((lf.real > 0) | (lr.real > 0)) & (np.abs(lr.real - lf.real) > rtol)
         fam_f, fam_full = match_eigenvalues(nominal_full.eigenvalues, full.eigenvalues)
@@ -202,18 +219,22 @@ def main(argv=None) -> dict:
                "n_modes_rom": res.n_modes, "n_full_unmatched": n_unmatched, "max_freq_rel_err": float(ferr.max()),
                "n_unstable_full": int(full.unstable.sum()), "n_unstable_rom": int(res.unstable.sum()),
                "max_real_rel_err_unstable": float(rerr.max()) if rerr.size else None,
-               "max_abs_err": float(np.abs(lr - lf).max()), "bound_covers_error": bool(np.all(bound >= np.abs(lr - lf))),
-               "min_bound_over_error": float(np.min(bound / np.maximum(np.abs(lr - lf), 1e-300))),
+               "max_abs_err": float(np.abs(lr - lf).max()),
+               # pairs closer than the reference's round-off say nothing about an estimate (LOO_NOISE_FLOOR)
+               "n_pairs_at_reference_round_off": int(np.sum(~sig)),
+               "bound_covers_error": bool(np.all(bound[sig] >= err[sig])),
+               "min_bound_over_error": _ratio(bound, err, sig, np.min),
                "max_backward_error": rec.max_backward_error,
-               "estimate_covers_error": bool(np.all(est >= err)),
-               "min_estimate_over_error": float(np.min(est / np.maximum(err, 1e-300))),
+               "estimate_covers_error": bool(np.all(est[sig] >= err[sig])),
+               "min_estimate_over_error": _ratio(est, err, sig, np.min),
                "real_part_beyond_tolerance": bool(beyond.any()),
-               "min_measure_over_error": float(np.min(meas / np.maximum(err, 1e-300))),
-               "max_measure_over_error": float(np.max(meas / np.maximum(err, 1e-300))),
-               "min_product_over_error": float(np.min(rs_fast.bound[j] * rs_fast.backward_error[j]
-                                                      / np.maximum(err, 1e-300))),
-               "max_product_over_error": float(np.max(rs_fast.bound[j] * rs_fast.backward_error[j]
-                                                      / np.maximum(err, 1e-300))),
+               "min_measure_over_error": _ratio(meas, err, sig, np.min),
+               "max_measure_over_error": _ratio(meas, err, sig, np.max),
+               "min_product_over_error": _ratio(prod, err, sig, np.min),
+               "max_product_over_error": _ratio(prod, err, sig, np.max),
+               "modes": {"freq_hz": (lf.imag / (2 * np.pi)).tolist(), "re_full": lf.real.tolist(),
+                         "re_rom": lr.real.tolist(), "abs_error": err.tolist(), "estimate": est.tolist(),
+                         "measure": meas.tolist(), "product": prod.tolist(), "bound": bound.tolist()},
                "accepted_product_estimator": acc_product,
                "accepted": rec.n_rejected == 0 and res.n_modes >= rom.min_modes,
                "rejection": rom.rejection(rs_fast)}
@@ -223,9 +244,9 @@ def main(argv=None) -> dict:
               f"({n_unmatched} unmatched), "
               f"freq err {row['max_freq_rel_err']:.2e}, unstable {row['n_unstable_rom']}/{row['n_unstable_full']}, "
               f"Re err (unstable) {row['max_real_rel_err_unstable']}, eta {rec.max_backward_error:.2e}, "
-              f"estimate/error >= {row['min_estimate_over_error']:.2f} (scaled measure/error "
-              f"{row['min_measure_over_error']:.2g}..{row['max_measure_over_error']:.2g}, product/error "
-              f"{row['min_product_over_error']:.2g}..{row['max_product_over_error']:.2g}), real part beyond tolerance "
+              f"estimate/error >= {_fmt(row['min_estimate_over_error'])} (scaled measure/error "
+              f"{_fmt(row['min_measure_over_error'])}..{_fmt(row['max_measure_over_error'])}, product/error "
+              f"{_fmt(row['min_product_over_error'])}..{_fmt(row['max_product_over_error'])}), real part beyond tolerance "
               f"{row['real_part_beyond_tolerance']}, accepted {row['accepted']} (product estimator: "
               f"{row['accepted_product_estimator']})")
 
@@ -254,14 +275,14 @@ def main(argv=None) -> dict:
                                                   default=None),
         "n_accepted": len(acc_rows), "n_test": len(rows),
         "n_accepted_product_estimator": sum(r["accepted_product_estimator"] for r in rows),
-        "measure_over_error_range": [min(r["min_measure_over_error"] for r in rows),
-                                     max(r["max_measure_over_error"] for r in rows)],
-        "product_over_error_range": [min(r["min_product_over_error"] for r in rows),
-                                     max(r["max_product_over_error"] for r in rows)],
+        "measure_over_error_range": [_opt(min, rows, "min_measure_over_error"), _opt(max, rows, "max_measure_over_error")],
+        "product_over_error_range": [_opt(min, rows, "min_product_over_error"), _opt(max, rows, "max_product_over_error")],
+        "n_pairs_at_reference_round_off": sum(r["n_pairs_at_reference_round_off"] for r in rows),
+        "reference_round_off_floor": LOO_NOISE_FLOOR,
         "n_full_unmatched_all": sum(r["n_full_unmatched"] for r in rows),
         "bound_covers_error_all": all(r["bound_covers_error"] for r in rows),
         "estimate_covers_error_all": all(r["estimate_covers_error"] for r in rows),
-        "min_estimate_over_error": min(r["min_estimate_over_error"] for r in rows),
+        "min_estimate_over_error": _opt(min, rows, "min_estimate_over_error"),
         "n_real_part_beyond_tolerance": sum(r["real_part_beyond_tolerance"] for r in rows),
         "n_real_part_beyond_tolerance_accepted": sum(r["real_part_beyond_tolerance"] and r["accepted"] for r in rows),
         "mean_t_with_fallback_s": float(np.mean([r["t_rom_s"] + (0.0 if r["accepted"] else r["t_full_s"])

@@ -140,8 +140,9 @@ def jacobi_weights(K) -> np.ndarray:
     A residual in force units scaled so by the stiffness diagonal weighs every DOF by its local
     compliance: stiff components (contact springs, the lining's through-thickness terms) that barely
     move an eigenvalue count less than in the plain 2-norm (an inexpensive stand-in for the
-    :math:`K^{-1}` norm, which it matched within a factor 1.4 on the coarse FE brake). DOFs with a
-    zero diagonal get the median weight.
+    :math:`K^{-1}` norm: the two-sided measure with it was 0.58 to 1.04 times the one with
+    :math:`K^{-1}` on the coarse FE brake, 0.33 to 0.57 times on the default mesh). DOFs with a zero
+    diagonal get the median weight.
 
     Parameters
     ----------
