@@ -31,8 +31,12 @@ sample's full solve.
 
 Usage: ``python benchmarks/rom_speed.py [--n-train 6] [--n-test 6] [--level default] [--fmin F1 --fmax F2]
 [--mu-min 0.30 --mu-max 0.55] [--out NAME]``; writes ``benchmarks/results/rom_speed.json`` (or ``NAME.json``).
-``benchmarks/results/rom_speed_default_unstable.json`` is the default mesh in a band holding an
-unstable family (the command is in its ``"command"`` entry).
+``benchmarks/results/rom_speed_default_unstable_scaled.json`` is the default mesh in a band holding an
+unstable family with the current error control (the command is in its ``"command"`` entry;
+``rom_speed_default_unstable.json`` and ``..._loofix.json`` the same before the scaled estimator and the
+round-off floor of the leave-one-out). Ratios of estimates to true errors leave out pairs closer than
+:data:`oracle.rom.LOO_NOISE_FLOOR` (the reference's round-off; counted in
+``n_pairs_at_reference_round_off``); every pair's numbers are in the sample's ``"modes"``.
 """
 
 from __future__ import annotations

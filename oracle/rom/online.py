@@ -23,18 +23,40 @@ full-space residuals:
   ``benchmarks/rom_speed.py``, 10 held-out samples): :math:`\epsilon` exceeds the true error by
   factors of 2300 to 6e6, so it bounds it, but is far too loose to decide acceptance on real parts.
 
-* the **error estimate** of the eigenvalue, second order in the residual,
+* the **error estimate** of the eigenvalue, second order in the residuals,
 
-  .. math:: \hat\epsilon = \epsilon\,\eta / \kappa ,
+  .. math:: \hat\epsilon = \mu / \kappa ,\qquad
+            \mu = \frac{\|Dr\|_2\,\|Ds\|_2}{|y^H P'(\tilde\lambda) x|},\qquad
+            D = \mathrm{diag}(K)^{-1/2},
 
-  with the *effectivity* :math:`\kappa` calibrated offline by leave-one-out over the training points
-  (:func:`loo_effectivity`: the smallest ratio :math:`\epsilon\eta/|\tilde\lambda-\lambda|` over the
-  band modes of each point's ROM built without that point), divided by a safety factor (2). Why
-  second order: the basis holds right *and* left vectors, the error of a Galerkin Ritz value is
-  :math:`\approx |s^HP(\lambda)^{-1}_\perp r|/|y^HP'x|` with the left residual :math:`s` of the size
-  of :math:`r`, and :math:`\|P(\lambda)^{-1}_\perp\|` scales like
-  :math:`1/(|\lambda|^2\|M\|+|\lambda|\|C\|+\|K\|)`, leaving :math:`\epsilon\eta` times a
-  model-dependent constant, which the leave-one-out measures.
+  with the left residual :math:`s = P(\tilde\lambda)^Hy` (``estimator="scaled"``, default;
+  :func:`second_order_measure`), and the *effectivity* :math:`\kappa` calibrated offline by
+  leave-one-out over the training points (:func:`loo_effectivity`: the smallest ratio
+  :math:`\mu/|\tilde\lambda-\lambda|` over the band modes of each point's ROM built without that
+  point), divided by a safety factor (2). Why: the basis holds right *and* left vectors, and the
+  error of such a Galerkin Ritz value is :math:`\approx |s^HP(\lambda)^{-1}_\perp r|/|y^HP'x|`
+  (:math:`P^{-1}_\perp` the inverse on the part of the spectrum the basis does not hold). Measured
+  in the scaled norm, :math:`\|D^{-1}P^{-1}_\perp D^{-1}\|` is of order one when that part lies
+  well away from the band (:math:`D^{-2}` stands in for :math:`K^{-1}`, under which it is
+  :math:`\max_j \omega_j^2/|\omega_j^2 - \omega^2|` over the modes not held), so :math:`\mu` is of
+  the size of the error without calibration. Measured against the full solver (held-out points):
+  coarse FE brake, 1-3 kHz, 120 band modes: :math:`\mu` = 0.57 to 154 times the error (the
+  :math:`K^{-1}` norm: 0.90 to 187); default mesh, 7-8 kHz, 6 samples: 0.26 to 15.5 (the
+  :math:`K^{-1}` norm on 4 of them: 1.1 to 46); chain model 0.74 to 53 (``tests/test_rom.py``).
+  ``estimator="product"`` uses :math:`\mu = \epsilon\eta` (the right residual squared in the plain
+  2-norm, normalised by the matrices' Frobenius norms) instead: its ratio to the error is a
+  model-dependent constant (1.7e-5 to 3.4e-3 coarse, 1.2e-6 to 5.0e-5 default), which only the
+  leave-one-out can supply.
+
+**Why the effectivity was 1e4 times too small on the default mesh.** The leave-one-out minimum
+was taken over every paired mode, including one the basis holds exactly (7695 Hz, a mode of a
+component the friction does not couple: backward error 1e-14, measure 1e-19). Its "error" against
+the full solver, 4e-10 (1e-14 relative), is the full solver's own round-off (its eigenvalues were
+within 2.3e-12 relative of Rayleigh-quotient-refined ones on the coarse brake), so its ratio
+(1.9e-11 instead of the 1e-6 or more of every other mode) set :math:`\kappa`, the estimate came
+out 1e3-1e5 times too large on lightly damped stable modes, and the control accepted 0 of 6
+realisations. Pairs closer than :data:`LOO_NOISE_FLOOR` (1e-11) :math:`|\lambda|` are now left out
+(test: a decoupled oscillator added to the chain model).
 
 **Why the backward error alone missed a 9.7 % real-part error** (``benchmarks/rom_speed.py``, coarse
 brake, held-out sample 2, the 2531 Hz pair): the mode was unstable by only 3.2 1/s (flutter pair
@@ -42,7 +64,8 @@ close to its coalescence: 17 1/s to the nearest other eigenvalue, its stable par
 eigenvalue is ill-conditioned: a backward error of 3.6e-8, as small as at well-conditioned modes,
 moved it by 0.32 1/s, 10 % of its real part. The backward error sees the residual but not the
 condition number :math:`\|x\|\|y\|/|y^HP'x|`, nor the size of the real part the error is compared
-with. :math:`\hat\epsilon` has both: 2.5 1/s there (safety 2), against a tolerance of 0.18 1/s.
+with. :math:`\hat\epsilon` has both: 2.5 1/s there (the product estimator, safety 2), against a
+tolerance of 0.18 1/s.
 
 **Cost.** The residuals are full-space ones, but formed from offline reduced forms of the basis
 (:mod:`oracle.rom.residual`: the triangular factor of the affine terms times ``V`` and the rows of
@@ -61,19 +84,24 @@ multiplied; ``residual="explicit"`` gives the same numbers (up to round-off) the
    0.05, ``real_floor`` :math:`\phi` = 1e-4): its real part, hence its stability, is then known to
    the stated tolerance;
 
-and at least ``min_modes`` modes are in the band. Measured on the coarse brake
-(``benchmarks/rom_speed.py``: 8 training points, 10 held-out samples, band 1-3 kHz): leave-one-out
-effectivity 2.6e-4 (2.7e-4 to 4.6e-4 observed at the held-out points), so with the safety factor 2
-the estimate was at least 2.07 times the true error :math:`|\tilde\lambda-\lambda|` of every band
-mode; 6 of the 10 samples were rejected, among them every one with an unstable real part more than
-1 % off (the 9.7 % one, the only one beyond the tolerance, included); ``tests/test_rom.py`` checks
-both properties on held-out points with a 6- and a deliberately weak 3-point basis.
-With the lumped calliper and bracket bodies of the FE brake (9,498 DOFs coarse, 65,802 default) the
-same benchmark measured an effectivity of 1.6e-5 (coarse; 1.1e-6 default), the estimate still at
-least 2.7 (3.0) times every true error, but 1 of 10 (0 of 4) samples accepted: 6 of the 10 coarse
-and all default samples carry spurious Ritz values in the band (21 ROM vs 20 full modes, backward
-error ~5e-5 coarse; 18 vs 16, ~1e-5 default) with no exact eigenvalue near them, which the control
-rejects as it should; enrichment with the fallbacks' vectors did not remove them.
+and at least ``min_modes`` modes are in the band. Measured (``benchmarks/rom_speed.py``, held-out
+i.i.d. samples, right + left training vectors and the nominal modes below the band): coarse brake
+(9,498 DOF, 1-3 kHz, 8 training points, 10 samples, ``rom_speed.json``): leave-one-out
+effectivity of the scaled measure 0.65 (per point 0.65 to 1.17; of the product 1.3e-5), the
+estimate at least 1.74 times every true error, 7 of 10 accepted (frequency error <= 1.9e-5,
+unstable real parts within 0.14 %), among the 3 rejected the only sample with a real part beyond
+the tolerance (8.0 %). Default mesh (65,802 DOF, 7-8 kHz holding the 7.46 kHz unstable pair,
+mu_c ~ U(0.15, 0.55), 6 training points, 6 samples, ``rom_speed_default_unstable_scaled.json``):
+effectivity 0.25 (of the product, with the round-off pairs left out, 7.1e-7 instead of 1.9e-11),
+the estimate at least 2.05 times every true error above the reference's round-off, 6 of 6
+accepted (0 of 6 before; the product estimator with the round-off floor also 6 of 6), frequency
+error <= 2.1e-5, real-part error of the unstable mode 4.1e-5, ROM 0.14 s against 53 s for the
+full solver. ``tests/test_rom.py`` checks coverage and
+rejection on held-out points with a 6- and a deliberately weak 3-point basis (slow) and on the
+chain model. With the lumped calliper and bracket as rigid bodies, a basis of band vectors alone
+carried spurious Ritz values in the band (no exact eigenvalue near them), which the control
+rejected as it should; the nominal modes below the band in the basis removed them
+(:func:`oracle.rom.modes_below`).
 With ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and,
 if it may be unstable, :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)`
 (first order: falls back almost always). One rejected mode sends the realisation to the full
