@@ -303,15 +303,11 @@ def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[
     U = (w[:, None, :] * Q[None, :, :]).reshape(g * r, k)
     rem = {key: _restrict(forms, A) for key, A in (remainder or {}).items()}
     rem = {key: A for key, A in rem.items() if A.nnz}
-    rc = _trc(forms.R if rem or forms.R_all is None else forms.R_all, U)
-    rn2 = np.einsum("ij,ij->j", rc.real, rc.real) + np.einsum("ij,ij->j", rc.imag, rc.imag)
-    if forms.rows.size and (rem or forms.R_all is None):
-        rs = _rc(forms.BS, U)
-        if rem:
-            VSQ = _rc(forms.VS, Q)
-            for key, A in rem.items():
-                rs += (lam[None, :] ** _POWER[key]) * (A @ VSQ)
-        rn2 += np.einsum("ij,ij->j", rs.real, rs.real) + np.einsum("ij,ij->j", rs.imag, rs.imag)
+    extra = None
+    if rem:
+        VSQ = _rc(forms.VS, Q)
+        extra = sum((lam[None, :] ** _POWER[key]) * (A @ VSQ) for key, A in rem.items())
+    rn2 = _norm2(forms.R, forms.R_all, forms.BS, U, extra)
     rn = np.sqrt(rn2)
     # Frobenius norms of M, C, K at the realisation
     nrm = {}
@@ -336,6 +332,20 @@ def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[
     return eta, bound, xn, measure
 
 
+def _norm2(R: np.ndarray, R_all: np.ndarray | None, BS: np.ndarray, U: np.ndarray, extra) -> np.ndarray:
+    """Squared column norms of ``[B_outside; B_S] u + [0; extra]`` from the factors: ``||R_all u||^2``
+    when there is no ``extra`` (remainder rows), else ``||R u||^2 + ||BS u + extra||^2``."""
+    def sq(X):
+        return np.einsum("ij,ij->j", X.real, X.real) + np.einsum("ij,ij->j", X.imag, X.imag)
+
+    if extra is None and (R_all is not None or not BS.shape[0]):
+        return sq(_trc(R if R_all is None else R_all, U))
+    rs = _rc(BS, U)
+    if extra is not None:
+        rs = rs + extra
+    return sq(_trc(R, U)) + sq(rs)
+
+
 def _scaled_norm(forms: ResidualForms, w: np.ndarray, Z: np.ndarray, lam: np.ndarray, rem: dict,
                  left: bool) -> np.ndarray:
     r""":math:`\|D\,P(\lambda)Vz\|` (right) or :math:`\|D\,P(\lambda)^HVz\|` (left) per column."""
@@ -348,18 +358,11 @@ def _scaled_norm(forms: ResidualForms, w: np.ndarray, Z: np.ndarray, lam: np.nda
         UT[:] = U[list(t)]
         U[list(t)] = 0.0
     Ue = np.concatenate([U, UT]).reshape((g + len(t)) * r, k)
-    rc = _trc(forms.Rw if rem or forms.Rw_all is None else forms.Rw_all, Ue)
-    n2 = np.einsum("ij,ij->j", rc.real, rc.real) + np.einsum("ij,ij->j", rc.imag, rc.imag)
-    if forms.rows.size and (rem or forms.Rw_all is None):
-        rs = _rc(forms.BSw, Ue)
-        if rem:
-            VSZ = _rc(forms.VS, Z)
-            ds = forms.weights[forms.rows][:, None]
-            for key, A in rem.items():
-                p = _POWER[key]
-                if left:
-                    rs += ds * ((np.conj(lam)[None, :] ** p) * (A.T @ VSZ))
-                else:
-                    rs += ds * ((lam[None, :] ** p) * (A @ VSZ))
-        n2 += np.einsum("ij,ij->j", rs.real, rs.real) + np.einsum("ij,ij->j", rs.imag, rs.imag)
+    extra = None
+    if rem:
+        VSZ = _rc(forms.VS, Z)
+        lp = np.conj(lam) if left else lam
+        extra = forms.weights[forms.rows][:, None] * sum(
+            (lp[None, :] ** _POWER[key]) * ((A.T if left else A) @ VSZ) for key, A in rem.items())
+    n2 = _norm2(forms.Rw, forms.Rw_all, forms.BSw, Ue, extra)
     return np.sqrt(n2)
