@@ -203,15 +203,9 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
             "n_attachment": d["n_attachment"], "n_second_order": 0, "basis_size": N, "fcut_hz": float(fcut_hz),
             "rank_tol": float(rank_tol), "enrich": [], "t_solves_s": d["t_solves_s"], "t_basis_s": d["t_basis_s"],
             "t_total_s": time.perf_counter() - t0, "out_of_core": True})
-    blocks = []
-    B = np.zeros((n, npair))
-    B[pairs.pad_dof, np.arange(npair)] = 1.0
-    B[pairs.rotor_dof, np.arange(npair)] = -1.0
-    blocks.append(B)
-    for ck, Kk in zip(c0, model.K_lining):
-        blocks.append(ck * np.asarray(sp.csr_matrix(Kk) @ Phi))
-    F = np.hstack(blocks)
-    del blocks, B
+    from .static_ooc import _rhs
+
+    F = _rhs(model, Phi, c0, 0, npair + len(model.K_lining) * m)
     S = np.empty_like(F)
     for j in range(0, F.shape[1], chunk):
         S[:, j:j + chunk] = np.asarray(nom.factor.solve(F[:, j:j + chunk])).reshape(n, -1)

@@ -35,6 +35,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .static_basis import _sym
+
 __all__ = ["build_static_basis_ooc", "tall_map"]
 
 #: rows per block of the row passes
@@ -216,6 +218,3 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         "_diag": {"n_corrections": int(ncol), "n_attachment": int(r_kept), "t_solves_s": t_solve, "t_basis_s": t_basis},
     }
 
-
-def _sym(A: np.ndarray) -> np.ndarray:
-    return 0.5 * (A + A.T)
