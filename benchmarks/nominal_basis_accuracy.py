@@ -75,7 +75,9 @@ def main(argv=None) -> dict:
     t_once = time.perf_counter() - t0
     if args.cache and not os.path.exists(args.cache):
         with open(args.cache, "wb") as fh:
-            pickle.dump({k: v for k, v in model.cache.items() if k[0] in ("start_size", "nominal_grown")}, fh)
+            keep = {k: v for k, v in model.cache.items() if k[0] in ("start_size", "nominal_grown")}
+            # a CHOLMOD factor does not pickle: the restored model refactorises once
+            pickle.dump({k: (v[0], v[1], None) if k[0] == "nominal_grown" else v for k, v in keep.items()}, fh)
     rng = np.random.default_rng(args.seed)
     rows = []
     for k in range(args.n):

@@ -9,8 +9,9 @@ factorisation (CHOLMOD when installed) of the same shifted stiffness ``K - s M``
 
 With ``--basis static`` the warm-up also builds the model's fixed static basis
 (:mod:`oracle.fe.static_basis`); its build time is recorded separately (``static_basis``).
-``--blas-threads`` sets the BLAS pool of the process (default 1, as a study worker runs; 2 uses
-both cores for one realisation).
+``--blas-threads`` sets the BLAS pool of the timed realisations (default 1, as a study worker runs;
+2 uses both cores for one realisation); ``--warmup-blas-threads`` that of the build and the one-off
+warm-up (default the same), which on the fine mesh is mostly large dense products.
 
 Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 3] [--basis static]
 [--blas-threads 2] [--out FILE] [--trace-every SECONDS]``; writes ``benchmarks/results/oracle_speed.json`` by default.
@@ -45,8 +46,10 @@ def _sample(rng, n_pairs):
     return params, 360e-6 * rng.beta(35.79, 15.39, n_pairs)
 
 
-def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation") -> dict:
+def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation", blas_threads: int = 1,
+                warmup_blas_threads: int | None = None) -> dict:
     load = os.getloadavg()[0]
+    pin_blas_threads(warmup_blas_threads or blas_threads)
     t0 = time.perf_counter()
     model = build_model(load_spec(level=level))
     t_build = time.perf_counter() - t0
@@ -60,6 +63,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation")
         from oracle.fe.realisation import ENRICH, ENRICH_SECOND, static_basis
 
         extra["static_basis"] = dict(static_basis(model, enrich=ENRICH_SECOND if basis == "static2" else ENRICH).diagnostics)
+    pin_blas_threads(blas_threads)  # the timed realisations run as a study worker does
     rows = []
     for _ in range(repeats):
         p, r = _sample(rng, model.pairs.n)
@@ -75,7 +79,8 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation")
     med = {k: float(np.median([row[k] for row in rows])) for k in ("assembly_s", "contact_s", "eigen_s", "total_s")}
     return {
         "level": level, "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
-        "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats, "median": med,
+        "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats,
+        "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,
         "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
         # the process's peak resident memory so far (includes earlier levels of the same run)
         "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
@@ -89,7 +94,9 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--basis", choices=("realisation", "nominal", "static", "static2"), default="realisation",
                     help="projection basis of evaluate (nominal: computed once, corrected per realisation)")
-    ap.add_argument("--blas-threads", type=int, default=1, help="BLAS threads of this process")
+    ap.add_argument("--blas-threads", type=int, default=1, help="BLAS threads of the timed realisations")
+    ap.add_argument("--warmup-blas-threads", type=int, default=None,
+                    help="BLAS threads of the model build and the one-off warm-up (default: --blas-threads)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
     ap.add_argument("--trace-every", type=float, default=0.0,
                     help="dump the Python stack to stderr every this many seconds (0: never), to follow long runs")
@@ -100,7 +107,7 @@ def main(argv=None):
     out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": args.blas_threads},
            "levels": []}
     for lv in args.levels:
-        r = bench_level(lv, args.repeats, args.seed, args.basis)
+        r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads)
         out["levels"].append(r)
         m = r["median"]
         print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "

@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 
 from ..factorize import NotPositiveDefiniteError, lu_factor, spd_factor
 
-__all__ = ["ModalBasis", "real_modes", "symmetric_part"]
+__all__ = ["ModalBasis", "real_modes", "shifted_factor", "symmetric_part"]
 
 
 def symmetric_part(A) -> sp.csr_matrix:
@@ -64,8 +64,34 @@ class ModalBasis:
         return np.sqrt(np.clip(self.omega2, 0, None)) / (2 * np.pi)
 
 
+def shifted_factor(K, M, shift_hz: float = 50.0, *, backend: str = "auto", symmetrize: bool = True):
+    """Factor of :math:`K_s - sM`, :math:`s = -(2\\pi f_s)^2`, as :func:`real_modes` makes it.
+
+    Parameters
+    ----------
+    K, M : sparse, shape (n, n)
+        Stiffness (its symmetric part when ``symmetrize``) and mass.
+    shift_hz : float [Hz]
+        The shift :math:`f_s`.
+    backend : {"auto", "cholmod", "superlu"}
+        Factorisation; an indefinite shifted matrix falls back to LU.
+
+    Returns
+    -------
+    oracle.factorize.Factor
+        Pass it as ``real_modes(..., factor=F)`` to solve several times with one factorisation.
+    """
+    Ks = symmetric_part(K) if symmetrize else sp.csr_matrix(K)
+    s = -((2 * np.pi * shift_hz) ** 2)
+    A = (Ks - s * sp.csr_matrix(M)).tocsc()
+    try:
+        return spd_factor(A, backend=backend)
+    except NotPositiveDefiniteError:
+        return lu_factor(A)
+
+
 def real_modes(K, M, n_modes: int, *, shift_hz: float = 50.0, backend: str = "auto",
-               symmetrize: bool = True, tol: float = 0.0) -> ModalBasis:
+               symmetrize: bool = True, tol: float = 0.0, factor=None) -> ModalBasis:
     """The ``n_modes`` lowest real modes of :math:`(K_s, M)`.
 
     Parameters
@@ -80,6 +106,9 @@ def real_modes(K, M, n_modes: int, *, shift_hz: float = 50.0, backend: str = "au
         Factorisation of :math:`K_s - sM`; an indefinite shifted matrix falls back to LU.
     tol : float
         ARPACK tolerance (0 = machine precision).
+    factor : oracle.factorize.Factor, optional
+        :func:`shifted_factor` of the same ``K``, ``M``, ``shift_hz`` (not checked beyond its size);
+        saves the factorisation when the same problem is solved for a growing ``n_modes``.
 
     Returns
     -------
@@ -92,11 +121,11 @@ def real_modes(K, M, n_modes: int, *, shift_hz: float = 50.0, backend: str = "au
     if not (1 <= n_modes < n):
         raise ValueError(f"n_modes must satisfy 1 <= n_modes < n = {n}, got {n_modes}")
     s = -((2 * np.pi * shift_hz) ** 2)
-    A = (Ks - s * M).tocsc()
-    try:
-        factor = spd_factor(A, backend=backend)
-    except NotPositiveDefiniteError:
-        factor = lu_factor(A)
+    reused = factor is not None
+    if factor is None:
+        factor = shifted_factor(Ks, M, shift_hz, backend=backend, symmetrize=False)
+    elif factor.n != n:
+        raise ValueError(f"factor is of size {factor.n}, the problem of size {n}")
     t_fac = time.perf_counter() - t0
     op = spla.LinearOperator((n, n), matvec=factor.solve, dtype=float)
     if n <= 400 or (4 * n_modes >= n and n <= 20000):  # dense eigh beats ARPACK for k > n/4
@@ -114,6 +143,6 @@ def real_modes(K, M, n_modes: int, *, shift_hz: float = 50.0, backend: str = "au
     return ModalBasis(
         vectors=V,
         omega2=w2,
-        diagnostics={"backend": factor.backend, "shift_hz": shift_hz, "t_factor_s": t_fac,
+        diagnostics={"backend": factor.backend, "shift_hz": shift_hz, "t_factor_s": t_fac, "factor_reused": reused,
                      "t_total_s": time.perf_counter() - t0},
     )

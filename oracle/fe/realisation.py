@@ -32,7 +32,7 @@ from oracle import friction as fr
 from oracle.cea import CEAResult, solve_full, solve_projection
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import band_mask, normalize_shapes
-from oracle.cea.realmodes import ModalBasis, real_modes
+from oracle.cea.realmodes import ModalBasis, real_modes, shifted_factor
 
 from .contact import ContactState, solve_contact
 from .coupling import contact_stiffness, friction_matrices, sliding_speed
@@ -176,13 +176,23 @@ def energy_fractions(model: BrakeModel, X: np.ndarray) -> np.ndarray:
     return Eg / Eg.sum(axis=1, keepdims=True)
 
 
-def _grow_basis(model: BrakeModel, K, fcut: float, shift_hz: float, n: int):
-    """Real modes, requesting ``n`` and growing by 1.5x until the last one is above ``fcut``."""
+def _grow_basis(model: BrakeModel, K, fcut: float, shift_hz: float, n: int, factor=None):
+    """Real modes, requesting ``n`` and growing by 1.5x until the last one is above ``fcut``.
+
+    One factorisation of :math:`K_s - sM` serves every request (``factor``, or made here).
+
+    Returns
+    -------
+    basis : ModalBasis
+    factor : oracle.factorize.Factor
+    """
+    if factor is None:
+        factor = shifted_factor(K, model.M, shift_hz)
     while True:
         n = min(n, model.n_dof - 2)
-        basis = real_modes(K, model.M, n, shift_hz=shift_hz)
+        basis = real_modes(K, model.M, n, shift_hz=shift_hz, factor=factor)
         if basis.frequency_hz[-1] >= fcut or n >= model.n_dof - 2:
-            return basis
+            return basis, factor
         n = int(1.5 * n) + 8
 
 
@@ -196,14 +206,15 @@ def _start_size(model: BrakeModel, fcut: float, shift_hz: float) -> int:
     key = ("start_size", round(fcut, 6), round(shift_hz, 6))
     if key not in model.cache:
         mats = realisation_matrices(model, {}, None)
-        basis = _grow_basis(model, mats["K"], fcut, shift_hz, 40)
+        basis, factor = _grow_basis(model, mats["K"], fcut, shift_hz, model.spec.mesh_params()["start_modes"])
         model.cache[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
-        model.cache[("nominal_grown", *key[1:])] = (mats["K"], basis)  # reused by the nominal basis
+        # reused by the nominal basis (the nominal K is symmetric: the factor is that of K0 - sM)
+        model.cache[("nominal_grown", *key[1:])] = (mats["K"], basis, factor)
     return model.cache[key]
 
 
 def _modal_basis(model: BrakeModel, K, fcut: float, shift_hz: float) -> ModalBasis:
-    basis = _grow_basis(model, K, fcut, shift_hz, _start_size(model, fcut, shift_hz))
+    basis, _factor = _grow_basis(model, K, fcut, shift_hz, _start_size(model, fcut, shift_hz))
     keep = basis.frequency_hz <= fcut
     return ModalBasis(vectors=basis.vectors[:, keep], omega2=basis.omega2[keep],
                       diagnostics={**basis.diagnostics, "requested": basis.n_modes, "cutoff_hz": fcut})
@@ -214,17 +225,12 @@ def _nominal_modes(model: BrakeModel, fcut: float, shift_hz: float) -> NominalMo
     key = ("nominal_modes", round(fcut, 6), round(shift_hz, 6))
     if key not in model.cache:
         _start_size(model, fcut, shift_hz)  # computes the nominal modes once (or has already)
-        K0, grown = model.cache[("nominal_grown", round(fcut, 6), round(shift_hz, 6))]
+        K0, grown, F = model.cache[("nominal_grown", round(fcut, 6), round(shift_hz, 6))]
+        if F is None:  # a cache restored from disk holds no factor
+            F = shifted_factor(K0, model.M, shift_hz)
         keep = grown.frequency_hz <= fcut
         Phi = np.ascontiguousarray(grown.vectors[:, keep])
         s = -((2 * np.pi * shift_hz) ** 2)
-        from oracle.factorize import NotPositiveDefiniteError, lu_factor, spd_factor
-
-        A = (K0 - s * model.M).tocsc()
-        try:
-            F = spd_factor(A)
-        except NotPositiveDefiniteError:
-            F = lu_factor(A)
         model.cache[key] = NominalModes(K0=K0, Phi=Phi, omega2=grown.omega2[keep], MPhi=np.asarray(model.M @ Phi),
                                         factor=F, s=s)
     return model.cache[key]

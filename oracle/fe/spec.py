@@ -73,6 +73,14 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "damping.model": ("modal_table", "rayleigh", "none"),
 }
 
+#: optional fields and their defaults (SI); the unit of each is in :data:`OPTIONAL_UNITS`.
+#: ``mesh.<level>.start_modes``: the first ARPACK request of the nominal real-mode growth
+#: (it grows by 1.5x until the last mode is above the cut-off); a start near the final count saves
+#: restarts on a big mesh. It is a solver setting: it leaves the mesh, the DOFs and the converged
+#: modes unchanged, so it is not part of :meth:`BrakeSpec.topology_key`.
+OPTIONAL: dict[str, float] = {f"mesh.{lv}.start_modes": 40.0 for lv in ("coarse", "default", "fine")}
+OPTIONAL_UNITS: dict[str, str] = {k: "1" for k in OPTIONAL}
+
 #: array fields and their SI dimension
 TABLES: dict[str, str] = {"damping.table_frequency": "Hz", "damping.table_ratio": "1"}
 
@@ -148,9 +156,10 @@ class BrakeSpec:
         return self.choices["mesh.level"]
 
     def mesh_params(self) -> dict:
-        """``n_theta``, ``h_radial`` [m], ``h_axial`` [m] of the current level."""
+        """``n_theta``, ``h_radial`` [m], ``h_axial`` [m] and ``start_modes`` of the current level."""
         lv = self.level
         return {
+            "start_modes": int(round(self.values.get(f"mesh.{lv}.start_modes", OPTIONAL[f"mesh.{lv}.start_modes"]))),
             "n_theta": int(round(self[f"mesh.{lv}.n_theta"])),
             "h_radial": self[f"mesh.{lv}.h_radial"],
             "h_axial": self[f"mesh.{lv}.h_axial"],
@@ -176,7 +185,8 @@ class BrakeSpec:
     def topology_key(self) -> str:
         """Hash of everything that fixes the mesh and DOFs (geometry and mesh level)."""
         keys = sorted(k for k in self.values if k.startswith(("rotor.", "pads.", "mesh.")) and "material" not in k
-                      and not k.startswith("pads.lining") and not k.startswith("pads.backplate"))
+                      and not k.startswith("pads.lining") and not k.startswith("pads.backplate")
+                      and k not in OPTIONAL)
         payload = json.dumps({"v": [(k, self.values[k]) for k in keys], "c": self.choices}, sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
@@ -185,6 +195,7 @@ def _from_document(doc: Mapping, source: str) -> BrakeSpec:
     flat = _flatten(doc)
     values, choices, tables = {}, {}, {}
     known = {f"{s}.{f}": d for s, fields in SCHEMA.items() for f, d in fields.items()}
+    known.update(OPTIONAL_UNITS)
     for key, v in flat.items():
         if key in known:
             values[key] = quantity(v, known[key], key)
@@ -196,6 +207,10 @@ def _from_document(doc: Mapping, source: str) -> BrakeSpec:
             tables[key] = [quantity(x, TABLES[key], key) for x in v]
         else:
             raise ValueError(f"spec {source}: unknown field {key!r}")
+    for key, default in OPTIONAL.items():
+        values.setdefault(key, default)
+        if values[key] < 1:
+            raise ValueError(f"spec {source}: {key} must be at least 1, got {values[key]:g}")
     return BrakeSpec(values=values, choices=choices, tables=tables, source=source, raw=doc)
 
 
