@@ -135,6 +135,45 @@ def test_real_modes_mass_normalised_and_backends_agree():
         assert b2.diagnostics["backend"] == "cholmod"
 
 
+def test_real_modes_with_a_given_factor_are_the_same_bits():
+    from oracle.cea.realmodes import shifted_factor
+
+    M, C, K = random_friction_system(500, seed=3)
+    F = shifted_factor(K, M, 50.0)
+    a = real_modes(K, M, 20)
+    b = real_modes(K, M, 20, factor=F)
+    c = real_modes(K, M, 30, factor=F)  # the same factor again, for a larger request
+    assert not a.diagnostics["factor_reused"] and b.diagnostics["factor_reused"]
+    np.testing.assert_array_equal(a.omega2, b.omega2)
+    np.testing.assert_array_equal(a.vectors, b.vectors)
+    np.testing.assert_allclose(c.omega2[:20], a.omega2, rtol=1e-10)
+    small = shifted_factor(K[:100, :100], M[:100, :100], 50.0)
+    with pytest.raises(ValueError, match="factor is of size 100, the problem of size 500"):
+        real_modes(K, M, 20, factor=small)
+
+
+def test_mode_growth_factorises_once(monkeypatch):
+    """The nominal-mode growth (40 modes, then 1.5x + 8 until the last is above the cut-off)
+    factorises K_s - sM once for all its ARPACK runs, and ends with what one request of the
+    final size gives."""
+    from types import SimpleNamespace
+
+    import oracle.fe.realisation as rl
+
+    M, C, K = random_friction_system(1500, seed=4)
+    calls = []
+    real = rl.shifted_factor
+    monkeypatch.setattr(rl, "shifted_factor", lambda *a, **k: calls.append(1) or real(*a, **k))
+    model = SimpleNamespace(M=M, n_dof=M.shape[0])
+    f40 = real_modes(K, M, 40).frequency_hz[-1]
+    fcut = 1.01 * real_modes(K, M, 100).frequency_hz[-1]  # needs 40 -> 68 -> 110
+    basis, F = rl._grow_basis(model, K, fcut, 50.0, 40)
+    assert f40 < fcut and basis.n_modes == 110 and basis.frequency_hz[-1] >= fcut
+    assert len(calls) == 1
+    direct = real_modes(K, M, 110, factor=F)
+    np.testing.assert_array_equal(basis.omega2, direct.omega2)
+
+
 @pytest.mark.parametrize("backend", ["superlu", "cholmod"])
 def test_spd_factor_solves(backend):
     if backend == "cholmod" and not cholmod_available():

@@ -115,6 +115,24 @@ def test_topology_is_fixed_per_spec_and_level():
     assert np.array_equal(a.observation_dofs, b.observation_dofs)
 
 
+def test_start_modes_is_an_optional_solver_setting_outside_the_topology(tmp_path):
+    from oracle.fe.spec import default_spec_path
+
+    shipped = {lv: load_spec(level=lv).mesh_params()["start_modes"] for lv in ("coarse", "default", "fine")}
+    assert shipped == {"coarse": 40, "default": 40, "fine": 270}
+    text = default_spec_path().read_text()
+    bare = text.replace("start_modes = 270", "# start_modes removed")
+    assert bare != text
+    (tmp_path / "bare.toml").write_text(bare)
+    s = load_spec(tmp_path / "bare.toml", level="fine")
+    assert s.mesh_params()["start_modes"] == 40  # the default of an absent field
+    # a solver setting: the mesh, the DOFs and so the topology key do not depend on it
+    assert s.topology_key() == load_spec(level="fine").topology_key()
+    (tmp_path / "bad.toml").write_text(text.replace("start_modes = 270", "start_modes = 0"))
+    with pytest.raises(ValueError, match=r"mesh.fine.start_modes must be at least 1, got 0"):
+        load_spec(tmp_path / "bad.toml")
+
+
 def _kirchhoff_annulus_hz(n, a, b, h, E, nu, rho, k_lo, k_hi):
     """Thin-plate free-free annulus: lowest root of the 4x4 Bessel determinant in [k_lo, k_hi]."""
     D = E * h**3 / (12 * (1 - nu**2))
