@@ -185,15 +185,16 @@ def modes_below(problem: ParametricQEP, params: Mapping[str, float], f_hz: float
     ndarray, shape (n, k)
         Mass-normalised real modes, ``k >= 0``.
     """
-    from oracle.cea.realmodes import real_modes
+    from oracle.cea.realmodes import real_modes, shifted_factor
 
     if not f_hz > 0:
         raise ValueError(f"f_hz must be > 0 Hz, got {f_hz!r}")
     M, _, K = problem.matrices(dict(params))
+    factor = shifted_factor(K, M, shift_hz)  # one factorisation for every request of the growth
     n = max(1, int(n_start))
     while True:
         n = min(n, problem.n - 2)
-        basis = real_modes(K, M, n, shift_hz=shift_hz)
+        basis = real_modes(K, M, n, shift_hz=shift_hz, factor=factor)
         if basis.frequency_hz[-1] >= f_hz or n >= problem.n - 2:
             break
         n *= 2
