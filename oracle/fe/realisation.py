@@ -176,18 +176,17 @@ def energy_fractions(model: BrakeModel, X: np.ndarray) -> np.ndarray:
     return Eg / Eg.sum(axis=1, keepdims=True)
 
 
-def _grow_basis(model: BrakeModel, K, fcut: float, shift_hz: float, n: int, factor=None):
+def _grow_basis(model: BrakeModel, K, fcut: float, shift_hz: float, n: int):
     """Real modes, requesting ``n`` and growing by 1.5x until the last one is above ``fcut``.
 
-    One factorisation of :math:`K_s - sM` serves every request (``factor``, or made here).
+    One factorisation of :math:`K_s - sM` serves every request.
 
     Returns
     -------
     basis : ModalBasis
     factor : oracle.factorize.Factor
     """
-    if factor is None:
-        factor = shifted_factor(K, model.M, shift_hz)
+    factor = shifted_factor(K, model.M, shift_hz)
     while True:
         n = min(n, model.n_dof - 2)
         basis = real_modes(K, model.M, n, shift_hz=shift_hz, factor=factor)
@@ -208,7 +207,7 @@ def _start_size(model: BrakeModel, fcut: float, shift_hz: float) -> int:
         mats = realisation_matrices(model, {}, None)
         basis, factor = _grow_basis(model, mats["K"], fcut, shift_hz, model.spec.mesh_params()["start_modes"])
         model.cache[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
-        # reused by the nominal basis (the nominal K is symmetric: the factor is that of K0 - sM)
+        # reused by the nominal basis; the factor is of sym(K0) - sM (K0 is symmetric to round-off)
         model.cache[("nominal_grown", *key[1:])] = (mats["K"], basis, factor)
     return model.cache[key]
 

@@ -78,7 +78,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
 #: (it grows by 1.5x until the last mode is above the cut-off); a start near the final count saves
 #: restarts on a big mesh. It is a solver setting: it leaves the mesh, the DOFs and the converged
 #: modes unchanged, so it is not part of :meth:`BrakeSpec.topology_key`.
-OPTIONAL: dict[str, float] = {f"mesh.{lv}.start_modes": 40.0 for lv in ("coarse", "default", "fine")}
+OPTIONAL: dict[str, float] = {f"mesh.{lv}.start_modes": 40.0 for lv in LEVELS}
 OPTIONAL_UNITS: dict[str, str] = {k: "1" for k in OPTIONAL}
 
 #: array fields and their SI dimension
@@ -159,7 +159,7 @@ class BrakeSpec:
         """``n_theta``, ``h_radial`` [m], ``h_axial`` [m] and ``start_modes`` of the current level."""
         lv = self.level
         return {
-            "start_modes": int(round(self.values.get(f"mesh.{lv}.start_modes", OPTIONAL[f"mesh.{lv}.start_modes"]))),
+            "start_modes": int(round(self[f"mesh.{lv}.start_modes"])),
             "n_theta": int(round(self[f"mesh.{lv}.n_theta"])),
             "h_radial": self[f"mesh.{lv}.h_radial"],
             "h_axial": self[f"mesh.{lv}.h_axial"],
