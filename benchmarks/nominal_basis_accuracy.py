@@ -58,13 +58,14 @@ def compare(a, b) -> dict:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", default="default")
+    ap.add_argument("--model", default=None, help="brake spec TOML (default: the shipped default_brake.toml)")
     ap.add_argument("--n", type=int, default=2, help="realisations (default 2)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--cache", default=None, help="pickle of the nominal modes, reused between runs")
     ap.add_argument("--basis", default="nominal", choices=("nominal", "static", "static2"), help="the basis compared")
     args = ap.parse_args(argv)
     pin_blas_threads(1)
-    model = build_model(load_spec(level=args.level))
+    model = build_model(load_spec(args.model, level=args.level))
     t0 = time.perf_counter()
     if args.cache and os.path.exists(args.cache):
         with open(args.cache, "rb") as fh:

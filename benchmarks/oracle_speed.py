@@ -47,11 +47,12 @@ def _sample(rng, n_pairs):
 
 
 def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation", blas_threads: int = 1,
-                warmup_blas_threads: int | None = None) -> dict:
+                warmup_blas_threads: int | None = None, model_path: str | None = None) -> dict:
     load = os.getloadavg()[0]
     pin_blas_threads(warmup_blas_threads or blas_threads)
     t0 = time.perf_counter()
-    model = build_model(load_spec(level=level))
+    spec = load_spec(model_path, level=level)
+    model = build_model(spec)
     t_build = time.perf_counter() - t0
     rng = np.random.default_rng(seed)
     p, r = _sample(rng, model.pairs.n)
@@ -78,7 +79,8 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
     t_fac = time.perf_counter() - t0
     med = {k: float(np.median([row[k] for row in rows])) for k in ("assembly_s", "contact_s", "eigen_s", "total_s")}
     return {
-        "level": level, "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
+        "level": level, "spec": Path(spec.source).name, "ring_cheek_thickness_m": spec["rotor.cheek_thickness"],
+        "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats,
         "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,
         "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
@@ -97,6 +99,7 @@ def main(argv=None):
     ap.add_argument("--blas-threads", type=int, default=1, help="BLAS threads of the timed realisations")
     ap.add_argument("--warmup-blas-threads", type=int, default=None,
                     help="BLAS threads of the model build and the one-off warm-up (default: --blas-threads)")
+    ap.add_argument("--model", default=None, help="brake spec TOML (default: the shipped default_brake.toml)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
     ap.add_argument("--trace-every", type=float, default=0.0,
                     help="dump the Python stack to stderr every this many seconds (0: never), to follow long runs")
@@ -107,7 +110,8 @@ def main(argv=None):
     out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": args.blas_threads},
            "levels": []}
     for lv in args.levels:
-        r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads)
+        r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads,
+                        args.model)
         out["levels"].append(r)
         m = r["median"]
         print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "

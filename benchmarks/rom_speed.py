@@ -124,6 +124,7 @@ def _accepted_with(rom, rs, estimate) -> bool:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", default="coarse")
+    ap.add_argument("--model", default=None, help="brake spec TOML (default: the shipped default_brake.toml)")
     ap.add_argument("--fmin", type=float, default=1000.0)
     ap.add_argument("--fmax", type=float, default=3000.0)
     ap.add_argument("--n-train", type=int, default=8)
@@ -141,7 +142,7 @@ def main(argv=None) -> dict:
     pin_blas_threads(1)
     load = os.getloadavg()[0]
     band = dict(fmin=args.fmin, fmax=args.fmax)
-    spec = load_spec(level=args.level).replace(choices={"damping.model": "rayleigh"})
+    spec = load_spec(args.model, level=args.level).replace(choices={"damping.model": "rayleigh"})
     t = time.perf_counter()
     model = build_model(spec)
     prob = fe_parametric_qep(model)

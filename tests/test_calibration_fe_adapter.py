@@ -98,8 +98,20 @@ def test_sensitivity_matches_finite_difference_of_eigenvalues(model, name):
     scale = np.max(np.abs(exact))
     print(f"{name}: max |df/dtheta| {scale:.4g} Hz/unit, max |exact - FD| {np.max(np.abs(fd - exact)):.3g}")
     assert scale > 0.0
-    # eigenvalues from ARPACK at machine precision: the difference quotient is good to ~1e-6
-    assert np.max(np.abs(fd - exact)) < 1e-5 * scale, name
+    # eigenvalues from ARPACK at machine precision: the difference quotient is good to ~1e-6,
+    # except for a mode closer to a neighbour than the step moves it (a near-degenerate doublet
+    # of the rotor: an avoided crossing inside +-h bends both curves); those are checked again
+    # with a step 100x shorter
+    f0 = model(theta).freq_hz
+    gap = np.min(np.abs(f0[:, None] - f0[None, :]) + np.diag(np.full(f0.size, np.inf)), axis=1)
+    close = gap < 100 * h * scale
+    assert np.count_nonzero(~close) >= f0.size // 2
+    assert np.max(np.abs(fd - exact)[~close]) < 1e-5 * scale, name
+    if close.any():
+        h2 = h / 100
+        up[name], dn[name] = theta[name] + h2, theta[name] - h2
+        fd2 = (model(up).freq_hz - model(dn).freq_hz) / (2 * h2)
+        assert np.max(np.abs(fd2 - exact)[close]) < 1e-4 * scale, name
 
 
 def test_rotor_scaling_and_labels(model):

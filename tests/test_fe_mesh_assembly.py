@@ -81,7 +81,7 @@ def test_free_rotor_and_pad_have_six_rigid_body_modes(coarse):
 def test_total_mass_equals_density_times_volume_per_component(coarse):
     m = coarse
     rho, vol = m.densities, m.volumes
-    expected_rotor = rho["rotor_ring"] * vol["rotor_ring"] + rho["top_hat"] * vol["top_hat"]
+    expected_rotor = sum(rho[k] * vol[k] for k in ("rotor_ring", "ring_cheeks", "top_hat"))
     assert m.masses["rotor"] == pytest.approx(expected_rotor, rel=1e-12)
     for side in ("inner", "outer"):
         exp = rho[f"{side}_lining"] * vol[f"{side}_lining"] + rho[f"{side}_backplate"] * vol[f"{side}_backplate"]
@@ -89,7 +89,7 @@ def test_total_mass_equals_density_times_volume_per_component(coarse):
     s = m.spec
     # the quadrature volume of the curved mesh matches the analytic annulus to 1e-5
     ring = np.pi * (s["rotor.outer_radius"] ** 2 - s["rotor.ring_inner_radius"] ** 2) * s["rotor.ring_thickness"]
-    assert vol["rotor_ring"] == pytest.approx(ring, rel=1e-5)
+    assert vol["rotor_ring"] + vol["ring_cheeks"] == pytest.approx(ring, rel=1e-5)
     lining = 0.5 * m.geometry.lining_arc * (s["pads.outer_radius"] ** 2 - s["pads.inner_radius"] ** 2) * s["pads.lining_thickness"]
     assert vol["inner_lining"] == pytest.approx(lining, rel=1e-5)
     assert m.masses["calliper"] == s["calliper.mass"]
@@ -187,7 +187,7 @@ def test_refinement_levels_from_one_parameter():
     for lv in ("coarse", "default"):
         g = build_geometry(load_spec(level=lv))
         dofs[lv] = 3 * (g.rotor.n_nodes + g.inner_pad.n_nodes + g.outer_pad.n_nodes)
-    assert dofs["coarse"] < 12_000  # unit tests
+    assert dofs["coarse"] < 20_000  # unit tests (16,254 with the three-layer ring: cheeks, vanes, cheeks)
     assert dofs["default"] >= 50_000  # issue 3 speed goal is stated for at least 50k DOF
 
 
@@ -244,3 +244,61 @@ def test_spring_families_add_up_and_give_the_declared_rotational_stiffnesses(coa
     q[m.free_index(3 * cal.rotation_node + 2)] = 1.0
     expected = s["calliper.pin_stiffness"] * (0.5 * s["calliper.pin_spacing"]) ** 2
     assert q @ (m.springs["pins"] @ q) == pytest.approx(expected, rel=1e-12)
+
+
+def _iron_ring(spec):
+    """The spec with the ring material set to the hat's isotropic iron (as transversely isotropic)."""
+    E, nu, rho = spec["rotor.hat_material.E"], spec["rotor.hat_material.nu"], spec["rotor.hat_material.density"]
+    return spec.replace(values={"rotor.ring_material.E_in_plane": E, "rotor.ring_material.E_normal": E,
+                                "rotor.ring_material.G_transverse": E / (2 * (1 + nu)),
+                                "rotor.ring_material.nu_in_plane": nu, "rotor.ring_material.nu_normal": nu,
+                                "rotor.ring_material.density": rho})
+
+
+def test_layered_ring_of_one_material_equals_the_solid_ring_on_the_same_grid():
+    # 30 mm ring, 7.5 mm cells: the homogenised ring's grid planes (7.5, 15, 22.5 mm) are exactly
+    # the layered ring's (cheek faces 7.5 and 22.5 mm, one cut of the vane layer at 15 mm), so with
+    # cheeks and vane layer of the same iron the two models are the same matrices
+    base = _iron_ring(load_spec(level="coarse"))
+    base = base.replace(values={"rotor.ring_thickness": 0.030, "mesh.coarse.h_axial": 0.0075, "rotor.cheek_thickness": 0.0})
+    solid = build_model(base)
+    layered = build_model(base.replace(values={"rotor.cheek_thickness": 0.0075}))
+    assert solid.M.shape == layered.M.shape
+    for a, b in ((solid.M, layered.M), (solid.K_fixed, layered.K_fixed)):
+        assert abs(a - b).max() <= 1e-12 * abs(a).max()
+    s = base
+    annulus = np.pi * (s["rotor.outer_radius"] ** 2 - s["rotor.ring_inner_radius"] ** 2)
+    assert solid.volumes["ring_cheeks"] == 0.0
+    assert layered.volumes["ring_cheeks"] == pytest.approx(2 * 0.0075 * annulus, rel=1e-5)
+    assert layered.volumes["rotor_ring"] == pytest.approx(0.015 * annulus, rel=1e-5)
+    assert layered.masses["rotor"] == pytest.approx(solid.masses["rotor"], rel=1e-12)
+
+
+def test_layered_ring_mass_is_cheeks_plus_vane_layer():
+    s = load_spec(level="coarse").replace(values={"rotor.cheek_thickness": 0.009})
+    m = build_model(s)
+    rho, vol = m.densities, m.volumes
+    assert rho["ring_cheeks"] == s["rotor.hat_material.density"]
+    expected = sum(rho[k] * vol[k] for k in ("rotor_ring", "ring_cheeks", "top_hat"))
+    assert m.masses["rotor"] == pytest.approx(expected, rel=1e-12)
+    annulus = np.pi * (s["rotor.outer_radius"] ** 2 - s["rotor.ring_inner_radius"] ** 2)
+    assert vol["ring_cheeks"] == pytest.approx(2 * 0.009 * annulus, rel=1e-5)
+    assert vol["rotor_ring"] == pytest.approx((s["rotor.ring_thickness"] - 0.018) * annulus, rel=1e-5)
+    # the cheek thickness fixes the mesh: it is part of the topology key
+    assert s.topology_key() != s.replace(values={"rotor.cheek_thickness": 0.008}).topology_key()
+
+
+def test_cheek_thickness_is_refused_outside_zero_to_half_the_ring(tmp_path):
+    from oracle.fe.geometry import build_geometry
+    from oracle.fe.spec import default_spec_path
+
+    s = load_spec(level="coarse")
+    half = 0.5 * s["rotor.ring_thickness"]
+    with pytest.raises(ValueError, match=rf"cheek_thickness {half:.4g} m must leave a vane layer.*below {half:.4g} m"):
+        build_geometry(s.replace(values={"rotor.cheek_thickness": half}))
+    shipped = default_spec_path().read_text()
+    text = shipped.replace('cheek_thickness = "9 mm"', 'cheek_thickness = "-1 mm"')
+    assert text != shipped
+    (tmp_path / "neg.toml").write_text(text)
+    with pytest.raises(ValueError, match=r"rotor.cheek_thickness must be at least 0 m, got -0.001 m"):
+        load_spec(tmp_path / "neg.toml")

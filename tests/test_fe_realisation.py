@@ -97,26 +97,28 @@ def test_evaluate_is_deterministic(model, rough):
 
 
 def test_projection_agrees_with_full_space_solution():
-    """Rayleigh damping (sparse, so the full-space solver can take it), flat lining, mu = 0.39.
+    """Rayleigh damping (sparse, so the full-space solver can take it), flat lining, mu = 0.39, 1-4 kHz.
 
-    Measured on this mesh with real modes of the frictionless system up to 2 x fmax (49 modes):
-    frequency errors up to 5e-4; real parts of the modes friction leaves alone (|sigma| < 10 s^-1,
-    Rayleigh-damped) within 3e-3 s^-1; real parts of the friction-coupled pairs (|sigma| of
-    17-44 s^-1) 5-12 % off, and still 5 % off with 4 x fmax (103 modes): real parts converge slowly
-    under projection (DESIGN.md). Tolerances: 1e-3 in frequency; 0.02 s^-1 on the uncoupled real
-    parts; 20 % and the same stability verdict on the coupled ones.
+    Measured on this mesh (three-layer ring) with real modes of the frictionless system up to
+    2 x fmax: 30 = 30 modes, frequency errors up to 6.9e-4; real parts of the modes friction leaves
+    alone (|sigma| < 10 s^-1, Rayleigh-damped) within about 0.02 s^-1; the two friction-coupled
+    pairs at 3.2 and 3.36 kHz (|sigma| of 17-71 s^-1, one mode of each unstable) 1-4 % off: real
+    parts converge slowly under projection (DESIGN.md). Tolerances: 1e-3 in frequency; 0.05 s^-1
+    on the uncoupled real parts; 20 % and the same stability verdict on the coupled ones. (With the
+    earlier homogenised ring the coupled pairs lay in 1-3 kHz; this band holds them now.)
     """
+    band = dict(fmin=1000.0, fmax=4000.0)
     spec = load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"})
     m = build_model(spec)
-    p, _ = evaluate(m, {"mu_c": 0.39}, **BAND)
-    f, _ = evaluate(m, {"mu_c": 0.39}, method="full", **BAND)
+    p, _ = evaluate(m, {"mu_c": 0.39}, **band)
+    f, _ = evaluate(m, {"mu_c": 0.39}, method="full", **band)
     assert p.n_modes == f.n_modes
     i, j = match_eigenvalues(f.eigenvalues, p.eigenvalues)
     lf, lp = f.eigenvalues[i], p.eigenvalues[j]
     np.testing.assert_allclose(lp.imag, lf.imag, rtol=1e-3)
     coupled = np.abs(lf.real) > 10.0
     assert coupled.any() and (lf.real > 0).any()  # the case does exercise a friction instability
-    assert np.all(np.abs(lp.real - lf.real)[~coupled] <= 0.02), (lf.real, lp.real)
+    assert np.all(np.abs(lp.real - lf.real)[~coupled] <= 0.05), (lf.real, lp.real)
     assert np.all(np.abs(lp.real - lf.real)[coupled] <= 0.2 * np.abs(lf.real[coupled])), (lf.real, lp.real)
     np.testing.assert_array_equal(p.unstable[j], f.unstable[i])
 
@@ -129,8 +131,10 @@ def test_modal_damping_rejected_by_full_solver(model):
 def test_nominal_corrected_basis_matches_the_per_realisation_basis():
     """A rough lining with changed moduli: the nominal basis + 3 block-Krylov static corrections
     (Rayleigh-Ritz) reproduces the per-realisation real-mode projection. Measured on the coarse
-    mesh: same mode count, frequencies within 1.4e-4, growth rates within 0.75 1/s (the unstable
-    pair: 267.16 vs 267.26 1/s), at a third of the cost or less."""
+    mesh (three-layer ring): same mode count, frequencies within 1.4e-4 (tolerance 1e-3), growth
+    rates below 200 1/s in magnitude within 0.6 1/s (tolerance 2 1/s), the larger ones (the
+    coupled pairs) within 2.3 %, e.g. 246.0 vs 251.8 1/s and -304.1 vs -310.0 1/s (tolerance 3 %; with the
+    earlier homogenised ring it was 267.16 vs 267.26), at a third of the cost or less."""
     from oracle.cea import match_eigenvalues
     from oracle.fe import build_model, evaluate, load_spec
 
@@ -142,7 +146,11 @@ def test_nominal_corrected_basis_matches_the_per_realisation_basis():
     assert b.n_modes == a.n_modes
     i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
     assert np.max(np.abs(b.eigenvalues[j].imag / a.eigenvalues[i].imag - 1)) < 1e-3
-    assert np.max(np.abs(b.eigenvalues[j].real - a.eigenvalues[i].real)) < 2.0
+    ra, rb = a.eigenvalues[i].real, b.eigenvalues[j].real
+    pair = np.abs(ra) > 200.0  # the strongly friction-coupled pairs (damping alone stays below 250 1/s)
+    assert ra.max() > 200.0
+    assert np.max(np.abs(rb - ra)[~pair]) < 2.0
+    assert np.max(np.abs(rb[pair] / ra[pair] - 1)) < 0.03
     assert np.array_equal(a.unstable[i], b.unstable[j])
     flat, _ = evaluate(model, {"mu_c": 0.5}, None, basis="nominal")  # nominal stiffness: the basis itself
     ref, _ = evaluate(model, {"mu_c": 0.5}, None)

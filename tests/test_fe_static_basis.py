@@ -139,20 +139,24 @@ def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(case):
 
 
 @pytest.mark.parametrize("basis, tol_re, tol_unstable", [("static", 4.0, 0.03), ("static2", 2.0, 0.01)])
-def test_static_basis_agrees_with_the_nominal_krylov_basis_and_is_deterministic(case, basis, tol_re, tol_unstable):
+def test_static_basis_agrees_with_the_per_realisation_basis_and_is_deterministic(case, basis, tol_re, tol_unstable):
     """Same rough realisation as tests/test_fe_realisation.py: the fixed basis gives the same mode
-    count and stability verdicts as the nominal basis with three Krylov blocks, frequencies within
-    1e-3, growth rates within 4 1/s and the unstable pair's within 3 % (with the second-order pair
-    terms, ``static2``: 2 1/s and 1 %). Measured on the coarse mesh against the per-realisation
-    real-mode basis: ``static`` frequencies 3.2e-4, growth rates 3.7 1/s largest, 2.3e-3 median,
-    unstable pair 263.6 vs 267.4 1/s; ``static2`` 9.2e-5, 1.27 and 5.8e-4 1/s, 266.1; the Krylov
-    basis 1.5e-4, 0.98 and 2.2e-3 1/s, 266.4. Repeated calls give the same bits."""
+    count and stability verdicts as the per-realisation real-mode basis, frequencies within 1e-3,
+    growth rates within 4 1/s and the unstable pair's within 3 % (with the second-order pair terms,
+    ``static2``: 2 1/s and 1 %). Measured on the coarse mesh of the homogenised ring: ``static``
+    frequencies 3.2e-4, growth rates 3.7 1/s largest, unstable pair 263.6 vs 267.4 1/s; ``static2``
+    9.2e-5, 1.27 1/s, 266.1. With the three-layer ring (two unstable modes, 287.3 and 251.8 1/s):
+    ``static`` 4.4e-4, 3.8 1/s, 283.5 and 252.7; ``static2`` 3.0e-5, 1.13 1/s, 286.2 and 251.9, where
+    the nominal basis with three Krylov blocks, this test's reference before, gives 246.0 for the
+    second (so it is not used as the reference). Repeated calls give the same bits."""
     model, rough, _, _, _, _ = case
-    a, _ = evaluate(model, PARAMS, rough, basis="nominal")
+    a, _ = evaluate(model, PARAMS, rough)
     b, eb = evaluate(model, PARAMS, rough, basis=basis)
     assert b.n_modes == a.n_modes
     i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
     la, lb = a.eigenvalues[i], b.eigenvalues[j]
+    print(f"{basis}: max freq rel {np.max(np.abs(lb.imag / la.imag - 1)):.3g}, max |d re| "
+          f"{np.max(np.abs(lb.real - la.real)):.3g}, unstable {la.real[a.unstable[i]]} vs {lb.real[a.unstable[i]]}")
     assert np.max(np.abs(lb.imag / la.imag - 1)) < 1e-3
     assert np.max(np.abs(lb.real - la.real)) < tol_re
     assert np.array_equal(a.unstable[i], b.unstable[j]) and a.unstable.any()

@@ -4,7 +4,9 @@ The rotor cross-section (r, z) is three blocks on one tensor grid: the friction 
 ``[ring_inner_radius, outer_radius] x [0, ring_thickness]``, the hat wall
 ``[ring_inner_radius - hat_wall_thickness, ring_inner_radius] x [0, hat_height]`` and the flange
 ``[hub_radius, hat wall] x [hat_height - flange_thickness, hat_height]``, swept over the full
-circle. Each pad is a lining block on a backplate block, swept over an arc; its radii and angles
+circle. With ``rotor.cheek_thickness > 0`` the planes ``z = cheek_thickness`` and
+``z = ring_thickness - cheek_thickness`` are grid planes too, so each ring element lies in one
+cheek or in the vane layer between them (:func:`ring_cheek_elements`). Each pad is a lining block on a backplate block, swept over an arc; its radii and angles
 are grid lines of the rotor grid, so every lining contact-face node coincides with a rotor face
 node (node-to-node contact pairs). The inboard pad sits below the ring (lining face on z = 0), the
 outboard pad above it (lining face on z = ring_thickness).
@@ -19,7 +21,7 @@ import numpy as np
 from .mesh import SweptMesh, subdivide, swept_hex_mesh
 from .spec import BrakeSpec
 
-__all__ = ["BrakeGeometry", "build_geometry", "ROTOR_TAGS", "PAD_TAGS"]
+__all__ = ["BrakeGeometry", "build_geometry", "ring_cheek_elements", "ROTOR_TAGS", "PAD_TAGS"]
 
 #: element tags of the rotor mesh
 ROTOR_TAGS = {"ring": 0, "hat_wall": 1, "flange": 2}
@@ -69,6 +71,12 @@ def _check_order(spec: BrakeSpec):
     for (na, a), (nb, b) in zip(chain[:-1], chain[1:]):
         if not a < b:
             raise ValueError(f"rotor/pad radii must increase: {na} = {a:.4g} m is not below {nb} = {b:.4g} m")
+    if not 2 * s["rotor.cheek_thickness"] < s["rotor.ring_thickness"]:
+        raise ValueError(
+            f"two cheeks of rotor.cheek_thickness {s['rotor.cheek_thickness']:.4g} m must leave a vane layer "
+            f"inside ring_thickness {s['rotor.ring_thickness']:.4g} m (expected cheek_thickness below "
+            f"{0.5 * s['rotor.ring_thickness']:.4g} m)"
+        )
     if not s["rotor.flange_thickness"] < s["rotor.hat_height"] - s["rotor.ring_thickness"]:
         raise ValueError(
             f"flange_thickness {s['rotor.flange_thickness']:.4g} m must be below hat_height - ring_thickness "
@@ -98,7 +106,9 @@ def build_geometry(spec: BrakeSpec) -> BrakeGeometry:
     r_pi, r_po = s["pads.inner_radius"], s["pads.outer_radius"]
     t_r, H, t_f = s["rotor.ring_thickness"], s["rotor.hat_height"], s["rotor.flange_thickness"]
     r_grid = subdivide([s["rotor.hub_radius"], s["rotor.bolt_circle_radius"], r_w0, r_ri, r_pi, r_po, r_o], hr)
-    z_grid = subdivide([0.0, t_r, H - t_f, H], hz)
+    t_c = s["rotor.cheek_thickness"]
+    # a ventilated ring's cheek/vane-layer interfaces are grid planes (every element in one layer)
+    z_grid = subdivide([0.0, *((t_c, t_r - t_c) if t_c > 0 else ()), t_r, H - t_f, H], hz)
     theta_grid = np.linspace(0.0, 2 * np.pi, n_theta + 1)
 
     def rotor_tag(r, th, z):
@@ -147,3 +157,26 @@ def build_geometry(spec: BrakeSpec) -> BrakeGeometry:
         backplate_theta=bp,
         planes=planes,
     )
+
+
+def ring_cheek_elements(spec: BrakeSpec, rotor: SweptMesh) -> np.ndarray:
+    """Which rotor elements are friction-ring cheeks (solid cast iron) rather than vane layer.
+
+    Parameters
+    ----------
+    spec : BrakeSpec
+    rotor : SweptMesh
+        The rotor mesh of :func:`build_geometry` for this spec.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_elements,)
+        True for ring elements whose centroid lies within ``rotor.cheek_thickness`` of a friction
+        face; all False when the cheek thickness is 0 (homogenised ring).
+    """
+    t_c, t_r = spec["rotor.cheek_thickness"], spec["rotor.ring_thickness"]
+    ring = rotor.element_tags == ROTOR_TAGS["ring"]
+    if t_c <= 0:
+        return np.zeros(ring.shape, dtype=bool)
+    zc = rotor.polar[rotor.element_nodes(), 2].mean(axis=0)  # (n_el,) centroid heights [m]
+    return ring & ((zc < t_c) | (zc > t_r - t_c))

@@ -41,7 +41,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from .assembly import element_volumes, facet_weights, mass_matrix, stiffness_matrices
-from .geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry
+from .geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry, ring_cheek_elements
 from .materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
 from .spec import BrakeSpec
 
@@ -158,7 +158,11 @@ class BrakeModel:
     dof_group : ndarray of int, shape (n_free,)
         Index into :data:`ENERGY_GROUPS`.
     volumes : dict of str -> float [m^3]
+        Per part: ``rotor_ring`` (the friction ring's ``ring_material``: the whole ring when it is
+        homogenised, the vane layer when ``rotor.cheek_thickness > 0``), ``ring_cheeks`` (0 when
+        homogenised), ``top_hat``, and each pad's lining and backplate.
     densities : dict of str -> float [kg/m^3]
+        The same parts' densities.
     masses : dict of str -> float [kg]
         Per component of :data:`COMPONENTS` but the rotation nodes, from ``M`` (translations).
     lumped : dict of str -> LumpedBody
@@ -456,6 +460,8 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
                                       s["rotor.ring_material.nu_normal"])
     D_hat = isotropic_D(s["rotor.hat_material.E"], s["rotor.hat_material.nu"])
     D_bp = isotropic_D(s["pads.backplate.E"], s["pads.backplate.nu"])
+    # a ventilated ring's cheeks are solid cast iron like the hat (one casting); the vane layer
+    # between them (or the whole homogenised ring) is ring_material
     rho = {"ring": s["rotor.ring_material.density"], "hat": s["rotor.hat_material.density"],
            "lining": s["pads.lining.density"], "backplate": s["pads.backplate.density"]}
 
@@ -463,14 +469,19 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     t1 = time.perf_counter()
     ring_el = rot.element_tags == ROTOR_TAGS["ring"]
     hat_el = ~ring_el
-    (K_ring,) = stiffness_matrices(rot, [D_ring], ring_el)
-    (K_hat,) = stiffness_matrices(rot, [D_hat], hat_el)
-    M_rot = mass_matrix(rot, rho["ring"], ring_el) + mass_matrix(rot, rho["hat"], hat_el)
+    cheek_el = ring_cheek_elements(s, rot)
+    core_el = ring_el & ~cheek_el
+    iron_el = hat_el | cheek_el
+    (K_ring,) = stiffness_matrices(rot, [D_ring], core_el)
+    (K_hat,) = stiffness_matrices(rot, [D_hat], iron_el)
+    M_rot = mass_matrix(rot, rho["ring"], core_el) + mass_matrix(rot, rho["hat"], iron_el)
     K_el = _block(K_ring + K_hat, 0, n)
     M_all = _block(M_rot, 0, n)
     K_lin = [sp.csr_matrix((n, n)) for _ in range(5)]
     basis = voigt_basis()
-    vol = {"rotor_ring": float(element_volumes(rot)[ring_el].sum()), "top_hat": float(element_volumes(rot)[hat_el].sum())}
+    v_rot = element_volumes(rot)
+    vol = {"rotor_ring": float(v_rot[core_el].sum()), "ring_cheeks": float(v_rot[cheek_el].sum()),
+           "top_hat": float(v_rot[hat_el].sum())}
     for name, pm, o in (("inner", ip, off[1]), ("outer", op, off[2])):
         lin_el = pm.element_tags == PAD_TAGS["lining"]
         parts = stiffness_matrices(pm, list(basis), lin_el)
@@ -631,7 +642,7 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
         ci = COMPONENTS.index(name)
         d = np.nonzero(node_component[np.arange(n) // 3] == ci)[0]
         masses[name] = float(M_all[d][:, d].sum() / 3.0)
-    dens = {"rotor_ring": rho["ring"], "top_hat": rho["hat"], "inner_lining": rho["lining"], "outer_lining": rho["lining"],
+    dens = {"rotor_ring": rho["ring"], "ring_cheeks": rho["hat"], "top_hat": rho["hat"], "inner_lining": rho["lining"], "outer_lining": rho["lining"],
             "inner_backplate": rho["backplate"], "outer_backplate": rho["backplate"]}
     return BrakeModel(
         spec=spec, geometry=geo, n_nodes=n_nodes, coords=coords, node_component=node_component, free=free,

@@ -78,8 +78,15 @@ CHOICES: dict[str, tuple[str, ...]] = {
 #: (it grows by 1.5x until the last mode is above the cut-off); a start near the final count saves
 #: restarts on a big mesh. It is a solver setting: it leaves the mesh, the DOFs and the converged
 #: modes unchanged, so it is not part of :meth:`BrakeSpec.topology_key`.
-OPTIONAL: dict[str, float] = {f"mesh.{lv}.start_modes": 40.0 for lv in LEVELS}
-OPTIONAL_UNITS: dict[str, str] = {k: "1" for k in OPTIONAL}
+#: ``rotor.cheek_thickness``: thickness of each solid cheek of a ventilated friction ring. At 0
+#: (the default) the ring is one homogenised solid of ``rotor.ring_material``; above 0 the ring is
+#: three layers through its thickness: two cheeks of ``rotor.hat_material`` (the rotor is one
+#: casting) on the two friction faces and, between them, the vane layer of ``rotor.ring_material``.
+#: It fixes the mesh, so unlike ``start_modes`` it is part of the topology key.
+OPTIONAL: dict[str, float] = {**{f"mesh.{lv}.start_modes": 40.0 for lv in LEVELS}, "rotor.cheek_thickness": 0.0}
+OPTIONAL_UNITS: dict[str, str] = {**{f"mesh.{lv}.start_modes": "1" for lv in LEVELS}, "rotor.cheek_thickness": "m"}
+#: optional solver settings: left out of the topology key
+SOLVER_SETTINGS = frozenset(f"mesh.{lv}.start_modes" for lv in LEVELS)
 
 #: array fields and their SI dimension
 TABLES: dict[str, str] = {"damping.table_frequency": "Hz", "damping.table_ratio": "1"}
@@ -186,7 +193,7 @@ class BrakeSpec:
         """Hash of everything that fixes the mesh and DOFs (geometry and mesh level)."""
         keys = sorted(k for k in self.values if k.startswith(("rotor.", "pads.", "mesh.")) and "material" not in k
                       and not k.startswith("pads.lining") and not k.startswith("pads.backplate")
-                      and k not in OPTIONAL)
+                      and k not in SOLVER_SETTINGS)
         payload = json.dumps({"v": [(k, self.values[k]) for k in keys], "c": self.choices}, sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
@@ -209,8 +216,12 @@ def _from_document(doc: Mapping, source: str) -> BrakeSpec:
             raise ValueError(f"spec {source}: unknown field {key!r}")
     for key, default in OPTIONAL.items():
         values.setdefault(key, default)
+    for key in SOLVER_SETTINGS:
         if values[key] < 1:
             raise ValueError(f"spec {source}: {key} must be at least 1, got {values[key]:g}")
+    if values["rotor.cheek_thickness"] < 0:
+        raise ValueError(f"spec {source}: rotor.cheek_thickness must be at least 0 m, "
+                         f"got {values['rotor.cheek_thickness']:g} m")
     return BrakeSpec(values=values, choices=choices, tables=tables, source=source, raw=doc)
 
 

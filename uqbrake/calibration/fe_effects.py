@@ -115,8 +115,8 @@ def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, flo
     free DOFs. It breaks the rotor's axial symmetry, which no candidate does.
     """
     from oracle.fe.assembly import stiffness_matrices
-    from oracle.fe.geometry import ROTOR_TAGS
-    from oracle.fe.materials import transversely_isotropic_D
+    from oracle.fe.geometry import ROTOR_TAGS, ring_cheek_elements
+    from oracle.fe.materials import isotropic_D, transversely_isotropic_D
 
     lo, hi = theta_range
     if not (-np.pi <= lo < hi <= np.pi):
@@ -131,7 +131,12 @@ def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, flo
     D = transversely_isotropic_D(s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"],
                                  s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"],
                                  s["rotor.ring_material.nu_normal"])
-    (K,) = stiffness_matrices(rot, [D], sel)
+    cheek = ring_cheek_elements(s, rot)  # a ventilated ring's solid cheeks are hat material
+    (K,) = stiffness_matrices(rot, [D], sel & ~cheek)
+    if np.any(sel & cheek):
+        (K_c,) = stiffness_matrices(rot, [isotropic_D(s["rotor.hat_material.E"], s["rotor.hat_material.nu"])],
+                                    sel & cheek)
+        K = K + K_c
     n = 3 * model.n_nodes
     K = K.tocoo()
     return (float(factor) - 1.0) * free_projector(model, sp.coo_matrix((K.data, (K.row, K.col)), shape=(n, n)))
