@@ -21,8 +21,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
-#: the commit whose report.json this run replaces (the coarse run on the earlier lumped-body model)
-PREVIOUS = "9f72b50"
+#: the commit whose report.json this run replaces (the coarse run on the homogenised friction ring)
+PREVIOUS = "2b84297"
 REL = "experiments/results/calibration_table1/report.json"
 
 
@@ -87,8 +87,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
         "",
         "README written by `make_readme.py` (this folder) from `report.json` and `run.txt`.",
         "",
-        "Model: `oracle.fe` default brake spec on the **coarse** mesh (calliper and bracket as 6-DOF rigid",
-        "lumped bodies), real modes of the assembled brake at rest (friction off, contact at the clamping",
+        "Model: `oracle.fe` default brake spec on the **coarse** mesh (friction ring of two cast-iron cheeks",
+        "and a vane layer; calliper and bracket as 6-DOF rigid lumped bodies), real modes of the assembled brake at rest (friction off, contact at the clamping",
         "pressure), full sparse eigensolve per evaluation (`basis = \"full\"`). Declared parameters: "
         + ", ".join(f"`{n}`" for n in rep["declared"]) + f"; noise {rep['noise']} (the paper states no",
         "frequency uncertainty; the chi-square verdicts depend on this assumption). Pairing by "
@@ -116,7 +116,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
     if prev is not None:
         ps = prev["summary"]
         lines.append(
-            f"  Previous coarse run (commit `{PREVIOUS}`, earlier lumped-body model, {len(prev['ranking'])} candidates): "
+            f"  Previous coarse run (commit `{PREVIOUS}`, friction ring homogenised through its thickness, "
+            f"{len(prev['ranking'])} candidates): "
             f"{ps['mean_abs_error_pct_before']:.2f} % nominal, {ps['mean_abs_error_pct_calibrated']:.2f} % calibrated, "
             f"{ps['heldout_mean_abs_error_pct_calibrated']:.2f} % held-out over its {prev['n_paired']} paired modes"
             + _same_modes(rep, prev) + ".")
