@@ -6,10 +6,11 @@ The rotor cross-section (r, z) is three blocks on one tensor grid: the friction 
 ``[hub_radius, hat wall] x [hat_height - flange_thickness, hat_height]``, swept over the full
 circle. With ``rotor.cheek_thickness > 0`` the planes ``z = cheek_thickness`` and
 ``z = ring_thickness - cheek_thickness`` are grid planes too, so each ring element lies in one
-cheek or in the vane layer between them (:func:`ring_cheek_elements`). Each pad is a lining block on a backplate block, swept over an arc; its radii and angles
-are grid lines of the rotor grid, so every lining contact-face node coincides with a rotor face
-node (node-to-node contact pairs). The inboard pad sits below the ring (lining face on z = 0), the
-outboard pad above it (lining face on z = ring_thickness).
+cheek or in the vane layer between them (:func:`ring_cheek_elements`). Each pad is a lining block
+on a backplate block, swept over an arc; its radii and angles are grid lines of the rotor grid, so
+every lining contact-face node coincides with a rotor face node (node-to-node contact pairs). The
+inboard pad sits below the ring (lining face on z = 0), the outboard pad above it (lining face on
+z = ring_thickness).
 """
 
 from __future__ import annotations
