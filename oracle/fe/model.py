@@ -45,7 +45,7 @@ from .geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry, ring_
 from .materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
 from .spec import BrakeSpec
 
-__all__ = ["BrakeModel", "ContactPairs", "LumpedBody", "build_model", "lining_D", "rigid_body_motions",
+__all__ = ["BrakeModel", "ContactPairs", "LumpedBody", "build_model", "lining_D", "rigid_body_motions", "rotor_stiffness",
            "rigid_attachment", "COMPONENTS", "ENERGY_GROUPS", "LUMPED_BODIES"]
 
 #: component labels, in node-numbering order; the last two label the rotation nodes of the lumped bodies
@@ -339,6 +339,36 @@ def _unit_r(th):
     return np.array([np.cos(th), np.sin(th), 0.0])
 
 
+def rotor_stiffness(spec: BrakeSpec, rotor, elements: np.ndarray) -> sp.csr_matrix:
+    """Elastic stiffness [N/m] of the chosen rotor elements, each with its own material.
+
+    The vane layer (the whole friction ring when it is homogenised) is ``rotor.ring_material``,
+    transversely isotropic about the rotor axis; the ring's cheeks, the hat wall and the flange are
+    ``rotor.hat_material`` (the rotor is one casting; :func:`~oracle.fe.geometry.ring_cheek_elements`).
+
+    Parameters
+    ----------
+    spec : BrakeSpec
+    rotor : SweptMesh
+        The rotor mesh of :func:`~oracle.fe.geometry.build_geometry` for this spec.
+    elements : ndarray of bool, shape (n_elements,)
+        Which rotor elements to assemble.
+
+    Returns
+    -------
+    csr_matrix, shape (3 n_rotor_nodes, 3 n_rotor_nodes)
+    """
+    s = spec
+    D_ring = transversely_isotropic_D(s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"],
+                                      s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"],
+                                      s["rotor.ring_material.nu_normal"])
+    D_iron = isotropic_D(s["rotor.hat_material.E"], s["rotor.hat_material.nu"])
+    core = (rotor.element_tags == ROTOR_TAGS["ring"]) & ~ring_cheek_elements(s, rotor)
+    (K_core,) = stiffness_matrices(rotor, [D_ring], elements & core)
+    (K_iron,) = stiffness_matrices(rotor, [D_iron], elements & ~core)
+    return (K_core + K_iron).tocsr()
+
+
 def _block(A: sp.spmatrix, offset: int, n: int) -> sp.csr_matrix:
     A = A.tocoo()
     return sp.coo_matrix((A.data, (A.row + offset, A.col + offset)), shape=(n, n)).tocsr()
@@ -455,10 +485,6 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     node_component = np.repeat(np.arange(len(COMPONENTS)), np.diff(off))
 
     # --- materials
-    D_ring = transversely_isotropic_D(s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"],
-                                      s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"],
-                                      s["rotor.ring_material.nu_normal"])
-    D_hat = isotropic_D(s["rotor.hat_material.E"], s["rotor.hat_material.nu"])
     D_bp = isotropic_D(s["pads.backplate.E"], s["pads.backplate.nu"])
     # a ventilated ring's cheeks are solid cast iron like the hat (one casting); the vane layer
     # between them (or the whole homogenised ring) is ring_material
@@ -472,10 +498,8 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     cheek_el = ring_cheek_elements(s, rot)
     core_el = ring_el & ~cheek_el
     iron_el = hat_el | cheek_el
-    (K_ring,) = stiffness_matrices(rot, [D_ring], core_el)
-    (K_hat,) = stiffness_matrices(rot, [D_hat], iron_el)
     M_rot = mass_matrix(rot, rho["ring"], core_el) + mass_matrix(rot, rho["hat"], iron_el)
-    K_el = _block(K_ring + K_hat, 0, n)
+    K_el = _block(rotor_stiffness(s, rot, np.ones(rot.element_tags.shape, dtype=bool)), 0, n)
     M_all = _block(M_rot, 0, n)
     K_lin = [sp.csr_matrix((n, n)) for _ in range(5)]
     basis = voigt_basis()

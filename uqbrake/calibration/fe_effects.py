@@ -114,9 +114,8 @@ def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, flo
     elements whose centroid angle lies in ``theta_range`` [rad] (``(lo, hi)``, ``-pi <= lo < hi <= pi``),
     free DOFs. It breaks the rotor's axial symmetry, which no candidate does.
     """
-    from oracle.fe.assembly import stiffness_matrices
-    from oracle.fe.geometry import ROTOR_TAGS, ring_cheek_elements
-    from oracle.fe.materials import isotropic_D, transversely_isotropic_D
+    from oracle.fe.geometry import ROTOR_TAGS
+    from oracle.fe.model import rotor_stiffness
 
     lo, hi = theta_range
     if not (-np.pi <= lo < hi <= np.pi):
@@ -128,15 +127,7 @@ def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, flo
     sel = (rot.element_tags == ROTOR_TAGS["ring"]) & (th >= lo) & (th <= hi)
     if not sel.any():
         raise ValueError(f"no ring element has its centroid in theta_range {theta_range}")
-    D = transversely_isotropic_D(s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"],
-                                 s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"],
-                                 s["rotor.ring_material.nu_normal"])
-    cheek = ring_cheek_elements(s, rot)  # a ventilated ring's solid cheeks are hat material
-    (K,) = stiffness_matrices(rot, [D], sel & ~cheek)
-    if np.any(sel & cheek):
-        (K_c,) = stiffness_matrices(rot, [isotropic_D(s["rotor.hat_material.E"], s["rotor.hat_material.nu"])],
-                                    sel & cheek)
-        K = K + K_c
+    K = rotor_stiffness(s, rot, sel)  # vane layer and solid cheeks, each with its material
     n = 3 * model.n_nodes
     K = K.tocoo()
     return (float(factor) - 1.0) * free_projector(model, sp.coo_matrix((K.data, (K.row, K.col)), shape=(n, n)))
