@@ -69,6 +69,19 @@ def test_element_kernel_any_D_matches_linear_split():
     assert abs(K - K.T).max() <= 1e-14 * abs(K).max()
 
 
+def test_element_subsets_add_up_and_an_empty_subset_is_a_zero_matrix():
+    """K of a split element set is the sum of its parts; no elements gives zeros of full size."""
+    m = _annulus(0.1, 0.15, 0.01, 8, 1)
+    D = isotropic_D(115e9, 0.26)
+    first = np.arange(m.n_elements) < m.n_elements // 3
+    (K,) = stiffness_matrices(m, [D])
+    (Ka,) = stiffness_matrices(m, [D], first)
+    (Kb,) = stiffness_matrices(m, [D], ~first)
+    assert abs(K - Ka - Kb).max() <= 1e-12 * abs(K).max()
+    (K0,) = stiffness_matrices(m, [D], np.zeros(m.n_elements, bool))
+    assert K0.shape == K.shape and K0.nnz == 0
+
+
 def test_free_rotor_and_pad_have_six_rigid_body_modes(coarse):
     for mesh, D, rho in ((coarse.geometry.rotor, isotropic_D(115e9, 0.26), 7200.0),
                          (coarse.geometry.inner_pad, isotropic_D(210e9, 0.3), 7850.0)):
@@ -247,10 +260,13 @@ def test_spring_families_add_up_and_give_the_declared_rotational_stiffnesses(coa
 
 
 def _iron_ring(spec):
-    """The spec with the ring material set to the hat's isotropic iron (as transversely isotropic)."""
+    """The spec with the ring material set to the hat's isotropic iron, written as orthotropic in
+    (r, theta, z) so that the vane layer goes through the cylindrical assembly path."""
     E, nu, rho = spec["rotor.hat_material.E"], spec["rotor.hat_material.nu"], spec["rotor.hat_material.density"]
+    G = E / (2 * (1 + nu))
     return spec.replace(values={"rotor.ring_material.E_in_plane": E, "rotor.ring_material.E_normal": E,
-                                "rotor.ring_material.G_transverse": E / (2 * (1 + nu)),
+                                "rotor.ring_material.G_transverse": G, "rotor.ring_material.E_circumferential": E,
+                                "rotor.ring_material.G_radial_axial": G, "rotor.ring_material.G_in_plane": G,
                                 "rotor.ring_material.nu_in_plane": nu, "rotor.ring_material.nu_normal": nu,
                                 "rotor.ring_material.density": rho})
 

@@ -73,7 +73,9 @@ def test_rotor_modes_get_nodal_diameters_and_circles_from_the_observation_dofs(c
     # share of the ring's out-of-plane DOFs in each mode's kinetic energy
     e = X * (m.M @ X)
     share = e[m.dof_group == 0].sum(axis=0) / e.sum(axis=0)
-    bending = share > 0.5
+    # 0.4: with the radial-vane layer orthotropic in (r, theta, z) the ring's (m,1) modes carry
+    # 48-53 % of their energy out of plane ((1,1) 0.48, (2,1) 0.50, (0,1) 0.51, (3,1) 0.53)
+    bending = share > 0.4
     assert bending.sum() >= 25
     np.testing.assert_array_equal(mo[bending], md[bending])
     np.testing.assert_array_equal(no[bending], nd[bending])

@@ -99,13 +99,16 @@ def test_evaluate_is_deterministic(model, rough):
 def test_projection_agrees_with_full_space_solution():
     """Rayleigh damping (sparse, so the full-space solver can take it), flat lining, mu = 0.39, 1-4 kHz.
 
-    Measured on this mesh (three-layer ring) with real modes of the frictionless system up to
-    2 x fmax: 30 = 30 modes, frequency errors up to 6.9e-4; real parts of the modes friction leaves
-    alone (|sigma| < 10 s^-1, Rayleigh-damped) within about 0.02 s^-1; the two friction-coupled
-    pairs at 3.2 and 3.36 kHz (|sigma| of 17-71 s^-1, one mode of each unstable) 1-4 % off: real
-    parts converge slowly under projection (DESIGN.md). Tolerances: 1e-3 in frequency; 0.05 s^-1
-    on the uncoupled real parts; 20 % and the same stability verdict on the coupled ones. (With the
-    earlier homogenised ring the coupled pairs lay in 1-3 kHz; this band holds them now.)
+    Friction's share of a growth rate is its departure from the Rayleigh value
+    :math:`-(\\alpha + \\beta\\omega^2)/2`. Measured on this mesh (three-layer ring, radial-vane
+    layer orthotropic in (r, theta, z)) with real modes of the frictionless system up to 2 x fmax:
+    28 = 28 modes, frequency errors up to 6.8e-4; the modes friction leaves alone sit on the
+    Rayleigh value (projection and full space within 0.004 s^-1 of each other); two pairs are
+    friction-coupled: 3366 Hz (+105.3 / -119.2 s^-1 full space, +103.1 / -117.0 projected, one
+    mode unstable) and 3559 Hz (-1.22 / -13.79 against -7.50 Rayleigh; projected -0.52 / -14.49):
+    real parts converge slowly under projection (DESIGN.md), here by 2-11 % of friction's share.
+    Tolerances: 1e-3 in frequency; 0.02 s^-1 where friction's share is below 0.5 s^-1 and 20 % of
+    friction's share above; the same stability verdict.
     """
     band = dict(fmin=1000.0, fmax=4000.0)
     spec = load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"})
@@ -116,10 +119,12 @@ def test_projection_agrees_with_full_space_solution():
     i, j = match_eigenvalues(f.eigenvalues, p.eigenvalues)
     lf, lp = f.eigenvalues[i], p.eigenvalues[j]
     np.testing.assert_allclose(lp.imag, lf.imag, rtol=1e-3)
-    coupled = np.abs(lf.real) > 10.0
-    assert coupled.any() and (lf.real > 0).any()  # the case does exercise a friction instability
-    assert np.all(np.abs(lp.real - lf.real)[~coupled] <= 0.05), (lf.real, lp.real)
-    assert np.all(np.abs(lp.real - lf.real)[coupled] <= 0.2 * np.abs(lf.real[coupled])), (lf.real, lp.real)
+    rayleigh = -(spec["damping.rayleigh_alpha"] + spec["damping.rayleigh_beta"] * lf.imag**2) / 2
+    share = np.abs(lf.real - rayleigh)
+    coupled = share > 0.5
+    assert coupled.sum() >= 2 and (lf.real > 0).any()  # the case does exercise a friction instability
+    assert np.all(np.abs(lp.real - lf.real)[~coupled] <= 0.02), (lf.real, lp.real)
+    assert np.all(np.abs(lp.real - lf.real)[coupled] <= 0.2 * share[coupled]), (lf.real, lp.real)
     np.testing.assert_array_equal(p.unstable[j], f.unstable[i])
 
 
@@ -131,26 +136,27 @@ def test_modal_damping_rejected_by_full_solver(model):
 def test_nominal_corrected_basis_matches_the_per_realisation_basis():
     """A rough lining with changed moduli: the nominal basis + 3 block-Krylov static corrections
     (Rayleigh-Ritz) reproduces the per-realisation real-mode projection. Measured on the coarse
-    mesh (three-layer ring): same mode count, frequencies within 1.4e-4 (tolerance 1e-3), growth
-    rates below 200 1/s in magnitude within 0.6 1/s (tolerance 2 1/s), the larger ones (the
-    coupled pairs) within 2.3 %, e.g. 246.0 vs 251.8 1/s and -304.1 vs -310.0 1/s (tolerance 3 %; with the
-    earlier homogenised ring it was 267.16 vs 267.26), at a third of the cost or less."""
+    mesh (three-layer ring, radial-vane layer orthotropic in (r, theta, z)) at mu = 0.6: same mode
+    count (75), frequencies within 4.7e-4 (tolerance 1e-3), growth rates below 200 1/s in
+    magnitude within 1.33 1/s; the friction-coupled pair at 8.87/8.88 kHz within 2.0 %
+    (-682.6 vs -670.8 and +463.7 vs +454.6 1/s; with the transversely isotropic vane layer the
+    coupled pairs were 2.3 % off, and with the homogenised ring 0.04 %). Tolerance on growth rates:
+    2 1/s + 3 % of their size (modal damping alone now reaches 570 1/s, so size does not tell
+    coupled from damped); the same three unstable modes."""
     from oracle.cea import match_eigenvalues
     from oracle.fe import build_model, evaluate, load_spec
 
     model = build_model(load_spec(level="coarse"))
     rough = np.random.default_rng(0).beta(35.79, 15.39, size=model.pairs.n) * 360e-6
-    params = {"mu_c": 0.5, "E_x": 12e9, "E_z": 2.2e9, "G_xz": 3.5e9}
+    params = {"mu_c": 0.6, "E_x": 10e9, "E_z": 3.5e9, "G_xz": 3.0e9}
     a, _ = evaluate(model, params, rough)
     b, _ = evaluate(model, params, rough, basis="nominal")
     assert b.n_modes == a.n_modes
     i, j = match_eigenvalues(a.eigenvalues, b.eigenvalues)
     assert np.max(np.abs(b.eigenvalues[j].imag / a.eigenvalues[i].imag - 1)) < 1e-3
     ra, rb = a.eigenvalues[i].real, b.eigenvalues[j].real
-    pair = np.abs(ra) > 200.0  # the strongly friction-coupled pairs (damping alone stays below 250 1/s)
-    assert ra.max() > 200.0
-    assert np.max(np.abs(rb - ra)[~pair]) < 2.0
-    assert np.max(np.abs(rb[pair] / ra[pair] - 1)) < 0.03
+    assert ra.max() > 200.0 and a.unstable.sum() >= 2  # a strongly friction-coupled, unstable pair
+    assert np.all(np.abs(rb - ra) <= 2.0 + 0.03 * np.abs(ra)), np.max(np.abs(rb - ra) - 0.03 * np.abs(ra))
     assert np.array_equal(a.unstable[i], b.unstable[j])
     flat, _ = evaluate(model, {"mu_c": 0.5}, None, basis="nominal")  # nominal stiffness: the basis itself
     ref, _ = evaluate(model, {"mu_c": 0.5}, None)

@@ -12,7 +12,7 @@ from oracle.fe import realisation as R
 from oracle.fe.damping import modal_damping_ratios
 from oracle.fe.static_basis import reduced_stiffness, static_cea, static_dofs
 
-PARAMS = {"mu_c": 0.5, "E_x": 12e9, "E_z": 2.2e9, "G_xz": 3.5e9}
+PARAMS = {"mu_c": 0.6, "E_x": 10e9, "E_z": 3.5e9, "G_xz": 3.0e9}
 
 
 @pytest.fixture(scope="module")
@@ -138,17 +138,18 @@ def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(case):
     np.testing.assert_allclose(out.residuals, be, rtol=1e-3, atol=1e-11)
 
 
-@pytest.mark.parametrize("basis, tol_re, tol_unstable", [("static", 4.0, 0.03), ("static2", 2.0, 0.01)])
+@pytest.mark.parametrize("basis, tol_re, tol_unstable", [("static", 6.0, 0.05), ("static2", 3.0, 0.025)])
 def test_static_basis_agrees_with_the_per_realisation_basis_and_is_deterministic(case, basis, tol_re, tol_unstable):
     """Same rough realisation as tests/test_fe_realisation.py: the fixed basis gives the same mode
     count and stability verdicts as the per-realisation real-mode basis, frequencies within 1e-3,
-    growth rates within 4 1/s and the unstable pair's within 3 % (with the second-order pair terms,
-    ``static2``: 2 1/s and 1 %). Measured on the coarse mesh of the homogenised ring: ``static``
-    frequencies 3.2e-4, growth rates 3.7 1/s largest, unstable pair 263.6 vs 267.4 1/s; ``static2``
-    9.2e-5, 1.27 1/s, 266.1. With the three-layer ring (two unstable modes, 287.3 and 251.8 1/s):
-    ``static`` 4.4e-4, 3.8 1/s, 283.5 and 252.7; ``static2`` 3.0e-5, 1.13 1/s, 286.2 and 251.9, where
-    the nominal basis with three Krylov blocks, this test's reference before, gives 246.0 for the
-    second (so it is not used as the reference). Repeated calls give the same bits."""
+    growth rates within 6 1/s and the unstable modes' within 5 % (with the second-order pair terms,
+    ``static2``: 3 1/s and 2.5 %). Measured on the coarse mesh, three-layer ring with the
+    radial-vane layer orthotropic in (r, theta, z), mu = 0.6 (three unstable modes, 228.2, 463.7
+    and 122.4 1/s): ``static`` frequencies 1.6e-4, growth rates 5.17 1/s largest, unstable 229.9,
+    465.9 and 127.6 (4.2 %); ``static2`` 1.0e-4, 2.24 1/s, 228.9, 465.9 and 124.6 (1.8 %). Earlier
+    models at mu = 0.5: homogenised ring ``static`` 3.7 1/s, unstable pair 263.6 vs 267.4 1/s,
+    ``static2`` 1.27 1/s; transversely isotropic vane layer ``static`` 3.8 1/s, ``static2``
+    1.13 1/s. Repeated calls give the same bits."""
     model, rough, _, _, _, _ = case
     a, _ = evaluate(model, PARAMS, rough)
     b, eb = evaluate(model, PARAMS, rough, basis=basis)

@@ -6,7 +6,8 @@ every quadrature point and forms
 
 .. math:: K_e = \\sum_q B_q^T D B_q\\,w_q |J_q|, \\qquad M_e = \\rho \\sum_q N_q N_q^T w_q |J_q|
 
-with batched matrix products over element chunks, for *any* 6x6 ``D``. This is 2-7x faster than
+with batched matrix products over element chunks, for *any* 6x6 ``D`` (constant, or turning with the
+polar angle for materials orthotropic in (r, theta, z): :func:`cylindrical_stiffness`). This is 2-7x faster than
 scikit-fem's generic forms (``../shared/notes/fe-solver-stack-measured.md``). Node DOFs are
 interleaved, ``dof = 3 * node + component``, in the merged node numbering of the mesh.
 """
@@ -16,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .cylindrical import HARMONICS, z_rotation_harmonics
 from .mesh import SweptMesh
 
-__all__ = ["stiffness_matrices", "mass_matrix", "element_volumes", "facet_weights"]
+__all__ = ["stiffness_matrices", "cylindrical_stiffness", "mass_matrix", "element_volumes", "facet_weights"]
 
 _CHUNK = 256  # elements per batch: B of 256 x 27 x 6 x 81 doubles is 27 MB
 
@@ -53,6 +55,47 @@ def _vector_dofs(mesh: SweptMesh, idx: np.ndarray) -> np.ndarray:
     return (3 * nodes.T[:, :, None] + np.arange(3)[None, None, :]).reshape(idx.size, -1)  # (e, 81)
 
 
+def _stiffness(mesh: SweptMesh, idx: np.ndarray, terms) -> list[sp.csr_matrix]:
+    """Stiffness matrices, one per entry of ``terms``; each entry is a list of (D, w) pairs.
+
+    Output k is :math:`\\sum_{(D, w)} \\sum_e \\sum_q B_q^T D B_q\\, w(x_q)\\, w_q |J_q|`, with
+    ``w`` a function of the quadrature-point coordinates (3, e, q) -> (e, q), or ``None`` for 1.
+    """
+    n = 3 * mesh.n_nodes
+    if idx.size == 0:
+        return [sp.csr_matrix((n, n)) for _ in terms]
+    # K_e[(a,i),(b,j)] = sum_q sum_kl G[q,a,k] C[i,k,j,l] G[q,b,l] w_q: form the gradient
+    # products H once per element and weight function, and contract with each C (one small GEMM)
+    Cs = [[(_tensor_of(D).transpose(1, 3, 0, 2).reshape(9, 9), w) for D, w in term] for term in terms]
+    weights = {id(w): w for term in terms for _, w in term}
+    xq = np.asarray(mesh.basis.global_coordinates()) if any(w is not None for w in weights.values()) else None
+    rows, cols = [], []
+    vals = [[] for _ in terms]
+    for s in range(0, idx.size, _CHUNK):
+        sel = idx[s : s + _CHUNK]
+        G, dx = _gradients(mesh, sel)  # (e, q, 27, 3), (e, q)
+        e, q, nb, _ = G.shape
+        Gr = G.reshape(e, q, nb * 3)
+        H = {}
+        for key, w in weights.items():
+            wq = dx if w is None else dx * w(xq[:, sel, :])
+            Hw = np.matmul(np.transpose(Gr * wq[:, :, None], (0, 2, 1)), Gr)  # (e, (a,k), (b,l))
+            H[key] = Hw.reshape(e, nb, 3, nb, 3).transpose(0, 1, 3, 2, 4).reshape(-1, 9)  # (e a b, (k,l))
+        dofs = _vector_dofs(mesh, sel)
+        rows.append(np.repeat(dofs, dofs.shape[1], axis=1).ravel())
+        cols.append(np.tile(dofs, (1, dofs.shape[1])).ravel())
+        for k, term in enumerate(Cs):
+            Ke = sum(H[id(w)] @ C for C, w in term)
+            vals[k].append(Ke.reshape(e, nb, nb, 3, 3).transpose(0, 1, 3, 2, 4).ravel())  # (e, a, i, b, j)
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    out = []
+    for v in vals:
+        A = sp.coo_matrix((np.concatenate(v), (r, c)), shape=(n, n)).tocsr()
+        A.sum_duplicates()
+        out.append(A)
+    return out
+
+
 def stiffness_matrices(mesh: SweptMesh, Ds, elements=None) -> list[sp.csr_matrix]:
     """Stiffness matrices of the chosen elements for each Voigt matrix in ``Ds``.
 
@@ -73,33 +116,44 @@ def stiffness_matrices(mesh: SweptMesh, Ds, elements=None) -> list[sp.csr_matrix
     for D in Ds:
         if D.shape != (6, 6):
             raise ValueError(f"each D must have shape (6, 6), got {D.shape}")
-    idx = _element_selection(mesh, elements)
-    n = 3 * mesh.n_nodes
-    rows, cols = [], []
-    vals = [[] for _ in Ds]
-    # K_e[(a,i),(b,j)] = sum_q sum_kl G[q,a,k] C[i,k,j,l] G[q,b,l] w_q: form the gradient
-    # products H once per element and contract with each C (one small GEMM per D)
-    Cs = [_tensor_of(D).transpose(1, 3, 0, 2).reshape(9, 9) for D in Ds]  # rows (k,l), cols (i,j)
-    for s in range(0, idx.size, _CHUNK):
-        sel = idx[s : s + _CHUNK]
-        G, dx = _gradients(mesh, sel)  # (e, q, 27, 3), (e, q)
-        e, q, nb, _ = G.shape
-        Gr = G.reshape(e, q, nb * 3)
-        H = np.matmul(np.transpose(Gr * dx[:, :, None], (0, 2, 1)), Gr)  # (e, (a,k), (b,l))
-        H = H.reshape(e, nb, 3, nb, 3).transpose(0, 1, 3, 2, 4).reshape(-1, 9)  # (e a b, (k,l))
-        dofs = _vector_dofs(mesh, sel)
-        rows.append(np.repeat(dofs, dofs.shape[1], axis=1).ravel())
-        cols.append(np.tile(dofs, (1, dofs.shape[1])).ravel())
-        for k, C in enumerate(Cs):
-            Ke = (H @ C).reshape(e, nb, nb, 3, 3).transpose(0, 1, 3, 2, 4)  # (e, a, i, b, j)
-            vals[k].append(Ke.ravel())
-    r, c = np.concatenate(rows), np.concatenate(cols)
-    out = []
-    for v in vals:
-        A = sp.coo_matrix((np.concatenate(v), (r, c)), shape=(n, n)).tocsr()
-        A.sum_duplicates()
-        out.append(A)
-    return out
+    return _stiffness(mesh, _element_selection(mesh, elements), [[(D, None)] for D in Ds])
+
+
+def cylindrical_stiffness(mesh: SweptMesh, D_local: np.ndarray, elements=None) -> sp.csr_matrix:
+    """Stiffness [N/m] of the chosen elements of a material orthotropic in (r, theta, z).
+
+    The material axes turn with the polar angle of each quadrature point: D is expanded in the
+    harmonics of :func:`oracle.fe.cylindrical.z_rotation_harmonics`, and each constant part is
+    assembled with its harmonic as a quadrature weight, which is exact at every quadrature point.
+
+    Parameters
+    ----------
+    mesh : SweptMesh
+    D_local : ndarray, shape (6, 6) [Pa]
+        Voigt D in the local frame (rr, tt, zz, tz, rz, rt), e.g.
+        :func:`oracle.fe.cylindrical.cylindrically_orthotropic_D`.
+    elements : array_like of int or bool, optional
+        Element subset (default: all).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (3 n_nodes, 3 n_nodes)
+    """
+    D_local = np.asarray(D_local, float)
+    if D_local.shape != (6, 6):
+        raise ValueError(f"D_local must have shape (6, 6), got {D_local.shape}")
+    A = z_rotation_harmonics(D_local)
+    term = []
+    for k, (order, kind) in enumerate(HARMONICS):
+        if order == 0:
+            w = None
+        elif kind == "c":
+            w = (lambda o: lambda x: np.cos(o * np.arctan2(x[1], x[0])))(order)
+        else:
+            w = (lambda o: lambda x: np.sin(o * np.arctan2(x[1], x[0])))(order)
+        term.append((A[k], w))
+    (K,) = _stiffness(mesh, _element_selection(mesh, elements), [term])
+    return K
 
 
 def mass_matrix(mesh: SweptMesh, density: float, elements=None) -> sp.csr_matrix:

@@ -83,8 +83,20 @@ CHOICES: dict[str, tuple[str, ...]] = {
 #: three layers through its thickness: two cheeks of ``rotor.hat_material`` (the rotor is one
 #: casting) on the two friction faces and, between them, the vane layer of ``rotor.ring_material``.
 #: It fixes the mesh, so unlike ``start_modes`` it is part of the topology key.
-OPTIONAL: dict[str, float] = {**{f"mesh.{lv}.start_modes": 40.0 for lv in LEVELS}, "rotor.cheek_thickness": 0.0}
-OPTIONAL_UNITS: dict[str, str] = {**{f"mesh.{lv}.start_modes": "1" for lv in LEVELS}, "rotor.cheek_thickness": "m"}
+#: ``rotor.ring_material.E_circumferential``, ``.G_radial_axial``, ``.G_in_plane``: with all three at
+#: 0 (the default) ``ring_material`` is transversely isotropic about the rotor axis (``E_in_plane``
+#: radially and circumferentially, ``G_transverse`` in both the r-z and theta-z planes). Any of them
+#: above 0 makes it orthotropic in (r, theta, z), as radial vanes are: ``E_in_plane`` is then the
+#: radial modulus, ``E_circumferential`` the circumferential one, ``G_transverse`` the theta-z shear
+#: (across the vanes), ``G_radial_axial`` the r-z shear (in the vanes' plane), ``G_in_plane`` the
+#: r-theta shear; one left at 0 takes its transversely isotropic value. Material values are not
+#: part of the topology key.
+RING_ORTHOTROPY = ("rotor.ring_material.E_circumferential", "rotor.ring_material.G_radial_axial",
+                   "rotor.ring_material.G_in_plane")
+OPTIONAL: dict[str, float] = {**{f"mesh.{lv}.start_modes": 40.0 for lv in LEVELS}, "rotor.cheek_thickness": 0.0,
+                              **{k: 0.0 for k in RING_ORTHOTROPY}}
+OPTIONAL_UNITS: dict[str, str] = {**{f"mesh.{lv}.start_modes": "1" for lv in LEVELS}, "rotor.cheek_thickness": "m",
+                                  **{k: "Pa" for k in RING_ORTHOTROPY}}
 #: optional solver settings: left out of the topology key
 SOLVER_SETTINGS = frozenset(f"mesh.{lv}.start_modes" for lv in LEVELS)
 
@@ -222,6 +234,10 @@ def _from_document(doc: Mapping, source: str) -> BrakeSpec:
     if values["rotor.cheek_thickness"] < 0:
         raise ValueError(f"spec {source}: rotor.cheek_thickness must be at least 0 m, "
                          f"got {values['rotor.cheek_thickness']:g} m")
+    for key in RING_ORTHOTROPY:
+        if values[key] < 0:
+            raise ValueError(f"spec {source}: {key} must be at least 0 Pa (0: the transversely isotropic "
+                             f"value), got {values[key]:g} Pa")
     return BrakeSpec(values=values, choices=choices, tables=tables, source=source, raw=doc)
 
 
