@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from oracle.factorize import spd_factor
-from oracle.fe.model import build_model
+from oracle.fe.model import build_model, ring_material_D
 from oracle.fe.realisation import evaluate, realisation_matrices
 from oracle.fe.spec import load_spec
 from uqbrake.threads import pin_blas_threads
@@ -80,6 +80,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
     med = {k: float(np.median([row[k] for row in rows])) for k in ("assembly_s", "contact_s", "eigen_s", "total_s")}
     return {
         "level": level, "spec": Path(spec.source).name, "ring_cheek_thickness_m": spec["rotor.cheek_thickness"],
+        "ring_material_cylindrically_orthotropic": ring_material_D(spec)[1],
         "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats,
         "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,

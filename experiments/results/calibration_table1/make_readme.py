@@ -1,29 +1,33 @@
-"""Write README.md of the coarse Table-1 calibration from its report.json (no number typed by hand).
+"""Write README.md of a Table-1 calibration folder from its report.json (no number typed by hand).
 
 Usage (from the repository root)::
 
     python experiments/results/calibration_table1/make_readme.py
+    python experiments/results/calibration_table1/make_readme.py --folder calibration_table1_default \
+        --other calibration_table1 --previous COMMIT --previous-model "..."
 
-Reads, next to this file, ``report.json`` (``uqbrake calibrate``) and ``run.txt`` (the command's
-commit and its ``/usr/bin/time -v`` output), the paper's table ``data/measured/paper_table1_modes.csv``
-(for the paper's own mean |difference|), the default-mesh run
-``../calibration_table1_default/report.json`` and the previous coarse report (``PREVIOUS``, read with
-``git show``) for the comparison columns.
+Reads, in the folder (default: this one), ``report.json`` (``uqbrake calibrate``) and ``run.txt``
+(the command's commit and its ``/usr/bin/time -v`` output); the calibration spec it names (for the
+mesh level and basis); the paper's table ``data/measured/paper_table1_modes.csv`` (for the paper's
+own mean |difference|); the other mesh's run (``--other``) and the folder's previous report
+(``--previous``, read with ``git show``) for the comparison columns.
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
+import tomllib
 import re
 import subprocess
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
-#: the commit whose report.json this run replaces (the coarse run on the homogenised friction ring)
-PREVIOUS = "2b84297"
-REL = "experiments/results/calibration_table1/report.json"
+#: the commit whose report.json this run replaces, and what model that was
+PREVIOUS = "d3ba34f"
+PREVIOUS_MODEL = "three-layer ring with a transversely isotropic vane layer"
 
 
 def _paper_mean_abs_diff() -> tuple[float, int]:
@@ -71,25 +75,32 @@ def _pct(x) -> str:
     return "–" if x is None else f"{x:+.2f}"
 
 
-def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
+def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, folder: str, other: str,
+          previous: str, previous_model: str) -> str:
     """The README text."""
     s = rep["summary"]
+    opts = tomllib.loads((ROOT / rep["spec"]).read_text())["model"].get("options", {})
+    level, basis = opts.get("level", "coarse"), opts.get("basis", "full")
+    how = ("full sparse eigensolve per evaluation" if basis == "full" else
+           "one sparse eigensolve of the nominal modes plus static corrections of every parameter and candidate "
+           "direction, then a dense Rayleigh-Ritz solve per evaluation")
     paper, n_paper = _paper_mean_abs_diff()
     names = [r["name"] for r in rep["ranking"]]
     lines = [
-        "# `uqbrake calibrate`: the FE brake (coarse mesh) against the paper's Table 1",
+        f"# `uqbrake calibrate`: the FE brake ({level} mesh) against the paper's Table 1",
         "",
         "Command (`nice -n 5`, one BLAS thread, `/usr/bin/time -v`; output in `run.txt`):",
         "",
-        "    uqbrake calibrate experiments/calibrate_table1.toml --measured data/measured/paper_table1_modes.csv \\",
-        "        --holdout 3 --json experiments/results/calibration_table1/report.json \\",
-        "        --report experiments/results/calibration_table1",
+        f"    uqbrake calibrate {rep['spec']} --measured data/measured/paper_table1_modes.csv \\",
+        f"        --holdout {rep['holdout']} --json experiments/results/{folder}/report.json \\",
+        f"        --report experiments/results/{folder}",
         "",
-        "README written by `make_readme.py` (this folder) from `report.json` and `run.txt`.",
+        "README written by `experiments/results/calibration_table1/make_readme.py` from `report.json` and `run.txt`.",
         "",
-        "Model: `oracle.fe` default brake spec on the **coarse** mesh (friction ring of two cast-iron cheeks",
-        "and a vane layer; calliper and bracket as 6-DOF rigid lumped bodies), real modes of the assembled brake at rest (friction off, contact at the clamping",
-        "pressure), full sparse eigensolve per evaluation (`basis = \"full\"`). Declared parameters: "
+        f"Model: `oracle.fe` default brake spec on the **{level}** mesh (friction ring of two cast-iron cheeks",
+        "and a radial-vane layer orthotropic in (r, theta, z); calliper and bracket as 6-DOF rigid lumped bodies), real",
+        "modes of the assembled brake at rest (friction off, contact at the clamping",
+        f"pressure), {how} (`basis = \"{basis}\"`). Declared parameters: "
         + ", ".join(f"`{n}`" for n in rep["declared"]) + f"; noise {rep['noise']} (the paper states no",
         "frequency uncertainty; the chi-square verdicts depend on this assumption). Pairing by "
         + f"{rep['pairing']}; {rep['holdout']} modes held out per fold.",
@@ -98,7 +109,10 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
         f"Run: {run['date']}, commit `{run['commit']}`, {run['wall']} wall, {run['cpu_s']:.0f} s CPU (user + system),",
         f"{run['peak_mb']:.0f} MB peak memory, on the shared 2-core machine.",
         "",
-        "Files: `report.md` (tables), `report.json` (the same numbers), `errors.png` (per-mode errors).",
+        "Files: `report.md` (tables), `report.json` (the same numbers), `errors.png` (per-mode errors)"
+        + (". `timing.txt` (written by `time_one_evaluation.py`) is the build and evaluation timing of an"
+           " earlier model, the homogenised ring at 65,802 DOF, kept as it was."
+           if (ROOT / "experiments/results" / folder / "timing.txt").exists() else "."),
         "",
         "## What it says (numbers from `report.json`)",
         "",
@@ -116,7 +130,7 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
     if prev is not None:
         ps = prev["summary"]
         lines.append(
-            f"  Previous coarse run (commit `{PREVIOUS}`, friction ring homogenised through its thickness, "
+            f"  Previous run in this folder (commit `{previous}`, {previous_model}, "
             f"{len(prev['ranking'])} candidates): "
             f"{ps['mean_abs_error_pct_before']:.2f} % nominal, {ps['mean_abs_error_pct_calibrated']:.2f} % calibrated, "
             f"{ps['heldout_mean_abs_error_pct_calibrated']:.2f} % held-out over its {prev['n_paired']} paired modes"
@@ -129,7 +143,7 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
     if default is not None:
         ds = default["summary"]
         lines.append(
-            f"  Default mesh (`../calibration_table1_default/`, Ritz basis): {ds['mean_abs_error_pct_before']:.2f} % "
+            f"  The other mesh (`../{other}/`): {ds['mean_abs_error_pct_before']:.2f} % "
             f"nominal, {ds['mean_abs_error_pct_calibrated']:.2f} % calibrated, "
             f"{ds['heldout_mean_abs_error_pct_calibrated']:.2f} % held-out over its {default['n_paired']} paired modes"
             + _same_modes(rep, default) + ".")
@@ -160,8 +174,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
     if stiff or soft:
         lines.append("- Final errors beyond 5 %: too stiff " + (", ".join(stiff) or "none") + "; too soft "
                      + (", ".join(soft) or "none") + ".")
-    lines += ["", "| label | measured [Hz] | nominal [%] | final [%] | held-out [%] | previous coarse final [%] "
-              "| default mesh final [%] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += ["", "| label | measured [Hz] | nominal [%] | final [%] | held-out [%] | previous run final [%] "
+              f"| {other} final [%] |", "| --- | --- | --- | --- | --- | --- | --- |"]
     by = {}
     for other, key in ((prev, "prev"), (default, "default")):
         if other is not None:
@@ -173,17 +187,26 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main() -> None:
-    rep = json.loads((HERE / "report.json").read_text())
-    run = _run_info((HERE / "run.txt").read_text())
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--folder", default=HERE.name, help="folder under experiments/results/")
+    ap.add_argument("--other", default="calibration_table1_default", help="the other mesh's folder, compared")
+    ap.add_argument("--previous", default=PREVIOUS, help="commit of the report this run replaces")
+    ap.add_argument("--previous-model", default=PREVIOUS_MODEL, help="what model that report was run on")
+    args = ap.parse_args(argv)
+    here = HERE.parent / args.folder
+    rep = json.loads((here / "report.json").read_text())
+    run = _run_info((here / "run.txt").read_text())
+    rel = f"experiments/results/{args.folder}/report.json"
     try:
-        prev = json.loads(subprocess.run(["git", "show", f"{PREVIOUS}:{REL}"], cwd=ROOT, check=True,
+        prev = json.loads(subprocess.run(["git", "show", f"{args.previous}:{rel}"], cwd=ROOT, check=True,
                                          capture_output=True, text=True).stdout)
     except (subprocess.CalledProcessError, FileNotFoundError):
         prev = None
-    dpath = HERE.parent / "calibration_table1_default" / "report.json"
+    dpath = HERE.parent / args.other / "report.json"
     default = json.loads(dpath.read_text()) if dpath.exists() else None
-    (HERE / "README.md").write_text(build(rep, run, prev, default))
+    (here / "README.md").write_text(build(rep, run, prev, default, folder=args.folder, other=args.other,
+                                          previous=args.previous, previous_model=args.previous_model))
 
 
 if __name__ == "__main__":
