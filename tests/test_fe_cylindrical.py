@@ -82,3 +82,8 @@ def test_the_default_vane_layer_is_orthotropic_and_negative_moduli_are_refused(t
     p.write_text(text)
     with pytest.raises(ValueError, match=r"G_radial_axial must be at least 0 Pa.*got -1\.6e\+10"):
         load_spec(p)
+
+
+def test_a_negative_orthotropy_modulus_is_refused_by_replace_too():
+    with pytest.raises(ValueError, match=r"E_circumferential must be at least 0 Pa.*got -1"):
+        load_spec(None).replace(values={"rotor.ring_material.E_circumferential": -1.0})

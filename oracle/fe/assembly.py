@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .cylindrical import HARMONICS, z_rotation_harmonics
+from .cylindrical import HARMONICS, harmonic_values, z_rotation_harmonics
+from .materials import voigt_tensor
 from .mesh import SweptMesh
 
 __all__ = ["stiffness_matrices", "cylindrical_stiffness", "mass_matrix", "element_volumes", "facet_weights"]
@@ -41,15 +42,6 @@ def _gradients(mesh: SweptMesh, idx: np.ndarray):
     return np.transpose(G, (2, 3, 0, 1)), b.dx[idx]
 
 
-#: Voigt index of the strain component (i, k): xx yy zz yz xz xy
-_VOIGT = np.array([[0, 5, 4], [5, 1, 3], [4, 3, 2]])
-
-
-def _tensor_of(D: np.ndarray) -> np.ndarray:
-    """The 4th-order tensor ``C[i, k, j, l]`` of a Voigt ``D`` (engineering shear strains)."""
-    return D[_VOIGT[:, :, None, None], _VOIGT[None, None, :, :]]
-
-
 def _vector_dofs(mesh: SweptMesh, idx: np.ndarray) -> np.ndarray:
     nodes = mesh.node_of_dof[mesh.basis.element_dofs[:, idx]]  # (27, e)
     return (3 * nodes.T[:, :, None] + np.arange(3)[None, None, :]).reshape(idx.size, -1)  # (e, 81)
@@ -66,7 +58,7 @@ def _stiffness(mesh: SweptMesh, idx: np.ndarray, terms) -> list[sp.csr_matrix]:
         return [sp.csr_matrix((n, n)) for _ in terms]
     # K_e[(a,i),(b,j)] = sum_q sum_kl G[q,a,k] C[i,k,j,l] G[q,b,l] w_q: form the gradient
     # products H once per element and weight function, and contract with each C (one small GEMM)
-    Cs = [[(_tensor_of(D).transpose(1, 3, 0, 2).reshape(9, 9), w) for D, w in term] for term in terms]
+    Cs = [[(voigt_tensor(D).transpose(1, 3, 0, 2).reshape(9, 9), w) for D, w in term] for term in terms]
     weights = {id(w): w for term in terms for _, w in term}
     xq = np.asarray(mesh.basis.global_coordinates()) if any(w is not None for w in weights.values()) else None
     rows, cols = [], []
@@ -143,15 +135,10 @@ def cylindrical_stiffness(mesh: SweptMesh, D_local: np.ndarray, elements=None) -
     if D_local.shape != (6, 6):
         raise ValueError(f"D_local must have shape (6, 6), got {D_local.shape}")
     A = z_rotation_harmonics(D_local)
-    term = []
-    for k, (order, kind) in enumerate(HARMONICS):
-        if order == 0:
-            w = None
-        elif kind == "c":
-            w = (lambda o: lambda x: np.cos(o * np.arctan2(x[1], x[0])))(order)
-        else:
-            w = (lambda o: lambda x: np.sin(o * np.arctan2(x[1], x[0])))(order)
-        term.append((A[k], w))
+    # the constant harmonic needs no weight; the others are weighted by their value at the
+    # quadrature points' polar angle
+    term = [(A[k], None if order == 0 else (lambda k: lambda x: harmonic_values(np.arctan2(x[1], x[0]))[k])(k))
+            for k, (order, _) in enumerate(HARMONICS)]
     (K,) = _stiffness(mesh, _element_selection(mesh, elements), [term])
     return K
 

@@ -21,14 +21,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cylindrically_orthotropic_D", "rotated_about_z", "z_rotation_harmonics", "HARMONICS"]
+from .materials import voigt_matrix, voigt_tensor
+
+__all__ = ["cylindrically_orthotropic_D", "rotated_about_z", "z_rotation_harmonics", "harmonic_values", "HARMONICS"]
 
 #: (order, kind) of the five harmonics of :func:`z_rotation_harmonics`, in its order
 HARMONICS = ((0, "c"), (2, "c"), (2, "s"), (4, "c"), (4, "s"))
-
-#: Voigt index -> tensor index pair
-_PAIRS = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
-
 
 def cylindrically_orthotropic_D(E_r: float, E_t: float, E_z: float, G_tz: float, G_rz: float, G_rt: float,
                                 nu_rt: float, nu_zr: float, nu_zt: float) -> np.ndarray:
@@ -70,20 +68,12 @@ def cylindrically_orthotropic_D(E_r: float, E_t: float, E_z: float, G_tz: float,
     return 0.5 * (D + D.T)
 
 
-def _tensor(D: np.ndarray) -> np.ndarray:
-    C = np.zeros((3, 3, 3, 3))
-    for I, (i, j) in enumerate(_PAIRS):
-        for J, (k, l) in enumerate(_PAIRS):
-            C[i, j, k, l] = C[j, i, k, l] = C[i, j, l, k] = C[j, i, l, k] = D[I, J]
-    return C
-
-
 def rotated_about_z(D_local: np.ndarray, theta: float) -> np.ndarray:
     """Cartesian Voigt D of a material whose local axes (r, theta, z) sit at polar angle ``theta`` [rad]."""
     c, s = np.cos(theta), np.sin(theta)
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # columns: e_r, e_theta, e_z
-    C = np.einsum("ia,jb,kc,ld,abcd->ijkl", R, R, R, R, _tensor(np.asarray(D_local, float)), optimize=True)
-    return np.array([[C[i, j, k, l] for (k, l) in _PAIRS] for (i, j) in _PAIRS])
+    C = np.einsum("ia,jb,kc,ld,abcd->ijkl", R, R, R, R, voigt_tensor(D_local), optimize=True)
+    return voigt_matrix(C)
 
 
 def z_rotation_harmonics(D_local: np.ndarray) -> np.ndarray:

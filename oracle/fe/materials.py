@@ -26,7 +26,26 @@ __all__ = [
     "voigt_basis",
     "voigt_coefficients",
     "TI_COEFFICIENTS",
+    "VOIGT_PAIRS",
+    "voigt_tensor",
+    "voigt_matrix",
 ]
+
+#: Voigt index -> the (i, k) index pair of the tensor: xx yy zz yz xz xy
+VOIGT_PAIRS = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+#: tensor index pair (i, k) -> Voigt index
+_VOIGT = np.array([[0, 5, 4], [5, 1, 3], [4, 3, 2]])
+
+
+def voigt_tensor(D: np.ndarray) -> np.ndarray:
+    """The 4th-order tensor ``C[i, k, j, l]`` [Pa] of a Voigt ``D`` (engineering shear strains), (3, 3, 3, 3)."""
+    return np.asarray(D, float)[_VOIGT[:, :, None, None], _VOIGT[None, None, :, :]]
+
+
+def voigt_matrix(C: np.ndarray) -> np.ndarray:
+    """The Voigt ``D`` (6, 6) [Pa] of a 4th-order elasticity tensor; inverse of :func:`voigt_tensor`."""
+    return np.array([[C[i, k, j, l] for (j, l) in VOIGT_PAIRS] for (i, k) in VOIGT_PAIRS])
+
 
 #: Names of the independent entries of a transversely isotropic D, in :func:`voigt_basis` order.
 TI_COEFFICIENTS = ("D11", "D12", "D13", "D33", "D44")

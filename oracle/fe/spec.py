@@ -147,6 +147,10 @@ class BrakeSpec:
         missing = sorted(expected - set(self.values))
         if missing:
             raise ValueError(f"spec {self.source} lacks fields: {', '.join(missing)}")
+        for key in RING_ORTHOTROPY:
+            if self.values.get(key, 0.0) < 0:
+                raise ValueError(f"spec {self.source}: {key} must be at least 0 Pa (0: the transversely isotropic "
+                                 f"value), got {self.values[key]:g} Pa")
         for key, allowed in CHOICES.items():
             if self.choices.get(key) not in allowed:
                 raise ValueError(f"spec {self.source}: {key} must be one of {allowed}, got {self.choices.get(key)!r}")
@@ -234,10 +238,6 @@ def _from_document(doc: Mapping, source: str) -> BrakeSpec:
     if values["rotor.cheek_thickness"] < 0:
         raise ValueError(f"spec {source}: rotor.cheek_thickness must be at least 0 m, "
                          f"got {values['rotor.cheek_thickness']:g} m")
-    for key in RING_ORTHOTROPY:
-        if values[key] < 0:
-            raise ValueError(f"spec {source}: {key} must be at least 0 Pa (0: the transversely isotropic "
-                             f"value), got {values[key]:g} Pa")
     return BrakeSpec(values=values, choices=choices, tables=tables, source=source, raw=doc)
 
 
