@@ -109,7 +109,15 @@ def test_ritz_basis_reproduces_the_full_quadratic_eigensolve(model):
     print(f"rotor_rotation {SPIN}: largest shift {100 * shift:.2f} %, Ritz vs full quadratic eigensolve {err:.2e}")
     assert shift > 5e-3  # visible against 2e-3 noise
     assert err < 0.1 * shift
-    assert b.labels == a.labels
+    # labels agree on every mode more than 0.5 % from its neighbours; within a closer cluster the
+    # modes are hybrids whose dominant part is a coin toss (measured: an outer-pad / rotor (0,0)
+    # pair at 1360.2 and 1362.0 Hz, 0.13 % apart, labelled (0,0) twice by the full solve and
+    # outer_pad#2 + (0,0) by the Ritz solve)
+    f = np.asarray(a.freq_hz)
+    gap = np.diff(f) / f[:-1]
+    isolated = np.r_[True, gap > 5e-3] & np.r_[gap > 5e-3, True]
+    assert isolated.sum() >= 12
+    assert [lab for lab, k in zip(b.labels, isolated) if k] == [lab for lab, k in zip(a.labels, isolated) if k]
 
 
 def test_rotation_sensitivities_match_finite_differences(model):

@@ -226,16 +226,18 @@ law = "lugre"
 @pytest.mark.slow
 def test_lugre_full_space_agrees_with_projection():
     """Full-space LuGre (one complex sparse LU per Newton step; 2 min on the coarse mesh on a loaded
-    2-core machine) against the projection, Rayleigh damping, flat lining, band 1-2 kHz. Measured:
-    7 modes each, frequencies within 1.0e-3, real parts within 6.3 1/s (1 % of the unstable
-    pairs' 600-680 1/s), full-space backward errors 3e-18 — the projection's own accuracy for the
-    slope laws (tests/test_fe_realisation.py)."""
+    2-core machine) against the projection, Rayleigh damping, flat lining, band 1-1.9 kHz (the
+    current coarse model has a mode at 2.0 kHz, on the earlier 2 kHz edge, which the two solvers
+    then counted on different sides: 8 vs 9 modes). Measured with the homogenised ring, band
+    1-2 kHz: 7 modes each, frequencies within 1.0e-3, real parts within 6.3 1/s (1 % of the
+    unstable pairs' 600-680 1/s), full-space backward errors 3e-18 — the projection's own
+    accuracy for the slope laws (tests/test_fe_realisation.py)."""
     from oracle.cea.projection import match_eigenvalues
 
     m = build_model(load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"}))
     p = {**STRIBECK, "sigma0": 1e4}
-    f, _ = evaluate(m, p, None, method="full", fmin=1000.0, fmax=2000.0)
-    q, _ = evaluate(m, p, None, fmin=1000.0, fmax=2000.0)
+    f, _ = evaluate(m, p, None, method="full", fmin=1000.0, fmax=1900.0)
+    q, _ = evaluate(m, p, None, fmin=1000.0, fmax=1900.0)
     assert f.n_modes == q.n_modes and f.residuals.max() < 1e-12
     i, j = match_eigenvalues(f.eigenvalues, q.eigenvalues)
     np.testing.assert_allclose(q.eigenvalues[j].imag, f.eigenvalues[i].imag, rtol=2e-3)
