@@ -9,7 +9,8 @@ ranking, AICc/BIC, leave-modes-out), :mod:`~uqbrake.calibration.synthetic` (nois
 :mod:`~uqbrake.calibration.report` (JSON, Markdown, plot), :mod:`~uqbrake.calibration.spec` (TOML spec,
 the run behind ``uqbrake calibrate``), :mod:`~uqbrake.calibration.fe_adapter` (the FE brake oracle
 behind the same seam, six candidate effects; imported on demand), :mod:`~uqbrake.calibration.fe_effects`
-(the FE parts those effects scale, rebuilt from the oracle's model).
+(the FE parts those effects scale, rebuilt from the oracle's model), :mod:`~uqbrake.calibration.stored_model`
+(every model evaluation kept on disk as it is computed, so an interrupted calibration resumes).
 """
 
 from uqbrake.calibration.annular_plate import AnnularRotorModel, sector_stiffness
@@ -29,6 +30,7 @@ from uqbrake.calibration.model import (
 from uqbrake.calibration.pairing import Pairing, ShapeMap, pair_by_label, pair_by_mac, pair_modes, shape_map
 from uqbrake.calibration.report import plot_errors, report_dict, report_markdown, write_report
 from uqbrake.calibration.spec import CalibrationSpec, load_calibration_spec, run_calibration
+from uqbrake.calibration.stored_model import StoredModel, model_fingerprint
 from uqbrake.calibration.synthetic import synthesize
 
 __all__ = [
@@ -41,6 +43,7 @@ __all__ = [
     "CalibrationModel", "CandidateEffect", "ModalPrediction", "Parameter", "finite_difference_sensitivities",
     "full_theta", "parameter_specs",
     "Pairing", "ShapeMap", "pair_by_label", "pair_by_mac", "pair_modes", "shape_map",
+    "StoredModel", "model_fingerprint",
     "synthesize",
     "plot_errors", "report_dict", "report_markdown", "write_report",
     "CalibrationSpec", "load_calibration_spec", "run_calibration",

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -119,13 +120,32 @@ def build_model(spec: CalibrationSpec):
 def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
                     candidates: Sequence[str] | None = None, holdout: int = 3,
                     noise_rel: float | None = None, json_out: str | os.PathLike | None = None,
-                    report_dir: str | os.PathLike | None = None) -> dict:
+                    report_dir: str | os.PathLike | None = None, store: str | os.PathLike | None | bool = None,
+                    progress: bool | None = None) -> dict:
     """Read measured modes, calibrate, diagnose, and write the report; returns the report dict.
 
     ``noise_rel`` (if given) overrides the spec's; either one is required when the measured file
     states no ``sigma_hz``.
+
+    ``store`` is the folder where every model evaluation is kept as it is computed
+    (:class:`~uqbrake.calibration.stored_model.StoredModel`): rerunning the same calibration into
+    it resumes where an interrupted run stopped. Default (``None``): ``report_dir/evaluations``
+    when ``report_dir`` is given (that folder ignores itself for git), else none; ``False``: none.
+    ``progress`` counts the evaluations on stderr (default: when stderr is a terminal; lines every
+    ten computed evaluations otherwise, and only when there is a store).
     """
     model = build_model(spec)
+    if store is None and report_dir is not None:
+        store = Path(report_dir) / "evaluations"
+    stored = None
+    if store:
+        from uqbrake.calibration.stored_model import StoredModel, model_fingerprint
+
+        store = Path(store)
+        store.mkdir(parents=True, exist_ok=True)
+        (store / ".gitignore").write_text("# model evaluations of uqbrake calibrate (resume data, not results)\n*\n")
+        fp = model_fingerprint(model, kind=spec.kind, options=spec.options)
+        model = stored = StoredModel(model, store, fingerprint=fp, progress=progress)
     measured = read_measured(measured_path)
     rel = noise_rel if noise_rel is not None else spec.noise_rel
     noise_source = "measured file"
@@ -150,6 +170,11 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
     else:
         from uqbrake.calibration.report import report_dict
         rep = report_dict(d, problem)
+    if stored is not None:
+        stored.close()
+        print(f"calibrate: {stored.n_computed} model evaluations computed "
+              f"({stored.seconds_computing:.0f} s), {stored.n_loaded} read from {stored.directory}",
+              file=sys.stderr, flush=True)
     rep = {"spec": spec.source, "model": spec.kind, "measured": str(measured_path), "noise": noise_source,
            "holdout": holdout, **rep}
     if json_out is not None:

@@ -28,6 +28,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", dest="json_out", default=None, metavar="OUT", help="write the report JSON here")
     p.add_argument("--report", dest="report_dir", default=None, metavar="DIR",
                    help="write report.json, report.md, errors.png into DIR")
+    keep = p.add_mutually_exclusive_group()
+    keep.add_argument("--store", default=None, metavar="DIR",
+                   help="keep every model evaluation in DIR as it is computed, so that rerunning the same "
+                        "command resumes an interrupted calibration (default: DIR/evaluations of --report)")
+    keep.add_argument("--no-store", action="store_true", help="keep no evaluations on disk")
     p.set_defaults(func=run)
     return p
 
@@ -39,7 +44,8 @@ def run(args) -> int:
     try:
         spec = load_calibration_spec(args.spec)
         rep = run_calibration(spec, args.measured, candidates=cands, holdout=args.holdout, noise_rel=args.noise_rel,
-                              json_out=args.json_out, report_dir=args.report_dir)
+                              json_out=args.json_out, report_dir=args.report_dir,
+                              store=False if args.no_store else args.store)
     except (ValueError, KeyError, FileNotFoundError) as exc:
         raise CLIError(str(exc).strip("'\"")) from None
     s = rep["summary"]
