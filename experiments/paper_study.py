@@ -162,7 +162,8 @@ def main(argv=None) -> int:
                       str(results / f"validation_{law}"), "--n-mc", str(args.n_mc),
                       "--cluster-rtol", str(args.cluster_rtol), "--coupled-span", str(args.coupled_span)])
             summary["validation"][law] = {"mc_done": s.n_done, "mc_failed": s.n_failed, "json": js.name, "rc": rc}
-    summary["wall_s"] = time.perf_counter() - t0
+    # --validate-only keeps the wall time of the run that made the report
+    summary["wall_validate_s" if args.validate_only else "wall_s"] = time.perf_counter() - t0
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     print(f"[paper_study] {summary['n_families']} families; results in {results}")
     return 0

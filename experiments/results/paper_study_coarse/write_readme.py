@@ -20,6 +20,26 @@ def ci(c):
     return f"[{100 * c[0]:.1f}, {100 * c[1]:.1f}] %"
 
 
+def overlaps(a, b) -> bool:
+    """Whether two intervals meet."""
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
+def validation_summary(v: dict) -> str:
+    """One bullet of a validation: intervals meeting direct MC, mean and largest |dP|, Q2 range."""
+    fams = v["families"]
+    if not fams:
+        return "* no family unstable in both stores"
+    dp = [abs(f["p_surrogate"] - f["p_mc"]) for f in fams]
+    worst = fams[max(range(len(fams)), key=dp.__getitem__)]
+    n_ov = sum(overlaps(f["p_surrogate_ci"], f["p_mc_ci"]) for f in fams)
+    q2 = [f["q2"] for f in fams if f["q2"] is not None]
+    return (f"* intervals meeting direct MC: {n_ov} of {len(fams)} families; mean |P surrogate - P MC| "
+            f"{100 * sum(dp) / len(dp):.2f} points, largest {100 * max(dp):.1f} (family {worst['family']}, "
+            f"{worst['freq_hz_median']:.0f} Hz: {pct(worst['p_surrogate'])} against {pct(worst['p_mc'])})"
+            + (f"; Q2 from {min(q2):.2f} to {max(q2):.2f}" if q2 else ""))
+
+
 def main() -> None:
     rep = json.loads((HERE / "report" / "report.json").read_text())
     summ = json.loads((HERE / "summary.json").read_text())
@@ -27,6 +47,9 @@ def main() -> None:
     laws = fam["laws"]
     n = summ["n"]
     tr = summ.get("tracker", {})
+    root = Path(summ["stores"][0]).parent
+    mc_stores = [root / f"{lw}_mc" for lw in ("coulomb", "velocity")]
+    n_mc = {lw: summ.get("validation", {}).get(lw, {}).get("mc_done") for lw in ("coulomb", "velocity")}
     lines = [f"# The paper's study on our FE brake ({summ['level']} mesh, {summ['basis']} basis)", ""]
     lines += [
         "Made by `experiments/paper_study.py` (command below) from `experiments/paper_coulomb.toml` and "
@@ -40,18 +63,21 @@ def main() -> None:
         f"    python experiments/paper_study.py --level coarse --out {Path(summ['stores'][0]).parent.parent.as_posix()} \\",
         "        --results experiments/results/paper_study_coarse --workers 2 --n-mc 200000",
         "",
-        "The validation files (`validation_*`) come from the earlier run of the same command with `--out "
-        "runs/paper_study_coarse --mc 500` (velocity-law MC store stopped at 300).",
+        "The validation files (`validation_*`) come from the same command on the same stores with `--validate-only "
+        f"--mc {n_mc['coulomb']} --mc-velocity {n_mc['velocity']} --workers 1` (direct-MC stores "
+        + ", ".join(f"`{p.as_posix()}`" for p in mc_stores) + "; the velocity law's has fewer realisations for machine "
+        "time).",
         "",
         "`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.",
         "",
         f"The LHS stores of the report ({', '.join(f'`{p}`' for p in summ.get('stores', []))}) were computed with "
         "the current FE model (`oracle/fe/default_brake.toml`: the three-layer ring, solid cheeks and a radial-vane "
         "layer orthotropic in (r, theta, z), lumped calliper and bracket as 6-DOF rigid bodies; oracle code of commit "
-        "44b2311). The surrogate validation below used earlier stores (`runs/paper_study_coarse/stores/{coulomb,velocity}` "
-        "and their `_mc` direct-MC stores: the homogenised ring, oracle code of commit c025863, 3-DOF lumped points), so "
-        "its family numbers are its own. The velocity-law MC store has 300 "
-        "realisations instead of 500 (machine time).",
+        "44b2311), and so were the direct-MC stores of the validation. Family numbers of a validation are its own "
+        "(the validation tracks the LHS and MC stores of one law together). The validation of the earlier model (the "
+        "homogenised ring, 3-DOF lumped points) and of the classified surrogate before its probability fix is in git "
+        "history (this folder at commit 2e14d53); `validation_classified_fix/` keeps that model's classified "
+        "validation after the fix, the i.i.d. comparison of `../kl_roughness_coarse/` (also the homogenised ring).",
         "",
         "## Families and robust modes",
         "",
@@ -93,18 +119,16 @@ def main() -> None:
                   "are shown there as unusable: the declared inputs (friction, lining moduli) explain little of a "
                   "family's growth rate, since the i.i.d. roughness of every lining node, which is not a surrogate "
                   "input, dominates, so a regression of the growth rate on the declared inputs is no estimator of P "
-                  "here. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: see "
-                  "`validation_classified_fix/` and, with the roughness as a surrogate input (KL field), "
-                  "`../kl_roughness_coarse/`.", ""]
-    vals = sorted(HERE.glob("validation_*.json")) + sorted((HERE / "validation_classified_fix").glob("validation_*.json"))
+                  "here. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: see its validation below "
+                  "and, with the roughness as a surrogate input (KL field), `../kl_roughness_coarse/`.", ""]
+    vals = sorted(HERE.glob("validation_*.json"))
     if vals:
         lines += ["## Surrogates against direct Monte Carlo", ""]
         for vp in vals:
             d = json.loads(vp.read_text())
             for v in d["validations"]:
-                note = (" (before the probability fix)" if v["surrogate"] == "classified" and vp.parent == HERE else "")
-                lines += [f"### {v['law']}, {v['surrogate']}{note}: training LHS {v['n_train']}, direct MC {v['n_mc']} "
-                          f"(`{vp.relative_to(HERE).as_posix()}`)", "",
+                lines += [f"### {v['law']}, {v['surrogate']}: training LHS {v['n_train']}, direct MC {v['n_mc']} "
+                          f"(`{vp.relative_to(HERE).as_posix()}`)", "", validation_summary(v), "",
                           "| family | f [Hz] | Q2 | P direct MC | P surrogate (largest n) | |error| by n |",
                           "|---:|---:|---:|---|---|---|"]
                 for f in v["families"]:
@@ -114,7 +138,7 @@ def main() -> None:
                 lines.append("")
         lines += ["Convergence plots: `validation_<law>.png`/`.svg`; tables also in `validation_<law>.md`.", ""]
     stores = [Path(p) for p in summ.get("stores", [])]
-    stores += [Path("runs/paper_study_coarse/stores") / f"{lw}_mc" for lw in ("coulomb", "velocity")]
+    stores += mc_stores
     rows = []
     for st in stores:
         if not (st / "records").is_dir():
@@ -128,7 +152,7 @@ def main() -> None:
             rows.append(f"* {st.name}: {len(t)} realisations, median {np.median(t):.2f} s, total {np.sum(t) / 60:.1f} "
                         "min of worker time")
     if rows:
-        lines += ["## Oracle time per realisation (shared 2-core machine, two workers, other work alongside)", "",
+        lines += ["## Oracle time per realisation (shared 2-core machine, other work alongside; LHS stores with two workers, direct-MC stores with one)", "",
                   *rows, ""]
     (HERE / "README.md").write_text("\n".join(lines) + "\n")
 
