@@ -10,15 +10,7 @@ from uqbrake.calibration import spec as spec_module
 from uqbrake.calibration.spec import load_calibration_spec, run_calibration
 from uqbrake.cli import main
 
-SPEC = """
-[model]
-kind = "annular_rotor"
-
-[calibration]
-declared = ["E", "rho"]
-noise_rel = 0.0005
-point_tol = 1e-4
-"""
+from test_calibration_cli import SPEC  # the annular-rotor calibration spec of the CLI tests
 
 
 class Interrupt(Exception):
