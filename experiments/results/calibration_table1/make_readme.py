@@ -46,7 +46,12 @@ def _run_info(text: str) -> dict:
     user = float(re.search(r"User time \(seconds\):\s*(\S+)", text).group(1))
     system = float(re.search(r"System time \(seconds\):\s*(\S+)", text).group(1))
     rss_kb = int(re.search(r"Maximum resident set size \(kbytes\):\s*(\d+)", text).group(1))
-    return {"commit": commit, "date": date, "wall": wall, "cpu_s": user + system, "peak_mb": rss_kb / 1024.0}
+    # written by uqbrake calibrate when it keeps its evaluations (REPORT/evaluations)
+    ev = re.search(r"^calibrate: (\d+) model evaluations computed \((\d+) s\), (\d+) read from", text, re.M)
+    evals = None if ev is None else {"computed": int(ev.group(1)), "seconds": int(ev.group(2)),
+                                     "read": int(ev.group(3))}
+    return {"commit": commit, "date": date, "wall": wall, "cpu_s": user + system, "peak_mb": rss_kb / 1024.0,
+            "evaluations": evals}
 
 
 def _fmt_params(params: dict) -> str:
@@ -107,7 +112,11 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
         f"Candidates: all {len(names)} of the FE adapter (" + ", ".join(f"`{n}`" for n in names) + ").",
         "",
         f"Run: {run['date']}, commit `{run['commit']}`, {run['wall']} wall, {run['cpu_s']:.0f} s CPU (user + system),",
-        f"{run['peak_mb']:.0f} MB peak memory, on the shared 2-core machine.",
+        f"{run['peak_mb']:.0f} MB peak memory, on the shared 2-core machine"
+        + ("." if run.get("evaluations") is None else
+           f"; {run['evaluations']['computed']} model evaluations (eigensolves or sensitivity matrices) computed "
+           f"({run['evaluations']['seconds']} s), {run['evaluations']['read']} requests answered from `evaluations/` "
+           "(points asked for again, and those of an earlier interrupted run of the same command)."),
         "",
         "Files: `report.md` (tables), `report.json` (the same numbers), `errors.png` (per-mode errors)"
         + (". `timing.txt` (written by `time_one_evaluation.py`) is the build and evaluation timing of an"
