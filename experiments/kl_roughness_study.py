@@ -79,11 +79,11 @@ def main(argv=None) -> int:
                               design="mc", seed=20_000 + PAPER_N["coulomb"]),
                  corr_length_m=args.corr_length, terms_per_pad=args.terms)
     summary = {"level": args.level, "n_train": args.n, "n_mc": args.mc, "corr_length_m": args.corr_length,
-               "kl_terms_per_pad": args.terms, "timings_s": {}}
+               "kl_terms_per_pad": args.terms, "workers": args.workers, "out": out.as_posix(), "timings_s": {}}
     earlier = results / "summary.json"
     if args.skip_runs and earlier.is_file():  # keep the runs' counts and timings of the run that made the stores
         old = json.loads(earlier.read_text())
-        summary.update({k: v for k, v in old.items() if k in ("kl_coulomb", "kl_coulomb_mc")})
+        summary.update({k: v for k, v in old.items() if k in ("kl_coulomb", "kl_coulomb_mc", "workers")})
         summary["timings_s"].update({k: v for k, v in old.get("timings_s", {}).items() if k.startswith("run ")})
     # energy fraction of the truncated field per pad (the translated field is renormalised to unit variance)
     from uqbrake.oracles import _fe_model, pad_surface_coords

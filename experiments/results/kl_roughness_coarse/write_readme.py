@@ -1,6 +1,7 @@
 """Write README.md of this folder from summary.json, validation_kl_coulomb.json and fit_kl_coulomb_*.json.
 
-The i.i.d.-roughness comparison is read from ``../paper_study_coarse/validation_classified_fix/``.
+The i.i.d.-roughness comparison is read from ``../paper_study_coarse/validation_coulomb.json`` (the paper
+study's validation on the same model).
 Usage: ``python experiments/results/kl_roughness_coarse/write_readme.py``.
 """
 
@@ -10,8 +11,8 @@ import json
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-IID = HERE.parent / "paper_study_coarse" / "validation_classified_fix" / "validation_coulomb.json"
-IID_PCE = HERE.parent / "paper_study_coarse" / "validation_coulomb.json"  # the PCE rows of the i.i.d. study
+IID = HERE.parent / "paper_study_coarse" / "validation_coulomb.json"  # PCE and classified rows of the i.i.d. study
+IID_PCE = IID
 MIN_Q2 = 0.5  # the report's usability bar (uqbrake.report.surrogate.MIN_USABLE_Q2)
 
 
@@ -50,6 +51,7 @@ def main() -> None:
     fits = {k: json.loads((HERE / f"fit_kl_coulomb_{k}.json").read_text())
             for k in ("pce", "classified") if (HERE / f"fit_kl_coulomb_{k}.json").is_file()}
     t = summ["timings_s"]
+    workers = summ.get("workers", 2)  # summaries before 2026-12-19 do not say; those runs used 2
     n_in = 4 + 2 * summ["kl_terms_per_pad"]
     energy = summ["kl_energy_fraction_per_pad"]
     energy_s = f"{energy[0]:.3f}" if isinstance(energy, list) else str(energy)
@@ -59,8 +61,8 @@ def main() -> None:
         "Made by `experiments/kl_roughness_study.py` (issue 6):",
         "",
         f"    python experiments/kl_roughness_study.py --level {summ['level']} --n {summ['n_train']} --mc {summ['n_mc']} "
-        "--workers 2 \\",
-        "        --out runs/kl_study_coarse --results experiments/results/kl_roughness_coarse",
+        f"--workers {workers} \\",
+        f"        --out {summ.get('out', 'runs/kl_study_coarse')} --results experiments/results/kl_roughness_coarse",
         "",
         "The paper's Coulomb inputs (`experiments/paper_coulomb.toml`: 1 MPa, 10 km/h, mu_c, E_x, E_z, G_xz) on "
         f"the {summ['level']} FE brake (nominal basis), with the i.i.d. lining roughness replaced by a translated "
@@ -72,7 +74,8 @@ def main() -> None:
         f"{2 * summ['kl_terms_per_pad']}`, one Sobol group `roughness`).",
         "",
         f"* Training: optimised LHS of {summ['n_train']} ({summ.get('kl_coulomb', {}).get('failed', '?')} failed), "
-        f"{t.get('run kl_coulomb', float('nan')) / 60:.1f} min with 2 workers on the shared machine; direct MC: "
+        f"{t.get('run kl_coulomb', float('nan')) / 60:.1f} min with {workers} worker{'s' if workers != 1 else ''} on the "
+        "shared machine; direct MC: "
         f"{summ['n_mc']} plain Monte Carlo realisations of the same inputs, another seed "
         f"({summ.get('kl_coulomb_mc', {}).get('failed', '?')} failed), {t.get('run kl_coulomb_mc', float('nan')) / 60:.1f} min.",
         "* `validation_kl_coulomb.{json,md,png,svg}`: `uqbrake validate` (joint tracking of both stores; every "
@@ -110,12 +113,15 @@ def main() -> None:
         pce = json.loads(IID_PCE.read_text()) if IID_PCE.is_file() else {"validations": []}
         q2_pce = [f["q2"] for v in pce["validations"] if v["surrogate"] == "pce" for f in v["families"]
                   if f.get("q2") is not None and f.get("n_present_train", 0) >= 100]
-        L += ["", "With the paper's i.i.d. roughness (`../paper_study_coarse/validation_classified_fix/`, 140 LHS + 500 MC) "
+        L += ["", "With the paper's i.i.d. roughness (`../paper_study_coarse/validation_coulomb.json`, 140 LHS + 500 MC) "
               f"the most frequent family there, {top['family']} at {top['freq_hz_median']:.0f} Hz, is unstable in "
               f"{pct(top['p_mc'])} {ci(top['p_mc_ci'])} by direct MC" +
               (f", and the declared inputs explain almost none of any growth rate (PCE Q2 at most {max(q2_pce):.2f} over the families present in >= 100 training runs)"
                if q2_pce else "") + ". A correlated roughness of the same marginal makes the top family's instability "
-              "more frequent and, being a surrogate input, predictable."]
+              f"{'more' if lead['p_mc'] > top['p_mc'] else 'less'} frequent ({pct(lead['p_mc'])} against "
+              f"{pct(top['p_mc'])})"
+              + (f", and, the roughness being a surrogate input now, the best growth-rate Q2 of that family is "
+                 f"{max(f['q2'] for f in kinds.values()):.2f}" if kinds else "") + "."]
     L += ["", "## Sobol indices (training store, families with Q2 >= 0.5)", ""]
     for kind, fit in fits.items():
         for f in fit["families"]:
