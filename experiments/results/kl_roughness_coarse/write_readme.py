@@ -141,14 +141,18 @@ def main() -> None:
             L.append(line + ".")
     reg = {k: 100 * abs(f["error"]) for k, f in kinds.items() if k != "classified"}
     cl = kinds.get("classified")
+    missed = [k for k, f in kinds.items() if k != "classified"
+              and (f["p_surrogate_ci"][1] < f["p_mc_ci"][0] or f["p_mc_ci"][1] < f["p_surrogate_ci"][0])]
     L += ["", "## Reading", "",
           "* " + (f"The classifier-based surrogate (`classified`: GP classifier of the CEA's flag, P = mean of "
                   f"P[unstable | x]) is within {100 * abs(cl['error']):.1f} points of direct MC on the leading family"
                   if cl else "No classified validation")
-          + (f"; the growth-rate regressions ({', '.join(f'{k} {e:.1f}' for k, e in reg.items())} points off) put "
-             "the sign of the growth rate wrong in a part of the input space where it is small (the square-root "
-             "kink at onset, contact-state jumps of the roughness), and their intervals, which only carry their "
-             "own regression error, do not cover the truth." if reg else "."),
+          + (f"; the growth-rate regressions are {', '.join(f'{k} {e:.1f}' for k, e in reg.items())} points off"
+             + (f" and their intervals miss direct MC ({', '.join(missed)}): they put the sign of the growth rate "
+                "wrong in a part of the input space where it is small (the square-root kink at onset, contact-state "
+                "jumps of the roughness), and their intervals only carry their own regression error"
+                if missed else ", their intervals meeting direct MC")
+             + "." if reg else "."),
           "* Only Coulomb friction was run (machine time: the two stores took "
           f"{(t.get('run kl_coulomb', 0) + t.get('run kl_coulomb_mc', 0)) / 60:.0f} min); the velocity law and "
           "the default mesh remain to be done.", ""]
