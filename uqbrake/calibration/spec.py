@@ -141,11 +141,29 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
     if store:
         from uqbrake.calibration.stored_model import StoredModel, model_fingerprint
 
-        store = Path(store)
-        store.mkdir(parents=True, exist_ok=True)
-        (store / ".gitignore").write_text("# model evaluations of uqbrake calibrate (resume data, not results)\n*\n")
         fp = model_fingerprint(model, kind=spec.kind, options=spec.options)
         model = stored = StoredModel(model, store, fingerprint=fp, progress=progress)
+    try:
+        rep, noise_source = _calibrate(spec, model, measured_path, candidates, holdout, noise_rel, report_dir)
+    finally:
+        if stored is not None:
+            stored.close()
+    if stored is not None:
+        print(f"calibrate: {stored.n_computed} model evaluations computed "
+              f"({stored.seconds_computing:.0f} s), {stored.n_loaded} read from {stored.directory}",
+              file=sys.stderr, flush=True)
+    rep = {"spec": spec.source, "model": spec.kind, "measured": str(measured_path), "noise": noise_source,
+           "holdout": holdout, **rep}
+    if json_out is not None:
+        Path(json_out).write_text(json.dumps(rep, indent=2) + "\n")
+    if report_dir is not None:
+        (Path(report_dir) / "report.json").write_text(json.dumps(rep, indent=2) + "\n")
+    return rep
+
+
+def _calibrate(spec, model, measured_path, candidates, holdout, noise_rel, report_dir) -> tuple[dict, str]:
+    """Pair, calibrate, diagnose and report (the body of :func:`run_calibration`): the report dict and
+    where the noise came from."""
     measured = read_measured(measured_path)
     rel = noise_rel if noise_rel is not None else spec.noise_rel
     noise_source = "measured file"
@@ -170,15 +188,4 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
     else:
         from uqbrake.calibration.report import report_dict
         rep = report_dict(d, problem)
-    if stored is not None:
-        stored.close()
-        print(f"calibrate: {stored.n_computed} model evaluations computed "
-              f"({stored.seconds_computing:.0f} s), {stored.n_loaded} read from {stored.directory}",
-              file=sys.stderr, flush=True)
-    rep = {"spec": spec.source, "model": spec.kind, "measured": str(measured_path), "noise": noise_source,
-           "holdout": holdout, **rep}
-    if json_out is not None:
-        Path(json_out).write_text(json.dumps(rep, indent=2) + "\n")
-    if report_dir is not None:
-        (Path(report_dir) / "report.json").write_text(json.dumps(rep, indent=2) + "\n")
-    return rep
+    return rep, noise_source

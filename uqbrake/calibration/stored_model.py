@@ -84,7 +84,7 @@ class StoredModel:
         The wrapped model; attributes other than those below are passed through
         (``observation_points``...).
     directory : path
-        Folder of the stored evaluations (created if missing).
+        Folder of the stored evaluations (created if missing; it gets a ``.gitignore`` of ``*``).
     fingerprint : dict, optional
         What identifies the model (default :func:`model_fingerprint` of ``model``); a folder that
         holds another fingerprint raises ``ValueError``.
@@ -108,6 +108,8 @@ class StoredModel:
         self.inner = model
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
+        (self.directory / ".gitignore").write_text(
+            "# model evaluations of uqbrake calibrate (resume data, not results)\n*\n")
         fp = fingerprint if fingerprint is not None else model_fingerprint(model)
         fp = json.loads(json.dumps(fp, sort_keys=True))
         path = self.directory / "fingerprint.json"
