@@ -141,8 +141,7 @@ def main() -> None:
             L.append(line + ".")
     reg = {k: 100 * abs(f["error"]) for k, f in kinds.items() if k != "classified"}
     cl = kinds.get("classified")
-    missed = [k for k, f in kinds.items() if k != "classified"
-              and (f["p_surrogate_ci"][1] < f["p_mc_ci"][0] or f["p_mc_ci"][1] < f["p_surrogate_ci"][0])]
+    missed = [k for k, f in kinds.items() if k != "classified" and not f["agrees"]]
     L += ["", "## Reading", "",
           "* " + (f"The classifier-based surrogate (`classified`: GP classifier of the CEA's flag, P = mean of "
                   f"P[unstable | x]) is within {100 * abs(cl['error']):.1f} points of direct MC on the leading family"

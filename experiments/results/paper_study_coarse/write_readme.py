@@ -20,19 +20,14 @@ def ci(c):
     return f"[{100 * c[0]:.1f}, {100 * c[1]:.1f}] %"
 
 
-def overlaps(a, b) -> bool:
-    """Whether two intervals meet."""
-    return a[0] <= b[1] and b[0] <= a[1]
-
-
 def validation_summary(v: dict) -> str:
     """One bullet of a validation: intervals meeting direct MC, mean and largest |dP|, Q2 range."""
     fams = v["families"]
     if not fams:
         return "* no family unstable in both stores"
-    dp = [abs(f["p_surrogate"] - f["p_mc"]) for f in fams]
+    dp = [f["error"] for f in fams]
     worst = fams[max(range(len(fams)), key=dp.__getitem__)]
-    n_ov = sum(overlaps(f["p_surrogate_ci"], f["p_mc_ci"]) for f in fams)
+    n_ov = sum(f["agrees"] for f in fams)  # uqbrake validate: the two intervals meet
     q2 = [f["q2"] for f in fams if f["q2"] is not None]
     return (f"* intervals meeting direct MC: {n_ov} of {len(fams)} families; mean |P surrogate - P MC| "
             f"{100 * sum(dp) / len(dp):.2f} points, largest {100 * max(dp):.1f} (family {worst['family']}, "
