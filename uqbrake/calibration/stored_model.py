@@ -173,40 +173,42 @@ class StoredModel:
             self._bar.close()
             self._bar = None
 
-    def __call__(self, theta: Mapping[str, float] | None = None) -> ModalPrediction:
-        t = full_theta(self.inner, theta)
-        path = self.directory / f"pred-{_key(t)}.npz"
+    def _stored(self, path: Path, compute, to_arrays, from_arrays):
+        """``from_arrays(npz)`` of ``path`` if it exists, else ``compute()`` stored by ``to_arrays``."""
         if path.exists():
             with np.load(path, allow_pickle=False) as z:
-                pred = ModalPrediction(
-                    z["freq_hz"], tuple(z["labels"].tolist()),
-                    z["shapes"] if "shapes" in z.files else None,
-                    tuple(z["components"].tolist()) if "components" in z.files else None)
+                out = from_arrays(z)
             self._tick(False)
-            return pred
+            return out
         t0 = time.perf_counter()
-        pred = self.inner(t)
-        arrays = {"freq_hz": pred.freq_hz, "labels": np.array(pred.labels, dtype=str)}
-        if pred.shapes is not None:
-            arrays["shapes"] = pred.shapes
-        if pred.components is not None:
-            arrays["components"] = np.array(pred.components, dtype=str)
-        _save_npz(path, **arrays)
+        out = compute()
+        _save_npz(path, **to_arrays(out))
         self._tick(True, time.perf_counter() - t0)
-        return pred
+        return out
+
+    def __call__(self, theta: Mapping[str, float] | None = None) -> ModalPrediction:
+        t = full_theta(self.inner, theta)
+
+        def to_arrays(pred):
+            arrays = {"freq_hz": pred.freq_hz, "labels": np.array(pred.labels, dtype=str)}
+            if pred.shapes is not None:
+                arrays["shapes"] = pred.shapes
+            if pred.components is not None:
+                arrays["components"] = np.array(pred.components, dtype=str)
+            return arrays
+
+        def from_arrays(z):
+            return ModalPrediction(
+                z["freq_hz"], tuple(z["labels"].tolist()), z["shapes"] if "shapes" in z.files else None,
+                tuple(z["components"].tolist()) if "components" in z.files else None)
+
+        return self._stored(self.directory / f"pred-{_key(t)}.npz", lambda: self.inner(t), to_arrays, from_arrays)
 
     def _frequency_sensitivities(self, theta: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
         """The wrapped model's ``frequency_sensitivities``, stored."""
         t = full_theta(self.inner, theta)
         names = tuple(names)
-        path = self.directory / f"sens-{_key(t, names)}.npz"
-        if path.exists():
-            with np.load(path, allow_pickle=False) as z:
-                S = z["S"]
-            self._tick(False)
-            return S
-        t0 = time.perf_counter()
-        S = np.asarray(self.inner.frequency_sensitivities(t, names), dtype=float)
-        _save_npz(path, S=S)
-        self._tick(True, time.perf_counter() - t0)
-        return S
+        return self._stored(
+            self.directory / f"sens-{_key(t, names)}.npz",
+            lambda: np.asarray(self.inner.frequency_sensitivities(t, names), dtype=float),
+            lambda S: {"S": S}, lambda z: z["S"])
