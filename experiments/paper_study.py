@@ -12,10 +12,11 @@ i.i.d. lining roughness):
    result, as the HTML/Markdown report of ``uqbrake report`` (:func:`uqbrake.demo.run_demo`);
 3. with ``--mc N``: a direct Monte Carlo store of ``N`` realisations per law (same inputs, plain
    MC design, another seed) and the surrogate validation of ``uqbrake validate`` (LHS store as
-   training set, nested prefixes of it, against the direct MC occurrence).
+   training set, nested prefixes of it, against the direct MC occurrence). A later run without
+   ``--mc`` remakes the report only and keeps the validation recorded in ``summary.json``.
 
 The committed outputs go to ``--results`` (specs, analysis JSON, report, figures, validation);
-the stores to ``--out``. ``--level`` picks the FE mesh (``coarse``: 9,492 DOF; ``default``: 65,796
+the stores to ``--out``. ``--level`` picks the FE mesh (``coarse``: 15,834 DOF; ``default``: 80,922
 DOF, hours per study on two cores, meant for a Dask cluster via ``--scheduler``); ``--basis``
 the oracle's projection basis (``nominal``: nominal modes with static corrections; see
 ``oracle/fe/ritz.py``).
@@ -113,10 +114,12 @@ def main(argv=None) -> int:
     from uqbrake.spec import load_spec
     from uqbrake.tracking import TrackerSettings
 
+    computed_now = {}  # realisations this command computed per LHS store (0: read from an earlier run)
     for spec in specs:  # the stores first (resumable), so that the tracker can read their observation rows
         sp = load_spec(spec)
         print(f"[run] {sp.name}: {sp.n} realisations", flush=True)
-        run_study(sp, out / "stores" / sp.name, workers=args.workers, scheduler=args.scheduler, progress=None)
+        computed_now[sp.name] = run_study(sp, out / "stores" / sp.name, workers=args.workers,
+                                          scheduler=args.scheduler, progress=None).n_computed
     # FE stores: MAC on the rotor's observation rows, 5 % cluster window and coupled span (measured on the
     # coarse FE study: experiments/results/paper_fig5_coarse100/README.md)
     settings = TrackerSettings(cluster_rtol=args.cluster_rtol, coupled_span_rtol=args.coupled_span,
@@ -140,10 +143,16 @@ def main(argv=None) -> int:
             shutil.rmtree(dest)
         shutil.copytree(report, dest)
         summary = {"n_families": res.n_families, "stores": [str(st) for st in res.stores]}
+        if not args.mc and summary_path.is_file():  # a report-only rerun keeps the earlier validation
+            earlier = json.loads(summary_path.read_text())
+            for key in ("validation", "wall_validate_s"):
+                if key in earlier:
+                    summary[key] = earlier[key]
+            timings.update({k: v for k, v in earlier.get("timings_s", {}).items() if k.endswith("_mc")})
     summary = {**summary, "level": args.level, "basis": args.basis, "n": n,
                "tracker": {"cluster_rtol": args.cluster_rtol, "coupled_span_rtol": args.coupled_span,
                            "mac_rows": "rotor" if settings.mac_rows is not None else "all"},
-               "timings_s": timings}
+               "timings_s": timings, "lhs_computed_now": computed_now}
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     if args.mc:
         summary["validation"] = {}

@@ -153,7 +153,7 @@ def test_ring_profile_turns_a_rotated_nodal_diameter_shape_real():
     assert int(np.sum(np.sign(w) != np.roll(np.sign(w), 1))) == 6  # 3 nodal diameters: 6 sign changes
 
 
-def test_calibration_summary_is_read_from_the_calibrate_report(stores, tmp_path):
+def test_calibration_summary_is_read_from_the_calibrate_report(stores, tmp_path, monkeypatch):
     from uqbrake.report.build import calibration_summary
 
     rep = {"model": "fe_brake", "measured": "m.csv", "n_paired": 9, "pairing": "label", "holdout": 3,
@@ -164,6 +164,9 @@ def test_calibration_summary_is_read_from_the_calibrate_report(stores, tmp_path)
     path.write_text(json.dumps(rep))
     cal = calibration_summary(path)
     assert cal["summary"]["mean_abs_error_pct_calibrated"] == 11.25 and cal["parameters"]["E_z"]["value"] == 1.5e9
+    assert cal["source"] == str(path)  # outside the working folder: as given
+    monkeypatch.chdir(tmp_path)
+    assert calibration_summary(path)["source"] == "cal.json"  # inside it: relative, no absolute path committed
     out = tmp_path / "r"
     assert main(["report", str(stores[0]), "--out", str(out), "--calibration", str(path)]) == 0
     md = (out / "report.md").read_text()

@@ -75,7 +75,11 @@ def calibration_summary(path) -> dict:
     missing = [k for k in need if k not in d]
     if missing:
         raise ValueError(f"{path} is not a 'uqbrake calibrate' report: keys {missing} missing")
-    return {"source": str(path), "model": d["model"], "measured": d["measured"], "n_paired": d["n_paired"],
+    try:  # a path inside the working folder is shown relative to it (no machine's absolute paths)
+        source = str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        source = str(path)
+    return {"source": source, "model": d["model"], "measured": d["measured"], "n_paired": d["n_paired"],
             "pairing": d["pairing"], "holdout": d["holdout"], "verdict": d["verdict"], "summary": d["summary"],
             "parameters": d["final"].get("parameters", {})}
 
