@@ -4,7 +4,9 @@ Runs the default spec (default mesh level) without friction (mu = 0, flat lining
 moduli, 1 MPa), labels every mode by the rotor's nodal diameters and circles (m, n)
 (:func:`oracle.fe.modes.rotor_mode_labels`), and for each Table 1 mode takes our lowest mode with
 that label whose out-of-plane rotor share of kinetic energy is at least 30 %. Writes
-``table1_comparison.csv`` and ``table1_comparison.md`` beside this script. No tuning happens here.
+``table1_comparison.csv``, ``table1_comparison.md`` and ``table1_comparison.png`` (our paired modes
+and the rotor-dominated modes Table 1 does not name, as pictures of the outboard rotor face, for
+comparison with the paper's Table 1(a) mode shapes) beside this script. No tuning happens here.
 
 Usage: ``python experiments/results/table1_comparison.py [--level default] [--model SPEC.toml --name STEM]``
 """
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from oracle.fe.model import ENERGY_GROUPS, build_model
-from oracle.fe.modes import rotor_mode_labels
+from oracle.fe.modes import plot_rotor_mode, rotor_mode_labels
 from oracle.fe.realisation import evaluate
 from oracle.fe.spec import load_spec
 
@@ -44,11 +46,13 @@ def main(argv=None):
     labels = rotor_mode_labels(model, ex["mode_shapes_full"])
     oop = ex["energy_fractions"][:, 0]
     rows = []
+    pictures = []  # (mode index, panel title)
     for lab, meas in TABLE1:
         cand = [j for j, l in enumerate(labels) if l == lab and oop[j] >= 0.3]
         if cand:
             j = cand[0]
             ours = float(res.frequency_hz[j])
+            pictures.append((j, f"({lab[0]},{lab[1]}): ours {ours:.0f} Hz\nmeasured {meas} Hz"))
             rows.append({"mode": f"({lab[0]},{lab[1]})", "measured_hz": meas, "ours_hz": round(ours, 1),
                          "difference_percent": round(100 * (ours - meas) / meas, 1),
                          "rotor_out_of_plane_energy": round(float(oop[j]), 2)})
@@ -62,7 +66,12 @@ def main(argv=None):
     unnamed = [(float(res.frequency_hz[j]), labels[j], float(oop[j]), float(hat[j]))
                for j in range(len(labels))
                if labels[j] not in named and oop[j] >= 0.3 and res.frequency_hz[j] <= f_unnamed]
+    pictures += [(j, f"({labels[j][0]},{labels[j][1]}): ours {res.frequency_hz[j]:.0f} Hz\nnot in Table 1")
+                 for j in range(len(labels))
+                 if labels[j] not in named and oop[j] >= 0.3 and res.frequency_hz[j] <= f_unnamed]
     out = Path(args.out)
+    _picture_sheet(model, ex["mode_shapes_full"], sorted(pictures, key=lambda p: res.frequency_hz[p[0]]),
+                   out / f"{args.name}.png")
     with open(out / f"{args.name}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -109,9 +118,38 @@ def main(argv=None):
               "this band, and Table 1 lists neither, while its (0,1), (0,2) and (1,2) lie here. Whether those "
               "rows are such ring-on-hat modes with the mounting or hat counted as nodal circles cannot be "
               "settled from the text: the mode-shape pictures of Table 1(a) are not in our copy of the paper. "
-              "So they are not paired here."]
+              "So they are not paired here.",
+              "",
+              f"`{args.name}.png` shows each of these modes on the outboard rotor face (normal displacement, "
+              "real part after phase alignment; ring and hat wall), in order of frequency, for comparison "
+              "with the pictures of Table 1(a)."]
     (out / f"{args.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+def _picture_sheet(model, shapes, pictures, path):
+    """One panel per (mode index, title) of ``pictures``: the outboard-face picture of that mode."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    ncol = 4
+    nrow = -(-len(pictures) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 3.4 * nrow), squeeze=False)
+    for ax, (j, title) in zip(axes.flat, pictures):
+        plot_rotor_mode(model, shapes[:, j], ax=ax, title=title)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        ax.title.set_fontsize(9)
+    for ax in axes.flat[len(pictures):]:
+        ax.axis("off")
+    fig.suptitle("Outboard rotor face, normal displacement (red +, blue -)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
