@@ -15,7 +15,8 @@ i.i.d. lining roughness):
    training set, nested prefixes of it, against the direct MC occurrence). A later run without
    ``--mc`` remakes the report only and keeps the validation recorded in ``summary.json``.
 
-The committed outputs go to ``--results`` (specs, analysis JSON, report, figures, validation);
+The committed outputs go to ``--results`` (specs, analysis JSON, report, figures, validation, and a
+README.md from them by ``experiments/paper_study_readme.py``);
 the stores to ``--out``. ``--level`` picks the FE mesh (``coarse``: 15,834 DOF; ``default``: 80,922
 DOF, hours per study on two cores, meant for a Dask cluster via ``--scheduler``); ``--basis``
 the oracle's projection basis (``nominal``: nominal modes with static corrections; see
@@ -174,7 +175,10 @@ def main(argv=None) -> int:
     # --validate-only keeps the wall time of the run that made the report
     summary["wall_validate_s" if args.validate_only else "wall_s"] = time.perf_counter() - t0
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"[paper_study] {summary['n_families']} families; results in {results}")
+    from paper_study_readme import main as write_readme  # beside this script
+
+    write_readme([str(results)])
+    print(f"[paper_study] {summary['n_families']} families; results in {results} (README.md written)")
     return 0
 
 

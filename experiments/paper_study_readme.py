@@ -1,15 +1,20 @@
-"""Write README.md of this folder from report/report.json, summary.json and validation_*.json.
+"""Write README.md of a paper-study results folder from its report/report.json, summary.json and
+validation_*.json (the folders ``experiments/paper_study.py --results`` fills).
 
-Usage: ``python experiments/results/paper_study_coarse/write_readme.py``.
+A ``provenance.md`` in the folder (which model and code made the stores, what older results it
+replaces) is copied in after the command lines.
+
+Usage: ``python experiments/paper_study_readme.py experiments/results/paper_study_coarse``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-SQUEAL_HZ = None  # read from the report
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def pct(p):
@@ -35,7 +40,11 @@ def validation_summary(v: dict) -> str:
             + (f"; Q2 from {min(q2):.2f} to {max(q2):.2f}" if q2 else ""))
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("results", help="a results folder of experiments/paper_study.py")
+    HERE = Path(ap.parse_args(argv).results).resolve()
+    rel = Path(os.path.relpath(HERE, ROOT)).as_posix()
     rep = json.loads((HERE / "report" / "report.json").read_text())
     summ = json.loads((HERE / "summary.json").read_text())
     fam = rep["families"]
@@ -55,25 +64,23 @@ def main() -> None:
         "rough baselines, joint tracking of both laws (MAC on the rotor's observation rows, cluster window "
         f"{tr.get('cluster_rtol')}, coupled span {tr.get('coupled_span_rtol')}), the paper's dyno squeal frequencies.",
         "",
-        f"    python experiments/paper_study.py --level coarse --out {Path(summ['stores'][0]).parent.parent.as_posix()} \\",
-        "        --results experiments/results/paper_study_coarse --workers 2 --n-mc 200000",
+        f"    python experiments/paper_study.py --level {summ['level']} --basis {summ['basis']} "
+        f"--out {Path(summ['stores'][0]).parent.parent.as_posix()} \\",
+        f"        --results {rel} --workers 2 --n-mc 200000",
         "",
-        "The validation files (`validation_*`) come from the same command on the same stores with `--validate-only "
-        f"--mc {n_mc['coulomb']} --mc-velocity {n_mc['velocity']} --workers 1` (direct-MC stores "
-        + ", ".join(f"`{p.as_posix()}`" for p in mc_stores) + "; the velocity law's has fewer realisations for machine "
-        "time).",
-        "",
-        "`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.",
-        "",
-        f"The LHS stores of the report ({', '.join(f'`{p}`' for p in summ.get('stores', []))}) were computed with "
-        "the current FE model (`oracle/fe/default_brake.toml`: the three-layer ring, solid cheeks and a radial-vane "
-        "layer orthotropic in (r, theta, z), lumped calliper and bracket as 6-DOF rigid bodies; oracle code of commit "
-        "44b2311), and so were the direct-MC stores of the validation. Family numbers of a validation are its own "
-        "(the validation tracks the LHS and MC stores of one law together). The validation of the earlier model (the "
-        "homogenised ring, 3-DOF lumped points) and of the classified surrogate before its probability fix is in git "
-        "history (this folder at commit 2e14d53); `validation_classified_fix/` keeps that model's classified "
-        "validation after the fix, the i.i.d. comparison of `../kl_roughness_coarse/` (also the homogenised ring).",
-        "",
+    ]
+    if summ.get("validation"):
+        lines += [
+            "The validation files (`validation_*`) come from the same command on the same stores with `--validate-only "
+            f"--mc {n_mc['coulomb']} --mc-velocity {n_mc['velocity']} --workers 1` (direct-MC stores "
+            + ", ".join(f"`{p.as_posix()}`" for p in mc_stores) + "; the velocity law's has fewer realisations for "
+            "machine time).",
+            "",
+        ]
+    lines += ["`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.", ""]
+    if (HERE / "provenance.md").is_file():
+        lines += [(HERE / "provenance.md").read_text().strip(), ""]
+    lines += [
         "## Families and robust modes",
         "",
         f"* {fam['n_families']} tracked families; {fam['n_unstable']} unstable in at least one realisation; "
