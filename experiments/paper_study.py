@@ -44,6 +44,16 @@ SPECS = {"coulomb": ROOT / "experiments" / "paper_coulomb.toml", "velocity": ROO
 PAPER_N = {"coulomb": 140, "velocity": 180}
 
 
+def _level_calibration(level: str):
+    """The Table 1 calibration report of the same mesh level (the report shows it), or None."""
+    from uqbrake.demo import _calibration
+
+    if level == "coarse":
+        return _calibration()
+    path = ROOT / "experiments" / "results" / f"calibration_table1_{level}" / "report.json"
+    return path if path.is_file() else None
+
+
 def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name: str, design: str | None = None,
                  seed: int | None = None) -> Path:
     """Write the paper spec of ``law`` into ``folder`` with the mesh level, basis, size and name set.
@@ -99,7 +109,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from uqbrake.cli import main as cli
-    from uqbrake.demo import DemoPlan, _calibration, run_demo
+    from uqbrake.demo import DemoPlan, run_demo
 
     out = Path(args.out)
     results = Path(args.results) if args.results else out / "results"
@@ -134,7 +144,8 @@ def main(argv=None) -> int:
             summary = {"n_families": rep["families"]["n_families"]}
         timings = summary.get("timings_s", {})
     else:
-        res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc, _calibration()),
+        res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc,
+                                     _level_calibration(args.level)),
                        workers=args.workers, scheduler=args.scheduler,
                        report_options={"analysis_options": {"settings": settings}})
         timings = {k: float(v) for k, v in res.timings.items()}

@@ -243,3 +243,17 @@ def test_out_of_core_build_equals_the_in_ram_build(case, tmp_path):
     np.testing.assert_allclose(outs[1].energy, outs[0].energy, atol=1e-6)  # float32 group Grams
     with pytest.raises(ValueError, match="out-of-core"):
         R.build_static_basis(model, nom, fcut_hz=fcut, out_of_core=True, enrich=("mass",))
+
+
+def test_energy_shares_stay_in_unit_interval_under_float32_round_off():
+    """A mode all in one group whose float32 group energy overshoots the total by 2.5e-8 (the
+    default-mesh paper study met one: share 1.0000000247, refused by the family labels) gets
+    shares 0 and 1, not -2.5e-8 and 1 + 2.5e-8; ordinary rows are the plain ratios."""
+    from oracle.fe.static_basis import energy_shares
+
+    total = np.array([1.0, 2.0])
+    rest = np.array([[1.0 + 2.5e-8, 0.0], [0.5, 0.5]])
+    e = energy_shares(total, rest)
+    np.testing.assert_array_equal(e[0], [0.0, 1.0, 0.0])
+    np.testing.assert_allclose(e[1], [0.5, 0.25, 0.25], rtol=1e-15)
+    assert e.min() >= 0.0 and e.max() <= 1.0

@@ -66,3 +66,11 @@ def test_labels_from_energy_diagnostics_and_summary_of_two_laws():
     assert f1["p_ci"]["coulomb"][0] == 0.0 and f1["p_ci"]["coulomb"][1] == pytest.approx(1 - 0.025 ** 0.1)
     with pytest.raises(ValueError, match="tracks one study at a time"):
         track_studies(studies, settings=tr.settings.__class__(strategy="continuation"))
+    # a share 2.5e-8 above one (float32 round-off in a store) reads as 1; 1e-3 above one is refused
+    for rec in reals.values():
+        rec.diagnostics["energy_fractions"] = [[1.0 + 2.5e-8, 0, 0, 0, 0, 0, 0], fr[1]]
+    assert family_labels(tr, reals)[0].fraction == 1.0
+    for rec in reals.values():
+        rec.diagnostics["energy_fractions"] = [[1.001, 0, 0, 0, 0, 0, 0], fr[1]]
+    with pytest.raises(ValueError, match=r"fraction must lie in \[0, 1\], got 1.001"):
+        family_labels(tr, reals)

@@ -196,6 +196,11 @@ def fe_rotor_surface(model, observation_dofs=None) -> RotorSurface:
     return RotorSurface(np.flatnonzero(sel), np.arctan2(xy[:, 1], xy[:, 0]), np.hypot(xy[:, 0], xy[:, 1]))
 
 
+#: How far above 1 a mean energy share may lie and still be read as 1 (float32 Gram round-off of
+#: the static basis reached 2.5e-8); further above, the family label refuses it.
+SHARE_ROUND_OFF = 1e-6
+
+
 def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
     """Dominant component per family from the records' ``energy_fractions`` diagnostics (mean over
     the family's rows), when the oracle provides them."""
@@ -217,7 +222,10 @@ def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
     codes = list(ENERGY_GROUP_CODES.values())
     for fam, rows in fractions.items():
         mean = np.mean(rows, axis=0)
-        out[fam] = (codes[int(np.argmax(mean))], float(mean.max()))
+        share = float(mean.max())
+        if 1.0 < share <= 1.0 + SHARE_ROUND_OFF:  # an oracle's round-off (stores of earlier versions keep it)
+            share = 1.0
+        out[fam] = (codes[int(np.argmax(mean))], share)
     return out
 
 

@@ -42,7 +42,8 @@ import scipy.sparse as sp
 
 from .ritz import _rc, _support, ritz_qep
 
-__all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA"]
+__all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA",
+           "energy_shares"]
 
 #: relative M-Gram eigenvalue below which a correction direction is dropped as dependent
 RANK_TOL = 1e-12
@@ -362,6 +363,29 @@ class StaticCEA:
     omega2: np.ndarray
 
 
+
+def energy_shares(total: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """Kinetic-energy shares per group from each mode's total and every group's but the first.
+
+    The first group's energy is the total less the others. With the others from float32 Grams, a
+    group a mode hardly moves can come out a few 1e-8 below zero (and another group above one), so
+    the energies are clipped at zero before they are normalised: every share lies in [0, 1].
+
+    Parameters
+    ----------
+    total : ndarray, shape (k,)
+        Kinetic energy of each mode (any unit).
+    rest : ndarray, shape (k, n_groups - 1)
+        Energies of the groups after the first.
+
+    Returns
+    -------
+    ndarray, shape (k, n_groups)
+        Shares, rows summing to 1.
+    """
+    e = np.clip(np.column_stack([total - rest.sum(axis=1), rest]), 0.0, None)
+    return e / e.sum(axis=1, keepdims=True)
+
 def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.spmatrix, C_f: sp.spmatrix,
                fmin: float, fmax: float, fcut_hz: float, modal_zeta=None, rayleigh=None, norms: dict) -> StaticCEA:
     r"""Complex modes in ``[fmin, fmax]`` of a realisation projected on the fixed basis.
@@ -437,8 +461,7 @@ def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.s
         Ba = (sb.B_groups.reshape((ng - 1) * N, N) @ a32).reshape(ng - 1, N, 2 * k).astype(np.float64)
         rest = (np.sum(a.real[None, :, :] * Ba[:, :, :k], axis=1) + np.sum(a.imag[None, :, :] * Ba[:, :, k:], axis=1)).T
         total = np.real(np.sum(np.conj(a) * a, axis=0))  # T^T M T = I
-        e = np.column_stack([total - rest.sum(axis=1), rest])
-        e = e / e.sum(axis=1, keepdims=True)
+        e = energy_shares(total, rest)
     else:
         e = np.zeros((0, ng))
     return StaticCEA(eigenvalues=lam, coefficients=a, residuals=res, energy=e, Z=Z, omega2=om2)
