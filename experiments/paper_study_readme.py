@@ -54,6 +54,8 @@ def main(argv=None) -> None:
     root = Path(summ["stores"][0]).parent
     mc_stores = [root / f"{lw}_mc" for lw in ("coulomb", "velocity")]
     n_mc = {lw: summ.get("validation", {}).get(lw, {}).get("mc_done") for lw in ("coulomb", "velocity")}
+    vals = sorted(HERE.glob("validation_*.json"))
+    has_validation = bool(vals)
     lines = [f"# The paper's study on our FE brake ({summ['level']} mesh, {summ['basis']} basis)", ""]
     lines += [
         "Made by `experiments/paper_study.py` (command below) from `experiments/paper_coulomb.toml` and "
@@ -117,13 +119,18 @@ def main(argv=None) -> None:
             lines.append(f"| {s['family']} | {s['law']} | {s['q2_loo']:.3f} | {pct(s['p_surrogate'])} | "
                          + (pct(pd) if pd is not None else "-") + " |")
         n_bad = sum(1 for s in rep["surrogates"] if not s.get("surrogate_usable", s["q2_loo"] >= 0.5))
+        where = ("below" if has_validation else "in `../paper_study_coarse/` (coarse mesh; none was run for this "
+                 "folder)")
         lines += ["", f"{n_bad} of {len(rep['surrogates'])} report surrogates have Q2 below the report's bar of 0.5 and "
-                  "are shown there as unusable: the declared inputs (friction, lining moduli) explain little of a "
-                  "family's growth rate, since the i.i.d. roughness of every lining node, which is not a surrogate "
-                  "input, dominates, so a regression of the growth rate on the declared inputs is no estimator of P "
-                  "here. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: see its validation below "
-                  "and, with the roughness as a surrogate input (KL field), `../kl_roughness_coarse/`.", ""]
-    vals = sorted(HERE.glob("validation_*.json"))
+                  "are shown there as unusable."]
+        if n_bad:
+            lines[-1] += (" The declared inputs (friction, lining moduli) explain little of a "
+                          "family's growth rate where the i.i.d. roughness of every lining node, which is not a surrogate "
+                          "input, dominates, and a regression of the growth rate on the declared inputs is then no "
+                          f"estimator of P. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: see its "
+                          f"validation {where} and, with the roughness as a surrogate input (KL field), "
+                          "`../kl_roughness_coarse/`.")
+        lines.append("")
     if vals:
         lines += ["## Surrogates against direct Monte Carlo", ""]
         for vp in vals:
@@ -154,7 +161,8 @@ def main(argv=None) -> None:
             rows.append(f"* {st.name}: {len(t)} realisations, median {np.median(t):.2f} s, total {np.sum(t) / 60:.1f} "
                         "min of worker time")
     if rows:
-        lines += ["## Oracle time per realisation (shared 2-core machine, other work alongside; LHS stores with two workers, direct-MC stores with one)", "",
+        lines += ["## Oracle time per realisation (shared 2-core machine, other work alongside; LHS stores with two "
+                  "workers" + (", direct-MC stores with one)" if len(rows) > len(summ.get("stores", [])) else ")"), "",
                   *rows, ""]
     (HERE / "README.md").write_text("\n".join(lines) + "\n")
 
