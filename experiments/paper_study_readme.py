@@ -74,9 +74,10 @@ def main(argv=None) -> None:
     if summ.get("validation"):
         lines += [
             "The validation files (`validation_*`) come from the same command on the same stores with `--validate-only "
-            f"--mc {n_mc['coulomb']} --mc-velocity {n_mc['velocity']} --workers 1` (direct-MC stores "
-            + ", ".join(f"`{p.as_posix()}`" for p in mc_stores) + "; the velocity law's has fewer realisations for "
-            "machine time).",
+            f"--mc {n_mc['coulomb']} --mc-velocity {n_mc['velocity']}` (direct-MC stores "
+            + ", ".join(f"`{p.as_posix()}`" for p in mc_stores)
+            + ("; the velocity law's has fewer realisations for machine time" if n_mc["velocity"] < n_mc["coulomb"]
+               else "") + ").",
             "",
         ]
     lines += ["`report/report.html` is the full report (self-contained); `report/report.md` the same in Markdown.", ""]
@@ -161,9 +162,7 @@ def main(argv=None) -> None:
             rows.append(f"* {st.name}: {len(t)} realisations, median {np.median(t):.2f} s, total {np.sum(t) / 60:.1f} "
                         "min of worker time")
     if rows:
-        lines += ["## Oracle time per realisation (shared 2-core machine, other work alongside; LHS stores with two "
-                  "workers" + (", direct-MC stores with one)" if len(rows) > len(summ.get("stores", [])) else ")"), "",
-                  *rows, ""]
+        lines += ["## Oracle time per realisation (shared 2-core machine, other work alongside)", "", *rows, ""]
     (HERE / "README.md").write_text("\n".join(lines) + "\n")
 
 
