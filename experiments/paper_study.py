@@ -18,9 +18,10 @@ i.i.d. lining roughness):
 The committed outputs go to ``--results`` (specs, analysis JSON, report, figures, validation, and a
 README.md from them by ``experiments/paper_study_readme.py``);
 the stores to ``--out``. ``--level`` picks the FE mesh (``coarse``: 15,834 DOF; ``default``: 80,922
-DOF, hours per study on two cores, meant for a Dask cluster via ``--scheduler``); ``--basis``
-the oracle's projection basis (``nominal``: nominal modes with static corrections; see
-``oracle/fe/ritz.py``).
+DOF, hours per study on two cores with the ``nominal`` basis, 32 min of worker time with ``static``;
+``--scheduler`` takes a Dask cluster); ``--basis`` the oracle's projection basis (``nominal``:
+nominal modes with static corrections, ``oracle/fe/ritz.py``; ``static``: one fixed basis for every
+realisation, ``oracle/fe/static_basis.py``).
 
 Usage::
 

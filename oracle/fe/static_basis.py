@@ -363,7 +363,6 @@ class StaticCEA:
     omega2: np.ndarray
 
 
-
 def energy_shares(total: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """Kinetic-energy shares per group from each mode's total and every group's but the first.
 
@@ -385,6 +384,7 @@ def energy_shares(total: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """
     e = np.clip(np.column_stack([total - rest.sum(axis=1), rest]), 0.0, None)
     return e / e.sum(axis=1, keepdims=True)
+
 
 def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.spmatrix, C_f: sp.spmatrix,
                fmin: float, fmax: float, fcut_hz: float, modal_zeta=None, rayleigh=None, norms: dict) -> StaticCEA:
