@@ -101,7 +101,7 @@ def main(argv=None) -> dict:
               f"freq {row['max_rel_freq_diff']:.2e}, growth {row['max_growth_diff_per_s']:.3g} 1/s, unstable sets "
               f"agree {row['unstable_sets_agree']} ({wall:.0f} s)", flush=True)
     same_side = [np.sign(r["band_growth_stored_per_s"]) == np.sign(r["band_growth_reference_per_s"]) for r in rows]
-    out = {"store": str(args.store), "spec": manifest["spec_source"], "stored_basis": stored.basis,
+    out = {"store": str(args.store), "spec": os.path.relpath(manifest["spec_source"]), "stored_basis": stored.basis,
            "reference_basis": args.basis,
            "band_hz": [args.fmin, args.fmax], "blas_threads": 1, "realisations": rows,
            "band_mode_same_side": int(sum(same_side)), "n": len(rows),
