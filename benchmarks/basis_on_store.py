@@ -30,7 +30,6 @@ import os
 import time
 from dataclasses import replace
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -48,12 +47,6 @@ def band_growth(rec, fmin: float, fmax: float) -> float:
     f = lam.imag / (2 * np.pi)
     sel = (f >= fmin) & (f <= fmax)
     return float(lam.real[sel].max()) if sel.any() else -np.inf
-
-
-def stored_result(rec):
-    """The stored record as the ``compare`` argument (eigenvalues, unstable flags, mode count)."""
-    lam = np.asarray(rec.eigenvalues)
-    return SimpleNamespace(eigenvalues=lam, unstable=lam.real > rec.unstable_tol * np.abs(lam), n_modes=lam.size)
 
 
 def choose(records, fmin: float, fmax: float, n_unstable: int, n_near: int) -> list:
@@ -91,10 +84,11 @@ def main(argv=None) -> dict:
         t0 = time.perf_counter()
         ref = reference(rec.params, seed=np.random.SeedSequence(rec.seed_entropy, spawn_key=sk))
         wall = time.perf_counter() - t0
+        # a stored record has what compare reads of a result: eigenvalues, unstable, n_modes
         row = {"key": rec.key, "index": int(rec.index), "params": rec.params,
                "band_growth_stored_per_s": band_growth(rec, args.fmin, args.fmax),
                "band_growth_reference_per_s": band_growth(ref, args.fmin, args.fmax),
-               **compare(ref, stored_result(rec)), "reference_wall_s": wall, "load_average_1min": os.getloadavg()[0]}
+               **compare(ref, rec), "reference_wall_s": wall, "load_average_1min": os.getloadavg()[0]}
         rows.append(row)
         print(f"row {row['index']}: band growth {row['band_growth_stored_per_s']:.1f} ({stored.basis}) vs "
               f"{row['band_growth_reference_per_s']:.1f} 1/s ({args.basis} basis); {row['n_matched']} modes matched, "

@@ -47,11 +47,8 @@ PAPER_N = {"coulomb": 140, "velocity": 180}
 
 def _level_calibration(level: str):
     """The Table 1 calibration report of the same mesh level (the report shows it), or None."""
-    from uqbrake.demo import _calibration
-
-    if level == "coarse":
-        return _calibration()
-    path = ROOT / "experiments" / "results" / f"calibration_table1_{level}" / "report.json"
+    folder = "calibration_table1" if level == "coarse" else f"calibration_table1_{level}"
+    path = ROOT / "experiments" / "results" / folder / "report.json"
     return path if path.is_file() else None
 
 
