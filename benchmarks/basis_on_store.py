@@ -35,10 +35,10 @@ import numpy as np
 
 from benchmarks._common import write_json
 from benchmarks.nominal_basis_accuracy import compare
-from uqbrake.oracles import build_oracle
-from uqbrake.spec import load_spec
-from uqbrake.store import RunStore
-from uqbrake.threads import pin_blas_threads
+from uqbrake.oracles.registry import build_oracle
+from uqbrake.study.spec import load_spec
+from uqbrake.run.store import RunStore
+from uqbrake.run.threads import pin_blas_threads
 
 
 def band_growth(rec, fmin: float, fmax: float) -> float:

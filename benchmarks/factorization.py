@@ -20,7 +20,7 @@ from _common import tub_matrices, write_json  # noqa: E402
 
 from oracle.cea import symmetric_part  # noqa: E402
 from oracle.factorize import cholmod_available, spd_factor  # noqa: E402
-from uqbrake.threads import pin_blas_threads  # noqa: E402
+from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 
 
 def elastic_like(nx: int, ny: int, nz: int) -> sp.csr_matrix:

@@ -71,7 +71,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import torch
 
-    from uqbrake.threads import pin_blas_threads
+    from uqbrake.run.threads import pin_blas_threads
 
     pin_blas_threads(1)
     torch.set_num_threads(1)

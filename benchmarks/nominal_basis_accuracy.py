@@ -30,7 +30,7 @@ from oracle.cea import match_eigenvalues
 from oracle.fe.model import build_model
 from oracle.fe.realisation import evaluate
 from oracle.fe.spec import load_spec
-from uqbrake.threads import pin_blas_threads
+from uqbrake.run.threads import pin_blas_threads
 
 
 def _sample(rng, n_pairs):

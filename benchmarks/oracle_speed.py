@@ -37,7 +37,7 @@ from oracle.factorize import spd_factor
 from oracle.fe.model import build_model, ring_material_D
 from oracle.fe.realisation import evaluate, realisation_matrices
 from oracle.fe.spec import load_spec
-from uqbrake.threads import pin_blas_threads
+from uqbrake.run.threads import pin_blas_threads
 
 
 def _sample(rng, n_pairs):

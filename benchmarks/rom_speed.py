@@ -60,7 +60,7 @@ from oracle.fe.spec import load_spec  # noqa: E402
 from oracle.rom import LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, modes_below, train_basis  # noqa: E402
 from oracle.rom.fe import fe_parametric_qep  # noqa: E402
 from oracle.rom.residual import residual_forms  # noqa: E402
-from uqbrake.threads import pin_blas_threads  # noqa: E402
+from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 
 SIGMA = {"E_x": 0.2, "E_z": 0.2, "G_xz": 0.47}
 #: ROM and full eigenvalues farther apart than this fraction of |lambda| count as unmatched

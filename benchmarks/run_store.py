@@ -16,15 +16,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import ROOT, write_json  # noqa: E402
 
-from uqbrake.threads import pin_blas_threads  # noqa: E402
+from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 
 
 def main() -> None:
     pin_blas_threads(1)
-    from uqbrake.oracles import build_oracle
-    from uqbrake.runner import _run_one, design_table, run_study
-    from uqbrake.spec import load_spec
-    from uqbrake.store import RunStore
+    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.run.runner import _run_one, design_table, run_study
+    from uqbrake.study.spec import load_spec
+    from uqbrake.run.store import RunStore
 
     spec = load_spec(ROOT / "experiments" / "hoffmann_mc.toml")
     oracle = build_oracle(spec)

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json  # noqa: E402
 
 from surrogates import PCERegressor, sobol_from_coefficients  # noqa: E402
-from uqbrake.threads import pin_blas_threads  # noqa: E402
+from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 
 
 def test_function(X: np.ndarray, m: int, seed: int = 0) -> np.ndarray:

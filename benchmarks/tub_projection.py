@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import tub_matrices, write_json  # noqa: E402
 
 from oracle.cea import projection_convergence, solve_full  # noqa: E402
-from uqbrake.threads import pin_blas_threads  # noqa: E402
+from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 
 
 def main(argv=None):

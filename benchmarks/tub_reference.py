@@ -35,7 +35,7 @@ def reference_payload(lam: np.ndarray, seconds: float) -> dict:
 
 
 def main():
-    from uqbrake.threads import pin_blas_threads
+    from uqbrake.run.threads import pin_blas_threads
 
     pin_blas_threads(1)
     M, C, K = tub_matrices()

@@ -7,7 +7,7 @@ roughness decides. This study replaces the i.i.d. heights by a translated Gaussi
 per pad (same Beta marginal on 0-360 um, squared-exponential correlation of length
 ``--corr-length``, ``--terms`` KL latents per pad), so that *every* random input is a surrogate
 input and the roughness can be judged as one Sobol group. It runs, from
-``experiments/paper_coulomb.toml``:
+``uqbrake/data/studies/paper_coulomb.toml``:
 
 1. an optimised LHS of ``--n`` realisations (training) and a direct Monte Carlo store of ``--mc``
    realisations (another seed, plain MC) on the FE brake (``--level``, nominal basis);
@@ -66,9 +66,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from uqbrake.cli import main as cli
-    from uqbrake.roughness import kl_basis
-    from uqbrake.runner import run_study
-    from uqbrake.spec import load_spec
+    from uqbrake.inputs.roughness import kl_basis
+    from uqbrake.run.runner import run_study
+    from uqbrake.study.spec import load_spec
 
     out = Path(args.out)
     results = Path(args.results) if args.results else out / "results"
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         summary.update({k: v for k, v in old.items() if k in ("kl_coulomb", "kl_coulomb_mc", "workers")})
         summary["timings_s"].update({k: v for k, v in old.get("timings_s", {}).items() if k.startswith("run ")})
     # energy fraction of the truncated field per pad (the translated field is renormalised to unit variance)
-    from uqbrake.oracles import _fe_model, pad_surface_coords
+    from uqbrake.oracles.registry import fe_model, pad_surface_coords
 
     sp = load_spec(train)
     for spec in (train, mc):
@@ -98,10 +98,10 @@ def main(argv=None) -> int:
             summary[s.name] = {"done": st.n_done, "failed": st.n_failed}
             summary["timings_s"][f"run {s.name}"] = time.perf_counter() - t0
     try:
-        from uqbrake.oracles import build_oracle
+        from uqbrake.oracles.registry import build_oracle
 
         oracle = build_oracle(sp)
-        fe = _fe_model(oracle.model_path, args.level)
+        fe = fe_model(oracle.model_path, args.level)
         pad = fe.pairs.pad
         coords = pad_surface_coords(fe.pairs)
         summary["kl_energy_fraction_per_pad"] = [

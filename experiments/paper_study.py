@@ -1,7 +1,7 @@
 """The paper's stochastic CEA study end to end on our FE brake (issue 8).
 
-Runs, from ``experiments/paper_coulomb.toml`` and ``experiments/paper_velocity.toml`` (the paper's
-inputs as read in ``data/paper_inputs.toml``: 1 MPa, 10 km/h, uncertain friction, lining moduli and
+Runs, from ``uqbrake/data/studies/paper_coulomb.toml`` and ``uqbrake/data/studies/paper_velocity.toml`` (the paper's
+inputs as read in ``uqbrake/data/paper_inputs.toml``: 1 MPa, 10 km/h, uncertain friction, lining moduli and
 i.i.d. lining roughness):
 
 1. the deterministic smooth and rough baselines and the optimised-LHS studies under the Coulomb
@@ -118,10 +118,10 @@ def main(argv=None) -> int:
             f"friction, {n['coulomb']} + {n['velocity']} optimised-LHS realisations (the paper: 140 + 180), "
             "deterministic smooth and rough baselines, compared with the paper's dyno squeal frequencies.")
     t0 = time.perf_counter()
-    from uqbrake.cli.track import _store_mac_rows
-    from uqbrake.runner import run_study
-    from uqbrake.spec import load_spec
-    from uqbrake.tracking import TrackerSettings
+    from uqbrake.analysis.occurrence import store_mac_rows
+    from uqbrake.run.runner import run_study
+    from uqbrake.study.spec import load_spec
+    from uqbrake.modes.tracking import TrackerSettings
 
     computed_now = {}  # realisations this command computed per LHS store (0: read from an earlier run)
     for spec in specs:  # the stores first (resumable), so that the tracker can read their observation rows
@@ -132,7 +132,7 @@ def main(argv=None) -> int:
     # FE stores: MAC on the rotor's observation rows, 5 % cluster window and coupled span (measured on the
     # coarse FE study: experiments/results/paper_fig5_coarse100/README.md)
     settings = TrackerSettings(cluster_rtol=args.cluster_rtol, coupled_span_rtol=args.coupled_span,
-                               mac_rows=_store_mac_rows(out / "stores" / "coulomb", "auto"))
+                               mac_rows=store_mac_rows(out / "stores" / "coulomb", "auto"))
     summary_path = results / "summary.json"
     if args.validate_only:
         if summary_path.is_file():

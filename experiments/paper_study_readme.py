@@ -58,8 +58,8 @@ def main(argv=None) -> None:
     has_validation = bool(vals)
     lines = [f"# The paper's study on our FE brake ({summ['level']} mesh, {summ['basis']} basis)", ""]
     lines += [
-        "Made by `experiments/paper_study.py` (command below) from `experiments/paper_coulomb.toml` and "
-        "`experiments/paper_velocity.toml` (the paper's inputs: 1 MPa, 10 km/h, uncertain friction, lining moduli "
+        "Made by `experiments/paper_study.py` (command below) from `uqbrake/data/studies/paper_coulomb.toml` and "
+        "`uqbrake/data/studies/paper_velocity.toml` (the paper's inputs: 1 MPa, 10 km/h, uncertain friction, lining moduli "
         "and i.i.d. Beta lining roughness per surface node) with `[oracle] level = "
         f"\"{summ['level']}\"`, `basis = \"{summ['basis']}\"`: Coulomb n = {n['coulomb']}, velocity-dependent "
         f"n = {n['velocity']} optimised-LHS realisations (the paper's 140 and 180), the deterministic smooth and "
@@ -153,7 +153,7 @@ def main(argv=None) -> None:
     for st in stores:
         if not (st / "records").is_dir():
             continue
-        from uqbrake.store import RunStore
+        from uqbrake.run.store import RunStore
 
         t = [r.timings.get("t_realisation_s", float("nan")) for r in RunStore.read(st).iter_records()]
         if t:

@@ -12,7 +12,7 @@ Sub-packages, in the order a user walks through them:
 * :mod:`oracle.rom` — parametric reduced-order CEA with error control.
 """
 
-from . import cea, factorize, friction, lumped, matrix_io, rom
-from .cea import CEAResult, solve_cea
+from oracle import cea, factorize, friction, lumped, matrix_io, rom
+from oracle.cea import CEAResult, solve_cea
 
 __all__ = ["cea", "factorize", "friction", "lumped", "matrix_io", "rom", "CEAResult", "solve_cea"]

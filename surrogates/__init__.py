@@ -10,15 +10,15 @@
 * :mod:`.classified` — second remedy: stable/unstable classifier plus one regressor per side.
 """
 
-from .basis import FAMILIES, design_matrix, multi_indices, univariate_table
-from .classified import ClassifiedGrowthSurrogate
-from .coupling import PairInvariantSurrogate, pair_invariants, pair_roots
-from .germ import InputMap, germ_family
-from .gp import GPHyperparameters, GPRegressor
-from .gp_torch import BatchedGPRegressor
-from .loo import loo_error, loo_residuals, nested_loo
-from .pce import PCERegressor
-from .sobol import group_sobol_from_coefficients, second_order_from_coefficients, sobol_from_coefficients
+from surrogates.basis import FAMILIES, design_matrix, multi_indices, univariate_table
+from surrogates.classified import ClassifiedGrowthSurrogate
+from surrogates.coupling import PairInvariantSurrogate, pair_invariants, pair_roots
+from surrogates.germ import InputMap, germ_family
+from surrogates.gp import GPHyperparameters, GPRegressor
+from surrogates.gp_torch import BatchedGPRegressor
+from surrogates.loo import loo_error, loo_residuals, nested_loo
+from surrogates.pce import PCERegressor
+from surrogates.sobol import group_sobol_from_coefficients, second_order_from_coefficients, sobol_from_coefficients
 
 __all__ = [
     "FAMILIES",

@@ -137,7 +137,7 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         """
         from scipy import linalg
 
-        from .gp import _draw
+        from surrogates.gp import _draw
 
         X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
         if self.classifier_ is None:

@@ -10,7 +10,7 @@ Each input :math:`x_j` with CDF :math:`F_j` is mapped to an independent germ var
 Normal marginals get the Hermite germ (the map is then affine), every other marginal (uniform,
 truncated normal or Cauchy, Beta, lognormal, ...) the Legendre germ through its CDF; for a
 uniform marginal that map is affine too. A marginal is any object with vectorised ``cdf`` and
-``ppf`` (a frozen :mod:`scipy.stats` distribution, or a :mod:`uqbrake.distributions` marginal).
+``ppf`` (a frozen :mod:`scipy.stats` distribution, or a :mod:`uqbrake.inputs.distributions` marginal).
 Inputs are assumed independent.
 """
 
@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 from scipy import special
 
-from .basis import FAMILIES
+from surrogates.basis import FAMILIES
 
 __all__ = ["germ_family", "InputMap", "as_input_map"]
 
@@ -34,7 +34,7 @@ def germ_family(marginal) -> str:
     """``"hermite"`` for a normal marginal, ``"legendre"`` otherwise.
 
     A marginal counts as normal when it is a frozen ``scipy.stats.norm`` or has ``kind == "normal"``
-    (:class:`uqbrake.distributions.Normal`).
+    (:class:`uqbrake.inputs.distributions.Normal`).
     """
     dist = getattr(marginal, "dist", None)
     if getattr(dist, "name", None) == "norm" or getattr(marginal, "kind", None) == "normal":

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 
-from .gp import JITTER, GPHyperparameters, _Scaling
+from surrogates.gp import JITTER, GPHyperparameters, _Scaling
 
 __all__ = ["BatchedGPRegressor", "OPTIMIZERS"]
 
@@ -364,7 +364,7 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
 
     def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
         """Joint posterior draws of the latent function, shape (n_draws, n, m)."""
-        from .gp import _draw
+        from surrogates.gp import _draw
 
         torch = _torch()
         Xs = self._scale_x(X)

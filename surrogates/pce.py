@@ -20,9 +20,9 @@ from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.linear_model import lars_path, orthogonal_mp
 
-from .basis import design_matrix, multi_indices, q_norm
-from .germ import as_input_map
-from .loo import nested_loo
+from surrogates.basis import design_matrix, multi_indices, q_norm
+from surrogates.germ import as_input_map
+from surrogates.loo import nested_loo
 
 __all__ = ["PCERegressor", "SOLVERS"]
 

@@ -44,7 +44,7 @@ def test_candidates_off_by_default(model):
 def test_rebuilt_parts_match_the_oracle_entries_only_they_fill(model):
     """Pad-bracket coupling comes only from the abutment clips, pad-calliper coupling only from the
     piston/finger springs, the calliper node's mass only from ``calliper.mass``."""
-    from uqbrake.calibration import fe_effects as fe
+    from oracle.fe import effects as fe
 
     m = model.model
     comp = m.node_component[m.free // 3]
@@ -149,7 +149,7 @@ def test_ring_sector_stiffness_is_a_local_ring_change(model):
     """The outside-the-library change: symmetric, only on ring DOFs inside its sector, no rigid-motion
     energy, negative semi-definite below factor 1, and (factor - 1) times the sector's share of the
     rotor's own stiffness."""
-    from uqbrake.calibration.fe_effects import ring_sector_stiffness
+    from oracle.fe.effects import ring_sector_stiffness
 
     m = model.model
     dk = ring_sector_stiffness(m, factor=0.3, theta_range=(-np.pi / 6, np.pi / 6))

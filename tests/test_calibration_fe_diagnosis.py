@@ -105,7 +105,7 @@ def test_change_outside_the_library_is_not_attributed(model):
     candidate fails here); only the chi-square test of its refit stops it."""
     from uqbrake.calibration import VERDICT_UNEXPLAINED
     from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
-    from uqbrake.calibration.fe_effects import ring_sector_stiffness
+    from oracle.fe.effects import ring_sector_stiffness
 
     dk = ring_sector_stiffness(model.model, factor=0.3, theta_range=(-np.pi / 6, np.pi / 6))
     truth_model = FEBrakeCalibrationModel(brake_model=model.model, n_modes=16, basis="ritz", extra_k=dk)

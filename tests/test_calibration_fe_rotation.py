@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from uqbrake.calibration import fe_rotation as fr
+from oracle.fe import rotation as fr
 from uqbrake.calibration.model import full_theta
 from fd_helpers import central_difference
 

@@ -10,7 +10,7 @@ from uqbrake.calibration import (
     write_measured_uff,
 )
 
-TABLE1 = Path(__file__).resolve().parents[1] / "data" / "measured" / "paper_table1_modes.csv"
+TABLE1 = Path(__file__).resolve().parents[1] / "uqbrake" / "data" / "measured" / "paper_table1_modes.csv"
 
 
 def test_table1_reads_and_its_numbers():

@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from oracle.matrix_io import write_matrix
 from uqbrake.cli import main
-from uqbrake.matrix_cea import matrix_cea
+from uqbrake.oracles.matrix_cea import matrix_cea
 
 # oscillators (DOFs 0, 1) and the circulatory block (DOFs 2, 3)
 M_OSC, C_OSC, K_OSC = np.array([1.0, 2.0]), np.array([0.2, 0.8]), np.array([100.0, 800.0])

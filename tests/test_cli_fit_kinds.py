@@ -1,5 +1,5 @@
 """The estimator pieces behind ``uqbrake fit --surrogate gp|classified``: GP leave-one-out residuals,
-classifier labels and latent draws, prefixes and absent families in :mod:`uqbrake.family_fit`."""
+classifier labels and latent draws, prefixes and absent families in :mod:`uqbrake.analysis.family_fit`."""
 
 import numpy as np
 import pytest
@@ -89,9 +89,9 @@ def test_presence_fraction_scales_the_surrogate_probability(tmp_path):
     from pathlib import Path
 
     from uqbrake.cli import main
-    from uqbrake.family_fit import fit_family_entry, prefix_study
-    from uqbrake.occurrence import read_study, track_studies
-    from uqbrake.report.analysis import load_store_spec
+    from uqbrake.analysis.family_fit import fit_family_entry, prefix_study
+    from uqbrake.analysis.occurrence import read_study, track_studies
+    from uqbrake.analysis.study import load_store_spec
 
     spec_path = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
     assert main(["run", str(spec_path), "--out", str(tmp_path / "s"), "--n", "60", "--no-progress"]) == 0
@@ -123,7 +123,7 @@ def test_presence_fraction_scales_the_surrogate_probability(tmp_path):
 
 
 def test_unknown_kind_is_refused():
-    from uqbrake.family_fit import make_surrogate
+    from uqbrake.analysis.family_fit import make_surrogate
 
     with pytest.raises(ValueError, match="'kriging'"):
         make_surrogate("kriging", [stats.uniform()])
@@ -135,9 +135,9 @@ def test_classified_learns_input_dependent_absence_as_stable(tmp_path):
     from pathlib import Path
 
     from uqbrake.cli import main
-    from uqbrake.family_fit import fit_family_entry
-    from uqbrake.occurrence import read_study, track_studies
-    from uqbrake.report.analysis import load_store_spec
+    from uqbrake.analysis.family_fit import fit_family_entry
+    from uqbrake.analysis.occurrence import read_study, track_studies
+    from uqbrake.analysis.study import load_store_spec
 
     spec_path = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
     lhs = tmp_path / "lhs.toml"
@@ -163,7 +163,7 @@ def test_salib_entry_per_input_and_groups_of_an_additive_model():
     """f = x0 + 2 x1 + x2 on U(0, 1)^3: S1 = ST = (1, 4, 1) / 6, the group {x1, x2} 5/6."""
     from types import SimpleNamespace
 
-    from uqbrake.family_fit import _salib_entry
+    from uqbrake.analysis.family_fit import _salib_entry
 
     model = SimpleNamespace(predict=lambda X: X[:, 0] + 2 * X[:, 1] + X[:, 2])
     names = ["x0", "x1", "x2"]

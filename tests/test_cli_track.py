@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from uqbrake.cli import CLIError, main
-from uqbrake.cli.track import _store_mac_rows, fe_rotor_rows
+from uqbrake.analysis.occurrence import fe_rotor_rows, store_mac_rows
+from uqbrake.errors import UqbrakeError
 
 SPEC = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
 
@@ -38,10 +39,10 @@ def store(tmp_path_factory):
 
 
 def test_mac_dofs_all_rows_for_a_non_fe_store_and_rotor_refused(store, capsys):
-    assert _store_mac_rows(store, "all") is None
-    assert _store_mac_rows(store, "auto") is None
-    with pytest.raises(CLIError, match="needs an fe_brake study"):
-        _store_mac_rows(store, "rotor")
+    assert store_mac_rows(store, "all") is None
+    assert store_mac_rows(store, "auto") is None
+    with pytest.raises(UqbrakeError, match="needs an fe_brake study"):
+        store_mac_rows(store, "rotor")
     assert main(["track", str(store), "--mac-dofs", "auto", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     meta = json.loads((store / "tracking" / "tracking.json").read_text())

@@ -21,7 +21,7 @@ def demo(tmp_path_factory):
 
 
 def test_tiny_demo_writes_a_report_whose_numbers_are_the_store(demo):
-    from uqbrake.store import RunStore
+    from uqbrake.run.store import RunStore
 
     rep = demo / "report"
     for name in ("report.html", "report.md", "report.json"):
@@ -59,7 +59,7 @@ def test_plans_default_and_full():
         FULL_SPECS,
         demo_plan,
     )
-    from uqbrake.spec import load_spec
+    from uqbrake.study.spec import load_spec
 
     assert demo_plan() == demo_plan(fe=True)  # the default is the coarse FE study
     plan = demo_plan(tub=True)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from uqbrake.design import map_to_inputs, unit_design
-from uqbrake.distributions import LogNormal, Uniform
+from uqbrake.inputs.design import map_to_inputs, unit_design
+from uqbrake.inputs.distributions import LogNormal, Uniform
 
 
 def test_lhs_has_one_point_per_stratum_and_optimisation_lowers_discrepancy():

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy import special, stats
 
-from uqbrake.design import unit_design
-from uqbrake.distributions import (Beta, LogNormal, Normal, TruncatedCauchy, TruncatedNormal, Uniform,
+from uqbrake.inputs.design import unit_design
+from uqbrake.inputs.distributions import (Beta, LogNormal, Normal, TruncatedCauchy, TruncatedNormal, Uniform,
                                    make_distribution)
-from uqbrake.spec import load_parameter_file
+from uqbrake.study.spec import load_parameter_file
 
-PAPER = Path(__file__).resolve().parents[1] / "data" / "paper_inputs.toml"
+PAPER = Path(__file__).resolve().parents[1] / "uqbrake" / "data" / "paper_inputs.toml"
 
 
 # --- exact CDFs, independent of the code under test -------------------------------------------

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from uqbrake.runner import run_study
-from uqbrake.spec import load_spec
+from uqbrake.run.runner import run_study
+from uqbrake.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -191,7 +191,7 @@ def test_evaluate_lugre_end_to_end(model):
 def test_study_spec_takes_the_lugre_law_for_fe_and_python_oracles():
     from pathlib import Path
 
-    from uqbrake.spec import SpecError, parse_spec
+    from uqbrake.study.spec import SpecError, parse_spec
 
     text = """
 [study]

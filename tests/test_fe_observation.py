@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as sla
 
-from uqbrake.labels import RotorSurface, nodal_counts
-from uqbrake.occurrence import fe_rotor_surface
+from uqbrake.modes.labels import RotorSurface, nodal_counts
+from uqbrake.analysis.occurrence import fe_rotor_surface
 
 fe_model = pytest.importorskip("oracle.fe.model")
 fe_spec = pytest.importorskip("oracle.fe.spec")

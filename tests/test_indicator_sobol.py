@@ -1,5 +1,5 @@
 """Sobol indices of the instability indicator from the GP kinds (``sobol.indicator`` of
-:func:`uqbrake.family_fit.fit_family_entry`), against the closed-form onset of Hoffmann's model
+:func:`uqbrake.analysis.family_fit.fit_family_entry`), against the closed-form onset of Hoffmann's model
 (``experiments/hoffmann_mc.toml`` inputs, 100 LHS runs), by quadrature on a 4000 x 4000 grid."""
 
 from pathlib import Path
@@ -30,7 +30,7 @@ def exact_indicator_indices(c: float, n: int = 4000):
 
 
 def _store(tmp_path_factory, c):
-    from uqbrake.occurrence import read_study, track_studies
+    from uqbrake.analysis.occurrence import read_study, track_studies
 
     tmp = tmp_path_factory.mktemp(f"hoffmann_c{c}")
     text = SPEC.read_text().replace('method = "mc"', 'method = "lhs"')
@@ -51,8 +51,8 @@ def undamped(tmp_path_factory):
 
 
 def _entry(store, kind):
-    from uqbrake.family_fit import fit_family_entry
-    from uqbrake.report.analysis import load_store_spec
+    from uqbrake.analysis.family_fit import fit_family_entry
+    from uqbrake.analysis.study import load_store_spec
 
     st, rows = store
     fam = int(rows.loc[rows["unstable"], "family"].iloc[0])

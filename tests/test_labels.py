@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uqbrake.labels import (
+from uqbrake.modes.labels import (
     FamilyLabel,
     RotorSurface,
     dominant_component,

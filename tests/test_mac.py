@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uqbrake.mac import auto_mac, mac_matrix, mac_pairs, subspace_mac
+from uqbrake.modes.mac import auto_mac, mac_matrix, mac_pairs, subspace_mac
 
 
 def _shapes(rng, n_dof=12, n_modes=4):

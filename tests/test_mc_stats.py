@@ -8,7 +8,7 @@ from scipy import stats
 
 from oracle.cea import solve_dense
 from oracle.lumped import hoffmann_qep
-from uqbrake.mc_stats import (
+from uqbrake.stats.mc import (
     clopper_pearson,
     family_statistics,
     load_measured_squeal,
@@ -16,7 +16,7 @@ from uqbrake.mc_stats import (
     robust_flags,
     wilson_interval,
 )
-from uqbrake.tracking import TrackerSettings, track_modes
+from uqbrake.modes.tracking import TrackerSettings, track_modes
 
 
 def test_clopper_pearson_against_beta_quantiles_and_edge_cases():
@@ -110,7 +110,7 @@ def test_hoffmann_mc_occurrence_matches_the_closed_form_onset_probability():
 
 
 def test_occurrence_plot_draws_one_panel_per_law_with_stems_at_the_occurrence(tmp_path):
-    from uqbrake.plots import plot_occurrence
+    from uqbrake.report.occurrence_plot import plot_occurrence
 
     rows = pd.concat([_rows({0: 60, 1: 75, 2: 0}, 40, "coulomb"), _rows({0: 20, 1: 31}, 40, "velocity")])
     rows["unstable"] = rows.groupby(["law", "family"]).cumcount() < rows["family"].map({0: 30, 1: 12, 2: 0})

@@ -108,7 +108,7 @@ def test_remedy_beats_plain_pce_and_gp(study):
 
 
 def test_remedy_probability_interval_from_pce_bootstrap(study):
-    from uqbrake.probability import surrogate_probability
+    from uqbrake.stats.probability import surrogate_probability
 
     X, pairs, _, _ = study
     model = PairInvariantSurrogate(PCERegressor(MARGINALS, max_degree=10, n_bootstrap=50, random_state=1))
@@ -122,7 +122,7 @@ def test_remedy_probability_interval_from_pce_bootstrap(study):
 def test_gp_posterior_intervals_cover_only_with_the_remedy(study):
     # The plain GP's posterior draws do not see its own kink bias: its 95 % interval on P misses
     # the exact value by far (measured [0.78, 0.87] against 0.639), the remedy's covers it.
-    from uqbrake.probability import surrogate_probability
+    from uqbrake.stats.probability import surrogate_probability
 
     X, pairs, _, _ = study
     p = exact_probability()

@@ -6,11 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uqbrake.expressions import evaluate_expression, parse_expression
-from uqbrake.oracles import build_oracle
-from uqbrake.spec import SpecError, load_spec, parse_spec
+from uqbrake.inputs.expressions import evaluate_expression, parse_expression
+from uqbrake.oracles.registry import build_oracle
+from uqbrake.study.spec import SpecError, load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "uqbrake" / "data" / "studies"
 TUB = ROOT / "experiments" / "tub_speed.toml"
 TUB_DIR = ROOT / "data" / "tub-brake-4669dof"
 needs_tub = pytest.mark.skipif(not TUB_DIR.is_dir(), reason=f"{TUB_DIR} not present")
@@ -156,7 +157,7 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
     from oracle.cea import solve_dense
     from oracle.lumped import hoffmann_qep
 
-    from uqbrake import oracles
+    from uqbrake.oracles import registry as oracles
 
     calls = []
 
@@ -167,7 +168,7 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
         return solve_dense(*hoffmann_qep(0.3)), {"dominant": ["R", "IP"], "timings": {"contact": 0.1}}
 
     monkeypatch.setattr(real, "evaluate", fake_evaluate)
-    spec = load_spec(ROOT / "experiments" / "paper_coulomb.toml")
+    spec = load_spec(STUDIES / "paper_coulomb.toml")
     oracle = build_oracle(spec)
     monkeypatch.setitem(oracles._FE_MODELS, (oracle.model_path, None), type("M", (), {"pairs": _Pairs(40)})())
     params = {"mu_c": 0.4, "E_x": 10.66, "E_z": 2.99, "G_xz": 2.48, "pressure": 1.0, "speed": 10.0}
@@ -183,9 +184,9 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
     assert not np.allclose(calls[-1][1], heights)  # i.i.d. heights come from the realisation's seed
 
     # KL field: heights are a function of the rough_* latents alone
-    text = (ROOT / "experiments" / "paper_coulomb.toml").read_text().replace(
+    text = (STUDIES / "paper_coulomb.toml").read_text().replace(
         'model = "iid"', 'model = "kl"\ncorr_length = 0.02\nn_terms = 4')
-    kl = parse_spec(text, source="kl.toml", base_dir=ROOT / "experiments")
+    kl = parse_spec(text, source="kl.toml", base_dir=STUDIES)
     assert kl.parameter_names[-4:] == ("rough_1", "rough_2", "rough_3", "rough_4")
     ko = build_oracle(kl)
     lat = {"rough_1": 0.5, "rough_2": -1.0, "rough_3": 0.2, "rough_4": 1.5}
@@ -197,16 +198,16 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
     assert not np.allclose(calls[-1][1], h1)
     with pytest.raises(SpecError, match="roughness.n_terms: expected an even number"):
         build_oracle(parse_spec(text.replace("n_terms = 4", "n_terms = 3"), source="kl.toml",
-                                base_dir=ROOT / "experiments"))
+                                base_dir=STUDIES))
 
 
 @pytest.mark.slow
 def test_fe_brake_one_coarse_realisation():
     # one real FE realisation through the adapter (about 80 s here on the coarse mesh)
     pytest.importorskip("oracle.fe.realisation")
-    text = (ROOT / "experiments" / "paper_coulomb.toml").read_text().replace(
-        'model = "../oracle/fe/default_brake.toml"', 'model = "../oracle/fe/default_brake.toml"\nlevel = "coarse"')
-    spec = parse_spec(text, source="c.toml", base_dir=ROOT / "experiments")
+    text = (STUDIES / "paper_coulomb.toml").read_text().replace(
+        'model = "../../../oracle/fe/default_brake.toml"', 'model = "../../../oracle/fe/default_brake.toml"\nlevel = "coarse"')
+    spec = parse_spec(text, source="c.toml", base_dir=STUDIES)
     res = build_oracle(spec)(spec.medians(), seed=np.random.SeedSequence(140, spawn_key=(0,)))
     assert res.n_modes > 0 and res.frequency_hz.min() >= 500.0 and res.frequency_hz.max() <= 10000.0
     assert len(res.diagnostics["dominant"]) == res.n_modes

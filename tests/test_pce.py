@@ -62,7 +62,7 @@ def test_multi_index_sets():
 
 
 def test_input_map_round_trip_and_families():
-    from uqbrake.distributions import Beta, Normal, TruncatedCauchy
+    from uqbrake.inputs.distributions import Beta, Normal, TruncatedCauchy
 
     marg = [stats.norm(2.0, 0.5), stats.beta(2, 5, loc=1, scale=3), stats.lognorm(0.3, scale=2.0),
             Normal(mean=1.0, std=2.0), TruncatedCauchy(loc=0.3, scale=0.1, low=0.1, high=0.6),

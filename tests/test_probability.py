@@ -8,7 +8,7 @@ import pytest
 from scipy import optimize, stats
 
 from surrogates import GPRegressor, PCERegressor
-from uqbrake.probability import (clopper_pearson_interval, mc_probability, surrogate_probability,
+from uqbrake.stats.probability import (clopper_pearson_interval, mc_probability, surrogate_probability,
                                  wilson_interval)
 
 UNIFORMS = [stats.uniform(0, 1)] * 2

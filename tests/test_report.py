@@ -47,14 +47,14 @@ def report(stores, tmp_path_factory):
 
 
 def _unstable_count(store: Path) -> tuple[int, int]:
-    from uqbrake.store import RunStore
+    from uqbrake.run.store import RunStore
 
     recs = list(RunStore.read(store).iter_records())
     return sum(bool(np.any(r.unstable)) for r in recs), len(recs)
 
 
 def test_table_probabilities_equal_store_counts_and_closed_form(stores, report):
-    from uqbrake.mc_stats import clopper_pearson
+    from uqbrake.stats.mc import clopper_pearson
 
     _, content = report
     assert content["families"]["n_families"] == 1  # the 2-dof model: one coupled pair
@@ -110,7 +110,7 @@ def test_every_figure_exists_and_html_is_self_contained(report):
 
 
 def test_provenance_is_the_stores(stores, report):
-    from uqbrake.store import RunStore
+    from uqbrake.run.store import RunStore
 
     _, content = report
     prov = content["provenance"]
@@ -137,7 +137,7 @@ def test_format_and_refused_inputs(stores, tmp_path, capsys):
 
 
 def test_ring_profile_turns_a_rotated_nodal_diameter_shape_real():
-    from uqbrake.labels import RotorSurface
+    from uqbrake.modes.labels import RotorSurface
     from uqbrake.report.figures import ring_profile
 
     rng = np.random.default_rng(3)

@@ -46,7 +46,7 @@ def report(tmp_path_factory):
 
 
 def test_usability_rule():
-    from uqbrake.report.surrogate import MIN_USABLE_Q2, surrogate_usable, surrogate_verdict
+    from uqbrake.analysis.family_pce import MIN_USABLE_Q2, surrogate_usable, surrogate_verdict
 
     assert MIN_USABLE_Q2 == 0.5
     assert surrogate_usable(0.5) and not surrogate_usable(0.4999) and not surrogate_usable(float("nan"))

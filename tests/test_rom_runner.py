@@ -1,4 +1,4 @@
-"""The ``fe_brake_rom`` study oracle through the runner (uqbrake.rom_oracle), coarse FE brake.
+"""The ``fe_brake_rom`` study oracle through the runner (uqbrake.oracles.rom), coarse FE brake.
 
 Spec parsing and the oracle's plain-data set-up are fast; the studies are slow-marked. The study
 of 6 realisations (inputs as benchmarks/rom_speed.py, 8 training points: 16 full-space solves, plus
@@ -19,9 +19,9 @@ import pytest
 
 from oracle.cea import match_eigenvalues
 
-from uqbrake.runner import run_study
-from uqbrake.spec import SpecError, parse_spec
-from uqbrake.store import RunStore
+from uqbrake.run.runner import run_study
+from uqbrake.study.spec import SpecError, parse_spec
+from uqbrake.run.store import RunStore
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -93,8 +93,8 @@ def test_spec_accepts_rom_options_and_refuses_bad_ones(model_dir):
 
 
 def test_rom_oracle_training_design_and_key(model_dir):
-    from uqbrake.oracles import build_oracle
-    from uqbrake.rom_oracle import FEBrakeRomOracle, training_key
+    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.oracles.rom import FEBrakeRomOracle, training_key
 
     s = study(model_dir, extra="n_train = 5\ntrain_seed = 2")
     o = build_oracle(s)
@@ -121,8 +121,8 @@ def _records(out):
 
 @pytest.mark.slow
 def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_path, monkeypatch):
-    from uqbrake import rom_oracle
-    from uqbrake.rom_oracle import rom_fallbacks
+    from uqbrake.oracles.registry import rom as rom_oracle
+    from uqbrake.oracles.rom import rom_fallbacks
 
     s = study(model_dir, n=6, extra="n_train = 8")
     out = tmp_path / "rom"
@@ -175,7 +175,7 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
 
 @pytest.mark.slow
 def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path, capsys):
-    from uqbrake.rom_oracle import rom_fallbacks
+    from uqbrake.oracles.rom import rom_fallbacks
 
     s = study(model_dir, n=3, extra="n_train = 2\nbasis_size = 6")
     run_study(s, tmp_path / "tiny", progress=False)
@@ -200,7 +200,7 @@ def test_reduced_energy_fractions_equal_lifted_ones():
     from oracle.fe.realisation import energy_fractions
     from oracle.fe.spec import load_spec
 
-    from uqbrake.rom_oracle import energy_forms, reduced_energy_fractions
+    from uqbrake.oracles.rom import energy_forms, reduced_energy_fractions
 
     model = build_model(load_spec(level="coarse"))
     rng = np.random.default_rng(0)
@@ -218,7 +218,7 @@ def test_rom_study_with_two_workers_trains_once_and_matches_one_worker(model_dir
     computed by the training worker says so, the others come from the second worker, which loaded
     the persisted basis (waiting on the file lock while it was trained) after the training ended. Coarse mesh,
     2 training points, 6 realisations, tolerances wide open (no fallback: only the ROM answers)."""
-    from uqbrake.rom_oracle import training_log
+    from uqbrake.oracles.rom import training_log
 
     extra = "n_train = 2\ntolerance = 1.0\nreal_tolerance = 1e6"
     one = run_study(study(model_dir, n=6, extra=extra), tmp_path / "one", workers=1, progress=False)

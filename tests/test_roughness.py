@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from scipy import special, stats
 
-from uqbrake.distributions import Beta
-from uqbrake.roughness import (correlation_matrix, iid_heights, initial_gaps, kl_basis, kl_gaussian_field,
+from uqbrake.inputs.distributions import Beta
+from uqbrake.inputs.roughness import (correlation_matrix, iid_heights, initial_gaps, kl_basis, kl_gaussian_field,
                                kl_heights, latent_values)
-from uqbrake.spec import parse_spec
+from uqbrake.study.spec import parse_spec
 
 ROUGH = Beta(35.79, 15.39, loc=0.0, scale=360.0)
 
@@ -93,7 +93,7 @@ unit = "um"
     assert s.roughness.marginal == ROUGH
     assert s.parameter_groups() == {"mu": ["mu"], "roughness": ["rough_1", "rough_2", "rough_3"]}
     assert np.array_equal(latent_values({"rough_1": 1.0, "rough_2": 2.0, "rough_3": 3.0, "mu": 0}, 3), [1, 2, 3])
-    from uqbrake.spec import SpecError
+    from uqbrake.study.spec import SpecError
 
     with pytest.raises(SpecError, match="roughness.n_terms: expected an integer in"):
         parse_spec(text.replace("n_terms = 3", "n_terms = 0"))

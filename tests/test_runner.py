@@ -14,9 +14,9 @@ import pandas as pd
 import pytest
 
 from uqbrake.cli import main
-from uqbrake.runner import design_table, run_study
-from uqbrake.spec import parse_spec
-from uqbrake.store import RunStore, StoreError
+from uqbrake.run.runner import design_table, run_study
+from uqbrake.study.spec import parse_spec
+from uqbrake.run.store import RunStore, StoreError
 
 HERE = Path(__file__).resolve().parent
 
@@ -198,7 +198,7 @@ def test_sigkill_at_random_points_then_resume_loses_and_duplicates_nothing(tmp_p
     design = pd.read_parquet(out / "design.parquet")
     assert sorted(names) == sorted(f"{k}.npz" for k in design["key"])  # each record exactly once
     # and bit-identical to an uninterrupted in-process run
-    from uqbrake.spec import load_spec
+    from uqbrake.study.spec import load_spec
 
     run_study(load_spec(spec_path), tmp_path / "clean", progress=False)
     assert fingerprints(out) == fingerprints(tmp_path / "clean")
@@ -245,7 +245,7 @@ def test_cli_run_and_status(tmp_path, capsys):
 
 
 def test_velocity_law_sample_with_mu_s_below_mu_k_is_refused():
-    from uqbrake.spec import SpecError
+    from uqbrake.study.spec import SpecError
 
     text = PYTHON.format(fn="slow", n=50).replace("[parameters.mu]", """[friction]
 law = "velocity"

@@ -5,9 +5,10 @@ from pathlib import Path
 
 import pytest
 
-from uqbrake.spec import SpecError, load_spec, parse_spec
+from uqbrake.study.spec import SpecError, load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "uqbrake" / "data" / "studies"
 
 BASE = """
 [study]
@@ -109,12 +110,12 @@ def test_velocity_friction_law_needs_its_parameters():
 
 def test_inputs_file_and_literal_switch():
     text = BASE.replace('name = "hoffmann"', 'name = "python"\nfunction = "study_doubles:slow"')
-    text += '[inputs]\nfile = "data/paper_inputs.toml"\nuse = ["mu_c", "E_x"]\n'
+    text += '[inputs]\nfile = "uqbrake/data/paper_inputs.toml"\nuse = ["mu_c", "E_x"]\n'
     s = spec(text)
     assert list(s.parameters) == ["mu_c", "E_x", "mu"] and s.parameters["mu_c"].loc == 0.39
     s2 = spec(text.replace('use = ', 'reading = "literal"\nuse = '))
     assert s2.parameters["mu_c"].loc == 3.9 and s2.hash != s.hash
-    with pytest.raises(SpecError, match="inputs.use: expected a parameter of data/paper_inputs.toml"):
+    with pytest.raises(SpecError, match="inputs.use: expected a parameter of uqbrake/data/paper_inputs.toml"):
         spec(text.replace('"E_x"', '"E_y"'))
     with pytest.raises(SpecError, match="inputs.file: expected an existing file"):
         spec(text.replace("paper_inputs", "nope"))
@@ -128,7 +129,7 @@ def test_fe_brake_is_known_but_needs_a_model():
         spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "brake.toml"'))
     s = spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "../oracle/fe/default_brake.toml"'))
     assert s.oracle.options["model"] == "default_brake.toml" and len(s.oracle.options["model_sha256"]) == 64
-    from uqbrake.oracles import FEBrakeOracle, OracleUnavailable, build_oracle
+    from uqbrake.oracles.registry import FEBrakeOracle, OracleUnavailable, build_oracle
 
     try:
         import oracle.fe.realisation  # noqa: F401
@@ -145,17 +146,18 @@ def test_medians_for_deterministic_baselines():
     assert s.medians() == {"k11": 1.0, "k22": pytest.approx(1.2), "mu": pytest.approx(0.25)}
 
 
-@pytest.mark.parametrize("name", ["hoffmann_mc", "tub_speed", "paper_coulomb", "paper_velocity"])
-def test_every_example_study_loads(name):
-    s = load_spec(ROOT / "experiments" / f"{name}.toml")
-    assert s.name == name
+@pytest.mark.parametrize("path", [ROOT / "experiments" / "hoffmann_mc.toml", ROOT / "experiments" / "tub_speed.toml",
+                                  STUDIES / "paper_coulomb.toml", STUDIES / "paper_velocity.toml"])
+def test_every_example_study_loads(path):
+    s = load_spec(path)
+    assert s.name == path.stem
 
 
 def test_paper_studies_follow_the_paper():
-    from uqbrake.runner import design_table
+    from uqbrake.run.runner import design_table
 
-    c = load_spec(ROOT / "experiments" / "paper_coulomb.toml")
-    v = load_spec(ROOT / "experiments" / "paper_velocity.toml")
+    c = load_spec(STUDIES / "paper_coulomb.toml")
+    v = load_spec(STUDIES / "paper_velocity.toml")
     assert (c.n, v.n, c.design.method, v.design.method) == (140, 180, "lhs", "lhs")
     assert c.friction_law == "coulomb" and set(c.parameters) == {"mu_c", "E_x", "E_z", "G_xz"}
     assert v.friction_law == "velocity" and set(v.parameters) == {"mu_s", "mu_k", "v_s", "E_x", "E_z", "G_xz"}

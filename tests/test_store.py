@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uqbrake.store import RealisationRecord, RunStore, record_key
+from uqbrake.run.store import RealisationRecord, RunStore, record_key
 
 KEY = "0123456789abcdef0123456789abcdef"
 

@@ -7,7 +7,7 @@ import pytest
 
 from oracle.cea import CEAResult, solve_dense
 from oracle.lumped import hoffmann_char_poly, hoffmann_onset_undamped, hoffmann_qep
-from uqbrake.tracking import TrackerSettings, continuation_order, load_tracking, track_modes
+from uqbrake.modes.tracking import TrackerSettings, continuation_order, load_tracking, track_modes
 
 TWO_PI = 2 * np.pi
 

@@ -77,7 +77,7 @@ def test_table_and_plot_are_written(validated):
 
 
 def test_absent_realisations_count_as_stable_in_direct_mc():
-    from uqbrake.validation import _mc_occurrence
+    from uqbrake.analysis.validation import _mc_occurrence
 
     ids = tuple(f"mc:{i}" for i in range(10))
     rows = pd.DataFrame({"realisation": ["mc:0", "mc:1", "mc:2", "mc:3", "train:0"], "family": [4, 4, 4, 4, 4],

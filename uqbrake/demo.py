@@ -5,18 +5,18 @@ What the default demo runs, and why. The issue asks for the paper's FE brake on 
 with small sample counts, within ten minutes on this 2-core machine. With the nominal corrected
 basis (``oracle/fe/ritz.py``) a coarse realisation costs about 2.3 s per worker after a warm-up of
 about 20 s per worker (measured 2026-12-15 with two other workers busy), so the default demo is the
-coarse FE study (``uqbrake/demo_fe_coulomb.toml`` and ``demo_fe_velocity.toml``: n = 24 per law,
+coarse FE study (``uqbrake/data/studies/demo_fe_coulomb.toml`` and ``demo_fe_velocity.toml``: n = 24 per law,
 deterministic smooth/rough baselines, the paper's dyno squeal lines); ``--fe`` names it explicitly.
 Measured 2026-12-15 on the shared machine while two workers of another study ran alongside: 3 min 55 s
 from scratch (the 48 realisations and four baselines about 3 min, the report under a minute).
 
-``--tub`` runs the same pipeline on the TU Berlin brake matrices (``uqbrake/default_study.toml``:
+``--tub`` runs the same pipeline on the TU Berlin brake matrices (``uqbrake/data/studies/demo_tub.toml``:
 4669 DOF, full-space CEA, uncertain disc speed and friction-stiffness scale, 60 LHS realisations,
 deterministic smooth baseline; no measured squeal data), the default of the first session: measured
 then 4 min 14 s on the shared machine (median 3.5 s per realisation).
 
-``--full`` is the paper-scale study: ``experiments/paper_coulomb.toml`` and
-``experiments/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
+``--full`` is the paper-scale study: ``uqbrake/data/studies/paper_coulomb.toml`` and
+``uqbrake/data/studies/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
 deterministic smooth/rough baselines and the paper's dyno squeal frequencies — hours on a
 workstation, meant for a Dask cluster (``--scheduler``). ``--spec`` runs any other specs (one per
 friction law) through the same steps. Every step resumes: the run stores keep finished records.
@@ -29,18 +29,20 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uqbrake.resources import data_path
+
 __all__ = ["CALIBRATION_REPORT", "DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan",
            "fe_tracker_settings", "run_demo"]
 
-#: The TU Berlin matrices study of ``--tub`` (package data; the default of the first session).
-DEFAULT_SPEC = Path(__file__).with_name("default_study.toml")
+#: The TU Berlin matrices study of ``--tub`` (package data; the matrices themselves are in the
+#: source checkout's ``data/tub-brake-4669dof``).
+DEFAULT_SPEC = data_path("studies/demo_tub.toml")
 #: The coarse-mesh FE studies of ``--fe`` (package data; n = 24 per law, nominal basis).
-FE_SPECS = tuple(Path(__file__).with_name(f"demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
+FE_SPECS = tuple(data_path(f"studies/demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
 #: The calibration of the coarse FE brake against the paper's Table 1 (shown by ``--fe`` and ``--full``).
-CALIBRATION_REPORT = Path(__file__).resolve().parents[1] / "experiments" / "results" / "calibration_table1" / "report.json"
-#: The paper-scale studies of ``--full`` (in a source checkout).
-FULL_SPECS = tuple(Path(__file__).resolve().parents[1] / "experiments" / f
-                   for f in ("paper_coulomb.toml", "paper_velocity.toml"))
+CALIBRATION_REPORT = data_path("calibration/table1_coarse.json")
+#: The paper-scale studies of ``--full`` (package data).
+FULL_SPECS = tuple(data_path(f"studies/paper_{law}.toml") for law in ("coulomb", "velocity"))
 
 
 @dataclass(frozen=True)
@@ -82,12 +84,7 @@ class DemoPlan:
             raise ValueError(f"n must be >= 1, got {self.n}")
         missing = [str(p) for p in self.specs if not Path(p).is_file()]
         if missing:
-            raise FileNotFoundError(f"demo spec(s) not found: {missing} (--full needs a source checkout with "
-                                    f"experiments/)")
-
-
-def _calibration():
-    return CALIBRATION_REPORT if CALIBRATION_REPORT.is_file() else None
+            raise FileNotFoundError(f"demo spec(s) not found: {missing}")
 
 
 def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs: Sequence | None = None,
@@ -108,8 +105,8 @@ def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs:
                 + ", deterministic smooth and rough baselines, compared with the paper's dyno squeal frequencies.")
         return DemoPlan(FULL_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
                         True if baselines is None else baselines, "paper" if measured is None else measured, desc,
-                        _calibration())
-    from .spec import load_spec
+                        CALIBRATION_REPORT)
+    from uqbrake.study.spec import load_spec
 
     if not tub:
         n_fe = n or load_spec(FE_SPECS[0]).n
@@ -118,7 +115,7 @@ def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs:
                 "baselines, compared with the paper's dyno squeal frequencies. Small samples: intervals are wide.")
         return DemoPlan(FE_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
                         True if baselines is None else baselines, "paper" if measured is None else measured, desc,
-                        _calibration())
+                        CALIBRATION_REPORT)
     n_default = load_spec(DEFAULT_SPEC).n
     desc = ("TU Berlin brake demo: NOT the paper's FE brake but the same pipeline on the TU Berlin brake "
             f"matrices (full-space CEA), n = {n or n_default} LHS realisations of uncertain disc speed W and "
@@ -137,7 +134,7 @@ class DemoResult:
     ----------
     plan : DemoPlan
     stores : tuple of Path
-    runs : tuple of :class:`uqbrake.runner.RunSummary`
+    runs : tuple of :class:`uqbrake.run.runner.RunSummary`
     report : :class:`uqbrake.report.ReportFiles`
     n_families : int
     timings : dict stage -> wall seconds
@@ -160,10 +157,10 @@ def fe_tracker_settings(store):
     shapes change with every realisation's contact state), a 5 % cluster window and a 5 % bound on
     coupled families (measured on 200 coarse realisations: 129 families instead of 688;
     ``experiments/results/paper_fig5_coarse100/README.md``)."""
-    from .cli.track import _store_mac_rows
-    from .tracking import TrackerSettings
+    from uqbrake.analysis.occurrence import store_mac_rows
+    from uqbrake.modes.tracking import TrackerSettings
 
-    return TrackerSettings(cluster_rtol=0.05, coupled_span_rtol=0.05, mac_rows=_store_mac_rows(store, "auto"))
+    return TrackerSettings(cluster_rtol=0.05, coupled_span_rtol=0.05, mac_rows=store_mac_rows(store, "auto"))
 
 
 def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, scheduler=None,
@@ -177,7 +174,7 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
     plan : DemoPlan, optional
         Default :func:`demo_plan` ().
     workers, scheduler
-        As for :func:`uqbrake.runner.run_study`.
+        As for :func:`uqbrake.run.runner.run_study`.
     progress : bool or None
         Progress bar of the oracle runs (``None``: when stderr is a terminal).
     seed : int
@@ -187,11 +184,11 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
     report_options : dict, optional
         Extra keyword arguments of :func:`uqbrake.report.build_report`.
     """
-    from .mc_stats import load_measured_squeal
-    from .report import build_report
-    from .report.render import format_hz
-    from .runner import run_study
-    from .spec import load_spec
+    from uqbrake.stats.mc import load_measured_squeal
+    from uqbrake.report import build_report
+    from uqbrake.report.render import format_hz
+    from uqbrake.run.runner import run_study
+    from uqbrake.study.spec import load_spec
 
     plan = plan or demo_plan()
     out = Path(out)

@@ -9,14 +9,14 @@ Solvers, all returning a :class:`CEAResult`:
 * :func:`solve_cea` — one entry point that dispatches on ``method``.
 """
 
-from .dense import solve_dense
-from .full import make_bands, solve_full
-from .projection import (ConvergenceRow, enrich_basis, match_eigenvalues, projection_convergence,
+from oracle.cea.dense import solve_dense
+from oracle.cea.full import make_bands, solve_full
+from oracle.cea.projection import (ConvergenceRow, enrich_basis, match_eigenvalues, projection_convergence,
                          solve_projection)
-from .qep import QEP, as_qep, backward_errors
-from .realmodes import ModalBasis, real_modes, symmetric_part
-from .result import UNSTABLE_TOL, CEAResult
-from .solve import METHODS, solve_cea
+from oracle.cea.qep import QEP, as_qep, backward_errors
+from oracle.cea.realmodes import ModalBasis, real_modes, symmetric_part
+from oracle.cea.result import UNSTABLE_TOL, CEAResult
+from oracle.cea.solve import METHODS, solve_cea
 
 __all__ = [
     "CEAResult", "UNSTABLE_TOL", "QEP", "as_qep", "backward_errors",

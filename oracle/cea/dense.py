@@ -7,8 +7,8 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
-from .qep import QEP, as_qep, backward_errors, band_mask, normalize_shapes
-from .result import UNSTABLE_TOL, CEAResult
+from oracle.cea.qep import QEP, as_qep, backward_errors, band_mask, normalize_shapes
+from oracle.cea.result import UNSTABLE_TOL, CEAResult
 
 __all__ = ["solve_dense", "dense_eigenpairs", "MAX_DENSE_DOF"]
 

@@ -36,10 +36,10 @@ import time
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ..factorize import lu_factor
-from .dense import finish_result
-from .qep import QEP, as_qep
-from .result import UNSTABLE_TOL, CEAResult
+from oracle.factorize import lu_factor
+from oracle.cea.dense import finish_result
+from oracle.cea.qep import QEP, as_qep
+from oracle.cea.result import UNSTABLE_TOL, CEAResult
 
 __all__ = ["solve_full", "make_bands", "SMALL_N"]
 
@@ -175,7 +175,7 @@ def solve_full(
     if qep.n <= SMALL_N:
         # ARPACK cannot certify coverage when k reaches 2n - 2: solve tiny systems densely (all
         # eigenvalues of the band, whatever their damping)
-        from .dense import dense_eigenpairs
+        from oracle.cea.dense import dense_eigenpairs
 
         lam, X = dense_eigenpairs(qep.M.toarray(), qep.C.toarray(), qep.K.toarray())
         diag = {"bands_hz": bands, "solver": f"dense QZ (n <= {SMALL_N}: too small for ARPACK)",

@@ -34,11 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..factorize import NotPositiveDefiniteError, lu_factor, spd_factor
-from .dense import dense_eigenpairs, finish_result
-from .qep import QEP, as_qep
-from .realmodes import ModalBasis, real_modes, symmetric_part
-from .result import UNSTABLE_TOL, CEAResult
+from oracle.factorize import NotPositiveDefiniteError, lu_factor, spd_factor
+from oracle.cea.dense import dense_eigenpairs, finish_result
+from oracle.cea.qep import QEP, as_qep
+from oracle.cea.realmodes import ModalBasis, real_modes, symmetric_part
+from oracle.cea.result import UNSTABLE_TOL, CEAResult
 
 __all__ = ["solve_projection", "enrich_basis", "projection_convergence", "ConvergenceRow",
            "match_eigenvalues"]

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..factorize import NotPositiveDefiniteError, lu_factor, spd_factor
+from oracle.factorize import NotPositiveDefiniteError, lu_factor, spd_factor
 
 __all__ = ["ModalBasis", "real_modes", "shifted_factor", "symmetric_part"]
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from .dense import MAX_DENSE_DOF, solve_dense
-from .full import solve_full
-from .projection import solve_projection
-from .qep import as_qep
-from .result import CEAResult
+from oracle.cea.dense import MAX_DENSE_DOF, solve_dense
+from oracle.cea.full import solve_full
+from oracle.cea.projection import solve_projection
+from oracle.cea.qep import as_qep
+from oracle.cea.result import CEAResult
 
 __all__ = ["solve_cea", "METHODS"]
 

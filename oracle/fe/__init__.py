@@ -15,11 +15,11 @@ Pipeline, one module per step:
 * :mod:`~oracle.fe.service` — spec-level entry points (:func:`model_cea`, :func:`model_info`).
 """
 
-from .contact import ContactNotConverged, ContactState, solve_contact
-from .model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
-from .realisation import PARAMETERS, evaluate, realisation_matrices
-from .service import export_model, export_modes_vtu, model_cea, model_info
-from .spec import BrakeSpec, default_spec_path, load_spec
+from oracle.fe.contact import ContactNotConverged, ContactState, solve_contact
+from oracle.fe.model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
+from oracle.fe.realisation import PARAMETERS, evaluate, realisation_matrices
+from oracle.fe.service import export_model, export_modes_vtu, model_cea, model_info
+from oracle.fe.spec import BrakeSpec, default_spec_path, load_spec
 
 __all__ = [
     "BrakeSpec",

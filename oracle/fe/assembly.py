@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .cylindrical import HARMONICS, harmonic_values, z_rotation_harmonics
-from .materials import voigt_tensor
-from .mesh import SweptMesh
+from oracle.fe.cylindrical import HARMONICS, harmonic_values, z_rotation_harmonics
+from oracle.fe.materials import voigt_tensor
+from oracle.fe.mesh import SweptMesh
 
 __all__ = ["stiffness_matrices", "cylindrical_stiffness", "mass_matrix", "element_volumes", "facet_weights"]
 

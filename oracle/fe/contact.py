@@ -29,7 +29,7 @@ import scipy.sparse as sp
 
 from oracle.factorize import spd_factor
 
-from .model import LUMPED_BODIES, BrakeModel
+from oracle.fe.model import LUMPED_BODIES, BrakeModel
 
 __all__ = ["ContactState", "ContactNotConverged", "solve_contact", "condensed_stiffness", "initial_gaps"]
 

@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .contact import ContactState
-from .model import BrakeModel
+from oracle.fe.contact import ContactState
+from oracle.fe.model import BrakeModel
 
 __all__ = ["contact_stiffness", "friction_matrices", "friction_damping", "sliding_speed"]
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .materials import voigt_matrix, voigt_tensor
+from oracle.fe.materials import voigt_matrix, voigt_tensor
 
 __all__ = ["cylindrically_orthotropic_D", "rotated_about_z", "z_rotation_harmonics", "harmonic_values", "HARMONICS"]
 

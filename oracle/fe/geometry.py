@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mesh import SweptMesh, subdivide, swept_hex_mesh
-from .spec import BrakeSpec
+from oracle.fe.mesh import SweptMesh, subdivide, swept_hex_mesh
+from oracle.fe.spec import BrakeSpec
 
 __all__ = ["BrakeGeometry", "build_geometry", "ring_cheek_elements", "ROTOR_TAGS", "PAD_TAGS"]
 

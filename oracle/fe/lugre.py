@@ -50,9 +50,9 @@ import scipy.sparse.linalg as spla
 
 from oracle.friction import LuGreFriction, LuGreLinearization
 
-from .contact import ContactState
-from .coupling import friction_damping
-from .model import BrakeModel
+from oracle.fe.contact import ContactState
+from oracle.fe.coupling import friction_damping
+from oracle.fe.model import BrakeModel
 
 __all__ = ["LuGreTerms", "LuGreModes", "lugre_terms", "refine_modes"]
 

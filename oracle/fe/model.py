@@ -40,11 +40,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .assembly import cylindrical_stiffness, element_volumes, facet_weights, mass_matrix, stiffness_matrices
-from .cylindrical import cylindrically_orthotropic_D
-from .geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry, ring_cheek_elements
-from .materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
-from .spec import RING_ORTHOTROPY, BrakeSpec
+from oracle.fe.assembly import cylindrical_stiffness, element_volumes, facet_weights, mass_matrix, stiffness_matrices
+from oracle.fe.cylindrical import cylindrically_orthotropic_D
+from oracle.fe.geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry, ring_cheek_elements
+from oracle.fe.materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
+from oracle.fe.spec import RING_ORTHOTROPY, BrakeSpec
 
 __all__ = ["BrakeModel", "ContactPairs", "LumpedBody", "build_model", "lining_D", "rigid_body_motions", "rotor_stiffness",
            "ring_material_D", "rigid_attachment", "COMPONENTS", "ENERGY_GROUPS", "LUMPED_BODIES"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import BrakeModel
+from oracle.fe.model import BrakeModel
 
 __all__ = ["rotor_mode_labels", "plot_rotor_mode"]
 

@@ -34,13 +34,13 @@ from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import band_mask, normalize_shapes
 from oracle.cea.realmodes import ModalBasis, real_modes, shifted_factor
 
-from .contact import ContactState, solve_contact
-from .coupling import contact_stiffness, friction_matrices, sliding_speed
-from .damping import modal_damping_ratios, rayleigh_damping
-from .lugre import LuGreTerms, lugre_terms, refine_modes
-from .model import ENERGY_GROUPS, BrakeModel
-from .ritz import NominalModes, RitzSpace, projected_cea, ritz_space
-from .static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
+from oracle.fe.contact import ContactState, solve_contact
+from oracle.fe.coupling import contact_stiffness, friction_matrices, sliding_speed
+from oracle.fe.damping import modal_damping_ratios, rayleigh_damping
+from oracle.fe.lugre import LuGreTerms, lugre_terms, refine_modes
+from oracle.fe.model import ENERGY_GROUPS, BrakeModel
+from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
+from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
                            static_cea)
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]

@@ -17,10 +17,10 @@ import numpy as np
 import scipy.io
 import scipy.sparse as sp
 
-from .model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
-from .realisation import PARAMETERS, evaluate, realisation_matrices
-from .spec import CHOICES, SCHEMA, BrakeSpec, load_spec
-from .units import quantity
+from oracle.fe.model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
+from oracle.fe.realisation import PARAMETERS, evaluate, realisation_matrices
+from oracle.fe.spec import CHOICES, SCHEMA, BrakeSpec, load_spec
+from oracle.fe.units import quantity
 
 __all__ = ["split_overrides", "load_model", "model_info", "model_cea", "export_model", "export_modes_vtu",
            "PARAMETER_DIMENSIONS"]

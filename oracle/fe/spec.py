@@ -20,7 +20,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .units import quantity
+from oracle.fe.units import quantity
 
 __all__ = ["BrakeSpec", "load_spec", "default_spec_path", "SCHEMA", "LEVELS"]
 

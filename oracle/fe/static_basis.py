@@ -40,7 +40,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .ritz import _rc, _support, ritz_qep
+from oracle.fe.ritz import _rc, _support, ritz_qep
 
 __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA",
            "energy_shares"]
@@ -193,7 +193,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         if enrich:
             raise ValueError(f"enrich={enrich!r}: the out-of-core build (n = {n}, {n_corr_all} corrections) makes "
                              "only the first-order basis; use enrich=() or out_of_core=False")
-        from .static_ooc import build_static_basis_ooc
+        from oracle.fe.static_ooc import build_static_basis_ooc
 
         f = build_static_basis_ooc(model, nom, P=P, c0=c0, rank_tol=rank_tol, chunk=ooc_chunk, directory=workdir,
                                    say=say)
@@ -204,7 +204,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
             "n_attachment": d["n_attachment"], "n_second_order": 0, "basis_size": N, "fcut_hz": float(fcut_hz),
             "rank_tol": float(rank_tol), "enrich": [], "t_solves_s": d["t_solves_s"], "t_basis_s": d["t_basis_s"],
             "t_total_s": time.perf_counter() - t0, "out_of_core": True})
-    from .static_ooc import _rhs
+    from oracle.fe.static_ooc import _rhs
 
     F = _rhs(model, Phi, c0, 0, npair + len(model.K_lining) * m)
     S = np.empty_like(F)

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .static_basis import _sym
+from oracle.fe.static_basis import _sym
 
 __all__ = ["build_static_basis_ooc", "tall_map"]
 

@@ -5,15 +5,15 @@
 * :mod:`.onset` — critical friction coefficient of any such model by bisection with the dense CEA.
 """
 
-from .hoffmann import (
+from oracle.lumped.hoffmann import (
     hoffmann_char_poly,
     hoffmann_onset,
     hoffmann_onset_equal_damping,
     hoffmann_onset_undamped,
     hoffmann_qep,
 )
-from .onset import ONSET_UNSTABLE_TOL, critical_friction_by_cea, is_unstable
-from .oscillator_grid import (
+from oracle.lumped.onset import ONSET_UNSTABLE_TOL, critical_friction_by_cea, is_unstable
+from oracle.lumped.oscillator_grid import (
     OscillatorGrid,
     grid_dofs,
     grid_hoffmann_blocks,

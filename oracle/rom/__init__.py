@@ -11,11 +11,11 @@
 * :mod:`~oracle.rom.fe` — the FE brake as a :class:`ParametricQEP` (:func:`fe_parametric_qep`).
 """
 
-from .offline import ReducedBasis, full_oracle, m_orthonormal_extend, modes_below, pod_basis, train_basis
-from .online import (ESTIMATORS, LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity,
+from oracle.rom.offline import ReducedBasis, full_oracle, m_orthonormal_extend, modes_below, pod_basis, train_basis
+from oracle.rom.online import (ESTIMATORS, LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, RomRecord, RomSolve, eigenpair_errors, loo_effectivity,
                      reduced_eigentriplets, second_order_measure)
-from .parametric import TARGETS, AffineTerm, ParametricQEP, ProjectedTerms
-from .residual import ResidualForms, jacobi_weights, reduced_errors, residual_forms, term_groups
+from oracle.rom.parametric import TARGETS, AffineTerm, ParametricQEP, ProjectedTerms
+from oracle.rom.residual import ResidualForms, jacobi_weights, reduced_errors, residual_forms, term_groups
 
 __all__ = [
     "AffineTerm", "ParametricQEP", "ProjectedTerms", "TARGETS",

@@ -32,7 +32,7 @@ from oracle.fe.materials import voigt_coefficients
 from oracle.fe.model import BrakeModel, lining_D
 from oracle.fe.realisation import resolve_parameters
 
-from .parametric import AffineTerm, ParametricQEP
+from oracle.rom.parametric import AffineTerm, ParametricQEP
 
 __all__ = ["fe_parametric_qep", "FE_AFFINE_PARAMETERS"]
 

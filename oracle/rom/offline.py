@@ -22,7 +22,7 @@ import numpy as np
 
 from oracle.cea import CEAResult, solve_full
 
-from .parametric import ParametricQEP
+from oracle.rom.parametric import ParametricQEP
 
 __all__ = ["ReducedBasis", "pod_basis", "m_orthonormal_extend", "train_basis", "full_oracle", "modes_below"]
 
@@ -285,7 +285,7 @@ def train_basis(
     diag = {"energy": energy, "max_rank": max_rank, "n_snapshots": int(W.shape[1]), "rank": int(V.shape[1]),
             "left": bool(left), "n_modes_per_point": [r.n_modes for r in results], "t_full_s": t_full}
     if loo and len(training_points) >= 2:
-        from .online import loo_effectivity
+        from oracle.rom.online import loo_effectivity
 
         t1 = time.perf_counter()
         lb = (fmin, fmax) if loo_band is None else tuple(loo_band)

@@ -123,9 +123,9 @@ import scipy.linalg as sla
 from oracle.cea import CEAResult, as_qep, match_eigenvalues
 from oracle.cea.qep import band_mask
 
-from .offline import ReducedBasis, full_oracle, m_orthonormal_extend
-from .parametric import ParametricQEP
-from .residual import _rc, jacobi_weights, reduced_errors, residual_forms
+from oracle.rom.offline import ReducedBasis, full_oracle, m_orthonormal_extend
+from oracle.rom.parametric import ParametricQEP
+from oracle.rom.residual import _rc, jacobi_weights, reduced_errors, residual_forms
 
 __all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors", "loo_effectivity",
            "second_order_measure", "ESTIMATORS", "LOO_KEYS", "LOO_NOISE_FLOOR"]
@@ -630,7 +630,7 @@ def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training
         ``loo_effectivity_scaled`` and ``loo_effectivity_scaled_per_point`` (the scaled measure),
         ``loo_max_error`` (largest paired error per point) [1/s].
     """
-    from .offline import pod_basis
+    from oracle.rom.offline import pod_basis
 
     if len(snapshots) < 2:
         raise ValueError(f"leave-one-out needs at least 2 training points, got {len(snapshots)}")

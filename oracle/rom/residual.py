@@ -46,7 +46,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .parametric import TARGETS, ParametricQEP
+from oracle.rom.parametric import TARGETS, ParametricQEP
 
 __all__ = ["ResidualForms", "residual_forms", "term_groups", "reduced_errors", "jacobi_weights"]
 

@@ -8,7 +8,7 @@ squares, regularised Gauss-Newton), :mod:`~uqbrake.calibration.diagnosis` (chi-s
 ranking, AICc/BIC, leave-modes-out), :mod:`~uqbrake.calibration.synthetic` (noisy "measured" data),
 :mod:`~uqbrake.calibration.report` (JSON, Markdown, plot), :mod:`~uqbrake.calibration.spec` (TOML spec,
 the run behind ``uqbrake calibrate``), :mod:`~uqbrake.calibration.fe_adapter` (the FE brake oracle
-behind the same seam, six candidate effects; imported on demand), :mod:`~uqbrake.calibration.fe_effects`
+behind the same seam, six candidate effects; imported on demand), :mod:`~oracle.fe.effects`
 (the FE parts those effects scale, rebuilt from the oracle's model), :mod:`~uqbrake.calibration.stored_model`
 (every model evaluation kept on disk as it is computed, so an interrupted calibration resumes).
 """

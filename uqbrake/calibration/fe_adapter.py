@@ -21,17 +21,17 @@ with
   :math:`\\xi = (r - r_{ring,i}) / (r_o - r_{ring,i})` (clipped to [0, 1]) of their two nodes (a
   radial modulus gradient at nodal resolution);
 - :math:`K_{fl}` the stiffness of the hat-flange elements that carry the bolt-circle clamp
-  (:func:`~uqbrake.calibration.fe_effects.flange_stiffness`);
+  (:func:`~oracle.fe.effects.flange_stiffness`);
 - :math:`K_{ab}` the abutment clip springs between backplate ears and bracket
-  (:func:`~uqbrake.calibration.fe_effects.abutment_springs`);
+  (:func:`~oracle.fe.effects.abutment_springs`);
 - :math:`K_{pf}` the piston and finger springs between the pad back faces and the calliper
-  (:func:`~uqbrake.calibration.fe_effects.calliper_springs`); a shim layer of compliance
+  (:func:`~oracle.fe.effects.calliper_springs`); a shim layer of compliance
   :math:`\\eta` times theirs in series scales them by :math:`1/(1+\\eta)`;
 - :math:`P_a` three unit masses at the rotor node nearest the added-mass position, :math:`P_c` the
   lumped calliper's mass matrix per kg (translations and, for the rigid calliper, its rotary inertia
   at the same radii of gyration);
 - :math:`G_1` and :math:`M_{xy}` the rotor's gyroscopic matrix at unit spin and its in-plane mass
-  (:mod:`uqbrake.calibration.fe_rotation`): the rotor spinning at :math:`\\Omega = s\\Omega_0`,
+  (:mod:`oracle.fe.rotation`): the rotor spinning at :math:`\\Omega = s\\Omega_0`,
   :math:`\\Omega_0 = V/R` the study's spin [rad/s] (``spin_rate``), adds Coriolis coupling and spin
   softening (not the centrifugal stress stiffening; see that module). With :math:`s \\ne 0` the modes
   are those of :math:`M\\ddot u + G\\dot u + Ku = 0` (complex shapes, real frequencies).
@@ -53,7 +53,7 @@ name                    symbol                    off  physics
 
 Sensitivities are exact, :math:`d\\lambda/d\\theta = \\phi^T(dK/d\\theta - \\lambda\\, dM/d\\theta)\\phi`
 (mass-normalised :math:`\\phi`; with rotation the gyroscopic form of
-:func:`uqbrake.calibration.fe_rotation.frequency_derivative`), for every matrix parameter (``shim_compliance`` by the chain rule
+:func:`oracle.fe.rotation.frequency_derivative`), for every matrix parameter (``shim_compliance`` by the chain rule
 :math:`dK/d\\eta = -K_{pf}/(1+\\eta)^2`); ``E_z`` enters through the lining only, with
 :math:`dK = \\sum_k c_k'(E_z) K_{lining,k}` with the five Voigt coefficients :math:`c_k` of the
 lining differentiated by a central difference of those scalars (the contact stiffness, which the
@@ -76,7 +76,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from uqbrake.calibration import fe_effects, fe_rotation
+from oracle.fe import effects as fe_effects, rotation as fe_rotation
 from uqbrake.calibration.model import CandidateEffect, ModalPrediction, Parameter, full_theta
 
 __all__ = ["FEBrakeCalibrationModel"]
@@ -110,7 +110,7 @@ class FEBrakeCalibrationModel:
     extra_k : sparse matrix, shape (n_free, n_free), optional
         A stiffness change [N/m] outside the candidate library, added to the fixed stiffness of every
         evaluation (the "truth" of a synthetic test, e.g.
-        :func:`~uqbrake.calibration.fe_effects.ring_sector_stiffness`); no parameter touches it.
+        :func:`~oracle.fe.effects.ring_sector_stiffness`); no parameter touches it.
     """
 
     def __init__(self, spec=None, *, level: str | None = "coarse", n_modes: int = 40, fmax_hz: float = 10_000.0,
@@ -459,7 +459,7 @@ class FEBrakeCalibrationModel:
         With ``basis="ritz"`` the quadratic forms are taken in the Ritz space (exact for the
         projected model). With the rotor spinning, the gyroscopic form
         :math:`d\\omega = \\omega\\, x^H(dK - \\omega^2 dM + i\\omega\\, dG)x / (2\\omega^2 - i\\omega\\, x^H G x)`
-        (mass-normalised :math:`x`; :func:`uqbrake.calibration.fe_rotation.frequency_derivative`
+        (mass-normalised :math:`x`; :func:`oracle.fe.rotation.frequency_derivative`
         with :math:`x^H K x` eliminated by the eigenvalue equation).
         """
         t = full_theta(self, theta)

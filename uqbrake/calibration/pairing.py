@@ -13,7 +13,7 @@ from scipy.optimize import linear_sum_assignment
 
 from uqbrake.calibration.measured import MeasuredModes, map_points
 from uqbrake.calibration.model import ModalPrediction
-from uqbrake.mac import mac_matrix
+from uqbrake.modes.mac import mac_matrix
 
 __all__ = ["Pairing", "pair_by_label", "pair_by_mac", "pair_modes", "ShapeMap", "shape_map"]
 

@@ -10,13 +10,15 @@ import argparse
 import importlib
 import sys
 
+from uqbrake.errors import UqbrakeError
+
 __all__ = ["main", "CLIError"]
 
 #: Sub-command modules, in the order ``uqbrake --help`` lists them.
 _VERBS = ["cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "calibrate", "model", "report", "demo"]
 
 
-class CLIError(Exception):
+class CLIError(UqbrakeError):
     """Bad user input: printed as one line ``uqbrake: error: ...`` and exit status 2."""
 
 
@@ -35,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failure, 2 bad input)."""
     import os
 
-    from uqbrake.threads import pin_blas_threads
+    from uqbrake.run.threads import pin_blas_threads
 
     # one BLAS thread unless asked otherwise: sparse eigensolvers gain nothing from a second one
     # on the 2-core machines we measured, and worker pools must not oversubscribe
@@ -47,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except CLIError as exc:
+    except UqbrakeError as exc:
         print(f"uqbrake: error: {exc}", file=sys.stderr)
         return 2
 

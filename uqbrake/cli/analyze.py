@@ -8,7 +8,7 @@ from pathlib import Path
 
 from uqbrake.cli import CLIError
 from uqbrake.cli.track import add_tracker_options, read_studies, tracker_settings
-from uqbrake.family_fit import KINDS as SURROGATES
+from uqbrake.analysis.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
 
@@ -55,8 +55,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _spec_of(study):
-    from uqbrake.spec import SpecError, load_spec
-    from uqbrake.store import RunStore
+    from uqbrake.study.spec import SpecError, load_spec
+    from uqbrake.run.store import RunStore
 
     man = RunStore.read(study.root).manifest()
     src = man.get("spec_source")
@@ -73,17 +73,17 @@ def _rotor_surface(spec):
     """(m, n) surface of an fe_brake study, or None for other oracles."""
     if spec.oracle.name != "fe_brake":
         return None
-    from uqbrake import oracles
-    from uqbrake.occurrence import fe_rotor_surface
+    from uqbrake.oracles import registry as oracles
+    from uqbrake.analysis.occurrence import fe_rotor_surface
 
     orc = oracles.build_oracle(spec)
-    model = oracles._fe_model(orc.model_path, getattr(orc, "level", None))
+    model = oracles.fe_model(orc.model_path, getattr(orc, "level", None))
     return fe_rotor_surface(model)
 
 
 def run(args) -> int:
-    from uqbrake.mc_stats import load_measured_squeal
-    from uqbrake.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
+    from uqbrake.stats.mc import load_measured_squeal
+    from uqbrake.analysis.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
@@ -125,7 +125,7 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if args.surrogate:
-        from uqbrake.fit import family_surrogate_entries, merge_surrogates
+        from uqbrake.analysis.store_fit import family_surrogate_entries, merge_surrogates
 
         specs = {}
         for st in studies:
@@ -142,7 +142,7 @@ def run(args) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
-        from uqbrake.plots import plot_occurrence
+        from uqbrake.report.occurrence_plot import plot_occurrence
 
         marks = {}
         for rid, b in summary["baselines"].items():

@@ -1,5 +1,5 @@
 """``uqbrake cea``: complex eigenvalue analysis of user-supplied matrices (a thin layer over
-:func:`uqbrake.matrix_cea.matrix_cea`)."""
+:func:`uqbrake.oracles.matrix_cea.matrix_cea`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import sys
 
 from oracle.matrix_io import MatrixInputError
 from uqbrake.cli import CLIError
-from uqbrake.matrix_cea import METHODS, matrix_cea
+from uqbrake.oracles.matrix_cea import METHODS, matrix_cea
 
 __all__ = ["add_parser", "run", "format_table"]
 

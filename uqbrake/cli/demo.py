@@ -46,9 +46,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.demo import demo_plan, run_demo
-    from uqbrake.oracles import OracleUnavailable
-    from uqbrake.spec import SpecError
-    from uqbrake.store import StoreError
+    from uqbrake.oracles.registry import OracleUnavailable
+    from uqbrake.study.spec import SpecError
+    from uqbrake.run.store import StoreError
 
     for name in ("n", "workers"):
         v = getattr(args, name)

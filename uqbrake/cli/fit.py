@@ -1,4 +1,4 @@
-"""``uqbrake fit``: surrogates of the tracked families of run stores (over :func:`uqbrake.fit.fit_store_surrogates`)."""
+"""``uqbrake fit``: surrogates of the tracked families of run stores (over :func:`uqbrake.analysis.store_fit.fit_store_surrogates`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
-from uqbrake.family_fit import KINDS as SURROGATES
+from uqbrake.analysis.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
 
@@ -41,8 +41,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.fit import fit_store_surrogates
-    from uqbrake.store import StoreError
+    from uqbrake.analysis.store_fit import fit_store_surrogates
+    from uqbrake.run.store import StoreError
 
     if args.max_degree < 1 or args.n_mc < 100:
         raise CLIError(f"need --max-degree >= 1 and --n-mc >= 100, got {args.max_degree} and {args.n_mc}")

@@ -30,7 +30,7 @@ def add_report_options(p: argparse.ArgumentParser) -> None:
 
 def measured_from_args(value):
     """Measured squeal frequencies [Hz] of ``--measured`` (``None`` for none)."""
-    from uqbrake.mc_stats import load_measured_squeal
+    from uqbrake.stats.mc import load_measured_squeal
 
     if value is None or value == "none":
         return None
@@ -80,7 +80,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.report import build_report
-    from uqbrake.store import StoreError
+    from uqbrake.run.store import StoreError
 
     check_report_args(args)
     if args.laws is not None and len(args.laws) != len(args.dirs):

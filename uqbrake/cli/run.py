@@ -34,10 +34,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.oracles import OracleUnavailable
-    from uqbrake.runner import run_study
-    from uqbrake.spec import SpecError, load_spec
-    from uqbrake.store import StoreError
+    from uqbrake.oracles.registry import OracleUnavailable
+    from uqbrake.run.runner import run_study
+    from uqbrake.study.spec import SpecError, load_spec
+    from uqbrake.run.store import StoreError
 
     for name in ("workers", "n"):
         v = getattr(args, name)

@@ -28,13 +28,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.store import RunStore, StoreError
+    from uqbrake.run.store import RunStore, StoreError
 
     try:
         store = RunStore.read(args.dir)
         st = store.status(max_failures=args.max_failures)
         if store.manifest().get("oracle") == "fe_brake_rom":
-            from uqbrake.rom_oracle import rom_fallbacks
+            from uqbrake.oracles.rom import rom_fallbacks
 
             st["rom"] = rom_fallbacks(store.iter_records())
     except StoreError as exc:

@@ -8,8 +8,7 @@ from pathlib import Path
 
 from uqbrake.cli import CLIError
 
-__all__ = ["add_parser", "run", "add_tracker_options", "tracker_settings", "read_studies", "fe_rotor_rows",
-           "MAC_DOFS"]
+__all__ = ["add_parser", "run", "add_tracker_options", "tracker_settings", "read_studies", "MAC_DOFS"]
 
 #: choices of ``--mac-dofs``
 MAC_DOFS = ("auto", "all", "rotor")
@@ -17,7 +16,7 @@ MAC_DOFS = ("auto", "all", "rotor")
 
 def add_tracker_options(p: argparse.ArgumentParser) -> None:
     """Tracker options shared by ``track`` and ``analyze``."""
-    from uqbrake.tracking import TrackerSettings
+    from uqbrake.modes.tracking import TrackerSettings
 
     d = TrackerSettings()
     p.add_argument("--strategy", choices=("reference", "continuation"), default=d.strategy,
@@ -48,71 +47,19 @@ def add_tracker_options(p: argparse.ArgumentParser) -> None:
                         "computed, else the realisation nearest the parameter medians)")
 
 
-def fe_rotor_rows(model, observation_dofs=None):
-    """Rows of the rotor's DOFs among the observation DOFs of an ``oracle.fe`` brake model.
-
-    Parameters
-    ----------
-    model
-        Has ``free`` (free -> all DOF), ``node_component`` (0 = rotor) and ``observation_dofs``.
-    observation_dofs : array_like of int, optional
-        Free-DOF indices of the shapes' rows (default the model's own).
-
-    Returns
-    -------
-    ndarray of int
-    """
-    import numpy as np
-
-    obs = np.asarray(model.observation_dofs if observation_dofs is None else observation_dofs, np.int64)
-    rows = np.flatnonzero(np.asarray(model.node_component)[np.asarray(model.free)[obs] // 3] == 0)
-    if rows.size == 0:
-        raise ValueError("no rotor DOF among the observation DOFs")
-    return rows
-
-
-def _store_mac_rows(root, choice: str):
-    """``TrackerSettings.mac_rows`` of ``--mac-dofs choice`` for the run store at ``root``."""
-    if choice == "all":
-        return None
-    from uqbrake.spec import SpecError, load_spec
-    from uqbrake.store import RunStore, StoreError
+def _mac_rows(root, choice: str):
+    from uqbrake.analysis.occurrence import store_mac_rows
 
     try:
-        store = RunStore.read(root)
-        src = store.manifest().get("spec_source")
-        spec = load_spec(src) if src and Path(src).is_file() else None
-    except (StoreError, SpecError, FileNotFoundError) as exc:
-        if choice == "rotor":
-            raise CLIError(f"--mac-dofs rotor: {exc}") from None
-        return None
-    if spec is None or spec.oracle.name != "fe_brake":
-        if choice == "rotor":
-            raise CLIError(f"--mac-dofs rotor needs an fe_brake study with its spec file; {root} has "
-                           f"{'no readable spec' if spec is None else 'oracle ' + repr(spec.oracle.name)}")
-        return None
-    from uqbrake import oracles
-
-    orc = oracles.build_oracle(spec)
-    model = oracles._fe_model(orc.model_path, getattr(orc, "level", None))
-    done, _ = store.record_keys()
-    if done:
-        obs = store.read_record(sorted(done)[0]).observation_dofs
-        if obs is None or obs.size != model.observation_dofs.size or (obs != model.observation_dofs).any():
-            n_rec = "all" if obs is None else obs.size
-            msg = (f"{root}: its records keep shapes at {n_rec} DOFs, the FE model observes "
-                   f"{model.observation_dofs.size} (a store of another model version?)")
-            if choice == "rotor":
-                raise CLIError(f"--mac-dofs rotor: {msg}")
-            print(f"note: {msg}; comparing shapes on all DOFs")
-            return None
-    return tuple(int(r) for r in fe_rotor_rows(model))
+        return store_mac_rows(root, choice)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
 
 
 def tracker_settings(args):
-    from uqbrake.tracking import TrackerSettings
+    from uqbrake.modes.tracking import TrackerSettings
 
-    rows = _store_mac_rows(args.dirs[0], getattr(args, "mac_dofs", "all")) if getattr(args, "dirs", None) else None
+    rows = _mac_rows(args.dirs[0], getattr(args, "mac_dofs", "all")) if getattr(args, "dirs", None) else None
     try:
         return TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
                                coupling_mac=args.coupling_mac, coupling_rtol=args.coupling_rtol,
@@ -123,8 +70,8 @@ def tracker_settings(args):
 
 
 def read_studies(dirs, laws=None):
-    from uqbrake.occurrence import read_study
-    from uqbrake.store import StoreError
+    from uqbrake.analysis.occurrence import read_study
+    from uqbrake.run.store import StoreError
 
     if laws is not None and len(laws) != len(dirs):
         raise CLIError(f"--laws gives {len(laws)} names for {len(dirs)} stores")
@@ -154,7 +101,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.occurrence import track_studies
+    from uqbrake.analysis.occurrence import track_studies
 
     settings = tracker_settings(args)
     studies = read_studies(args.dirs, args.laws)

@@ -1,5 +1,5 @@
 """``uqbrake validate``: per-family surrogates of a training store against a direct MC store
-(over :func:`uqbrake.validation.validate_surrogates`)."""
+(over :func:`uqbrake.analysis.validation.validate_surrogates`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 from uqbrake.cli import CLIError
 from uqbrake.cli.track import add_tracker_options, tracker_settings
-from uqbrake.family_fit import KINDS as SURROGATES
+from uqbrake.analysis.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
 
@@ -59,8 +59,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.store import StoreError
-    from uqbrake.validation import plot_convergence, validate_surrogates, validation_markdown
+    from uqbrake.run.store import StoreError
+    from uqbrake.analysis.validation import plot_convergence, validate_surrogates, validation_markdown
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")

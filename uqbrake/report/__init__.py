@@ -7,21 +7,21 @@
 * :mod:`.build` — all of it from store folders (:func:`build_report`).
 """
 
-from .analysis import (
+from uqbrake.analysis.study import (
     StudyAnalysis,
     analyze_stores,
     load_store_spec,
     select_report_families,
 )
-from .build import (
+from uqbrake.report.build import (
     ReportFiles,
     build_report,
     collect_report,
     package_versions,
     write_report,
 )
-from .render import ReportContent, render_html, render_markdown
-from .surrogate import FamilySurrogate, fit_family_surrogate, fit_family_surrogates
+from uqbrake.report.render import ReportContent, render_html, render_markdown
+from uqbrake.analysis.family_pce import FamilySurrogate, fit_family_surrogate, fit_family_surrogates
 
 __all__ = [
     "FamilySurrogate",

@@ -1,7 +1,7 @@
 """From run stores to ``report.html``, ``report.md`` and ``report.json``.
 
-:func:`build_report` = :func:`~uqbrake.report.analysis.analyze_stores` (tracking and direct MC
-statistics), :func:`~uqbrake.report.surrogate.fit_family_surrogates` (PCE, Sobol, surrogate
+:func:`build_report` = :func:`~uqbrake.analysis.study.analyze_stores` (tracking and direct MC
+statistics), :func:`~uqbrake.analysis.family_pce.fit_family_surrogates` (PCE, Sobol, surrogate
 probability of the table's families), the figures, and the renderings.
 """
 
@@ -16,14 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import StudyAnalysis, analyze_stores, select_report_families
-from .figures import (
+from uqbrake.analysis.study import StudyAnalysis, analyze_stores, select_report_families
+from uqbrake.report.figures import (
     mode_shape_figure,
     occurrence_figure,
     sobol_figures,
     validation_figure,
 )
-from .render import ReportContent, render_html, render_markdown
+from uqbrake.report.render import ReportContent, render_html, render_markdown
 
 __all__ = ["ReportFiles", "build_report", "collect_report", "fe_components", "package_versions", "write_report"]
 
@@ -173,13 +173,13 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     max_surrogates : int
         Families of the table (from the top) that get a PCE, Sobol chart and validation.
     surrogate_options : dict, optional
-        Passed to :func:`uqbrake.report.surrogate.fit_family_surrogate` (``max_degree``,
+        Passed to :func:`uqbrake.analysis.family_pce.fit_family_surrogate` (``max_degree``,
         ``n_bootstrap``, ``n_mc``, ``seed``).
     notes : sequence of str
     calibration : path, optional
         A ``uqbrake calibrate`` JSON report summarised in the model section.
     """
-    from .surrogate import fit_family_surrogates
+    from uqbrake.analysis.family_pce import fit_family_surrogates
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -243,7 +243,7 @@ def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, base
                  calibration=None) -> ReportFiles:
     """Analyse the stores and write the report into ``out`` (figures in ``out/figures``).
 
-    ``analysis_options`` go to :func:`~uqbrake.report.analysis.analyze_stores` (``thresholds``,
+    ``analysis_options`` go to :func:`~uqbrake.analysis.study.analyze_stores` (``thresholds``,
     ``confidence``, ``method``, ``rtol``, ``tol_hz``, ``settings``, ``reference``, ``rotor_mn``);
     ``calibration`` is a ``uqbrake calibrate`` JSON report to summarise.
     """

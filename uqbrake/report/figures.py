@@ -15,9 +15,9 @@ __all__ = ["mode_shape_figure", "occurrence_figure", "ring_profile", "sobol_figu
 
 
 def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Path:
-    """:func:`uqbrake.plots.plot_occurrence` of a :class:`~uqbrake.report.analysis.StudyAnalysis`
+    """:func:`uqbrake.plots.plot_occurrence` of a :class:`~uqbrake.analysis.study.StudyAnalysis`
     (one panel per law, deterministic-baseline markers, measured squeal lines); returns the PNG."""
-    from uqbrake.plots import plot_occurrence
+    from uqbrake.report.occurrence_plot import plot_occurrence
 
     summary = analysis.summary
     marks: dict = {}
@@ -35,7 +35,7 @@ def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Pa
 
 def sobol_figures(surrogates: Sequence, folder) -> dict:
     """One Sobol bar chart per fitted surrogate; ``{(family, law): png_path}``."""
-    from uqbrake.sensitivity import plot_sobol_bars
+    from uqbrake.stats.sensitivity import plot_sobol_bars
 
     out = {}
     for s in surrogates:
@@ -85,7 +85,7 @@ def ring_profile(surface, shape):
 
     Parameters
     ----------
-    surface : :class:`uqbrake.labels.RotorSurface`
+    surface : :class:`uqbrake.modes.labels.RotorSurface`
     shape : array_like of complex, shape (n_obs,)
         A mode shape at the observation DOFs.
 
@@ -115,7 +115,7 @@ def mode_shape_figure(analysis, families: Sequence[int], folder) -> Path | None:
     Polar picture per family: radius ``1 + 0.35 w / max|w|`` over the node angle, ``w`` the real
     part of the phase-aligned shape (largest entry real), against the undeformed unit circle; the
     number of sign changes shows the nodal diameters. Only for studies with a
-    :attr:`~uqbrake.report.analysis.StudyAnalysis.rotor_surface` (``fe_brake``); ``None`` otherwise.
+    :attr:`~uqbrake.analysis.study.StudyAnalysis.rotor_surface` (``fe_brake``); ``None`` otherwise.
     """
     surf = analysis.rotor_surface
     families = [int(f) for f in families]

@@ -34,7 +34,7 @@ class ReportContent:
     baselines : dict
         ``{baseline id: unstable frequencies [Hz]}``.
     surrogates : list of dict
-        :meth:`uqbrake.report.surrogate.FamilySurrogate.to_dict` per fitted surrogate.
+        :meth:`uqbrake.analysis.family_pce.FamilySurrogate.to_dict` per fitted surrogate.
     skipped_surrogates : list of [family, law, reason]
     provenance : dict
     figures : dict name -> Path
@@ -129,7 +129,7 @@ def _unusable(c: ReportContent) -> list:
 
 
 def _unusable_sentence(c: ReportContent) -> str:
-    from .surrogate import MIN_USABLE_Q2, UNUSABLE_REASON
+    from uqbrake.analysis.family_pce import MIN_USABLE_Q2, UNUSABLE_REASON
 
     q2_min = next((s.get("q2_min_usable") for s in c.surrogates if s.get("q2_min_usable") is not None),
                   MIN_USABLE_Q2)

@@ -8,7 +8,7 @@ Usage (from the repository root)::
 
 Reads, in the folder (default: this one), ``report.json`` (``uqbrake calibrate``) and ``run.txt``
 (the command's commit and its ``/usr/bin/time -v`` output); the calibration spec it names (for the
-mesh level and basis); the paper's table ``data/measured/paper_table1_modes.csv`` (for the paper's
+mesh level and basis); the paper's table ``uqbrake/data/measured/paper_table1_modes.csv`` (for the paper's
 own mean |difference|); the other mesh's run (``--other``) and the folder's previous report
 (``--previous``, read with ``git show``) for the comparison columns.
 """
@@ -32,7 +32,7 @@ PREVIOUS_MODEL = "three-layer ring with a transversely isotropic vane layer"
 
 def _paper_mean_abs_diff() -> tuple[float, int]:
     """Mean |difference| [%] of the paper's model over its Table 1 (from the frequencies), and the count."""
-    with open(ROOT / "data/measured/paper_table1_modes.csv") as f:
+    with open(ROOT / "uqbrake/data/measured/paper_table1_modes.csv") as f:
         rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
     d = [abs(float(r["difference_pct"])) for r in rows]
     return sum(d) / len(d), len(d)
@@ -96,7 +96,7 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
         "",
         "Command (`nice -n 5`, one BLAS thread, `/usr/bin/time -v`; output in `run.txt`):",
         "",
-        f"    uqbrake calibrate {rep['spec']} --measured data/measured/paper_table1_modes.csv \\",
+        f"    uqbrake calibrate {rep['spec']} --measured uqbrake/data/measured/paper_table1_modes.csv \\",
         f"        --holdout {rep['holdout']} --json experiments/results/{folder}/report.json \\",
         f"        --report experiments/results/{folder}",
         "",

@@ -13,7 +13,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 IID = HERE.parent / "paper_study_coarse" / "validation_coulomb.json"  # PCE and classified rows of the i.i.d. study
 IID_PCE = IID
-MIN_Q2 = 0.5  # the report's usability bar (uqbrake.report.surrogate.MIN_USABLE_Q2)
+MIN_Q2 = 0.5  # the report's usability bar (uqbrake.analysis.family_pce.MIN_USABLE_Q2)
 
 
 def pct(p) -> str:
@@ -64,7 +64,7 @@ def main() -> None:
         f"--workers {workers} \\",
         f"        --out {summ.get('out', 'runs/kl_study_coarse')} --results experiments/results/kl_roughness_coarse",
         "",
-        "The paper's Coulomb inputs (`experiments/paper_coulomb.toml`: 1 MPa, 10 km/h, mu_c, E_x, E_z, G_xz) on "
+        "The paper's Coulomb inputs (`uqbrake/data/studies/paper_coulomb.toml`: 1 MPa, 10 km/h, mu_c, E_x, E_z, G_xz) on "
         f"the {summ['level']} FE brake (nominal basis), with the i.i.d. lining roughness replaced by a translated "
         "Gaussian field per pad: the same Beta(35.79, 15.39) marginal on 0-360 um at every node, squared-exponential "
         f"correlation of length {1e3 * summ['corr_length_m']:.0f} mm on the lining surface, {summ['kl_terms_per_pad']} "

@@ -18,8 +18,8 @@ from scipy.optimize import linear_sum_assignment
 
 from oracle.fe.model import build_model
 from oracle.fe.spec import load_spec
-from uqbrake.mac import mac_matrix, subspace_mac
-from uqbrake.occurrence import read_study
+from uqbrake.modes.mac import mac_matrix, subspace_mac
+from uqbrake.analysis.occurrence import read_study
 
 
 def main(root) -> None:

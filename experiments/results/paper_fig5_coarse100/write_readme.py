@@ -25,7 +25,7 @@ def _ci(p):
 
 def _realisation_seconds(stores) -> tuple[float, int, set]:
     """Summed realisation wall time [s], record count, and the observation-DOF counts of the records."""
-    from uqbrake.store import RunStore
+    from uqbrake.run.store import RunStore
 
     total, count, n_obs = 0.0, 0, set()
     for root in stores:
@@ -67,8 +67,8 @@ def main(stores) -> str:
     L = []
     L.append(f"# Figure 5, FE brake on the coarse mesh: Coulomb n = {n[laws[0]]}, velocity-dependent n = {n[laws[1]]}")
     L.append("")
-    L.append(f"`spec_coulomb.toml` and `spec_velocity.toml` are `experiments/paper_coulomb.toml` and "
-             f"`experiments/paper_velocity.toml` on the coarse mesh with the nominal projection basis "
+    L.append(f"`spec_coulomb.toml` and `spec_velocity.toml` are `uqbrake/data/studies/paper_coulomb.toml` and "
+             f"`uqbrake/data/studies/paper_velocity.toml` on the coarse mesh with the nominal projection basis "
              f"(`[oracle] level = \"coarse\"`, `basis = \"nominal\"`) and n = {n[laws[0]]} and {n[laws[1]]} "
              f"instead of 140 and 180 (one worker on a shared 2-core machine: {seconds / 60:.0f} min of realisation "
              f"time for the {n_rec} records, {seconds / n_rec:.1f} s each on average, the nominal basis included). "

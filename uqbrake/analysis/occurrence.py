@@ -1,0 +1,427 @@
+"""From run stores to tracked families and their occurrence of instability (paper's Figure 5).
+
+The glue behind ``uqbrake track`` and ``uqbrake analyze``: read the finished realisations of one
+or more run stores (one per friction law), track their modes jointly (:mod:`uqbrake.modes.tracking`,
+so a family means the same mode under every law), optionally with deterministic baselines run
+through the same oracle and tracker, label the families (:mod:`uqbrake.modes.labels`) and compute the
+direct Monte Carlo statistics (:mod:`uqbrake.stats.mc`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from uqbrake.errors import UqbrakeError
+from uqbrake.modes.labels import ENERGY_GROUP_CODES, FamilyLabel, RotorSurface, label_shapes
+from uqbrake.stats.mc import ROBUST_THRESHOLDS, binomial_interval, family_statistics, nearest_squeal, robust_flags
+from uqbrake.modes.tracking import TrackerSettings, TrackingResult, track_modes
+
+__all__ = [
+    "fe_rotor_rows",
+    "store_mac_rows",
+    "StudyRealisations",
+    "read_study",
+    "track_studies",
+    "deterministic_baselines",
+    "family_labels",
+    "fe_rotor_surface",
+    "occurrence_summary",
+    "BASELINE_NAMES",
+]
+
+#: The paper's two deterministic models (medians of every distribution; flat or one rough lining).
+BASELINE_NAMES = ("deterministic smooth", "deterministic rough")
+
+
+@dataclass(frozen=True)
+class StudyRealisations:
+    """The finished realisations of one run store.
+
+    Parameters
+    ----------
+    law : str
+        Name of the study in comparisons (friction law), default the study name.
+    root : Path
+    ids : tuple of str
+        ``"LAW:INDEX"`` per realisation (design row order).
+    records : tuple of RealisationRecord
+    param_names : tuple of str
+        Uncertain parameters (design columns).
+    params : ndarray of float, shape (n, d)
+    """
+
+    law: str
+    root: Path
+    ids: tuple
+    records: tuple
+    param_names: tuple
+    params: np.ndarray
+
+    def __post_init__(self):
+        if not (len(self.ids) == len(self.records) == np.shape(self.params)[0]):
+            raise ValueError(f"ids, records and params disagree: {len(self.ids)}, {len(self.records)}, "
+                             f"{np.shape(self.params)[0]}")
+
+    @property
+    def n(self) -> int:
+        return len(self.records)
+
+
+def read_study(root, law: str | None = None) -> StudyRealisations:
+    """Finished realisations of the run store at ``root`` in design order.
+
+    Raises
+    ------
+    uqbrake.run.store.StoreError
+        Not a store, no finished realisation, or realisations stored without mode shapes.
+    """
+    from uqbrake.run.store import RealisationRecord, RunStore, StoreError
+
+    store = RunStore.read(root)
+    man = store.manifest()
+    design = store.read_design()
+    done, _ = store.record_keys()
+    names = tuple(c for c in design.columns if c not in ("index", "key", "seed_entropy", "spawn_key"))
+    law = law or str(man.get("study") or Path(root).name)
+    rows = design[design["key"].isin(done)].sort_values("index")
+    if rows.empty:
+        raise StoreError(f"{store.root} has no finished realisation yet (run it first)")
+    records = tuple(RealisationRecord.from_file(store.record_path(k)) for k in rows["key"])
+    no_shapes = [r.index for r in records if r.n_modes and r.mode_shapes.shape[0] == 0]
+    if no_shapes:
+        raise StoreError(f"{store.root}: {len(no_shapes)} realisations (first index {no_shapes[0]}) keep no mode "
+                         f"shapes; tracking needs them: set [output] mode_shapes = true in the spec")
+    ids = tuple(f"{law}:{int(i)}" for i in rows["index"])
+    return StudyRealisations(law, store.root, ids, records, names, rows[list(names)].to_numpy(float))
+
+
+def _nearest_median(params: np.ndarray) -> int:
+    P = np.asarray(params, float)
+    if P.shape[1] == 0:
+        return 0
+    sd = P.std(axis=0)
+    z = (P - np.median(P, axis=0)) / np.where(sd > 0, sd, 1.0)
+    return int(np.argmin(np.einsum("ij,ij->i", z, z)))
+
+
+def track_studies(
+    studies: Sequence[StudyRealisations],
+    *,
+    settings: TrackerSettings | None = None,
+    reference=None,
+    baselines: Mapping[str, object] | None = None,
+) -> TrackingResult:
+    """Track the modes of several studies (and baselines) jointly.
+
+    Parameters
+    ----------
+    studies : sequence of StudyRealisations
+    settings : TrackerSettings, optional
+        ``strategy="continuation"`` needs a single study (it walks its parameter space).
+    reference : str or None
+        A realisation or baseline id; default the baseline ``"deterministic smooth"`` of the first
+        study when given (the nominal model), else the realisation of the first study nearest to the
+        median of its parameters.
+    baselines : mapping id -> CEA result, optional
+        Extra realisations tracked with the rest (ids such as ``"deterministic smooth|coulomb"``);
+        :func:`occurrence_summary` leaves them out of the statistics.
+    """
+    s = settings or TrackerSettings()
+    if not studies:
+        raise ValueError("no study to track")
+    laws = [st.law for st in studies]
+    if len(set(laws)) != len(laws):
+        raise ValueError(f"studies need distinct names (friction laws), got {laws}")
+    reals: dict = {}
+    for st in studies:
+        reals.update(zip(st.ids, st.records))
+    baselines = dict(baselines or {})
+    clash = sorted(set(baselines) & set(reals))
+    if clash:
+        raise ValueError(f"baseline ids {clash} clash with realisation ids")
+    reals.update(baselines)
+    if reference is None:
+        smooth = f"{BASELINE_NAMES[0]}|{studies[0].law}"
+        reference = smooth if smooth in baselines else studies[0].ids[_nearest_median(studies[0].params)]
+    params = None
+    if s.strategy == "continuation":
+        if len(studies) != 1:
+            raise ValueError("strategy 'continuation' tracks one study at a time (its parameter space); "
+                             f"got {len(studies)} studies: use strategy 'reference' to compare laws")
+        med = np.median(studies[0].params, axis=0)
+        params = np.vstack([studies[0].params] + [med[None, :]] * len(baselines))
+    return track_modes(reals, reference=reference, settings=s, params=params)
+
+
+def deterministic_baselines(spec, *, rough_seed: int = 0) -> dict:
+    """The paper's deterministic models of a study, run through its oracle.
+
+    ``"deterministic smooth"``: medians of every distribution, flat linings; ``"deterministic
+    rough"`` (only for studies with roughness): medians and one rough surface drawn with
+    ``rough_seed`` (KL latents at their medians, i.e. the median field, for correlated roughness).
+
+    Returns
+    -------
+    dict name -> CEAResult
+    """
+    from uqbrake.oracles.registry import build_oracle
+
+    params = spec.medians()
+    latents = set(spec.roughness.latent_names) if spec.roughness is not None else set()
+    out = {BASELINE_NAMES[0]: build_oracle(replace(spec, roughness=None))(
+        {k: v for k, v in params.items() if k not in latents}, seed=np.random.SeedSequence(rough_seed))}
+    if spec.roughness is not None:
+        out[BASELINE_NAMES[1]] = build_oracle(spec)(params, seed=np.random.SeedSequence(rough_seed))
+    return out
+
+
+def fe_rotor_surface(model, observation_dofs=None) -> RotorSurface:
+    """Rotor-face normal DOFs among the observation DOFs of an ``oracle.fe`` brake model.
+
+    Uses only the model's arrays: ``coords`` (n_nodes, 3) [m], ``free`` (free -> all DOF),
+    ``node_component`` (0 = rotor) and ``observation_dofs`` (free-DOF indices); the rotor axis is
+    ``z``; of the rotor's observed axial DOFs, those on the lowest face are kept.
+    """
+    obs = np.asarray(model.observation_dofs if observation_dofs is None else observation_dofs, np.int64)
+    alldof = np.asarray(model.free)[obs]
+    node, direction = alldof // 3, alldof % 3
+    sel = (np.asarray(model.node_component)[node] == 0) & (direction == 2)
+    z = np.asarray(model.coords)[node, 2]
+    zmin = z[sel].min() if sel.any() else 0.0
+    sel &= np.abs(z - zmin) < 1e-9
+    if sel.sum() < 3:
+        raise ValueError(f"only {int(sel.sum())} rotor-face axial DOFs are observed; need at least 3 on a ring")
+    xy = np.asarray(model.coords)[node[sel], :2]
+    return RotorSurface(np.flatnonzero(sel), np.arctan2(xy[:, 1], xy[:, 0]), np.hypot(xy[:, 0], xy[:, 1]))
+
+
+#: How far above 1 a mean energy share may lie and still be read as 1 (float32 Gram round-off of
+#: the static basis reached 2.5e-8); further above, the family label refuses it.
+SHARE_ROUND_OFF = 1e-6
+
+
+def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
+    """Dominant component per family from the records' ``energy_fractions`` diagnostics (mean over
+    the family's rows), when the oracle provides them."""
+    fr = tracking.family_rows()
+    fractions: dict = {}
+    for rid, mode, fam in fr[["realisation", "mode", "family"]].itertuples(index=False):
+        diag = getattr(reals.get(rid), "diagnostics", None) or {}
+        groups, frac = diag.get("energy_groups"), diag.get("energy_fractions")
+        if not groups or frac is None:
+            continue
+        codes = [ENERGY_GROUP_CODES.get(str(g)) for g in groups]
+        if None in codes:
+            continue
+        vec = dict.fromkeys(ENERGY_GROUP_CODES.values(), 0.0)
+        for c, v in zip(codes, np.asarray(frac, float)[int(mode)]):
+            vec[c] += float(v)
+        fractions.setdefault(int(fam), []).append([vec[c] for c in ENERGY_GROUP_CODES.values()])
+    out = {}
+    codes = list(ENERGY_GROUP_CODES.values())
+    for fam, rows in fractions.items():
+        mean = np.mean(rows, axis=0)
+        share = float(mean.max())
+        if 1.0 < share <= 1.0 + SHARE_ROUND_OFF:  # an oracle's round-off (stores of earlier versions keep it)
+            share = 1.0
+        out[fam] = (codes[int(np.argmax(mean))], share)
+    return out
+
+
+def family_labels(tracking: TrackingResult, reals: Mapping | None = None, *, components=None, mass=None,
+                  surface: RotorSurface | None = None) -> dict:
+    """:class:`~uqbrake.modes.labels.FamilyLabel` per family: component from per-DOF ``components`` tags
+    (with optional ``mass``) or else from the records' energy-fraction diagnostics; ``(m, n)`` from
+    ``surface``."""
+    labs = label_shapes(tracking.family_shapes(), components=components, mass=mass, surface=surface,
+                        families=range(tracking.n_families))
+    if components is None and reals is not None:
+        energy = _energy_codes(tracking, reals)
+        labs = [replace(lb, component=energy[lb.family][0], fraction=energy[lb.family][1])
+                if lb.family in energy else lb for lb in labs]
+    return {lb.family: lb for lb in labs}
+
+
+def _finite(v):
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def occurrence_summary(
+    tracking: TrackingResult,
+    studies: Sequence[StudyRealisations],
+    *,
+    labels: Mapping[int, FamilyLabel] | None = None,
+    measured_hz=None,
+    rtol: float = 0.03,
+    tol_hz: float = 0.0,
+    thresholds: Sequence[float] = tuple(ROBUST_THRESHOLDS.values()),
+    confidence: float = 0.95,
+    method: str = "clopper-pearson",
+):
+    """Statistics table and JSON-ready summary of tracked studies.
+
+    Returns
+    -------
+    stats : pandas.DataFrame
+        :func:`uqbrake.stats.mc.family_statistics` over the studies' realisations (baselines excluded).
+    summary : dict
+        ``{"laws", "n_realisations", "confidence", "interval", "thresholds", "tolerance", "measured_hz",
+        "tracker", "baselines", "families": [...]}``; one family entry has ``family, members,
+        freq_hz_median`` [Hz] (over all laws' realisations), ``p_unstable`` {law: p},
+        ``p_ci`` {law: [lo, hi]}, ``label``, ``component``, ``mn``, ``robust`` {threshold: bool},
+        ``nearest_squeal_hz``, ``squeal_distance_hz``, ``near_squeal`` (within the tolerance), and
+        ``by_law`` {law: frequency and real-part statistics}.
+    """
+    fr = tracking.family_rows()
+    law_of = {rid: st.law for st in studies for rid in st.ids}
+    mc = fr[fr["realisation"].isin(law_of)]
+    stats = family_statistics(mc, law=law_of, n_realisations={st.law: st.n for st in studies},
+                              confidence=confidence, method=method)
+    laws = [st.law for st in studies]
+    robust = {f"{t:g}": robust_flags(stats, t, laws) for t in thresholds}
+    base = fr[~fr["realisation"].isin(law_of)]
+    baselines = {}
+    for rid, g in base.groupby("realisation"):
+        baselines[str(rid)] = {
+            "unstable_families": [int(f) for f in g.loc[g["unstable"], "family"]],
+            "unstable_freq_hz": [float(f) for f in g.loc[g["unstable"], "frequency_hz"]],
+        }
+    meas = None if measured_hz is None else np.asarray(measured_hz, float)
+    fams = []
+    by_fam = stats.groupby("family")
+    for _, frow in tracking.families.iterrows():
+        f = int(frow["family"])
+        sub = by_fam.get_group(f) if f in by_fam.groups else stats.iloc[0:0]
+        g = mc[mc["family"] == f]
+        fmed = float(g["frequency_hz"].median()) if len(g) else float("nan")
+        unst = g.loc[g["unstable"], "frequency_hz"]
+        f_squeal = float(unst.median()) if len(unst) else fmed
+        lab = (labels or {}).get(f)
+        entry = {
+            "family": f,
+            "members": str(frow["members"]),
+            "freq_hz_median": _finite(fmed),
+            "p_unstable": {lw: 0.0 for lw in laws},
+            "p_ci": {},
+            "label": lab.text if lab is not None and lab.text else None,
+            "component": lab.component if lab is not None and lab.component else None,
+            "mn": lab.mn if lab is not None else None,
+            "robust": {k: bool(v.get(f, False)) for k, v in robust.items()},
+            "nearest_squeal_hz": None,
+            "squeal_distance_hz": None,
+            "near_squeal": None,
+            "by_law": {},
+        }
+        for _, r in sub.iterrows():
+            entry["p_unstable"][r["law"]] = float(r["p_unstable"])
+            entry["p_ci"][r["law"]] = [float(r["p_lo"]), float(r["p_hi"])]
+            entry["by_law"][r["law"]] = {k: (_finite(r[k]) if isinstance(r[k], float) else int(r[k]))
+                                         for k in r.index if k not in ("law", "family")}
+        for st in studies:  # a family never present under a law: 0 of n
+            if st.law not in entry["p_ci"]:
+                lo, hi = binomial_interval(0, st.n, confidence, method)
+                entry["p_ci"][st.law] = [float(lo), float(hi)]
+        if meas is not None and meas.size and np.isfinite(f_squeal):
+            m = nearest_squeal(f_squeal, meas, rtol=rtol, tol_hz=tol_hz)
+            entry.update(nearest_squeal_hz=m.nearest_hz, squeal_distance_hz=m.distance_hz, near_squeal=m.within)
+        fams.append(entry)
+    summary = {
+        "laws": laws,
+        "n_realisations": {st.law: st.n for st in studies},
+        "confidence": confidence,
+        "interval": method,
+        "thresholds": [float(t) for t in thresholds],
+        "tolerance": {"rtol": rtol, "tol_hz": tol_hz},
+        "measured_hz": None if meas is None else [float(x) for x in meas],
+        "tracker": {**tracking.settings.to_dict(), "reference": str(tracking.reference)},
+        "baselines": baselines,
+        "families": fams,
+    }
+    return stats, summary
+
+
+def fe_rotor_rows(model, observation_dofs=None):
+    """Rows of the rotor's DOFs among the observation DOFs of an ``oracle.fe`` brake model.
+
+    Parameters
+    ----------
+    model
+        Has ``free`` (free -> all DOF), ``node_component`` (0 = rotor) and ``observation_dofs``.
+    observation_dofs : array_like of int, optional
+        Free-DOF indices of the shapes' rows (default the model's own).
+
+    Returns
+    -------
+    ndarray of int
+    """
+    import numpy as np
+
+    obs = np.asarray(model.observation_dofs if observation_dofs is None else observation_dofs, np.int64)
+    rows = np.flatnonzero(np.asarray(model.node_component)[np.asarray(model.free)[obs] // 3] == 0)
+    if rows.size == 0:
+        raise ValueError("no rotor DOF among the observation DOFs")
+    return rows
+
+
+def store_mac_rows(root, choice: str, *, note=print):
+    """``TrackerSettings.mac_rows`` for the run store at ``root``: which observation rows MAC compares.
+
+    Parameters
+    ----------
+    root : path
+        A run store folder.
+    choice : {"auto", "all", "rotor"}
+        ``"all"``: every row (``None``); ``"rotor"``: the rotor's rows of an ``fe_brake`` study (the
+        pads' observed shapes change with each realisation's contact state); ``"auto"``: the rotor's
+        rows for ``fe_brake`` stores, else all.
+    note : callable
+        Receives a one-line note when ``"auto"`` falls back to all rows.
+
+    Returns
+    -------
+    tuple of int or None
+
+    Raises
+    ------
+    UqbrakeError
+        ``"rotor"`` for a store that is not an ``fe_brake`` study with a readable spec.
+    """
+    if choice == "all":
+        return None
+    from uqbrake.study.spec import SpecError, load_spec
+    from uqbrake.run.store import RunStore, StoreError
+
+    try:
+        store = RunStore.read(root)
+        src = store.manifest().get("spec_source")
+        spec = load_spec(src) if src and Path(src).is_file() else None
+    except (StoreError, SpecError, FileNotFoundError) as exc:
+        if choice == "rotor":
+            raise UqbrakeError(f"--mac-dofs rotor: {exc}") from None
+        return None
+    if spec is None or spec.oracle.name != "fe_brake":
+        if choice == "rotor":
+            raise UqbrakeError(f"--mac-dofs rotor needs an fe_brake study with its spec file; {root} has "
+                           f"{'no readable spec' if spec is None else 'oracle ' + repr(spec.oracle.name)}")
+        return None
+    from uqbrake.oracles import registry as oracles
+
+    orc = oracles.build_oracle(spec)
+    model = oracles.fe_model(orc.model_path, getattr(orc, "level", None))
+    done, _ = store.record_keys()
+    if done:
+        obs = store.read_record(sorted(done)[0]).observation_dofs
+        if obs is None or obs.size != model.observation_dofs.size or (obs != model.observation_dofs).any():
+            n_rec = "all" if obs is None else obs.size
+            msg = (f"{root}: its records keep shapes at {n_rec} DOFs, the FE model observes "
+                   f"{model.observation_dofs.size} (a store of another model version?)")
+            if choice == "rotor":
+                raise UqbrakeError(f"--mac-dofs rotor: {msg}")
+            note(f"note: {msg}; comparing shapes on all DOFs")
+            return None
+    return tuple(int(r) for r in fe_rotor_rows(model))

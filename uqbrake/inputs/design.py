@@ -1,0 +1,112 @@
+"""Experimental designs on the unit hypercube, mapped to inputs through inverse CDFs.
+
+A design is first a table of uniforms ``U`` of shape (n, d) in (0, 1) — Latin hypercube (optimised
+with scipy's ``random-cd``), scrambled Sobol, plain Monte Carlo, or a full tensor grid of cell
+midpoints — and then ``X[:, j] = F_j^{-1}(U[:, j])`` for the declared marginals. All randomness
+comes from an explicit seed or :class:`numpy.random.Generator`.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+from scipy.stats import qmc
+
+from uqbrake.inputs.distributions import Marginal
+
+__all__ = ["DESIGN_METHODS", "unit_design", "map_to_inputs", "grid_size"]
+
+#: Design names accepted in study specs.
+DESIGN_METHODS = ("lhs", "sobol", "mc", "grid")
+
+# Uniforms are clipped into [_EPS, 1 - _EPS] so unbounded marginals never map to +-inf.
+_EPS = 2.0**-53
+
+
+def grid_size(levels: Sequence[int]) -> int:
+    """Number of points of a tensor grid with ``levels[j]`` points along axis ``j``."""
+    return int(np.prod([int(k) for k in levels], dtype=np.int64))
+
+
+def unit_design(
+    method: str,
+    n: int,
+    d: int,
+    seed=None,
+    *,
+    optimization: str | None = "random-cd",
+    levels: Sequence[int] | None = None,
+) -> np.ndarray:
+    """Design points in the unit hypercube.
+
+    Parameters
+    ----------
+    method : {"lhs", "sobol", "mc", "grid"}
+        ``lhs``: Latin hypercube (``scipy.stats.qmc.LatinHypercube``, optimised with
+        ``optimization``); ``sobol``: scrambled Sobol sequence (first ``n`` points; balance
+        properties hold when ``n`` is a power of 2); ``mc``: i.i.d. uniforms, row by row, so the
+        first rows of a larger design equal a smaller one with the same seed; ``grid``: full
+        tensor grid of cell midpoints ``(i + 1/2) / levels[j]``, last axis fastest (no randomness).
+    n : int
+        Number of points (for ``grid`` it must equal ``prod(levels)``).
+    d : int
+        Number of inputs.
+    seed : int, Generator or None
+        Normalised once with ``numpy.random.default_rng``.
+    optimization : {"random-cd", "lloyd", None}
+        LHS optimisation (scipy's names).
+    levels : sequence of int, length d
+        Grid points per input (``grid`` only).
+
+    Returns
+    -------
+    U : ndarray of float, shape (n, d), values in (0, 1)
+    """
+    n, d = int(n), int(d)
+    if n < 1:
+        raise ValueError(f"design size n must be >= 1, got {n}")
+    if d < 1:
+        raise ValueError(f"number of inputs d must be >= 1, got {d}")
+    rng = np.random.default_rng(seed)
+    if method == "lhs":
+        U = qmc.LatinHypercube(d, optimization=optimization, rng=rng).random(n)
+    elif method == "sobol":
+        U = qmc.Sobol(d, scramble=True, rng=rng).random(n) if n & (n - 1) else \
+            qmc.Sobol(d, scramble=True, rng=rng).random_base2(int(np.log2(n)))
+    elif method == "mc":
+        U = rng.random((n, d))
+    elif method == "grid":
+        if levels is None or len(levels) != d:
+            raise ValueError(f"grid design needs levels, one per input ({d}), got {levels!r}")
+        if any(int(k) < 1 for k in levels):
+            raise ValueError(f"grid levels must be >= 1, got {list(levels)}")
+        if grid_size(levels) != n:
+            raise ValueError(f"grid with levels {list(levels)} has {grid_size(levels)} points, but n = {n}")
+        axes = [(np.arange(int(k)) + 0.5) / int(k) for k in levels]
+        U = np.stack([a.reshape(-1) for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+    else:
+        raise ValueError(f"unknown design method {method!r}; expected one of {list(DESIGN_METHODS)}")
+    return np.clip(np.asarray(U, dtype=float), _EPS, 1.0 - _EPS)
+
+
+def map_to_inputs(U: np.ndarray, marginals: Mapping[str, Marginal] | Sequence[Marginal]) -> np.ndarray:
+    """Inverse-CDF map of unit-hypercube points to input values.
+
+    Parameters
+    ----------
+    U : ndarray of float, shape (n, d)
+    marginals : sequence or mapping (in column order) of d :class:`Marginal`
+
+    Returns
+    -------
+    X : ndarray of float, shape (n, d)
+    """
+    ms = list(marginals.values()) if isinstance(marginals, Mapping) else list(marginals)
+    U = np.atleast_2d(np.asarray(U, dtype=float))
+    if U.shape[1] != len(ms):
+        raise ValueError(f"U has {U.shape[1]} columns but {len(ms)} marginals were given")
+    X = np.empty_like(U)
+    for j, m in enumerate(ms):
+        X[:, j] = m.ppf(U[:, j])
+    return X

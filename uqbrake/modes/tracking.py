@@ -1,0 +1,763 @@
+"""Mode tracking: the modes of many realisations grouped into families by MAC.
+
+Each realisation's modes are matched one-to-one to *candidate* modes by the Hungarian method
+(:func:`scipy.optimize.linear_sum_assignment`) on the cost
+
+.. math::
+
+    c_{ij} = \\bigl(1 - \\mathrm{MAC}(\\phi_i, \\psi_j)\\bigr)
+             + w_f\\,\\frac{|f_i - f_j|}{f_j},
+
+where :math:`\\phi_i, f_i` are the realisation's shapes and frequencies [Hz], :math:`\\psi_j, f_j`
+the candidates', and :math:`w_f` is :attr:`TrackerSettings.freq_weight` (default 1: a 5 %
+frequency distance costs as much as a MAC deficit of 0.05; it breaks ties between shapes that MAC
+alone cannot tell apart and keeps the assignment from jumping across the band). A matched mode whose
+MAC with its candidate is below :attr:`TrackerSettings.mac_threshold` starts a new family instead,
+unless its subspace MAC with a *cluster* of candidates at nearly the same frequency passes
+(:attr:`TrackerSettings.cluster_rtol`): the two members of a rotor doublet ((m, 0) sine and cosine
+modes) may come out in any rotation of their plane, each with MAC about 0.5 to both references.
+
+Candidates come from one of two strategies:
+
+* ``"reference"``: the reference realisation's modes (the nominal model, or one named by id),
+  plus the first shape of every family started later (so the realisation order matters only
+  through the families started before a realisation is visited). A veering pair whose shapes rotate by more than 45°
+  is assigned by *shape* here: no single snapshot can tell veering from crossing.
+* ``"continuation"``: realisations are visited along a minimum spanning tree of the (standardised)
+  input parameters grown from the reference (Prim's order); each is matched to the modes of its
+  nearest already-tracked realisation, plus the first shape of families that realisation lacks.
+  Shapes then change little per step, so families follow *branches*: veering (shapes exchanged
+  between two branches) does not swap identities, and crossings (shapes kept, frequency order
+  swapped) do not either.
+
+Mode coupling. Near the onset of mode-coupling (flutter) instability two modes coalesce: their
+frequencies merge and their shapes become parallel (MAC -> 1), so MAC cannot tell them apart. Two
+modes of one realisation whose frequencies differ by at most :attr:`TrackerSettings.coupling_rtol`
+and whose mutual MAC is at least :attr:`TrackerSettings.coupling_mac` (at and just before onset),
+or at least :attr:`TrackerSettings.coupling_mac_split` when one is unstable and the other stable
+(past onset the frequencies stay locked while the shapes drift apart again: the mutual MAC falls to
+0.5 in the undamped 2-dof model; distinct modes on many DOFs have MAC near 0) form a *coalescing pair*; such
+a mode is accepted for its candidate when the subspace MAC (:func:`uqbrake.modes.mac.subspace_mac`) with
+the span of both candidates assigned to the pair passes the threshold. When a coalescing pair has an
+unstable member, the two families it was assigned to are merged into one *coupled family* (in every
+realisation; from then on a mode is also accepted by its subspace MAC with all of a coupled family's
+candidates, since past onset the pair's shapes need not resemble either member's first shape): its members keep their own rows (column ``member``), and :func:`family_rows` gives one
+row per realisation and family with the larger real part and that member's frequency.
+
+Matching rows. :attr:`TrackerSettings.mac_rows` restricts every MAC of the matching (assignment,
+threshold, subspace tests) to some rows of the shapes, e.g. the rotor's observation DOFs of the
+FE brake, whose pads' observed shapes change with the random contact state; coalescing pairs are
+found on all rows.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from uqbrake.modes.mac import auto_mac, mac_matrix, subspace_mac
+
+__all__ = [
+    "TrackerSettings",
+    "FamilyRecord",
+    "TrackingResult",
+    "track_modes",
+    "family_rows",
+    "continuation_order",
+    "load_tracking",
+    "MODE_COLUMNS",
+]
+
+#: Columns of :attr:`TrackingResult.modes`, one row per realisation and mode.
+MODE_COLUMNS = (
+    "realisation",  # realisation id (position, or the id given)
+    "mode",  # index of the mode in its realisation (by frequency)
+    "family",  # tracked family (coupled families merged), 0.. by reference frequency
+    "member",  # family before coupling merges (a coupled family has several members)
+    "frequency_hz",  # [Hz]
+    "real_part",  # sigma [1/s]
+    "damping_ratio",  # -sigma/|lambda| [-]
+    "mac_ref",  # MAC with the candidate it was matched to (nan for a mode starting a family)
+    "unstable",  # sigma > tol |lambda|
+    "new_family",  # this mode started its member family
+    "coupled",  # member of a coalescing pair with an unstable member in this realisation
+    "partner_mode",  # mode index of its coalescing partner, -1 if none
+    "matched_to",  # realisation id whose mode it was matched to (the reference in "reference" mode)
+)
+
+_STRATEGIES = ("reference", "continuation")
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    """Settings of :func:`track_modes`.
+
+    Parameters
+    ----------
+    mac_threshold : float in (0, 1]
+        A matched mode with lower MAC to its candidate starts a new family.
+    freq_weight : float >= 0
+        :math:`w_f` of the relative frequency distance in the assignment cost.
+    coupling_mac : float in (0, 1]
+        Mutual MAC above which two modes of one realisation may form a coalescing pair.
+    coupling_mac_split : float in (0, 1]
+        Mutual MAC above which an unstable and a stable mode of one realisation may form a pair.
+    coupling_rtol : float >= 0
+        Largest relative frequency gap ``|f_i - f_j| / mean(f_i, f_j)`` of a coalescing pair.
+    cluster_rtol : float >= 0
+        Candidates within this relative frequency distance of a mode's candidate form a cluster
+        (e.g. the two members of a rotor doublet, any rotation of which is an eigenbasis); a mode
+        whose MAC with its candidate fails the threshold is still accepted when its subspace MAC
+        with the cluster passes. 0 switches this off.
+    strategy : {"reference", "continuation"}
+        Where candidates come from (module docstring).
+    coupled_span_rtol : float > 0 or None
+        Largest relative frequency span ``(f_max - f_min) / f_min`` of the first shapes of a coupled
+        family's members: a coalescing pair whose two families would together exceed it is flagged
+        ``coupled`` in that realisation but its families are not merged. With random contact a
+        flutter mode coalesces with different neighbours in different realisations, and without a
+        bound the merges chain across a whole band. ``None``: no bound.
+    mac_rows : tuple of int or None
+        Rows of the mode shapes (observation DOFs) on which shapes are compared in the assignment,
+        the threshold and the cluster/coupled-family subspace tests; ``None``: all rows. Coalescing
+        pairs are still found on all rows, and families keep their full shapes. For the FE brake,
+        the rotor's rows: its shape is defined by the same structure in every realisation, while
+        the pads' shapes at the observed points change with the random contact state.
+    """
+
+    mac_threshold: float = 0.6
+    freq_weight: float = 1.0
+    coupling_mac: float = 0.8
+    coupling_mac_split: float = 0.3
+    coupling_rtol: float = 0.02
+    cluster_rtol: float = 0.01
+    strategy: str = "reference"
+    coupled_span_rtol: float | None = None
+    mac_rows: tuple | None = None
+
+    def __post_init__(self):
+        if not (0 < self.mac_threshold <= 1):
+            raise ValueError(f"mac_threshold must lie in (0, 1], got {self.mac_threshold}")
+        if not (self.freq_weight >= 0 and np.isfinite(self.freq_weight)):
+            raise ValueError(f"freq_weight must be finite and >= 0, got {self.freq_weight}")
+        if not (0 < self.coupling_mac <= 1):
+            raise ValueError(f"coupling_mac must lie in (0, 1], got {self.coupling_mac}")
+        if not (0 < self.coupling_mac_split <= 1):
+            raise ValueError(f"coupling_mac_split must lie in (0, 1], got {self.coupling_mac_split}")
+        if not (self.coupling_rtol >= 0 and np.isfinite(self.coupling_rtol)):
+            raise ValueError(f"coupling_rtol must be finite and >= 0, got {self.coupling_rtol}")
+        if not (self.cluster_rtol >= 0 and np.isfinite(self.cluster_rtol)):
+            raise ValueError(f"cluster_rtol must be finite and >= 0, got {self.cluster_rtol}")
+        if self.strategy not in _STRATEGIES:
+            raise ValueError(f"strategy must be one of {_STRATEGIES}, got {self.strategy!r}")
+        if self.coupled_span_rtol is not None and not (self.coupled_span_rtol > 0 and np.isfinite(self.coupled_span_rtol)):
+            raise ValueError(f"coupled_span_rtol must be finite and > 0 (or None), got {self.coupled_span_rtol}")
+        if self.mac_rows is not None:
+            rows = np.asarray(self.mac_rows).reshape(-1)
+            if rows.size == 0 or not np.issubdtype(rows.dtype, np.integer) or rows.min() < 0 \
+                    or np.unique(rows).size != rows.size:
+                raise ValueError(f"mac_rows must be distinct row indices >= 0 (or None for all rows), got "
+                                 f"{rows.size} entries of dtype {rows.dtype}")
+            object.__setattr__(self, "mac_rows", tuple(int(r) for r in rows))
+
+    def to_dict(self) -> dict:
+        d = dict(self.__dict__)
+        d["mac_rows"] = None if self.mac_rows is None else list(self.mac_rows)
+        return d
+
+
+@dataclass(frozen=True)
+class FamilyRecord:
+    """One tracked family (a row of :attr:`TrackingResult.families`).
+
+    Parameters
+    ----------
+    family : int
+    members : tuple of int
+        Member families before coupling merges; more than one for a coupled family.
+    ref_frequency_hz : float [Hz]
+        Frequency of the first shape of its lowest member.
+    origin : {"reference", "new"}
+        Whether a member is a reference mode, or all started in later realisations.
+    n_present : int
+        Realisations in which it has a mode.
+    n_coupled : int
+        Realisations in which its members coalesce with an unstable member.
+    freq_hz_median : float [Hz]
+        Median frequency of its per-realisation rows (:func:`family_rows`); nan if never present.
+    mac_ref_median : float [-]
+        Median MAC of those rows with their candidates.
+    """
+
+    family: int
+    members: tuple
+    ref_frequency_hz: float
+    origin: str
+    n_present: int
+    n_coupled: int
+    freq_hz_median: float
+    mac_ref_median: float
+
+    def __post_init__(self):
+        if self.origin not in ("reference", "new"):
+            raise ValueError(f"origin must be 'reference' or 'new', got {self.origin!r}")
+        if not self.members:
+            raise ValueError(f"family {self.family} has no members")
+        if self.n_coupled > self.n_present or self.n_present < 0:
+            raise ValueError(f"need 0 <= n_coupled <= n_present, got {self.n_coupled}, {self.n_present}")
+        object.__setattr__(self, "members", tuple(int(k) for k in self.members))
+
+    @property
+    def coupled(self) -> bool:
+        """Whether it merges a mode-coupling pair."""
+        return len(self.members) > 1
+
+
+@dataclass(frozen=True)
+class TrackingResult:
+    """Tracked families of a set of realisations.
+
+    Parameters
+    ----------
+    modes : pandas.DataFrame
+        One row per realisation and mode, columns :data:`MODE_COLUMNS`, in the order of the
+        realisations given and by mode index.
+    families : pandas.DataFrame
+        One row per family: ``family, members`` ("+"-joined member ids), ``n_members``,
+        ``ref_frequency_hz`` (first shape's frequency of its lowest member) [Hz], ``origin``
+        (``"reference"`` or ``"new"``), ``n_present`` (realisations in which it has a mode),
+        ``n_coupled`` (realisations where its members coalesce with an unstable member),
+        ``freq_hz_median`` [Hz] and ``mac_ref_median`` of its :func:`family_rows`.
+    member_shapes : ndarray of complex, shape (n_obs, n_members)
+        First shape of each member (the reference mode, or the mode that started it).
+    member_family : ndarray of int, shape (n_members,)
+        Family of each member.
+    reference : Any
+        Id of the reference realisation.
+    settings : TrackerSettings
+    """
+
+    modes: Any
+    families: Any
+    member_shapes: np.ndarray
+    member_family: np.ndarray
+    reference: Any
+    settings: TrackerSettings = field(default_factory=TrackerSettings)
+
+    def __post_init__(self):
+        missing = [c for c in MODE_COLUMNS if c not in self.modes.columns]
+        if missing:
+            raise ValueError(f"modes table lacks columns {missing}")
+        shapes = np.asarray(self.member_shapes, complex)
+        fam = np.asarray(self.member_family, np.int64).reshape(-1)
+        if shapes.ndim != 2 or shapes.shape[1] != fam.size:
+            raise ValueError(
+                f"member_shapes must have shape (n_obs, {fam.size}) for {fam.size} members, got {shapes.shape}"
+            )
+        object.__setattr__(self, "member_shapes", shapes)
+        object.__setattr__(self, "member_family", fam)
+
+    @property
+    def n_families(self) -> int:
+        return int(len(self.families))
+
+    def family_records(self) -> list[FamilyRecord]:
+        """:attr:`families` as :class:`FamilyRecord` s, by family."""
+        return [
+            FamilyRecord(int(r.family), tuple(int(k) for k in str(r.members).split("+")), float(r.ref_frequency_hz),
+                         str(r.origin), int(r.n_present), int(r.n_coupled), float(r.freq_hz_median),
+                         float(r.mac_ref_median))
+            for r in self.families.itertuples(index=False)
+        ]
+
+    def family_rows(self):
+        """One row per realisation and family (:func:`family_rows`)."""
+        return family_rows(self.modes)
+
+    def family_shapes(self) -> np.ndarray:
+        """Representative shape of each family (its lowest member's first shape), (n_obs, n_families)."""
+        first = [int(np.flatnonzero(self.member_family == f)[0]) for f in range(self.n_families)]
+        return self.member_shapes[:, first]
+
+    def save(self, folder) -> Path:
+        """Write ``modes.parquet``, ``families.parquet``, ``member_shapes.npz`` and ``tracking.json``."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        modes = self.modes.copy()
+        # Parquet columns need one type: ids of mixed types (ints and a separate "reference") are
+        # written as strings
+        for col in ("realisation", "matched_to"):
+            if modes[col].dtype == object and len({type(v) for v in modes[col]}) > 1:
+                modes[col] = modes[col].astype(str)
+        modes.to_parquet(folder / "modes.parquet", index=False)
+        self.families.to_parquet(folder / "families.parquet", index=False)
+        np.savez(folder / "member_shapes.npz", member_shapes=self.member_shapes, member_family=self.member_family)
+        meta = {"settings": self.settings.to_dict(), "reference": _jsonable(self.reference)}
+        (folder / "tracking.json").write_text(json.dumps(meta, indent=2) + "\n")
+        return folder
+
+
+def _jsonable(v):
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def load_tracking(folder) -> TrackingResult:
+    """Read a :class:`TrackingResult` written by :meth:`TrackingResult.save`."""
+    import pandas as pd
+
+    folder = Path(folder)
+    for name in ("modes.parquet", "families.parquet", "member_shapes.npz", "tracking.json"):
+        if not (folder / name).is_file():
+            raise FileNotFoundError(f"{folder} holds no tracking result ({name} missing)")
+    meta = json.loads((folder / "tracking.json").read_text())
+    with np.load(folder / "member_shapes.npz") as z:
+        shapes, fam = z["member_shapes"], z["member_family"]
+    return TrackingResult(
+        modes=pd.read_parquet(folder / "modes.parquet"),
+        families=pd.read_parquet(folder / "families.parquet"),
+        member_shapes=shapes,
+        member_family=fam,
+        reference=meta["reference"],
+        settings=TrackerSettings(**meta["settings"]),
+    )
+
+
+# --- inputs ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Modes:
+    lam: np.ndarray  # (n,) complex
+    shapes: np.ndarray  # (n_obs, n) complex
+    unstable: np.ndarray  # (n,) bool
+    match: np.ndarray | None = None  # (n_rows, n): the shapes' TrackerSettings.mac_rows (None: all)
+
+    @property
+    def mshapes(self) -> np.ndarray:
+        """Shapes compared in the assignment (the ``mac_rows`` of :attr:`shapes`)."""
+        return self.shapes if self.match is None else self.match
+
+    def with_rows(self, rows) -> "_Modes":
+        if rows is None:
+            return self
+        match = self.shapes[list(rows)] if self.lam.size else np.zeros((len(rows), 0), complex)
+        return _Modes(self.lam, self.shapes, self.unstable, match)
+
+    @property
+    def freq(self) -> np.ndarray:
+        return self.lam.imag / (2 * np.pi)
+
+
+def _as_modes(obj, rid) -> _Modes:
+    lam = np.asarray(obj.eigenvalues, complex).reshape(-1)
+    shapes = np.asarray(obj.mode_shapes, complex)
+    if shapes.ndim != 2 or shapes.shape[1] != lam.size:
+        raise ValueError(f"realisation {rid!r}: mode_shapes has shape {shapes.shape}, expected (n_obs, {lam.size})")
+    if lam.size and shapes.shape[0] == 0:
+        raise ValueError(f"realisation {rid!r} keeps no mode shapes; tracking needs shapes at observation DOFs")
+    if np.any(lam.imag <= 0):
+        raise ValueError(f"realisation {rid!r}: eigenvalues must have positive imaginary part (positive-frequency half)")
+    unstable = np.asarray(obj.unstable, bool).reshape(-1) if hasattr(obj, "unstable") else lam.real > 0
+    return _Modes(lam, shapes, unstable)
+
+
+def continuation_order(params, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Prim's order of a minimum spanning tree over standardised parameters.
+
+    Parameters
+    ----------
+    params : array_like of float, shape (n, d)
+        Inputs of each realisation; every column is scaled by its standard deviation (constant
+        columns are left as they are).
+    start : int
+        Row of the root (the reference realisation).
+
+    Returns
+    -------
+    order : ndarray of int, shape (n,)
+        Visit order, ``order[0] == start``.
+    parent : ndarray of int, shape (n,)
+        Nearest earlier-visited row of each row (``-1`` for the root).
+    """
+    P = np.asarray(params, float)
+    if P.ndim == 1:
+        P = P[:, None]
+    n = P.shape[0]
+    if not (0 <= start < n):
+        raise ValueError(f"start must index one of {n} realisations, got {start}")
+    if not np.all(np.isfinite(P)):
+        raise ValueError("params must be finite")
+    sd = P.std(axis=0)
+    P = P / np.where(sd > 0, sd, 1.0)
+    best = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    done = np.zeros(n, bool)
+    order = np.empty(n, np.int64)
+    cur = start
+    for step in range(n):
+        order[step] = cur
+        done[cur] = True
+        d = np.einsum("ij,ij->i", P - P[cur], P - P[cur])
+        closer = (~done) & (d < best)
+        best[closer] = d[closer]
+        parent[closer] = cur
+        if step + 1 < n:
+            cand = np.where(done, np.inf, best)
+            cur = int(np.argmin(cand))
+    parent[start] = -1
+    return order, parent
+
+
+# --- matching ----------------------------------------------------------------------------------
+def _coalescing_partners(m: _Modes, s: TrackerSettings) -> np.ndarray:
+    n = m.lam.size
+    partner = np.full(n, -1, np.int64)
+    if n < 2:
+        return partner
+    amac = auto_mac(m.shapes)
+    f = m.freq
+    gap = np.abs(f[:, None] - f[None, :]) / (0.5 * (f[:, None] + f[None, :]))
+    # parallel shapes (just before and at onset), or one unstable and one stable member (past onset,
+    # where the pair's shapes drift apart again while their frequencies stay locked)
+    split = (m.unstable[:, None] != m.unstable[None, :]) & (amac >= s.coupling_mac_split)
+    ii, jj = np.nonzero(np.triu(((amac >= s.coupling_mac) | split) & (gap <= s.coupling_rtol), k=1))
+    for k in np.argsort(-amac[ii, jj], kind="stable"):
+        i, j = ii[k], jj[k]
+        if partner[i] < 0 and partner[j] < 0:
+            partner[i], partner[j] = j, i
+    return partner
+
+
+def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: TrackerSettings,
+           cand_group: np.ndarray | None = None):
+    """Candidate index of every mode (-1: new), its MAC, and the coalescing partners.
+
+    ``cand_shapes`` are on the matching rows (:attr:`_Modes.mshapes`).
+
+    ``cand_group`` is the coupled family of each candidate: a mode failing the threshold with its
+    candidate is still accepted when it passes with the span of all candidates of that family."""
+    n = m.lam.size
+    assign = np.full(n, -1, np.int64)
+    mac_of = np.full(n, np.nan)
+    partner = _coalescing_partners(m, s)
+    if n == 0 or cand_shapes.shape[1] == 0:
+        return assign, mac_of, partner
+    mac = mac_matrix(m.mshapes, cand_shapes)
+    cost = (1.0 - mac) + s.freq_weight * np.abs(m.freq[:, None] - cand_freq[None, :]) / cand_freq[None, :]
+    rows, cols = linear_sum_assignment(cost)
+    proposed = np.full(n, -1, np.int64)
+    proposed[rows] = cols
+    for i, c in zip(rows, cols):
+        ok = mac[i, c] >= s.mac_threshold
+        p = partner[i]
+        if not ok and p >= 0 and proposed[p] >= 0:
+            ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, [c, proposed[p]]])[0] >= s.mac_threshold
+        if not ok and cand_group is not None:
+            group = np.flatnonzero(cand_group == cand_group[c])
+            if group.size > 1:
+                ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, group])[0] >= s.mac_threshold
+        if not ok and s.cluster_rtol > 0:
+            cluster = np.flatnonzero(np.abs(cand_freq - cand_freq[c]) <= s.cluster_rtol * cand_freq[c])
+            if cluster.size > 1:
+                ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, cluster])[0] >= s.mac_threshold
+        if ok:
+            assign[i] = c
+            mac_of[i] = mac[i, c]
+    return assign, mac_of, partner
+
+
+class _UnionFind:
+    """Disjoint sets of members, with the lowest and highest member frequency of each set."""
+
+    def __init__(self):
+        self.parent: list[int] = []
+        self.lo: list[float] = []
+        self.hi: list[float] = []
+
+    def add(self, freq: float = float("nan")) -> int:
+        self.parent.append(len(self.parent))
+        self.lo.append(freq)
+        self.hi.append(freq)
+        return len(self.parent) - 1
+
+    def span(self, a: int, b: int) -> float:
+        """Relative frequency span ``(max - min) / min`` of the union of the sets of ``a`` and ``b``."""
+        ra, rb = self.find(a), self.find(b)
+        lo, hi = min(self.lo[ra], self.lo[rb]), max(self.hi[ra], self.hi[rb])
+        return (hi - lo) / lo
+
+    def find(self, a: int) -> int:
+        while self.parent[a] != a:
+            self.parent[a] = self.parent[self.parent[a]]
+            a = self.parent[a]
+        return a
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            keep, gone = min(ra, rb), max(ra, rb)
+            self.parent[gone] = keep
+            self.lo[keep] = min(self.lo[keep], self.lo[gone])
+            self.hi[keep] = max(self.hi[keep], self.hi[gone])
+
+
+# --- the tracker -------------------------------------------------------------------------------
+def track_modes(
+    realisations: Sequence | Mapping,
+    *,
+    reference=None,
+    settings: TrackerSettings | None = None,
+    params=None,
+) -> TrackingResult:
+    """Group the modes of many realisations into families.
+
+    Parameters
+    ----------
+    realisations : sequence or mapping of CEA results
+        Objects with ``eigenvalues`` (complex, shape (n_modes,), positive frequencies [1/s + i rad/s]),
+        ``mode_shapes`` (complex, shape (n_obs, n_modes), the same observation DOFs in all) and
+        ``unstable`` (bool, shape (n_modes,)), e.g. :class:`oracle.cea.CEAResult` or
+        :class:`uqbrake.run.store.RealisationRecord`. A mapping's keys are the realisation ids; a
+        sequence's ids are positions.
+    reference : id, CEA result or None
+        The realisation whose modes are the reference families: an id of ``realisations``, or a
+        separate result (e.g. the nominal model, id ``"reference"``, not itself a row of the table);
+        ``None`` takes the first realisation.
+    settings : TrackerSettings, optional
+    params : array_like of float, shape (n_realisations, d), optional
+        Inputs of each realisation, in the order of ``realisations``; required by the
+        ``"continuation"`` strategy (a separate ``reference`` result sits at the mean of ``params``).
+
+    Returns
+    -------
+    TrackingResult
+    """
+    import pandas as pd
+
+    s = settings or TrackerSettings()
+    if isinstance(realisations, Mapping):
+        ids = list(realisations.keys())
+        objs = list(realisations.values())
+    else:
+        objs = list(realisations)
+        ids = list(range(len(objs)))
+    if not objs and reference is None:
+        raise ValueError("no realisations to track")
+    modes = [_as_modes(o, rid) for o, rid in zip(objs, ids)]
+
+    # reference: an id of the realisations, or a separate result
+    if reference is None:
+        ref_pos, ref_modes, ref_id = 0, modes[0], ids[0]
+    elif hasattr(reference, "eigenvalues"):
+        ref_pos, ref_modes, ref_id = None, _as_modes(reference, "reference"), "reference"
+    else:
+        if reference not in ids:
+            raise ValueError(f"reference {reference!r} is not a realisation id (ids run {ids[:3]}...)")
+        ref_pos = ids.index(reference)
+        ref_modes, ref_id = modes[ref_pos], reference
+    n_obs = ref_modes.shapes.shape[0]
+    for m, rid in zip(modes, ids):
+        if m.lam.size and m.shapes.shape[0] != n_obs:
+            raise ValueError(
+                f"realisation {rid!r} has shapes at {m.shapes.shape[0]} DOFs, the reference at {n_obs}"
+            )
+    if s.mac_rows is not None:
+        if max(s.mac_rows) >= n_obs:
+            raise ValueError(f"mac_rows reach row {max(s.mac_rows)}; the shapes have {n_obs} rows")
+        modes = [m.with_rows(s.mac_rows) for m in modes]
+        ref_modes = modes[ref_pos] if ref_pos is not None else ref_modes.with_rows(s.mac_rows)
+    n_match = n_obs if s.mac_rows is None else len(s.mac_rows)
+
+    # visiting order and whose modes each realisation is matched to
+    if s.strategy == "continuation":
+        if params is None:
+            raise ValueError("strategy 'continuation' needs params (n_realisations, d)")
+        P = np.asarray(params, float)
+        P = P[:, None] if P.ndim == 1 else P
+        if P.shape[0] != len(objs):
+            raise ValueError(f"params has {P.shape[0]} rows for {len(objs)} realisations")
+        if ref_pos is None:
+            P = np.vstack([P.mean(axis=0, keepdims=True), P])
+            order, parent = continuation_order(P, 0)
+            order, parent = order[1:] - 1, parent - 1  # realisation positions; -1 = the reference
+            parent = parent[1:]
+        else:
+            order, parent = continuation_order(P, ref_pos)
+    else:
+        order = np.arange(len(objs)) if ref_pos is None else np.r_[ref_pos, np.delete(np.arange(len(objs)), ref_pos)]
+        parent = np.full(len(objs), -1, np.int64)
+        if ref_pos is not None:
+            parent[:] = ref_pos
+            parent[ref_pos] = -1
+
+    # member families: start with the reference modes
+    uf = _UnionFind()
+    m_shape: list[np.ndarray] = []  # first shape of each member, all rows
+    m_mshape: list[np.ndarray] = []  # the same on the matching rows
+    m_freq: list[float] = []
+    m_origin: list[str] = []
+    for j in range(ref_modes.lam.size):
+        uf.add(float(ref_modes.freq[j]))
+        m_shape.append(ref_modes.shapes[:, j])
+        m_mshape.append(ref_modes.mshapes[:, j])
+        m_freq.append(float(ref_modes.freq[j]))
+        m_origin.append("reference")
+    ref_members = np.arange(ref_modes.lam.size)
+    tracked: dict[int, np.ndarray] = {}  # realisation position -> member of each mode
+    rows: dict[str, list] = {c: [] for c in MODE_COLUMNS}
+
+    for pos in order:
+        m = modes[pos]
+        if ref_pos is not None and pos == ref_pos:
+            members = ref_members.copy()
+            mac_of = np.ones(m.lam.size)
+            partner = _coalescing_partners(m, s)
+            new = np.zeros(m.lam.size, bool)
+            matched_to = ref_id
+        else:
+            par = parent[pos]
+            if s.strategy == "continuation" and par >= 0:
+                nb_modes, nb_members, matched_to = modes[par], tracked[par], ids[par]
+            else:
+                nb_modes, nb_members, matched_to = ref_modes, ref_members, ref_id
+            absent = np.setdiff1d(np.arange(len(m_shape)), nb_members)
+            cand_shapes = np.column_stack([nb_modes.mshapes.reshape(n_match, -1)]
+                                          + [m_mshape[a][:, None] for a in absent])
+            cand_freq = np.r_[nb_modes.freq, np.array([m_freq[a] for a in absent])]
+            cand_member = np.r_[nb_members, absent].astype(np.int64)
+            cand_group = np.array([uf.find(int(k)) for k in cand_member], np.int64)
+            assign, mac_of, partner = _match(m, cand_shapes, cand_freq, s, cand_group)
+            members = np.where(assign >= 0, cand_member[np.maximum(assign, 0)], -1)
+            new = members < 0
+            for i in np.flatnonzero(new):
+                members[i] = uf.add(float(m.freq[i]))
+                m_shape.append(m.shapes[:, i])
+                m_mshape.append(m.mshapes[:, i])
+                m_freq.append(float(m.freq[i]))
+                m_origin.append("new")
+        tracked[pos] = members
+        coupled = np.zeros(m.lam.size, bool)
+        for i in np.flatnonzero(partner >= 0):
+            p = partner[i]
+            if p > i and (m.unstable[i] or m.unstable[p]):
+                mi, mp = int(members[i]), int(members[p])
+                if s.coupled_span_rtol is None or uf.span(mi, mp) <= s.coupled_span_rtol:
+                    uf.union(mi, mp)
+                coupled[i] = coupled[p] = True
+        n = m.lam.size
+        with np.errstate(invalid="ignore", divide="ignore"):
+            zeta = -m.lam.real / np.abs(m.lam)
+        rows["realisation"].extend([ids[pos]] * n)
+        rows["mode"].extend(range(n))
+        rows["family"].extend(members)  # roots resolved below
+        rows["member"].extend(members)
+        rows["frequency_hz"].extend(m.freq)
+        rows["real_part"].extend(m.lam.real)
+        rows["damping_ratio"].extend(zeta)
+        rows["mac_ref"].extend(np.where(new, np.nan, mac_of))
+        rows["unstable"].extend(m.unstable)
+        rows["new_family"].extend(new)
+        rows["coupled"].extend(coupled)
+        rows["partner_mode"].extend(partner)
+        rows["matched_to"].extend([matched_to] * n)
+
+    # renumber: members by first frequency, families by their lowest member
+    n_mem = len(m_shape)
+    m_freq_a = np.asarray(m_freq)
+    mem_order = np.argsort(m_freq_a, kind="stable")
+    mem_new = np.empty(n_mem, np.int64)
+    mem_new[mem_order] = np.arange(n_mem)
+    roots = np.array([uf.find(k) for k in range(n_mem)], np.int64)
+    fam_min = {}
+    for k in mem_order:  # ascending frequency: first member seen per root is the lowest
+        fam_min.setdefault(int(roots[k]), len(fam_min))
+    fam_of_old = np.array([fam_min[int(r)] for r in roots], np.int64)
+    member_family = np.empty(n_mem, np.int64)
+    member_family[mem_new] = fam_of_old
+    member_shapes = (np.column_stack([m_shape[k] for k in mem_order]) if n_mem else np.zeros((n_obs, 0), complex))
+
+    old_member = np.asarray(rows["member"], np.int64)
+    table = pd.DataFrame({c: rows[c] for c in MODE_COLUMNS})
+    table["member"] = mem_new[old_member] if old_member.size else old_member
+    table["family"] = fam_of_old[old_member] if old_member.size else old_member
+    pos_of = {rid: k for k, rid in enumerate(ids)}
+    pos_of.setdefault(ref_id, -1)
+    table["_pos"] = table["realisation"].map(pos_of)
+    table = table.sort_values(["_pos", "mode"], kind="stable").drop(columns="_pos").reset_index(drop=True)
+    table = table.astype({"mode": "int64", "family": "int64", "member": "int64", "unstable": bool,
+                          "new_family": bool, "coupled": bool, "partner_mode": "int64"})
+
+    fam_summary = _family_summary(table, member_family, m_freq_a[mem_order], np.asarray(m_origin)[mem_order])
+    return TrackingResult(table, fam_summary, member_shapes, member_family, ref_id, s)
+
+
+def _family_summary(table, member_family, member_freq, member_origin):
+    import pandas as pd
+
+    fr = family_rows(table)
+    n_fam = int(member_family.max()) + 1 if member_family.size else 0
+    out = {k: [] for k in ("family", "members", "n_members", "ref_frequency_hz", "origin", "n_present",
+                           "n_coupled", "freq_hz_median", "mac_ref_median")}
+    g = fr.groupby("family")
+    for f in range(n_fam):
+        mem = np.flatnonzero(member_family == f)
+        out["family"].append(f)
+        out["members"].append("+".join(str(int(k)) for k in mem))
+        out["n_members"].append(int(mem.size))
+        out["ref_frequency_hz"].append(float(member_freq[mem[0]]))
+        out["origin"].append("reference" if "reference" in set(member_origin[mem]) else "new")
+        if f in g.groups:
+            sub = g.get_group(f)
+            out["n_present"].append(int(len(sub)))
+            out["n_coupled"].append(int(sub["coupled"].sum()))
+            out["freq_hz_median"].append(float(sub["frequency_hz"].median()))
+            out["mac_ref_median"].append(float(sub["mac_ref"].median()))
+        else:
+            out["n_present"].append(0)
+            out["n_coupled"].append(0)
+            out["freq_hz_median"].append(float("nan"))
+            out["mac_ref_median"].append(float("nan"))
+    return pd.DataFrame(out)
+
+
+def family_rows(modes):
+    """One row per realisation and family: the member with the largest real part.
+
+    Parameters
+    ----------
+    modes : pandas.DataFrame
+        :attr:`TrackingResult.modes` (columns :data:`MODE_COLUMNS`, extra columns are carried).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The row of the member with the largest ``real_part`` of each (realisation, family), with
+        ``unstable`` = any member unstable, ``coupled`` = any member coupled and ``n_members`` =
+        member modes present in that realisation; sorted by family, then realisation order of
+        first appearance.
+    """
+    import pandas as pd
+
+    if len(modes) == 0:
+        out = modes.copy()
+        out["n_members"] = np.zeros(0, np.int64)
+        return out
+    df = modes.reset_index(drop=True)
+    key = ["realisation", "family"]
+    grp = df.groupby(key, sort=False)
+    idx = grp["real_part"].idxmax()
+    out = df.loc[idx.to_numpy()].copy()
+    agg = grp.agg(unstable_any=("unstable", "any"), coupled_any=("coupled", "any"), n_members=("mode", "size"))
+    out = out.merge(agg, left_on=key, right_index=True, how="left")
+    out["unstable"] = out.pop("unstable_any").astype(bool)
+    out["coupled"] = out.pop("coupled_any").astype(bool)
+    out["n_members"] = out["n_members"].astype("int64")
+    first = {r: k for k, r in enumerate(pd.unique(df["realisation"]))}
+    out["_r"] = out["realisation"].map(first)
+    out = out.sort_values(["family", "_r"], kind="stable").drop(columns="_r").reset_index(drop=True)
+    return out

@@ -1,0 +1,127 @@
+"""Figure-5 style chart: occurrence of instability per tracked family against frequency.
+
+One panel per friction law; for each family unstable in at least one realisation, a stem at its
+frequency (median over its unstable realisations) with height the occurrence [%] and the binomial
+interval as an error bar; markers at 100 % for the unstable modes of deterministic baselines
+(a deterministic model is unstable or not); dashed vertical lines at measured squeal frequencies;
+a dotted line at the robustness threshold.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["plot_occurrence"]
+
+_BASELINE_MARKERS = ("v", "s", "D", "^", "o")
+
+
+def _x_of(stats):
+    x = stats["freq_hz_unstable_median"].to_numpy(float) if "freq_hz_unstable_median" in stats else None
+    q50 = stats["freq_hz_q50"].to_numpy(float) if "freq_hz_q50" in stats else stats["freq_hz_mean"].to_numpy(float)
+    return q50 if x is None else np.where(np.isfinite(x), x, q50)
+
+
+def plot_occurrence(
+    stats,
+    *,
+    laws: Sequence[str] | None = None,
+    labels: Mapping[int, str] | None = None,
+    baselines: Mapping[str, Mapping[str, Sequence[float]]] | None = None,
+    measured_hz: Sequence[float] | None = None,
+    threshold: float | None = 0.5,
+    path=None,
+    formats: Sequence[str] = ("png", "svg"),
+    title: str | None = None,
+):
+    """Draw (and optionally save) the occurrence chart.
+
+    Parameters
+    ----------
+    stats : pandas.DataFrame
+        :func:`uqbrake.stats.mc.family_statistics` output (``law, family, p_unstable, p_lo, p_hi``
+        and a frequency column [Hz]).
+    laws : sequence of str, optional
+        Panels, top to bottom (default: the laws in ``stats``, sorted).
+    labels : mapping family -> str, optional
+        Text written above each stem (e.g. ``FamilyLabel.text``).
+    baselines : mapping name -> (mapping law -> frequencies [Hz]), optional
+        Unstable frequencies of deterministic models, e.g.
+        ``{"deterministic smooth": {"coulomb": [...]}, "deterministic rough": {...}}``.
+    measured_hz : sequence of float, optional
+        Measured squeal frequencies [Hz].
+    threshold : float or None
+        Robustness threshold drawn as a horizontal line (occurrence fraction, e.g. 0.5).
+    path : str or Path, optional
+        Output stem: one file per entry of ``formats`` (``path.with_suffix("." + fmt)``).
+    formats : sequence of str
+    title : str, optional
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    written : list of Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    laws = sorted(stats["law"].unique()) if laws is None else list(laws)
+    if not laws:
+        raise ValueError("no friction law to plot: the statistics table is empty")
+    fig = Figure(figsize=(9.0, 2.8 * len(laws) + 0.6), constrained_layout=True)
+    axes = fig.subplots(len(laws), 1, sharex=True, squeeze=False)[:, 0]
+    xs_all = [_x_of(stats)] if len(stats) else []
+    for b in (baselines or {}).values():
+        xs_all += [np.asarray(v, float) for v in b.values()]
+    if measured_hz is not None:
+        xs_all.append(np.asarray(measured_hz, float))
+    xs_all = np.concatenate(xs_all) if xs_all else np.zeros(0)
+    for ax, law in zip(axes, laws):
+        sub = stats[(stats["law"] == law) & (stats["p_unstable"] > 0)]
+        x = _x_of(sub)
+        p = 100 * sub["p_unstable"].to_numpy(float)
+        err = 100 * np.vstack([sub["p_unstable"] - sub["p_lo"], sub["p_hi"] - sub["p_unstable"]])
+        ax.vlines(x, 0, p, colors="tab:blue", linewidth=2.5, label="uncertainty analysis (MC)", gid="stems")
+        ax.errorbar(x, p, yerr=err, fmt="none", ecolor="k", elinewidth=0.8, capsize=2)
+        if labels:  # above the interval's upper end, so text and error bar do not overlap
+            for xi, hi, fam in zip(x, 100 * sub["p_hi"].to_numpy(float), sub["family"]):
+                text = labels.get(int(fam))
+                if text:
+                    ax.annotate(text, (xi, min(hi, 100.0)), xytext=(0, 3), textcoords="offset points",
+                                ha="center", fontsize=6, rotation=90, va="bottom")
+        for (name, per_law), mk in zip((baselines or {}).items(), _BASELINE_MARKERS):
+            f = np.asarray(per_law.get(law, []), float)
+            ax.plot(f, np.full(f.size, 100.0), linestyle="none", marker=mk, markersize=6,
+                    markerfacecolor="none", label=name)
+        for k, fm in enumerate(measured_hz if measured_hz is not None else []):
+            ax.axvline(fm, color="tab:red", linestyle="--", linewidth=1,
+                       label="measured squeal (dyno)" if k == 0 else None)
+        if threshold is not None:
+            ax.axhline(100 * threshold, color="0.4", linestyle=":", linewidth=1,
+                       label=f"robustness threshold {100 * threshold:g} %")
+        ax.set_ylim(0, 125 if labels else 112)
+        ax.set_ylabel("occurrence of instability [%]")
+        ax.set_title(str(law), fontsize=10, loc="left")
+        ax.grid(True, axis="y", alpha=0.3)
+    if xs_all.size:
+        lo, hi = float(np.nanmin(xs_all)), float(np.nanmax(xs_all))
+        pad = 0.04 * max(hi - lo, 1.0)
+        axes[-1].set_xlim(lo - pad, hi + pad)
+    axes[-1].set_xlabel("frequency [Hz]")
+    axes[0].legend(fontsize=7, loc="upper left", ncol=2, numpoints=1)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    written = []
+    if path is not None:
+        stem = Path(path)
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        for fmt in formats:
+            out = stem.with_suffix("." + fmt)
+            fig.savefig(out, dpi=150)
+            written.append(out)
+    return fig, written

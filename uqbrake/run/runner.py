@@ -1,0 +1,362 @@
+"""Run a study: map its realisations over workers into a resumable :class:`~uqbrake.run.store.RunStore`.
+
+* Seeds: realisation ``i`` gets ``numpy.random.SeedSequence(spec.seed).spawn(n)[i]`` (spawn key
+  ``(i,)``), so its result does not depend on which worker runs it, nor on how many there are.
+* Backends: in-process (``workers=1``), a local process pool (``workers=N``, BLAS pinned to one
+  thread in every worker), or a Dask ``distributed`` cluster (``scheduler="tcp://host:port"`` or a
+  ``distributed.Client``). Realisations travel in chunks, so cheap oracles are not swamped by
+  task overhead.
+* Failures: any exception of the oracle is caught per realisation, retried ``retries`` times
+  (attempt ``k > 0`` uses the seed's child ``spawn_key + (k,)``), then recorded with its message;
+  the run goes on.
+* Resume: records already in the store are never recomputed; failed ones are tried again.
+  The parent process writes every record (workers need no access to the store's folder).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from uqbrake.inputs.design import map_to_inputs, unit_design
+from uqbrake.oracles.registry import build_oracle
+from uqbrake.run.store import RealisationRecord, RunStore, record_key
+
+__all__ = ["RunSummary", "design_table", "run_study", "run_chunk", "realisation_seeds"]
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What one call of :func:`run_study` did (counts are design rows)."""
+
+    store: str
+    n_design: int
+    n_computed: int
+    n_done: int
+    n_failed: int
+    n_skipped: int
+    wall_s: float
+    backend: str
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def realisation_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
+    """``SeedSequence(seed).spawn(n)``: the per-realisation seeds (child ``i`` has spawn key ``(i,)``)."""
+    return np.random.SeedSequence(int(seed)).spawn(int(n))
+
+
+def _oracle_uses_seed(oracle) -> bool:
+    from uqbrake.oracles.registry import HoffmannOracle, MatricesOracle
+
+    if isinstance(oracle, HoffmannOracle):
+        return False
+    if isinstance(oracle, MatricesOracle):
+        return oracle.method != "dense"
+    return True
+
+
+def design_table(spec, oracle=None):
+    """The design of ``spec`` as a DataFrame: ``index``, ``key``, ``seed_entropy``, ``spawn_key``
+    (str), one column per uncertain parameter.
+
+    Raises :class:`~uqbrake.study.spec.SpecError` when a velocity friction law gets a sample with
+    ``mu_s <= mu_k`` (the marginals' supports overlap).
+    """
+    import pandas as pd
+
+    oracle = build_oracle(spec) if oracle is None else oracle
+    names = list(spec.parameters)
+    U = unit_design(spec.design.method, spec.n, len(names), seed=spec.seed,
+                    optimization=spec.design.optimization, levels=spec.design.levels)
+    X = map_to_inputs(U, spec.parameters)
+    if spec.friction_law == "velocity":
+        cols = {k: (X[:, names.index(k)] if k in names else np.full(spec.n, spec.fixed[k])) for k in ("mu_s", "mu_k")}
+        bad = np.flatnonzero(~(cols["mu_s"] > cols["mu_k"]))
+        if bad.size:
+            i = int(bad[0])
+            from uqbrake.study.spec import SpecError
+
+            raise SpecError(f"{spec.source_path or spec.name}: parameters.mu_s, parameters.mu_k: the velocity "
+                            f"friction law needs mu_s > mu_k in every sample; {bad.size} samples violate "
+                             f"it, first row {i}: mu_s = {cols['mu_s'][i]!r}, mu_k = {cols['mu_k'][i]!r}")
+    seeds = realisation_seeds(spec.seed, spec.n)
+    uses_seed = _oracle_uses_seed(oracle)
+    odict = spec.oracle_dict()
+    keys = []
+    for i in range(spec.n):
+        params = {**spec.fixed, **{k: float(X[i, j]) for j, k in enumerate(names)}}
+        ss = seeds[i]
+        keys.append(record_key(odict, params, (ss.entropy, ss.spawn_key) if uses_seed else None))
+    df = pd.DataFrame({"index": np.arange(spec.n, dtype=np.int64), "key": keys,
+                       "seed_entropy": [int(s.entropy) for s in seeds],
+                       "spawn_key": [",".join(map(str, s.spawn_key)) for s in seeds]})
+    for j, k in enumerate(names):
+        df[k] = X[:, j]
+    return df
+
+
+# --- the worker side -------------------------------------------------------------------------
+_PINNED = False
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Process-pool worker set-up: one BLAS thread, and exit when the parent dies (a SIGKILLed
+    runner would otherwise leave its workers computing queued chunks nobody collects)."""
+    import threading
+
+    _pin_once()
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, daemon=True, name="uqbrake-parent-watch").start()
+
+
+def _pin_once() -> None:
+    global _PINNED
+    if not _PINNED:
+        from uqbrake.run.threads import pin_blas_threads
+
+        pin_blas_threads(1)
+        _PINNED = True
+
+
+def _run_one(oracle, item, retries: int, keep_shapes: bool) -> RealisationRecord:
+    from uqbrake.version import __version__
+
+    index, key, params, entropy, spawn_key = item
+    err = None
+    t0 = time.perf_counter()
+    for attempt in range(int(retries) + 1):
+        sk = tuple(spawn_key) if attempt == 0 else (*spawn_key, attempt)
+        seed = np.random.SeedSequence(entropy, spawn_key=sk)
+        try:
+            res = oracle(params, seed=seed)
+        except Exception as exc:  # any oracle failure is recorded, the run goes on
+            err = f"{type(exc).__name__}: {exc}"
+            continue
+        diag = {k: v for k, v in res.diagnostics.items() if not str(k).startswith("t_")}
+        timings = {k: v for k, v in res.diagnostics.items() if str(k).startswith("t_")}
+        timings["t_realisation_s"] = time.perf_counter() - t0
+        shapes = res.mode_shapes if keep_shapes else np.zeros((0, res.n_modes), complex)
+        return RealisationRecord(
+            key=key, index=index, params=params, seed_entropy=entropy, spawn_key=spawn_key, status="done",
+            attempts=attempt + 1, eigenvalues=res.eigenvalues, residuals=res.residuals, mode_shapes=shapes,
+            observation_dofs=res.observation_dofs if keep_shapes else None, method=res.method,
+            unstable_tol=res.unstable_tol, diagnostics=_jsonable(diag), timings=timings,
+            oracle_version=__version__,
+        )
+    return RealisationRecord(
+        key=key, index=index, params=params, seed_entropy=entropy, spawn_key=spawn_key, status="failed",
+        error=err, attempts=int(retries) + 1, timings={"t_realisation_s": time.perf_counter() - t0},
+        oracle_version=__version__,
+    )
+
+
+def _jsonable(d):
+    import json
+
+    from uqbrake.run.store import _json_default
+
+    return json.loads(json.dumps(d, default=_json_default))
+
+
+def run_chunk(oracle, items: Sequence, retries: int = 0, keep_shapes: bool = True) -> list[RealisationRecord]:
+    """Worker task: run ``items`` ``(index, key, params, entropy, spawn_key)`` one after another."""
+    _pin_once()
+    return [_run_one(oracle, it, retries, keep_shapes) for it in items]
+
+
+def _chunk_result(future, chunk) -> list[RealisationRecord]:
+    """The records of a finished task, or, when the task itself failed (a worker process died:
+    ``BrokenProcessPool``, Dask's ``KilledWorker``, ...), a failed record per realisation."""
+    from uqbrake.version import __version__
+
+    try:
+        return future.result()
+    except Exception as exc:  # the task was lost, not one realisation: record all of it, go on
+        err = f"{type(exc).__name__}: {exc} (worker task of {len(chunk)} realisations lost)"
+        return [RealisationRecord(key=key, index=index, params=params, seed_entropy=entropy, spawn_key=sk,
+                                  status="failed", error=err, oracle_version=__version__)
+                for index, key, params, entropy, sk in chunk]
+
+
+def _chunk_task(items, oracle, n_retries, keep_shapes):
+    """:func:`run_chunk` with the items first, as ``Client.map`` passes them."""
+    return run_chunk(oracle, items, n_retries, keep_shapes)
+
+
+# --- the parent side -------------------------------------------------------------------------
+def _chunks(items: list, size: int) -> list[list]:
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
+def _progress(total: int, enabled: bool | None, initial: int):
+    from tqdm import tqdm
+
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    return tqdm(total=total, initial=initial, disable=not enabled, unit="real", dynamic_ncols=True,
+                smoothing=0.1, file=sys.stderr, desc="realisations")
+
+
+def run_study(
+    spec,
+    out,
+    *,
+    workers: int | None = None,
+    scheduler=None,
+    retries: int | None = None,
+    n: int | None = None,
+    chunk_size: int | None = None,
+    progress: bool | None = None,
+    retry_failed: bool = True,
+    on_record: Callable[[RealisationRecord], None] | None = None,
+) -> RunSummary:
+    """Run (or resume) ``spec`` into the store at ``out``.
+
+    Parameters
+    ----------
+    spec : StudySpec
+    out : path
+        Store folder (created if missing; an existing one must hold the same study).
+    workers : int, optional
+        Local processes (default ``spec.run.workers``); 1 runs in this process.
+    scheduler : str or distributed.Client, optional
+        Dask scheduler address ``tcp://host:port`` or a client; overrides ``workers``.
+    retries : int, optional
+        Extra attempts of a failing realisation (default ``spec.run.retries``).
+    n : int, optional
+        Sample size instead of the spec's.
+    chunk_size : int, optional
+        Realisations per task (default ``spec.run.chunk_size``, 0: automatic).
+    progress : bool, optional
+        Progress bar on stderr (default: when stderr is a terminal).
+    retry_failed : bool
+        Run realisations recorded as failed again.
+    on_record : callable, optional
+        Called with each record after it is written (for tests and monitors).
+
+    Returns
+    -------
+    RunSummary
+    """
+    t0 = time.perf_counter()
+    if n is not None:
+        spec = spec.with_n(n)
+    workers = int(workers or spec.run.workers)
+    retries = spec.run.retries if retries is None else int(retries)
+    scheduler = scheduler if scheduler is not None else spec.run.scheduler
+    chunk_size = spec.run.chunk_size if chunk_size is None else int(chunk_size)
+    keep_shapes = spec.output.mode_shapes
+
+    oracle = build_oracle(spec)
+    store = RunStore.open(out, spec)
+    if hasattr(oracle, "bind_store"):  # e.g. fe_brake_rom keeps its trained basis in the store
+        oracle = oracle.bind_store(store.root)
+    design = design_table(spec, oracle)
+    store.write_design(design)
+    done, failed = store.record_keys()
+
+    pnames = list(spec.parameters)
+    todo, seen = [], set()
+    for row in design[["index", "key", "seed_entropy", "spawn_key", *pnames]].itertuples(index=False):
+        index, key, entropy, sk, *vals = row
+        if key in done or key in seen or (key in failed and not retry_failed):
+            continue
+        seen.add(key)
+        params = {**spec.fixed, **{k: float(v) for k, v in zip(pnames, vals)}}
+        todo.append((int(index), key, params, int(entropy), tuple(int(s) for s in sk.split(","))))
+    n_skipped = spec.n - len(todo)
+
+    cache: dict[str, RealisationRecord] = {}
+    bar = _progress(spec.n, progress, n_skipped)
+
+    def take(records):
+        for rec in records:
+            store.write_record(rec, had_failed=rec.key in failed)
+            cache[rec.key] = rec
+            if on_record is not None:
+                on_record(rec)
+        bar.update(len(records))
+
+    backend = "in-process"
+    try:
+        if scheduler is not None:
+            backend = "dask"
+            _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take)
+        elif workers > 1 and len(todo) > 1:
+            chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), workers))
+            backend = f"process-pool({workers})"
+            import multiprocessing as mp
+
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                     initializer=_worker_init, initargs=(os.getpid(),)) as pool:
+                futures = {pool.submit(run_chunk, oracle, c, retries, keep_shapes): c for c in chunks}
+                try:
+                    for fut in as_completed(futures):
+                        take(_chunk_result(fut, futures[fut]))
+                except BaseException:
+                    for f in futures:
+                        f.cancel()
+                    raise
+        else:
+            _pin_once()
+            for item in todo:
+                take([_run_one(oracle, item, retries, keep_shapes)])
+    finally:
+        bar.close()
+
+    store.build_results(cache)
+    st = store.status(max_failures=0)
+    summary = RunSummary(store=str(store.root), n_design=spec.n, n_computed=len(todo), n_done=st["n_done"],
+                         n_failed=st["n_failed"], n_skipped=n_skipped, wall_s=time.perf_counter() - t0,
+                         backend=backend)
+    man = store.manifest()
+    man["last_run"] = summary.to_dict()
+    store.write_manifest(man)
+    return summary
+
+
+def _auto_chunk(n_todo: int, n_workers: int) -> int:
+    """About four tasks per worker (load balance), at most 256 realisations per task."""
+    return max(1, min(256, math.ceil(n_todo / (4 * max(1, n_workers)))))
+
+
+def _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
+    from distributed import Client
+    from distributed import as_completed as dask_as_completed
+
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler) if own else scheduler
+    try:
+        if not todo:
+            return
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), n_workers))
+        # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
+        task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes)
+        futures = client.map(task, chunks, pure=False)
+        by_key = {f.key: c for f, c in zip(futures, chunks)}
+        try:
+            for fut in dask_as_completed(futures):
+                take(_chunk_result(fut, by_key[fut.key]))
+        except BaseException:
+            client.cancel(futures)
+            raise
+    finally:
+        if own:
+            client.close()

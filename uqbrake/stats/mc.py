@@ -1,0 +1,259 @@
+"""Direct Monte Carlo statistics of tracked mode families.
+
+Per family and friction law: the occurrence of instability :math:`\\hat p = k/n` (``k`` realisations
+in which the family is unstable out of ``n`` realisations of that law; a family absent from a
+realisation counts as stable there, since its mode left the band or never formed), its binomial
+confidence interval, and the mean and quantiles of its frequency [Hz] and real part [1/s] over the
+realisations where it is present. A family is *robustly unstable* (Zhang et al., after the paper's
+Figure 5) when its occurrence exceeds a threshold under *every* friction law compared: 0.5 in the
+paper, 0.7 in Zhang et al.
+
+Intervals
+---------
+Clopper–Pearson (exact, conservative; Clopper & Pearson 1934, doi:10.1093/biomet/26.4.404):
+
+.. math:: [\\,B^{-1}(\\alpha/2;\\,k,\\,n-k+1),\\; B^{-1}(1-\\alpha/2;\\,k+1,\\,n-k)\\,],
+
+with the lower end 0 for ``k = 0`` and the upper end 1 for ``k = n``. Wilson score (Wilson 1927,
+doi:10.1080/01621459.1927.10502953), with :math:`z = \\Phi^{-1}(1 - \\alpha/2)`:
+
+.. math:: \\frac{\\hat p + z^2/2n \\pm z\\sqrt{\\hat p(1-\\hat p)/n + z^2/4n^2}}{1 + z^2/n}.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from uqbrake.resources import data_path
+from uqbrake.stats import probability as _probability
+
+__all__ = [
+    "clopper_pearson",
+    "wilson_interval",
+    "binomial_interval",
+    "family_statistics",
+    "robust_flags",
+    "nearest_squeal",
+    "SquealMatch",
+    "load_measured_squeal",
+    "MEASURED_SQUEAL_CSV",
+    "ROBUST_THRESHOLDS",
+]
+
+#: Robustness thresholds: the paper's 50 % and Zhang et al.'s 70 %.
+ROBUST_THRESHOLDS = {"paper": 0.5, "zhang": 0.7}
+
+#: The paper's brake-dynamometer squeal frequencies (see ``uqbrake/data/measured/README.md``).
+MEASURED_SQUEAL_CSV = data_path("measured/paper_dyno_squeal.csv")
+
+
+def _out(a):
+    a = np.asarray(a, float)
+    return float(a) if a.ndim == 0 else a
+
+
+def clopper_pearson(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Exact (Clopper–Pearson) interval of a binomial probability.
+
+    Parameters
+    ----------
+    k : int or array_like of int
+        Successes (unstable realisations).
+    n : int or array_like of int
+        Trials (realisations), ``n >= 1``.
+    confidence : float
+        Two-sided coverage, e.g. 0.95.
+
+    Returns
+    -------
+    lo, hi : float, or ndarray of float of the broadcast shape of ``k, n`` [-]
+        (Computed by :func:`uqbrake.stats.probability.clopper_pearson_interval`; floats for scalar input.)
+    """
+    lo, hi = _probability.clopper_pearson_interval(k, n, confidence)
+    return _out(lo), _out(hi)
+
+
+def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval (:func:`uqbrake.stats.probability.wilson_interval`; floats for scalar input)."""
+    lo, hi = _probability.wilson_interval(k, n, confidence)
+    return _out(lo), _out(hi)
+
+
+def binomial_interval(k, n, confidence: float = 0.95, method: str = "clopper-pearson"):
+    """:func:`clopper_pearson` (``method="clopper-pearson"``) or :func:`wilson_interval` (``"wilson"``)."""
+    lo, hi = _probability.binomial_interval(k, n, confidence, method)
+    return _out(lo), _out(hi)
+
+
+def family_statistics(
+    rows,
+    *,
+    law=None,
+    n_realisations=None,
+    quantiles: Sequence[float] = (0.05, 0.5, 0.95),
+    confidence: float = 0.95,
+    method: str = "clopper-pearson",
+):
+    """Occurrence of instability and frequency / real-part statistics per family and law.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        One row per realisation and family (:func:`uqbrake.modes.tracking.family_rows`): at least
+        ``realisation, family, frequency_hz, real_part, unstable``.
+    law : mapping or str, optional
+        Friction law of each realisation (``{realisation: law}``), or one name for all; default
+        ``"all"``. A column ``law`` in ``rows`` is used when present and ``law`` is ``None``.
+    n_realisations : int or mapping, optional
+        Realisations per law (default: the distinct realisations of that law in ``rows``). Give it
+        when some realisations have no family at all.
+    quantiles : sequence of float
+        Probabilities of the reported quantiles (columns ``freq_hz_q05`` ... ``real_q95``).
+    confidence : float
+    method : {"clopper-pearson", "wilson"}
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (law, family): ``law, family, n, n_present, k_unstable, p_unstable, p_lo, p_hi,
+        freq_hz_mean, freq_hz_q.., real_mean, real_q..`` (frequency [Hz], real part [1/s]);
+        ``freq_hz_unstable_median`` is the median frequency over the unstable realisations (nan if none).
+    """
+    import pandas as pd
+
+    df = rows.copy()
+    if law is None:
+        if "law" not in df.columns:
+            df["law"] = "all"
+    elif isinstance(law, str):
+        df["law"] = law
+    else:
+        df["law"] = df["realisation"].map(dict(law))
+        if df["law"].isna().any():
+            missing = df.loc[df["law"].isna(), "realisation"].unique()[:5].tolist()
+            raise ValueError(f"no friction law given for realisations {missing}")
+    qs = [float(q) for q in quantiles]
+    if any(not (0 <= q <= 1) for q in qs):
+        raise ValueError(f"quantiles must lie in [0, 1], got {qs}")
+    out = []
+    for lw, sub in df.groupby("law", sort=True):
+        if n_realisations is None:
+            n = int(sub["realisation"].nunique())
+        elif isinstance(n_realisations, Mapping):
+            n = int(n_realisations[lw])
+        else:
+            n = int(n_realisations)
+        for fam, g in sub.groupby("family", sort=True):
+            if g["realisation"].duplicated().any():
+                raise ValueError(f"family {fam} has several rows per realisation; pass family_rows(), not modes")
+            if len(g) > n:
+                raise ValueError(f"family {fam} of law {lw!r} is present in {len(g)} realisations but n = {n}")
+            k = int(g["unstable"].sum())
+            lo, hi = binomial_interval(k, n, confidence, method)
+            rec = {"law": lw, "family": int(fam), "n": n, "n_present": int(len(g)), "k_unstable": k,
+                   "p_unstable": k / n, "p_lo": float(lo), "p_hi": float(hi),
+                   "freq_hz_mean": float(g["frequency_hz"].mean()), "real_mean": float(g["real_part"].mean())}
+            for q in qs:
+                tag = f"q{round(100 * q):02d}"
+                rec[f"freq_hz_{tag}"] = float(g["frequency_hz"].quantile(q))
+                rec[f"real_{tag}"] = float(g["real_part"].quantile(q))
+            unst = g.loc[g["unstable"].astype(bool), "frequency_hz"]
+            rec["freq_hz_unstable_median"] = float(unst.median()) if len(unst) else float("nan")
+            out.append(rec)
+    return pd.DataFrame(out)
+
+
+def robust_flags(statistics, threshold: float = 0.5, laws: Sequence[str] | None = None):
+    """Robustly unstable families: occurrence above ``threshold`` under every law in ``laws``.
+
+    Parameters
+    ----------
+    statistics : pandas.DataFrame
+        :func:`family_statistics` output (columns ``law, family, p_unstable``).
+    threshold : float in [0, 1)
+        0.5 as in the paper, 0.7 as in Zhang et al. (:data:`ROBUST_THRESHOLDS`); strictly exceeded.
+    laws : sequence of str, optional
+        Laws compared (default: all in ``statistics``). A family missing under a law has
+        occurrence 0 there.
+
+    Returns
+    -------
+    pandas.Series of bool, indexed by family
+    """
+    if not (0 <= threshold < 1):
+        raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
+    table = statistics.pivot_table(index="family", columns="law", values="p_unstable", aggfunc="first")
+    laws = list(table.columns) if laws is None else list(laws)
+    missing = [lw for lw in laws if lw not in table.columns]
+    if missing:
+        raise ValueError(f"laws {missing} are not in the statistics (it has {list(table.columns)})")
+    p = table[laws].fillna(0.0)
+    return (p > threshold).all(axis=1).rename(f"robust_{threshold:g}")
+
+
+@dataclass(frozen=True)
+class SquealMatch:
+    """Nearest measured squeal frequency of a predicted frequency.
+
+    Parameters
+    ----------
+    frequency_hz : float [Hz]
+        The predicted frequency.
+    nearest_hz : float [Hz]
+        Nearest measured squeal frequency.
+    distance_hz : float [Hz]
+        ``frequency_hz - nearest_hz``.
+    within : bool
+        ``|distance_hz| <= tol_hz + rtol * nearest_hz``.
+    """
+
+    frequency_hz: float
+    nearest_hz: float
+    distance_hz: float
+    within: bool
+
+    def __post_init__(self):
+        if not (np.isfinite(self.frequency_hz) and np.isfinite(self.nearest_hz)):
+            raise ValueError(f"frequencies must be finite, got {self.frequency_hz}, {self.nearest_hz}")
+
+
+def nearest_squeal(frequency_hz: float, measured_hz, *, rtol: float = 0.03, tol_hz: float = 0.0) -> SquealMatch:
+    """Nearest measured squeal frequency and whether it lies within the declared tolerance.
+
+    Parameters
+    ----------
+    frequency_hz : float [Hz]
+    measured_hz : array_like of float [Hz]
+        Measured squeal frequencies (e.g. :func:`load_measured_squeal`).
+    rtol : float
+        Relative part of the tolerance (default 3 %, a declared choice of the order of the
+        frequency error of the paper's updated FE model against its modal test: Table 1 lists
+        0.05 % to 7.92 %, median 2.37 %).
+    tol_hz : float [Hz]
+        Absolute part of the tolerance.
+    """
+    meas = np.asarray(measured_hz, float).reshape(-1)
+    if meas.size == 0:
+        raise ValueError("measured_hz is empty")
+    if rtol < 0 or tol_hz < 0:
+        raise ValueError(f"tolerances must be >= 0, got rtol = {rtol}, tol_hz = {tol_hz}")
+    j = int(np.argmin(np.abs(meas - frequency_hz)))
+    d = float(frequency_hz - meas[j])
+    return SquealMatch(float(frequency_hz), float(meas[j]), d, bool(abs(d) <= tol_hz + rtol * meas[j]))
+
+
+def load_measured_squeal(path=None) -> np.ndarray:
+    """Measured squeal frequencies [Hz] from a CSV with a ``frequency_hz`` column (default: the paper's)."""
+    path = Path(MEASURED_SQUEAL_CSV if path is None else path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no measured squeal file at {path}")
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.DictReader(line for line in fh if not line.lstrip().startswith("#"))]
+    if not rows or "frequency_hz" not in rows[0]:
+        raise ValueError(f"{path} needs a 'frequency_hz' column; got columns {list(rows[0]) if rows else []}")
+    return np.array([float(r["frequency_hz"]) for r in rows])
