@@ -93,6 +93,40 @@ MODE_COLUMNS = (
 _STRATEGIES = ("reference", "continuation")
 
 
+def _in_unit_interval(v) -> bool:
+    return 0 < v <= 1
+
+
+def _finite_nonnegative(v) -> bool:
+    return v >= 0 and np.isfinite(v)
+
+
+def _finite_positive_or_none(v) -> bool:
+    return v is None or (v > 0 and np.isfinite(v))
+
+
+#: ``(field, predicate, what it must be)`` of the numeric :class:`TrackerSettings`.
+_SETTING_CHECKS = (
+    ("mac_threshold", _in_unit_interval, "lie in (0, 1]"),
+    ("freq_weight", _finite_nonnegative, "be finite and >= 0"),
+    ("coupling_mac", _in_unit_interval, "lie in (0, 1]"),
+    ("coupling_mac_split", _in_unit_interval, "lie in (0, 1]"),
+    ("coupling_rtol", _finite_nonnegative, "be finite and >= 0"),
+    ("cluster_rtol", _finite_nonnegative, "be finite and >= 0"),
+    ("coupled_span_rtol", _finite_positive_or_none, "be finite and > 0 (or None)"),
+)
+
+
+def _row_indices(mac_rows) -> tuple:
+    """``mac_rows`` as a tuple of distinct ints >= 0."""
+    rows = np.asarray(mac_rows).reshape(-1)
+    if rows.size == 0 or not np.issubdtype(rows.dtype, np.integer) or rows.min() < 0 \
+            or np.unique(rows).size != rows.size:
+        raise ValueError(f"mac_rows must be distinct row indices >= 0 (or None for all rows), got "
+                         f"{rows.size} entries of dtype {rows.dtype}")
+    return tuple(int(r) for r in rows)
+
+
 @dataclass(frozen=True)
 class TrackerSettings:
     """Settings of :func:`track_modes`.
@@ -141,29 +175,13 @@ class TrackerSettings:
     mac_rows: tuple | None = None
 
     def __post_init__(self):
-        if not (0 < self.mac_threshold <= 1):
-            raise ValueError(f"mac_threshold must lie in (0, 1], got {self.mac_threshold}")
-        if not (self.freq_weight >= 0 and np.isfinite(self.freq_weight)):
-            raise ValueError(f"freq_weight must be finite and >= 0, got {self.freq_weight}")
-        if not (0 < self.coupling_mac <= 1):
-            raise ValueError(f"coupling_mac must lie in (0, 1], got {self.coupling_mac}")
-        if not (0 < self.coupling_mac_split <= 1):
-            raise ValueError(f"coupling_mac_split must lie in (0, 1], got {self.coupling_mac_split}")
-        if not (self.coupling_rtol >= 0 and np.isfinite(self.coupling_rtol)):
-            raise ValueError(f"coupling_rtol must be finite and >= 0, got {self.coupling_rtol}")
-        if not (self.cluster_rtol >= 0 and np.isfinite(self.cluster_rtol)):
-            raise ValueError(f"cluster_rtol must be finite and >= 0, got {self.cluster_rtol}")
+        for name, ok, expected in _SETTING_CHECKS:
+            if not ok(getattr(self, name)):
+                raise ValueError(f"{name} must {expected}, got {getattr(self, name)}")
         if self.strategy not in _STRATEGIES:
             raise ValueError(f"strategy must be one of {_STRATEGIES}, got {self.strategy!r}")
-        if self.coupled_span_rtol is not None and not (self.coupled_span_rtol > 0 and np.isfinite(self.coupled_span_rtol)):
-            raise ValueError(f"coupled_span_rtol must be finite and > 0 (or None), got {self.coupled_span_rtol}")
         if self.mac_rows is not None:
-            rows = np.asarray(self.mac_rows).reshape(-1)
-            if rows.size == 0 or not np.issubdtype(rows.dtype, np.integer) or rows.min() < 0 \
-                    or np.unique(rows).size != rows.size:
-                raise ValueError(f"mac_rows must be distinct row indices >= 0 (or None for all rows), got "
-                                 f"{rows.size} entries of dtype {rows.dtype}")
-            object.__setattr__(self, "mac_rows", tuple(int(r) for r in rows))
+            object.__setattr__(self, "mac_rows", _row_indices(self.mac_rows))
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)
@@ -453,22 +471,30 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
     proposed = np.full(n, -1, np.int64)
     proposed[rows] = cols
     for i, c in zip(rows, cols):
-        ok = mac[i, c] >= s.mac_threshold
-        p = partner[i]
-        if not ok and p >= 0 and proposed[p] >= 0:
-            ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, [c, proposed[p]]])[0] >= s.mac_threshold
-        if not ok and cand_group is not None:
-            group = np.flatnonzero(cand_group == cand_group[c])
-            if group.size > 1:
-                ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, group])[0] >= s.mac_threshold
-        if not ok and s.cluster_rtol > 0:
-            cluster = np.flatnonzero(np.abs(cand_freq - cand_freq[c]) <= s.cluster_rtol * cand_freq[c])
-            if cluster.size > 1:
-                ok = subspace_mac(m.mshapes[:, i], cand_shapes[:, cluster])[0] >= s.mac_threshold
-        if ok:
+        if mac[i, c] >= s.mac_threshold or any(
+                subspace_mac(m.mshapes[:, i], cand_shapes[:, span])[0] >= s.mac_threshold
+                for span in _fallback_spans(c, partner[i], proposed, cand_freq, cand_group, s)):
             assign[i] = c
             mac_of[i] = mac[i, c]
     return assign, mac_of, partner
+
+
+def _fallback_spans(c: int, p: int, proposed: np.ndarray, cand_freq: np.ndarray, cand_group, s: TrackerSettings):
+    """Candidate spans by whose subspace MAC a mode proposed for candidate ``c`` is still accepted
+    when its MAC with ``c`` fails the threshold, tried in turn (lazily: the first pass wins):
+    ``c`` with the candidate proposed for its coalescing partner ``p``; all candidates of ``c``'s
+    coupled family (``cand_group``); the cluster of candidates within
+    :attr:`TrackerSettings.cluster_rtol` of ``c``'s frequency. Spans of one candidate are skipped."""
+    if p >= 0 and proposed[p] >= 0:
+        yield [c, proposed[p]]
+    if cand_group is not None:
+        group = np.flatnonzero(cand_group == cand_group[c])
+        if group.size > 1:
+            yield group
+    if s.cluster_rtol > 0:
+        cluster = np.flatnonzero(np.abs(cand_freq - cand_freq[c]) <= s.cluster_rtol * cand_freq[c])
+        if cluster.size > 1:
+            yield cluster
 
 
 class _UnionFind:
@@ -507,6 +533,210 @@ class _UnionFind:
 
 
 # --- the tracker -------------------------------------------------------------------------------
+class _Members:
+    """Member families found so far: first shape of each (all rows and matching rows), its
+    frequency [Hz] and origin, and the coupling merges between them (:class:`_UnionFind`)."""
+
+    def __init__(self):
+        self.uf = _UnionFind()
+        self.shape: list[np.ndarray] = []  # first shape of each member, all rows
+        self.mshape: list[np.ndarray] = []  # the same on the matching rows
+        self.freq: list[float] = []
+        self.origin: list[str] = []
+
+    def __len__(self) -> int:
+        return len(self.shape)
+
+    def add(self, m: _Modes, i: int, origin: str) -> int:
+        """Start a member with mode ``i`` of ``m``; returns its id."""
+        k = self.uf.add(float(m.freq[i]))
+        self.shape.append(m.shapes[:, i])
+        self.mshape.append(m.mshapes[:, i])
+        self.freq.append(float(m.freq[i]))
+        self.origin.append(origin)
+        return k
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One realisation's modes after matching: member of each mode, MAC with its candidate,
+    coalescing partner, whether it started a member, and whose modes it was matched to."""
+
+    members: np.ndarray  # (n,) int
+    mac_of: np.ndarray  # (n,) float, nan for a new member
+    partner: np.ndarray  # (n,) int, -1 if none
+    new: np.ndarray  # (n,) bool
+    matched_to: Any
+
+
+def _ids_and_objects(realisations) -> tuple[list, list]:
+    """Realisation ids (a mapping's keys, else positions) and the CEA results, in order."""
+    if isinstance(realisations, Mapping):
+        return list(realisations.keys()), list(realisations.values())
+    objs = list(realisations)
+    return list(range(len(objs))), objs
+
+
+def _reference(modes: list, ids: list, reference):
+    """``(position or None, modes, id)`` of the reference: the first realisation, a separate
+    result (id ``"reference"``), or the realisation with id ``reference``."""
+    if reference is None:
+        return 0, modes[0], ids[0]
+    if hasattr(reference, "eigenvalues"):
+        return None, _as_modes(reference, "reference"), "reference"
+    if reference not in ids:
+        raise ValueError(f"reference {reference!r} is not a realisation id (ids run {ids[:3]}...)")
+    pos = ids.index(reference)
+    return pos, modes[pos], reference
+
+
+def _check_rows(modes: list, ids: list, n_obs: int, mac_rows) -> None:
+    """Every realisation's shapes have the reference's ``n_obs`` rows, and ``mac_rows`` lie among them."""
+    for m, rid in zip(modes, ids):
+        if m.lam.size and m.shapes.shape[0] != n_obs:
+            raise ValueError(
+                f"realisation {rid!r} has shapes at {m.shapes.shape[0]} DOFs, the reference at {n_obs}"
+            )
+    if mac_rows is not None and max(mac_rows) >= n_obs:
+        raise ValueError(f"mac_rows reach row {max(mac_rows)}; the shapes have {n_obs} rows")
+
+
+def _visit_order(s: TrackerSettings, params, n: int, ref_pos) -> tuple[np.ndarray, np.ndarray]:
+    """Order in which the ``n`` realisations are matched, and the position whose modes each is
+    matched to (``-1``: the reference's modes; only the ``"continuation"`` strategy uses it)."""
+    if s.strategy == "continuation":
+        if params is None:
+            raise ValueError("strategy 'continuation' needs params (n_realisations, d)")
+        P = np.asarray(params, float)
+        P = P[:, None] if P.ndim == 1 else P
+        if P.shape[0] != n:
+            raise ValueError(f"params has {P.shape[0]} rows for {n} realisations")
+        if ref_pos is not None:
+            return continuation_order(P, ref_pos)
+        # a separate reference sits at the mean of the inputs: row 0, dropped again
+        order, parent = continuation_order(np.vstack([P.mean(axis=0, keepdims=True), P]), 0)
+        return order[1:] - 1, (parent - 1)[1:]
+    if ref_pos is None:
+        return np.arange(n), np.full(n, -1, np.int64)
+    order = np.r_[ref_pos, np.delete(np.arange(n), ref_pos)]
+    parent = np.full(n, ref_pos, np.int64)
+    parent[ref_pos] = -1
+    return order, parent
+
+
+def _candidates(nb_modes: _Modes, nb_members: np.ndarray, members: _Members, n_match: int):
+    """Candidates of a realisation: the neighbour's modes, then the first shape of every member the
+    neighbour lacks. Returns their shapes on the matching rows (n_match, k), frequencies [Hz] (k,),
+    member ids (k,) and coupled family (union-find root) (k,)."""
+    absent = np.setdiff1d(np.arange(len(members)), nb_members)
+    shapes = np.column_stack([nb_modes.mshapes.reshape(n_match, -1)] + [members.mshape[a][:, None] for a in absent])
+    freq = np.r_[nb_modes.freq, np.array([members.freq[a] for a in absent])]
+    member = np.r_[nb_members, absent].astype(np.int64)
+    group = np.array([members.uf.find(int(k)) for k in member], np.int64)
+    return shapes, freq, member, group
+
+
+def _reference_step(m: _Modes, ref_members: np.ndarray, ref_id, s: TrackerSettings) -> _Step:
+    """The reference realisation itself: each mode is its own reference member, MAC 1."""
+    return _Step(ref_members.copy(), np.ones(m.lam.size), _coalescing_partners(m, s), np.zeros(m.lam.size, bool),
+                 ref_id)
+
+
+def _matched_step(m: _Modes, nb_modes: _Modes, nb_members: np.ndarray, matched_to, members: _Members,
+                  n_match: int, s: TrackerSettings) -> _Step:
+    """Match ``m`` to the candidates of its neighbour; a mode left unmatched starts a member."""
+    cand_shapes, cand_freq, cand_member, cand_group = _candidates(nb_modes, nb_members, members, n_match)
+    assign, mac_of, partner = _match(m, cand_shapes, cand_freq, s, cand_group)
+    mem = np.where(assign >= 0, cand_member[np.maximum(assign, 0)], -1)
+    new = mem < 0
+    for i in np.flatnonzero(new):
+        mem[i] = members.add(m, int(i), "new")
+    return _Step(mem, mac_of, partner, new, matched_to)
+
+
+def _merge_coupled(m: _Modes, step: _Step, uf: _UnionFind, s: TrackerSettings) -> np.ndarray:
+    """Flag the coalescing pairs of ``m`` with an unstable member, and merge their members' families
+    (unless their span would exceed :attr:`TrackerSettings.coupled_span_rtol`); returns the flags."""
+    coupled = np.zeros(m.lam.size, bool)
+    for i in np.flatnonzero(step.partner >= 0):
+        p = step.partner[i]
+        if p > i and (m.unstable[i] or m.unstable[p]):
+            mi, mp = int(step.members[i]), int(step.members[p])
+            if s.coupled_span_rtol is None or uf.span(mi, mp) <= s.coupled_span_rtol:
+                uf.union(mi, mp)
+            coupled[i] = coupled[p] = True
+    return coupled
+
+
+def _append_rows(rows: dict, rid, m: _Modes, step: _Step, coupled: np.ndarray) -> None:
+    """Add one realisation's modes to the columns :data:`MODE_COLUMNS` (members not yet renumbered)."""
+    n = m.lam.size
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = -m.lam.real / np.abs(m.lam)
+    rows["realisation"].extend([rid] * n)
+    rows["mode"].extend(range(n))
+    rows["family"].extend(step.members)  # roots resolved by _renumber
+    rows["member"].extend(step.members)
+    rows["frequency_hz"].extend(m.freq)
+    rows["real_part"].extend(m.lam.real)
+    rows["damping_ratio"].extend(zeta)
+    rows["mac_ref"].extend(np.where(step.new, np.nan, step.mac_of))
+    rows["unstable"].extend(m.unstable)
+    rows["new_family"].extend(step.new)
+    rows["coupled"].extend(coupled)
+    rows["partner_mode"].extend(step.partner)
+    rows["matched_to"].extend([step.matched_to] * n)
+
+
+def _renumber(members: _Members, n_obs: int):
+    """Members numbered by first frequency, families by their lowest member.
+
+    Returns
+    -------
+    mem_new : ndarray of int, shape (n_members,)
+        New number of each member (by id).
+    fam_of_old : ndarray of int, shape (n_members,)
+        Family of each member (by id).
+    mem_order : ndarray of int, shape (n_members,)
+        Member ids in the new order.
+    member_family : ndarray of int, shape (n_members,)
+        Family of each member (new order).
+    member_shapes : ndarray of complex, shape (n_obs, n_members)
+        First shapes (new order).
+    """
+    n_mem = len(members)
+    mem_order = np.argsort(np.asarray(members.freq), kind="stable")
+    mem_new = np.empty(n_mem, np.int64)
+    mem_new[mem_order] = np.arange(n_mem)
+    roots = np.array([members.uf.find(k) for k in range(n_mem)], np.int64)
+    fam_min: dict = {}
+    for k in mem_order:  # ascending frequency: first member seen per root is the lowest
+        fam_min.setdefault(int(roots[k]), len(fam_min))
+    fam_of_old = np.array([fam_min[int(r)] for r in roots], np.int64)
+    member_family = np.empty(n_mem, np.int64)
+    member_family[mem_new] = fam_of_old
+    member_shapes = (np.column_stack([members.shape[k] for k in mem_order]) if n_mem
+                     else np.zeros((n_obs, 0), complex))
+    return mem_new, fam_of_old, mem_order, member_family, member_shapes
+
+
+def _modes_table(rows: dict, mem_new: np.ndarray, fam_of_old: np.ndarray, ids: list, ref_id):
+    """:attr:`TrackingResult.modes` from the collected columns: members renumbered, families
+    resolved, rows in the order of the realisations given (a separate reference first) and by mode."""
+    import pandas as pd
+
+    old_member = np.asarray(rows["member"], np.int64)
+    table = pd.DataFrame({c: rows[c] for c in MODE_COLUMNS})
+    table["member"] = mem_new[old_member] if old_member.size else old_member
+    table["family"] = fam_of_old[old_member] if old_member.size else old_member
+    pos_of = {rid: k for k, rid in enumerate(ids)}
+    pos_of.setdefault(ref_id, -1)
+    table["_pos"] = table["realisation"].map(pos_of)
+    table = table.sort_values(["_pos", "mode"], kind="stable").drop(columns="_pos").reset_index(drop=True)
+    return table.astype({"mode": "int64", "family": "int64", "member": "int64", "unstable": bool,
+                         "new_family": bool, "coupled": bool, "partner_mode": "int64"})
+
+
 def track_modes(
     realisations: Sequence | Mapping,
     *,
@@ -537,162 +767,41 @@ def track_modes(
     -------
     TrackingResult
     """
-    import pandas as pd
-
     s = settings or TrackerSettings()
-    if isinstance(realisations, Mapping):
-        ids = list(realisations.keys())
-        objs = list(realisations.values())
-    else:
-        objs = list(realisations)
-        ids = list(range(len(objs)))
+    ids, objs = _ids_and_objects(realisations)
     if not objs and reference is None:
         raise ValueError("no realisations to track")
     modes = [_as_modes(o, rid) for o, rid in zip(objs, ids)]
-
-    # reference: an id of the realisations, or a separate result
-    if reference is None:
-        ref_pos, ref_modes, ref_id = 0, modes[0], ids[0]
-    elif hasattr(reference, "eigenvalues"):
-        ref_pos, ref_modes, ref_id = None, _as_modes(reference, "reference"), "reference"
-    else:
-        if reference not in ids:
-            raise ValueError(f"reference {reference!r} is not a realisation id (ids run {ids[:3]}...)")
-        ref_pos = ids.index(reference)
-        ref_modes, ref_id = modes[ref_pos], reference
+    ref_pos, ref_modes, ref_id = _reference(modes, ids, reference)
     n_obs = ref_modes.shapes.shape[0]
-    for m, rid in zip(modes, ids):
-        if m.lam.size and m.shapes.shape[0] != n_obs:
-            raise ValueError(
-                f"realisation {rid!r} has shapes at {m.shapes.shape[0]} DOFs, the reference at {n_obs}"
-            )
+    _check_rows(modes, ids, n_obs, s.mac_rows)
     if s.mac_rows is not None:
-        if max(s.mac_rows) >= n_obs:
-            raise ValueError(f"mac_rows reach row {max(s.mac_rows)}; the shapes have {n_obs} rows")
         modes = [m.with_rows(s.mac_rows) for m in modes]
         ref_modes = modes[ref_pos] if ref_pos is not None else ref_modes.with_rows(s.mac_rows)
     n_match = n_obs if s.mac_rows is None else len(s.mac_rows)
+    order, parent = _visit_order(s, params, len(objs), ref_pos)
 
-    # visiting order and whose modes each realisation is matched to
-    if s.strategy == "continuation":
-        if params is None:
-            raise ValueError("strategy 'continuation' needs params (n_realisations, d)")
-        P = np.asarray(params, float)
-        P = P[:, None] if P.ndim == 1 else P
-        if P.shape[0] != len(objs):
-            raise ValueError(f"params has {P.shape[0]} rows for {len(objs)} realisations")
-        if ref_pos is None:
-            P = np.vstack([P.mean(axis=0, keepdims=True), P])
-            order, parent = continuation_order(P, 0)
-            order, parent = order[1:] - 1, parent - 1  # realisation positions; -1 = the reference
-            parent = parent[1:]
-        else:
-            order, parent = continuation_order(P, ref_pos)
-    else:
-        order = np.arange(len(objs)) if ref_pos is None else np.r_[ref_pos, np.delete(np.arange(len(objs)), ref_pos)]
-        parent = np.full(len(objs), -1, np.int64)
-        if ref_pos is not None:
-            parent[:] = ref_pos
-            parent[ref_pos] = -1
-
-    # member families: start with the reference modes
-    uf = _UnionFind()
-    m_shape: list[np.ndarray] = []  # first shape of each member, all rows
-    m_mshape: list[np.ndarray] = []  # the same on the matching rows
-    m_freq: list[float] = []
-    m_origin: list[str] = []
-    for j in range(ref_modes.lam.size):
-        uf.add(float(ref_modes.freq[j]))
-        m_shape.append(ref_modes.shapes[:, j])
-        m_mshape.append(ref_modes.mshapes[:, j])
-        m_freq.append(float(ref_modes.freq[j]))
-        m_origin.append("reference")
-    ref_members = np.arange(ref_modes.lam.size)
+    members = _Members()
+    ref_members = np.array([members.add(ref_modes, j, "reference") for j in range(ref_modes.lam.size)], np.int64)
     tracked: dict[int, np.ndarray] = {}  # realisation position -> member of each mode
     rows: dict[str, list] = {c: [] for c in MODE_COLUMNS}
-
     for pos in order:
         m = modes[pos]
         if ref_pos is not None and pos == ref_pos:
-            members = ref_members.copy()
-            mac_of = np.ones(m.lam.size)
-            partner = _coalescing_partners(m, s)
-            new = np.zeros(m.lam.size, bool)
-            matched_to = ref_id
-        else:
+            step = _reference_step(m, ref_members, ref_id, s)
+        elif s.strategy == "continuation" and parent[pos] >= 0:
             par = parent[pos]
-            if s.strategy == "continuation" and par >= 0:
-                nb_modes, nb_members, matched_to = modes[par], tracked[par], ids[par]
-            else:
-                nb_modes, nb_members, matched_to = ref_modes, ref_members, ref_id
-            absent = np.setdiff1d(np.arange(len(m_shape)), nb_members)
-            cand_shapes = np.column_stack([nb_modes.mshapes.reshape(n_match, -1)]
-                                          + [m_mshape[a][:, None] for a in absent])
-            cand_freq = np.r_[nb_modes.freq, np.array([m_freq[a] for a in absent])]
-            cand_member = np.r_[nb_members, absent].astype(np.int64)
-            cand_group = np.array([uf.find(int(k)) for k in cand_member], np.int64)
-            assign, mac_of, partner = _match(m, cand_shapes, cand_freq, s, cand_group)
-            members = np.where(assign >= 0, cand_member[np.maximum(assign, 0)], -1)
-            new = members < 0
-            for i in np.flatnonzero(new):
-                members[i] = uf.add(float(m.freq[i]))
-                m_shape.append(m.shapes[:, i])
-                m_mshape.append(m.mshapes[:, i])
-                m_freq.append(float(m.freq[i]))
-                m_origin.append("new")
-        tracked[pos] = members
-        coupled = np.zeros(m.lam.size, bool)
-        for i in np.flatnonzero(partner >= 0):
-            p = partner[i]
-            if p > i and (m.unstable[i] or m.unstable[p]):
-                mi, mp = int(members[i]), int(members[p])
-                if s.coupled_span_rtol is None or uf.span(mi, mp) <= s.coupled_span_rtol:
-                    uf.union(mi, mp)
-                coupled[i] = coupled[p] = True
-        n = m.lam.size
-        with np.errstate(invalid="ignore", divide="ignore"):
-            zeta = -m.lam.real / np.abs(m.lam)
-        rows["realisation"].extend([ids[pos]] * n)
-        rows["mode"].extend(range(n))
-        rows["family"].extend(members)  # roots resolved below
-        rows["member"].extend(members)
-        rows["frequency_hz"].extend(m.freq)
-        rows["real_part"].extend(m.lam.real)
-        rows["damping_ratio"].extend(zeta)
-        rows["mac_ref"].extend(np.where(new, np.nan, mac_of))
-        rows["unstable"].extend(m.unstable)
-        rows["new_family"].extend(new)
-        rows["coupled"].extend(coupled)
-        rows["partner_mode"].extend(partner)
-        rows["matched_to"].extend([matched_to] * n)
+            step = _matched_step(m, modes[par], tracked[par], ids[par], members, n_match, s)
+        else:
+            step = _matched_step(m, ref_modes, ref_members, ref_id, members, n_match, s)
+        tracked[pos] = step.members
+        coupled = _merge_coupled(m, step, members.uf, s)
+        _append_rows(rows, ids[pos], m, step, coupled)
 
-    # renumber: members by first frequency, families by their lowest member
-    n_mem = len(m_shape)
-    m_freq_a = np.asarray(m_freq)
-    mem_order = np.argsort(m_freq_a, kind="stable")
-    mem_new = np.empty(n_mem, np.int64)
-    mem_new[mem_order] = np.arange(n_mem)
-    roots = np.array([uf.find(k) for k in range(n_mem)], np.int64)
-    fam_min = {}
-    for k in mem_order:  # ascending frequency: first member seen per root is the lowest
-        fam_min.setdefault(int(roots[k]), len(fam_min))
-    fam_of_old = np.array([fam_min[int(r)] for r in roots], np.int64)
-    member_family = np.empty(n_mem, np.int64)
-    member_family[mem_new] = fam_of_old
-    member_shapes = (np.column_stack([m_shape[k] for k in mem_order]) if n_mem else np.zeros((n_obs, 0), complex))
-
-    old_member = np.asarray(rows["member"], np.int64)
-    table = pd.DataFrame({c: rows[c] for c in MODE_COLUMNS})
-    table["member"] = mem_new[old_member] if old_member.size else old_member
-    table["family"] = fam_of_old[old_member] if old_member.size else old_member
-    pos_of = {rid: k for k, rid in enumerate(ids)}
-    pos_of.setdefault(ref_id, -1)
-    table["_pos"] = table["realisation"].map(pos_of)
-    table = table.sort_values(["_pos", "mode"], kind="stable").drop(columns="_pos").reset_index(drop=True)
-    table = table.astype({"mode": "int64", "family": "int64", "member": "int64", "unstable": bool,
-                          "new_family": bool, "coupled": bool, "partner_mode": "int64"})
-
-    fam_summary = _family_summary(table, member_family, m_freq_a[mem_order], np.asarray(m_origin)[mem_order])
+    mem_new, fam_of_old, mem_order, member_family, member_shapes = _renumber(members, n_obs)
+    table = _modes_table(rows, mem_new, fam_of_old, ids, ref_id)
+    fam_summary = _family_summary(table, member_family, np.asarray(members.freq)[mem_order],
+                                  np.asarray(members.origin)[mem_order])
     return TrackingResult(table, fam_summary, member_shapes, member_family, ref_id, s)
 
 
