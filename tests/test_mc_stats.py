@@ -1,52 +1,15 @@
-"""Direct MC statistics: binomial intervals against independent formulas, robustness logic,
+"""Direct MC statistics: occurrence tables with intervals from uqbrake.stats.probability, robustness logic,
 squeal matching, and a Hoffmann MC whose occurrence has a closed form."""
 
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats
 
 from oracle.cea import solve_dense
 from oracle.lumped import hoffmann_qep
-from uqbrake.stats.mc import (
-    clopper_pearson,
-    family_statistics,
-    load_measured_squeal,
-    nearest_squeal,
-    robust_flags,
-    wilson_interval,
-)
+from uqbrake.stats.mc import family_statistics, load_measured_squeal, nearest_squeal, robust_flags
+from uqbrake.stats.probability import clopper_pearson_interval
 from uqbrake.modes.tracking import TrackerSettings, track_modes
-
-
-def test_clopper_pearson_against_beta_quantiles_and_edge_cases():
-    lo, hi = clopper_pearson(7, 20, 0.95)
-    assert lo == pytest.approx(stats.beta(7, 14).ppf(0.025), rel=1e-12)
-    assert hi == pytest.approx(stats.beta(8, 13).ppf(0.975), rel=1e-12)
-    # k = 0: [0, 1 - (alpha/2)^(1/n)]; k = n: [(alpha/2)^(1/n), 1] (closed forms)
-    lo0, hi0 = clopper_pearson(0, 30, 0.95)
-    assert lo0 == 0.0 and hi0 == pytest.approx(1 - 0.025 ** (1 / 30), rel=1e-12)
-    lon, hin = clopper_pearson(30, 30, 0.95)
-    assert hin == 1.0 and lon == pytest.approx(0.025 ** (1 / 30), rel=1e-12)
-    # vectorised, and the interval really covers at its nominal level or more (exact binomial sum)
-    n, p = 25, 0.3
-    k = np.arange(n + 1)
-    lo, hi = clopper_pearson(k, n, 0.9)
-    coverage = stats.binom.pmf(k, n, p)[(lo <= p) & (p <= hi)].sum()
-    assert coverage >= 0.9
-
-
-def test_wilson_formula_and_its_limits():
-    k, n, z = 12, 40, stats.norm.ppf(0.975)
-    p = k / n
-    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
-    half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
-    lo, hi = wilson_interval(k, n)
-    assert (lo, hi) == pytest.approx((centre - half, centre + half), rel=1e-12)
-    lo0, hi0 = wilson_interval(0, 10)
-    assert lo0 == pytest.approx(0.0, abs=1e-15) and hi0 == pytest.approx(z**2 / (10 + z**2), rel=1e-12)
-    with pytest.raises(ValueError, match="0 <= k <= n"):
-        wilson_interval(5, 4)
 
 
 def _rows(fams_unstable: dict, n: int, law: str):
@@ -64,7 +27,8 @@ def test_family_statistics_and_robust_flags():
     assert len(st) == 6
     row = st.set_index(["law", "family"]).loc[("coulomb", 1)]
     assert row["k_unstable"] == 75 and row["p_unstable"] == 0.75
-    assert (row["p_lo"], row["p_hi"]) == pytest.approx(clopper_pearson(75, 100), rel=1e-12)
+    lo, hi = clopper_pearson_interval(75, 100)
+    assert (row["p_lo"], row["p_hi"]) == (float(lo), float(hi))  # computed there, not repeated
     assert row["freq_hz_q50"] == pytest.approx(2049.5)
     assert row["freq_hz_unstable_median"] == pytest.approx(2037.0)
     r5 = robust_flags(st, 0.5)

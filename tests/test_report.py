@@ -54,7 +54,7 @@ def _unstable_count(store: Path) -> tuple[int, int]:
 
 
 def test_table_probabilities_equal_store_counts_and_closed_form(stores, report):
-    from uqbrake.stats.mc import clopper_pearson
+    from uqbrake.stats.probability import clopper_pearson_interval
 
     _, content = report
     assert content["families"]["n_families"] == 1  # the 2-dof model: one coupled pair
@@ -66,7 +66,7 @@ def test_table_probabilities_equal_store_counts_and_closed_form(stores, report):
         assert int(np.sum(design["mu"] > onset)) == k
         assert (row["k"][law], row["n"][law]) == (k, n)
         assert row["p"][law] == pytest.approx(k / n, abs=1e-15)
-        lo, hi = clopper_pearson(k, n)
+        lo, hi = clopper_pearson_interval(k, n)
         assert row["ci"][law] == pytest.approx([float(lo), float(hi)], abs=1e-12)
     # robust = above 50 % under both laws
     assert row["robust"] == (min(row["p"].values()) > 0.5)

@@ -24,6 +24,10 @@ CEA instability flag (``unstable`` of :func:`uqbrake.modes.tracking.family_rows`
   pushed through its link; Sobol by SALib of the growth rate and, as the indicator's, of
   :math:`p(x)` (``sobol.indicator``: the classifier's smooth version of the 0/1 label).
 
+Every probability and interval here is computed by :mod:`uqbrake.stats.probability`
+(:func:`~uqbrake.stats.probability.surrogate_probability`, :func:`~uqbrake.stats.probability.presence_scaled`,
+and :func:`~uqbrake.stats.probability.count_probability` for the direct MC occurrence).
+
 GPs are fitted from one start of the likelihood optimiser (restarts were measured to cost 3-7x
 the time on the 2-core machine for the Hoffmann stores).
 
@@ -33,7 +37,8 @@ As in :mod:`uqbrake.stats.mc`, a family absent from a realisation counts as stab
 
 * ``pce``, ``gp``: the regression is fitted on the realisations where the family is present, and
   its probability scaled by the presence fraction of the training store,
-  :math:`\\hat P = (n_\\text{present}/n)\\, P[\\hat\\sigma(X) > 0]` (interval scaled alike). This
+  :math:`\\hat P = (n_\\text{present}/n)\\, P[\\hat\\sigma(X) > 0]` (interval scaled alike;
+  :func:`uqbrake.stats.probability.presence_scaled`). This
   treats presence as independent of the inputs; a family whose presence depends on them shows it
   as a gap between surrogate and direct MC in :mod:`uqbrake.analysis.validation`.
 * ``classified``: the classifier learns every realisation, absent ones labelled stable, and the
@@ -44,6 +49,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import replace
+from types import MappingProxyType
 
 import numpy as np
 
@@ -137,11 +143,11 @@ def _q2(kind, model, X, y, unstable):
 
 
 #: What the instability-indicator Sobol indices of each kind are of (``sobol.indicator.of``).
-INDICATOR_OF = {
+INDICATOR_OF = MappingProxyType({
     "pce": "1[PCE > 0]: the indicator of instability of the PCE growth rate (SALib on the PCE)",
     "gp": "1[GP mean > 0]: the indicator of instability of the posterior-mean growth rate",
     "classified": "p(x) = P[unstable | x] of the classifier (ClassifiedGrowthSurrogate.probability)",
-}
+})
 
 
 def _salib_indices(predict, marginals, names, groups, seed, n_base, confidence, **options) -> dict:
@@ -231,9 +237,8 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
                           seed=seed, confidence=confidence, sobol=sobol, sobol_n_base=sobol_n_base)
     if kind not in KINDS:
         raise ValueError(f"surrogate kind must be one of {KINDS}, got {kind!r}")
-    from uqbrake.stats.probability import surrogate_probability
-
     from uqbrake.analysis.family_pce import inputs_problem
+    from uqbrake.stats.probability import count_probability, presence_scaled, surrogate_probability
 
     names = list(study.param_names)
     d = len(names)
@@ -249,21 +254,21 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     marginals = [spec.parameters[nm] for nm in names]
     if kind == "classified":  # every realisation: the classifier learns absent = stable
         model = _fit(make_surrogate(kind, marginals, seed=seed), *_with_absent(study, rows, family))
-        frac = 1.0
     else:
         model = _fit(make_surrogate(kind, marginals, seed=seed), X, y, None)
-        frac = n_train / study.n
     q2, q2_method = _q2(kind, model, X, y, unstable)
     pr = surrogate_probability(model, marginals, threshold=0.0, n_samples=n_mc, seed=seed, n_draws=n_draws,
                                n_draw_points=min(1000, n_mc), confidence=confidence)
+    if kind != "classified":  # fitted where present: presence from the store
+        pr = presence_scaled(pr, n_train, study.n)
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
     sob = _salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence, kind) if sobol else {}
     return {"family": int(family), "law": study.law, "kind": kind, "n_train": n_train, "n": study.n,
             "q2_loo": q2, "q2_method": q2_method, "degree": None,
-            "p_unstable": int(unstable.sum()) / study.n,
-            "p_unstable_surrogate": float(frac * pr.p[0]),
-            "p_ci_surrogate": [float(frac * pr.low[0]), float(frac * pr.high[0])],
-            "p_ci_sampling": [float(frac * pr.sampling_low[0]), float(frac * pr.sampling_high[0])],
+            "p_unstable": float(count_probability(int(unstable.sum()), study.n, confidence=confidence).p[0]),
+            "p_unstable_surrogate": float(pr.p[0]),
+            "p_ci_surrogate": [float(pr.low[0]), float(pr.high[0])],
+            "p_ci_sampling": [float(pr.sampling_low[0]), float(pr.sampling_high[0])],
             "n_mc": int(n_mc), "sobol": sob}
 
 

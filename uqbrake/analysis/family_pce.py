@@ -5,8 +5,9 @@ family is present, the target its growth rate :math:`\\sigma = \\operatorname{Re
 (the family's member with the largest real part, as in :func:`uqbrake.modes.tracking.family_rows`).
 A :class:`surrogates.PCERegressor` is fitted on the spec's marginals; Sobol indices come from its
 coefficients (:func:`uqbrake.stats.sensitivity.pce_sobol`) and the surrogate's instability probability
-from fresh Monte Carlo inputs (:func:`uqbrake.stats.probability.surrogate_probability`), to be set
-against the direct MC occurrence of the same store. Randomness the design does not carry (e.g.
+from fresh Monte Carlo inputs (:func:`uqbrake.stats.probability.surrogate_probability`, scaled by
+the family's presence fraction by :func:`uqbrake.stats.probability.presence_scaled`), to be set
+against the direct MC occurrence of the same store (:func:`uqbrake.stats.probability.count_probability`). Randomness the design does not carry (e.g.
 i.i.d. lining roughness drawn from each realisation's seed) is noise to the surrogate: it shows as
 a low leave-one-out :math:`Q^2`.
 
@@ -161,7 +162,7 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
         A string says why no surrogate was fitted (too few points, constant target, no marginals).
     """
     from surrogates import PCERegressor
-    from uqbrake.stats.probability import surrogate_probability
+    from uqbrake.stats.probability import count_probability, presence_scaled, surrogate_probability
     from uqbrake.stats.sensitivity import pce_sobol
 
     names = list(study.param_names)
@@ -184,16 +185,16 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
     label = f"family {family} ({study.law})"
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
     sob = pce_sobol(pce, names=names, outputs=[label], groups=groups or None, confidence=confidence)
-    pr = surrogate_probability(pce, marginals, threshold=0.0, n_samples=n_mc, seed=seed, n_draws=n_bootstrap,
-                               n_draw_points=min(1000, n_mc), confidence=confidence)
-    frac = n_train / study.n
-    k = int(np.sum(g["unstable"].to_numpy(bool)))
+    pr = presence_scaled(surrogate_probability(pce, marginals, threshold=0.0, n_samples=n_mc, seed=seed,
+                                               n_draws=n_bootstrap, n_draw_points=min(1000, n_mc),
+                                               confidence=confidence), n_train, study.n)
+    direct = count_probability(int(np.sum(g["unstable"].to_numpy(bool))), study.n, confidence=confidence)
     return FamilySurrogate(
         family=int(family), law=study.law, n_train=n_train, n=study.n,
         q2_loo=float(1.0 - np.ravel(pce.loo_error_)[0]), degree=int(np.ravel(pce.degree_)[0]), sobol=sob,
-        observed=y, fitted=np.asarray(pce.predict(X), float).ravel(), p_direct=k / study.n,
-        p_surrogate=float(frac * pr.p[0]), p_surrogate_lo=float(frac * pr.low[0]),
-        p_surrogate_hi=float(frac * pr.high[0]), n_mc=int(n_mc), model=pce)
+        observed=y, fitted=np.asarray(pce.predict(X), float).ravel(), p_direct=float(direct.p[0]),
+        p_surrogate=float(pr.p[0]), p_surrogate_lo=float(pr.low[0]), p_surrogate_hi=float(pr.high[0]),
+        n_mc=int(n_mc), model=pce)
 
 
 def fit_family_surrogates(analysis, families, **options):

@@ -17,7 +17,8 @@ import numpy as np
 
 from uqbrake.errors import UqbrakeError
 from uqbrake.modes.labels import ENERGY_GROUP_CODES, FamilyLabel, RotorSurface, label_shapes
-from uqbrake.stats.mc import ROBUST_THRESHOLDS, binomial_interval, family_statistics, nearest_squeal, robust_flags
+from uqbrake.stats.mc import ROBUST_THRESHOLDS, family_statistics, nearest_squeal, robust_flags
+from uqbrake.stats.probability import count_probability
 from uqbrake.modes.tracking import TrackerSettings, TrackingResult, track_modes
 
 __all__ = [
@@ -324,8 +325,8 @@ def occurrence_summary(
                                          for k in r.index if k not in ("law", "family")}
         for st in studies:  # a family never present under a law: 0 of n
             if st.law not in entry["p_ci"]:
-                lo, hi = binomial_interval(0, st.n, confidence, method)
-                entry["p_ci"][st.law] = [float(lo), float(hi)]
+                est = count_probability(0, st.n, confidence=confidence, method=method)
+                entry["p_ci"][st.law] = [float(est.low[0]), float(est.high[0])]
         if meas is not None and meas.size and np.isfinite(f_squeal):
             m = nearest_squeal(f_squeal, meas, rtol=rtol, tol_hz=tol_hz)
             entry.update(nearest_squeal_hz=m.nearest_hz, squeal_distance_hz=m.distance_hz, near_squeal=m.within)

@@ -8,7 +8,8 @@ family:
 * fits the surrogate (:func:`uqbrake.analysis.family_fit.fit_family_entry`, kinds ``pce``, ``gp``,
   ``classified``) on the whole training store: :math:`Q^2` (PCE / GP leave-one-out, per side for
   ``classified``) and :math:`\\hat P_\\text{sur}` with its interval (sampling + surrogate error);
-* the direct MC occurrence :math:`\\hat P_\\text{MC} = k/n` with its Clopper–Pearson interval;
+* the direct MC occurrence :math:`\\hat P_\\text{MC} = k/n` with its Clopper–Pearson interval
+  (:func:`uqbrake.stats.probability.count_probability`, where every probability here is computed);
 * convergence: the same fit on nested prefixes (first ``n`` realisations in design order) of the
   training store, :math:`|\\hat P_\\text{sur}(n) - \\hat P_\\text{MC}|` for ``n`` in ``sizes``.
   A prefix of an LHS is not itself a Latin hypercube, only a subsample of one.
@@ -146,13 +147,14 @@ class ValidationResult:
 
 
 def _mc_occurrence(rows, mc_study, family, confidence):
-    from uqbrake.stats.probability import clopper_pearson_interval
+    """Direct MC occurrence of ``family`` in ``mc_study`` (absent = stable): ``(p, (lo, hi)
+    Clopper–Pearson, realisations where present, median frequency [Hz])``."""
+    from uqbrake.stats.probability import count_probability
 
     g = rows[(rows["family"] == family) & rows["realisation"].isin(set(mc_study.ids))]
-    k = int(g["unstable"].sum())
-    lo, hi = clopper_pearson_interval(k, mc_study.n, confidence)
+    est = count_probability(int(g["unstable"].sum()), mc_study.n, confidence=confidence, method="clopper-pearson")
     freq = float(g["frequency_hz"].median()) if len(g) else float("nan")
-    return k / mc_study.n, (float(lo), float(hi)), int(len(g)), freq
+    return float(est.p[0]), (float(est.low[0]), float(est.high[0])), int(len(g)), freq
 
 
 def validate_surrogates(train_dir, mc_dir, *, law: str | None = None, surrogate="pce",

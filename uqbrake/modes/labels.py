@@ -21,6 +21,7 @@ along the radius of that harmonic's radial profile (the principal direction of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Sequence
 
 import numpy as np
@@ -40,7 +41,7 @@ __all__ = [
 ]
 
 #: Code of each energy group of the FE brake (``oracle.fe.model.ENERGY_GROUPS``).
-ENERGY_GROUP_CODES = {
+ENERGY_GROUP_CODES = MappingProxyType({
     "rotor_out_of_plane": "R",
     "rotor_in_plane": "IN",
     "top_hat": "TH",
@@ -48,10 +49,10 @@ ENERGY_GROUP_CODES = {
     "outer_pad": "OP",
     "calliper": "C",
     "bracket": "B",
-}
+})
 
 #: Component codes of the paper's Figure 5 and what each tags.
-COMPONENTS = {
+COMPONENTS = MappingProxyType({
     "R": "rotor, out-of-plane (normal) DOFs",
     "IN": "rotor, in-plane DOFs",
     "TH": "top hat",
@@ -59,7 +60,7 @@ COMPONENTS = {
     "OP": "outer pad",
     "C": "calliper",
     "B": "bracket",
-}
+})
 
 
 def _shapes(x) -> np.ndarray:

@@ -8,16 +8,9 @@ realisations where it is present. A family is *robustly unstable* (Zhang et al.,
 Figure 5) when its occurrence exceeds a threshold under *every* friction law compared: 0.5 in the
 paper, 0.7 in Zhang et al.
 
-Intervals
----------
-Clopper–Pearson (exact, conservative; Clopper & Pearson 1934, doi:10.1093/biomet/26.4.404):
-
-.. math:: [\\,B^{-1}(\\alpha/2;\\,k,\\,n-k+1),\\; B^{-1}(1-\\alpha/2;\\,k+1,\\,n-k)\\,],
-
-with the lower end 0 for ``k = 0`` and the upper end 1 for ``k = n``. Wilson score (Wilson 1927,
-doi:10.1080/01621459.1927.10502953), with :math:`z = \\Phi^{-1}(1 - \\alpha/2)`:
-
-.. math:: \\frac{\\hat p + z^2/2n \\pm z\\sqrt{\\hat p(1-\\hat p)/n + z^2/4n^2}}{1 + z^2/n}.
+The occurrence and its interval (Clopper–Pearson by default, or Wilson) are computed by
+:func:`uqbrake.stats.probability.count_probability`, the one implementation of the binomial
+intervals; this module only counts.
 """
 
 from __future__ import annotations
@@ -25,17 +18,15 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from uqbrake.resources import data_path
-from uqbrake.stats import probability as _probability
+from uqbrake.stats.probability import count_probability
 
 __all__ = [
-    "clopper_pearson",
-    "wilson_interval",
-    "binomial_interval",
     "family_statistics",
     "robust_flags",
     "nearest_squeal",
@@ -46,48 +37,10 @@ __all__ = [
 ]
 
 #: Robustness thresholds: the paper's 50 % and Zhang et al.'s 70 %.
-ROBUST_THRESHOLDS = {"paper": 0.5, "zhang": 0.7}
+ROBUST_THRESHOLDS = MappingProxyType({"paper": 0.5, "zhang": 0.7})
 
 #: The paper's brake-dynamometer squeal frequencies (see ``uqbrake/data/measured/README.md``).
 MEASURED_SQUEAL_CSV = data_path("measured/paper_dyno_squeal.csv")
-
-
-def _out(a):
-    a = np.asarray(a, float)
-    return float(a) if a.ndim == 0 else a
-
-
-def clopper_pearson(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Exact (Clopper–Pearson) interval of a binomial probability.
-
-    Parameters
-    ----------
-    k : int or array_like of int
-        Successes (unstable realisations).
-    n : int or array_like of int
-        Trials (realisations), ``n >= 1``.
-    confidence : float
-        Two-sided coverage, e.g. 0.95.
-
-    Returns
-    -------
-    lo, hi : float, or ndarray of float of the broadcast shape of ``k, n`` [-]
-        (Computed by :func:`uqbrake.stats.probability.clopper_pearson_interval`; floats for scalar input.)
-    """
-    lo, hi = _probability.clopper_pearson_interval(k, n, confidence)
-    return _out(lo), _out(hi)
-
-
-def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval (:func:`uqbrake.stats.probability.wilson_interval`; floats for scalar input)."""
-    lo, hi = _probability.wilson_interval(k, n, confidence)
-    return _out(lo), _out(hi)
-
-
-def binomial_interval(k, n, confidence: float = 0.95, method: str = "clopper-pearson"):
-    """:func:`clopper_pearson` (``method="clopper-pearson"``) or :func:`wilson_interval` (``"wilson"``)."""
-    lo, hi = _probability.binomial_interval(k, n, confidence, method)
-    return _out(lo), _out(hi)
 
 
 def family_statistics(
@@ -116,6 +69,7 @@ def family_statistics(
         Probabilities of the reported quantiles (columns ``freq_hz_q05`` ... ``real_q95``).
     confidence : float
     method : {"clopper-pearson", "wilson"}
+        Binomial interval (:func:`uqbrake.stats.probability.binomial_interval`).
 
     Returns
     -------
@@ -154,9 +108,9 @@ def family_statistics(
             if len(g) > n:
                 raise ValueError(f"family {fam} of law {lw!r} is present in {len(g)} realisations but n = {n}")
             k = int(g["unstable"].sum())
-            lo, hi = binomial_interval(k, n, confidence, method)
+            est = count_probability(k, n, confidence=confidence, method=method)
             rec = {"law": lw, "family": int(fam), "n": n, "n_present": int(len(g)), "k_unstable": k,
-                   "p_unstable": k / n, "p_lo": float(lo), "p_hi": float(hi),
+                   "p_unstable": float(est.p[0]), "p_lo": float(est.low[0]), "p_hi": float(est.high[0]),
                    "freq_hz_mean": float(g["frequency_hz"].mean()), "real_mean": float(g["real_part"].mean())}
             for q in qs:
                 tag = f"q{round(100 * q):02d}"

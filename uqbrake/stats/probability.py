@@ -1,6 +1,14 @@
 """Probabilities of instability :math:`P[\\sigma > 0]` with confidence intervals.
 
-Direct Monte Carlo (``k`` of ``n`` realisations unstable) gets a binomial interval:
+The one place where uqbrake computes a probability of instability or its interval: the direct
+Monte Carlo occurrence of a tracked family (:func:`count_probability`, used by
+:func:`uqbrake.stats.mc.family_statistics`, :mod:`uqbrake.analysis.occurrence` and
+:mod:`uqbrake.analysis.validation`), the probability of a surrogate over fresh inputs
+(:func:`surrogate_probability`) and its scaling by a family's presence fraction
+(:func:`presence_scaled`, used by :mod:`uqbrake.analysis.family_pce` and
+:mod:`uqbrake.analysis.family_fit`). Other modules call these functions; none repeats a formula.
+
+Direct Monte Carlo (``k`` of ``n`` realisations unstable, :math:`\\hat p = k/n`) gets a binomial interval:
 
 * Wilson score interval (Wilson 1927, doi:10.1080/01621459.1927.10502953), with
   :math:`z = \\Phi^{-1}(1 - \\alpha/2)`, :math:`\\hat p = k/n`:
@@ -48,8 +56,10 @@ __all__ = [
     "wilson_interval",
     "clopper_pearson_interval",
     "binomial_interval",
+    "count_probability",
     "mc_probability",
     "surrogate_probability",
+    "presence_scaled",
     "INTERVAL_METHODS",
 ]
 
@@ -155,6 +165,30 @@ class ProbabilityEstimate:
         return out
 
 
+def count_probability(k, n: int, *, confidence: float = 0.95, method: str = "wilson") -> ProbabilityEstimate:
+    """Direct Monte Carlo estimate :math:`\\hat p = k/n` from counts, with its binomial interval.
+
+    Parameters
+    ----------
+    k : int or array_like of int, shape (m,)
+        Unstable realisations (e.g. of each family; a family absent from a realisation counts as
+        stable there).
+    n : int
+        Realisations, ``n >= 1``.
+    confidence : float
+    method : {"wilson", "clopper-pearson"}
+
+    Returns
+    -------
+    ProbabilityEstimate
+        ``p``, ``low``, ``high`` of shape (m,) (``(1,)`` for a scalar ``k``); the surrogate parts are ``nan``.
+    """
+    k = np.asarray(k)
+    lo, hi = binomial_interval(k, n, confidence, method)
+    nan = np.full(k.shape, np.nan)
+    return ProbabilityEstimate(k / n, lo, hi, lo, hi, nan, nan, int(n), confidence, method)
+
+
 def mc_probability(values, threshold: float = 0.0, *, confidence: float = 0.95,
                    method: str = "wilson") -> ProbabilityEstimate:
     """Direct Monte Carlo estimate of :math:`P[\\text{value} > \\text{threshold}]` per column.
@@ -167,11 +201,29 @@ def mc_probability(values, threshold: float = 0.0, *, confidence: float = 0.95,
     """
     v = np.asarray(values, dtype=float)
     v = v.reshape(len(v), -1)
-    n = v.shape[0]
-    k = np.sum(v > threshold, axis=0)
-    lo, hi = binomial_interval(k, n, confidence, method)
-    nan = np.full(k.shape, np.nan)
-    return ProbabilityEstimate(k / n, lo, hi, lo, hi, nan, nan, n, confidence, method)
+    return count_probability(np.sum(v > threshold, axis=0), v.shape[0], confidence=confidence, method=method)
+
+
+def presence_scaled(estimate: ProbabilityEstimate, n_present: int, n: int) -> ProbabilityEstimate:
+    """A family's probability of instability from a surrogate fitted where the family is present.
+
+    :math:`\\hat P = (n_\\text{present}/n)\\,P[\\hat\\sigma(X) > 0]`: presence is taken from the
+    training store (a family absent from a realisation counts as stable there), instability from
+    the surrogate; every part of ``estimate`` (its intervals and draw shifts) is scaled alike.
+
+    Parameters
+    ----------
+    estimate : ProbabilityEstimate
+        :func:`surrogate_probability` of the surrogate.
+    n_present, n : int
+        Realisations where the family is present, and all realisations (``0 < n_present <= n``).
+    """
+    if not (0 < n_present <= n):
+        raise ValueError(f"need 0 < n_present <= n, got n_present = {n_present}, n = {n}")
+    frac = n_present / n
+    e = estimate
+    return ProbabilityEstimate(frac * e.p, frac * e.low, frac * e.high, frac * e.sampling_low, frac * e.sampling_high,
+                               frac * e.surrogate_low, frac * e.surrogate_high, e.n, e.confidence, e.method)
 
 
 def surrogate_probability(model, marginals: Sequence, *, threshold: float = 0.0, n_samples: int = 10**6,
