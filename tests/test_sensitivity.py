@@ -8,7 +8,8 @@ from scipy import integrate, stats
 from scipy.stats import qmc
 
 from surrogates import PairInvariantSurrogate, PCERegressor
-from uqbrake.stats.sensitivity import SobolResult, pce_sobol, plot_sobol_bars, salib_sobol
+from uqbrake.report.sobol_plot import plot_sobol_bars
+from uqbrake.stats.sensitivity import SobolResult, pce_sobol, salib_sobol
 
 ISH = [stats.uniform(-np.pi, 2 * np.pi)] * 3
 A, B = 7.0, 0.1

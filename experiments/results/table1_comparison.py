@@ -129,14 +129,12 @@ def main(argv=None):
 
 def _picture_sheet(model, shapes, pictures, path):
     """One panel per (mode index, title) of ``pictures``: the outboard-face picture of that mode."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
+    from matplotlib.figure import Figure
 
     ncol = 4
     nrow = -(-len(pictures) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 3.4 * nrow), squeeze=False)
+    fig = Figure(figsize=(3.2 * ncol, 3.4 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for ax, (j, title) in zip(axes.flat, pictures):
         plot_rotor_mode(model, shapes[:, j], ax=ax, title=title)
         ax.set_xticks([])
@@ -149,7 +147,6 @@ def _picture_sheet(model, shapes, pictures, path):
     fig.suptitle("Outboard rotor face, normal displacement (red +, blue -)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -71,14 +71,15 @@ def plot_rotor_mode(model: BrakeModel, x: np.ndarray, ax=None, *, title: str | N
     x : ndarray of complex, shape (n_free,)
         One full mode shape.
     ax : matplotlib Axes, optional
-        Created when missing.
+        Created on a new :class:`matplotlib.figure.Figure` (no pyplot; ``ax.figure.savefig`` saves it)
+        when missing.
 
     Returns
     -------
     matplotlib Axes
     """
     import matplotlib.tri as mtri
-    from matplotlib import pyplot as plt
+    from matplotlib.figure import Figure
 
     s = model.spec
     pol = model.geometry.rotor.polar
@@ -91,7 +92,7 @@ def plot_rotor_mode(model: BrakeModel, x: np.ndarray, ax=None, *, title: str | N
     rc = np.hypot(c[:, 0], c[:, 1])
     tri.set_mask((rc < s["rotor.ring_inner_radius"] - s["rotor.hat_wall_thickness"]) | (rc > s["rotor.outer_radius"]))
     if ax is None:
-        _, ax = plt.subplots(figsize=(4.5, 4.5))
+        ax = Figure(figsize=(4.5, 4.5)).subplots()
     lim = np.abs(w).max() or 1.0
     ax.tripcolor(tri, w, shading="gouraud", cmap="RdBu_r", vmin=-lim, vmax=lim)
     ax.set_aspect("equal")

@@ -22,19 +22,17 @@ surrogate probability is scaled by the family's presence fraction in the trainin
 surrogate needs gets no value at that size (``null``), and is listed under ``skipped`` when this
 holds for the whole store.
 
-:func:`validation_markdown` writes the table, :func:`plot_convergence` the convergence chart.
+:func:`validation_markdown` writes the table; the convergence chart is
+:func:`uqbrake.report.convergence_plot.plot_convergence`'s.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Sequence
 
-import numpy as np
 
-__all__ = ["FamilyValidation", "ValidationResult", "validate_surrogates", "validation_markdown",
-           "plot_convergence", "DEFAULT_SIZES"]
+__all__ = ["FamilyValidation", "ValidationResult", "validate_surrogates", "validation_markdown", "DEFAULT_SIZES"]
 
 #: Training sizes of the convergence study.
 DEFAULT_SIZES = (25, 50, 100, 200)
@@ -290,52 +288,3 @@ def validation_markdown(results: Sequence[ValidationResult]) -> str:
             lines.append(f"- {r.law} / {r.surrogate}: family {s['family']} not fitted ({s['reason']}); "
                          f"P MC {_pct(s['p_mc'])} %")
     return "\n".join(lines) + "\n"
-
-
-def plot_convergence(results: Sequence[ValidationResult], prefix, *, max_families: int = 6) -> list[Path]:
-    """:math:`|\\hat P_\\text{sur}(n) - \\hat P_\\text{MC}|` against the training size ``n``, one panel per result.
-
-    Up to ``max_families`` families per panel (largest MC occurrence first), whiskers the
-    surrogate interval's half-width, a dotted line per family at the MC interval's half-width.
-    Writes ``prefix.png`` and ``prefix.svg`` (a suffix of ``prefix`` is dropped); returns the paths.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import NullFormatter
-
-    results = list(results)
-    prefix = Path(prefix)
-    prefix = prefix.with_suffix("") if prefix.suffix in (".png", ".svg") else prefix
-    prefix.parent.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, len(results), figsize=(4.6 * len(results), 3.6), squeeze=False)
-    for ax, r in zip(axes[0], results):
-        for i, f in enumerate(r.families[:max_families]):
-            pts = [(n, e, 0.5 * (c[1] - c[0])) for n, e, c in zip(f.sizes, f.error_by_size, f.ci_by_size)
-                   if e is not None]
-            if not pts:
-                continue
-            n, e, h = map(np.array, zip(*pts))
-            color = f"C{i}"
-            ax.errorbar(n, 100 * e, yerr=100 * h, marker="o", capsize=3, color=color,
-                        label=f"family {f.family} ({f.freq_hz_median:.4g} Hz), P_MC {100 * f.p_mc:.1f} %")
-            ax.axhline(50 * (f.p_mc_ci[1] - f.p_mc_ci[0]), color=color, ls=":", lw=1)
-        ax.set_xscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ticks = sorted({n for f in r.families for n in f.sizes})
-        ax.set_xticks(ticks, [str(t) for t in ticks])
-        ax.set_xlabel("training runs n")
-        ax.set_ylabel("|P_surrogate - P_MC| [%]")
-        ax.set_ylim(bottom=0)
-        ax.set_title(f"{r.law}: {r.surrogate} vs direct MC ({r.n_mc} runs)", fontsize=9)
-        ax.plot([], [], color="0.4", ls=":", lw=1, label="MC interval half-width")
-        ax.legend(fontsize=7, frameon=False, title="whiskers: surrogate interval half-width", title_fontsize=7)
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "svg"):
-        p = prefix.parent / f"{prefix.name}.{ext}"
-        fig.savefig(p, dpi=120)
-        paths.append(p)
-    plt.close(fig)
-    return paths

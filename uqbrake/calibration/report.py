@@ -150,16 +150,16 @@ def report_markdown(rep: dict, *, title: str = "Calibration report") -> str:
 
 
 def plot_errors(rep: dict, path: str | os.PathLike) -> Path:
-    """Per-mode error before / after in % (top) and Hz (bottom), saved as PNG."""
-    import matplotlib
+    """Per-mode error before / after in % (top) and Hz (bottom), saved as PNG at ``path``.
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    Drawn on a :class:`matplotlib.figure.Figure` (no pyplot), so the caller's backend is untouched."""
+    from matplotlib.figure import Figure
 
     modes = rep["modes"]
     x = np.arange(len(modes))
     labels = [m["label"] + (m["component"][0] if m["component"] else "") for m in modes]
-    fig, axes = plt.subplots(2, 1, figsize=(max(6, 0.35 * len(modes) + 2), 6), sharex=True)
+    fig = Figure(figsize=(max(6, 0.35 * len(modes) + 2), 6))
+    axes = fig.subplots(2, 1, sharex=True)
     series = [("nominal", "before"), ("calibrated", "calibrated"), ("final", "final")]
     w = 0.27
     for k, (name, key) in enumerate(series):
@@ -181,7 +181,6 @@ def plot_errors(rep: dict, path: str | os.PathLike) -> Path:
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

@@ -60,7 +60,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.run.store import StoreError
-    from uqbrake.analysis.validation import plot_convergence, validate_surrogates, validation_markdown
+    from uqbrake.analysis.validation import validate_surrogates, validation_markdown
+    from uqbrake.report.convergence_plot import plot_convergence
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")

@@ -1,7 +1,8 @@
 """The report's figures: occurrence chart (Figure 5 style), Sobol bars, surrogate validation.
 
 Each function writes PNG (and SVG where the underlying plot does) into a folder and returns the
-paths; the HTML embeds the PNGs, the Markdown links them.
+paths; the HTML embeds the PNGs, the Markdown links them. Every figure is a
+:class:`matplotlib.figure.Figure` saved with ``savefig`` (no pyplot, no backend switch).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ __all__ = ["mode_shape_figure", "occurrence_figure", "ring_profile", "sobol_figu
 
 
 def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Path:
-    """:func:`uqbrake.plots.plot_occurrence` of a :class:`~uqbrake.analysis.study.StudyAnalysis`
+    """:func:`uqbrake.report.occurrence_plot.plot_occurrence` of a :class:`~uqbrake.analysis.study.StudyAnalysis`
     (one panel per law, deterministic-baseline markers, measured squeal lines); returns the PNG."""
     from uqbrake.report.occurrence_plot import plot_occurrence
 
@@ -35,7 +36,7 @@ def occurrence_figure(analysis, folder, *, threshold: float | None = None) -> Pa
 
 def sobol_figures(surrogates: Sequence, folder) -> dict:
     """One Sobol bar chart per fitted surrogate; ``{(family, law): png_path}``."""
-    from uqbrake.stats.sensitivity import plot_sobol_bars
+    from uqbrake.report.sobol_plot import plot_sobol_bars
 
     out = {}
     for s in surrogates:
@@ -49,9 +50,6 @@ def validation_figure(surrogates: Sequence, folder) -> Path | None:
     ``None`` without surrogates."""
     if not surrogates:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
     k = len(surrogates)
@@ -121,9 +119,6 @@ def mode_shape_figure(analysis, families: Sequence[int], folder) -> Path | None:
     families = [int(f) for f in families]
     if surf is None or not families:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
     shapes = analysis.tracking.family_shapes()

@@ -4,7 +4,8 @@ One panel per friction law; for each family unstable in at least one realisation
 frequency (median over its unstable realisations) with height the occurrence [%] and the binomial
 interval as an error bar; markers at 100 % for the unstable modes of deterministic baselines
 (a deterministic model is unstable or not); dashed vertical lines at measured squeal frequencies;
-a dotted line at the robustness threshold.
+a dotted line at the robustness threshold. Drawn on a :class:`matplotlib.figure.Figure` (no pyplot),
+so the caller's backend is untouched.
 """
 
 from __future__ import annotations
@@ -65,9 +66,6 @@ def plot_occurrence(
     fig : matplotlib.figure.Figure
     written : list of Path
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
     laws = sorted(stats["law"].unique()) if laws is None else list(laws)

@@ -15,19 +15,18 @@ Groups (e.g. all ``rough_*`` latent variables) are a mapping ``name -> members``
 input names, shell patterns (``"rough_*"``) or column indices; groups may not overlap, and for
 SALib every variable outside the named groups forms its own group.
 
-:func:`plot_sobol_bars` draws one bar chart per output (PNG and SVG).
+The bar charts of a :class:`SobolResult` are :func:`uqbrake.report.sobol_plot.plot_sobol_bars`'s.
 """
 
 from __future__ import annotations
 
 import fnmatch
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["SobolResult", "pce_sobol", "salib_sobol", "plot_sobol_bars"]
+__all__ = ["SobolResult", "pce_sobol", "salib_sobol"]
 
 
 @dataclass(frozen=True)
@@ -194,38 +193,3 @@ def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None
         S1[:, j], ST[:, j] = res["S1"], res["ST"]
         S1c[:, j], STc[:, j] = res["S1_conf"], res["ST_conf"]
     return SobolResult(factor_names, S1, ST, S1c, STc, outputs, "salib")
-
-
-def plot_sobol_bars(result: SobolResult, directory, *, prefix: str = "sobol") -> list[Path]:
-    """One grouped bar chart (S1 and ST with interval whiskers) per output, as PNG and SVG.
-
-    Returns the written paths, ``<directory>/<prefix>_<output>.png`` and ``.svg``.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    paths = []
-    x = np.arange(len(result.names))
-    for j, out in enumerate(result.outputs):
-        fig, ax = plt.subplots(figsize=(max(4.0, 0.6 * len(x) + 2), 3.2))
-        for off, key, label in ((-0.2, "S1", "first order"), (0.2, "ST", "total")):
-            err = getattr(result, key + "_conf")[:, j]
-            ax.bar(x + off, getattr(result, key)[:, j], width=0.4, label=label,
-                   yerr=None if np.all(np.isnan(err)) else np.nan_to_num(err))
-        ax.set_xticks(x, result.names, rotation=30, ha="right")
-        ax.set_ylabel("Sobol index")
-        ax.set_title(f"{out} ({result.method})")
-        ax.set_ylim(0, 1.05)
-        ax.legend(frameon=False)
-        fig.tight_layout()
-        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(out))
-        for ext in ("png", "svg"):
-            p = directory / f"{prefix}_{safe}.{ext}"
-            fig.savefig(p)
-            paths.append(p)
-        plt.close(fig)
-    return paths
