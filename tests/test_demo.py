@@ -92,3 +92,19 @@ def test_refused_inputs(tmp_path, capsys):
     assert main(["demo", "--n", "0", "--out", str(tmp_path)]) == 2
     assert main(["demo", "--spec", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.count("uqbrake: error:") == 5
+
+
+def test_tub_demo_without_the_matrices_is_one_clear_line(tmp_path, monkeypatch, capsys):
+    """As in an installed package outside a source checkout: the spec is there, data/ is not."""
+    import uqbrake.demo
+    from uqbrake.demo import DEFAULT_SPEC
+
+    spec = tmp_path / "site" / "uqbrake" / "data" / "studies" / "demo_tub.toml"
+    spec.parent.mkdir(parents=True)
+    spec.write_bytes(DEFAULT_SPEC.read_bytes())
+    monkeypatch.setattr(uqbrake.demo, "DEFAULT_SPEC", spec)
+    assert main(["demo", "--tub", "--n", "2", "--no-progress", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("uqbrake: error: the --tub demo needs the TU Berlin brake matrices")
+    assert "not shipped with the package" in err and str(tmp_path / "site" / "data" / "tub-brake-4669dof") in err
+    assert not (tmp_path / "out").exists()

@@ -104,6 +104,49 @@ def test_resume_recomputes_nothing_and_extending_n_reuses_records(tmp_path):
     assert len(after) == 35 and all(after[k] == v for k, v in before.items())
 
 
+def test_in_process_run_leaves_the_callers_blas_threads_as_it_found_them(tmp_path):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from uqbrake.run.threads import THREAD_ENV_VARS
+
+    def pools():
+        return {d["filepath"]: d["num_threads"] for d in threadpool_info()}
+
+    run_study(hoffmann_spec(n=6), tmp_path / "one", progress=False)  # the caller at one thread (conftest)
+    with threadpool_limits(limits=2):  # a notebook with two BLAS threads
+        before, env = pools(), {v: os.environ.get(v) for v in THREAD_ENV_VARS}
+        if all(n == 1 for n in before.values()):
+            pytest.skip("no thread pool here accepts two threads")
+        seen = []
+        summary = run_study(hoffmann_spec(n=6), tmp_path / "two", workers=1, progress=False,
+                            on_record=lambda rec: seen.append(pools()))
+        after = pools()
+        assert {p: after[p] for p in before} == before
+        assert {v: os.environ.get(v) for v in THREAD_ENV_VARS} == env
+    assert summary.backend == "in-process" and len(seen) == 6
+    # inside the run every pool that was loaded computed with one thread ...
+    assert all(rec_pools[p] == 1 for rec_pools in seen for p in before)
+    # ... so the records are the ones a one-thread caller gets, bit for bit
+    assert fingerprints(tmp_path / "two") == fingerprints(tmp_path / "one")
+
+
+def test_run_chunk_leaves_the_callers_blas_threads(tmp_path):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.run.runner import run_chunk
+
+    spec = hoffmann_spec(n=2)
+    design = design_table(spec)
+    items = [(int(i), k, {**spec.fixed, "mu": float(mu), "k22": float(k22)}, spec.seed, (int(i),))
+             for i, k, mu, k22 in design[["index", "key", "mu", "k22"]].itertuples(index=False)]
+    with threadpool_limits(limits=2):
+        before = threadpool_info()
+        recs = run_chunk(build_oracle(spec), items)
+        assert threadpool_info() == before
+    assert [r.status for r in recs] == ["done", "done"]
+
+
 def test_store_refuses_another_study(tmp_path):
     run_study(hoffmann_spec(n=5), tmp_path / "s", progress=False)
     with pytest.raises(StoreError, match="holds study 'small_hoffmann'"):

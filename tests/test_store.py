@@ -1,5 +1,7 @@
 """Run-store records: round trip through the file bit for bit, validation, content keys."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -33,7 +35,7 @@ def test_round_trip_is_bit_identical(tmp_path):
 
 def test_record_is_frozen_and_validated():
     rec = record()
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         rec.status = "failed"
     with pytest.raises(ValueError):
         rec.eigenvalues[0] = 0  # arrays are read-only

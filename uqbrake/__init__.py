@@ -1,40 +1,63 @@
 """uqbrake: stochastic complex eigenvalue analysis of disc-brake squeal.
 
-The workflow package: study specs (:mod:`uqbrake.study.spec`), input distributions
-(:mod:`uqbrake.inputs.distributions`), designs (:mod:`uqbrake.inputs.design`), roughness fields
-(:mod:`uqbrake.inputs.roughness`), runners and the resumable run store (:mod:`uqbrake.run.runner`,
-:mod:`uqbrake.run.store`), mode tracking (:mod:`uqbrake.modes.mac`, :mod:`uqbrake.modes.tracking`,
-:mod:`uqbrake.modes.labels`), instability statistics (:mod:`uqbrake.stats.mc`,
-:mod:`uqbrake.stats.probability`), sensitivity (:mod:`uqbrake.stats.sensitivity`), calibration against measured
-data (:mod:`uqbrake.calibration`) and the ``uqbrake`` command line (:mod:`uqbrake.cli`).
-The physics lives in :mod:`oracle`, the regressors in :mod:`surrogates`. Heavy modules
-(surrogates, calibration) are imported where used, not here.
+The workflow package, in layers that a newcomer walks through in this order: input distributions,
+designs and roughness fields (:mod:`uqbrake.inputs`), the oracles (:mod:`uqbrake.oracles`), study
+specs (:mod:`uqbrake.study`), the runner and the resumable run store (:mod:`uqbrake.run`), mode
+tracking (:mod:`uqbrake.modes`), instability statistics and sensitivity (:mod:`uqbrake.stats`),
+analyses of run stores (:mod:`uqbrake.analysis`), calibration against measured data
+(:mod:`uqbrake.calibration`), reports (:mod:`uqbrake.report`), the demo (:mod:`uqbrake.demo`) and
+the ``uqbrake`` command line (:mod:`uqbrake.cli`). The physics lives in :mod:`oracle`, the
+regressors in :mod:`surrogates`.
+
+``import uqbrake`` imports nothing heavy: the names below other than ``__version__`` and
+``UqbrakeError`` are looked up in their modules on first use (:pep:`562`). This package sits
+above every layer; no module of uqbrake imports from it.
+
+Examples
+--------
+>>> import uqbrake
+>>> spec = uqbrake.load_spec("experiments/hoffmann_mc.toml")  # doctest: +SKIP
+>>> summary = uqbrake.run_study(spec, "runs/hoffmann")  # doctest: +SKIP
 """
 
+from __future__ import annotations
+
+import importlib
+from types import MappingProxyType
+
+from uqbrake.errors import UqbrakeError
 from uqbrake.version import __version__
-from uqbrake.oracles.matrix_cea import cea_summary, matrix_cea
-from uqbrake.run.runner import run_study
-from uqbrake.study.spec import SpecError, StudySpec, load_spec
-from uqbrake.run.store import RealisationRecord, RunStore, StoreError
-from uqbrake.modes.tracking import TrackerSettings, TrackingResult, track_modes
+
+#: Public name -> the module that defines it, imported on first access.
+_LAZY = MappingProxyType({
+    "matrix_cea": "uqbrake.oracles.matrix_cea",
+    "cea_summary": "uqbrake.oracles.matrix_cea",
+    "load_spec": "uqbrake.study.spec",
+    "StudySpec": "uqbrake.study.spec",
+    "SpecError": "uqbrake.study.spec",
+    "run_study": "uqbrake.run.runner",
+    "RunSummary": "uqbrake.run.runner",
+    "RunStore": "uqbrake.run.store",
+    "RealisationRecord": "uqbrake.run.store",
+    "StoreError": "uqbrake.run.store",
+    "track_modes": "uqbrake.modes.tracking",
+    "TrackerSettings": "uqbrake.modes.tracking",
+    "TrackingResult": "uqbrake.modes.tracking",
+    "build_report": "uqbrake.report.build",
+    "demo_plan": "uqbrake.demo",
+    "run_demo": "uqbrake.demo",
+})
+
+__all__ = ["__version__", "UqbrakeError", *_LAZY]
 
 
-def run_demo(*args, **kwargs):
-    """:func:`uqbrake.demo.run_demo` (imported on call: it pulls in the surrogates and plots)."""
-    from uqbrake.demo import run_demo as _run_demo
-
-    return _run_demo(*args, **kwargs)
-
-
-def build_report(*args, **kwargs):
-    """:func:`uqbrake.report.build_report` (imported on call)."""
-    from uqbrake.report import build_report as _build_report
-
-    return _build_report(*args, **kwargs)
+def __getattr__(name: str):
+    """The public name ``name`` from its module (:pep:`562`; called only for names not found here)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uqbrake' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
 
 
-__all__ = [
-    "__version__", "matrix_cea", "cea_summary", "load_spec", "StudySpec", "SpecError", "run_study",
-    "RunStore", "RealisationRecord", "StoreError", "track_modes", "TrackerSettings", "TrackingResult",
-    "run_demo", "build_report",
-]
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

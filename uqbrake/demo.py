@@ -1,25 +1,26 @@
 """``uqbrake demo``: the built-in default study end to end — sample, run, track, MC statistics,
 surrogate + Sobol, report.
 
-What the default demo runs, and why. The issue asks for the paper's FE brake on its coarse mesh
-with small sample counts, within ten minutes on this 2-core machine. With the nominal corrected
-basis (``oracle/fe/ritz.py``) a coarse realisation costs about 2.3 s per worker after a warm-up of
-about 20 s per worker (measured 2026-12-15 with two other workers busy), so the default demo is the
-coarse FE study (``uqbrake/data/studies/demo_fe_coulomb.toml`` and ``demo_fe_velocity.toml``: n = 24 per law,
-deterministic smooth/rough baselines, the paper's dyno squeal lines); ``--fe`` names it explicitly.
-Measured 2026-12-15 on the shared machine while two workers of another study ran alongside: 3 min 55 s
-from scratch (the 48 realisations and four baselines about 3 min, the report under a minute).
+What the demo runs, and why:
 
-``--tub`` runs the same pipeline on the TU Berlin brake matrices (``uqbrake/data/studies/demo_tub.toml``:
-4669 DOF, full-space CEA, uncertain disc speed and friction-stiffness scale, 60 LHS realisations,
-deterministic smooth baseline; no measured squeal data), the default of the first session: measured
-then 4 min 14 s on the shared machine (median 3.5 s per realisation).
+* the default (``--fe`` names it explicitly): the paper's FE brake on its coarse mesh under both
+  friction laws with small samples, sized to finish within minutes on a 2-core machine. It runs
+  ``uqbrake/data/studies/demo_fe_coulomb.toml`` and ``demo_fe_velocity.toml`` (n = 24 per law on
+  the nominal corrected basis of ``oracle/fe/ritz.py``), the deterministic smooth and rough
+  baselines and the paper's dyno squeal lines, and summarises the coarse brake's calibration
+  against the paper's Table 1. Its measured cost is in ``docs/results/speed.md``.
+* ``--tub``: the same pipeline on the TU Berlin brake matrices
+  (``uqbrake/data/studies/demo_tub.toml``: 4669 DOF, full-space CEA, uncertain disc speed and
+  friction-stiffness scale, 60 LHS realisations, deterministic smooth baseline; no measured
+  squeal data). The matrices (``data/tub-brake-4669dof``, 9 MB) are part of a source checkout,
+  not of the installed package: outside a checkout ``--tub`` stops with a one-line error.
+* ``--full``: the paper-scale study, ``uqbrake/data/studies/paper_coulomb.toml`` and
+  ``paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
+  deterministic smooth and rough baselines and the paper's dyno squeal frequencies — hours on a
+  workstation, meant for a Dask cluster (``--scheduler``).
+* ``--spec``: any other specs (one per friction law) through the same steps.
 
-``--full`` is the paper-scale study: ``uqbrake/data/studies/paper_coulomb.toml`` and
-``uqbrake/data/studies/paper_velocity.toml`` (FE brake, default mesh, 140 + 180 LHS realisations) with the
-deterministic smooth/rough baselines and the paper's dyno squeal frequencies — hours on a
-workstation, meant for a Dask cluster (``--scheduler``). ``--spec`` runs any other specs (one per
-friction law) through the same steps. Every step resumes: the run stores keep finished records.
+Every step resumes: the run stores keep finished records.
 """
 
 from __future__ import annotations
@@ -29,13 +30,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uqbrake.errors import UqbrakeError
 from uqbrake.resources import data_path
 
 __all__ = ["CALIBRATION_REPORT", "DEFAULT_SPEC", "FE_SPECS", "FULL_SPECS", "DemoPlan", "DemoResult", "demo_plan",
-           "fe_tracker_settings", "run_demo"]
+           "fe_tracker_settings", "run_demo", "tub_matrices"]
 
 #: The TU Berlin matrices study of ``--tub`` (package data; the matrices themselves are in the
-#: source checkout's ``data/tub-brake-4669dof``).
+#: source checkout's ``data/tub-brake-4669dof``, see :func:`tub_matrices`).
 DEFAULT_SPEC = data_path("studies/demo_tub.toml")
 #: The coarse-mesh FE studies of ``--fe`` (package data; n = 24 per law, nominal basis).
 FE_SPECS = tuple(data_path(f"studies/demo_fe_{law}.toml") for law in ("coulomb", "velocity"))
@@ -77,11 +79,12 @@ class DemoPlan:
 
     def __post_init__(self):
         if not self.specs:
-            raise ValueError("a demo needs at least one study spec")
+            raise UqbrakeError("a demo needs at least one study spec, got none")
         if self.laws is not None and len(self.laws) != len(self.specs):
-            raise ValueError(f"{len(self.laws)} law names for {len(self.specs)} specs")
+            raise UqbrakeError(f"expected one law name per spec ({len(self.specs)}), got {len(self.laws)}: "
+                               f"{list(self.laws)}")
         if self.n is not None and int(self.n) < 1:
-            raise ValueError(f"n must be >= 1, got {self.n}")
+            raise UqbrakeError(f"n: expected an integer >= 1, got {self.n}")
         missing = [str(p) for p in self.specs if not Path(p).is_file()]
         if missing:
             raise FileNotFoundError(f"demo spec(s) not found: {missing}")
@@ -93,7 +96,8 @@ def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs:
     """The default demo (the coarse FE study; ``fe`` says so explicitly), the TU Berlin matrices
     (``tub``), the paper-scale study (``full``), or given ``specs``."""
     if sum(map(bool, (full, fe, tub, specs))) > 1:
-        raise ValueError("choose one of full, fe, tub and specs")
+        raise UqbrakeError("choose one of full, fe, tub and specs, got "
+                           f"{[k for k, v in dict(full=full, fe=fe, tub=tub, specs=specs).items() if v]}")
     if specs:
         desc = (f"Custom demo: {', '.join(Path(s).name for s in specs)}"
                 + (f", n = {n} per study" if n else "") + ".")
@@ -116,6 +120,7 @@ def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs:
         return DemoPlan(FE_SPECS, tuple(laws) if laws else ("coulomb", "velocity"), n,
                         True if baselines is None else baselines, "paper" if measured is None else measured, desc,
                         CALIBRATION_REPORT)
+    tub_matrices()
     n_default = load_spec(DEFAULT_SPEC).n
     desc = ("TU Berlin brake demo: NOT the paper's FE brake but the same pipeline on the TU Berlin brake "
             f"matrices (full-space CEA), n = {n or n_default} LHS realisations of uncertain disc speed W and "
@@ -124,6 +129,32 @@ def demo_plan(*, full: bool = False, fe: bool = False, tub: bool = False, specs:
             "paper-scale FE study.")
     return DemoPlan((DEFAULT_SPEC,), tuple(laws) if laws else None, n, True if baselines is None else baselines,
                     measured, desc)
+
+
+def tub_matrices() -> Path:
+    """The folder of TU Berlin brake matrices that ``--tub`` reads (``oracle.dir`` of :data:`DEFAULT_SPEC`,
+    relative to that file): ``data/tub-brake-4669dof`` of a source checkout.
+
+    Returns
+    -------
+    Path
+        An existing folder.
+
+    Raises
+    ------
+    UqbrakeError
+        The folder is missing: the matrices (9 MB) are not shipped with the package, so an
+        installed uqbrake outside a source checkout has none.
+    """
+    import tomllib
+
+    folder = (DEFAULT_SPEC.parent / tomllib.loads(DEFAULT_SPEC.read_text())["oracle"]["dir"]).resolve()
+    if not folder.is_dir():
+        raise UqbrakeError(f"the --tub demo needs the TU Berlin brake matrices of a source checkout "
+                           f"(data/tub-brake-4669dof, 9 MB, not shipped with the package); expected the folder "
+                           f"{folder}, which does not exist: run it from a clone of the repository installed with "
+                           f"'pip install -e .'")
+    return folder
 
 
 @dataclass(frozen=True)
@@ -183,11 +214,21 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
         Where the step lines go.
     report_options : dict, optional
         Extra keyword arguments of :func:`uqbrake.report.build_report`.
+
+    Returns
+    -------
+    DemoResult
+
+    Notes
+    -----
+    Everything is computed with one BLAS/OpenMP thread, as ``uqbrake demo`` does, and the
+    caller's thread settings are restored on return.
     """
     from uqbrake.stats.mc import load_measured_squeal
     from uqbrake.report import build_report
     from uqbrake.report.render import format_hz
     from uqbrake.run.runner import run_study
+    from uqbrake.run.threads import blas_threads
     from uqbrake.study.spec import load_spec
 
     plan = plan or demo_plan()
@@ -197,7 +238,7 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
     specs = [load_spec(p) for p in plan.specs]
     names = [sp.name for sp in specs]
     if len(set(names)) != len(names):
-        raise ValueError(f"the demo's specs need distinct study names, got {names}")
+        raise UqbrakeError(f"the demo's specs need distinct study names, got {names}")
     stores, runs = [], []
     for sp in specs:
         store = out / "stores" / sp.name
@@ -217,12 +258,13 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
     echo("[report] tracking, MC statistics, PCE surrogates and Sobol indices, figures")
     t0 = time.perf_counter()
     report_options = dict(report_options or {})
-    if all(sp.oracle.name == "fe_brake" for sp in specs) and "settings" not in report_options.get("analysis_options", {}):
-        report_options["analysis_options"] = {**report_options.get("analysis_options", {}),
-                                              "settings": fe_tracker_settings(stores[0])}
-    files = build_report(stores, out / "report", laws=plan.laws, baselines=plan.baselines, measured_hz=measured,
-                         notes=[plan.description], surrogate_options={"seed": seed}, calibration=plan.calibration,
-                         **report_options)
+    analysis_options = report_options.get("analysis_options", {})
+    if all(sp.oracle.name == "fe_brake" for sp in specs) and "settings" not in analysis_options:
+        report_options["analysis_options"] = {**analysis_options, "settings": fe_tracker_settings(stores[0])}
+    with blas_threads(1):  # as ``uqbrake demo`` computes it, whatever the caller's thread settings
+        files = build_report(stores, out / "report", laws=plan.laws, baselines=plan.baselines, measured_hz=measured,
+                             notes=[plan.description], surrogate_options={"seed": seed},
+                             calibration=plan.calibration, **report_options)
     timings["report"] = time.perf_counter() - t0
     import json
 

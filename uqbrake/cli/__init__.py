@@ -1,21 +1,30 @@
 """The ``uqbrake`` command line: one verb per step, each a few lines over a library function.
 
 Each verb lives in its own module ``uqbrake/cli/<verb>.py`` exposing ``add_parser(subparsers)``
-(which registers the sub-command and sets ``func``) and is listed in :data:`_VERBS`.
+(which registers the sub-command and sets ``func``) and is listed in :data:`VERBS`.
+
+The command line owns its process, so :func:`main` sets the process-wide BLAS/OpenMP thread count
+(one thread, or ``UQBRAKE_BLAS_THREADS``) before anything computes; library functions never do.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from uqbrake.errors import UqbrakeError
+from uqbrake.version import __version__
 
-__all__ = ["main", "CLIError"]
+__all__ = ["BLAS_THREADS_VAR", "CLIError", "VERBS", "build_parser", "main"]
 
 #: Sub-command modules, in the order ``uqbrake --help`` lists them.
-_VERBS = ["cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "calibrate", "model", "report", "demo"]
+VERBS = ("cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "calibrate", "model", "report",
+         "demo")
+
+#: Environment variable with the BLAS/OpenMP thread count of a ``uqbrake`` process (default 1).
+BLAS_THREADS_VAR = "UQBRAKE_BLAS_THREADS"
 
 
 class CLIError(UqbrakeError):
@@ -23,25 +32,55 @@ class CLIError(UqbrakeError):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``uqbrake`` argument parser with every verb of :data:`VERBS` and ``--version``."""
     parser = argparse.ArgumentParser(
         prog="uqbrake",
         description="Stochastic complex eigenvalue analysis of disc-brake squeal.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for verb in _VERBS:
+    for verb in VERBS:
         importlib.import_module(f"uqbrake.cli.{verb}").add_parser(sub)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 1 failure, 2 bad input)."""
-    import os
+def _blas_threads_setting() -> int:
+    """The thread count of :data:`BLAS_THREADS_VAR` (1 when unset)."""
+    raw = os.environ.get(BLAS_THREADS_VAR, "1")
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise CLIError(f"{BLAS_THREADS_VAR}={raw!r}: expected an integer >= 1")
+    return n
 
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line.
+
+    Pins this process's BLAS/OpenMP pools to one thread (``UQBRAKE_BLAS_THREADS`` to change it):
+    the sparse eigensolvers gain nothing from a second thread on the 2-core machines measured,
+    and worker pools must not oversubscribe the cores.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``uqbrake`` (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status: 0 ok, 1 a computation failed (e.g. failed realisations), 2 bad input (one
+        line ``uqbrake: error: ...`` on standard error).
+    """
     from uqbrake.run.threads import pin_blas_threads
 
-    # one BLAS thread unless asked otherwise: sparse eigensolvers gain nothing from a second one
-    # on the 2-core machines we measured, and worker pools must not oversubscribe
-    pin_blas_threads(int(os.environ.get("UQBRAKE_BLAS_THREADS", "1")))
+    try:
+        pin_blas_threads(_blas_threads_setting())
+    except CLIError as exc:
+        print(f"uqbrake: error: {exc}", file=sys.stderr)
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:

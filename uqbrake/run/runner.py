@@ -2,10 +2,13 @@
 
 * Seeds: realisation ``i`` gets ``numpy.random.SeedSequence(spec.seed).spawn(n)[i]`` (spawn key
   ``(i,)``), so its result does not depend on which worker runs it, nor on how many there are.
-* Backends: in-process (``workers=1``), a local process pool (``workers=N``, BLAS pinned to one
-  thread in every worker), or a Dask ``distributed`` cluster (``scheduler="tcp://host:port"`` or a
-  ``distributed.Client``). Realisations travel in chunks, so cheap oracles are not swamped by
-  task overhead.
+* Backends: in-process (``workers=1``), a local process pool (``workers=N``), or a Dask
+  ``distributed`` cluster (``scheduler="tcp://host:port"`` or a ``distributed.Client``).
+  Realisations travel in chunks, so cheap oracles are not swamped by task overhead.
+* Threads: every realisation is computed with one BLAS/OpenMP thread. In-process the limit holds
+  for the loop only and the caller's settings are restored after it
+  (:func:`~uqbrake.run.threads.blas_threads`); the pool's worker processes and the Dask workers
+  that run a study's tasks are pinned for good (:func:`~uqbrake.run.threads.pin_blas_threads`).
 * Failures: any exception of the oracle is caught per realisation, retried ``retries`` times
   (attempt ``k > 0`` uses the seed's child ``spawn_key + (k,)``), then recorded with its message;
   the run goes on.
@@ -28,14 +31,33 @@ import numpy as np
 
 from uqbrake.inputs.design import map_to_inputs, unit_design
 from uqbrake.oracles.registry import build_oracle
-from uqbrake.run.store import RealisationRecord, RunStore, record_key
+from uqbrake.run.store import RealisationRecord, RunStore, jsonable, record_key
+from uqbrake.run.threads import blas_threads, pin_blas_threads
 
 __all__ = ["RunSummary", "design_table", "run_study", "run_chunk", "realisation_seeds"]
 
 
 @dataclass(frozen=True)
 class RunSummary:
-    """What one call of :func:`run_study` did (counts are design rows)."""
+    """What one call of :func:`run_study` did (counts are design rows).
+
+    Attributes
+    ----------
+    store : str
+        The store folder.
+    n_design : int
+        Design rows of the study.
+    n_computed : int
+        Realisations this call computed (finished or failed).
+    n_done, n_failed : int
+        Design rows with a finished record, and with only a failed one, after this call.
+    n_skipped : int
+        Design rows not computed by this call (already finished, or failed and not retried).
+    wall_s : float
+        Wall time of the call [s].
+    backend : str
+        ``"in-process"``, ``"process-pool(N)"`` or ``"dask"``.
+    """
 
     store: str
     n_design: int
@@ -47,11 +69,25 @@ class RunSummary:
     backend: str
 
     def to_dict(self) -> dict:
+        """The fields as a JSON-ready dictionary (the ``last_run`` entry of the store's manifest)."""
         return dict(self.__dict__)
 
 
 def realisation_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
-    """``SeedSequence(seed).spawn(n)``: the per-realisation seeds (child ``i`` has spawn key ``(i,)``)."""
+    """The per-realisation seeds of a study.
+
+    Parameters
+    ----------
+    seed : int
+        The study's seed.
+    n : int
+        Number of realisations.
+
+    Returns
+    -------
+    list of numpy.random.SeedSequence
+        ``SeedSequence(seed).spawn(n)``: child ``i`` has spawn key ``(i,)``.
+    """
     return np.random.SeedSequence(int(seed)).spawn(int(n))
 
 
@@ -66,11 +102,25 @@ def _oracle_uses_seed(oracle) -> bool:
 
 
 def design_table(spec, oracle=None):
-    """The design of ``spec`` as a DataFrame: ``index``, ``key``, ``seed_entropy``, ``spawn_key``
-    (str), one column per uncertain parameter.
+    """The design of ``spec``: one row per realisation.
 
-    Raises :class:`~uqbrake.study.spec.SpecError` when a velocity friction law gets a sample with
-    ``mu_s <= mu_k`` (the marginals' supports overlap).
+    Parameters
+    ----------
+    spec : StudySpec
+    oracle : callable, optional
+        The study's oracle (default :func:`~uqbrake.oracles.registry.build_oracle` of ``spec``); it
+        decides whether the record keys include the seed.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``index``, ``key``, ``seed_entropy``, ``spawn_key`` (str, comma-separated), one
+        column per uncertain parameter.
+
+    Raises
+    ------
+    SpecError
+        A velocity friction law gets a sample with ``mu_s <= mu_k`` (the marginals' supports overlap).
     """
     import pandas as pd
 
@@ -106,15 +156,13 @@ def design_table(spec, oracle=None):
 
 
 # --- the worker side -------------------------------------------------------------------------
-_PINNED = False
-
-
 def _worker_init(parent_pid: int) -> None:
-    """Process-pool worker set-up: one BLAS thread, and exit when the parent dies (a SIGKILLed
-    runner would otherwise leave its workers computing queued chunks nobody collects)."""
+    """Process-pool worker set-up: one BLAS thread for good (the runner started this process), and
+    exit when the parent dies (a SIGKILLed runner would otherwise leave its workers computing
+    queued chunks nobody collects)."""
     import threading
 
-    _pin_once()
+    pin_blas_threads(1)
 
     def watch():
         while True:
@@ -123,15 +171,6 @@ def _worker_init(parent_pid: int) -> None:
             time.sleep(0.5)
 
     threading.Thread(target=watch, daemon=True, name="uqbrake-parent-watch").start()
-
-
-def _pin_once() -> None:
-    global _PINNED
-    if not _PINNED:
-        from uqbrake.run.threads import pin_blas_threads
-
-        pin_blas_threads(1)
-        _PINNED = True
 
 
 def _run_one(oracle, item, retries: int, keep_shapes: bool) -> RealisationRecord:
@@ -156,7 +195,7 @@ def _run_one(oracle, item, retries: int, keep_shapes: bool) -> RealisationRecord
             key=key, index=index, params=params, seed_entropy=entropy, spawn_key=spawn_key, status="done",
             attempts=attempt + 1, eigenvalues=res.eigenvalues, residuals=res.residuals, mode_shapes=shapes,
             observation_dofs=res.observation_dofs if keep_shapes else None, method=res.method,
-            unstable_tol=res.unstable_tol, diagnostics=_jsonable(diag), timings=timings,
+            unstable_tol=res.unstable_tol, diagnostics=jsonable(diag), timings=timings,
             oracle_version=__version__,
         )
     return RealisationRecord(
@@ -166,18 +205,14 @@ def _run_one(oracle, item, retries: int, keep_shapes: bool) -> RealisationRecord
     )
 
 
-def _jsonable(d):
-    import json
-
-    from uqbrake.run.store import _json_default
-
-    return json.loads(json.dumps(d, default=_json_default))
-
-
 def run_chunk(oracle, items: Sequence, retries: int = 0, keep_shapes: bool = True) -> list[RealisationRecord]:
-    """Worker task: run ``items`` ``(index, key, params, entropy, spawn_key)`` one after another."""
-    _pin_once()
-    return [_run_one(oracle, it, retries, keep_shapes) for it in items]
+    """Worker task: run ``items`` ``(index, key, params, entropy, spawn_key)`` one after another.
+
+    Computes with one BLAS thread and leaves the calling process's thread settings as it found
+    them (:func:`~uqbrake.run.threads.blas_threads`).
+    """
+    with blas_threads(1):
+        return [_run_one(oracle, it, retries, keep_shapes) for it in items]
 
 
 def _chunk_result(future, chunk) -> list[RealisationRecord]:
@@ -195,7 +230,13 @@ def _chunk_result(future, chunk) -> list[RealisationRecord]:
 
 
 def _chunk_task(items, oracle, n_retries, keep_shapes):
-    """:func:`run_chunk` with the items first, as ``Client.map`` passes them."""
+    """:func:`run_chunk` with the items first, as ``Client.map`` passes them, in a Dask worker.
+
+    The worker process is pinned to one BLAS thread for good first: its tasks run in threads
+    that share the process's pools, so a limit scoped to one task would be undone by another
+    task's exit while the first still computes.
+    """
+    pin_blas_threads(1)
     return run_chunk(oracle, items, n_retries, keep_shapes)
 
 
@@ -271,15 +312,7 @@ def run_study(
     store.write_design(design)
     done, failed = store.record_keys()
 
-    pnames = list(spec.parameters)
-    todo, seen = [], set()
-    for row in design[["index", "key", "seed_entropy", "spawn_key", *pnames]].itertuples(index=False):
-        index, key, entropy, sk, *vals = row
-        if key in done or key in seen or (key in failed and not retry_failed):
-            continue
-        seen.add(key)
-        params = {**spec.fixed, **{k: float(v) for k, v in zip(pnames, vals)}}
-        todo.append((int(index), key, params, int(entropy), tuple(int(s) for s in sk.split(","))))
+    todo = _pending(spec, design, done, failed if not retry_failed else set())
     n_skipped = spec.n - len(todo)
 
     cache: dict[str, RealisationRecord] = {}
@@ -299,24 +332,12 @@ def run_study(
             backend = "dask"
             _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take)
         elif workers > 1 and len(todo) > 1:
-            chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), workers))
             backend = f"process-pool({workers})"
-            import multiprocessing as mp
-
-            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                     initializer=_worker_init, initargs=(os.getpid(),)) as pool:
-                futures = {pool.submit(run_chunk, oracle, c, retries, keep_shapes): c for c in chunks}
-                try:
-                    for fut in as_completed(futures):
-                        take(_chunk_result(fut, futures[fut]))
-                except BaseException:
-                    for f in futures:
-                        f.cancel()
-                    raise
+            _run_pool(workers, oracle, todo, chunk_size, retries, keep_shapes, take)
         else:
-            _pin_once()
-            for item in todo:
-                take([_run_one(oracle, item, retries, keep_shapes)])
+            with blas_threads(1):  # the caller's thread settings are restored on exit
+                for item in todo:
+                    take([_run_one(oracle, item, retries, keep_shapes)])
     finally:
         bar.close()
 
@@ -329,6 +350,38 @@ def run_study(
     man["last_run"] = summary.to_dict()
     store.write_manifest(man)
     return summary
+
+
+def _pending(spec, design, done: set, skip: set) -> list[tuple]:
+    """The design rows still to run, as work items ``(index, key, params, entropy, spawn_key)``:
+    rows whose key is neither in ``done`` nor in ``skip``, each key once (first row wins)."""
+    pnames = list(spec.parameters)
+    todo, seen = [], set()
+    for row in design[["index", "key", "seed_entropy", "spawn_key", *pnames]].itertuples(index=False):
+        index, key, entropy, sk, *vals = row
+        if key in done or key in seen or key in skip:
+            continue
+        seen.add(key)
+        params = {**spec.fixed, **{k: float(v) for k, v in zip(pnames, vals, strict=True)}}
+        todo.append((int(index), key, params, int(entropy), tuple(int(s) for s in sk.split(","))))
+    return todo
+
+
+def _run_pool(workers, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
+    """``todo`` on a pool of ``workers`` spawned processes (pinned to one BLAS thread each)."""
+    import multiprocessing as mp
+
+    chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), workers))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                             initializer=_worker_init, initargs=(os.getpid(),)) as pool:
+        futures = {pool.submit(run_chunk, oracle, c, retries, keep_shapes): c for c in chunks}
+        try:
+            for fut in as_completed(futures):
+                take(_chunk_result(fut, futures[fut]))
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
 
 
 def _auto_chunk(n_todo: int, n_workers: int) -> int:
@@ -350,7 +403,7 @@ def _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take) -
         # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
         task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes)
         futures = client.map(task, chunks, pure=False)
-        by_key = {f.key: c for f, c in zip(futures, chunks)}
+        by_key = {f.key: c for f, c in zip(futures, chunks, strict=True)}
         try:
             for fut in dask_as_completed(futures):
                 take(_chunk_result(fut, by_key[fut.key]))

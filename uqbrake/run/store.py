@@ -37,6 +37,7 @@ __all__ = [
     "RunStore",
     "StoreError",
     "record_key",
+    "jsonable",
     "RECORD_STATUSES",
 ]
 
@@ -60,6 +61,23 @@ def _json_default(o):
     if isinstance(o, complex):
         return [o.real, o.imag]
     return str(o)
+
+
+def jsonable(obj):
+    """``obj`` with NumPy scalars and arrays, tuples, sets and complex numbers turned into JSON types,
+    as the store writes them (anything else unknown becomes its ``str``).
+
+    Parameters
+    ----------
+    obj : JSON-like
+        E.g. an oracle's diagnostics dictionary.
+
+    Returns
+    -------
+    dict, list, str, int, float, bool or None
+        The value read back from its JSON text.
+    """
+    return json.loads(json.dumps(obj, default=_json_default))
 
 
 def _canon_json(obj) -> str:
@@ -387,7 +405,7 @@ class RunStore:
         """``(index, record or None)`` for every design row, in design order (``None``: not run)."""
         done, failed = self.record_keys()
         design = self.read_design()
-        for index, key in zip(design["index"], design["key"]):
+        for index, key in zip(design["index"], design["key"], strict=True):
             yield int(index), (self.read_record(key) if key in done or key in failed else None)
 
     # --- tables -------------------------------------------------------------------------------
@@ -426,7 +444,7 @@ class RunStore:
                 cols["damping_ratio"].extend(-lam.real / np.abs(lam))
             cols["unstable"].extend(rec.unstable)
             cols["residual"].extend(rec.residuals)
-            for p, v in zip(pnames, pvals):
+            for p, v in zip(pnames, pvals, strict=True):
                 pcols[p].extend([v] * m)
         df = pd.DataFrame({**{k: cols[k] for k in ("index", "key", "mode")}, **pcols,
                            **{k: cols[k] for k in list(cols)[3:]}})
@@ -449,7 +467,7 @@ class RunStore:
         except StoreError:
             keys, index = [], []
         n_done = sum(k in done for k in keys)
-        failed_rows = [(i, k) for i, k in zip(index, keys) if k in failed and k not in done]
+        failed_rows = [(i, k) for i, k in zip(index, keys, strict=True) if k in failed and k not in done]
         failures = []
         for i, k in failed_rows[: max_failures if max_failures is not None else len(failed_rows)]:
             rec = RealisationRecord.from_file(self.record_path(k, "failed"))
