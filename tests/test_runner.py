@@ -204,6 +204,21 @@ def test_dask_local_cluster_gives_the_same_records(tmp_path):
     assert fingerprints(tmp_path / "dask") == fingerprints(tmp_path / "local")
 
 
+def test_dask_workers_in_this_process_leave_the_callers_blas_threads(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    spec = hoffmann_spec(n=8)
+    run_study(spec, tmp_path / "local", progress=False)
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None) as client:
+        with threadpool_limits(limits=2):
+            before = threadpool_info()
+            s = run_study(spec, tmp_path / "dask", scheduler=client, chunk_size=2, progress=False)
+            assert threadpool_info() == before
+    assert s.backend == "dask" and s.n_done == 8
+    assert fingerprints(tmp_path / "dask") == fingerprints(tmp_path / "local")
+
+
 def _cli_run_cmd(spec_path, out):
     code = "import sys; from uqbrake.cli import main; sys.exit(main(sys.argv[1:]))"
     return [sys.executable, "-c", code, "run", str(spec_path), "--out", str(out), "--no-progress",

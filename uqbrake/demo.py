@@ -221,8 +221,8 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
 
     Notes
     -----
-    Everything is computed with one BLAS/OpenMP thread, as ``uqbrake demo`` does, and the
-    caller's thread settings are restored on return.
+    The realisations and the report are computed with one BLAS/OpenMP thread, as ``uqbrake demo``
+    computes them, and the caller's thread settings are restored on return.
     """
     from uqbrake.stats.mc import load_measured_squeal
     from uqbrake.report import build_report

@@ -45,6 +45,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    """``uqbrake demo``: :func:`uqbrake.demo.run_demo` of the chosen plan; exit 0, or 1 when realisations failed."""
     from uqbrake.demo import demo_plan, run_demo
     from uqbrake.oracles.registry import OracleUnavailable
     from uqbrake.study.spec import SpecError

@@ -34,6 +34,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    """``uqbrake run``: :func:`uqbrake.run.runner.run_study` on the spec; exit 0, or 1 when realisations failed."""
     from uqbrake.oracles.registry import OracleUnavailable
     from uqbrake.run.runner import run_study
     from uqbrake.study.spec import SpecError, load_spec

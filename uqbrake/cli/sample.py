@@ -27,6 +27,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    """``uqbrake sample``: :func:`uqbrake.run.runner.design_table` of the spec written as CSV or Parquet; exit 0."""
     from uqbrake.oracles.registry import OracleUnavailable
     from uqbrake.run.runner import design_table
     from uqbrake.study.spec import SpecError, load_spec

@@ -28,6 +28,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    """``uqbrake status``: :meth:`uqbrake.run.store.RunStore.status` of the store, as text or JSON; exit 0."""
     from uqbrake.run.store import RunStore, StoreError
 
     try:

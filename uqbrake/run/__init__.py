@@ -1,5 +1,5 @@
-"""Running a study: the runner (local processes or Dask), the resumable run store, BLAS thread
-pinning for worker processes.
+"""Running a study: the runner (in-process, local processes or Dask), the resumable run store, and
+the BLAS thread settings (pinned for good in processes that own themselves, scoped in library calls).
 
 * :mod:`uqbrake.run.runner`
 * :mod:`uqbrake.run.store`

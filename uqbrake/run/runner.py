@@ -5,10 +5,11 @@
 * Backends: in-process (``workers=1``), a local process pool (``workers=N``), or a Dask
   ``distributed`` cluster (``scheduler="tcp://host:port"`` or a ``distributed.Client``).
   Realisations travel in chunks, so cheap oracles are not swamped by task overhead.
-* Threads: every realisation is computed with one BLAS/OpenMP thread. In-process the limit holds
-  for the loop only and the caller's settings are restored after it
-  (:func:`~uqbrake.run.threads.blas_threads`); the pool's worker processes and the Dask workers
-  that run a study's tasks are pinned for good (:func:`~uqbrake.run.threads.pin_blas_threads`).
+* Threads: every realisation is computed with one BLAS/OpenMP thread. In the runner's process
+  the limit holds for the run only and the caller's settings are restored after it
+  (:func:`~uqbrake.run.threads.blas_threads`); the pool's worker processes and Dask worker
+  processes that run a study's tasks are pinned for good
+  (:func:`~uqbrake.run.threads.pin_blas_threads`).
 * Failures: any exception of the oracle is caught per realisation, retried ``retries`` times
   (attempt ``k > 0`` uses the seed's child ``spawn_key + (k,)``), then recorded with its message;
   the run goes on.
@@ -229,14 +230,17 @@ def _chunk_result(future, chunk) -> list[RealisationRecord]:
                 for index, key, params, entropy, sk in chunk]
 
 
-def _chunk_task(items, oracle, n_retries, keep_shapes):
+def _chunk_task(items, oracle, n_retries, keep_shapes, parent_pid):
     """:func:`run_chunk` with the items first, as ``Client.map`` passes them, in a Dask worker.
 
-    The worker process is pinned to one BLAS thread for good first: its tasks run in threads
-    that share the process's pools, so a limit scoped to one task would be undone by another
-    task's exit while the first still computes.
+    A worker process other than the runner's is pinned to one BLAS thread for good first: its
+    tasks run in threads that share the process's pools, so a limit scoped to one task would be
+    undone by another task's exit while the first still computes. Workers inside the runner's
+    own process (``Client(processes=False)``) are not pinned: the runner holds the one-thread
+    limit there for the whole run.
     """
-    pin_blas_threads(1)
+    if os.getpid() != parent_pid:
+        pin_blas_threads(1)
     return run_chunk(oracle, items, n_retries, keep_shapes)
 
 
@@ -330,7 +334,8 @@ def run_study(
     try:
         if scheduler is not None:
             backend = "dask"
-            _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take)
+            with blas_threads(1):  # for workers in this process; restored on exit
+                _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take)
         elif workers > 1 and len(todo) > 1:
             backend = f"process-pool({workers})"
             _run_pool(workers, oracle, todo, chunk_size, retries, keep_shapes, take)
@@ -401,7 +406,8 @@ def _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take) -
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), n_workers))
         # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
-        task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes)
+        task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes,
+                                 parent_pid=os.getpid())
         futures = client.map(task, chunks, pure=False)
         by_key = {f.key: c for f, c in zip(futures, chunks, strict=True)}
         try:
