@@ -57,7 +57,7 @@ from _common import write_json  # noqa: E402
 from oracle.cea import match_eigenvalues, solve_full  # noqa: E402
 from oracle.fe.model import build_model  # noqa: E402
 from oracle.fe.spec import load_spec  # noqa: E402
-from oracle.rom import LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, modes_below, train_basis  # noqa: E402
+from oracle.rom import LOO_KEYS, LOO_NOISE_FLOOR, RomOracle, RomSettings, modes_below, train_basis  # noqa: E402
 from oracle.rom.fe import fe_parametric_qep  # noqa: E402
 from oracle.rom.residual import residual_forms  # noqa: E402
 from uqbrake.run.threads import pin_blas_threads  # noqa: E402
@@ -165,13 +165,13 @@ def main(argv=None) -> dict:
     nominal_full = solve_full(*prob.matrices({}), **band)
     obs = model.observation_dofs  # shapes lifted there only, as the fe_brake_rom study oracle does
     t = time.perf_counter()
-    rom = RomOracle(prob, basis, fallback=False, observation_dofs=obs, **band)
+    rom = RomOracle(prob, basis, RomSettings(fallback=False, **band), observation_dofs=obs)
     t_rom_setup = time.perf_counter() - t
     t = time.perf_counter()
     residual_forms(prob, basis.V)
     t_forms = time.perf_counter() - t
-    explicit = RomOracle(prob, basis, fallback=False, observation_dofs=obs, residual="explicit",
-                         indicator_tol=rom.indicator_tol, min_modes=rom.min_modes, **band)
+    explicit = RomOracle(prob, basis, RomSettings(fallback=False, residual="explicit", indicator_tol=rom.indicator_tol,
+                                                  min_modes=rom.min_modes, **band), observation_dofs=obs)
     kappa_product = (basis.diagnostics.get("loo_effectivity") or 1.0) / 2.0
     print(f"indicator tolerance {rom.indicator_tol:.3g} (10 x training floor {rom.training_floor:.3g}); "
           f"estimator {rom.estimator}: leave-one-out effectivity "
@@ -257,8 +257,8 @@ def main(argv=None) -> dict:
 
     # the controlled oracle: fallback + enrichment, reusing the reference solves
     keyed = {tuple(sorted(p.items())): fulls[k] for k, p in enumerate(test)}
-    ctl = RomOracle(prob, basis, full_solver=lambda p: keyed[tuple(sorted(p.items()))],
-                    indicator_tol=rom.indicator_tol, observation_dofs=obs, **band)
+    ctl = RomOracle(prob, basis, RomSettings(indicator_tol=rom.indicator_tol, **band),
+                    full_solver=lambda p: keyed[tuple(sorted(p.items()))], observation_dofs=obs)
     t = time.perf_counter()
     recs = [ctl.solve(p)[1] for p in test]
     t_ctl = time.perf_counter() - t

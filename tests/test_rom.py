@@ -11,8 +11,8 @@ import scipy.sparse as sp
 from oracle.cea import backward_errors, match_eigenvalues, solve_full
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import as_qep
-from oracle.rom import (ESTIMATORS, LOO_KEYS, AffineTerm, ParametricQEP, RomOracle, RomRecord, eigenpair_errors, m_orthonormal_extend,
-                        pod_basis, reduced_eigentriplets, train_basis)
+from oracle.rom import (ESTIMATORS, LOO_KEYS, AffineTerm, ParametricQEP, RomOracle, RomRecord, RomSettings, eigenpair_errors,
+                        m_orthonormal_extend, pod_basis, reduced_eigentriplets, train_basis)
 
 BAND = dict(fmin=0.0, fmax=60.0)  # Hz, 9 to 16 modes of the chain model
 
@@ -148,7 +148,7 @@ def test_indicator_equals_backward_error_and_bound_covers_a_perturbed_pair(chain
 def test_rom_matches_full_at_training_and_held_out_points(chain, chain_basis):
     """Measured: frequency errors < 1e-8 relative, eigenvalue errors < 3e-6 1/s; we allow the
     issue's 1e-3 in frequency and 1e-3 |lambda| in real part (no unstable mode in this model)."""
-    rom = RomOracle(chain, chain_basis, **BAND)
+    rom = RomOracle(chain, chain_basis, RomSettings(**BAND))
     for p in TRAIN[:3] + HELD_OUT:
         full = _full(chain, p)
         res, rec = rom.solve(p)
@@ -167,7 +167,8 @@ def test_rom_matches_full_at_training_and_held_out_points(chain, chain_basis):
 def test_fallback_triggers_with_a_too_small_basis_and_enrichment_repairs_it(chain, chain_basis):
     p = HELD_OUT[0]
     full = _full(chain, p)
-    rom = RomOracle(chain, chain_basis.V[:, :40], **BAND, indicator_tol=10 * _floor(chain, chain_basis), min_modes=9)
+    rom = RomOracle(chain, chain_basis.V[:, :40], RomSettings(**BAND, indicator_tol=10 * _floor(chain, chain_basis),
+                                                          min_modes=9))
     res, rec = rom.solve(p)
     # measured: 40 of 54 POD vectors give the 10 band modes with backward errors ~1e-4
     assert rec.fell_back and "rejected" in rec.reason and rec.n_added > 0 and res.method == "full", rec
@@ -179,15 +180,15 @@ def test_fallback_triggers_with_a_too_small_basis_and_enrichment_repairs_it(chai
 
 
 def _floor(chain, basis):
-    return RomOracle(chain, basis, **BAND).training_floor
+    return RomOracle(chain, basis, RomSettings(**BAND)).training_floor
 
 
 def test_too_few_modes_triggers_fallback_and_no_fallback_mode_records_it(chain, chain_basis):
-    rom = RomOracle(chain, chain_basis.V[:, :2], **BAND, indicator_tol=1.0, min_modes=9, enrich=False)
+    rom = RomOracle(chain, chain_basis.V[:, :2], RomSettings(**BAND, indicator_tol=1.0, min_modes=9, enrich=False))
     res, rec = rom.solve(HELD_OUT[1])
     assert rec.fell_back and "expected at least 9" in rec.reason and rec.n_added == 0
     assert res.n_modes >= 9
-    quiet = RomOracle(chain, chain_basis.V[:, :40], **BAND, indicator_tol=1e-12, fallback=False)
+    quiet = RomOracle(chain, chain_basis.V[:, :40], RomSettings(**BAND, indicator_tol=1e-12, fallback=False))
     res, rec = quiet.solve(HELD_OUT[1])
     assert not rec.fell_back and rec.n_rejected == res.n_modes > 0
 
@@ -270,7 +271,7 @@ def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
     held = [{"mu_c": 0.42, "E_x": E, "G_xz": G}, {"mu_c": 0.37, "E_x": 1.08 * E, "G_xz": 0.9 * G}]
     low = modes_below(prob, {"mu_c": 0.0}, wide["fmin"])  # no spurious interior Ritz values (docstring)
     basis = train_basis(prob, train, left=True, extra_vectors=low, **wide)
-    rom = RomOracle(prob, basis, **band)
+    rom = RomOracle(prob, basis, RomSettings(**band))
     n_unstable = 0
     for p in train[:1] + held:
         full = solve_full(*prob.matrices(p), **band)
@@ -339,7 +340,7 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
                             loo_band=(band["fmin"], band["fmax"]), **wide)
         kappa = basis.diagnostics["loo_effectivity_scaled"]  # the default estimator's
         assert kappa is not None and 0 < kappa < 10, basis.diagnostics
-        rom = RomOracle(prob, basis, fallback=False, **band)
+        rom = RomOracle(prob, basis, RomSettings(fallback=False, **band))
         assert rom.effectivity == pytest.approx(kappa / 2)
         n_flag = 0
         for p, full in zip(held, fulls):
@@ -369,7 +370,7 @@ def test_loo_effectivity_makes_the_estimate_cover_held_out_errors(chain, chain_b
     key = LOO_KEYS[estimator]
     kappa = chain_basis.diagnostics[key]
     assert 0 < kappa < 1 and len(chain_basis.diagnostics[f"{key}_per_point"]) == len(TRAIN)
-    rom = RomOracle(chain, chain_basis, **BAND, estimator=estimator)
+    rom = RomOracle(chain, chain_basis, RomSettings(**BAND, estimator=estimator))
     assert rom.effectivity == pytest.approx(kappa / 2)
     for p in HELD_OUT:
         full = _full(chain, p)
@@ -389,7 +390,7 @@ def test_scaled_measure_is_the_size_of_the_true_error(chain, chain_basis):
     from oracle.cea import as_qep
     from oracle.rom import jacobi_weights, second_order_measure
 
-    rom = RomOracle(chain, chain_basis, **BAND, effectivity=1.0, safety=1.0)
+    rom = RomOracle(chain, chain_basis, RomSettings(**BAND, effectivity=1.0, safety=1.0))
     np.testing.assert_allclose(rom.weights, 1.0 / np.sqrt(chain.matrices({})[2].diagonal()), rtol=1e-14)
     ratios, products = [], []
     for p in HELD_OUT:
@@ -419,7 +420,7 @@ def test_loo_leaves_out_pairs_at_the_reference_round_off(chain, chain_basis, mon
     leave-one-out "error" is the full solver's round-off and its measure smaller still. With the
     noise floor the effectivities equal the plain chain's (within 30 %: the POD truncation moves);
     without it (noise_floor 0) that one pair made them 1e3 to 1e5 times smaller (measured)."""
-    import oracle.rom.online as online
+    import oracle.rom.offline as offline
 
     k = (2 * np.pi * 30.0) ** 2
     pad = {"M": 1.0, "K0": k, "CM": 1.0, "CK": k}
@@ -430,8 +431,8 @@ def test_loo_leaves_out_pairs_at_the_reference_round_off(chain, chain_basis, mon
     for key in LOO_KEYS.values():
         np.testing.assert_allclose(with_floor[f"{key}_per_point"], chain_basis.diagnostics[f"{key}_per_point"],
                                    rtol=0.3)
-    plain = online.loo_effectivity
-    monkeypatch.setattr(online, "loo_effectivity", lambda *a, **kw: plain(*a, **{**kw, "noise_floor": 0.0}))
+    plain = offline.loo_effectivity
+    monkeypatch.setattr(offline, "loo_effectivity", lambda *a, **kw: plain(*a, **{**kw, "noise_floor": 0.0}))
     without = train_basis(prob, TRAIN, energy=1 - 1e-10, **BAND).diagnostics
     for key in LOO_KEYS.values():
         assert without[key] < 1e-2 * with_floor[key], (key, without[key], with_floor[key])
@@ -462,8 +463,8 @@ def test_reduced_residuals_equal_explicit_full_space_residuals(chain, chain_basi
     bounds likewise; eigenvalues identical, shapes to round-off."""
     prob = _perturbed_problem(chain)
     V = chain_basis.V[:, :size]
-    fast = RomOracle(prob, V, **BAND, indicator_tol=1.0, min_modes=0, fallback=False)
-    slow = RomOracle(prob, V, **BAND, indicator_tol=1.0, min_modes=0, fallback=False, residual="explicit")
+    fast = RomOracle(prob, V, RomSettings(**BAND, indicator_tol=1.0, min_modes=0, fallback=False))
+    slow = RomOracle(prob, V, RomSettings(**BAND, indicator_tol=1.0, min_modes=0, fallback=False, residual="explicit"))
     assert fast.forms is not None and slow.forms is None
     n_big = n_small = 0
     for p in ({"mu": 0.2, "s": 1.0, "bump": 1.0}, {"mu": 0.45, "s": 0.7}, {"mu": 0.3, "s": 1.2, "bump": -0.5}):
@@ -487,12 +488,12 @@ def test_reduced_residuals_equal_explicit_full_space_residuals(chain, chain_basi
     with pytest.raises(ValueError, match="outside the declared remainder_dofs"):
         bad = ParametricQEP(chain.terms, chain.coefficients, lambda p: {"K": sp.eye(chain.n, format="csr")},
                             remainder_dofs=[0, 1])
-        RomOracle(bad, V, **BAND, indicator_tol=1.0, min_modes=0, fallback=False).rom_solve({"mu": 0.3})
+        RomOracle(bad, V, RomSettings(**BAND, indicator_tol=1.0, min_modes=0, fallback=False)).rom_solve({"mu": 0.3})
 
 
 def test_lift_and_observation_dofs(chain, chain_basis):
     obs = np.array([0, 5, 100, 150])
-    rom = RomOracle(chain, chain_basis, **BAND, observation_dofs=obs, fallback=False)
+    rom = RomOracle(chain, chain_basis, RomSettings(**BAND, fallback=False), observation_dofs=obs)
     rs = rom.rom_solve(HELD_OUT[0])
     X = rom.lift(rs)
     np.testing.assert_allclose(np.linalg.norm(X, axis=0), 1.0, rtol=1e-12)
@@ -519,8 +520,8 @@ def test_fe_reduced_residuals_equal_explicit_with_roughness(fe_model):
     rem = prob.remainder(p)
     assert rem is not None and rem["K"].nnz > 0
     kw = dict(fmin=500.0, fmax=6000.0, indicator_tol=1.0, min_modes=0, fallback=False)
-    a = RomOracle(prob, V, **kw).rom_solve(p)
-    b = RomOracle(prob, V, **kw, residual="explicit").rom_solve(p)
+    a = RomOracle(prob, V, RomSettings(**kw)).rom_solve(p)
+    b = RomOracle(prob, V, RomSettings(**kw, residual="explicit")).rom_solve(p)
     assert a.eigenvalues.size >= 5
     np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
     assert np.all(b.backward_error > 1e-6), b.backward_error.min()
@@ -551,16 +552,18 @@ def test_loo_bases_hold_the_extra_vectors_of_the_online_basis(chain, monkeypatch
     """The leave-one-out calibration builds each basis from the other points' snapshots *and* the
     extra vectors (modes below the band) that the online basis holds: every POD input has the
     extra columns, and train_basis passes them on."""
-    import oracle.rom.offline as off
+    import oracle.rom.effectivity as effectivity
+    import oracle.rom.offline as offline
+    from oracle.rom.basis import pod_basis as real_pod
 
     seen = []
-    real_pod = off.pod_basis
 
     def spy(W, M, **kw):
         seen.append(W.shape[1])
         return real_pod(W, M, **kw)
 
-    monkeypatch.setattr(off, "pod_basis", spy)
+    monkeypatch.setattr(offline, "pod_basis", spy)  # the online basis
+    monkeypatch.setattr(effectivity, "pod_basis", spy)  # the leave-one-out bases
     extra = np.random.default_rng(0).standard_normal((chain.n, 3))
     train_basis(chain, TRAIN[:3], energy=1 - 1e-10, extra_vectors=extra, **BAND)
     # the first call is the online basis (all snapshots + extras), then one per left-out point

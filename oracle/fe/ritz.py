@@ -33,6 +33,7 @@ import scipy.sparse as sp
 
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import band_mask, normalize_shapes
+from oracle.linalg import nonzero_rows, real_times_complex
 
 __all__ = ["NominalModes", "RitzSpace", "ritz_space", "projected_cea", "ritz_qep"]
 
@@ -91,19 +92,6 @@ class RitzSpace:
         return int(self.W.shape[1])
 
 
-def _rc(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A @ B`` for real ``A`` and complex ``B`` without casting ``A`` to complex."""
-    k = B.shape[1]
-    Y = A @ np.hstack([B.real, B.imag])
-    return Y[:, :k] + 1j * Y[:, k:]
-
-
-def _support(A: sp.csr_matrix) -> np.ndarray:
-    """Row indices with a stored non-zero."""
-    A = A.tocsr()
-    return np.flatnonzero(np.diff(A.indptr))
-
-
 def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: float, start_hz: float,
                depth: int = 3, drop_tol: float = 1e-10) -> RitzSpace:
     """Ritz modes of ``(K, M)`` in the nominal modes plus ``depth`` static-correction blocks.
@@ -134,7 +122,7 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
     n, m = Phi.shape
     dK = (K - nom.K0).tocsr()
     dK.eliminate_zeros()
-    P = _support(dK)
+    P = nonzero_rows(dK)
     dKP = dK[P][:, P].tocsr()
     SPhi = np.zeros((n, m))
     SPhi[P] = dKP @ Phi[P]  # dK Phi, rows P only
@@ -270,14 +258,14 @@ def projected_cea(rs: RitzSpace, *, K_f: sp.spmatrix, C_f: sp.spmatrix, fmin: fl
     w = np.sqrt(np.clip(w2, 0, None))
     Kf = sp.csr_matrix(K_f)
     Cf = sp.csr_matrix(C_f)
-    Pc = np.unique(np.concatenate([_support(Kf), _support(Kf.T), _support(Cf), _support(Cf.T)]))
+    Pc = np.unique(np.concatenate([nonzero_rows(Kf), nonzero_rows(Kf.T), nonzero_rows(Cf), nonzero_rows(Cf.T)]))
     VP = W[Pc] @ Z
     cm = np.zeros(q) if modal_zeta is None else 2.0 * np.asarray(modal_zeta, float) * w
     alpha, beta = rayleigh if rayleigh is not None else (0.0, 0.0)
     lam, Q = ritz_qep(w2, VP.T @ (Kf[Pc][:, Pc] @ VP), VP.T @ (Cf[Pc][:, Pc] @ VP), fmin=fmin, fmax=fmax, cm=cm,
                       rayleigh=rayleigh)
     a = Z @ Q
-    X = _rc(W, a)
+    X = real_times_complex(W, a)
     Xn = normalize_shapes(X)
     if X.shape[1]:
         k = np.argmax(np.abs(Xn), axis=0)
@@ -289,7 +277,7 @@ def projected_cea(rs: RitzSpace, *, K_f: sp.spmatrix, C_f: sp.spmatrix, fmin: fl
     # C_m X = MW Z diag(cm) Q (V^T M X = Q)
     Bm = a * (lam**2 + lam * alpha)[None, :] + (Z @ (cm[:, None] * Q)) * lam[None, :]
     Bk = a * (1.0 + lam * beta)[None, :]
-    R = _rc(MW, Bm) + _rc(KW, Bk)
+    R = real_times_complex(MW, Bm) + real_times_complex(KW, Bk)
     R[Pc] += Kf[Pc][:, Pc] @ X[Pc] + (Cf[Pc][:, Pc] @ X[Pc]) * lam[None, :]
     nC2 = norms["C_sparse"] ** 2
     if modal_zeta is not None and q:

@@ -40,7 +40,10 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from oracle.fe.ritz import _rc, _support, ritz_qep
+from oracle.fe.ritz import ritz_qep
+from oracle.fe.static_ooc import build_static_basis_ooc
+from oracle.fe.static_rhs import correction_rhs, n_corrections
+from oracle.linalg import nonzero_rows, real_times_complex, symmetric_part
 
 __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA",
            "energy_shares"]
@@ -128,7 +131,7 @@ class StaticBasis:
 def static_dofs(model) -> np.ndarray:
     """The DOFs ``P`` a realisation changes: rows of the lining matrices and every contact-pair DOF."""
     p = model.pairs
-    parts = [_support(sp.csr_matrix(K)) for K in model.K_lining]
+    parts = [nonzero_rows(sp.csr_matrix(K)) for K in model.K_lining]
     parts += [p.pad_dof, p.rotor_dof, p.pad_xy.ravel(), p.rotor_xy.ravel()]
     return np.unique(np.concatenate(parts).astype(np.int64))
 
@@ -186,27 +189,22 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     c0 = model.lining_coefficients(model.spec["pads.lining.E_x"], model.spec["pads.lining.E_z"],
                                    model.spec["pads.lining.G_xz"])
     say(f"attachment modes ({npair} pair loads, {len(model.K_lining)} x {m} lining corrections)")
-    n_corr_all = npair + len(model.K_lining) * m
+    n_corr_all = n_corrections(model, m)
     if out_of_core is None:
         out_of_core = n * n_corr_all * 8 > IN_RAM_BYTES
     if out_of_core:
         if enrich:
             raise ValueError(f"enrich={enrich!r}: the out-of-core build (n = {n}, {n_corr_all} corrections) makes "
                              "only the first-order basis; use enrich=() or out_of_core=False")
-        from oracle.fe.static_ooc import build_static_basis_ooc
-
-        f = build_static_basis_ooc(model, nom, P=P, c0=c0, rank_tol=rank_tol, chunk=ooc_chunk, directory=workdir,
-                                   say=say)
-        d = f.pop("_diag")
+        f, d = build_static_basis_ooc(model, nom, P=P, c0=c0, rank_tol=rank_tol, chunk=ooc_chunk,
+                                      directory=workdir, say=say)
         N = int(f["T"].shape[1])
         return StaticBasis(**f, diagnostics={
             "p": int(P.size), "n_pairs": int(npair), "n_corrections": d["n_corrections"],
             "n_attachment": d["n_attachment"], "n_second_order": 0, "basis_size": N, "fcut_hz": float(fcut_hz),
             "rank_tol": float(rank_tol), "enrich": [], "t_solves_s": d["t_solves_s"], "t_basis_s": d["t_basis_s"],
             "t_total_s": time.perf_counter() - t0, "out_of_core": True})
-    from oracle.fe.static_ooc import _rhs
-
-    F = _rhs(model, Phi, c0, 0, npair + len(model.K_lining) * m)
+    F = correction_rhs(model, Phi, c0, 0, n_corr_all)
     S = np.empty_like(F)
     for j in range(0, F.shape[1], chunk):
         S[:, j:j + chunk] = np.asarray(nom.factor.solve(F[:, j:j + chunk])).reshape(n, -1)
@@ -249,7 +247,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
             X -= Phi @ (MPhi.T @ X)
         del MTs
         MX = np.asarray(M @ X)
-        ev, U = np.linalg.eigh(_sym(X.T @ MX))
+        ev, U = np.linalg.eigh(symmetric_part(X.T @ MX))
         keep2 = ev > enrich_tol
         Ts = np.hstack([Ts, X @ (U[:, keep2] / np.sqrt(ev[keep2])[None, :])])
         del X, MX, U
@@ -266,19 +264,19 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     say("reduced forms")
     Kr_fixed = T.T @ np.asarray(model.K_fixed @ T)
     T_P = T[P]
-    Klin = np.stack([_sym(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)) for Kk in model.K_lining])
+    Klin = np.stack([symmetric_part(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)) for Kk in model.K_lining])
     groups = np.asarray(model.dof_group)
     ng = int(groups.max()) + 1
     # groups 1.. in single precision (shares to ~1e-6); group 0 is the total a^H a minus the rest
     Bg = np.empty((ng - 1, T.shape[1], T.shape[1]), dtype=np.float32)
     for g in range(1, ng):
         rows = np.flatnonzero(groups == g)
-        Bg[g - 1] = _sym(T[rows].T @ MT[rows])
+        Bg[g - 1] = symmetric_part(T[rows].T @ MT[rows])
     return StaticBasis(
-        T=T, P=P, T_P=T_P, K_fixed=_sym(Kr_fixed), K_lining=Klin,
+        T=T, P=P, T_P=T_P, K_fixed=symmetric_part(Kr_fixed), K_lining=Klin,
         pad_z=T[pairs.pad_dof], rotor_z=T[pairs.rotor_dof],
-        H_MM=_sym(MT.T @ MT), H_MK=MT.T @ K0T, H_KK=_sym(K0T.T @ K0T), MT_P=MT[P], KT_P=K0T[P],
-        H_TT=_sym(T.T @ T), B_groups=Bg, T_obs=T[model.observation_dofs], n_nominal=m,
+        H_MM=symmetric_part(MT.T @ MT), H_MK=MT.T @ K0T, H_KK=symmetric_part(K0T.T @ K0T), MT_P=MT[P], KT_P=K0T[P],
+        H_TT=symmetric_part(T.T @ T), B_groups=Bg, T_obs=T[model.observation_dofs], n_nominal=m,
         K0_sparse=K0,
         diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(n_corr),
                      "n_attachment": int(n_first), "n_second_order": int(n_second), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
@@ -289,7 +287,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
 
 def _qf(x: np.ndarray, A: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``Re(x_j^H A y_j)`` per column ``j`` for real ``A``."""
-    return np.real(np.sum(np.conj(x) * _rc(A, y), axis=0))
+    return np.real(np.sum(np.conj(x) * real_times_complex(A, y), axis=0))
 
 
 def _orthonormal(M, S: np.ndarray, rank_tol: float) -> np.ndarray:
@@ -299,13 +297,9 @@ def _orthonormal(M, S: np.ndarray, rank_tol: float) -> np.ndarray:
     cn = np.sqrt(np.maximum(np.sum(S * MS, axis=0), 1e-300))
     S = S / cn[None, :]
     MS /= cn[None, :]
-    ev, U = np.linalg.eigh(_sym(S.T @ MS))
+    ev, U = np.linalg.eigh(symmetric_part(S.T @ MS))
     keep = ev > rank_tol * ev.max()
     return S @ (U[:, keep] / np.sqrt(ev[keep])[None, :])
-
-
-def _sym(A: np.ndarray) -> np.ndarray:
-    return 0.5 * (A + A.T)
 
 
 def reduced_stiffness(sb: StaticBasis, voigt: np.ndarray, pair_stiffness: np.ndarray) -> np.ndarray:
@@ -333,7 +327,7 @@ def reduced_stiffness(sb: StaticBasis, voigt: np.ndarray, pair_stiffness: np.nda
     a = np.flatnonzero(k)
     Db = sb.pad_z[a] - sb.rotor_z[a]
     Kr = Kr + Db.T @ (k[a][:, None] * Db)
-    return _sym(Kr)
+    return symmetric_part(Kr)
 
 
 @dataclass(frozen=True)
@@ -427,20 +421,20 @@ def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.s
     lam, Q = ritz_qep(om2, ZP.T @ (Kf @ ZP), ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q)), fmin=fmin,
                       fmax=fmax, cm=cm, rayleigh=rayleigh)
     k = lam.size
-    a = _rc(Z, Q)
+    a = real_times_complex(Z, Q)
     # unit full-space 2-norm, phase: the largest observed entry real and positive
     nrm = np.sqrt(np.maximum(_qf(a, sb.H_TT, a), 1e-300))
     a, Q = a / nrm[None, :], Q / nrm[None, :]
     if k:
-        xo = _rc(sb.T_obs, a)
+        xo = real_times_complex(sb.T_obs, a)
         j = np.argmax(np.abs(xo), axis=0)
         ph = xo[j, np.arange(k)]
         g = np.abs(ph) / ph
         a, Q = a * g[None, :], Q * g[None, :]
     # residual R = MT u + K0T v + E_P w (T^T M T = I, so V^T M x = Q and C_m x = MT Z diag(cm) Q)
-    u = a * (lam**2 + lam * alpha)[None, :] + _rc(Z, cm[:, None] * Q) * lam[None, :]
+    u = a * (lam**2 + lam * alpha)[None, :] + real_times_complex(Z, cm[:, None] * Q) * lam[None, :]
     v = a * (1.0 + lam * beta)[None, :]
-    xP = _rc(sb.T_P, a)
+    xP = real_times_complex(sb.T_P, a)
     dK = sp.csr_matrix(dK_PP)
     wv = (dK @ xP) * (1.0 + lam * beta)[None, :] + Kf @ xP + (Cf @ xP) * lam[None, :]
     r2 = (_qf(u, sb.H_MM, u) + 2 * _qf(u, sb.H_MK, v) + _qf(v, sb.H_KK, v)

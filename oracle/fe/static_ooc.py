@@ -9,7 +9,7 @@ float64 memory maps on disk and keeps only ``O(n x chunk) + O(N^2)`` in RAM:
    the chunk and its mass product written to disk (stored transposed, one column per row of the
    map, so both column chunks and row blocks are contiguous runs);
 2. *Gram*, per row block: :math:`G = S^TMS`; the rank cut of the unit-M-norm columns gives
-   :math:`W` (``n_corr`` x ``r``) with :math:`S W` M-orthonormal (as :func:`_orthonormal`);
+   :math:`W` (``n_corr`` x ``r``) with :math:`S W` M-orthonormal (the rank cut of the in-RAM build);
 3. *basis*, per row block: :math:`T' = [\Phi, SW]`; then per column chunk :math:`MT', K_0T',
    K_{fixed}T'` to disk;
 4. *reduced forms*, per row block: every Gram of ``T'`` (the M-Gram, ``K_fixed``, ``H_MM, H_MK,
@@ -35,7 +35,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from oracle.fe.static_basis import _sym
+from oracle.fe.static_rhs import correction_rhs, n_corrections
+from oracle.linalg import symmetric_part
 
 __all__ = ["build_static_basis_ooc", "tall_map"]
 
@@ -65,23 +66,6 @@ def _rows(n: int, block: int):
         yield slice(r0, min(r0 + block, n))
 
 
-def _rhs(model, Phi, c0, j0: int, j1: int) -> np.ndarray:
-    """Columns ``j0:j1`` of ``F = [B, c_1 K_1 Phi, ..., c_k K_k Phi]`` (as the in-RAM build)."""
-    n, m = Phi.shape
-    pairs = model.pairs
-    npair = pairs.n
-    F = np.zeros((n, j1 - j0))
-    jp = np.arange(j0, min(j1, npair))
-    F[pairs.pad_dof[jp], jp - j0] = 1.0
-    F[pairs.rotor_dof[jp], jp - j0] = -1.0
-    for k, (ck, Kk) in enumerate(zip(c0, model.K_lining)):
-        a, b = max(j0, npair + k * m), min(j1, npair + (k + 1) * m)
-        if a < b:
-            i0, i1 = a - npair - k * m, b - npair - k * m
-            F[:, a - j0:b - j0] = ck * np.asarray(sp.csr_matrix(Kk) @ Phi[:, i0:i1])
-    return F
-
-
 def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, chunk: int = 128,
                            row_block: int = ROW_BLOCK, directory: str | None = None, say=None):
     r"""The fields of a :class:`~oracle.fe.static_basis.StaticBasis`, built through disk.
@@ -107,8 +91,11 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
 
     Returns
     -------
-    dict
-        Keyword arguments of ``StaticBasis`` but ``diagnostics``, plus ``"_diag"`` (counts, timings).
+    fields : dict
+        Keyword arguments of ``StaticBasis`` but ``diagnostics``.
+    counts : dict
+        ``n_corrections`` (right-hand sides), ``n_attachment`` (directions kept by the rank cut),
+        ``t_solves_s``, ``t_basis_s`` [s].
     """
     t0 = time.perf_counter()
     say = say or (lambda _s: None)
@@ -118,14 +105,14 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     Phi, MPhi = nom.Phi, nom.MPhi
     n, m = Phi.shape
     pairs = model.pairs
-    ncol = pairs.n + len(model.K_lining) * m
+    ncol = n_corrections(model, m)
     # 1. solves (columns of S and MS stored as rows of St, MSt)
     St = tall_map((ncol, n), directory)
     MSt = tall_map((ncol, n), directory)
     for j0 in range(0, ncol, chunk):
         j1 = min(j0 + chunk, ncol)
         say(f"solves {j0}-{j1} of {ncol}")
-        X = np.asarray(nom.factor.solve(_rhs(model, Phi, c0, j0, j1))).reshape(n, -1)
+        X = np.asarray(nom.factor.solve(correction_rhs(model, Phi, c0, j0, j1))).reshape(n, -1)
         for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice
             X -= Phi @ (MPhi.T @ X)
         St[j0:j1] = X.T
@@ -140,7 +127,7 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         G += s @ ms.T
     del MSt
     cn = np.sqrt(np.maximum(np.diag(G).copy(), 1e-300))
-    ev, U = np.linalg.eigh(_sym(G / np.outer(cn, cn)))
+    ev, U = np.linalg.eigh(symmetric_part(G / np.outer(cn, cn)))
     keep = ev > rank_tol * ev.max()
     W = U[:, keep] / np.sqrt(ev[keep])[None, :] / cn[:, None]
     r_kept = W.shape[1]
@@ -208,13 +195,12 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     T = Tt.T
     T.setflags(write=False)
     return {
-        "T": T, "P": P, "T_P": right(T_P), "K_fixed": _sym(both(Kf_r)),
-        "K_lining": np.stack([_sym(both(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)))
+        "T": T, "P": P, "T_P": right(T_P), "K_fixed": symmetric_part(both(Kf_r)),
+        "K_lining": np.stack([symmetric_part(both(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)))
                               for Kk in model.K_lining]),
-        "pad_z": right(pad_z), "rotor_z": right(rotor_z), "H_MM": _sym(both(H_MM)), "H_MK": both(H_MK),
-        "H_KK": _sym(both(H_KK)), "MT_P": right(MT_P), "KT_P": right(KT_P), "H_TT": _sym(both(H_TT)),
-        "B_groups": np.stack([_sym(both(B)) for B in Bg]).astype(np.float32), "T_obs": right(T_obs),
+        "pad_z": right(pad_z), "rotor_z": right(rotor_z), "H_MM": symmetric_part(both(H_MM)), "H_MK": both(H_MK),
+        "H_KK": symmetric_part(both(H_KK)), "MT_P": right(MT_P), "KT_P": right(KT_P), "H_TT": symmetric_part(both(H_TT)),
+        "B_groups": np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32), "T_obs": right(T_obs),
         "n_nominal": m, "K0_sparse": K0,
-        "_diag": {"n_corrections": int(ncol), "n_attachment": int(r_kept), "t_solves_s": t_solve, "t_basis_s": t_basis},
-    }
+    }, {"n_corrections": int(ncol), "n_attachment": int(r_kept), "t_solves_s": t_solve, "t_basis_s": t_basis}
 

@@ -30,8 +30,8 @@ full-space residuals:
             D = \mathrm{diag}(K)^{-1/2},
 
   with the left residual :math:`s = P(\tilde\lambda)^Hy` (``estimator="scaled"``, default;
-  :func:`second_order_measure`), and the *effectivity* :math:`\kappa` calibrated offline by
-  leave-one-out over the training points (:func:`loo_effectivity`: the smallest ratio
+  :func:`~oracle.rom.measures.second_order_measure`), and the *effectivity* :math:`\kappa` calibrated offline by
+  leave-one-out over the training points (:func:`~oracle.rom.effectivity.loo_effectivity`: the smallest ratio
   :math:`\mu/|\tilde\lambda-\lambda|` over the band modes of each point's ROM built without that
   point), divided by a safety factor (2). Why: the basis holds right *and* left vectors, and the
   error of such a Galerkin Ritz value is :math:`\approx |s^HP(\lambda)^{-1}_\perp r|/|y^HP'x|`
@@ -55,7 +55,7 @@ the full solver, 4e-10 (1e-14 relative), is the full solver's own round-off (its
 within 2.3e-12 relative of Rayleigh-quotient-refined ones on the coarse brake), so its ratio
 (1.9e-11 instead of the 1e-6 or more of every other mode) set :math:`\kappa`, the estimate came
 out 1e3-1e5 times too large on lightly damped stable modes, and the control accepted 0 of 6
-realisations. Pairs closer than :data:`LOO_NOISE_FLOOR` (1e-11) :math:`|\lambda|` are now left out
+realisations. Pairs closer than :data:`~oracle.rom.effectivity.LOO_NOISE_FLOOR` (1e-11) :math:`|\lambda|` are now left out
 (test: a decoupled oscillator added to the chain model).
 
 **Why the backward error alone missed a 9.7 % real-part error** (``benchmarks/rom_speed.py``, coarse
@@ -102,7 +102,7 @@ rejection on held-out points with a 6-point and deliberately weak 3- and 2-point
 chain model. With the lumped calliper and bracket as rigid bodies, a basis of band vectors alone
 carried spurious Ritz values in the band (no exact eigenvalue near them), which the control
 rejected as it should; the nominal modes below the band in the basis removed them
-(:func:`oracle.rom.modes_below`).
+(:func:`oracle.rom.basis.modes_below`).
 With ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and,
 if it may be unstable, :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)`
 (first order: falls back almost always). One rejected mode sends the realisation to the full
@@ -118,120 +118,18 @@ from dataclasses import dataclass
 from typing import Callable, Mapping
 
 import numpy as np
-import scipy.linalg as sla
 
 from oracle.cea import CEAResult, as_qep, match_eigenvalues
 from oracle.cea.qep import band_mask
 
-from oracle.rom.offline import ReducedBasis, full_oracle, m_orthonormal_extend
+from oracle.linalg import real_times_complex
+from oracle.rom.basis import ReducedBasis, full_oracle, m_orthonormal_extend
+from oracle.rom.measures import eigenpair_errors, reduced_eigentriplets, second_order_measure
 from oracle.rom.parametric import ParametricQEP
-from oracle.rom.residual import _rc, jacobi_weights, reduced_errors, residual_forms
+from oracle.rom.residual import jacobi_weights, reduced_errors, residual_forms
+from oracle.rom.settings import LOO_KEYS, RomSettings
 
-__all__ = ["RomOracle", "RomRecord", "RomSolve", "reduced_eigentriplets", "eigenpair_errors", "loo_effectivity",
-           "second_order_measure", "ESTIMATORS", "LOO_KEYS", "LOO_NOISE_FLOOR"]
-
-#: error estimators of the online control: ``"scaled"`` (default), :math:`\|Dr\|\|Ds\|/|y^HP'x|`
-#: over its effectivity; ``"product"``, :math:`\epsilon\eta` over its effectivity (module docstring)
-ESTIMATORS = ("scaled", "product")
-#: relative difference below which a leave-one-out pair is the reference's round-off, not the ROM's
-#: error: the full-space solver's eigenvalues were within 2.3e-12 relative of Rayleigh-quotient-refined
-#: ones on the coarse FE brake (1-3 kHz), and on the default mesh a mode the basis holds exactly
-#: (7695 Hz, backward error 1e-14) differed from them by 1e-14 relative, its measure by 1e-19: such a
-#: pair made the minimum ratio, hence the effectivity, 1e4-1e5 times too small (module docstring)
-LOO_NOISE_FLOOR = 1e-11
-#: the basis diagnostics key holding each estimator's leave-one-out effectivity
-LOO_KEYS = {"scaled": "loo_effectivity_scaled", "product": "loo_effectivity"}
-
-
-def reduced_eigentriplets(M: np.ndarray, C: np.ndarray, K: np.ndarray):
-    r"""Finite eigenvalues with right *and* left eigenvectors of a small dense QEP, ``M`` invertible.
-
-    Standard companion matrix :math:`A = [[0, I], [-M^{-1}K, -M^{-1}C]]` (one LAPACK ``geev``, much
-    faster than QZ; the reduced mass :math:`V^TMV` of an M-orthonormal basis is the identity). A left
-    eigenvector :math:`w = (w_1, w_2)` of :math:`A` gives the left eigenvector
-    :math:`y = M^{-1}w_2` of the QEP, :math:`y^HP(\lambda) = 0`. Scaled by
-    :math:`\gamma = \sqrt{\|K\|/\|M\|}` (:math:`\lambda = \gamma\mu`) for balance.
-
-    Returns
-    -------
-    lam : ndarray, shape (2r,) ; Q, W : ndarray, shape (r, 2r) (right, left)
-    """
-    n = M.shape[0]
-    nM, nK = np.linalg.norm(M), np.linalg.norm(K)
-    gamma = np.sqrt(nK / nM) if nM > 0 and nK > 0 else 1.0
-    Mi = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-(Mi @ K) / gamma**2, -(Mi @ C) / gamma]])
-    mu, VL, VR = sla.eig(A, left=True, right=True, check_finite=False)
-    lam = gamma * mu
-    return lam, VR[:n], Mi @ VL[n:]
-
-
-def _spmm(A, X):
-    """Real sparse times complex dense, as one real product (no complex upcast of ``A``)."""
-    k = X.shape[1]
-    Y = A @ np.hstack([X.real, X.imag])
-    return Y[:, :k] + 1j * Y[:, k:]
-
-
-def eigenpair_errors(qep, lam: np.ndarray, X: np.ndarray, Y: np.ndarray):
-    r"""Backward errors and first-order eigenvalue error bounds of approximate eigentriplets.
-
-    Parameters
-    ----------
-    qep : QEP
-        Full matrices.
-    lam : ndarray, shape (k,) ; X, Y : ndarray, shape (n, k)
-        Approximate eigenvalues, right and left vectors (any scaling).
-
-    Returns
-    -------
-    eta : ndarray (k,) [-]
-        Relative backward errors (as :func:`oracle.cea.backward_errors`).
-    bound : ndarray (k,) [1/s]
-        :math:`\epsilon = \|P(\lambda)x\|\|y\|/(\|x\|\,|y^HP'(\lambda)x|)` (module docstring).
-    """
-    if lam.size == 0:
-        z = np.zeros(0)
-        return z, z
-    MX, CX, KX = _spmm(qep.M, X), _spmm(qep.C, X), _spmm(qep.K, X)
-    L = lam[None, :]
-    R = L**2 * MX + L * CX + KX
-    nM, nC, nK = (np.linalg.norm(A.data) for A in (qep.M, qep.C, qep.K))
-    al = np.abs(lam)
-    xn, yn = np.linalg.norm(X, axis=0), np.linalg.norm(Y, axis=0)
-    rn = np.linalg.norm(R, axis=0)
-    eta = rn / ((al**2 * nM + al * nC + nK) * xn)
-    den = np.abs(np.einsum("ij,ij->j", np.conj(Y), 2 * L * MX + CX))
-    bound = rn * yn / (xn * np.where(den > 0, den, np.finfo(float).tiny))
-    return eta, bound
-
-
-def second_order_measure(qep, lam: np.ndarray, X: np.ndarray, Y: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    r"""The error measure :math:`\|Dr\|\,\|Ds\|/|y^HP'(\lambda)x|` of approximate eigentriplets [1/s].
-
-    :math:`r = P(\lambda)x`, :math:`s = P(\lambda)^Hy` (right and left residuals), :math:`D` the row
-    scaling ``weights`` (:func:`oracle.rom.residual.jacobi_weights`); invariant to the scaling of ``x``
-    and ``y`` (module docstring, "error estimate").
-
-    Parameters
-    ----------
-    qep : QEP
-    lam : ndarray, shape (k,) ; X, Y : ndarray, shape (n, k)
-    weights : ndarray, shape (n,)
-
-    Returns
-    -------
-    ndarray, shape (k,) [1/s]
-    """
-    if lam.size == 0:
-        return np.zeros(0)
-    L = lam[None, :]
-    R = L**2 * _spmm(qep.M, X) + L * _spmm(qep.C, X) + _spmm(qep.K, X)
-    Lc = np.conj(L)
-    S = Lc**2 * _spmm(qep.M.T.tocsr(), Y) + Lc * _spmm(qep.C.T.tocsr(), Y) + _spmm(qep.K.T.tocsr(), Y)
-    d = np.asarray(weights, float)[:, None]
-    den = np.abs(np.einsum("ij,ij->j", np.conj(Y), 2 * L * _spmm(qep.M, X) + _spmm(qep.C, X)))
-    return np.linalg.norm(d * R, axis=0) * np.linalg.norm(d * S, axis=0) / np.where(den > 0, den, np.finfo(float).tiny)
+__all__ = ["RomOracle", "RomRecord", "RomSolve"]
 
 
 @dataclass(frozen=True)
@@ -250,13 +148,14 @@ class RomSolve:
     backward_error : ndarray [-]
         Indicator :math:`\\eta`.
     bound : ndarray [1/s]
-        First-order eigenvalue error bound :math:`\\epsilon` (see :func:`eigenpair_errors`).
+        First-order eigenvalue error bound :math:`\\epsilon` (see :func:`~oracle.rom.measures.eigenpair_errors`).
     estimate : ndarray [1/s]
         Second-order error estimate: the estimator's measure over the effectivity :math:`\\kappa`
         (module docstring).
     accepted : ndarray of bool
     measure : ndarray [1/s] or None
-        The scaled two-sided measure :math:`\\|Dr\\|\\|Ds\\|/|y^HP'x|` (:func:`second_order_measure`), when formed.
+        The scaled two-sided measure :math:`\\|Dr\\|\\|Ds\\|/|y^HP'x|` (:func:`~oracle.rom.measures.second_order_measure`),
+        when formed.
     """
 
     eigenvalues: np.ndarray
@@ -323,109 +222,73 @@ class RomOracle:
     problem : ParametricQEP
     basis : ReducedBasis or ndarray (n, r)
         M-orthonormal basis (from :func:`oracle.rom.train_basis`).
-    fmin, fmax : float [Hz]
-        Band of returned modes.
-    ftol : float
-        Frequency tolerance on :math:`\\epsilon/\\Im\\lambda` (``control="bound"``).
-    rtol_real, real_floor : float
-        Real-part tolerance and its floor (module docstring).
-    fallback : bool
-        Call the full oracle when a mode fails (else return the ROM answer and record the failure).
-    enrich : bool
-        Add the fallback's eigenvectors to the basis.
+    settings : RomSettings
+        Band, acceptance test, tolerances and estimator (:class:`~oracle.rom.settings.RomSettings`).
     full_solver : callable, optional
-        ``params -> CEAResult`` with shapes on all DOFs (default the full-space solver).
+        ``params -> CEAResult`` with shapes on all DOFs (default the full-space solver,
+        :func:`oracle.rom.basis.full_oracle` with ``settings.seed``).
     observation_dofs : array_like of int, optional
         Rows kept in the returned mode shapes (default all).
-    seed : int
-        Start vectors of the default full solver.
-    control : {"indicator", "bound"}
-        Acceptance test (module docstring): backward error below ``indicator_tol`` (default), or the
-        eigenvalue error bound within ``ftol`` / ``rtol_real`` (safe, falls back far more often).
-    indicator_tol : float [-], optional
-        Tolerance on the backward error :math:`\\eta`; default ``indicator_factor`` times the largest
-        :math:`\\eta` of the ROM modes paired with the full solution at the basis' training points (its
-        residual floor, stored in
-        :attr:`training_floor`): a realisation is accepted when its residuals stay within that factor
-        of what the basis achieves where it is exact up to the POD truncation.
-    indicator_factor : float
-    max_damping_ratio : float
-        Modes with :math:`|\\Re\\lambda| > \\zeta_{max}|\\lambda|` are dropped, as the full-space
-        solver's search region does (its default 0.15); heavily damped Ritz values there are not
-        squeal candidates and were never in the training snapshots.
-    min_modes : int, optional
-        Fall back when the ROM finds fewer band modes (a mode the basis misses cannot be seen by
-        residuals); default one less than the fewest in ``[fmin, fmax]`` at the training points.
-    estimator : {"scaled", "product"}
-        The measure behind the error estimate (module docstring): the scaled two-sided residuals
-        (default) or the product of the first-order bound and the backward error.
     weights : ndarray, shape (n,), optional
         Row scaling of the ``"scaled"`` measure; default :func:`oracle.rom.residual.jacobi_weights` of
         the problem's stiffness at ``{}`` (its default parameters) or, if those are incomplete, at the
         basis' first training point.
-    effectivity : float, optional
-        :math:`\\kappa` of the error estimate before the safety factor; default the basis'
-        leave-one-out value for the estimator (``basis.diagnostics[LOO_KEYS[estimator]]``,
-        :func:`loo_effectivity`), or 1 when the basis has none (for ``"product"`` an estimate thousands
-        of times too large on the FE brake; the ``"scaled"`` measure is of the size of the error).
-    safety : float
-        The effectivity used is ``effectivity / safety`` (stored in :attr:`effectivity`).
+
+    Attributes
+    ----------
+    settings : RomSettings
     residual : {"reduced", "explicit"}
-        How the full-space residuals are formed: from offline reduced forms
-        (:mod:`oracle.rom.residual`, default: no size-``n`` work per realisation; the forms cost one
-        blocked QR of an ``n x (g r)`` matrix per basis, redone after an enrichment), or explicitly
-        from the assembled full matrices and lifted vectors (:func:`eigenpair_errors`). A problem
-        with a remainder but no ``remainder_dofs`` is always handled explicitly.
+        ``settings.residual``, or ``"explicit"`` for a problem with a remainder but no
+        ``remainder_dofs``.
+    indicator_tol : float [-]
+        ``settings.indicator_tol``, or ``indicator_factor`` times :attr:`training_floor`.
+    training_floor : float [-]
+        Largest backward error of the ROM modes paired with the full solution at the basis' training
+        points (NaN when ``settings.indicator_tol`` was given): the residual floor of the basis where it
+        is exact up to the POD truncation.
+    min_modes : int
+        ``settings.min_modes``, or one less than the fewest band modes at the training points.
+    effectivity : float
+        :math:`\\kappa` after the safety factor: ``settings.effectivity`` (default the basis'
+        leave-one-out value for the estimator, ``basis.diagnostics[LOO_KEYS[estimator]]``, or 1 when
+        the basis has none: for ``"product"`` an estimate thousands of times too large on the FE
+        brake; the ``"scaled"`` measure is of the size of the error) divided by ``settings.safety``.
+    weights : ndarray, shape (n,) or None
+        Row scaling of the scaled measure (``None`` for ``estimator="product"``).
+    V : ndarray, shape (n, r)
+        The current basis (read-only; replaced when an enrichment adds vectors).
+    records : list of RomRecord
+        One per :meth:`solve` call.
     """
 
-    def __init__(self, problem: ParametricQEP, basis, *, fmin: float, fmax: float, ftol: float = 1e-3,
-                 rtol_real: float = 0.05, real_floor: float = 1e-4, fallback: bool = True, enrich: bool = True,
+    def __init__(self, problem: ParametricQEP, basis, settings: RomSettings, *,
                  full_solver: Callable[[Mapping[str, float]], CEAResult] | None = None, observation_dofs=None,
-                 seed: int = 0, control: str = "indicator", indicator_tol: float | None = None,
-                 indicator_factor: float = 10.0, min_modes: int | None = None, max_damping_ratio: float = 0.15,
-                 effectivity: float | None = None, safety: float = 2.0, residual: str = "reduced",
-                 estimator: str = "scaled", weights: np.ndarray | None = None):
-        if residual not in ("reduced", "explicit"):
-            raise ValueError(f"residual must be 'reduced' or 'explicit', got {residual!r}")
+                 weights: np.ndarray | None = None):
+        if not isinstance(settings, RomSettings):
+            raise TypeError(f"settings must be a RomSettings, got {type(settings).__name__}")
+        self.settings = settings
+        residual = settings.residual
         if residual == "reduced" and problem.remainder is not None and problem.remainder_dofs is None:
             residual = "explicit"
         self.residual = residual
-        if control not in ("indicator", "bound"):
-            raise ValueError(f"control must be 'indicator' or 'bound', got {control!r}")
-        if indicator_tol is not None and not indicator_tol > 0:
-            raise ValueError(f"indicator_tol must be > 0, got {indicator_tol}")
-        if not indicator_factor >= 1:
-            raise ValueError(f"indicator_factor must be >= 1, got {indicator_factor}")
-        if not 0 < max_damping_ratio < 1:
-            raise ValueError(f"max_damping_ratio must lie in (0, 1), got {max_damping_ratio}")
-        self.control, self.max_damping_ratio = control, float(max_damping_ratio)
-        if not (0 <= fmin < fmax):
-            raise ValueError(f"need 0 <= fmin < fmax, got fmin={fmin} Hz, fmax={fmax} Hz")
-        for name, v in (("ftol", ftol), ("rtol_real", rtol_real), ("real_floor", real_floor)):
-            if not v > 0:
-                raise ValueError(f"{name} must be > 0, got {v}")
-        if estimator not in ESTIMATORS:
-            raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
-        self.estimator = estimator
+        effectivity = settings.effectivity
         if effectivity is None:
-            effectivity = basis.diagnostics.get(LOO_KEYS[estimator]) if isinstance(basis, ReducedBasis) else None
+            effectivity = basis.diagnostics.get(LOO_KEYS[self.estimator]) if isinstance(basis, ReducedBasis) else None
             effectivity = 1.0 if effectivity is None else effectivity
-        if not (effectivity > 0 and safety >= 1):
-            raise ValueError(f"need effectivity > 0 and safety >= 1, got {effectivity}, {safety}")
-        #: effectivity after the safety factor: estimate = bound * backward error / effectivity
-        self.effectivity = float(effectivity) / float(safety)
+        if not effectivity > 0:
+            raise ValueError(f"need effectivity > 0 and safety >= 1, got {effectivity}, {settings.safety}")
+        #: effectivity after the safety factor: estimate = measure / effectivity
+        self.effectivity = float(effectivity) / float(settings.safety)
         self.problem = problem
         V = basis.V if isinstance(basis, ReducedBasis) else np.asarray(basis, float)
         if V.ndim != 2 or V.shape[0] != problem.n:
             raise ValueError(f"basis must have shape ({problem.n}, r), got {V.shape}")
-        self.fmin, self.fmax = float(fmin), float(fmax)
-        self.ftol, self.rtol_real, self.real_floor = ftol, rtol_real, real_floor
-        self.fallback, self.enrich = fallback, enrich
-        self.full_solver = full_solver or full_oracle(problem, fmin=fmin, fmax=fmax, seed=seed)
+        self.full_solver = full_solver or full_oracle(problem, fmin=settings.fmin, fmax=settings.fmax,
+                                                      seed=settings.seed)
         self.observation_dofs = None if observation_dofs is None else np.asarray(observation_dofs, np.int64)
         self.records: list[RomRecord] = []
         self.weights = None
-        if estimator == "scaled":
+        if self.estimator == "scaled":
             if weights is None:
                 try:
                     K = problem.matrices({}, remainder=None)[2]
@@ -443,18 +306,63 @@ class RomOracle:
         self._set_basis(V)
         train = basis.training_points if isinstance(basis, ReducedBasis) else ()
         self.training_floor = float("nan")
+        indicator_tol = settings.indicator_tol
         if indicator_tol is None:
             if not train:
                 raise ValueError("indicator_tol is needed when the basis carries no training points")
             self.indicator_tol = np.inf  # no fallback while the training floor itself is measured
             self.training_floor = max(self._floor_at(p, r) for p, r in zip(train, basis.training_results))
-            indicator_tol = indicator_factor * self.training_floor
+            indicator_tol = settings.indicator_factor * self.training_floor
         self.indicator_tol = float(indicator_tol)
+        min_modes = settings.min_modes
         if min_modes is None:
-            counts = [int(np.sum((r.frequency_hz >= fmin) & (r.frequency_hz <= fmax)))
+            counts = [int(np.sum((r.frequency_hz >= self.fmin) & (r.frequency_hz <= self.fmax)))
                       for r in basis.training_results] if isinstance(basis, ReducedBasis) else []
             min_modes = max(min(counts) - 1, 0) if counts else 0
         self.min_modes = int(min_modes)
+
+    # the settings that are used as given
+    @property
+    def fmin(self) -> float:
+        """Lower end of the band [Hz]."""
+        return float(self.settings.fmin)
+
+    @property
+    def fmax(self) -> float:
+        """Upper end of the band [Hz]."""
+        return float(self.settings.fmax)
+
+    @property
+    def ftol(self) -> float:
+        return self.settings.ftol
+
+    @property
+    def rtol_real(self) -> float:
+        return self.settings.rtol_real
+
+    @property
+    def real_floor(self) -> float:
+        return self.settings.real_floor
+
+    @property
+    def fallback(self) -> bool:
+        return self.settings.fallback
+
+    @property
+    def enrich(self) -> bool:
+        return self.settings.enrich
+
+    @property
+    def control(self) -> str:
+        return self.settings.control
+
+    @property
+    def max_damping_ratio(self) -> float:
+        return float(self.settings.max_damping_ratio)
+
+    @property
+    def estimator(self) -> str:
+        return self.settings.estimator
 
     def _floor_at(self, params, reference: CEAResult) -> float:
         """Largest backward error of the ROM modes paired (within 1e-3 |lambda|) with a reference's."""
@@ -473,7 +381,7 @@ class RomOracle:
     def lift(self, rs: "RomSolve", dofs=None) -> np.ndarray:
         """Mode shapes :math:`Vq` of a :class:`RomSolve` on ``dofs`` (default all), shape (len(dofs), k)."""
         V = self.V if dofs is None else self.V[np.asarray(dofs, np.int64)]
-        return _rc(V, rs.coordinates)
+        return real_times_complex(V, rs.coordinates)
 
     @property
     def basis_size(self) -> int:
@@ -501,9 +409,9 @@ class RomOracle:
         if self.forms is not None:
             eta, bound, xn, measure = reduced_errors(self.forms, self.problem, th, rem, lam, Q, W, Mr, Cr)
             Q = Q / np.where(xn > 0, xn, 1.0)[None, :]
-            X = _rc(self.V if obs is None else self.V[obs], Q)
+            X = real_times_complex(self.V if obs is None else self.V[obs], Q)
         else:
-            X, Y = _rc(self.V, Q), _rc(self.V, W)
+            X, Y = real_times_complex(self.V, Q), real_times_complex(self.V, W)
             qep = as_qep(*self.problem.matrices(params, theta=th, remainder=rem))
             eta, bound = eigenpair_errors(qep, lam, X, Y)
             measure = (second_order_measure(qep, lam, X, Y, self.weights) if self.weights is not None
@@ -592,66 +500,3 @@ class RomOracle:
                         t_rom_s=t_rom, t_total_s=time.perf_counter() - t0)
         self.records.append(rec)
         return result, rec
-
-
-def loo_effectivity(problem: ParametricQEP, snapshots, training_points, training_results, *, fmin: float,
-                    fmax: float, energy: float, max_rank: int | None = None, match_tol: float = 0.02,
-                    extra_vectors: np.ndarray | None = None, weights: np.ndarray | None = None,
-                    noise_floor: float = LOO_NOISE_FLOOR) -> dict:
-    r"""Effectivity :math:`\kappa` of the error estimate by leave-one-out over the training points.
-
-    For each training point ``k``: the POD basis of the other points' snapshots (same truncation),
-    the ROM at point ``k`` and its true errors against the full solution there; :math:`\kappa_k` is
-    the smallest ratio of an estimator's measure to :math:`|\tilde\lambda-\lambda|` over the paired
-    modes in ``[fmin, fmax]`` (pairs farther apart than ``match_tol`` :math:`|\lambda|` are left out:
-    a mode the reduced basis misses is ``min_modes``' business; so are pairs closer than
-    ``noise_floor`` :math:`|\lambda|`, whose difference is the reference solver's own round-off, not
-    the ROM's error), for both estimators
-    (:data:`ESTIMATORS`): :math:`\epsilon\eta` and the scaled measure (``weights`` as in
-    :class:`RomOracle`). No full solve: it reuses the training ones.
-
-    Parameters
-    ----------
-    snapshots : sequence of ndarray (n, s_k)
-        Complex snapshots of each training point (right, and left, vectors).
-    training_points, training_results : sequences of the same length >= 2
-    extra_vectors : ndarray (n, p), optional
-        Real vectors the online basis holds besides the snapshots (:func:`oracle.rom.modes_below`):
-        added to every leave-one-out basis, so the calibration sees the basis it is applied to.
-    weights : ndarray (n,), optional
-        Row scaling of the scaled measure (default as :class:`RomOracle`).
-    noise_floor : float
-        Relative eigenvalue difference below which a pair is left out (:data:`LOO_NOISE_FLOOR`).
-
-    Returns
-    -------
-    dict
-        ``loo_effectivity`` (:math:`\epsilon\eta`, min over points), ``loo_effectivity_per_point``,
-        ``loo_effectivity_scaled`` and ``loo_effectivity_scaled_per_point`` (the scaled measure),
-        ``loo_max_error`` (largest paired error per point) [1/s].
-    """
-    from oracle.rom.offline import pod_basis
-
-    if len(snapshots) < 2:
-        raise ValueError(f"leave-one-out needs at least 2 training points, got {len(snapshots)}")
-    M = problem.matrices(dict(training_points[0]), remainder=None)[0]
-    per, per_s, worst = [], [], []
-    for k in range(len(snapshots)):
-        W = np.hstack([w for i, w in enumerate(snapshots) if i != k])
-        W = np.hstack([W.real, W.imag] + ([] if extra_vectors is None else [np.asarray(extra_vectors, float)]))
-        V, _ = pod_basis(W, M, energy=energy, max_rank=max_rank)
-        rom = RomOracle(problem, V, fmin=fmin, fmax=fmax, indicator_tol=1.0, min_modes=0, fallback=False,
-                        effectivity=1.0, safety=1.0, residual="explicit", weights=weights)  # one solve: no forms
-        rs = rom.rom_solve(dict(training_points[k]))
-        ref = training_results[k].eigenvalues
-        ref = ref[(ref.imag >= 2 * np.pi * fmin) & (ref.imag <= 2 * np.pi * fmax)]
-        i, j = match_eigenvalues(ref, rs.eigenvalues)
-        err = np.abs(rs.eigenvalues[j] - ref[i])
-        ok = (err <= match_tol * np.abs(ref[i])) & (err > noise_floor * np.abs(ref[i]))
-        e = np.maximum(err[ok], np.finfo(float).tiny)
-        per.append(float(np.min(rs.bound[j[ok]] * rs.backward_error[j[ok]] / e, initial=np.inf)))
-        per_s.append(float(np.min(rs.measure[j[ok]] / e, initial=np.inf)))
-        worst.append(float(np.max(err[ok], initial=0.0)))
-    return {"loo_effectivity": float(min(per)), "loo_effectivity_per_point": per,
-            "loo_effectivity_scaled": float(min(per_s)), "loo_effectivity_scaled_per_point": per_s,
-            "loo_max_error": worst}

@@ -46,6 +46,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from oracle.linalg import real_times_complex
 from oracle.rom.parametric import TARGETS, ParametricQEP
 
 __all__ = ["ResidualForms", "residual_forms", "term_groups", "reduced_errors", "jacobi_weights"]
@@ -178,7 +179,7 @@ def _stack_qr(R: np.ndarray, B: np.ndarray) -> np.ndarray:
 def _trc(R: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Upper-triangular (square) real ``R`` times complex ``X`` by one BLAS ``trmm`` (else a product)."""
     if R.shape[0] != R.shape[1]:
-        return _rc(R, X)
+        return real_times_complex(R, X)
     k = X.shape[1]
     # R.T is Fortran-ordered (no copy): R @ B as op(R.T) @ B with trans_a
     Y = sla.blas.dtrmm(1.0, R.T, np.hstack([X.real, X.imag]), lower=1, trans_a=1)
@@ -248,13 +249,6 @@ def _restrict(forms: ResidualForms, A) -> sp.csr_matrix:
     return sp.csr_matrix((A.data, (i, j)), shape=(s, s))
 
 
-def _rc(A: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Real matrix times complex matrix as one real product."""
-    k = X.shape[1]
-    Y = A @ np.hstack([X.real, X.imag])
-    return Y[:, :k] + 1j * Y[:, k:]
-
-
 def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[str, float],
                    remainder: Mapping | None, lam: np.ndarray, Q: np.ndarray, W: np.ndarray,
                    Mr: np.ndarray, Cr: np.ndarray):
@@ -305,7 +299,7 @@ def reduced_errors(forms: ResidualForms, problem: ParametricQEP, theta: Mapping[
     rem = {key: A for key, A in rem.items() if A.nnz}
     extra = None
     if rem:
-        VSQ = _rc(forms.VS, Q)
+        VSQ = real_times_complex(forms.VS, Q)
         extra = sum((lam[None, :] ** _POWER[key]) * (A @ VSQ) for key, A in rem.items())
     rn2 = _norm2(forms.R, forms.R_all, forms.BS, U, extra)
     rn = np.sqrt(rn2)
@@ -340,7 +334,7 @@ def _norm2(R: np.ndarray, R_all: np.ndarray | None, BS: np.ndarray, U: np.ndarra
 
     if extra is None and (R_all is not None or not BS.shape[0]):
         return sq(_trc(R if R_all is None else R_all, U))
-    rs = _rc(BS, U)
+    rs = real_times_complex(BS, U)
     if extra is not None:
         rs = rs + extra
     return sq(_trc(R, U)) + sq(rs)
@@ -360,7 +354,7 @@ def _scaled_norm(forms: ResidualForms, w: np.ndarray, Z: np.ndarray, lam: np.nda
     Ue = np.concatenate([U, UT]).reshape((g + len(t)) * r, k)
     extra = None
     if rem:
-        VSZ = _rc(forms.VS, Z)
+        VSZ = real_times_complex(forms.VS, Z)
         lp = np.conj(lam) if left else lam
         extra = forms.weights[forms.rows][:, None] * sum(
             (lp[None, :] ** _POWER[key]) * ((A.T if left else A) @ VSZ) for key, A in rem.items())

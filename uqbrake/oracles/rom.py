@@ -172,7 +172,7 @@ class FEBrakeRomOracle:
 
     def _train(self, model, problem):
         """Offline stage: full solves (right and left vectors) at the training points, POD, floor."""
-        from oracle.rom import LOO_KEYS, RomOracle, modes_below, train_basis
+        from oracle.rom import LOO_KEYS, RomOracle, RomSettings, modes_below, train_basis
 
         fmin, fmax = self.full.band
         seeds = np.random.SeedSequence(int(self.train_seed)).spawn(len(self.training_points))
@@ -184,7 +184,7 @@ class FEBrakeRomOracle:
         basis = train_basis(problem, pts, left=True, fmin=fmin * (1 - self.train_margin),
                             fmax=fmax * (1 + self.train_margin), max_rank=self.basis_size, loo_band=(fmin, fmax),
                             extra_vectors=low)
-        rom = RomOracle(problem, basis, fmin=fmin, fmax=fmax, fallback=False, enrich=False)
+        rom = RomOracle(problem, basis, RomSettings(fmin=fmin, fmax=fmax, fallback=False, enrich=False))
         return {"V": basis.V, "singular_values": basis.singular_values, "training_floor": rom.training_floor,
                 "min_modes": rom.min_modes, "effectivity": basis.diagnostics.get(LOO_KEYS[rom.estimator]),
                 "t_train_s": time.perf_counter() - t0,
@@ -241,7 +241,7 @@ class FEBrakeRomOracle:
 
     def rom(self):
         """The :class:`oracle.rom.RomOracle` of this oracle (trained or loaded once per process)."""
-        from oracle.rom import RomOracle
+        from oracle.rom import RomOracle, RomSettings
 
         ck = (self.key, self.cache_dir, self.tolerance, self.real_tolerance)
         rom = _ROMS.get(ck)
@@ -254,9 +254,10 @@ class FEBrakeRomOracle:
             tol = max(tol, np.finfo(float).tiny)
             kw = {} if self.real_tolerance is None else {"rtol_real": self.real_tolerance}
             fmin, fmax = self.full.band
-            rom = RomOracle(problem, d["V"], fmin=fmin, fmax=fmax, fallback=False, enrich=False,
-                            indicator_tol=tol, min_modes=d["min_modes"], effectivity=d["effectivity"],
-                            observation_dofs=model.observation_dofs, **kw)
+            rom = RomOracle(problem, d["V"], RomSettings(fmin=fmin, fmax=fmax, fallback=False, enrich=False,
+                                                         indicator_tol=tol, min_modes=d["min_modes"],
+                                                         effectivity=d["effectivity"], **kw),
+                            observation_dofs=model.observation_dofs)
             rom.training_floor = float(d["training_floor"])
             rom.offline = d
             rom.energy_forms = energy_forms(model, rom.V)
