@@ -5,6 +5,8 @@
 * :mod:`.loo` — analytic (corrected) leave-one-out error;
 * :mod:`.pce` — sparse PCE (LAR/OMP + OLS, degree and q-norm by LOO, bootstrap);
 * :mod:`.sobol` — Sobol indices (first, total, group, second order) from PCE coefficients;
+* :mod:`.scaling` — the GPs' input box scaling and output standardisation;
+* :mod:`.draws` — joint posterior draws from a multivariate normal;
 * :mod:`.gp` — scikit-learn Matérn GP per output; :mod:`.gp_torch` — all outputs batched in torch;
 * :mod:`.coupling` — remedy for the square-root kink: surrogate of a coupling pair's invariants;
 * :mod:`.classified` — second remedy: stable/unstable classifier plus one regressor per side.
@@ -13,11 +15,13 @@
 from surrogates.basis import FAMILIES, design_matrix, multi_indices, univariate_table
 from surrogates.classified import ClassifiedGrowthSurrogate
 from surrogates.coupling import PairInvariantSurrogate, pair_invariants, pair_roots
+from surrogates.draws import gaussian_draws
 from surrogates.germ import InputMap, germ_family
 from surrogates.gp import GPHyperparameters, GPRegressor
 from surrogates.gp_torch import BatchedGPRegressor
 from surrogates.loo import loo_error, loo_residuals, nested_loo
 from surrogates.pce import PCERegressor
+from surrogates.scaling import BoxScaling
 from surrogates.sobol import group_sobol_from_coefficients, second_order_from_coefficients, sobol_from_coefficients
 
 __all__ = [
@@ -34,6 +38,8 @@ __all__ = [
     "sobol_from_coefficients",
     "group_sobol_from_coefficients",
     "second_order_from_coefficients",
+    "BoxScaling",
+    "gaussian_draws",
     "GPHyperparameters",
     "GPRegressor",
     "BatchedGPRegressor",

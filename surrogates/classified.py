@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, clone
 
+from surrogates.draws import gaussian_draws
+
 __all__ = ["ClassifiedGrowthSurrogate"]
 
 # Fewer samples than this on one side: that side is predicted by the constant mean of its samples.
@@ -137,8 +139,6 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         """
         from scipy import linalg
 
-        from surrogates.gp import _draw
-
         X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
         if self.classifier_ is None:
             return np.full((int(n_draws), X.shape[0]), 1.0 if self.constant_label_ else -1.0)
@@ -154,7 +154,7 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         mean = Ks.T @ (base.y_train_ - base.pi_)
         V = linalg.solve_triangular(base.L_, base.W_sr_[:, None] * Ks, lower=True)
         cov = base.kernel_(Xt) - V.T @ V
-        return sign * _draw(mean, cov, int(n_draws), np.random.default_rng(seed))
+        return sign * gaussian_draws(mean, cov, int(n_draws), np.random.default_rng(seed))
 
     def probability(self, X) -> np.ndarray:
         """Probability of instability :math:`P[\\text{unstable} \\mid x]` from the classifier, shape (n,).

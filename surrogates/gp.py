@@ -24,6 +24,9 @@ import numpy as np
 from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin
 
+from surrogates.draws import gaussian_draws
+from surrogates.scaling import BoxScaling
+
 __all__ = ["GPHyperparameters", "GPRegressor", "JITTER", "matern"]
 
 #: Added to the covariance diagonal of the training points (scikit-learn's ``alpha`` default).
@@ -84,40 +87,7 @@ def matern(X1, X2, length_scale, nu: float = 2.5) -> np.ndarray:
     raise ValueError(f"nu must be 1.5 or 2.5, got {nu}")
 
 
-class _Scaling:
-    """Inputs to the training box [0, 1]^d, outputs to zero mean / unit variance (shared by both GPs)."""
-
-    def _fit_scaling(self, X, y):
-        X = np.asarray(X, dtype=float)
-        if X.ndim != 2:
-            raise ValueError(f"X must have shape (n, d), got {X.shape}")
-        Y = np.asarray(y, dtype=float)
-        self._y_1d = Y.ndim == 1
-        Y = Y.reshape(len(Y), -1)
-        if Y.shape[0] != X.shape[0]:
-            raise ValueError(f"X has {X.shape[0]} rows but y has {Y.shape[0]}")
-        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
-            raise ValueError("X and y must be finite")
-        self.x_offset_ = X.min(axis=0)
-        span = X.max(axis=0) - self.x_offset_
-        self.x_scale_ = np.where(span > 0, span, 1.0)
-        self.y_mean_ = Y.mean(axis=0)
-        # A constant output keeps y_scale_ = 0: its predictions are the constant with zero std
-        # and its draws do not scatter (a GP of all-zero data would otherwise draw at the prior).
-        self.y_scale_ = Y.std(axis=0)
-        self.n_features_in_ = X.shape[1]
-        divisor = np.where(self.y_scale_ > 0, self.y_scale_, 1.0)
-        return (X - self.x_offset_) / self.x_scale_, (Y - self.y_mean_) / divisor
-
-    def _scale_x(self, X):
-        X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
-        return (X - self.x_offset_) / self.x_scale_
-
-    def _out(self, V):
-        return V[..., 0] if self._y_1d else V
-
-
-class GPRegressor(_Scaling, RegressorMixin, BaseEstimator):
+class GPRegressor(BoxScaling, RegressorMixin, BaseEstimator):
     """Independent scikit-learn GPs (Matérn ARD + white noise), one per output column.
 
     Parameters
@@ -234,26 +204,5 @@ class GPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         out = np.empty((int(n_draws), Xs.shape[0], len(self.estimators_)))
         for j in range(len(self.estimators_)):
             mean, cov = self._latent(j, Xs, full_cov=True)
-            out[:, :, j] = _draw(mean, cov, int(n_draws), rng) * self.y_scale_[j] + self.y_mean_[j]
+            out[:, :, j] = gaussian_draws(mean, cov, int(n_draws), rng) * self.y_scale_[j] + self.y_mean_[j]
         return out
-
-
-def _draw(mean, cov, n_draws, rng) -> np.ndarray:
-    """``n_draws`` samples of N(mean, cov), shape (n_draws, n).
-
-    Cholesky with a diagonal jitter of 1e-12, then 1e-10 times the largest posterior variance;
-    if both fail (round-off makes a nearly singular posterior indefinite), the symmetric
-    eigendecomposition with negative eigenvalues set to zero, which adds no variance.
-    """
-    n = mean.shape[0]
-    scale = max(float(np.max(np.diag(cov), initial=0.0)), 0.0)
-    for jitter in (1e-12, 1e-10):
-        try:
-            L = linalg.cholesky(cov + jitter * scale * np.eye(n), lower=True)
-            break
-        except linalg.LinAlgError:
-            continue
-    else:
-        w, V = np.linalg.eigh(0.5 * (cov + cov.T))
-        L = V * np.sqrt(np.maximum(w, 0.0))
-    return mean[None, :] + rng.standard_normal((n_draws, n)) @ L.T

@@ -26,7 +26,9 @@ import math
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 
-from surrogates.gp import JITTER, GPHyperparameters, _Scaling
+from surrogates.draws import gaussian_draws
+from surrogates.gp import JITTER, GPHyperparameters
+from surrogates.scaling import BoxScaling
 
 __all__ = ["BatchedGPRegressor", "OPTIMIZERS"]
 
@@ -134,7 +136,7 @@ def _batched_lbfgs(torch, fun, x0, max_iter, history=10, gtol=1e-6, ftol=1e-12, 
     return x, it
 
 
-class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
+class BatchedGPRegressor(BoxScaling, RegressorMixin, BaseEstimator):
     """All outputs' Matérn GPs fitted as one torch batch (float64).
 
     Parameters
@@ -364,8 +366,6 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
 
     def predict_draws(self, X, n_draws=100, seed=None) -> np.ndarray:
         """Joint posterior draws of the latent function, shape (n_draws, n, m)."""
-        from surrogates.gp import _draw
-
         torch = _torch()
         Xs = self._scale_x(X)
         with torch.no_grad():
@@ -374,5 +374,5 @@ class BatchedGPRegressor(_Scaling, RegressorMixin, BaseEstimator):
         rng = np.random.default_rng(seed)
         out = np.empty((int(n_draws), Xs.shape[0], mean.shape[0]))
         for j in range(mean.shape[0]):
-            out[:, :, j] = _draw(mean[j], cov[j], int(n_draws), rng) * self.y_scale_[j] + self.y_mean_[j]
+            out[:, :, j] = gaussian_draws(mean[j], cov[j], int(n_draws), rng) * self.y_scale_[j] + self.y_mean_[j]
         return out
