@@ -69,16 +69,15 @@ def main(argv=None) -> dict:
     t0 = time.perf_counter()
     if args.cache and os.path.exists(args.cache):
         with open(args.cache, "rb") as fh:
-            model.cache.update(pickle.load(fh))
+            model.cache.restore(pickle.load(fh))
     evaluate(model, {}, None, basis="nominal")  # one-off: nominal modes and factor
     if args.basis != "nominal":
         evaluate(model, {}, None, basis=args.basis)  # one-off: the static basis
     t_once = time.perf_counter() - t0
     if args.cache and not os.path.exists(args.cache):
         with open(args.cache, "wb") as fh:
-            keep = {k: v for k, v in model.cache.items() if k[0] in ("start_size", "nominal_grown")}
             # a CHOLMOD factor does not pickle: the restored model refactorises once
-            pickle.dump({k: (v[0], v[1], None) if k[0] == "nominal_grown" else v for k, v in keep.items()}, fh)
+            pickle.dump(model.cache.portable(), fh)
     rng = np.random.default_rng(args.seed)
     rows = []
     for k in range(args.n):

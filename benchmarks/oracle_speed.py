@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from oracle.factorize import spd_factor
-from oracle.fe.model import build_model, ring_material_D
+from oracle.fe.model import build_model
+from oracle.fe.rotor_material import ring_material_D
 from oracle.fe.realisation import evaluate, realisation_matrices
 from oracle.fe.spec import load_spec
 from uqbrake.run.threads import pin_blas_threads

@@ -115,14 +115,14 @@ def test_chunked_schur_equals_the_dense_one(setup, monkeypatch):
     import oracle.fe.contact as C
 
     m, K, rough = setup
-    m.cache.pop("rotor_schur", None)
+    m.cache.rotor_schur = None
     S0, f0 = C.condensed_stiffness(m, K)
     st0 = solve_contact(m, K, pressure=1e6, roughness=rough)
     monkeypatch.setattr(C, "SCHUR_DENSE_BYTES", 200_000)
-    m.cache.pop("rotor_schur", None)
+    m.cache.rotor_schur = None
     S1, f1 = C.condensed_stiffness(m, K)
     st1 = solve_contact(m, K, pressure=1e6, roughness=rough)
-    m.cache.pop("rotor_schur", None)
+    m.cache.rotor_schur = None
     assert np.abs(S1 - S0).max() <= 1e-12 * np.abs(S0).max()
     np.testing.assert_allclose(f1, f0, rtol=1e-12, atol=1e-15 * np.abs(f0).max())
     np.testing.assert_array_equal(st1.active, st0.active)

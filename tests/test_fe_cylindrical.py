@@ -7,7 +7,7 @@ from oracle.fe.assembly import cylindrical_stiffness, stiffness_matrices
 from oracle.fe.cylindrical import cylindrically_orthotropic_D, harmonic_values, rotated_about_z, z_rotation_harmonics
 from oracle.fe.materials import transversely_isotropic_D
 from oracle.fe.mesh import swept_hex_mesh
-from oracle.fe.model import ring_material_D
+from oracle.fe.rotor_material import ring_material_D
 from oracle.fe.spec import load_spec
 
 #: a strongly orthotropic "radial vane" material, every constant distinct

@@ -219,7 +219,8 @@ def test_lumped_bodies_have_six_dofs_last_and_outside_the_observation_dofs(coars
 
 
 def test_rigid_attachment_moves_a_point_with_the_body():
-    from oracle.fe.model import LumpedBody, rigid_attachment
+    from oracle.fe.model import LumpedBody
+    from oracle.fe.springs import rigid_attachment
 
     body = LumpedBody("calliper", node=7, rotation_node=9, position=np.array([0.1, 0.2, 0.015]), mass=1.0,
                       inertia=np.eye(3))

@@ -197,13 +197,13 @@ def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
     rotor_static = np.nonzero(model.node_component[model.free[sd] // 3] == 0)[0]
     pad_static = np.nonzero(model.node_component[model.free[sd] // 3] != 0)[0]
     # rotor block: same for every realisation of a spec, cached
-    if "rotor_schur" not in model.cache:
+    if model.cache.rotor_schur is None:
         Kr = Ks[rotor_static][:, rotor_static]
         lr = np.full(sd.size, -1, dtype=np.int64)
         lr[rotor_static] = np.arange(rotor_static.size)
         Sr, _ = _schur(Kr, lr[loc[pairs.rotor_dof]])
-        model.cache["rotor_schur"] = Sr
-    Sr = model.cache["rotor_schur"]
+        model.cache.rotor_schur = Sr
+    Sr = model.cache.rotor_schur
     Kp = Ks[pad_static][:, pad_static]
     lp = np.full(sd.size, -1, dtype=np.int64)
     lp[pad_static] = np.arange(pad_static.size)

@@ -115,7 +115,7 @@ def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, flo
     free DOFs. It breaks the rotor's axial symmetry, which no candidate does.
     """
     from oracle.fe.geometry import ROTOR_TAGS
-    from oracle.fe.model import rotor_stiffness
+    from oracle.fe.rotor_material import rotor_stiffness
 
     lo, hi = theta_range
     if not (-np.pi <= lo < hi <= np.pi):

@@ -39,6 +39,7 @@ from oracle.fe.coupling import contact_stiffness, friction_matrices, sliding_spe
 from oracle.fe.damping import modal_damping_ratios, rayleigh_damping
 from oracle.fe.lugre import LuGreTerms, lugre_terms, refine_modes
 from oracle.fe.model import ENERGY_GROUPS, BrakeModel
+from oracle.fe.model_cache import BasisKey, NominalSolve, StaticBasisKey
 from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
                            static_cea)
@@ -202,14 +203,15 @@ def _start_size(model: BrakeModel, fcut: float, shift_hz: float) -> int:
     parameters), so it does not depend on which realisations ran before: the same inputs give the
     same ARPACK request and the same bits.
     """
-    key = ("start_size", round(fcut, 6), round(shift_hz, 6))
-    if key not in model.cache:
+    key = BasisKey.of(fcut, shift_hz)
+    cache = model.cache
+    if key not in cache.start_size:
         mats = realisation_matrices(model, {}, None)
         basis, factor = _grow_basis(model, mats["K"], fcut, shift_hz, model.spec.mesh_params()["start_modes"])
-        model.cache[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
+        cache.start_size[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
         # reused by the nominal basis; the factor is of sym(K0) - sM (K0 is symmetric to round-off)
-        model.cache[("nominal_grown", *key[1:])] = (mats["K"], basis, factor)
-    return model.cache[key]
+        cache.nominal_solve[key] = NominalSolve(K0=mats["K"], modes=basis, factor=factor)
+    return cache.start_size[key]
 
 
 def _modal_basis(model: BrakeModel, K, fcut: float, shift_hz: float) -> ModalBasis:
@@ -221,18 +223,20 @@ def _modal_basis(model: BrakeModel, K, fcut: float, shift_hz: float) -> ModalBas
 
 def _nominal_modes(model: BrakeModel, fcut: float, shift_hz: float) -> NominalModes:
     """The nominal realisation's modes below ``fcut`` and the factor of ``K0 - sM`` (once per model)."""
-    key = ("nominal_modes", round(fcut, 6), round(shift_hz, 6))
-    if key not in model.cache:
+    key = BasisKey.of(fcut, shift_hz)
+    cache = model.cache
+    if key not in cache.nominal_modes:
         _start_size(model, fcut, shift_hz)  # computes the nominal modes once (or has already)
-        K0, grown, F = model.cache[("nominal_grown", round(fcut, 6), round(shift_hz, 6))]
+        nominal = cache.nominal_solve[key]
+        K0, grown, F = nominal.K0, nominal.modes, nominal.factor
         if F is None:  # a cache restored from disk holds no factor
             F = shifted_factor(K0, model.M, shift_hz)
         keep = grown.frequency_hz <= fcut
         Phi = np.ascontiguousarray(grown.vectors[:, keep])
         s = -((2 * np.pi * shift_hz) ** 2)
-        model.cache[key] = NominalModes(K0=K0, Phi=Phi, omega2=grown.omega2[keep], MPhi=np.asarray(model.M @ Phi),
-                                        factor=F, s=s)
-    return model.cache[key]
+        cache.nominal_modes[key] = NominalModes(K0=K0, Phi=Phi, omega2=grown.omega2[keep],
+                                                MPhi=np.asarray(model.M @ Phi), factor=F, s=s)
+    return cache.nominal_modes[key]
 
 
 def _nominal_ritz(model, mats, fcut, shift_hz) -> RitzSpace:
@@ -255,7 +259,7 @@ def _projection_nominal(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tab
     if ratios_table is not None:
         zeta = modal_damping_ratios(w / (2 * np.pi), *ratios_table)
     Cs = mats["C"] + mats["C_f"]
-    norms = {"M": _norm(model, "M", model.M), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
+    norms = {"M": _mass_norm(model), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
              "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
     out = projected_cea(rs, K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax, modal_zeta=zeta,
                         rayleigh=rayleigh, norms=norms)
@@ -284,11 +288,12 @@ def static_basis(model: BrakeModel, fcut: float | None = None, shift_hz: float |
     s = model.spec
     fcut = s["cea.cutoff_factor"] * s["cea.fmax"] if fcut is None else float(fcut)
     shift_hz = s["cea.shift"] if shift_hz is None else float(shift_hz)
-    key = ("static_basis", round(fcut, 6), round(shift_hz, 6), float(rank_tol), tuple(enrich))
-    if key not in model.cache:
+    key = StaticBasisKey(BasisKey.of(fcut, shift_hz), float(rank_tol), tuple(enrich))
+    bases = model.cache.static_bases
+    if key not in bases:
         nom = _nominal_modes(model, fcut, shift_hz)
-        model.cache[key] = build_static_basis(model, nom, fcut_hz=fcut, rank_tol=rank_tol, enrich=tuple(enrich))
-    return model.cache[key]
+        bases[key] = build_static_basis(model, nom, fcut_hz=fcut, rank_tol=rank_tol, enrich=tuple(enrich))
+    return bases[key]
 
 
 def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh, full_shapes,
@@ -313,7 +318,7 @@ def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tabl
         def zeta(f):
             return modal_damping_ratios(f, *ratios_table)
     Cs = mats["C"] + mats["C_f"]
-    norms = {"M": _norm(model, "M", model.M), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
+    norms = {"M": _mass_norm(model), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
              "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
     out = static_cea(sb, Kr, dK_PP=dK[sb.P][:, sb.P], K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax,
                      fcut_hz=fcut, modal_zeta=zeta, rayleigh=rayleigh, norms=norms)
@@ -333,12 +338,11 @@ def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tabl
     return result, X, out
 
 
-def _norm(model, name, A) -> float:
-    """Frobenius norm of a model matrix that does not change between realisations (cached)."""
-    key = ("norm", name)
-    if key not in model.cache:
-        model.cache[key] = float(sp.linalg.norm(A))
-    return model.cache[key]
+def _mass_norm(model: BrakeModel) -> float:
+    """Frobenius norm of the model's mass matrix [kg] (cached: no realisation changes it)."""
+    if model.cache.mass_norm is None:
+        model.cache.mass_norm = float(sp.linalg.norm(model.M))
+    return model.cache.mass_norm
 
 
 def _basis_for(model, K, fcut, shift_hz, basis: str) -> ModalBasis:

@@ -19,6 +19,7 @@ projected directly per realisation. The affine terms are projected on a basis on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Mapping
 
 import numpy as np
@@ -126,31 +127,38 @@ class ParametricQEP:
             raise ValueError(f"non-finite coefficients {bad}")
         return th
 
-    def _pattern(self):
-        """Union sparsity pattern per target and each term's positions in it (cached)."""
-        cache = self.__dict__.get("_pattern_cache")
-        if cache is None:
-            n = self.n
-            cache = {}
-            for tgt in TARGETS:
-                mats = [t for t in self.terms if t.target == tgt]
-                if not mats:
-                    cache[tgt] = (sp.csr_matrix((n, n)), {})
-                    continue
-                U = sp.csr_matrix((n, n))
-                for t in mats:
-                    U = U + abs(t.matrix).astype(bool).astype(float)
-                U = U.tocsr()
-                U.sort_indices()
-                ukeys = np.repeat(np.arange(n, dtype=np.int64), np.diff(U.indptr)) * n + U.indices
-                pos = {}
-                for t in mats:
-                    A = t.matrix.tocoo()
-                    pos[t.name] = (np.searchsorted(ukeys, A.row.astype(np.int64) * n + A.col), A.data.copy())
-                U.data[:] = 0.0
-                cache[tgt] = (U, pos)
-            object.__setattr__(self, "_pattern_cache", cache)
-        return cache
+    @cached_property
+    def sum_patterns(self) -> dict:
+        """Union sparsity pattern of the terms of each target, for summing them in :meth:`matrices`.
+
+        Computed on first use and kept on the instance (the terms are fixed).
+
+        Returns
+        -------
+        dict of str -> (csr_matrix, dict)
+            Per target of :data:`TARGETS`: the union pattern ``U`` (n, n) with zero values, and
+            per term name ``(positions in U.data, the term's values)``.
+        """
+        n = self.n
+        patterns = {}
+        for tgt in TARGETS:
+            mats = [t for t in self.terms if t.target == tgt]
+            if not mats:
+                patterns[tgt] = (sp.csr_matrix((n, n)), {})
+                continue
+            U = sp.csr_matrix((n, n))
+            for t in mats:
+                U = U + abs(t.matrix).astype(bool).astype(float)
+            U = U.tocsr()
+            U.sort_indices()
+            ukeys = np.repeat(np.arange(n, dtype=np.int64), np.diff(U.indptr)) * n + U.indices
+            pos = {}
+            for t in mats:
+                A = t.matrix.tocoo()
+                pos[t.name] = (np.searchsorted(ukeys, A.row.astype(np.int64) * n + A.col), A.data.copy())
+            U.data[:] = 0.0
+            patterns[tgt] = (U, pos)
+        return patterns
 
     def matrices(self, params: Mapping[str, float], theta=None, remainder="compute"):
         """Full sparse ``(M, C, K)`` at ``params`` (affine part plus remainder).
@@ -166,7 +174,7 @@ class ParametricQEP:
         else:
             rem = remainder
         out = {}
-        for tgt, (U, pos) in self._pattern().items():
+        for tgt, (U, pos) in self.sum_patterns.items():
             data = np.zeros(U.nnz)
             for name, (idx, vals) in pos.items():
                 if th[name] != 0.0:

@@ -1,0 +1,144 @@
+"""What a brake model computes once and reuses for every realisation: one slot per quantity.
+
+A :class:`~oracle.fe.model.BrakeModel` is frozen, but some quantities that no realisation changes
+are expensive and needed only by some bases, so they are computed on first use and kept in the
+model's :class:`ModelCache` (``BrakeModel.cache``), filled by :mod:`oracle.fe.realisation` and
+:mod:`oracle.fe.contact`. Every slot is listed here with its key:
+
+* ``start_size[BasisKey]`` -- modes to request first from the eigensolver (int);
+* ``nominal_solve[BasisKey]`` -- :class:`NominalSolve`: the nominal realisation's stiffness, grown
+  real modes and shifted factor;
+* ``nominal_modes[BasisKey]`` -- :class:`~oracle.fe.ritz.NominalModes` below the cut-off;
+* ``static_bases[StaticBasisKey]`` -- :class:`~oracle.fe.static_basis.StaticBasis`;
+* ``mass_norm`` -- Frobenius norm of ``M`` [kg];
+* ``rotor_schur`` -- the rotor block of the condensed contact stiffness [N/m].
+
+The cache grows by one entry per cut-off and shift asked for (a study uses one), so it is
+bounded by the number of distinct settings of a process. Cached values are never changed in
+place; same inputs give the same bits whether a value was computed now or earlier.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.sparse as sp
+
+from oracle.cea.realmodes import ModalBasis
+from oracle.factorize import Factor
+from oracle.fe.ritz import NominalModes
+from oracle.fe.static_basis import StaticBasis
+
+__all__ = ["BasisKey", "StaticBasisKey", "NominalSolve", "ModelCache"]
+
+
+@dataclass(frozen=True)
+class BasisKey:
+    """Cut-off and shift of a real-mode basis, rounded to 1e-6 Hz so equal settings share an entry.
+
+    Attributes
+    ----------
+    fcut_hz : float [Hz]
+        Highest frequency of the real modes kept.
+    shift_hz : float [Hz]
+        Shift of the shift-invert eigensolver (``cea.shift``).
+    """
+
+    fcut_hz: float
+    shift_hz: float
+
+    @classmethod
+    def of(cls, fcut_hz: float, shift_hz: float) -> "BasisKey":
+        """The key of a cut-off and shift [Hz] (each rounded to 6 decimals)."""
+        return cls(round(fcut_hz, 6), round(shift_hz, 6))
+
+
+@dataclass(frozen=True)
+class StaticBasisKey:
+    """Settings of a fixed static basis (:func:`oracle.fe.static_basis.build_static_basis`).
+
+    Attributes
+    ----------
+    basis : BasisKey
+        Cut-off and shift of its nominal modes.
+    rank_tol : float [-]
+        Relative rank cut of the corrections.
+    enrich : tuple of str
+        Second-order terms (``()``, or some of ``"lining"``, ``"mass"``).
+    """
+
+    basis: BasisKey
+    rank_tol: float
+    enrich: tuple
+
+
+@dataclass(frozen=True)
+class NominalSolve:
+    """The nominal realisation (flat lining, nominal parameters) solved once per model and cut-off.
+
+    Attributes
+    ----------
+    K0 : csr_matrix, shape (n_free, n_free) [N/m]
+        Its symmetric stiffness (elastic, springs and flat-lining contact).
+    modes : ModalBasis
+        Its real modes as grown by the eigensolver until one lies above the cut-off (the nominal
+        basis keeps those below it).
+    factor : Factor or None
+        Factor of ``K0 - s M`` (``s`` from the shift); ``None`` after :meth:`ModelCache.restore`
+        (a CHOLMOD factor does not pickle), then recomputed where needed.
+    """
+
+    K0: sp.csr_matrix
+    modes: ModalBasis
+    factor: Factor | None
+
+
+@dataclass(eq=False)
+class ModelCache:
+    """The per-model cache of a :class:`~oracle.fe.model.BrakeModel` (module docstring).
+
+    Attributes
+    ----------
+    start_size : dict of BasisKey -> int
+        Modes to request first for a realisation's basis: 1.25 x the nominal count below the
+        cut-off, plus 8 (:func:`oracle.fe.realisation.evaluate`).
+    nominal_solve : dict of BasisKey -> NominalSolve
+    nominal_modes : dict of BasisKey -> NominalModes
+    static_bases : dict of StaticBasisKey -> StaticBasis
+    mass_norm : float or None [kg]
+        :math:`\\|M\\|_F`.
+    rotor_schur : ndarray or None, shape (n_pairs, n_pairs) [N/m]
+        The rotor's static stiffness condensed on the rotor contact DOFs
+        (:func:`oracle.fe.contact.condensed_stiffness`).
+    """
+
+    start_size: dict = field(default_factory=dict)
+    nominal_solve: dict = field(default_factory=dict)
+    nominal_modes: dict = field(default_factory=dict)
+    static_bases: dict = field(default_factory=dict)
+    mass_norm: float | None = None
+    rotor_schur: np.ndarray | None = None
+
+    def clear(self) -> None:
+        """Forget every cached value."""
+        for slot in (self.start_size, self.nominal_solve, self.nominal_modes, self.static_bases):
+            slot.clear()
+        self.mass_norm = None
+        self.rotor_schur = None
+
+    def portable(self) -> dict:
+        """The nominal solves and start sizes in a picklable form (factors left out), for :meth:`restore`.
+
+        Returns
+        -------
+        dict
+            ``{"start_size": {BasisKey: int}, "nominal_solve": {BasisKey: NominalSolve}}``.
+        """
+        return {"start_size": dict(self.start_size),
+                "nominal_solve": {k: replace(v, factor=None) for k, v in self.nominal_solve.items()}}
+
+    def restore(self, portable: dict) -> None:
+        """Take the entries of :meth:`portable` (the same model's): the nominal modes are not recomputed."""
+        self.start_size.update(portable["start_size"])
+        self.nominal_solve.update(portable["nominal_solve"])
