@@ -104,7 +104,7 @@ def test_plate_model_rotor_modes_get_m_and_n_right():
     """Kirchhoff annular rotor of uqbrake.calibration (an independent model, labels by harmonic
     energy and radial rank): its shapes at 3 radii x 24 angles give the same (m, n), incl. (m,0)
     for m = 2..9 and the first nodal-circle modes."""
-    annular = pytest.importorskip("uqbrake.calibration.annular_plate")
+    annular = pytest.importorskip("uqbrake.calibration.annular_rotor")
     model = annular.AnnularRotorModel()
     pred = model()
     th, r = polar_coordinates(model.observation_points)

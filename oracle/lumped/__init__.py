@@ -2,9 +2,21 @@
 
 * :mod:`.hoffmann` — Hoffmann's 2-dof mode-coupling model and its closed-form onsets;
 * :mod:`.oscillator_grid` — a grid of friction oscillators on a sliding plate (after Zhang et al.);
-* :mod:`.onset` — critical friction coefficient of any such model by bisection with the dense CEA.
+* :mod:`.onset` — critical friction coefficient of any such model by bisection with the dense CEA;
+* :mod:`.annular_plate` — a Kirchhoff annular rotor plate on a spring hat with one pad (Ritz
+  matrices, effect matrices, modes and harmonic labels), the cheap test model of calibration.
 """
 
+from oracle.lumped.annular_plate import (
+    AnnularPlate,
+    PlateCondition,
+    PlateMatrices,
+    harmonic_labels,
+    plate_matrices,
+    plate_modes,
+    sector_stiffness,
+    stiffness_and_mass,
+)
 from oracle.lumped.hoffmann import (
     hoffmann_char_poly,
     hoffmann_onset,
@@ -35,4 +47,12 @@ __all__ = [
     "grid_laplacian",
     "grid_hoffmann_blocks",
     "grid_dofs",
+    "AnnularPlate",
+    "PlateCondition",
+    "PlateMatrices",
+    "plate_matrices",
+    "stiffness_and_mass",
+    "plate_modes",
+    "harmonic_labels",
+    "sector_stiffness",
 ]

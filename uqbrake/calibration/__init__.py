@@ -2,7 +2,7 @@
 
 Pipeline, one module each: :mod:`~uqbrake.calibration.measured` (records, CSV/UFF readers and
 writers), :mod:`~uqbrake.calibration.model` (the model seam: parameters, candidate effects,
-predictions), :mod:`~uqbrake.calibration.annular_plate` (a cheap test model with five candidate
+predictions), :mod:`~uqbrake.calibration.annular_rotor` (a cheap test model with five candidate
 effects), :mod:`~uqbrake.calibration.pairing`, :mod:`~uqbrake.calibration.fit` (weighted least
 squares, regularised Gauss-Newton), :mod:`~uqbrake.calibration.diagnosis` (chi-square, candidate
 ranking, AICc/BIC, leave-modes-out), :mod:`~uqbrake.calibration.synthetic` (noisy "measured" data),
@@ -13,7 +13,7 @@ behind the same seam, six candidate effects; imported on demand), :mod:`~oracle.
 (every model evaluation kept on disk as it is computed, so an interrupted calibration resumes).
 """
 
-from uqbrake.calibration.annular_plate import AnnularRotorModel, sector_stiffness
+from uqbrake.calibration.annular_rotor import AnnularRotorModel, sector_stiffness
 from uqbrake.calibration.diagnosis import (
     VERDICT_EFFECT, VERDICT_NOISE, VERDICT_UNEXPLAINED, CandidateScore, CrossValidation, Diagnosis,
     ModelComparison, cross_validate, diagnose, information_criteria, rank_candidates,

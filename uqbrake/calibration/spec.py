@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Callable, Sequence
 
-from uqbrake.calibration.annular_plate import AnnularRotorModel
+from uqbrake.calibration.annular_rotor import AnnularRotorModel
 from uqbrake.calibration.diagnosis import diagnose
 from uqbrake.calibration.fit import CalibrationProblem
 from uqbrake.calibration.measured import read_measured
