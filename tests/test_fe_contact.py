@@ -1,4 +1,4 @@
-"""FE brake oracle: static contact under brake pressure (issue 3, item 3)."""
+"""FE brake oracle: static contact under brake pressure."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""FE brake oracle: the free-free assembly (issue 3 verification: six rigid-body modes, total mass).
+"""FE brake oracle: the free-free assembly (six rigid-body modes, total mass).
 
 Every connection to ground removed: ``rotor.mounting = "free"`` (no bolt-circle clamp, no hub
 springs) and ``bracket.mounting = "free"`` (no bracket mount). Contact springs are normal-only in

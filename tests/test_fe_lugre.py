@@ -1,4 +1,4 @@
-"""FE brake oracle: LuGre friction through its linearisation (issue 3, item 4; oracle/fe/lugre.py).
+"""FE brake oracle: LuGre friction through its linearisation (oracle/fe/lugre.py).
 
 The LuGre treatment eliminates the bristle states exactly and solves the resulting nonlinear
 eigenproblem per mode by Newton from the slope-law mode. Checked here on the coarse mesh, in a

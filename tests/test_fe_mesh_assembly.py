@@ -1,4 +1,4 @@
-"""FE brake oracle: spec, meshes, element kernel, assembled model (issue 3, items 1-2)."""
+"""FE brake oracle: spec, meshes, element kernel, assembled model."""
 
 import numpy as np
 import pytest
@@ -201,7 +201,7 @@ def test_refinement_levels_from_one_parameter():
         g = build_geometry(load_spec(level=lv))
         dofs[lv] = 3 * (g.rotor.n_nodes + g.inner_pad.n_nodes + g.outer_pad.n_nodes)
     assert dofs["coarse"] < 20_000  # unit tests (16,254 with the three-layer ring: cheeks, vanes, cheeks)
-    assert dofs["default"] >= 50_000  # issue 3 speed goal is stated for at least 50k DOF
+    assert dofs["default"] >= 50_000  # the speed goal is stated for at least 50k DOF
 
 
 def test_lumped_bodies_have_six_dofs_last_and_outside_the_observation_dofs(coarse):

@@ -1,4 +1,4 @@
-"""FE brake oracle: friction coupling and the per-realisation CEA (issue 3, items 4-5)."""
+"""FE brake oracle: friction coupling and the per-realisation CEA."""
 
 import numpy as np
 import pytest
@@ -94,6 +94,33 @@ def test_evaluate_is_deterministic(model, rough):
     np.testing.assert_array_equal(a.mode_shapes, b.mode_shapes)
     assert ea["contact"].iterations == eb["contact"].iterations
     assert a.mode_shapes.shape[0] == model.observation_dofs.size
+
+
+def test_the_model_cache_holds_the_nominal_solve_under_its_documented_key(model, rough):
+    """What a nominal-basis realisation computes once sits in the named slots of BrakeModel.cache
+    (oracle.fe.model_cache), keyed by cut-off and shift; its portable part carries no factor and
+    restores into another cache; a second evaluation with the cache filled gives the same bits."""
+    import scipy.sparse as sp
+
+    from oracle.fe.model_cache import BasisKey, ModelCache
+
+    a, _ = evaluate(model, {"mu_c": 0.4}, rough, basis="nominal", **BAND)
+    s = model.spec
+    key = BasisKey.of(s["cea.cutoff_factor"] * BAND["fmax"], s["cea.shift"])
+    cache = model.cache
+    assert key in cache.start_size and key in cache.nominal_solve and key in cache.nominal_modes
+    nominal = cache.nominal_solve[key]
+    assert nominal.factor is not None and nominal.K0.shape == (model.n_dof, model.n_dof)
+    assert cache.start_size[key] == int(1.25 * np.sum(nominal.modes.frequency_hz <= key.fcut_hz)) + 8
+    assert cache.mass_norm == float(sp.linalg.norm(model.M))
+    assert cache.rotor_schur.shape == (model.pairs.n, model.pairs.n)
+    portable = cache.portable()
+    assert all(v.factor is None for v in portable["nominal_solve"].values())
+    other = ModelCache()
+    other.restore(portable)
+    assert other.start_size == cache.start_size and other.nominal_solve.keys() == cache.nominal_solve.keys()
+    b, _ = evaluate(model, {"mu_c": 0.4}, rough, basis="nominal", **BAND)
+    np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
 
 
 def test_projection_agrees_with_full_space_solution():

@@ -199,6 +199,31 @@ def test_rom_record_validates():
                   max_rel_bound=0.0, n_rejected=1, n_added=0, t_rom_s=0.0, t_total_s=0.0)
 
 
+@pytest.mark.parametrize("kw, match", [
+    (dict(fmin=60.0, fmax=10.0), "need 0 <= fmin < fmax, got fmin=60.0 Hz, fmax=10.0 Hz"),
+    (dict(control="both"), "control must be 'indicator' or 'bound', got 'both'"),
+    (dict(residual="implicit"), "residual must be 'reduced' or 'explicit', got 'implicit'"),
+    (dict(estimator="ratio"), "estimator must be one of"),
+    (dict(indicator_factor=0.5), "indicator_factor must be >= 1, got 0.5"),
+    (dict(max_damping_ratio=1.0), r"max_damping_ratio must lie in \(0, 1\), got 1.0"),
+    (dict(rtol_real=0.0), "rtol_real must be > 0, got 0.0"),
+    (dict(effectivity=-1.0), "need effectivity > 0 and safety >= 1, got -1.0, 2.0"),
+    (dict(safety=0.5), "need effectivity > 0 and safety >= 1, got None, 0.5"),
+])
+def test_rom_settings_reject_values_out_of_range_and_say_which(kw, match):
+    with pytest.raises(ValueError, match=match):
+        RomSettings(**{**BAND, **kw})
+
+
+def test_rom_oracle_takes_its_settings_as_one_record(chain, chain_basis):
+    settings = RomSettings(**BAND, fallback=False, rtol_real=0.1)
+    rom = RomOracle(chain, chain_basis, settings)
+    assert rom.settings is settings and rom.fallback is False and rom.rtol_real == 0.1
+    assert (rom.fmin, rom.fmax) == (BAND["fmin"], BAND["fmax"])
+    with pytest.raises(TypeError, match="settings must be a RomSettings, got dict"):
+        RomOracle(chain, chain_basis, dict(BAND))
+
+
 # --- the FE brake ------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")

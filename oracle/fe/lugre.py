@@ -48,7 +48,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from oracle.friction import LuGreFriction, LuGreLinearization
+from oracle.friction import LuGreFriction
 
 from oracle.fe.contact import ContactState
 from oracle.fe.coupling import friction_damping

@@ -70,7 +70,7 @@ class StaticBasisKey:
 
     basis: BasisKey
     rank_tol: float
-    enrich: tuple
+    enrich: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -113,10 +113,10 @@ class ModelCache:
         (:func:`oracle.fe.contact.condensed_stiffness`).
     """
 
-    start_size: dict = field(default_factory=dict)
-    nominal_solve: dict = field(default_factory=dict)
-    nominal_modes: dict = field(default_factory=dict)
-    static_bases: dict = field(default_factory=dict)
+    start_size: dict[BasisKey, int] = field(default_factory=dict)
+    nominal_solve: dict[BasisKey, NominalSolve] = field(default_factory=dict)
+    nominal_modes: dict[BasisKey, NominalModes] = field(default_factory=dict)
+    static_bases: dict[StaticBasisKey, StaticBasis] = field(default_factory=dict)
     mass_norm: float | None = None
     rotor_schur: np.ndarray | None = None
 

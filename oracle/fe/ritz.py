@@ -24,7 +24,6 @@ coordinates, as commercial CEA does), lifted to the full space for full-space ba
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,7 +117,7 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
     """
     if depth < 0:
         raise ValueError(f"depth must be >= 0, got {depth}")
-    Phi, w2, MPhi, s = nom.Phi, nom.omega2, nom.MPhi, nom.s
+    Phi, w2, MPhi = nom.Phi, nom.omega2, nom.MPhi
     n, m = Phi.shape
     dK = (K - nom.K0).tocsr()
     dK.eliminate_zeros()
