@@ -1,4 +1,4 @@
-"""FE brake oracle: spec, meshes, element kernel, assembled model (issue 3, items 1-2)."""
+"""FE brake oracle: spec, meshes, element kernel, assembled model."""
 
 import numpy as np
 import pytest
@@ -201,7 +201,7 @@ def test_refinement_levels_from_one_parameter():
         g = build_geometry(load_spec(level=lv))
         dofs[lv] = 3 * (g.rotor.n_nodes + g.inner_pad.n_nodes + g.outer_pad.n_nodes)
     assert dofs["coarse"] < 20_000  # unit tests (16,254 with the three-layer ring: cheeks, vanes, cheeks)
-    assert dofs["default"] >= 50_000  # issue 3 speed goal is stated for at least 50k DOF
+    assert dofs["default"] >= 50_000  # the speed goal is stated for at least 50k DOF
 
 
 def test_lumped_bodies_have_six_dofs_last_and_outside_the_observation_dofs(coarse):
@@ -219,7 +219,8 @@ def test_lumped_bodies_have_six_dofs_last_and_outside_the_observation_dofs(coars
 
 
 def test_rigid_attachment_moves_a_point_with_the_body():
-    from oracle.fe.model import LumpedBody, rigid_attachment
+    from oracle.fe.model import LumpedBody
+    from oracle.fe.springs import rigid_attachment
 
     body = LumpedBody("calliper", node=7, rotation_node=9, position=np.array([0.1, 0.2, 0.015]), mass=1.0,
                       inertia=np.eye(3))
