@@ -35,7 +35,7 @@ import numpy as np
 
 from benchmarks._common import write_json
 from benchmarks.nominal_basis_accuracy import compare
-from uqbrake.oracles.registry import build_oracle
+from uqbrake.oracles import build_oracle
 from uqbrake.study.spec import load_spec
 from uqbrake.run.store import RunStore
 from uqbrake.run.threads import pin_blas_threads

@@ -21,7 +21,7 @@ from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 
 def main() -> None:
     pin_blas_threads(1)
-    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.oracles import build_oracle
     from uqbrake.run.runner import _run_one, design_table, run_study
     from uqbrake.study.spec import load_spec
     from uqbrake.run.store import RunStore

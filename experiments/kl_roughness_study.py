@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         summary.update({k: v for k, v in old.items() if k in ("kl_coulomb", "kl_coulomb_mc", "workers")})
         summary["timings_s"].update({k: v for k, v in old.get("timings_s", {}).items() if k.startswith("run ")})
     # energy fraction of the truncated field per pad (the translated field is renormalised to unit variance)
-    from uqbrake.oracles.registry import fe_model, pad_surface_coords
+    from uqbrake.oracles import fe_model, pad_surface_coords
 
     sp = load_spec(train)
     for spec in (train, mc):
@@ -98,7 +98,7 @@ def main(argv=None) -> int:
             summary[s.name] = {"done": st.n_done, "failed": st.n_failed}
             summary["timings_s"][f"run {s.name}"] = time.perf_counter() - t0
     try:
-        from uqbrake.oracles.registry import build_oracle
+        from uqbrake.oracles import build_oracle
 
         oracle = build_oracle(sp)
         fe = fe_model(oracle.model_path, args.level)

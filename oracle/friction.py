@@ -81,7 +81,13 @@ __all__ = [
     "VelocityDependentFriction",
     "LuGreFriction",
     "LuGreLinearization",
+    "LAW_PARAMETERS",
 ]
+
+#: Parameters each law needs, in the order its dataclass takes them: ``coulomb``
+#: (:class:`CoulombFriction`), ``velocity`` (:class:`VelocityDependentFriction`), ``lugre``
+#: (:class:`LuGreFriction`, whose ``sigma1`` and ``sigma2`` default to 0).
+LAW_PARAMETERS = {"coulomb": ("mu_c",), "velocity": ("mu_s", "mu_k", "v_s"), "lugre": ("mu_c", "mu_s", "v_s", "sigma0")}
 
 
 # --- pure functions -------------------------------------------------------------------------

@@ -10,23 +10,14 @@ Accepted formats, chosen by the file name's ending (case-insensitive):
 
 Every matrix is returned as a real, square, finite :class:`scipy.sparse.csr_matrix`; anything else is
 a :class:`MatrixInputError` (a :class:`ValueError`) naming the file and what was expected.
-
-Sums of scaled matrices, such as the speed-dependent damping of a brake,
-:math:`C = D_1 + D_R\\,W_\\mathrm{ref}/W + D_G\\,W/W_\\mathrm{ref}`, are written as terms
-``FILE[:SCALE]`` (:func:`parse_term`) and assembled by :func:`sum_terms`.
 """
 
 from __future__ import annotations
 
-import ast
 import gzip
-import math
-import operator
 import os
 import re
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable
 
 import numpy as np
 import scipy.io as sio
@@ -34,13 +25,9 @@ import scipy.sparse as sp
 
 __all__ = [
     "MatrixInputError",
-    "MatrixTerm",
     "SUFFIXES",
     "read_matrix",
     "write_matrix",
-    "parse_scale",
-    "parse_term",
-    "sum_terms",
 ]
 
 #: File endings :func:`read_matrix` understands, in the order error messages list them.
@@ -193,11 +180,7 @@ def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
     path = Path(path)
     if not path.is_file():
         what = "is a directory" if path.is_dir() else "not found"
-        hint = ""
-        if ":" in path.name:
-            hint = (" (a scale after ':' must be a number or an expression of pi, + - * / ** and "
-                    "parentheses)")
-        raise MatrixInputError(f"{path}: {what}; expected an existing matrix file{hint}")
+        raise MatrixInputError(f"{path}: {what}; expected an existing matrix file")
     suffix = _suffix(path)
     if suffix is None:
         raise MatrixInputError(
@@ -244,181 +227,3 @@ def write_matrix(path: str | os.PathLike, A) -> Path:
             name = "A_" + name
         sio.savemat(str(path), {name[:63]: A.tocsc()}, do_compression=True)
     return path
-
-
-# --------------------------------------------------------------------------------------------
-# scaled terms FILE[:SCALE]
-# --------------------------------------------------------------------------------------------
-_BINARY = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-    ast.Pow: operator.pow,
-}
-_UNARY = {ast.UAdd: operator.pos, ast.USub: operator.neg}
-_NAMES = {"pi": math.pi}
-_MAX_SCALE_CHARS = 200
-
-
-def _evaluate(node) -> float:
-    if isinstance(node, ast.Expression):
-        return _evaluate(node.body)
-    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
-        return float(node.value)  # floats only: 10**10**10 overflows at once instead of hanging
-    if isinstance(node, ast.Name) and node.id in _NAMES:
-        return _NAMES[node.id]
-    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-        return _BINARY[type(node.op)](_evaluate(node.left), _evaluate(node.right))
-    if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
-        return _UNARY[type(node.op)](_evaluate(node.operand))
-    raise ValueError(f"{ast.unparse(node)[:40]!r} is not allowed")
-
-
-def parse_scale(text: str) -> float:
-    """Value of a scale expression: a number, ``pi``, ``+ - * / **`` and parentheses.
-
-    Evaluated by walking the :mod:`ast` tree (no :func:`eval`); all arithmetic is in floats.
-
-    Examples
-    --------
-    >>> parse_scale("2")
-    2.0
-    >>> round(parse_scale("(2*pi)**2"), 6)
-    39.478418
-    >>> round(parse_scale("1/(2*pi)"), 9)
-    0.159154943
-
-    Raises
-    ------
-    ValueError
-        Anything else (names other than ``pi``, calls, attributes, ...), division by zero,
-        overflow, or a non-finite result.
-    """
-    text = text.strip()
-    if not text:
-        raise ValueError("empty scale")
-    if len(text) > _MAX_SCALE_CHARS:
-        raise ValueError(f"scale expression longer than {_MAX_SCALE_CHARS} characters")
-    try:
-        value = _evaluate(ast.parse(text, mode="eval"))
-    except SyntaxError as exc:
-        raise ValueError(f"scale {text!r} is not an arithmetic expression") from exc
-    except (ZeroDivisionError, OverflowError) as exc:
-        raise ValueError(f"scale {text!r} cannot be evaluated ({exc})") from exc
-    except (ValueError, RecursionError, MemoryError) as exc:
-        raise ValueError(
-            f"scale {text!r} may only use numbers, pi, + - * / ** and parentheses ({exc})"
-        ) from exc
-    if isinstance(value, complex) or not math.isfinite(value):
-        raise ValueError(f"scale {text!r} evaluates to {value!r}; expected a finite real number")
-    return float(value)
-
-
-@dataclass(frozen=True)
-class MatrixTerm:
-    """One term ``scale * matrix(path)`` of a sum of matrices.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        Matrix file (see :func:`read_matrix`).
-    scale : float [-]
-        Factor applied to the matrix.
-    text : str
-        The term as the user wrote it (for messages and provenance); defaults to ``str(path)``.
-    """
-
-    path: Path
-    scale: float = 1.0
-    text: str = ""
-
-    def __post_init__(self):
-        object.__setattr__(self, "path", Path(self.path))
-        scale = float(self.scale)
-        if not math.isfinite(scale):
-            raise MatrixInputError(f"{self.path}: scale {self.scale!r} is not a finite number")
-        object.__setattr__(self, "scale", scale)
-        if not self.text:
-            object.__setattr__(self, "text", str(self.path))
-
-
-def parse_term(text: str | os.PathLike | MatrixTerm | tuple) -> MatrixTerm:
-    """Split a command-line term ``FILE[:SCALE]`` into a :class:`MatrixTerm`.
-
-    A :class:`MatrixTerm` is returned as is, a path-like object gets scale 1 and a tuple
-    ``(path, scale)`` is taken literally; only strings are split.
-
-    The split is at the *last* colon, and only when what follows is a valid scale expression
-    (:func:`parse_scale`), so paths that contain colons still work. Example terms for the TUB brake
-    at :math:`W = 2\\pi`: ``BWLL00.mat:(2*pi)**2``, ``BDIWLL00.mat:1/(2*pi)``, ``BYLL00.mat:2*pi``.
-
-    Raises
-    ------
-    MatrixInputError
-        When the text before the last colon is an existing file but the text after it is not a
-        valid scale (so a mistyped scale is reported as such, not as a missing file).
-    """
-    if isinstance(text, MatrixTerm):
-        return text
-    if isinstance(text, tuple):
-        path, scale = text
-        return MatrixTerm(Path(path), scale)
-    if isinstance(text, os.PathLike):
-        return MatrixTerm(Path(text), 1.0, os.fspath(text))
-    text = str(text)
-    head, colon, tail = text.rpartition(":")
-    if colon and head:
-        try:
-            return MatrixTerm(Path(head), parse_scale(tail), text)
-        except ValueError as exc:
-            if Path(head).is_file() and not Path(text).exists():
-                raise MatrixInputError(
-                    f"{text}: bad scale after ':' ({exc}); expected FILE[:SCALE] with SCALE a number "
-                    "or an expression of pi, + - * / ** and parentheses, e.g. FILE:(2*pi)**2"
-                ) from exc
-    return MatrixTerm(Path(text), 1.0, text)
-
-
-def sum_terms(
-    terms: Iterable[MatrixTerm | str | os.PathLike | tuple],
-    *,
-    read: Callable[[Path], sp.csr_matrix] = read_matrix,
-) -> sp.csr_matrix:
-    """Assemble :math:`\\sum_j s_j A_j` from matrix files.
-
-    Parameters
-    ----------
-    terms : iterable of MatrixTerm, str ``FILE[:SCALE]``, path-like or ``(path, scale)``
-        At least one term. The same file may appear more than once.
-    read : callable, optional
-        ``read(path) -> csr_matrix``; default :func:`read_matrix`. Pass a caching or timing reader
-        to read each file once.
-
-    Returns
-    -------
-    scipy.sparse.csr_matrix of float, shape (n, n)
-
-    Raises
-    ------
-    MatrixInputError
-        No terms, or a term whose shape differs from the first one (both files and shapes named),
-        or any reading error of :func:`read_matrix`.
-    """
-    terms = [parse_term(t) for t in terms]
-    if not terms:
-        raise MatrixInputError("no matrix terms to sum; expected at least one FILE[:SCALE]")
-    total = None
-    first = terms[0]
-    for term in terms:
-        A = read(term.path)
-        if total is None:
-            total = term.scale * A
-            continue
-        if A.shape != total.shape:
-            raise MatrixInputError(
-                f"{term.path}: shape {A.shape[0]} x {A.shape[1]} does not match {first.path} "
-                f"({total.shape[0]} x {total.shape[1]}); all terms of a sum must have the same size"
-            )
-        total = total + term.scale * A
-    return sp.csr_matrix(total)

@@ -1,4 +1,4 @@
-"""Matrix files, FILE[:SCALE] terms and their sums (oracle/matrix_io.py)."""
+"""Matrix files (oracle/matrix_io.py)."""
 
 import gzip
 import math
@@ -8,15 +8,7 @@ import pytest
 import scipy.io as sio
 import scipy.sparse as sp
 
-from oracle.matrix_io import (
-    MatrixInputError,
-    MatrixTerm,
-    parse_scale,
-    parse_term,
-    read_matrix,
-    sum_terms,
-    write_matrix,
-)
+from oracle.matrix_io import MatrixInputError, read_matrix, write_matrix
 
 FORMATS = [".mtx", ".mtx.gz", ".npz", ".mat"]
 
@@ -136,79 +128,6 @@ def test_corrupt_files(tmp_path):
         with pytest.raises(MatrixInputError) as e:
             read_matrix(tmp_path / name)
         assert name in _message(e)
-
-
-# --- scales and terms --------------------------------------------------------------------------
-@pytest.mark.parametrize(
-    "text, value",
-    [
-        ("2", 2.0),
-        ("-3e2", -300.0),
-        ("(2*pi)**2", (2 * math.pi) ** 2),
-        ("1/(2*pi)", 1 / (2 * math.pi)),
-        ("2*pi", 2 * math.pi),
-        ("+1 - 2**-1", 0.5),
-        (" 2 ** 3 ** 2 ", 512.0),  # right-associative, as in Python
-    ],
-)
-def test_parse_scale_values(text, value):
-    assert parse_scale(text) == value
-
-
-@pytest.mark.parametrize(
-    "text", ["", "x", "e", "exp(1)", "__import__('os')", "pi.real", "1j", "True", "(-1)**0.5",
-             "1/0", "10**10**10", "[1]", "lambda: 1", "2 if 1 else 3", "1,2"]
-)
-def test_parse_scale_rejects(text):
-    with pytest.raises(ValueError):
-        parse_scale(text)
-
-
-def test_parse_term_splits_on_last_colon_only_for_a_scale(tmp_path):
-    assert parse_term("K.mtx") == MatrixTerm("K.mtx", 1.0, "K.mtx")
-    t = parse_term("BWLL00.mat:(2*pi)**2")
-    assert t.path.name == "BWLL00.mat" and t.scale == (2 * math.pi) ** 2
-    t = parse_term("run:3/K.npz:1/2")  # a colon in the directory name
-    assert str(t.path) == "run:3/K.npz" and t.scale == 0.5
-    t = parse_term("run:3/K.npz")  # the tail 3/K.npz is not a scale: the whole text is the path
-    assert str(t.path) == "run:3/K.npz" and t.scale == 1.0
-    assert parse_term(("K.mtx", 4)).scale == 4.0
-    assert parse_term(tmp_path / "a:2.mtx").path == tmp_path / "a:2.mtx"
-
-
-def test_parse_term_reports_a_bad_scale_on_an_existing_file(tmp_path):
-    write_matrix(tmp_path / "K.npz", np.eye(2))
-    with pytest.raises(MatrixInputError) as e:
-        parse_term(f"{tmp_path}/K.npz:2*W")
-    assert "K.npz:2*W" in _message(e) and "scale" in _message(e)
-
-
-def test_sum_terms_values_and_single_read(tmp_path):
-    A, B = _random_sparse(6, 1), _random_sparse(6, 2)
-    write_matrix(tmp_path / "A.mtx", A)
-    write_matrix(tmp_path / "B.npz", B)
-    calls = []
-
-    def counting_read(path):
-        calls.append(path.name)
-        return read_matrix(path)
-
-    S = sum_terms([f"{tmp_path}/A.mtx:(2*pi)**2", f"{tmp_path}/B.npz:-1/2", (tmp_path / "A.mtx", 1.0)],
-                  read=counting_read)
-    np.testing.assert_allclose(S.toarray(), ((2 * math.pi) ** 2 + 1) * A.toarray() - 0.5 * B.toarray(),
-                               rtol=1e-14, atol=1e-14 * abs(A).max())
-    assert calls == ["A.mtx", "B.npz", "A.mtx"]  # sum_terms itself does not cache; readers may
-
-
-def test_sum_terms_mismatched_sizes_name_both(tmp_path):
-    write_matrix(tmp_path / "K3.mtx", np.eye(3))
-    write_matrix(tmp_path / "K4.npz", np.eye(4))
-    with pytest.raises(MatrixInputError) as e:
-        sum_terms([tmp_path / "K3.mtx", f"{tmp_path}/K4.npz:2"])
-    msg = _message(e)
-    assert "K3.mtx" in msg and "K4.npz" in msg and "3 x 3" in msg and "4 x 4" in msg
-    with pytest.raises(MatrixInputError, match="at least one"):
-        sum_terms([])
 
 
 def test_write_matrix_validates(tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from uqbrake.inputs.expressions import evaluate_expression, parse_expression
-from uqbrake.oracles.registry import build_oracle
+from uqbrake.oracles import build_oracle
 from uqbrake.study.spec import SpecError, load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,6 +108,50 @@ def test_expressions():
             parse_expression(text)
 
 
+MATRIX_STUDY = """
+[study]
+name = "two-dof"
+seed = 0
+n = 2
+[design]
+method = "mc"
+[oracle]
+name = "matrices"
+dir = "."
+method = "dense"
+M = [{ file = "M.mtx" }]
+K = [{ file = "K.mtx", scale = "SCALE" }]
+[parameters.W]
+dist = "uniform"
+low = 1.0
+high = 2.0
+"""
+
+
+def test_matrix_scales_take_pi_and_the_functions(tmp_path):
+    from oracle.matrix_io import write_matrix
+
+    write_matrix(tmp_path / "M.mtx", np.eye(2))
+    write_matrix(tmp_path / "K.mtx", np.diag([1.0, 4.0]))
+    # the README's (2*pi)**2, now with the spec's input W: K = (2 pi W)^2 diag(1, 4), omega = 2 pi W, 4 pi W
+    spec = parse_spec(MATRIX_STUDY.replace("SCALE", "(2*pi*W)**2"), source="m.toml", base_dir=tmp_path)
+    res = build_oracle(spec)({"W": 1.5})
+    np.testing.assert_allclose(np.sort(res.eigenvalues.imag[res.eigenvalues.imag > 0]),
+                               [2 * np.pi * 1.5, 4 * np.pi * 1.5], rtol=1e-12)
+    M, _, K = build_oracle(spec).assemble({"W": 1.5})
+    assert K[0, 0] == (2 * np.pi * 1.5) ** 2
+    for scale in ("sqrt(W)*e", "exp(log(W))", "sin(W)**2 + cos(W)**2"):
+        build_oracle(parse_spec(MATRIX_STUDY.replace("SCALE", scale), source="m.toml", base_dir=tmp_path))({"W": 1.2})
+    for scale, words in (("tau*W", ["oracle.K[0].scale", "unknown ['tau']"]),
+                         ("W.real", ["oracle.K[0].scale", "Attribute", "allowed"]),
+                         ("tan(W)", ["oracle.K[0].scale", "Call", "sqrt, exp, log, sin, cos"]),
+                         ("W[0]", ["Subscript"]), ("(lambda: W)()", ["Call"])):
+        with pytest.raises(SpecError) as info:
+            parse_spec(MATRIX_STUDY.replace("SCALE", scale), source="m.toml", base_dir=tmp_path)
+        for w in words:
+            assert w in str(info.value), (w, str(info.value))
+
+
 @pytest.mark.slow
 @needs_tub
 def test_tub_one_realisation_full_space(tmp_path):
@@ -157,7 +201,7 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
     from oracle.cea import solve_dense
     from oracle.lumped import hoffmann_qep
 
-    from uqbrake.oracles import registry as oracles
+    from uqbrake.oracles import fe as fe_oracle
 
     calls = []
 
@@ -170,7 +214,8 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
     monkeypatch.setattr(real, "evaluate", fake_evaluate)
     spec = load_spec(STUDIES / "paper_coulomb.toml")
     oracle = build_oracle(spec)
-    monkeypatch.setitem(oracles._FE_MODELS, (oracle.model_path, None), type("M", (), {"pairs": _Pairs(40)})())
+    fake_model = type("M", (), {"pairs": _Pairs(40)})()
+    monkeypatch.setattr(fe_oracle, "fe_model", lambda path, level=None: fake_model)
     params = {"mu_c": 0.4, "E_x": 10.66, "E_z": 2.99, "G_xz": 2.48, "pressure": 1.0, "speed": 10.0}
     res = oracle(params, seed=np.random.SeedSequence(1, spawn_key=(3,)))
     si, heights, seed = calls[-1]

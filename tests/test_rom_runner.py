@@ -93,7 +93,7 @@ def test_spec_accepts_rom_options_and_refuses_bad_ones(model_dir):
 
 
 def test_rom_oracle_training_design_and_key(model_dir):
-    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.oracles import build_oracle
     from uqbrake.oracles.rom import FEBrakeRomOracle, training_key
 
     s = study(model_dir, extra="n_train = 5\ntrain_seed = 2")
@@ -121,7 +121,7 @@ def _records(out):
 
 @pytest.mark.slow
 def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_path, monkeypatch):
-    from uqbrake.oracles.registry import rom as rom_oracle
+    from uqbrake.oracles import rom as rom_oracle
     from uqbrake.oracles.rom import rom_fallbacks
 
     s = study(model_dir, n=6, extra="n_train = 8")

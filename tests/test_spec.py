@@ -129,12 +129,12 @@ def test_fe_brake_is_known_but_needs_a_model():
         spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "brake.toml"'))
     s = spec(text.replace('name = "fe_brake"', 'name = "fe_brake"\nmodel = "../oracle/fe/default_brake.toml"'))
     assert s.oracle.options["model"] == "default_brake.toml" and len(s.oracle.options["model_sha256"]) == 64
-    from uqbrake.oracles.registry import FEBrakeOracle, OracleUnavailable, build_oracle
+    from uqbrake.oracles import FEBrakeOracle, OracleUnavailable, build_oracle
 
     try:
         import oracle.fe.realisation  # noqa: F401
     except ImportError:
-        with pytest.raises(OracleUnavailable, match="not available yet.*issue 3"):
+        with pytest.raises(OracleUnavailable, match="not available"):
             build_oracle(s)
     else:
         o = build_oracle(s)

@@ -8,8 +8,13 @@ exit status 2, without a traceback. Messages say what was wrong and what was exp
 
 from __future__ import annotations
 
-__all__ = ["UqbrakeError"]
+__all__ = ["UqbrakeError", "SpecError"]
 
 
 class UqbrakeError(ValueError):
     """Bad input to uqbrake: the message names what was given and what was expected."""
+
+
+class SpecError(UqbrakeError):
+    """A study spec (or a TOML file it reads) is invalid; the message names the file, the key, the
+    value found and what was expected."""

@@ -9,6 +9,9 @@ Overrides are ``name -> value`` where ``name`` is a realisation parameter
 from __future__ import annotations
 
 import csv
+import functools
+import hashlib
+import json
 import time
 from pathlib import Path
 from typing import Mapping
@@ -22,14 +25,16 @@ from oracle.fe.realisation import PARAMETERS, evaluate, realisation_matrices
 from oracle.fe.spec import CHOICES, SCHEMA, BrakeSpec, load_spec
 from oracle.fe.units import quantity
 
-__all__ = ["split_overrides", "load_model", "model_info", "model_cea", "export_model", "export_modes_vtu",
-           "PARAMETER_DIMENSIONS"]
+__all__ = ["split_overrides", "load_model", "model_key", "clear_model_cache", "model_info", "model_cea", "export_model",
+           "export_modes_vtu", "PARAMETER_DIMENSIONS", "MODEL_CACHE_SIZE"]
 
 #: SI dimension of each realisation parameter (for values given with units)
 PARAMETER_DIMENSIONS = {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s", "sigma0": "1/m", "sigma1": "s/m",
                         "sigma2": "s/m", "E_x": "Pa", "E_z": "Pa", "G_xz": "Pa", "pressure": "Pa", "speed": "m/s"}
 
-_MODELS: dict = {}
+#: FE brake models kept per process (least recently used dropped first): a default-level model
+#: holds hundreds of MB, and a study needs one.
+MODEL_CACHE_SIZE = 2
 
 
 def _value(v, dim, name):
@@ -62,13 +67,52 @@ def split_overrides(spec: BrakeSpec, overrides: Mapping | None) -> tuple[BrakeSp
     return spec, params
 
 
+def model_key(spec: BrakeSpec) -> tuple[str, str]:
+    """Cache key of a spec's model: ``(source, SHA-256 of its values, choices and tables)``.
+
+    The source is the spec file's path; the digest covers its content as read (and any overrides),
+    the mesh level (``choices["mesh.level"]``) included.
+    """
+    payload = json.dumps({"values": sorted(spec.values.items()), "choices": sorted(spec.choices.items()),
+                          "tables": sorted((k, list(v)) for k, v in spec.tables.items())})
+    return spec.source, hashlib.sha256(payload.encode()).hexdigest()
+
+
+class _Keyed:
+    """A spec as an argument of the cached builder: hashed and compared by :func:`model_key`."""
+
+    __slots__ = ("key", "spec")
+
+    def __init__(self, spec: BrakeSpec):
+        self.key = model_key(spec)
+        self.spec = spec
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _Keyed) and other.key == self.key
+
+
+@functools.lru_cache(maxsize=MODEL_CACHE_SIZE)
+def _cached_model(keyed: _Keyed) -> BrakeModel:
+    return build_model(keyed.spec)
+
+
 def load_model(spec: BrakeSpec) -> BrakeModel:
-    """Build a model, cached per process by the spec contents."""
-    key = (spec.source, tuple(sorted(spec.values.items())), tuple(sorted(spec.choices.items())))
-    if key not in _MODELS:
-        _MODELS.clear()  # one model at a time: they hold hundreds of MB at the default level
-        _MODELS[key] = build_model(spec)
-    return _MODELS[key]
+    """The model of ``spec``, built once per process: the one FE model cache.
+
+    Keyed by :func:`model_key` (the spec's path and a hash of its content and mesh level), it
+    holds at most :data:`MODEL_CACHE_SIZE` models, dropping the least recently used; the study
+    oracles (``uqbrake.oracles``) take their models from here too. Callers must not modify the
+    returned model beyond its own ``cache`` of derived quantities.
+    """
+    return _cached_model(_Keyed(spec))
+
+
+def clear_model_cache() -> None:
+    """Drop every cached model (:func:`load_model`)."""
+    _cached_model.cache_clear()
 
 
 def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:

@@ -168,7 +168,7 @@ def deterministic_baselines(spec, *, rough_seed: int = 0) -> dict:
     -------
     dict name -> CEAResult
     """
-    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.oracles import build_oracle
 
     params = spec.medians()
     latents = set(spec.roughness.latent_names) if spec.roughness is not None else set()
@@ -409,7 +409,7 @@ def store_mac_rows(root, choice: str, *, note=print):
             raise UqbrakeError(f"--mac-dofs rotor needs an fe_brake study with its spec file; {root} has "
                            f"{'no readable spec' if spec is None else 'oracle ' + repr(spec.oracle.name)}")
         return None
-    from uqbrake.oracles import registry as oracles
+    from uqbrake import oracles
 
     orc = oracles.build_oracle(spec)
     model = oracles.fe_model(orc.model_path, getattr(orc, "level", None))

@@ -158,7 +158,7 @@ def analyze_stores(
     surface = None
     sp0 = specs[studies[0].law]
     if rotor_mn and sp0 is not None and sp0.oracle.name == "fe_brake":
-        from uqbrake.oracles import registry as oracles
+        from uqbrake import oracles
 
         orc = oracles.build_oracle(sp0)
         surface = fe_rotor_surface(oracles.fe_model(orc.model_path, getattr(orc, "level", None)))

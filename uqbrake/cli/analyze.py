@@ -73,7 +73,7 @@ def _rotor_surface(spec):
     """(m, n) surface of an fe_brake study, or None for other oracles."""
     if spec.oracle.name != "fe_brake":
         return None
-    from uqbrake.oracles import registry as oracles
+    from uqbrake import oracles
     from uqbrake.analysis.occurrence import fe_rotor_surface
 
     orc = oracles.build_oracle(spec)

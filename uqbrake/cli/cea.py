@@ -25,8 +25,9 @@ Matrix files (chosen by their ending): Matrix Market .mtx or .mtx.gz; scipy .npz
 Every matrix must be real, square, finite and of the same size.
 
 Terms FILE[:SCALE]: --stiffness and --damping may be repeated; the terms are summed, each times its
-SCALE (default 1). SCALE is a number or an arithmetic expression of numbers, pi, + - * / ** and
-parentheses, written after the LAST colon (quote it for the shell).
+SCALE (default 1). SCALE is a number or an arithmetic expression of numbers, the constants pi and e,
++ - * / **, parentheses and the functions sqrt, exp, log, sin, cos (the language of scales in study
+specs), written after the LAST colon (quote it for the shell).
 """
 
 _EPILOG = """\

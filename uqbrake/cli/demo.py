@@ -46,7 +46,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.demo import demo_plan, run_demo
-    from uqbrake.oracles.registry import OracleUnavailable
+    from uqbrake.oracles import OracleUnavailable
     from uqbrake.study.spec import SpecError
     from uqbrake.run.store import StoreError
 

@@ -34,7 +34,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.oracles.registry import OracleUnavailable
+    from uqbrake.oracles import OracleUnavailable
     from uqbrake.run.runner import run_study
     from uqbrake.study.spec import SpecError, load_spec
     from uqbrake.run.store import StoreError

@@ -27,7 +27,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    from uqbrake.oracles.registry import OracleUnavailable
+    from uqbrake.oracles import OracleUnavailable
     from uqbrake.run.runner import design_table
     from uqbrake.study.spec import SpecError, load_spec
 
@@ -41,7 +41,7 @@ def run(args) -> int:
         if args.n is not None:
             spec = spec.with_n(args.n)
         try:
-            from uqbrake.oracles.registry import build_oracle
+            from uqbrake.oracles import build_oracle
 
             oracle = build_oracle(spec)
         except OracleUnavailable:

@@ -6,7 +6,7 @@ The system is :math:`(\\lambda^2 M + \\lambda C + K)\\,x = 0` with
 
     C = \\sum_j d_j\\,D_j, \\qquad K = \\sum_j s_j\\,K_j ,
 
-each term a matrix file and a scale factor (:func:`oracle.matrix_io.parse_term`). For the TU Berlin
+each term a matrix file and a scale factor (:func:`uqbrake.oracles.matrix_terms.parse_term`). For the TU Berlin
 brake (``../shared/data/tub-brake-4669dof``) at disc speed :math:`W` (with
 :math:`W_\\mathrm{ref} = 1`): :math:`C = D_1 + D_R W_\\mathrm{ref}/W + D_G W/W_\\mathrm{ref}` and
 :math:`K = K_1 + K_R + K_\\mathrm{Geo}(W/W_\\mathrm{ref})^2`.
@@ -28,7 +28,8 @@ import scipy.sparse as sp
 
 from oracle.cea import CEAResult, solve_cea
 from oracle.cea.dense import MAX_DENSE_DOF
-from oracle.matrix_io import MatrixInputError, parse_term, read_matrix, sum_terms
+from oracle.matrix_io import MatrixInputError, read_matrix
+from uqbrake.oracles.matrix_terms import SCALE_HINT, parse_term, sum_terms
 
 __all__ = ["matrix_cea", "cea_summary", "check_cea_options", "METHODS"]
 
@@ -138,6 +139,16 @@ def cea_summary(result: CEAResult, *, n_dof: int, timings: dict | None = None,
     }
 
 
+def _read_term_file(path: Path) -> sp.csr_matrix:
+    """:func:`read_matrix`, saying what a scale may be when a missing file's name holds a colon."""
+    try:
+        return read_matrix(path)
+    except MatrixInputError as exc:
+        if ":" in Path(path).name and not Path(path).exists():
+            raise MatrixInputError(f"{exc} (a scale after ':' must be {SCALE_HINT})") from exc
+        raise
+
+
 def matrix_cea(
     mass,
     stiffness_terms: Iterable,
@@ -195,7 +206,7 @@ def matrix_cea(
         key = os.fspath(path)
         if key not in cache:
             t0 = time.perf_counter()
-            cache[key] = read_matrix(path)
+            cache[key] = _read_term_file(path)
             read_s[key] = time.perf_counter() - t0
         return cache[key]
 

@@ -1,4 +1,4 @@
-"""The ``fe_brake_rom`` study oracle: the FE brake through a parametric reduced-order model (issue 9).
+"""The ``fe_brake_rom`` study oracle: the FE brake through a parametric reduced-order model.
 
 A spec with ``[oracle] name = "fe_brake_rom"`` takes the ``fe_brake`` keys ``model`` and ``level``
 (the brake model must have Coulomb friction and Rayleigh or no damping: the affine decomposition of
@@ -23,11 +23,13 @@ realisations give records of the same form (eigenvalues, residuals = backward er
 the model's observation DOFs, energy fractions and dominant component per mode). Every record's
 diagnostics carry ``rom`` (true), ``rom_fell_back``, ``rom_reason``, ``rom_indicator_max`` (largest
 backward error of the ROM modes), ``rom_indicator_tol``, ``rom_max_error_estimate`` [1/s],
-``rom_n_rejected``, ``rom_basis_size``; :func:`rom_fallbacks`
-counts them in a store (``python -m uqbrake.oracles.rom STORE``). No enrichment: a realisation's result must not depend on which realisations
-a worker ran before it.
+``rom_n_rejected``, ``rom_basis_size``; :func:`rom_fallbacks` counts them in a store (shown by
+``uqbrake status``). No enrichment: a realisation's result must not depend on which realisations a
+worker ran before it.
 
-Offline training runs once per worker process (module cache) and, when the runner binds the oracle
+Offline training runs once per worker process (a cache of at most :data:`ROM_CACHE_SIZE` trained
+oracles, keyed by the training key, the store's basis folder and the acceptance tolerances) and,
+when the runner binds the oracle
 to its store (:meth:`FEBrakeRomOracle.bind_store`), once per store: the basis is written to
 ``STORE/rom/basis-KEY.npz`` (``KEY``: hash of everything the training depends on,
 :func:`training_key`) under an exclusive file lock, so resumed runs and other workers load it;
@@ -52,8 +54,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ["FEBrakeRomOracle", "build_fe_rom_oracle", "training_key", "training_design", "rom_fallbacks",
-           "energy_forms", "reduced_energy_fractions", "training_log", "TRAIN_QUANTILES"]
+from uqbrake.oracles.base import LRUCache, OracleTable, si_factor
+from uqbrake.oracles.fe import fe_brake_oracle, fe_model, parse_model_options
+
+__all__ = ["FEBrakeRomOracle", "parse_fe_brake_rom", "build_fe_rom_oracle", "training_key", "training_design",
+           "rom_fallbacks", "energy_forms", "reduced_energy_fractions", "training_log", "TRAIN_QUANTILES",
+           "ROM_CACHE_SIZE"]
 
 #: quantile box of the training design (keeps the design off the tails of unbounded marginals)
 TRAIN_QUANTILES = (0.02, 0.98)
@@ -92,7 +98,10 @@ def training_design(spec, n_train: int, seed: int) -> tuple:
     return tuple({**spec.fixed, **{k: float(X[i, j]) for j, k in enumerate(names)}} for i in range(int(n_train)))
 
 
-_ROMS: dict = {}
+#: Trained reduced-order oracles kept per process (least recently used dropped first).
+ROM_CACHE_SIZE = 2
+
+_ROMS = LRUCache(ROM_CACHE_SIZE)
 
 
 @dataclass(frozen=True)
@@ -141,8 +150,6 @@ class FEBrakeRomOracle:
         return None if self.cache_dir is None else Path(self.cache_dir) / f"basis-{self.key}.npz"
 
     def _model(self):
-        from uqbrake.oracles.registry import fe_model
-
         return fe_model(self.full.model_path, self.full.level)
 
     def _problem(self, model):
@@ -152,10 +159,8 @@ class FEBrakeRomOracle:
 
     def _rom_params(self, model, params: Mapping[str, float], seed):
         """``(ROM parameters in SI with optional "roughness" [m], the realisation's Generator)``, drawn as
-        :class:`~uqbrake.oracles.registry.FEBrakeOracle` draws them (same roughness bits)."""
+        :class:`~uqbrake.oracles.fe.FEBrakeOracle` draws them (same roughness bits)."""
         from oracle.rom.fe import FE_AFFINE_PARAMETERS
-
-        from uqbrake.oracles.registry import si_factor
 
         rng = np.random.default_rng(seed)
         heights = self.full.heights(model, params, rng)
@@ -339,18 +344,37 @@ def training_log(path) -> list:
     return sorted(rows, key=lambda r: r["start_unix"])
 
 
-def build_fe_rom_oracle(spec) -> FEBrakeRomOracle:
-    """The ``fe_brake_rom`` oracle of a validated spec (its ``fe_brake`` part checked by
-    :func:`uqbrake.oracles.registry.build_oracle`)."""
-    from uqbrake.oracles.registry import build_oracle
-    from uqbrake.study.spec import OracleSpec
+def parse_fe_brake_rom(t: OracleTable) -> tuple[dict, Path]:
+    """``[oracle]`` of ``fe_brake_rom`` (module docstring) -> options ``model``, ``model_sha256``,
+    ``level``, ``n_train``, ``train_seed`` and, when given, ``tolerance``, ``real_tolerance``,
+    ``basis_size``; paths then refer to the model's folder."""
+    options, base_dir = parse_model_options(t)
+    r, tab = t.reader, t.table
+    options["n_train"] = r.get(tab, "n_train", "oracle", "int", default=8, check=lambda v: v >= 2,
+                               expect="an integer >= 2 (training realisations of the reduced basis)")
+    options["train_seed"] = r.get(tab, "train_seed", "oracle", "int", default=0, check=lambda v: v >= 0,
+                                  expect="an integer >= 0 (seed of the training design)")
+    for key, what in (("tolerance", "backward-error tolerance of the error indicator"),
+                      ("real_tolerance", "relative real-part tolerance of unstable or marginal modes")):
+        v = r.get(tab, key, "oracle", "number", default=None, check=lambda v: v > 0, expect=f"a number > 0 ({what})")
+        if v is not None:
+            options[key] = v
+    v = r.get(tab, "basis_size", "oracle", "int", default=None, check=lambda v: v >= 1,
+              expect="an integer >= 1 (largest reduced basis kept by the POD)")
+    if v is not None:
+        options["basis_size"] = v
+    return options, base_dir
 
+
+def build_fe_rom_oracle(spec) -> FEBrakeRomOracle:
+    """The ``fe_brake_rom`` oracle of a validated spec; its full-space part is the ``fe_brake``
+    oracle with ``method = "full"`` (checked as :func:`uqbrake.oracles.fe.fe_brake_oracle` checks it)."""
     o = {"n_train": 8, "train_seed": 0, **spec.oracle.options}
     fe_opts = {"model": o["model"], "method": "full", "basis": "realisation"}
     for k in ("model_sha256", "level"):
         if k in o:
             fe_opts[k] = o[k]
-    full = build_oracle(replace(spec, oracle=OracleSpec("fe_brake", fe_opts, spec.oracle.base_dir)))
+    full = fe_brake_oracle(spec, fe_opts, spec.oracle.base_dir)
     return FEBrakeRomOracle(full=full, training_points=training_design(spec, o["n_train"], o["train_seed"]),
                             train_seed=int(o["train_seed"]), key=training_key(spec), tolerance=o.get("tolerance"),
                             real_tolerance=o.get("real_tolerance"), basis_size=o.get("basis_size"))
@@ -372,20 +396,3 @@ def rom_fallbacks(records) -> dict:
     rows.sort(key=lambda r: r["index"])
     return {"n_rom": len(rows) + len(acc), "n_fell_back": len(rows), "fell_back": rows,
             "max_indicator_accepted": max(acc, default=None)}
-
-
-def main(argv=None) -> int:
-    """``python -m uqbrake.oracles.rom STORE``: the fallback count of an ``fe_brake_rom`` run store (JSON)."""
-    import argparse
-
-    from uqbrake.run.store import RunStore
-
-    ap = argparse.ArgumentParser(description="fallbacks of an fe_brake_rom run store")
-    ap.add_argument("store")
-    args = ap.parse_args(argv)
-    print(json.dumps(rom_fallbacks(RunStore.read(args.store).iter_records()), indent=2))
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -27,7 +27,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from uqbrake.inputs.design import map_to_inputs, unit_design
-from uqbrake.oracles.registry import build_oracle
+from uqbrake.oracles import build_oracle
 from uqbrake.run.store import RealisationRecord, RunStore, record_key
 
 __all__ = ["RunSummary", "design_table", "run_study", "run_chunk", "realisation_seeds"]
@@ -56,7 +56,7 @@ def realisation_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
 
 
 def _oracle_uses_seed(oracle) -> bool:
-    from uqbrake.oracles.registry import HoffmannOracle, MatricesOracle
+    from uqbrake.oracles import HoffmannOracle, MatricesOracle
 
     if isinstance(oracle, HoffmannOracle):
         return False

@@ -1,0 +1,179 @@
+"""The ``matrices`` oracle: a user's matrix files, summed with parameter-dependent scales.
+
+``[oracle]`` keys::
+
+    name = "matrices"
+    dir = "folder of the matrix files"      # relative to the spec (or the repository root)
+    method = "full"                         # "dense" | "full" | "projection" (oracle.cea.solve_cea)
+    solver = { n_modes = 400 }              # extra keyword arguments of solve_cea (optional)
+    M = [{ file = "M.mat" }]
+    C = [{ file = "D.mat", scale = "W / Wref" }, ...]     # optional
+    K = [{ file = "K.mat" }, { file = "KG.mat", scale = "(W / Wref)**2" }, ...]
+
+Each ``scale`` is an expression of the declared parameters (:mod:`uqbrake.inputs.expressions`,
+default ``"1"``); every declared parameter must appear in some scale. The spec keeps each file's
+SHA-256 beside its name, so a changed file changes the study hash. Matrix files are read once per
+process (:func:`load_matrix`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from uqbrake.inputs.expressions import CONSTANTS, evaluate_expression, expression_names, parse_expression
+from uqbrake.inputs.tables import MISSING, file_sha256, is_number
+from uqbrake.oracles.base import LRUCache, OracleTable, resolve_observation_dofs
+
+__all__ = ["MatricesOracle", "load_matrix", "parse_matrices", "build_matrices", "MATRIX_TERMS", "CEA_METHODS",
+           "MATRIX_CACHE_SIZE"]
+
+#: The sums a spec declares, in order.
+MATRIX_TERMS = ("M", "C", "K")
+
+#: ``method`` values (see :func:`oracle.cea.solve_cea`).
+CEA_METHODS = ("dense", "full", "projection")
+
+#: Matrix files kept in memory per process (least recently used dropped first).
+MATRIX_CACHE_SIZE = 32
+
+
+_MATRICES = LRUCache(MATRIX_CACHE_SIZE)
+
+
+def load_matrix(path: str):
+    """:func:`oracle.matrix_io.read_matrix` of ``path``, once per process.
+
+    The cache is keyed by the path string (absolute, as :func:`build_matrices` writes it) and
+    holds at most :data:`MATRIX_CACHE_SIZE` matrices; callers must not modify the returned matrix.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix of float, shape (n, n)
+    """
+    A = _MATRICES.get(path)
+    if A is None:
+        from oracle.matrix_io import read_matrix
+
+        A = read_matrix(path)
+        _MATRICES[path] = A
+    return A
+
+
+@dataclass(frozen=True)
+class MatricesOracle:
+    """Sums of scaled matrix files, ``M = sum_i s_i(params) M_i`` (likewise ``C``, ``K``), solved
+    with ``oracle.cea.solve_cea(method=...)``.
+
+    Parameters
+    ----------
+    terms : dict {"M", "C", "K"} -> tuple of (absolute path, scale expression)
+    method : {"dense", "full", "projection"}
+    solver : dict
+        Extra keyword arguments of ``solve_cea`` (e.g. ``n_modes`` for projection).
+    band : tuple (fmin, fmax or None) [Hz]
+    observation_dofs : "all", ("step", k) or tuple of int
+    """
+
+    terms: dict = field(default_factory=dict)
+    method: str = "full"
+    solver: dict = field(default_factory=dict)
+    band: tuple = (0.0, None)
+    observation_dofs: Any = "all"
+
+    def assemble(self, params: Mapping[str, float]):
+        """The three matrices for ``params``: ``(M, C, K)`` as scipy sparse (``C`` may be ``None``)."""
+        out = []
+        for name in MATRIX_TERMS:
+            total = None
+            for path, scale in self.terms.get(name, ()):
+                s = evaluate_expression(parse_expression(scale), params)
+                A = load_matrix(path)
+                total = s * A if total is None else total + s * A
+            out.append(total)
+        return tuple(out)
+
+    def __call__(self, params: Mapping[str, float], seed=None):
+        from oracle.cea import solve_cea
+
+        M, C, K = self.assemble(params)
+        obs = resolve_observation_dofs(self.observation_dofs, M.shape[0])
+        rng = np.random.default_rng(seed) if seed is not None else 0
+        return solve_cea(M, C, K, method=self.method, fmin=self.band[0], fmax=self.band[1], seed=rng,
+                         observation_dofs=obs, **self.solver)
+
+
+def _parse_scale(t: OracleTable, where: str, scale) -> tuple[str, set]:
+    """A term's scale as expression text and the names it reads (checked against the declared ones)."""
+    r = t.reader
+    if is_number(scale):
+        scale = repr(float(scale))
+    if not isinstance(scale, str):
+        raise r.fail(f"{where}.scale", scale, "a number or an expression string such as 'Wref / W'")
+    try:
+        tree = parse_expression(scale)
+    except ValueError as exc:
+        raise r.fail(f"{where}.scale", scale, f"an arithmetic expression ({exc})") from None
+    names = expression_names(tree)
+    unknown = sorted(names - t.names - set(CONSTANTS))
+    if unknown:
+        raise r.fail(f"{where}.scale", scale,
+                     f"names among the declared parameters {sorted(t.names)}; unknown {unknown}")
+    return scale, names
+
+
+def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
+    """``[oracle]`` of ``matrices`` (module docstring) -> options ``dir``, ``method``, ``solver``
+    and ``M``, ``C``, ``K`` as lists of ``{file, scale, sha256}``; paths then refer to ``dir``."""
+    r, tab = t.reader, t.table
+    options: dict = {}
+    folder = r.get(tab, "dir", "oracle", "str", expect="the folder holding the matrix files")
+    root = r.resolve_path("oracle.dir", folder, t.base_dir, want_dir=True)
+    options["dir"] = folder
+    options["method"] = r.get(tab, "method", "oracle", "str", default="full",
+                              check=lambda v: v in CEA_METHODS, expect=f"one of {list(CEA_METHODS)}")
+    options["solver"] = dict(r.table(tab, "solver", "oracle.solver", required=False))
+    used: set = set()
+    files: dict = {}
+    for term in MATRIX_TERMS:
+        entries = tab.get(term, MISSING)
+        if entries is MISSING:
+            if term == "C":
+                options[term] = []
+                continue
+            raise r.fail(f"oracle.{term}", entries, "a list of {file = ..., scale = ...} tables")
+        if not isinstance(entries, list) or not entries:
+            raise r.fail(f"oracle.{term}", entries, "a non-empty list of {file = ..., scale = ...} tables")
+        clean = []
+        for i, e in enumerate(entries):
+            where = f"oracle.{term}[{i}]"
+            if not isinstance(e, dict):
+                raise r.fail(where, e, "a table {file = ..., scale = ...}")
+            r.no_unknown(e, ("file", "scale"), where)
+            fname = r.get(e, "file", where, "str", expect="a matrix file name")
+            fpath = (root / fname).resolve()
+            if not fpath.is_file():
+                raise r.fail(f"{where}.file", fname, f"an existing matrix file in {root}")
+            scale, names = _parse_scale(t, where, e.get("scale", "1"))
+            used |= names
+            if str(fpath) not in files:
+                files[str(fpath)] = file_sha256(fpath)
+            clean.append({"file": fname, "scale": scale, "sha256": files[str(fpath)]})
+        options[term] = clean
+    unused = sorted(t.names - used)
+    if unused:
+        raise r.fail("parameters", unused, "every declared parameter to appear in some oracle.M/C/K scale")
+    return options, root
+
+
+def build_matrices(spec) -> MatricesOracle:
+    """The ``matrices`` oracle of a validated study spec (file paths made absolute)."""
+    root = Path(spec.oracle.base_dir)
+    terms = {t: tuple((str((root / e["file"]).resolve()), e["scale"]) for e in spec.oracle.options.get(t, ()))
+             for t in MATRIX_TERMS}
+    return MatricesOracle(terms=terms, method=spec.oracle.options["method"],
+                          solver=dict(spec.oracle.options.get("solver", {})), band=tuple(spec.band),
+                          observation_dofs=spec.output.observation_dofs)

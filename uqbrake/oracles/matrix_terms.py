@@ -1,0 +1,138 @@
+"""Scaled matrix terms ``FILE[:SCALE]``: the sums of matrices that ``uqbrake cea`` takes.
+
+A brake's speed-dependent damping, :math:`C = D_1 + D_R\\,W_\\mathrm{ref}/W + D_G\\,W/W_\\mathrm{ref}`,
+is written on the command line as the terms ``BDLL00.mat``, ``BDIWLL00.mat:1/(2*pi)`` and
+``BYLL00.mat:2*pi`` (at :math:`W = 2\\pi`, :math:`W_\\mathrm{ref} = 1`). A scale is a constant
+expression of the one expression language (:mod:`uqbrake.inputs.expressions`: numbers, ``pi``,
+``e``, ``sqrt``, ``exp``, ``log``, ``sin``, ``cos``, ``+ - * / **``, parentheses). The files are
+read by :func:`oracle.matrix_io.read_matrix`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+import scipy.sparse as sp
+
+from oracle.matrix_io import MatrixInputError, read_matrix
+from uqbrake.inputs.expressions import constant_value
+
+__all__ = ["MatrixTerm", "parse_term", "sum_terms", "SCALE_HINT"]
+
+#: What a scale may be, for messages.
+SCALE_HINT = ("a number or an arithmetic expression of numbers, pi, e, sqrt, exp, log, sin, cos, + - * / ** "
+              "and parentheses")
+
+
+@dataclass(frozen=True)
+class MatrixTerm:
+    """One term ``scale * matrix(path)`` of a sum of matrices.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Matrix file (see :func:`oracle.matrix_io.read_matrix`).
+    scale : float [-]
+        Factor applied to the matrix.
+    text : str
+        The term as the user wrote it (for messages and provenance); defaults to ``str(path)``.
+    """
+
+    path: Path
+    scale: float = 1.0
+    text: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "path", Path(self.path))
+        scale = float(self.scale)
+        if not math.isfinite(scale):
+            raise MatrixInputError(f"{self.path}: scale {self.scale!r} is not a finite number")
+        object.__setattr__(self, "scale", scale)
+        if not self.text:
+            object.__setattr__(self, "text", str(self.path))
+
+
+def parse_term(text: str | os.PathLike | MatrixTerm | tuple) -> MatrixTerm:
+    """Split a command-line term ``FILE[:SCALE]`` into a :class:`MatrixTerm`.
+
+    A :class:`MatrixTerm` is returned as is, a path-like object gets scale 1 and a tuple
+    ``(path, scale)`` is taken literally; only strings are split.
+
+    The split is at the *last* colon, and only when what follows is a valid constant expression
+    (:func:`uqbrake.inputs.expressions.constant_value`), so paths that contain colons still work.
+    Example terms for the TUB brake at :math:`W = 2\\pi`: ``BWLL00.mat:(2*pi)**2``,
+    ``BDIWLL00.mat:1/(2*pi)``, ``BYLL00.mat:2*pi``.
+
+    Raises
+    ------
+    MatrixInputError
+        When the text before the last colon is an existing file but the text after it is not a
+        valid scale (so a mistyped scale is reported as such, not as a missing file).
+    """
+    if isinstance(text, MatrixTerm):
+        return text
+    if isinstance(text, tuple):
+        path, scale = text
+        return MatrixTerm(Path(path), scale)
+    if isinstance(text, os.PathLike):
+        return MatrixTerm(Path(text), 1.0, os.fspath(text))
+    text = str(text)
+    head, colon, tail = text.rpartition(":")
+    if colon and head:
+        try:
+            return MatrixTerm(Path(head), constant_value(tail), text)
+        except ValueError as exc:
+            if Path(head).is_file() and not Path(text).exists():
+                raise MatrixInputError(
+                    f"{text}: bad scale after ':' ({exc}); expected FILE[:SCALE] with SCALE {SCALE_HINT}, "
+                    "e.g. FILE:(2*pi)**2"
+                ) from exc
+    return MatrixTerm(Path(text), 1.0, text)
+
+
+def sum_terms(
+    terms: Iterable[MatrixTerm | str | os.PathLike | tuple],
+    *,
+    read: Callable[[Path], sp.csr_matrix] = read_matrix,
+) -> sp.csr_matrix:
+    """Assemble :math:`\\sum_j s_j A_j` from matrix files.
+
+    Parameters
+    ----------
+    terms : iterable of MatrixTerm, str ``FILE[:SCALE]``, path-like or ``(path, scale)``
+        At least one term. The same file may appear more than once.
+    read : callable, optional
+        ``read(path) -> csr_matrix``; default :func:`oracle.matrix_io.read_matrix`. Pass a caching
+        or timing reader to read each file once.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix of float, shape (n, n)
+
+    Raises
+    ------
+    MatrixInputError
+        No terms, or a term whose shape differs from the first one (both files and shapes named),
+        or any reading error of :func:`oracle.matrix_io.read_matrix`.
+    """
+    terms = [parse_term(t) for t in terms]
+    if not terms:
+        raise MatrixInputError("no matrix terms to sum; expected at least one FILE[:SCALE]")
+    total = None
+    first = terms[0]
+    for term in terms:
+        A = read(term.path)
+        if total is None:
+            total = term.scale * A
+            continue
+        if A.shape != total.shape:
+            raise MatrixInputError(
+                f"{term.path}: shape {A.shape[0]} x {A.shape[1]} does not match {first.path} "
+                f"({total.shape[0]} x {total.shape[1]}); all terms of a sum must have the same size"
+            )
+        total = total + term.scale * A
+    return sp.csr_matrix(total)
