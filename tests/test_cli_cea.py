@@ -240,3 +240,20 @@ def test_expected_value_is_stated(tmp_path, capsys):
     main(_swap(files, stiffness=[f"{tmp_path}/K3.mtx"]))
     err = capsys.readouterr().err
     assert "3 x 3" in err and "4 x 4" in err and "M.npz" in err
+
+
+def test_scales_speak_the_spec_expression_language(tmp_path, capsys):
+    # the scale language of study specs on the command line too: e, sqrt, exp, log, sin, cos
+    files = _write_system(tmp_path, ".npz")
+    ref = files["stiffness"][0]
+    assert main(_argv(files, "--method", "dense", "--json", "-")) == 0
+    plain = json.loads(capsys.readouterr().out)
+    halves = [f"{ref}:sqrt(4)/4", f"{ref}:exp(log(0.5))*(sin(pi/2)**2 + cos(pi/2)**2)"]
+    assert main(_argv({**files, "stiffness": halves}, "--method", "dense", "--json", "-")) == 0
+    summed = json.loads(capsys.readouterr().out)
+    assert [t["scale"] for t in summed["inputs"]["stiffness"]] == [0.5, math.exp(math.log(0.5)) * 1.0]
+    np.testing.assert_allclose([r["imag"] for r in summed["eigenvalues"]], [r["imag"] for r in plain["eigenvalues"]],
+                               rtol=1e-12)
+    assert main(_argv({**files, "stiffness": [f"{ref}:tan(1)"]}, "--method", "dense")) == 2
+    err = capsys.readouterr().err
+    assert "bad scale" in err and "tan(1)" in err and "sqrt, exp, log, sin, cos" in err

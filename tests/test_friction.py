@@ -166,3 +166,16 @@ def test_laws_are_frozen_and_pure_function_agrees():
         VEL.mu_s = 0.5
     v = np.linspace(0, 20, 11)
     np.testing.assert_array_equal(VEL.mu(v), velocity_mu(v, 0.45, 0.35, 7.62))
+
+
+def test_law_parameters_are_the_laws_required_fields():
+    # the one table of each law's parameters (study specs and oracles read it) matches the dataclasses
+    from dataclasses import MISSING, fields
+
+    from oracle.friction import LAW_PARAMETERS
+
+    classes = {"coulomb": CoulombFriction, "velocity": VelocityDependentFriction, "lugre": LuGreFriction}
+    assert set(LAW_PARAMETERS) == set(classes)
+    for law, cls in classes.items():
+        required = tuple(f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING)
+        assert LAW_PARAMETERS[law] == required, law

@@ -256,3 +256,106 @@ def test_fe_brake_one_coarse_realisation():
     res = build_oracle(spec)(spec.medians(), seed=np.random.SeedSequence(140, spawn_key=(0,)))
     assert res.n_modes > 0 and res.frequency_hz.min() >= 500.0 and res.frequency_hz.max() <= 10000.0
     assert len(res.diagnostics["dominant"]) == res.n_modes
+
+
+# --- the registry and the caches --------------------------------------------------------------
+def test_one_registry_entry_per_kind_used_by_the_spec():
+    from uqbrake.oracles import ORACLE_NAMES, ORACLES
+    from uqbrake.study import spec as spec_module
+
+    assert ORACLE_NAMES == ("hoffmann", "oscillator_grid", "matrices", "fe_brake", "python", "fe_brake_rom")
+    assert spec_module.ORACLE_NAMES is ORACLE_NAMES
+    text = """
+[study]
+name = "k"
+seed = 0
+n = 2
+[design]
+method = "mc"
+[oracle]
+name = "NAME"
+bogus = 1
+[parameters.mu]
+dist = "uniform"
+low = 0.1
+high = 0.2
+"""
+    for name, kind in ORACLES.items():
+        with pytest.raises(SpecError) as info:  # the unknown key is refused before the kind's own checks
+            parse_spec(text.replace("NAME", name), source="k.toml")
+        assert f"oracle.bogus: unknown key (value 1); expected one of {sorted(['name', *kind.keys])}" in str(info.value)
+    with pytest.raises(SpecError, match=r"oracle.name: expected one of \['hoffmann', 'oscillator_grid', 'matrices'"):
+        parse_spec(text.replace("NAME", "nope"), source="k.toml")
+    with pytest.raises(TypeError):
+        ORACLES["mine"] = None  # the registry is read-only
+
+
+def test_lru_cache_is_bounded():
+    from uqbrake.oracles.base import LRUCache
+
+    c = LRUCache(2)
+    c["a"], c["b"] = 1, 2
+    assert c.get("a") == 1  # "a" is now the most recently used
+    c["c"] = 3
+    assert "b" not in c and c.get("a") == 1 and c.get("c") == 3 and len(c) == 2
+    assert c.values() == [1, 3]
+    c.clear()
+    assert len(c) == 0 and c.get("a", "none") == "none"
+    with pytest.raises(ValueError, match="maxsize must be an int >= 1, got 0"):
+        LRUCache(0)
+
+
+def test_matrix_files_are_read_once_per_process(tmp_path, monkeypatch):
+    import oracle.matrix_io as mio
+    from oracle.matrix_io import write_matrix
+
+    from uqbrake.oracles.matrices import MATRIX_CACHE_SIZE, load_matrix
+
+    reads = []
+    real = mio.read_matrix
+    monkeypatch.setattr(mio, "read_matrix", lambda p: reads.append(p) or real(p))
+    paths = [str(write_matrix(tmp_path / f"A{k}.npz", np.eye(2) * (k + 1))) for k in range(MATRIX_CACHE_SIZE + 1)]
+    assert load_matrix(paths[0]) is load_matrix(paths[0]) and reads == [paths[0]]
+    for p in paths[1:]:
+        load_matrix(p)
+    load_matrix(paths[0])  # pushed out by the others: read again
+    assert reads.count(paths[0]) == 2 and len(reads) == MATRIX_CACHE_SIZE + 2
+
+
+def test_one_fe_model_cache_keyed_by_path_content_and_level(monkeypatch):
+    import oracle.fe.service as service
+    from oracle.fe.spec import default_spec_path
+    from oracle.fe.spec import load_spec as load_brake_spec
+
+    from uqbrake.oracles import fe_model
+
+    built = []
+    monkeypatch.setattr(service, "build_model", lambda s: built.append(s.level) or object())
+    service.clear_model_cache()
+    try:
+        path = str(default_spec_path())
+        m = fe_model(path, "coarse")
+        # the study oracles and the model service (uqbrake cea --model) share the cache
+        assert service.load_model(load_brake_spec(path, level="coarse")) is m and built == ["coarse"]
+        assert fe_model(path, "default") is not m and built == ["coarse", "default"]
+        # the key covers the content: a changed value is another model
+        changed = load_brake_spec(path, level="coarse").replace(values={"rotor.outer_radius": 0.16})
+        assert service.model_key(changed) != service.model_key(load_brake_spec(path, level="coarse"))
+        assert service.load_model(changed) is not m
+        assert service.MODEL_CACHE_SIZE == 2
+        fe_model(path, "coarse")  # dropped (least recently used) when the third model came in
+        assert built == ["coarse", "default", "coarse", "coarse"]
+    finally:
+        service.clear_model_cache()
+
+
+def test_kl_bases_are_cached_by_the_points():
+    from uqbrake.oracles.fe import KL_CACHE_SIZE, pad_kl_basis
+
+    rng = np.random.default_rng(0)
+    pts = rng.random((30, 2)) * 0.05
+    b = pad_kl_basis(pts, 0.02, 4, "squared_exponential")
+    assert pad_kl_basis(pts.copy(), 0.02, 4, "squared_exponential") is b  # same points, same basis
+    assert pad_kl_basis(pts[::-1].copy(), 0.02, 4, "squared_exponential") is not b
+    assert pad_kl_basis(pts, 0.03, 4, "squared_exponential") is not b
+    assert KL_CACHE_SIZE >= 2

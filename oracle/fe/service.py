@@ -4,6 +4,9 @@ These are the library functions behind ``uqbrake model info|export`` and ``uqbra
 Overrides are ``name -> value`` where ``name`` is a realisation parameter
 (:data:`~oracle.fe.realisation.PARAMETERS`, SI or a string with units) or a spec field
 (``"rotor.outer_radius"``, ``"mesh.level"``, ``"damping.model"``, ...).
+
+Models are built once per process by :func:`load_model`, the one FE model cache (bounded, keyed
+by the spec's path and content); the study oracles of ``uqbrake`` take their models from it too.
 """
 
 from __future__ import annotations

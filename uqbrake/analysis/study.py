@@ -158,10 +158,10 @@ def analyze_stores(
     surface = None
     sp0 = specs[studies[0].law]
     if rotor_mn and sp0 is not None and sp0.oracle.name == "fe_brake":
-        from uqbrake import oracles
+        from uqbrake.oracles import build_oracle, fe_model
 
-        orc = oracles.build_oracle(sp0)
-        surface = fe_rotor_surface(oracles.fe_model(orc.model_path, getattr(orc, "level", None)))
+        orc = build_oracle(sp0)
+        surface = fe_rotor_surface(fe_model(orc.model_path, getattr(orc, "level", None)))
     reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records)}
     labels = family_labels(tr, reals, surface=surface)
     timings["labels"] = time.perf_counter() - t0

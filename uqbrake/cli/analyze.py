@@ -73,11 +73,11 @@ def _rotor_surface(spec):
     """(m, n) surface of an fe_brake study, or None for other oracles."""
     if spec.oracle.name != "fe_brake":
         return None
-    from uqbrake import oracles
+    from uqbrake.oracles import build_oracle, fe_model
     from uqbrake.analysis.occurrence import fe_rotor_surface
 
-    orc = oracles.build_oracle(spec)
-    model = oracles.fe_model(orc.model_path, getattr(orc, "level", None))
+    orc = build_oracle(spec)
+    model = fe_model(orc.model_path, getattr(orc, "level", None))
     return fe_rotor_surface(model)
 
 

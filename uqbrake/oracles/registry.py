@@ -21,8 +21,12 @@ from types import MappingProxyType
 from typing import Any, Callable, Iterable
 
 from uqbrake.inputs.tables import TableReader
-from uqbrake.oracles import fe, lumped, matrices, python, rom
 from uqbrake.oracles.base import OracleTable
+from uqbrake.oracles.fe import build_fe_brake, parse_fe_brake
+from uqbrake.oracles.lumped import build_hoffmann, build_oscillator_grid, parse_hoffmann, parse_oscillator_grid
+from uqbrake.oracles.matrices import MATRIX_TERMS, build_matrices, parse_matrices
+from uqbrake.oracles.python import build_python, parse_python
+from uqbrake.oracles.rom import build_fe_rom_oracle, parse_fe_brake_rom
 
 __all__ = ["OracleKind", "ORACLES", "ORACLE_NAMES", "oracle_kind", "parse_oracle", "build_oracle"]
 
@@ -59,15 +63,14 @@ class OracleKind:
 
 #: The oracle kinds, by name, in the order messages list them.
 ORACLES = MappingProxyType({k.name: k for k in (
-    OracleKind("hoffmann", (), lumped.parse_hoffmann, lumped.build_hoffmann),
-    OracleKind("oscillator_grid", (), lumped.parse_oscillator_grid, lumped.build_oscillator_grid),
-    OracleKind("matrices", ("dir", "method", "solver", *matrices.MATRIX_TERMS), matrices.parse_matrices,
-               matrices.build_matrices),
-    OracleKind("fe_brake", ("model", "level", "method", "basis"), fe.parse_fe_brake, fe.build_fe_brake,
+    OracleKind("hoffmann", (), parse_hoffmann, build_hoffmann),
+    OracleKind("oscillator_grid", (), parse_oscillator_grid, build_oscillator_grid),
+    OracleKind("matrices", ("dir", "method", "solver", *MATRIX_TERMS), parse_matrices, build_matrices),
+    OracleKind("fe_brake", ("model", "level", "method", "basis"), parse_fe_brake, build_fe_brake,
                lining=True, lugre=True),
-    OracleKind("python", ("function",), python.parse_python, python.build_python, lining=True, lugre=True),
+    OracleKind("python", ("function",), parse_python, build_python, lining=True, lugre=True),
     OracleKind("fe_brake_rom", ("model", "level", "n_train", "train_seed", "tolerance", "real_tolerance",
-                                "basis_size"), rom.parse_fe_brake_rom, rom.build_fe_rom_oracle, lining=True),
+                                "basis_size"), parse_fe_brake_rom, build_fe_rom_oracle, lining=True),
 )})
 
 #: Names a spec may give ``[oracle] name``.

@@ -29,8 +29,8 @@ worker ran before it.
 
 Offline training runs once per worker process (a cache of at most :data:`ROM_CACHE_SIZE` trained
 oracles, keyed by the training key, the store's basis folder and the acceptance tolerances) and,
-when the runner binds the oracle
-to its store (:meth:`FEBrakeRomOracle.bind_store`), once per store: the basis is written to
+when the runner binds the oracle to its store (:meth:`FEBrakeRomOracle.bind_store`), once per
+store: the basis is written to
 ``STORE/rom/basis-KEY.npz`` (``KEY``: hash of everything the training depends on,
 :func:`training_key`) under an exclusive file lock, so resumed runs and other workers load it;
 each training run appends a line to ``STORE/rom/basis-KEY.log`` (:func:`training_log`), and every
