@@ -133,7 +133,7 @@ def test_in_process_run_leaves_the_callers_blas_threads_as_it_found_them(tmp_pat
 def test_run_chunk_leaves_the_callers_blas_threads(tmp_path):
     from threadpoolctl import threadpool_info, threadpool_limits
 
-    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.oracles import build_oracle
     from uqbrake.run.runner import run_chunk
 
     spec = hoffmann_spec(n=2)

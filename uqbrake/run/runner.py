@@ -31,7 +31,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from uqbrake.inputs.design import map_to_inputs, unit_design
-from uqbrake.oracles.registry import build_oracle
+from uqbrake.oracles import build_oracle
 from uqbrake.run.store import RealisationRecord, RunStore, jsonable, record_key
 from uqbrake.run.threads import blas_threads, pin_blas_threads
 
@@ -93,7 +93,7 @@ def realisation_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
 
 
 def _oracle_uses_seed(oracle) -> bool:
-    from uqbrake.oracles.registry import HoffmannOracle, MatricesOracle
+    from uqbrake.oracles import HoffmannOracle, MatricesOracle
 
     if isinstance(oracle, HoffmannOracle):
         return False
