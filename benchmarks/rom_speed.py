@@ -92,7 +92,7 @@ def _from_unit(u, nominal, mu_range=MU_RANGE):
     out = []
     for row in np.atleast_2d(u):
         p = {"mu_c": float(lo + (hi - lo) * row[0])}
-        for x, (name, s) in zip(row[1:], SIGMA.items()):
+        for x, (name, s) in zip(row[1:], SIGMA.items(), strict=True):
             p[name] = float(nominal[name] * lognorm(s).ppf(x))
         out.append(p)
     return out
@@ -215,8 +215,8 @@ def main(argv=None) -> dict:
         fam_f, fam_full = match_eigenvalues(nominal_full.eigenvalues, full.eigenvalues)
         occ_full[fam_f] += full.unstable[fam_full]
         # the ROM mode paired with the full mode of each family
-        rom_of_full = dict(zip(i.tolist(), j.tolist()))
-        for fa, fu in zip(fam_f, fam_full):
+        rom_of_full = dict(zip(i.tolist(), j.tolist(), strict=True))
+        for fa, fu in zip(fam_f, fam_full, strict=True):
             if fu in rom_of_full:
                 occ_rom[fa] += res.unstable[rom_of_full[fu]]
         row = {"params": p, "t_rom_s": t_rom, "t_rom_explicit_residual_s": t_rom_explicit,
@@ -297,7 +297,7 @@ def main(argv=None) -> dict:
         "controlled_t_excluding_full_s": t_ctl,
         "occurrence_per_family": [
             {"nominal_freq_hz": float(f), "full": float(a / len(test)), "rom": float(b / len(test))}
-            for f, a, b in zip(nominal_full.frequency_hz, occ_full, occ_rom) if a or b],
+            for f, a, b in zip(nominal_full.frequency_hz, occ_full, occ_rom, strict=True) if a or b],
     }
     print(f"offline residual forms {t_forms:.1f} s; ROM with explicit residuals "
           f"{summary['median_t_rom_explicit_residual_s']:.3f} s (median)")

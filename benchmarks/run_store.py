@@ -29,7 +29,7 @@ def main() -> None:
     spec = load_spec(ROOT / "experiments" / "hoffmann_mc.toml")
     oracle = build_oracle(spec)
     design = design_table(spec, oracle)
-    params = [{**spec.fixed, "mu": m, "k22": k} for m, k in zip(design["mu"], design["k22"])]
+    params = [{**spec.fixed, "mu": m, "k22": k} for m, k in zip(design["mu"], design["k22"], strict=True)]
     out = {"study": spec.name, "n": spec.n}
 
     t = time.perf_counter()
@@ -38,7 +38,7 @@ def main() -> None:
     out["oracle_ms_per_realisation"] = 1e3 * (time.perf_counter() - t) / spec.n
 
     recs = [_run_one(oracle, (i, k, p, spec.seed, (i,)), 0, True)
-            for i, (k, p) in enumerate(zip(design["key"], params))]
+            for i, (k, p) in enumerate(zip(design["key"], params, strict=True))]
     t = time.perf_counter()
     blobs = [r.to_bytes() for r in recs]
     out["serialise_ms_per_record"] = 1e3 * (time.perf_counter() - t) / spec.n

@@ -37,13 +37,13 @@ def main(argv=None):
     u = ref.unstable
     print(f"full space: {ref.n_modes} eigenvalues in 0-{args.fmax:g} Hz, {int(u.sum())} unstable, "
           f"{t_full:.1f} s, max residual {ref.residuals.max():.1e}")
-    for f, s in zip(ref.frequency_hz[u], ref.growth_rate[u]):
+    for f, s in zip(ref.frequency_hz[u], ref.growth_rate[u], strict=True):
         print(f"   unstable {f:9.2f} Hz  Re = {s:+9.3f} 1/s")
     out = {"model": "TU Berlin brake 4669 DOF at W = 2*pi rad/s", "fmax_hz": args.fmax,
            "full": {"n_eigenvalues": ref.n_modes, "t_solve_s": t_full,
                     "max_residual": float(ref.residuals.max()),
                     "unstable": [{"freq_hz": float(f), "real": float(s)}
-                                 for f, s in zip(ref.frequency_hz[u], ref.growth_rate[u])]},
+                                 for f, s in zip(ref.frequency_hz[u], ref.growth_rate[u], strict=True)]},
            "projection": {}}
     for enrich in (None, "static"):
         label = "plain" if enrich is None else "static_enrichment"

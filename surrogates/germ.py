@@ -90,7 +90,7 @@ class InputMap:
         """Germ values :math:`\\xi` of inputs ``X`` (shape (n, d)); same shape."""
         X = self._check(X)
         Z = np.empty_like(X)
-        for j, (m, f) in enumerate(zip(self.marginals, self.families)):
+        for j, (m, f) in enumerate(zip(self.marginals, self.families, strict=True)):
             u = np.asarray(m.cdf(X[:, j]), dtype=float)
             if f == "legendre":
                 Z[:, j] = 2.0 * u - 1.0
@@ -102,7 +102,7 @@ class InputMap:
         """Inputs whose germ values are ``Z`` (shape (n, d)); the inverse of :meth:`to_germ`."""
         Z = self._check(Z)
         X = np.empty_like(Z)
-        for j, (m, f) in enumerate(zip(self.marginals, self.families)):
+        for j, (m, f) in enumerate(zip(self.marginals, self.families, strict=True)):
             u = (Z[:, j] + 1.0) / 2.0 if f == "legendre" else special.ndtr(Z[:, j])
             X[:, j] = m.ppf(np.clip(u, 0.0, 1.0))
         return X

@@ -120,7 +120,7 @@ def test_rotor_scaling_and_labels(model):
     rotor = np.array([lab.startswith("(") for lab in a.labels])
     assert rotor.any() and (~rotor).any()
     # only rotor-dominated modes get (m, n) labels; every mode stiffens, rotor modes most
-    assert all(c == "rotor_out_of_plane" for c, r in zip(a.components, rotor) if r)
+    assert all(c == "rotor_out_of_plane" for c, r in zip(a.components, rotor, strict=True) if r)
     rel = b.freq_hz / a.freq_hz - 1
     assert np.all(rel > -1e-9) and np.all(rel < np.sqrt(1.1) - 1 + 1e-9)
     assert rel[rotor].mean() > rel[~rotor].mean()

@@ -117,7 +117,7 @@ def test_ritz_basis_reproduces_the_full_quadratic_eigensolve(model):
     gap = np.diff(f) / f[:-1]
     isolated = np.r_[True, gap > 5e-3] & np.r_[gap > 5e-3, True]
     assert isolated.sum() >= 12
-    assert [lab for lab, k in zip(b.labels, isolated) if k] == [lab for lab, k in zip(a.labels, isolated) if k]
+    assert [lab for lab, k in zip(b.labels, isolated, strict=True) if k] == [lab for lab, k in zip(a.labels, isolated, strict=True) if k]
 
 
 def test_rotation_sensitivities_match_finite_differences(model):

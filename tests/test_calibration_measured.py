@@ -78,7 +78,7 @@ def test_map_points_nearest_within_tolerance():
     model = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
     meas = np.array([[1.0004, 0, 0], [5.0, 0, 0], [0.0, 0.0003, 0]])
     pm = map_points(meas, model, tol=1e-3)
-    assert dict(zip(pm.measured_index.tolist(), pm.model_index.tolist())) == {0: 1, 2: 0}
+    assert dict(zip(pm.measured_index.tolist(), pm.model_index.tolist(), strict=True)) == {0: 1, 2: 0}
     assert pm.unmatched == (1,)
     np.testing.assert_allclose(sorted(pm.distance), [3e-4, 4e-4])
 

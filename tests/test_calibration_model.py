@@ -44,8 +44,8 @@ def test_symmetric_families_are_exact_doublets_without_pad():
     # without pad and point mass the rotor is axisymmetric: every m >= 1 mode is a cos/sin doublet
     m = AnnularRotorModel(pad_k=0.0)
     p = m()
-    cos = {lab: f for lab, f, c in zip(p.labels, p.freq_hz, p.components) if c == "cos"}
-    sin = {lab: f for lab, f, c in zip(p.labels, p.freq_hz, p.components) if c == "sin"}
+    cos = {lab: f for lab, f, c in zip(p.labels, p.freq_hz, p.components, strict=True) if c == "cos"}
+    sin = {lab: f for lab, f, c in zip(p.labels, p.freq_hz, p.components, strict=True) if c == "sin"}
     shared = sorted(set(cos) & set(sin))
     assert len(shared) >= 10
     for lab in shared:
@@ -55,10 +55,10 @@ def test_symmetric_families_are_exact_doublets_without_pad():
 def test_added_mass_leaves_sin_family_untouched(model):
     # the point mass sits at theta = pi, a node of every sin(m theta): sin modes must not move
     a, b = model(), model({"added_mass": 0.2})
-    sa = np.array([f for f, c in zip(a.freq_hz, a.components) if c == "sin"])
-    sb = np.array([f for f, c in zip(b.freq_hz, b.components) if c == "sin"])
-    ca = np.array([f for f, c in zip(a.freq_hz, a.components) if c == "cos"])
-    cb = np.array([f for f, c in zip(b.freq_hz, b.components) if c == "cos"])
+    sa = np.array([f for f, c in zip(a.freq_hz, a.components, strict=True) if c == "sin"])
+    sb = np.array([f for f, c in zip(b.freq_hz, b.components, strict=True) if c == "sin"])
+    ca = np.array([f for f, c in zip(a.freq_hz, a.components, strict=True) if c == "cos"])
+    cb = np.array([f for f, c in zip(b.freq_hz, b.components, strict=True) if c == "cos"])
     np.testing.assert_allclose(sb, sa, rtol=1e-12)
     assert np.all(cb[: ca.size] < ca[: cb.size] * (1 - 1e-4))
 
@@ -82,14 +82,14 @@ def test_sensitivities_match_finite_differences(model):
     # central differences with h = 1e-4 |theta|: truncation ~h^2 (1e-8 relative) plus the eigen-
     # solver round-off over h, measured at ~2e-6 for the weakest column (rotation_speed)
     err = np.max(np.abs(exact - fd), axis=0) / scale
-    assert np.all(err < 1e-4), dict(zip(names, err))
+    assert np.all(err < 1e-4), dict(zip(names, err, strict=True))
     assert np.all(scale > 0)
 
 
 def test_rotation_stiffens_low_modes_most(model):
     # geometric stiffness ~ sigma k^2 against bending ~ D k^4: the relative rise falls with m
     a, b = model(), model({"rotation_speed": 400.0})
-    rel = {(lab, c): fb / fa - 1 for lab, c, fa, fb in zip(a.labels, a.components, a.freq_hz, b.freq_hz)}
+    rel = {(lab, c): fb / fa - 1 for lab, c, fa, fb in zip(a.labels, a.components, a.freq_hz, b.freq_hz, strict=True)}
     assert all(v > 0 for v in rel.values())
     # from m = 3 on (at m <= 2 the hat springs share the strain energy)
     series = [rel[(f"({m},0)", "sin")] for m in range(3, 10)]

@@ -50,10 +50,10 @@ def test_label_pairing_orders_within_label_and_reports_extras(model):
     pr = pair_by_label(pred, meas)
     two = [j for j, lab in enumerate(pred.labels) if lab == "(2,0)"]
     assert len(two) == 2
-    got = dict(zip(pr.measured.tolist(), pr.model.tolist()))
+    got = dict(zip(pr.measured.tolist(), pr.model.tolist(), strict=True))
     assert got[0] == two[0] and got[1] == two[1]  # frequency order within the label
     assert pred.labels[got[4]] == "(3,0)" and pred.freq_hz[got[4]] == min(
-        f for f, lab in zip(pred.freq_hz, pred.labels) if lab == "(3,0)")
+        f for f, lab in zip(pred.freq_hz, pred.labels, strict=True) if lab == "(3,0)")
     unpaired = dict(pr.unpaired_measured)
     assert set(unpaired) == {2, 3}
     assert "model has 2 mode(s) labelled (2,0), measured has 3" in unpaired[2]

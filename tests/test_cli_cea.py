@@ -40,7 +40,7 @@ def system():
 def analytic_eigenvalues() -> np.ndarray:
     """Positive-frequency eigenvalues from the closed forms, sorted by frequency [1/s + i rad/s]."""
     lam = [-c / (2 * m) + 1j * math.sqrt(k / m - (c / (2 * m)) ** 2)
-           for m, c, k in zip(M_OSC, C_OSC, K_OSC)]
+           for m, c, k in zip(M_OSC, C_OSC, K_OSC, strict=True)]
     for kappa in (K_HOFF + 1j * B_HOFF, K_HOFF - 1j * B_HOFF):
         disc = np.sqrt(complex(C_HOFF**2 - 4 * kappa))
         lam += [(-C_HOFF + disc) / 2, (-C_HOFF - disc) / 2]
@@ -93,7 +93,7 @@ def _assert_matches_analytic(summary, rtol):
     np.testing.assert_allclose(lam, lam_ref[pair], rtol=rtol)
     freqs = [r["freq_hz"] for r in rows]
     assert freqs == sorted(freqs)
-    for r, z in zip(rows, lam_ref[pair]):
+    for r, z in zip(rows, lam_ref[pair], strict=True):
         assert r["freq_hz"] == pytest.approx(z.imag / (2 * math.pi), rel=rtol)
         assert r["damping_ratio"] == pytest.approx(-z.real / abs(z), rel=1e-9, abs=rtol)
         assert r["unstable"] == bool(z.real > 0)

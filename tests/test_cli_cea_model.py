@@ -49,5 +49,5 @@ def test_model_route_with_the_static_basis(tmp_path):
         runs[basis] = json.loads(out.read_text())
     a, b = ([e["freq_hz"] for e in runs[k]["eigenvalues"]] for k in ("realisation", "static"))
     assert len(a) == len(b) > 10
-    assert max(abs(x / y - 1) for x, y in zip(a, b)) < 1e-8
+    assert max(abs(x / y - 1) for x, y in zip(a, b, strict=True)) < 1e-8
     assert runs["static"]["inputs"]["basis"] == "static" and runs["static"]["n_unstable"] == 0

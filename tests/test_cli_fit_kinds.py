@@ -146,7 +146,7 @@ def test_classified_learns_input_dependent_absence_as_stable(tmp_path):
     st = read_study(tmp_path / "s")
     rows = track_studies([st]).family_rows()
     fam = int(rows.loc[rows["unstable"], "family"].iloc[0])
-    mu = dict(zip(st.ids, st.params[:, list(st.param_names).index("mu")]))
+    mu = dict(zip(st.ids, st.params[:, list(st.param_names).index("mu")], strict=True))
     rows = rows[~((rows["family"] == fam) & (rows["realisation"].map(mu) > 0.35))]
     # exact: P[mu_c(k22) < mu < 0.35], mu_c = 2.5 (k22 - 1)^2 + 0.1 <= 0.325; E[mu_c] = 0.208333...
     exact = (0.35 - (2.5 * (0.3**3 - 0.1**3) / 0.6 + 0.1)) / 0.3
@@ -169,7 +169,7 @@ def test_salib_entry_per_input_and_groups_of_an_additive_model():
     names = ["x0", "x1", "x2"]
     out = _salib_entry(model, [stats.uniform()] * 3, names, {"g": ["x1", "x2"]}, seed=0, n_base=2**12,
                        confidence=0.95)
-    ref = dict(zip(names, np.array([1, 4, 1]) / 6))
+    ref = dict(zip(names, np.array([1, 4, 1]) / 6, strict=True))
     for nm in names:
         assert out["S1"][nm] == pytest.approx(ref[nm], abs=0.03)
         assert out["ST"][nm] == pytest.approx(ref[nm], abs=0.03)

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from uqbrake.cli import CLIError, main
+from uqbrake.cli import main
 from uqbrake.analysis.occurrence import fe_rotor_rows, store_mac_rows
 from uqbrake.errors import UqbrakeError
 

@@ -166,4 +166,4 @@ def test_grounded_model_has_no_zero_energy_motion_and_the_lumped_bodies_take_par
     e = energy_fractions(m, V[:, [np.argmin(w2)]])[0]
     from oracle.fe.model import ENERGY_GROUPS
 
-    assert e[ENERGY_GROUPS.index("calliper")] > 0.5, dict(zip(ENERGY_GROUPS, e))
+    assert e[ENERGY_GROUPS.index("calliper")] > 0.5, dict(zip(ENERGY_GROUPS, e, strict=True))

@@ -64,7 +64,7 @@ def test_element_kernel_any_D_matches_linear_split():
     D = transversely_isotropic_D(10.66e9, 2.99e9, 2.48e9, 0.25, 0.1)
     parts = stiffness_matrices(m, list(voigt_basis()))
     (K,) = stiffness_matrices(m, [D])
-    Kc = sum(ck * Kk for ck, Kk in zip(voigt_coefficients(D), parts))
+    Kc = sum(ck * Kk for ck, Kk in zip(voigt_coefficients(D), parts, strict=True))
     assert abs(K - Kc).max() <= 1e-12 * abs(K).max()
     assert abs(K - K.T).max() <= 1e-14 * abs(K).max()
 

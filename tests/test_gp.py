@@ -135,7 +135,7 @@ def test_analytic_likelihood_gradient_matches_autograd(nu):
     nll2, grads = gp._nlml_grad(torch, D, Y, *(torch.exp(v).detach() for v in u))
     # Two evaluations of the same float64 formulas: agreement to ~1e-9 (gradients are O(10)).
     np.testing.assert_allclose(nll2.numpy(), nll.detach().numpy(), rtol=1e-10)
-    for v, g in zip(u, grads):
+    for v, g in zip(u, grads, strict=True):
         np.testing.assert_allclose(g.numpy(), v.grad.numpy(), rtol=1e-7, atol=1e-8)
 
 

@@ -109,6 +109,6 @@ def test_plate_model_rotor_modes_get_m_and_n_right():
     pred = model()
     th, r = polar_coordinates(model.observation_points)
     m, n = nodal_counts(pred.shapes, RotorSurface(np.arange(r.size), th, r))
-    ours = [f"({a},{b})" for a, b in zip(m, n)]
+    ours = [f"({a},{b})" for a, b in zip(m, n, strict=True)]
     assert ours == list(pred.labels)
     assert {f"({k},0)" for k in range(2, 10)} <= set(ours) and "(2,1)" in ours

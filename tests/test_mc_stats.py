@@ -58,7 +58,7 @@ def test_hoffmann_mc_occurrence_matches_the_closed_form_onset_probability():
     n = 300
     mu = rng.uniform(0.1, 0.4, n)
     k22 = rng.uniform(1.1, 1.3, n)
-    reals = [solve_dense(*hoffmann_qep(a, k22=b)) for a, b in zip(mu, k22)]
+    reals = [solve_dense(*hoffmann_qep(a, k22=b)) for a, b in zip(mu, k22, strict=True)]
     nominal = solve_dense(*hoffmann_qep(0.1, k22=1.2))
     tr = track_modes(reals, reference=nominal, settings=TrackerSettings(strategy="continuation"),
                      params=np.column_stack([mu, k22]))
@@ -85,7 +85,7 @@ def test_occurrence_plot_draws_one_panel_per_law_with_stems_at_the_occurrence(tm
     )
     assert [p.suffix for p in written] == [".png", ".svg"] and all(p.stat().st_size > 1000 for p in written)
     assert len(fig.axes) == 2
-    for ax, law in zip(fig.axes, ["coulomb", "velocity"]):
+    for ax, law in zip(fig.axes, ["coulomb", "velocity"], strict=True):
         stems = [c for c in ax.collections if c.get_gid() == "stems"][0]
         heights = sorted(seg[1, 1] for seg in stems.get_segments())
         expect = sorted(100 * st.loc[(st["law"] == law) & (st["p_unstable"] > 0), "p_unstable"])

@@ -52,7 +52,7 @@ def test_labels_from_energy_diagnostics_and_summary_of_two_laws():
                                          ("mu",), np.arange(10.0)[:, None]))
     tr = track_studies(studies)
     assert tr.n_families == 2
-    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records)}
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
     labels = family_labels(tr, reals)
     assert (labels[0].component, labels[1].component) == ("R", "IP")
     assert labels[0].fraction == pytest.approx(0.7)

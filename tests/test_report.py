@@ -114,7 +114,7 @@ def test_provenance_is_the_stores(stores, report):
 
     _, content = report
     prov = content["provenance"]
-    for s, store in zip(prov["studies"], stores):
+    for s, store in zip(prov["studies"], stores, strict=True):
         man = RunStore.read(store).manifest()
         assert s["spec_hash"] == man["spec_hash"] and s["seed"] == man["seed"] and s["n"] == man["n_design"]
     assert prov["versions"]["numpy"] == np.__version__

@@ -4,7 +4,6 @@ one whose friction and stiffness come from each realisation's seed (pure noise t
 
 import json
 import re
-from pathlib import Path
 
 import pytest
 

@@ -324,7 +324,7 @@ def _lhs_points(nominal, n, seed, box=(0.02, 0.98)):
     u = (box[0] + (box[1] - box[0]) * qmc.LatinHypercube(d=4, seed=seed).random(n) if box is not None
          else np.random.default_rng(seed).random((n, 4)))
     return [{"mu_c": 0.30 + 0.25 * r[0], **{k: nominal[k] * float(lognorm(s).ppf(x))
-                                             for x, (k, s) in zip(r[1:], (("E_x", 0.2), ("E_z", 0.2), ("G_xz", 0.47)))}}
+                                             for x, (k, s) in zip(r[1:], (("E_x", 0.2), ("E_z", 0.2), ("G_xz", 0.47)), strict=True)}}
             for r in u]
 
 
@@ -368,7 +368,7 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
         rom = RomOracle(prob, basis, RomSettings(fallback=False, **band))
         assert rom.effectivity == pytest.approx(kappa / 2)
         n_flag = 0
-        for p, full in zip(held, fulls):
+        for p, full in zip(held, fulls, strict=True):
             rs = rom.rom_solve(p)
             i, j = match_eigenvalues(full.eigenvalues, rs.eigenvalues)
             lf, lr = full.eigenvalues[i], rs.eigenvalues[j]

@@ -138,7 +138,7 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
                               tmp_path / "full", progress=False).store)
     assert [r.params for r in full] == [r.params for r in recs]
     n_unstable = 0
-    for r, f in zip(recs, full):
+    for r, f in zip(recs, full, strict=True):
         assert r.mode_shapes.shape == f.mode_shapes.shape and np.array_equal(r.observation_dofs, f.observation_dofs)
         assert len(r.diagnostics["dominant"]) == r.n_modes
         assert r.diagnostics["rom"] and "rom_indicator_max" in r.diagnostics
@@ -182,7 +182,7 @@ def test_tiny_basis_falls_back_and_records_it(model_dir, tmp_path, capsys):
     recs = _records(tmp_path / "tiny")
     fb = rom_fallbacks(recs)
     assert fb["n_rom"] == 3 and fb["n_fell_back"] == 3, fb
-    for r, row in zip(recs, fb["fell_back"]):
+    for r, row in zip(recs, fb["fell_back"], strict=True):
         assert r.method == "full" and r.diagnostics["rom_basis_size"] == 6 and row["reason"]
         assert r.n_modes > 0 and len(r.diagnostics["dominant"]) == r.n_modes
     # uqbrake status shows the count

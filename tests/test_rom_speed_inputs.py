@@ -35,7 +35,7 @@ def test_mu_range_maps_unit_interval_affinely_and_leaves_moduli_alone():
     assert pts[2]["G_xz"] == pytest.approx(NOMINAL["G_xz"] * np.exp(2 * s["G_xz"]), rel=1e-10)
     # the moduli do not depend on the friction range
     same = rom_speed._from_unit(u, NOMINAL)
-    for a, b in zip(pts, same):
+    for a, b in zip(pts, same, strict=True):
         assert all(a[k] == b[k] for k in NOMINAL)
 
 

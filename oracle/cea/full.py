@@ -59,7 +59,7 @@ def make_bands(fmin: float, fmax: float, width_hz: float | None = None) -> list[
         raise ValueError(f"band width must be > 0 Hz, got {width_hz}")
     n = int(np.ceil((fmax - fmin) / width_hz))
     edges = np.linspace(fmin, fmax, n + 1)
-    return [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:])]
+    return [(float(a), float(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
 def _shift_invert_operator(qep: QEP, s: complex):
@@ -164,7 +164,7 @@ def solve_full(
         bands = sorted((float(a), float(b)) for a, b in bands)
         for a, b in bands:
             make_bands(a, b)
-        for (a0, b0), (a1, b1) in zip(bands[:-1], bands[1:]):
+        for (a0, b0), (a1, b1) in zip(bands[:-1], bands[1:], strict=True):
             if a1 < b0:
                 raise ValueError(f"bands overlap: ({a0}, {b0}) and ({a1}, {b1}) Hz")
         fmin, fmax = bands[0][0], bands[-1][1]

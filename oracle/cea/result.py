@@ -164,7 +164,7 @@ class CEAResult:
                     "residual": float(r),
                 }
                 for lam, f, z, u, r in zip(
-                    self.eigenvalues, self.frequency_hz, self.damping_ratio, self.unstable, self.residuals
+                    self.eigenvalues, self.frequency_hz, self.damping_ratio, self.unstable, self.residuals, strict=True
                 )
             ],
         }

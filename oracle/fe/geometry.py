@@ -69,7 +69,7 @@ def _check_order(spec: BrakeSpec):
         ("pads.outer_radius", s["pads.outer_radius"]),
         ("rotor.outer_radius", s["rotor.outer_radius"]),
     ]
-    for (na, a), (nb, b) in zip(chain[:-1], chain[1:]):
+    for (na, a), (nb, b) in zip(chain[:-1], chain[1:], strict=True):
         if not a < b:
             raise ValueError(f"rotor/pad radii must increase: {na} = {a:.4g} m is not below {nb} = {b:.4g} m")
     if not 2 * s["rotor.cheek_thickness"] < s["rotor.ring_thickness"]:

@@ -132,7 +132,7 @@ class LuGreModes:
 
 def _combine(mats, w):
     out = None
-    for wg, Cg in zip(w, mats):
+    for wg, Cg in zip(w, mats, strict=True):
         if wg == 0:
             continue
         out = Cg * wg if out is None else out + Cg * wg
@@ -230,7 +230,7 @@ def refine_modes(M, C, K, terms: LuGreTerms, lam0, X0, *, rtol: float = 1e-11, m
             dT = dT + dC1
         return T, dT
 
-    for j, (lam, x) in enumerate(zip(lam0, X_out.T)):
+    for j, (lam, x) in enumerate(zip(lam0, X_out.T, strict=True)):
         if not np.any(terms.delta_slope(lam)):
             continue  # H is constant (flat Stribeck curve): the slope-law pair is exact
         u = x.conj() / np.vdot(x, x).real  # fixed normalisation: sum(u * x) = x^H x / |x|^2 = 1

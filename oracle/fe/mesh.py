@@ -50,7 +50,7 @@ def subdivide(breaks, h: float) -> np.ndarray:
     if not h > 0:
         raise ValueError(f"cell size h must be positive, got {h}")
     pieces = [b[:1]]
-    for lo, hi in zip(b[:-1], b[1:]):
+    for lo, hi in zip(b[:-1], b[1:], strict=True):
         n = max(1, int(np.ceil((hi - lo) / h - 1e-9)))
         pieces.append(np.linspace(lo, hi, n + 1)[1:])
     out = np.concatenate(pieces)

@@ -230,7 +230,7 @@ class BrakeModel:
         """Lining stiffness of both pads for the given moduli [Pa], Poisson ratios from the spec."""
         c = self.lining_coefficients(E_x, E_z, G_xz)
         K = self.K_lining[0] * c[0]
-        for ck, Kk in zip(c[1:], self.K_lining[1:]):
+        for ck, Kk in zip(c[1:], self.K_lining[1:], strict=True):
             K = K + Kk * ck
         return K.tocsr()
 

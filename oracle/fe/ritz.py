@@ -134,7 +134,7 @@ def ritz_space(nom: NominalModes, K: sp.spmatrix, M: sp.spmatrix, *, fcut_hz: fl
             R = np.asarray(nom.factor.solve(S_prev)).reshape(n, -1)
             for _pass in range(2):  # block Gram-Schmidt against the space so far, twice
                 R -= Phi @ (MPhi.T @ R)
-                for Rj, MRj in zip(blocks[1:], mblocks[1:]):
+                for Rj, MRj in zip(blocks[1:], mblocks[1:], strict=True):
                     R -= Rj @ (MRj.T @ R)
             # the products by M and K of the orthogonalised block itself: consistent with it whatever
             # Gram-Schmidt cancelled, so the Rayleigh-Ritz values stay upper bounds

@@ -168,8 +168,8 @@ def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=Non
     t_build = time.perf_counter() - t0
     res, ex = evaluate(m, params, roughness, method=method, fmin=fmin, fmax=fmax, basis=basis)
     d = res.to_dict()
-    for e, frac, dom in zip(d["eigenvalues"], ex["energy_fractions"], ex["dominant"]):
-        e["energy_fractions"] = {g: float(x) for g, x in zip(ENERGY_GROUPS, frac)}
+    for e, frac, dom in zip(d["eigenvalues"], ex["energy_fractions"], ex["dominant"], strict=True):
+        e["energy_fractions"] = {g: float(x) for g, x in zip(ENERGY_GROUPS, frac, strict=True)}
         e["dominant"] = dom
     st = ex["contact"]
     diag = {k: v for k, v in res.diagnostics.items() if not k.startswith("t_") and k != "basis"}

@@ -157,7 +157,7 @@ def spring_matrices(s: BrakeSpec, geo: BrakeGeometry, off: np.ndarray, coords: n
                                 (op, off[2], geo.planes["outer_back"], "calliper.finger_stiffness")):
         w = facet_weights(pm, plane, geo.lining_theta)
         idx = np.nonzero(w > 0)[0]
-        for nd, wi in zip(idx, w[idx] / w.sum()):
+        for nd, wi in zip(idx, w[idx] / w.sum(), strict=True):
             families["piston_finger"].add(node_dofs(o + nd), rigid_attachment(calliper, coords[o + nd]), ez, s[kname] * wi)
     # guide pins: two points pin_spacing apart tangentially about the calliper's reference point,
     # each joining the calliper to the bracket with half the pin stiffnesses

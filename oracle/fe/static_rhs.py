@@ -49,7 +49,7 @@ def correction_rhs(model, Phi: np.ndarray, c0, j0: int, j1: int) -> np.ndarray:
     jp = np.arange(j0, min(j1, npair))
     F[pairs.pad_dof[jp], jp - j0] = 1.0
     F[pairs.rotor_dof[jp], jp - j0] = -1.0
-    for k, (ck, Kk) in enumerate(zip(c0, model.K_lining)):
+    for k, (ck, Kk) in enumerate(zip(c0, model.K_lining, strict=True)):
         a, b = max(j0, npair + k * m), min(j1, npair + (k + 1) * m)
         if a < b:
             i0, i1 = a - npair - k * m, b - npair - k * m

@@ -311,7 +311,7 @@ class RomOracle:
             if not train:
                 raise ValueError("indicator_tol is needed when the basis carries no training points")
             self.indicator_tol = np.inf  # no fallback while the training floor itself is measured
-            self.training_floor = max(self._floor_at(p, r) for p, r in zip(train, basis.training_results))
+            self.training_floor = max(self._floor_at(p, r) for p, r in zip(train, basis.training_results, strict=True))
             indicator_tol = settings.indicator_factor * self.training_floor
         self.indicator_tol = float(indicator_tol)
         min_modes = settings.min_modes

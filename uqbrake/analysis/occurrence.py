@@ -139,7 +139,7 @@ def track_studies(
         raise ValueError(f"studies need distinct names (friction laws), got {laws}")
     reals: dict = {}
     for st in studies:
-        reals.update(zip(st.ids, st.records))
+        reals.update(zip(st.ids, st.records, strict=True))
     baselines = dict(baselines or {})
     clash = sorted(set(baselines) & set(reals))
     if clash:
@@ -219,7 +219,7 @@ def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
         if None in codes:
             continue
         vec = dict.fromkeys(ENERGY_GROUP_CODES.values(), 0.0)
-        for c, v in zip(codes, np.asarray(frac, float)[int(mode)]):
+        for c, v in zip(codes, np.asarray(frac, float)[int(mode)], strict=True):
             vec[c] += float(v)
         fractions.setdefault(int(fam), []).append([vec[c] for c in ENERGY_GROUP_CODES.values()])
     out = {}

@@ -137,7 +137,7 @@ def analyze_stores(
 
     if laws is not None and len(laws) != len(dirs):
         raise ValueError(f"{len(laws)} law names for {len(dirs)} stores")
-    studies = tuple(read_study(d, lw) for d, lw in zip(dirs, laws or [None] * len(dirs)))
+    studies = tuple(read_study(d, lw) for d, lw in zip(dirs, laws or [None] * len(dirs), strict=True))
     specs = {st.law: load_store_spec(st.root) for st in studies}
     manifests = {st.law: RunStore.read(st.root).manifest() for st in studies}
     timings = {}
@@ -162,7 +162,7 @@ def analyze_stores(
 
         orc = build_oracle(sp0)
         surface = fe_rotor_surface(fe_model(orc.model_path, getattr(orc, "level", None)))
-    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records)}
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
     labels = family_labels(tr, reals, surface=surface)
     timings["labels"] = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -118,7 +118,7 @@ class FamilyValidation:
                 "convergence": [{"n_train": n, "p_surrogate": p, "p_surrogate_ci": None if c is None else list(c),
                                  "error": e}
                                 for n, p, c, e in zip(self.sizes, self.p_by_size, self.ci_by_size,
-                                                      self.error_by_size)]}
+                                                      self.error_by_size, strict=True)]}
 
 
 @dataclass(frozen=True)
@@ -270,7 +270,7 @@ def validation_markdown(results: Sequence[ValidationResult]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in results:
         for f in r.families:
-            err = dict(zip(f.sizes, f.error_by_size))
+            err = dict(zip(f.sizes, f.error_by_size, strict=True))
             cells = [r.law, r.surrogate, str(f.family), f"{f.freq_hz_median:.4g}",
                      f"{f.n_present_train}/{r.n_train} / {f.n_present_mc}/{r.n_mc}", f"{f.q2:.3f} ({f.q2_method})",
                      f"{_pct(f.p_surrogate)} [{_pct(f.p_surrogate_ci[0])}, {_pct(f.p_surrogate_ci[1])}]",

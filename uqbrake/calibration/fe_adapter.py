@@ -181,7 +181,7 @@ class FEBrakeCalibrationModel:
         for factor in (1.0, 2.0):
             E_z = factor * float(self.spec["pads.lining.E_z"])
             K = realisation_matrices(m, {"E_z": E_z})["K"]
-            for ck, Kk in zip(self._lining_coefficients(E_z), m.K_lining):
+            for ck, Kk in zip(self._lining_coefficients(E_z), m.K_lining, strict=True):
                 K = K - ck * Kk
             parts.append(sp.csr_matrix(K))
         err = abs(parts[1] - parts[0]).max() / abs(parts[0]).max()
@@ -241,7 +241,7 @@ class FEBrakeCalibrationModel:
         that the oracle's contact stiffness does not change with ``E_z``)."""
         c = self._lining_coefficients(E_z)
         K = self._K_fc
-        for ck, Kk in zip(c, self.model.K_lining):
+        for ck, Kk in zip(c, self.model.K_lining, strict=True):
             K = K + ck * Kk
         return sp.csr_matrix(K)
 
@@ -422,7 +422,7 @@ class FEBrakeCalibrationModel:
             mn = None
         else:
             rotor = [k for k, c in enumerate(comps) if c == "rotor_out_of_plane"]
-            mn = dict(zip(rotor, rotor_mode_labels(self.model, X_rotor))) if rotor else {}
+            mn = dict(zip(rotor, rotor_mode_labels(self.model, X_rotor), strict=True)) if rotor else {}
         out, count = [], {}
         for k, c in enumerate(comps):
             if c == "rotor_out_of_plane" and mn is not None:

@@ -102,9 +102,9 @@ class CalibrationProblem:
         """(prediction, model index per reference-paired measured mode, pairing now)."""
         pred = self.model(full_theta(self.model, theta))
         now = pair_modes(pred, self.measured, smap=self.smap, min_mac=self.min_mac)
-        where = dict(zip(now.measured.tolist(), now.model.tolist()))
+        where = dict(zip(now.measured.tolist(), now.model.tolist(), strict=True))
         ref = self._reference
-        idx = np.array([where.get(int(i), int(j)) for i, j in zip(ref.measured, ref.model)])
+        idx = np.array([where.get(int(i), int(j)) for i, j in zip(ref.measured, ref.model, strict=True)])
         idx = np.clip(idx, 0, pred.freq_hz.size - 1)
         return pred, idx, now
 
@@ -318,7 +318,7 @@ def fit(problem: CalibrationProblem, names: Sequence[str], *, theta0: Mapping[st
     std = {n: float(np.sqrt(max(cov[k, k], 0.0))) for k, n in enumerate(names)}
     mac = None
     if now.mac is not None:
-        where = dict(zip(now.measured.tolist(), now.mac.tolist()))
+        where = dict(zip(now.measured.tolist(), now.mac.tolist(), strict=True))
         mac = np.array([where.get(int(i), np.nan) for i in ref.measured])
     dof = n_data - p
     return FitResult(

@@ -70,7 +70,7 @@ def _gate(pairing: Pairing, prediction: ModalPrediction, measured: MeasuredModes
     ok = gap <= max_rel_gap
     why = [(int(i), f"paired model mode {prediction.labels[j]} at {prediction.freq_hz[j]:.1f} Hz is "
                     f"{100 * g:.0f} % away (gate {100 * max_rel_gap:.0f} %)")
-           for i, j, g in zip(pairing.measured[~ok], pairing.model[~ok], gap[~ok])]
+           for i, j, g in zip(pairing.measured[~ok], pairing.model[~ok], gap[~ok], strict=True)]
     return Pairing(pairing.measured[ok], pairing.model[ok], None if pairing.mac is None else pairing.mac[ok],
                    tuple(sorted(pairing.unpaired_measured + tuple(why))), pairing.method)
 
@@ -148,7 +148,7 @@ def pair_by_mac(prediction: ModalPrediction, measured: MeasuredModes, smap: Shap
         cost = cost + freq_weight * gap
     rows, cols = linear_sum_assignment(cost)
     good = mac[rows, cols] >= min_mac
-    unpaired = [(int(i), f"best MAC {mac[i, j]:.3f} < min_mac {min_mac}") for i, j in zip(rows[~good], cols[~good])]
+    unpaired = [(int(i), f"best MAC {mac[i, j]:.3f} < min_mac {min_mac}") for i, j in zip(rows[~good], cols[~good], strict=True)]
     unpaired += [(int(i), "more measured than model modes") for i in sorted(set(range(measured.n_modes)) - set(rows.tolist()))]
     out = Pairing(rows[good], cols[good], mac[rows[good], cols[good]], tuple(sorted(unpaired)), "mac")
     return _gate(out, prediction, measured, max_rel_gap)

@@ -116,7 +116,7 @@ def run(args) -> int:
             except CLIError:
                 spec = None
         surface = _rotor_surface(spec) if spec is not None else None
-    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records)}
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
     labels = family_labels(tr, reals, surface=surface)
     try:
         stats, summary = occurrence_summary(tr, studies, labels=labels, measured_hz=measured, rtol=args.rtol,

@@ -76,7 +76,7 @@ def read_studies(dirs, laws=None):
     if laws is not None and len(laws) != len(dirs):
         raise CLIError(f"--laws gives {len(laws)} names for {len(dirs)} stores")
     try:
-        return [read_study(d, law) for d, law in zip(dirs, laws or [None] * len(dirs))]
+        return [read_study(d, law) for d, law in zip(dirs, laws or [None] * len(dirs), strict=True)]
     except StoreError as exc:
         raise CLIError(str(exc)) from None
 

@@ -329,7 +329,7 @@ def label_shapes(shapes, *, components: Sequence[str] | None = None, mass=None,
         m, n = nodal_counts(X[surface.obs_index], surface, zero_tol=zero_tol)
     else:
         m = n = np.full(X.shape[1], -1)
-    return [FamilyLabel(f, c, float(s), int(a), int(b)) for f, c, s, a, b in zip(fams, comp, share, m, n)]
+    return [FamilyLabel(f, c, float(s), int(a), int(b)) for f, c, s, a, b in zip(fams, comp, share, m, n, strict=True)]
 
 
 def label_families(tracking, **options) -> list[FamilyLabel]:

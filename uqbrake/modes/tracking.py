@@ -208,7 +208,7 @@ def _match(m: _Modes, cand_shapes: np.ndarray, cand_freq: np.ndarray, s: Tracker
     rows, cols = linear_sum_assignment(cost)
     proposed = np.full(n, -1, np.int64)
     proposed[rows] = cols
-    for i, c in zip(rows, cols):
+    for i, c in zip(rows, cols, strict=True):
         if mac[i, c] >= s.mac_threshold or any(
                 subspace_mac(m.mshapes[:, i], cand_shapes[:, span])[0] >= s.mac_threshold
                 for span in _fallback_spans(c, partner[i], proposed, cand_freq, cand_group, s)):
@@ -330,7 +330,7 @@ def _reference(modes: list, ids: list, reference):
 
 def _check_rows(modes: list, ids: list, n_obs: int, mac_rows) -> None:
     """Every realisation's shapes have the reference's ``n_obs`` rows, and ``mac_rows`` lie among them."""
-    for m, rid in zip(modes, ids):
+    for m, rid in zip(modes, ids, strict=True):
         if m.lam.size and m.shapes.shape[0] != n_obs:
             raise ValueError(
                 f"realisation {rid!r} has shapes at {m.shapes.shape[0]} DOFs, the reference at {n_obs}"
@@ -509,7 +509,7 @@ def track_modes(
     ids, objs = _ids_and_objects(realisations)
     if not objs and reference is None:
         raise ValueError("no realisations to track")
-    modes = [_as_modes(o, rid) for o, rid in zip(objs, ids)]
+    modes = [_as_modes(o, rid) for o, rid in zip(objs, ids, strict=True)]
     ref_pos, ref_modes, ref_id = _reference(modes, ids, reference)
     n_obs = ref_modes.shapes.shape[0]
     _check_rows(modes, ids, n_obs, s.mac_rows)

@@ -181,7 +181,7 @@ class FEBrakeRomOracle:
 
         fmin, fmax = self.full.band
         seeds = np.random.SeedSequence(int(self.train_seed)).spawn(len(self.training_points))
-        pts = [self._rom_params(model, p, s)[0] for p, s in zip(self.training_points, seeds)]
+        pts = [self._rom_params(model, p, s)[0] for p, s in zip(self.training_points, seeds, strict=True)]
         t0 = time.perf_counter()
         # the spectrum below the band in the basis too: without it the projected problem carried
         # spurious interior Ritz values in the band (see modes_below)

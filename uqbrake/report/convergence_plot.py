@@ -41,13 +41,13 @@ def plot_convergence(results: Sequence, prefix, *, max_families: int = 6) -> lis
     prefix.parent.mkdir(parents=True, exist_ok=True)
     fig = Figure(figsize=(4.6 * len(results), 3.6))
     axes = fig.subplots(1, len(results), squeeze=False)
-    for ax, r in zip(axes[0], results):
+    for ax, r in zip(axes[0], results, strict=True):
         for i, f in enumerate(r.families[:max_families]):
-            pts = [(n, e, 0.5 * (c[1] - c[0])) for n, e, c in zip(f.sizes, f.error_by_size, f.ci_by_size)
+            pts = [(n, e, 0.5 * (c[1] - c[0])) for n, e, c in zip(f.sizes, f.error_by_size, f.ci_by_size, strict=True)
                    if e is not None]
             if not pts:
                 continue
-            n, e, h = map(np.array, zip(*pts))
+            n, e, h = map(np.array, zip(*pts, strict=True))
             color = f"C{i}"
             ax.errorbar(n, 100 * e, yerr=100 * h, marker="o", capsize=3, color=color,
                         label=f"family {f.family} ({f.freq_hz_median:.4g} Hz), P_MC {100 * f.p_mc:.1f} %")

@@ -79,7 +79,7 @@ def plot_occurrence(
     if measured_hz is not None:
         xs_all.append(np.asarray(measured_hz, float))
     xs_all = np.concatenate(xs_all) if xs_all else np.zeros(0)
-    for ax, law in zip(axes, laws):
+    for ax, law in zip(axes, laws, strict=True):
         sub = stats[(stats["law"] == law) & (stats["p_unstable"] > 0)]
         x = _x_of(sub)
         p = 100 * sub["p_unstable"].to_numpy(float)
@@ -87,12 +87,12 @@ def plot_occurrence(
         ax.vlines(x, 0, p, colors="tab:blue", linewidth=2.5, label="uncertainty analysis (MC)", gid="stems")
         ax.errorbar(x, p, yerr=err, fmt="none", ecolor="k", elinewidth=0.8, capsize=2)
         if labels:  # above the interval's upper end, so text and error bar do not overlap
-            for xi, hi, fam in zip(x, 100 * sub["p_hi"].to_numpy(float), sub["family"]):
+            for xi, hi, fam in zip(x, 100 * sub["p_hi"].to_numpy(float), sub["family"], strict=True):
                 text = labels.get(int(fam))
                 if text:
                     ax.annotate(text, (xi, min(hi, 100.0)), xytext=(0, 3), textcoords="offset points",
                                 ha="center", fontsize=6, rotation=90, va="bottom")
-        for (name, per_law), mk in zip((baselines or {}).items(), _BASELINE_MARKERS):
+        for (name, per_law), mk in zip((baselines or {}).items(), _BASELINE_MARKERS, strict=True):
             f = np.asarray(per_law.get(law, []), float)
             ax.plot(f, np.full(f.size, 100.0), linestyle="none", marker=mk, markersize=6,
                     markerfacecolor="none", label=name)

@@ -72,7 +72,7 @@ class SobolResult:
         """JSON-ready: per output ``{"S1": {name: v}, "ST": ..., "S1_conf", "ST_conf", "groups"}``."""
         out = {}
         for j, o in enumerate(self.outputs):
-            entry = {key: dict(zip(self.names, getattr(self, key)[:, j].tolist()))
+            entry = {key: dict(zip(self.names, getattr(self, key)[:, j].tolist(), strict=True))
                      for key in ("S1", "ST", "S1_conf", "ST_conf")}
             entry["groups"] = {g: {"S1": float(v[0][j]), "ST": float(v[1][j])} for g, v in self.groups.items()}
             out[o] = entry

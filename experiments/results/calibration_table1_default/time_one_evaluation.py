@@ -1,5 +1,6 @@
 """Time building the default-mesh calibration model (Ritz basis) and one evaluation; run from the repository root."""
-import time, resource, numpy as np
+import time
+import resource
 from uqbrake.calibration.spec import load_calibration_spec, build_model
 t0=time.time(); c0=time.process_time()
 spec=load_calibration_spec('experiments/calibrate_table1_default.toml')

@@ -79,14 +79,14 @@ def main(stores) -> str:
     L.append("")
     rel = f"experiments/results/{HERE.name}"
     st = [f"stores/{Path(s).name}" for s in stores]
-    for law, s in zip(laws, st):
+    for law, s in zip(laws, st, strict=True):
         L.append(f"    uqbrake run {rel}/spec_{law}.toml --out {s}")
     L.append(f"    uqbrake analyze {' '.join(st)} --laws {' '.join(laws)} \\")
     L.append(f"        --cluster-rtol {tr['cluster_rtol']:g} --coupled-span {tr['coupled_span_rtol']:g} --baselines \\")
     L.append(f"        --json {rel}/analysis.json \\")
     L.append(f"        --plot {rel}/occurrence")
     L.append(f"    python {rel}/mac_subsets.py {st[0]} > {rel}/mac_subsets.txt")
-    L.append(f"    for opt in '--mac-dofs all' '' '--cluster-rtol 0.05 --coupled-span 0.05'; do  # into /tmp/track_1..3")
+    L.append("    for opt in '--mac-dofs all' '' '--cluster-rtol 0.05 --coupled-span 0.05'; do  # into /tmp/track_1..3")
     L.append(f"        uqbrake track {' '.join(st)} --laws {' '.join(laws)} $opt --out /tmp/track_$((++k)); done")
     L.append(f"    python {rel}/compare_trackers.py /tmp/track_1 /tmp/track_2 /tmp/track_3 > {rel}/compare_trackers.txt")
     L.append(f"    python {rel}/write_readme.py {' '.join(st)}")
@@ -155,7 +155,7 @@ def main(stores) -> str:
     for name, b in sorted(a["baselines"].items()):
         fl = b["unstable_families"]
         L.append(f"* baseline `{name}`: {len(fl)} unstable modes"
-                 + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"])) if fl else "."))
+                 + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"], strict=True)) if fl else "."))
     L.append("")
     L.append("Files: `analysis.json`, `occurrence.png`, `occurrence.svg`, the two specs, `write_readme.py` (this "
              "README), `mac_subsets.py`, `compare_trackers.py` and their outputs.")
