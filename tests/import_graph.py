@@ -55,6 +55,34 @@ def _absolute(module: str, is_package: bool, level: int, name: str | None) -> st
     return ".".join(base + ([name] if name else []))
 
 
+def _module_imports(module: str, path: Path, files: dict, ours: tuple) -> tuple[list, list]:
+    """The imports of one module and the attributes it reads from modules it bound to a name."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    is_package = path.name == "__init__.py"
+    imports, aliases = [], {}  # aliases: local name -> module it is bound to
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] in ours:
+                    imports.append(Import(module, a.name, None, node.lineno))
+                    if a.asname:
+                        aliases[a.asname] = a.name
+        elif isinstance(node, ast.ImportFrom):
+            target = _absolute(module, is_package, node.level, node.module)
+            if target.split(".")[0] not in ours:
+                continue
+            for a in node.names:
+                sub = f"{target}.{a.name}"
+                if sub in files:
+                    imports.append(Import(module, sub, None, node.lineno))
+                    aliases[a.asname or a.name] = sub
+                else:
+                    imports.append(Import(module, target, a.name, node.lineno))
+    reads = [(module, aliases[node.value.id], node.attr, node.lineno) for node in ast.walk(tree)
+             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases]
+    return imports, reads
+
+
 def read_graph(root, packages) -> ImportGraph:
     """The import graph of ``packages`` (top-level package names) under the folder ``root``."""
     root = Path(root)
@@ -62,38 +90,11 @@ def read_graph(root, packages) -> ImportGraph:
     for pkg in packages:
         for path in sorted((root / pkg).rglob("*.py")):
             files[_module_name(root, path)] = path
-    ours = tuple(packages)
-
-    def is_ours(dotted: str) -> bool:
-        return dotted.split(".")[0] in ours
-
     imports, reads = [], []
     for module, path in files.items():
-        tree = ast.parse(path.read_text(), filename=str(path))
-        is_package = path.name == "__init__.py"
-        aliases = {}  # local name -> module it is bound to
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                for a in node.names:
-                    if is_ours(a.name):
-                        imports.append(Import(module, a.name, None, node.lineno))
-                        if a.asname:
-                            aliases[a.asname] = a.name
-            elif isinstance(node, ast.ImportFrom):
-                target = _absolute(module, is_package, node.level, node.module)
-                if not is_ours(target):
-                    continue
-                for a in node.names:
-                    sub = f"{target}.{a.name}"
-                    if sub in files:
-                        imports.append(Import(module, sub, None, node.lineno))
-                        aliases[a.asname or a.name] = sub
-                    else:
-                        imports.append(Import(module, target, a.name, node.lineno))
-        for node in ast.walk(tree):
-            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-                    and node.value.id in aliases):
-                reads.append((module, aliases[node.value.id], node.attr, node.lineno))
+        i, r = _module_imports(module, path, files, tuple(packages))
+        imports += i
+        reads += r
     return ImportGraph(files, tuple(imports), tuple(reads))
 
 

@@ -31,7 +31,7 @@ def test_full_expansion_reproduces_correlation(kernel):
 def test_energy_grows_with_terms_and_smooth_fields_need_few():
     X = grid_coords()
     e = [kl_basis(X, 3.0, k).energy_fraction for k in (1, 3, 6, 12)]
-    assert all(a < b for a, b in zip(e, e[1:], strict=True))
+    assert all(a < b for a, b in zip(e, e[1:], strict=False))
     assert e[-1] > 0.95          # squared-exponential, l = 3 node spacings: 12 terms keep > 95 %
     assert kl_basis(X, 0.5, 12).energy_fraction < 0.6  # a rough (short-l) field does not
 

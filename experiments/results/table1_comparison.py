@@ -135,7 +135,7 @@ def _picture_sheet(model, shapes, pictures, path):
     nrow = -(-len(pictures) // ncol)
     fig = Figure(figsize=(3.2 * ncol, 3.4 * nrow))
     axes = fig.subplots(nrow, ncol, squeeze=False)
-    for ax, (j, title) in zip(axes.flat, pictures, strict=True):
+    for ax, (j, title) in zip(axes.flat, pictures, strict=False):  # the last row may have spare axes
         plot_rotor_mode(model, shapes[:, j], ax=ax, title=title)
         ax.set_xticks([])
         ax.set_yticks([])

@@ -131,54 +131,83 @@ def spring_matrices(s: BrakeSpec, geo: BrakeGeometry, off: np.ndarray, coords: n
         ``"abutment"``, ``"piston_finger"``, ``"pins"``, ``"mount"``, ``"hub"``.
     K_static : csr_matrix, shape (n, n) [N/m]
     """
-    ip, op, n = geo.inner_pad, geo.outer_pad, 3 * int(off[-1])
-    calliper, bracket, th_c = lumped["calliper"], lumped["bracket"], pad_angle
+    n = 3 * int(off[-1])
+    calliper, bracket = lumped["calliper"], lumped["bracket"]
     families = {name: SpringSet() for name in ("abutment", "piston_finger", "pins", "mount", "hub")}
     stat = SpringSet()
-    ez = np.array([0.0, 0.0, 1.0])
-    for pm, o in ((ip, off[1]), (op, off[2])):
+    _abutment_springs(s, geo, off, coords, bracket, families["abutment"], stat)
+    _piston_finger_springs(s, geo, off, coords, calliper, families["piston_finger"])
+    _pin_springs(s, calliper, bracket, pad_angle, families["pins"])
+    if s.choice("bracket.mounting") == "grounded":  # "free": no spring to ground (free-free checks)
+        _mount_springs(s, bracket, families["mount"], stat)
+    if s.choice("rotor.mounting") == "hub_spring":
+        _hub_springs(s, on_bolt, families["hub"], stat)
+    return {name: f.matrix(n) for name, f in families.items()}, stat.matrix(n)
+
+
+_EZ = np.array([0.0, 0.0, 1.0])
+_EZ.setflags(write=False)
+
+
+def _abutment_springs(s, geo, off, coords, bracket, springs: SpringSet, stat: SpringSet) -> None:
+    """Abutment clips: every backplate-ear node to the bracket, tangential, radial and axial; the
+    static model keeps the in-plane two."""
+    for pm, o in ((geo.inner_pad, off[1]), (geo.outer_pad, off[2])):
         pol = pm.polar
         zb = pol[pm.element_nodes()[:, pm.element_tags == PAD_TAGS["backplate"]].ravel(), 2]
         zlo, zhi = zb.min(), zb.max()
         for th_end in geo.backplate_theta:
-            ear = np.nonzero((np.abs(pol[:, 1] - th_end) < 1e-9) & (pol[:, 2] >= zlo - 1e-12) & (pol[:, 2] <= zhi + 1e-12))[0]
+            on_ear = (np.abs(pol[:, 1] - th_end) < 1e-9) & (pol[:, 2] >= zlo - 1e-12) & (pol[:, 2] <= zhi + 1e-12)
+            ear = np.nonzero(on_ear)[0]
             w = 1.0 / ear.size
             for nd in ear:
                 a3 = node_dofs(o + nd)
                 b6 = rigid_attachment(bracket, coords[o + nd])
                 for d, k, in_static in ((unit_tangential(th_end), s["abutment.tangential_stiffness"], True),
                                         (unit_radial(th_end), s["abutment.radial_stiffness"], True),
-                                        (ez, s["abutment.axial_stiffness"], False)):
-                    families["abutment"].add(a3, b6, d, k * w)
+                                        (_EZ, s["abutment.axial_stiffness"], False)):
+                    springs.add(a3, b6, d, k * w)
                     if in_static:
                         stat.add(a3, b6, d, k * w)
-    # calliper: piston on the inboard back face, fingers on the outboard back face (dynamic only)
-    for pm, o, plane, kname in ((ip, off[1], geo.planes["inner_back"], "calliper.piston_stiffness"),
-                                (op, off[2], geo.planes["outer_back"], "calliper.finger_stiffness")):
+
+
+def _piston_finger_springs(s, geo, off, coords, calliper, springs: SpringSet) -> None:
+    """The calliper's piston on the inboard back face and fingers on the outboard back face (dynamic only)."""
+    for pm, o, plane, kname in ((geo.inner_pad, off[1], geo.planes["inner_back"], "calliper.piston_stiffness"),
+                                (geo.outer_pad, off[2], geo.planes["outer_back"], "calliper.finger_stiffness")):
         w = facet_weights(pm, plane, geo.lining_theta)
         idx = np.nonzero(w > 0)[0]
         for nd, wi in zip(idx, w[idx] / w.sum(), strict=True):
-            families["piston_finger"].add(node_dofs(o + nd), rigid_attachment(calliper, coords[o + nd]), ez, s[kname] * wi)
-    # guide pins: two points pin_spacing apart tangentially about the calliper's reference point,
-    # each joining the calliper to the bracket with half the pin stiffnesses
+            springs.add(node_dofs(o + nd), rigid_attachment(calliper, coords[o + nd]), _EZ, s[kname] * wi)
+
+
+def _pin_springs(s, calliper, bracket, th_c: float, springs: SpringSet) -> None:
+    """Guide pins: two points ``pin_spacing`` apart tangentially about the calliper's reference point,
+    each joining the calliper to the bracket with half the pin stiffnesses."""
     for sgn in (-1.0, 1.0):
         x_pin = calliper.position + sgn * 0.5 * s["calliper.pin_spacing"] * unit_tangential(th_c)
         a6, b6 = rigid_attachment(calliper, x_pin), rigid_attachment(bracket, x_pin)
-        for d, kname in ((unit_tangential(th_c), "calliper.pin_stiffness"), (unit_radial(th_c), "calliper.pin_stiffness"),
-                         (ez, "calliper.pin_axial_stiffness")):
-            families["pins"].add(a6, b6, d, 0.5 * s[kname])
-    if s.choice("bracket.mounting") == "grounded":  # "free": no spring to ground (free-free checks)
-        # a 6-DOF bushing at the reference point: translations and rotations (lever^2 x stiffness)
-        k_t = s["bracket.mount_stiffness"]
-        k_r = k_t * s["bracket.mount_lever"] ** 2
+        for d, kname in ((unit_tangential(th_c), "calliper.pin_stiffness"),
+                         (unit_radial(th_c), "calliper.pin_stiffness"),
+                         (_EZ, "calliper.pin_axial_stiffness")):
+            springs.add(a6, b6, d, 0.5 * s[kname])
+
+
+def _mount_springs(s, bracket, springs: SpringSet, stat: SpringSet) -> None:
+    """The bracket's 6-DOF bushing to ground at its reference point: translations and rotations
+    (lever^2 x stiffness)."""
+    k_t = s["bracket.mount_stiffness"]
+    k_r = k_t * s["bracket.mount_lever"] ** 2
+    for d in np.eye(3):
+        for ends, k in (((node_dofs(bracket.node), None), k_t), ((node_dofs(bracket.rotation_node), None), k_r)):
+            springs.add(*ends, d, k)
+            stat.add(*ends, d, k)
+
+
+def _hub_springs(s, on_bolt, springs: SpringSet, stat: SpringSet) -> None:
+    """The rotor's hub springs to ground, the hub stiffness shared by the bolt-circle nodes."""
+    k_node = s["rotor.hub_stiffness"] / on_bolt.size
+    for nd in on_bolt:
         for d in np.eye(3):
-            for ends, k in (((node_dofs(bracket.node), None), k_t), ((node_dofs(bracket.rotation_node), None), k_r)):
-                families["mount"].add(*ends, d, k)
-                stat.add(*ends, d, k)
-    if s.choice("rotor.mounting") == "hub_spring":
-        k_node = s["rotor.hub_stiffness"] / on_bolt.size
-        for nd in on_bolt:
-            for d in np.eye(3):
-                families["hub"].add(node_dofs(nd), None, d, k_node)
-                stat.add(node_dofs(nd), None, d, k_node)
-    return {name: f.matrix(n) for name, f in families.items()}, stat.matrix(n)
+            springs.add(node_dofs(nd), None, d, k_node)
+            stat.add(node_dofs(nd), None, d, k_node)

@@ -81,6 +81,19 @@ class MeasuredModes:
         object.__setattr__(self, "labels", tuple(str(s) for s in self.labels))
         if len(self.labels) != n:
             raise ValueError(f"{len(self.labels)} labels for {n} frequencies")
+        self._check_per_mode(n)
+        if self.shapes is not None:
+            s = np.asarray(self.shapes)
+            if s.ndim != 2 or s.shape[1] != n:
+                raise ValueError(f"shapes must be (n_points, {n}), got {s.shape}")
+            object.__setattr__(self, "shapes", s)
+            if self.points is None:
+                raise ValueError("shapes need points (n_points, 3)")
+        if self.points is not None:
+            self._check_points()
+
+    def _check_per_mode(self, n: int) -> None:
+        """``sigma_hz``, ``damping_ratio`` and ``components``: one entry per mode, sigmas positive."""
         for name in ("sigma_hz", "damping_ratio"):
             a = getattr(self, name)
             if a is not None:
@@ -94,28 +107,26 @@ class MeasuredModes:
             object.__setattr__(self, "components", tuple(str(c) for c in self.components))
             if len(self.components) != n:
                 raise ValueError(f"{len(self.components)} components for {n} frequencies")
-        if self.shapes is not None:
-            s = np.asarray(self.shapes)
-            if s.ndim != 2 or s.shape[1] != n:
-                raise ValueError(f"shapes must be (n_points, {n}), got {s.shape}")
-            object.__setattr__(self, "shapes", s)
-            if self.points is None:
-                raise ValueError("shapes need points (n_points, 3)")
-        if self.points is not None:
-            p = np.asarray(self.points, dtype=float)
-            if p.ndim != 2 or p.shape[1] != 3:
-                raise ValueError(f"points must be (n_points, 3), got {p.shape}")
-            object.__setattr__(self, "points", p)
-            d = np.tile([0.0, 0.0, 1.0], (p.shape[0], 1)) if self.directions is None else np.asarray(self.directions, float)
-            if d.shape != p.shape:
-                raise ValueError(f"directions must be {p.shape}, got {d.shape}")
-            object.__setattr__(self, "directions", d)
-            if self.shapes is not None and self.shapes.shape[0] != p.shape[0]:
-                raise ValueError(f"shapes have {self.shapes.shape[0]} rows for {p.shape[0]} points")
-            ids = tuple(range(1, p.shape[0] + 1)) if self.point_ids is None else tuple(int(i) for i in self.point_ids)
-            if len(ids) != p.shape[0]:
-                raise ValueError(f"{len(ids)} point_ids for {p.shape[0]} points")
-            object.__setattr__(self, "point_ids", ids)
+
+    def _check_points(self) -> None:
+        """``points`` (n_points, 3), ``directions`` (default +z), one shape row and one id per point."""
+        p = np.asarray(self.points, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(f"points must be (n_points, 3), got {p.shape}")
+        object.__setattr__(self, "points", p)
+        if self.directions is None:
+            d = np.tile([0.0, 0.0, 1.0], (p.shape[0], 1))
+        else:
+            d = np.asarray(self.directions, float)
+        if d.shape != p.shape:
+            raise ValueError(f"directions must be {p.shape}, got {d.shape}")
+        object.__setattr__(self, "directions", d)
+        if self.shapes is not None and self.shapes.shape[0] != p.shape[0]:
+            raise ValueError(f"shapes have {self.shapes.shape[0]} rows for {p.shape[0]} points")
+        ids = tuple(range(1, p.shape[0] + 1)) if self.point_ids is None else tuple(int(i) for i in self.point_ids)
+        if len(ids) != p.shape[0]:
+            raise ValueError(f"{len(ids)} point_ids for {p.shape[0]} points")
+        object.__setattr__(self, "point_ids", ids)
 
     @property
     def n_modes(self) -> int:

@@ -81,20 +81,67 @@ def _rotor_surface(spec):
     return fe_rotor_surface(model)
 
 
-def run(args) -> int:
+def _measured(args):
+    if args.measured == "none":
+        return None
     from uqbrake.stats.mc import load_measured_squeal
+
+    try:
+        return load_measured_squeal(args.measured)
+    except (FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _surface(args, studies, specs):
+    """The rotor surface of the first store's FE model for (m, n) labels; ``None`` when not known."""
+    if args.no_mn:
+        return None
+    spec = specs.get(studies[0].law)
+    if spec is None:
+        try:
+            spec = _spec_of(studies[0])
+        except CLIError:
+            spec = None
+    return _rotor_surface(spec) if spec is not None else None
+
+
+def _add_surrogates(args, studies, tr, summary) -> None:
+    from uqbrake.analysis.store_fit import family_surrogate_entries, merge_surrogates
+
+    specs = {}
+    for st in studies:
+        try:
+            specs[st.law] = _spec_of(st)
+        except CLIError:
+            specs[st.law] = None
+    entries, skipped = family_surrogate_entries(studies, specs, tr.family_rows(),
+                                                [f["family"] for f in summary["families"]],
+                                                surrogate=args.surrogate, seed=args.seed)
+    merge_surrogates(summary, entries, args.surrogate)
+    summary["surrogate_skipped"] = skipped
+
+
+def _plot(args, stats, summary, labels, measured) -> None:
+    from uqbrake.report.occurrence_plot import plot_occurrence
+
+    marks = {}
+    for rid, b in summary["baselines"].items():
+        name, _, law = rid.partition("|")
+        marks.setdefault(name, {})[law] = b["unstable_freq_hz"]
+    plot_occurrence(stats, laws=summary["laws"], labels={f: lb.text for f, lb in labels.items()},
+                    baselines=marks, measured_hz=measured,
+                    threshold=min(args.thresholds) if args.thresholds else None, path=Path(args.plot),
+                    title=" vs ".join(summary["laws"]))
+
+
+def run(args) -> int:
     from uqbrake.analysis.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
     settings = tracker_settings(args)
     studies = read_studies(args.dirs, args.laws)
-    measured = None
-    if args.measured != "none":
-        try:
-            measured = load_measured_squeal(args.measured)
-        except (FileNotFoundError, ValueError) as exc:
-            raise CLIError(str(exc)) from None
+    measured = _measured(args)
     specs = {}
     baselines = {}
     if args.baselines:
@@ -107,15 +154,7 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     tr.save(studies[0].root / "tracking")
-    surface = None
-    if not args.no_mn:
-        spec = specs.get(studies[0].law)
-        if spec is None:
-            try:
-                spec = _spec_of(studies[0])
-            except CLIError:
-                spec = None
-        surface = _rotor_surface(spec) if spec is not None else None
+    surface = _surface(args, studies, specs)
     reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
     labels = family_labels(tr, reals, surface=surface)
     try:
@@ -125,33 +164,12 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if args.surrogate:
-        from uqbrake.analysis.store_fit import family_surrogate_entries, merge_surrogates
-
-        specs = {}
-        for st in studies:
-            try:
-                specs[st.law] = _spec_of(st)
-            except CLIError:
-                specs[st.law] = None
-        entries, skipped = family_surrogate_entries(studies, specs, tr.family_rows(),
-                                                    [f["family"] for f in summary["families"]],
-                                                    surrogate=args.surrogate, seed=args.seed)
-        merge_surrogates(summary, entries, args.surrogate)
-        summary["surrogate_skipped"] = skipped
+        _add_surrogates(args, studies, tr, summary)
     out = Path(args.json_out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot:
-        from uqbrake.report.occurrence_plot import plot_occurrence
-
-        marks = {}
-        for rid, b in summary["baselines"].items():
-            name, _, law = rid.partition("|")
-            marks.setdefault(name, {})[law] = b["unstable_freq_hz"]
-        plot_occurrence(stats, laws=summary["laws"], labels={f: lb.text for f, lb in labels.items()},
-                        baselines=marks, measured_hz=measured,
-                        threshold=min(args.thresholds) if args.thresholds else None, path=Path(args.plot),
-                        title=" vs ".join(summary["laws"]))
+        _plot(args, stats, summary, labels, measured)
     unstable = [f for f in summary["families"] if any(p > 0 for p in f["p_unstable"].values())]
     robust = [f["family"] for f in summary["families"] if all(f["robust"].values()) and f["robust"]]
     print(f"{len(summary['families'])} families, {len(unstable)} unstable in some realisation, robust at all "

@@ -57,7 +57,7 @@ def validation_figure(surrogates: Sequence, folder) -> Path | None:
     nrow = -(-k // ncol)
     fig = Figure(figsize=(3.0 * ncol, 2.9 * nrow), constrained_layout=True)
     axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
-    for ax, s in zip(axes, surrogates, strict=True):
+    for ax, s in zip(axes, surrogates, strict=False):  # the grid may have more axes than surrogates
         lo = float(min(s.observed.min(), s.fitted.min()))
         hi = float(max(s.observed.max(), s.fitted.max()))
         pad = 0.05 * max(hi - lo, 1e-12)

@@ -92,7 +92,7 @@ def plot_occurrence(
                 if text:
                     ax.annotate(text, (xi, min(hi, 100.0)), xytext=(0, 3), textcoords="offset points",
                                 ha="center", fontsize=6, rotation=90, va="bottom")
-        for (name, per_law), mk in zip((baselines or {}).items(), _BASELINE_MARKERS, strict=True):
+        for (name, per_law), mk in zip((baselines or {}).items(), _BASELINE_MARKERS, strict=False):  # markers to spare
             f = np.asarray(per_law.get(law, []), float)
             ax.plot(f, np.full(f.size, 100.0), linestyle="none", marker=mk, markersize=6,
                     markerfacecolor="none", label=name)

@@ -219,8 +219,7 @@ def _img(path, alt) -> str:
     return f"<img alt='{_e(alt)}' src='data:image/png;base64,{data}'>"
 
 
-def render_html(c: ReportContent) -> str:
-    """Self-contained HTML page of the report."""
+def _html_head(c: ReportContent) -> list:
     fam = c.families
     p = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(c.title)}</title>",
          f"<style>{_CSS}</style></head><body>", f"<h1>{_e(c.title)}</h1>",
@@ -232,7 +231,11 @@ def render_html(c: ReportContent) -> str:
              f"realisation; {fam['n_robust']} robustly unstable (occurrence above {100 * fam['threshold']:g} % under "
              f"every law: {_e(', '.join(fam['laws']))}). Intervals: {100 * fam['confidence']:g} % "
              f"{_e(fam['interval'])}. Tracker reference: <code>{_e(fam['reference'])}</code>.</p>")
-    p.append("<h2>Model</h2>")
+    return p
+
+
+def _html_model(c: ReportContent) -> list:
+    p = ["<h2>Model</h2>"]
     for m in c.model:
         p.append(f"<h3>{_e(m['law'])}</h3>")
         p.append(_kv_table(_model_rows(m)))
@@ -242,7 +245,11 @@ def render_html(c: ReportContent) -> str:
     if c.calibration:
         p.append("<h3>Calibration against measured modes</h3>")
         p.append(_kv_table(_calibration_rows(c.calibration)))
-    p.append("<h2>Occurrence of instability per mode family</h2>")
+    return p
+
+
+def _html_occurrence(c: ReportContent) -> list:
+    p = ["<h2>Occurrence of instability per mode family</h2>"]
     if "occurrence" in c.figures:
         p.append(_img(c.figures["occurrence"], "occurrence chart"))
         p.append("<p class='muted'>Stems: direct Monte Carlo occurrence of instability per tracked family, with "
@@ -262,7 +269,11 @@ def render_html(c: ReportContent) -> str:
         p.append(_img(c.figures["mode_shapes"], "mode shapes"))
         p.append("<p class='muted'>Normal displacement (real part, phase-aligned) of each family's representative "
                  "shape around the observed rotor ring; grey: undeformed ring.</p>")
-    p.append("<h2>Sensitivity (Sobol indices of the growth rate)</h2>")
+    return p
+
+
+def _html_sensitivity(c: ReportContent) -> list:
+    p = ["<h2>Sensitivity (Sobol indices of the growth rate)</h2>"]
     sob = [(k, v) for k, v in c.figures.items() if k.startswith("sobol:")]
     if sob:
         p.append("<div class='grid'>")
@@ -275,7 +286,11 @@ def render_html(c: ReportContent) -> str:
         p.append(f"<p>family {_e(f)} under {_e(lw)}: Sobol indices {_e(v)} (see the surrogate validation).</p>")
     if not sob and not _unusable(c):
         p.append("<p>No surrogate could be fitted (see below).</p>")
-    p.append("<h2>Surrogate validation</h2>")
+    return p
+
+
+def _html_surrogates(c: ReportContent) -> list:
+    p = ["<h2>Surrogate validation</h2>"]
     if c.surrogates:
         head, body = _surrogate_rows(c)
         p.append(_html_table(head, body))
@@ -288,14 +303,25 @@ def render_html(c: ReportContent) -> str:
         p.append(_img(c.figures["validation"], "surrogate validation"))
     if c.skipped_surrogates:
         p.append(_html_table(["family", "law", "no surrogate because"], c.skipped_surrogates))
-    p.append("<h2>Provenance</h2>")
+    return p
+
+
+def _html_provenance(c: ReportContent) -> list:
+    p = ["<h2>Provenance</h2>"]
     for s in c.provenance["studies"]:
         p.append(f"<h3>{_e(s['law'])}</h3>")
         p.append(_kv_table(_provenance_rows(s)))
     p.append(_html_table(["stage", "wall time [s]"],
                          [[k, f"{v:.2f}"] for k, v in c.provenance["timings_s"].items()], numeric=(1,)))
     p.append(_html_table(["package", "version"], [[k, v] for k, v in c.provenance["versions"].items()]))
-    p.append("</body></html>")
+    return p
+
+
+def render_html(c: ReportContent) -> str:
+    """Self-contained HTML page of the report: summary, model, occurrence, sensitivity, surrogate
+    validation and provenance sections, in that order."""
+    p = [*_html_head(c), *_html_model(c), *_html_occurrence(c), *_html_sensitivity(c), *_html_surrogates(c),
+         *_html_provenance(c), "</body></html>"]
     return "\n".join(p)
 
 

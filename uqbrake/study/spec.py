@@ -266,7 +266,12 @@ def load_spec(path: str | Path) -> StudySpec:
 
 
 def parse_spec(text: str, *, source: str = "<spec>", base_dir: str | Path = ".") -> StudySpec:
-    """Validate TOML ``text`` (see module docstring) into a :class:`StudySpec`."""
+    """Validate TOML ``text`` (see module docstring) into a :class:`StudySpec`.
+
+    The tables are read in a fixed order ([study], [design], [fixed], [inputs], [parameters],
+    [roughness], [friction], [band], [output], [run], [oracle]), so the first invalid entry in that
+    order is the one reported.
+    """
     ctx = TableReader(source)
     try:
         raw = tomllib.loads(text)
@@ -280,70 +285,14 @@ def parse_spec(text: str, *, source: str = "<spec>", base_dir: str | Path = ".")
     name = ctx.get(study, "name", "study", "str", check=bool, expect="a non-empty string")
     seed = ctx.get(study, "seed", "study", "int", check=lambda v: v >= 0, expect="an integer >= 0")
     description = ctx.get(study, "description", "study", "str", default="")
-
     design = _parse_design(ctx, ctx.table(raw, "design", "design", required=True))
-    if design.method == "grid":
-        n_default = grid_size(design.levels)
-        n = ctx.get(study, "n", "study", "int", default=n_default,
-                    check=lambda v: v == n_default, expect=f"prod(design.levels) = {n_default} for a grid")
-    else:
-        n = ctx.get(study, "n", "study", "int", check=lambda v: v >= 1, expect="an integer >= 1")
+    n = _parse_n(ctx, study, design)
 
-    fixed_t = ctx.table(raw, "fixed", "fixed", required=False)
-    fixed, fixed_units = {}, {}
-    for k, v in fixed_t.items():
-        if isinstance(v, dict):  # {value = 1.0, unit = "MPa"}
-            ctx.no_unknown(v, ("value", "unit"), f"fixed.{k}")
-            fixed[k] = ctx.get(v, "value", f"fixed.{k}", "number", expect="a finite number")
-            fixed_units[k] = ctx.get(v, "unit", f"fixed.{k}", "str", default="")
-        else:
-            fixed[k] = ctx.get(fixed_t, k, "fixed", "number", expect="a finite number (or {value, unit})")
-
-    parameters, units = _parse_inputs(ctx, ctx.table(raw, "inputs", "inputs", required=False), base_dir)
-    units.update(fixed_units)
-    params_t = ctx.table(raw, "parameters", "parameters", required=False)
-    for pname, ptable in params_t.items():
-        if pname in parameters:
-            raise ctx.fail(f"parameters.{pname}", ptable, "a name not already taken from [inputs].use")
-        parameters[pname], units[pname] = _parse_marginal(ctx, ptable, f"parameters.{pname}")
-
-    roughness = None
-    rough_t = ctx.table(raw, "roughness", "roughness", required=False)
-    if rough_t:
-        roughness = _parse_roughness(ctx, rough_t, raw.get("inputs"), base_dir)
-        for latent in roughness.latent_names:
-            if latent in parameters:
-                raise ctx.fail(f"parameters.{latent}", latent, "no parameter named like a KL roughness latent")
-            parameters[latent] = Normal(0.0, 1.0)
-            units[latent] = "-"
-    for k in fixed:
-        if k in parameters:
-            raise ctx.fail(f"fixed.{k}", fixed[k], f"a name not also declared uncertain ([parameters.{k}])")
-    if not parameters:
-        raise ctx.fail("parameters", MISSING, "at least one uncertain parameter")
-    if design.method == "grid" and len(design.levels) != len(parameters):
-        raise ctx.fail("design.levels", list(design.levels),
-                       f"one level count per uncertain parameter ({len(parameters)}: {list(parameters)})")
-
-    friction_law = None
-    fric_t = ctx.table(raw, "friction", "friction", required=False)
-    if fric_t:
-        ctx.no_unknown(fric_t, ("law",), "friction")
-        friction_law = ctx.get(fric_t, "law", "friction", "str", check=lambda v: v in LAW_PARAMETERS,
-                               expect=f"one of {sorted(LAW_PARAMETERS)}")
-        for need in LAW_PARAMETERS[friction_law]:
-            if need not in parameters and need not in fixed:
-                raise ctx.fail(f"parameters.{need}", MISSING,
-                               f"a fixed or uncertain {need!r}: friction law {friction_law!r} needs "
-                               f"{list(LAW_PARAMETERS[friction_law])}")
-
-    band_t = ctx.table(raw, "band", "band", required=False)
-    ctx.no_unknown(band_t, ("fmin_hz", "fmax_hz"), "band")
-    fmin = ctx.get(band_t, "fmin_hz", "band", "number", default=0.0, check=lambda v: v >= 0,
-                   expect="a number >= 0 [Hz]")
-    fmax = ctx.get(band_t, "fmax_hz", "band", "number", default=None, check=lambda v: v > fmin,
-                   expect=f"a number > fmin_hz = {fmin!r} [Hz]")
-
+    fixed, fixed_units = _parse_fixed(ctx, ctx.table(raw, "fixed", "fixed", required=False))
+    parameters, units, roughness = _parse_uncertain(ctx, raw, base_dir, fixed_units)
+    _check_names(ctx, fixed, parameters, design)
+    friction_law = _parse_friction(ctx, ctx.table(raw, "friction", "friction", required=False), parameters, fixed)
+    band = _parse_band(ctx, ctx.table(raw, "band", "band", required=False))
     output = _parse_output(ctx, ctx.table(raw, "output", "output", required=False))
     run = _parse_run(ctx, ctx.table(raw, "run", "run", required=False))
     oracle_name, oracle_options, oracle_dir = parse_oracle(
@@ -353,10 +302,92 @@ def parse_spec(text: str, *, source: str = "<spec>", base_dir: str | Path = ".")
     try:
         return StudySpec(name=name, seed=seed, n=n, design=design, oracle=oracle, fixed=fixed,
                          parameters=parameters, units=units, friction_law=friction_law,
-                         roughness=roughness, band=(fmin, fmax), output=output, run=run,
+                         roughness=roughness, band=band, output=output, run=run,
                          description=description, source_text=text, source_path=source)
     except ValueError as exc:  # cross-field checks of the dataclass
         raise SpecError(f"{source}: {exc}") from None
+
+
+def _parse_n(ctx: TableReader, study: dict, design: DesignSpec) -> int:
+    """``study.n``: required, except for a grid, whose size it must equal when given."""
+    if design.method == "grid":
+        n_default = grid_size(design.levels)
+        return ctx.get(study, "n", "study", "int", default=n_default,
+                       check=lambda v: v == n_default, expect=f"prod(design.levels) = {n_default} for a grid")
+    return ctx.get(study, "n", "study", "int", check=lambda v: v >= 1, expect="an integer >= 1")
+
+
+def _parse_fixed(ctx: TableReader, t: dict) -> tuple[dict, dict]:
+    """``[fixed]``: name -> value, and name -> unit for the ``{value, unit}`` entries."""
+    fixed, units = {}, {}
+    for k, v in t.items():
+        if isinstance(v, dict):  # {value = 1.0, unit = "MPa"}
+            ctx.no_unknown(v, ("value", "unit"), f"fixed.{k}")
+            fixed[k] = ctx.get(v, "value", f"fixed.{k}", "number", expect="a finite number")
+            units[k] = ctx.get(v, "unit", f"fixed.{k}", "str", default="")
+        else:
+            fixed[k] = ctx.get(t, k, "fixed", "number", expect="a finite number (or {value, unit})")
+    return fixed, units
+
+
+def _parse_uncertain(ctx: TableReader, raw: dict, base_dir: Path,
+                     fixed_units: dict) -> tuple[dict, dict, RoughnessSpec | None]:
+    """The uncertain parameters of ``[inputs]`` and ``[parameters]``, the units of all parameters
+    (``[inputs]``, then ``fixed_units``, then ``[parameters]``: the order of the spec's ``units``), and
+    the roughness model of ``[roughness]`` with its KL latents added as standard normal parameters."""
+    parameters, units = _parse_inputs(ctx, ctx.table(raw, "inputs", "inputs", required=False), base_dir)
+    units.update(fixed_units)
+    params_t = ctx.table(raw, "parameters", "parameters", required=False)
+    for pname, ptable in params_t.items():
+        if pname in parameters:
+            raise ctx.fail(f"parameters.{pname}", ptable, "a name not already taken from [inputs].use")
+        parameters[pname], units[pname] = _parse_marginal(ctx, ptable, f"parameters.{pname}")
+    roughness = None
+    rough_t = ctx.table(raw, "roughness", "roughness", required=False)
+    if rough_t:
+        roughness = _parse_roughness(ctx, rough_t, raw.get("inputs"), base_dir)
+        for latent in roughness.latent_names:
+            if latent in parameters:
+                raise ctx.fail(f"parameters.{latent}", latent, "no parameter named like a KL roughness latent")
+            parameters[latent] = Normal(0.0, 1.0)
+            units[latent] = "-"
+    return parameters, units, roughness
+
+
+def _check_names(ctx: TableReader, fixed: dict, parameters: dict, design: DesignSpec) -> None:
+    """Fixed and uncertain names apart, at least one uncertain parameter, one grid level count each."""
+    for k in fixed:
+        if k in parameters:
+            raise ctx.fail(f"fixed.{k}", fixed[k], f"a name not also declared uncertain ([parameters.{k}])")
+    if not parameters:
+        raise ctx.fail("parameters", MISSING, "at least one uncertain parameter")
+    if design.method == "grid" and len(design.levels) != len(parameters):
+        raise ctx.fail("design.levels", list(design.levels),
+                       f"one level count per uncertain parameter ({len(parameters)}: {list(parameters)})")
+
+
+def _parse_friction(ctx: TableReader, t: dict, parameters: dict, fixed: dict) -> str | None:
+    """``[friction] law``, with every parameter the law needs declared fixed or uncertain."""
+    if not t:
+        return None
+    ctx.no_unknown(t, ("law",), "friction")
+    law = ctx.get(t, "law", "friction", "str", check=lambda v: v in LAW_PARAMETERS,
+                  expect=f"one of {sorted(LAW_PARAMETERS)}")
+    for need in LAW_PARAMETERS[law]:
+        if need not in parameters and need not in fixed:
+            raise ctx.fail(f"parameters.{need}", MISSING,
+                           f"a fixed or uncertain {need!r}: friction law {law!r} needs {list(LAW_PARAMETERS[law])}")
+    return law
+
+
+def _parse_band(ctx: TableReader, t: dict) -> tuple:
+    """``[band]``: ``(fmin_hz, fmax_hz)`` [Hz], ``fmax_hz`` ``None`` when not given."""
+    ctx.no_unknown(t, ("fmin_hz", "fmax_hz"), "band")
+    fmin = ctx.get(t, "fmin_hz", "band", "number", default=0.0, check=lambda v: v >= 0,
+                   expect="a number >= 0 [Hz]")
+    fmax = ctx.get(t, "fmax_hz", "band", "number", default=None, check=lambda v: v > fmin,
+                   expect=f"a number > fmin_hz = {fmin!r} [Hz]")
+    return (fmin, fmax)
 
 
 def _parse_design(ctx: TableReader, t: dict) -> DesignSpec:

@@ -155,7 +155,7 @@ def main(stores) -> str:
     for name, b in sorted(a["baselines"].items()):
         fl = b["unstable_families"]
         L.append(f"* baseline `{name}`: {len(fl)} unstable modes"
-                 + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"], strict=True)) if fl else "."))
+                 + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"], strict=False)) if fl else "."))
     L.append("")
     L.append("Files: `analysis.json`, `occurrence.png`, `occurrence.svg`, the two specs, `write_readme.py` (this "
              "README), `mac_subsets.py`, `compare_trackers.py` and their outputs.")
