@@ -167,7 +167,7 @@ def main(argv=None) -> int:
     if args.mc:
         summary["validation"] = {}
         n_mc_law = {"coulomb": args.mc, "velocity": args.mc_velocity or args.mc}
-        for law, spec in zip(n, specs, strict=True):
+        for law, _spec in zip(n, specs, strict=True):
             mc_spec = derived_spec(law, results, level=args.level, basis=args.basis, n=n_mc_law[law], name=f"{law}_mc",
                                    design="mc", seed=10_000 + PAPER_N[law])
             store = out / "stores" / f"{law}_mc"

@@ -20,11 +20,11 @@ def test_same_seed_same_bits_and_noise_statistics(model):
     assert not np.array_equal(a.freq_hz, c.freq_hz)
     # pooled over 40 seeds, the standardised frequency errors are N(0, 1): stated noise = drawn noise
     exact = model({"added_mass": 0.05})
-    key = {(l, c): f for l, c, f in zip(exact.labels, exact.components, exact.freq_hz, strict=True)}
+    key = {(lab, c): f for lab, c, f in zip(exact.labels, exact.components, exact.freq_hz, strict=True)}
     z = []
     for seed in range(40):
         m = synthesize(model, {"added_mass": 0.05}, noise_rel=1e-3, with_shapes=False, seed=seed)
-        z += [(f - key[(l, c)]) / s for l, c, f, s in zip(m.labels, m.components, m.freq_hz, m.sigma_hz, strict=True)]
+        z += [(f - key[(lab, c)]) / s for lab, c, f, s in zip(m.labels, m.components, m.freq_hz, m.sigma_hz, strict=True)]
     z = np.array(z)
     # 1200 draws: mean within 4/sqrt(1200) = 0.12, std within 0.9..1.1
     assert abs(z.mean()) < 0.12 and 0.9 < z.std() < 1.1

@@ -85,11 +85,11 @@ def _augmented_eigenvalues(model, reduced, law, Cr_dc):
     N = st.normal_force[act]
     C0 = Cr_dc - (G * (N * H0)) @ G.T  # modal damping alone
     Cd = C0 + (G * (N * D)) @ G.T
-    Z, I = np.zeros, np.eye
-    A = np.block([[Z((m, m)), I(m), Z((m, na))],
+    Z, eye = np.zeros, np.eye
+    A = np.block([[Z((m, m)), eye(m), Z((m, na))],
                   [-reduced["Kr"], -Cd, G * (N * Cz)],
                   [Z((na, m)), -(a[:, None] * G.T), -np.diag(b)]])
-    B = np.block([[I(m), Z((m, m)), Z((m, na))], [Z((m, m)), reduced["Mr"], Z((m, na))], [Z((na, 2 * m)), I(na)]])
+    B = np.block([[eye(m), Z((m, m)), Z((m, na))], [Z((m, m)), reduced["Mr"], Z((m, na))], [Z((na, 2 * m)), eye(na)]])
     import scipy.linalg as sla
 
     return sla.eig(A, B, right=False)

@@ -59,7 +59,7 @@ def test_table_probabilities_equal_store_counts_and_closed_form(stores, report):
     _, content = report
     assert content["families"]["n_families"] == 1  # the 2-dof model: one coupled pair
     (row,) = content["table"]
-    for law, store, mu_hi in (("low", stores[0], 0.4), ("high", stores[1], 0.5)):
+    for law, store, _mu_hi in (("low", stores[0], 0.4), ("high", stores[1], 0.5)):
         k, n = _unstable_count(store)
         design = pd.read_parquet(store / "design.parquet")
         onset = ((1 - design["k22"]) ** 2 + 0.04) / 0.4  # mu_c of the undamped model (k11=1, k12=k21=0.1, k3=1)

@@ -41,7 +41,10 @@ def test_truncated_field_keeps_exact_beta_marginal_at_every_node():
     b = kl_basis(X, 3.0, 4)
     xi = np.random.default_rng(1).standard_normal((2000, 4))
     h = kl_heights(b, xi, ROUGH)
-    cdf = lambda x: special.betainc(35.79, 15.39, np.clip(x / 360.0, 0, 1))
+
+    def cdf(x):
+        return special.betainc(35.79, 15.39, np.clip(x / 360.0, 0, 1))
+
     for node in (0, 17, 39):
         assert stats.kstest(h[:, node], cdf).pvalue > 1e-3
     assert h.min() >= 0 and h.max() <= 360

@@ -48,7 +48,7 @@ def main(argv=None):
     rows = []
     pictures = []  # (mode index, panel title)
     for lab, meas in TABLE1:
-        cand = [j for j, l in enumerate(labels) if l == lab and oop[j] >= 0.3]
+        cand = [j for j, lbl in enumerate(labels) if lbl == lab and oop[j] >= 0.3]
         if cand:
             j = cand[0]
             ours = float(res.frequency_hz[j])

@@ -38,15 +38,15 @@ def dense_eigenpairs(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[np.nd
     gamma = np.sqrt(nK / nM) if nM > 0 and nK > 0 else 1.0
     delta = 2.0 / (nK + nC * gamma) if nK + nC * gamma > 0 else 1.0
     Ms, Cs, Ks = (delta * gamma**2) * M, (delta * gamma) * C, delta * K
-    I = np.eye(n)
+    eye = np.eye(n)
     Z = np.zeros((n, n))
     d = np.diag(Ms)
     if d.size and np.all(d > 0) and np.allclose(Ms, np.diag(d), rtol=0, atol=1e-14 * d.max()):
-        A = np.block([[Z, I], [-Ks / d[:, None], -Cs / d[:, None]]])  # diagonal mass: standard problem
+        A = np.block([[Z, eye], [-Ks / d[:, None], -Cs / d[:, None]]])  # diagonal mass: standard problem
         mu, V = sla.eig(A, check_finite=False)
     else:
-        A = np.block([[Z, I], [-Ks, -Cs]])
-        B = np.block([[I, Z], [Z, Ms]])
+        A = np.block([[Z, eye], [-Ks, -Cs]])
+        B = np.block([[eye, Z], [Z, Ms]])
         mu, V = sla.eig(A, B, check_finite=False)
     with np.errstate(invalid="ignore", over="ignore"):  # infinite eigenvalues of a singular M
         lam = gamma * mu

@@ -135,10 +135,13 @@ def cylindrical_stiffness(mesh: SweptMesh, D_local: np.ndarray, elements=None) -
     if D_local.shape != (6, 6):
         raise ValueError(f"D_local must have shape (6, 6), got {D_local.shape}")
     A = z_rotation_harmonics(D_local)
+
+    def harmonic_weight(k):  # harmonic k at the quadrature points' polar angle
+        return lambda x: harmonic_values(np.arctan2(x[1], x[0]))[k]
+
     # the constant harmonic needs no weight; the others are weighted by their value at the
     # quadrature points' polar angle
-    term = [(A[k], None if order == 0 else (lambda k: lambda x: harmonic_values(np.arctan2(x[1], x[0]))[k])(k))
-            for k, (order, _) in enumerate(HARMONICS)]
+    term = [(A[k], None if order == 0 else harmonic_weight(k)) for k, (order, _) in enumerate(HARMONICS)]
     (K,) = _stiffness(mesh, _element_selection(mesh, elements), [term])
     return K
 

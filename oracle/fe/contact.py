@@ -291,7 +291,7 @@ def solve_contact(
         new = pen > 0
         history.append(int(new.sum()))
         if np.array_equal(new, act):
-            active = new
+            active, n_it = new, it
             break
         active = new
     else:
@@ -306,7 +306,7 @@ def solve_contact(
         PA = pressure * model.loaded_area[p]
         err[p] = abs(N[pairs.pad == p].sum() - PA) / PA
     return ContactState(
-        active=active, normal_force=N, stiffness=k, penetration=pen, gap=g, iterations=it,
+        active=active, normal_force=N, stiffness=k, penetration=pen, gap=g, iterations=n_it,
         pressure=float(pressure), equilibrium_error=err, history=tuple(history),
         timings={"condense_s": t_cond, "total_s": time.perf_counter() - t0},
     )

@@ -244,12 +244,13 @@ def refine_modes(M, C, K, terms: LuGreTerms, lam0, X0, *, rtol: float = 1e-11, m
             x = y / uy
             if abs(lam_new - lam) <= rtol * abs(lam_new):
                 lam = lam_new
+                its[j] = k
                 break
             lam = lam_new
         else:
             raise RuntimeError(f"LuGre mode {j} (start {lam0[j]:.6g} 1/s) did not converge in {max_iter} Newton "
                                f"steps; last step {abs(step):.3g} 1/s, expected <= {rtol:.1e} x |lambda|")
-        lam_out[j], X_out[:, j], its[j] = lam, x / np.linalg.norm(x), k
+        lam_out[j], X_out[:, j] = lam, x / np.linalg.norm(x)
     # distinct starts must stay distinct
     if lam_out.size > 1:
         d = np.abs(lam_out[:, None] - lam_out[None, :]) + np.diag(np.full(lam_out.size, np.inf))

@@ -44,7 +44,7 @@ def voigt_tensor(D: np.ndarray) -> np.ndarray:
 
 def voigt_matrix(C: np.ndarray) -> np.ndarray:
     """The Voigt ``D`` (6, 6) [Pa] of a 4th-order elasticity tensor; inverse of :func:`voigt_tensor`."""
-    return np.array([[C[i, k, j, l] for (j, l) in VOIGT_PAIRS] for (i, k) in VOIGT_PAIRS])
+    return np.array([[C[i, k, j, m] for (j, m) in VOIGT_PAIRS] for (i, k) in VOIGT_PAIRS])
 
 
 #: Names of the independent entries of a transversely isotropic D, in :func:`voigt_basis` order.

@@ -510,7 +510,7 @@ def _energy_groups(rot, node_component: np.ndarray, free: np.ndarray) -> np.ndar
     group[is_rot & hat_node] = 2
     for c in (1, 2, 3, 4):
         group[comp == c] = c + 2
-    for name, (tc, rc) in LUMPED_BODIES.items():  # a body's rotary kinetic energy is its own
+    for name, (_tc, rc) in LUMPED_BODIES.items():  # a body's rotary kinetic energy is its own
         group[comp == rc] = ENERGY_GROUPS.index(name)
     return group
 
