@@ -100,10 +100,12 @@ def main(argv=None) -> dict:
            "band_hz": [args.fmin, args.fmax], "blas_threads": 1, "realisations": rows,
            "band_mode_same_side": int(sum(same_side)), "n": len(rows),
            "unstable_sets_agree": int(sum(r["unstable_sets_agree"] for r in rows)),
-           "max_band_growth_diff_per_s": float(max((abs(r["band_growth_stored_per_s"] - r["band_growth_reference_per_s"])
+           "max_band_growth_diff_per_s": float(max((abs(r["band_growth_stored_per_s"]
+                                                        - r["band_growth_reference_per_s"])
                                                     for r in rows), default=0.0))}
     print(f"band mode on the same side of zero in {out['band_mode_same_side']} of {len(rows)}; unstable sets agree "
-          f"in {out['unstable_sets_agree']}; largest band growth difference {out['max_band_growth_diff_per_s']:.1f} 1/s")
+          f"in {out['unstable_sets_agree']}; largest band growth difference "
+          f"{out['max_band_growth_diff_per_s']:.1f} 1/s")
     path = write_json(f"basis_on_store_{Path(args.store).parent.parent.name}_{Path(args.store).name}_{args.basis}", out)
     print(f"wrote {path}")
     return out

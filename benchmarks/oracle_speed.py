@@ -64,14 +64,16 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
     if basis in ("static", "static2"):
         from oracle.fe.realisation import ENRICH, ENRICH_SECOND, static_basis
 
-        extra["static_basis"] = dict(static_basis(model, enrich=ENRICH_SECOND if basis == "static2" else ENRICH).diagnostics)
+        extra["static_basis"] = dict(static_basis(model,
+                                                  enrich=ENRICH_SECOND if basis == "static2" else ENRICH).diagnostics)
     pin_blas_threads(blas_threads)  # the timed realisations run as a study worker does
     rows = []
     for _ in range(repeats):
         p, r = _sample(rng, model.pairs.n)
         res, ex = evaluate(model, p, r, basis=basis)
         rows.append({**ex["timings"], "n_modes_band": res.n_modes, "basis_size": res.diagnostics["basis_size"],
-                     "contact_fraction": ex["contact"].contact_fraction, "contact_iterations": ex["contact"].iterations})
+                     "contact_fraction": ex["contact"].contact_fraction,
+                     "contact_iterations": ex["contact"].iterations})
     mats = realisation_matrices(model, p, r)
     s = -((2 * np.pi * model.spec["cea.shift"]) ** 2)
     A = (mats["K"] - s * model.M).tocsc()
@@ -118,7 +120,8 @@ def main(argv=None):
         m = r["median"]
         print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "
               f"per realisation: assembly {m['assembly_s']:.2f} s, contact {m['contact_s']:.2f} s, "
-              f"eigen {m['eigen_s']:.1f} s, total {m['total_s']:.1f} s  (one factorisation {r['factorisation_floor_s']:.2f} s)",
+              f"eigen {m['eigen_s']:.1f} s, total {m['total_s']:.1f} s  "
+              f"(one factorisation {r['factorisation_floor_s']:.2f} s)",
               flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2) + "\n")

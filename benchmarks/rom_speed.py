@@ -159,7 +159,8 @@ def main(argv=None) -> dict:
     basis = train_basis(prob, train, energy=args.energy, left=not args.right_only, loo_band=(args.fmin, args.fmax),
                         extra_vectors=low, **wide)
     t_train = time.perf_counter() - t0
-    print(f"training: {args.n_train} points ({'right' if args.right_only else 'right + left'} eigenvectors) + POD in {t_train:.1f} s, basis size {basis.size} "
+    print(f"training: {args.n_train} points ({'right' if args.right_only else 'right + left'} eigenvectors) "
+          f"+ POD in {t_train:.1f} s, basis size {basis.size} "
           f"of {basis.diagnostics['n_snapshots']} snapshots ({model.n_dof} DOFs)")
 
     nominal_full = solve_full(*prob.matrices({}), **band)
@@ -220,7 +221,8 @@ def main(argv=None) -> dict:
             if fu in rom_of_full:
                 occ_rom[fa] += res.unstable[rom_of_full[fu]]
         row = {"params": p, "t_rom_s": t_rom, "t_rom_explicit_residual_s": t_rom_explicit,
-               "max_rel_diff_backward_error_reduced_vs_explicit": eta_rel_diff, "t_full_s": t_full, "n_modes_full": full.n_modes,
+               "max_rel_diff_backward_error_reduced_vs_explicit": eta_rel_diff, "t_full_s": t_full,
+               "n_modes_full": full.n_modes,
                "n_modes_rom": res.n_modes, "n_full_unmatched": n_unmatched, "max_freq_rel_err": float(ferr.max()),
                "n_unstable_full": int(full.unstable.sum()), "n_unstable_rom": int(res.unstable.sum()),
                "max_real_rel_err_unstable": float(rerr.max()) if rerr.size else None,
@@ -251,9 +253,9 @@ def main(argv=None) -> dict:
               f"Re err (unstable) {row['max_real_rel_err_unstable']}, eta {rec.max_backward_error:.2e}, "
               f"estimate/error >= {_fmt(row['min_estimate_over_error'])} (scaled measure/error "
               f"{_fmt(row['min_measure_over_error'])}..{_fmt(row['max_measure_over_error'])}, product/error "
-              f"{_fmt(row['min_product_over_error'])}..{_fmt(row['max_product_over_error'])}), real part beyond tolerance "
-              f"{row['real_part_beyond_tolerance']}, accepted {row['accepted']} (product estimator: "
-              f"{row['accepted_product_estimator']})")
+              f"{_fmt(row['min_product_over_error'])}..{_fmt(row['max_product_over_error'])}), "
+              f"real part beyond tolerance {row['real_part_beyond_tolerance']}, accepted {row['accepted']} "
+              f"(product estimator: {row['accepted_product_estimator']})")
 
     # the controlled oracle: fallback + enrichment, reusing the reference solves
     keyed = {tuple(sorted(p.items())): fulls[k] for k, p in enumerate(test)}
@@ -280,8 +282,10 @@ def main(argv=None) -> dict:
                                                   default=None),
         "n_accepted": len(acc_rows), "n_test": len(rows),
         "n_accepted_product_estimator": sum(r["accepted_product_estimator"] for r in rows),
-        "measure_over_error_range": [_opt(min, rows, "min_measure_over_error"), _opt(max, rows, "max_measure_over_error")],
-        "product_over_error_range": [_opt(min, rows, "min_product_over_error"), _opt(max, rows, "max_product_over_error")],
+        "measure_over_error_range": [_opt(min, rows, "min_measure_over_error"),
+                                     _opt(max, rows, "max_measure_over_error")],
+        "product_over_error_range": [_opt(min, rows, "min_product_over_error"),
+                                     _opt(max, rows, "max_product_over_error")],
         "n_pairs_at_reference_round_off": sum(r["n_pairs_at_reference_round_off"] for r in rows),
         "reference_round_off_floor": LOO_NOISE_FLOOR,
         "n_full_unmatched_all": sum(r["n_full_unmatched"] for r in rows),

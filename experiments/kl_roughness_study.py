@@ -37,10 +37,11 @@ from paper_study import PAPER_N, derived_spec  # noqa: E402
 def kl_spec(path: Path, *, corr_length_m: float, terms_per_pad: int) -> Path:
     """Rewrite the ``[roughness]`` table of a derived paper spec to the KL field (in place)."""
     text = path.read_text()
-    new = (f'[roughness]\nmodel = "kl"           # translated Gaussian field per pad, same Beta marginal (from [inputs])\n'
+    new = (f'[roughness]\nmodel = "kl"           # translated Gaussian field per pad, '
+           'same Beta marginal (from [inputs])\n'
            f"corr_length = {corr_length_m!r}   # m, squared-exponential correlation length on the lining surface\n"
-           f"n_terms = {2 * int(terms_per_pad)}           # {int(terms_per_pad)} KL latents per pad (rough_1.. inboard, "
-           "the rest outboard)\n")
+           f"n_terms = {2 * int(terms_per_pad)}           # {int(terms_per_pad)} KL latents per pad "
+           "(rough_1.. inboard, the rest outboard)\n")
     text, k = re.subn(r"\[roughness\]\n(?:.*\n)*?\n", new + "\n", text, count=1)
     if k != 1:
         raise ValueError(f"{path}: no [roughness] table to replace")

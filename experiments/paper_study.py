@@ -41,7 +41,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SPECS = {"coulomb": ROOT / "experiments" / "paper_coulomb.toml", "velocity": ROOT / "experiments" / "paper_velocity.toml"}
+SPECS = {"coulomb": ROOT / "experiments" / "paper_coulomb.toml",
+         "velocity": ROOT / "experiments" / "paper_velocity.toml"}
 PAPER_N = {"coulomb": 140, "velocity": 180}
 
 
@@ -70,13 +71,15 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
     text = re.sub(r'^name = "paper_[a-z]+"', f'name = "{name}"', text, count=1, flags=re.M)
     text = re.sub(r"^n = \d+", f"n = {int(n)}", text, count=1, flags=re.M)
     what = "plain Monte Carlo" if design == "mc" else "optimised LHS"
-    text = re.sub(r'^description = "[^"]*"', f'description = "FE brake ({level} mesh), {law} friction, paper\'s inputs, '
-                  f'{what} of {int(n)}"', text, count=1, flags=re.M)
+    text = re.sub(r'^description = "[^"]*"',
+                  f'description = "FE brake ({level} mesh), {law} friction, paper\'s inputs, {what} of {int(n)}"',
+                  text, count=1, flags=re.M)
     if seed is not None:
         text = re.sub(r"^seed = \d+", f"seed = {int(seed)}", text, count=1, flags=re.M)
     if design is not None:
         text = re.sub(r'(\[design\]\n)method = "[a-z]+"\noptimization = "[a-z-]+"', rf'\1method = "{design}"', text)
-    text = text.replace('[oracle]\nname = "fe_brake"\n', f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
+    text = text.replace('[oracle]\nname = "fe_brake"\n',
+                        f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
     head = (f"# Derived by experiments/paper_study.py from {src.relative_to(ROOT).as_posix()}: level {level}, basis "
             f"{basis}, n = {n}{', design ' + design if design else ''}.\n")
     folder.mkdir(parents=True, exist_ok=True)

@@ -59,8 +59,8 @@ def main(argv=None) -> None:
     lines = [f"# The paper's study on our FE brake ({summ['level']} mesh, {summ['basis']} basis)", ""]
     lines += [
         "Made by `experiments/paper_study.py` (command below) from `uqbrake/data/studies/paper_coulomb.toml` and "
-        "`uqbrake/data/studies/paper_velocity.toml` (the paper's inputs: 1 MPa, 10 km/h, uncertain friction, lining moduli "
-        "and i.i.d. Beta lining roughness per surface node) with `[oracle] level = "
+        "`uqbrake/data/studies/paper_velocity.toml` (the paper's inputs: 1 MPa, 10 km/h, uncertain friction, "
+        "lining moduli and i.i.d. Beta lining roughness per surface node) with `[oracle] level = "
         f"\"{summ['level']}\"`, `basis = \"{summ['basis']}\"`: Coulomb n = {n['coulomb']}, velocity-dependent "
         f"n = {n['velocity']} optimised-LHS realisations (the paper's 140 and 180), the deterministic smooth and "
         "rough baselines, joint tracking of both laws (MAC on the rotor's observation rows, cluster window "
@@ -105,7 +105,8 @@ def main(argv=None) -> None:
     hits = sorted({r["nearest_squeal_hz"] for r in rep["table"] if r.get("hit")})
     lines += ["", f"The paper reports 3 of its 4 squeal frequencies robustly unstable. Here {fam['n_robust']} "
               "families are robust at this mesh level"
-              + (f"; the most frequent, family {top['family']} ({top['label']}, {top['freq_hz']:.0f} Hz), is unstable in "
+              + (f"; the most frequent, family {top['family']} ({top['label']}, {top['freq_hz']:.0f} Hz), "
+                 "is unstable in "
                  + ", ".join(f"{pct(top['k'][lw] / top['n'][lw])} ({lw})" for lw in laws) + " of the realisations"
                  if top else "")
               + (f"; families of the table hit the squeal frequencies {', '.join(f'{h:.0f}' for h in hits)} Hz"
@@ -122,14 +123,14 @@ def main(argv=None) -> None:
         n_bad = sum(1 for s in rep["surrogates"] if not s.get("surrogate_usable", s["q2_loo"] >= 0.5))
         where = ("below" if has_validation else "in `../paper_study_coarse/` (coarse mesh; none was run for this "
                  "folder)")
-        lines += ["", f"{n_bad} of {len(rep['surrogates'])} report surrogates have Q2 below the report's bar of 0.5 and "
-                  "are shown there as unusable."]
+        lines += ["", f"{n_bad} of {len(rep['surrogates'])} report surrogates have Q2 below the report's bar "
+                  "of 0.5 and are shown there as unusable."]
         if n_bad:
             lines[-1] += (" The declared inputs (friction, lining moduli) explain little of a "
-                          "family's growth rate where the i.i.d. roughness of every lining node, which is not a surrogate "
-                          "input, dominates, and a regression of the growth rate on the declared inputs is then no "
-                          f"estimator of P. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: see its "
-                          f"validation {where} and, with the roughness as a surrogate input (KL field), "
+                          "family's growth rate where the i.i.d. roughness of every lining node, which is not a "
+                          "surrogate input, dominates, and a regression of the growth rate on the declared inputs is "
+                          "then no estimator of P. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: "
+                          f"see its validation {where} and, with the roughness as a surrogate input (KL field), "
                           "`../kl_roughness_coarse/`.")
         lines.append("")
     if vals:
@@ -142,7 +143,8 @@ def main(argv=None) -> None:
                           "| family | f [Hz] | Q2 | P direct MC | P surrogate (largest n) | |error| by n |",
                           "|---:|---:|---:|---|---|---|"]
                 for f in v["families"]:
-                    conv = ", ".join(f"{c['n_train']}: " + ("-" if c['error'] is None else f"{100 * c['error']:.1f}") for c in f["convergence"])
+                    conv = ", ".join(f"{c['n_train']}: " + ("-" if c['error'] is None else f"{100 * c['error']:.1f}")
+                                     for c in f["convergence"])
                     lines.append(f"| {f['family']} | {f['freq_hz_median']:.0f} | {f['q2']:.2f} | {pct(f['p_mc'])} "
                                  f"{ci(f['p_mc_ci'])} | {pct(f['p_surrogate'])} {ci(f['p_surrogate_ci'])} | {conv} |")
                 lines.append("")

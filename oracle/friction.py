@@ -382,5 +382,6 @@ class LuGreFriction:
         )
 
     def frequency_response(self, v0: float, omega) -> np.ndarray:
-        """:math:`\\delta\\mu/\\delta v\\,(i\\omega)` about steady sliding at ``v0`` [m/s], for ``omega`` [rad/s]; [s/m]."""
+        """:math:`\\delta\\mu/\\delta v\\,(i\\omega)` about steady sliding at ``v0`` [m/s], for ``omega``
+        [rad/s]; [s/m]."""
         return self.linearize(v0).frequency_response(omega)

@@ -92,7 +92,8 @@ def test_rotor_gyroscopic_and_in_plane_mass(model):
     # spin softening is in the stiffness, gyroscopic coupling separate, both off by default
     K0, _ = model.matrices()
     K1, _ = model.matrices({"rotor_rotation": SPIN})
-    assert abs((K0 - K1) - (SPIN * model.spin_rate) ** 2 * Mxy).max() <= 1e-9 * abs(Mxy).max() * (SPIN * model.spin_rate) ** 2
+    assert (abs((K0 - K1) - (SPIN * model.spin_rate) ** 2 * Mxy).max()
+            <= 1e-9 * abs(Mxy).max() * (SPIN * model.spin_rate) ** 2)
     assert abs(model.gyroscopic()).max() == 0.0
     assert abs(model.gyroscopic({"rotor_rotation": SPIN}) - SPIN * model.spin_rate * G1).max() == 0.0
 
@@ -117,7 +118,8 @@ def test_ritz_basis_reproduces_the_full_quadratic_eigensolve(model):
     gap = np.diff(f) / f[:-1]
     isolated = np.r_[True, gap > 5e-3] & np.r_[gap > 5e-3, True]
     assert isolated.sum() >= 12
-    assert [lab for lab, k in zip(b.labels, isolated, strict=True) if k] == [lab for lab, k in zip(a.labels, isolated, strict=True) if k]
+    assert ([lab for lab, k in zip(b.labels, isolated, strict=True) if k]
+            == [lab for lab, k in zip(a.labels, isolated, strict=True) if k])
 
 
 def test_rotation_sensitivities_match_finite_differences(model):
@@ -151,7 +153,8 @@ def _check_spinning_rotor(model, spin, seed):
     assert problem.reference_pairing.n_pairs >= 14, problem.reference_pairing.unpaired_measured
     d = diagnose(problem, holdout=4, top_k=2, max_effects=1)
     lo, hi = d.interval if d.chosen else (float("nan"), float("nan"))
-    print(f"rotor_rotation = {spin}: verdict {d.text}; mean |error| nominal {np.mean(np.abs(d.nominal.error_pct)):.3f} %, "
+    print(f"rotor_rotation = {spin}: verdict {d.text}; mean |error| nominal "
+          f"{np.mean(np.abs(d.nominal.error_pct)):.3f} %, "
           f"declared fitted {np.mean(np.abs(d.baseline.fit.error_pct)):.3f} % (chi2 {d.baseline.fit.chi2:.1f} on "
           f"{d.baseline.fit.dof} dof), with the effect {np.mean(np.abs(d.final.error_pct)):.3f} % (chi2 "
           f"{d.final.chi2:.1f} on {d.final.dof} dof); interval [{lo:.1f}, {hi:.1f}]; held-out score "

@@ -24,7 +24,8 @@ def test_same_seed_same_bits_and_noise_statistics(model):
     z = []
     for seed in range(40):
         m = synthesize(model, {"added_mass": 0.05}, noise_rel=1e-3, with_shapes=False, seed=seed)
-        z += [(f - key[(lab, c)]) / s for lab, c, f, s in zip(m.labels, m.components, m.freq_hz, m.sigma_hz, strict=True)]
+        z += [(f - key[(lab, c)]) / s
+              for lab, c, f, s in zip(m.labels, m.components, m.freq_hz, m.sigma_hz, strict=True)]
     z = np.array(z)
     # 1200 draws: mean within 4/sqrt(1200) = 0.12, std within 0.9..1.1
     assert abs(z.mean()) < 0.12 and 0.9 < z.std() < 1.1

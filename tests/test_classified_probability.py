@@ -11,7 +11,8 @@ import pytest
 from scipy import stats
 
 from surrogates import ClassifiedGrowthSurrogate, GPRegressor
-from uqbrake.stats.probability import binomial_interval, clopper_pearson_interval, surrogate_probability, wilson_interval
+from uqbrake.stats.probability import (binomial_interval, clopper_pearson_interval, surrogate_probability,
+                                       wilson_interval)
 
 UNIFORMS = [stats.uniform()] * 2
 N_TRAIN = 100

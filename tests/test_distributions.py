@@ -94,8 +94,10 @@ def test_truncated_cauchy_does_not_pile_on_bounds():
     (TruncatedCauchy(3.9, 0.34, 0.30, 0.55), truncate(lambda x: cauchy_cdf(x, 3.9, 0.34), 0.30, 0.55), 0.30, 0.55),
     (TruncatedCauchy(7.62, 0.45, 5.83, 8.51), truncate(lambda x: cauchy_cdf(x, 7.62, 0.45), 5.83, 8.51), 5.83, 8.51),
     (TruncatedNormal(1.0, 2.0, 2.0, 9.0), truncate(lambda x: normal_cdf(x, 1.0, 2.0), 2.0, 9.0), 2.0, 9.0),
-    (Beta(362.26, 443.66, low=0.39, high=0.55), truncate(lambda x: beta_cdf(x, 362.26, 443.66), 0.39, 0.55), 0.39, 0.55),
-    (Beta(319.89, 517.23, low=0.33, high=0.39), truncate(lambda x: beta_cdf(x, 319.89, 517.23), 0.33, 0.39), 0.33, 0.39),
+    (Beta(362.26, 443.66, low=0.39, high=0.55), truncate(lambda x: beta_cdf(x, 362.26, 443.66), 0.39, 0.55),
+     0.39, 0.55),
+    (Beta(319.89, 517.23, low=0.33, high=0.39), truncate(lambda x: beta_cdf(x, 319.89, 517.23), 0.33, 0.39),
+     0.33, 0.39),
 ])
 def test_truncated_median_against_bisection(dist, cdf, lo, hi):
     expected = bisect_median(cdf, lo, hi)

@@ -53,7 +53,8 @@ def test_values_are_the_float_arithmetic_of_python():
     # the same bits as the Python expression in floats (what both former evaluators computed)
     W, Wref, f = 2 * math.pi, 1.0, 0.9
     for text, ref in [("(W / Wref)**2", (W / Wref) ** 2), ("Wref / W", Wref / W), ("f*(W/Wref)**2 - 1/(W + 1)",
-                      f * (W / Wref) ** 2 - 1 / (W + 1)), ("-2**-1*f", -2.0 ** -1.0 * f), ("sqrt(W)*exp(-f)", math.sqrt(W) * math.exp(-f))]:
+                      f * (W / Wref) ** 2 - 1 / (W + 1)), ("-2**-1*f", -2.0 ** -1.0 * f),
+                      ("sqrt(W)*exp(-f)", math.sqrt(W) * math.exp(-f))]:
         got = evaluate_expression(text, {"W": W, "Wref": Wref, "f": f})
         assert got.hex() == float(ref).hex(), text
 

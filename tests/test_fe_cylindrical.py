@@ -15,8 +15,8 @@ VANES = dict(E_r=40e9, E_t=2e9, E_z=30e9, G_tz=1e9, G_rz=16e9, G_rt=3e9, nu_rt=0
 
 
 def _annulus(r1, r2, t, n_theta, n_z):
-    return swept_hex_mesh(np.linspace(r1, r2, 3), np.linspace(0.0, 2 * np.pi, n_theta + 1), np.linspace(0.0, t, n_z + 1),
-                          lambda r, th, z: np.zeros(r.shape, int), full_circle=True)
+    return swept_hex_mesh(np.linspace(r1, r2, 3), np.linspace(0.0, 2 * np.pi, n_theta + 1),
+                          np.linspace(0.0, t, n_z + 1), lambda r, th, z: np.zeros(r.shape, int), full_circle=True)
 
 
 def test_a_quarter_turn_swaps_radial_and_circumferential_moduli():

@@ -20,8 +20,8 @@ def coarse():
 
 
 def _annulus(a, b, h, n_theta, n_r, n_z=1):
-    return swept_hex_mesh(np.linspace(a, b, n_r + 1), np.linspace(0, 2 * np.pi, n_theta + 1), np.linspace(0, h, n_z + 1),
-                          lambda r, t, z: np.zeros(r.shape, int), full_circle=True)
+    return swept_hex_mesh(np.linspace(a, b, n_r + 1), np.linspace(0, 2 * np.pi, n_theta + 1),
+                          np.linspace(0, h, n_z + 1), lambda r, t, z: np.zeros(r.shape, int), full_circle=True)
 
 
 def _free_frequencies(mesh, D, rho, k=14):
@@ -103,7 +103,8 @@ def test_total_mass_equals_density_times_volume_per_component(coarse):
     # the quadrature volume of the curved mesh matches the analytic annulus to 1e-5
     ring = np.pi * (s["rotor.outer_radius"] ** 2 - s["rotor.ring_inner_radius"] ** 2) * s["rotor.ring_thickness"]
     assert vol["rotor_ring"] + vol["ring_cheeks"] == pytest.approx(ring, rel=1e-5)
-    lining = 0.5 * m.geometry.lining_arc * (s["pads.outer_radius"] ** 2 - s["pads.inner_radius"] ** 2) * s["pads.lining_thickness"]
+    lining = (0.5 * m.geometry.lining_arc * (s["pads.outer_radius"] ** 2 - s["pads.inner_radius"] ** 2)
+              * s["pads.lining_thickness"])
     assert vol["inner_lining"] == pytest.approx(lining, rel=1e-5)
     assert m.masses["calliper"] == s["calliper.mass"]
 
@@ -277,7 +278,8 @@ def test_layered_ring_of_one_material_equals_the_solid_ring_on_the_same_grid():
     # the layered ring's (cheek faces 7.5 and 22.5 mm, one cut of the vane layer at 15 mm), so with
     # cheeks and vane layer of the same iron the two models are the same matrices
     base = _iron_ring(load_spec(level="coarse"))
-    base = base.replace(values={"rotor.ring_thickness": 0.030, "mesh.coarse.h_axial": 0.0075, "rotor.cheek_thickness": 0.0})
+    base = base.replace(values={"rotor.ring_thickness": 0.030, "mesh.coarse.h_axial": 0.0075,
+                                "rotor.cheek_thickness": 0.0})
     solid = build_model(base)
     layered = build_model(base.replace(values={"rotor.cheek_thickness": 0.0075}))
     assert solid.M.shape == layered.M.shape

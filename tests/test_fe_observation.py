@@ -58,7 +58,8 @@ def _dense_surface(m):
     node, d = m.free // 3, m.free % 3
     c = m.coords[node]
     r = np.hypot(c[:, 0], c[:, 1])
-    sel = (m.node_component[node] == 0) & (d == 2) & (np.abs(c[:, 2]) < 1e-9) & (r >= m.spec["rotor.ring_inner_radius"] - 1e-9)
+    sel = ((m.node_component[node] == 0) & (d == 2) & (np.abs(c[:, 2]) < 1e-9)
+           & (r >= m.spec["rotor.ring_inner_radius"] - 1e-9))
     return RotorSurface(np.flatnonzero(sel), np.arctan2(c[sel, 1], c[sel, 0]), r[sel])
 
 

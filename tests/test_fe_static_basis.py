@@ -122,7 +122,8 @@ def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(case):
     table = (s.table("damping.table_frequency"), s.table("damping.table_ratio"))
     dK = (mats["K"] - nom.K0).tocsr()
     Cs = mats["C"] + mats["C_f"]
-    norms = {"M": spla.norm(model.M), "K_tot": spla.norm(mats["K"] + mats["K_f"]), "C_sparse": spla.norm(Cs) if Cs.nnz else 0.0}
+    norms = {"M": spla.norm(model.M), "K_tot": spla.norm(mats["K"] + mats["K_f"]),
+             "C_sparse": spla.norm(Cs) if Cs.nnz else 0.0}
     out = static_cea(sb, Kr, dK_PP=dK[sb.P][:, sb.P], K_f=mats["K_f"], C_f=mats["C_f"], fmin=1000.0, fmax=10000.0,
                      fcut_hz=fcut, modal_zeta=lambda f: modal_damping_ratios(f, *table), norms=norms)
     V = sb.T @ out.Z
@@ -197,10 +198,11 @@ def test_out_of_core_build_equals_the_in_ram_build(case, tmp_path):
     """The disk-streamed build (oracle/fe/static_ooc.py, forced on the coarse mesh with 10 column
     chunks and 2 row blocks) gives the in-RAM basis: same size, M-orthonormal, the same span
     (principal cosines 1 to 1e-8; measured 9e-11), the same Ritz values of a rough realisation
-    (to 1e-8; measured 1.7e-10 and 1.1e-9 on two machines) and complex modes (5e-10), backward errors and energy shares (6e-8); no
-    temporary file is left behind. The reduced pieces equal the in-RAM ones in rotated coordinates
-    to 1e-4 of their largest entry (measured 1e-6 to 9e-6: the directions near the rank cut, 1e-12
-    of the largest M-Gram eigenvalue, are fixed only to about that)."""
+    (to 1e-8; measured 1.7e-10 and 1.1e-9 on two machines) and complex modes (5e-10), backward
+    errors and energy shares (6e-8); no temporary file is left behind. The reduced pieces equal the
+    in-RAM ones in rotated coordinates to 1e-4 of their largest entry (measured 1e-6 to 9e-6: the
+    directions near the rank cut, 1e-12 of the largest M-Gram eigenvalue, are fixed only to about
+    that)."""
     model, _, mats, nom, sb, fcut = case
     ob = R.build_static_basis(model, nom, fcut_hz=fcut, out_of_core=True, ooc_chunk=128, workdir=str(tmp_path))
     assert isinstance(ob.T, np.memmap) or isinstance(ob.T.base, np.memmap)

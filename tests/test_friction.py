@@ -122,7 +122,8 @@ def test_lugre_frequency_response_matches_time_domain_simulation():
     sol = solve_ivp(rhs, (0, t_end), [float(law.z_ss(v0))], t_eval=t, rtol=1e-12, atol=1e-18, method="DOP853")
     z = sol.y[0]
     v = v0 + eps * np.sin(w * t)
-    mu = law.sigma0 * z + law.sigma1 * np.array([rhs(ti, [zi])[0] for ti, zi in zip(t, z, strict=True)]) + law.sigma2 * v
+    mu = (law.sigma0 * z + law.sigma1 * np.array([rhs(ti, [zi])[0] for ti, zi in zip(t, z, strict=True)])
+          + law.sigma2 * v)
     # least-squares fit mu - mu0 = eps (Re H sin + Im H cos)
     basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
     coef, *_ = np.linalg.lstsq(basis, mu, rcond=None)

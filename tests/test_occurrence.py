@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from uqbrake.modes.labels import nodal_counts
-from uqbrake.analysis.occurrence import StudyRealisations, family_labels, fe_rotor_surface, occurrence_summary, track_studies
+from uqbrake.analysis.occurrence import (StudyRealisations, family_labels, fe_rotor_surface, occurrence_summary,
+                                         track_studies)
 
 
 def _fake_model(n_theta=16, radius=0.16):

@@ -85,7 +85,8 @@ def test_matrix_spec_errors(tmp_path):
     bad.write_text(text.replace('dir = "../data/tub-brake-4669dof"', 'dir = "no/such/folder"'))
     with pytest.raises(SpecError) as info:
         load_spec(bad)
-    assert "oracle.dir: expected an existing folder (tried [" in str(info.value) and "'no/such/folder'" in str(info.value)
+    assert ("oracle.dir: expected an existing folder (tried [" in str(info.value)
+            and "'no/such/folder'" in str(info.value))
     for old, new, words in [
         ('scale = "f"', 'scale = "g"', ["oracle.K[1].scale", "'g'", "unknown ['g']"]),
         ('scale = "f"', 'scale = "__import__(1)"', ["oracle.K[1].scale", "Call"]),
@@ -184,7 +185,8 @@ k_q = 1.0
     with pytest.raises(SpecError, match=r"got unknown \['k_q'\]"):
         build_oracle(parse_spec(base, source="g.toml"))
     with pytest.raises(SpecError, match="g.toml: friction.law: expected 'coulomb' or 'velocity'"):
-        build_oracle(parse_spec(base.replace('[friction]\nlaw = "coulomb"\n', "").replace("k_q", "k_x"), source="g.toml"))
+        build_oracle(parse_spec(base.replace('[friction]\nlaw = "coulomb"\n', "").replace("k_q", "k_x"),
+                                source="g.toml"))
 
 
 class _Pairs:
@@ -251,7 +253,8 @@ def test_fe_brake_one_coarse_realisation():
     # one real FE realisation through the adapter (about 80 s here on the coarse mesh)
     pytest.importorskip("oracle.fe.realisation")
     text = (STUDIES / "paper_coulomb.toml").read_text().replace(
-        'model = "../../../oracle/fe/default_brake.toml"', 'model = "../../../oracle/fe/default_brake.toml"\nlevel = "coarse"')
+        'model = "../../../oracle/fe/default_brake.toml"',
+        'model = "../../../oracle/fe/default_brake.toml"\nlevel = "coarse"')
     spec = parse_spec(text, source="c.toml", base_dir=STUDIES)
     res = build_oracle(spec)(spec.medians(), seed=np.random.SeedSequence(140, spawn_key=(0,)))
     assert res.n_modes > 0 and res.frequency_hz.min() >= 500.0 and res.frequency_hz.max() <= 10000.0

@@ -157,7 +157,8 @@ def test_calibration_summary_is_read_from_the_calibrate_report(stores, tmp_path,
     from uqbrake.report.build import calibration_summary
 
     rep = {"model": "fe_brake", "measured": "m.csv", "n_paired": 9, "pairing": "label", "holdout": 3,
-           "verdict": "no effect", "summary": {"mean_abs_error_pct_before": 13.5, "mean_abs_error_pct_calibrated": 11.25,
+           "verdict": "no effect", "summary": {"mean_abs_error_pct_before": 13.5,
+                                              "mean_abs_error_pct_calibrated": 11.25,
                                               "heldout_mean_abs_error_pct_final": 14.0},
            "final": {"parameters": {"E_z": {"value": 1.5e9, "std": 2e8}}}}
     path = tmp_path / "cal.json"

@@ -11,8 +11,8 @@ import scipy.sparse as sp
 from oracle.cea import backward_errors, match_eigenvalues, solve_full
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import as_qep
-from oracle.rom import (ESTIMATORS, LOO_KEYS, AffineTerm, ParametricQEP, RomOracle, RomRecord, RomSettings, eigenpair_errors,
-                        m_orthonormal_extend, pod_basis, reduced_eigentriplets, train_basis)
+from oracle.rom import (ESTIMATORS, LOO_KEYS, AffineTerm, ParametricQEP, RomOracle, RomRecord, RomSettings,
+                        eigenpair_errors, m_orthonormal_extend, pod_basis, reduced_eigentriplets, train_basis)
 
 BAND = dict(fmin=0.0, fmax=60.0)  # Hz, 9 to 16 modes of the chain model
 
@@ -324,7 +324,8 @@ def _lhs_points(nominal, n, seed, box=(0.02, 0.98)):
     u = (box[0] + (box[1] - box[0]) * qmc.LatinHypercube(d=4, seed=seed).random(n) if box is not None
          else np.random.default_rng(seed).random((n, 4)))
     return [{"mu_c": 0.30 + 0.25 * r[0], **{k: nominal[k] * float(lognorm(s).ppf(x))
-                                             for x, (k, s) in zip(r[1:], (("E_x", 0.2), ("E_z", 0.2), ("G_xz", 0.47)), strict=True)}}
+                                             for x, (k, s) in zip(r[1:], (("E_x", 0.2), ("E_z", 0.2), ("G_xz", 0.47)),
+                                                                  strict=True)}}
             for r in u]
 
 
@@ -381,7 +382,8 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
             n_need += int(too_far.any())
             n_flag += int(bool(reason))
             if too_far.any():
-                assert reason and not np.all(rs.accepted[j[too_far]]), (lf[too_far], lr[too_far], rs.estimate[j[too_far]])
+                assert reason and not np.all(rs.accepted[j[too_far]]), (
+                    lf[too_far], lr[too_far], rs.estimate[j[too_far]])
         print(f"{n_train} training points: effectivity {kappa:.3g}, basis {basis.size}, {n_flag} of 6 rejected")
     print(f"{n_need} (point, basis) cases with a real part beyond tolerance")
     assert n_need >= 1  # the check was exercised
@@ -449,7 +451,8 @@ def test_loo_leaves_out_pairs_at_the_reference_round_off(chain, chain_basis, mon
 
     k = (2 * np.pi * 30.0) ** 2
     pad = {"M": 1.0, "K0": k, "CM": 1.0, "CK": k}
-    terms = tuple(AffineTerm(t.name, t.target, sp.block_diag([t.matrix, sp.csr_matrix([[pad.get(t.name, 0.0)]])]).tocsr())
+    terms = tuple(AffineTerm(t.name, t.target,
+                             sp.block_diag([t.matrix, sp.csr_matrix([[pad.get(t.name, 0.0)]])]).tocsr())
                   for t in chain.terms)
     prob = ParametricQEP(terms, chain.coefficients)
     with_floor = train_basis(prob, TRAIN, energy=1 - 1e-10, **BAND).diagnostics
@@ -562,7 +565,8 @@ def test_modes_below_are_the_real_modes_under_the_frequency(chain):
     params = {"mu": 0.0, "s": 1.0}
     M, _, K = chain.matrices(params)
     Md, Kd = M.toarray(), 0.5 * (K + K.T).toarray()
-    w2 = np.sort(np.linalg.eigvalsh(np.linalg.solve(np.linalg.cholesky(Md), np.linalg.solve(np.linalg.cholesky(Md), Kd).T)))
+    w2 = np.sort(np.linalg.eigvalsh(np.linalg.solve(np.linalg.cholesky(Md),
+                                                    np.linalg.solve(np.linalg.cholesky(Md), Kd).T)))
     f = np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi)
     f_cut = 0.5 * (f[24] + f[25])  # 25 modes below, more than the 20 first requested (one doubling)
     V = modes_below(chain, params, f_cut)

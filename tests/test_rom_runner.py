@@ -84,7 +84,8 @@ def test_spec_accepts_rom_options_and_refuses_bad_ones(model_dir):
     s = study(model_dir, extra="n_train = 5\ntrain_seed = 2\ntolerance = 1e-6\nreal_tolerance = 0.1\nbasis_size = 40")
     assert s.oracle.name == "fe_brake_rom"
     o = s.oracle.options
-    assert (o["n_train"], o["train_seed"], o["tolerance"], o["real_tolerance"], o["basis_size"]) == (5, 2, 1e-6, 0.1, 40)
+    assert ((o["n_train"], o["train_seed"], o["tolerance"], o["real_tolerance"], o["basis_size"])
+            == (5, 2, 1e-6, 0.1, 40))
     assert study(model_dir, extra="").oracle.options["n_train"] == 8  # default
     for bad, where in (("n_train = 1", "oracle.n_train"), ("tolerance = -1.0", "oracle.tolerance"),
                        ("basis_size = 0", "oracle.basis_size"), ("method = 'full'", "method")):

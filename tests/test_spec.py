@@ -66,9 +66,11 @@ BAD = [
     ('dist = "uniform"', 'dist = "uniformly"', ["parameters.mu.dist", "'uniformly'", "one of"]),
     ('dist = "uniform"\nlow = 0.1\nhigh = 0.4', 'dist = "normal"\nmean = 0.2\nstd = 0.0',
      ["parameters.mu", "std must be > 0", "0.0"]),
-    ('dist = "uniform"\nlow = 0.1\nhigh = 0.4', 'dist = "truncated_normal"\nmean = 0.2\nstd = 0.01\nlow = 5.0\nhigh = 6.0',
+    ('dist = "uniform"\nlow = 0.1\nhigh = 0.4',
+     'dist = "truncated_normal"\nmean = 0.2\nstd = 0.01\nlow = 5.0\nhigh = 6.0',
      ["parameters.mu", "holds probability", "5.0", "6.0"]),
-    ('dist = "uniform"\nlow = 0.1\nhigh = 0.4', 'dist = "truncated_cauchy"\nloc = 0.39\nscale = -0.03\nlow = 0.3\nhigh = 0.5',
+    ('dist = "uniform"\nlow = 0.1\nhigh = 0.4',
+     'dist = "truncated_cauchy"\nloc = 0.39\nscale = -0.03\nlow = 0.3\nhigh = 0.5',
      ["parameters.mu", "scale must be > 0", "-0.03"]),
     ('dist = "uniform"', 'dist = "uniform"\nsigma = 2', ["parameters.mu.sigma", "unknown key", "'high'"]),
     ("[parameters.mu]", "[parameters.k99]", ["parameters.k99", "Hoffmann model parameter"]),
@@ -142,7 +144,8 @@ def test_fe_brake_is_known_but_needs_a_model():
 
 
 def test_medians_for_deterministic_baselines():
-    s = spec(BASE.replace('[parameters.mu]', '[parameters.k22]\ndist = "uniform"\nlow = 1.1\nhigh = 1.3\n[parameters.mu]'))
+    s = spec(BASE.replace('[parameters.mu]',
+                          '[parameters.k22]\ndist = "uniform"\nlow = 1.1\nhigh = 1.3\n[parameters.mu]'))
     assert s.medians() == {"k11": 1.0, "k22": pytest.approx(1.2), "mu": pytest.approx(0.25)}
 
 

@@ -1,9 +1,9 @@
 """The TU Berlin industrial brake (4669 DOF, data/tub-brake-4669dof) through the CEA core.
 
 Reference values: ``tests/data/tub_reference_W2pi.json`` holds every eigenvalue with frequency in
-0-10 kHz at W = 2*pi rad/s (96, of which 16 unstable), computed once by an independent method — LAPACK ``dgeev`` on the dense
-9338 x 9338 companion matrix ``[[0, I], [-M^-1 K, -M^-1 C]]`` (M by Cholesky) — by
-``benchmarks/tub_reference.py``. The full-space sparse solver must reproduce them.
+0-10 kHz at W = 2*pi rad/s (96, of which 16 unstable), computed once by an independent method —
+LAPACK ``dgeev`` on the dense 9338 x 9338 companion matrix ``[[0, I], [-M^-1 K, -M^-1 C]]`` (M by
+Cholesky) — by ``benchmarks/tub_reference.py``. The full-space sparse solver must reproduce them.
 """
 
 import json

@@ -78,10 +78,12 @@ def compare(before: dict, after: dict, fmin: float, fmax: float, mac_min: float)
         "max_shift_mode_hz": float(fb[sb][i][ok][np.argmax(np.abs(rel[ok]))]),
         "rotor_modes": int(rr.size), "rotor_median_abs_rel_shift": float(np.median(rr)),
         "rotor_max_abs_rel_shift": float(rr.max()),
-        "unmatched_before": [(float(fb[sb][a]), float(fa[b]), float(mac[a, b])) for a, b in zip(i[~ok], j[~ok], strict=True)],
+        "unmatched_before": [(float(fb[sb][a]), float(fa[b]), float(mac[a, b]))
+                             for a, b in zip(i[~ok], j[~ok], strict=True)],
         "new_modes": [(float(fa[k]), groups[int(np.argmax(after["energy"][k]))],
                        float(after["energy"][k].max())) for k in new],
-        "pairs": [(float(fb[sb][a]), float(fa[b]), float(r), float(mac[a, b])) for a, b, r in zip(i, j, rel, strict=True)],
+        "pairs": [(float(fb[sb][a]), float(fa[b]), float(r), float(mac[a, b]))
+                  for a, b, r in zip(i, j, rel, strict=True)],
     }
 
 

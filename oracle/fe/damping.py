@@ -36,7 +36,8 @@ def modal_damping_ratios(frequency_hz, table_frequency_hz, table_ratio) -> np.nd
     tf = np.asarray(table_frequency_hz, float)
     tr = np.asarray(table_ratio, float)
     if tf.shape != tr.shape or tf.size == 0:
-        raise ValueError(f"damping table needs equal, non-empty frequency and ratio arrays, got {tf.shape} and {tr.shape}")
+        raise ValueError(f"damping table needs equal, non-empty frequency and ratio arrays, got {tf.shape} "
+                         f"and {tr.shape}")
     if np.any(tr < 0) or np.any(tr >= 1):
         raise ValueError(f"damping ratios must lie in [0, 1) (fractions, not percent), got {tr.min()}..{tr.max()}")
     order = np.argsort(tf)

@@ -392,7 +392,8 @@ def _elastic_parts(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, rho: dict):
             K_lin[k] = K_lin[k] + _block(parts[k], 3 * o, n)
         (K_b,) = stiffness_matrices(pm, [D_bp], ~lin_el)
         K_el = K_el + _block(K_b, 3 * o, n)
-        M_all = M_all + _block(mass_matrix(pm, rho["lining"], lin_el) + mass_matrix(pm, rho["backplate"], ~lin_el), 3 * o, n)
+        M_all = M_all + _block(mass_matrix(pm, rho["lining"], lin_el) + mass_matrix(pm, rho["backplate"], ~lin_el),
+                               3 * o, n)
         v = element_volumes(pm)
         vol[f"{name}_lining"] = float(v[lin_el].sum())
         vol[f"{name}_backplate"] = float(v[~lin_el].sum())

@@ -36,7 +36,8 @@ def ring_material_D(spec: BrakeSpec) -> tuple[np.ndarray, bool]:
     """
     s = spec
     E_p, E_z = s["rotor.ring_material.E_in_plane"], s["rotor.ring_material.E_normal"]
-    G_tz, nu_p, nu_z = s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"], s["rotor.ring_material.nu_normal"]
+    G_tz, nu_p, nu_z = (s["rotor.ring_material.G_transverse"], s["rotor.ring_material.nu_in_plane"],
+                        s["rotor.ring_material.nu_normal"])
     extra = [s[k] for k in RING_ORTHOTROPY]  # each >= 0, checked by BrakeSpec
     if not any(v > 0 for v in extra):
         return transversely_isotropic_D(E_p, E_z, G_tz, nu_p, nu_z), False

@@ -129,7 +129,8 @@ def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:
         "n_dof": m.n_dof,
         "n_nodes": m.n_nodes,
         "n_clamped_dof": int(3 * m.n_nodes - m.n_dof),
-        "elements": {"rotor": g.rotor.n_elements, "inner_pad": g.inner_pad.n_elements, "outer_pad": g.outer_pad.n_elements},
+        "elements": {"rotor": g.rotor.n_elements, "inner_pad": g.inner_pad.n_elements,
+                     "outer_pad": g.outer_pad.n_elements},
         "element_type": "27-node hexahedron (Hex27), quadratic geometry",
         "contact_pairs": m.pairs.n,
         "observation_dofs": int(m.observation_dofs.size),
@@ -225,7 +226,8 @@ def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, 
     files = {}
     for name, key in (("M", "M"), ("K", "K"), ("Kf", "K_f"), ("Cf", "C_f"), ("C", "C")):
         p = out / f"{name}.mtx"
-        scipy.io.mmwrite(str(p), sp.csr_matrix(mats[key]), comment=f"uqbrake FE brake {name}, {m.n_dof} free DOFs, SI units")
+        scipy.io.mmwrite(str(p), sp.csr_matrix(mats[key]),
+                         comment=f"uqbrake FE brake {name}, {m.n_dof} free DOFs, SI units")
         files[name] = str(p)
     with open(out / "nodes.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -245,7 +247,8 @@ def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, 
     meshio.write(str(out / "mesh.vtu"), meshio.Mesh(m.coords, [("hexahedron", cells)],
                                                     cell_data={"component": [comp], "material": [mat]}))
     files.update({"nodes": str(out / "nodes.csv"), "dofs": str(out / "dofs.csv"), "mesh": str(out / "mesh.vtu")})
-    return {"files": files, "n_dof": m.n_dof, "n_nodes": m.n_nodes, "contact_fraction": mats["contact"].contact_fraction}
+    return {"files": files, "n_dof": m.n_dof, "n_nodes": m.n_nodes,
+            "contact_fraction": mats["contact"].contact_fraction}
 
 
 def export_modes_vtu(model: BrakeModel, X: np.ndarray, path, labels=None) -> str:

@@ -138,7 +138,8 @@ def static_dofs(model) -> np.ndarray:
 
 def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL, enrich: tuple = ENRICH,
                        enrich_tol: float = ENRICH_TOL, chunk: int = 512, progress=None,
-                       out_of_core: bool | None = None, ooc_chunk: int = 128, workdir: str | None = None) -> StaticBasis:
+                       out_of_core: bool | None = None, ooc_chunk: int = 128,
+                       workdir: str | None = None) -> StaticBasis:
     r"""Build the fixed basis of ``model`` from its nominal modes (once per model and cut-off).
 
     Parameters
@@ -279,7 +280,8 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         H_TT=symmetric_part(T.T @ T), B_groups=Bg, T_obs=T[model.observation_dofs], n_nominal=m,
         K0_sparse=K0,
         diagnostics={"p": int(P.size), "n_pairs": int(npair), "n_corrections": int(n_corr),
-                     "n_attachment": int(n_first), "n_second_order": int(n_second), "basis_size": int(T.shape[1]), "fcut_hz": float(fcut_hz),
+                     "n_attachment": int(n_first), "n_second_order": int(n_second), "basis_size": int(T.shape[1]),
+                     "fcut_hz": float(fcut_hz),
                      "rank_tol": float(rank_tol), "enrich": list(enrich), "t_solves_s": t_solve, "t_basis_s": t_basis,
                      "t_total_s": time.perf_counter() - t0, "out_of_core": False},
     )

@@ -199,7 +199,8 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         "K_lining": np.stack([symmetric_part(both(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)))
                               for Kk in model.K_lining]),
         "pad_z": right(pad_z), "rotor_z": right(rotor_z), "H_MM": symmetric_part(both(H_MM)), "H_MK": both(H_MK),
-        "H_KK": symmetric_part(both(H_KK)), "MT_P": right(MT_P), "KT_P": right(KT_P), "H_TT": symmetric_part(both(H_TT)),
+        "H_KK": symmetric_part(both(H_KK)), "MT_P": right(MT_P), "KT_P": right(KT_P),
+        "H_TT": symmetric_part(both(H_TT)),
         "B_groups": np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32), "T_obs": right(T_obs),
         "n_nominal": m, "K0_sparse": K0,
     }, {"n_corrections": int(ncol), "n_attachment": int(r_kept), "t_solves_s": t_solve, "t_basis_s": t_basis}

@@ -14,9 +14,10 @@ Remainder: with a ``"roughness"`` entry (array, shape (n_pairs,) [m]) in the par
 contact is solved for that realisation and
 :math:`\\Delta K = (K_c - K_{c0}) + \\mu_c(K_{f} - K_{f0})`, :math:`\\Delta C = \\beta(K_c - K_{c0})` are
 projected directly; it is zero outside the rows and columns of the contact-pair DOFs (pad and rotor
-normal and tangential DOFs: ``remainder_dofs``). Without roughness the contact state of the flat lining is the nominal one (on
-the coarse mesh all 90 pairs closed with the same penalty stiffness for any lining moduli and
-pressure; ``tests/test_rom.py`` checks the assembled matrices against ``realisation_matrices``).
+normal and tangential DOFs: ``remainder_dofs``). Without roughness the contact state of the flat
+lining is the nominal one (on the coarse mesh all 90 pairs closed with the same penalty stiffness
+for any lining moduli and pressure; ``tests/test_rom.py`` checks the assembled matrices against
+``realisation_matrices``).
 The velocity-dependent law and modal-table damping are not affine and are refused.
 """
 
@@ -67,7 +68,8 @@ def fe_parametric_qep(model: BrakeModel) -> ParametricQEP:
     if dm not in ("rayleigh", "none"):
         raise ValueError(f"the FE ROM needs damping.model 'rayleigh' or 'none' (affine), got {dm!r}")
     if s.choice("friction.law") != "coulomb":
-        raise ValueError(f"the FE ROM needs friction.law 'coulomb' (K_f linear in mu), got {s.choice('friction.law')!r}")
+        raise ValueError(f"the FE ROM needs friction.law 'coulomb' (K_f linear in mu), "
+                         f"got {s.choice('friction.law')!r}")
     alpha = s["damping.rayleigh_alpha"] if dm == "rayleigh" else 0.0
     beta = s["damping.rayleigh_beta"] if dm == "rayleigh" else 0.0
     p0 = resolve_parameters(model, {})

@@ -55,8 +55,8 @@ the full solver, 4e-10 (1e-14 relative), is the full solver's own round-off (its
 within 2.3e-12 relative of Rayleigh-quotient-refined ones on the coarse brake), so its ratio
 (1.9e-11 instead of the 1e-6 or more of every other mode) set :math:`\kappa`, the estimate came
 out 1e3-1e5 times too large on lightly damped stable modes, and the control accepted 0 of 6
-realisations. Pairs closer than :data:`~oracle.rom.effectivity.LOO_NOISE_FLOOR` (1e-11) :math:`|\lambda|` are now left out
-(test: a decoupled oscillator added to the chain model).
+realisations. Pairs closer than :data:`~oracle.rom.effectivity.LOO_NOISE_FLOOR` (1e-11)
+:math:`|\lambda|` are now left out (test: a decoupled oscillator added to the chain model).
 
 **Why the backward error alone missed a 9.7 % real-part error** (``benchmarks/rom_speed.py``, coarse
 brake, held-out sample 2, the 2531 Hz pair): the mode was unstable by only 3.2 1/s (flutter pair
@@ -154,8 +154,8 @@ class RomSolve:
         (module docstring).
     accepted : ndarray of bool
     measure : ndarray [1/s] or None
-        The scaled two-sided measure :math:`\\|Dr\\|\\|Ds\\|/|y^HP'x|` (:func:`~oracle.rom.measures.second_order_measure`),
-        when formed.
+        The scaled two-sided measure :math:`\\|Dr\\|\\|Ds\\|/|y^HP'x|`
+        (:func:`~oracle.rom.measures.second_order_measure`), when formed.
     """
 
     eigenvalues: np.ndarray

@@ -155,7 +155,8 @@ def _salib_indices(predict, marginals, names, groups, seed, n_base, confidence, 
     from uqbrake.stats.sensitivity import salib_sobol
 
     res = salib_sobol(predict, marginals, n_base=n_base, names=names, seed=seed, confidence=confidence, **options)
-    out = {key: dict(zip(res.names, getattr(res, key)[:, 0].tolist(), strict=True)) for key in ("S1", "ST", "S1_conf", "ST_conf")}
+    out = {key: dict(zip(res.names, getattr(res, key)[:, 0].tolist(), strict=True))
+           for key in ("S1", "ST", "S1_conf", "ST_conf")}
     out["groups"] = {}
     if groups:
         gres = salib_sobol(predict, marginals, n_base=n_base, names=names, groups=groups, seed=seed,

@@ -7,9 +7,9 @@ A :class:`surrogates.PCERegressor` is fitted on the spec's marginals; Sobol indi
 coefficients (:func:`uqbrake.stats.sensitivity.pce_sobol`) and the surrogate's instability probability
 from fresh Monte Carlo inputs (:func:`uqbrake.stats.probability.surrogate_probability`, scaled by
 the family's presence fraction by :func:`uqbrake.stats.probability.presence_scaled`), to be set
-against the direct MC occurrence of the same store (:func:`uqbrake.stats.probability.count_probability`). Randomness the design does not carry (e.g.
-i.i.d. lining roughness drawn from each realisation's seed) is noise to the surrogate: it shows as
-a low leave-one-out :math:`Q^2`.
+against the direct MC occurrence of the same store (:func:`uqbrake.stats.probability.count_probability`).
+Randomness the design does not carry (e.g. i.i.d. lining roughness drawn from each realisation's
+seed) is noise to the surrogate: it shows as a low leave-one-out :math:`Q^2`.
 
 Usability
 ---------

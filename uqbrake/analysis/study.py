@@ -112,7 +112,8 @@ def analyze_stores(
     measured_hz : array_like or None
         Measured squeal frequencies [Hz]; ``None``: no comparison.
     rtol, tol_hz, thresholds, confidence, method, settings, reference
-        As for :func:`uqbrake.analysis.occurrence.occurrence_summary` / :func:`~uqbrake.analysis.occurrence.track_studies`.
+        As for :func:`uqbrake.analysis.occurrence.occurrence_summary` /
+        :func:`~uqbrake.analysis.occurrence.track_studies`.
     rotor_mn : bool
         Rotor nodal diameters for ``fe_brake`` studies (builds the FE model once).
 

@@ -9,7 +9,8 @@
 
    .. math::
 
-       \\Delta\\chi^2 = \\lVert P_\\perp r\\rVert^2 - \\min_{a \\in [a_{lo}, a_{hi}]}\\lVert P_\\perp (r + a g)\\rVert^2,
+       \\Delta\\chi^2 = \\lVert P_\\perp r\\rVert^2
+       - \\min_{a \\in [a_{lo}, a_{hi}]}\\lVert P_\\perp (r + a g)\\rVert^2,
 
    with :math:`a` bounded by the effect's magnitude bounds (a mass cannot be negative).
 3. Refit the declared parameters plus each of the ``top_k`` best candidates and compare with the

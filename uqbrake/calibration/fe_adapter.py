@@ -61,9 +61,9 @@ constructor checks to be independent of ``E_z``, drops out).
 
 ``basis="ritz"`` replaces the sparse eigensolve by a Rayleigh-Ritz projection on a fixed basis:
 the nominal real modes plus the static corrections :math:`K_0^{-1} D X_0` of every parameter
-direction :math:`D` above (:math:`G_1` and :math:`M_{xy}` included), mass-orthonormalised. Eigenvalues are then exact for the projected
-model (and its sensitivities exact for it); its error against the full eigensolve is second order
-in the parameter change and is measured by the tests.
+direction :math:`D` above (:math:`G_1` and :math:`M_{xy}` included), mass-orthonormalised.
+Eigenvalues are then exact for the projected model (and its sensitivities exact for it); its error
+against the full eigensolve is second order in the parameter change and is measured by the tests.
 """
 
 from __future__ import annotations
@@ -139,7 +139,8 @@ class FEBrakeCalibrationModel:
         xi = np.clip((r - r_in) / (r_out - r_in), 0.0, 1.0)
         Kc = self._K_r.tocoo()
         self._K_rxi = sp.csr_matrix((Kc.data * 0.5 * (xi[Kc.row] + xi[Kc.col]), (Kc.row, Kc.col)), shape=Kc.shape)
-        pos = np.asarray(mass_position if mass_position is not None else (-0.98 * r_out, 0.0, s["rotor.ring_thickness"]))
+        pos = np.asarray(mass_position if mass_position is not None
+                         else (-0.98 * r_out, 0.0, s["rotor.ring_thickness"]))
         rotor_nodes = np.unique(node[m.node_component[node] == 0])
         nearest = rotor_nodes[np.argmin(np.linalg.norm(m.coords[rotor_nodes] - pos, axis=1))]
         dofs = m.free_index(3 * nearest + np.arange(3))
@@ -209,7 +210,8 @@ class FEBrakeCalibrationModel:
                             "friction-ring temperature above the hat, linear in r, softening the rotor"),
             CandidateEffect("added_mass", 0.0, 0.0, 0.5, 0.1, "kg", "point mass on the outboard rim"),
             CandidateEffect("mount_compliance", 0.0, 0.0, 0.95, 0.5, "-",
-                            "fractional stiffness loss of the hat flange at the bolt-circle clamp (mounting compliance)"),
+                            "fractional stiffness loss of the hat flange at the bolt-circle clamp "
+                            "(mounting compliance)"),
             CandidateEffect("abutment_stiffness", 1.0, 0.05, 10.0, 3.0, "-",
                             "factor on the abutment clip springs between backplate ears and bracket"),
             CandidateEffect("shim_compliance", 0.0, 0.0, 5.0, 1.0, "-",

@@ -148,8 +148,10 @@ def pair_by_mac(prediction: ModalPrediction, measured: MeasuredModes, smap: Shap
         cost = cost + freq_weight * gap
     rows, cols = linear_sum_assignment(cost)
     good = mac[rows, cols] >= min_mac
-    unpaired = [(int(i), f"best MAC {mac[i, j]:.3f} < min_mac {min_mac}") for i, j in zip(rows[~good], cols[~good], strict=True)]
-    unpaired += [(int(i), "more measured than model modes") for i in sorted(set(range(measured.n_modes)) - set(rows.tolist()))]
+    unpaired = [(int(i), f"best MAC {mac[i, j]:.3f} < min_mac {min_mac}")
+                for i, j in zip(rows[~good], cols[~good], strict=True)]
+    unpaired += [(int(i), "more measured than model modes")
+                 for i in sorted(set(range(measured.n_modes)) - set(rows.tolist()))]
     out = Pairing(rows[good], cols[good], mac[rows[good], cols[good]], tuple(sorted(unpaired)), "mac")
     return _gate(out, prediction, measured, max_rel_gap)
 

@@ -118,9 +118,13 @@ def report_markdown(rep: dict, *, title: str = "Calibration report") -> str:
         f"{', '.join(rep['declared']) or 'none'}; chi-square test at alpha = {rep['alpha']}.", "",
         "| | mean abs error [%] | held-out mean abs error [%] | chi2 / dof | p |",
         "| --- | --- | --- | --- | --- |",
-        f"| nominal model | {_f(s['mean_abs_error_pct_before'])} | – | {_f(rep['nominal']['chi2'], '{:.1f}')} / {rep['nominal']['dof']} | {_f(rep['nominal']['p_value'], '{:.2g}')} |",
-        f"| calibrated | {_f(s['mean_abs_error_pct_calibrated'])} | {_f(s['heldout_mean_abs_error_pct_calibrated'])} | {_f(rep['calibrated']['chi2'], '{:.1f}')} / {rep['calibrated']['dof']} | {_f(rep['calibrated']['p_value'], '{:.2g}')} |",
-        f"| final | {_f(s['mean_abs_error_pct_final'])} | {_f(s['heldout_mean_abs_error_pct_final'])} | {_f(rep['final']['chi2'], '{:.1f}')} / {rep['final']['dof']} | {_f(rep['final']['p_value'], '{:.2g}')} |",
+        f"| nominal model | {_f(s['mean_abs_error_pct_before'])} | – | {_f(rep['nominal']['chi2'], '{:.1f}')} / "
+        f"{rep['nominal']['dof']} | {_f(rep['nominal']['p_value'], '{:.2g}')} |",
+        f"| calibrated | {_f(s['mean_abs_error_pct_calibrated'])} | {_f(s['heldout_mean_abs_error_pct_calibrated'])} | "
+        f"{_f(rep['calibrated']['chi2'], '{:.1f}')} / {rep['calibrated']['dof']} | "
+        f"{_f(rep['calibrated']['p_value'], '{:.2g}')} |",
+        f"| final | {_f(s['mean_abs_error_pct_final'])} | {_f(s['heldout_mean_abs_error_pct_final'])} | "
+        f"{_f(rep['final']['chi2'], '{:.1f}')} / {rep['final']['dof']} | {_f(rep['final']['p_value'], '{:.2g}')} |",
         "", "## Parameters (final fit)", "", "| parameter | value | std |", "| --- | --- | --- |",
     ]
     for n, v in rep["final"]["parameters"].items():
@@ -131,18 +135,21 @@ def report_markdown(rep: dict, *, title: str = "Calibration report") -> str:
     for k, c in enumerate(rep["ranking"], 1):
         out.append(f"| {k} | {c['name']} | {_f(c['fraction'], '{:.3f}')} | {_f(c['magnitude'], '{:.4g}')} | "
                    f"{_f(c['refit_fraction'], '{:.3f}')} |")
-    out += ["", "| fitted variant | AICc | BIC | held-out score | accepted | why not |", "| --- | --- | --- | --- | --- | --- |"]
+    out += ["", "| fitted variant | AICc | BIC | held-out score | accepted | why not |",
+            "| --- | --- | --- | --- | --- | --- |"]
     for c in rep["comparisons"]:
         name = "+".join(c["effects"]) or "declared only"
         out.append(f"| {name} | {_f(c['aicc'], '{:.1f}')} | {_f(c['bic'], '{:.1f}')} | {_f(c['heldout_score'])} | "
                    f"{'yes' if c['accepted'] else ('–' if not c['effects'] else 'no')} | {'; '.join(c['reasons'])} |")
     out += ["", "## Modes", "",
-            "| label | measured [Hz] | nominal [%] | calibrated [%] | final [Hz] | final [%] | held-out final [%] | MAC |",
+            "| label | measured [Hz] | nominal [%] | calibrated [%] | final [Hz] | final [%] | held-out final [%] "
+            "| MAC |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for m in rep["modes"]:
         lab = m["label"] + (f" {m['component']}" if m["component"] else "")
         out.append(f"| {lab} | {m['measured_hz']:.1f} | {_f(m['before_pct'])} | {_f(m['calibrated_pct'])} | "
-                   f"{m['final_hz']:.1f} | {_f(m['final_pct'])} | {_f(m['heldout_final_pct'])} | {_f(m['mac_final'], '{:.3f}')} |")
+                   f"{m['final_hz']:.1f} | {_f(m['final_pct'])} | {_f(m['heldout_final_pct'])} | "
+                   f"{_f(m['mac_final'], '{:.3f}')} |")
     if rep["unpaired_measured"]:
         out += ["", "## Unpaired measured modes", ""]
         out += [f"- {u['label']} (row {u['index']}): {u['reason']}" for u in rep["unpaired_measured"]]

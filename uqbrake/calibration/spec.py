@@ -184,7 +184,8 @@ def _calibrate(spec, model, measured_path, candidates, holdout, noise_rel, repor
                  top_k=spec.top_k, method=spec.method, seed=spec.seed, level=spec.level,
                  max_effects=spec.max_effects)
     if report_dir is not None:
-        rep = write_report(d, problem, report_dir, title=f"Calibration of {spec.kind} against {Path(measured_path).name}")
+        rep = write_report(d, problem, report_dir,
+                           title=f"Calibration of {spec.kind} against {Path(measured_path).name}")
     else:
         from uqbrake.calibration.report import report_dict
         rep = report_dict(d, problem)

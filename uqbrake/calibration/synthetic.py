@@ -63,7 +63,8 @@ def synthesize(model, theta: Mapping[str, float] | None = None, *, noise_rel: fl
     order = np.argsort(f_noisy, kind="stable")
     return MeasuredModes(
         labels=tuple(pred.labels[i] for i in idx[order]), freq_hz=f_noisy[order], sigma_hz=sig[order],
-        damping_ratio=None, components=None if pred.components is None else tuple(pred.components[i] for i in idx[order]),
+        damping_ratio=None,
+        components=None if pred.components is None else tuple(pred.components[i] for i in idx[order]),
         shapes=None if shapes is None else shapes[:, order], points=points,
         directions=None if points is None else getattr(model, "observation_directions", None), source=source,
     )

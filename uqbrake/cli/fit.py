@@ -1,4 +1,5 @@
-"""``uqbrake fit``: surrogates of the tracked families of run stores (over :func:`uqbrake.analysis.store_fit.fit_store_surrogates`)."""
+"""``uqbrake fit``: surrogates of the tracked families of run stores (over
+:func:`uqbrake.analysis.store_fit.fit_store_surrogates`)."""
 
 from __future__ import annotations
 

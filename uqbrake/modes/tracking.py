@@ -117,7 +117,8 @@ def _as_modes(obj, rid) -> _Modes:
     if lam.size and shapes.shape[0] == 0:
         raise ValueError(f"realisation {rid!r} keeps no mode shapes; tracking needs shapes at observation DOFs")
     if np.any(lam.imag <= 0):
-        raise ValueError(f"realisation {rid!r}: eigenvalues must have positive imaginary part (positive-frequency half)")
+        raise ValueError(f"realisation {rid!r}: eigenvalues must have positive imaginary part "
+                         "(positive-frequency half)")
     unstable = np.asarray(obj.unstable, bool).reshape(-1) if hasattr(obj, "unstable") else lam.real > 0
     return _Modes(lam, shapes, unstable)
 

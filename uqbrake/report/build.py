@@ -117,7 +117,8 @@ def _model_entry(st, spec, manifest) -> dict:
         mg = spec.parameters.get(nm) if spec is not None else None
         params.append({"name": nm, "distribution": _dist_text(mg) if mg is not None else "(spec not available)",
                        "unit": (spec.units.get(nm, "") if spec is not None else ""),
-                       "median": float(mg.median()) if mg is not None else float(np.median(st.params[:, st.param_names.index(nm)]))})
+                       "median": (float(mg.median()) if mg is not None
+                                  else float(np.median(st.params[:, st.param_names.index(nm)])))})
     opts = {}
     rough = None
     band = "–"

@@ -13,7 +13,8 @@ Direct Monte Carlo (``k`` of ``n`` realisations unstable, :math:`\\hat p = k/n`)
 * Wilson score interval (Wilson 1927, doi:10.1080/01621459.1927.10502953), with
   :math:`z = \\Phi^{-1}(1 - \\alpha/2)`, :math:`\\hat p = k/n`:
 
-  .. math:: \\frac{\\hat p + z^2/2n}{1 + z^2/n} \\pm \\frac{z}{1 + z^2/n}\\sqrt{\\frac{\\hat p(1-\\hat p)}{n} + \\frac{z^2}{4n^2}};
+  .. math:: \\frac{\\hat p + z^2/2n}{1 + z^2/n}
+     \\pm \\frac{z}{1 + z^2/n}\\sqrt{\\frac{\\hat p(1-\\hat p)}{n} + \\frac{z^2}{4n^2}};
 
 * Clopper–Pearson (exact) interval (Clopper & Pearson 1934, doi:10.1093/biomet/26.4.404): the Beta quantiles
   :math:`B(\\alpha/2; k, n-k+1)` and :math:`B(1-\\alpha/2; k+1, n-k)`.

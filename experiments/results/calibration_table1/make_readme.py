@@ -103,7 +103,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
         "README written by `experiments/results/calibration_table1/make_readme.py` from `report.json` and `run.txt`.",
         "",
         f"Model: `oracle.fe` default brake spec on the **{level}** mesh (friction ring of two cast-iron cheeks",
-        "and a radial-vane layer orthotropic in (r, theta, z); calliper and bracket as 6-DOF rigid lumped bodies), real",
+        "and a radial-vane layer orthotropic in (r, theta, z); calliper and bracket as 6-DOF rigid lumped bodies), "
+        "real",
         "modes of the assembled brake at rest (friction off, contact at the clamping",
         f"pressure), {how} (`basis = \"{basis}\"`). Declared parameters: "
         + ", ".join(f"`{n}`" for n in rep["declared"]) + f"; noise {rep['noise']} (the paper states no",
@@ -161,7 +162,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
     lines.append(f"- Calibrated: {_fmt_params(cal['parameters'])}.")
     lines.append("- Ranking (share of the baseline chi2 beyond the declared span, linear and refit; linear magnitude): "
                  + "; ".join(f"`{r['name']}` {100 * r['fraction']:.1f} %"
-                             + ("" if r.get("refit_fraction") is None else f" (refit {100 * r['refit_fraction']:.1f} %)")
+                             + ("" if r.get("refit_fraction") is None
+                                else f" (refit {100 * r['refit_fraction']:.1f} %)")
                              + f", {r['magnitude']:.3g}" for r in rep["ranking"]) + ".")
     lines.append("- Refits (declared only: held-out score "
                  f"{s['heldout_score_calibrated']:.2f}):")

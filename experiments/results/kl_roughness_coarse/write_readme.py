@@ -60,11 +60,12 @@ def main() -> None:
         "",
         "Made by `experiments/kl_roughness_study.py` (issue 6):",
         "",
-        f"    python experiments/kl_roughness_study.py --level {summ['level']} --n {summ['n_train']} --mc {summ['n_mc']} "
-        f"--workers {workers} \\",
+        f"    python experiments/kl_roughness_study.py --level {summ['level']} --n {summ['n_train']} "
+        f"--mc {summ['n_mc']} --workers {workers} \\",
         f"        --out {summ.get('out', 'runs/kl_study_coarse')} --results experiments/results/kl_roughness_coarse",
         "",
-        "The paper's Coulomb inputs (`uqbrake/data/studies/paper_coulomb.toml`: 1 MPa, 10 km/h, mu_c, E_x, E_z, G_xz) on "
+        "The paper's Coulomb inputs (`uqbrake/data/studies/paper_coulomb.toml`: 1 MPa, 10 km/h, mu_c, E_x, E_z, "
+        "G_xz) on "
         f"the {summ['level']} FE brake (nominal basis), with the i.i.d. lining roughness replaced by a translated "
         "Gaussian field per pad: the same Beta(35.79, 15.39) marginal on 0-360 um at every node, squared-exponential "
         f"correlation of length {1e3 * summ['corr_length_m']:.0f} mm on the lining surface, {summ['kl_terms_per_pad']} "
@@ -74,10 +75,11 @@ def main() -> None:
         f"{2 * summ['kl_terms_per_pad']}`, one Sobol group `roughness`).",
         "",
         f"* Training: optimised LHS of {summ['n_train']} ({summ.get('kl_coulomb', {}).get('failed', '?')} failed), "
-        f"{t.get('run kl_coulomb', float('nan')) / 60:.1f} min with {workers} worker{'s' if workers != 1 else ''} on the "
-        "shared machine; direct MC: "
+        f"{t.get('run kl_coulomb', float('nan')) / 60:.1f} min with {workers} worker{'s' if workers != 1 else ''} "
+        "on the shared machine; direct MC: "
         f"{summ['n_mc']} plain Monte Carlo realisations of the same inputs, another seed "
-        f"({summ.get('kl_coulomb_mc', {}).get('failed', '?')} failed), {t.get('run kl_coulomb_mc', float('nan')) / 60:.1f} min.",
+        f"({summ.get('kl_coulomb_mc', {}).get('failed', '?')} failed), "
+        f"{t.get('run kl_coulomb_mc', float('nan')) / 60:.1f} min.",
         "* `validation_kl_coulomb.{json,md,png,svg}`: `uqbrake validate` (joint tracking of both stores; every "
         "family unstable in some realisation of either store; Q2 by leave-one-out; P from 200,000 surrogate "
         "samples with sampling + surrogate-error interval against the Clopper-Pearson interval of direct MC; "
@@ -102,8 +104,8 @@ def main() -> None:
         fl = [f for f, _ in fs if f["family"] == lead["family"]]
         if fl:
             kinds[kind] = fl[0]
-    L.append(f"The most frequently unstable family, {lead['family']} at {lead['freq_hz_median']:.0f} Hz, is unstable in "
-             f"{pct(lead['p_mc'])} {ci(lead['p_mc_ci'])} of the direct-MC realisations. "
+    L.append(f"The most frequently unstable family, {lead['family']} at {lead['freq_hz_median']:.0f} Hz, "
+             f"is unstable in {pct(lead['p_mc'])} {ci(lead['p_mc_ci'])} of the direct-MC realisations. "
              + "; ".join(f"{k}: {pct(f['p_surrogate'])} (Q2 {f['q2']:.2f}, |dP| {100 * abs(f['error']):.1f} points)"
                          for k, f in kinds.items()) + ".")
     if IID.is_file():
@@ -113,10 +115,12 @@ def main() -> None:
         pce = json.loads(IID_PCE.read_text()) if IID_PCE.is_file() else {"validations": []}
         q2_pce = [f["q2"] for v in pce["validations"] if v["surrogate"] == "pce" for f in v["families"]
                   if f.get("q2") is not None and f.get("n_present_train", 0) >= 100]
-        L += ["", "With the paper's i.i.d. roughness (`../paper_study_coarse/validation_coulomb.json`, 140 LHS + 500 MC) "
+        L += ["", "With the paper's i.i.d. roughness (`../paper_study_coarse/validation_coulomb.json`, "
+              "140 LHS + 500 MC) "
               f"the most frequent family there, {top['family']} at {top['freq_hz_median']:.0f} Hz, is unstable in "
               f"{pct(top['p_mc'])} {ci(top['p_mc_ci'])} by direct MC" +
-              (f", and the declared inputs explain almost none of any growth rate (PCE Q2 at most {max(q2_pce):.2f} over the families present in >= 100 training runs)"
+              (f", and the declared inputs explain almost none of any growth rate (PCE Q2 at most "
+               f"{max(q2_pce):.2f} over the families present in >= 100 training runs)"
                if q2_pce else "") + ". A correlated roughness of the same marginal makes the top family's instability "
               f"{'more' if lead['p_mc'] > top['p_mc'] else 'less'} frequent ({pct(lead['p_mc'])} against "
               f"{pct(top['p_mc'])})"

@@ -72,7 +72,8 @@ def main(stores) -> str:
              f"(`[oracle] level = \"coarse\"`, `basis = \"nominal\"`) and n = {n[laws[0]]} and {n[laws[1]]} "
              f"instead of 140 and 180 (one worker on a shared 2-core machine: {seconds / 60:.0f} min of realisation "
              f"time for the {n_rec} records, {seconds / n_rec:.1f} s each on average, the nominal basis included). "
-             f"The FE model observes the rotor's friction faces on three rings (inner, middle, outer radius of the ring), "
+             f"The FE model observes the rotor's friction faces on three rings (inner, middle, outer radius of the "
+             "ring), "
              f"one top-hat ring and 3 x 5 grids on both faces of each pad ({'/'.join(map(str, sorted(n_obs)))} DOFs "
              f"on the coarse mesh), so rotor "
              f"labels carry nodal circles.")
@@ -88,7 +89,8 @@ def main(stores) -> str:
     L.append(f"    python {rel}/mac_subsets.py {st[0]} > {rel}/mac_subsets.txt")
     L.append("    for opt in '--mac-dofs all' '' '--cluster-rtol 0.05 --coupled-span 0.05'; do  # into /tmp/track_1..3")
     L.append(f"        uqbrake track {' '.join(st)} --laws {' '.join(laws)} $opt --out /tmp/track_$((++k)); done")
-    L.append(f"    python {rel}/compare_trackers.py /tmp/track_1 /tmp/track_2 /tmp/track_3 > {rel}/compare_trackers.txt")
+    L.append(f"    python {rel}/compare_trackers.py /tmp/track_1 /tmp/track_2 /tmp/track_3 "
+             f"> {rel}/compare_trackers.txt")
     L.append(f"    python {rel}/write_readme.py {' '.join(st)}")
     L.append("")
     L.append(f"Tracker: reference `{meta['reference']}`, MAC threshold {tr['mac_threshold']:g}, frequency weight "
@@ -99,8 +101,8 @@ def main(stores) -> str:
     diag = HERE / "mac_subsets.txt"
     if diag.is_file():
         L.append("")
-        L.append("Why these settings: `mac_subsets.py` on the Coulomb store (output in `mac_subsets.txt`) compares each "
-                 "realisation's modes with the first realisation's, on three sets of observation rows:")
+        L.append("Why these settings: `mac_subsets.py` on the Coulomb store (output in `mac_subsets.txt`) "
+                 "compares each realisation's modes with the first realisation's, on three sets of observation rows:")
         L.append("")
         L.extend("    " + line for line in diag.read_text().splitlines())
         L.append("")
@@ -113,9 +115,10 @@ def main(stores) -> str:
     cmp_file = HERE / "compare_trackers.txt"
     if cmp_file.is_file():
         L.append("")
-        L.append("The same 200 realisations tracked by `uqbrake track` (no baselines, so the reference is the realisation "
-                 "nearest the parameter medians) with the old defaults (all rows, 1 % window, no span bound), with "
-                 "rotor rows only, and with this run's settings (`compare_trackers.py`, output in `compare_trackers.txt`):")
+        L.append("The same 200 realisations tracked by `uqbrake track` (no baselines, so the reference is the "
+                 "realisation nearest the parameter medians) with the old defaults (all rows, 1 % window, no span "
+                 "bound), with rotor rows only, and with this run's settings (`compare_trackers.py`, output in "
+                 "`compare_trackers.txt`):")
         L.append("")
         L.extend("    " + line for line in cmp_file.read_text().splitlines())
     L.append("")
@@ -127,15 +130,16 @@ def main(stores) -> str:
         L.append(f"* For comparison, `../paper_fig5_coarse10` (10 + 10 realisations, the FE model then observing one "
                  f"rim ring and 9 back-face points per pad, all DOFs compared, cluster window 1 %): {old[0]} families, "
                  f"{old[1]} started after the reference, {old[2]} in a single realisation (from its README).")
-    L.append(f"* Rotor (m, n) of {len(labelled)} families; the number of nodal circles is known for {n_known_n} of them.")
+    L.append(f"* Rotor (m, n) of {len(labelled)} families; the number of nodal circles is known for {n_known_n} "
+             "of them.")
     L.append("")
     L.append("## Unstable families")
     L.append("")
     L.append(f"{len(unstable)} families are unstable in at least one realisation, {len(both)} under both laws. Robust "
              + ", ".join(f"at {t}: {', '.join(map(str, v)) if v else 'none'}" for t, v in robust.items())
              + f". Dominant component from the modal energy fractions; nearest dyno squeal frequency to the median "
-             f"frequency where unstable (signed distance in brackets; tolerance {100 * a['tolerance']['rtol']:g} %); {100 * a['confidence']:g} % "
-             f"{a['interval']} intervals:")
+             f"frequency where unstable (signed distance in brackets; tolerance {100 * a['tolerance']['rtol']:g} %); "
+             f"{100 * a['confidence']:g} % {a['interval']} intervals:")
     L.append("")
     L.append("| family | median f [Hz] | label | " + " | ".join(f"{lw} k/n, interval" for lw in laws)
              + " | nearest squeal [Hz] |")
@@ -155,7 +159,8 @@ def main(stores) -> str:
     for name, b in sorted(a["baselines"].items()):
         fl = b["unstable_families"]
         L.append(f"* baseline `{name}`: {len(fl)} unstable modes"
-                 + (": " + ", ".join(f"family {x} at {fr:.0f} Hz" for x, fr in zip(fl, b["unstable_freq_hz"], strict=True)) if fl else "."))
+                 + (": " + ", ".join(f"family {x} at {fr:.0f} Hz"
+                                     for x, fr in zip(fl, b["unstable_freq_hz"], strict=True)) if fl else "."))
     L.append("")
     L.append("Files: `analysis.json`, `occurrence.png`, `occurrence.svg`, the two specs, `write_readme.py` (this "
              "README), `mac_subsets.py`, `compare_trackers.py` and their outputs.")

@@ -42,7 +42,8 @@ def main() -> int:
              "--surrogates classified` passes (stores `runs/paper_study_coarse/stores/{law}` and `{law}_mc`, "
              "`--sizes 25,50,100,<n>`, `--n-mc 200000`, `--cluster-rtol 0.05 --coupled-span 0.05`), run directly "
              "so that the committed files one level up (which also hold the PCE) stay as they are:", "",
-             "    uqbrake validate runs/paper_study_coarse/stores/coulomb --mc runs/paper_study_coarse/stores/coulomb_mc \\",
+             "    uqbrake validate runs/paper_study_coarse/stores/coulomb "
+             "--mc runs/paper_study_coarse/stores/coulomb_mc \\",
              "        --law coulomb --surrogate classified --sizes 25,50,100,140 --n-mc 200000 \\",
              "        --cluster-rtol 0.05 --coupled-span 0.05 --json <this folder>/validation_coulomb.json \\",
              "        --plot <this folder>/validation_coulomb",
