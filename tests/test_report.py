@@ -59,7 +59,7 @@ def test_table_probabilities_equal_store_counts_and_closed_form(stores, report):
     _, content = report
     assert content["families"]["n_families"] == 1  # the 2-dof model: one coupled pair
     (row,) = content["table"]
-    for law, store, mu_hi in (("low", stores[0], 0.4), ("high", stores[1], 0.5)):
+    for law, store, _mu_hi in (("low", stores[0], 0.4), ("high", stores[1], 0.5)):
         k, n = _unstable_count(store)
         design = pd.read_parquet(store / "design.parquet")
         onset = ((1 - design["k22"]) ** 2 + 0.04) / 0.4  # mu_c of the undamped model (k11=1, k12=k21=0.1, k3=1)
@@ -157,7 +157,8 @@ def test_calibration_summary_is_read_from_the_calibrate_report(stores, tmp_path,
     from uqbrake.report.build import calibration_summary
 
     rep = {"model": "fe_brake", "measured": "m.csv", "n_paired": 9, "pairing": "label", "holdout": 3,
-           "verdict": "no effect", "summary": {"mean_abs_error_pct_before": 13.5, "mean_abs_error_pct_calibrated": 11.25,
+           "verdict": "no effect", "summary": {"mean_abs_error_pct_before": 13.5,
+                                              "mean_abs_error_pct_calibrated": 11.25,
                                               "heldout_mean_abs_error_pct_final": 14.0},
            "final": {"parameters": {"E_z": {"value": 1.5e9, "std": 2e8}}}}
     path = tmp_path / "cal.json"

@@ -392,7 +392,8 @@ def _elastic_parts(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, rho: dict):
             K_lin[k] = K_lin[k] + _block(parts[k], 3 * o, n)
         (K_b,) = stiffness_matrices(pm, [D_bp], ~lin_el)
         K_el = K_el + _block(K_b, 3 * o, n)
-        M_all = M_all + _block(mass_matrix(pm, rho["lining"], lin_el) + mass_matrix(pm, rho["backplate"], ~lin_el), 3 * o, n)
+        M_all = M_all + _block(mass_matrix(pm, rho["lining"], lin_el) + mass_matrix(pm, rho["backplate"], ~lin_el),
+                               3 * o, n)
         v = element_volumes(pm)
         vol[f"{name}_lining"] = float(v[lin_el].sum())
         vol[f"{name}_backplate"] = float(v[~lin_el].sum())
@@ -510,7 +511,7 @@ def _energy_groups(rot, node_component: np.ndarray, free: np.ndarray) -> np.ndar
     group[is_rot & hat_node] = 2
     for c in (1, 2, 3, 4):
         group[comp == c] = c + 2
-    for name, (tc, rc) in LUMPED_BODIES.items():  # a body's rotary kinetic energy is its own
+    for name, (_tc, rc) in LUMPED_BODIES.items():  # a body's rotary kinetic energy is its own
         group[comp == rc] = ENERGY_GROUPS.index(name)
     return group
 
