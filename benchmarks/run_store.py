@@ -22,7 +22,7 @@ from uqbrake.run.threads import pin_blas_threads  # noqa: E402
 def main() -> None:
     pin_blas_threads(1)
     from uqbrake.oracles import build_oracle
-    from uqbrake.run.runner import _run_one, design_table, run_study
+    from uqbrake.run.runner import design_table, run_chunk, run_study
     from uqbrake.study.spec import load_spec
     from uqbrake.run.store import RunStore
 
@@ -37,8 +37,8 @@ def main() -> None:
         oracle(p)
     out["oracle_ms_per_realisation"] = 1e3 * (time.perf_counter() - t) / spec.n
 
-    recs = [_run_one(oracle, (i, k, p, spec.seed, (i,)), 0, True)
-            for i, (k, p) in enumerate(zip(design["key"], params))]
+    items = [(i, k, p, spec.seed, (i,)) for i, (k, p) in enumerate(zip(design["key"], params, strict=True))]
+    recs = run_chunk(oracle, items, retries=0, keep_shapes=True)  # not timed: the records serialised below
     t = time.perf_counter()
     blobs = [r.to_bytes() for r in recs]
     out["serialise_ms_per_record"] = 1e3 * (time.perf_counter() - t) / spec.n

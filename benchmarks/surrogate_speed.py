@@ -2,7 +2,7 @@
 
 A smooth multi-output test function stands in for tracked-mode real parts (``m`` families, ``d``
 uniform inputs, ``n`` LHS training points); prints and writes
-``benchmarks/results/surrogate_speed.json``. Goals (issue 6): >= 1e6 evaluations/s per family,
+``benchmarks/results/surrogate_speed.json``. Goals: >= 1e6 evaluations/s per family,
 Sobol from PCE coefficients <= 10 ms for d <= 10.
 """
 

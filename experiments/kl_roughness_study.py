@@ -1,4 +1,4 @@
-"""The paper's Coulomb study with a correlated (Karhunen-Loeve) lining roughness, validated (issue 6).
+"""The paper's Coulomb study with a correlated (Karhunen-Loeve) lining roughness, validated.
 
 The FE validation of the paper study (``experiments/results/paper_study_coarse/validation_*``) found
 that with the paper's i.i.d. roughness (one independent height per lining node, not a surrogate
@@ -50,6 +50,9 @@ def kl_spec(path: Path, *, corr_length_m: float, terms_per_pad: int) -> Path:
 
 
 def main(argv=None) -> int:
+    from uqbrake.run.threads import pin_blas_threads
+
+    pin_blas_threads(1)  # this script owns its process; library runs limit BLAS threads only inside their calls
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", default="coarse", choices=("coarse", "default", "fine"))
     ap.add_argument("--n", type=int, default=120, help="training LHS size (default 120)")

@@ -1,4 +1,4 @@
-"""The paper's stochastic CEA study end to end on our FE brake (issue 8).
+"""The paper's stochastic CEA study end to end on our FE brake.
 
 Runs, from ``uqbrake/data/studies/paper_coulomb.toml`` and ``uqbrake/data/studies/paper_velocity.toml`` (the paper's
 inputs as read in ``uqbrake/data/paper_inputs.toml``: 1 MPa, 10 km/h, uncertain friction, lining moduli and
@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SPECS = {"coulomb": ROOT / "experiments" / "paper_coulomb.toml", "velocity": ROOT / "experiments" / "paper_velocity.toml"}
+SPECS = {"coulomb": "studies/paper_coulomb.toml", "velocity": "studies/paper_velocity.toml"}  # in uqbrake/data
 PAPER_N = {"coulomb": 140, "velocity": 180}
 
 
@@ -58,7 +58,9 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
 
     Relative paths of the original (model, inputs) are rewritten for the new location.
     """
-    src = SPECS[law]
+    from uqbrake.resources import data_path
+
+    src = data_path(SPECS[law])
     text = src.read_text()
     folder = Path(folder).resolve()
 
@@ -77,7 +79,7 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
     if design is not None:
         text = re.sub(r'(\[design\]\n)method = "[a-z]+"\noptimization = "[a-z-]+"', rf'\1method = "{design}"', text)
     text = text.replace('[oracle]\nname = "fe_brake"\n', f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
-    head = (f"# Derived by experiments/paper_study.py from {src.relative_to(ROOT).as_posix()}: level {level}, basis "
+    head = (f"# Derived by experiments/paper_study.py from uqbrake/data/{SPECS[law]}: level {level}, basis "
             f"{basis}, n = {n}{', design ' + design if design else ''}.\n")
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"spec_{name}.toml"
@@ -86,6 +88,9 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
 
 
 def main(argv=None) -> int:
+    from uqbrake.run.threads import pin_blas_threads
+
+    pin_blas_threads(1)  # this script owns its process; library runs limit BLAS threads only inside their calls
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", default="coarse", choices=("coarse", "default", "fine"))
     ap.add_argument("--basis", default="nominal", choices=("nominal", "realisation", "static", "static2"))

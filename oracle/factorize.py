@@ -1,12 +1,14 @@
 """Sparse factorisations behind the eigensolvers, chosen by measurement.
 
-Measured on the project machine (``../shared/notes/fe-solver-stack-measured.md`` and
-``benchmarks/factorization.py``): CHOLMOD (scikit-sparse) factorised a 50k-DOF elastic stiffness in
-1.3 s against 8.1 s for SuperLU with ``MMD_AT_PLUS_A`` ordering, and SuperLU's default COLAMD
-ordering was slower again by an order of magnitude. So symmetric positive definite matrices go to
-CHOLMOD when it is installed (``pip install "uqbrake[fast]"``), else to SuperLU with minimum-degree
-ordering on ``A^T + A``; general (complex, non-symmetric) matrices always go to SuperLU with that
-ordering. Every factory returns a :class:`Factor` whose ``solve`` accepts one or many right-hand sides.
+Measured on the project machine by ``benchmarks/factorization.py``
+(``benchmarks/results/factorization.json``): on a 50,112-DOF matrix with the sparsity of trilinear-hex
+elasticity, CHOLMOD (scikit-sparse) factorised in 12.4 s against 276 s for SuperLU with
+``MMD_AT_PLUS_A`` ordering (22x), and a solve took 0.10 s against 0.26 s; SuperLU's default COLAMD
+ordering is slower again on FE stiffnesses (``../shared/notes/fe-solver-stack-measured.md``). So
+symmetric positive definite matrices go to CHOLMOD when it is installed (``pip install
+"uqbrake[fast]"``), else to SuperLU with minimum-degree ordering on ``A^T + A``; general (complex,
+non-symmetric) matrices always go to SuperLU with that ordering. Every factory returns a
+:class:`Factor` whose ``solve`` accepts one or many right-hand sides.
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ def test_random_labels_give_their_rate_not_zero(random_labels):
     np.testing.assert_allclose([est.sampling_low[0], est.sampling_high[0]], [lo, hi], rtol=1e-12)
     # the surrogate error (latent draws through the link) widens it
     assert est.low[0] < est.sampling_low[0] and est.high[0] > est.sampling_high[0]
-    # the old count of the most likely label: 0, the failure seen on the FE study
+    # counting the most likely label instead gives 0, the failure seen on the FE study
     Xt = np.random.default_rng(2).random((5000, 2))
     assert np.mean(model.predict(Xt) > 0) == 0.0
     assert np.all(model.probability(Xt) < 0.5)

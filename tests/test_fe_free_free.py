@@ -7,9 +7,9 @@ zero-energy motions), so the rigid-body check ties every contact pair in all thr
 the penalty stiffness (a standard assembly check: the parts then form one body).
 
 The lumped calliper and bracket are rigid bodies of 6 DOFs whose springs attach through rigid-body
-kinematics (:mod:`oracle.fe.model`). With translation-only lumped nodes (model versions before
-the rotation nodes) the complete free-free assembly had three zero modes, its rotations came out
-at 146, 209 and 336 Hz on the coarse mesh; now it has six.
+kinematics (:mod:`oracle.fe.model`), so the complete free-free assembly has six zero modes; with
+translation-only lumped nodes it would have three, its rotations at 146, 209 and 336 Hz on the
+coarse mesh.
 """
 
 import numpy as np

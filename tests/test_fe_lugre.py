@@ -227,8 +227,8 @@ law = "lugre"
 def test_lugre_full_space_agrees_with_projection():
     """Full-space LuGre (one complex sparse LU per Newton step; 2 min on the coarse mesh on a loaded
     2-core machine) against the projection, Rayleigh damping, flat lining, band 1-1.9 kHz (the
-    current coarse model has a mode at 2.0 kHz, on the earlier 2 kHz edge, which the two solvers
-    then counted on different sides: 8 vs 9 modes). Measured with the homogenised ring, band
+    coarse model has a mode at 2.0 kHz, which the two solvers count on different sides of a 2 kHz
+    edge: 8 vs 9 modes). Measured with the homogenised ring, band
     1-2 kHz: 7 modes each, frequencies within 1.0e-3, real parts within 6.3 1/s (1 % of the
     unstable pairs' 600-680 1/s), full-space backward errors 3e-18 — the projection's own
     accuracy for the slope laws (tests/test_fe_realisation.py)."""

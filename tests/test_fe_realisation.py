@@ -166,9 +166,9 @@ def test_nominal_corrected_basis_matches_the_per_realisation_basis():
     mesh (three-layer ring, radial-vane layer orthotropic in (r, theta, z)) at mu = 0.6: same mode
     count (75), frequencies within 4.7e-4 (tolerance 1e-3), growth rates below 200 1/s in
     magnitude within 1.33 1/s; the friction-coupled pair at 8.87/8.88 kHz within 2.0 %
-    (-682.6 vs -670.8 and +463.7 vs +454.6 1/s; with the transversely isotropic vane layer the
-    coupled pairs were 2.3 % off, and with the homogenised ring 0.04 %). Tolerance on growth rates:
-    2 1/s + 3 % of their size (modal damping alone now reaches 570 1/s, so size does not tell
+    (-682.6 vs -670.8 and +463.7 vs +454.6 1/s; with a transversely isotropic vane layer the
+    coupled pairs are 2.3 % off, and with the homogenised ring 0.04 %). Tolerance on growth rates:
+    2 1/s + 3 % of their size (modal damping alone reaches 570 1/s, so size does not tell
     coupled from damped); the same three unstable modes."""
     from oracle.cea import match_eigenvalues
     from oracle.fe import build_model, evaluate, load_spec

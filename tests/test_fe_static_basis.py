@@ -146,8 +146,8 @@ def test_static_basis_agrees_with_the_per_realisation_basis_and_is_deterministic
     ``static2``: 3 1/s and 2.5 %). Measured on the coarse mesh, three-layer ring with the
     radial-vane layer orthotropic in (r, theta, z), mu = 0.6 (three unstable modes, 228.2, 463.7
     and 122.4 1/s): ``static`` frequencies 1.6e-4, growth rates 5.17 1/s largest, unstable 229.9,
-    465.9 and 127.6 (4.2 %); ``static2`` 1.0e-4, 2.24 1/s, 228.9, 465.9 and 124.6 (1.8 %). Earlier
-    models at mu = 0.5: homogenised ring ``static`` 3.7 1/s, unstable pair 263.6 vs 267.4 1/s,
+    465.9 and 127.6 (4.2 %); ``static2`` 1.0e-4, 2.24 1/s, 228.9, 465.9 and 124.6 (1.8 %). Other
+    rings at mu = 0.5: homogenised ring ``static`` 3.7 1/s, unstable pair 263.6 vs 267.4 1/s,
     ``static2`` 1.27 1/s; transversely isotropic vane layer ``static`` 3.8 1/s, ``static2``
     1.13 1/s. Repeated calls give the same bits."""
     model, rough, _, _, _, _ = case

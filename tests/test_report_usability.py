@@ -1,4 +1,4 @@
-"""The report flags a family whose surrogate has leave-one-out Q2 < 0.5 as unusable (issue 8):
+"""The report flags a family whose surrogate has leave-one-out Q2 < 0.5 as unusable:
 two laws of a damped Hoffmann model, one whose growth rate follows the declared inputs (usable) and
 one whose friction and stiffness come from each realisation's seed (pure noise to the surrogate)."""
 

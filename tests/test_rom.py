@@ -147,7 +147,8 @@ def test_indicator_equals_backward_error_and_bound_covers_a_perturbed_pair(chain
 
 def test_rom_matches_full_at_training_and_held_out_points(chain, chain_basis):
     """Measured: frequency errors < 1e-8 relative, eigenvalue errors < 3e-6 1/s; we allow the
-    issue's 1e-3 in frequency and 1e-3 |lambda| in real part (no unstable mode in this model)."""
+    ROM's 1e-3 in frequency (RomSettings.ftol) and 1e-3 |lambda| in real part (no unstable mode in
+    this model)."""
     rom = RomOracle(chain, chain_basis, RomSettings(**BAND))
     for p in TRAIN[:3] + HELD_OUT:
         full = _full(chain, p)
@@ -269,13 +270,14 @@ def test_fe_adapter_refuses_non_affine_models():
 def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
     """Coarse FE brake, band 3.0-3.8 kHz (8 modes, 1-2 unstable per point), a 2^(3-1) design in mu_c,
     E_x, G_xz with right and left eigenvectors in a 5 % wider band plus the nominal real modes below
-    it. Issue tolerances: frequency <= 0.1 %, real part <= 5 % of |Re| for unstable modes; the
-    first-order bound covers the true error; no fallback inside the design.
+    it. The ROM's tolerances (RomSettings ftol, rtol_real): frequency <= 0.1 %, real part <= 5 % of
+    |Re| for unstable modes; the first-order bound covers the true error; no fallback inside the
+    design.
 
-    Band: the friction-coupled pairs of the current ring (meshed cheeks, orthotropic vane layer) lie
+    Band: the friction-coupled pairs of the default ring (meshed cheeks, orthotropic vane layer) lie
     at 3.36 kHz (merged: Re +80..+156 1/s over the design) and 3.56 kHz (merging at mu_c ~0.4: Re
-    +0.45 at train[0], +2.5 at held[0], stable at held[1]); 1-3 kHz, where the homogenised ring had
-    them, now holds none, and 1-4 kHz with this design fell back (backward error 1e-4 at 3.1 kHz). No
+    +0.45 at train[0], +2.5 at held[0], stable at held[1]); 1-3 kHz, where the homogenised ring has
+    them, holds none, and 1-4 kHz with this design fell back (backward error 1e-4 at 3.1 kHz). No
     mode crosses 3.0 or 3.8 kHz inside the design (neighbours at 2.96 and 4.01 kHz). The 26 modes
     below 2850 Hz (:func:`oracle.rom.modes_below`): without them the band vectors alone gave 1-3
     spurious Ritz values in the band at each point (backward error 1.1-1.4e-5, 2x the tolerance, no
@@ -337,8 +339,8 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
     true eigenvalue error of every paired band mode, and every realisation with a possibly unstable
     mode whose real part is off by more than the stated tolerance (5 % of max(|Re|, 1e-4 |lambda|))
     is rejected.
-    Band and basis: 1-3 kHz, where the homogenised ring had its coupled pairs, holds none on the
-    current ring (no real part beyond tolerance at any point there: nothing to flag); without the
+    Band and basis: 1-3 kHz, where the homogenised ring has its coupled pairs, holds none on the
+    default ring (no real part beyond tolerance at any point there: nothing to flag); without the
     modes below the band, spurious Ritz values (backward error ~1e-5; measured with the previous
     test's design) reject every point whatever its real parts, and the check says little.
     Measured (190 s at load ~2): effectivity 0.46 (6 points, basis 113), 0.30 (3, basis 87)
@@ -347,7 +349,7 @@ def test_fe_error_estimate_flags_every_real_part_error_above_tolerance(fe_model)
     floor 0.11 1/s) and rejected 2 and 5 of 6 anyway (the estimate is pessimistic); the 2-point one had
     3 points beyond it (3378 Hz Re 67 1/s off by 14 %, 3557 Hz Re 0.31 off by 0.34 1/s, 3560 Hz Re
     0.23 off by 7.7 1/s) and rejected all 6. The 3-point basis, the weak one on the homogenised ring,
-    is now good enough: hence the 2-point one."""
+    is good enough on this one: hence the 2-point one."""
     from oracle.rom import modes_below
     from oracle.rom.fe import fe_parametric_qep
 

@@ -5,11 +5,11 @@ of 6 realisations (inputs as benchmarks/rom_speed.py, 8 training points: 16 full
 6 ``fe_brake`` full solves to compare with) took 142 s under load 10 on the 2-core machine; measured
 there: no fallback, 8 unstable modes compared. With 3 training points (or 6 in a narrow box) every
 realisation fell back, on a badly represented mode and on a spurious Ritz value respectively.
-Since the lumped calliper and bracket bodies (commit d775feb) every realisation fell back with 8
-training points too: one spurious interior Ritz value per solve (backward error 5.6e-5, 21 ROM vs 20
-full modes; POD energy 1 - 1e-7 and 1 - 1e-6 moved it, 1248 Hz and 1930 Hz, without removing it),
-from the calliper modes at 370-750 Hz below the band that the band's eigenvectors do not hold; the
-basis now also holds the nominal real modes below the training band (oracle.rom.modes_below).
+With a basis of band vectors alone every realisation falls back with 8 training points too: the
+modes of the lumped calliper and bracket bodies at 370-750 Hz, below the band, are not in the band's
+eigenvectors, and give one spurious interior Ritz value per solve (backward error 5.6e-5, 21 ROM vs
+20 full modes; POD energy 1 - 1e-7 and 1 - 1e-6 moved it, 1248 Hz and 1930 Hz, without removing
+it). So the basis also holds the nominal real modes below the training band (oracle.rom.modes_below).
 """
 
 from pathlib import Path
@@ -148,7 +148,7 @@ def test_rom_study_matches_fe_brake_full_and_persists_its_basis(model_dir, tmp_p
         assert r.method == "projection" and r.n_modes == f.n_modes
         i, j = match_eigenvalues(f.eigenvalues, r.eigenvalues)
         lf, lr = f.eigenvalues[i], r.eigenvalues[j]
-        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-3)  # issue: frequency within 0.1 %
+        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-3)  # RomSettings.ftol: frequency within 0.1 %
         un = f.unstable[i]
         np.testing.assert_array_equal(r.unstable[j], un)
         # the stated real-part tolerance on modes the full solver calls unstable

@@ -1,4 +1,4 @@
-"""First contact with measured data: nominal frequencies of the default FE brake vs paper Table 1.
+"""Nominal frequencies of the default FE brake vs the paper's measured Table 1.
 
 Runs the default spec (default mesh level) without friction (mu = 0, flat lining, nominal lining
 moduli, 1 MPa), labels every mode by the rotor's nodal diameters and circles (m, n)
@@ -6,7 +6,8 @@ moduli, 1 MPa), labels every mode by the rotor's nodal diameters and circles (m,
 that label whose out-of-plane rotor share of kinetic energy is at least 30 %. Writes
 ``table1_comparison.csv``, ``table1_comparison.md`` and ``table1_comparison.png`` (our paired modes
 and the rotor-dominated modes Table 1 does not name, as pictures of the outboard rotor face, for
-comparison with the paper's Table 1(a) mode shapes) beside this script. No tuning happens here.
+comparison with the paper's Table 1(a) mode shapes) beside this script, or in ``--out`` (made when
+missing). No tuning happens here.
 
 Usage: ``python experiments/results/table1_comparison.py [--level default] [--model SPEC.toml --name STEM]``
 """
@@ -70,6 +71,7 @@ def main(argv=None):
                  for j in range(len(labels))
                  if labels[j] not in named and oop[j] >= 0.3 and res.frequency_hz[j] <= f_unnamed]
     out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     _picture_sheet(model, ex["mode_shapes_full"], sorted(pictures, key=lambda p: res.frequency_hz[p[0]]),
                    out / f"{args.name}.png")
     with open(out / f"{args.name}.csv", "w", newline="") as fh:

@@ -478,8 +478,8 @@ def _pressure_and_pairs(geo: BrakeGeometry, lay: _Layout, inv: np.ndarray):
 
 def _observation_dofs(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, inv: np.ndarray) -> np.ndarray:
     """Free DOFs of the mode shapes: the nodes of :func:`oracle.fe.observation.observation_nodes` and
-    the lumped bodies' translations, not their rotations (observations are displacements; the count
-    and indices are those of the translation-only lumped nodes of earlier model versions), sorted."""
+    the lumped bodies' translations, not their rotations (observations are displacements: a lumped
+    body is observed at three DOFs, as a point mass), sorted."""
     obs_nodes = (observation_nodes(s, geo, lay.off, (lay.pad_radius, lay.pad_angle))
                  + [lay.lumped["calliper"].node, lay.lumped["bracket"].node])
     obs_all = (3 * np.asarray(obs_nodes)[:, None] + np.arange(3)).ravel()

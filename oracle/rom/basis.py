@@ -163,8 +163,8 @@ def modes_below(problem: ParametricQEP, params: Mapping[str, float], f_hz: float
     projected problem can then carry *spurious interior* Ritz values in the band: combinations of
     basis vectors whose Rayleigh quotient falls between true eigenvalues (measured on the coarse FE
     brake with the rigid-body calliper, whose modes at 370-750 Hz lie below a 1-3 kHz band: one
-    spurious value near 2.9 kHz in 3 of 4 held-out realisations, backward error 4-5e-5, none once
-    these modes were added; ``benchmarks/rom_speed.py``). Pass the result as ``extra_vectors`` of
+    spurious value near 2.9 kHz in 3 of 4 held-out realisations, backward error 4-5e-5, and none
+    with these modes in the basis; ``benchmarks/rom_speed.py``). Pass the result as ``extra_vectors`` of
     :func:`oracle.rom.offline.train_basis`.
 
     Parameters

@@ -48,15 +48,16 @@ full-space residuals:
   model-dependent constant (1.7e-5 to 3.4e-3 coarse, 1.2e-6 to 5.0e-5 default), which only the
   leave-one-out can supply.
 
-**Why the effectivity was 1e4 times too small on the default mesh.** The leave-one-out minimum
-was taken over every paired mode, including one the basis holds exactly (7695 Hz, a mode of a
-component the friction does not couple: backward error 1e-14, measure 1e-19). Its "error" against
-the full solver, 4e-10 (1e-14 relative), is the full solver's own round-off (its eigenvalues were
-within 2.3e-12 relative of Rayleigh-quotient-refined ones on the coarse brake), so its ratio
-(1.9e-11 instead of the 1e-6 or more of every other mode) set :math:`\kappa`, the estimate came
-out 1e3-1e5 times too large on lightly damped stable modes, and the control accepted 0 of 6
-realisations. Pairs closer than :data:`~oracle.rom.effectivity.LOO_NOISE_FLOOR` (1e-11) :math:`|\lambda|` are now left out
-(test: a decoupled oscillator added to the chain model).
+**Why pairs at round-off distance are left out of the leave-one-out.** Taken over every paired
+mode, the minimum includes modes the basis holds exactly (default mesh with the homogenised ring:
+7695 Hz, a mode of a component the friction does not couple, backward error 1e-14, measure 1e-19).
+Their "error" against the full solver, 4e-10 (1e-14 relative), is the full solver's own round-off
+(its eigenvalues are within 2.3e-12 relative of Rayleigh-quotient-refined ones on the coarse
+brake), so their ratio (1.9e-11 instead of the 1e-6 or more of every other mode) would set
+:math:`\kappa` 1e4 times too small: the estimate came out 1e3-1e5 times too large on lightly damped
+stable modes, and the control accepted 0 of 6 realisations. So pairs closer than
+:data:`~oracle.rom.effectivity.LOO_NOISE_FLOOR` (1e-11) :math:`|\lambda|` are left out (test: a
+decoupled oscillator added to the chain model).
 
 **Why the backward error alone missed a 9.7 % real-part error** (``benchmarks/rom_speed.py``, coarse
 brake, held-out sample 2, the 2531 Hz pair): the mode was unstable by only 3.2 1/s (flutter pair
@@ -95,13 +96,13 @@ rejected one had a 3373 Hz mode of growth rate 3.76 1/s estimated 4.21 1/s off. 
 points, 6 samples, ``rom_speed_default_unstable_scaled.json``): effectivity 0.22 (of the product,
 with the round-off pairs left out, 1.2e-6; with them 1.9e-11 on the homogenised ring), the
 estimate at least 1.90 times every true error above the reference's round-off, 6 of 6 accepted
-(0 of 6 on the homogenised ring before the round-off floor; the product estimator with the floor
+(on the homogenised ring without the round-off floor 0 of 6; the product estimator with the floor
 also 6 of 6), frequency error <= 5.6e-5, real-part error of the unstable mode 1.5e-4, ROM 0.14 s
 against 48 s for the full solver. ``tests/test_rom.py`` checks coverage and
 rejection on held-out points with a 6-point and deliberately weak 3- and 2-point bases (slow) and on the
 chain model. With the lumped calliper and bracket as rigid bodies, a basis of band vectors alone
-carried spurious Ritz values in the band (no exact eigenvalue near them), which the control
-rejected as it should; the nominal modes below the band in the basis removed them
+carries spurious Ritz values in the band (no exact eigenvalue near them), which the control
+rejects as it should; the nominal modes below the band, also in the basis, remove them
 (:func:`oracle.rom.basis.modes_below`).
 With ``control="bound"`` a mode is accepted when :math:`\epsilon \le f_{tol}\Im\tilde\lambda` and,
 if it may be unstable, :math:`\epsilon \le r_{tol}\max(|\Re\tilde\lambda|, \phi|\tilde\lambda|)`

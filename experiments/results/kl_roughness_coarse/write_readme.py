@@ -51,14 +51,14 @@ def main() -> None:
     fits = {k: json.loads((HERE / f"fit_kl_coulomb_{k}.json").read_text())
             for k in ("pce", "classified") if (HERE / f"fit_kl_coulomb_{k}.json").is_file()}
     t = summ["timings_s"]
-    workers = summ.get("workers", 2)  # summaries before 2026-12-19 do not say; those runs used 2
+    workers = summ.get("workers", 2)  # a summary without "workers" comes from a run with 2
     n_in = 4 + 2 * summ["kl_terms_per_pad"]
     energy = summ["kl_energy_fraction_per_pad"]
     energy_s = f"{energy[0]:.3f}" if isinstance(energy, list) else str(energy)
     L = [
         "# The paper's Coulomb study with correlated (KL) lining roughness, surrogates validated by direct MC",
         "",
-        "Made by `experiments/kl_roughness_study.py` (issue 6):",
+        "Made by `experiments/kl_roughness_study.py`:",
         "",
         f"    python experiments/kl_roughness_study.py --level {summ['level']} --n {summ['n_train']} --mc {summ['n_mc']} "
         f"--workers {workers} \\",
