@@ -79,7 +79,8 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
         text = re.sub(r"^seed = \d+", f"seed = {int(seed)}", text, count=1, flags=re.M)
     if design is not None:
         text = re.sub(r'(\[design\]\n)method = "[a-z]+"\noptimization = "[a-z-]+"', rf'\1method = "{design}"', text)
-    text = text.replace('[oracle]\nname = "fe_brake"\n', f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
+    text = text.replace('[oracle]\nname = "fe_brake"\n',
+                        f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
     head = (f"# Derived by experiments/paper_study.py from uqbrake/data/{SPECS[law]}: level {level}, basis "
             f"{basis}, n = {n}{', design ' + design if design else ''}.\n")
     folder.mkdir(parents=True, exist_ok=True)
