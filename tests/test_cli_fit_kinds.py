@@ -163,11 +163,11 @@ def test_salib_entry_per_input_and_groups_of_an_additive_model():
     """f = x0 + 2 x1 + x2 on U(0, 1)^3: S1 = ST = (1, 4, 1) / 6, the group {x1, x2} 5/6."""
     from types import SimpleNamespace
 
-    from uqbrake.analysis.family_fit import _salib_entry
+    from uqbrake.analysis.family_fit import salib_entry
 
     model = SimpleNamespace(predict=lambda X: X[:, 0] + 2 * X[:, 1] + X[:, 2])
     names = ["x0", "x1", "x2"]
-    out = _salib_entry(model, [stats.uniform()] * 3, names, {"g": ["x1", "x2"]}, seed=0, n_base=2**12,
+    out = salib_entry(model, [stats.uniform()] * 3, names, {"g": ["x1", "x2"]}, seed=0, n_base=2**12,
                        confidence=0.95)
     ref = dict(zip(names, np.array([1, 4, 1]) / 6, strict=True))
     for nm in names:

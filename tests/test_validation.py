@@ -77,12 +77,12 @@ def test_table_and_plot_are_written(validated):
 
 
 def test_absent_realisations_count_as_stable_in_direct_mc():
-    from uqbrake.analysis.validation import _mc_occurrence
+    from uqbrake.analysis.validation import mc_occurrence
 
     ids = tuple(f"mc:{i}" for i in range(10))
     rows = pd.DataFrame({"realisation": ["mc:0", "mc:1", "mc:2", "mc:3", "train:0"], "family": [4, 4, 4, 4, 4],
                          "unstable": [True, True, False, True, True], "frequency_hz": [100.0, 102, 104, 106, 1]})
-    p, (lo, hi), n_present, freq = _mc_occurrence(rows, SimpleNamespace(ids=ids, n=10), 4, 0.95)
+    p, (lo, hi), n_present, freq = mc_occurrence(rows, SimpleNamespace(ids=ids, n=10), 4, 0.95)
     assert (p, n_present, freq) == (0.3, 4, 103.0)
     assert 0 < lo < 0.3 < hi < 1
 

@@ -22,6 +22,7 @@ speed) [m/s]. Missing ones take the spec's nominal values. Same inputs give the 
 from __future__ import annotations
 
 import time
+from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
@@ -54,9 +55,9 @@ BASES = ("realisation", "nominal", "static", "static2")
 
 #: parameter names a realisation accepts
 PARAMETERS = ("mu_c", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "E_x", "E_z", "G_xz", "pressure", "speed")
-#: friction parameter names of each law
-FRICTION_LAWS = {"coulomb": ("mu_c",), "velocity": ("mu_s", "mu_k", "v_s"),
-                 "lugre": ("mu_c", "mu_s", "v_s", "sigma0", "sigma1", "sigma2")}
+#: friction parameter names of each law: :data:`oracle.friction.LAW_PARAMETERS`, with LuGre's
+#: optional damping coefficients ``sigma1``, ``sigma2`` (default 0) completed here
+FRICTION_LAWS = MappingProxyType({**fr.LAW_PARAMETERS, "lugre": (*fr.LAW_PARAMETERS["lugre"], "sigma1", "sigma2")})
 
 
 def resolve_parameters(model: BrakeModel, params: Mapping[str, float] | None) -> dict:

@@ -53,7 +53,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["KINDS", "INDICATOR_OF", "family_training_set", "fit_family_entry", "prefix_study", "make_surrogate"]
+__all__ = ["KINDS", "INDICATOR_OF", "family_training_set", "fit_family_entry", "prefix_study", "make_surrogate",
+           "salib_entry"]
 
 #: Surrogate kinds of :func:`fit_family_entry`.
 KINDS = ("pce", "gp", "classified")
@@ -168,7 +169,7 @@ def _salib_indices(predict, marginals, names, groups, seed, n_base, confidence, 
     return out
 
 
-def _salib_entry(model, marginals, names, groups, seed, n_base, confidence, kind=None):
+def salib_entry(model, marginals, names, groups, seed, n_base, confidence, kind=None):
     """SALib Sobol indices of the growth rate ``model.predict`` and, for ``kind`` in
     :data:`INDICATOR_OF`, of the instability indicator under ``"indicator"`` (with ``of`` saying
     what it is of; ``reason`` instead of indices where it is constant over the SALib sample)."""
@@ -263,7 +264,7 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     if kind != "classified":  # fitted where present: presence from the store
         pr = presence_scaled(pr, n_train, study.n)
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
-    sob = _salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence, kind) if sobol else {}
+    sob = salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence, kind) if sobol else {}
     return {"family": int(family), "law": study.law, "kind": kind, "n_train": n_train, "n": study.n,
             "q2_loo": q2, "q2_method": q2_method, "degree": None,
             "p_unstable": float(count_probability(int(unstable.sum()), study.n, confidence=confidence).p[0]),

@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 
-__all__ = ["FamilyValidation", "ValidationResult", "validate_surrogates", "validation_markdown", "DEFAULT_SIZES"]
+__all__ = ["FamilyValidation", "ValidationResult", "validate_surrogates", "validation_markdown", "mc_occurrence",
+           "DEFAULT_SIZES"]
 
 #: Training sizes of the convergence study.
 DEFAULT_SIZES = (25, 50, 100, 200)
@@ -144,7 +145,7 @@ class ValidationResult:
                 "skipped": [dict(s) for s in self.skipped]}
 
 
-def _mc_occurrence(rows, mc_study, family, confidence):
+def mc_occurrence(rows, mc_study, family, confidence):
     """Direct MC occurrence of ``family`` in ``mc_study`` (absent = stable): ``(p, (lo, hi)
     Clopper–Pearson, realisations where present, median frequency [Hz])``."""
     from uqbrake.stats.probability import count_probability
@@ -234,7 +235,7 @@ def _validate_kind(surrogate, train, mc, rows, spec, fams, sizes, law, confidenc
 
     out, skipped = [], []
     for fam in fams:
-        p_mc, ci_mc, n_mc_present, freq = _mc_occurrence(rows, mc, fam, confidence)
+        p_mc, ci_mc, n_mc_present, freq = mc_occurrence(rows, mc, fam, confidence)
         full = fit_family_entry(train, rows, spec, fam, surrogate, sobol=False, **opts)
         if isinstance(full, str):
             skipped.append({"family": fam, "reason": full, "p_mc": p_mc, "p_mc_ci": list(ci_mc)})

@@ -35,6 +35,15 @@ def _torch():
     return sys.modules.get("torch")
 
 
+def _set_env_and_torch(n: int) -> None:
+    """The part both entry points share: :data:`THREAD_ENV_VARS` and torch's intra-op pool set to ``n``."""
+    for var in THREAD_ENV_VARS:
+        os.environ[var] = str(n)
+    torch = _torch()
+    if torch is not None:
+        torch.set_num_threads(n)
+
+
 def pin_blas_threads(n: int = 1) -> None:
     """Limit the BLAS/OpenMP pools of this process (and of children it starts) to ``n`` threads, for good.
 
@@ -54,14 +63,10 @@ def pin_blas_threads(n: int = 1) -> None:
         ``n < 1``.
     """
     n = _check(n)
-    for var in THREAD_ENV_VARS:
-        os.environ[var] = str(n)
     from threadpoolctl import threadpool_limits
 
+    _set_env_and_torch(n)
     threadpool_limits(limits=n)
-    torch = _torch()
-    if torch is not None:
-        torch.set_num_threads(n)
 
 
 @contextmanager
@@ -91,10 +96,7 @@ def blas_threads(n: int = 1) -> Iterator[None]:
     torch = _torch()
     torch_threads = torch.get_num_threads() if torch is not None else None
     try:
-        for var in THREAD_ENV_VARS:
-            os.environ[var] = str(n)
-        if torch is not None:
-            torch.set_num_threads(n)
+        _set_env_and_torch(n)
         with threadpool_limits(limits=n):
             yield
     finally:
