@@ -78,9 +78,10 @@ def read_study(root, law: str | None = None) -> StudyRealisations:
     Raises
     ------
     uqbrake.run.store.StoreError
-        Not a store, no finished realisation, or realisations stored without mode shapes.
+        Not a store, no finished realisation, realisations stored without mode shapes, or a damaged
+        record (the message names it and the command that repairs the store).
     """
-    from uqbrake.run.store import RealisationRecord, RunStore, StoreError
+    from uqbrake.run.store import RunStore, StoreError
 
     store = RunStore.read(root)
     man = store.manifest()
@@ -91,7 +92,7 @@ def read_study(root, law: str | None = None) -> StudyRealisations:
     rows = design[design["key"].isin(done)].sort_values("index")
     if rows.empty:
         raise StoreError(f"{store.root} has no finished realisation yet (run it first)")
-    records = tuple(RealisationRecord.from_file(store.record_path(k)) for k in rows["key"])
+    records = tuple(store.read_records(list(rows["key"])))  # each checked: a damaged store is refused
     no_shapes = [r.index for r in records if r.n_modes and r.mode_shapes.shape[0] == 0]
     if no_shapes:
         raise StoreError(f"{store.root}: {len(no_shapes)} realisations (first index {no_shapes[0]}) keep no mode "

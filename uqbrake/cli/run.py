@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from uqbrake.cli import CLIError
 
@@ -17,7 +18,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="run a study into a resumable store (local processes or Dask)",
         description="Run every realisation of a study spec and store one record per realisation in "
                     "DIR. Re-running the same command resumes: finished records are kept, failed ones "
-                    "are tried again. Same seed, same records, whatever the backend or worker count.",
+                    "are tried again. Same seed, same records, whatever the backend or worker count. One run "
+                    "writes a store at a time (DIR/writer.lock); damaged records are moved to DIR/quarantine "
+                    "and computed again.",
     )
     p.add_argument("spec", help="study spec (TOML)")
     p.add_argument("--out", required=True, metavar="DIR", help="run store folder")
@@ -27,6 +30,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=None, help="sample size instead of the spec's study.n")
     p.add_argument("--retries", type=int, default=None, help="extra attempts per failing realisation")
     p.add_argument("--chunk-size", type=int, default=None, help="realisations per task (0: automatic)")
+    p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+                   help="wait this long for another run writing DIR to finish (default 0: refuse at once)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the run summary as JSON")
     p.set_defaults(func=run)
@@ -44,6 +49,8 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise CLIError(f"--{name} {v}: expected an integer >= 1")
+    if args.wait < 0:
+        raise CLIError(f"--wait {args.wait:g}: expected seconds >= 0")
     for name in ("retries", "chunk_size"):
         v = getattr(args, name)
         if v is not None and v < 0:
@@ -51,9 +58,16 @@ def run(args) -> int:
     try:
         spec = load_spec(args.spec)
         summary = run_study(spec, args.out, workers=args.workers, scheduler=args.scheduler, retries=args.retries,
-                            n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None)
+                            n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None,
+                            wait_s=args.wait)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from None
+    if summary.stale_lock:
+        print(f"uqbrake: note: took over {summary.store}/writer.lock from {summary.stale_lock}, which ended "
+              f"without releasing it", file=sys.stderr)
+    for q in summary.quarantined:
+        print(f"uqbrake: note: damaged record {q['name']} ({q['reason']}) moved to {summary.store}/quarantine "
+              f"and computed again", file=sys.stderr)
     if args.json:
         print(json.dumps(summary.to_dict(), indent=2))
     else:

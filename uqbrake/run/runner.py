@@ -19,6 +19,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -26,16 +27,19 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
+from uqbrake.errors import UqbrakeError
 from uqbrake.inputs.design import map_to_inputs, unit_design
 from uqbrake.oracles import build_oracle
+from uqbrake.run.lock import WriterLock
 from uqbrake.run.store import RealisationRecord, RunStore, jsonable, record_key
 from uqbrake.run.threads import blas_threads, pin_blas_threads
 
-__all__ = ["RunSummary", "design_table", "run_study", "run_chunk", "realisation_seeds"]
+__all__ = ["RunSummary", "SchedulerUnavailable", "design_table", "run_study", "run_chunk", "realisation_seeds"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,11 @@ class RunSummary:
         Wall time of the call [s].
     backend : str
         ``"in-process"``, ``"process-pool(N)"`` or ``"dask"``.
+    quarantined : tuple of dict
+        Damaged record files this call moved to the store's ``quarantine/`` folder and computed
+        again: ``{name, reason}`` each.
+    stale_lock : str or None
+        The earlier writer whose lock entry this call found left behind (it had died), if any.
     """
 
     store: str
@@ -68,6 +77,8 @@ class RunSummary:
     n_skipped: int
     wall_s: float
     backend: str
+    quarantined: tuple = ()
+    stale_lock: str | None = None
 
     def to_dict(self) -> dict:
         """The fields as a JSON-ready dictionary (the ``last_run`` entry of the store's manifest)."""
@@ -270,8 +281,15 @@ def run_study(
     progress: bool | None = None,
     retry_failed: bool = True,
     on_record: Callable[[RealisationRecord], None] | None = None,
+    wait_s: float = 0.0,
 ) -> RunSummary:
     """Run (or resume) ``spec`` into the store at ``out``.
+
+    The store's writer lock is held for the whole call (:class:`~uqbrake.run.lock.WriterLock`);
+    every stored record is checked against its SHA-256 first, and damaged ones are moved to the
+    store's quarantine and computed again (:meth:`~uqbrake.run.store.RunStore.heal`; the run
+    reads all records anyway to build ``results.parquet``). Nothing is created before the spec, the output
+    folder and the Dask scheduler (when given as an address) have been checked.
 
     Parameters
     ----------
@@ -294,22 +312,57 @@ def run_study(
         Run realisations recorded as failed again.
     on_record : callable, optional
         Called with each record after it is written (for tests and monitors).
+    wait_s : float
+        Seconds to wait for another writer of the same store to finish (default 0: refuse at once).
 
     Returns
     -------
     RunSummary
+
+    Raises
+    ------
+    StoreBusy
+        Another process writes the store.
+    StoreError
+        The store holds another study, or ``out`` cannot be a store.
+    SchedulerUnavailable
+        No Dask scheduler answers at ``scheduler``.
     """
     t0 = time.perf_counter()
     if n is not None:
         spec = spec.with_n(n)
     workers = int(workers or spec.run.workers)
-    retries = spec.run.retries if retries is None else int(retries)
     scheduler = scheduler if scheduler is not None else spec.run.scheduler
+    oracle = build_oracle(spec)
+    root = _store_folder(out)
+    client, own_client = _dask_client(scheduler) if scheduler is not None else (None, False)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        with WriterLock(root, wait_s=wait_s) as lock:
+            summary = _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed,
+                                  on_record, lock)
+    finally:
+        if own_client:
+            client.close()
+    return dataclasses.replace(summary, wall_s=time.perf_counter() - t0)
+
+
+def _store_folder(out) -> Path:
+    """``out`` as a path, refused when it cannot become a store (see :func:`check_out_folder`)."""
+    from uqbrake.run.preflight import check_out_folder
+
+    return check_out_folder(out)
+
+
+def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed, on_record,
+                lock) -> RunSummary:
+    """:func:`run_study` once the store's writer lock is held."""
+    retries = spec.run.retries if retries is None else int(retries)
     chunk_size = spec.run.chunk_size if chunk_size is None else int(chunk_size)
     keep_shapes = spec.output.mode_shapes
 
-    oracle = build_oracle(spec)
-    store = RunStore.open(out, spec)
+    store = RunStore.open(root, spec)
+    healed = store.heal(deep=True)
     if hasattr(oracle, "bind_store"):  # e.g. fe_brake_rom keeps its trained basis in the store
         oracle = oracle.bind_store(store.root)
     design = design_table(spec, oracle)
@@ -332,10 +385,10 @@ def run_study(
 
     backend = "in-process"
     try:
-        if scheduler is not None:
+        if client is not None:
             backend = "dask"
             with blas_threads(1):  # for workers in this process; restored on exit
-                _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take)
+                _run_dask(client, oracle, todo, chunk_size, retries, keep_shapes, take)
         elif workers > 1 and len(todo) > 1:
             backend = f"process-pool({workers})"
             _run_pool(workers, oracle, todo, chunk_size, retries, keep_shapes, take)
@@ -349,8 +402,9 @@ def run_study(
     store.build_results(cache)
     st = store.status(max_failures=0)
     summary = RunSummary(store=str(store.root), n_design=spec.n, n_computed=len(todo), n_done=st["n_done"],
-                         n_failed=st["n_failed"], n_skipped=n_skipped, wall_s=time.perf_counter() - t0,
-                         backend=backend)
+                         n_failed=st["n_failed"], n_skipped=n_skipped, wall_s=0.0, backend=backend,
+                         quarantined=tuple({"name": d.name, "reason": d.reason} for d in healed),
+                         stale_lock=None if lock.stale is None else lock.stale.describe())
     man = store.manifest()
     man["last_run"] = summary.to_dict()
     store.write_manifest(man)
@@ -394,28 +448,49 @@ def _auto_chunk(n_todo: int, n_workers: int) -> int:
     return max(1, min(256, math.ceil(n_todo / (4 * max(1, n_workers)))))
 
 
-def _run_dask(scheduler, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
+class SchedulerUnavailable(UqbrakeError):
+    """No Dask scheduler answers at the given address."""
+
+
+def _dask_client(scheduler, timeout_s: float = 10.0):
+    """``(client, own)``: ``scheduler`` itself when it is a ``distributed.Client``, else a new
+    client connected to the address (``own``: the caller closes it).
+
+    Raises
+    ------
+    SchedulerUnavailable
+        The address is malformed or nothing answers within ``timeout_s``.
+    """
     from distributed import Client
+
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    from uqbrake.run.preflight import check_scheduler
+
+    address = check_scheduler(scheduler, timeout_s=min(timeout_s, 3.0))
+    try:
+        return Client(address, timeout=f"{timeout_s:g}s"), True
+    except (OSError, TimeoutError) as exc:
+        raise SchedulerUnavailable(f"--scheduler {address}: no Dask scheduler answered within {timeout_s:g} s "
+                                   f"({type(exc).__name__}: {exc})") from None
+
+
+def _run_dask(client, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
+    """``todo`` as tasks on the Dask ``client``'s cluster."""
     from distributed import as_completed as dask_as_completed
 
-    own = not isinstance(scheduler, Client)
-    client = Client(scheduler) if own else scheduler
+    if not todo:
+        return
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), n_workers))
+    # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
+    task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes,
+                             parent_pid=os.getpid())
+    futures = client.map(task, chunks, pure=False)
+    by_key = {f.key: c for f, c in zip(futures, chunks, strict=True)}
     try:
-        if not todo:
-            return
-        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-        chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), n_workers))
-        # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
-        task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes,
-                                 parent_pid=os.getpid())
-        futures = client.map(task, chunks, pure=False)
-        by_key = {f.key: c for f, c in zip(futures, chunks, strict=True)}
-        try:
-            for fut in dask_as_completed(futures):
-                take(_chunk_result(fut, by_key[fut.key]))
-        except BaseException:
-            client.cancel(futures)
-            raise
-    finally:
-        if own:
-            client.close()
+        for fut in dask_as_completed(futures):
+            take(_chunk_result(fut, by_key[fut.key]))
+    except BaseException:
+        client.cancel(futures)
+        raise

@@ -1,20 +1,38 @@
-"""The run store: one directory per study, append-only, resumable.
+"""The run store: one directory per study, append-only, resumable, self-checking.
 
 Layout::
 
     DIR/spec.toml            the spec as given (its text), for the record
-    DIR/manifest.json        study name, spec hash, study hash (spec without n), n_design, times
+    DIR/manifest.json        study name, spec hash, study hash (spec without n), n_design, times,
+                             records moved to quarantine
     DIR/design.parquet       the inputs: index, key, seed spawn key, one column per parameter
     DIR/records/KEY.npz      one finished realisation (RealisationRecord), or
     DIR/records/KEY.failed.npz   one failed realisation, with its error message
+    DIR/ledger.jsonl         size and SHA-256 of every record file (:mod:`uqbrake.run.ledger`)
+    DIR/writer.lock          the one writer's lock (:mod:`uqbrake.run.lock`)
+    DIR/quarantine/          damaged record files moved aside by a writer, never read again
     DIR/results.parquet      one row per finished realisation per mode, built from the records
 
 ``KEY`` is a hash of (oracle spec, parameters, and the realisation's seed when the oracle draws
-random numbers), see :func:`record_key`. Every file is written to a temporary name in the same
-folder and moved into place with :func:`os.replace`, which is atomic on POSIX file systems: a run
-killed at any instant leaves each record either complete or absent (stray temporaries are removed
-when the store is next opened). Files are not fsync'ed: a power cut, unlike a killed process, may
-lose the last records written.
+random numbers), see :func:`record_key`.
+
+Guarantees:
+
+* **Atomic records.** Every file is written to a temporary name in the same folder and moved
+  into place with :func:`os.replace`, which is atomic on POSIX file systems: a run killed at any
+  instant leaves each record either complete or absent (stray temporaries are removed when a
+  writer next opens the store).
+* **Checksums.** A record's ledger line (size, SHA-256) is appended before the record is moved
+  into place. Readers check every record they use against it (:meth:`RunStore.read_records`) and
+  refuse a damaged store naming the record and the command that repairs it; a writer moves
+  damaged records to ``quarantine/`` and computes them again (:meth:`RunStore.heal`).
+* **One writer.** Writers hold ``writer.lock`` (:class:`~uqbrake.run.lock.WriterLock`); readers
+  need no lock: records are immutable once in place, and the design and manifest are replaced
+  atomically, so a reader sees a consistent snapshot.
+* **Resume.** Records are found by key, so a rerun computes only what is missing.
+
+Files are not fsync'ed: a power cut, unlike a killed process, may lose the last records written
+(their ledger lines without files: they are simply computed again).
 """
 
 from __future__ import annotations
@@ -24,16 +42,19 @@ import io
 import json
 import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping
 
 import numpy as np
 
 from uqbrake.errors import UqbrakeError
+from uqbrake.run.integrity import DamagedRecord, RecordDamage, check_file, key_of, load_checked
+from uqbrake.run.ledger import LEDGER_NAME, RecordSum, append_sums, read_ledger, repair_tail, rewrite_ledger
+from uqbrake.run.record import RECORD_FORMAT, RECORD_STATUSES, RealisationRecord, json_default, jsonable, record_key
 
 __all__ = [
     "RealisationRecord",
+    "RecordDamage",
     "RunStore",
     "StoreError",
     "record_key",
@@ -41,206 +62,15 @@ __all__ = [
     "RECORD_STATUSES",
 ]
 
-#: Allowed values of :attr:`RealisationRecord.status`.
-RECORD_STATUSES = ("done", "failed")
+#: Version of the store layout (2: with the checksum ledger and the writer lock).
+STORE_FORMAT = 2
 
-_FORMAT = 1
+#: The quarantine folder's name inside a store.
+QUARANTINE = "quarantine"
 
 
 class StoreError(UqbrakeError):
     """A run store that does not belong to the given study, or is damaged."""
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (set, frozenset, tuple)):
-        return list(o)
-    if isinstance(o, complex):
-        return [o.real, o.imag]
-    return str(o)
-
-
-def jsonable(obj):
-    """``obj`` with NumPy scalars and arrays, tuples, sets and complex numbers turned into JSON types,
-    as the store writes them (anything else unknown becomes its ``str``).
-
-    Parameters
-    ----------
-    obj : JSON-like
-        E.g. an oracle's diagnostics dictionary.
-
-    Returns
-    -------
-    dict, list, str, int, float, bool or None
-        The value read back from its JSON text.
-    """
-    return json.loads(json.dumps(obj, default=_json_default))
-
-
-def _canon_json(obj) -> str:
-    return json.dumps(obj, sort_keys=True, default=_json_default, allow_nan=True)
-
-
-def record_key(oracle_dict: Mapping, params: Mapping[str, float], seed: tuple | None = None) -> str:
-    """Content key of one realisation: SHA-256 (first 32 hex digits) of the oracle spec, the
-    parameters (exact, as ``float.hex``) and, for oracles that draw random numbers, the seed
-    ``(entropy, spawn_key)``."""
-    payload = {
-        "oracle": oracle_dict,
-        "params": {k: float(v).hex() for k, v in sorted(params.items())},
-        "seed": None if seed is None else [int(seed[0]), [int(s) for s in seed[1]]],
-    }
-    return hashlib.sha256(_canon_json(payload).encode()).hexdigest()[:32]
-
-
-def _frozen(a, dtype) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
-
-
-@dataclass(frozen=True)
-class RealisationRecord:
-    """One realisation of a study: its inputs, outcome and provenance.
-
-    Parameters
-    ----------
-    key : str
-        Content key (:func:`record_key`), also the file name.
-    index : int
-        Row of the design that asked for it.
-    params : dict[str, float]
-        All parameters passed to the oracle (fixed and uncertain).
-    seed_entropy : int
-    spawn_key : tuple of int
-        ``numpy.random.SeedSequence(seed_entropy, spawn_key=spawn_key)`` is the realisation's seed.
-    status : {"done", "failed"}
-    error : str or None
-        ``"ExceptionType: message"`` of the last attempt when failed.
-    attempts : int
-        Oracle calls made (1 + retries used).
-    eigenvalues : ndarray of complex, shape (n_modes,) [1/s + i rad/s]
-    residuals : ndarray of float, shape (n_modes,)
-    mode_shapes : ndarray of complex, shape (n_obs, n_modes)
-        ``n_obs = 0`` when the study keeps no mode shapes.
-    observation_dofs : ndarray of int, shape (n_obs,), or None (all DOFs)
-    method : str or None
-        CEA method of the result.
-    unstable_tol : float
-        Instability tolerance of the result (``sigma > tol |lambda|``).
-    diagnostics : dict
-        Deterministic solver facts (JSON-able).
-    timings : dict
-        Wall-clock figures [s]; the only fields that differ between identical runs, so they are
-        left out of :meth:`fingerprint`.
-    oracle_version : str
-    """
-
-    key: str
-    index: int
-    params: dict
-    seed_entropy: int
-    spawn_key: tuple
-    status: str
-    error: str | None = None
-    attempts: int = 1
-    eigenvalues: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
-    residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    mode_shapes: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), complex))
-    observation_dofs: np.ndarray | None = None
-    method: str | None = None
-    unstable_tol: float = 0.0
-    diagnostics: dict = field(default_factory=dict)
-    timings: dict = field(default_factory=dict)
-    oracle_version: str = ""
-
-    def __post_init__(self):
-        if not (isinstance(self.key, str) and len(self.key) == 32 and all(c in "0123456789abcdef" for c in self.key)):
-            raise ValueError(f"key must be 32 lower-case hex digits, got {self.key!r}")
-        if self.status not in RECORD_STATUSES:
-            raise ValueError(f"status must be one of {RECORD_STATUSES}, got {self.status!r}")
-        if self.status == "failed" and not self.error:
-            raise ValueError("a failed record needs its error message")
-        if self.attempts < 1:
-            raise ValueError(f"attempts must be >= 1, got {self.attempts}")
-        lam = _frozen(self.eigenvalues, complex).reshape(-1)
-        res = _frozen(self.residuals, float).reshape(-1)
-        shapes = _frozen(self.mode_shapes, complex)
-        if shapes.ndim != 2 or shapes.shape[1] != lam.size:
-            shapes = shapes.reshape(0, lam.size) if shapes.size == 0 else shapes
-        if shapes.ndim != 2 or shapes.shape[1] != lam.size:
-            raise ValueError(f"mode_shapes must have shape (n_obs, {lam.size}), got {shapes.shape}")
-        if res.size != lam.size:
-            raise ValueError(f"residuals has {res.size} entries for {lam.size} eigenvalues")
-        obs = self.observation_dofs
-        if obs is not None:
-            obs = _frozen(obs, np.int64).reshape(-1)
-        object.__setattr__(self, "index", int(self.index))
-        object.__setattr__(self, "seed_entropy", int(self.seed_entropy))
-        object.__setattr__(self, "spawn_key", tuple(int(s) for s in self.spawn_key))
-        object.__setattr__(self, "params", {k: float(v) for k, v in self.params.items()})
-        object.__setattr__(self, "eigenvalues", lam)
-        object.__setattr__(self, "residuals", res)
-        object.__setattr__(self, "mode_shapes", shapes)
-        object.__setattr__(self, "observation_dofs", obs)
-
-    @property
-    def n_modes(self) -> int:
-        return int(self.eigenvalues.size)
-
-    @property
-    def unstable(self) -> np.ndarray:
-        """Boolean mask :math:`\\sigma > \\tau|\\lambda|`, shape (n_modes,)."""
-        return self.eigenvalues.real > self.unstable_tol * np.abs(self.eigenvalues)
-
-    def _meta(self, with_timings: bool = True) -> dict:
-        meta = {
-            "format": _FORMAT, "key": self.key, "index": self.index, "params": self.params,
-            "seed_entropy": self.seed_entropy, "spawn_key": list(self.spawn_key), "status": self.status,
-            "error": self.error, "attempts": self.attempts, "method": self.method,
-            "unstable_tol": self.unstable_tol, "diagnostics": self.diagnostics,
-            "oracle_version": self.oracle_version,
-        }
-        if with_timings:
-            meta["timings"] = self.timings
-        return meta
-
-    def fingerprint(self) -> str:
-        """SHA-256 of everything but :attr:`timings` (bitwise for arrays): equal fingerprints
-        mean bit-identical records."""
-        h = hashlib.sha256(_canon_json(self._meta(with_timings=False)).encode())
-        for a in (self.eigenvalues, self.residuals, self.mode_shapes):
-            h.update(str(a.shape).encode())
-            h.update(np.ascontiguousarray(a).tobytes())
-        h.update(b"none" if self.observation_dofs is None else self.observation_dofs.tobytes())
-        return h.hexdigest()
-
-    def to_bytes(self) -> bytes:
-        """The record as an uncompressed ``.npz`` archive (arrays + one JSON ``meta`` entry)."""
-        buf = io.BytesIO()
-        arrays = {"eigenvalues": self.eigenvalues, "residuals": self.residuals, "mode_shapes": self.mode_shapes,
-                  "meta": np.array(_canon_json(self._meta()))}
-        if self.observation_dofs is not None:
-            arrays["observation_dofs"] = self.observation_dofs
-        np.savez(buf, **arrays)
-        return buf.getvalue()
-
-    @classmethod
-    def from_file(cls, path) -> "RealisationRecord":
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"][()]))
-            obs = z["observation_dofs"] if "observation_dofs" in z.files else None
-            return cls(
-                key=meta["key"], index=meta["index"], params=meta["params"], seed_entropy=meta["seed_entropy"],
-                spawn_key=tuple(meta["spawn_key"]), status=meta["status"], error=meta["error"],
-                attempts=meta["attempts"], eigenvalues=z["eigenvalues"], residuals=z["residuals"],
-                mode_shapes=z["mode_shapes"], observation_dofs=obs, method=meta["method"],
-                unstable_tol=meta["unstable_tol"], diagnostics=meta["diagnostics"],
-                timings=meta.get("timings", {}), oracle_version=meta["oracle_version"],
-            )
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -304,7 +134,8 @@ class RunStore:
         from uqbrake.version import __version__
 
         man.update({
-            "format": _FORMAT, "study": spec.name, "spec_hash": spec.hash, "study_hash": study_hash,
+            "format": STORE_FORMAT, "record_format": RECORD_FORMAT, "study": spec.name, "spec_hash": spec.hash,
+            "study_hash": study_hash,
             "n_design": spec.n, "seed": spec.seed, "oracle": spec.oracle.name,
             "design_method": spec.design.method, "parameters": list(spec.parameters),
             "spec_source": _absolute_if_file(spec.source_path), "uqbrake_version": __version__,
@@ -337,11 +168,22 @@ class RunStore:
 
     # --- manifest and design ------------------------------------------------------------------
     def manifest(self) -> dict:
-        return json.loads((self.root / "manifest.json").read_text())
+        """The manifest's entries; ``StoreError`` (one line) when it is missing or damaged."""
+        path = self.root / "manifest.json"
+        try:
+            man = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise StoreError(f"{self.root} is not a run store (no manifest.json)") from None
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise StoreError(f"{path} is damaged ({type(exc).__name__}: {exc}); a writer replaces it atomically, so "
+                             f"something else changed it: restore it from a backup or start a new store") from None
+        if not isinstance(man, dict):
+            raise StoreError(f"{path} is damaged: expected a JSON object, found {type(man).__name__}")
+        return man
 
     def write_manifest(self, man: Mapping) -> None:
         man = dict(man, updated_utc=_utc())
-        _atomic_write(self.root / "manifest.json", (json.dumps(man, indent=2, default=_json_default) + "\n").encode())
+        _atomic_write(self.root / "manifest.json", (json.dumps(man, indent=2, default=json_default) + "\n").encode())
 
     def write_design(self, design) -> None:
         """Write the design table (a pandas DataFrame) atomically as ``design.parquet``."""
@@ -356,7 +198,11 @@ class RunStore:
         path = self.root / "design.parquet"
         if not path.is_file():
             raise StoreError(f"{self.root} has no design.parquet yet")
-        return pd.read_parquet(path)
+        try:
+            return pd.read_parquet(path)
+        except Exception as exc:  # pyarrow's errors have no common base we could name here
+            raise StoreError(f"{path} is damaged ({type(exc).__name__}: {exc}); rerun the study's `uqbrake run` to "
+                             f"write it again ({self.repair_command()})") from None
 
     # --- records ------------------------------------------------------------------------------
     def record_path(self, key: str, status: str = "done") -> Path:
@@ -365,48 +211,185 @@ class RunStore:
     def record_keys(self) -> tuple[set, set]:
         """Keys of finished and of failed records, from the file names alone."""
         done, failed = set(), set()
-        if not self.records_dir.is_dir():
-            return done, failed
-        for name in os.listdir(self.records_dir):
-            if name.startswith(".") or not name.endswith(".npz"):
-                continue
-            if name.endswith(".failed.npz"):
-                failed.add(name[: -len(".failed.npz")])
-            else:
-                done.add(name[: -len(".npz")])
+        for name in self._record_names():
+            (failed if name.endswith(".failed.npz") else done).add(key_of(name))
         return done, failed
 
+    def _record_names(self) -> list[str]:
+        if not self.records_dir.is_dir():
+            return []
+        return [n for n in os.listdir(self.records_dir) if not n.startswith(".") and n.endswith(".npz")]
+
+    def ledger(self) -> dict[str, RecordSum]:
+        """The ledger's latest :class:`~uqbrake.run.ledger.RecordSum` per record file name."""
+        return read_ledger(self.root)
+
     def write_record(self, rec: RealisationRecord, *, had_failed: bool = True) -> Path:
-        """Write ``rec`` atomically; a finished record replaces an earlier failure of the same key
-        (pass ``had_failed=False`` when the caller knows there is none, to save a system call)."""
+        """Write ``rec``: its ledger line first, then the file, atomically; a finished record
+        replaces an earlier failure of the same key (pass ``had_failed=False`` when the caller
+        knows there is none, to save a system call). Writer only."""
         path = self.record_path(rec.key, rec.status)
-        _atomic_write(path, rec.to_bytes())
+        data = rec.to_bytes()
+        append_sums(self.root, [RecordSum.of(path.name, data)])
+        _atomic_write(path, data)
         if rec.status == "done" and had_failed:
             self.record_path(rec.key, "failed").unlink(missing_ok=True)
         return path
 
-    def read_record(self, key: str) -> RealisationRecord:
-        """The record of ``key`` (finished if there is one, else failed); ``KeyError`` if none."""
+    def read_record(self, key: str, ledger: Mapping[str, RecordSum] | None = None) -> RealisationRecord:
+        """The record of ``key`` (finished if there is one, else failed), checked against the ledger.
+
+        Raises
+        ------
+        KeyError
+            No record of ``key``.
+        StoreError
+            The record is damaged (the message names it and the repair command).
+        """
+        sums = self.ledger() if ledger is None else ledger
         for status in ("done", "failed"):
             p = self.record_path(key, status)
-            if p.is_file():
-                return RealisationRecord.from_file(p)
+            try:
+                return load_checked(p, sums.get(p.name))
+            except FileNotFoundError:
+                continue
+            except DamagedRecord as exc:
+                raise self.damage_error([exc.damage]) from None
         raise KeyError(f"no record {key} in {self.records_dir}")
 
+    def read_records(self, keys: Iterable[str]) -> list[RealisationRecord]:
+        """The records of ``keys`` in that order, each checked against one snapshot of the ledger.
+
+        Raises
+        ------
+        KeyError
+            A key without a record.
+        StoreError
+            Any of them is damaged: the message names the first, counts all damaged records of
+            the store (a fast check) and gives the repair command.
+        """
+        names = set(self._record_names())  # listed before the ledger is read: every listed file has its line
+        sums = self.ledger()
+        out = []
+        for k in keys:
+            status = "done" if f"{k}.npz" in names else "failed" if f"{k}.failed.npz" in names else None
+            if status is None:
+                raise KeyError(f"no record {k} in {self.records_dir}")
+            p = self.record_path(k, status)
+            try:
+                out.append(load_checked(p, sums.get(p.name)))
+            except DamagedRecord as exc:
+                others = [d for d in self.verify() if d.name != exc.damage.name]
+                raise self.damage_error([exc.damage, *others]) from None
+        return out
+
     def iter_records(self, keys: Iterable[str] | None = None):
-        """Records of ``keys`` (default: all finished and failed), in sorted key order."""
+        """Records of ``keys`` (default: all finished and failed), in sorted key order, checked
+        (:meth:`read_records`)."""
         if keys is None:
             done, failed = self.record_keys()
             keys = done | failed
-        for k in sorted(keys):
-            yield self.read_record(k)
+        yield from self.read_records(sorted(keys))
 
     def design_records(self):
         """``(index, record or None)`` for every design row, in design order (``None``: not run)."""
         done, failed = self.record_keys()
         design = self.read_design()
+        have = [k for k in design["key"] if k in done or k in failed]
+        recs = dict(zip(have, self.read_records(have), strict=True))
         for index, key in zip(design["index"], design["key"], strict=True):
-            yield int(index), (self.read_record(key) if key in done or key in failed else None)
+            yield int(index), recs.get(key)
+
+    # --- integrity ----------------------------------------------------------------------------
+    def verify(self, *, deep: bool = False) -> list[RecordDamage]:
+        """Damaged record files, sorted by name (see :mod:`uqbrake.run.integrity` for the two depths).
+
+        Parameters
+        ----------
+        deep : bool
+            SHA-256 of every file (reads them all) instead of sizes.
+        """
+        names = self._record_names()
+        sums = self.ledger()
+        out = []
+        for name in sorted(names):
+            d = check_file(self.records_dir / name, sums.get(name), deep=deep)
+            if d is not None:
+                out.append(d)
+        return out
+
+    def repair_command(self) -> str:
+        """The ``uqbrake run`` command that heals this store (its spec file, or the store's copy)."""
+        man = self.manifest()
+        src = man.get("spec_source")
+        spec = src if src and Path(src).is_file() else str(self.root / "spec.toml")
+        return f"uqbrake run {spec} --out {self.root}"
+
+    def damage_error(self, damages: list[RecordDamage]) -> "StoreError":
+        """The one-line :class:`StoreError` for damaged records: the first (with its design row),
+        how many there are, and the repair command."""
+        first = damages[0]
+        row = self._design_row(first.key)
+        where = f" (design row {row})" if row is not None else ""
+        more = f"; {len(damages) - 1} more damaged" if len(damages) > 1 else ""
+        return StoreError(f"{self.root}: record {first.name}{where} is damaged: {first.reason}{more}. "
+                          f"Repair: {self.repair_command()} (moves damaged records to "
+                          f"{QUARANTINE}/ and computes them again)")
+
+    def _design_row(self, key: str) -> int | None:
+        try:
+            design = self.read_design()
+        except StoreError:
+            return None
+        rows = design.loc[design["key"] == key, "index"]
+        return int(rows.iloc[0]) if len(rows) else None
+
+    def heal(self, *, deep: bool = False) -> list[RecordDamage]:
+        """Writer only: move damaged record files to ``quarantine/`` and bring the ledger up to date.
+
+        The ledger is rewritten with one line per record file in place; a file without a line
+        (written before the ledger existed) that checks out gets one. Each quarantined file is
+        listed in the manifest (``quarantined``: name, reason, where it went, when).
+
+        Parameters
+        ----------
+        deep : bool
+            Check checksums, not only sizes (:meth:`verify`).
+
+        Returns
+        -------
+        list of RecordDamage
+            The files moved aside; their realisations are pending again.
+        """
+        repair_tail(self.root)
+        damaged = self.verify(deep=deep)
+        moved = []
+        for d in damaged:
+            moved.append({"name": d.name, "reason": d.reason, "moved_to": self._quarantine(d.name), "utc": _utc()})
+        sums = self.ledger()
+        fresh = {}
+        for name in self._record_names():
+            s = sums.get(name)
+            fresh[name] = s if s is not None else RecordSum.of(name, (self.records_dir / name).read_bytes())
+        if fresh != sums or not (self.root / LEDGER_NAME).is_file():
+            rewrite_ledger(self.root, fresh)
+        if moved:
+            man = self.manifest()
+            man["quarantined"] = [*man.get("quarantined", []), *moved]
+            self.write_manifest(man)
+        return damaged
+
+    def _quarantine(self, name: str) -> str:
+        qdir = self.root / QUARANTINE
+        qdir.mkdir(exist_ok=True)
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        target = qdir / f"{name}.{stamp}"
+        i = 1
+        while target.exists():
+            target = qdir / f"{name}.{stamp}.{i}"
+            i += 1
+        os.replace(self.records_dir / name, target)
+        return str(target.relative_to(self.root))
 
     # --- tables -------------------------------------------------------------------------------
     def build_results(self, cache: Mapping[str, RealisationRecord] | None = None):
@@ -425,13 +408,12 @@ class RunStore:
         cols: dict[str, list] = {k: [] for k in ("index", "key", "mode", "eig_real", "eig_imag", "freq_hz",
                                                   "damping_ratio", "unstable", "residual")}
         pcols: dict[str, list] = {p: [] for p in pnames}
-        cache = cache or {}
-        for idx, key, *pvals in design[["index", "key", *pnames]].itertuples(index=False):
-            if key not in done:
-                continue
-            rec = cache.get(key)
-            if rec is None or rec.status != "done":
-                rec = RealisationRecord.from_file(self.record_path(key))
+        cache = dict(cache or {})
+        rows = [r for r in design[["index", "key", *pnames]].itertuples(index=False) if r[1] in done]
+        missing = sorted({r[1] for r in rows if r[1] not in cache or cache[r[1]].status != "done"})
+        cache.update(zip(missing, self.read_records(missing), strict=True))
+        for idx, key, *pvals in rows:
+            rec = cache[key]
             lam = rec.eigenvalues
             m = lam.size
             cols["index"].extend([idx] * m)
@@ -454,25 +436,53 @@ class RunStore:
         _atomic_write(self.root / "results.parquet", buf.getvalue())
         return df
 
-    def status(self, *, max_failures: int | None = None) -> dict:
-        """Progress of the study: ``n_design``, ``n_done``, ``n_failed``, ``n_pending`` (design rows),
-        ``n_records`` (record files, including ones no longer in the design), and ``failures``:
-        ``[{index, key, error, attempts, params}]`` sorted by index."""
+    def status(self, *, max_failures: int | None = None, deep: bool = False) -> dict:
+        """Progress and health of the study.
+
+        Parameters
+        ----------
+        max_failures : int, optional
+            List at most this many failures.
+        deep : bool
+            Check every record's SHA-256 (reads them all) instead of its size.
+
+        Returns
+        -------
+        dict
+            ``n_design``, ``n_done``, ``n_failed``, ``n_damaged``, ``n_pending`` (design rows: done +
+            failed + damaged + pending = design), ``n_records`` (record files, including ones no
+            longer in the design), ``failures`` ``[{index, key, error, attempts, params}]`` sorted by
+            index, ``damaged`` ``[{index, name, reason}]``, ``verified`` (``"size"`` or
+            ``"sha256"``), ``repair`` (the repair command, or ``None``), ``writer`` (the live
+            writer, or ``None``), ``quarantined`` (files moved aside so far), ``last_run``.
+        """
+        from uqbrake.run.lock import live_writer
+
         man = self.manifest()
+        damages = {d.name: d for d in self.verify(deep=deep)}
         done, failed = self.record_keys()
+        done = {k for k in done if f"{k}.npz" not in damages}
+        bad_failed = {k for k in failed if f"{k}.failed.npz" in damages}
+        failed -= bad_failed
         try:
             design = self.read_design()
-            keys = list(design["key"])
-            index = list(design["index"])
+            keys, index = list(design["key"]), [int(i) for i in design["index"]]
         except StoreError:
             keys, index = [], []
         n_done = sum(k in done for k in keys)
-        failed_rows = [(i, k) for i, k in zip(index, keys, strict=True) if k in failed and k not in done]
+        damaged_rows = [(i, d) for i, k in zip(index, keys, strict=True) if k not in done
+                        for d in [damages.get(f"{k}.npz") or damages.get(f"{k}.failed.npz")] if d is not None]
+        failed_rows = [(i, k) for i, k in zip(index, keys, strict=True)
+                       if k in failed and k not in done and f"{k}.npz" not in damages]
+        sums = self.ledger()
         failures = []
         for i, k in failed_rows[: max_failures if max_failures is not None else len(failed_rows)]:
-            rec = RealisationRecord.from_file(self.record_path(k, "failed"))
-            failures.append({"index": int(i), "key": k, "error": rec.error, "attempts": rec.attempts,
-                             "params": rec.params})
+            try:
+                rec = load_checked(self.record_path(k, "failed"), sums.get(f"{k}.failed.npz"))
+            except (DamagedRecord, FileNotFoundError):  # changed under us (a live writer): skip it
+                continue
+            failures.append({"index": i, "key": k, "error": rec.error, "attempts": rec.attempts, "params": rec.params})
+        writer = live_writer(self.root)
         return {
             "store": str(self.root),
             "study": man.get("study"),
@@ -480,9 +490,15 @@ class RunStore:
             "n_design": len(keys) if keys else int(man.get("n_design", 0)),
             "n_done": int(n_done),
             "n_failed": len(failed_rows),
-            "n_pending": len(keys) - int(n_done) - len(failed_rows),
-            "n_records": len(done | failed),
+            "n_damaged": len(damaged_rows),
+            "n_pending": len(keys) - int(n_done) - len(failed_rows) - len(damaged_rows),
+            "n_records": len({key_of(n) for n in self._record_names()}),
             "failures": failures,
+            "damaged": [{"index": i, "name": d.name, "reason": d.reason} for i, d in damaged_rows],
+            "verified": "sha256" if deep else "size",
+            "repair": self.repair_command() if damaged_rows else None,
+            "writer": None if writer is None else writer.describe(),
+            "quarantined": len(man.get("quarantined", [])),
             "last_run": man.get("last_run"),
         }
 
