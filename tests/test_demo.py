@@ -40,6 +40,26 @@ def test_tiny_demo_writes_a_report_whose_numbers_are_the_store(demo):
     assert content["notes"] and "hoffmann_mc.toml" in content["notes"][0]
 
 
+def test_the_demo_output_is_ignored_by_git_wherever_it_is_written(demo, tmp_path):
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        pytest.skip("no git")
+    assert (demo / ".gitignore").read_text().splitlines()[-1] == "*"
+    clone = tmp_path / "clone"
+    (clone / "docs").mkdir(parents=True)
+    subprocess.run(["git", "init", "-q", str(clone)], check=True)
+    shutil.copytree(demo, clone / "docs" / "my-demo")  # any name, any depth
+    (clone / "notes.txt").write_text("mine")
+    st = subprocess.run(["git", "-C", str(clone), "status", "--porcelain", "--untracked-files=all"],
+                        capture_output=True, text=True, check=True).stdout
+    assert st.splitlines() == ["?? notes.txt"]
+    # the clone's own .gitignore names the default folder at any depth too
+    root_ignore = (Path(__file__).resolve().parents[1] / ".gitignore").read_text().splitlines()
+    assert "uqbrake-demo/" in root_ignore
+
+
 def test_demo_resumes_and_extends(demo, capsys):
     assert main(["demo", "--out", str(demo), "--spec", str(SPEC), "--n", "24", "--no-progress"]) == 0
     assert "24/24 done, 0 failed, 0 computed now" in capsys.readouterr().out

@@ -194,10 +194,22 @@ def fe_tracker_settings(store):
     return TrackerSettings(cluster_rtol=0.05, coupled_span_rtol=0.05, mac_rows=store_mac_rows(store, "auto"))
 
 
+def _make_output_folder(out: Path) -> None:
+    """Create ``out`` if missing, with a ``.gitignore`` of ``*`` in it, so that git leaves the
+    demo's output alone wherever it is written (in a clone, the folder shows in no ``git status``).
+    An existing folder is used as it is."""
+    if out.exists():
+        return
+    out.mkdir(parents=True)
+    (out / ".gitignore").write_text("# written by `uqbrake demo`: its output is not for version control\n*\n")
+
+
 def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, scheduler=None,
              progress: bool | None = None, seed: int = 0, echo: Callable[[str], None] = print,
              report_options: dict | None = None) -> DemoResult:
     """Run a demo plan into ``out``: ``out/stores/<study>`` (resumable) and ``out/report``.
+
+    A new ``out`` gets a ``.gitignore`` that ignores everything in it.
 
     Parameters
     ----------
@@ -233,6 +245,7 @@ def run_demo(out, plan: DemoPlan | None = None, *, workers: int | None = None, s
 
     plan = plan or demo_plan()
     out = Path(out)
+    _make_output_folder(out)
     echo(plan.description)
     timings: dict = {}
     specs = [load_spec(p) for p in plan.specs]
