@@ -10,6 +10,8 @@ Accepted formats, chosen by the file name's ending (case-insensitive):
 
 Every matrix is returned as a real, square, finite :class:`scipy.sparse.csr_matrix`; anything else is
 a :class:`MatrixInputError` (a :class:`ValueError`) naming the file and what was expected.
+:func:`matrix_header` reads a file's shape (and Matrix Market symmetry) from its header alone, so
+that sizes can be checked before any matrix is loaded.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import gzip
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +27,10 @@ import scipy.io as sio
 import scipy.sparse as sp
 
 __all__ = [
+    "MatrixHeader",
     "MatrixInputError",
     "SUFFIXES",
+    "matrix_header",
     "read_matrix",
     "write_matrix",
 ]
@@ -188,6 +193,122 @@ def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
             f"expected {_expected_formats()}"
         )
     return _validated(_READERS[suffix](path), str(path))
+
+
+@dataclass(frozen=True)
+class MatrixHeader:
+    """What a matrix file's header says, read without its entries.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    shape : tuple of int
+        ``(rows, columns)``.
+    format : str
+        ``"matrix market"``, ``"npz"`` or ``"mat"``.
+    symmetry : str or None
+        The Matrix Market symmetry (``"general"``, ``"symmetric"``, ``"skew-symmetric"``,
+        ``"hermitian"``); ``None`` for formats that declare none.
+    """
+
+    path: Path
+    shape: tuple
+    format: str
+    symmetry: str | None = None
+
+
+_MAT_NUMERIC = {"double", "single", "logical", "sparse", "int8", "int16", "int32", "int64", "uint8", "uint16",
+                "uint32", "uint64"}
+
+
+def _mtx_header(path: Path) -> MatrixHeader:
+    try:
+        rows, cols, _, _, field, symmetry = _mm_call(sio.mminfo, path)
+    except (ValueError, OSError, EOFError) as exc:
+        raise MatrixInputError(f"{path}: not a readable Matrix Market file ({exc})") from exc
+    if field == "complex":
+        raise MatrixInputError(f"{path}: complex Matrix Market field; expected a real matrix")
+    if field not in ("real", "integer"):
+        raise MatrixInputError(
+            f"{path}: Matrix Market field {field!r} holds no usable values; expected 'real' or 'integer'"
+        )
+    return MatrixHeader(path, (int(rows), int(cols)), "matrix market", str(symmetry))
+
+
+def _npz_header(path: Path) -> MatrixHeader:
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            shape = tuple(int(n) for n in archive["shape"])
+    except (ValueError, KeyError, OSError) as exc:
+        raise MatrixInputError(
+            f"{path}: not a scipy.sparse.save_npz archive ({exc.__class__.__name__}: {exc}); "
+            "expected a file written by scipy.sparse.save_npz"
+        ) from exc
+    if len(shape) != 2:
+        raise MatrixInputError(f"{path}: shape {shape}; expected a 2-D matrix")
+    return MatrixHeader(path, shape, "npz")
+
+
+def _mat_header(path: Path) -> MatrixHeader:
+    try:
+        variables = sio.whosmat(str(path))
+    except NotImplementedError as exc:
+        raise MatrixInputError(
+            f"{path}: MATLAB v7.3 (HDF5) files are not supported; save with `save(..., '-v7')`"
+        ) from exc
+    except (ValueError, TypeError, OSError, sio.matlab.MatReadError) as exc:
+        raise MatrixInputError(f"{path}: not a readable MATLAB .mat file ({exc})") from exc
+    matrices = [(n, tuple(s)) for n, s, c in variables if c in _MAT_NUMERIC and len(s) == 2]
+    if len(matrices) > 1:  # as read_matrix: 1 x 1 scalars beside the matrix are not matrices
+        matrices = [(n, s) for n, s in matrices if s != (1, 1)]
+    if len(matrices) != 1:
+        found = ", ".join(f"{n} {tuple(s)} {c}" for n, s, c in variables)
+        raise MatrixInputError(
+            f"{path}: expected exactly one matrix variable, found {len(matrices)} (variables: {found or 'none'})"
+        )
+    return MatrixHeader(path, tuple(int(n) for n in matrices[0][1]), "mat")
+
+
+_HEADERS = {".mtx": _mtx_header, ".mtx.gz": _mtx_header, ".npz": _npz_header, ".mat": _mat_header}
+
+
+def matrix_header(path: str | os.PathLike) -> MatrixHeader:
+    """Read a matrix file's shape (and Matrix Market symmetry) without reading its entries.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A file :func:`read_matrix` accepts: Matrix Market (``mminfo``), ``.npz`` (its ``shape``
+        member), ``.mat`` (``whosmat``, the one matrix variable as :func:`read_matrix` picks it).
+
+    Returns
+    -------
+    MatrixHeader
+
+    Raises
+    ------
+    MatrixInputError
+        Missing file, unknown ending, unreadable header, a complex or pattern Matrix Market
+        field, not exactly one matrix in a ``.mat``, or a shape that is not square or is empty.
+        Entries (finiteness) are checked by :func:`read_matrix` only.
+    """
+    path = Path(path)
+    if not path.is_file():
+        what = "is a directory" if path.is_dir() else "not found"
+        raise MatrixInputError(f"{path}: {what}; expected an existing matrix file")
+    suffix = _suffix(path)
+    if suffix is None:
+        raise MatrixInputError(
+            f"{path}: unknown matrix format {''.join(path.suffixes) or '(no extension)'!r}; "
+            f"expected {_expected_formats()}"
+        )
+    header = _HEADERS[suffix](path)
+    rows, cols = header.shape
+    if rows != cols:
+        raise MatrixInputError(f"{path}: shape {rows} x {cols}; expected a square matrix")
+    if rows == 0:
+        raise MatrixInputError(f"{path}: empty matrix (0 x 0); expected at least one DOF")
+    return header
 
 
 def write_matrix(path: str | os.PathLike, A) -> Path:

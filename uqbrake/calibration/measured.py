@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from uqbrake.inputs.csvfile import CSVInputError, read_csv_table
+
 __all__ = [
     "MeasuredModes",
     "read_measured_csv",
@@ -158,43 +160,40 @@ _KNOWN = {"label", "frequency_hz", "sigma_hz", "damping_ratio", "damping_pct", "
 
 
 def read_measured_csv(path: str | os.PathLike) -> MeasuredModes:
-    """Read measured modes from a CSV (columns in the module docstring); ``#`` lines are comments."""
-    path = Path(path)
-    with path.open(newline="") as fh:
-        rows = list(csv.DictReader(line for line in fh if not line.lstrip().startswith("#")))
-    if not rows:
-        raise ValueError(f"{path}: no rows")
-    for k, r in enumerate(rows):
-        if None in r:
-            raise ValueError(
-                f"{path}: data row {k + 1} has more fields than the header {list(rows[0])[:-1]}; "
-                'labels holding commas must be quoted, e.g. "(2,0)"'
-            )
-    cols = set(rows[0])
-    missing = {"label", "frequency_hz"} - cols
-    if missing:
-        raise ValueError(f"{path}: missing columns {sorted(missing)}; found {sorted(cols)}")
+    """Read measured modes from a CSV (columns in the module docstring); ``#`` lines are comments.
 
-    def num(col):
-        if col not in cols:
+    Raises
+    ------
+    uqbrake.inputs.csvfile.CSVInputError
+        No such file, no rows, a missing ``label`` or ``frequency_hz`` column, a row with more
+        fields than the header, or a value that is not a number (``frequency_hz`` and ``sigma_hz``:
+        not a positive finite number); the message names the file, the line (counted from 1 with
+        the header and comment lines) and the column.
+    """
+    path = Path(path)
+    table = read_csv_table(path, what="measured modes (CSV with columns label, frequency_hz)",
+                           hint='; labels holding commas must be quoted, e.g. "(2,0)"')
+    table.require("label", "frequency_hz")
+    rows, cols = table.rows, set(table.columns)
+
+    def num(col, positive=False):
+        if col not in cols or all(r[col].strip() == "" for r in rows):
             return None
-        vals = [r[col].strip() for r in rows]
-        if all(v == "" for v in vals):
-            return None
-        try:
-            return np.array([float(v) if v != "" else math.nan for v in vals])
-        except ValueError as exc:
-            raise ValueError(f"{path}: column {col!r} holds a non-number: {exc}") from None
+        return np.array(table.numbers(col, positive=positive, empty=math.nan))
 
     damping = num("damping_ratio")
     if damping is None and (pct := num("damping_pct")) is not None:
         damping = pct / 100.0
+    sigma = num("sigma_hz", positive=True)
+    if sigma is not None and np.isnan(sigma).any():
+        k = int(np.flatnonzero(np.isnan(sigma))[0])
+        raise CSVInputError(f"{path}: line {table.lines[k]}, column 'sigma_hz': '' is not a positive finite "
+                            "number; give every mode's sigma_hz or none")
     comp = tuple(r["component"] for r in rows) if "component" in cols else None
-    extra = {c: tuple(r[c] for r in rows) for c in rows[0] if c not in _KNOWN}
+    extra = {c: tuple(r[c] for r in rows) for c in table.columns if c not in _KNOWN}
     return MeasuredModes(
-        labels=tuple(r["label"].strip() for r in rows), freq_hz=num("frequency_hz"),
-        sigma_hz=num("sigma_hz"), damping_ratio=damping, components=comp, extra=extra,
-        source=str(path),
+        labels=tuple(r["label"].strip() for r in rows), freq_hz=np.array(table.numbers("frequency_hz", positive=True)),
+        sigma_hz=sigma, damping_ratio=damping, components=comp, extra=extra, source=str(path),
     )
 
 
@@ -280,9 +279,17 @@ def read_measured_uff(path: str | os.PathLike) -> MeasuredModes:
     import pyuff
 
     path = Path(path)
-    uff = pyuff.UFF(str(path))
-    types = list(uff.get_set_types())
-    sets = uff.read_sets()
+    _check_exists(path)
+    try:
+        uff = pyuff.UFF(str(path))
+        types = list(uff.get_set_types())
+        sets = uff.read_sets()
+    except Exception as exc:  # noqa: BLE001 - pyuff raises anything from a malformed file
+        raise CSVInputError(f"{path}: not a readable UFF file ({type(exc).__name__}: {exc}); expected "
+                            "universal file datasets 15 and 55") from None
+    if not types:
+        raise CSVInputError(f"{path}: not a readable UFF file (no datasets found); expected universal file "
+                            "datasets 15 and 55")
     if not isinstance(sets, list):
         sets = [sets]
     coords = [s for s in sets if s["type"] in (15, 2411)]
@@ -322,14 +329,30 @@ def read_measured_uff(path: str | os.PathLike) -> MeasuredModes:
     )
 
 
+def _check_exists(path: Path) -> None:
+    """Refuse a measured-data path that is not an existing file."""
+    if path.is_dir():
+        raise CSVInputError(f"{path}: is a folder; expected a measured-modes file (.csv, .uff or .unv)")
+    if not path.is_file():
+        raise CSVInputError(f"{path}: no such file; expected a measured-modes file (.csv, .uff or .unv)")
+
+
 def read_measured(path: str | os.PathLike) -> MeasuredModes:
-    """:func:`read_measured_csv` or :func:`read_measured_uff` by suffix (``.csv``; ``.uff``/``.unv``)."""
+    """:func:`read_measured_csv` or :func:`read_measured_uff` by suffix (``.csv``; ``.uff``/``.unv``).
+
+    Raises
+    ------
+    uqbrake.inputs.csvfile.CSVInputError
+        An unknown suffix, no such file, or an unreadable file (the message starts with its name).
+    ValueError
+        Contents that do not make measured modes (see :class:`MeasuredModes`).
+    """
     suffix = Path(path).suffix.lower()
     if suffix == ".csv":
         return read_measured_csv(path)
     if suffix in (".uff", ".unv"):
         return read_measured_uff(path)
-    raise ValueError(f"{path}: unknown measured-data suffix {suffix!r}; expected .csv, .uff or .unv")
+    raise CSVInputError(f"{path}: unknown measured-data suffix {suffix!r}; expected .csv, .uff or .unv")
 
 
 @dataclass(frozen=True)

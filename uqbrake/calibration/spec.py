@@ -134,6 +134,9 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
     ``progress`` counts the evaluations on stderr (default: when stderr is a terminal; lines every
     ten computed evaluations otherwise, and only when there is a store).
     """
+    measured = read_measured(measured_path)  # before the model is built or any folder is made
+    if measured.sigma_hz is None and noise_rel is None and spec.noise_rel is None and spec.noise_abs_hz <= 0:
+        raise ValueError(f"{measured_path} states no sigma_hz: give noise_rel in the spec or --noise-rel")
     model = build_model(spec)
     if store is None and report_dir is not None:
         store = Path(report_dir) / "evaluations"
@@ -144,7 +147,8 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
         fp = model_fingerprint(model, kind=spec.kind, options=spec.options)
         model = stored = StoredModel(model, store, fingerprint=fp, progress=progress)
     try:
-        rep, noise_source = _calibrate(spec, model, measured_path, candidates, holdout, noise_rel, report_dir)
+        rep, noise_source = _calibrate(spec, model, measured, measured_path, candidates, holdout, noise_rel,
+                                       report_dir)
     finally:
         if stored is not None:
             stored.close()
@@ -161,10 +165,10 @@ def run_calibration(spec: CalibrationSpec, measured_path: str | os.PathLike, *,
     return rep
 
 
-def _calibrate(spec, model, measured_path, candidates, holdout, noise_rel, report_dir) -> tuple[dict, str]:
-    """Pair, calibrate, diagnose and report (the body of :func:`run_calibration`): the report dict and
-    where the noise came from."""
-    measured = read_measured(measured_path)
+def _calibrate(spec, model, measured, measured_path, candidates, holdout, noise_rel,
+               report_dir) -> tuple[dict, str]:
+    """Pair, calibrate, diagnose and report (the body of :func:`run_calibration`) of the modes
+    ``measured`` read from ``measured_path``: the report dict and where the noise came from."""
     rel = noise_rel if noise_rel is not None else spec.noise_rel
     noise_source = "measured file"
     if measured.sigma_hz is None or noise_rel is not None:

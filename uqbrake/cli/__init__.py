@@ -17,7 +17,7 @@ import sys
 from uqbrake.errors import UqbrakeError
 from uqbrake.version import __version__
 
-__all__ = ["BLAS_THREADS_VAR", "CLIError", "VERBS", "build_parser", "main"]
+__all__ = ["BLAS_THREADS_VAR", "CLIError", "OneLineParser", "VERBS", "build_parser", "main"]
 
 #: Sub-command modules, in the order ``uqbrake --help`` lists them.
 VERBS = ("cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "calibrate", "model", "report",
@@ -31,14 +31,31 @@ class CLIError(UqbrakeError):
     """Bad user input: printed as one line ``uqbrake: error: ...`` and exit status 2."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose errors are one line on standard error and exit 2.
+
+    ``PROG: error: MESSAGE (see 'PROG --help')`` replaces argparse's usage block; sub-parsers made
+    by :meth:`add_subparsers` are of this class too.
+    """
+
+    def error(self, message: str):
+        """Print ``PROG: error: MESSAGE (see 'PROG --help')`` on standard error and exit with status 2."""
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see '{self.prog} --help')\n")
+
+    def add_subparsers(self, **kwargs):
+        """:meth:`argparse.ArgumentParser.add_subparsers` with one-line errors in every sub-parser."""
+        kwargs.setdefault("parser_class", OneLineParser)
+        return super().add_subparsers(**kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``uqbrake`` argument parser with every verb of :data:`VERBS` and ``--version``."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="uqbrake",
         description="Stochastic complex eigenvalue analysis of disc-brake squeal.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for verb in VERBS:
         importlib.import_module(f"uqbrake.cli.{verb}").add_parser(sub)
     return parser
@@ -73,6 +90,12 @@ def main(argv: list[str] | None = None) -> int:
     int
         Exit status: 0 ok, 1 a computation failed (e.g. failed realisations), 2 bad input (one
         line ``uqbrake: error: ...`` on standard error).
+
+    Raises
+    ------
+    SystemExit
+        From the argument parser: status 0 after ``--help`` or ``--version``, status 2 after one
+        line ``uqbrake VERB: error: ...`` for an option it cannot parse, or a missing command.
     """
     from uqbrake.run.threads import pin_blas_threads
 
@@ -84,8 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
-        parser.print_help()
-        return 2
+        parser.error(f"expected a command, one of {', '.join(VERBS)}")
     try:
         return int(args.func(args) or 0)
     except UqbrakeError as exc:

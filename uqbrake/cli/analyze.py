@@ -89,7 +89,7 @@ def _measured(args):
     try:
         return load_measured_squeal(args.measured)
     except (FileNotFoundError, ValueError) as exc:
-        raise CLIError(str(exc)) from None
+        raise CLIError(f"--measured {exc}" if args.measured is not None else str(exc)) from None
 
 
 def _surface(args, studies, specs):
@@ -137,8 +137,15 @@ def _plot(args, stats, summary, labels, measured) -> None:
 def run(args) -> int:
     from uqbrake.analysis.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
 
+    from uqbrake.run.preflight import check_out_file
+
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
+    if any(not (0 <= t < 1) for t in args.thresholds):
+        raise CLIError(f"--thresholds {args.thresholds}: expected numbers in [0, 1)")
+    if args.rtol < 0 or args.tol_hz < 0:
+        raise CLIError(f"--rtol {args.rtol} and --tol-hz {args.tol_hz}: expected numbers >= 0")
+    check_out_file(args.json_out, option="--json")
     settings = tracker_settings(args)
     studies = read_studies(args.dirs, args.laws)
     measured = _measured(args)

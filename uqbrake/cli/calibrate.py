@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from uqbrake.cli import CLIError
 
@@ -37,17 +38,37 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def _check_paths(args) -> None:
+    """The spec and measured files exist and the outputs can be written, before anything is computed."""
+    from uqbrake.run.preflight import check_input_file, check_out_file
+
+    check_input_file(args.spec, option="spec", what="a calibration spec (TOML)")
+    check_input_file(args.measured, option="--measured", what="measured modes", suffixes=(".csv", ".uff", ".unv"))
+    if args.json_out is not None:
+        check_out_file(args.json_out, option="--json")
+        parent = Path(args.json_out).absolute().parent
+        if not parent.is_dir():
+            raise CLIError(f"--json {args.json_out}: folder {parent} does not exist; expected an existing folder")
+    for option, value in (("--report", args.report_dir), ("--store", args.store)):
+        if value is not None and Path(value).exists() and not Path(value).is_dir():
+            raise CLIError(f"{option} {value}: is a file; expected a folder (a new one, or one written before)")
+
+
 def run(args) -> int:
     from uqbrake.calibration.spec import load_calibration_spec, run_calibration
 
+    _check_paths(args)  # a UqbrakeError: one line from main
     cands = None if args.candidates.strip() == "all" else [c.strip() for c in args.candidates.split(",") if c.strip()]
     try:
         spec = load_calibration_spec(args.spec)
         rep = run_calibration(spec, args.measured, candidates=cands, holdout=args.holdout, noise_rel=args.noise_rel,
                               json_out=args.json_out, report_dir=args.report_dir,
                               store=False if args.no_store else args.store)
-    except (ValueError, KeyError, FileNotFoundError) as exc:
-        raise CLIError(str(exc).strip("'\"")) from None
+    except KeyError as exc:
+        raise CLIError(str(exc.args[0]) if exc.args else str(exc)) from None
+    except (ValueError, FileNotFoundError) as exc:
+        text = str(exc)
+        raise CLIError(f"--measured {text}" if text.startswith(f"{args.measured}:") else text) from None
     s = rep["summary"]
     print(f"{rep['text']}: mean |error| {s['mean_abs_error_pct_before']:.2f} % nominal, "
           f"{s['mean_abs_error_pct_calibrated']:.2f} % calibrated, {s['mean_abs_error_pct_final']:.2f} % final "

@@ -10,7 +10,8 @@ import sys
 
 from oracle.matrix_io import MatrixInputError
 from uqbrake.cli import CLIError
-from uqbrake.oracles.matrix_cea import METHODS, matrix_cea
+from uqbrake.oracles.matrix_cea import METHODS, check_cea_options, matrix_cea
+from uqbrake.oracles.matrix_terms import check_shapes, parse_term
 
 __all__ = ["add_parser", "run", "format_table"]
 
@@ -131,6 +132,18 @@ def _check_args(args) -> None:
             raise CLIError(f"--json {args.json}: folder {folder} does not exist")
 
 
+def _check_matrices(args) -> None:
+    """Options, then every matrix file's header (square, one size), before any matrix is read."""
+    try:
+        check_cea_options(args.method or "full", args.fmin, args.fmax, args.modes)
+        terms = [("--mass", parse_term(args.mass))]
+        terms += [(option, parse_term(t)) for option, given in (("--stiffness", args.stiffness),
+                                                                ("--damping", args.damping)) for t in given]
+        check_shapes((option, str(t.path), t.path) for option, t in terms)
+    except MatrixInputError as exc:
+        raise CLIError(_option_names(str(exc))) from exc
+
+
 def _overrides(pairs) -> dict:
     out = {}
     for item in pairs:
@@ -180,6 +193,7 @@ def run(args) -> int:
             raise CLIError(f"--model {args.model}: {exc}") from exc
         table = format_model_table(summary)
     else:
+        _check_matrices(args)
         try:
             summary = matrix_cea(args.mass, args.stiffness, args.damping, fmin=args.fmin, fmax=args.fmax,
                                  method=args.method or "full", n_modes=args.modes, seed=args.seed)

@@ -44,10 +44,38 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def _preflight(args, plan) -> str | None:
+    """Check the plan's specs, ``--out``, the scheduler and ``--measured`` before the demo prints or
+    creates anything; returns the normalised scheduler address (``None``: local workers)."""
+    from uqbrake.run.preflight import check_out_folder, check_scheduler
+    from uqbrake.stats.mc import load_measured_squeal
+    from uqbrake.study.spec import load_spec
+
+    specs = [load_spec(p) for p in plan.specs]
+    check_out_folder(args.out, option="--out", marker="stores", what="an earlier demo folder, which holds stores/")
+    scheduler = None
+    if args.scheduler is not None:
+        scheduler = check_scheduler(args.scheduler, option="--scheduler")
+    else:
+        for path, sp in zip(plan.specs, specs, strict=True):
+            if sp.run.scheduler is not None:
+                check_scheduler(sp.run.scheduler, option=f"{path}: run.scheduler")
+    if plan.measured not in (None, "paper"):
+        try:
+            load_measured_squeal(plan.measured)
+        except ValueError as exc:
+            raise CLIError(f"--measured {exc}") from None
+    return scheduler
+
+
 def run(args) -> int:
-    """``uqbrake demo``: :func:`uqbrake.demo.run_demo` of the chosen plan; exit 0, or 1 when realisations failed."""
+    """``uqbrake demo``: :func:`uqbrake.demo.run_demo` of the chosen plan; exit 0, or 1 when realisations failed.
+
+    The inputs are checked first (:func:`_preflight`), so a bad one prints one line and creates nothing.
+    """
     from uqbrake.demo import demo_plan, run_demo
     from uqbrake.oracles import OracleUnavailable
+    from uqbrake.run.preflight import check_input_file
     from uqbrake.study.spec import SpecError
     from uqbrake.run.store import StoreError
 
@@ -57,11 +85,22 @@ def run(args) -> int:
             raise CLIError(f"--{name} {v}: expected an integer >= 1")
     if sum(map(bool, (args.full, args.fe, args.tub, args.spec))) > 1:
         raise CLIError("--full, --fe, --tub and --spec exclude each other")
+    for path in args.spec or ():
+        check_input_file(path, option="--spec", what="a study spec (TOML)")
     try:
         plan = demo_plan(full=args.full, tub=args.tub, specs=args.spec, laws=args.laws, n=args.n,
                          baselines=False if args.no_baselines else None, measured=args.measured)
-        result = run_demo(args.out, plan, workers=args.workers, scheduler=args.scheduler,
+        scheduler = _preflight(args, plan)
+    except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    try:
+        result = run_demo(args.out, plan, workers=args.workers, scheduler=scheduler,
                           progress=not args.no_progress, seed=args.seed)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
+    except (OSError, TimeoutError) as exc:
+        if scheduler is None:
+            raise
+        raise CLIError(f"--scheduler {scheduler}: the Dask scheduler failed ({type(exc).__name__}: "
+                       f"{' '.join(str(exc).split())})") from None
     return 0 if all(r.n_failed == 0 for r in result.runs) else 1

@@ -43,10 +43,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.analysis.store_fit import fit_store_surrogates
+    from uqbrake.run.preflight import check_out_file, check_run_store
     from uqbrake.run.store import StoreError
 
     if args.max_degree < 1 or args.n_mc < 100:
         raise CLIError(f"need --max-degree >= 1 and --n-mc >= 100, got {args.max_degree} and {args.n_mc}")
+    if args.laws is not None and len(args.laws) != len(args.dirs):
+        raise CLIError(f"--laws gives {len(args.laws)} names for {len(args.dirs)} stores")
+    for d in args.dirs:
+        check_run_store(d)
+    check_out_file(args.json_out, option="--json")
     try:
         res = fit_store_surrogates(args.dirs, args.laws, surrogate=args.surrogate, unstable_only=args.unstable_only,
                                    max_degree=args.max_degree, n_mc=args.n_mc, seed=args.seed)

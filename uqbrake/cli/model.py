@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from uqbrake.cli import CLIError
 
@@ -57,21 +58,23 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     pe.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     pe.set_defaults(func=run_export)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    p.set_defaults(func=lambda args: p.error("expected an action, one of info, export"))
     return p
 
 
 def _call(fn, *a, **k):
     try:
         return fn(*a, **k)
-    except (ValueError, KeyError, FileNotFoundError) as exc:
-        raise CLIError(str(exc).strip("'\"")) from None
+    except KeyError as exc:
+        raise CLIError(str(exc.args[0]) if exc.args else str(exc)) from None
+    except (ValueError, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from None
 
 
 def run_info(args) -> int:
     from oracle.fe.service import model_info
 
-    info = _call(model_info, _spec_path(args.spec), parse_sets(args.set))
+    info = _call(model_info, _spec_path(args.spec), _check_spec(args))
     if args.json:
         json.dump(info, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -84,10 +87,27 @@ def run_info(args) -> int:
     return 0
 
 
+def _check_spec(args) -> dict:
+    """The spec file and the ``--set`` overrides, read and applied before any model is built or
+    folder made; returns the overrides."""
+    from oracle.fe.service import split_overrides
+    from oracle.fe.spec import load_spec
+
+    path = _spec_path(args.spec)
+    if path is not None and not Path(path).is_file():
+        raise CLIError(f"{path}: no such file; expected a model spec TOML (or DEFAULT for the shipped one)")
+    sets = parse_sets(args.set)
+    _call(lambda: split_overrides(load_spec(path), sets))
+    return sets
+
+
 def run_export(args) -> int:
     from oracle.fe.service import export_model
 
-    out = _call(export_model, _spec_path(args.spec), args.out, parse_sets(args.set))
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise CLIError(f"--out {args.out}: is a file; expected a folder (created if missing)")
+    sets = _check_spec(args)
+    out = _call(export_model, _spec_path(args.spec), args.out, sets)
     print(f"wrote {len(out['files'])} files for {out['n_dof']} free DOFs to {args.out} "
           f"(contact fraction {out['contact_fraction']:.3f})")
     for k, v in out["files"].items():

@@ -37,10 +37,11 @@ def measured_from_args(value):
     try:
         return load_measured_squeal(None if value == "paper" else value)
     except (FileNotFoundError, ValueError) as exc:
-        raise CLIError(str(exc)) from None
+        raise CLIError(f"--measured {exc}" if value != "paper" else str(exc)) from None
 
 
 def check_report_args(args) -> None:
+    """The shared options in range, and ``--calibration`` (when given) a readable calibration report."""
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
     if any(not (0 <= t < 1) for t in args.thresholds):
@@ -48,6 +49,19 @@ def check_report_args(args) -> None:
     for name in ("max_rows", "max_surrogates"):
         if getattr(args, name) < 0:
             raise CLIError(f"--{name.replace('_', '-')} {getattr(args, name)}: expected an integer >= 0")
+    if args.calibration is not None:
+        from uqbrake.report.build import calibration_summary
+
+        try:
+            calibration_summary(args.calibration)
+        except FileNotFoundError:
+            raise CLIError(f"--calibration {args.calibration}: no such file; expected a 'uqbrake calibrate' "
+                           "JSON report") from None
+        except (OSError, ValueError) as exc:
+            text = " ".join(str(exc).split())
+            if not text.startswith(str(args.calibration)):
+                text = f"{args.calibration}: not a 'uqbrake calibrate' JSON report ({text})"
+            raise CLIError(f"--calibration {text}") from None
 
 
 def report_kwargs(args) -> dict:
@@ -80,12 +94,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.report import build_report
+    from uqbrake.run.preflight import check_run_store
     from uqbrake.run.store import StoreError
 
+    for d in args.dirs:
+        check_run_store(d)
     check_report_args(args)
     if args.laws is not None and len(args.laws) != len(args.dirs):
         raise CLIError(f"--laws gives {len(args.laws)} names for {len(args.dirs)} stores")
     out = Path(args.out) if args.out else Path(args.dirs[0]) / "report"
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"--out {out}: is a file; expected a report folder")
     try:
         files = build_report(args.dirs, out, laws=args.laws, title=args.title, **report_kwargs(args))
     except (StoreError, FileNotFoundError, ValueError) as exc:

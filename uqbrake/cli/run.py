@@ -7,7 +7,7 @@ import json
 
 from uqbrake.cli import CLIError
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "check_options", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -34,12 +34,49 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """``uqbrake run``: :func:`uqbrake.run.runner.run_study` on the spec; exit 0, or 1 when realisations failed."""
+    """``uqbrake run``: :func:`uqbrake.run.runner.run_study` on the spec; exit 0, or 1 when realisations failed.
+
+    Every input is checked before the store is created or a job starts: the options, the spec,
+    the ``--out`` folder (:func:`uqbrake.run.preflight.check_out_folder`) and the scheduler of
+    ``--scheduler`` or of the spec's ``[run]`` (:func:`uqbrake.run.preflight.check_scheduler`).
+    """
     from uqbrake.oracles import OracleUnavailable
+    from uqbrake.run.preflight import check_input_file, check_out_folder, check_scheduler
     from uqbrake.run.runner import run_study
     from uqbrake.study.spec import SpecError, load_spec
     from uqbrake.run.store import StoreError
 
+    check_options(args)
+    check_input_file(args.spec, option="spec", what="a study spec (TOML)")
+    try:
+        spec = load_spec(args.spec)
+    except (SpecError, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from None
+    check_out_folder(args.out, option="--out")
+    scheduler = args.scheduler if args.scheduler is not None else spec.run.scheduler
+    where = "--scheduler" if args.scheduler is not None else f"{args.spec}: run.scheduler"
+    if scheduler is not None:
+        scheduler = check_scheduler(scheduler, option=where)
+    try:
+        summary = run_study(spec, args.out, workers=args.workers, scheduler=scheduler, retries=args.retries,
+                            n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None)
+    except (SpecError, StoreError, OracleUnavailable, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from None
+    except (OSError, TimeoutError) as exc:
+        if scheduler is None:
+            raise
+        raise CLIError(f"{where} {scheduler}: the Dask scheduler failed ({type(exc).__name__}: "
+                       f"{' '.join(str(exc).split())})") from None
+    if args.json:
+        print(json.dumps(summary.to_dict(), indent=2))
+    else:
+        print(f"{summary.n_done}/{summary.n_design} done, {summary.n_failed} failed, {summary.n_computed} computed "
+              f"now ({summary.backend}, {summary.wall_s:.2f} s) -> {summary.store}")
+    return 0 if summary.n_failed == 0 else 1
+
+
+def check_options(args) -> None:
+    """``--workers`` and ``--n`` >= 1, ``--retries`` and ``--chunk-size`` >= 0 (those given)."""
     for name in ("workers", "n"):
         v = getattr(args, name)
         if v is not None and v < 1:
@@ -48,15 +85,3 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 0:
             raise CLIError(f"--{name.replace('_', '-')} {v}: expected an integer >= 0")
-    try:
-        spec = load_spec(args.spec)
-        summary = run_study(spec, args.out, workers=args.workers, scheduler=args.scheduler, retries=args.retries,
-                            n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None)
-    except (SpecError, StoreError, OracleUnavailable, FileNotFoundError) as exc:
-        raise CLIError(str(exc)) from None
-    if args.json:
-        print(json.dumps(summary.to_dict(), indent=2))
-    else:
-        print(f"{summary.n_done}/{summary.n_design} done, {summary.n_failed} failed, {summary.n_computed} computed "
-              f"now ({summary.backend}, {summary.wall_s:.2f} s) -> {summary.store}")
-    return 0 if summary.n_failed == 0 else 1

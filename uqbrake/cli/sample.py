@@ -29,6 +29,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     """``uqbrake sample``: :func:`uqbrake.run.runner.design_table` of the spec written as CSV or Parquet; exit 0."""
     from uqbrake.oracles import OracleUnavailable
+    from uqbrake.run.preflight import check_input_file, check_out_file
     from uqbrake.run.runner import design_table
     from uqbrake.study.spec import SpecError, load_spec
 
@@ -37,6 +38,8 @@ def run(args) -> int:
         raise CLIError(f"--out {args.out}: expected a file ending in .csv or .parquet")
     if args.n is not None and args.n < 1:
         raise CLIError(f"--n {args.n}: expected an integer >= 1")
+    check_out_file(out, option="--out")
+    check_input_file(args.spec, option="spec", what="a study spec (TOML)")
     try:
         spec = load_spec(args.spec)
         if args.n is not None:

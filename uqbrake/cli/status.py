@@ -29,8 +29,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """``uqbrake status``: :meth:`uqbrake.run.store.RunStore.status` of the store, as text or JSON; exit 0."""
+    from uqbrake.run.preflight import check_run_store
     from uqbrake.run.store import RunStore, StoreError
 
+    check_run_store(args.dir)
+    if args.max_failures is not None and args.max_failures < 0:
+        raise CLIError(f"--max-failures {args.max_failures}: expected an integer >= 0")
     try:
         store = RunStore.read(args.dir)
         st = store.status(max_failures=args.max_failures)

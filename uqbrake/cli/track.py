@@ -59,6 +59,10 @@ def _mac_rows(root, choice: str):
 def tracker_settings(args):
     from uqbrake.modes.tracking import TrackerSettings
 
+    from uqbrake.run.preflight import check_run_store
+
+    for d in getattr(args, "dirs", None) or ():
+        check_run_store(d)
     rows = _mac_rows(args.dirs[0], getattr(args, "mac_dofs", "all")) if getattr(args, "dirs", None) else None
     try:
         return TrackerSettings(mac_threshold=args.mac_threshold, freq_weight=args.freq_weight,
@@ -71,10 +75,13 @@ def tracker_settings(args):
 
 def read_studies(dirs, laws=None):
     from uqbrake.analysis.occurrence import read_study
+    from uqbrake.run.preflight import check_run_store
     from uqbrake.run.store import StoreError
 
     if laws is not None and len(laws) != len(dirs):
         raise CLIError(f"--laws gives {len(laws)} names for {len(dirs)} stores")
+    for d in dirs:
+        check_run_store(d)
     try:
         return [read_study(d, law) for d, law in zip(dirs, laws or [None] * len(dirs), strict=True)]
     except StoreError as exc:
@@ -103,6 +110,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from uqbrake.analysis.occurrence import track_studies
 
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise CLIError(f"--out {args.out}: is a file; expected a tracking folder")
     settings = tracker_settings(args)
     studies = read_studies(args.dirs, args.laws)
     try:

@@ -62,6 +62,7 @@ def run(args) -> int:
     from uqbrake.run.store import StoreError
     from uqbrake.analysis.validation import validate_surrogates, validation_markdown
     from uqbrake.report.convergence_plot import plot_convergence
+    from uqbrake.run.preflight import check_out_file
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
@@ -69,6 +70,7 @@ def run(args) -> int:
         raise CLIError(f"need --n-mc >= 100 and --max-degree >= 1, got {args.n_mc} and {args.max_degree}")
     if args.laws:
         raise CLIError(f"validate names its one law with --law, got --laws {' '.join(args.laws)}")
+    check_out_file(args.json_out, option="--json")
     args.dirs = [args.train_dir, args.mc]  # tracker_settings reads the store(s) it needs from here
     settings = tracker_settings(args)
     try:

@@ -12,7 +12,9 @@
 
 Each ``scale`` is an expression of the declared parameters (:mod:`uqbrake.inputs.expressions`,
 default ``"1"``); every declared parameter must appear in some scale. The spec keeps each file's
-SHA-256 beside its name, so a changed file changes the study hash. Matrix files are read once per
+SHA-256 beside its name, so a changed file changes the study hash. On parsing, every file's header
+is read (:func:`uqbrake.oracles.matrix_terms.check_shapes`): all matrices must be square and of one
+size, and a mismatch is refused with both files and shapes named. Matrix files are read once per
 process (:func:`load_matrix`).
 """
 
@@ -24,6 +26,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from uqbrake.errors import SpecError
 from uqbrake.inputs.expressions import CONSTANTS, evaluate_expression, expression_names, parse_expression
 from uqbrake.inputs.tables import MISSING, file_sha256, is_number
 from uqbrake.oracles.base import LRUCache, OracleTable, resolve_observation_dofs
@@ -138,6 +141,7 @@ def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
     options["solver"] = dict(r.table(tab, "solver", "oracle.solver", required=False))
     used: set = set()
     files: dict = {}
+    headers: list = []  # (where, file as written, path) of every term, for check_shapes
     for term in MATRIX_TERMS:
         entries = tab.get(term, MISSING)
         if entries is MISSING:
@@ -162,7 +166,15 @@ def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
             if str(fpath) not in files:
                 files[str(fpath)] = file_sha256(fpath)
             clean.append({"file": fname, "scale": scale, "sha256": files[str(fpath)]})
+            headers.append((where, f"{folder.rstrip('/')}/{fname}", fpath))
         options[term] = clean
+    from oracle.matrix_io import MatrixInputError  # scipy only for matrix specs
+    from uqbrake.oracles.matrix_terms import check_shapes
+
+    try:
+        check_shapes(headers)
+    except MatrixInputError as exc:
+        raise SpecError(f"{r.source}: {exc}") from None
     unused = sorted(t.names - used)
     if unused:
         raise r.fail("parameters", unused, "every declared parameter to appear in some oracle.M/C/K scale")

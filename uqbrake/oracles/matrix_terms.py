@@ -18,10 +18,10 @@ from typing import Callable, Iterable
 
 import scipy.sparse as sp
 
-from oracle.matrix_io import MatrixInputError, read_matrix
+from oracle.matrix_io import MatrixInputError, matrix_header, read_matrix
 from uqbrake.inputs.expressions import constant_value
 
-__all__ = ["MatrixTerm", "parse_term", "sum_terms", "SCALE_HINT"]
+__all__ = ["MatrixTerm", "parse_term", "sum_terms", "check_shapes", "SCALE_HINT"]
 
 #: What a scale may be, for messages.
 SCALE_HINT = ("a number or an arithmetic expression of numbers, pi, e, sqrt, exp, log, sin, cos, + - * / ** "
@@ -136,3 +136,46 @@ def sum_terms(
             )
         total = total + term.scale * A
     return sp.csr_matrix(total)
+
+
+def check_shapes(entries: Iterable[tuple[str, str, str | os.PathLike]]) -> int:
+    """Check from their headers alone that matrix files are square and all of one size.
+
+    Only each file's header is read (:func:`oracle.matrix_io.matrix_header`), so a mismatch is
+    found before any matrix is loaded or solved. The files make no symmetry claim that could be
+    checked: every matrix may be non-symmetric, and a Matrix Market ``symmetric`` header is
+    expanded on reading.
+
+    Parameters
+    ----------
+    entries : iterable of (where, shown, path)
+        ``where`` names the entry (``"oracle.K[1]"``, ``"--stiffness"``), ``shown`` the file as the
+        user wrote it, ``path`` the file to read. The first entry sets the expected size.
+
+    Returns
+    -------
+    int
+        The common size ``n`` of the ``n x n`` matrices (0 for no entries).
+
+    Raises
+    ------
+    MatrixInputError
+        ``WHERE SHOWN: shape 120 x 120; expected 96 x 96 like WHERE0 SHOWN0``, or a header that
+        cannot be read (missing file, unknown format, not square, ...), named the same way.
+    """
+    first = None
+    for where, shown, path in entries:
+        try:
+            shape = matrix_header(path).shape
+        except MatrixInputError as exc:
+            text = str(exc)
+            text = text[len(str(path)) + 2:] if text.startswith(f"{path}: ") else text
+            colon = ":" in Path(path).name and not Path(path).exists()
+            hint = f" (a scale after ':' must be {SCALE_HINT})" if colon else ""
+            raise MatrixInputError(f"{where} {shown}: {text}{hint}") from None
+        if first is None:
+            first = (where, shown, shape)
+        elif shape != first[2]:
+            raise MatrixInputError(f"{where} {shown}: shape {shape[0]} x {shape[1]}; expected {first[2][0]} x "
+                                   f"{first[2][1]} like {first[0]} {first[1]}; all matrices must have the same size")
+    return 0 if first is None else first[2][0]

@@ -15,7 +15,6 @@ intervals; this module only counts.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -23,6 +22,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from uqbrake.inputs.csvfile import read_csv_table
 from uqbrake.resources import data_path
 from uqbrake.stats.probability import count_probability
 
@@ -202,12 +202,18 @@ def nearest_squeal(frequency_hz: float, measured_hz, *, rtol: float = 0.03, tol_
 
 
 def load_measured_squeal(path=None) -> np.ndarray:
-    """Measured squeal frequencies [Hz] from a CSV with a ``frequency_hz`` column (default: the paper's)."""
+    """Measured squeal frequencies [Hz] from a CSV with a ``frequency_hz`` column (default: the paper's).
+
+    ``#`` lines are comments; other columns are ignored.
+
+    Raises
+    ------
+    uqbrake.inputs.csvfile.CSVInputError
+        No such file, no rows, no ``frequency_hz`` column, or a value that is not a positive
+        finite number (the message names the file, its line, counted from 1 with the header and
+        comments, and the column).
+    """
     path = Path(MEASURED_SQUEAL_CSV if path is None else path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no measured squeal file at {path}")
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.DictReader(line for line in fh if not line.lstrip().startswith("#"))]
-    if not rows or "frequency_hz" not in rows[0]:
-        raise ValueError(f"{path} needs a 'frequency_hz' column; got columns {list(rows[0]) if rows else []}")
-    return np.array([float(r["frequency_hz"]) for r in rows])
+    table = read_csv_table(path, what="measured squeal frequencies (CSV with a frequency_hz column [Hz])")
+    table.require("frequency_hz")
+    return np.array(table.numbers("frequency_hz", positive=True))

@@ -257,11 +257,18 @@ def load_spec(path: str | Path) -> StudySpec:
     Raises
     ------
     SpecError
-        On any invalid content (message names key, value, expectation); ``FileNotFoundError`` if
-        ``path`` does not exist.
+        On any invalid content (message names key, value, expectation), or a file that cannot be
+        read as text (a folder, no permission, not UTF-8); ``FileNotFoundError`` if ``path``
+        does not exist.
     """
     path = Path(path)
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else f"not UTF-8 text: {exc.reason}"
+        raise SpecError(f"{path}: cannot be read ({reason}); expected a study spec (TOML text)") from None
     return parse_spec(text, source=str(path), base_dir=path.resolve().parent)
 
 
