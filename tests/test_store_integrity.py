@@ -280,3 +280,24 @@ def test_status_keeps_its_counts_consistent_with_a_damaged_failure(tmp_path):
     s = run_study(spec, tmp_path / "s", progress=False)
     assert [q["name"] for q in s.quarantined] == [failed[0].name]
     assert np.isclose(s.n_failed, len(failed))
+
+
+def test_run_study_itself_creates_nothing_for_a_bad_out_or_an_unreachable_scheduler(tmp_path):
+    import socket
+
+    from uqbrake.errors import UqbrakeError
+
+    spec = hoffmann_spec(n=4)
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(UqbrakeError, match="is a file; expected a folder"):
+        run_study(spec, tmp_path / "file.txt", progress=False)
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.monotonic()
+    with pytest.raises(UqbrakeError, match=rf"tcp://127.0.0.1:{port}: no Dask scheduler reachable"):
+        run_study(spec, tmp_path / "new", scheduler=f"tcp://127.0.0.1:{port}", progress=False)
+    assert time.monotonic() - t0 < 10 and not (tmp_path / "new").exists()
+    with pytest.raises(UqbrakeError, match="expected an address like tcp://host:8786"):
+        run_study(spec, tmp_path / "new", scheduler="localhost:8786", progress=False)
+    assert not (tmp_path / "new").exists()
