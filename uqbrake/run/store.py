@@ -268,37 +268,34 @@ class RunStore:
             Any of them is damaged: the message names the first, counts all damaged records of
             the store (a fast check) and gives the repair command.
         """
+        return list(self.iter_records(keys))
+
+    def iter_records(self, keys: Iterable[str] | None = None):
+        """Records of ``keys`` in that order (default: all finished and failed, in sorted key order),
+        read one at a time and checked as :meth:`read_records` does."""
         names = set(self._record_names())  # listed before the ledger is read: every listed file has its line
         sums = self.ledger()
-        out = []
+        if keys is None:
+            keys = sorted({key_of(n) for n in names})
         for k in keys:
             status = "done" if f"{k}.npz" in names else "failed" if f"{k}.failed.npz" in names else None
             if status is None:
                 raise KeyError(f"no record {k} in {self.records_dir}")
             p = self.record_path(k, status)
             try:
-                out.append(load_checked(p, sums.get(p.name)))
+                yield load_checked(p, sums.get(p.name))
             except DamagedRecord as exc:
                 others = [d for d in self.verify() if d.name != exc.damage.name]
                 raise self.damage_error([exc.damage, *others]) from None
-        return out
-
-    def iter_records(self, keys: Iterable[str] | None = None):
-        """Records of ``keys`` (default: all finished and failed), in sorted key order, checked
-        (:meth:`read_records`)."""
-        if keys is None:
-            done, failed = self.record_keys()
-            keys = done | failed
-        yield from self.read_records(sorted(keys))
 
     def design_records(self):
         """``(index, record or None)`` for every design row, in design order (``None``: not run)."""
         done, failed = self.record_keys()
         design = self.read_design()
-        have = [k for k in design["key"] if k in done or k in failed]
-        recs = dict(zip(have, self.read_records(have), strict=True))
+        stored = done | failed
+        records = self.iter_records([k for k in design["key"] if k in stored])  # one ledger snapshot
         for index, key in zip(design["index"], design["key"], strict=True):
-            yield int(index), recs.get(key)
+            yield int(index), (next(records) if key in stored else None)
 
     # --- integrity ----------------------------------------------------------------------------
     def verify(self, *, deep: bool = False) -> list[RecordDamage]:
