@@ -1,6 +1,7 @@
 """Oracle functions for runner tests (named in specs as ``oracle.name = "python"``,
 ``function = "study_doubles:NAME"``; this folder must be on ``sys.path``, as pytest puts it)."""
 
+import os
 import time
 
 import numpy as np
@@ -30,6 +31,19 @@ def slow(params, seed=None):
     """Hoffmann plus a few milliseconds of sleep and a seeded perturbation of k22 (so the record
     depends on the realisation's seed), for interruption tests."""
     time.sleep(0.004)
+    dk = 1e-3 * np.random.default_rng(seed).standard_normal()
+    return hoffmann_qep(params["mu"], k22=params.get("k22", 1.2) + dk)
+
+
+#: Environment variable with the nap of :func:`paced` [s].
+PACE_ENV = "STUDY_DOUBLES_PACE_S"
+
+
+def paced(params, seed=None):
+    """:func:`slow`'s result (without its own sleep) after a nap of ``$STUDY_DOUBLES_PACE_S``
+    seconds (default 0.02): slow enough to kill a multi-worker run mid-way, and a reference run
+    can set the nap to 0 (the nap is wall time only: the record is the same, bit for bit)."""
+    time.sleep(float(os.environ.get(PACE_ENV, "0.02")))
     dk = 1e-3 * np.random.default_rng(seed).standard_normal()
     return hoffmann_qep(params["mu"], k22=params.get("k22", 1.2) + dk)
 
