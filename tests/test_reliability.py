@@ -205,18 +205,17 @@ def test_a_sigkilled_dask_worker_costs_nothing_but_time(tmp_path, monkeypatch, a
     the default the run itself loses nothing: every chunk comes back and no record fails. With
     ``allowed-failures = 0`` those tasks err with ``KilledWorker``; the runner records each of
     their realisations as failed ("... lost") and a resume computes exactly those. (Finished tasks
-    whose results sat on the dead worker are recomputed too, as the client still holds them; the
-    runner has taken their records already and takes no second one.)
+    whose records the runner has written are released, so the dead worker's copies of them are
+    not computed again.)
     """
     distributed = pytest.importorskip("distributed")
     import dask
 
-    # The test's own client (worker pids, the scheduler's view) is not made the default client:
-    # the runner calls ``distributed.as_completed(futures)`` without ``loop=``, so the futures are
-    # tracked on the default client's event loop; when that is another client's, a future whose
-    # result was lost with the worker and is recomputed fails its gather ("RuntimeError:
-    # <asyncio.locks.Event ...> is bound to a different event loop") and the runner records its
-    # chunk as lost (1 run in 12 here with ``with distributed.Client(cluster)``).
+    # The test's own client is the default client, on another event loop than the runner's own
+    # client: the runner tracks its futures on its client's loop (``as_completed(loop=...)``);
+    # without it, a future recomputed after the kill failed its gather ("RuntimeError:
+    # <asyncio.locks.Event ...> is bound to a different event loop") and its chunk was recorded as
+    # lost (1 run in 12 here).
     n, chunk = 40, 2
     spec_path, ref_dir, reference = _reference(tmp_path, monkeypatch, n)
     spec = load_spec(spec_path)
@@ -228,7 +227,7 @@ def test_a_sigkilled_dask_worker_costs_nothing_but_time(tmp_path, monkeypatch, a
     t0 = time.monotonic()
     with dask.config.set(cfg), distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                                         dashboard_address=None) as cluster, \
-            distributed.Client(cluster, set_as_default=False) as client:
+            distributed.Client(cluster) as client:
         allowed = cluster.scheduler.allowed_failures
         assert allowed == (3 if allowed_failures is None else allowed_failures)
         pids = client.run(os.getpid)  # {worker address: pid}

@@ -488,9 +488,17 @@ def _run_dask(client, oracle, todo, chunk_size, retries, keep_shapes, take) -> N
                              parent_pid=os.getpid())
     futures = client.map(task, chunks, pure=False)
     by_key = {f.key: c for f, c in zip(futures, chunks, strict=True)}
+    pending = set(futures)
+    # ``loop=``: track the futures on this client's event loop, not on the default client's (a
+    # caller inside ``with Client(...)`` of another loop would otherwise see recomputed futures
+    # fail their gather and their chunks recorded as lost)
+    completed = dask_as_completed(futures, loop=client.loop)
+    del futures
     try:
-        for fut in dask_as_completed(futures):
+        for fut in completed:
             take(_chunk_result(fut, by_key[fut.key]))
+            pending.discard(fut)
+            fut.release()  # its records are written: a worker lost later need not recompute it
     except BaseException:
-        client.cancel(futures)
+        client.cancel(list(pending))
         raise
