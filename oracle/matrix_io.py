@@ -161,6 +161,21 @@ def _validated(A, source: str) -> sp.csr_matrix:
 _READERS = {".mtx": _read_mtx, ".mtx.gz": _read_mtx, ".npz": _read_npz, ".mat": _read_mat}
 
 
+def _matrix_suffix(path: Path) -> str:
+    """The format suffix of an existing matrix file; ``MatrixInputError`` for a missing file or an
+    unknown ending."""
+    if not path.is_file():
+        what = "is a directory" if path.is_dir() else "not found"
+        raise MatrixInputError(f"{path}: {what}; expected an existing matrix file")
+    suffix = _suffix(path)
+    if suffix is None:
+        raise MatrixInputError(
+            f"{path}: unknown matrix format {''.join(path.suffixes) or '(no extension)'!r}; "
+            f"expected {_expected_formats()}"
+        )
+    return suffix
+
+
 def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
     """Read one square system matrix from a file.
 
@@ -183,15 +198,7 @@ def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
         file name and says what was expected.
     """
     path = Path(path)
-    if not path.is_file():
-        what = "is a directory" if path.is_dir() else "not found"
-        raise MatrixInputError(f"{path}: {what}; expected an existing matrix file")
-    suffix = _suffix(path)
-    if suffix is None:
-        raise MatrixInputError(
-            f"{path}: unknown matrix format {''.join(path.suffixes) or '(no extension)'!r}; "
-            f"expected {_expected_formats()}"
-        )
+    suffix = _matrix_suffix(path)
     return _validated(_READERS[suffix](path), str(path))
 
 
@@ -293,15 +300,7 @@ def matrix_header(path: str | os.PathLike) -> MatrixHeader:
         Entries (finiteness) are checked by :func:`read_matrix` only.
     """
     path = Path(path)
-    if not path.is_file():
-        what = "is a directory" if path.is_dir() else "not found"
-        raise MatrixInputError(f"{path}: {what}; expected an existing matrix file")
-    suffix = _suffix(path)
-    if suffix is None:
-        raise MatrixInputError(
-            f"{path}: unknown matrix format {''.join(path.suffixes) or '(no extension)'!r}; "
-            f"expected {_expected_formats()}"
-        )
+    suffix = _matrix_suffix(path)
     header = _HEADERS[suffix](path)
     rows, cols = header.shape
     if rows != cols:

@@ -20,36 +20,16 @@ import pytest
 import scipy.io as sio
 import scipy.sparse as sp
 
+from test_runner import HOFFMANN as RUNNER_HOFFMANN
 from uqbrake.cli import main
 from uqbrake.run.runner import run_study
 from uqbrake.study.spec import parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
-HOFFMANN = """
-[study]
-name = "{name}"
-seed = {seed}
-n = 6
-[design]
-method = "mc"
-[oracle]
-name = "hoffmann"
-[fixed]
-m = 1.0
-k11 = 1.0
-k12 = 0.1
-k21 = 0.1
-k3 = 1.0
-[parameters.mu]
-dist = "uniform"
-low = 0.1
-high = 0.4
-[parameters.k22]
-dist = "uniform"
-low = 1.1
-high = 1.3
-{extra}"""
+# the Hoffmann study of tests/test_runner.py with a study name, six realisations and room for extra tables
+HOFFMANN = (RUNNER_HOFFMANN.replace('name = "small_hoffmann"', 'name = "{name}"').replace("n = {n}", "n = 6")
+            + "{extra}")
 
 MATRICES = """
 [study]
