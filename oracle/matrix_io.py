@@ -8,6 +8,15 @@ Accepted formats, chosen by the file name's ending (case-insensitive):
 * ``.mat`` — a MATLAB file (v4 to v7.2, as :func:`scipy.io.loadmat` reads them) holding exactly one
   matrix variable, sparse or dense 2-D numeric (1 x 1 scalars beside it are ignored).
 
+Text files whatever their ending (ABAQUS writes ``.mtx`` files that are not Matrix Market) are
+recognised by their first non-empty line (:func:`oracle.formats.sniff.sniff_format`):
+``%%MatrixMarket`` is Matrix Market, five comma-separated numbers ABAQUS ``MATRIX INPUT``, three
+ABAQUS ``COORDINATE`` (:mod:`oracle.formats.abaqus_matrix`; internal nodes dropped, rows in
+(node, dof) order), ``DMIG`` cards NASTRAN DMIG (:mod:`oracle.formats.nastran_dmig`) and an OP4
+header NASTRAN Output4 text (:mod:`oracle.formats.nastran_op4`); a DMIG or OP4 file holding
+several matrices needs ``name=``. Matrices of one model in several ABAQUS files are aligned on one
+DOF order by :func:`oracle.formats.abaqus_matrix.read_abaqus_matrices`, not here.
+
 Every matrix is returned as a real, square, finite :class:`scipy.sparse.csr_matrix`; anything else is
 a :class:`MatrixInputError` (a :class:`ValueError`) naming the file and what was expected.
 :func:`matrix_header` reads a file's shape (and Matrix Market symmetry) from its header alone, so
@@ -25,6 +34,12 @@ from pathlib import Path
 import numpy as np
 import scipy.io as sio
 import scipy.sparse as sp
+
+from oracle.formats.abaqus_matrix import read_abaqus_matrix
+from oracle.formats.errors import FormatError
+from oracle.formats.nastran_dmig import read_dmig
+from oracle.formats.nastran_op4 import read_op4
+from oracle.formats.sniff import sniff_format
 
 __all__ = [
     "MatrixHeader",
@@ -55,7 +70,8 @@ def _suffix(path: Path) -> str | None:
 
 
 def _expected_formats() -> str:
-    return ", ".join(SUFFIXES[:-1]) + " or " + SUFFIXES[-1]
+    return (", ".join(SUFFIXES[:-1]) + " or " + SUFFIXES[-1]
+            + ", or ABAQUS matrix, NASTRAN DMIG or OP4 text (recognised by content)")
 
 
 def _mm_call(function, path: Path):
@@ -158,16 +174,47 @@ def _validated(A, source: str) -> sp.csr_matrix:
     return A
 
 
+def _one_of(matrices: dict, name: str | None, path: Path, kind: str):
+    """The matrix ``name`` of a file holding several, or its only one."""
+    if name is None:
+        if len(matrices) != 1:
+            raise MatrixInputError(f"{path}: {len(matrices)} {kind} matrices ({', '.join(matrices)}); "
+                                   "expected one, or name= to choose")
+        return next(iter(matrices.values()))
+    if name.upper() not in {k.upper() for k in matrices}:
+        raise MatrixInputError(f"{path}: no {kind} matrix {name!r}; expected one of {', '.join(matrices)}")
+    return next(v for k, v in matrices.items() if k.upper() == name.upper())
+
+
+def _read_text(fmt: str, path: Path, name: str | None):
+    try:
+        if fmt == "dmig":
+            return _one_of({k: v.matrix for k, v in read_dmig(path).items()}, name, path, "DMIG")
+        if fmt == "op4":
+            return _one_of(read_op4(path), name, path, "OP4")
+        return read_abaqus_matrix(path).matrix
+    except FormatError as exc:
+        raise MatrixInputError(str(exc)) from None
+
+
 _READERS = {".mtx": _read_mtx, ".mtx.gz": _read_mtx, ".npz": _read_npz, ".mat": _read_mat}
 
 
-def _matrix_suffix(path: Path) -> str:
-    """The format suffix of an existing matrix file; ``MatrixInputError`` for a missing file or an
-    unknown ending."""
+def _matrix_format(path: Path) -> str:
+    """The format of an existing matrix file: a suffix of :data:`SUFFIXES` (Matrix Market,
+    ``.npz``, ``.mat``) or a content format of :mod:`oracle.formats.sniff`; ``MatrixInputError``
+    for a missing file or an unknown format."""
     if not path.is_file():
         what = "is a directory" if path.is_dir() else "not found"
         raise MatrixInputError(f"{path}: {what}; expected an existing matrix file")
     suffix = _suffix(path)
+    if suffix in (".npz", ".mat"):
+        return suffix
+    sniffed = sniff_format(path)
+    if sniffed == "matrix market":
+        return suffix or ".mtx"
+    if sniffed is not None:
+        return sniffed
     if suffix is None:
         raise MatrixInputError(
             f"{path}: unknown matrix format {''.join(path.suffixes) or '(no extension)'!r}; "
@@ -176,14 +223,17 @@ def _matrix_suffix(path: Path) -> str:
     return suffix
 
 
-def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
+def read_matrix(path: str | os.PathLike, *, name: str | None = None) -> sp.csr_matrix:
     """Read one square system matrix from a file.
 
     Parameters
     ----------
     path : str or path-like
         ``.mtx``, ``.mtx.gz`` (Matrix Market), ``.npz`` (:func:`scipy.sparse.save_npz`) or ``.mat``
-        (MATLAB, exactly one matrix variable; ``__header__`` and friends are ignored).
+        (MATLAB, exactly one matrix variable; ``__header__`` and friends are ignored), or an
+        ABAQUS matrix, DMIG or OP4 text file of any ending (recognised by content).
+    name : str, optional
+        The matrix of a DMIG or OP4 file that holds several (case-insensitive).
 
     Returns
     -------
@@ -198,8 +248,9 @@ def read_matrix(path: str | os.PathLike) -> sp.csr_matrix:
         file name and says what was expected.
     """
     path = Path(path)
-    suffix = _matrix_suffix(path)
-    return _validated(_READERS[suffix](path), str(path))
+    fmt = _matrix_format(path)
+    A = _READERS[fmt](path) if fmt in _READERS else _read_text(fmt, path, name)
+    return _validated(A, str(path))
 
 
 @dataclass(frozen=True)
@@ -212,7 +263,8 @@ class MatrixHeader:
     shape : tuple of int
         ``(rows, columns)``.
     format : str
-        ``"matrix market"``, ``"npz"`` or ``"mat"``.
+        ``"matrix market"``, ``"npz"``, ``"mat"``, ``"abaqus matrix input"``,
+        ``"abaqus coordinate"``, ``"dmig"`` or ``"op4"``.
     symmetry : str or None
         The Matrix Market symmetry (``"general"``, ``"symmetric"``, ``"skew-symmetric"``,
         ``"hermitian"``); ``None`` for formats that declare none.
@@ -279,14 +331,17 @@ def _mat_header(path: Path) -> MatrixHeader:
 _HEADERS = {".mtx": _mtx_header, ".mtx.gz": _mtx_header, ".npz": _npz_header, ".mat": _mat_header}
 
 
-def matrix_header(path: str | os.PathLike) -> MatrixHeader:
+def matrix_header(path: str | os.PathLike, *, name: str | None = None) -> MatrixHeader:
     """Read a matrix file's shape (and Matrix Market symmetry) without reading its entries.
 
     Parameters
     ----------
     path : str or path-like
         A file :func:`read_matrix` accepts: Matrix Market (``mminfo``), ``.npz`` (its ``shape``
-        member), ``.mat`` (``whosmat``, the one matrix variable as :func:`read_matrix` picks it).
+        member), ``.mat`` (``whosmat``, the one matrix variable as :func:`read_matrix` picks it);
+        ABAQUS, DMIG and OP4 text files are read in full (their size is not stated up front).
+    name : str, optional
+        As :func:`read_matrix`.
 
     Returns
     -------
@@ -300,8 +355,11 @@ def matrix_header(path: str | os.PathLike) -> MatrixHeader:
         Entries (finiteness) are checked by :func:`read_matrix` only.
     """
     path = Path(path)
-    suffix = _matrix_suffix(path)
-    header = _HEADERS[suffix](path)
+    fmt = _matrix_format(path)
+    if fmt in _HEADERS:
+        header = _HEADERS[fmt](path)
+    else:  # text formats hold no size up front: read the matrix
+        header = MatrixHeader(path, tuple(_read_text(fmt, path, name).shape), fmt)
     rows, cols = header.shape
     if rows != cols:
         raise MatrixInputError(f"{path}: shape {rows} x {cols}; expected a square matrix")
