@@ -129,20 +129,25 @@ def parse_real(text: str, path, line: int, what: str) -> float:
 
 def format_real(value: float, width: int | None) -> str:
     """A real number as text: exact (shortest round-trip repr) when ``width`` is None or it fits,
-    else the most significant digits that fit ``width`` characters, written in NASTRAN's
-    exponent-without-``E`` form (``-1.2345-5``)."""
+    else the closest of the fixed-point and exponent forms (NASTRAN's ``-1.2345-5``, without
+    ``E``) that fit ``width`` characters."""
     value = float(value)
     plain = repr(value).upper()
     if width is None or len(plain) <= width:
         return plain
+    candidates = []
     for digits in range(17, 0, -1):
         mantissa, exponent = f"{value:.{digits - 1}E}".split("E")
         if "." not in mantissa:
             mantissa += "."
-        short = f"{mantissa}{int(exponent):+d}"
-        if len(short) <= width:
-            return short
-    raise ValueError(f"{value!r} does not fit {width} characters; expected a wider field")
+        candidates.append((f"{mantissa}{int(exponent):+d}", float(f"{mantissa}E{exponent}")))
+    for decimals in range(width, -1, -1):
+        text = f"{value:.{decimals}f}"
+        candidates.append((text if "." in text else text + ".", float(text)))
+    fitting = [(abs(v - value), len(t), t) for t, v in candidates if len(t) <= width]
+    if not fitting:
+        raise ValueError(f"{value!r} does not fit {width} characters; expected a wider field")
+    return min(fitting)[2]
 
 
 def format_card(name: str, fields, style: str) -> str:
