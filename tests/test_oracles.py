@@ -266,7 +266,7 @@ def test_one_registry_entry_per_kind_used_by_the_spec():
     from uqbrake.oracles import ORACLE_NAMES, ORACLES
     from uqbrake.study import spec as spec_module
 
-    assert ORACLE_NAMES == ("hoffmann", "oscillator_grid", "matrices", "fe_brake", "python", "fe_brake_rom")
+    assert ORACLE_NAMES == ("hoffmann", "oscillator_grid", "matrices", "fe_brake", "python", "fe_brake_rom", "external")
     assert spec_module.ORACLE_NAMES is ORACLE_NAMES
     text = """
 [study]

@@ -8,11 +8,13 @@ oracle kind, and the one-shot CEA of user matrices behind ``uqbrake cea``.
 * :mod:`uqbrake.oracles.python` — ``python`` (a user's function);
 * :mod:`uqbrake.oracles.fe` — ``fe_brake`` (the FE brake of :mod:`oracle.fe`);
 * :mod:`uqbrake.oracles.rom` — ``fe_brake_rom`` (its reduced-order model);
+* :mod:`uqbrake.oracles.external` — ``external`` (the user's solver run per realisation);
 * :mod:`uqbrake.oracles.matrix_terms` — ``FILE[:SCALE]`` terms of ``uqbrake cea``;
 * :mod:`uqbrake.oracles.matrix_cea` — ``uqbrake cea`` on matrix files.
 """
 
 from uqbrake.oracles.base import OracleUnavailable, resolve_observation_dofs, si_factor
+from uqbrake.oracles.external import ExternalOracle, ExternalSolverError
 from uqbrake.oracles.fe import FEBrakeOracle, fe_model, pad_surface_coords
 from uqbrake.oracles.lumped import HOFFMANN_PARAMETERS, HoffmannOracle, OscillatorGridOracle
 from uqbrake.oracles.matrices import MatricesOracle
@@ -30,6 +32,8 @@ __all__ = [
     "OscillatorGridOracle",
     "MatricesOracle",
     "PythonOracle",
+    "ExternalOracle",
+    "ExternalSolverError",
     "FEBrakeOracle",
     "FEBrakeRomOracle",
     "HOFFMANN_PARAMETERS",

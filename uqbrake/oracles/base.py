@@ -5,8 +5,11 @@ An oracle is a picklable callable ``oracle(params, seed=None) -> CEAResult``: ``
 parameter names to floats (fixed and uncertain together); ``seed`` is the realisation's
 :class:`numpy.random.SeedSequence` (from ``SeedSequence(study_seed).spawn(n)``), used by oracles
 with randomness of their own (Arnoldi start vectors, stiffness scatter, i.i.d. roughness), so a
-realisation gives the same bits on any worker. Oracles are frozen dataclasses holding only plain
-data (paths, expressions, options), so they pickle cheaply to process pools and Dask workers.
+realisation gives the same bits on any worker. An oracle whose class sets ``takes_realisation =
+True`` is also called with the keywords ``index`` (design row) and ``key`` (record key) by the
+runner (the ``external`` oracle names its folders and fills its template with them). Oracles are
+frozen dataclasses holding only plain data (paths, expressions, options), so they pickle cheaply
+to process pools and Dask workers.
 """
 
 from __future__ import annotations

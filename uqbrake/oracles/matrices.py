@@ -31,8 +31,9 @@ from uqbrake.inputs.expressions import CONSTANTS, evaluate_expression, expressio
 from uqbrake.inputs.tables import MISSING, file_sha256, is_number
 from uqbrake.oracles.base import LRUCache, OracleTable, resolve_observation_dofs
 
-__all__ = ["MatricesOracle", "load_matrix", "parse_matrices", "build_matrices", "MATRIX_TERMS", "CEA_METHODS",
-           "MATRIX_CACHE_SIZE"]
+__all__ = ["MatricesOracle", "load_matrix", "assemble_terms", "solve_matrices", "parse_scale",
+           "parse_solver_options", "parse_term_tables", "parse_matrices", "build_matrices", "MATRIX_TERMS",
+           "CEA_METHODS", "MATRIX_CACHE_SIZE"]
 
 #: The sums a spec declares, in order.
 MATRIX_TERMS = ("M", "C", "K")
@@ -89,28 +90,78 @@ class MatricesOracle:
 
     def assemble(self, params: Mapping[str, float]):
         """The three matrices for ``params``: ``(M, C, K)`` as scipy sparse (``C`` may be ``None``)."""
-        out = []
-        for name in MATRIX_TERMS:
-            total = None
-            for path, scale in self.terms.get(name, ()):
-                s = evaluate_expression(parse_expression(scale), params)
-                A = load_matrix(path)
-                total = s * A if total is None else total + s * A
-            out.append(total)
-        return tuple(out)
+        return assemble_terms(self.terms, params)
 
     def __call__(self, params: Mapping[str, float], seed=None):
-        from oracle.cea import solve_cea
-
         M, C, K = self.assemble(params)
-        obs = resolve_observation_dofs(self.observation_dofs, M.shape[0])
-        rng = np.random.default_rng(seed) if seed is not None else 0
-        return solve_cea(M, C, K, method=self.method, fmin=self.band[0], fmax=self.band[1], seed=rng,
-                         observation_dofs=obs, **self.solver)
+        return solve_matrices(M, C, K, method=self.method, solver=self.solver, band=self.band,
+                              observation_dofs=self.observation_dofs, seed=seed)
 
 
-def _parse_scale(t: OracleTable, where: str, scale) -> tuple[str, set]:
-    """A term's scale as expression text and the names it reads (checked against the declared ones)."""
+def assemble_terms(terms: Mapping[str, tuple], params: Mapping[str, float], read=load_matrix) -> tuple:
+    """The sums ``M, C, K`` of scaled matrix files for ``params``.
+
+    Parameters
+    ----------
+    terms : dict {"M", "C", "K"} -> tuple of (path, scale expression)
+        A missing or empty ``C`` gives ``None``.
+    params : dict str -> float
+        Values of the names the scales read.
+    read : callable ``read(path) -> scipy.sparse matrix``, optional
+        Default :func:`load_matrix` (read once per process); pass
+        :func:`oracle.matrix_io.read_matrix` for files that change between calls.
+
+    Returns
+    -------
+    tuple (M, C, K) of scipy.sparse matrices, shape (n, n) (``C`` may be ``None``)
+    """
+    out = []
+    for name in MATRIX_TERMS:
+        total = None
+        for path, scale in terms.get(name, ()):
+            s = evaluate_expression(parse_expression(scale), params)
+            A = read(path)
+            total = s * A if total is None else total + s * A
+        out.append(total)
+    return tuple(out)
+
+
+def solve_matrices(M, C, K, *, method: str, solver: Mapping, band: tuple, observation_dofs, seed=None):
+    """The CEA of assembled matrices as the ``matrices`` oracle solves it.
+
+    Parameters
+    ----------
+    M, C, K : scipy.sparse or ndarray, shape (n, n)
+        ``C`` may be ``None``.
+    method : {"dense", "full", "projection"}
+    solver : dict
+        Extra keyword arguments of :func:`oracle.cea.solve_cea`.
+    band : tuple (fmin, fmax or None) [Hz]
+    observation_dofs : "all", ("step", k) or tuple of int
+    seed : numpy.random.SeedSequence, int or None
+        Arnoldi start vectors (``None``: the fixed seed 0).
+
+    Returns
+    -------
+    CEAResult
+    """
+    from oracle.cea import solve_cea
+
+    obs = resolve_observation_dofs(observation_dofs, M.shape[0])
+    rng = np.random.default_rng(seed) if seed is not None else 0
+    return solve_cea(M, C, K, method=method, fmin=band[0], fmax=band[1], seed=rng, observation_dofs=obs,
+                     **dict(solver))
+
+
+def parse_scale(t: OracleTable, where: str, scale) -> tuple[str, set]:
+    """A term's scale (a number or an expression string) as expression text and the names it reads.
+
+    Raises
+    ------
+    SpecError
+        ``WHERE.scale``: not a number or string, not an expression, or names that are not declared
+        parameters.
+    """
     r = t.reader
     if is_number(scale):
         scale = repr(float(scale))
@@ -128,25 +179,34 @@ def _parse_scale(t: OracleTable, where: str, scale) -> tuple[str, set]:
     return scale, names
 
 
-def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
-    """``[oracle]`` of ``matrices`` (module docstring) -> options ``dir``, ``method``, ``solver``
-    and ``M``, ``C``, ``K`` as lists of ``{file, scale, sha256}``; paths then refer to ``dir``."""
+def parse_solver_options(t: OracleTable) -> dict:
+    """``method`` (default ``"full"``) and ``solver`` (a table, default ``{}``) of an ``[oracle]`` table."""
     r, tab = t.reader, t.table
-    options: dict = {}
-    folder = r.get(tab, "dir", "oracle", "str", expect="the folder holding the matrix files")
-    root = r.resolve_path("oracle.dir", folder, t.base_dir, want_dir=True)
-    options["dir"] = folder
-    options["method"] = r.get(tab, "method", "oracle", "str", default="full",
-                              check=lambda v: v in CEA_METHODS, expect=f"one of {list(CEA_METHODS)}")
-    options["solver"] = dict(r.table(tab, "solver", "oracle.solver", required=False))
+    method = r.get(tab, "method", "oracle", "str", default="full",
+                   check=lambda v: v in CEA_METHODS, expect=f"one of {list(CEA_METHODS)}")
+    return {"method": method, "solver": dict(r.table(tab, "solver", "oracle.solver", required=False))}
+
+
+def parse_term_tables(t: OracleTable) -> tuple[dict, set]:
+    """The ``M``, ``C``, ``K`` lists of an ``[oracle]`` table, checked for form and scales only.
+
+    ``M`` and ``K`` are required, ``C`` optional; each is a non-empty list of ``{file, scale}``
+    tables (``scale`` default ``"1"``, see :func:`parse_scale`). Files are not looked at.
+
+    Returns
+    -------
+    terms : dict {"M", "C", "K"} -> list of {"file": str, "scale": str}
+    used : set of str
+        The parameter names the scales read.
+    """
+    r, tab = t.reader, t.table
     used: set = set()
-    files: dict = {}
-    headers: list = []  # (where, file as written, path) of every term, for check_shapes
+    terms: dict = {}
     for term in MATRIX_TERMS:
         entries = tab.get(term, MISSING)
         if entries is MISSING:
             if term == "C":
-                options[term] = []
+                terms[term] = []
                 continue
             raise r.fail(f"oracle.{term}", entries, "a list of {file = ..., scale = ...} tables")
         if not isinstance(entries, list) or not entries:
@@ -158,16 +218,34 @@ def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
                 raise r.fail(where, e, "a table {file = ..., scale = ...}")
             r.no_unknown(e, ("file", "scale"), where)
             fname = r.get(e, "file", where, "str", expect="a matrix file name")
-            fpath = (root / fname).resolve()
-            if not fpath.is_file():
-                raise r.fail(f"{where}.file", fname, f"an existing matrix file in {root}")
-            scale, names = _parse_scale(t, where, e.get("scale", "1"))
+            scale, names = parse_scale(t, where, e.get("scale", "1"))
             used |= names
+            clean.append({"file": fname, "scale": scale})
+        terms[term] = clean
+    return terms, used
+
+
+def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
+    """``[oracle]`` of ``matrices`` (module docstring) -> options ``dir``, ``method``, ``solver``
+    and ``M``, ``C``, ``K`` as lists of ``{file, scale, sha256}``; paths then refer to ``dir``."""
+    r, tab = t.reader, t.table
+    folder = r.get(tab, "dir", "oracle", "str", expect="the folder holding the matrix files")
+    root = r.resolve_path("oracle.dir", folder, t.base_dir, want_dir=True)
+    options: dict = {"dir": folder, **parse_solver_options(t)}
+    terms, used = parse_term_tables(t)
+    files: dict = {}
+    headers: list = []  # (where, file as written, path) of every term, for check_shapes
+    for term in MATRIX_TERMS:
+        for i, e in enumerate(terms[term]):
+            where = f"oracle.{term}[{i}]"
+            fpath = (root / e["file"]).resolve()
+            if not fpath.is_file():
+                raise r.fail(f"{where}.file", e["file"], f"an existing matrix file in {root}")
             if str(fpath) not in files:
                 files[str(fpath)] = file_sha256(fpath)
-            clean.append({"file": fname, "scale": scale, "sha256": files[str(fpath)]})
-            headers.append((where, f"{folder.rstrip('/')}/{fname}", fpath))
-        options[term] = clean
+            e["sha256"] = files[str(fpath)]
+            headers.append((where, f"{folder.rstrip('/')}/{e['file']}", fpath))
+        options[term] = terms[term]
     from oracle.matrix_io import MatrixInputError  # scipy only for matrix specs
     from uqbrake.oracles.matrix_terms import check_shapes
 

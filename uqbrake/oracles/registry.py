@@ -10,7 +10,8 @@ layer does not import the spec layer.
 * ``matrices``: :mod:`uqbrake.oracles.matrices`;
 * ``fe_brake``: :mod:`uqbrake.oracles.fe`;
 * ``python``: :mod:`uqbrake.oracles.python`;
-* ``fe_brake_rom``: :mod:`uqbrake.oracles.rom`.
+* ``fe_brake_rom``: :mod:`uqbrake.oracles.rom`;
+* ``external``: :mod:`uqbrake.oracles.external`.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from typing import Any, Callable, Iterable
 
 from uqbrake.inputs.tables import TableReader
 from uqbrake.oracles.base import OracleTable
+from uqbrake.oracles.external import EXTERNAL_KEYS, RUN_ONLY_KEYS, build_external, parse_external
 from uqbrake.oracles.fe import build_fe_brake, parse_fe_brake
 from uqbrake.oracles.lumped import build_hoffmann, build_oscillator_grid, parse_hoffmann, parse_oscillator_grid
 from uqbrake.oracles.matrices import MATRIX_TERMS, build_matrices, parse_matrices
@@ -51,6 +53,10 @@ class OracleKind:
         Whether it has a lining surface (takes a ``[roughness]`` table).
     lugre : bool
         Whether it runs the LuGre friction law.
+    run_only : tuple of str
+        Keys of its options that say how to run, not what (a timeout, a scratch folder): left out
+        of the record keys and the study hash (:meth:`~uqbrake.study.spec.StudySpec.oracle_dict`),
+        so changing them keeps a store's finished records.
     """
 
     name: str
@@ -59,6 +65,7 @@ class OracleKind:
     build: Callable[[Any], Callable]
     lining: bool = False
     lugre: bool = False
+    run_only: tuple = ()
 
 
 #: The oracle kinds, by name, in the order messages list them.
@@ -71,6 +78,7 @@ ORACLES = MappingProxyType({k.name: k for k in (
     OracleKind("python", ("function",), parse_python, build_python, lining=True, lugre=True),
     OracleKind("fe_brake_rom", ("model", "level", "n_train", "train_seed", "tolerance", "real_tolerance",
                                 "basis_size"), parse_fe_brake_rom, build_fe_rom_oracle, lining=True),
+    OracleKind("external", EXTERNAL_KEYS, parse_external, build_external, run_only=RUN_ONLY_KEYS),
 )})
 
 #: Names a spec may give ``[oracle] name``.

@@ -104,9 +104,9 @@ def realisation_seeds(seed: int, n: int) -> list[np.random.SeedSequence]:
 
 
 def _oracle_uses_seed(oracle) -> bool:
-    from uqbrake.oracles import HoffmannOracle, MatricesOracle
+    from uqbrake.oracles import ExternalOracle, HoffmannOracle, MatricesOracle
 
-    if isinstance(oracle, HoffmannOracle):
+    if isinstance(oracle, (HoffmannOracle, ExternalOracle)):
         return False
     if isinstance(oracle, MatricesOracle):
         return oracle.method != "dense"
@@ -191,11 +191,13 @@ def _run_one(oracle, item, retries: int, keep_shapes: bool) -> RealisationRecord
     index, key, params, entropy, spawn_key = item
     err = None
     t0 = time.perf_counter()
+    # an oracle with ``takes_realisation`` (the external solver) also gets the row and record key
+    where = {"index": index, "key": key} if getattr(oracle, "takes_realisation", False) else {}
     for attempt in range(int(retries) + 1):
         sk = tuple(spawn_key) if attempt == 0 else (*spawn_key, attempt)
         seed = np.random.SeedSequence(entropy, spawn_key=sk)
         try:
-            res = oracle(params, seed=seed)
+            res = oracle(params, seed=seed, **where)
         except Exception as exc:  # any oracle failure is recorded, the run goes on
             err = f"{type(exc).__name__}: {exc}"
             continue

@@ -6,8 +6,8 @@ Layout (every table but ``[study]``, ``[design]`` and ``[oracle]`` is optional):
     [study]      name (str), seed (int >= 0), n (int >= 1; grid: optional), description (str)
     [design]     method ("lhs" | "sobol" | "mc" | "grid"), optimization ("random-cd" | "lloyd" |
                  "none"; lhs only), levels (list of int; grid only)
-    [oracle]     name ("hoffmann" | "oscillator_grid" | "matrices" | "fe_brake" | "fe_brake_rom" | "python") and the
-                 oracle's own keys (one entry per kind in uqbrake.oracles.registry.ORACLES)
+    [oracle]     name ("hoffmann" | "oscillator_grid" | "matrices" | "fe_brake" | "fe_brake_rom" | "python" |
+                 "external") and the oracle's own keys (one entry per kind in uqbrake.oracles.registry.ORACLES)
     [fixed]      name = number, or name = {value = number, unit = "MPa"}, ...
     [parameters.NAME]  dist = "...", its parameters (see uqbrake.inputs.distributions), unit (str)
     [inputs]     file (path to a parameter file such as uqbrake/data/paper_inputs.toml), reading (str),
@@ -37,7 +37,7 @@ from uqbrake.errors import SpecError
 from uqbrake.inputs.distributions import Marginal, Normal, distribution_fields, make_distribution, DISTRIBUTIONS
 from uqbrake.inputs.design import DESIGN_METHODS, grid_size
 from uqbrake.inputs.tables import MISSING, TableReader
-from uqbrake.oracles.registry import ORACLE_NAMES, parse_oracle
+from uqbrake.oracles.registry import ORACLE_NAMES, oracle_kind, parse_oracle
 
 __all__ = [
     "SpecError",
@@ -197,9 +197,13 @@ class StudySpec:
 
     def oracle_dict(self) -> dict:
         """Everything that decides one realisation's result apart from its parameters: the part
-        of the record key that is not the parameters (see :mod:`uqbrake.run.store`)."""
+        of the record key that is not the parameters (see :mod:`uqbrake.run.store`). The oracle's
+        run-only options (:attr:`~uqbrake.oracles.registry.OracleKind.run_only`: a timeout, a
+        scratch folder) are left out."""
+        run_only = oracle_kind(self.oracle.name).run_only
+        options = {k: v for k, v in self.oracle.options.items() if k not in run_only}
         return {
-            "oracle": {"name": self.oracle.name, **_canonical(self.oracle.options)},
+            "oracle": {"name": self.oracle.name, **_canonical(options)},
             "fixed": dict(sorted(self.fixed.items())),
             "units": dict(sorted((k, v) for k, v in self.units.items() if v)),
             "friction_law": self.friction_law,
