@@ -31,7 +31,9 @@ __all__ = [
     "family_labels",
     "fe_rotor_surface",
     "occurrence_summary",
+    "squeal_comparison",
     "BASELINE_NAMES",
+    "NO_SQUEAL_LINES",
 ]
 
 #: The paper's two deterministic models (medians of every distribution; flat or one rough lining).
@@ -253,6 +255,26 @@ def _finite(v):
     return v if np.isfinite(v) else None
 
 
+#: What a summary says when no measured squeal frequencies were given.
+NO_SQUEAL_LINES = "no squeal lines given"
+
+
+def squeal_comparison(measured_hz, *, rtol: float, tol_hz: float) -> str:
+    """One sentence on the squeal comparison: :data:`NO_SQUEAL_LINES`, or how many lines and the tolerance.
+
+    Parameters
+    ----------
+    measured_hz : array_like of float [Hz] or None
+    rtol, tol_hz : float
+        Relative and absolute [Hz] parts of the match tolerance.
+    """
+    if measured_hz is None or np.asarray(measured_hz).size == 0:
+        return NO_SQUEAL_LINES
+    n = int(np.asarray(measured_hz).size)
+    return (f"nearest of {n} squeal line{'s' if n != 1 else ''}, a match within {tol_hz:g} Hz + "
+            f"{100 * rtol:g} % of the line")
+
+
 def occurrence_summary(
     tracking: TrackingResult,
     studies: Sequence[StudyRealisations],
@@ -273,7 +295,9 @@ def occurrence_summary(
         :func:`uqbrake.stats.mc.family_statistics` over the studies' realisations (baselines excluded).
     summary : dict
         ``{"laws", "n_realisations", "confidence", "interval", "thresholds", "tolerance", "measured_hz",
-        "tracker", "baselines", "families": [...]}``; one family entry has ``family, members,
+        "squeal_comparison", "tracker", "baselines", "families": [...]}`` (``measured_hz`` None and
+        ``squeal_comparison`` :data:`NO_SQUEAL_LINES` when no squeal lines were given); one family
+        entry has ``family, members`` (list of int: the families merged into it),
         freq_hz_median`` [Hz] (over all laws' realisations), ``p_unstable`` {law: p},
         ``p_ci`` {law: [lo, hi]}, ``label``, ``component``, ``mn``, ``robust`` {threshold: bool},
         ``nearest_squeal_hz``, ``squeal_distance_hz``, ``near_squeal`` (within the tolerance), and
@@ -306,7 +330,7 @@ def occurrence_summary(
         lab = (labels or {}).get(f)
         entry = {
             "family": f,
-            "members": str(frow["members"]),
+            "members": [int(k) for k in str(frow["members"]).split("+")],
             "freq_hz_median": _finite(fmed),
             "p_unstable": {lw: 0.0 for lw in laws},
             "p_ci": {},
@@ -340,6 +364,7 @@ def occurrence_summary(
         "thresholds": [float(t) for t in thresholds],
         "tolerance": {"rtol": rtol, "tol_hz": tol_hz},
         "measured_hz": None if meas is None else [float(x) for x in meas],
+        "squeal_comparison": squeal_comparison(meas, rtol=rtol, tol_hz=tol_hz),
         "tracker": {**tracking.settings.to_dict(), "reference": str(tracking.reference)},
         "baselines": baselines,
         "families": fams,

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, shown, summary_stream, write_json
+from uqbrake.cli.report import add_squeal_lines_option, squeal_lines_from_args
 from uqbrake.cli.track import add_tracker_options, read_studies, tracker_settings
 from uqbrake.analysis.family_fit import KINDS as SURROGATES
 
@@ -21,17 +22,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Track the stores' modes jointly (one store per friction law), then per family and law: "
                     "occurrence of instability with a binomial interval, frequency and real-part statistics, "
                     "robust flags (occurrence above each threshold under every law), nearest measured squeal "
-                    "frequency. JSON: {laws, n_realisations, ..., families: [{family, members, freq_hz_median, "
+                    "frequency when --squeal-lines are given (none by default). JSON: {laws, n_realisations, ..., "
+                    "squeal_comparison (text), families: [{family, members [int], freq_hz_median, "
                     "p_unstable {law: p}, p_ci {law: [lo, hi]}, label, component, mn, robust {threshold: bool}, "
                     "nearest_squeal_hz, squeal_distance_hz, near_squeal, by_law}]}. The tracking is also written "
                     "to DIR/tracking of the first store (as by 'uqbrake track').",
     )
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
-    p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the summary JSON here")
+    add_json_option(p, required=True, what="the summary (required)")
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="Figure-5 chart: FILE.png and FILE.svg (suffix of FILE ignored)")
-    p.add_argument("--measured", default=None, metavar="CSV",
-                   help="measured squeal frequencies (column frequency_hz; default the paper's dyno data; 'none')")
+    add_squeal_lines_option(p)
     p.add_argument("--rtol", type=float, default=0.03, help="relative squeal-match tolerance (default 0.03)")
     p.add_argument("--tol-hz", type=float, default=0.0, help="absolute squeal-match tolerance [Hz] (default 0)")
     p.add_argument("--confidence", type=float, default=0.95, help="interval coverage (default 0.95)")
@@ -81,17 +82,6 @@ def _rotor_surface(spec):
     return fe_rotor_surface(model)
 
 
-def _measured(args):
-    if args.measured == "none":
-        return None
-    from uqbrake.stats.mc import load_measured_squeal
-
-    try:
-        return load_measured_squeal(args.measured)
-    except (FileNotFoundError, ValueError) as exc:
-        raise CLIError(f"--measured {exc}" if args.measured is not None else str(exc)) from None
-
-
 def _surface(args, studies, specs):
     """The rotor surface of the first store's FE model for (m, n) labels; ``None`` when not known."""
     if args.no_mn:
@@ -137,18 +127,16 @@ def _plot(args, stats, summary, labels, measured) -> None:
 def run(args) -> int:
     from uqbrake.analysis.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
 
-    from uqbrake.run.preflight import check_out_file
-
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
     if any(not (0 <= t < 1) for t in args.thresholds):
         raise CLIError(f"--thresholds {args.thresholds}: expected numbers in [0, 1)")
     if args.rtol < 0 or args.tol_hz < 0:
         raise CLIError(f"--rtol {args.rtol} and --tol-hz {args.tol_hz}: expected numbers >= 0")
-    check_out_file(args.json_out, option="--json")
+    check_json_target(args.json_out)
     settings = tracker_settings(args)
     studies = read_studies(args.dirs, args.laws)
-    measured = _measured(args)
+    measured = squeal_lines_from_args(args.squeal_lines)
     specs = {}
     baselines = {}
     if args.baselines:
@@ -172,13 +160,11 @@ def run(args) -> int:
         raise CLIError(str(exc)) from None
     if args.surrogate:
         _add_surrogates(args, studies, tr, summary)
-    out = Path(args.json_out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(summary, args.json_out)
     if args.plot:
         _plot(args, stats, summary, labels, measured)
     unstable = [f for f in summary["families"] if any(p > 0 for p in f["p_unstable"].values())]
     robust = [f["family"] for f in summary["families"] if all(f["robust"].values()) and f["robust"]]
     print(f"{len(summary['families'])} families, {len(unstable)} unstable in some realisation, robust at all "
-          f"thresholds: {robust} -> {out}")
+          f"thresholds: {robust} -> {shown(args.json_out)}", file=summary_stream(args.json_out))
     return 0

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, summary_stream, write_json
 
 __all__ = ["add_parser", "run"]
 
@@ -26,7 +27,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--candidates", default="all", help="'all' or comma-separated candidate effect names")
     p.add_argument("--holdout", type=int, default=3, metavar="K", help="modes held out per fold (default 3)")
     p.add_argument("--noise-rel", type=float, default=None, help="stated relative frequency noise [-]")
-    p.add_argument("--json", dest="json_out", default=None, metavar="OUT", help="write the report JSON here")
+    add_json_option(p, what="the report")
     p.add_argument("--report", dest="report_dir", default=None, metavar="DIR",
                    help="write report.json, report.md, errors.png into DIR")
     keep = p.add_mutually_exclusive_group()
@@ -40,15 +41,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def _check_paths(args) -> None:
     """The spec and measured files exist and the outputs can be written, before anything is computed."""
-    from uqbrake.run.preflight import check_input_file, check_out_file
+    from uqbrake.run.preflight import check_input_file
 
     check_input_file(args.spec, option="spec", what="a calibration spec (TOML)")
     check_input_file(args.measured, option="--measured", what="measured modes", suffixes=(".csv", ".uff", ".unv"))
-    if args.json_out is not None:
-        check_out_file(args.json_out, option="--json")
-        parent = Path(args.json_out).absolute().parent
-        if not parent.is_dir():
-            raise CLIError(f"--json {args.json_out}: folder {parent} does not exist; expected an existing folder")
+    check_json_target(args.json_out)
     for option, value in (("--report", args.report_dir), ("--store", args.store)):
         if value is not None and Path(value).exists() and not Path(value).is_dir():
             raise CLIError(f"{option} {value}: is a file; expected a folder (a new one, or one written before)")
@@ -62,15 +59,17 @@ def run(args) -> int:
     try:
         spec = load_calibration_spec(args.spec)
         rep = run_calibration(spec, args.measured, candidates=cands, holdout=args.holdout, noise_rel=args.noise_rel,
-                              json_out=args.json_out, report_dir=args.report_dir,
+                              report_dir=args.report_dir,
                               store=False if args.no_store else args.store)
     except KeyError as exc:
         raise CLIError(str(exc.args[0]) if exc.args else str(exc)) from None
     except (ValueError, FileNotFoundError) as exc:
         text = str(exc)
         raise CLIError(f"--measured {text}" if text.startswith(f"{args.measured}:") else text) from None
+    if args.json_out is not None:
+        write_json(rep, args.json_out)
     s = rep["summary"]
     print(f"{rep['text']}: mean |error| {s['mean_abs_error_pct_before']:.2f} % nominal, "
           f"{s['mean_abs_error_pct_calibrated']:.2f} % calibrated, {s['mean_abs_error_pct_final']:.2f} % final "
-          f"({rep['n_paired']} modes, {len(rep['unpaired_measured'])} unpaired)")
+          f"({rep['n_paired']} modes, {len(rep['unpaired_measured'])} unpaired)", file=summary_stream(args.json_out))
     return 0

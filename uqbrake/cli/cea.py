@@ -4,12 +4,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
 from oracle.matrix_io import MatrixInputError
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, write_json
 from uqbrake.oracles.matrix_cea import METHODS, check_cea_options, matrix_cea
 from uqbrake.oracles.matrix_terms import check_shapes, parse_term
 
@@ -91,9 +91,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     solver.add_argument("--seed", type=int, default=0, metavar="S",
                         help="seed of the Arnoldi start vectors of --method full (default 0)")
     out = p.add_argument_group("output")
-    out.add_argument("--json", metavar="OUT", default=None,
-                     help="also write the result as JSON to OUT ('-' for stdout, which then "
-                          "replaces the table)")
+    add_json_option(out, what="the result (the table is printed as well)",
+                    text="the table is then not printed")
     p.set_defaults(func=run)
     return p
 
@@ -126,10 +125,7 @@ def _check_args(args) -> None:
         raise CLIError("--set NAME=VALUE applies to --model only")
     elif args.basis is not None:
         raise CLIError(f"--basis {args.basis} applies to --model only")
-    if args.json not in (None, "-"):
-        folder = os.path.dirname(os.path.abspath(args.json))
-        if not os.path.isdir(folder):  # fail before a long solve, not after
-            raise CLIError(f"--json {args.json}: folder {folder} does not exist")
+    check_json_target(args.json_out)  # fail before a long solve, not after
 
 
 def _check_matrices(args) -> None:
@@ -200,17 +196,10 @@ def run(args) -> int:
         except MatrixInputError as exc:
             raise CLIError(_option_names(str(exc))) from exc
         table = format_table(summary)
-    text = json.dumps(summary, indent=2, default=float)
-    if args.json == "-":
-        print(text)
-        return 0
-    print(table)
-    if args.json is not None:
-        try:
-            with open(args.json, "w", encoding="utf-8") as handle:
-                handle.write(text + "\n")
-        except OSError as exc:
-            raise CLIError(f"--json {args.json}: cannot write ({exc.strerror})") from exc
+    if args.json_out != STDOUT:
+        print(table)
+    if args.json_out is not None:
+        write_json(summary, args.json_out)
     return 0
 
 

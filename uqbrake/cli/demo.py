@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, write_json
+from uqbrake.cli.report import add_squeal_lines_option, squeal_lines_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -33,9 +37,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the studies in comparisons")
     p.add_argument("--n", type=int, default=None, help="realisations per study instead of the specs' study.n")
     p.add_argument("--no-baselines", action="store_true", help="skip the deterministic baselines")
-    p.add_argument("--measured", default=None, metavar="CSV",
-                   help="measured squeal frequencies (column frequency_hz) or 'paper' (default: 'paper' with "
-                        "--full, else none)")
+    add_squeal_lines_option(p, default="'paper' for the paper's FE brake (the default demo, --fe, --full), "
+                                       "none for --tub and --spec")
+    add_json_option(p, what="the report's report.json", text="the progress lines then go to standard error")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
     p.add_argument("--scheduler", default=None, metavar="ADDR", help="Dask scheduler address")
     p.add_argument("--seed", type=int, default=0, help="seed of the PCE bootstrap and surrogate MC (default 0)")
@@ -48,7 +52,6 @@ def _preflight(args, plan) -> str | None:
     """Check the plan's specs, ``--out``, the scheduler and ``--measured`` before the demo prints or
     creates anything; returns the normalised scheduler address (``None``: local workers)."""
     from uqbrake.run.preflight import check_out_folder, check_scheduler
-    from uqbrake.stats.mc import load_measured_squeal
     from uqbrake.study.spec import load_spec
 
     specs = [load_spec(p) for p in plan.specs]
@@ -61,10 +64,8 @@ def _preflight(args, plan) -> str | None:
             if sp.run.scheduler is not None:
                 check_scheduler(sp.run.scheduler, option=f"{path}: run.scheduler")
     if plan.measured not in (None, "paper"):
-        try:
-            load_measured_squeal(plan.measured)
-        except ValueError as exc:
-            raise CLIError(f"--measured {exc}") from None
+        squeal_lines_from_args(plan.measured)
+    check_json_target(args.json_out)
     return scheduler
 
 
@@ -89,13 +90,14 @@ def run(args) -> int:
         check_input_file(path, option="--spec", what="a study spec (TOML)")
     try:
         plan = demo_plan(full=args.full, tub=args.tub, specs=args.spec, laws=args.laws, n=args.n,
-                         baselines=False if args.no_baselines else None, measured=args.measured)
+                         baselines=False if args.no_baselines else None,
+                         measured=args.squeal_lines)
         scheduler = _preflight(args, plan)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     try:
         result = run_demo(args.out, plan, workers=args.workers, scheduler=scheduler,
-                          progress=not args.no_progress, seed=args.seed)
+                          progress=not args.no_progress, seed=args.seed, echo=_echo(args.json_out))
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     except (OSError, TimeoutError) as exc:
@@ -103,4 +105,12 @@ def run(args) -> int:
             raise
         raise CLIError(f"--scheduler {scheduler}: the Dask scheduler failed ({type(exc).__name__}: "
                        f"{' '.join(str(exc).split())})") from None
+    if args.json_out is not None:
+        write_json(json.loads(result.report.json.read_text(encoding="utf-8")), args.json_out)
     return 0 if all(r.n_failed == 0 for r in result.runs) else 1
+
+
+def _echo(json_out):
+    """The demo's progress printer: standard error under ``--json -``, else standard output."""
+    stream = sys.stderr if json_out == STDOUT else sys.stdout
+    return lambda line: print(line, file=stream, flush=True)

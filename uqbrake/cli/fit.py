@@ -4,10 +4,9 @@
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, shown, summary_stream, write_json
 from uqbrake.analysis.family_fit import KINDS as SURROGATES
 
 __all__ = ["add_parser", "run"]
@@ -32,7 +31,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s), one per friction law")
     p.add_argument("--surrogate", choices=SURROGATES, default="pce", help="surrogate kind (default pce)")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME", help="names of the stores in comparisons")
-    p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the result JSON here")
+    add_json_option(p, required=True, what="the result (required)")
     p.add_argument("--max-degree", type=int, default=3, help="largest PCE total degree tried (default 3)")
     p.add_argument("--n-mc", type=int, default=20000, help="fresh inputs per surrogate probability (default 2e4)")
     p.add_argument("--unstable-only", action="store_true", help="only families unstable in some realisation")
@@ -43,7 +42,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from uqbrake.analysis.store_fit import fit_store_surrogates
-    from uqbrake.run.preflight import check_out_file, check_run_store
+    from uqbrake.run.preflight import check_run_store
     from uqbrake.run.store import StoreError
 
     if args.max_degree < 1 or args.n_mc < 100:
@@ -52,18 +51,18 @@ def run(args) -> int:
         raise CLIError(f"--laws gives {len(args.laws)} names for {len(args.dirs)} stores")
     for d in args.dirs:
         check_run_store(d)
-    check_out_file(args.json_out, option="--json")
+    check_json_target(args.json_out)
     try:
         res = fit_store_surrogates(args.dirs, args.laws, surrogate=args.surrogate, unstable_only=args.unstable_only,
                                    max_degree=args.max_degree, n_mc=args.n_mc, seed=args.seed)
     except (StoreError, ValueError) as exc:
         raise CLIError(str(exc)) from None
-    out = Path(args.json_out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(res, indent=2, default=float) + "\n")
+    write_json(res, args.json_out)
+    text = summary_stream(args.json_out)
     for e in res["families"]:
         print(f"family {e['family']:4d} {e['law']}: Q2 {e['q2_loo']:.3f}, P direct {100 * e['p_unstable']:.1f} %, "
               f"surrogate {100 * e['p_unstable_surrogate']:.1f} % [{100 * e['p_ci_surrogate'][0]:.1f}, "
-              f"{100 * e['p_ci_surrogate'][1]:.1f}]")
-    print(f"{len(res['families'])} surrogates fitted, {len(res['skipped'])} skipped -> {out}")
+              f"{100 * e['p_ci_surrogate'][1]:.1f}]", file=text)
+    print(f"{len(res['families'])} surrogates fitted, {len(res['skipped'])} skipped -> {shown(args.json_out)}",
+          file=text)
     return 0

@@ -4,11 +4,10 @@ over :mod:`oracle.fe.service`)."""
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, summary_stream, write_json
 
 __all__ = ["add_parser", "run_info", "run_export", "parse_sets"]
 
@@ -51,12 +50,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     pi = sub.add_parser("info", help="DOFs, elements, masses and volumes")
     pi.add_argument("spec", metavar="SPEC", help="model spec TOML (DEFAULT: the shipped default)")
     pi.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    pi.add_argument("--json", action="store_true", help="print JSON instead of a text summary")
+    add_json_option(pi, bare=True, what="the facts", text="the text summary is then not printed")
     pi.set_defaults(func=run_info)
     pe = sub.add_parser("export", help="matrices (.mtx), node/DOF tables (.csv) and the mesh (.vtu)")
     pe.add_argument("spec", metavar="SPEC", help="model spec TOML (DEFAULT: the shipped default)")
     pe.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    add_json_option(pe, what="the list of files written and the model's size")
     pe.set_defaults(func=run_export)
     p.set_defaults(func=lambda args: p.error("expected an action, one of info, export"))
     return p
@@ -74,11 +74,13 @@ def _call(fn, *a, **k):
 def run_info(args) -> int:
     from oracle.fe.service import model_info
 
-    info = _call(model_info, _spec_path(args.spec), _check_spec(args))
-    if args.json:
-        json.dump(info, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return 0
+    sets = _check_spec(args)
+    check_json_target(args.json_out)
+    info = _call(model_info, _spec_path(args.spec), sets)
+    if args.json_out is not None:
+        write_json(info, args.json_out)
+        if args.json_out == STDOUT:
+            return 0
     print(f"spec {info['spec']} (level {info['level']}): {info['n_dof']} free DOFs, {info['n_nodes']} nodes, "
           f"{info['contact_pairs']} contact pairs")
     print("elements: " + ", ".join(f"{k} {v}" for k, v in info["elements"].items()) + f" ({info['element_type']})")
@@ -107,9 +109,13 @@ def run_export(args) -> int:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise CLIError(f"--out {args.out}: is a file; expected a folder (created if missing)")
     sets = _check_spec(args)
+    check_json_target(args.json_out)
     out = _call(export_model, _spec_path(args.spec), args.out, sets)
+    if args.json_out is not None:
+        write_json(out, args.json_out)
+    stream = summary_stream(args.json_out)
     print(f"wrote {len(out['files'])} files for {out['n_dof']} free DOFs to {args.out} "
-          f"(contact fraction {out['contact_fraction']:.3f})")
+          f"(contact fraction {out['contact_fraction']:.3f})", file=stream)
     for k, v in out["files"].items():
-        print(f"  {k}: {v}")
+        print(f"  {k}: {v}", file=stream)
     return 0

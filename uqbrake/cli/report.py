@@ -3,18 +3,55 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, summary_stream, write_json
 
-__all__ = ["add_parser", "add_report_options", "measured_from_args", "run"]
+__all__ = ["add_parser", "add_report_options", "add_squeal_lines_option", "squeal_lines_from_args", "run"]
+
+#: The ``--squeal-lines`` value naming the paper's dyno squeal frequencies
+#: (``uqbrake/data/measured/paper_dyno_squeal.csv``).
+PAPER = "paper"
+
+
+def add_squeal_lines_option(p: argparse.ArgumentParser, *, default: str = "none") -> None:
+    """Add ``--squeal-lines CSV|paper|none`` (``dest="squeal_lines"``; ``--measured`` is its deprecated alias).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    default : str
+        What the help says happens without the option.
+    """
+    p.add_argument("--squeal-lines", "--measured", dest="squeal_lines", default=None, metavar="CSV|paper",
+                   help="measured squeal frequencies to compare the families with: a CSV with a frequency_hz "
+                        f"column [Hz], 'paper' for the paper's dyno squeal lines, or 'none' (default {default}: "
+                        "no comparison); --measured is a deprecated alias")
+
+
+def squeal_lines_from_args(value):
+    """Squeal frequencies [Hz] of ``--squeal-lines`` (``None`` for none, the paper's for ``paper``).
+
+    Raises
+    ------
+    CLIError
+        The CSV is missing, empty, or holds a value that is not a positive finite number (one
+        line naming ``--squeal-lines``, the file, its line and column).
+    """
+    from uqbrake.stats.mc import load_measured_squeal
+
+    if value is None or value == "none":
+        return None
+    try:
+        return load_measured_squeal(None if value == PAPER else value)
+    except (FileNotFoundError, ValueError) as exc:
+        raise CLIError(f"--squeal-lines {exc}" if value != PAPER else str(exc)) from None
 
 
 def add_report_options(p: argparse.ArgumentParser) -> None:
-    """Options shared by ``report`` and ``demo``."""
-    p.add_argument("--measured", default=None, metavar="CSV",
-                   help="measured squeal frequencies (column frequency_hz); 'paper' for the paper's dyno data; "
-                        "default none")
+    """Options shared by ``report`` and ``demo`` (``--squeal-lines`` is each verb's own)."""
     p.add_argument("--baselines", action="store_true",
                    help="run the deterministic smooth/rough models (spec medians) through the oracle and tracker")
     p.add_argument("--thresholds", type=float, nargs="+", default=[0.5, 0.7],
@@ -26,18 +63,6 @@ def add_report_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the PCE bootstrap and surrogate MC (default 0)")
     p.add_argument("--calibration", default=None, metavar="JSON",
                    help="a 'uqbrake calibrate' JSON report to summarise in the model section")
-
-
-def measured_from_args(value):
-    """Measured squeal frequencies [Hz] of ``--measured`` (``None`` for none)."""
-    from uqbrake.stats.mc import load_measured_squeal
-
-    if value is None or value == "none":
-        return None
-    try:
-        return load_measured_squeal(None if value == "paper" else value)
-    except (FileNotFoundError, ValueError) as exc:
-        raise CLIError(f"--measured {exc}" if value != "paper" else str(exc)) from None
 
 
 def check_report_args(args) -> None:
@@ -66,7 +91,8 @@ def check_report_args(args) -> None:
 
 def report_kwargs(args) -> dict:
     """Keyword arguments of :func:`uqbrake.report.build_report` from the shared options."""
-    return {"baselines": args.baselines, "measured_hz": measured_from_args(args.measured), "max_rows": args.max_rows,
+    return {"baselines": args.baselines, "measured_hz": squeal_lines_from_args(args.squeal_lines),
+            "max_rows": args.max_rows,
             "max_surrogates": args.max_surrogates, "surrogate_options": {"seed": args.seed},
             "analysis_options": {"thresholds": args.thresholds, "confidence": args.confidence},
             "calibration": args.calibration}
@@ -87,7 +113,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME",
                    help="names of the stores (friction laws), in DIR order (default: study names)")
     p.add_argument("--title", default=None, help="report title")
+    add_squeal_lines_option(p)
     add_report_options(p)
+    add_json_option(p, what="report.json (also written to the report folder)")
     p.set_defaults(func=run)
     return p
 
@@ -105,9 +133,12 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path(args.dirs[0]) / "report"
     if out.exists() and not out.is_dir():
         raise CLIError(f"--out {out}: is a file; expected a report folder")
+    check_json_target(args.json_out)
     try:
         files = build_report(args.dirs, out, laws=args.laws, title=args.title, **report_kwargs(args))
     except (StoreError, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
-    print(f"report -> {files.html} ({len(files.figures)} figures), {files.md}")
+    if args.json_out is not None:
+        write_json(json.loads(files.json.read_text(encoding="utf-8")), args.json_out)
+    print(f"report -> {files.html} ({len(files.figures)} figures), {files.md}", file=summary_stream(args.json_out))
     return 0

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, summary_stream, write_json
 
 __all__ = ["add_parser", "check_options", "run"]
 
@@ -33,7 +33,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
                    help="wait this long for another run writing DIR to finish (default 0: refuse at once)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    add_json_option(p, bare=True, what="the run summary")
     p.set_defaults(func=run)
     return p
 
@@ -58,6 +58,7 @@ def run(args) -> int:
     except (SpecError, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from None
     check_out_folder(args.out, option="--out")
+    check_json_target(args.json_out)
     scheduler = args.scheduler if args.scheduler is not None else spec.run.scheduler
     where = "--scheduler" if args.scheduler is not None else f"{args.spec}: run.scheduler"
     if scheduler is not None:
@@ -74,11 +75,10 @@ def run(args) -> int:
     for q in summary.quarantined:
         print(f"uqbrake: note: damaged record {q['name']} ({q['reason']}) moved to {summary.store}/quarantine "
               f"and computed again", file=sys.stderr)
-    if args.json:
-        print(json.dumps(summary.to_dict(), indent=2))
-    else:
-        print(f"{summary.n_done}/{summary.n_design} done, {summary.n_failed} failed, {summary.n_computed} computed "
-              f"now ({summary.backend}, {summary.wall_s:.2f} s) -> {summary.store}")
+    if args.json_out is not None:
+        write_json(summary.to_dict(), args.json_out)
+    print(f"{summary.n_done}/{summary.n_design} done, {summary.n_failed} failed, {summary.n_computed} computed "
+          f"now ({summary.backend}, {summary.wall_s:.2f} s) -> {summary.store}", file=summary_stream(args.json_out))
     return 0 if summary.n_failed == 0 else 1
 
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, write_json
 
 __all__ = ["add_parser", "run"]
 
@@ -23,7 +23,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "reason}], max_indicator_accepted}.",
     )
     p.add_argument("dir", metavar="DIR", help="run store folder")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_json_option(p, bare=True, what="the status",
+                    text="the text summary is then not printed (a file path: printed as well)")
     p.add_argument("--max-failures", type=int, default=None, help="list at most this many failures")
     p.add_argument("--verify", action="store_true",
                    help="check every record's SHA-256 (reads them all) instead of its size")
@@ -38,6 +39,7 @@ def run(args) -> int:
     from uqbrake.run.store import RunStore, StoreError
 
     check_run_store(args.dir)
+    check_json_target(args.json_out)
     if args.max_failures is not None and args.max_failures < 0:
         raise CLIError(f"--max-failures {args.max_failures}: expected an integer >= 0")
     try:
@@ -49,9 +51,15 @@ def run(args) -> int:
             st["rom"] = rom_fallbacks(store.iter_records())
     except StoreError as exc:
         raise CLIError(str(exc)) from None
-    if args.json:
-        print(json.dumps(st, indent=2))
-        return 1 if st["n_damaged"] else 0
+    if args.json_out is not None:
+        write_json(st, args.json_out)
+    if args.json_out != STDOUT:  # under --json - the JSON replaces the text summary
+        _print_status(st)
+    return 1 if st["n_damaged"] else 0
+
+
+def _print_status(st: dict) -> None:
+    """The text summary of a status dict: one line, then writer, damage, repair, ROM fallbacks, failures."""
     damaged = f", {st['n_damaged']} damaged" if st["n_damaged"] else ""
     print(f"{st['study']}: {st['n_done']}/{st['n_design']} done, {st['n_failed']} failed{damaged}, "
           f"{st['n_pending']} pending ({st['store']}; records checked by {st['verified']})")
@@ -67,4 +75,3 @@ def run(args) -> int:
               + "".join(f"\n    #{f['index']}: {f['reason']}" for f in r["fell_back"]))
     for f in st["failures"]:
         print(f"  failed #{f['index']} ({f['key']}, {f['attempts']} attempts): {f['error']}")
-    return 1 if st["n_damaged"] else 0

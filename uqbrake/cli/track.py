@@ -7,8 +7,9 @@ import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, summary_stream, write_json
 
-__all__ = ["add_parser", "run", "add_tracker_options", "tracker_settings", "read_studies", "MAC_DOFS"]
+__all__ = ["add_parser", "run", "add_tracker_options", "family_records", "tracker_settings", "read_studies", "MAC_DOFS"]
 
 #: choices of ``--mac-dofs``
 MAC_DOFS = ("auto", "all", "rotor")
@@ -88,6 +89,14 @@ def read_studies(dirs, laws=None):
         raise CLIError(str(exc)) from None
 
 
+def family_records(fams) -> list[dict]:
+    """The family table as JSON records, ``members`` as a list of int (``"0+1"`` -> ``[0, 1]``)."""
+    rows = json.loads(fams.to_json(orient="records"))
+    for r in rows:
+        r["members"] = [int(k) for k in str(r["members"]).split("+")]
+    return rows
+
+
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register the ``track`` sub-command."""
     p = subparsers.add_parser(
@@ -102,7 +111,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run store folder(s)")
     p.add_argument("--out", default=None, metavar="FOLDER", help="output folder (default DIR/tracking)")
     add_tracker_options(p)
-    p.add_argument("--json", action="store_true", help="print the family table as JSON")
+    add_json_option(p, bare=True, what="the family table")
     p.set_defaults(func=run)
     return p
 
@@ -112,6 +121,7 @@ def run(args) -> int:
 
     if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
         raise CLIError(f"--out {args.out}: is a file; expected a tracking folder")
+    check_json_target(args.json_out)
     settings = tracker_settings(args)
     studies = read_studies(args.dirs, args.laws)
     try:
@@ -121,11 +131,11 @@ def run(args) -> int:
     out = tr.save(Path(args.out) if args.out else studies[0].root / "tracking")
     fams = tr.families
     n_coupled = int((fams["n_members"] > 1).sum())
-    if args.json:
-        print(json.dumps({"out": str(out), "reference": str(tr.reference), "n_families": tr.n_families,
-                          "families": json.loads(fams.to_json(orient="records"))}, indent=2))
-    else:
-        n_real = sum(st.n for st in studies)
-        print(f"{tr.n_families} families ({n_coupled} coupled) from {n_real} realisations of "
-              f"{', '.join(st.law for st in studies)}; reference {tr.reference} -> {out}")
+    if args.json_out is not None:
+        write_json({"out": str(out), "reference": str(tr.reference), "n_families": tr.n_families,
+                    "families": family_records(fams)}, args.json_out)
+    n_real = sum(st.n for st in studies)
+    print(f"{tr.n_families} families ({n_coupled} coupled) from {n_real} realisations of "
+          f"{', '.join(st.law for st in studies)}; reference {tr.reference} -> {out}",
+          file=summary_stream(args.json_out))
     return 0

@@ -4,10 +4,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from uqbrake.cli import CLIError
+from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, shown, summary_stream, write_json
 from uqbrake.cli.track import add_tracker_options, tracker_settings
 from uqbrake.analysis.family_fit import KINDS as SURROGATES
 
@@ -46,8 +46,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="training prefix sizes of the convergence study (default 25,50,100,200)")
     p.add_argument("--families", type=int, nargs="+", default=None, metavar="F", help="only these families")
     p.add_argument("--all-families", action="store_true", help="every family present in the training store")
-    p.add_argument("--json", required=True, metavar="OUT", dest="json_out", help="write the result JSON here")
-    p.add_argument("--md", default=None, metavar="FILE", help="Markdown table (default: OUT with suffix .md)")
+    add_json_option(p, required=True, what="the result (required)")
+    p.add_argument("--md", default=None, metavar="FILE",
+                   help="Markdown table (default: the --json PATH with suffix .md; none for --json -)")
     p.add_argument("--plot", default=None, metavar="PREFIX", help="convergence chart PREFIX.png and PREFIX.svg")
     p.add_argument("--n-mc", type=int, default=20000, help="fresh inputs per surrogate probability (default 2e4)")
     p.add_argument("--max-degree", type=int, default=3, help="largest PCE total degree tried (default 3)")
@@ -70,7 +71,10 @@ def run(args) -> int:
         raise CLIError(f"need --n-mc >= 100 and --max-degree >= 1, got {args.n_mc} and {args.max_degree}")
     if args.laws:
         raise CLIError(f"validate names its one law with --law, got --laws {' '.join(args.laws)}")
-    check_out_file(args.json_out, option="--json")
+    check_json_target(args.json_out)
+    md = _md_path(args)
+    if md is not None:
+        check_out_file(md, option="--md")
     args.dirs = [args.train_dir, args.mc]  # tracker_settings reads the store(s) it needs from here
     settings = tracker_settings(args)
     try:
@@ -80,19 +84,31 @@ def run(args) -> int:
                                       settings=settings, reference=args.reference, max_degree=args.max_degree)
     except (StoreError, ValueError) as exc:
         raise CLIError(str(exc)) from None
-    out = Path(args.json_out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"validations": [r.to_dict() for r in results]}, indent=2, default=float) + "\n")
-    md = Path(args.md) if args.md else out.with_suffix(".md")
-    md.parent.mkdir(parents=True, exist_ok=True)
-    md.write_text(validation_markdown(results))
-    written = [out, md]
+    write_json({"validations": [r.to_dict() for r in results]}, args.json_out)
+    written = [shown(args.json_out)]
+    if md is not None:
+        md.parent.mkdir(parents=True, exist_ok=True)
+        md.write_text(validation_markdown(results))
+        written.append(md)
     if args.plot:
         written += plot_convergence(results, args.plot)
+    _print_summary(results, written, summary_stream(args.json_out))
+    return 0
+
+
+def _md_path(args) -> Path | None:
+    """The Markdown table's path: ``--md``, else the ``--json`` file with suffix ``.md``; none for ``--json -``."""
+    if args.md:
+        return Path(args.md)
+    return None if args.json_out == STDOUT else Path(args.json_out).with_suffix(".md")
+
+
+def _print_summary(results, written, stream) -> None:
+    """One line per validated family, then the files written."""
     for r in results:
         for f in r.families:
             print(f"{r.surrogate:10s} family {f.family:4d}: Q2 {f.q2:.3f}, P surrogate {100 * f.p_surrogate:.1f} % "
                   f"[{100 * f.p_surrogate_ci[0]:.1f}, {100 * f.p_surrogate_ci[1]:.1f}], P MC {100 * f.p_mc:.1f} % "
-                  f"[{100 * f.p_mc_ci[0]:.1f}, {100 * f.p_mc_ci[1]:.1f}], |dP| {100 * f.error:.1f} %")
-    print(f"{sum(len(r.families) for r in results)} family validations -> {', '.join(str(p) for p in written)}")
-    return 0
+                  f"[{100 * f.p_mc_ci[0]:.1f}, {100 * f.p_mc_ci[1]:.1f}], |dP| {100 * f.error:.1f} %", file=stream)
+    print(f"{sum(len(r.families) for r in results)} family validations -> {', '.join(str(p) for p in written)}",
+          file=stream)

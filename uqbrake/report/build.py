@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uqbrake.analysis.occurrence import NO_SQUEAL_LINES
 from uqbrake.analysis.study import StudyAnalysis, analyze_stores, select_report_families
 from uqbrake.report.figures import (
     mode_shape_figure,
@@ -121,7 +122,7 @@ def _model_entry(st, spec, manifest) -> dict:
                                   else float(np.median(st.params[:, st.param_names.index(nm)])))})
     opts = {}
     rough = None
-    band = "–"
+    band = None
     fixed = {}
     law = None
     desc = ""
@@ -131,14 +132,14 @@ def _model_entry(st, spec, manifest) -> dict:
         if spec.roughness is not None:
             r = spec.roughness
             rough = f"{r.model}, heights {_dist_text(r.marginal)} [{r.unit}]"
-        band = f"{spec.band[0]:g} – {spec.band[1]:g}" if spec.band[1] is not None else f"from {spec.band[0]:g}"
+        band = [float(spec.band[0]), None if spec.band[1] is None else float(spec.band[1])]
         fixed = {(f"{k} [{spec.units[k]}]" if spec.units.get(k) else k): float(v) for k, v in spec.fixed.items()}
         law = spec.friction_law
         desc = spec.description
     return {"law": st.law, "study": str(manifest.get("study")), "description": desc,
-            "oracle": str(manifest.get("oracle")), "oracle_options": ", ".join(f"{k} = {v}" for k, v in opts.items()),
-            "n_dof": ", ".join(str(x) for x in n_dof) or "not recorded", "n_realisations": st.n,
-            "modes_per_realisation": f"{np.median(n_modes):g}" if n_modes else "0", "band_hz": band,
+            "oracle": str(manifest.get("oracle")), "oracle_options": opts,
+            "n_dof": n_dof, "n_realisations": st.n,
+            "modes_per_realisation": float(np.median(n_modes)) if n_modes else 0.0, "band_hz": band,
             "friction_law": law, "roughness": rough, "fixed": fixed, "parameters": params,
             "components": fe_components(spec)}
 
@@ -217,7 +218,9 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
             "n_unstable": sum(1 for f in summary["families"] if any(p > 0 for p in f["p_unstable"].values())),
             "n_robust": sum(1 for r in table if r["robust"]), "laws": laws, "threshold": thr,
             "thresholds": summary["thresholds"], "confidence": summary["confidence"],
-            "interval": summary["interval"], "reference": summary["tracker"]["reference"]}
+            "interval": summary["interval"], "reference": summary["tracker"]["reference"],
+            "squeal_lines_hz": summary.get("measured_hz"),
+            "squeal_comparison": summary.get("squeal_comparison", NO_SQUEAL_LINES)}
     base = {rid: b["unstable_freq_hz"] for rid, b in summary["baselines"].items()}
     model = [_model_entry(st, analysis.specs[st.law], analysis.manifests[st.law]) for st in analysis.studies]
     title = title or f"Stochastic CEA report: {' vs '.join(laws)}"

@@ -12,7 +12,8 @@ import html
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ReportContent", "format_hz", "format_percent_ci", "render_html", "render_markdown"]
+__all__ = ["ReportContent", "format_hz", "format_percent_ci", "has_squeal_lines", "render_html", "render_markdown",
+           "squeal_sentence"]
 
 
 @dataclass(frozen=True)
@@ -23,11 +24,16 @@ class ReportContent:
     ----------
     title : str
     model : list of dict
-        One per law: ``law, study, description, oracle, oracle_options, n_dof, n_realisations,
-        modes_per_realisation, band_hz, friction_law, roughness, fixed, parameters`` (list of
-        ``{name, distribution, unit, median}``), ``components`` (FE models, else ``None``).
+        One per law: ``law, study, description, oracle, oracle_options`` {name: value}, ``n_dof``
+        (list of int: the DOF counts recorded, empty when none), ``n_realisations,
+        modes_per_realisation`` (median, float), ``band_hz`` ([low, high or None], or None),
+        ``friction_law, roughness, fixed, parameters`` (list of ``{name, distribution, unit,
+        median}``), ``components`` (FE models, else ``None``). Numbers are numbers; the renderings
+        format them.
     families : dict
-        ``n_families, n_unstable, n_robust, laws, thresholds, confidence, interval, reference``.
+        ``n_families, n_unstable, n_robust, laws, thresholds, confidence, interval, reference,
+        squeal_lines_hz`` (measured squeal frequencies [Hz], or None when none were given) and
+        ``squeal_comparison`` (a sentence; "no squeal lines given" when none were given).
     table : list of dict
         Robust-mode table rows: ``family, freq_hz, label, p {law: p}, k {law: k}, n {law: n},
         ci {law: [lo, hi]}, robust, nearest_squeal_hz, squeal_distance_hz, hit`` (True/False/None).
@@ -86,16 +92,36 @@ def _hit(v) -> str:
     return {True: "hit", False: "miss"}.get(v, "–")
 
 
+def has_squeal_lines(c: ReportContent) -> bool:
+    """Whether the report compares the families with measured squeal lines."""
+    return bool(c.families.get("squeal_lines_hz"))
+
+
+def squeal_sentence(c: ReportContent) -> str:
+    """The report's sentence on the squeal comparison ("no squeal lines given" when there is none)."""
+    from uqbrake.analysis.occurrence import NO_SQUEAL_LINES
+
+    if not has_squeal_lines(c):
+        return f"Squeal lines: {NO_SQUEAL_LINES}; the families are not compared with measured squeal frequencies."
+    text = c.families.get("squeal_comparison") or NO_SQUEAL_LINES
+    lines = ", ".join(format_hz(f) for f in c.families["squeal_lines_hz"])
+    return f"Squeal lines [Hz]: {lines} ({text})."
+
+
 def _table_rows(c: ReportContent):
     laws = c.families["laws"]
-    head = ["family", "frequency [Hz]", "label"] + [f"P unstable, {lw}" for lw in laws] + \
-        ["robust (all laws)", "nearest squeal [Hz]", "distance [Hz]", "squeal match"]
+    squeal = has_squeal_lines(c)
+    head = ["family", "frequency [Hz]", "label"] + [f"P unstable, {lw}" for lw in laws] + ["robust (all laws)"]
+    if squeal:
+        head += ["nearest squeal [Hz]", "distance [Hz]", "squeal match"]
     body = []
     for r in c.table:
         cells = [str(r["family"]), format_hz(r["freq_hz"]), r["label"] or "–"]
         cells += [f"{format_percent_ci(r['p'][lw], r['ci'][lw])} ({r['k'][lw]}/{r['n'][lw]})" for lw in laws]
-        cells += ["yes" if r["robust"] else "no", format_hz(r["nearest_squeal_hz"]),
-                  "–" if r["squeal_distance_hz"] is None else f"{r['squeal_distance_hz']:+.0f}", _hit(r["hit"])]
+        cells.append("yes" if r["robust"] else "no")
+        if squeal:
+            cells += [format_hz(r["nearest_squeal_hz"]),
+                      "–" if r["squeal_distance_hz"] is None else f"{r['squeal_distance_hz']:+.0f}", _hit(r["hit"])]
         body.append(cells)
     return head, body
 
@@ -137,14 +163,23 @@ def _unusable_sentence(c: ReportContent) -> str:
     return f"{UNUSABLE_REASON.format(q2_min=q2_min)} Unusable here: {which}."
 
 
+def _band_text(band) -> str:
+    """``"0 – 10000"``, ``"from 500"`` or ``"–"`` from ``[low, high or None]`` or ``None`` [Hz]."""
+    if band is None:
+        return "–"
+    low, high = band
+    return f"from {low:g}" if high is None else f"{low:g} – {high:g}"
+
+
 def _model_rows(m: dict):
+    opts = ", ".join(f"{k} = {v}" for k, v in m["oracle_options"].items())
     rows = [("study", f"{m['study']} — {m['description']}" if m["description"] else m["study"]),
-            ("oracle", m["oracle"] + (f" ({m['oracle_options']})" if m["oracle_options"] else "")),
-            ("degrees of freedom", m["n_dof"]),
+            ("oracle", m["oracle"] + (f" ({opts})" if opts else "")),
+            ("degrees of freedom", ", ".join(str(n) for n in m["n_dof"]) or "not recorded"),
             *([("components", m["components"])] if m.get("components") else []),
             ("realisations", str(m["n_realisations"])),
-            ("modes per realisation (median)", m["modes_per_realisation"]),
-            ("frequency band [Hz]", m["band_hz"]),
+            ("modes per realisation (median)", f"{m['modes_per_realisation']:g}"),
+            ("frequency band [Hz]", _band_text(m["band_hz"])),
             ("friction law", m["friction_law"] or "–"),
             ("roughness", m["roughness"] or "none"),
             ("fixed inputs", ", ".join(f"{k} = {v:g}" for k, v in m["fixed"].items()) or "–")]
@@ -252,9 +287,11 @@ def _html_occurrence(c: ReportContent) -> list:
     p = ["<h2>Occurrence of instability per mode family</h2>"]
     if "occurrence" in c.figures:
         p.append(_img(c.figures["occurrence"], "occurrence chart"))
+        squeal = "dashed red: measured squeal frequencies; " if has_squeal_lines(c) else ""
         p.append("<p class='muted'>Stems: direct Monte Carlo occurrence of instability per tracked family, with "
-                 "binomial intervals; markers at 100 %: unstable modes of the deterministic baselines; dashed red: "
-                 "measured squeal frequencies; dotted: robustness threshold.</p>")
+                 f"binomial intervals; markers at 100 %: unstable modes of the deterministic baselines; {squeal}"
+                 "dotted: robustness threshold.</p>")
+    p.append(f"<p>{_e(squeal_sentence(c))}</p>")
     if c.baselines:
         p.append(_html_table(["deterministic baseline", "unstable frequencies [Hz]"],
                              [[k, ", ".join(format_hz(x) for x in v) or "none"] for k, v in c.baselines.items()]))
@@ -358,6 +395,7 @@ def render_markdown(c: ReportContent, base: Path) -> str:
     out += ["## Occurrence of instability per mode family", ""]
     if "occurrence" in c.figures:
         out += [f"![occurrence chart]({rel(c.figures['occurrence'])})", ""]
+    out += [squeal_sentence(c), ""]
     if c.baselines:
         out += [_md_table(["deterministic baseline", "unstable frequencies [Hz]"],
                           [[k, ", ".join(format_hz(x) for x in v) or "none"] for k, v in c.baselines.items()]), ""]
