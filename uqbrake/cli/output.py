@@ -91,7 +91,7 @@ def json_ready(obj):
     if isinstance(obj, int):
         return int(obj)
     if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
+        return float(obj) if math.isfinite(obj) else None
     if isinstance(obj, Path):
         return str(obj)
     tolist = getattr(obj, "tolist", None)  # numpy scalars and arrays
