@@ -33,7 +33,7 @@ def test_track_writes_families_with_one_coupled_family(store, capsys):
 def test_analyze_occurrence_equals_onset_count_and_covers_exact_probability(store, tmp_path, capsys):
     out = tmp_path / "analysis.json"
     rc = main(["analyze", str(store), "--json", str(out), "--plot", str(tmp_path / "fig5"), "--baselines",
-               "--measured", "none"])
+               "--squeal-lines", "none"])
     assert rc == 0
     summary = json.loads(out.read_text())
     law = summary["laws"][0]
@@ -58,7 +58,7 @@ def test_two_stores_compared_as_two_laws(store, tmp_path):
     other = tmp_path / "other"
     assert main(["run", str(SPEC), "--out", str(other), "--n", "60", "--no-progress"]) == 0
     out = tmp_path / "two.json"
-    assert main(["analyze", str(store), str(other), "--laws", "a", "b", "--json", str(out), "--measured", "none",
+    assert main(["analyze", str(store), str(other), "--laws", "a", "b", "--json", str(out), "--squeal-lines", "none",
                  "--thresholds", "0.5"]) == 0
     summary = json.loads(out.read_text())
     assert summary["laws"] == ["a", "b"] and summary["n_realisations"] == {"a": 150, "b": 60}

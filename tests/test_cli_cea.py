@@ -219,7 +219,7 @@ BAD_CASES = [
     ("projection modes >= n", lambda f, d: _argv(f, "--method", "projection", "--modes", "4"), "--modes"),
     ("no mass", lambda f, d: ["cea", *_argv(f, *DENSE)[3:]], "--mass"),
     ("no stiffness", lambda f, d: ["cea", "--mass", str(f["mass"])], "--stiffness"),
-    ("unwritable json", lambda f, d: _argv(f, *DENSE, "--json", f"{d}/no/dir/x.json"), "--json"),
+    ("unwritable json", lambda f, d: _argv(f, *DENSE, "--json", f"{f['mass']}/x.json"), "is a file"),
 ]
 
 

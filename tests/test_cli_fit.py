@@ -51,7 +51,7 @@ def test_fit_is_seed_reproducible(store, fitted, tmp_path):
 
 def test_analyze_surrogate_adds_the_fitted_numbers(store, fitted, tmp_path):
     out = tmp_path / "analysis.json"
-    assert main(["analyze", str(store), "--json", str(out), "--measured", "none", "--no-mn",
+    assert main(["analyze", str(store), "--json", str(out), "--squeal-lines", "none", "--no-mn",
                  "--surrogate", "pce", "--seed", "0"]) == 0
     summary = json.loads(out.read_text())
     law = summary["laws"][0]

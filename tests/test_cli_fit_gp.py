@@ -88,7 +88,7 @@ def test_gp_sobol_by_salib(gp_fit):
 
 def test_analyze_surrogate_gp_merges_the_fit(damped, gp_fit, tmp_path):
     out = tmp_path / "analysis.json"
-    assert main(["analyze", str(damped), "--json", str(out), "--measured", "none", "--no-mn",
+    assert main(["analyze", str(damped), "--json", str(out), "--squeal-lines", "none", "--no-mn",
                  "--surrogate", "gp"]) == 0
     summary = json.loads(out.read_text())
     assert summary["surrogate"] == "gp"

@@ -119,7 +119,7 @@ def test_provenance_is_the_stores(stores, report):
         assert s["spec_hash"] == man["spec_hash"] and s["seed"] == man["seed"] and s["n"] == man["n_design"]
     assert prov["versions"]["numpy"] == np.__version__
     model = {m["law"]: m for m in content["model"]}
-    assert model["low"]["n_dof"] == "2" and model["high"]["parameters"][0]["median"] == pytest.approx(0.35)
+    assert model["low"]["n_dof"] == [2] and model["high"]["parameters"][0]["median"] == pytest.approx(0.35)
 
 
 def test_format_and_refused_inputs(stores, tmp_path, capsys):

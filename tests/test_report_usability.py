@@ -40,7 +40,7 @@ def report(tmp_path_factory):
         assert main(["run", str(spec), "--out", str(root / name), "--n", "60", "--no-progress"]) == 0
         stores.append(str(root / name))
     out = root / "rep"
-    assert main(["report", *stores, "--laws", "declared", "noise", "--out", str(out), "--measured", "none"]) == 0
+    assert main(["report", *stores, "--laws", "declared", "noise", "--out", str(out), "--squeal-lines", "none"]) == 0
     return out, json.loads((out / "report.json").read_text())
 
 

@@ -83,7 +83,8 @@ def main(stores) -> str:
     for law, s in zip(laws, st, strict=True):
         L.append(f"    uqbrake run {rel}/spec_{law}.toml --out {s}")
     L.append(f"    uqbrake analyze {' '.join(st)} --laws {' '.join(laws)} \\")
-    L.append(f"        --cluster-rtol {tr['cluster_rtol']:g} --coupled-span {tr['coupled_span_rtol']:g} --baselines \\")
+    L.append(f"        --cluster-rtol {tr['cluster_rtol']:g} --coupled-span {tr['coupled_span_rtol']:g} --baselines "
+             "--squeal-lines paper \\")
     L.append(f"        --json {rel}/analysis.json \\")
     L.append(f"        --plot {rel}/occurrence")
     L.append(f"    python {rel}/mac_subsets.py {st[0]} > {rel}/mac_subsets.txt")
