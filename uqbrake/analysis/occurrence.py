@@ -206,25 +206,21 @@ def fe_rotor_surface(model, observation_dofs=None) -> RotorSurface:
 SHARE_ROUND_OFF = 1e-6
 
 
-def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
-    """Dominant component per family from the records' ``energy_fractions`` diagnostics (mean over
-    the family's rows), when the oracle provides them."""
+def _mean_shares(tracking: TrackingResult, fractions_of, codes: Sequence[str]) -> dict:
+    """Dominant component per family: the mean over the family's rows of each row's energy shares.
+
+    ``fractions_of(realisation id)`` gives the realisation's shares, an array (n_modes, len(codes)),
+    or ``None`` (the realisation is skipped)."""
     fr = tracking.family_rows()
+    cache: dict = {}
     fractions: dict = {}
     for rid, mode, fam in fr[["realisation", "mode", "family"]].itertuples(index=False):
-        diag = getattr(reals.get(rid), "diagnostics", None) or {}
-        groups, frac = diag.get("energy_groups"), diag.get("energy_fractions")
-        if not groups or frac is None:
-            continue
-        codes = [ENERGY_GROUP_CODES.get(str(g)) for g in groups]
-        if None in codes:
-            continue
-        vec = dict.fromkeys(ENERGY_GROUP_CODES.values(), 0.0)
-        for c, v in zip(codes, np.asarray(frac, float)[int(mode)], strict=True):
-            vec[c] += float(v)
-        fractions.setdefault(int(fam), []).append([vec[c] for c in ENERGY_GROUP_CODES.values()])
+        if rid not in cache:
+            cache[rid] = fractions_of(rid)
+        frac = cache[rid]
+        if frac is not None:
+            fractions.setdefault(int(fam), []).append(frac[int(mode)])
     out = {}
-    codes = list(ENERGY_GROUP_CODES.values())
     for fam, rows in fractions.items():
         mean = np.mean(rows, axis=0)
         share = float(mean.max())
@@ -234,17 +230,63 @@ def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
     return out
 
 
+def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
+    """Dominant component per family from the records' ``energy_fractions`` diagnostics (mean over
+    the family's rows), when the oracle provides them."""
+    codes = list(ENERGY_GROUP_CODES.values())
+
+    def fractions_of(rid):
+        diag = getattr(reals.get(rid), "diagnostics", None) or {}
+        groups, frac = diag.get("energy_groups"), diag.get("energy_fractions")
+        if not groups or frac is None:
+            return None
+        cols = [ENERGY_GROUP_CODES.get(str(g)) for g in groups]
+        if None in cols:
+            return None
+        frac = np.asarray(frac, float)
+        out = np.zeros((frac.shape[0], len(codes)))
+        for j, c in enumerate(cols):
+            out[:, codes.index(c)] += frac[:, j]
+        return out
+
+    return _mean_shares(tracking, fractions_of, codes)
+
+
+def _shape_codes(tracking: TrackingResult, reals: Mapping, components, mass, codes) -> dict:
+    """Dominant component per family from the records' shapes, per-DOF ``components`` tags and
+    ``mass`` (:func:`uqbrake.modes.labels.energy_fractions`; mean over the family's rows)."""
+    from uqbrake.modes.labels import energy_fractions
+
+    def fractions_of(rid):
+        X = getattr(reals.get(rid), "mode_shapes", None)
+        if X is None or X.shape[0] != len(components) or X.shape[1] == 0:
+            return None
+        return energy_fractions(X, components, mass=mass, codes=codes)[0]
+
+    return _mean_shares(tracking, fractions_of, list(codes))
+
+
 def family_labels(tracking: TrackingResult, reals: Mapping | None = None, *, components=None, mass=None,
-                  surface: RotorSurface | None = None) -> dict:
-    """:class:`~uqbrake.modes.labels.FamilyLabel` per family: component from per-DOF ``components`` tags
-    (with optional ``mass``) or else from the records' energy-fraction diagnostics; ``(m, n)`` from
-    ``surface``."""
+                  surface: RotorSurface | None = None, codes=None) -> dict:
+    """:class:`~uqbrake.modes.labels.FamilyLabel` per family.
+
+    Component: from per-DOF ``components`` tags (names among ``codes``, default the
+    :data:`~uqbrake.modes.labels.COMPONENTS` codes) with optional ``mass`` on the shapes' rows,
+    the kinetic-energy shares averaged over the family's rows of ``reals`` when given (else of its
+    representative shape); without tags, from the records' energy-fraction diagnostics (mean over
+    the family's rows). ``(m, n)`` from ``surface``.
+    """
     labs = label_shapes(tracking.family_shapes(), components=components, mass=mass, surface=surface,
-                        families=range(tracking.n_families))
-    if components is None and reals is not None:
-        energy = _energy_codes(tracking, reals)
-        labs = [replace(lb, component=energy[lb.family][0], fraction=energy[lb.family][1])
-                if lb.family in energy else lb for lb in labs]
+                        families=range(tracking.n_families), codes=codes)
+    if reals is not None:
+        if components is None:
+            shares = _energy_codes(tracking, reals)
+        else:
+            from uqbrake.modes.labels import COMPONENTS
+
+            shares = _shape_codes(tracking, reals, components, mass, list(COMPONENTS) if codes is None else codes)
+        labs = [replace(lb, component=shares[lb.family][0], fraction=shares[lb.family][1])
+                if lb.family in shares else lb for lb in labs]
     return {lb.family: lb for lb in labs}
 
 
@@ -370,6 +412,28 @@ def fe_rotor_rows(model, observation_dofs=None):
     return rows
 
 
+def _map_mac_rows(root, choice: str):
+    """MAC rows of a store with a DOF map (``False``: the store has none). ``choice``: ``"auto"``
+    (the spec's ``mac_dofs``, else all rows) or comma-separated set names of the map."""
+    from uqbrake.analysis.dof_labels import map_mac_rows, observed_map, store_dof_map, store_dof_map_settings
+
+    settings = store_dof_map_settings(root)
+    if settings is None:
+        if choice not in ("auto", "rotor"):
+            raise UqbrakeError(f"--mac-dofs {choice}: {root} keeps no DOF map, so it has no node sets; expected "
+                               "auto, all or rotor (give [oracle] dof_map for matrices studies)")
+        return False
+    sets = settings.mac_dofs if choice == "auto" else tuple(s.strip() for s in choice.split(",") if s.strip())
+    if not sets:
+        return None
+    from uqbrake.run.store import RunStore
+
+    store = RunStore.read(root)
+    done, _ = store.record_keys()
+    obs = store.read_record(sorted(done)[0]).observation_dofs if done else None
+    return map_mac_rows(observed_map(store_dof_map(root), obs), sets)
+
+
 def store_mac_rows(root, choice: str, *, note=print):
     """``TrackerSettings.mac_rows`` for the run store at ``root``: which observation rows MAC compares.
 
@@ -377,10 +441,12 @@ def store_mac_rows(root, choice: str, *, note=print):
     ----------
     root : path
         A run store folder.
-    choice : {"auto", "all", "rotor"}
+    choice : {"auto", "all", "rotor"} or comma-separated node-set names
         ``"all"``: every row (``None``); ``"rotor"``: the rotor's rows of an ``fe_brake`` study (the
         pads' observed shapes change with each realisation's contact state); ``"auto"``: the rotor's
-        rows for ``fe_brake`` stores, else all.
+        rows for ``fe_brake`` stores, else all. For a store with a DOF map (``matrices`` studies
+        with ``dof_map``): set names (``"rotor"`` is the map's set of that name) pick the rows of
+        those sets, and ``"auto"`` the spec's ``mac_dofs`` (else all rows).
     note : callable
         Receives a one-line note when ``"auto"`` falls back to all rows.
 
@@ -395,6 +461,9 @@ def store_mac_rows(root, choice: str, *, note=print):
     """
     if choice == "all":
         return None
+    rows = _map_mac_rows(root, choice)
+    if rows is not False:
+        return rows
     from uqbrake.study.spec import SpecError, load_spec
     from uqbrake.run.store import RunStore, StoreError
 

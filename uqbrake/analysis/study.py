@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["StudyAnalysis", "analyze_stores", "load_store_spec", "select_report_families"]
+__all__ = ["StudyAnalysis", "analyze_stores", "load_store_spec", "select_report_families", "study_family_labels"]
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,10 @@ class StudyAnalysis:
     timings : dict
         Wall-clock seconds of the stages (``baselines``, ``tracking``, ``labels``, ``statistics``).
     rotor_surface : :class:`uqbrake.modes.labels.RotorSurface` or None
-        Observed rotor-face normal DOFs (``fe_brake`` studies), for (m, n) and mode-shape pictures.
+        Observed rotor-face normal DOFs (``fe_brake`` studies, ``matrices`` studies with a DOF map
+        and ``rotor``), for (m, n) and mode-shape pictures.
+    notes : tuple of str
+        One line per label that is not available (e.g. a ``matrices`` store without a DOF map).
     """
 
     studies: tuple
@@ -53,6 +56,7 @@ class StudyAnalysis:
     measured_hz: tuple | None = None
     timings: dict = field(default_factory=dict)
     rotor_surface: object = None
+    notes: tuple = ()
 
     def __post_init__(self):
         laws = [st.law for st in self.studies]
@@ -81,6 +85,42 @@ def load_store_spec(root):
             except (SpecError, FileNotFoundError, ValueError):
                 continue
     return None
+
+
+def study_family_labels(tracking, studies, spec, *, rotor_mn: bool = True) -> tuple:
+    """Family labels of tracked studies, with what their first store's model gives.
+
+    ``fe_brake`` (``spec``): energy groups from the records, (m, n) from the FE model's rotor face;
+    a store with a DOF map (``matrices`` studies): component tags and mass of the map
+    (:func:`uqbrake.analysis.dof_labels.store_label_inputs`), (m, n) when the spec gives ``rotor``;
+    a ``matrices`` store without a map: no component nor (m, n), and one note saying so.
+
+    Returns
+    -------
+    labels : dict family -> FamilyLabel
+    surface : RotorSurface or None
+    notes : tuple of str
+    """
+    from uqbrake.analysis.dof_labels import store_dof_map_settings, store_label_inputs
+    from uqbrake.analysis.occurrence import family_labels, fe_rotor_surface
+
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
+    root = studies[0].root
+    if spec is not None and spec.oracle.name == "fe_brake":
+        surface = None
+        if rotor_mn:
+            from uqbrake.oracles import build_oracle, fe_model
+
+            orc = build_oracle(spec)
+            surface = fe_rotor_surface(fe_model(orc.model_path, getattr(orc, "level", None)))
+        return family_labels(tracking, reals, surface=surface), surface, ()
+    is_matrices = spec is not None and spec.oracle.name == "matrices"
+    if not is_matrices and store_dof_map_settings(root) is None:
+        return family_labels(tracking, reals), None, ()
+    inp = store_label_inputs(root, studies[0].records[0].observation_dofs, spec=spec, rotor_mn=rotor_mn)
+    labels = family_labels(tracking, reals, components=inp.components, codes=inp.codes or None, mass=inp.mass,
+                           surface=inp.surface)
+    return labels, inp.surface, inp.notes
 
 
 def analyze_stores(
@@ -126,14 +166,7 @@ def analyze_stores(
     """
     import numpy as np
 
-    from uqbrake.analysis.occurrence import (
-        deterministic_baselines,
-        family_labels,
-        fe_rotor_surface,
-        occurrence_summary,
-        read_study,
-        track_studies,
-    )
+    from uqbrake.analysis.occurrence import deterministic_baselines, occurrence_summary, read_study, track_studies
     from uqbrake.run.store import RunStore
 
     if laws is not None and len(laws) != len(dirs):
@@ -156,22 +189,14 @@ def analyze_stores(
     tr = track_studies(studies, settings=settings, reference=reference, baselines=base)
     timings["tracking"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    surface = None
-    sp0 = specs[studies[0].law]
-    if rotor_mn and sp0 is not None and sp0.oracle.name == "fe_brake":
-        from uqbrake.oracles import build_oracle, fe_model
-
-        orc = build_oracle(sp0)
-        surface = fe_rotor_surface(fe_model(orc.model_path, getattr(orc, "level", None)))
-    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
-    labels = family_labels(tr, reals, surface=surface)
+    labels, surface, notes = study_family_labels(tr, studies, specs[studies[0].law], rotor_mn=rotor_mn)
     timings["labels"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     meas = None if measured_hz is None else tuple(float(x) for x in np.asarray(measured_hz, float).ravel())
     stats, summary = occurrence_summary(tr, studies, labels=labels, measured_hz=meas, rtol=rtol, tol_hz=tol_hz,
                                         thresholds=thresholds, confidence=confidence, method=method)
     timings["statistics"] = time.perf_counter() - t0
-    return StudyAnalysis(studies, specs, manifests, tr, labels, stats, summary, meas, timings, surface)
+    return StudyAnalysis(studies, specs, manifests, tr, labels, stats, summary, meas, timings, surface, notes)
 
 
 def select_report_families(summary: dict, *, max_rows: int = 8) -> list:

@@ -69,18 +69,6 @@ def _spec_of(study):
         raise CLIError(str(exc)) from None
 
 
-def _rotor_surface(spec):
-    """(m, n) surface of an fe_brake study, or None for other oracles."""
-    if spec.oracle.name != "fe_brake":
-        return None
-    from uqbrake.oracles import build_oracle, fe_model
-    from uqbrake.analysis.occurrence import fe_rotor_surface
-
-    orc = build_oracle(spec)
-    model = fe_model(orc.model_path, getattr(orc, "level", None))
-    return fe_rotor_surface(model)
-
-
 def _measured(args):
     if args.measured == "none":
         return None
@@ -92,17 +80,15 @@ def _measured(args):
         raise CLIError(f"--measured {exc}" if args.measured is not None else str(exc)) from None
 
 
-def _surface(args, studies, specs):
-    """The rotor surface of the first store's FE model for (m, n) labels; ``None`` when not known."""
-    if args.no_mn:
-        return None
+def _first_spec(studies, specs):
+    """The first store's spec (``None`` when not readable), for its labels."""
     spec = specs.get(studies[0].law)
     if spec is None:
         try:
             spec = _spec_of(studies[0])
         except CLIError:
             spec = None
-    return _rotor_surface(spec) if spec is not None else None
+    return spec
 
 
 def _add_surrogates(args, studies, tr, summary) -> None:
@@ -135,7 +121,8 @@ def _plot(args, stats, summary, labels, measured) -> None:
 
 
 def run(args) -> int:
-    from uqbrake.analysis.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
+    from uqbrake.analysis.occurrence import deterministic_baselines, occurrence_summary, track_studies
+    from uqbrake.analysis.study import study_family_labels
 
     from uqbrake.run.preflight import check_out_file
 
@@ -161,9 +148,9 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     tr.save(studies[0].root / "tracking")
-    surface = _surface(args, studies, specs)
-    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
-    labels = family_labels(tr, reals, surface=surface)
+    labels, _, notes = study_family_labels(tr, studies, _first_spec(studies, specs), rotor_mn=not args.no_mn)
+    for line in notes:
+        print(line)
     try:
         stats, summary = occurrence_summary(tr, studies, labels=labels, measured_hz=measured, rtol=args.rtol,
                                             tol_hz=args.tol_hz, thresholds=args.thresholds,

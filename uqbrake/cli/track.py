@@ -10,7 +10,7 @@ from uqbrake.cli import CLIError
 
 __all__ = ["add_parser", "run", "add_tracker_options", "tracker_settings", "read_studies", "MAC_DOFS"]
 
-#: choices of ``--mac-dofs``
+#: fixed choices of ``--mac-dofs`` (stores with a DOF map also take its set names)
 MAC_DOFS = ("auto", "all", "rotor")
 
 
@@ -36,10 +36,11 @@ def add_tracker_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--coupled-span", type=float, default=d.coupled_span_rtol, metavar="RTOL",
                    help="largest relative frequency span of a coupled family's members; a coalescing pair "
                         "beyond it is flagged but not merged (default: no bound)")
-    p.add_argument("--mac-dofs", choices=MAC_DOFS, default="auto",
+    p.add_argument("--mac-dofs", default="auto", metavar="{auto,all,rotor,SET[,SET...]}",
                    help="observation DOFs on which shapes are compared: all, or the rotor's (fe_brake studies: "
-                        "the pads' observed shapes change with the random contact state); auto: rotor for "
-                        "fe_brake stores, else all (default auto)")
+                        "the pads' observed shapes change with the random contact state), or the node sets of "
+                        "a matrices study's DOF map (e.g. rotor or rotor,pad_in); auto: rotor for fe_brake "
+                        "stores, the spec's mac_dofs for stores with a DOF map, else all (default auto)")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME",
                    help="names of the stores in comparisons (friction laws), in DIR order (default: study names)")
     p.add_argument("--reference", default=None, metavar="ID",

@@ -278,6 +278,8 @@ class FamilyLabel:
     m, n : int
         Rotor nodal diameters and circles (-1: no rotor surface given, or for ``n`` a surface of
         one ring).
+    names : tuple of str
+        Component names allowed besides :data:`COMPONENTS` (a DOF map's component sets).
     """
 
     family: int
@@ -285,10 +287,11 @@ class FamilyLabel:
     fraction: float
     m: int = -1
     n: int = -1
+    names: tuple = ()
 
     def __post_init__(self):
-        if self.component and self.component not in COMPONENTS:
-            raise ValueError(f"component must be one of {list(COMPONENTS)} or '', got {self.component!r}")
+        if self.component and self.component not in COMPONENTS and self.component not in self.names:
+            raise ValueError(f"component must be one of {[*COMPONENTS, *self.names]} or '', got {self.component!r}")
         if not (np.isnan(self.fraction) or -1e-9 <= self.fraction <= 1 + 1e-9):
             raise ValueError(f"fraction must lie in [0, 1], got {self.fraction}")
 
@@ -312,14 +315,19 @@ class FamilyLabel:
 
 def label_shapes(shapes, *, components: Sequence[str] | None = None, mass=None,
                  surface: RotorSurface | None = None, zero_tol: float = 0.1,
-                 families: Sequence[int] | None = None) -> list[FamilyLabel]:
-    """Labels of shapes (one per column of ``shapes``, (n_obs, n_modes)); see :class:`FamilyLabel`."""
+                 families: Sequence[int] | None = None, codes: Sequence[str] | None = None) -> list[FamilyLabel]:
+    """Labels of shapes (one per column of ``shapes``, (n_obs, n_modes)); see :class:`FamilyLabel`.
+
+    ``codes`` are the component names ``components`` may hold (default :data:`COMPONENTS`'s codes;
+    a DOF map's labels pass theirs)."""
     X = _shapes(shapes)
     fams = list(range(X.shape[1])) if families is None else [int(f) for f in families]
     if len(fams) != X.shape[1]:
         raise ValueError(f"{len(fams)} family ids for {X.shape[1]} shapes")
+    vocab = tuple(COMPONENTS) if codes is None else tuple(codes)
+    extra = tuple(c for c in vocab if c not in COMPONENTS)
     if components is not None:
-        frac, codes = energy_fractions(X, components, mass=mass, codes=[c for c in COMPONENTS])
+        frac, codes = energy_fractions(X, components, mass=mass, codes=list(vocab))
         dom = np.argmax(frac, axis=1)
         comp = [codes[d] for d in dom]
         share = frac[np.arange(X.shape[1]), dom]
@@ -329,7 +337,8 @@ def label_shapes(shapes, *, components: Sequence[str] | None = None, mass=None,
         m, n = nodal_counts(X[surface.obs_index], surface, zero_tol=zero_tol)
     else:
         m = n = np.full(X.shape[1], -1)
-    return [FamilyLabel(f, c, float(s), int(a), int(b)) for f, c, s, a, b in zip(fams, comp, share, m, n, strict=True)]
+    return [FamilyLabel(f, c, float(s), int(a), int(b), extra)
+            for f, c, s, a, b in zip(fams, comp, share, m, n, strict=True)]
 
 
 def label_families(tracking, **options) -> list[FamilyLabel]:

@@ -9,6 +9,8 @@
     M = [{ file = "M.mat" }]
     C = [{ file = "D.mat", scale = "W / Wref" }, ...]     # optional
     K = [{ file = "K.mat" }, { file = "KG.mat", scale = "(W / Wref)**2" }, ...]
+    dof_map = "dofmap.csv"                  # optional, with components, rotor, mac_dofs:
+                                            # see uqbrake.oracles.dof_map_spec
 
 Each ``scale`` is an expression of the declared parameters (:mod:`uqbrake.inputs.expressions`,
 default ``"1"``); every declared parameter must appear in some scale. The spec keeps each file's
@@ -79,6 +81,8 @@ class MatricesOracle:
         Extra keyword arguments of ``solve_cea`` (e.g. ``n_modes`` for projection).
     band : tuple (fmin, fmax or None) [Hz]
     observation_dofs : "all", ("step", k) or tuple of int
+    dof_map : uqbrake.oracles.dof_map_spec.DofMapSettings or None
+        The spec's DOF map (copied into the run store by :meth:`bind_store`).
     """
 
     terms: dict = field(default_factory=dict)
@@ -86,6 +90,15 @@ class MatricesOracle:
     solver: dict = field(default_factory=dict)
     band: tuple = (0.0, None)
     observation_dofs: Any = "all"
+    dof_map: Any = None
+
+    def bind_store(self, root) -> "MatricesOracle":
+        """Keep a copy of the DOF map in the run store ``root`` (called by the runner); returns ``self``."""
+        if self.dof_map is not None:
+            from uqbrake.oracles.dof_map_spec import write_store_dof_map
+
+            write_store_dof_map(root, self.dof_map)
+        return self
 
     def assemble(self, params: Mapping[str, float]):
         """The three matrices for ``params``: ``(M, C, K)`` as scipy sparse (``C`` may be ``None``)."""
@@ -172,9 +185,12 @@ def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
     from uqbrake.oracles.matrix_terms import check_shapes
 
     try:
-        check_shapes(headers)
+        n_dof = check_shapes(headers)
     except MatrixInputError as exc:
         raise SpecError(f"{r.source}: {exc}") from None
+    from uqbrake.oracles.dof_map_spec import parse_dof_map_keys
+
+    options.update(parse_dof_map_keys(t, root, n_dof))  # dof_map, components, rotor, mac_dofs
     unused = sorted(t.names - used)
     if unused:
         raise r.fail("parameters", unused, "every declared parameter to appear in some oracle.M/C/K scale")
@@ -186,6 +202,9 @@ def build_matrices(spec) -> MatricesOracle:
     root = Path(spec.oracle.base_dir)
     terms = {t: tuple((str((root / e["file"]).resolve()), e["scale"]) for e in spec.oracle.options.get(t, ()))
              for t in MATRIX_TERMS}
+    from uqbrake.oracles.dof_map_spec import dof_map_settings
+
     return MatricesOracle(terms=terms, method=spec.oracle.options["method"],
                           solver=dict(spec.oracle.options.get("solver", {})), band=tuple(spec.band),
-                          observation_dofs=spec.output.observation_dofs)
+                          observation_dofs=spec.output.observation_dofs,
+                          dof_map=dof_map_settings(spec.oracle.options, root))

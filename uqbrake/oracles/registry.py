@@ -24,6 +24,7 @@ from uqbrake.inputs.tables import TableReader
 from uqbrake.oracles.base import OracleTable
 from uqbrake.oracles.fe import build_fe_brake, parse_fe_brake
 from uqbrake.oracles.lumped import build_hoffmann, build_oscillator_grid, parse_hoffmann, parse_oscillator_grid
+from uqbrake.oracles.dof_map_spec import DOF_MAP_KEYS
 from uqbrake.oracles.matrices import MATRIX_TERMS, build_matrices, parse_matrices
 from uqbrake.oracles.python import build_python, parse_python
 from uqbrake.oracles.rom import build_fe_rom_oracle, parse_fe_brake_rom
@@ -65,7 +66,8 @@ class OracleKind:
 ORACLES = MappingProxyType({k.name: k for k in (
     OracleKind("hoffmann", (), parse_hoffmann, build_hoffmann),
     OracleKind("oscillator_grid", (), parse_oscillator_grid, build_oscillator_grid),
-    OracleKind("matrices", ("dir", "method", "solver", *MATRIX_TERMS), parse_matrices, build_matrices),
+    OracleKind("matrices", ("dir", "method", "solver", *MATRIX_TERMS, *DOF_MAP_KEYS), parse_matrices,
+               build_matrices),
     OracleKind("fe_brake", ("model", "level", "method", "basis"), parse_fe_brake, build_fe_brake,
                lining=True, lugre=True),
     OracleKind("python", ("function",), parse_python, build_python, lining=True, lugre=True),
