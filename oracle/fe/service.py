@@ -143,7 +143,8 @@ def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:
 
 
 def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=None, method: str = "projection",
-              fmin: float | None = None, fmax: float | None = None, basis: str = "realisation") -> dict:
+              fmin: float | None = None, fmax: float | None = None, basis: str = "realisation",
+              on_result=None) -> dict:
     """CEA of a spec's model as JSON-ready dict.
 
     Keys are those of the matrices route (``n_dof``, ``method``, ``eigenvalues`` with ``freq_hz``,
@@ -162,12 +163,17 @@ def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=Non
         Lining-surface heights [m], one per contact pair.
     method, fmin, fmax, basis
         As :func:`oracle.fe.realisation.evaluate`.
+    on_result : callable, optional
+        ``on_result(model, result)`` receives the model and its :class:`oracle.cea.CEAResult`
+        (e.g. to write the mode shapes).
     """
     t0 = time.perf_counter()
     spec, params = split_overrides(load_spec(spec_path), overrides)
     m = load_model(spec)
     t_build = time.perf_counter() - t0
     res, ex = evaluate(m, params, roughness, method=method, fmin=fmin, fmax=fmax, basis=basis)
+    if on_result is not None:
+        on_result(m, res)
     d = res.to_dict()
     for e, frac, dom in zip(d["eigenvalues"], ex["energy_fractions"], ex["dominant"], strict=True):
         e["energy_fractions"] = {g: float(x) for g, x in zip(ENERGY_GROUPS, frac, strict=True)}

@@ -94,8 +94,44 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     out.add_argument("--json", metavar="OUT", default=None,
                      help="also write the result as JSON to OUT ('-' for stdout, which then "
                           "replaces the table)")
+    out.add_argument("--dof-map", metavar="CSV", default=None,
+                     help="DOF map of the matrices (node,dof,x,y,z,component per row), for --vtu")
+    out.add_argument("--vtu", metavar="FILE.vtu", default=None,
+                     help="write the mode shapes on the nodes (points) to FILE.vtu, with FILE.modes.csv "
+                          "(frequencies, growth rates); matrices need --dof-map, --model uses the FE brake's")
     p.set_defaults(func=run)
     return p
+
+
+def _vtu_writer(args, n_dof=None):
+    """``on_result`` callback writing ``--vtu`` (``None`` without it); the map is read and checked first."""
+    if args.vtu is None:
+        if args.dof_map is not None:
+            raise CLIError("--dof-map applies with --vtu FILE.vtu only")
+        return None
+    folder = os.path.dirname(os.path.abspath(args.vtu))
+    if not os.path.isdir(folder):
+        raise CLIError(f"--vtu {args.vtu}: folder {folder} does not exist")
+    from oracle.shapes_vtu import write_modes_vtu
+
+    def write(dm, res):
+        write_modes_vtu(args.vtu, dm, res.mode_shapes, res.frequency_hz, res.eigenvalues.real,
+                        rows=res.observation_dofs)
+
+    if args.model is not None:
+        if args.dof_map is not None:
+            raise CLIError("--dof-map applies to matrices; --model uses the FE brake's own DOF map")
+        from oracle.dofmap import from_brake_model
+
+        return lambda model, res: write(from_brake_model(model), res)
+    if args.dof_map is None:
+        raise CLIError("--vtu needs --dof-map CSV for matrices (node,dof,x,y,z,component per matrix row)")
+    from uqbrake.inputs.dof_map_csv import read_dof_map_csv
+
+    dm = read_dof_map_csv(args.dof_map)
+    if n_dof is not None and dm.n_dof != n_dof:
+        raise CLIError(f"--dof-map {args.dof_map}: {dm.n_dof} rows; expected {n_dof}, the matrices' size")
+    return lambda res: write(dm, res)
 
 
 def format_table(summary: dict) -> str:
@@ -132,14 +168,15 @@ def _check_args(args) -> None:
             raise CLIError(f"--json {args.json}: folder {folder} does not exist")
 
 
-def _check_matrices(args) -> None:
-    """Options, then every matrix file's header (square, one size), before any matrix is read."""
+def _check_matrices(args) -> int:
+    """Options, then every matrix file's header (square, one size), before any matrix is read;
+    returns the matrices' size."""
     try:
         check_cea_options(args.method or "full", args.fmin, args.fmax, args.modes)
         terms = [("--mass", parse_term(args.mass))]
         terms += [(option, parse_term(t)) for option, given in (("--stiffness", args.stiffness),
                                                                 ("--damping", args.damping)) for t in given]
-        check_shapes((option, str(t.path), t.path) for option, t in terms)
+        return check_shapes((option, str(t.path), t.path) for option, t in terms)
     except MatrixInputError as exc:
         raise CLIError(_option_names(str(exc))) from exc
 
@@ -185,18 +222,20 @@ def run(args) -> int:
         spec = None if args.model.lower() == "default" else args.model
         if spec is not None and not os.path.isfile(spec):
             raise CLIError(f"--model {spec}: no such file (expected a model spec TOML, or 'default')")
+        on_result = _vtu_writer(args)
         try:
             summary = model_cea(spec, _overrides(args.overrides), method=args.method or "projection",
                                 fmin=args.fmin if args.fmin > 0 else None, fmax=args.fmax,
-                                basis=args.basis or "realisation")
+                                basis=args.basis or "realisation", on_result=on_result)
         except (ValueError, KeyError) as exc:
             raise CLIError(f"--model {args.model}: {exc}") from exc
         table = format_model_table(summary)
     else:
-        _check_matrices(args)
+        on_result = _vtu_writer(args, _check_matrices(args))
         try:
             summary = matrix_cea(args.mass, args.stiffness, args.damping, fmin=args.fmin, fmax=args.fmax,
-                                 method=args.method or "full", n_modes=args.modes, seed=args.seed)
+                                 method=args.method or "full", n_modes=args.modes, seed=args.seed,
+                                 on_result=on_result)
         except MatrixInputError as exc:
             raise CLIError(_option_names(str(exc))) from exc
         table = format_table(summary)

@@ -104,8 +104,38 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="FOLDER", help="output folder (default DIR/tracking)")
     add_tracker_options(p)
     p.add_argument("--json", action="store_true", help="print the family table as JSON")
+    p.add_argument("--vtu", default=None, metavar="FOLDER",
+                   help="write FOLDER/family_F.vtu: the median-realisation shape of each unstable family on the "
+                        "nodes of the store's DOF map (matrices studies with dof_map) or of the FE brake")
     p.set_defaults(func=run)
     return p
+
+
+def _write_vtus(folder, tr, studies) -> None:
+    """``--vtu``: family shapes on the first store's DOF map (its copy, else the FE brake's)."""
+    from uqbrake.analysis.dof_labels import store_dof_map, store_dof_map_settings
+    from uqbrake.analysis.family_vtu import write_family_vtus
+
+    root = studies[0].root
+    dm, comps = store_dof_map(root), None
+    if dm is not None:
+        settings = store_dof_map_settings(root)
+        comps = list(settings.components) if settings is not None else None
+    else:
+        from uqbrake.analysis.study import load_store_spec
+
+        spec = load_store_spec(root)
+        if spec is None or spec.oracle.name != "fe_brake":
+            raise CLIError(f"--vtu {folder}: {root} keeps no DOF map (give [oracle] dof_map for matrices "
+                           "studies); expected a store with one or of an fe_brake study")
+        from oracle.dofmap import BRAKE_COMPONENTS, from_brake_model
+        from uqbrake.oracles import build_oracle, fe_model
+
+        orc = build_oracle(spec)
+        dm, comps = from_brake_model(fe_model(orc.model_path, getattr(orc, "level", None))), list(BRAKE_COMPONENTS)
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
+    paths = write_family_vtus(folder, tr, reals, dm, components=comps)
+    print(f"{len(paths)} unstable families' shapes -> {folder}")
 
 
 def run(args) -> int:
@@ -120,6 +150,8 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     out = tr.save(Path(args.out) if args.out else studies[0].root / "tracking")
+    if args.vtu is not None:
+        _write_vtus(args.vtu, tr, studies)
     fams = tr.families
     n_coupled = int((fams["n_members"] > 1).sum())
     if args.json:

@@ -159,6 +159,7 @@ def matrix_cea(
     method: str = "full",
     n_modes: int | None = None,
     seed: int = 0,
+    on_result=None,
 ) -> dict:
     """Complex eigenvalue analysis of matrices read from files.
 
@@ -179,6 +180,8 @@ def matrix_cea(
         Real-mode cut-off of the projection (required there, ``1 <= n_modes < n``).
     seed : int
         Arnoldi start vectors of the full-space method (same seed, same bits).
+    on_result : callable, optional
+        ``on_result(result)`` receives the :class:`oracle.cea.CEAResult` (e.g. to write its shapes).
 
     Returns
     -------
@@ -228,6 +231,8 @@ def matrix_cea(
     t0 = time.perf_counter()
     result = solve_cea(M, C, K, method=method, fmin=fmin, fmax=fmax, n_modes=n_modes, seed=seed)
     t_solve = time.perf_counter() - t0
+    if on_result is not None:
+        on_result(result)
 
     def describe(terms):
         return [{"file": os.fspath(t.path), "scale": t.scale, "text": t.text} for t in terms]

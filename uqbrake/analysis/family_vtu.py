@@ -1,0 +1,64 @@
+"""Mode shapes of the unstable tracked families as VTU files (``uqbrake track DIR --vtu FOLDER``).
+
+For each family unstable in some realisation, the shape written is that of its *median
+realisation*: among the realisations in which it is unstable, the one whose frequency is nearest
+the median of their frequencies (ties: the first in tracking order), with its growth rate. The
+nodes are those of the store's DOF map (``matrices`` studies with ``dof_map``) or of the FE
+brake's (``fe_brake`` studies, :func:`oracle.dofmap.from_brake_model`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ["median_family_rows", "write_family_vtus"]
+
+
+def median_family_rows(tracking) -> list:
+    """``(family, realisation id, mode, frequency_hz, real_part)`` of each unstable family's median
+    realisation (module docstring), by family."""
+    fr = tracking.family_rows()
+    out = []
+    for fam, g in fr[fr["unstable"]].groupby("family", sort=True):
+        f = g["frequency_hz"].to_numpy(float)
+        k = int(np.argmin(np.abs(f - np.median(f))))
+        row = g.iloc[k]
+        out.append((int(fam), row["realisation"], int(row["mode"]), float(row["frequency_hz"]),
+                    float(row["real_part"])))
+    return out
+
+
+def write_family_vtus(folder, tracking, reals: Mapping, dofmap, *, components=None) -> list:
+    """Write ``FOLDER/family_{F}.vtu`` (and its ``.modes.csv``) per unstable family.
+
+    Parameters
+    ----------
+    folder : path
+        Created when missing.
+    tracking : TrackingResult
+    reals : mapping realisation id -> record (``mode_shapes``, ``observation_dofs``)
+    dofmap : oracle.dofmap.DofMap
+        The full map of the model (the records' ``observation_dofs`` index its rows).
+    components : sequence of str, optional
+        Component sets for the ``component`` point data.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, by family.
+    """
+    from oracle.shapes_vtu import write_modes_vtu
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fam, rid, mode, freq, real in median_family_rows(tracking):
+        rec = reals[rid]
+        path = folder / f"family_{fam}.vtu"
+        write_modes_vtu(path, dofmap, np.asarray(rec.mode_shapes)[:, [mode]], [freq], [real],
+                        rows=rec.observation_dofs, components=components)
+        paths.append(path)
+    return paths
