@@ -168,8 +168,8 @@ def parse_dof_map_keys(t, root: Path, n_dof: int) -> dict:
     except CSVInputError as exc:
         raise r.fail("oracle.dof_map", fname, f"a valid DOF map ({exc})") from None
     if dm.n_dof != n_dof:
-        raise r.fail("oracle.dof_map", fname, f"one line per matrix row: {n_dof} lines (the matrices are "
-                     f"{n_dof} x {n_dof}), got {dm.n_dof}")
+        raise r.fail("oracle.dof_map", fname, f"a DOF map of one line per matrix row ({n_dof}, the matrices "
+                     f"being {n_dof} x {n_dof}); it has {dm.n_dof}")
     known = list(dm.sets)
     comps = _set_names(r, "oracle.components", tab["components"], known) if "components" in tab else known
     out = {"file": fname, "sha256": file_sha256(path), "components": comps, "rotor": None, "mac_dofs": None}
