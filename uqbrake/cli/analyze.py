@@ -70,29 +70,15 @@ def _spec_of(study):
         raise CLIError(str(exc)) from None
 
 
-def _rotor_surface(spec):
-    """(m, n) surface of an fe_brake study, or None for other oracles."""
-    if spec.oracle.name != "fe_brake":
-        return None
-    from uqbrake.oracles import build_oracle, fe_model
-    from uqbrake.analysis.occurrence import fe_rotor_surface
-
-    orc = build_oracle(spec)
-    model = fe_model(orc.model_path, getattr(orc, "level", None))
-    return fe_rotor_surface(model)
-
-
-def _surface(args, studies, specs):
-    """The rotor surface of the first store's FE model for (m, n) labels; ``None`` when not known."""
-    if args.no_mn:
-        return None
+def _first_spec(studies, specs):
+    """The first store's spec (``None`` when not readable), for its labels."""
     spec = specs.get(studies[0].law)
     if spec is None:
         try:
             spec = _spec_of(studies[0])
         except CLIError:
             spec = None
-    return _rotor_surface(spec) if spec is not None else None
+    return spec
 
 
 def _add_surrogates(args, studies, tr, summary) -> None:
@@ -125,7 +111,8 @@ def _plot(args, stats, summary, labels, measured) -> None:
 
 
 def run(args) -> int:
-    from uqbrake.analysis.occurrence import deterministic_baselines, family_labels, occurrence_summary, track_studies
+    from uqbrake.analysis.occurrence import deterministic_baselines, occurrence_summary, track_studies
+    from uqbrake.analysis.study import study_family_labels
 
     if not (0 < args.confidence < 1):
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
@@ -149,9 +136,9 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     tr.save(studies[0].root / "tracking")
-    surface = _surface(args, studies, specs)
-    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
-    labels = family_labels(tr, reals, surface=surface)
+    labels, _, notes = study_family_labels(tr, studies, _first_spec(studies, specs), rotor_mn=not args.no_mn)
+    for line in notes:
+        print(line, file=summary_stream(args.json_out))
     try:
         stats, summary = occurrence_summary(tr, studies, labels=labels, measured_hz=measured, rtol=args.rtol,
                                             tol_hz=args.tol_hz, thresholds=args.thresholds,

@@ -11,7 +11,7 @@ from uqbrake.cli.output import add_json_option, check_json_target, summary_strea
 
 __all__ = ["add_parser", "run", "add_tracker_options", "family_records", "tracker_settings", "read_studies", "MAC_DOFS"]
 
-#: choices of ``--mac-dofs``
+#: fixed choices of ``--mac-dofs`` (stores with a DOF map also take its set names)
 MAC_DOFS = ("auto", "all", "rotor")
 
 
@@ -37,10 +37,11 @@ def add_tracker_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--coupled-span", type=float, default=d.coupled_span_rtol, metavar="RTOL",
                    help="largest relative frequency span of a coupled family's members; a coalescing pair "
                         "beyond it is flagged but not merged (default: no bound)")
-    p.add_argument("--mac-dofs", choices=MAC_DOFS, default="auto",
+    p.add_argument("--mac-dofs", default="auto", metavar="{auto,all,rotor,SET[,SET...]}",
                    help="observation DOFs on which shapes are compared: all, or the rotor's (fe_brake studies: "
-                        "the pads' observed shapes change with the random contact state); auto: rotor for "
-                        "fe_brake stores, else all (default auto)")
+                        "the pads' observed shapes change with the random contact state), or the node sets of "
+                        "a matrices study's DOF map (e.g. rotor or rotor,pad_in); auto: rotor for fe_brake "
+                        "stores, the spec's mac_dofs for stores with a DOF map, else all (default auto)")
     p.add_argument("--laws", nargs="+", default=None, metavar="NAME",
                    help="names of the stores in comparisons (friction laws), in DIR order (default: study names)")
     p.add_argument("--reference", default=None, metavar="ID",
@@ -112,8 +113,38 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="FOLDER", help="output folder (default DIR/tracking)")
     add_tracker_options(p)
     add_json_option(p, bare=True, what="the family table")
+    p.add_argument("--vtu", default=None, metavar="FOLDER",
+                   help="write FOLDER/family_F.vtu: the median-realisation shape of each unstable family on the "
+                        "nodes of the store's DOF map (matrices studies with dof_map) or of the FE brake")
     p.set_defaults(func=run)
     return p
+
+
+def _write_vtus(folder, tr, studies, stream) -> None:
+    """``--vtu``: family shapes on the first store's DOF map (its copy, else the FE brake's)."""
+    from uqbrake.analysis.dof_labels import store_dof_map, store_dof_map_settings
+    from uqbrake.analysis.family_vtu import write_family_vtus
+
+    root = studies[0].root
+    dm, comps = store_dof_map(root), None
+    if dm is not None:
+        settings = store_dof_map_settings(root)
+        comps = list(settings.components) if settings is not None else None
+    else:
+        from uqbrake.analysis.study import load_store_spec
+
+        spec = load_store_spec(root)
+        if spec is None or spec.oracle.name != "fe_brake":
+            raise CLIError(f"--vtu {folder}: {root} keeps no DOF map (give [oracle] dof_map for matrices "
+                           "studies); expected a store with one or of an fe_brake study")
+        from oracle.dofmap import BRAKE_COMPONENTS, from_brake_model
+        from uqbrake.oracles import build_oracle, fe_model
+
+        orc = build_oracle(spec)
+        dm, comps = from_brake_model(fe_model(orc.model_path, getattr(orc, "level", None))), list(BRAKE_COMPONENTS)
+    reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
+    paths = write_family_vtus(folder, tr, reals, dm, components=comps)
+    print(f"{len(paths)} unstable families' shapes -> {folder}", file=stream)
 
 
 def run(args) -> int:
@@ -129,6 +160,8 @@ def run(args) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     out = tr.save(Path(args.out) if args.out else studies[0].root / "tracking")
+    if args.vtu is not None:
+        _write_vtus(args.vtu, tr, studies, summary_stream(args.json_out))
     fams = tr.families
     n_coupled = int((fams["n_members"] > 1).sum())
     if args.json_out is not None:
