@@ -31,7 +31,7 @@ import scipy.sparse as sp
 from oracle.modal_perturbation import (block_part, frequency_sensitivities, grounded_spring, normal_modes,
                                        point_mass, set_link, translation_mass)
 
-from uqbrake.calibration.model import CandidateEffect, ModalPrediction, Parameter, full_theta
+from uqbrake.calibration.model import CandidateEffect, ModalPrediction, full_theta
 from uqbrake.errors import UqbrakeError
 
 __all__ = ["DofSets", "MatrixTerm", "MatrixCalibrationModel", "candidate_library", "component_term"]
@@ -293,8 +293,8 @@ def candidate_library(K, M, dofs: DofSets, *, declared: Sequence[str] = (), link
                     MatrixTerm(name, dK=grounded_spring(n, rows))))
     for a, b in links:
         name = f"link_{a}_{b}"
-        out.append((CandidateEffect(name, 0.0, 0.0, 10 * k_ref, 0.1 * k_ref, "N/m", f"a spring between sets {a} and {b}"),
-                    MatrixTerm(name, dK=set_link(n, dofs.by_direction(a), dofs.by_direction(b)))))
+        eff = CandidateEffect(name, 0.0, 0.0, 10 * k_ref, 0.1 * k_ref, "N/m", f"a spring between sets {a} and {b}")
+        out.append((eff, MatrixTerm(name, dK=set_link(n, dofs.by_direction(a), dofs.by_direction(b)))))
     for name, matrix, B in perturbations:
         B = sp.csr_matrix(B)
         out.append((CandidateEffect(name, 0.0, 0.0, 1.0, 0.5, "-", f"the user's perturbation of {matrix}"),
