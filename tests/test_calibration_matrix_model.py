@@ -139,3 +139,94 @@ def test_mismatched_sets_and_duplicate_names_are_refused():
                                                                              .__class__("a", 0.0, 0.0, 1.0, 0.5), t),))
     with pytest.raises(ValueError, match="components must be disjoint"):
         DofSets(dofs.xyz, dofs.direction, {"a": [0, 1], "b": [1, 2]}, components=("a", "b"))
+
+
+def _write_abaqus_model(folder, nx=8, ny=5):
+    """The plate model as a user would have it: ABAQUS MATRIX INPUT files and an .inp of its nodes and
+    sets (node labels k + 1)."""
+    from oracle.formats.abaqus_inp import write_abaqus_inp
+    from oracle.formats.abaqus_matrix import write_abaqus_matrix
+    from oracle.formats.nodes import NodeTable
+
+    K, M, dofs = plate_model(nx, ny)
+    node_of = np.arange(dofs.n) // 3
+    labels = np.column_stack([node_of + 1, dofs.direction])
+    folder.mkdir(parents=True, exist_ok=True)
+    write_abaqus_matrix(folder / "plate_STIF1.mtx", K, labels)
+    write_abaqus_matrix(folder / "plate_MASS1.mtx", M, labels)
+    ids = np.arange(dofs.n // 3) + 1
+    xyz = dofs.xyz[::3]
+    sets = {name: np.unique(node_of[rows]) + 1 for name, rows in dofs.sets.items()}
+    write_abaqus_inp(folder / "plate.inp", NodeTable(ids, xyz, sets, {}), sets)
+    return K, M, dofs
+
+
+SPEC = """
+[model]
+kind = "matrices"
+[model.options]
+dir = "model"
+M = ["plate_MASS1.mtx"]
+K = [{ file = "plate_STIF1.mtx", name = "structure" }]
+inp = "plate.inp"
+components = ["rotor", "pad"]
+declared = { rotor_stiffness = "K:rotor" }
+links = [["rotor", "pad"]]
+n_modes = 14
+[calibration]
+point_tol = 1e-6
+level = 0.99
+seed = 0
+"""
+
+
+def test_calibrate_an_abaqus_model_from_the_command_line(tmp_path, capsys):
+    """From ABAQUS-format files alone: the declared rotor stiffness recovered, the undeclared point mass
+    named, the measured modes given as UFF."""
+    import json
+
+    from uqbrake.calibration.measured import write_measured_uff
+    from uqbrake.calibration.spec import build_model, load_calibration_spec
+    from uqbrake.cli import main
+
+    _write_abaqus_model(tmp_path / "model")
+    (tmp_path / "cal.toml").write_text(SPEC)
+    model = build_model(load_calibration_spec(tmp_path / "cal.toml"))
+    assert model.dofs.n == 120 and {c.name for c in model.candidates} >= {"point_mass_tip", "link_rotor_pad"}
+    m_tot = translation_mass(model.M, np.flatnonzero(model.dofs.direction == 1))
+    truth = {"rotor_stiffness": 1.12, "point_mass_tip": 0.03 * m_tot}
+    write_measured_uff(synthesize(model, truth, noise_rel=5e-4, seed=11), tmp_path / "measured.uff")
+    rc = main(["calibrate", str(tmp_path / "cal.toml"), "--measured", str(tmp_path / "measured.uff"),
+               "--no-store", "--json", "-"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    rep = json.loads(out)
+    assert rep["verdict"] == "effect" and rep["effect"] == "point_mass_tip", rep["text"]
+    lo, hi = rep["interval"]
+    assert lo <= truth["point_mass_tip"] <= hi and rep["pairing"] == "mac"
+    # modes whose shapes the two changes mix (MAC < 0.5 against the nominal model) stay unpaired, with why
+    assert rep["n_paired"] >= 8 and all("MAC" in u["reason"] for u in rep["unpaired_measured"])
+    before = np.mean([abs(m["before_pct"]) for m in rep["modes"]])
+    final = np.mean([abs(m["final_pct"]) for m in rep["modes"]])
+    assert final < 0.2 * before  # the error before and after: the loop closed
+    # the same model built straight from the arrays gives the same frequencies
+    K, M, _ = plate_model()
+    assert abs(model.K - K).max() == 0 and abs(model.M - M).max() == 0
+
+
+def test_matrices_model_options_are_checked(tmp_path):
+    from uqbrake.calibration.matrix_spec import matrix_calibration_model
+    from uqbrake.errors import UqbrakeError
+
+    _write_abaqus_model(tmp_path / "model", 4, 3)
+    base = dict(dir="model", M=["plate_MASS1.mtx"], K=["plate_STIF1.mtx"], inp="plate.inp")
+    with pytest.raises(UqbrakeError, match=r"unknown keys \['colour'\]"):
+        matrix_calibration_model(tmp_path, **base, colour="red")
+    with pytest.raises(UqbrakeError, match=r"declared.s = 'K:nowhere'.*|no set 'nowhere'"):
+        matrix_calibration_model(tmp_path, **base, declared={"s": "K:nowhere"})
+    with pytest.raises(UqbrakeError, match=r"expected 'K:SET', 'M:SET'"):
+        matrix_calibration_model(tmp_path, **base, declared={"s": "stiffness of the rotor"})
+    with pytest.raises(UqbrakeError, match="needs its DOF map"):
+        matrix_calibration_model(tmp_path, **{k: v for k, v in base.items() if k != "inp"})
+    with pytest.raises(UqbrakeError, match="not found"):
+        matrix_calibration_model(tmp_path, **{**base, "M": ["missing.mtx"]})

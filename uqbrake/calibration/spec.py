@@ -49,10 +49,21 @@ def _fe_brake(**options):
     return FEBrakeCalibrationModel(**options)
 
 
+def _matrices(**options):
+    from uqbrake.calibration.matrix_spec import matrix_calibration_model
+
+    return matrix_calibration_model(**options)
+
+
 #: Model factories by spec ``kind``; each takes the ``[model.options]`` table as keyword arguments:
-#: ``annular_rotor`` (:class:`AnnularRotorModel`, the cheap test model) and ``fe_brake``
-#: (:class:`~uqbrake.calibration.fe_adapter.FEBrakeCalibrationModel`: ``spec``, ``level``, ``n_modes``...).
-MODEL_KINDS: dict[str, Callable] = {"annular_rotor": AnnularRotorModel, "fe_brake": _fe_brake}
+#: ``annular_rotor`` (:class:`AnnularRotorModel`, the cheap test model), ``fe_brake``
+#: (:class:`~uqbrake.calibration.fe_adapter.FEBrakeCalibrationModel`: ``spec``, ``level``, ``n_modes``...)
+#: and ``matrices`` (a user's assembled model: :mod:`uqbrake.calibration.matrix_spec`; it also gets
+#: ``base_dir``, the spec's folder).
+MODEL_KINDS: dict[str, Callable] = {"annular_rotor": AnnularRotorModel, "fe_brake": _fe_brake, "matrices": _matrices}
+
+#: Kinds whose factory takes ``base_dir`` (the calibration spec's folder) for relative file paths.
+_KINDS_WITH_FILES = ("matrices",)
 
 
 @dataclass(frozen=True)
@@ -111,8 +122,11 @@ def load_calibration_spec(path: str | os.PathLike) -> CalibrationSpec:
 
 def build_model(spec: CalibrationSpec):
     """The model the spec names."""
+    options = dict(spec.options)
+    if spec.kind in _KINDS_WITH_FILES:
+        options["base_dir"] = str(Path(spec.source).parent) if spec.source else "."
     try:
-        return MODEL_KINDS[spec.kind](**spec.options)
+        return MODEL_KINDS[spec.kind](**options)
     except TypeError as exc:
         raise ValueError(f"[model.options] of kind {spec.kind!r}: {exc}") from None
 
