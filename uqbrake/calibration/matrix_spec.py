@@ -100,7 +100,8 @@ def _read_all(paths):
     shapes = {A.shape for A in mats}
     if len(shapes) > 1:
         raise UqbrakeError(f"[model.options]: matrices of different sizes {sorted(shapes)} in "
-                           f"{[str(p) for p in paths]}; expected one size (or ABAQUS MATRIX INPUT files, aligned by their DOF labels)")
+                           f"{[str(p) for p in paths]}; expected one size (or ABAQUS MATRIX INPUT files, "
+                           f"aligned by their DOF labels)")
     return mats, None
 
 
