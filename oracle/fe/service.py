@@ -20,9 +20,8 @@ from pathlib import Path
 from typing import Mapping
 
 import numpy as np
-import scipy.io
-import scipy.sparse as sp
-
+from oracle.fe.export_formats import (EXPORT_FORMATS, hexahedron_corners, write_abaqus_export,
+                                      write_mtx_matrices, write_nastran_export)
 from oracle.fe.model import COMPONENTS, ENERGY_GROUPS, BrakeModel, build_model
 from oracle.fe.realisation import PARAMETERS, evaluate, realisation_matrices
 from oracle.fe.spec import CHOICES, SCHEMA, BrakeSpec, load_spec
@@ -189,46 +188,53 @@ def model_cea(spec_path=None, overrides: Mapping | None = None, *, roughness=Non
     }
 
 
-def _vtu_mesh(m: BrakeModel):
-    """Points and hexahedron cells (vertex nodes) of the three solids, with tags."""
-    offs = np.cumsum([0, m.geometry.rotor.n_nodes, m.geometry.inner_pad.n_nodes])
-    cells, comp, mat = [], [], []
-    for ci, (mesh, o) in enumerate(((m.geometry.rotor, offs[0]), (m.geometry.inner_pad, offs[1]),
-                                   (m.geometry.outer_pad, offs[2]))):
-        en = mesh.element_nodes()[:8].T + o  # vertex nodes in scikit-fem's hex order
-        # scikit-fem hex vertex order -> VTK_HEXAHEDRON order
-        cells.append(en[:, [0, 2, 4, 1, 3, 6, 7, 5]])
-        comp.append(np.full(en.shape[0], ci))
-        mat.append(mesh.element_tags + 10 * ci)
-    return np.concatenate(cells), np.concatenate(comp), np.concatenate(mat)
-
-
-def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, roughness=None) -> dict:
+def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, roughness=None, *,
+                 format: str = "mtx", jobname: str = "brake") -> dict:
     """Write the realisation's matrices and mesh to ``out_dir``.
 
-    Files: ``M.mtx``, ``K.mtx`` (elastic + springs + contact, symmetric), ``Kf.mtx``, ``Cf.mtx``,
-    ``C.mtx`` (Rayleigh or zero: modal damping lives in the modal basis only), ``nodes.csv``
-    (node, component, x, y, z [m]), ``dofs.csv`` (free DOF index, node, direction, component),
-    ``mesh.vtu`` (hexahedra with ``component`` and ``material`` cell tags).
+    Parameters
+    ----------
+    spec_path : str or Path, optional
+        Model spec (default: the shipped default spec).
+    out_dir : str or Path
+        Created if missing.
+    overrides : mapping, optional
+        See :func:`split_overrides`.
+    roughness : array_like, optional
+        Lining-surface heights [m], one per contact pair.
+    format : {"mtx", "abaqus", "nastran"}
+        ``"mtx"``: ``M.mtx``, ``K.mtx`` (elastic + springs + contact, symmetric), ``Kf.mtx``,
+        ``Cf.mtx``, ``C.mtx`` (Rayleigh or zero: modal damping lives in the modal basis only).
+        ``"abaqus"``: the same matrices as ABAQUS MATRIX INPUT files ``{jobname}_MASS1.mtx``,
+        ``_STIF1``, ``_STIF_FRICTION``, ``_DMPV_FRICTION``, ``_DMPV1`` and ``{jobname}.inp``
+        (nodes, component sets, C3D8 corner elements). ``"nastran"``: ``{jobname}_dmig.bdf``
+        (DMIG ``MASS``, ``STIF``, ``STIFFRIC``, ``DMPVFRIC``, ``DMPV``) and ``{jobname}_grids.bdf``
+        (GRID, SET1). Labels, units and symmetry: :mod:`oracle.fe.export_formats`.
+    jobname : str, optional
+        Stem of the ABAQUS and NASTRAN file names.
+
+    Every format also writes ``nodes.csv`` (node, component, x, y, z [m]), ``dofs.csv`` (free
+    DOF index, node, direction, component) and ``mesh.vtu`` (hexahedra with ``component`` and
+    ``material`` cell tags).
 
     Returns
     -------
     dict
-        Paths written and the matrix sizes.
+        Paths written (``files``), ``n_dof``, ``n_nodes``, ``contact_fraction`` and ``format``.
     """
     import meshio
 
+    if format not in EXPORT_FORMATS:
+        raise ValueError(f"export format {format!r}; expected one of {', '.join(EXPORT_FORMATS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     spec, params = split_overrides(load_spec(spec_path), overrides)
     m = load_model(spec)
     mats = realisation_matrices(m, params, roughness)
-    files = {}
-    for name, key in (("M", "M"), ("K", "K"), ("Kf", "K_f"), ("Cf", "C_f"), ("C", "C")):
-        p = out / f"{name}.mtx"
-        scipy.io.mmwrite(str(p), sp.csr_matrix(mats[key]),
-                         comment=f"uqbrake FE brake {name}, {m.n_dof} free DOFs, SI units")
-        files[name] = str(p)
+    writers = {"mtx": lambda: write_mtx_matrices(out, m, mats),
+               "abaqus": lambda: write_abaqus_export(out, m, mats, jobname),
+               "nastran": lambda: write_nastran_export(out, m, mats, jobname)}
+    files = writers[format]()
     with open(out / "nodes.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["node", "component", "x_m", "y_m", "z_m"])
@@ -243,11 +249,11 @@ def export_model(spec_path=None, out_dir=".", overrides: Mapping | None = None, 
             # the lumped bodies' rotation nodes carry rotations [rad] about x, y, z, not translations
             axis = ("rx", "ry", "rz") if comp.endswith("_rotation") else ("x", "y", "z")
             w.writerow([i, node, axis[a % 3], comp, ENERGY_GROUPS[m.dof_group[i]]])
-    cells, comp, mat = _vtu_mesh(m)
+    cells, comp, mat = hexahedron_corners(m)
     meshio.write(str(out / "mesh.vtu"), meshio.Mesh(m.coords, [("hexahedron", cells)],
                                                     cell_data={"component": [comp], "material": [mat]}))
     files.update({"nodes": str(out / "nodes.csv"), "dofs": str(out / "dofs.csv"), "mesh": str(out / "mesh.vtu")})
-    return {"files": files, "n_dof": m.n_dof, "n_nodes": m.n_nodes,
+    return {"files": files, "n_dof": m.n_dof, "n_nodes": m.n_nodes, "format": format,
             "contact_fraction": mats["contact"].contact_fraction}
 
 
@@ -265,7 +271,7 @@ def export_modes_vtu(model: BrakeModel, X: np.ndarray, path, labels=None) -> str
     """
     import meshio
 
-    cells, comp, mat = _vtu_mesh(model)
+    cells, comp, mat = hexahedron_corners(model)
     n_solid = model.geometry.rotor.n_nodes + model.geometry.inner_pad.n_nodes + model.geometry.outer_pad.n_nodes
     point_data = {}
     labels = labels or [f"mode_{j}" for j in range(X.shape[1])]

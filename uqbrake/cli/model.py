@@ -10,6 +10,9 @@ from pathlib import Path
 
 from uqbrake.cli import CLIError
 
+#: ``--format`` choices of ``model export`` (as :data:`oracle.fe.export_formats.EXPORT_FORMATS`).
+EXPORT_FORMATS = ("mtx", "abaqus", "nastran")
+
 __all__ = ["add_parser", "run_info", "run_export", "parse_sets"]
 
 _DESCRIPTION = """\
@@ -20,7 +23,14 @@ default is oracle/fe/default_brake.toml, use DEFAULT for it).
   export  M.mtx, K.mtx (elastic + springs + contact, symmetric part), Kf.mtx (friction stiffness),
           Cf.mtx (friction damping), C.mtx (Rayleigh damping or zero: modal-table damping lives
           in the modal basis only), nodes.csv, dofs.csv (free DOF -> node, direction, component)
-          and mesh.vtu (hexahedra with component/material tags, for ParaView)
+          and mesh.vtu (hexahedra with component/material tags, for ParaView).
+          --format abaqus: the same matrices as ABAQUS MATRIX INPUT files brake_MASS1.mtx (M),
+          brake_STIF1.mtx (K), brake_STIF_FRICTION.mtx (Kf), brake_DMPV_FRICTION.mtx (Cf),
+          brake_DMPV1.mtx (C) and brake.inp (*NODE in m, *NSET per component, C3D8 corner
+          elements); --format nastran: brake_dmig.bdf (free-field DMIG MASS, STIF, STIFFRIC,
+          DMPVFRIC, DMPV) and brake_grids.bdf (GRID in m, SET1 per component). DOF labels: node
+          = node index + 1, dof = direction + 1 (rotation nodes of the lumped bodies: dofs 4-6).
+          SI units: kg, N/m, N s/m, m.
 
 --set NAME=VALUE (repeatable) overrides a realisation parameter (mu_c, mu_s, mu_k, v_s, E_x, E_z,
 G_xz, pressure, speed; SI numbers or strings with units such as '3 GPa') or a spec field such as
@@ -53,10 +63,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     pi.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     pi.add_argument("--json", action="store_true", help="print JSON instead of a text summary")
     pi.set_defaults(func=run_info)
-    pe = sub.add_parser("export", help="matrices (.mtx), node/DOF tables (.csv) and the mesh (.vtu)")
+    pe = sub.add_parser("export", help="matrices (Matrix Market, ABAQUS or NASTRAN), node/DOF tables (.csv) "
+                                       "and the mesh (.vtu)")
     pe.add_argument("spec", metavar="SPEC", help="model spec TOML (DEFAULT: the shipped default)")
     pe.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    pe.add_argument("--format", choices=EXPORT_FORMATS, default="mtx",
+                    help="matrix files: Matrix Market (default), ABAQUS MATRIX INPUT + .inp, or NASTRAN DMIG + GRID")
     pe.set_defaults(func=run_export)
     p.set_defaults(func=lambda args: p.error("expected an action, one of info, export"))
     return p
@@ -107,8 +120,8 @@ def run_export(args) -> int:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise CLIError(f"--out {args.out}: is a file; expected a folder (created if missing)")
     sets = _check_spec(args)
-    out = _call(export_model, _spec_path(args.spec), args.out, sets)
-    print(f"wrote {len(out['files'])} files for {out['n_dof']} free DOFs to {args.out} "
+    out = _call(export_model, _spec_path(args.spec), args.out, sets, format=args.format)
+    print(f"wrote {len(out['files'])} {args.format} files for {out['n_dof']} free DOFs to {args.out} "
           f"(contact fraction {out['contact_fraction']:.3f})")
     for k, v in out["files"].items():
         print(f"  {k}: {v}")

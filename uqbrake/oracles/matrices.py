@@ -12,14 +12,22 @@
 
 Each ``scale`` is an expression of the declared parameters (:mod:`uqbrake.inputs.expressions`,
 default ``"1"``); every declared parameter must appear in some scale. The spec keeps each file's
-SHA-256 beside its name, so a changed file changes the study hash. On parsing, every file's header
-is read (:func:`uqbrake.oracles.matrix_terms.check_shapes`): all matrices must be square and of one
-size, and a mismatch is refused with both files and shapes named. Matrix files are read once per
-process (:func:`load_matrix`).
+SHA-256 beside its name, so a changed file changes the study hash. On parsing, the files are checked
+together (:func:`uqbrake.oracles.matrix_terms.check_model_files`): all matrices must be square and of
+one size, and a mismatch is refused with both files and shapes named.
+
+**ABAQUS and DMIG files are aligned by DOF label.** When every file of ``M``, ``C`` and ``K`` is
+ABAQUS MATRIX INPUT or DMIG (one matrix per file), they are read together
+(:func:`oracle.labelled_matrices.read_aligned`) onto the sorted union of their ``(node, dof)``
+pairs, so that files with different DOF sets (a DOF with stiffness but no mass) share one DOF
+order; a ``C`` file with a DOF in no ``M`` or ``K`` file is refused. Matrix Market, ``.npz``,
+``.mat`` and OP4 files, and any mix of formats, are read one by one as before and must agree in
+size. Matrix files are read once per process (:func:`load_matrix`).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -31,7 +39,7 @@ from uqbrake.inputs.expressions import CONSTANTS, evaluate_expression, expressio
 from uqbrake.inputs.tables import MISSING, file_sha256, is_number
 from uqbrake.oracles.base import LRUCache, OracleTable, resolve_observation_dofs
 
-__all__ = ["MatricesOracle", "load_matrix", "assemble_terms", "solve_matrices", "parse_scale",
+__all__ = ["MatricesOracle", "load_matrix", "aligned_group", "assemble_terms", "solve_matrices", "parse_scale",
            "parse_solver_options", "parse_term_tables", "parse_matrices", "build_matrices", "MATRIX_TERMS",
            "CEA_METHODS", "MATRIX_CACHE_SIZE"]
 
@@ -48,23 +56,57 @@ MATRIX_CACHE_SIZE = 32
 _MATRICES = LRUCache(MATRIX_CACHE_SIZE)
 
 
-def load_matrix(path: str):
-    """:func:`oracle.matrix_io.read_matrix` of ``path``, once per process.
+def load_matrix(path: str, group: tuple = ()):
+    """The matrix of file ``path``, read once per process.
 
-    The cache is keyed by the path string (absolute, as :func:`build_matrices` writes it) and
-    holds at most :data:`MATRIX_CACHE_SIZE` matrices; callers must not modify the returned matrix.
+    Parameters
+    ----------
+    path : str
+        Absolute, as :func:`build_matrices` writes it.
+    group : tuple of str, optional
+        The ABAQUS/DMIG files of one model that ``path`` belongs to (:func:`aligned_group`): all of
+        them are read onto one DOF order (:func:`oracle.labelled_matrices.read_aligned`). Default
+        ``()``: ``path`` is read on its own by :func:`oracle.matrix_io.read_matrix`.
+
+    The cache is keyed by ``path`` (and ``group``) and holds at most :data:`MATRIX_CACHE_SIZE`
+    matrices; callers must not modify the returned matrix.
 
     Returns
     -------
     scipy.sparse.csr_matrix of float, shape (n, n)
     """
-    A = _MATRICES.get(path)
-    if A is None:
+    key = (path, group) if group else path
+    A = _MATRICES.get(key)
+    if A is not None:
+        return A
+    if not group:
         from oracle.matrix_io import read_matrix
 
         A = read_matrix(path)
-        _MATRICES[path] = A
-    return A
+        _MATRICES[key] = A
+        return A
+    if path not in group:
+        raise ValueError(f"{path}: not in its aligned group {list(group)}; expected one of the group's files")
+    from oracle.labelled_matrices import read_aligned
+
+    matrices, _ = read_aligned(group)
+    for member, B in zip(group, matrices, strict=True):
+        _MATRICES[(member, group)] = B
+    return matrices[group.index(path)]
+
+
+def aligned_group(terms: Mapping[str, tuple]) -> tuple:
+    """The files of ``terms`` to read aligned by DOF label: all of them (each once, in order) when
+    every one is ABAQUS MATRIX INPUT or DMIG, else ``()``.
+
+    Parameters
+    ----------
+    terms : dict {"M", "C", "K"} -> sequence of (path, scale expression)
+    """
+    from oracle.labelled_matrices import is_labelled
+
+    paths = tuple(dict.fromkeys(str(p) for name in MATRIX_TERMS for p, _ in terms.get(name, ())))
+    return paths if paths and all(is_labelled(p) for p in paths) else ()
 
 
 @dataclass(frozen=True)
@@ -80,6 +122,9 @@ class MatricesOracle:
         Extra keyword arguments of ``solve_cea`` (e.g. ``n_modes`` for projection).
     band : tuple (fmin, fmax or None) [Hz]
     observation_dofs : "all", ("step", k) or tuple of int
+    aligned : tuple of str
+        :func:`aligned_group` of ``terms``: the ABAQUS/DMIG files read onto one DOF order, or
+        ``()`` to read each file on its own.
     """
 
     terms: dict = field(default_factory=dict)
@@ -87,10 +132,11 @@ class MatricesOracle:
     solver: dict = field(default_factory=dict)
     band: tuple = (0.0, None)
     observation_dofs: Any = "all"
+    aligned: tuple = ()
 
     def assemble(self, params: Mapping[str, float]):
         """The three matrices for ``params``: ``(M, C, K)`` as scipy sparse (``C`` may be ``None``)."""
-        return assemble_terms(self.terms, params)
+        return assemble_terms(self.terms, params, read=functools.partial(load_matrix, group=self.aligned))
 
     def __call__(self, params: Mapping[str, float], seed=None):
         M, C, K = self.assemble(params)
@@ -234,7 +280,7 @@ def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
     options: dict = {"dir": folder, **parse_solver_options(t)}
     terms, used = parse_term_tables(t)
     files: dict = {}
-    headers: list = []  # (where, file as written, path) of every term, for check_shapes
+    headers: list = []  # (term, where, file as written, path) of every term, for check_model_files
     for term in MATRIX_TERMS:
         for i, e in enumerate(terms[term]):
             where = f"oracle.{term}[{i}]"
@@ -244,13 +290,13 @@ def parse_matrices(t: OracleTable) -> tuple[dict, Path]:
             if str(fpath) not in files:
                 files[str(fpath)] = file_sha256(fpath)
             e["sha256"] = files[str(fpath)]
-            headers.append((where, f"{folder.rstrip('/')}/{e['file']}", fpath))
+            headers.append((term, where, f"{folder.rstrip('/')}/{e['file']}", fpath))
         options[term] = terms[term]
     from oracle.matrix_io import MatrixInputError  # scipy only for matrix specs
-    from uqbrake.oracles.matrix_terms import check_shapes
+    from uqbrake.oracles.matrix_terms import check_model_files
 
     try:
-        check_shapes(headers)
+        check_model_files(headers)
     except MatrixInputError as exc:
         raise SpecError(f"{r.source}: {exc}") from None
     unused = sorted(t.names - used)
@@ -266,4 +312,4 @@ def build_matrices(spec) -> MatricesOracle:
              for t in MATRIX_TERMS}
     return MatricesOracle(terms=terms, method=spec.oracle.options["method"],
                           solver=dict(spec.oracle.options.get("solver", {})), band=tuple(spec.band),
-                          observation_dofs=spec.output.observation_dofs)
+                          observation_dofs=spec.output.observation_dofs, aligned=aligned_group(terms))

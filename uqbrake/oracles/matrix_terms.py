@@ -5,7 +5,9 @@ is written on the command line as the terms ``BDLL00.mat``, ``BDIWLL00.mat:1/(2*
 ``BYLL00.mat:2*pi`` (at :math:`W = 2\\pi`, :math:`W_\\mathrm{ref} = 1`). A scale is a constant
 expression of the one expression language (:mod:`uqbrake.inputs.expressions`: numbers, ``pi``,
 ``e``, ``sqrt``, ``exp``, ``log``, ``sin``, ``cos``, ``+ - * / **``, parentheses). The files are
-read by :func:`oracle.matrix_io.read_matrix`.
+read by :func:`oracle.matrix_io.read_matrix`. The files of a study spec are checked together by
+:func:`check_model_files`: ABAQUS MATRIX INPUT and DMIG files by their DOF labels, any others by
+their sizes.
 """
 
 from __future__ import annotations
@@ -16,12 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
+import numpy as np
 import scipy.sparse as sp
 
 from oracle.matrix_io import MatrixInputError, matrix_header, read_matrix
 from uqbrake.inputs.expressions import constant_value
 
-__all__ = ["MatrixTerm", "parse_term", "sum_terms", "check_shapes", "SCALE_HINT"]
+__all__ = ["MatrixTerm", "parse_term", "sum_terms", "check_shapes", "check_model_files", "SCALE_HINT"]
 
 #: What a scale may be, for messages.
 SCALE_HINT = ("a number or an arithmetic expression of numbers, pi, e, sqrt, exp, log, sin, cos, + - * / ** "
@@ -179,3 +182,69 @@ def check_shapes(entries: Iterable[tuple[str, str, str | os.PathLike]]) -> int:
             raise MatrixInputError(f"{where} {shown}: shape {shape[0]} x {shape[1]}; expected {first[2][0]} x "
                                    f"{first[2][1]} like {first[0]} {first[1]}; all matrices must have the same size")
     return 0 if first is None else first[2][0]
+
+
+def _named(where: str, shown: str, path, exc: MatrixInputError) -> MatrixInputError:
+    """``exc`` restated as ``WHERE SHOWN: what`` (the file's own path dropped from its front)."""
+    text = str(exc)
+    text = text[len(str(path)) + 2:] if text.startswith(f"{path}: ") else text
+    return MatrixInputError(f"{where} {shown}: {text}")
+
+
+def check_model_files(entries: Iterable[tuple[str, str, str, str | os.PathLike]]) -> int:
+    """Check the matrix files of one model (a study spec's ``M``, ``C``, ``K``) before any solve.
+
+    When every file is ABAQUS MATRIX INPUT or DMIG (:func:`oracle.labelled_matrices.is_labelled`),
+    the files are aligned by their ``(node, dof)`` labels, not compared by size: the model's DOFs
+    are the union of the ``M`` and ``K`` files' DOFs (a DOF with stiffness but no mass, or mass
+    but no stiffness, is fine), and a ``C`` file whose DOFs are not all among them is refused
+    (damping of a DOF the model does not have points to a file of another model). Otherwise
+    (Matrix Market, ``.npz``, ``.mat``, OP4, or a mix) every file's header must give one size
+    (:func:`check_shapes`); a mix of labelled and unlabelled files is read without alignment, so
+    its sizes must agree too.
+
+    Parameters
+    ----------
+    entries : iterable of (term, where, shown, path)
+        ``term`` is ``"M"``, ``"C"`` or ``"K"``; ``where``, ``shown`` and ``path`` as in
+        :func:`check_shapes`.
+
+    Returns
+    -------
+    int
+        The model's size ``n``: the number of union DOFs, or the common size.
+
+    Raises
+    ------
+    MatrixInputError
+        One line naming the entry and file: a reading error, a ``C`` DOF outside the ``M`` and
+        ``K`` DOFs, or (not all labelled) a size mismatch.
+    """
+    from oracle.formats.dofs import dof_keys, union
+    from oracle.labelled_matrices import is_labelled, read_labelled
+
+    entries = list(entries)
+    labelled = [is_labelled(path) for _, _, _, path in entries]
+    if not entries or not all(labelled):
+        try:
+            return check_shapes((where, shown, path) for _, where, shown, path in entries)
+        except MatrixInputError as exc:
+            if not any(labelled):
+                raise
+            raise MatrixInputError(f"{exc} (ABAQUS MATRIX INPUT and DMIG files are aligned by DOF labels only "
+                                   "when every file is one of them)") from None
+    read = []
+    for term, where, shown, path in entries:
+        try:
+            read.append((term, where, shown, read_labelled(path).dofs))
+        except MatrixInputError as exc:
+            raise _named(where, shown, path, exc) from None
+    model = union(*[d for term, _, _, d in read if term != "C"])
+    known = dof_keys(model)
+    for term, where, shown, dofs in read:
+        outside = ~np.isin(dof_keys(dofs), known)
+        if term == "C" and outside.any():
+            node, dof = dofs[np.flatnonzero(outside)[0]]
+            raise MatrixInputError(f"{where} {shown}: DOF (node {node}, dof {dof}) is in no M or K file; expected "
+                                   f"the damping's DOFs among the {len(model)} DOFs of the M and K files")
+    return len(model)
