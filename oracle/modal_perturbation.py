@@ -52,13 +52,18 @@ def normal_modes(K, M, n_modes: int, *, fmin_hz: float = 0.0):
         Kd = Ks.toarray() if sp.issparse(Ks) else np.asarray(Ks, float)
         Md = Ms.toarray() if sp.issparse(Ms) else np.asarray(Ms, float)
         w2, V = sla.eigh(Kd, Md)
+        f = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
     else:
         from oracle.cea.realmodes import real_modes
 
-        extra = n_modes + 12
-        basis = real_modes(sp.csr_matrix(Ks), sp.csr_matrix(Ms), min(extra, n - 2))
-        w2, V = basis.omega2, basis.vectors
-    f = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
+        k = n_modes + 12
+        while True:  # the lowest k modes, k doubled until n_modes of them lie above fmin_hz
+            basis = real_modes(sp.csr_matrix(Ks), sp.csr_matrix(Ms), min(k, n - 2))
+            w2, V = basis.omega2, basis.vectors
+            f = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
+            if (f > fmin_hz).sum() >= n_modes or k >= n - 2:
+                break
+            k *= 2
     keep = np.flatnonzero(f > fmin_hz)[:n_modes]
     return f[keep], V[:, keep], w2[keep]
 

@@ -230,3 +230,18 @@ def test_matrices_model_options_are_checked(tmp_path):
         matrix_calibration_model(tmp_path, **{k: v for k, v in base.items() if k != "inp"})
     with pytest.raises(UqbrakeError, match="not found"):
         matrix_calibration_model(tmp_path, **{**base, "M": ["missing.mtx"]})
+
+
+def test_sparse_normal_modes_above_fmin_are_the_analytic_chain_modes():
+    """Above DENSE_LIMIT DOFs the sparse shift-invert path, asked for modes above a frequency that
+    many lower modes lie under, gives the fixed-fixed chain's omega_k = 2 sqrt(k/m) sin(k pi / (2(n+1)))."""
+    from oracle.modal_perturbation import DENSE_LIMIT
+
+    n, k, m = DENSE_LIMIT + 300, 1.0e6, 0.01
+    K = sp.diags([np.full(n - 1, -k), np.full(n, 2 * k), np.full(n - 1, -k)], [-1, 0, 1]).tocsr()
+    M = sp.identity(n, format="csr") * m
+    exact = 2 * np.sqrt(k / m) * np.sin(np.arange(1, n + 1) * np.pi / (2 * (n + 1))) / (2 * np.pi)
+    fmin = 0.5 * (exact[39] + exact[40])  # 40 modes below it: more than the first request of 5 + 12
+    f, phi, w2 = normal_modes(K, M, 5, fmin_hz=fmin)
+    assert np.allclose(f, exact[40:45], rtol=1e-9)
+    assert np.allclose(phi.T @ (M @ phi), np.eye(5), atol=1e-9)

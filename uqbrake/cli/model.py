@@ -12,7 +12,7 @@ from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, summa
 #: ``--format`` choices of ``model export`` (as :data:`oracle.fe.export_formats.EXPORT_FORMATS`).
 EXPORT_FORMATS = ("mtx", "abaqus", "nastran")
 
-__all__ = ["add_parser", "run_info", "run_export", "parse_sets"]
+__all__ = ["add_parser", "run_info", "run_export", "run_dofmap", "parse_sets"]
 
 _DESCRIPTION = """\
 Facts and matrices of the FE disc-brake model described by a spec (TOML with units; the shipped
@@ -30,6 +30,9 @@ default is oracle/fe/default_brake.toml, use DEFAULT for it).
           DMPVFRIC, DMPV) and brake_grids.bdf (GRID in m, SET1 per component). DOF labels: node
           = node index + 1, dof = direction + 1 (rotation nodes of the lumped bodies: dofs 4-6).
           SI units: kg, N/m, N s/m, m.
+  dofmap  the DOF map of any model's ABAQUS MATRIX INPUT / DMIG files and its .inp or bulk data:
+          node,dof,x,y,z,component per matrix row (ABAQUS set names in lower case), for the
+          matrices oracle's dof_map (labels, (m, n), MAC sets, VTU shapes)
 
 --set NAME=VALUE (repeatable) overrides a realisation parameter (mu_c, mu_s, mu_k, v_s, E_x, E_z,
 G_xz, pressure, speed; SI numbers or strings with units such as '3 GPa') or a spec field such as
@@ -53,7 +56,7 @@ def _spec_path(arg: str):
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register the ``model`` sub-command with its ``info`` and ``export`` actions."""
+    """Register the ``model`` sub-command with its ``info``, ``export`` and ``dofmap`` actions."""
     p = subparsers.add_parser("model", help="facts and exported matrices of an FE brake model spec",
                               description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="action", metavar="ACTION")
@@ -71,7 +74,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     pe.add_argument("--format", choices=EXPORT_FORMATS, default="mtx",
                     help="matrix files: Matrix Market (default), ABAQUS MATRIX INPUT + .inp, or NASTRAN DMIG + GRID")
     pe.set_defaults(func=run_export)
-    p.set_defaults(func=lambda args: p.error("expected an action, one of info, export"))
+    pd = sub.add_parser("dofmap", help="a DOF map (node,dof,x,y,z,component CSV) from ABAQUS or NASTRAN files")
+    pd.add_argument("matrices", nargs="+", metavar="MATRIX",
+                    help="ABAQUS MATRIX INPUT or DMIG files of the model (their DOF labels give the rows)")
+    pd.add_argument("--nodes", required=True, metavar="FILE", help="ABAQUS .inp or NASTRAN bulk data (.bdf, .dat)")
+    pd.add_argument("--out", required=True, metavar="CSV", help="the DOF map to write")
+    pd.set_defaults(func=run_dofmap)
+    p.set_defaults(func=lambda args: p.error("expected an action, one of info, export, dofmap"))
     return p
 
 
@@ -131,4 +140,18 @@ def run_export(args) -> int:
           f"(contact fraction {out['contact_fraction']:.3f})", file=stream)
     for k, v in out["files"].items():
         print(f"  {k}: {v}", file=stream)
+    return 0
+
+
+def run_dofmap(args) -> int:
+    """``uqbrake model dofmap``: the DOF map of a user's labelled matrices and node file, as CSV."""
+    from uqbrake.inputs.dof_map_csv import write_dof_map_csv
+    from uqbrake.inputs.dof_map_files import dof_map_from_files
+    from uqbrake.run.preflight import check_out_file
+
+    check_out_file(args.out, option="--out")
+    dm = dof_map_from_files(args.matrices, args.nodes)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    write_dof_map_csv(args.out, dm)
+    print(f"wrote the DOF map of {dm.n_dof} DOFs on {dm.node_ids.size} nodes, sets {sorted(dm.sets)} -> {args.out}")
     return 0

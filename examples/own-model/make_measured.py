@@ -1,0 +1,32 @@
+"""Synthetic "measured" modes for the worked example, standing in for a modal test of the brake.
+
+The truth is the calibration model of calibration.toml with its rotor 4 % stiffer AND a mass of
+2 % of the brake's mass added at the outer pad -- an effect the calibration spec does not declare.
+Frequencies get 0.05 % Gaussian noise (stated in the file), shapes are the rotor's axial motion
+at its nodes. Written as UFF (datasets 15 and 55), as a modal-test program would.
+
+Usage: python make_measured.py CALIBRATION_SPEC OUT.uff
+"""
+
+import sys
+
+import numpy as np
+
+from oracle.modal_perturbation import translation_mass
+from uqbrake.calibration import synthesize
+from uqbrake.calibration.measured import write_measured_uff
+from uqbrake.calibration.spec import build_model, load_calibration_spec
+
+
+def main(spec_path: str, out: str) -> None:
+    model = build_model(load_calibration_spec(spec_path))
+    m_total = translation_mass(model.M, np.flatnonzero(model.dofs.direction == 1))
+    truth = {"rotor_stiffness": 1.04, "point_mass_outer_pad": 0.02 * m_total}
+    measured = synthesize(model, truth, noise_rel=5e-4, seed=2026, source="synthetic modal test")
+    write_measured_uff(measured, out)
+    print(f"{measured.n_modes} measured modes ({measured.freq_hz.min():.0f}-{measured.freq_hz.max():.0f} Hz) -> {out}; "
+          f"truth: rotor_stiffness 1.04, point_mass_outer_pad {truth['point_mass_outer_pad']:.4g} kg")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:3])
