@@ -1,7 +1,7 @@
 """Synthetic "measured" modes for the worked example, standing in for a modal test of the brake.
 
 The truth is the calibration model of calibration.toml with its rotor 4 % stiffer AND a mass of
-2 % of the brake's mass added at the outer pad -- an effect the calibration spec does not declare.
+10 % of the outer pad's mass added at the pad -- an effect the calibration spec does not declare.
 Frequencies get 0.05 % Gaussian noise (stated in the file), shapes are the rotor's axial motion
 at its nodes. Written as UFF (datasets 15 and 55), as a modal-test program would.
 
@@ -9,8 +9,6 @@ Usage: python make_measured.py CALIBRATION_SPEC OUT.uff
 """
 
 import sys
-
-import numpy as np
 
 from oracle.modal_perturbation import translation_mass
 from uqbrake.calibration import synthesize
@@ -20,8 +18,9 @@ from uqbrake.calibration.spec import build_model, load_calibration_spec
 
 def main(spec_path: str, out: str) -> None:
     model = build_model(load_calibration_spec(spec_path))
-    m_total = translation_mass(model.M, np.flatnonzero(model.dofs.direction == 1))
-    truth = {"rotor_stiffness": 1.04, "point_mass_outer_pad": 0.02 * m_total}
+    pad = model.dofs.sets["outer_pad"]
+    m_pad = translation_mass(model.M, pad[model.dofs.direction[pad] == 1])
+    truth = {"rotor_stiffness": 1.04, "point_mass_outer_pad": 0.1 * m_pad}
     measured = synthesize(model, truth, noise_rel=5e-4, seed=2026, source="synthetic modal test")
     write_measured_uff(measured, out)
     print(f"{measured.n_modes} measured modes ({measured.freq_hz.min():.0f}-{measured.freq_hz.max():.0f} Hz) -> {out}; "
