@@ -239,3 +239,27 @@ def test_export_format_is_checked_and_the_cli_lists_the_oracle_formats(tmp_path,
     assert "invalid choice: 'ansys'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="export format 'ansys'; expected one of mtx, abaqus, nastran"):
         export_model(None, tmp_path, SMALL, format="ansys")
+
+
+def test_dof_map_from_the_abaqus_files_is_the_brakes_own(exported, tmp_path, capsys):
+    """`uqbrake model dofmap` on the exported ABAQUS files gives the DOF map of the brake itself
+    (oracle.dofmap.from_brake_model): the same rows, coordinates and component sets, so labels,
+    energy shares and (m, n) of an imported study are those of the brake."""
+    from oracle.dofmap import from_brake_model
+    from uqbrake.inputs.dof_map_csv import read_dof_map_csv
+
+    root, model, _ = exported
+    ab = root / "abaqus"
+    files = [str(ab / f"brake_{ABAQUS_NAMES[k]}.mtx") for k in ("M", "K", "K_f")]
+    assert main(["model", "dofmap", *files, "--nodes", str(ab / "brake.inp"), "--out", str(tmp_path / "d.csv")]) == 0
+    assert "wrote the DOF map" in capsys.readouterr().out
+    got, own = read_dof_map_csv(tmp_path / "d.csv"), from_brake_model(model)
+    assert np.array_equal(got.node, own.node) and np.array_equal(got.dof, own.dof)
+    assert np.array_equal(got.dof_xyz(), own.dof_xyz())
+    for name in ("rotor", "inner_pad", "outer_pad"):  # the same DOF rows (sets may differ by DOF-less nodes)
+        assert np.array_equal(got.rows_of(name), own.rows_of(name)), name
+    for body in ("calliper", "bracket"):  # the brake's own set of a lumped body includes its rotation node
+        assert np.array_equal(got.rows_of([body, f"{body}_rotation"]), own.rows_of(body)), body
+    assert main(["model", "dofmap", str(root / "mtx" / "M.mtx"), "--nodes", str(ab / "brake.inp"),
+                 "--out", str(tmp_path / "x.csv")]) == 2
+    assert "no DOF labels" in capsys.readouterr().err and not (tmp_path / "x.csv").exists()
