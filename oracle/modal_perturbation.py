@@ -22,7 +22,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 __all__ = ["block_part", "frequency_sensitivities", "grounded_spring", "normal_modes", "point_mass",
-           "set_link", "translation_mass"]
+           "reduced_modes", "ritz_basis", "set_link", "translation_mass"]
 
 #: Above this many DOFs :func:`normal_modes` uses the sparse shift-invert solver.
 DENSE_LIMIT = 1500
@@ -66,6 +66,75 @@ def normal_modes(K, M, n_modes: int, *, fmin_hz: float = 0.0):
             k *= 2
     keep = np.flatnonzero(f > fmin_hz)[:n_modes]
     return f[keep], V[:, keep], w2[keep]
+
+
+def ritz_basis(K, M, n_modes: int, *, fmin_hz: float = 0.0, changes=(), margin: float = 2.0,
+               shift_hz: float = 50.0, rtol: float = 1e-10) -> np.ndarray:
+    """An M-orthonormal Ritz basis for the lowest ``n_modes`` above ``fmin_hz`` under linear changes.
+
+    The nominal normal modes up to ``margin`` times the highest target frequency, and, for every
+    change matrix :math:`B`, the static responses :math:`(K_s - sM)^{-1} B \\Phi_t` to the target
+    modes :math:`\\Phi_t` and those responses' own responses :math:`(K_s - sM)^{-1} B S` (shape
+    corrections to second order in the change; :math:`s = -(2\\pi f_s)^2` keeps the shifted
+    matrix positive definite for free-free models). Columns that the mass inner product cannot tell
+    apart (relative eigenvalue of the Gram matrix below ``rtol``) are dropped.
+
+    Parameters
+    ----------
+    K, M : sparse matrix, shape (n, n)
+    n_modes : int
+    fmin_hz : float [Hz]
+    changes : sequence of sparse matrix
+        The :math:`B^K_p` and :math:`B^M_p` of the model's parameters.
+    margin : float
+        Nominal modes up to ``margin * f_target_max`` are kept.
+    shift_hz : float [Hz]
+    rtol : float
+
+    Returns
+    -------
+    ndarray, shape (n, r)
+        :math:`V` with :math:`V^T M V = I`.
+    """
+    from oracle.cea.realmodes import shifted_factor
+
+    f_t, phi_t, _ = normal_modes(K, M, n_modes, fmin_hz=fmin_hz)
+    k = 2 * n_modes + 12
+    while True:
+        f, V, _ = normal_modes(K, M, k, fmin_hz=-1.0)
+        if f[-1] >= margin * f_t[-1] or k >= K.shape[0] - 2:
+            break
+        k *= 2
+    cols = [V[:, f <= margin * f_t[-1]]]
+    if len(changes):
+        F = shifted_factor(sp.csr_matrix(K), sp.csr_matrix(M), shift_hz)
+        for B in changes:
+            S1 = np.asarray(F.solve(np.asarray(B @ phi_t)))
+            cols += [S1, np.asarray(F.solve(np.asarray(B @ S1)))]
+    W = np.hstack(cols)
+    Ms = sp.csr_matrix(0.5 * (M + M.T))
+    norms = np.sqrt(np.einsum("ij,ij->j", W, Ms @ W))
+    W = W[:, norms > 0] / norms[norms > 0]  # unit mass norm: rtol then compares directions, not scales
+    G = W.T @ (Ms @ W)
+    lam, Q = np.linalg.eigh(0.5 * (G + G.T))
+    keep = lam > rtol * lam.max()
+    return W @ (Q[:, keep] / np.sqrt(lam[keep]))
+
+
+def reduced_modes(K, M, V: np.ndarray, n_modes: int, *, fmin_hz: float = 0.0):
+    """:func:`normal_modes` of the Rayleigh-Ritz projection on ``V`` (n, r), lifted back to n DOFs.
+
+    Returns ``(freq_hz, phi, omega2)`` as :func:`normal_modes`; ``phi = V Y`` is mass-normalised in
+    the full ``M``, and Ritz frequencies bound the full model's from above.
+    """
+    Ks = 0.5 * (K + K.T)
+    Ms = 0.5 * (M + M.T)
+    Kr = V.T @ (Ks @ V)
+    Mr = V.T @ (Ms @ V)
+    w2, Y = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
+    f = np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
+    keep = np.flatnonzero(f > fmin_hz)[:n_modes]
+    return f[keep], V @ Y[:, keep], w2[keep]
 
 
 def frequency_sensitivities(phi: np.ndarray, omega2: np.ndarray, dK, dM) -> np.ndarray:

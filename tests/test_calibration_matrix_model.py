@@ -245,3 +245,27 @@ def test_sparse_normal_modes_above_fmin_are_the_analytic_chain_modes():
     f, phi, w2 = normal_modes(K, M, 5, fmin_hz=fmin)
     assert np.allclose(f, exact[40:45], rtol=1e-9)
     assert np.allclose(phi.T @ (M @ phi), np.eye(5), atol=1e-9)
+
+
+def test_the_ritz_reduced_model_matches_the_full_one():
+    """On a Ritz basis (nominal modes and each change's static correction) the frequencies of a
+    changed model are the full model's to 1e-5 relative (upper bounds), with far fewer unknowns,
+    and the reduced model's exact sensitivities equal its finite differences."""
+    from uqbrake.calibration.model import full_theta
+
+    K, M, dofs = plate_model(24, 14)  # 1008 DOFs
+    declared = [(Parameter("rotor_stiffness", 1.0, 0.5, 2.0), component_term("rotor_stiffness", "K", K,
+                                                                              dofs.sets["rotor"]))]
+    effects = candidate_library(K, M, dofs, declared=["rotor_stiffness"])
+    full = MatrixCalibrationModel(K, M, dofs, declared=declared, effects=effects, n_modes=8)
+    red = MatrixCalibrationModel(K, M, dofs, declared=declared, effects=effects, n_modes=8, reduce=True)
+    assert red.basis_size < dofs.n / 3
+    probes = {c.name: c.probe for c in red.candidates}
+    theta = {"rotor_stiffness": 1.08, "point_mass_tip": probes["point_mass_tip"], "pad_stiffness": 1.2}
+    f_full, f_red = full(theta).freq_hz, red(theta).freq_hz
+    assert np.all(f_red >= f_full * (1 - 1e-12)) and np.allclose(f_red, f_full, rtol=1e-5)
+    th = full_theta(red, theta)
+    names = ["rotor_stiffness", "pad_stiffness", "point_mass_tip"]
+    exact = red.frequency_sensitivities(th, names)
+    fd = finite_difference_sensitivities(red, th, names, rel_step=1e-6)
+    assert np.allclose(exact, fd, rtol=1e-5, atol=1e-6 * np.abs(exact).max())

@@ -4,7 +4,7 @@
 # user's ABAQUS job: `uqbrake model export --format abaqus` writes the files ABAQUS's
 # *MATRIX GENERATE / *MATRIX OUTPUT would (about 20 MB, so they are made here, not kept in git).
 #
-# Usage: examples/own-model/run.sh [OUT]     (default ./own-model-run; about 3 min on 2 cores)
+# Usage: examples/own-model/run.sh [OUT]     (default ./own-model-run)
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 OUT="${1:-own-model-run}"
@@ -30,6 +30,6 @@ uqbrake fit runs/own --json fit.json
 uqbrake report runs/own --out report --title "A user's ABAQUS brake model"
 echo "== 4. calibration against measured modes (a synthetic modal test with an undeclared effect)"
 python "$HERE/make_measured.py" calibration.toml measured.uff
-uqbrake calibrate calibration.toml --measured measured.uff --report calibration --no-store \
-    --candidates point_mass_outer_pad,point_mass_inner_pad,point_mass_calliper,outer_pad_stiffness,rotor_mass
+uqbrake calibrate calibration.toml --measured measured.uff --report calibration --holdout 2 \
+    --candidates point_mass_outer_pad,point_mass_inner_pad,outer_pad_stiffness
 echo "== done: report/report.html, calibration/report.html, shapes/*.vtu"

@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from oracle.modal_perturbation import (block_part, frequency_sensitivities, grounded_spring, normal_modes,
-                                       point_mass, set_link, translation_mass)
+                                       point_mass, reduced_modes, ritz_basis, set_link, translation_mass)
 
 from uqbrake.calibration.model import CandidateEffect, ModalPrediction, full_theta
 from uqbrake.errors import UqbrakeError
@@ -141,6 +141,12 @@ class MatrixCalibrationModel:
         The translation observed at each point (1, 2, 3 = x, y, z; default 3, the axial motion a
         modal test of a rotor measures): one direction per point, so measured points map to one
         model DOF each.
+    reduce : bool
+        Solve on a Ritz basis built once at nominal (:func:`oracle.modal_perturbation.ritz_basis`:
+        nominal modes up to twice the highest predicted frequency plus every parameter's static
+        shape correction) instead of the full matrices: for large models, where each full solve
+        costs seconds. Frequencies are then Ritz values (upper bounds, accurate to second order in
+        the changes) and the sensitivities are exact for the reduced model.
     """
 
     K: sp.csr_matrix
@@ -152,7 +158,9 @@ class MatrixCalibrationModel:
     fmin_hz: float = 1.0
     observe: tuple | None = None
     observe_direction: int = 3
+    reduce: bool = False
     _terms: dict = field(init=False, repr=False)
+    _basis: np.ndarray | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self):
         n = self.dofs.n
@@ -169,6 +177,15 @@ class MatrixCalibrationModel:
             raise UqbrakeError(f"parameters and effects need distinct names; repeated: {dup}")
         object.__setattr__(self, "_terms", {**{p.name: (p.nominal, t) for p, t in self.declared},
                                             **{c.name: (c.off, t) for c, t in self.effects}})
+        if self.reduce:
+            changes = [B for _, t in self._terms.values() for B in (t.dK, t.dM) if B is not None]
+            object.__setattr__(self, "_basis", ritz_basis(self.K, self.M, self.n_modes, fmin_hz=self.fmin_hz,
+                                                          changes=changes))
+
+    @property
+    def basis_size(self) -> int:
+        """Columns of the Ritz basis (the full size without ``reduce``)."""
+        return self.dofs.n if self._basis is None else int(self._basis.shape[1])
 
     @property
     def parameters(self) -> tuple:
@@ -213,6 +230,8 @@ class MatrixCalibrationModel:
     def modes(self, theta: Mapping[str, float] | None = None):
         """``(freq_hz, phi, omega2)`` at ``theta`` (see :func:`oracle.modal_perturbation.normal_modes`)."""
         K, M = self.matrices(theta)
+        if self._basis is not None:
+            return reduced_modes(K, M, self._basis, self.n_modes, fmin_hz=self.fmin_hz)
         return normal_modes(K, M, self.n_modes, fmin_hz=self.fmin_hz)
 
     def __call__(self, theta: Mapping[str, float] | None = None) -> ModalPrediction:

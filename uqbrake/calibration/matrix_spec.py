@@ -18,6 +18,7 @@
     fmin_hz = 1.0                         # rigid-body modes below are skipped [Hz]
     observe = ["rotor"]                   # sets whose nodes are the observation points (default all)
     observe_direction = 3                 # the measured translation (1, 2, 3 = x, y, z)
+    reduce = true                         # solve on a Ritz basis (default: above 1500 DOFs)
 
 Set names of an ``.inp`` are compared case-insensitively (as ABAQUS does). A declared parameter
 is ``"K:SET"`` / ``"M:SET"`` (the block of a component) or ``"K[NAME]"`` /
@@ -33,6 +34,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from oracle.modal_perturbation import DENSE_LIMIT
+
 from uqbrake.calibration.matrix_model import (DofSets, MatrixCalibrationModel, MatrixTerm, candidate_library,
                                               component_term)
 from uqbrake.calibration.model import Parameter
@@ -42,7 +45,7 @@ __all__ = ["OPTIONS", "dof_sets_from_map", "matrix_calibration_model"]
 
 #: The keys of ``[model.options]`` for ``kind = "matrices"``.
 OPTIONS = ("dir", "M", "K", "inp", "dof_map", "components", "declared", "links", "perturbations", "n_modes",
-           "fmin_hz", "observe", "observe_direction")
+           "fmin_hz", "observe", "observe_direction", "reduce")
 
 _TARGET = re.compile(r"^(K|M)(?::(?P<set>[^\[\]]+)|\[(?P<term>[^\[\]]+)\])$")
 
@@ -190,4 +193,5 @@ def matrix_calibration_model(base_dir=".", **options) -> MatrixCalibrationModel:
     return MatrixCalibrationModel(K, M, dofs, declared=declared, effects=effects,
                                   n_modes=int(options.get("n_modes", 12)), fmin_hz=float(options.get("fmin_hz", 1.0)),
                                   observe=None if observe is None else tuple(observe),
-                                  observe_direction=int(options.get("observe_direction", 3)))
+                                  observe_direction=int(options.get("observe_direction", 3)),
+                                  reduce=bool(options.get("reduce", n > DENSE_LIMIT)))
