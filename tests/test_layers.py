@@ -13,7 +13,7 @@ PACKAGES = ("uqbrake", "oracle", "surrogates")
 
 #: The layers of ``uqbrake/``, earliest first: a module may import its own layer and earlier ones.
 LAYERS = (
-    ("uqbrake.errors", "uqbrake.version", "uqbrake.resources"),
+    ("uqbrake.errors", "uqbrake.version", "uqbrake.resources", "uqbrake.files"),
     ("uqbrake.inputs",),
     ("uqbrake.oracles",),
     ("uqbrake.study",),

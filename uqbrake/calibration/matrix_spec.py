@@ -32,7 +32,6 @@ import re
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 
 from oracle.modal_perturbation import DENSE_LIMIT
 
@@ -87,18 +86,17 @@ def _terms(entries, key: str, base: Path) -> list:
 
 
 def _read_all(paths):
-    """The matrices of ``paths`` on one DOF order: ``(list of csr, dofs (n, 2) or None)``."""
-    from oracle.formats.sniff import sniff_format
+    """The matrices of ``paths`` on one DOF order: ``(list of csr, dofs (n, 2) or None)``; ABAQUS
+    MATRIX INPUT and DMIG files are aligned on the union of their labels."""
+    from oracle.labelled_matrices import is_labelled, read_aligned
     from oracle.matrix_io import read_matrix
 
     for p in paths:
         if not Path(p).is_file():
             raise UqbrakeError(f"[model.options]: matrix file {p} not found")
-    if all(sniff_format(p) == "abaqus matrix input" for p in paths):
-        from oracle.formats.abaqus_matrix import read_abaqus_matrices
-
-        mats, dofs = read_abaqus_matrices(paths)
-        return [sp.csr_matrix(A) for A in mats], np.asarray(dofs)
+    if all(is_labelled(p) for p in paths):  # as the matrices oracle reads them: one DOF order
+        mats, dofs = read_aligned(paths)
+        return mats, dofs
     mats = [read_matrix(p) for p in paths]
     shapes = {A.shape for A in mats}
     if len(shapes) > 1:
@@ -115,12 +113,12 @@ def _dof_map(options: dict, base: Path, dofs, n: int):
         dmap = read_dof_map_csv(base / options["dof_map"])
     elif "inp" in options:
         if dofs is None:
-            raise UqbrakeError("[model.options] inp: nodes and sets of an .inp need ABAQUS MATRIX INPUT matrices "
-                               "(their DOF labels); give dof_map for other formats")
+            raise UqbrakeError("[model.options] inp: nodes and sets of a node file need ABAQUS MATRIX INPUT or "
+                               "DMIG matrices (their DOF labels); give dof_map for other formats")
         from oracle.dofmap import from_node_table
-        from oracle.formats.abaqus_inp import read_abaqus_inp
+        from uqbrake.inputs.dof_map_files import read_node_file
 
-        dmap = from_node_table(dofs, read_abaqus_inp(base / options["inp"]))
+        dmap = from_node_table(dofs, read_node_file(base / options["inp"]))
     else:
         raise UqbrakeError("[model.options]: a matrices model needs its DOF map: give dof_map (CSV) or inp (with "
                            "ABAQUS matrix files); components, sets and observation points come from it")

@@ -19,8 +19,8 @@ fingerprint: after changing the oracle, use a fresh folder.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -29,6 +29,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from uqbrake.calibration.model import ModalPrediction, full_theta
+from uqbrake.files import atomic_write
 
 __all__ = ["StoredModel", "model_fingerprint"]
 
@@ -69,10 +70,9 @@ def _key(theta: Mapping[str, float], names: Sequence[str] = ()) -> str:
 
 
 def _save_npz(path: Path, **arrays) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-    os.replace(tmp, path)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write(path, buf.getvalue())
 
 
 class StoredModel:

@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 from uqbrake.errors import UqbrakeError
+from uqbrake.files import atomic_write
 
 __all__ = ["STDOUT", "add_json_option", "check_json_target", "dumps", "json_ready", "shown", "summary_stream",
            "write_json"]
@@ -105,13 +104,6 @@ def dumps(obj) -> str:
     return json.dumps(json_ready(obj), indent=2, allow_nan=False) + "\n"
 
 
-def _umask() -> int:
-    """The process's file-creation mask (read by setting and restoring it)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def write_json(obj, path, *, option: str = "--json") -> None:
     """Write ``obj`` as JSON (``indent=2``) to ``path``, or to standard output for ``-``.
 
@@ -129,15 +121,8 @@ def write_json(obj, path, *, option: str = "--json") -> None:
         sys.stdout.flush()
         return
     target = Path(path)
-    tmp = None
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would make the result private
-        os.replace(tmp, target)
+        atomic_write(target, text)
     except OSError as exc:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
         raise UqbrakeError(f"{option} {path}: cannot write ({exc.strerror or exc}); expected a writable file") from None

@@ -12,12 +12,12 @@ same on every line of a node), ``component`` the node's sets, ``;``-separated (m
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from oracle.dofmap import DofMap, DofMapError
+from uqbrake.files import atomic_write
 from uqbrake.inputs.csvfile import CSVInputError, read_csv_table
 
 __all__ = ["DOF_MAP_COLUMNS", "read_dof_map_csv", "write_dof_map_csv"]
@@ -97,12 +97,4 @@ def write_dof_map_csv(path: str | os.PathLike, dofmap: DofMap) -> Path:
         x, y, z = (repr(float(v)) for v in dofmap.xyz[idx[i]])
         comp = ";".join(name for name, m in member.items() if n in m)
         lines.append(f"{n},{int(dofmap.dof[i])},{x},{y},{z},{comp}")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write("\n".join(lines) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, "\n".join(lines) + "\n")

@@ -13,13 +13,16 @@ from typing import Sequence
 
 from uqbrake.errors import UqbrakeError
 
-__all__ = ["NODE_FILE_SUFFIXES", "dof_map_from_files"]
+__all__ = ["NODE_FILE_SUFFIXES", "dof_map_from_files", "read_node_file"]
 
 #: Node files by ending: ABAQUS input, NASTRAN bulk data.
 NODE_FILE_SUFFIXES = {".inp": "abaqus", ".bdf": "nastran", ".dat": "nastran", ".nas": "nastran", ".blk": "nastran"}
 
 
-def _node_table(path: Path):
+def read_node_file(path: str | os.PathLike):
+    """The :class:`oracle.formats.nodes.NodeTable` of an ABAQUS ``.inp`` (set names in lower case) or
+    NASTRAN bulk-data file, chosen by its ending (:data:`NODE_FILE_SUFFIXES`)."""
+    path = Path(path)
     kind = NODE_FILE_SUFFIXES.get(path.suffix.lower())
     if kind is None:
         raise UqbrakeError(f"{path}: unknown node file ending {path.suffix!r}; expected one of "
@@ -64,6 +67,6 @@ def dof_map_from_files(matrices: Sequence[str | os.PathLike], nodes: str | os.Pa
                            f"and ABAQUS COORDINATE files need a DOF map written by hand)")
     try:
         _, dofs = read_aligned(paths)
-        return from_node_table(dofs, _node_table(Path(nodes)))
+        return from_node_table(dofs, read_node_file(nodes))
     except (DofMapError, ValueError) as exc:
         raise UqbrakeError(str(exc)) from None

@@ -21,13 +21,12 @@ A run store keeps ``DIR/dofmap.csv`` (:func:`uqbrake.inputs.dof_map_csv.write_do
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from uqbrake.files import atomic_write
 from uqbrake.inputs.csvfile import CSVInputError
 from uqbrake.inputs.tables import MISSING, file_sha256, is_number
 
@@ -201,17 +200,6 @@ def dof_map_settings(options: dict, base_dir) -> DofMapSettings | None:
     return DofMapSettings.from_dict(d, str((Path(base_dir) / d["file"]).resolve()))
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_store_dof_map(root, settings: DofMapSettings) -> Path:
     """Copy the map of ``settings`` into the run store ``root`` as ``dofmap.csv`` and ``dofmap.json``
     (each written atomically: a temporary file, then ``os.replace``).
@@ -225,5 +213,5 @@ def write_store_dof_map(root, settings: DofMapSettings) -> Path:
 
     root = Path(root)
     out = write_dof_map_csv(root / STORE_DOF_MAP, read_dof_map_csv(settings.path))
-    _write_atomic(root / STORE_DOF_MAP_SETTINGS, json.dumps(settings.to_dict(), indent=2) + "\n")
+    atomic_write(root / STORE_DOF_MAP_SETTINGS, json.dumps(settings.to_dict(), indent=2) + "\n")
     return out

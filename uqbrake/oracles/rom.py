@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import io
 import json
 import os
 import time
@@ -54,6 +55,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from uqbrake.files import atomic_write
 from uqbrake.oracles.base import LRUCache, OracleTable, si_factor
 from uqbrake.oracles.fe import fe_brake_oracle, fe_model, parse_model_options
 
@@ -236,10 +238,9 @@ class FEBrakeRomOracle:
                 d = {**d, "origin": "trained", "lock_wait_s": wait}
                 meta = {"key": self.key, "stats": {k: d[k] for k in ("training_floor", "min_modes", "effectivity",
                                                                       "t_train_s", "diagnostics")}}
-                tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-                with open(tmp, "wb") as fh:
-                    np.savez(fh, V=d["V"], singular_values=d["singular_values"], meta=np.array(json.dumps(meta)))
-                os.replace(tmp, path)
+                buf = io.BytesIO()
+                np.savez(buf, V=d["V"], singular_values=d["singular_values"], meta=np.array(json.dumps(meta)))
+                atomic_write(path, buf.getvalue())
                 return d
             finally:
                 fcntl.flock(lock, fcntl.LOCK_UN)

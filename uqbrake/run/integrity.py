@@ -70,8 +70,9 @@ def key_of(name: str) -> str:
 def _compare(name: str, data: bytes, expected: RecordSum) -> RecordDamage | None:
     if len(data) != expected.size:
         return RecordDamage(name, f"{len(data):,} bytes, the ledger says {expected.size:,}")
-    if hashlib.sha256(data).hexdigest() != expected.sha256:
-        return RecordDamage(name, f"SHA-256 {hashlib.sha256(data).hexdigest()[:12]}..., the ledger says "
+    digest = hashlib.sha256(data).hexdigest()
+    if digest != expected.sha256:
+        return RecordDamage(name, f"SHA-256 {digest[:12]}..., the ledger says "
                                   f"{expected.sha256[:12]}... (same size: bytes changed in place)")
     return None
 

@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
+
+from uqbrake.files import atomic_write
 
 __all__ = ["LEDGER_NAME", "RecordSum", "append_sums", "read_ledger", "repair_tail", "rewrite_ledger"]
 
@@ -104,7 +105,4 @@ def append_sums(root, sums: Iterable[RecordSum]) -> None:
 
 def rewrite_ledger(root, sums: Mapping[str, RecordSum]) -> None:
     """Replace the ledger by one line per entry of ``sums`` (sorted by name), atomically (writer only)."""
-    path = Path(root) / LEDGER_NAME
-    tmp = path.parent / f".tmp-{os.getpid()}-{LEDGER_NAME}"
-    tmp.write_bytes(b"".join(sums[k].line() for k in sorted(sums)))
-    os.replace(tmp, path)
+    atomic_write(Path(root) / LEDGER_NAME, b"".join(sums[k].line() for k in sorted(sums)))

@@ -371,8 +371,8 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
     store.write_design(design)
     done, failed = store.record_keys()
 
-    todo = _pending(spec, design, done, failed if not retry_failed else set())
-    n_skipped = spec.n - len(todo)
+    work = _pending(spec, design, done, failed if not retry_failed else set())
+    n_skipped = spec.n - len(work)
 
     cache: dict[str, RealisationRecord] = {}
     bar = _progress(spec.n, progress, n_skipped)
@@ -390,20 +390,20 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
         if client is not None:
             backend = "dask"
             with blas_threads(1):  # for workers in this process; restored on exit
-                _run_dask(client, oracle, todo, chunk_size, retries, keep_shapes, take)
-        elif workers > 1 and len(todo) > 1:
+                _run_dask(client, oracle, work, chunk_size, retries, keep_shapes, take)
+        elif workers > 1 and len(work) > 1:
             backend = f"process-pool({workers})"
-            _run_pool(workers, oracle, todo, chunk_size, retries, keep_shapes, take)
+            _run_pool(workers, oracle, work, chunk_size, retries, keep_shapes, take)
         else:
             with blas_threads(1):  # the caller's thread settings are restored on exit
-                for item in todo:
+                for item in work:
                     take([_run_one(oracle, item, retries, keep_shapes)])
     finally:
         bar.close()
 
     store.build_results(cache)
     st = store.status(max_failures=0)
-    summary = RunSummary(store=str(store.root), n_design=spec.n, n_computed=len(todo), n_done=st["n_done"],
+    summary = RunSummary(store=str(store.root), n_design=spec.n, n_computed=len(work), n_done=st["n_done"],
                          n_failed=st["n_failed"], n_skipped=n_skipped, wall_s=0.0, backend=backend,
                          quarantined=tuple({"name": d.name, "reason": d.reason} for d in healed),
                          stale_lock=None if lock.stale is None else lock.stale.describe())
@@ -417,22 +417,22 @@ def _pending(spec, design, done: set, skip: set) -> list[tuple]:
     """The design rows still to run, as work items ``(index, key, params, entropy, spawn_key)``:
     rows whose key is neither in ``done`` nor in ``skip``, each key once (first row wins)."""
     pnames = list(spec.parameters)
-    todo, seen = [], set()
+    work, seen = [], set()
     for row in design[["index", "key", "seed_entropy", "spawn_key", *pnames]].itertuples(index=False):
         index, key, entropy, sk, *vals = row
         if key in done or key in seen or key in skip:
             continue
         seen.add(key)
         params = {**spec.fixed, **{k: float(v) for k, v in zip(pnames, vals, strict=True)}}
-        todo.append((int(index), key, params, int(entropy), tuple(int(s) for s in sk.split(","))))
-    return todo
+        work.append((int(index), key, params, int(entropy), tuple(int(s) for s in sk.split(","))))
+    return work
 
 
-def _run_pool(workers, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
-    """``todo`` on a pool of ``workers`` spawned processes (pinned to one BLAS thread each)."""
+def _run_pool(workers, oracle, work, chunk_size, retries, keep_shapes, take) -> None:
+    """``work`` on a pool of ``workers`` spawned processes (pinned to one BLAS thread each)."""
     import multiprocessing as mp
 
-    chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), workers))
+    chunks = _chunks(work, chunk_size if chunk_size > 0 else _auto_chunk(len(work), workers))
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                              initializer=_worker_init, initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(run_chunk, oracle, c, retries, keep_shapes): c for c in chunks}
@@ -477,14 +477,14 @@ def _dask_client(scheduler, timeout_s: float = 10.0):
                                    f"({type(exc).__name__}: {exc})") from None
 
 
-def _run_dask(client, oracle, todo, chunk_size, retries, keep_shapes, take) -> None:
-    """``todo`` as tasks on the Dask ``client``'s cluster."""
+def _run_dask(client, oracle, work, chunk_size, retries, keep_shapes, take) -> None:
+    """``work`` as tasks on the Dask ``client``'s cluster."""
     from distributed import as_completed as dask_as_completed
 
-    if not todo:
+    if not work:
         return
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    chunks = _chunks(todo, chunk_size if chunk_size > 0 else _auto_chunk(len(todo), n_workers))
+    chunks = _chunks(work, chunk_size if chunk_size > 0 else _auto_chunk(len(work), n_workers))
     # (Client.map has its own ``retries`` keyword, for lost workers: ours go through partial)
     task = functools.partial(_chunk_task, oracle=oracle, n_retries=retries, keep_shapes=keep_shapes,
                              parent_pid=os.getpid())

@@ -48,6 +48,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from uqbrake.errors import UqbrakeError
+from uqbrake.files import atomic_write
 from uqbrake.run.integrity import DamagedRecord, RecordDamage, check_file, key_of, load_checked
 from uqbrake.run.ledger import LEDGER_NAME, RecordSum, append_sums, read_ledger, repair_tail, rewrite_ledger
 from uqbrake.run.record import RECORD_FORMAT, RECORD_STATUSES, RealisationRecord, json_default, jsonable, record_key
@@ -71,22 +72,6 @@ QUARANTINE = "quarantine"
 
 class StoreError(UqbrakeError):
     """A run store that does not belong to the given study, or is damaged."""
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary in the same folder and :func:`os.replace`.
-    (The temporary's name holds the process id: one writer per store is assumed.)"""
-    tmp = path.parent / f".tmp-{os.getpid()}-{path.name}"
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _utc() -> str:
@@ -129,7 +114,7 @@ class RunStore:
                 )
         store.records_dir.mkdir(parents=True, exist_ok=True)
         store.clean()
-        _atomic_write(store.root / "spec.toml", spec.source_text.encode())
+        atomic_write(store.root / "spec.toml", spec.source_text.encode())
         man = store.manifest() if (store.root / "manifest.json").exists() else {"created_utc": _utc()}
         from uqbrake.version import __version__
 
@@ -183,13 +168,13 @@ class RunStore:
 
     def write_manifest(self, man: Mapping) -> None:
         man = dict(man, updated_utc=_utc())
-        _atomic_write(self.root / "manifest.json", (json.dumps(man, indent=2, default=json_default) + "\n").encode())
+        atomic_write(self.root / "manifest.json", (json.dumps(man, indent=2, default=json_default) + "\n").encode())
 
     def write_design(self, design) -> None:
         """Write the design table (a pandas DataFrame) atomically as ``design.parquet``."""
         buf = io.BytesIO()
         design.to_parquet(buf, index=False)
-        _atomic_write(self.root / "design.parquet", buf.getvalue())
+        atomic_write(self.root / "design.parquet", buf.getvalue())
 
     def read_design(self):
         """The design table (pandas DataFrame) or ``StoreError`` if none was written."""
@@ -231,7 +216,7 @@ class RunStore:
         path = self.record_path(rec.key, rec.status)
         data = rec.to_bytes()
         append_sums(self.root, [RecordSum.of(path.name, data)])
-        _atomic_write(path, data)
+        atomic_write(path, data)
         if rec.status == "done" and had_failed:
             self.record_path(rec.key, "failed").unlink(missing_ok=True)
         return path
@@ -298,16 +283,19 @@ class RunStore:
             yield int(index), (next(records) if key in stored else None)
 
     # --- integrity ----------------------------------------------------------------------------
-    def verify(self, *, deep: bool = False) -> list[RecordDamage]:
+    def verify(self, *, deep: bool = False, ledger: Mapping[str, RecordSum] | None = None) -> list[RecordDamage]:
         """Damaged record files, sorted by name (see :mod:`uqbrake.run.integrity` for the two depths).
 
         Parameters
         ----------
         deep : bool
             SHA-256 of every file (reads them all) instead of sizes.
+        ledger : mapping, optional
+            A snapshot of :meth:`ledger` (default: read after listing the records); a record moved in
+            after the snapshot is checked as a file without a line, which a complete file passes.
         """
         names = self._record_names()
-        sums = self.ledger()
+        sums = self.ledger() if ledger is None else ledger
         out = []
         for name in sorted(names):
             d = check_file(self.records_dir / name, sums.get(name), deep=deep)
@@ -430,7 +418,7 @@ class RunStore:
         df = df.astype({"index": "int64", "mode": "int64", "unstable": "bool"})
         buf = io.BytesIO()
         df.to_parquet(buf, index=False)
-        _atomic_write(self.root / "results.parquet", buf.getvalue())
+        atomic_write(self.root / "results.parquet", buf.getvalue())
         return df
 
     def status(self, *, max_failures: int | None = None, deep: bool = False) -> dict:
@@ -456,7 +444,8 @@ class RunStore:
         from uqbrake.run.lock import live_writer
 
         man = self.manifest()
-        damages = {d.name: d for d in self.verify(deep=deep)}
+        sums = self.ledger()
+        damages = {d.name: d for d in self.verify(deep=deep, ledger=sums)}
         done, failed = self.record_keys()
         done = {k for k in done if f"{k}.npz" not in damages}
         bad_failed = {k for k in failed if f"{k}.failed.npz" in damages}
@@ -471,7 +460,6 @@ class RunStore:
                         for d in [damages.get(f"{k}.npz") or damages.get(f"{k}.failed.npz")] if d is not None]
         failed_rows = [(i, k) for i, k in zip(index, keys, strict=True)
                        if k in failed and k not in done and f"{k}.npz" not in damages]
-        sums = self.ledger()
         failures = []
         for i, k in failed_rows[: max_failures if max_failures is not None else len(failed_rows)]:
             try:
