@@ -53,10 +53,11 @@ def _level_calibration(level: str):
 
 
 def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name: str, design: str | None = None,
-                 seed: int | None = None) -> Path:
+                 seed: int | None = None, brake: Path | None = None) -> Path:
     """Write the paper spec of ``law`` into ``folder`` with the mesh level, basis, size and name set.
 
-    Relative paths of the original (model, inputs) are rewritten for the new location.
+    Relative paths of the original (model, inputs) are rewritten for the new location; ``brake``
+    (a brake spec TOML) replaces the default FE brake.
     """
     from uqbrake.resources import data_path
 
@@ -69,6 +70,9 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
         return f'{m.group(1)} = "{Path(os.path.relpath(target, folder)).as_posix()}"'
 
     text = re.sub(r'^(model|file) = "(\.\./[^"]+)"', fix, text, flags=re.M)
+    if brake is not None:
+        rel = Path(os.path.relpath(Path(brake).resolve(), folder)).as_posix()
+        text = re.sub(r'^model = "[^"]+"', f'model = "{rel}"', text, count=1, flags=re.M)
     text = re.sub(r'^name = "paper_[a-z]+"', f'name = "{name}"', text, count=1, flags=re.M)
     text = re.sub(r"^n = \d+", f"n = {int(n)}", text, count=1, flags=re.M)
     what = "plain Monte Carlo" if design == "mc" else "optimised LHS"
@@ -82,7 +86,8 @@ def derived_spec(law: str, folder: Path, *, level: str, basis: str, n: int, name
     text = text.replace('[oracle]\nname = "fe_brake"\n',
                         f'[oracle]\nname = "fe_brake"\nlevel = "{level}"\nbasis = "{basis}"\n')
     head = (f"# Derived by experiments/paper_study.py from uqbrake/data/{SPECS[law]}: level {level}, basis "
-            f"{basis}, n = {n}{', design ' + design if design else ''}.\n")
+            f"{basis}, n = {n}{', design ' + design if design else ''}"
+            f"{', brake ' + Path(brake).name if brake is not None else ''}.\n")
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"spec_{name}.toml"
     path.write_text(head + text)
@@ -111,6 +116,10 @@ def main(argv=None) -> int:
     ap.add_argument("--cluster-rtol", type=float, default=0.05, help="tracker cluster window (default 0.05)")
     ap.add_argument("--coupled-span", type=float, default=0.05, help="tracker coupled-family span (default 0.05)")
     ap.add_argument("--surrogates", nargs="+", default=["pce", "classified"], help="kinds validated with --mc")
+    ap.add_argument("--brake", default=None, help="brake spec TOML in place of oracle/fe/default_brake.toml "
+                    "(e.g. the calibrated brake of experiments/table1_geometry.py)")
+    ap.add_argument("--calibration", default=None, help="calibration report.json the report shows (default: the "
+                    "Table 1 calibration of the mesh level)")
     args = ap.parse_args(argv)
 
     from uqbrake.cli import main as cli
@@ -120,7 +129,8 @@ def main(argv=None) -> int:
     results = Path(args.results) if args.results else out / "results"
     results.mkdir(parents=True, exist_ok=True)
     n = {"coulomb": args.n_coulomb, "velocity": args.n_velocity}
-    specs = [derived_spec(law, results, level=args.level, basis=args.basis, n=n[law], name=f"{law}") for law in n]
+    specs = [derived_spec(law, results, level=args.level, basis=args.basis, n=n[law], name=f"{law}", brake=args.brake)
+             for law in n]
     desc = (f"Paper study on our FE brake ({args.level} mesh, {args.basis} basis): Coulomb and velocity-dependent "
             f"friction, {n['coulomb']} + {n['velocity']} optimised-LHS realisations (the paper: 140 + 180), "
             "deterministic smooth and rough baselines, compared with the paper's dyno squeal frequencies.")
@@ -149,8 +159,8 @@ def main(argv=None) -> int:
             summary = {"n_families": rep["families"]["n_families"]}
         timings = summary.get("timings_s", {})
     else:
-        res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc,
-                                     _level_calibration(args.level)),
+        calibration = Path(args.calibration) if args.calibration else _level_calibration(args.level)
+        res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc, calibration),
                        workers=args.workers, scheduler=args.scheduler,
                        report_options={"analysis_options": {"settings": settings}})
         timings = {k: float(v) for k, v in res.timings.items()}
@@ -166,7 +176,7 @@ def main(argv=None) -> int:
                 if key in earlier:
                     summary[key] = earlier[key]
             timings.update({k: v for k, v in earlier.get("timings_s", {}).items() if k.endswith("_mc")})
-    summary = {**summary, "level": args.level, "basis": args.basis, "n": n,
+    summary = {**summary, "level": args.level, "basis": args.basis, "n": n, "brake": args.brake,
                "tracker": {"cluster_rtol": args.cluster_rtol, "coupled_span_rtol": args.coupled_span,
                            "mac_rows": "rotor" if settings.mac_rows is not None else "all"},
                "timings_s": timings, "lhs_computed_now": computed_now}
@@ -176,7 +186,7 @@ def main(argv=None) -> int:
         n_mc_law = {"coulomb": args.mc, "velocity": args.mc_velocity or args.mc}
         for law, _spec in zip(n, specs, strict=True):
             mc_spec = derived_spec(law, results, level=args.level, basis=args.basis, n=n_mc_law[law], name=f"{law}_mc",
-                                   design="mc", seed=10_000 + PAPER_N[law])
+                                   design="mc", seed=10_000 + PAPER_N[law], brake=args.brake)
             store = out / "stores" / f"{law}_mc"
             t1 = time.perf_counter()
             s = run_study(load_spec(mc_spec), store, workers=args.workers, scheduler=args.scheduler, progress=None)

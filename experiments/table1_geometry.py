@@ -1,0 +1,346 @@
+"""Table 1 with the unknown geometry calibrated: DOE of FE runs, surrogates, calibration, FE check.
+
+Geometry changes the mesh, so it cannot enter the calibration as a matrix modification. This
+script
+
+1. ``doe``: draws a seeded Latin hypercube over :func:`uqbrake.calibration.geometry.geometry_parameters`
+   (ring radii, cheek and vane thickness, hat offset and wall, flange clamp radius, iron modulus,
+   vane-layer stiffness, lining E_z), meshes each brake at the given level and stores its labelled real
+   modes, one JSON per point under ``--out`` (written atomically; a missing or unreadable point is
+   computed again on the next run, so an interrupted DOE loses at most the points in flight);
+2. ``calibrate``: fits a sparse PCE of each label-paired Table 1 mode's log-frequency on the DOE
+   (:class:`uqbrake.calibration.surrogate_model.SurrogateCalibrationModel`), calibrates the declared
+   parameters on it with leave-modes-out folds (the calibration's own diagnosis), and writes the report;
+3. ``verify``: meshes the brake at the calibrated point and solves the FE model again, so the report
+   states the FE's errors at the optimum beside the surrogate's.
+
+Usage::
+
+    python experiments/table1_geometry.py doe --n 50 --workers 2 --out runs/table1_geometry
+    python experiments/table1_geometry.py calibrate --out runs/table1_geometry \\
+        --results experiments/results/calibration_table1_geometry
+    python experiments/table1_geometry.py verify --out runs/table1_geometry \\
+        --results experiments/results/calibration_table1_geometry
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write_json(path: Path, doc) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(doc, indent=1))
+    os.replace(tmp, path)
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _evaluate(level: str, theta: dict, n_modes: int, fmax_hz: float) -> dict:
+    from oracle.fe import load_spec
+    from uqbrake.calibration.geometry import geometry_spec, labelled_modes
+
+    t0 = time.time()
+    spec = geometry_spec(load_spec(None, level=level), theta)
+    out = labelled_modes(spec, n_modes=n_modes, fmax_hz=fmax_hz)
+    out["theta"] = dict(theta)
+    out["seconds"] = time.time() - t0
+    return out
+
+
+def design(out: Path, n: int, seed: int, level: str) -> list:
+    """The DOE's points (nominal first), fixed in ``out/design.json`` by the first run."""
+    import numpy as np
+
+    from oracle.fe import load_spec
+    from uqbrake.calibration.geometry import design_points, geometry_parameters
+
+    path = out / "design.json"
+    doc = _read_json(path)
+    if doc is not None:
+        if (doc["n"], doc["seed"], doc["level"]) != (n, seed, level):
+            raise SystemExit(f"error: {path} holds a design of n={doc['n']}, seed={doc['seed']}, "
+                             f"level={doc['level']!r}, asked for n={n}, seed={seed}, level={level!r}")
+        return doc["points"]
+    params = geometry_parameters(load_spec(None, level=level))
+    points = [{p.name: p.nominal for p in params}] + design_points(params, n, np.random.default_rng(seed))
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(path, {"n": n, "seed": seed, "level": level, "points": points})
+    return points
+
+
+def run_doe(args) -> None:
+    from tqdm import tqdm
+
+    out = Path(args.out)
+    points = design(out, args.n, args.seed, args.level)
+    todo = [i for i in range(len(points)) if _read_json(out / f"point_{i:04d}.json") is None]
+    print(f"{len(points)} points ({len(points) - len(todo)} stored), {len(todo)} to compute at level "
+          f"{args.level!r} with {args.workers} worker(s)", flush=True)
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        futs = {pool.submit(_evaluate, args.level, points[i], args.n_modes, args.fmax_hz): i for i in todo}
+        for fut in tqdm(as_completed(futs), total=len(futs), desc="FE brakes", unit="brake"):
+            i = futs[fut]
+            try:
+                doc = fut.result()
+            except Exception as exc:  # a geometry the mesher or solver refuses is recorded, not fatal
+                doc = {"theta": points[i], "error": f"{type(exc).__name__}: {exc}"}
+            _write_json(out / f"point_{i:04d}.json", doc)
+
+
+MEASURED = ROOT / "uqbrake" / "data" / "measured" / "paper_table1_modes.csv"
+
+
+def _paper_mean(path: Path) -> float:
+    """Mean |difference| [%] of the paper's own updated model over its Table 1 modes (from the file)."""
+    import csv
+
+    rows = list(csv.DictReader(line for line in path.open() if not line.startswith("#")))
+    return sum(abs(float(r["predicted_hz"]) / float(r["frequency_hz"]) - 1.0) for r in rows) / len(rows) * 100.0
+
+
+def load_doe(out: Path):
+    """(design points, stored runs) of the DOE in ``out``; runs that failed are listed apart."""
+    doc = _read_json(out / "design.json")
+    if doc is None:
+        raise SystemExit(f"error: {out / 'design.json'} is missing or unreadable: run the doe command first")
+    runs, failed = {}, {}
+    for i in range(len(doc["points"])):
+        r = _read_json(out / f"point_{i:04d}.json")
+        if r is None:
+            continue
+        (failed if "error" in r else runs)[i] = r
+    return doc, runs, failed
+
+
+def _problem(out: Path, noise_rel: float, max_rel_gap: float, min_points: int):
+    import numpy as np
+
+    from oracle.fe import load_spec
+    from uqbrake.calibration.fit import CalibrationProblem
+    from uqbrake.calibration.geometry import geometry_parameters
+    from uqbrake.calibration.measured import MeasuredModes, read_measured
+    from uqbrake.calibration.model import ModalPrediction
+    from uqbrake.calibration.pairing import pair_by_label
+    from uqbrake.calibration.surrogate_model import SurrogateCalibrationModel, target_frequencies
+
+    doc, runs, failed = load_doe(out)
+    if 0 not in runs:
+        raise SystemExit("error: the nominal point (point 0) of the DOE is not computed yet")
+    meas = read_measured(MEASURED).with_sigma(rel=noise_rel)
+    nominal = runs[0]
+    pred0 = ModalPrediction(np.array(nominal["freq_hz"]), tuple(nominal["labels"]))
+    ref = pair_by_label(pred0, meas, max_rel_gap=max_rel_gap)
+    seen: dict = {}
+    targets = []
+    for i in np.argsort(meas.freq_hz, kind="stable"):
+        lab = meas.labels[i].replace(" ", "")
+        seen[lab] = seen.get(lab, -1) + 1
+        if i in set(ref.measured.tolist()):
+            targets.append((lab, seen[lab]))
+    idx = sorted(runs)
+    thetas = [runs[i]["theta"] for i in idx]
+    F = np.array([target_frequencies(runs[i]["labels"], runs[i]["freq_hz"], targets) for i in idx])
+    params = geometry_parameters(load_spec(None, level=doc["level"]))
+    model = SurrogateCalibrationModel(params, thetas, F, targets, max_degree=3, min_points=min_points)
+    sig = model.noise_with_surrogate(meas.freq_hz, meas.sigma_hz, meas.labels)
+    meas = MeasuredModes(labels=meas.labels, freq_hz=meas.freq_hz, sigma_hz=sig, components=meas.components)
+    problem = CalibrationProblem(model, meas, max_rel_gap=max_rel_gap)
+    return doc, runs, failed, model, problem, ref, targets, F
+
+
+def run_calibrate(args) -> None:
+    import numpy as np
+
+    from uqbrake.calibration.declared_selection import _step, select_declared
+    from uqbrake.calibration.diagnosis import cross_validate, diagnose, _folds
+    from uqbrake.calibration.report import write_report
+
+    out, results = Path(args.out), Path(args.results)
+    results.mkdir(parents=True, exist_ok=True)
+    doc, runs, failed, model, problem, ref, targets, F = _problem(out, args.noise_rel, args.max_rel_gap,
+                                                                   args.min_points)
+    names = [p.name for p in model.parameters]
+    t0 = time.time()
+    sel = select_declared(problem, names, holdout=args.holdout, seed=args.seed, min_gain=args.min_gain)
+    chosen = sel.chosen.names
+    d = diagnose(problem, declared=chosen, candidates=(), holdout=args.holdout, seed=args.seed, alpha=args.alpha)
+    rep = write_report(d, problem, results, title="Table 1 with the geometry calibrated (PCE surrogates of the FE DOE)")
+    # the selection used the folds of `seed`; the held-out errors of fresh folds (another seed) check it
+    fresh = {}
+    for s in (args.seed + 1, args.seed + 2):
+        cv = cross_validate(problem, chosen, d.baseline.fit.theta, _folds(ref.n_pairs, args.holdout, s))
+        fresh[s] = float(np.mean(np.abs(100 * cv.error_hz / d.baseline.fit.freq_measured_hz)))
+    everything = _step(problem, tuple(names), _folds(ref.n_pairs, args.holdout, args.seed), None, "trf")
+    S = model.sobol_total()
+    summary = {
+        "doe": {"folder": str(out), "level": doc["level"], "n_points": len(doc["points"]), "computed": len(runs),
+                "failed": {str(i): r["error"] for i, r in failed.items()}, "seed": doc["seed"],
+                "seconds_per_point_median": float(np.median([r["seconds"] for r in runs.values()])),
+                "n_dof_nominal": runs[0]["n_dof"]},
+        "parameters": [{"name": p.name, "nominal": p.nominal, "lower": p.lower, "upper": p.upper, "unit": p.unit,
+                        "scale": p.scale, "description": p.description} for p in model.parameters],
+        "targets": [{"label": lab, "rank": r, "n_train": int(n), "loo_rel_error": float(e), "q2": float(q),
+                     "sobol_total": {nm: float(S[k, j]) for k, nm in enumerate(names)}}
+                    for j, ((lab, r), n, e, q) in enumerate(zip(targets, model.n_train, model.rel_error, model.q2,
+                                                                  strict=True))],
+        "noise_rel": args.noise_rel,
+        "holdout": args.holdout, "fold_seed": args.seed, "min_gain": args.min_gain,
+        "selection": {
+            "path": [{"names": list(s.names), "heldout_score": s.heldout_score,
+                      "heldout_mean_abs_pct": s.heldout_mean_abs_pct,
+                      "mean_abs_pct": float(np.mean(np.abs(s.fit.error_pct))), "chi2": s.fit.chi2, "dof": s.fit.dof}
+                     for s in sel.path],
+            "tried": [[{"added": s.names[-1], "heldout_score": s.heldout_score,
+                        "heldout_mean_abs_pct": s.heldout_mean_abs_pct} for s in step] for step in sel.tried],
+            "stop_reason": sel.stop_reason,
+            "chosen": list(chosen),
+        },
+        "all_parameters": {"names": names, "mean_abs_pct": float(np.mean(np.abs(everything.fit.error_pct))),
+                           "heldout_mean_abs_pct": everything.heldout_mean_abs_pct,
+                           "theta": everything.fit.theta},
+        "calibrated_theta": {n: float(d.baseline.fit.theta[n]) for n in names},
+        "intervals": {n: list(d.baseline.fit.interval(n)) for n in chosen},
+        "heldout_mean_abs_pct_other_folds": {str(k): v for k, v in fresh.items()},
+        "paper_mean_abs_pct": _paper_mean(MEASURED),
+        "seconds": time.time() - t0,
+        "report_summary": rep["summary"],
+        "verdict": rep["verdict"],
+    }
+    _write_json(results / "geometry_calibration.json", summary)
+    print(json.dumps({k: summary[k] for k in ("selection", "calibrated_theta", "verdict", "report_summary")},
+                     indent=1, default=float))
+
+
+def _fe_errors(run: dict, targets, meas) -> dict:
+    """Per target label: the FE run's frequency and its error against the measured mode [%]."""
+    from uqbrake.calibration.surrogate_model import target_frequencies
+
+    f = target_frequencies(run["labels"], run["freq_hz"], targets)
+    by_label = {lab.replace(" ", ""): fm for lab, fm in zip(meas.labels, meas.freq_hz, strict=True)}
+    return {lab: {"fe_hz": float(fk), "measured_hz": float(by_label[lab]),
+                  "error_pct": float(100.0 * (fk / by_label[lab] - 1.0))}
+            for (lab, _), fk in zip(targets, f, strict=True)}
+
+
+def run_verify(args) -> None:
+    """FE runs at the calibrated point and at each fold's calibrated point (held-out modes by FE)."""
+    import numpy as np
+
+    from oracle.fe import load_spec
+    from oracle.fe.spec import default_spec_path
+    from uqbrake.calibration.diagnosis import _folds
+    from uqbrake.calibration.fit import fit
+    from uqbrake.calibration.geometry import brake_toml, calibrated_values
+
+    out, results = Path(args.out), Path(args.results)
+    cal = _read_json(results / "geometry_calibration.json")
+    if cal is None:
+        raise SystemExit(f"error: {results / 'geometry_calibration.json'} is missing: run the calibrate command first")
+    doc, runs, failed, model, problem, ref, targets, F = _problem(out, cal["noise_rel"], args.max_rel_gap,
+                                                                   args.min_points)
+    chosen = tuple(cal["selection"]["chosen"])
+    theta = {k: float(v) for k, v in cal["calibrated_theta"].items()}
+    folds = _folds(ref.n_pairs, cal["holdout"], cal["fold_seed"])
+    fold_thetas = []
+    for fold in folds:
+        train = np.setdiff1d(np.arange(ref.n_pairs), fold)
+        fold_thetas.append(fit(problem, chosen, theta0=theta, modes=train).theta)
+    jobs = {"calibrated": theta, **{f"fold_{k}": t for k, t in enumerate(fold_thetas)}}
+    fe = {}
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        futs = {pool.submit(_evaluate, doc["level"], {n: float(t[n]) for n in cal["calibrated_theta"]},
+                            args.n_modes, args.fmax_hz): name for name, t in jobs.items()}
+        for fut in as_completed(futs):
+            fe[futs[fut]] = fut.result()
+            print(f"FE run {futs[fut]}: {fe[futs[fut]]['seconds']:.0f} s", flush=True)
+    meas = problem.measured
+    at_opt = _fe_errors(fe["calibrated"], targets, meas)
+    nominal = _fe_errors(runs[0], targets, meas)
+    heldout = {}
+    for k, fold in enumerate(folds):
+        errs = _fe_errors(fe[f"fold_{k}"], targets, meas)
+        for j in fold:
+            heldout[targets[j][0]] = errs[targets[j][0]]
+    surrogate_opt = dict(zip((lab for lab, _ in targets),
+                             np.exp(model.log_frequencies(theta)).tolist(), strict=True))
+    labels = [lab for lab, _ in targets]
+    mean = lambda d: float(np.mean([abs(d[lab]["error_pct"]) for lab in labels]))  # noqa: E731
+    verify = {
+        "level": doc["level"], "chosen": list(chosen), "theta": theta,
+        "fold_thetas": [{n: float(t[n]) for n in chosen} for t in fold_thetas],
+        "folds": [[targets[j][0] for j in f] for f in folds],
+        "modes": {lab: {"measured_hz": at_opt[lab]["measured_hz"], "nominal_fe_pct": nominal[lab]["error_pct"],
+                        "calibrated_fe_hz": at_opt[lab]["fe_hz"], "calibrated_fe_pct": at_opt[lab]["error_pct"],
+                        "calibrated_surrogate_hz": surrogate_opt[lab],
+                        "surrogate_minus_fe_pct": 100.0 * (surrogate_opt[lab] / at_opt[lab]["fe_hz"] - 1.0),
+                        "heldout_fe_pct": heldout[lab]["error_pct"]} for lab in labels},
+        "mean_abs_pct": {"nominal_fe": mean(nominal), "calibrated_fe": mean(at_opt), "heldout_fe": mean(heldout)},
+        "fe_seconds": {k: v["seconds"] for k, v in fe.items()},
+        "fe_calibrated_run": fe["calibrated"],
+    }
+    _write_json(results / "verify.json", verify)
+    spec = load_spec(None, level="default")
+    text = brake_toml(default_spec_path().read_text(), calibrated_values(spec, theta))
+    head = ("# The default FE brake with the geometry and moduli calibrated against the paper's Table 1\n"
+            "# (experiments/table1_geometry.py; values in experiments/results/calibration_table1_geometry/).\n"
+            "# The comments below describe the nominal brake of oracle/fe/default_brake.toml; the changed\n"
+            f"# quantities are: {', '.join(sorted(calibrated_values(spec, theta)))}.\n")
+    (results / "calibrated_brake.toml").write_text(head + text)
+    print(json.dumps(verify["mean_abs_pct"], indent=1))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("doe", help="compute the DOE's FE runs (resumable)")
+    d.add_argument("--out", default="runs/table1_geometry")
+    d.add_argument("--n", type=int, default=50)
+    d.add_argument("--seed", type=int, default=20261220)
+    d.add_argument("--level", default="default")
+    d.add_argument("--workers", type=int, default=2)
+    d.add_argument("--n-modes", type=int, default=90)
+    d.add_argument("--fmax-hz", type=float, default=10_500.0)
+    c = sub.add_parser("calibrate", help="surrogates, selection of the declared parameters, calibration, report")
+    c.add_argument("--out", default="runs/table1_geometry")
+    c.add_argument("--results", default="experiments/results/calibration_table1_geometry")
+    c.add_argument("--noise-rel", type=float, default=0.005)
+    c.add_argument("--max-rel-gap", type=float, default=0.3)
+    c.add_argument("--holdout", type=int, default=3)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--alpha", type=float, default=0.01)
+    c.add_argument("--min-gain", type=float, default=0.05)
+    c.add_argument("--min-points", type=int, default=20)
+    v = sub.add_parser("verify", help="FE runs at the calibrated point and the folds' points; calibrated brake TOML")
+    v.add_argument("--out", default="runs/table1_geometry")
+    v.add_argument("--results", default="experiments/results/calibration_table1_geometry")
+    v.add_argument("--max-rel-gap", type=float, default=0.3)
+    v.add_argument("--min-points", type=int, default=20)
+    v.add_argument("--workers", type=int, default=2)
+    v.add_argument("--n-modes", type=int, default=90)
+    v.add_argument("--fmax-hz", type=float, default=10_500.0)
+    args = ap.parse_args(argv)
+    if args.command == "verify":
+        run_verify(args)
+    if args.command == "doe":
+        run_doe(args)
+    elif args.command == "calibrate":
+        run_calibrate(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
