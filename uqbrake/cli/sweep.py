@@ -1,0 +1,134 @@
+"""``uqbrake sweep``: a stability map of a study's oracle against one parameter (the mode-coupling
+diagram), over :mod:`uqbrake.analysis.sweep`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, shown, summary_stream, write_json
+
+__all__ = ["add_parser", "run"]
+
+
+def _assignment(text: str) -> tuple[str, float]:
+    name, eq, value = text.partition("=")
+    try:
+        if not eq or not name.strip():
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=NUMBER, got {text!r}") from None
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``sweep`` sub-command."""
+    p = subparsers.add_parser(
+        "sweep", help="growth rate and frequency of every mode against one parameter (mode-coupling diagram)",
+        description="Run the study's oracle at --steps values of one parameter from --from to --to, the others "
+                    "at their fixed values and the medians of the uncertain ones (as the deterministic "
+                    "baselines; --set overrides any), follow the modes from step to step by MAC and eigenvalue "
+                    "(continuation), and report each branch that goes unstable: its critical value (bisected "
+                    "with --refine further CEAs), frequency and coupling partner (the branch whose frequency "
+                    "approached it while its growth rate fell). Works with every oracle kind: lumped models, "
+                    "matrices, the FE brake. Writes the JSON and, with --plot, PREFIX.png and PREFIX.svg.")
+    p.add_argument("spec", metavar="SPEC", help="study spec TOML (its oracle, band, fixed and uncertain parameters)")
+    p.add_argument("--param", required=True, metavar="NAME", help="the swept parameter (e.g. mu_c, mu, pressure)")
+    p.add_argument("--from", dest="start", type=float, required=True, metavar="X", help="first value")
+    p.add_argument("--to", dest="stop", type=float, required=True, metavar="X", help="last value")
+    p.add_argument("--steps", type=int, default=41, help="values from --from to --to, evenly spaced (default 41)")
+    p.add_argument("--set", dest="assign", type=_assignment, action="append", default=[], metavar="NAME=X",
+                   help="another parameter's value (repeatable)")
+    p.add_argument("--refine", type=int, default=0, metavar="K",
+                   help="bisect each onset with K further CEAs (default 0: linear interpolation between steps)")
+    p.add_argument("--sigma-tol", type=float, default=1e-6, metavar="S",
+                   help="growth rates up to S [1/s] count as stable (default 1e-6)")
+    add_json_option(p, required=True, what="the branches and onsets (required)")
+    p.add_argument("--plot", default=None, metavar="PREFIX", help="the diagram as PREFIX.png and PREFIX.svg")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from uqbrake.analysis.sweep import onsets, sweep, track_branches
+    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.study.spec import SpecError, load_spec
+
+    if args.steps < 2:
+        raise CLIError(f"--steps {args.steps}: expected at least 2")
+    if not args.stop > args.start:
+        raise CLIError(f"--to {args.stop} must be above --from {args.start}")
+    if args.refine < 0:
+        raise CLIError(f"--refine {args.refine}: expected 0 or more bisection steps")
+    check_json_target(args.json_out)
+    try:
+        spec = load_spec(args.spec)
+    except FileNotFoundError:
+        raise CLIError(f"{args.spec}: no such spec file") from None
+    except SpecError as exc:
+        raise CLIError(str(exc)) from None
+    base = spec.medians()
+    known = set(base)
+    if args.param not in known:
+        raise CLIError(f"--param {args.param!r} is not a parameter of {args.spec}; its parameters: "
+                       f"{', '.join(sorted(known))}")
+    for name, value in args.assign:
+        if name not in known:
+            raise CLIError(f"--set {name}: not a parameter of {args.spec}; its parameters: {', '.join(sorted(known))}")
+        base[name] = value
+    oracle = build_oracle(spec)
+    seed = np.random.SeedSequence(spec.seed).spawn(1)[0]
+    values = np.linspace(args.start, args.stop, args.steps)
+    progress = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        def progress(it):
+            return tqdm(it, desc=f"sweep {args.param}", unit="CEA", file=sys.stderr)
+    try:
+        results = sweep(oracle, base, args.param, values, seed=seed, progress=progress)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    br = track_branches(values, results)
+    refine = (lambda v: oracle({**base, args.param: float(v)}, seed=seed)) if args.refine else None
+    found = onsets(br, sigma_tol=args.sigma_tol, refine=refine, refine_steps=args.refine)
+    doc = _document(args, spec, base, br, found)
+    write_json(doc, args.json_out)
+    written = [shown(args.json_out)]
+    if args.plot:
+        from uqbrake.report.sweep_plot import plot_sweep
+
+        unit = spec.units.get(args.param, "")
+        written += plot_sweep(br, found, args.plot, name=args.param, unit=unit or "",
+                              title=f"{spec.name}: {len(found)} onset(s) in {args.param} "
+                                    f"[{args.start:g}, {args.stop:g}]", sigma_tol=args.sigma_tol)
+    out = summary_stream(args.json_out)
+    print(f"sweep of {args.param} over [{args.start:g}, {args.stop:g}] in {args.steps} steps: "
+          f"{br.n_branches} branches, {len(found)} go unstable", file=out)
+    for o in found:
+        partner = ("no coupling partner (destabilised alone)" if o.partner is None else
+                   f"partner branch {o.partner} (gap {o.partner_gap_hz[0]:.4g} -> {o.partner_gap_hz[1]:.4g} Hz)")
+        print(f"  branch {o.branch}: {args.param}_crit = {o.value:.6g} at {o.freq_hz:.6g} Hz, max sigma "
+              f"{o.max_sigma:.4g} 1/s, {partner}", file=out)
+    print("wrote " + ", ".join(str(w) for w in written), file=out)
+    return 0
+
+
+def _document(args, spec, base, br, found) -> dict:
+    def col(a):
+        return [None if not np.isfinite(x) else float(x) for x in a]
+
+    return {
+        "spec": str(args.spec), "study": spec.name, "param": args.param, "values": [float(v) for v in br.values],
+        "base": {k: float(v) for k, v in base.items()},
+        "branches": [{"branch": b, "freq_hz": col(br.freq_hz[:, b]), "sigma": col(br.sigma[:, b])}
+                     for b in range(br.n_branches)],
+        "onsets": [{"branch": o.branch, "critical_value": o.value, "freq_hz": o.freq_hz, "partner": o.partner,
+                    "partner_gap_hz": None if o.partner_gap_hz is None else list(o.partner_gap_hz),
+                    "max_sigma": o.max_sigma} for o in found],
+        "refine_steps": args.refine, "sigma_tol": args.sigma_tol,
+    }
+
