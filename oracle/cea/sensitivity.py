@@ -39,7 +39,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["left_eigenvector", "eigenvalue_derivatives", "EigenvalueSensitivity"]
+__all__ = ["left_eigenvector", "right_eigenvector", "eigenvalue_derivatives", "EigenvalueSensitivity"]
 
 _TWO_PI = 2.0 * np.pi
 
@@ -48,12 +48,63 @@ def _dense_or_sparse(A):
     return A if sp.issparse(A) else np.asarray(A)
 
 
+def _bordered_null_vector(P, border: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """``v`` with ``P v = 0`` and ``normal^H v = 1`` from the bordered system (module docstring), unit norm."""
+    n = border.size
+    rhs = np.zeros(n + 1, complex)
+    rhs[-1] = 1.0
+    if sp.issparse(P):
+        A = sp.bmat([[P, sp.csr_matrix(border[:, None])], [sp.csr_matrix(np.conj(normal)[None, :]), None]],
+                    format="csc")
+        sol = spla.splu(A.astype(complex)).solve(rhs)
+    else:
+        A = np.zeros((n + 1, n + 1), complex)
+        A[:n, :n], A[:n, n], A[n, :n] = P, border, np.conj(normal)
+        sol = scipy.linalg.solve(A, rhs)
+    v = sol[:n]
+    return v / np.linalg.norm(v)
+
+
+def _pencil(M, C, K, lam):
+    if any(sp.issparse(A) for A in (M, C, K) if A is not None):
+        out = lam**2 * sp.csr_matrix(M) + sp.csr_matrix(K)
+        return out + lam * sp.csr_matrix(C) if C is not None else out
+    out = lam**2 * np.asarray(M) + np.asarray(K)
+    return out + lam * np.asarray(C) if C is not None else out
+
+
+def right_eigenvector(M, C, K, lam: complex, rng: np.random.Generator | None = None) -> np.ndarray:
+    """Right eigenvector ``x`` of :math:`P(\\lambda)` at a computed eigenvalue ``lam`` (bordered system).
+
+    Useful where a solver kept the shapes at observation DOFs only: ``lam`` from it and one sparse LU
+    give the whole vector (its accuracy follows the eigenvalue's).
+
+    Parameters
+    ----------
+    M, C, K : array_like or sparse, shape (n, n)
+        ``C`` may be ``None``.
+    lam : complex [1/s + i rad/s]
+    rng : numpy.random.Generator, optional
+        Draws the bordering vectors (default: a fixed seed).
+
+    Returns
+    -------
+    ndarray of complex, shape (n,), unit norm
+    """
+    rng = np.random.default_rng(1) if rng is None else rng
+    n = M.shape[0]
+    b = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    c = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    return _bordered_null_vector(_pencil(M, C, K, lam), b, c)
+
+
 def left_eigenvector(M, C, K, lam: complex, x: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
     """Left eigenvector ``y`` of :math:`P(\\lambda)` for the eigenpair ``(lam, x)`` (module docstring).
 
     Parameters
     ----------
     M, C, K : array_like or sparse, shape (n, n)
+        ``C`` may be ``None``.
     lam : complex [1/s + i rad/s]
     x : ndarray of complex, shape (n,)
         Right eigenvector.
@@ -68,21 +119,8 @@ def left_eigenvector(M, C, K, lam: complex, x: np.ndarray, rng: np.random.Genera
     rng = np.random.default_rng(0) if rng is None else rng
     n = x.size
     b = rng.standard_normal(n) + 1j * rng.standard_normal(n)
-    if any(sp.issparse(A) for A in (M, C, K)):
-        P = (lam**2 * sp.csr_matrix(M) + lam * sp.csr_matrix(C) + sp.csr_matrix(K)).conj().T
-        A = sp.bmat([[P, sp.csr_matrix(b[:, None])], [sp.csr_matrix(np.conj(x)[None, :]), None]], format="csc")
-        rhs = np.zeros(n + 1, complex)
-        rhs[-1] = 1.0
-        sol = spla.splu(A.astype(complex)).solve(rhs)
-    else:
-        P = (lam**2 * np.asarray(M) + lam * np.asarray(C) + np.asarray(K)).conj().T
-        A = np.zeros((n + 1, n + 1), complex)
-        A[:n, :n], A[:n, n], A[n, :n] = P, b, np.conj(x)
-        rhs = np.zeros(n + 1, complex)
-        rhs[-1] = 1.0
-        sol = scipy.linalg.solve(A, rhs)
-    y = sol[:n]
-    return y / np.linalg.norm(y)
+    P = _pencil(M, C, K, lam)
+    return _bordered_null_vector(P.conj().T, b, x)
 
 
 @dataclass(frozen=True)
@@ -122,8 +160,8 @@ def eigenvalue_derivatives(M, C, K, lam, X, derivatives: Mapping[str, tuple], *,
     M, C, K : array_like or sparse, shape (n, n)
         The QEP at the parameters' current values.
     lam : array_like of complex, shape (k,)
-    X : ndarray of complex, shape (n, k)
-        Right eigenvectors.
+    X : ndarray of complex, shape (n, k), optional
+        Right eigenvectors (``None``: from :func:`right_eigenvector` at each ``lam``).
     derivatives : mapping of str to (dM, dC, dK)
         Each parameter's matrix derivatives (``None`` for a zero matrix), same shapes as ``M``.
     rng : numpy.random.Generator, optional
@@ -134,6 +172,10 @@ def eigenvalue_derivatives(M, C, K, lam, X, derivatives: Mapping[str, tuple], *,
     EigenvalueSensitivity
     """
     lam = np.atleast_1d(np.asarray(lam, complex))
+    rng = np.random.default_rng(0) if rng is None else rng
+    if X is None:
+        cols = [right_eigenvector(M, C, K, lk, rng) for lk in lam]
+        X = np.column_stack(cols) if cols else np.zeros((M.shape[0], 0))
     X = np.asarray(X, complex).reshape(-1, lam.size)
     n = X.shape[0]
     for name, mats in derivatives.items():
@@ -142,14 +184,14 @@ def eigenvalue_derivatives(M, C, K, lam, X, derivatives: Mapping[str, tuple], *,
         for what, A in zip(("dM", "dC", "dK"), mats, strict=True):
             if A is not None and A.shape != (n, n):
                 raise ValueError(f"derivatives[{name!r}] {what} has shape {A.shape}, expected ({n}, {n})")
-    rng = np.random.default_rng(0) if rng is None else rng
-    Md, Cd = _dense_or_sparse(M), _dense_or_sparse(C)
+    Md = _dense_or_sparse(M)
+    Cd = None if C is None else _dense_or_sparse(C)
     out = {name: np.zeros(lam.size, complex) for name in derivatives}
     cond = np.zeros(lam.size)
     for k, (lk, xk) in enumerate(zip(lam, X.T, strict=True)):
         x = xk / np.linalg.norm(xk)
         y = left_eigenvector(M, C, K, lk, x, rng)
-        Dx = 2.0 * lk * (Md @ x) + Cd @ x
+        Dx = 2.0 * lk * (Md @ x) + (Cd @ x if Cd is not None else 0.0)
         den = np.vdot(y, Dx)
         cond[k] = abs(den) / max(np.linalg.norm(Dx), np.finfo(float).tiny)
         for name, (dM, dC, dK) in derivatives.items():

@@ -1,0 +1,176 @@
+"""Growth-rate sensitivities of unstable modes and the changes that would stabilise them.
+
+Given a model's assembly ``assemble(params) -> (M, C, K)`` (the ``matrices`` oracle's
+:meth:`~uqbrake.oracles.matrices.MatricesOracle.assemble`, :func:`oracle.lumped.hoffmann_qep`, the
+FE brake's realisation matrices), each named parameter's matrix derivatives are central
+differences of the assembly, exact for matrices that are sums of scaled terms up to the curvature
+of the scale expressions (:func:`matrix_derivatives`); the eigenvalue derivatives then follow from
+left and right eigenvectors (:func:`oracle.cea.sensitivity.eigenvalue_derivatives`).
+
+:func:`stabilising_changes` turns them into statements an engineer can act on: to bring mode
+:math:`k` to :math:`\\sigma = 0`, change :math:`p` by about :math:`\\Delta p = -\\sigma_k /
+(d\\sigma_k/dp)` (first order). Each statement carries its own check when an oracle is given: the CEA
+rerun at :math:`p + \\Delta p`, and the growth rate it finds for the mode (followed by MAC and
+eigenvalue), so the reader sees whether the linear step holds over that range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from oracle.cea.sensitivity import EigenvalueSensitivity, eigenvalue_derivatives
+
+__all__ = ["matrix_derivatives", "growth_rate_sensitivities", "StabilisingChange", "stabilising_changes"]
+
+
+def matrix_derivatives(assemble: Callable, params: Mapping[str, float], names: Sequence[str], *,
+                       rel_step: float = 1e-6) -> dict:
+    """``{name: (dM, dC, dK)}`` by central differences of ``assemble`` (``None`` for a matrix that is ``None``).
+
+    Parameters
+    ----------
+    assemble : callable ``params -> (M, C, K)``
+    params : mapping of str to float
+    names : sequence of str
+        Parameters to differentiate (each must be in ``params``).
+    rel_step : float
+        Step relative to ``max(|p|, 1)``.
+    """
+    out = {}
+    for name in names:
+        if name not in params:
+            raise KeyError(f"parameter {name!r} is not among {sorted(params)}")
+        h = rel_step * max(abs(float(params[name])), 1.0)
+        up = assemble({**params, name: float(params[name]) + h})
+        dn = assemble({**params, name: float(params[name]) - h})
+        out[name] = tuple(None if (a is None or b is None) else (a - b) / (2.0 * h)
+                          for a, b in zip(up, dn, strict=True))
+    return out
+
+
+def growth_rate_sensitivities(assemble: Callable, params: Mapping[str, float], lam, names: Sequence[str], *,
+                              rel_step: float = 1e-6, rng: np.random.Generator | None = None) -> EigenvalueSensitivity:
+    """:math:`d\\lambda/dp` of the eigenvalues ``lam`` of ``assemble(params)`` for each of ``names``.
+
+    Parameters
+    ----------
+    assemble : callable ``params -> (M, C, K)``
+    params : mapping of str to float
+    lam : array_like of complex, shape (k,)
+        Eigenvalues of the model at ``params`` (from any CEA); right eigenvectors are recomputed
+        on the whole model from them.
+    names : sequence of str
+    rel_step : float
+        Of :func:`matrix_derivatives`.
+    rng : numpy.random.Generator, optional
+
+    Returns
+    -------
+    EigenvalueSensitivity
+    """
+    M, C, K = assemble(params)
+    return eigenvalue_derivatives(M, C, K, lam, None, matrix_derivatives(assemble, params, names, rel_step=rel_step),
+                                  rng=rng)
+
+
+@dataclass(frozen=True)
+class StabilisingChange:
+    """A first-order change of one parameter that brings one mode to zero growth rate.
+
+    Attributes
+    ----------
+    mode : int
+        Index into the eigenvalues given.
+    freq_hz : float [Hz]
+    sigma : float [1/s]
+    name : str
+    value : float
+        The parameter's current value.
+    dsigma : float [(1/s) per unit]
+    delta : float
+        :math:`-\\sigma / (d\\sigma/dp)`, in the parameter's unit.
+    checked_sigma : float or None [1/s]
+        The mode's growth rate from a CEA rerun at ``value + delta`` (None if not checked).
+    """
+
+    mode: int
+    freq_hz: float
+    sigma: float
+    name: str
+    value: float
+    dsigma: float
+    delta: float
+    checked_sigma: float | None = None
+
+    @property
+    def relative(self) -> float:
+        """``delta / |value|`` (inf for a parameter at 0)."""
+        return self.delta / abs(self.value) if self.value else float("inf")
+
+    def text(self, unit: str = "") -> str:
+        u = f" {unit}" if unit else ""
+        rel = f" ({100 * self.relative:+.3g} %)" if np.isfinite(self.relative) else ""
+        out = (f"to stabilise the {self.freq_hz:.5g} Hz mode (sigma {self.sigma:.4g} 1/s), change {self.name} by "
+               f"about {self.delta:+.4g}{u}{rel}")
+        if self.checked_sigma is not None:
+            holds = "holds" if self.checked_sigma <= 0.5 * self.sigma else "does not hold over that range"
+            out += f"; a CEA there gives sigma {self.checked_sigma:.4g} 1/s (the linear step {holds})"
+        return out
+
+
+def stabilising_changes(sens: EigenvalueSensitivity, params: Mapping[str, float], names: Sequence[str] | None = None,
+                        *, oracle: Callable | None = None, max_relative: float | None = None) -> list:
+    """First-order stabilising change of every parameter for every unstable eigenvalue, smallest first.
+
+    Parameters
+    ----------
+    sens : EigenvalueSensitivity
+    params : mapping of str to float
+        Current values.
+    names : sequence of str, optional
+        Parameters considered (default all in ``sens``).
+    oracle : callable ``params -> CEAResult``, optional
+        Reruns the CEA at each changed value to check the statement.
+    max_relative : float, optional
+        Drop changes larger than this fraction of the parameter's value.
+
+    Returns
+    -------
+    list of StabilisingChange
+        Per unstable mode, sorted by ``|relative|``.
+    """
+    names = list(sens.dlam) if names is None else list(names)
+    out = []
+    for k, lk in enumerate(sens.lam):
+        if not lk.real > 0:
+            continue
+        rows = []
+        for name in names:
+            ds = float(sens.dsigma(name)[k])
+            if ds == 0.0:
+                continue
+            delta = -float(lk.real) / ds
+            ch = StabilisingChange(k, float(lk.imag / (2 * np.pi)), float(lk.real), name, float(params[name]), ds,
+                                   delta)
+            if max_relative is not None and abs(ch.relative) > max_relative:
+                continue
+            rows.append(ch)
+        rows.sort(key=lambda c: abs(c.relative) if np.isfinite(c.relative) else abs(c.delta))
+        if oracle is not None:
+            rows = [_checked(c, lk, params, oracle) for c in rows]
+        out += rows
+    return out
+
+
+def _checked(ch: StabilisingChange, lam0: complex, params, oracle) -> StabilisingChange:
+    from dataclasses import replace
+
+    res = oracle({**params, ch.name: ch.value + ch.delta})
+    lam = np.asarray(res.eigenvalues)
+    if not lam.size:
+        return ch
+    k = int(np.argmin(np.abs(lam - lam0)))
+    return replace(ch, checked_sigma=float(lam[k].real))
