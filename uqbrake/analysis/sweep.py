@@ -186,16 +186,16 @@ def track_branches(values, results, *, freq_weight: float = 1.0, min_mac: float 
 
 
 def _crossing(values, sigma, tol):
-    """First step pair (a, a+1) with sigma[a] <= tol < sigma[a+1], and the interpolated value."""
+    """First step pair (a, a+1) with sigma[a] <= tol[a] and tol[a+1] < sigma[a+1], and the interpolated value."""
     for a in range(values.size - 1):
         s0, s1 = sigma[a], sigma[a + 1]
-        if np.isfinite(s0) and np.isfinite(s1) and s0 <= tol < s1:
+        if np.isfinite(s0) and np.isfinite(s1) and s0 <= tol[a] and tol[a + 1] < s1:
             t = (0.0 - s0) / (s1 - s0) if s1 != s0 else 0.0
             return a, float(values[a] + np.clip(t, 0.0, 1.0) * (values[a + 1] - values[a]))
     return None, None
 
 
-def onsets(branches: Branches, *, sigma_tol: float = 0.0, refine: Callable | None = None,
+def onsets(branches: Branches, *, sigma_tol: float = 0.0, rel_tol: float = 0.0, refine: Callable | None = None,
            refine_steps: int = 30, share: float = 0.25) -> list:
     """Critical value and coupling partner of every branch that goes unstable (module docstring).
 
@@ -204,6 +204,8 @@ def onsets(branches: Branches, *, sigma_tol: float = 0.0, refine: Callable | Non
     branches : Branches
     sigma_tol : float [1/s]
         Growth rates up to this count as stable (round-off of undamped coupled pairs).
+    rel_tol : float
+        ... and so do growth rates up to ``rel_tol * |lambda|`` (a damping ratio of ``-rel_tol``).
     refine : callable, optional
         ``refine(value) -> CEAResult`` at the other parameters of the sweep: the onset is then bisected
         between the two bracketing steps, following the branch by MAC (or nearest eigenvalue).
@@ -219,12 +221,13 @@ def onsets(branches: Branches, *, sigma_tol: float = 0.0, refine: Callable | Non
     v = branches.values
     sig, frq = branches.sigma, branches.freq_hz
     out = []
+    tol = np.maximum(sigma_tol, rel_tol * np.abs(branches.lam))
     for b in range(branches.n_branches):
-        a, crit = _crossing(v, sig[:, b], sigma_tol)
+        a, crit = _crossing(v, sig[:, b], tol[:, b])
         if a is None:
             continue
         if refine is not None:
-            crit = _bisect(branches, b, a, refine, refine_steps, sigma_tol)
+            crit = _bisect(branches, b, a, refine, refine_steps, sigma_tol, rel_tol)
         f_on = frq[a + 1, b]
         first = int(np.flatnonzero(np.isfinite(frq[:, b]))[0])
         partner, gaps = None, None
@@ -241,7 +244,7 @@ def onsets(branches: Branches, *, sigma_tol: float = 0.0, refine: Callable | Non
     return sorted(out, key=lambda o: o.value)
 
 
-def _bisect(branches: Branches, b: int, a: int, refine: Callable, steps: int, tol: float) -> float:
+def _bisect(branches: Branches, b: int, a: int, refine: Callable, steps: int, tol: float, rel_tol: float) -> float:
     lo, hi = float(branches.values[a]), float(branches.values[a + 1])
     ref_lam = branches.lam[a, b]
     X = branches.shapes[a]
@@ -256,7 +259,7 @@ def _bisect(branches: Branches, b: int, a: int, refine: Callable, steps: int, to
         if ref_x is not None and res.mode_shapes.size:
             score = score + (1.0 - mac_matrix(ref_x[:, None], np.asarray(res.mode_shapes))[0])
         k = int(np.argmin(score))
-        if lam[k].real > tol:
+        if lam[k].real > max(tol, rel_tol * abs(lam[k])):
             hi = mid
         else:
             lo = mid

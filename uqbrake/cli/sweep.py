@@ -44,8 +44,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="another parameter's value (repeatable)")
     p.add_argument("--refine", type=int, default=0, metavar="K",
                    help="bisect each onset with K further CEAs (default 0: linear interpolation between steps)")
-    p.add_argument("--sigma-tol", type=float, default=1e-6, metavar="S",
-                   help="growth rates up to S [1/s] count as stable (default 1e-6)")
+    p.add_argument("--sigma-tol", type=float, default=0.0, metavar="S",
+                   help="growth rates up to S [1/s] count as stable (default 0)")
+    p.add_argument("--rel-tol", type=float, default=1e-6, metavar="R",
+                   help="... and so do growth rates up to R |lambda|, a damping ratio of -R (default 1e-6)")
     add_json_option(p, required=True, what="the branches and onsets (required)")
     p.add_argument("--plot", default=None, metavar="PREFIX", help="the diagram as PREFIX.png and PREFIX.svg")
     p.set_defaults(func=run)
@@ -61,6 +63,8 @@ def run(args) -> int:
         raise CLIError(f"--steps {args.steps}: expected at least 2")
     if not args.stop > args.start:
         raise CLIError(f"--to {args.stop} must be above --from {args.start}")
+    if args.sigma_tol < 0 or not 0 <= args.rel_tol < 1:
+        raise CLIError(f"--sigma-tol {args.sigma_tol} and --rel-tol {args.rel_tol}: expected S >= 0 and 0 <= R < 1")
     if args.refine < 0:
         raise CLIError(f"--refine {args.refine}: expected 0 or more bisection steps")
     check_json_target(args.json_out)
@@ -94,7 +98,7 @@ def run(args) -> int:
         raise CLIError(str(exc)) from None
     br = track_branches(values, results)
     refine = (lambda v: oracle({**base, args.param: float(v)}, seed=seed)) if args.refine else None
-    found = onsets(br, sigma_tol=args.sigma_tol, refine=refine, refine_steps=args.refine)
+    found = onsets(br, sigma_tol=args.sigma_tol, rel_tol=args.rel_tol, refine=refine, refine_steps=args.refine)
     doc = _document(args, spec, base, br, found)
     write_json(doc, args.json_out)
     written = [shown(args.json_out)]
@@ -104,7 +108,8 @@ def run(args) -> int:
         unit = spec.units.get(args.param, "")
         written += plot_sweep(br, found, args.plot, name=args.param, unit=unit or "",
                               title=f"{spec.name}: {len(found)} onset(s) in {args.param} "
-                                    f"[{args.start:g}, {args.stop:g}]", sigma_tol=args.sigma_tol)
+                                    f"[{args.start:g}, {args.stop:g}]", sigma_tol=args.sigma_tol,
+                              rel_tol=args.rel_tol)
     out = summary_stream(args.json_out)
     print(f"sweep of {args.param} over [{args.start:g}, {args.stop:g}] in {args.steps} steps: "
           f"{br.n_branches} branches, {len(found)} go unstable", file=out)
@@ -129,6 +134,6 @@ def _document(args, spec, base, br, found) -> dict:
         "onsets": [{"branch": o.branch, "critical_value": o.value, "freq_hz": o.freq_hz, "partner": o.partner,
                     "partner_gap_hz": None if o.partner_gap_hz is None else list(o.partner_gap_hz),
                     "max_sigma": o.max_sigma} for o in found],
-        "refine_steps": args.refine, "sigma_tol": args.sigma_tol,
+        "refine_steps": args.refine, "sigma_tol": args.sigma_tol, "rel_tol": args.rel_tol,
     }
 
