@@ -65,3 +65,26 @@ def test_sparse_assemblies_give_the_dense_result():
     a = growth_rate_sensitivities(_assemble, P, lam, ["mu"])
     b = growth_rate_sensitivities(sparse, P, lam, ["mu"])
     np.testing.assert_allclose(b.dlam["mu"], a.dlam["mu"], rtol=1e-8)
+
+
+def test_tu_berlin_growth_rate_sensitivities_match_cea_differences():
+    """The TU Berlin brake's unstable mode: d lambda / d f (friction scale) and / d W (disc speed) from
+    left and right eigenvectors against central differences of full-space CEAs."""
+    from uqbrake.oracles.registry import build_oracle
+    from uqbrake.resources import data_path
+    from uqbrake.study.spec import load_spec
+
+    spec = load_spec(data_path("studies/demo_tub.toml"))
+    oracle = build_oracle(spec)
+    p = {**spec.medians(), "f": 1.2}
+    res = oracle(p)
+    unstable = res.eigenvalues[res.eigenvalues.real > 1.0]
+    assert unstable.size >= 1
+    s = growth_rate_sensitivities(oracle.assemble, p, unstable, ["f", "W"])
+    for name, h in (("f", 1e-4), ("W", 1e-3)):
+        up = oracle({**p, name: p[name] + h}).eigenvalues
+        dn = oracle({**p, name: p[name] - h}).eigenvalues
+        for k, lk in enumerate(unstable):
+            fd = (up[np.argmin(abs(up - lk))] - dn[np.argmin(abs(dn - lk))]) / (2 * h)
+            np.testing.assert_allclose(s.dlam[name][k], fd, rtol=1e-5, err_msg=f"{name}, mode {k}")  # ~1e-8 seen
+    assert np.all(s.dsigma("f") > 0)  # more friction coupling, faster growth
