@@ -126,7 +126,7 @@ def load_doe(out: Path):
     return doc, runs, failed
 
 
-def _problem(out: Path, noise_rel: float, max_rel_gap: float, min_points: int):
+def _problem(out: Path, noise_rel: float, max_rel_gap: float, min_points: int, follow_gap: float = 0.1):
     import numpy as np
 
     from oracle.fe import load_spec
@@ -135,7 +135,8 @@ def _problem(out: Path, noise_rel: float, max_rel_gap: float, min_points: int):
     from uqbrake.calibration.measured import MeasuredModes, read_measured
     from uqbrake.calibration.model import ModalPrediction
     from uqbrake.calibration.pairing import pair_by_label
-    from uqbrake.calibration.surrogate_model import SurrogateCalibrationModel, target_frequencies
+    from uqbrake.calibration.model import to_unit
+    from uqbrake.calibration.surrogate_model import SurrogateCalibrationModel, follow_target, target_frequencies
 
     doc, runs, failed = load_doe(out)
     if 0 not in runs:
@@ -153,8 +154,17 @@ def _problem(out: Path, noise_rel: float, max_rel_gap: float, min_points: int):
             targets.append((lab, seen[lab]))
     idx = sorted(runs)
     thetas = [runs[i]["theta"] for i in idx]
-    F = np.array([target_frequencies(runs[i]["labels"], runs[i]["freq_hz"], targets) for i in idx])
     params = geometry_parameters(load_spec(None, level=doc["level"]))
+    # each target followed through the design from its nominal pairing (follow_target), not by rank
+    U = np.array([[(to_unit(p, th[p.name]) - to_unit(p, p.lower)) / (to_unit(p, p.upper) - to_unit(p, p.lower))
+                   for p in params] for th in thetas])
+    f0 = target_frequencies(nominal["labels"], nominal["freq_hz"], targets)
+    cols = []
+    for (lab, _), fk in zip(targets, f0, strict=True):
+        cands = [[f for l_, f in zip(runs[i]["labels"], runs[i]["freq_hz"], strict=True) if l_.replace(" ", "") == lab]
+                 for i in idx]
+        cols.append(follow_target(U, cands, idx.index(0), fk, max_rel_gap=follow_gap))
+    F = np.column_stack(cols)
     model = SurrogateCalibrationModel(params, thetas, F, targets, max_degree=3, min_points=min_points)
     sig = model.noise_with_surrogate(meas.freq_hz, meas.sigma_hz, meas.labels)
     meas = MeasuredModes(labels=meas.labels, freq_hz=meas.freq_hz, sigma_hz=sig, components=meas.components)
@@ -303,6 +313,117 @@ def run_verify(args) -> None:
     print(json.dumps(verify["mean_abs_pct"], indent=1))
 
 
+def _fmt_value(p: dict, v: float) -> str:
+    if p["unit"] == "m":
+        return f"{v * 1e3:.2f} mm"
+    if p["unit"] == "Pa":
+        return f"{v / 1e9:.3g} GPa"
+    return f"{v:.3g}"
+
+
+def run_readme(args) -> None:
+    """README.md of the results folder from its JSON files (every number read, none typed)."""
+    import csv
+
+    import numpy as np
+
+    results = Path(args.results)
+    cal = _read_json(results / "geometry_calibration.json")
+    ver = _read_json(results / "verify.json")
+    rep = _read_json(results / "report.json")
+    if cal is None or rep is None:
+        raise SystemExit(f"error: {results} has no geometry_calibration.json/report.json: run calibrate first")
+    rows = {r["label"]: r for r in csv.DictReader(line for line in MEASURED.open() if not line.startswith("#"))}
+    chosen = cal["selection"]["chosen"]
+    doe = cal["doe"]
+    L = ["# Table 1 with the unknown geometry calibrated", "",
+         "Made by `experiments/table1_geometry.py` (commands below; this README by its `readme` command from",
+         "`geometry_calibration.json`, `report.json` and `verify.json`).", "",
+         "    python experiments/table1_geometry.py doe --n 50 --workers 2 --out runs/table1_geometry",
+         "    python experiments/table1_geometry.py calibrate --out runs/table1_geometry --results " + str(results),
+         "    python experiments/table1_geometry.py verify --out runs/table1_geometry --results " + str(results),
+         "    python experiments/table1_geometry.py readme --results " + str(results), "",
+         f"**DOE.** {doe['computed']} FE brakes ({doe['n_points'] - 1} Latin-hypercube points of seed {doe['seed']} "
+         f"and the nominal brake) on the **{doe['level']}** mesh ({doe['n_dof_nominal']:,} DOF at nominal), real modes "
+         f"of the assembled brake at rest, labelled as the calibration labels them; median "
+         f"{doe['seconds_per_point_median']:.0f} s per brake on the shared 2-core machine, two at a time"
+         + (f"; {len(doe['failed'])} failed: {doe['failed']}" if doe["failed"] else "; none failed") + ".", "",
+         f"**Noise.** {100 * cal['noise_rel']:.1f} % of each frequency stated (the paper states none), with each "
+         "mode's surrogate error (leave-one-out RMS of log f) added in quadrature.", "",
+         "## Parameters", "",
+         "| parameter | nominal | bounds | calibrated (95 % interval) |", "|:--|--:|:--|:--|"]
+    for p in cal["parameters"]:
+        n = p["name"]
+        if n in chosen:
+            lo, hi = cal["intervals"][n]
+            val = (f"**{_fmt_value(p, cal['calibrated_theta'][n])}** ({_fmt_value(p, lo)} to {_fmt_value(p, hi)})")
+        else:
+            val = "not selected (nominal)"
+        L.append(f"| `{n}` | {_fmt_value(p, p['nominal'])} | {_fmt_value(p, p['lower'])} to "
+                 f"{_fmt_value(p, p['upper'])} | {val} |")
+    L += ["", "Bounds and why: `uqbrake/calibration/geometry.py`.", "",
+          "## Surrogates (sparse PCE of log f per label-paired mode)", "",
+          "| mode | DOE points | LOO error [%] | Q2 | largest total Sobol indices |", "|:--|--:|--:|--:|:--|"]
+    for t in cal["targets"]:
+        top = sorted(t["sobol_total"].items(), key=lambda kv: -kv[1])[:3]
+        L.append(f"| {t['label']} | {t['n_train']} | {100 * t['loo_rel_error']:.2f} | {t['q2']:.3f} | "
+                 + ", ".join(f"{k} {v:.2f}" for k, v in top) + " |")
+    L += ["", "## Which parameters the data carry (forward selection on held-out modes)", "",
+          f"Folds of {cal['holdout']} modes (seed {cal['fold_seed']}); a parameter is added when it lowers the "
+          f"held-out score by {100 * cal['min_gain']:.0f} % or more.", "",
+          "| fitted set | mean \\|error\\| [%] | held-out mean \\|error\\| [%] | held-out score |",
+          "|:--|--:|--:|--:|"]
+    for st in cal["selection"]["path"]:
+        L.append(f"| {', '.join(st['names']) or '(none: nominal)'} | {st['mean_abs_pct']:.2f} | "
+                 f"{st['heldout_mean_abs_pct']:.2f} | {st['heldout_score']:.3g} |")
+    L += ["", f"Stopped: {cal['selection']['stop_reason']}. All ten fitted at once: "
+          f"{cal['all_parameters']['mean_abs_pct']:.2f} % fitted, "
+          f"{cal['all_parameters']['heldout_mean_abs_pct']:.2f} % "
+          "held out.", "",
+          "Held-out mean |error| of the chosen set on other fold draws: "
+          + ", ".join(f"seed {k}: {v:.2f} %" for k, v in cal["heldout_mean_abs_pct_other_folds"].items())
+          + " (the selection saw the seed-" + str(cal["fold_seed"]) + " folds only).", "",
+          f"**Verdict** (the declared set's residual against the stated noise, no candidate effects): "
+          f"**{rep['verdict']}**; {rep['text']}", ""]
+    if ver is not None:
+        m = ver["modes"]
+        L += ["## The FE brake at the calibrated point", "",
+              "The surrogate's optimum is checked by meshing and solving the FE brake there; held-out errors by FE "
+              "too: each fold's modes predicted by the FE brake at that fold's calibrated point.", "",
+              "| mode | measured [Hz] | nominal FE [%] | calibrated FE [Hz] | calibrated FE [%] | surrogate - FE [%] "
+              "| held-out FE [%] | paper's model [%] |", "|:--|--:|--:|--:|--:|--:|--:|--:|"]
+        for lab, r in m.items():
+            L.append(f"| {lab} | {r['measured_hz']:.0f} | {r['nominal_fe_pct']:+.2f} | {r['calibrated_fe_hz']:.0f} | "
+                     f"{r['calibrated_fe_pct']:+.2f} | {r['surrogate_minus_fe_pct']:+.2f} | "
+                     f"{r['heldout_fe_pct']:+.2f} | "
+                     f"{float(rows[lab]['difference_pct']):+.2f} |")
+        mm = ver["mean_abs_pct"]
+        paper_paired = float(np.mean([abs(float(rows[lab]["difference_pct"])) for lab in m]))
+        L += ["", f"**Mean |error| over the {len(m)} paired modes, by the FE brake: {mm['nominal_fe']:.2f} % nominal, "
+              f"{mm['calibrated_fe']:.2f} % calibrated, {mm['heldout_fe']:.2f} % held out**; the paper's own "
+              f"updated model: {cal['paper_mean_abs_pct']:.2f} % over its 12 modes ({paper_paired:.2f} % over these "
+              f"{len(m)}). Goal (held-out at most 3 %): "
+              + ("met." if mm["heldout_fe"] <= 3.0 else "not met."), ""]
+        worst = sorted(m.items(), key=lambda kv: -abs(kv[1]["heldout_fe_pct"]))[:3]
+        L += ["Modes that resist (largest held-out FE errors) and the parameters that move them most:", ""]
+        sob = {t["label"]: t["sobol_total"] for t in cal["targets"]}
+        for lab, r in worst:
+            top = sorted(sob[lab].items(), key=lambda kv: -kv[1])[:2]
+            L.append(f"- {lab}: held-out {r['heldout_fe_pct']:+.2f} %, calibrated {r['calibrated_fe_pct']:+.2f} %; "
+                     + ", ".join(f"{k} (total Sobol {v:.2f})" for k, v in top))
+        run = ver["fe_calibrated_run"]
+        ours = [f"{lab} {f:.0f} Hz" for lab, f in zip(run["labels"], run["freq_hz"], strict=True)
+                if lab in ("(0,0)", "(1,0)", "(0,1)")]
+        L += ["", "**Unpaired by label** (ruling: not paired by frequency): Table 1's "
+              + ", ".join(f"{lab} at {float(rows[lab]['frequency_hz']):.0f} Hz" for lab in ("(0,1)", "(0,2)", "(1,2)"))
+              + "; the calibrated FE brake's ring-on-hat and umbrella modes below 4 kHz beside them: "
+              + ", ".join(o for o in ours if float(o.split()[1]) < 4000) + ".", "",
+              "`calibrated_brake.toml` is the calibrated brake as an FE spec (`experiments/paper_study.py --brake`).",
+              f"FE runs of `verify`: {', '.join(f'{k} {v:.0f} s' for k, v in ver['fe_seconds'].items())}."]
+    (results / "README.md").write_text("\n".join(L) + "\n")
+    print(f"wrote {results / 'README.md'}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -332,7 +453,11 @@ def main(argv=None) -> int:
     v.add_argument("--workers", type=int, default=2)
     v.add_argument("--n-modes", type=int, default=90)
     v.add_argument("--fmax-hz", type=float, default=10_500.0)
+    r = sub.add_parser("readme", help="README.md of the results folder from its JSON files")
+    r.add_argument("--results", default="experiments/results/calibration_table1_geometry")
     args = ap.parse_args(argv)
+    if args.command == "readme":
+        run_readme(args)
     if args.command == "verify":
         run_verify(args)
     if args.command == "doe":

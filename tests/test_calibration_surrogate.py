@@ -132,3 +132,37 @@ def test_design_points_outside_the_box_and_sparse_targets_are_refused():
         SurrogateCalibrationModel(PARAMS, thetas, F2, [(lab, 0) for lab in LABELS])
     with pytest.raises(ValueError, match=r"frequencies must have shape \(12, 8\)"):
         SurrogateCalibrationModel(PARAMS, thetas, F[:, :3], [(lab, 0) for lab in LABELS])
+
+
+def test_frequency_sensitivities_are_the_surrogates_derivatives(surrogate):
+    from uqbrake.calibration.model import finite_difference_sensitivities, full_theta
+
+    t = full_theta(surrogate, {"E": 1.07, "h": 0.9, "R": 1.04})
+    got = surrogate.frequency_sensitivities(t, ["E", "h", "R", "dummy"])
+    ref = finite_difference_sensitivities(surrogate, t, ["E", "h", "R", "dummy"], rel_step=1e-6)
+    np.testing.assert_allclose(got, ref, rtol=1e-5, atol=1e-6 * np.abs(ref).max())
+    # against the analytic model: d f / d h of f ~ h (1 + 0.05 m h)
+    m = np.array(ORDERS, float)
+    exact = 100.0 * m**2 * np.sqrt(1.07) / 1.04**2 * (1.0 + 0.1 * m * 0.9)
+    np.testing.assert_allclose(got[:, 1], exact, rtol=5e-3)
+
+
+def test_follow_target_keeps_one_branch_where_the_label_count_changes():
+    """Two branches f1 = 1000 (1 + 0.1 u1) and f2 = 1300 (1 - 0.05 u2) share a label; at some points
+    only one of them carries it, and the k-th-mode rule would jump between them."""
+    from uqbrake.calibration.surrogate_model import follow_target
+
+    rng = np.random.default_rng(2)
+    U = rng.uniform(-1, 1, (40, 3))
+    f1 = 1000 * (1 + 0.1 * U[:, 0])
+    f2 = 1300 * (1 - 0.05 * U[:, 1])
+    cands = []
+    for i in range(40):
+        c = [f1[i], f2[i]] if i % 4 else ([f2[i]] if i % 8 == 0 else [f1[i]])
+        cands.append(sorted(c))
+    got = follow_target(U, cands, 1, f1[1])
+    has1 = np.array([np.isclose(f1[i], c).any() for i, c in enumerate(cands)])
+    np.testing.assert_allclose(got[has1], f1[has1])
+    assert np.all(np.isnan(got[~has1]))  # f2 alone is 20-40 % away: left out, not taken
+    rank0 = np.array([c[0] for c in cands])
+    assert np.sum(~np.isclose(rank0, f1)) > 0  # the rank rule would have mixed the branches

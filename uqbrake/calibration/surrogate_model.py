@@ -29,7 +29,7 @@ from surrogates.pce import PCERegressor
 from surrogates.sobol import sobol_from_coefficients
 from uqbrake.calibration.model import ModalPrediction, full_theta, to_unit
 
-__all__ = ["SurrogateCalibrationModel", "target_frequencies"]
+__all__ = ["SurrogateCalibrationModel", "target_frequencies", "follow_target"]
 
 
 def target_frequencies(labels: Sequence[str], freq_hz: Sequence[float], targets: Sequence[tuple]) -> np.ndarray:
@@ -54,6 +54,58 @@ def target_frequencies(labels: Sequence[str], freq_hz: Sequence[float], targets:
         if rank < len(got):
             out[k] = got[rank]
     return out
+
+
+def follow_target(U, candidates, anchor: int, anchor_freq: float, *, max_rel_gap: float = 0.1,
+                  n_iter: int = 20) -> np.ndarray:
+    """One mode's frequency at every design point, followed through the parameter space by continuity.
+
+    In an assembled brake a rotor label can belong to one, two or three modes at a point (the pads
+    split a doublet and mix with its members), so "the k-th mode of the label" jumps between
+    branches across a design. Here the branch is the one through ``anchor_freq`` at point
+    ``anchor`` (the nominal pairing): at every point the candidate nearest (in log f) to a linear
+    regression of log f on the parameters is taken, the regression refitted, and so on until the
+    choice stops changing; a point whose nearest candidate is further than ``max_rel_gap`` from the
+    regression is left out (nan).
+
+    Parameters
+    ----------
+    U : array_like, shape (n, d)
+        Design points in optimiser coordinates.
+    candidates : sequence of array_like, length n
+        Frequencies [Hz] of the modes carrying the label at each point (may be empty).
+    anchor : int
+        Point whose mode is fixed.
+    anchor_freq : float [Hz]
+        The fixed mode's frequency (one of ``candidates[anchor]``).
+    max_rel_gap : float
+    n_iter : int
+
+    Returns
+    -------
+    ndarray, shape (n,) [Hz]
+        The followed frequency, nan where none.
+    """
+    U = np.asarray(U, float)
+    n = U.shape[0]
+    cands = [np.log(np.asarray(c, float)) for c in candidates]
+    if len(cands) != n:
+        raise ValueError(f"{len(cands)} candidate lists for {n} design points")
+    y0 = np.log(float(anchor_freq))
+    X = np.column_stack([np.ones(n), U])
+    y = np.array([c[np.argmin(np.abs(c - y0))] if c.size else np.nan for c in cands])
+    for _ in range(n_iter):
+        y[anchor] = y0
+        ok = np.isfinite(y)
+        beta = np.linalg.lstsq(X[ok], y[ok], rcond=None)[0]
+        pred = X @ beta
+        new = np.array([c[np.argmin(np.abs(c - pred[i]))] if c.size else np.nan for i, c in enumerate(cands)])
+        new[np.abs(new - pred) > np.log1p(max_rel_gap)] = np.nan
+        new[anchor] = y0
+        if np.array_equal(np.isnan(new), np.isnan(y)) and np.allclose(np.nan_to_num(new), np.nan_to_num(y)):
+            break
+        y = new
+    return np.exp(y)
 
 
 class SurrogateCalibrationModel:
@@ -132,6 +184,41 @@ class SurrogateCalibrationModel:
         """Predicted ``log f`` of every target at ``theta`` (others nominal), shape (n_targets,)."""
         u = np.clip(self._u(theta), self._lo, self._hi)[None]
         return np.array([float(p.predict(u)[0]) for p in self._pce])
+
+    def _log_f_at(self, U: np.ndarray) -> np.ndarray:
+        """``log f`` of every target at the rows of ``U`` (optimiser coordinates), shape (n_rows, n_targets)."""
+        U = np.clip(U, self._lo, self._hi)
+        return np.column_stack([p.predict(U) for p in self._pce])
+
+    def frequency_sensitivities(self, theta: Mapping[str, float], names) -> np.ndarray:
+        """``d f / d theta`` [Hz per unit of each parameter], shape (n_targets, len(names)), rows in the
+        frequency order of ``self(theta)``: the expansions' derivatives by central differences in the
+        optimiser coordinates (a polynomial: exact to round-off), one batched evaluation."""
+        from uqbrake.calibration.model import dtheta_du
+
+        t = full_theta(self, theta)
+        u0 = self._u(t)
+        specs = {p.name: p for p in self.parameters}
+        pos = [self._names.index(n) if n in specs else -1 for n in names]
+        h = 1e-5
+        rows = [u0]
+        for k in pos:
+            if k >= 0:
+                for sgn in (1.0, -1.0):
+                    u = u0.copy()
+                    u[k] += sgn * h
+                    rows.append(u)
+        L = self._log_f_at(np.array(rows))
+        f0 = np.exp(L[0])
+        out = np.zeros((f0.size, len(names)))
+        r = 1
+        for j, (name, k) in enumerate(zip(names, pos, strict=True)):
+            if k < 0:
+                continue  # not a parameter of the surrogate: no influence
+            dlogf_du = (L[r] - L[r + 1]) / (2.0 * h)
+            r += 2
+            out[:, j] = f0 * dlogf_du / dtheta_du(specs[name], t[name])
+        return out[np.argsort(f0, kind="stable")]
 
     def __call__(self, theta: Mapping[str, float] | None = None) -> ModalPrediction:
         f = np.exp(self.log_frequencies(theta))
