@@ -9,12 +9,12 @@ on :math:`1 - \\mathrm{MAC}` of the observed shapes plus the relative eigenvalue
 For each branch that goes unstable, :func:`onsets` gives the critical value (the first step where
 :math:`\\sigma` crosses from :math:`\\le 0` to :math:`> 0`, linearly interpolated between the two
 steps and, with ``refine``, bisected with further CEAs) and its **coupling partner**: the branch
-whose frequency is closest at the onset among those whose frequency gap to it shrank from the
-first step to the onset *and* whose growth rate fell meanwhile by at least a ``share`` of the rise of
-the unstable branch's. Mode coupling moves frequencies together and hands damping from one mode
-to the other (friction changes the stiffness only, so the sum of the eigenvalues is fixed); with
-unequal damping the onset comes before the frequencies merge (the destabilisation paradox), which is
-why a shrinking gap, not a closed one, is asked for. A mode destabilised on its own (negative
+whose growth rate fell meanwhile by at least a ``share`` of the unstable branch's rise, nearest in
+frequency at the onset and within ``window`` (relative) of it. Friction changes the stiffness only,
+so the sum of the eigenvalues is fixed: mode coupling hands damping from one mode to its partner
+while moving their frequencies together (they merge where damping is light; with unequal damping
+the onset comes before they merge, the destabilisation paradox, and with gyroscopic terms they may
+not merge at all, so a closing gap is reported, not asked for). A mode destabilised on its own (negative
 damping of a falling friction law) has no partner and is reported so.
 """
 
@@ -196,7 +196,7 @@ def _crossing(values, sigma, tol):
 
 
 def onsets(branches: Branches, *, sigma_tol: float = 0.0, rel_tol: float = 0.0, refine: Callable | None = None,
-           refine_steps: int = 30, share: float = 0.25) -> list:
+           refine_steps: int = 30, share: float = 0.25, window: float = 0.1) -> list:
     """Critical value and coupling partner of every branch that goes unstable (module docstring).
 
     Parameters
@@ -213,6 +213,8 @@ def onsets(branches: Branches, *, sigma_tol: float = 0.0, rel_tol: float = 0.0, 
         Bisection steps.
     share : float
         A partner's growth rate must fall by at least this fraction of the unstable branch's rise.
+    window : float
+        A partner's frequency at the onset lies within this fraction of the unstable branch's.
 
     Returns
     -------
@@ -238,7 +240,7 @@ def onsets(branches: Branches, *, sigma_tol: float = 0.0, rel_tol: float = 0.0, 
                 continue
             g0, g1 = abs(frq[first, c] - frq[first, b]), abs(frq[a + 1, c] - f_on)
             drop = sig[first, c] - sig[a + 1, c]
-            if g1 < g0 and drop >= share * rise and g1 < best:
+            if g1 <= window * f_on and drop >= share * rise and g1 < best:
                 best, partner, gaps = g1, c, (float(g0), float(g1))
         out.append(Onset(b, float(crit), float(f_on), partner, gaps, float(np.nanmax(sig[:, b]))))
     return sorted(out, key=lambda o: o.value)
