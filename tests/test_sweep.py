@@ -89,3 +89,31 @@ def test_the_sweep_verb_writes_the_onset_and_the_diagram(tmp_path, capsys):
         assert main(["sweep", str(spec), *bad, "--from", "0", "--to", "1", "--json", str(out)]) == 2
         err = capsys.readouterr().err
         assert msg in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_oscillator_grid_partners_belong_to_the_same_oscillator():
+    """Two friction oscillators without neighbour springs, made unequal by the stiffness scatter: each
+    goes unstable by coupling its own two modes, so every partner found lies in its branch's oscillator."""
+    from oracle.lumped import OscillatorGrid, grid_dofs
+    from uqbrake.oracles.lumped import OscillatorGridOracle
+
+    base = {"n_rows": 1, "n_cols": 2, "k_nx": 0.0, "k_ny": 0.0, "stiffness_scatter": 0.3}
+    oracle = OscillatorGridOracle()
+    seed = np.random.SeedSequence(11)
+    values = np.linspace(0.0, 2.0, 41)
+    br = track_branches(values, sweep(oracle, base, "mu_c", values, seed=seed))
+    found = onsets(br, rel_tol=1e-6)  # undamped: round-off growth rates below the onsets
+    assert len(found) == 2  # one onset per oscillator
+    dofs = grid_dofs(OscillatorGrid(n_rows=1, n_cols=2))
+    owner = np.empty(4, int)
+    for k, (x, y) in enumerate(zip(dofs["x"], dofs["y"], strict=True)):
+        owner[[x, y]] = k
+
+    def oscillator(b, step):
+        shape = np.abs(br.shapes[step][:, br.mode_index[step, b]]) ** 2
+        return int(np.argmax(np.bincount(owner, weights=shape)))
+
+    for on in found:
+        step = int(np.searchsorted(values, on.value))
+        assert on.partner is not None
+        assert oscillator(on.branch, step) == oscillator(on.partner, step)
