@@ -74,7 +74,8 @@ def test_the_sweep_verb_writes_the_onset_and_the_diagram(tmp_path, capsys):
                     '[parameters.k22]\ndist = "uniform"\nlow = 1.1\nhigh = 1.3\nunit = "N/m"\n')
     out = tmp_path / "s.json"
     rc = main(["sweep", str(spec), "--param", "mu", "--from", "0", "--to", "0.6", "--steps", "13", "--refine", "30",
-               "--sigma-tol", "1e-12", "--rel-tol", "0", "--set", "k22=1.2", "--json", str(out), "--plot", str(tmp_path / "d")])
+               "--sigma-tol", "1e-12", "--rel-tol", "0", "--set", "k22=1.2", "--json", str(out),
+               "--plot", str(tmp_path / "d")])
     assert rc == 0
     doc = json.loads(out.read_text())
     assert doc["base"]["k22"] == 1.2 and len(doc["values"]) == 13

@@ -260,8 +260,10 @@ def _bisect(branches: Branches, b: int, a: int, refine: Callable, steps: int, to
         score = np.abs(lam - ref_lam) / abs(ref_lam)
         if ref_x is not None and res.mode_shapes.size:
             score = score + (1.0 - mac_matrix(ref_x[:, None], np.asarray(res.mode_shapes))[0])
-        k = int(np.argmin(score))
-        if lam[k].real > max(tol, rel_tol * abs(lam[k])):
+        # at a merging point the branch and its partner match the reference equally well: either
+        # of them growing means the pair has gone unstable
+        near = score <= score.min() + 0.1
+        if np.any(lam[near].real > np.maximum(tol, rel_tol * np.abs(lam[near]))):
             hi = mid
         else:
             lo = mid

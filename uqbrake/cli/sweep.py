@@ -50,15 +50,33 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="... and so do growth rates up to R |lambda|, a damping ratio of -R (default 1e-6)")
     add_json_option(p, required=True, what="the branches and onsets (required)")
     p.add_argument("--plot", default=None, metavar="PREFIX", help="the diagram as PREFIX.png and PREFIX.svg")
+    p.add_argument("--store", default=None, metavar="DIR",
+                   help="per-family onsets instead: the run store of SPEC, tracked; every realisation where "
+                        "--family is unstable is swept in --param from --from to its sampled value (--to unused)")
+    p.add_argument("--family", type=int, default=None, metavar="F", help="the tracked family (with --store)")
+    p.add_argument("--max-realisations", type=int, default=None, metavar="N",
+                   help="with --store: at most N of the family's unstable realisations")
     p.set_defaults(func=run)
     return p
+
+
+def _load(path):
+    from uqbrake.study.spec import SpecError, load_spec
+
+    try:
+        return load_spec(path)
+    except FileNotFoundError:
+        raise CLIError(f"{path}: no such spec file") from None
+    except SpecError as exc:
+        raise CLIError(str(exc)) from None
 
 
 def run(args) -> int:
     from uqbrake.analysis.sweep import onsets, sweep, track_branches
     from uqbrake.oracles.registry import build_oracle
-    from uqbrake.study.spec import SpecError, load_spec
 
+    if args.store is not None or args.family is not None:
+        return _run_family(args)
     if args.steps < 2:
         raise CLIError(f"--steps {args.steps}: expected at least 2")
     if not args.stop > args.start:
@@ -68,12 +86,7 @@ def run(args) -> int:
     if args.refine < 0:
         raise CLIError(f"--refine {args.refine}: expected 0 or more bisection steps")
     check_json_target(args.json_out)
-    try:
-        spec = load_spec(args.spec)
-    except FileNotFoundError:
-        raise CLIError(f"{args.spec}: no such spec file") from None
-    except SpecError as exc:
-        raise CLIError(str(exc)) from None
+    spec = _load(args.spec)
     base = spec.medians()
     known = set(base)
     if args.param not in known:
@@ -119,6 +132,44 @@ def run(args) -> int:
         print(f"  branch {o.branch}: {args.param}_crit = {o.value:.6g} at {o.freq_hz:.6g} Hz, max sigma "
               f"{o.max_sigma:.4g} 1/s, {partner}", file=out)
     print("wrote " + ", ".join(str(w) for w in written), file=out)
+    return 0
+
+
+def _run_family(args) -> int:
+    from uqbrake.analysis.family_onsets import family_onsets
+    from uqbrake.analysis.occurrence import track_studies
+    from uqbrake.cli.track import read_studies
+    from uqbrake.oracles.registry import build_oracle
+
+    if args.store is None or args.family is None:
+        raise CLIError("--store and --family go together (per-family onsets)")
+    if args.steps < 2 or args.refine < 0:
+        raise CLIError(f"--steps {args.steps}, --refine {args.refine}: expected at least 2 and 0 or more")
+    check_json_target(args.json_out)
+    spec = _load(args.spec)
+    (study,) = read_studies([args.store])
+    tr = track_studies([study])
+    try:
+        res = family_onsets(build_oracle(spec), study, tr, args.family, args.param, start=args.start,
+                            n_steps=args.steps, refine=args.refine, max_realisations=args.max_realisations,
+                            rel_tol=args.rel_tol)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    c = res.critical
+    doc = {"spec": str(args.spec), "store": str(args.store), "family": res.family, "param": res.param,
+           "rows": [{"realisation": r.realisation, "value": r.value,
+                     "critical": None if not np.isfinite(r.critical) else r.critical, "sigma": r.sigma,
+                     "member": r.member, "partner_family": r.partner_family, "partner_member": r.partner_member,
+                     "partner_freq_hz": r.partner_freq_hz} for r in res.rows],
+           "critical_quantiles": None if not c.size else dict(zip(("q10", "median", "q90"),
+                                                                  np.quantile(c, [0.1, 0.5, 0.9]).tolist(),
+                                                                  strict=True)),
+           "partners": [{"family": None if f is None else f[0], "member": None if f is None else f[1], "count": k}
+                        for f, k in res.partners()]}
+    write_json(doc, args.json_out)
+    out = summary_stream(args.json_out)
+    print(res.text(), file=out)
+    print(f"wrote {shown(args.json_out)}", file=out)
     return 0
 
 
