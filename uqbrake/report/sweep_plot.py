@@ -55,8 +55,8 @@ def plot_sweep(branches, found, prefix, *, name: str = "mu", unit: str = "", tit
         ax_f.plot(v, f[:, b], **style)
         ax_s.plot(v, s[:, b], **style)
         hot = np.where(s[:, b] > tol[:, b], s[:, b], np.nan)
-        ax_f.plot(v, np.where(np.isfinite(hot), f[:, b], np.nan), color="tab:red", lw=2.2)
-        ax_s.plot(v, hot, color="tab:red", lw=2.2)
+        ax_f.plot(v, np.where(np.isfinite(hot), f[:, b], np.nan), color="tab:red", lw=2.2, marker="o", ms=2.5)
+        ax_s.plot(v, hot, color="tab:red", lw=2.2, marker="o", ms=2.5)
     for o in found:
         for ax in (ax_f, ax_s):
             ax.axvline(o.value, color="tab:red", ls=":", lw=0.9)
