@@ -180,6 +180,7 @@ def _document(args, spec, base, br, found) -> dict:
     return {
         "spec": str(args.spec), "study": spec.name, "param": args.param, "values": [float(v) for v in br.values],
         "base": {k: float(v) for k, v in base.items()},
+        "units": {k: u for k, u in spec.units.items() if u},
         "branches": [{"branch": b, "freq_hz": col(br.freq_hz[:, b]), "sigma": col(br.sigma[:, b])}
                      for b in range(br.n_branches)],
         "onsets": [{"branch": o.branch, "critical_value": o.value, "freq_hz": o.freq_hz, "partner": o.partner,
