@@ -235,11 +235,22 @@ def run_calibrate(args) -> None:
                      indent=1, default=float))
 
 
-def _fe_errors(run: dict, targets, meas) -> dict:
-    """Per target label: the FE run's frequency and its error against the measured mode [%]."""
+def _fe_errors(run: dict, targets, meas, ref_hz=None) -> dict:
+    """Per target label: the FE run's frequency and its error against the measured mode [%].
+
+    With ``ref_hz`` (label -> Hz, the surrogate's prediction at the run's parameters) the mode of the
+    label nearest to it is taken, the branch the surrogate follows (:func:`follow_target`); without,
+    the label's mode of the target's rank (the nominal pairing)."""
+    import numpy as np
+
     from uqbrake.calibration.surrogate_model import target_frequencies
 
     f = target_frequencies(run["labels"], run["freq_hz"], targets)
+    if ref_hz is not None:
+        for k, (lab, _) in enumerate(targets):
+            c = np.array([fr for l_, fr in zip(run["labels"], run["freq_hz"], strict=True)
+                          if l_.replace(" ", "") == lab])
+            f[k] = c[np.argmin(np.abs(np.log(c / ref_hz[lab])))] if c.size else np.nan
     by_label = {lab.replace(" ", ""): fm for lab, fm in zip(meas.labels, meas.freq_hz, strict=True)}
     return {lab: {"fe_hz": float(fk), "measured_hz": float(by_label[lab]),
                   "error_pct": float(100.0 * (fk / by_label[lab] - 1.0))}
@@ -278,11 +289,16 @@ def run_verify(args) -> None:
             fe[futs[fut]] = fut.result()
             print(f"FE run {futs[fut]}: {fe[futs[fut]]['seconds']:.0f} s", flush=True)
     meas = problem.measured
-    at_opt = _fe_errors(fe["calibrated"], targets, meas)
+    labs = [lab for lab, _ in targets]
+
+    def surrogate_hz(t):
+        return dict(zip(labs, np.exp(model.log_frequencies(t)).tolist(), strict=True))
+
+    at_opt = _fe_errors(fe["calibrated"], targets, meas, surrogate_hz(theta))
     nominal = _fe_errors(runs[0], targets, meas)
     heldout = {}
     for k, fold in enumerate(folds):
-        errs = _fe_errors(fe[f"fold_{k}"], targets, meas)
+        errs = _fe_errors(fe[f"fold_{k}"], targets, meas, surrogate_hz(fold_thetas[k]))
         for j in fold:
             heldout[targets[j][0]] = errs[targets[j][0]]
     surrogate_opt = dict(zip((lab for lab, _ in targets),
