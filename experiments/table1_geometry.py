@@ -440,46 +440,39 @@ def run_readme(args) -> None:
     print(f"wrote {results / 'README.md'}")
 
 
+RESULTS = "experiments/results/calibration_table1_geometry"
+
+#: options of each command: (flags, type, default); "fe" and "surrogate" are shared groups
+_OPTIONS = {
+    "fe": (("--workers", int, 2), ("--n-modes", int, 90), ("--fmax-hz", float, 10_500.0)),
+    "surrogate": (("--out", str, "runs/table1_geometry"), ("--results", str, RESULTS),
+                  ("--max-rel-gap", float, 0.3), ("--min-points", int, 20)),
+    "doe": (("--out", str, "runs/table1_geometry"), ("--n", int, 50), ("--seed", int, 20261220),
+            ("--level", str, "default")),
+    "calibrate": (("--noise-rel", float, 0.005), ("--holdout", int, 3), ("--seed", int, 0), ("--alpha", float, 0.01),
+                  ("--min-gain", float, 0.05)),
+    "readme": (("--results", str, RESULTS),),
+}
+_COMMANDS = {  # command -> (help, option groups, function)
+    "doe": ("compute the DOE's FE runs (resumable)", ("doe", "fe"), run_doe),
+    "calibrate": ("surrogates, selection of the declared parameters, calibration, report",
+                  ("surrogate", "calibrate"), run_calibrate),
+    "verify": ("FE runs at the calibrated point and the folds' points; calibrated brake TOML",
+               ("surrogate", "fe"), run_verify),
+    "readme": ("README.md of the results folder from its JSON files", ("readme",), run_readme),
+}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
-    d = sub.add_parser("doe", help="compute the DOE's FE runs (resumable)")
-    d.add_argument("--out", default="runs/table1_geometry")
-    d.add_argument("--n", type=int, default=50)
-    d.add_argument("--seed", type=int, default=20261220)
-    d.add_argument("--level", default="default")
-    d.add_argument("--workers", type=int, default=2)
-    d.add_argument("--n-modes", type=int, default=90)
-    d.add_argument("--fmax-hz", type=float, default=10_500.0)
-    c = sub.add_parser("calibrate", help="surrogates, selection of the declared parameters, calibration, report")
-    c.add_argument("--out", default="runs/table1_geometry")
-    c.add_argument("--results", default="experiments/results/calibration_table1_geometry")
-    c.add_argument("--noise-rel", type=float, default=0.005)
-    c.add_argument("--max-rel-gap", type=float, default=0.3)
-    c.add_argument("--holdout", type=int, default=3)
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--alpha", type=float, default=0.01)
-    c.add_argument("--min-gain", type=float, default=0.05)
-    c.add_argument("--min-points", type=int, default=20)
-    v = sub.add_parser("verify", help="FE runs at the calibrated point and the folds' points; calibrated brake TOML")
-    v.add_argument("--out", default="runs/table1_geometry")
-    v.add_argument("--results", default="experiments/results/calibration_table1_geometry")
-    v.add_argument("--max-rel-gap", type=float, default=0.3)
-    v.add_argument("--min-points", type=int, default=20)
-    v.add_argument("--workers", type=int, default=2)
-    v.add_argument("--n-modes", type=int, default=90)
-    v.add_argument("--fmax-hz", type=float, default=10_500.0)
-    r = sub.add_parser("readme", help="README.md of the results folder from its JSON files")
-    r.add_argument("--results", default="experiments/results/calibration_table1_geometry")
+    for name, (help_, groups, _) in _COMMANDS.items():
+        p = sub.add_parser(name, help=help_)
+        for g in groups:
+            for flag, typ, default in _OPTIONS[g]:
+                p.add_argument(flag, type=typ, default=default, help=f"(default {default})")
     args = ap.parse_args(argv)
-    if args.command == "readme":
-        run_readme(args)
-    if args.command == "verify":
-        run_verify(args)
-    if args.command == "doe":
-        run_doe(args)
-    elif args.command == "calibrate":
-        run_calibrate(args)
+    _COMMANDS[args.command][2](args)
     return 0
 
 
