@@ -185,7 +185,11 @@ def run_calibrate(args) -> None:
                                                                    args.min_points)
     names = [p.name for p in model.parameters]
     t0 = time.time()
-    sel = select_declared(problem, names, holdout=args.holdout, seed=args.seed, min_gain=args.min_gain)
+    from tqdm import tqdm
+
+    sel = select_declared(problem, names, holdout=args.holdout, seed=args.seed, min_gain=args.min_gain,
+                          search=args.search, max_params=args.max_params,
+                          progress=lambda it: tqdm(it, desc="parameter sets", unit="set", file=sys.stderr))
     chosen = sel.chosen.names
     d = diagnose(problem, declared=chosen, candidates=(), holdout=args.holdout, seed=args.seed, alpha=args.alpha)
     rep = write_report(d, problem, results, title="Table 1 with the geometry calibrated (PCE surrogates of the FE DOE)")
@@ -208,14 +212,16 @@ def run_calibrate(args) -> None:
                     for j, ((lab, r), n, e, q) in enumerate(zip(targets, model.n_train, model.rel_error, model.q2,
                                                                   strict=True))],
         "noise_rel": args.noise_rel,
-        "holdout": args.holdout, "fold_seed": args.seed, "min_gain": args.min_gain,
+        "holdout": args.holdout, "fold_seed": args.seed, "min_gain": args.min_gain, "search": args.search,
+        "max_params": args.max_params,
         "selection": {
             "path": [{"names": list(s.names), "heldout_score": s.heldout_score,
                       "heldout_mean_abs_pct": s.heldout_mean_abs_pct,
                       "mean_abs_pct": float(np.mean(np.abs(s.fit.error_pct))), "chi2": s.fit.chi2, "dof": s.fit.dof}
                      for s in sel.path],
-            "tried": [[{"added": s.names[-1], "heldout_score": s.heldout_score,
-                        "heldout_mean_abs_pct": s.heldout_mean_abs_pct} for s in step] for step in sel.tried],
+            "tried": [[{"names": list(s.names), "heldout_score": s.heldout_score,
+                        "heldout_mean_abs_pct": s.heldout_mean_abs_pct} for s in step[:10]] for step in sel.tried],
+            "n_tried": [len(step) for step in sel.tried],
             "stop_reason": sel.stop_reason,
             "chosen": list(chosen),
         },
@@ -384,9 +390,12 @@ def run_readme(args) -> None:
         top = sorted(t["sobol_total"].items(), key=lambda kv: -kv[1])[:3]
         L.append(f"| {t['label']} | {t['n_train']} | {100 * t['loo_rel_error']:.2f} | {t['q2']:.3f} | "
                  + ", ".join(f"{k} {v:.2f}" for k, v in top) + " |")
-    L += ["", "## Which parameters the data carry (forward selection on held-out modes)", "",
-          f"Folds of {cal['holdout']} modes (seed {cal['fold_seed']}); a parameter is added when it lowers the "
-          f"held-out score by {100 * cal['min_gain']:.0f} % or more.", "",
+    how = ("every subset of each size fitted and scored (" + ", ".join(str(k) for k in cal["selection"]["n_tried"])
+           + " sets); the best of each size below") if cal.get("search") == "exhaustive" else \
+        "forward selection, one parameter added per step"
+    L += ["", "## Which parameters the data carry (selection on held-out modes)", "",
+          f"Folds of {cal['holdout']} modes (seed {cal['fold_seed']}); {how}; a larger set is taken when it lowers "
+          f"the held-out score by {100 * cal['min_gain']:.0f} % or more.", "",
           "| fitted set | mean \\|error\\| [%] | held-out mean \\|error\\| [%] | held-out score |",
           "|:--|--:|--:|--:|"]
     for st in cal["selection"]["path"]:
@@ -450,7 +459,7 @@ _OPTIONS = {
     "doe": (("--out", str, "runs/table1_geometry"), ("--n", int, 50), ("--seed", int, 20261220),
             ("--level", str, "default")),
     "calibrate": (("--noise-rel", float, 0.005), ("--holdout", int, 3), ("--seed", int, 0), ("--alpha", float, 0.01),
-                  ("--min-gain", float, 0.05)),
+                  ("--min-gain", float, 0.05), ("--search", str, "exhaustive"), ("--max-params", int, 4)),
     "readme": (("--results", str, RESULTS),),
 }
 _COMMANDS = {  # command -> (help, option groups, function)

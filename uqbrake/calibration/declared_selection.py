@@ -2,11 +2,19 @@
 
 A model can declare more uncertain parameters than a modal test determines (ten geometry and
 material parameters against nine paired frequencies). Fitting all of them fits the noise and the
-model's own errors; the question is which of them the data can carry. Starting from the parameters
-always fitted, each step adds the declared parameter that lowers the leave-modes-out score most
-(:func:`uqbrake.calibration.diagnosis.cross_validate`: every fold of modes predicted by a fit
-without it), and the selection stops when no addition lowers it by at least the fraction
-``min_gain``, or when a fold's training modes would no longer outnumber the fitted parameters.
+model's own errors; the question is which of them the data can carry. The judge is the
+leave-modes-out score (:func:`uqbrake.calibration.diagnosis.cross_validate`: every fold of modes
+predicted by a fit without it). Two searches:
+
+- ``"forward"``: starting from the parameters always fitted, each step adds the declared parameter
+  that lowers the score most, and stops when no addition lowers it by at least the fraction
+  ``min_gain``;
+- ``"exhaustive"``: every subset of each size up to ``max_params`` is fitted and scored (a greedy
+  step misses parameters that help only together, or a first choice that lands on a bound); the
+  best set of each size is a step of the path, and the set chosen is the smallest one that no
+  larger best set beats by ``min_gain`` (every size is tried: sets that help only together show).
+
+Either way a fold's training modes must outnumber the fitted parameters.
 """
 
 from __future__ import annotations
@@ -77,7 +85,7 @@ def _step(problem, names, folds, start, method) -> SelectionStep:
 
 def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always: Sequence[str] = (),
                     holdout: int = 3, seed: int = 0, method: str = "trf", min_gain: float = 0.05,
-                    max_params: int | None = None) -> DeclaredSelection:
+                    max_params: int | None = None, search: str = "forward", progress=None) -> DeclaredSelection:
     """Forward selection of declared parameters by the leave-modes-out score (module docstring).
 
     Parameters
@@ -96,6 +104,10 @@ def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always
         Smallest relative decrease of the held-out score that admits a parameter.
     max_params : int, optional
         Largest set (default: one fewer than the training modes of the largest fold).
+    search : {"forward", "exhaustive"}
+        Module docstring.
+    progress : callable, optional
+        ``progress(iterable) -> iterable`` over the sets of the exhaustive search.
 
     Returns
     -------
@@ -103,6 +115,8 @@ def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always
     """
     if not 0.0 <= min_gain < 1.0:
         raise ValueError(f"min_gain must be in [0, 1), got {min_gain}")
+    if search not in ("forward", "exhaustive"):
+        raise ValueError(f"search must be 'forward' or 'exhaustive', got {search!r}")
     overlap = sorted(set(names) & set(always))
     if overlap:
         raise ValueError(f"parameters {overlap} are both always fitted and selectable")
@@ -115,6 +129,8 @@ def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always
         raise ValueError(f"{len(always)} parameters always fitted, but folds of {n} modes with {holdout} held out "
                          f"carry at most {limit}")
     current = _step(problem, tuple(always), folds, None, method)
+    if search == "exhaustive":
+        return _exhaustive(problem, names, tuple(always), folds, method, min_gain, limit, current, progress)
     path, tried, pool = [current], [], [x for x in names]
     stop = "every parameter selected"
     while pool:
@@ -133,3 +149,23 @@ def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always
         path.append(current)
         pool.remove(best.names[-1])
     return DeclaredSelection(current, tuple(path), tuple(tried), stop)
+
+
+def _exhaustive(problem, names, always, folds, method, min_gain, limit, base, progress) -> DeclaredSelection:
+    from itertools import combinations
+
+    path, tried = [base], []
+    chosen = base
+    sizes = range(1, min(limit - len(always), len(names)) + 1)
+    for size in sizes:
+        sets = list(combinations(names, size))
+        steps = sorted((_step(problem, always + tuple(c), folds, None, method)
+                        for c in (progress(sets) if progress is not None else sets)),
+                       key=lambda st: st.heldout_score)
+        tried.append(tuple(steps))
+        path.append(steps[0])
+        if steps[0].heldout_score < (1.0 - min_gain) * chosen.heldout_score:
+            chosen = steps[0]
+    stop = (f"sizes 1 to {sizes[-1] if len(sizes) else 0} tried; {len(chosen.names) - len(always)} parameter(s) "
+            f"chosen: no larger set lowers its held-out score {chosen.heldout_score:.4g} by {100 * min_gain:.0f} %")
+    return DeclaredSelection(chosen, tuple(path), tuple(tried), stop)
