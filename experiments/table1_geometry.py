@@ -429,6 +429,17 @@ def run_readme(args) -> None:
               f"updated model: {cal['paper_mean_abs_pct']:.2f} % over its 12 modes ({paper_paired:.2f} % over these "
               f"{len(m)}). Goal (held-out at most 3 %): "
               + ("met." if mm["heldout_fe"] <= 3.0 else "not met."), ""]
+        loo = {t["label"]: 100 * t["loo_rel_error"] for t in cal["targets"]}
+        off = [f"{lab} ({r['surrogate_minus_fe_pct']:+.1f} % against a stated {loo[lab]:.1f} %)" for lab, r in m.items()
+               if abs(r["surrogate_minus_fe_pct"]) > 3 * loo[lab]]
+        edge = [p["name"] for p in cal["parameters"] if p["name"] in chosen
+                and min(abs(cal["calibrated_theta"][p["name"]] - p["lower"]),
+                        abs(cal["calibrated_theta"][p["name"]] - p["upper"])) < 0.02 * (p["upper"] - p["lower"])]
+        L += [("Surrogate and FE disagree beyond three times the surrogate's leave-one-out error at: "
+               + ", ".join(off) + "." if off else "Surrogate and FE agree within three times the surrogate's "
+               "leave-one-out error at every mode.")
+              + (f" Calibrated parameters on (or within 2 % of) a bound: {', '.join(edge)}: the data ask for more "
+                 "than the declared range, where the design is thinnest." if edge else ""), ""]
         worst = sorted(m.items(), key=lambda kv: -abs(kv[1]["heldout_fe_pct"]))[:3]
         L += ["Modes that resist (largest held-out FE errors) and the parameters that move them most:", ""]
         sob = {t["label"]: t["sobol_total"] for t in cal["targets"]}
