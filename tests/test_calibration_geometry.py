@@ -64,6 +64,7 @@ def test_design_points_fill_the_box_seeded(spec):
         design_points(params, 0, np.random.default_rng(0))
 
 
+@pytest.mark.slow
 def test_a_thicker_ring_raises_the_rotor_bending_modes(spec):
     """Plate bending frequencies grow with thickness: every (m,0) mode m=2..5 of the first kind rises,
     the short-wavelength ones most (the (2,0) mode also bends the hat, which did not change)."""

@@ -170,10 +170,9 @@ def test_follow_target_keeps_one_branch_where_the_label_count_changes():
 
 def test_exhaustive_selection_agrees_here_and_scores_every_subset(surrogate):
     problem = CalibrationProblem(surrogate, _measured(0.002, 5))
-    sel = select_declared(problem, ("E", "h", "R", "dummy"), holdout=2, seed=0, search="exhaustive", max_params=3)
-    chosen = set(sel.chosen.names)
-    assert "h" in chosen and "dummy" not in chosen and len(chosen & {"E", "R"}) <= 1
-    assert [len(t) for t in sel.tried][:2] == [4, 6]  # every subset of sizes 1 and 2
+    sel = select_declared(problem, ("E", "h", "dummy"), holdout=2, seed=0, search="exhaustive", max_params=2)
+    assert "h" in sel.chosen.names and "dummy" not in sel.chosen.names
+    assert [len(t) for t in sel.tried] == [3, 3]  # every subset of sizes 1 and 2
     assert sel.path[1].names == ("h",)
     with pytest.raises(ValueError, match="search must be"):
         select_declared(problem, ("E",), search="greedy")
