@@ -175,8 +175,8 @@ def _problem(out: Path, noise_rel: float, max_rel_gap: float, min_points: int, f
 def run_calibrate(args) -> None:
     import numpy as np
 
-    from uqbrake.calibration.declared_selection import _step, select_declared
-    from uqbrake.calibration.diagnosis import cross_validate, diagnose, _folds
+    from uqbrake.calibration.declared_selection import score_set, select_declared
+    from uqbrake.calibration.diagnosis import cross_validate, diagnose, leave_out_folds
     from uqbrake.calibration.report import write_report
 
     out, results = Path(args.out), Path(args.results)
@@ -196,9 +196,9 @@ def run_calibrate(args) -> None:
     # the selection used the folds of `seed`; the held-out errors of fresh folds (another seed) check it
     fresh = {}
     for s in (args.seed + 1, args.seed + 2):
-        cv = cross_validate(problem, chosen, d.baseline.fit.theta, _folds(ref.n_pairs, args.holdout, s))
+        cv = cross_validate(problem, chosen, d.baseline.fit.theta, leave_out_folds(ref.n_pairs, args.holdout, s))
         fresh[s] = float(np.mean(np.abs(100 * cv.error_hz / d.baseline.fit.freq_measured_hz)))
-    everything = _step(problem, tuple(names), _folds(ref.n_pairs, args.holdout, args.seed), None, "trf")
+    everything = score_set(problem, tuple(names), leave_out_folds(ref.n_pairs, args.holdout, args.seed), None, "trf")
     S = model.sobol_total()
     summary = {
         "doe": {"folder": str(out), "level": doc["level"], "n_points": len(doc["points"]), "computed": len(runs),
@@ -269,7 +269,7 @@ def run_verify(args) -> None:
 
     from oracle.fe import load_spec
     from oracle.fe.spec import default_spec_path
-    from uqbrake.calibration.diagnosis import _folds
+    from uqbrake.calibration.diagnosis import leave_out_folds
     from uqbrake.calibration.fit import fit
     from uqbrake.calibration.geometry import brake_toml, calibrated_values
 
@@ -281,7 +281,7 @@ def run_verify(args) -> None:
                                                                    args.min_points)
     chosen = tuple(cal["selection"]["chosen"])
     theta = {k: float(v) for k, v in cal["calibrated_theta"].items()}
-    folds = _folds(ref.n_pairs, cal["holdout"], cal["fold_seed"])
+    folds = leave_out_folds(ref.n_pairs, cal["holdout"], cal["fold_seed"])
     fold_thetas = []
     for fold in folds:
         train = np.setdiff1d(np.arange(ref.n_pairs), fold)

@@ -24,10 +24,10 @@ from typing import Sequence
 
 import numpy as np
 
-from uqbrake.calibration.diagnosis import _folds, cross_validate
+from uqbrake.calibration.diagnosis import cross_validate, leave_out_folds
 from uqbrake.calibration.fit import CalibrationProblem, FitResult, fit
 
-__all__ = ["SelectionStep", "DeclaredSelection", "select_declared"]
+__all__ = ["SelectionStep", "DeclaredSelection", "select_declared", "score_set"]
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,8 @@ class DeclaredSelection:
     stop_reason: str
 
 
-def _step(problem, names, folds, start, method) -> SelectionStep:
+def score_set(problem, names, folds, start=None, method: str = "trf") -> SelectionStep:
+    """Fit ``names`` on every paired mode and score them by the folds ``folds`` (a :class:`SelectionStep`)."""
     res = fit(problem, names, theta0=start, method=method)
     cv = cross_validate(problem, names, res.theta, folds, method=method)
     f = problem.measured.freq_hz[problem.reference_pairing.measured]
@@ -121,14 +122,14 @@ def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always
     if overlap:
         raise ValueError(f"parameters {overlap} are both always fitted and selectable")
     n = problem.reference_pairing.n_pairs
-    folds = _folds(n, holdout, seed)
+    folds = leave_out_folds(n, holdout, seed)
     limit = n - max(f.size for f in folds) - 1
     if max_params is not None:
         limit = min(limit, int(max_params))
     if len(always) > limit:
         raise ValueError(f"{len(always)} parameters always fitted, but folds of {n} modes with {holdout} held out "
                          f"carry at most {limit}")
-    current = _step(problem, tuple(always), folds, None, method)
+    current = score_set(problem, tuple(always), folds, None, method)
     if search == "exhaustive":
         return _exhaustive(problem, names, tuple(always), folds, method, min_gain, limit, current, progress)
     path, tried, pool = [current], [], [x for x in names]
@@ -137,7 +138,7 @@ def select_declared(problem: CalibrationProblem, names: Sequence[str], *, always
         if len(current.names) + 1 > limit:
             stop = f"a fold's {n - max(f.size for f in folds)} training modes carry at most {limit} parameters"
             break
-        steps = sorted((_step(problem, current.names + (x,), folds, current.fit.theta, method) for x in pool),
+        steps = sorted((score_set(problem, current.names + (x,), folds, current.fit.theta, method) for x in pool),
                        key=lambda s: s.heldout_score)
         tried.append(tuple(steps))
         best = steps[0]
@@ -159,7 +160,7 @@ def _exhaustive(problem, names, always, folds, method, min_gain, limit, base, pr
     sizes = range(1, min(limit - len(always), len(names)) + 1)
     for size in sizes:
         sets = list(combinations(names, size))
-        steps = sorted((_step(problem, always + tuple(c), folds, None, method)
+        steps = sorted((score_set(problem, always + tuple(c), folds, None, method)
                         for c in (progress(sets) if progress is not None else sets)),
                        key=lambda st: st.heldout_score)
         tried.append(tuple(steps))

@@ -64,6 +64,7 @@ __all__ = [
     "rank_candidates",
     "screen_subsets",
     "cross_validate",
+    "leave_out_folds",
     "information_criteria",
     "diagnose",
     "VERDICT_NOISE",
@@ -397,7 +398,8 @@ def screen_subsets(problem: CalibrationProblem, baseline: FitResult, candidates:
     return tuple(sorted(found, key=lambda t: t[2])[: max(keep, 0)])
 
 
-def _folds(n: int, holdout: int, seed) -> tuple:
+def leave_out_folds(n: int, holdout: int, seed) -> tuple:
+    """Folds of about ``holdout`` of ``n`` paired modes (positions), a seeded random partition, tuple of ndarray."""
     if holdout < 1 or holdout >= n:
         raise ValueError(f"holdout must be in [1, {n - 1}] for {n} paired modes, got {holdout}")
     perm = np.random.default_rng(seed).permutation(n)
@@ -481,7 +483,7 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     order = {c: k for k, c in enumerate(names)}
     nominal = fit(problem, ())
     n = problem.reference_pairing.n_pairs
-    folds = _folds(n, holdout, seed) if holdout else ()
+    folds = leave_out_folds(n, holdout, seed) if holdout else ()
     base = _compare(problem, declared, (), None, folds, method)
     signatures = _signatures(problem, base.fit, cands, 3)
     ranking = tuple(sorted((sc for *_, sc in signatures[1]), key=lambda sc: -sc.explained_chi2))
