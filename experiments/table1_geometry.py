@@ -193,6 +193,11 @@ def run_calibrate(args) -> None:
     chosen = sel.chosen.names
     d = diagnose(problem, declared=chosen, candidates=(), holdout=args.holdout, seed=args.seed, alpha=args.alpha)
     rep = write_report(d, problem, results, title="Table 1 with the geometry calibrated (PCE surrogates of the FE DOE)")
+    # the keys `uqbrake calibrate` adds, so that a report (uqbrake report --calibration) can show it
+    rep = {"spec": "experiments/table1_geometry.py", "model": "fe_brake geometry (PCE surrogates of an FE DOE)",
+           "measured": str(MEASURED.relative_to(ROOT)), "noise": f"stated: noise_rel={args.noise_rel} with each mode's "
+           "surrogate error in quadrature", "holdout": args.holdout, **rep}
+    (results / "report.json").write_text(json.dumps(rep, indent=2) + "\n")
     # the selection used the folds of `seed`; the held-out errors of fresh folds (another seed) check it
     fresh = {}
     for s in (args.seed + 1, args.seed + 2):
