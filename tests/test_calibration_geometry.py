@@ -39,13 +39,13 @@ def test_a_point_sets_the_dependent_quantities_consistently(spec):
 
 
 def test_every_corner_of_the_box_is_a_brake_the_mesher_accepts(spec):
-    from oracle.fe.geometry import _check_order
+    from oracle.fe.geometry import check_order
 
     params = geometry_parameters(spec)
     rng = np.random.default_rng(0)
     for _ in range(64):
         corner = {p.name: (p.lower if rng.random() < 0.5 else p.upper) for p in params}
-        _check_order(geometry_spec(spec, corner))
+        check_order(geometry_spec(spec, corner))
 
 
 def test_design_points_fill_the_box_seeded(spec):

@@ -22,7 +22,7 @@ import numpy as np
 from oracle.fe.mesh import SweptMesh, subdivide, swept_hex_mesh
 from oracle.fe.spec import BrakeSpec
 
-__all__ = ["BrakeGeometry", "build_geometry", "ring_cheek_elements", "ROTOR_TAGS", "PAD_TAGS"]
+__all__ = ["BrakeGeometry", "build_geometry", "check_order", "ring_cheek_elements", "ROTOR_TAGS", "PAD_TAGS"]
 
 #: element tags of the rotor mesh
 ROTOR_TAGS = {"ring": 0, "hat_wall": 1, "flange": 2}
@@ -58,7 +58,9 @@ class BrakeGeometry:
         return self.lining_theta[1] - self.lining_theta[0]
 
 
-def _check_order(spec: BrakeSpec):
+def check_order(spec: BrakeSpec):
+    """Refuse a spec whose radii do not increase outward or whose ring and hat thicknesses do not fit
+    (``ValueError`` naming both quantities)."""
     s = spec
     chain = [
         ("rotor.hub_radius", s["rotor.hub_radius"]),
@@ -96,7 +98,7 @@ def build_geometry(spec: BrakeSpec) -> BrakeGeometry:
     -------
     BrakeGeometry
     """
-    _check_order(spec)
+    check_order(spec)
     s = spec
     mp = s.mesh_params()
     n_theta, hr, hz = mp["n_theta"], mp["h_radial"], mp["h_axial"]

@@ -144,7 +144,6 @@ class SurrogateCalibrationModel:
         if F.ndim != 2 or F.shape != (len(thetas), len(self.targets)):
             raise ValueError(f"frequencies must have shape ({len(thetas)}, {len(self.targets)}) "
                              f"(points, targets), got {F.shape}")
-        names = [p.name for p in self.parameters]
         U = np.array([[self._unit(p, th, i) for p in self.parameters] for i, th in enumerate(thetas)])
         self._lo = np.array([to_unit(p, p.lower) for p in self.parameters])
         self._hi = np.array([to_unit(p, p.upper) for p in self.parameters])
@@ -165,7 +164,7 @@ class SurrogateCalibrationModel:
         self.rel_error = np.array(rel)
         self.q2 = np.array(q2)
         self.n_train = np.array(n_train)
-        self._names = names
+        self._names = [p.name for p in self.parameters]
 
     @staticmethod
     def _unit(p, theta: Mapping[str, float], i: int) -> float:
@@ -182,8 +181,7 @@ class SurrogateCalibrationModel:
 
     def log_frequencies(self, theta: Mapping[str, float] | None = None) -> np.ndarray:
         """Predicted ``log f`` of every target at ``theta`` (others nominal), shape (n_targets,)."""
-        u = np.clip(self._u(theta), self._lo, self._hi)[None]
-        return np.array([float(p.predict(u)[0]) for p in self._pce])
+        return self._log_f_at(self._u(theta)[None])[0]
 
     def _log_f_at(self, U: np.ndarray) -> np.ndarray:
         """``log f`` of every target at the rows of ``U`` (optimiser coordinates), shape (n_rows, n_targets)."""
