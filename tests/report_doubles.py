@@ -17,3 +17,13 @@ def seed_driven(params, seed=None):
     (as i.i.d. roughness that is not an input is)."""
     u = np.random.default_rng(seed).random(2)
     return hoffmann_qep(0.1 + 0.3 * u[0], k22=1.1 + 0.2 * u[1], c1=0.08, c2=0.08)
+
+
+def sign_declared(params, seed=None):
+    """One DOF with negative damping ``c = -(mu - 0.25) s``: the growth rate ``(mu - 0.25) s / 2`` has
+    its sign from the declared ``mu`` and its size from ``s = exp(1.5 z)``, ``z`` drawn from the
+    realisation's seed. A regression of the growth rate on the inputs explains little of it (Q2
+    about 0.1); a classifier of the unstable flag explains all of it (onset at mu = 0.25)."""
+    s = np.exp(1.5 * np.random.default_rng(seed).standard_normal())
+    c = -(params["mu"] - 0.25) * s * 20.0
+    return np.eye(1), np.array([[c]]), np.array([[(2 * np.pi * 50.0) ** 2 * params["k22"]]])

@@ -147,6 +147,17 @@ def test_frequency_sensitivities_are_the_surrogates_derivatives(surrogate):
     np.testing.assert_allclose(got[:, 1], exact, rtol=5e-3)
 
 
+def test_frequency_sensitivities_on_a_bound_are_two_sided(surrogate):
+    """At h and R on their bounds the derivative is the polynomial's, not a one-sided half of it."""
+    t = {"E": 1.07, "h": 0.8, "R": 1.1, "dummy": 0.5}
+    got = surrogate.frequency_sensitivities(t, ["h", "R"])
+    m = np.array(ORDERS, float)
+    exact_h = 100.0 * m**2 * np.sqrt(1.07) / 1.1**2 * (1.0 + 0.1 * m * 0.8)
+    exact_r = -2.0 * 100.0 * m**2 * np.sqrt(1.07) * 0.8 / 1.1**3 * (1.0 + 0.05 * m * 0.8)
+    np.testing.assert_allclose(got[:, 0], exact_h, rtol=2e-2)
+    np.testing.assert_allclose(got[:, 1], exact_r, rtol=2e-2)
+
+
 def test_follow_target_keeps_one_branch_where_the_label_count_changes():
     """Two branches f1 = 1000 (1 + 0.1 u1) and f2 = 1300 (1 - 0.05 u2) share a label; at some points
     only one of them carries it, and the k-th-mode rule would jump between them."""

@@ -53,8 +53,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["KINDS", "INDICATOR_OF", "family_training_set", "fit_family_entry", "prefix_study", "make_surrogate",
-           "salib_entry"]
+__all__ = ["KINDS", "INDICATOR_OF", "explained_share", "family_all_realisations", "fit_quietly",
+           "family_training_set", "fit_family_entry", "input_effects", "prefix_study", "make_surrogate", "salib_entry"]
 
 #: Surrogate kinds of :func:`fit_family_entry`.
 KINDS = ("pce", "gp", "classified")
@@ -83,7 +83,7 @@ def family_training_set(study, rows, family: int):
     return X, g["real_part"].to_numpy(float), g["unstable"].to_numpy(bool)
 
 
-def _with_absent(study, rows, family):
+def family_all_realisations(study, rows, family: int):
     """All realisations of ``study``: inputs (n, d), growth rate (``nan`` where ``family`` is absent),
     CEA flag (``False`` where absent)."""
     pos = {rid: i for i, rid in enumerate(study.ids)}
@@ -109,7 +109,9 @@ def make_surrogate(kind: str, marginals, *, seed: int = 0, max_degree: int = 3, 
     raise ValueError(f"surrogate kind must be one of {KINDS}, got {kind!r}")
 
 
-def _fit(model, X, y, unstable):
+def fit_quietly(model, X, y, unstable=None):
+    """``model.fit(X, y)`` (``unstable=`` for the classified kind) with scikit-learn's convergence
+    warnings silenced: one start of the likelihood optimiser is the documented choice here."""
     from sklearn.exceptions import ConvergenceWarning
 
     with warnings.catch_warnings():
@@ -255,9 +257,9 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         return "growth rate constant over the realisations"
     marginals = [spec.parameters[nm] for nm in names]
     if kind == "classified":  # every realisation: the classifier learns absent = stable
-        model = _fit(make_surrogate(kind, marginals, seed=seed), *_with_absent(study, rows, family))
+        model = fit_quietly(make_surrogate(kind, marginals, seed=seed), *family_all_realisations(study, rows, family))
     else:
-        model = _fit(make_surrogate(kind, marginals, seed=seed), X, y, None)
+        model = fit_quietly(make_surrogate(kind, marginals, seed=seed), X, y, None)
     q2, q2_method = _q2(kind, model, X, y, unstable)
     pr = surrogate_probability(model, marginals, threshold=0.0, n_samples=n_mc, seed=seed, n_draws=n_draws,
                                n_draw_points=min(1000, n_mc), confidence=confidence)
@@ -265,13 +267,81 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         pr = presence_scaled(pr, n_train, study.n)
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
     sob = salib_entry(model, marginals, names, groups, seed, sobol_n_base, confidence, kind) if sobol else {}
-    return {"family": int(family), "law": study.law, "kind": kind, "n_train": n_train, "n": study.n,
+    extra = {"explained_share": explained_share(model, marginals, n_mc, seed)} if kind == "classified" else {}
+    if sobol:
+        scale = 1.0 if kind == "classified" else n_train / study.n
+        extra["input_effects"] = input_effects(_probability_of(kind, model, scale), marginals, names, n_mc, seed)
+    return {**extra, "family": int(family), "law": study.law, "kind": kind, "n_train": n_train, "n": study.n,
             "q2_loo": q2, "q2_method": q2_method, "degree": None,
             "p_unstable": float(count_probability(int(unstable.sum()), study.n, confidence=confidence).p[0]),
             "p_unstable_surrogate": float(pr.p[0]),
             "p_ci_surrogate": [float(pr.low[0]), float(pr.high[0])],
             "p_ci_sampling": [float(pr.sampling_low[0]), float(pr.sampling_high[0])],
             "n_mc": int(n_mc), "sobol": sob}
+
+
+def explained_share(model, marginals, n_samples: int = 20000, seed: int = 0) -> float:
+    """Share of the instability indicator's variance that the declared inputs explain,
+    :math:`\\operatorname{Var}[p(X)] / (P (1 - P))` with :math:`p(x) = P[\\text{unstable} \\mid x]`
+    the classifier's probability and :math:`P = E[p(X)]`, over ``n_samples`` fresh inputs.
+
+    The indicator :math:`1[\\text{unstable}]` of a realisation depends on the declared inputs
+    :math:`X` and on randomness that is not an input (i.i.d. roughness drawn from the seed); its
+    variance is :math:`P(1-P)`, of which :math:`\\operatorname{Var}[E[1 \\mid X]] =
+    \\operatorname{Var}[p(X)]` is explained by :math:`X`. The indicator's Sobol index of an input
+    is therefore this share times the Sobol index of :math:`p(x)`; ``1 -`` the share belongs to the
+    randomness that is not an input. ``nan`` where :math:`P` is 0 or 1.
+    """
+    rng = np.random.default_rng(seed)
+    U = rng.random((int(n_samples), len(marginals)))
+    X = np.column_stack([m.ppf(U[:, j]) for j, m in enumerate(marginals)])
+    p = np.asarray(model.probability(X), float).ravel()
+    P = float(p.mean())
+    if not 0.0 < P < 1.0:
+        return float("nan")
+    return float(min(1.0, np.var(p) / (P * (1.0 - P))))
+
+
+def _probability_of(kind: str, model, scale: float):
+    """``x -> P[unstable | x]`` of a fitted surrogate: the classifier's probability, or a regression's
+    indicator :math:`1[\\hat\\sigma(x) > 0]` times the family's presence fraction ``scale``."""
+    if kind == "classified":
+        return model.probability
+    return lambda X: scale * (np.ravel(model.predict(X)) > 0.0)
+
+
+def input_effects(probability, marginals, names, n_samples: int = 20000, seed: int = 0) -> dict:
+    """What moving one input does to the probability of instability, the others kept random.
+
+    For each input, :math:`E[p(X) \\mid X_i \\text{ in its lower third}]` and in its upper third
+    (terciles of its marginal), over ``n_samples`` fresh inputs (the same sample for every input):
+    "family F is unstable in 12 % of brakes with ``mu_c`` in its lower third, 41 % in its upper".
+
+    Parameters
+    ----------
+    probability : callable ``X (n, d) -> p (n,)``
+    marginals : sequence of marginals with ``ppf`` (length d)
+    names : sequence of str (length d)
+    n_samples : int
+    seed : int
+
+    Returns
+    -------
+    dict name -> {"low": P, "high": P, "low_range": [x_lo, x_1/3], "high_range": [x_2/3, x_hi]}
+        Probabilities as fractions; ranges in the input's unit (the 0.5 % and 99.5 % quantiles
+        stand in for unbounded ends).
+    """
+    rng = np.random.default_rng(seed)
+    U = rng.random((int(n_samples), len(marginals)))
+    X = np.column_stack([m.ppf(U[:, j]) for j, m in enumerate(marginals)])
+    p = np.asarray(probability(X), float).ravel()
+    out = {}
+    for j, (nm, m) in enumerate(zip(names, marginals, strict=True)):
+        lo, hi = U[:, j] < 1.0 / 3.0, U[:, j] > 2.0 / 3.0
+        q = [float(m.ppf(v)) for v in (0.005, 1.0 / 3.0, 2.0 / 3.0, 0.995)]
+        out[str(nm)] = {"low": float(p[lo].mean()), "high": float(p[hi].mean()), "low_range": q[:2],
+                        "high_range": q[2:]}
+    return out
 
 
 def _pce_entry(study, rows, spec, family, *, sobol=True, sobol_n_base=2**10, **options):
@@ -288,7 +358,11 @@ def _pce_entry(study, rows, spec, family, *, sobol=True, sobol_n_base=2**10, **o
         groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
         sob["indicator"] = _indicator_indices("pce", res.model, marginals, names, groups, options.get("seed", 0),
                                               sobol_n_base, options.get("confidence", 0.95))
-    return {"family": res.family, "law": res.law, "kind": "pce", "n_train": res.n_train, "n": res.n,
+    extra = {}
+    if sobol:
+        extra["input_effects"] = input_effects(_probability_of("pce", res.model, res.n_train / res.n), marginals,
+                                               names, res.n_mc, options.get("seed", 0))
+    return {**extra, "family": res.family, "law": res.law, "kind": "pce", "n_train": res.n_train, "n": res.n,
             "q2_loo": res.q2_loo, "q2_method": "loo", "degree": res.degree, "p_unstable": res.p_direct,
             "p_unstable_surrogate": res.p_surrogate, "p_ci_surrogate": [res.p_surrogate_lo, res.p_surrogate_hi],
             "n_mc": res.n_mc, "sobol": sob}

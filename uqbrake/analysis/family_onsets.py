@@ -24,7 +24,7 @@ import numpy as np
 from uqbrake.analysis.sweep import onsets, sweep, track_branches
 from uqbrake.modes.mac import mac_matrix
 
-__all__ = ["RealisationOnset", "FamilyOnsets", "family_onsets"]
+__all__ = ["FRICTION_PARAMS", "RealisationOnset", "FamilyOnsets", "family_onsets", "study_onsets"]
 
 
 @dataclass(frozen=True)
@@ -192,3 +192,57 @@ def _family_of(modes, rid, rec, lam, shape) -> tuple:
         return None, None
     hit = modes[(modes["realisation"] == rid) & (modes["mode"] == j)]
     return (None, None) if hit.empty else (int(hit["family"].iloc[0]), int(hit["member"].iloc[0]))
+
+
+#: Friction parameters :func:`study_onsets` sweeps when none is named, first found first.
+FRICTION_PARAMS = ("mu_c", "mu")
+
+
+def study_onsets(analysis, families, *, param: str | None = None, max_realisations: int = 2,
+                 progress=None, **options) -> tuple[dict, list]:
+    """:func:`family_onsets` of ``families`` in every store of a
+    :class:`~uqbrake.analysis.study.StudyAnalysis`, each on its study's oracle.
+
+    Parameters
+    ----------
+    analysis : StudyAnalysis
+    families : sequence of int
+    param : str, optional
+        The swept parameter; default the first of :data:`FRICTION_PARAMS` among the study's inputs.
+    max_realisations : int
+        Unstable realisations per family and law (the first in tracking order); each costs
+        ``n_steps + refine`` oracle runs.
+    progress, **options
+        Of :func:`family_onsets` (``start``, ``n_steps``, ``refine``, ``rel_tol``).
+
+    Returns
+    -------
+    onsets : dict family -> {law: FamilyOnsets}
+    notes : list of str
+        Laws or families skipped, and why.
+    """
+    from uqbrake.oracles import build_oracle
+
+    out: dict = {}
+    notes = []
+    modes = analysis.tracking.modes
+    for st in analysis.studies:
+        spec = analysis.specs.get(st.law)
+        if spec is None:
+            notes.append(f"{st.law}: study spec not available, no onsets")
+            continue
+        name = param or next((p for p in FRICTION_PARAMS if p in st.param_names), None)
+        if name is None or name not in st.param_names:
+            notes.append(f"{st.law}: no uncertain friction parameter among {list(st.param_names)} "
+                         f"(expected one of {list(FRICTION_PARAMS)}, or name one), no onsets")
+            continue
+        oracle = build_oracle(spec)
+        ids = set(st.ids)
+        for fam in (int(f) for f in families):
+            hit = modes[(modes["family"] == fam) & modes["unstable"].astype(bool) & modes["realisation"].isin(ids)]
+            if hit.empty:
+                continue
+            out.setdefault(fam, {})[st.law] = family_onsets(oracle, st, analysis.tracking, fam, name,
+                                                            max_realisations=max_realisations, progress=progress,
+                                                            **options)
+    return out, notes

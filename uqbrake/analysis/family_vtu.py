@@ -14,7 +14,7 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["median_family_rows", "write_family_vtus"]
+__all__ = ["median_family_rows", "store_shape_map", "write_family_vtus"]
 
 
 def median_family_rows(tracking) -> list:
@@ -31,7 +31,31 @@ def median_family_rows(tracking) -> list:
     return out
 
 
-def write_family_vtus(folder, tracking, reals: Mapping, dofmap, *, components=None) -> list:
+def store_shape_map(root, spec=None):
+    """``(dofmap, components)`` the stored shapes of a run store live on: the store's copy of its
+    DOF map (``matrices`` studies with ``dof_map``) with its component sets, else the FE brake's
+    (``fe_brake`` studies, :func:`oracle.dofmap.from_brake_model`, :data:`oracle.dofmap.BRAKE_COMPONENTS`);
+    ``None`` for a store with neither."""
+    from uqbrake.analysis.dof_labels import store_dof_map, store_dof_map_settings
+
+    dm = store_dof_map(root)
+    if dm is not None:
+        settings = store_dof_map_settings(root)
+        return dm, (list(settings.components) if settings is not None else None)
+    if spec is None:
+        from uqbrake.analysis.study import load_store_spec
+
+        spec = load_store_spec(root)
+    if spec is None or spec.oracle.name != "fe_brake":
+        return None
+    from oracle.dofmap import BRAKE_COMPONENTS, from_brake_model
+    from uqbrake.oracles import build_oracle, fe_model
+
+    orc = build_oracle(spec)
+    return from_brake_model(fe_model(orc.model_path, getattr(orc, "level", None))), list(BRAKE_COMPONENTS)
+
+
+def write_family_vtus(folder, tracking, reals: Mapping, dofmap, *, components=None, families=None) -> list:
     """Write ``FOLDER/family_{F}.vtu`` (and its ``.modes.csv``) per unstable family.
 
     Parameters
@@ -44,6 +68,8 @@ def write_family_vtus(folder, tracking, reals: Mapping, dofmap, *, components=No
         The full map of the model (the records' ``observation_dofs`` index its rows).
     components : sequence of str, optional
         Component sets for the ``component`` point data.
+    families : collection of int, optional
+        Only these (default every unstable family).
 
     Returns
     -------
@@ -56,6 +82,8 @@ def write_family_vtus(folder, tracking, reals: Mapping, dofmap, *, components=No
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for fam, rid, mode, freq, real in median_family_rows(tracking):
+        if families is not None and fam not in families:
+            continue
         rec = reals[rid]
         path = folder / f"family_{fam}.vtu"
         write_modes_vtu(path, dofmap, np.asarray(rec.mode_shapes)[:, [mode]], [freq], [real],

@@ -28,6 +28,7 @@ __all__ = [
     "read_study",
     "track_studies",
     "deterministic_baselines",
+    "family_energy_shares",
     "family_labels",
     "fe_rotor_surface",
     "occurrence_summary",
@@ -208,23 +209,24 @@ def fe_rotor_surface(model, observation_dofs=None) -> RotorSurface:
 SHARE_ROUND_OFF = 1e-6
 
 
-def _mean_shares(tracking: TrackingResult, fractions_of, codes: Sequence[str]) -> dict:
-    """Dominant component per family: the mean over the family's rows of each row's energy shares.
-
-    ``fractions_of(realisation id)`` gives the realisation's shares, an array (n_modes, len(codes)),
-    or ``None`` (the realisation is skipped)."""
-    fr = tracking.family_rows()
+def _share_vectors(rows, fractions_of) -> dict:
+    """Mean energy-share vector per family over ``rows`` (``realisation, mode, family``);
+    ``fractions_of(realisation id)`` gives an array (n_modes, n_codes) or ``None`` (skipped)."""
     cache: dict = {}
     fractions: dict = {}
-    for rid, mode, fam in fr[["realisation", "mode", "family"]].itertuples(index=False):
+    for rid, mode, fam in rows[["realisation", "mode", "family"]].itertuples(index=False):
         if rid not in cache:
             cache[rid] = fractions_of(rid)
         frac = cache[rid]
         if frac is not None:
             fractions.setdefault(int(fam), []).append(frac[int(mode)])
+    return {fam: np.mean(v, axis=0) for fam, v in fractions.items()}
+
+
+def _dominant(vectors: dict, codes: Sequence[str]) -> dict:
+    """``{family: (code, share)}`` of the largest mean share."""
     out = {}
-    for fam, rows in fractions.items():
-        mean = np.mean(rows, axis=0)
+    for fam, mean in vectors.items():
         share = float(mean.max())
         if 1.0 < share <= 1.0 + SHARE_ROUND_OFF:  # an oracle's round-off (stores of earlier versions keep it)
             share = 1.0
@@ -232,11 +234,8 @@ def _mean_shares(tracking: TrackingResult, fractions_of, codes: Sequence[str]) -
     return out
 
 
-def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
-    """Dominant component per family from the records' ``energy_fractions`` diagnostics (mean over
-    the family's rows), when the oracle provides them."""
-    codes = list(ENERGY_GROUP_CODES.values())
-
+def _record_fractions(reals: Mapping, codes):
+    """``fractions_of`` from the records' ``energy_fractions`` diagnostics, on ``codes``."""
     def fractions_of(rid):
         diag = getattr(reals.get(rid), "diagnostics", None) or {}
         groups, frac = diag.get("energy_groups"), diag.get("energy_fractions")
@@ -251,12 +250,11 @@ def _energy_codes(tracking: TrackingResult, reals: Mapping) -> dict:
             out[:, codes.index(c)] += frac[:, j]
         return out
 
-    return _mean_shares(tracking, fractions_of, codes)
+    return fractions_of
 
 
-def _shape_codes(tracking: TrackingResult, reals: Mapping, components, mass, codes) -> dict:
-    """Dominant component per family from the records' shapes, per-DOF ``components`` tags and
-    ``mass`` (:func:`uqbrake.modes.labels.energy_fractions`; mean over the family's rows)."""
+def _shape_fractions(reals: Mapping, components, mass, codes):
+    """``fractions_of`` from the records' shapes, per-DOF ``components`` tags and ``mass``."""
     from uqbrake.modes.labels import energy_fractions
 
     def fractions_of(rid):
@@ -265,7 +263,40 @@ def _shape_codes(tracking: TrackingResult, reals: Mapping, components, mass, cod
             return None
         return energy_fractions(X, components, mass=mass, codes=codes)[0]
 
-    return _mean_shares(tracking, fractions_of, list(codes))
+    return fractions_of
+
+
+def family_energy_shares(tracking: TrackingResult, reals: Mapping, *, components=None, mass=None, codes=None,
+                         unstable_only: bool = False) -> tuple[list, dict]:
+    """Mean kinetic-energy share of each component in each family's modes.
+
+    Parameters
+    ----------
+    tracking : TrackingResult
+    reals : mapping realisation id -> record
+    components, mass, codes
+        Per-DOF component tags of the shapes' rows, their mass and the codes (as
+        :func:`family_labels`); without tags, the records' ``energy_fractions`` diagnostics on the
+        FE brake's :data:`~uqbrake.modes.labels.ENERGY_GROUP_CODES`.
+    unstable_only : bool
+        Average over the family's unstable modes only (what squeals, not the family at large).
+
+    Returns
+    -------
+    codes : list of str
+    shares : dict family -> ndarray, shape (len(codes),)
+        Families without shares (no diagnostics, no tags) are absent.
+    """
+    rows = tracking.family_rows()
+    if unstable_only:
+        rows = rows[rows["unstable"].astype(bool)]
+    if components is None:
+        codes = list(ENERGY_GROUP_CODES.values())
+        return codes, _share_vectors(rows, _record_fractions(reals, codes))
+    from uqbrake.modes.labels import COMPONENTS
+
+    codes = list(COMPONENTS) if codes is None else list(codes)
+    return codes, _share_vectors(rows, _shape_fractions(reals, components, mass, codes))
 
 
 def family_labels(tracking: TrackingResult, reals: Mapping | None = None, *, components=None, mass=None,
@@ -281,12 +312,8 @@ def family_labels(tracking: TrackingResult, reals: Mapping | None = None, *, com
     labs = label_shapes(tracking.family_shapes(), components=components, mass=mass, surface=surface,
                         families=range(tracking.n_families), codes=codes)
     if reals is not None:
-        if components is None:
-            shares = _energy_codes(tracking, reals)
-        else:
-            from uqbrake.modes.labels import COMPONENTS
-
-            shares = _shape_codes(tracking, reals, components, mass, list(COMPONENTS) if codes is None else codes)
+        names, vectors = family_energy_shares(tracking, reals, components=components, mass=mass, codes=codes)
+        shares = _dominant(vectors, names)
         labs = [replace(lb, component=shares[lb.family][0], fraction=shares[lb.family][1])
                 if lb.family in shares else lb for lb in labs]
     return {lb.family: lb for lb in labs}

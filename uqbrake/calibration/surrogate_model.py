@@ -191,7 +191,10 @@ class SurrogateCalibrationModel:
     def frequency_sensitivities(self, theta: Mapping[str, float], names) -> np.ndarray:
         """``d f / d theta`` [Hz per unit of each parameter], shape (n_targets, len(names)), rows in the
         frequency order of ``self(theta)``: the expansions' derivatives by central differences in the
-        optimiser coordinates (a polynomial: exact to round-off), one batched evaluation."""
+        optimiser coordinates (a polynomial: exact to round-off), one batched evaluation. A parameter
+        on (or within a step of) a bound of its box gets the one-sided three-point difference from
+        inside the box, second order like the central one (the expansions are evaluated on the box
+        only, so a central step across the bound would see a constant and halve the derivative)."""
         from uqbrake.calibration.model import dtheta_du
 
         t = full_theta(self, theta)
@@ -199,22 +202,33 @@ class SurrogateCalibrationModel:
         specs = {p.name: p for p in self.parameters}
         pos = [self._names.index(n) if n in specs else -1 for n in names]
         h = 1e-5
-        rows = [u0]
+        rows, stencils = [u0], []
         for k in pos:
-            if k >= 0:
-                for sgn in (1.0, -1.0):
-                    u = u0.copy()
-                    u[k] += sgn * h
-                    rows.append(u)
+            if k < 0:
+                stencils.append(None)
+                continue
+            if u0[k] + h > self._hi[k]:
+                steps, weights = (-1.0, -2.0), (-4.0 / 2.0, 1.0 / 2.0)  # (3 f0 - 4 f-1 + f-2) / 2h
+                w0 = 3.0 / 2.0
+            elif u0[k] - h < self._lo[k]:
+                steps, weights = (1.0, 2.0), (4.0 / 2.0, -1.0 / 2.0)  # (-3 f0 + 4 f1 - f2) / 2h
+                w0 = -3.0 / 2.0
+            else:
+                steps, weights, w0 = (1.0, -1.0), (0.5, -0.5), 0.0
+            first = len(rows)
+            for sgn in steps:
+                u = u0.copy()
+                u[k] += sgn * h
+                rows.append(u)
+            stencils.append((first, weights, w0))
         L = self._log_f_at(np.array(rows))
         f0 = np.exp(L[0])
         out = np.zeros((f0.size, len(names)))
-        r = 1
-        for j, (name, k) in enumerate(zip(names, pos, strict=True)):
-            if k < 0:
+        for j, (name, st) in enumerate(zip(names, stencils, strict=True)):
+            if st is None:
                 continue  # not a parameter of the surrogate: no influence
-            dlogf_du = (L[r] - L[r + 1]) / (2.0 * h)
-            r += 2
+            first, weights, w0 = st
+            dlogf_du = (w0 * L[0] + weights[0] * L[first] + weights[1] * L[first + 1]) / h
             out[:, j] = f0 * dlogf_du / dtheta_du(specs[name], t[name])
         return out[np.argsort(f0, kind="stable")]
 

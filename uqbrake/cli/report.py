@@ -63,6 +63,17 @@ def add_report_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the PCE bootstrap and surrogate MC (default 0)")
     p.add_argument("--calibration", default=None, metavar="JSON",
                    help="a 'uqbrake calibrate' JSON report to summarise in the model section")
+    p.add_argument("--surrogate", choices=("auto", "pce", "gp", "classified"), default="auto",
+                   help="surrogate of the why-section: auto (default) keeps the first of pce, gp, classified "
+                        "whose check passes (Q2 >= 0.5; classifier: held-out P inside the direct-MC interval)")
+    p.add_argument("--onsets", type=int, default=0, metavar="N",
+                   help="critical friction and coupling partner of each why-section family from N of its unstable "
+                        "realisations per law, swept in friction on the study's oracle (costs about 24 oracle "
+                        "runs each; default 0: not computed)")
+    p.add_argument("--onset-param", default=None, metavar="NAME",
+                   help="the parameter --onsets sweeps (default mu_c, else mu)")
+    p.add_argument("--no-vtu", dest="vtu", action="store_false",
+                   help="do not write the why-section families' mode shapes as VTU under the report's vtu/")
 
 
 def check_report_args(args) -> None:
@@ -71,7 +82,7 @@ def check_report_args(args) -> None:
         raise CLIError(f"--confidence {args.confidence}: expected a number in (0, 1)")
     if any(not (0 <= t < 1) for t in args.thresholds):
         raise CLIError(f"--thresholds {args.thresholds}: expected numbers in [0, 1)")
-    for name in ("max_rows", "max_surrogates"):
+    for name in ("max_rows", "max_surrogates", "onsets"):
         if getattr(args, name) < 0:
             raise CLIError(f"--{name.replace('_', '-')} {getattr(args, name)}: expected an integer >= 0")
     if args.calibration is not None:
@@ -95,7 +106,8 @@ def report_kwargs(args) -> dict:
             "max_rows": args.max_rows,
             "max_surrogates": args.max_surrogates, "surrogate_options": {"seed": args.seed},
             "analysis_options": {"thresholds": args.thresholds, "confidence": args.confidence},
-            "calibration": args.calibration}
+            "calibration": args.calibration, "surrogate": args.surrogate, "vtu": args.vtu,
+            "onsets": {"max_realisations": args.onsets, "param": args.onset_param} if args.onsets else None}
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

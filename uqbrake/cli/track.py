@@ -122,26 +122,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def _write_vtus(folder, tr, studies, stream) -> None:
     """``--vtu``: family shapes on the first store's DOF map (its copy, else the FE brake's)."""
-    from uqbrake.analysis.dof_labels import store_dof_map, store_dof_map_settings
-    from uqbrake.analysis.family_vtu import write_family_vtus
+    from uqbrake.analysis.family_vtu import store_shape_map, write_family_vtus
 
     root = studies[0].root
-    dm, comps = store_dof_map(root), None
-    if dm is not None:
-        settings = store_dof_map_settings(root)
-        comps = list(settings.components) if settings is not None else None
-    else:
-        from uqbrake.analysis.study import load_store_spec
-
-        spec = load_store_spec(root)
-        if spec is None or spec.oracle.name != "fe_brake":
-            raise CLIError(f"--vtu {folder}: {root} keeps no DOF map (give [oracle] dof_map for matrices "
-                           "studies); expected a store with one or of an fe_brake study")
-        from oracle.dofmap import BRAKE_COMPONENTS, from_brake_model
-        from uqbrake.oracles import build_oracle, fe_model
-
-        orc = build_oracle(spec)
-        dm, comps = from_brake_model(fe_model(orc.model_path, getattr(orc, "level", None))), list(BRAKE_COMPONENTS)
+    found = store_shape_map(root)
+    if found is None:
+        raise CLIError(f"--vtu {folder}: {root} keeps no DOF map (give [oracle] dof_map for matrices "
+                       "studies); expected a store with one or of an fe_brake study")
+    dm, comps = found
     reals = {rid: rec for st in studies for rid, rec in zip(st.ids, st.records, strict=True)}
     paths = write_family_vtus(folder, tr, reals, dm, components=comps)
     print(f"{len(paths)} unstable families' shapes -> {folder}", file=stream)

@@ -162,7 +162,7 @@ def _provenance(analysis: StudyAnalysis, timings: dict) -> dict:
 
 def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None, max_rows: int = 8,
                    max_surrogates: int = 4, surrogate_options: dict | None = None, notes: Sequence[str] = (),
-                   calibration=None) -> ReportContent:
+                   calibration=None, surrogate: str = "auto", onsets=None, vtu_folder=None) -> ReportContent:
     """Compute the report's content and write its figures into ``folder``.
 
     Parameters
@@ -180,7 +180,16 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     notes : sequence of str
     calibration : path, optional
         A ``uqbrake calibrate`` JSON report summarised in the model section.
+    surrogate : {"auto", "pce", "gp", "classified"}
+        The surrogate of the why-section (:mod:`uqbrake.report.why`): ``auto`` keeps the first of
+        PCE, GP, classifier whose check passes.
+    onsets : dict family -> {law: FamilyOnsets}, optional
+        Critical friction and coupling partners computed beforehand (oracle runs).
+    vtu_folder : path, optional
+        Where the table families' mode shapes go as VTU (stores with a DOF map or of the FE brake).
     """
+    from uqbrake.report.why import collect_why
+
     from uqbrake.analysis.family_pce import fit_family_surrogates
 
     folder = Path(folder)
@@ -213,6 +222,12 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     if val is not None:
         figures["validation"] = val
     timings["figures"] = time.perf_counter() - t0
+    why_opts = {k: v for k, v in (surrogate_options or {}).items() if k in ("seed", "n_mc", "max_degree")}
+    why, why_figs, why_t = collect_why(analysis, [r["family"] for r in table[:max_surrogates]], folder,
+                                       surrogate=surrogate, surrogate_options=why_opts, onsets=onsets,
+                                       vtu_folder=vtu_folder)
+    figures.update(why_figs)
+    timings.update(why_t)
     thr = min(summary["thresholds"]) if summary["thresholds"] else float("nan")
     fams = {"n_families": int(analysis.tracking.n_families),
             "n_unstable": sum(1 for f in summary["families"] if any(p > 0 for p in f["p_unstable"].values())),
@@ -227,7 +242,8 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     return ReportContent(title=title, model=model, families=fams, table=table, baselines=base,
                          surrogates=[s.to_dict() for s in fitted], skipped_surrogates=[list(s) for s in skipped],
                          provenance=_provenance(analysis, timings), figures=figures, notes=list(notes),
-                         calibration=None if calibration is None else calibration_summary(calibration))
+                         calibration=None if calibration is None else calibration_summary(calibration),
+                         why=why, surrogate=surrogate)
 
 
 def write_report(content: ReportContent, out) -> ReportFiles:
@@ -241,20 +257,38 @@ def write_report(content: ReportContent, out) -> ReportFiles:
     return ReportFiles(html_p, md_p, js_p, tuple(Path(p) for p in content.figures.values()))
 
 
+def _onsets(analysis, request: dict, max_rows: int, max_surrogates: int):
+    """Onsets of the why-section's families (``request``: ``max_realisations``, ``param``)."""
+    from uqbrake.analysis.family_onsets import study_onsets
+
+    fams = [f["family"] for f in select_report_families(analysis.summary, max_rows=max_rows)][:max_surrogates]
+    return study_onsets(analysis, fams, param=request.get("param"),
+                        max_realisations=int(request.get("max_realisations", 2)))
+
+
 def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, baselines: bool = False,
                  measured_hz=None, title: str | None = None, notes: Sequence[str] = (), max_rows: int = 8,
                  max_surrogates: int = 4, surrogate_options: dict | None = None, analysis_options: dict | None = None,
-                 calibration=None) -> ReportFiles:
+                 calibration=None, surrogate: str = "auto", onsets=None, vtu: bool = True) -> ReportFiles:
     """Analyse the stores and write the report into ``out`` (figures in ``out/figures``).
 
     ``analysis_options`` go to :func:`~uqbrake.analysis.study.analyze_stores` (``thresholds``,
     ``confidence``, ``method``, ``rtol``, ``tol_hz``, ``settings``, ``reference``, ``rotor_mn``);
-    ``calibration`` is a ``uqbrake calibrate`` JSON report to summarise.
+    ``calibration`` is a ``uqbrake calibrate`` JSON report to summarise; ``surrogate``: of
+    :func:`collect_report`; ``onsets``: ``{"max_realisations": N, "param": NAME or None}`` computes
+    the why-section families' critical friction and partners on the studies' oracles
+    (:func:`uqbrake.analysis.family_onsets.study_onsets`), or precomputed onsets as in
+    :func:`collect_report`; ``vtu`` writes the table families' shapes into ``out/vtu``.
     """
     t0 = time.perf_counter()
     analysis = analyze_stores(dirs, laws, baselines=baselines, measured_hz=measured_hz, **(analysis_options or {}))
+    onset_notes = []
+    if isinstance(onsets, dict) and "max_realisations" in onsets:  # a request, not computed onsets
+        onsets, onset_notes = _onsets(analysis, dict(onsets), max_rows, max_surrogates)
+    notes = [*notes, *onset_notes]
     content = collect_report(analysis, Path(out) / "figures", title=title, max_rows=max_rows,
                              max_surrogates=max_surrogates, surrogate_options=surrogate_options, notes=notes,
-                             calibration=calibration)
+                             calibration=calibration, surrogate=surrogate, onsets=onsets,
+                             vtu_folder=Path(out) / "vtu" if vtu else None)
     content.provenance["timings_s"]["report total"] = time.perf_counter() - t0
     return write_report(content, out)

@@ -49,6 +49,10 @@ class ReportContent:
         Sentences shown under the title (e.g. what a demo ran).
     calibration : dict or None
         :func:`uqbrake.report.build.calibration_summary` of a ``uqbrake calibrate`` report.
+    why : list of dict
+        :func:`uqbrake.report.why.collect_why` entries (why each table family squeals, what to change).
+    surrogate : str
+        The why-section's surrogate choice (``auto`` or a kind).
     """
 
     title: str
@@ -62,6 +66,8 @@ class ReportContent:
     figures: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     calibration: dict | None = None
+    why: list = field(default_factory=list)
+    surrogate: str = "auto"
 
     def __post_init__(self):
         missing = [k for k, p in self.figures.items() if not Path(p).is_file()]
@@ -73,7 +79,26 @@ class ReportContent:
         return {"title": self.title, "notes": list(self.notes), "model": self.model, "families": self.families,
                 "table": self.table, "baselines": self.baselines, "surrogates": self.surrogates,
                 "skipped_surrogates": self.skipped_surrogates, "provenance": self.provenance,
-                "figures": {k: str(v) for k, v in self.figures.items()}, "calibration": self.calibration}
+                "figures": {k: str(v) for k, v in self.figures.items()}, "calibration": self.calibration,
+                "surrogate": self.surrogate, "why": _json_why(self.why)}
+
+
+def _json_why(why) -> list:
+    """The why entries with arrays as lists (JSON-ready)."""
+    import numpy as np
+
+    def conv(v):
+        if isinstance(v, dict):
+            return {str(k): conv(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [conv(x) for x in v]
+        if isinstance(v, np.ndarray):
+            return conv(v.tolist())
+        if isinstance(v, (np.floating, np.integer, np.bool_)):
+            return v.item()
+        return v
+
+    return conv(list(why))
 
 
 def format_percent_ci(p, ci) -> str:
@@ -309,6 +334,58 @@ def _html_occurrence(c: ReportContent) -> list:
     return p
 
 
+_WHY_TITLE = "Why each family squeals and what to change"
+
+_WHY_INTRO = ("Per family of the table: its occurrence, growth rates and the energy of its unstable mode "
+              "(from the stores); the surrogate whose own check passes (PCE or GP: leave-one-out Q² ≥ 0.5 "
+              "of the growth rate; classifier of the CEA's unstable flag: held-out probability inside the "
+              "direct-MC interval); the Sobol indices of the instability indicator from that surrogate, "
+              "scaled for the classifier by the share of the indicator's variance the declared inputs "
+              "explain (the rest is randomness that is not an input); and P[unstable] with each input in "
+              "its lower and upper third (the others random).")
+
+
+def _legend_rows(c: ReportContent):
+    from uqbrake.report.why import COMPONENT_LEGEND
+
+    used = {k for e in c.why for k, v in (e["profile"].get("energy_unstable") or {}).items() if v > 0}
+    used |= {str(r["label"]).split(" ")[0] for r in c.table if r.get("label")}
+    return [[k, v] for k, v in COMPONENT_LEGEND.items() if k in used] or [[k, v] for k, v in COMPONENT_LEGEND.items()]
+
+
+_WHY_FIGURES = (("growth_rates", "Growth rate of every realisation (filled: unstable), per law."),
+                ("energy_shares", "Kinetic-energy shares of the unstable modes, per component (legend: codes)."),
+                ("whole_shapes", "The whole brake's shape at its observed nodes (rotor faces, hat, pads, calliper "
+                                 "and bracket), median unstable realisation of each family; colour: component, "
+                                 "marker size: amplitude."),
+                ("surrogate_check", "P[unstable]: direct MC (black, Clopper–Pearson) against the why-section's "
+                                    "surrogate (green: its check passes, red: it fails)."))
+
+
+def _html_why(c: ReportContent) -> list:
+    if not c.why:
+        return []
+    p = [f"<h2>{_WHY_TITLE}</h2>", f"<p class='muted'>{_e(_WHY_INTRO)} Surrogate: {_e(c.surrogate)}.</p>",
+         "<h3>Component codes</h3>", _html_table(["code", "component"], _legend_rows(c))]
+    for key, cap in _WHY_FIGURES:
+        if key in c.figures:
+            p.append(f"<figure>{_img(c.figures[key], key)}<figcaption>{_e(cap)}</figcaption></figure>")
+    for e in c.why:
+        p.append(f"<h3>family {e['family']}{', ' + _e(e['label']) if e['label'] else ''}, "
+                 f"{format_hz(e['freq_hz'])} Hz</h3>")
+        p.append("<ul>" + "".join(f"<li>{_e(t)}</li>" for t in e["sentences"]) + "</ul>")
+        figs = [(k, v) for k, v in c.figures.items() if k.startswith(f"indicator:{e['family']}:")]
+        if figs:
+            p.append("<div class='grid'>")
+            for k, v in figs:
+                p.append(f"<figure>{_img(v, k)}<figcaption>Sobol indices of the instability indicator under "
+                         f"{_e(k.split(':', 2)[2])} (intervals: SALib bootstrap)</figcaption></figure>")
+            p.append("</div>")
+        if e.get("vtu"):
+            p.append(f"<p class='muted'>Mode shape for ParaView: <code>vtu/{_e(e['vtu'])}</code></p>")
+    return p
+
+
 def _html_sensitivity(c: ReportContent) -> list:
     p = ["<h2>Sensitivity (Sobol indices of the growth rate)</h2>"]
     sob = [(k, v) for k, v in c.figures.items() if k.startswith("sobol:")]
@@ -320,7 +397,8 @@ def _html_sensitivity(c: ReportContent) -> list:
                      f"indices of Re λ from the PCE coefficients (bootstrap intervals)</figcaption></figure>")
         p.append("</div>")
     for f, lw, v in _unusable(c):
-        p.append(f"<p>family {_e(f)} under {_e(lw)}: Sobol indices {_e(v)} (see the surrogate validation).</p>")
+        p.append(f"<p>family {_e(f)} under {_e(lw)}: Sobol indices {_e(v)} (see the surrogate validation; "
+                 f"the why-section shows the surrogate that validates).</p>")
     if not sob and not _unusable(c):
         p.append("<p>No surrogate could be fitted (see below).</p>")
     return p
@@ -355,9 +433,10 @@ def _html_provenance(c: ReportContent) -> list:
 
 
 def render_html(c: ReportContent) -> str:
-    """Self-contained HTML page of the report: summary, model, occurrence, sensitivity, surrogate
-    validation and provenance sections, in that order."""
-    p = [*_html_head(c), *_html_model(c), *_html_occurrence(c), *_html_sensitivity(c), *_html_surrogates(c),
+    """Self-contained HTML page of the report: summary, model, occurrence, why each family squeals,
+    growth-rate sensitivity, surrogate validation and provenance sections, in that order."""
+    p = [*_html_head(c), *_html_model(c), *_html_occurrence(c), *_html_why(c), *_html_sensitivity(c),
+         *_html_surrogates(c),
          *_html_provenance(c), "</body></html>"]
     return "\n".join(p)
 
@@ -370,6 +449,24 @@ def _md_table(head, body) -> str:
     lines = ["| " + " | ".join(cell(h) for h in head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in body]
     return "\n".join(lines)
+
+
+def _md_why(c: ReportContent, rel) -> list:
+    """Markdown lines of the why-section (none without entries); ``rel`` makes figure links."""
+    if not c.why:
+        return []
+    out = [f"## {_WHY_TITLE}", "", f"{_WHY_INTRO} Surrogate: {c.surrogate}.", "", "### Component codes", "",
+           _md_table(["code", "component"], _legend_rows(c)), ""]
+    for key, cap in _WHY_FIGURES:
+        if key in c.figures:
+            out += [f"![{key}]({rel(c.figures[key])})", "", f"*{cap}*", ""]
+    for e in c.why:
+        out += [f"### family {e['family']}{', ' + e['label'] if e['label'] else ''}, {format_hz(e['freq_hz'])} Hz",
+                "", *[f"- {t}" for t in e["sentences"]], ""]
+        out += [f"![{k}]({rel(v)})\n" for k, v in c.figures.items() if k.startswith(f"indicator:{e['family']}:")]
+        if e.get("vtu"):
+            out += [f"Mode shape for ParaView: `vtu/{e['vtu']}`", ""]
+    return out
 
 
 def render_markdown(c: ReportContent, base: Path) -> str:
@@ -406,12 +503,14 @@ def render_markdown(c: ReportContent, base: Path) -> str:
         out += ["No family is unstable in any realisation.", ""]
     if "mode_shapes" in c.figures:
         out += [f"![mode shapes]({rel(c.figures['mode_shapes'])})", ""]
+    out += _md_why(c, rel)
     out += ["## Sensitivity (Sobol indices of the growth rate)", ""]
     for k, v in c.figures.items():
         if k.startswith("sobol:"):
             out += [f"![{k}]({rel(v)})", ""]
     for f, lw, v in _unusable(c):
-        out += [f"family {f} under {lw}: Sobol indices {v} (see the surrogate validation).", ""]
+        out += [f"family {f} under {lw}: Sobol indices {v} (see the surrogate validation; the why-section "
+                "shows the surrogate that validates).", ""]
     out += ["## Surrogate validation", ""]
     if c.surrogates:
         out += [_md_table(*_surrogate_rows(c)), ""]
