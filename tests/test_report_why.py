@@ -153,3 +153,47 @@ def test_classifier_holdout_is_seeded_and_splits_every_realisation(stores):
     assert h1["p_direct"] == pytest.approx(np.mean(st.params[:, 0] > 0.25), abs=1e-12)
     with pytest.raises(ValueError, match=r"folds must lie in \[2, 60\]"):
         classifier_holdout(st, rows, a.specs["sign"], fam, folds=1)
+
+
+def test_report_sensitivities_on_hoffmann(tmp_path):
+    """``--sensitivities`` on a Hoffmann store: d sigma / d mu of the family's median unstable
+    realisation equals the CEA's central difference, and the friction change that stabilises it,
+    checked by the oracle, holds."""
+    from pathlib import Path
+
+    from oracle.cea import solve_dense
+    from oracle.lumped import hoffmann_qep
+
+    spec = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
+    store = tmp_path / "h"
+    assert main(["run", str(spec), "--out", str(store), "--n", "40", "--no-progress"]) == 0
+    out = tmp_path / "rep"
+    assert main(["report", str(store), "--out", str(out), "--squeal-lines", "none", "--max-surrogates", "1",
+                 "--sensitivities", "--no-vtu"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    (why,) = rep["why"]
+    ((law, sv),) = why["sensitivities"].items()
+    p = _params_of(store, sv["realisation"])
+    h = 1e-8  # sigma ~ sqrt(mu - mu_crit) near the onset: a small step keeps the curvature out
+
+    def sigma(mu):
+        lam = solve_dense(*hoffmann_qep(mu, **{k: v for k, v in p.items() if k != "mu"})).eigenvalues
+        return lam[np.argmin(np.abs(lam - complex(sv["sigma"], 2 * np.pi * sv["freq_hz"])))].real
+
+    fd = (sigma(p["mu"] + h) - sigma(p["mu"] - h)) / (2 * h)
+    assert sv["dsigma"]["mu"] == pytest.approx(fd, rel=1e-4)
+    assert sv["ranked"][0] in sv["dsigma"]
+    assert "mu" in sv["ranked"] and len(sv["changes"]) == 3  # the three largest per 1 % change
+    for c in sv["changes"]:  # each first-order change, checked by the oracle, stabilises the mode
+        assert c["name"] in sv["ranked"][:3]
+        assert c["delta"] == pytest.approx(-sv["sigma"] / sv["dsigma"][c["name"]], rel=1e-9)
+        assert c["checked_sigma"] <= 0.5 * sv["sigma"]
+    assert any("growth-rate sensitivities at realisation" in t for t in why["sentences"])
+
+
+def _params_of(store, rid):
+    from uqbrake.analysis.occurrence import read_study
+
+    st = read_study(store, rid.split(":")[0])
+    rec = dict(zip(st.ids, st.records, strict=True))[rid]
+    return {k: float(v) for k, v in rec.params.items()}

@@ -22,6 +22,7 @@ speed) [m/s]. Missing ones take the spec's nominal values. Same inputs give the 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Mapping
 
@@ -45,7 +46,8 @@ from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
                            static_cea)
 
-__all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "resolve_parameters"]
+__all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP", "resolve_parameters",
+           "static_reduced_qep"]
 
 #: static-correction blocks of the nominal basis (measured on the coarse mesh: tests/test_fe_static_basis.py)
 NOMINAL_DEPTH = 3
@@ -337,6 +339,111 @@ def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tabl
                      "t_basis_s": t_basis, "t_solve_s": time.perf_counter() - t0},
     )
     return result, X, out
+
+
+@dataclass(frozen=True)
+class ReducedQEP:
+    """One realisation's QEP on the fixed static basis, in real coordinates ``T Z``.
+
+    :math:`(\\lambda^2 M + \\lambda C + K) q = 0` with ``M = I`` (``Z`` orthonormal, :math:`T^TMT = I`);
+    the CEA of ``basis="static"`` solves this problem on the span of the realisation's Ritz modes
+    up to the cut-off (:func:`oracle.fe.static_basis.static_cea`).
+
+    Attributes
+    ----------
+    M, C, K : ndarray, shape (q, q) [kg, N s/m, N/m per unit coordinate]
+    Z : ndarray, shape (N, q)
+        The coordinates: an orthonormal basis of the Ritz span, in static-basis coordinates.
+    eigenvalues : ndarray of complex, shape (k,)
+        In the CEA band, by increasing frequency.
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    Z: np.ndarray
+    eigenvalues: np.ndarray
+
+
+def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = None, roughness=None, *,
+                       align_to: np.ndarray | None = None, fmin: float | None = None,
+                       fmax: float | None = None) -> ReducedQEP:
+    """The realisation's QEP on the model's static basis (:func:`static_basis`), as dense matrices.
+
+    The CEA of ``basis = "static"`` solves this QEP on the span of the realisation's Ritz modes
+    below the cut-off; its eigenvalues are those of :func:`evaluate`, whatever basis of that span
+    the matrices are written in.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    params : mapping, optional
+        SI parameters (:data:`PARAMETERS`); missing ones nominal.
+    roughness : ndarray, shape (n_pairs,) [m], optional
+    align_to : ndarray, shape (N, q), optional
+        Write the QEP in the basis of the realisation's Ritz span closest to these columns (the
+        orthogonal Procrustes rotation of the Ritz modes onto them), e.g. the ``Z`` of a nearby
+        realisation: matrices of nearby parameters are then smooth in the parameters and
+        comparable entry by entry, also across (near-)degenerate doublets, so their differences
+        are the derivatives of the oracle's QEP. Default: the Ritz modes themselves (diagonal
+        stiffness).
+    fmin, fmax : float, optional [Hz]
+        Band of ``eigenvalues`` (default the spec's ``cea.fmin``, ``cea.fmax``); the Ritz cut-off is
+        ``cea.cutoff_factor * fmax``, as in :func:`evaluate`.
+
+    Raises
+    ------
+    ValueError
+        The LuGre law (it refines its modes beyond this QEP), or ``align_to`` whose shape is not
+        (N, q) for this realisation's q Ritz modes (the parameters moved a mode across the cut-off).
+
+    Notes
+    -----
+    The modal damping (``damping.model = "modal_table"``) is :math:`2\\zeta_j\\omega_j` of each Ritz
+    mode; Rayleigh damping :math:`\\alpha I + \\beta K_r`.
+    """
+    s = model.spec
+    fmin = s["cea.fmin"] if fmin is None else float(fmin)
+    fmax = s["cea.fmax"] if fmax is None else float(fmax)
+    fcut = s["cea.cutoff_factor"] * fmax  # as evaluate(): the cut-off follows the band's top
+    mats = realisation_matrices(model, params, roughness)
+    if mats["lugre"] is not None:
+        raise ValueError("static_reduced_qep: the LuGre law refines its modes beyond the reduced QEP; expected the "
+                         "coulomb or velocity law")
+    sb = static_basis(model, fcut, s["cea.shift"])
+    p = mats["params"]
+    k = np.where(mats["contact"].active, mats["contact"].stiffness, 0.0)
+    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k)
+    om2, Zr = sla.eigh(Kr, subset_by_value=(-np.inf, (2 * np.pi * fcut) ** 2))
+    q = Zr.shape[1]
+    w = np.sqrt(np.clip(om2, 0, None))
+    R = np.eye(q)
+    if align_to is not None:
+        Z0 = np.asarray(align_to, float)
+        if Z0.shape != Zr.shape:
+            raise ValueError(f"align_to must have shape {Zr.shape} (the realisation's {q} Ritz modes below "
+                             f"{fcut:.6g} Hz), got {Z0.shape}")
+        U, _, Vt = np.linalg.svd(Zr.T @ Z0)
+        R = U @ Vt
+    Z = Zr @ R
+    P = sb.P
+    ZP = sb.T_P @ Z
+    Kf = sp.csr_matrix(mats["K_f"])[P][:, P]
+    Cf = sp.csr_matrix(mats["C_f"])[P][:, P]
+    K = (R.T * om2[None, :]) @ R + ZP.T @ (Kf @ ZP)
+    C = ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q))
+    dm = s.choice("damping.model")
+    if dm == "modal_table":
+        cm = 2.0 * modal_damping_ratios(w / (2 * np.pi), s.table("damping.table_frequency"),
+                                        s.table("damping.table_ratio")) * w
+        C = C + (R.T * cm[None, :]) @ R
+    elif dm == "rayleigh":
+        C = C + s["damping.rayleigh_alpha"] * np.eye(q) + s["damping.rayleigh_beta"] * ((R.T * om2[None, :]) @ R)
+    M = np.eye(q)
+    lam, _ = dense_eigenpairs(M, C, K)
+    scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
+    lam = lam[band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)]
+    return ReducedQEP(M=M, C=C, K=K, Z=Z, eigenvalues=lam[np.argsort(lam.imag, kind="stable")])
 
 
 def _mass_norm(model: BrakeModel) -> float:

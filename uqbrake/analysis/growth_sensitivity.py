@@ -23,7 +23,8 @@ import numpy as np
 
 from oracle.cea.sensitivity import EigenvalueSensitivity, eigenvalue_derivatives
 
-__all__ = ["matrix_derivatives", "growth_rate_sensitivities", "StabilisingChange", "stabilising_changes"]
+__all__ = ["matrix_derivatives", "growth_rate_sensitivities", "fe_reduced_assembly", "StabilisingChange",
+           "stabilising_changes"]
 
 
 def matrix_derivatives(assemble: Callable, params: Mapping[str, float], names: Sequence[str], *,
@@ -74,6 +75,62 @@ def growth_rate_sensitivities(assemble: Callable, params: Mapping[str, float], l
     M, C, K = assemble(params)
     return eigenvalue_derivatives(M, C, K, lam, None, matrix_derivatives(assemble, params, names, rel_step=rel_step),
                                   rng=rng)
+
+
+def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None):
+    """The FE brake's realisation as an assembly ``params -> (M, C, K)`` of its reduced QEP.
+
+    The modal damping of the FE brake lives in its projection basis, so the eigenvalue derivatives
+    are taken on the reduced QEP the ``basis = "static"`` CEA solves
+    (:func:`oracle.fe.realisation.static_reduced_qep`), written in the fixed coordinates of the
+    realisation at ``params``: the matrices of nearby parameters are then comparable entry by entry.
+    The roughness is the realisation's (drawn from ``seed`` as the oracle draws it) and stays fixed.
+
+    Parameters
+    ----------
+    oracle : :class:`uqbrake.oracles.fe.FEBrakeOracle`
+        With ``basis = "static"`` and the projection method.
+    params : mapping of str to float
+        The study's parameters in its units (as passed to the oracle).
+    seed : optional
+        The realisation's seed.
+
+    Returns
+    -------
+    assemble : callable ``params -> (M, C, K)``
+        Parameters in the study's units.
+    lam : ndarray of complex, shape (k,)
+        The eigenvalues at ``params`` in the oracle's band (equal to the oracle's).
+
+    Raises
+    ------
+    ValueError
+        Another basis or method, or latent roughness parameters (``rough_*``) among the derivatives
+        (the KL field's latents change the contact, not the reduced QEP's coordinates; they may
+        still be held fixed).
+    """
+    from oracle.fe.realisation import static_reduced_qep
+    from uqbrake.oracles.fe import fe_model
+    from uqbrake.oracles.base import si_factor
+
+    if getattr(oracle, "basis", None) != "static" or getattr(oracle, "method", "projection") != "projection":
+        raise ValueError(f"FE sensitivities need the oracle's basis = 'static' and method = 'projection' (the reduced "
+                         f"QEP they differentiate), got basis = {getattr(oracle, 'basis', None)!r}, method = "
+                         f"{getattr(oracle, 'method', None)!r}")
+    model = fe_model(oracle.model_path, oracle.level)
+    heights = oracle.heights(model, params, np.random.default_rng(seed))
+    fmin, fmax = oracle.band[0], oracle.band[1]
+
+    def si(p):
+        return {k: float(v) * si_factor(oracle.units.get(k, "")) for k, v in p.items() if not k.startswith("rough_")}
+
+    red = static_reduced_qep(model, si(params), heights, fmin=fmin, fmax=fmax)
+
+    def assemble(p):
+        r = static_reduced_qep(model, si(p), heights, align_to=red.Z, fmin=fmin, fmax=fmax)
+        return r.M, r.C, r.K
+
+    return assemble, red.eigenvalues
 
 
 @dataclass(frozen=True)

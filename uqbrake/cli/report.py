@@ -72,6 +72,10 @@ def add_report_options(p: argparse.ArgumentParser) -> None:
                         "runs each; default 0: not computed)")
     p.add_argument("--onset-param", default=None, metavar="NAME",
                    help="the parameter --onsets sweeps (default mu_c, else mu)")
+    p.add_argument("--sensitivities", action="store_true",
+                   help="growth-rate sensitivities of each why-section family at its median unstable realisation "
+                        "per law (left/right eigenvectors; matrices studies and the FE brake with basis = static) "
+                        "and the stabilising changes, each checked by one oracle run (default: not computed)")
     p.add_argument("--no-vtu", dest="vtu", action="store_false",
                    help="do not write the why-section families' mode shapes as VTU under the report's vtu/")
 
@@ -107,6 +111,7 @@ def report_kwargs(args) -> dict:
             "max_surrogates": args.max_surrogates, "surrogate_options": {"seed": args.seed},
             "analysis_options": {"thresholds": args.thresholds, "confidence": args.confidence},
             "calibration": args.calibration, "surrogate": args.surrogate, "vtu": args.vtu,
+            "sensitivities": args.sensitivities,
             "onsets": {"max_realisations": args.onsets, "param": args.onset_param} if args.onsets else None}
 
 

@@ -39,14 +39,18 @@ class HoffmannOracle:
     band: tuple = (0.0, None)
     observation_dofs: Any = "all"
 
-    def __call__(self, params: Mapping[str, float], seed=None):
+    def assemble(self, params: Mapping[str, float]):
+        """``(M, C, K)`` of ``params`` (:func:`oracle.lumped.hoffmann_qep`)."""
         from oracle.lumped import hoffmann_qep
 
         p = dict(params)
         mu = p.pop("mu", None)
         if mu is None:
             raise ValueError(f"Hoffmann oracle needs parameter 'mu'; got {sorted(params)}")
-        return dense_cea(*hoffmann_qep(mu, **p), self.band, self.observation_dofs)
+        return hoffmann_qep(mu, **p)
+
+    def __call__(self, params: Mapping[str, float], seed=None):
+        return dense_cea(*self.assemble(params), self.band, self.observation_dofs)
 
 
 @dataclass(frozen=True)

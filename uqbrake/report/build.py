@@ -162,7 +162,8 @@ def _provenance(analysis: StudyAnalysis, timings: dict) -> dict:
 
 def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None, max_rows: int = 8,
                    max_surrogates: int = 4, surrogate_options: dict | None = None, notes: Sequence[str] = (),
-                   calibration=None, surrogate: str = "auto", onsets=None, vtu_folder=None) -> ReportContent:
+                   calibration=None, surrogate: str = "auto", onsets=None, sensitivities=None,
+                   vtu_folder=None) -> ReportContent:
     """Compute the report's content and write its figures into ``folder``.
 
     Parameters
@@ -185,6 +186,8 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
         PCE, GP, classifier whose check passes.
     onsets : dict family -> {law: FamilyOnsets}, optional
         Critical friction and coupling partners computed beforehand (oracle runs).
+    sensitivities : dict family -> {law: dict}, optional
+        :func:`uqbrake.analysis.family_sensitivity.family_sensitivities` computed beforehand.
     vtu_folder : path, optional
         Where the table families' mode shapes go as VTU (stores with a DOF map or of the FE brake).
     """
@@ -225,7 +228,7 @@ def collect_report(analysis: StudyAnalysis, folder, *, title: str | None = None,
     why_opts = {k: v for k, v in (surrogate_options or {}).items() if k in ("seed", "n_mc", "max_degree")}
     why, why_figs, why_t = collect_why(analysis, [r["family"] for r in table[:max_surrogates]], folder,
                                        surrogate=surrogate, surrogate_options=why_opts, onsets=onsets,
-                                       vtu_folder=vtu_folder)
+                                       sensitivities=sensitivities, vtu_folder=vtu_folder)
     figures.update(why_figs)
     timings.update(why_t)
     thr = min(summary["thresholds"]) if summary["thresholds"] else float("nan")
@@ -269,7 +272,8 @@ def _onsets(analysis, request: dict, max_rows: int, max_surrogates: int):
 def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, baselines: bool = False,
                  measured_hz=None, title: str | None = None, notes: Sequence[str] = (), max_rows: int = 8,
                  max_surrogates: int = 4, surrogate_options: dict | None = None, analysis_options: dict | None = None,
-                 calibration=None, surrogate: str = "auto", onsets=None, vtu: bool = True) -> ReportFiles:
+                 calibration=None, surrogate: str = "auto", onsets=None, sensitivities: bool = False,
+                 vtu: bool = True) -> ReportFiles:
     """Analyse the stores and write the report into ``out`` (figures in ``out/figures``).
 
     ``analysis_options`` go to :func:`~uqbrake.analysis.study.analyze_stores` (``thresholds``,
@@ -278,17 +282,27 @@ def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, base
     :func:`collect_report`; ``onsets``: ``{"max_realisations": N, "param": NAME or None}`` computes
     the why-section families' critical friction and partners on the studies' oracles
     (:func:`uqbrake.analysis.family_onsets.study_onsets`), or precomputed onsets as in
-    :func:`collect_report`; ``vtu`` writes the table families' shapes into ``out/vtu``.
+    :func:`collect_report`; ``sensitivities`` computes the why-section families' growth-rate
+    sensitivities and checked stabilising changes on the studies' oracles
+    (:func:`uqbrake.analysis.family_sensitivity.family_sensitivities`); ``vtu`` writes the table
+    families' shapes into ``out/vtu``.
     """
     t0 = time.perf_counter()
     analysis = analyze_stores(dirs, laws, baselines=baselines, measured_hz=measured_hz, **(analysis_options or {}))
     onset_notes = []
     if isinstance(onsets, dict) and "max_realisations" in onsets:  # a request, not computed onsets
         onsets, onset_notes = _onsets(analysis, dict(onsets), max_rows, max_surrogates)
+    sens = None
+    if sensitivities:
+        from uqbrake.analysis.family_sensitivity import family_sensitivities
+
+        fams = [f["family"] for f in select_report_families(analysis.summary, max_rows=max_rows)][:max_surrogates]
+        sens, sens_notes = family_sensitivities(analysis, fams)
+        onset_notes = [*onset_notes, *sens_notes]
     notes = [*notes, *onset_notes]
     content = collect_report(analysis, Path(out) / "figures", title=title, max_rows=max_rows,
                              max_surrogates=max_surrogates, surrogate_options=surrogate_options, notes=notes,
-                             calibration=calibration, surrogate=surrogate, onsets=onsets,
+                             calibration=calibration, surrogate=surrogate, onsets=onsets, sensitivities=sens,
                              vtu_folder=Path(out) / "vtu" if vtu else None)
     content.provenance["timings_s"]["report total"] = time.perf_counter() - t0
     return write_report(content, out)

@@ -11,7 +11,9 @@
 * the growth-rate distribution and the unstable mode's energy shares
   (:mod:`uqbrake.analysis.family_profile`);
 * critical friction and coupling partner when they were computed
-  (:mod:`uqbrake.analysis.family_onsets`, given as ``onsets``).
+  (:mod:`uqbrake.analysis.family_onsets`, given as ``onsets``);
+* growth-rate sensitivities and checked stabilising changes when they were computed
+  (:mod:`uqbrake.analysis.family_sensitivity`, given as ``sensitivities``).
 
 and the figures of :mod:`uqbrake.report.why_figures`, the whole brake's mode shape of each family
 (its median unstable realisation, :func:`uqbrake.analysis.family_vtu.median_family_rows`) and,
@@ -121,6 +123,11 @@ def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
     if ons:
         for lw, o in ons.items():
             out.append(f"{lw}: {o['text']}.")
+    for lw, sv in (fam.get("sensitivities") or {}).items():
+        top = ", ".join(f"{n} {sv['per_percent'][n]:+.3g}" for n in sv["ranked"][:4] if sv["per_percent"][n] != 0)
+        out.append(f"{lw}: growth-rate sensitivities at realisation {sv['realisation']} ({sv['freq_hz']:.5g} Hz, "
+                   f"sigma {sv['sigma']:.3g} 1/s), change of sigma per 1 % increase [1/s]: {top or 'all zero'}.")
+        out += [f"{lw}: {c['text']}." for c in sv["changes"]]
     return out
 
 
@@ -144,7 +151,7 @@ def _shape_entry(analysis, fam, rid, mode, freq, real, shape_map, label):
 
 def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "auto",
                 surrogate_options: Mapping | None = None, onsets: Mapping | None = None,
-                vtu_folder=None) -> tuple[list, dict, dict]:
+                sensitivities: Mapping | None = None, vtu_folder=None) -> tuple[list, dict, dict]:
     """The why-section's content of ``families``, its figures written into ``folder``.
 
     Parameters
@@ -158,6 +165,8 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
         Of :func:`~uqbrake.analysis.surrogate_choice.choose_family_surrogate` (``seed``, ``n_mc``,
         ``folds``, ``max_degree``, ...).
     onsets : dict family -> {law: :class:`~uqbrake.analysis.family_onsets.FamilyOnsets`}, optional
+    sensitivities : dict family -> {law: dict}, optional
+        :func:`uqbrake.analysis.family_sensitivity.family_sensitivities` (computed beforehand: oracle runs).
     vtu_folder : path, optional
         Where each family's VTU goes (none written without it, or without a DOF map).
 
@@ -166,7 +175,8 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     entries : list of dict
         Per family: ``family, label, freq_hz, profile`` (:func:`~uqbrake.analysis.family_profile.family_profiles`),
         ``surrogates`` {law: choice}, ``indicator`` {law: :func:`indicator_indices`}, ``onsets``
-        {law: {``text, critical`` (list), ``partners``}}, ``sentences`` (:func:`why_sentences`), ``vtu``.
+        {law: {``text, critical`` (list), ``partners``}}, ``sensitivities`` {law: dict},
+        ``sentences`` (:func:`why_sentences`), ``vtu``.
     figures : dict name -> PNG path
     timings : dict stage -> seconds
     """
@@ -216,7 +226,8 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
             ons[lw] = {"text": o.text(), "critical": o.critical.tolist(), "param": o.param,
                        "partners": [[None if p is None else list(p), k] for p, k in o.partners()]}
         entry = {"family": fam, "label": label.get(fam, ""), "freq_hz": freq.get(fam), "profile": profiles[fam],
-                 "surrogates": sur, "indicator": ind, "onsets": ons, "vtu": None}
+                 "surrogates": sur, "indicator": ind, "onsets": ons,
+                 "sensitivities": dict((sensitivities or {}).get(fam, {})), "vtu": None}
         entry["sentences"] = why_sentences(entry, laws)
         entries.append(entry)
     timings["why: surrogates and checks"] = time.perf_counter() - t0

@@ -1,0 +1,122 @@
+"""What to change to stabilise a family: growth-rate sensitivities at its median unstable realisation.
+
+For each family and law, the realisation whose frequency is the median of the family's unstable
+ones (:func:`median_unstable_row`) is assembled again (same parameters, same seed, so the same
+roughness) and the derivatives :math:`d\\sigma/dp` of the family's eigenvalue come from left and right
+eigenvectors (:func:`uqbrake.analysis.growth_sensitivity.growth_rate_sensitivities`):
+
+* ``matrices`` studies: the oracle's own assembly of its scaled matrix files;
+* ``fe_brake`` studies with ``basis = "static"``: the reduced QEP the oracle solves
+  (:func:`uqbrake.analysis.growth_sensitivity.fe_reduced_assembly`).
+
+Parameters are ranked by the growth-rate change per 1 % change of each,
+:math:`0.01\\,|p|\\,d\\sigma/dp` [1/s]; the first-order change that brings the mode to zero growth
+rate (:func:`~uqbrake.analysis.growth_sensitivity.stabilising_changes`) is checked by rerunning the
+oracle there, so each statement carries its validity ("the linear step holds" or not).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["family_sensitivities", "median_unstable_row", "realisation_assembly"]
+
+
+def median_unstable_row(tracking, study, family: int):
+    """``(realisation id, mode)`` of ``family``'s median unstable realisation in ``study`` (the one
+    whose frequency is nearest the median of its unstable frequencies), or ``None``."""
+    fr = tracking.family_rows()
+    g = fr[(fr["family"] == family) & fr["unstable"].astype(bool) & fr["realisation"].isin(set(study.ids))]
+    if g.empty:
+        return None
+    f = g["frequency_hz"].to_numpy(float)
+    row = g.iloc[int(np.argmin(np.abs(f - np.median(f))))]
+    return row["realisation"], int(row["mode"])
+
+
+def realisation_assembly(oracle, params, seed):
+    """``(assemble, eigenvalues or None)`` of one realisation, or a string saying why there is none.
+
+    ``assemble(params) -> (M, C, K)``; the eigenvalues are the assembly's own where they differ in
+    representation from the stored ones (the FE brake's reduced QEP)."""
+    from uqbrake.analysis.growth_sensitivity import fe_reduced_assembly
+
+    if hasattr(oracle, "heights") and hasattr(oracle, "model_path"):  # the FE brake
+        try:
+            return fe_reduced_assembly(oracle, params, seed)
+        except ValueError as exc:
+            return str(exc)
+    if callable(getattr(oracle, "assemble", None)):
+        return oracle.assemble, None
+    return (f"the {type(oracle).__name__} oracle exposes no assembly (matrices studies and the FE brake with "
+            "basis = 'static' do)")
+
+
+def family_sensitivities(analysis, families, *, names=None, check: bool = True, max_changes: int = 3,
+                         rel_step: float = 1e-5) -> tuple[dict, list]:
+    """Growth-rate sensitivities and checked stabilising changes of ``families`` (module docstring).
+
+    Parameters
+    ----------
+    analysis : :class:`uqbrake.analysis.study.StudyAnalysis`
+    families : sequence of int
+    names : sequence of str, optional
+        Parameters to differentiate (default every parameter of the realisation but ``rough_*``).
+    check : bool
+        Rerun the oracle at each stabilising change (``max_changes`` per family and law).
+    max_changes : int
+    rel_step : float
+        Relative step of the matrix differences.
+
+    Returns
+    -------
+    out : dict family -> {law: dict}
+        ``realisation, freq_hz, sigma`` [1/s], ``dsigma`` {name: [1/s per unit]}, ``per_percent``
+        {name: [1/s per 1 % of the value]}, ``ranked`` (names, largest ``|per_percent|`` first),
+        ``changes`` (list of ``name, value, delta, relative, checked_sigma, text``).
+    notes : list of str
+    """
+    from uqbrake.analysis.growth_sensitivity import growth_rate_sensitivities, stabilising_changes
+    from uqbrake.oracles import build_oracle
+
+    out: dict = {}
+    notes: list = []
+    for st in analysis.studies:
+        spec = analysis.specs.get(st.law)
+        if spec is None:
+            notes.append(f"{st.law}: study spec not available, no sensitivities")
+            continue
+        oracle = build_oracle(spec)
+        by_id = dict(zip(st.ids, st.records, strict=True))
+        for fam in (int(f) for f in families):
+            hit = median_unstable_row(analysis.tracking, st, fam)
+            if hit is None:
+                continue
+            rid, mode = hit
+            rec = by_id[rid]
+            seed = np.random.SeedSequence(rec.seed_entropy, spawn_key=tuple(rec.spawn_key))
+            params = {k: float(v) for k, v in rec.params.items()}
+            got = realisation_assembly(oracle, params, seed)
+            if isinstance(got, str):
+                notes.append(f"family {fam}, {st.law}: no sensitivities ({got})")
+                continue
+            assemble, lam_all = got
+            lam0 = complex(rec.eigenvalues[mode])
+            lam = lam0 if lam_all is None or not len(lam_all) else complex(lam_all[np.argmin(np.abs(lam_all - lam0))])
+            use = [n for n in (names or params) if not str(n).startswith("rough_") and n in params]
+            sens = growth_rate_sensitivities(assemble, params, [lam], use, rel_step=rel_step)
+            ds = {n: float(sens.dsigma(n)[0]) for n in use}
+            pp = {n: 0.01 * abs(params[n]) * ds[n] for n in use}
+            ranked = sorted(use, key=lambda n: -abs(pp[n]))
+
+            def rerun(p, s=seed, orc=oracle):
+                return orc(p, seed=s)
+
+            chs = stabilising_changes(sens, params, ranked[:max_changes], oracle=rerun if check else None)
+            out.setdefault(fam, {})[st.law] = {
+                "realisation": str(rid), "freq_hz": lam.imag / (2 * np.pi), "sigma": lam.real, "dsigma": ds,
+                "per_percent": pp, "ranked": ranked,
+                "changes": [{"name": c.name, "value": c.value, "delta": c.delta, "relative": c.relative,
+                             "checked_sigma": c.checked_sigma, "text": c.text(spec.units.get(c.name, ""))}
+                            for c in chs]}
+    return out, notes
