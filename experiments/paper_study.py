@@ -118,6 +118,10 @@ def main(argv=None) -> int:
     ap.add_argument("--surrogates", nargs="+", default=["pce", "classified"], help="kinds validated with --mc")
     ap.add_argument("--brake", default=None, help="brake spec TOML in place of oracle/fe/default_brake.toml "
                     "(e.g. the calibrated brake of experiments/table1_geometry.py)")
+    ap.add_argument("--sensitivities", action="store_true",
+                    help="the report's growth-rate sensitivities and checked stabilising changes (oracle runs)")
+    ap.add_argument("--onsets", type=int, default=0, help="the report's critical friction from N unstable "
+                    "realisations per family and law (about 24 oracle runs each; default 0)")
     ap.add_argument("--calibration", default=None, help="calibration report.json the report shows (default: the "
                     "Table 1 calibration of the mesh level)")
     args = ap.parse_args(argv)
@@ -162,7 +166,9 @@ def main(argv=None) -> int:
         calibration = Path(args.calibration) if args.calibration else _level_calibration(args.level)
         res = run_demo(out, DemoPlan(tuple(specs), ("coulomb", "velocity"), None, True, "paper", desc, calibration),
                        workers=args.workers, scheduler=args.scheduler,
-                       report_options={"analysis_options": {"settings": settings}})
+                       report_options={"analysis_options": {"settings": settings},
+                                       "sensitivities": args.sensitivities,
+                                       "onsets": {"max_realisations": args.onsets} if args.onsets else None})
         timings = {k: float(v) for k, v in res.timings.items()}
         report = Path(res.report.html).parent
         dest = results / "report"

@@ -62,3 +62,30 @@ def test_why_figures_from_arrays(tmp_path):
     p = whole_shape_figure([{"title": "family 3", "xyz": xyz, "u": u, "component": ["rotor"] * th.size}], tmp_path)
     assert p.is_file()
     assert whole_shape_figure([], tmp_path) is None
+
+
+def test_energy_shares_of_the_unstable_modes_only():
+    """A family stable in one realisation (all rotor) and unstable in another (half pad): the
+    unstable-only shares are the unstable realisation's, the family's mean is the average."""
+    from oracle.cea.result import CEAResult
+    from oracle.fe.model import ENERGY_GROUPS
+    from uqbrake.analysis.occurrence import family_energy_shares
+    from uqbrake.modes.tracking import track_modes
+
+    X = np.eye(3, dtype=complex)[:, :1]
+    g = list(ENERGY_GROUPS)
+    stable = np.zeros((1, len(g)))
+    stable[0, g.index("rotor_out_of_plane")] = 1.0
+    unstable = np.zeros((1, len(g)))
+    unstable[0, g.index("rotor_out_of_plane")] = 0.5
+    unstable[0, g.index("inner_pad")] = 0.5
+    reals = {"s:0": CEAResult(np.array([-1.0 + 6000j]), X, np.zeros(1), "dense",
+                              diagnostics={"energy_groups": g, "energy_fractions": stable.tolist()}),
+             "s:1": CEAResult(np.array([5.0 + 6000j]), X, np.zeros(1), "dense",
+                              diagnostics={"energy_groups": g, "energy_fractions": unstable.tolist()})}
+    tr = track_modes(reals, reference="s:0")
+    codes, only = family_energy_shares(tr, reals, unstable_only=True)
+    _, mean = family_energy_shares(tr, reals)
+    (fam,) = only
+    assert only[fam][codes.index("R")] == pytest.approx(0.5) and only[fam][codes.index("IP")] == pytest.approx(0.5)
+    assert mean[fam][codes.index("R")] == pytest.approx(0.75)

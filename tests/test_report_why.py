@@ -197,3 +197,26 @@ def _params_of(store, rid):
     st = read_study(store, rid.split(":")[0])
     rec = dict(zip(st.ids, st.records, strict=True))[rid]
     return {k: float(v) for k, v in rec.params.items()}
+
+
+def test_report_onsets_on_hoffmann_equal_the_closed_form(tmp_path):
+    """``--onsets 3``: the critical friction of the Hoffmann family in three of its unstable
+    realisations, against the undamped closed form ((k11 - k22)^2 + 4 k12 k21) / (4 k21 k3)."""
+    from pathlib import Path
+
+    spec = Path(__file__).resolve().parents[1] / "experiments" / "hoffmann_mc.toml"
+    store = tmp_path / "h"
+    assert main(["run", str(spec), "--out", str(store), "--n", "30", "--no-progress"]) == 0
+    out = tmp_path / "rep"
+    assert main(["report", str(store), "--out", str(out), "--squeal-lines", "none", "--max-surrogates", "1",
+                 "--onsets", "3", "--onset-param", "mu", "--no-vtu"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    (why,) = rep["why"]
+    ((law, ons),) = why["onsets"].items()
+    assert ons["param"] == "mu" and len(ons["realisations"]) == 3
+    for r in ons["realisations"]:
+        p = _params_of(store, r["realisation"])
+        closed = ((p["k11"] - p["k22"]) ** 2 + 4 * p["k12"] * p["k21"]) / (4 * p["k21"] * p["k3"])
+        assert r["critical"] == pytest.approx(closed, abs=2e-3)
+        assert r["value"] > r["critical"]
+    assert any(t.startswith(f"{law}: family ") and "unstable from mu = " in t for t in why["sentences"])

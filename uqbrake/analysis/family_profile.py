@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["family_profiles", "growth_rates", "QUANTILES"]
+__all__ = ["family_profiles", "growth_rates", "share_inputs_of", "QUANTILES"]
 
 #: Quantiles of the growth-rate distributions.
 QUANTILES = (0.1, 0.5, 0.9)
@@ -37,6 +37,22 @@ def _quantiles(v) -> dict | None:
             "min": float(v.min())}
 
 
+def share_inputs_of(analysis) -> dict | None:
+    """``components, mass, codes`` of a store with a DOF map (a user's model: the map's component
+    tags, the mass of its matrices), for :func:`family_profiles`; ``None`` where the records'
+    own energy diagnostics apply (the FE brake) or there are no tags."""
+    from uqbrake.analysis.dof_labels import store_dof_map_settings, store_label_inputs
+
+    st = analysis.studies[0]
+    spec = analysis.specs.get(st.law)
+    if (spec is not None and spec.oracle.name == "fe_brake") or store_dof_map_settings(st.root) is None:
+        return None
+    inp = store_label_inputs(st.root, st.records[0].observation_dofs, spec=spec, rotor_mn=False)
+    if inp.components is None:
+        return None
+    return {"components": inp.components, "mass": inp.mass, "codes": inp.codes or None}
+
+
 def family_profiles(analysis, families, *, share_inputs: dict | None = None) -> list:
     """Growth-rate distribution and energy shares of each of ``families``.
 
@@ -46,7 +62,7 @@ def family_profiles(analysis, families, *, share_inputs: dict | None = None) -> 
     families : sequence of int
     share_inputs : dict, optional
         ``components``, ``mass``, ``codes`` of :func:`~uqbrake.analysis.occurrence.family_energy_shares`
-        (a user model's DOF-map tags); default the records' energy diagnostics.
+        (a user model's DOF-map tags, :func:`share_inputs_of`); default the records' energy diagnostics.
 
     Returns
     -------

@@ -180,7 +180,7 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     figures : dict name -> PNG path
     timings : dict stage -> seconds
     """
-    from uqbrake.analysis.family_profile import family_profiles, growth_rates
+    from uqbrake.analysis.family_profile import family_profiles, growth_rates, share_inputs_of
     from uqbrake.analysis.family_vtu import median_family_rows, store_shape_map, write_family_vtus
     from uqbrake.analysis.surrogate_choice import choose_family_surrogate
     from uqbrake.report import why_figures as wf
@@ -195,7 +195,7 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     titles = {f: f"family {f}" + (f", {label[f]}" if label.get(f) else "") + f", {freq.get(f, float('nan')):.0f} Hz"
               for f in families}
     timings: dict = {}
-    profiles = {p["family"]: p for p in family_profiles(analysis, families)}
+    profiles = {p["family"]: p for p in family_profiles(analysis, families, share_inputs=share_inputs_of(analysis))}
     timings["why: profiles"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     entries, figures, checks = [], {}, []
@@ -224,7 +224,10 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
         ons = {}
         for lw, o in (onsets or {}).get(fam, {}).items():
             ons[lw] = {"text": o.text(), "critical": o.critical.tolist(), "param": o.param,
-                       "partners": [[None if p is None else list(p), k] for p, k in o.partners()]}
+                       "partners": [[None if p is None else list(p), k] for p, k in o.partners()],
+                       "realisations": [{"realisation": r.realisation, "value": r.value, "critical": r.critical,
+                                         "partner_family": r.partner_family, "partner_member": r.partner_member}
+                                        for r in o.rows]}
         entry = {"family": fam, "label": label.get(fam, ""), "freq_hz": freq.get(fam), "profile": profiles[fam],
                  "surrogates": sur, "indicator": ind, "onsets": ons,
                  "sensitivities": dict((sensitivities or {}).get(fam, {})), "vtu": None}
@@ -238,7 +241,8 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     for name, path in (("growth_rates", wf.growth_rate_figure(sigma, laws, folder, titles=titles)),
                        ("energy_shares", wf.energy_share_figure(
                            {f: profiles[f]["energy_unstable"] for f in families},
-                           profiles[families[0]]["energy_codes"] if families else [], COMPONENT_LEGEND, folder,
+                           profiles[families[0]]["energy_codes"] if families else [],
+                           {**{c: c for p in profiles.values() for c in p["energy_codes"]}, **COMPONENT_LEGEND}, folder,
                            titles=titles)),
                        ("surrogate_check", wf.surrogate_check_figure(checks, folder))):
         if path is not None:
