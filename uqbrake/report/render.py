@@ -341,8 +341,9 @@ _WHY_INTRO = ("Per family of the table: its occurrence, growth rates and the ene
               "of the growth rate; classifier of the CEA's unstable flag: held-out probability inside the "
               "direct-MC interval); the Sobol indices of the instability indicator from that surrogate, "
               "scaled for the classifier by the share of the indicator's variance the declared inputs "
-              "explain (the rest is randomness that is not an input); and P[unstable] with each input in "
-              "its lower and upper third (the others random).")
+              "explain (the rest is randomness that is not an input), shown where the classifier's held-out "
+              "Brier skill is positive; and P[unstable] with each input in its lower and upper third (the "
+              "others random).")
 
 
 def _legend_rows(c: ReportContent):

@@ -6,7 +6,9 @@
   ``surrogate = "auto"`` by default: PCE, then GP, then the classifier, each with its own check);
 * the Sobol indices of the instability *indicator* from that surrogate, with intervals; for the
   classifier they are scaled by the share of the indicator's variance the declared inputs explain
-  (:func:`uqbrake.analysis.family_fit.explained_share`), the rest shown as "not an input";
+  (:func:`uqbrake.analysis.family_fit.explained_share`), the rest shown as "not an input", and
+  shown only where its held-out Brier skill is positive (:func:`input_skill`: otherwise its
+  dependence on the inputs does not carry over to realisations it has not seen);
 * what moving each input does to P[unstable] (:func:`uqbrake.analysis.family_fit.input_effects`);
 * the growth-rate distribution and the unstable mode's energy shares
   (:mod:`uqbrake.analysis.family_profile`);
@@ -28,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["collect_why", "indicator_indices", "why_sentences", "COMPONENT_LEGEND"]
+__all__ = ["collect_why", "indicator_indices", "input_skill", "why_sentences", "COMPONENT_LEGEND"]
 
 
 def _legend() -> dict:
@@ -61,16 +63,22 @@ def indicator_indices(entry: Mapping) -> dict | None:
     return out
 
 
+def input_skill(choice: Mapping) -> float | None:
+    """Held-out Brier skill of a kept classifier (``None`` for the regressions, whose Q² check
+    already says their inputs explain the growth rate): above 0, its inputs tell which realisations
+    go unstable, and its input ranking is shown."""
+    if choice.get("kind") != "classified":
+        return None
+    c = next((c for c in choice["checks"] if c["kind"] == "classified" and "brier_skill" in c), None)
+    return None if c is None else float(c["brier_skill"])
+
+
 def _pct(v) -> str:
     return f"{100 * v:.0f} %" if v >= 0.1 else f"{100 * v:.1f} %"
 
 
-def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
-    """The family's numbers as sentences ("why" and "what to change"), from :func:`collect_why`'s entry."""
-    from uqbrake.analysis.surrogate_choice import check_text
-
+def _profile_sentences(prof: Mapping, laws: Sequence[str]) -> list:
     out = []
-    prof = fam["profile"]
     occ = ", ".join(f"{prof['laws'][lw]['n_unstable']}/{prof['laws'][lw]['n']} ({lw})" for lw in laws
                     if lw in prof["laws"])
     out.append(f"Unstable in {occ} realisations.")
@@ -86,43 +94,59 @@ def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
         parts = ", ".join(f"{c} {_pct(v)}" for c, v in big)
         names = ", ".join(f"{c} = {COMPONENT_LEGEND.get(c, c)}" for c, _ in big)
         out.append(f"Energy of the unstable mode: {parts} ({names}).")
+    return out
+
+
+def _change_sentence(lw: str, e: Mapping) -> str:
+    ind = indicator_indices(e)
+    eff = e.get("input_effects") or {}
+    if ind is None:
+        return f"{lw}: the instability indicator is constant over the inputs: no input ranking."
+    ranked = sorted(zip(ind["names"], ind["ST"], strict=True), key=lambda kv: -np.nan_to_num(kv[1]))
+    change = []
+    for nm, st in ranked[:3]:
+        if not np.isfinite(st) or st < 0.02 or nm not in eff:
+            continue
+        ef = eff[nm]
+        lo_r, hi_r = ef["low_range"], ef["high_range"]
+        change.append(f"{nm} (total index {st:.2f}): P[unstable] {_pct(ef['low'])} with {nm} in "
+                      f"[{lo_r[0]:.4g}, {lo_r[1]:.4g}], {_pct(ef['high'])} in [{hi_r[0]:.4g}, {hi_r[1]:.4g}]")
+    if change:
+        return f"{lw}: what to change: " + "; ".join(change) + "."
+    return f"{lw}: no declared input has a total index of 0.02 or more on the indicator."
+
+
+def _surrogate_sentences(lw: str, ch: Mapping) -> list:
+    from uqbrake.analysis.surrogate_choice import check_text
+
+    checks = "; ".join(check_text(c["kind"], c) for c in ch["checks"])
+    if ch["kind"] is None:
+        return [f"{lw}: no surrogate passes its check ({checks}); the direct MC occurrence is the estimate "
+                "and no input ranking is given."]
+    e = ch["entry"]
+    out = [f"{lw}: surrogate {ch['kind']} ({checks})."]
+    skill = input_skill(ch)
+    if skill is not None and not skill > 0:
+        return out + [f"{lw}: the classifier predicts held-out realisations no better than their base rate (Brier "
+                      f"skill {skill:.2f}): its probability is the estimate, but it does not tell which inputs "
+                      "decide, so no input ranking is given."]
+    share = e.get("explained_share")
+    if share is not None and np.isfinite(share):
+        out.append(f"{lw}: the declared inputs explain {_pct(share)} of the variance of whether a realisation "
+                   f"is unstable; {_pct(1 - share)} comes from randomness that is not an input (e.g. the "
+                   "lining roughness drawn per realisation).")
+    return out + [_change_sentence(lw, e)]
+
+
+def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
+    """The family's numbers as sentences ("why" and "what to change"), from :func:`collect_why`'s entry."""
+    out = _profile_sentences(fam["profile"], laws)
     for lw in laws:
         ch = fam["surrogates"].get(lw)
-        if ch is None:
-            continue
-        kept = ch["kind"]
-        checks = "; ".join(check_text(c["kind"], c) for c in ch["checks"])
-        if kept is None:
-            out.append(f"{lw}: no surrogate passes its check ({checks}); the direct MC occurrence is the estimate "
-                       "and no input ranking is given.")
-            continue
-        e = ch["entry"]
-        out.append(f"{lw}: surrogate {kept} ({checks}).")
-        share = e.get("explained_share")
-        if share is not None and np.isfinite(share):
-            out.append(f"{lw}: the declared inputs explain {_pct(share)} of the variance of whether a realisation "
-                       f"is unstable; {_pct(1 - share)} comes from randomness that is not an input (e.g. the "
-                       "lining roughness drawn per realisation).")
-        ind = indicator_indices(e)
-        eff = e.get("input_effects") or {}
-        if ind is not None:
-            ranked = sorted(zip(ind["names"], ind["ST"], strict=True), key=lambda kv: -np.nan_to_num(kv[1]))
-            change = []
-            for nm, st in ranked[:3]:
-                if not np.isfinite(st) or st < 0.02 or nm not in eff:
-                    continue
-                ef = eff[nm]
-                lo_r, hi_r = ef["low_range"], ef["high_range"]
-                change.append(f"{nm} (total index {st:.2f}): P[unstable] {_pct(ef['low'])} with {nm} in "
-                              f"[{lo_r[0]:.4g}, {lo_r[1]:.4g}], {_pct(ef['high'])} in [{hi_r[0]:.4g}, {hi_r[1]:.4g}]")
-            if change:
-                out.append(f"{lw}: what to change: " + "; ".join(change) + ".")
-            else:
-                out.append(f"{lw}: no declared input has a total index of 0.02 or more on the indicator.")
-    ons = fam.get("onsets")
-    if ons:
-        for lw, o in ons.items():
-            out.append(f"{lw}: {o['text']}.")
+        if ch is not None:
+            out += _surrogate_sentences(lw, ch)
+    for lw, o in (fam.get("onsets") or {}).items():
+        out.append(f"{lw}: {o['text']}.")
     for lw, sv in (fam.get("sensitivities") or {}).items():
         top = ", ".join(f"{n} {sv['per_percent'][n]:+.3g}" for n in sv["ranked"][:4] if sv["per_percent"][n] != 0)
         out.append(f"{lw}: growth-rate sensitivities at realisation {sv['realisation']} ({sv['freq_hz']:.5g} Hz, "
@@ -210,7 +234,8 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
             e = ch["entry"]
             if e is not None:
                 ii = indicator_indices(e)
-                if ii is not None and ch["kind"] is not None:
+                skill = input_skill(ch)
+                if ii is not None and ch["kind"] is not None and (skill is None or skill > 0):
                     ind[st.law] = ii
                     figures[f"indicator:{fam}:{st.law}"] = wf.indicator_sobol_bars(
                         ii, f"{titles[fam]} ({st.law}): instability indicator, {ch['kind']}", folder,
