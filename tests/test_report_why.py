@@ -220,3 +220,19 @@ def test_report_onsets_on_hoffmann_equal_the_closed_form(tmp_path):
         assert r["critical"] == pytest.approx(closed, abs=2e-3)
         assert r["value"] > r["critical"]
     assert any(t.startswith(f"{law}: family ") and "unstable from mu = " in t for t in why["sentences"])
+
+
+def test_bad_why_options_are_one_line_errors(stores, capsys):
+    _, paths = stores
+    for args, expect in ((["--onsets", "-1"], "--onsets -1: expected an integer >= 0"),
+                         (["--onsets", "1", "--onset-param", "nope"], "onset parameter 'nope' is not an uncertain "
+                                                                       "parameter of sign; its parameters: mu, k22"),
+                         (["--surrogate", "spline"], "invalid choice: 'spline'")):
+        capsys.readouterr()
+        try:
+            rc = main(["report", paths["sign"], "--out", str(paths["sign"]) + "_bad", *args])
+        except SystemExit as exc:  # argument errors leave through the parser
+            rc = exc.code
+        assert rc == 2
+        err = capsys.readouterr().err.strip()
+        assert expect in err and len(err.splitlines()) == 1, err

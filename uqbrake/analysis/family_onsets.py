@@ -231,8 +231,11 @@ def study_onsets(analysis, families, *, param: str | None = None, max_realisatio
         if spec is None:
             notes.append(f"{st.law}: study spec not available, no onsets")
             continue
+        if param is not None and param not in st.param_names:
+            raise ValueError(f"onset parameter {param!r} is not an uncertain parameter of {st.law}; its parameters: "
+                             f"{', '.join(st.param_names)}")
         name = param or next((p for p in FRICTION_PARAMS if p in st.param_names), None)
-        if name is None or name not in st.param_names:
+        if name is None:
             notes.append(f"{st.law}: no uncertain friction parameter among {list(st.param_names)} "
                          f"(expected one of {list(FRICTION_PARAMS)}, or name one), no onsets")
             continue
