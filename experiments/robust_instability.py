@@ -108,7 +108,7 @@ def variant_row(variant: str, root: Path, *, n_top: int = 3, cluster_rtol: float
                 coupled_span: float = 0.05) -> dict:
     """Occurrence of the most frequent families of ``variant`` under both laws (joint tracking)."""
     from uqbrake.analysis.occurrence import store_mac_rows
-    from uqbrake.analysis.study import analyze_stores
+    from uqbrake.analysis.study import analyze_stores, select_report_families
     from uqbrake.modes.tracking import TrackerSettings
     from uqbrake.stats.mc import load_measured_squeal
 
@@ -116,11 +116,11 @@ def variant_row(variant: str, root: Path, *, n_top: int = 3, cluster_rtol: float
     settings = TrackerSettings(cluster_rtol=cluster_rtol, coupled_span_rtol=coupled_span,
                                mac_rows=store_mac_rows(root / variant / "coulomb", "auto"))
     a = analyze_stores([root / variant / lw for lw in LAWS], list(LAWS), settings=settings, measured_hz=lines)
-    fams = sorted(a.summary["families"], key=lambda f: -max(f["p_unstable"].values()))
+    every = select_report_families(a.summary, max_rows=len(a.summary["families"]))  # robust first, then by P
     top = []
-    for f in fams[:n_top]:
-        if max(f["p_unstable"].values()) <= 0:
-            break
+    chosen = sorted(every, key=lambda f: -max(f["p_unstable"].values()))[:n_top]
+    chosen += [f for f in every if f["robust_all"] and f not in chosen]  # every robust family
+    for f in chosen:
         fq = f["freq_hz_median"]
         d = [fq - s for s in lines]
         k = int(min(range(len(d)), key=lambda i: abs(d[i])))
@@ -129,8 +129,7 @@ def variant_row(variant: str, root: Path, *, n_top: int = 3, cluster_rtol: float
                     "robust": bool(f["robust_all"]), "nearest_line_hz": float(lines[k]), "distance_hz": float(d[k])})
     n = dict(a.summary["n_realisations"])
     return {"variant": variant, "what": VARIANTS[variant][0], "n": n, "n_families": int(a.tracking.n_families),
-            "n_unstable_families": sum(1 for f in a.summary["families"] if max(f["p_unstable"].values()) > 0),
-            "n_robust": sum(1 for f in a.summary["families"] if f["robust_all"]), "top": top,
+            "n_unstable_families": len(every), "n_robust": sum(1 for f in every if f["robust_all"]), "top": top,
             "squeal_lines_hz": [float(s) for s in lines]}
 
 
@@ -169,11 +168,13 @@ def readme(doc: dict) -> str:
            "cluster window and coupled span 0.05), so family numbers are each variant's own. Robust = unstable in "
            f"more than 50 % of the realisations under both laws. Dyno squeal lines [Hz]: "
            f"{', '.join(f'{s:.0f}' for s in lines_hz)}.", "",
-           "| variant | families unstable / robust | most frequent families: f [Hz], label, P coulomb / velocity [%], "
-           "distance to the nearest squeal line [Hz] |", "|:--|:-:|:--|"]
+           "| variant | families unstable / robust | the three most frequent families: f [Hz], label, P coulomb / "
+           "velocity [%] (distance to the nearest squeal line [Hz]) | robust families [Hz] (distance) |",
+           "|:--|:-:|:--|:--|"]
     for r in rows:
-        tops = "; ".join(_top_cell(t) for t in r["top"]) or "none unstable"
-        out.append(f"| {r['variant']}: {r['what']} | {r['n_unstable_families']} / {r['n_robust']} | {tops} |")
+        tops = "; ".join(_top_cell(t) for t in r["top"][:3]) or "none unstable"
+        rob = ", ".join(f"{t['freq_hz']:.0f} ({t['distance_hz']:+.0f})" for t in r["top"] if t["robust"]) or "none"
+        out.append(f"| {r['variant']}: {r['what']} | {r['n_unstable_families']} / {r['n_robust']} | {tops} | {rob} |")
     base = next((r for r in rows if r["variant"] == "baseline"), None)
     out += ["", "## Reading", ""]
     if base is not None and base["top"]:
