@@ -183,9 +183,11 @@ def test_report_sensitivities_on_hoffmann(tmp_path):
     fd = (sigma(p["mu"] + h) - sigma(p["mu"] - h)) / (2 * h)
     assert sv["dsigma"]["mu"] == pytest.approx(fd, rel=1e-4)
     assert sv["ranked"][0] in sv["dsigma"]
-    assert "mu" in sv["ranked"] and len(sv["changes"]) == 3  # the three largest per 1 % change
+    assert "mu" in sv["ranked"] and len(sv["changes"]) == 3  # the three smallest relative changes
+    rel = [abs(c["relative"]) for c in sv["changes"]]
+    assert rel == sorted(rel) and rel[-1] <= 0.5
     for c in sv["changes"]:  # each first-order change, checked by the oracle, stabilises the mode
-        assert c["name"] in sv["ranked"][:3]
+        assert c["name"] in sv["ranked"]
         assert c["delta"] == pytest.approx(-sv["sigma"] / sv["dsigma"][c["name"]], rel=1e-9)
         assert c["checked_sigma"] <= 0.5 * sv["sigma"]
     assert any("growth-rate sensitivities at realisation" in t for t in why["sentences"])

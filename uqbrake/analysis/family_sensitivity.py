@@ -53,7 +53,7 @@ def realisation_assembly(oracle, params, seed):
 
 
 def family_sensitivities(analysis, families, *, names=None, check: bool = True, max_changes: int = 3,
-                         rel_step: float = 1e-5) -> tuple[dict, list]:
+                         max_relative: float = 0.5, rel_step: float = 1e-5) -> tuple[dict, list]:
     """Growth-rate sensitivities and checked stabilising changes of ``families`` (module docstring).
 
     Parameters
@@ -65,6 +65,10 @@ def family_sensitivities(analysis, families, *, names=None, check: bool = True, 
     check : bool
         Rerun the oracle at each stabilising change (``max_changes`` per family and law).
     max_changes : int
+        The smallest stabilising changes kept per family and law (relative to each value).
+    max_relative : float
+        Changes beyond this fraction of the parameter's value are dropped (a first-order step
+        that far is no statement about the model).
     rel_step : float
         Relative step of the matrix differences.
 
@@ -112,7 +116,10 @@ def family_sensitivities(analysis, families, *, names=None, check: bool = True, 
             def rerun(p, s=seed, orc=oracle):
                 return orc(p, seed=s)
 
-            chs = stabilising_changes(sens, params, ranked[:max_changes], oracle=rerun if check else None)
+            chs = stabilising_changes(sens, params, ranked, oracle=None, max_relative=max_relative)[:max_changes]
+            if check:
+                chs = stabilising_changes(sens, params, [c.name for c in chs], oracle=rerun,
+                                          max_relative=max_relative)
             out.setdefault(fam, {})[st.law] = {
                 "realisation": str(rid), "freq_hz": lam.imag / (2 * np.pi), "sigma": lam.real, "dsigma": ds,
                 "per_percent": pp, "ranked": ranked,

@@ -190,7 +190,8 @@ def stabilising_changes(sens: EigenvalueSensitivity, params: Mapping[str, float]
     names : sequence of str, optional
         Parameters considered (default all in ``sens``).
     oracle : callable ``params -> CEAResult``, optional
-        Reruns the CEA at each changed value to check the statement.
+        Reruns the CEA at each changed value to check the statement (a change the oracle refuses
+        with ``ValueError``, outside the model's range, stays unchecked).
     max_relative : float, optional
         Drop changes larger than this fraction of the parameter's value.
 
@@ -225,7 +226,10 @@ def stabilising_changes(sens: EigenvalueSensitivity, params: Mapping[str, float]
 def _checked(ch: StabilisingChange, lam0: complex, params, oracle) -> StabilisingChange:
     from dataclasses import replace
 
-    res = oracle({**params, ch.name: ch.value + ch.delta})
+    try:
+        res = oracle({**params, ch.name: ch.value + ch.delta})
+    except ValueError:  # the change leaves the model's range (e.g. a modulus below zero): no check
+        return ch
     lam = np.asarray(res.eigenvalues)
     if not lam.size:
         return ch
