@@ -167,7 +167,11 @@ def test_modal_damping_residuals_from_grams_equal_the_explicit_ones(small):
     np.testing.assert_allclose(out.residuals, be, rtol=1e-3, atol=1e-11)
 
 
-@pytest.mark.parametrize("basis, tol_re, tol_unstable", [("static", 6.0, 0.05), ("static2", 3.0, 0.025)])
+@pytest.mark.parametrize("basis, tol_re, tol_unstable", [
+    ("static", 6.0, 0.05),
+    # its second basis build is the suite's most expensive single test (CI time): run with -m slow
+    pytest.param("static2", 3.0, 0.025, marks=pytest.mark.slow),
+])
 def test_static_basis_agrees_with_the_per_realisation_basis_and_is_deterministic(case, reference, basis, tol_re,
                                                                                  tol_unstable):
     """Same rough realisation as the nominal basis's test: the fixed basis gives the same mode

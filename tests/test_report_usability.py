@@ -40,7 +40,10 @@ def report(tmp_path_factory):
         assert main(["run", str(spec), "--out", str(root / name), "--n", "60", "--no-progress"]) == 0
         stores.append(str(root / name))
     out = root / "rep"
-    assert main(["report", *stores, "--laws", "declared", "noise", "--out", str(out), "--squeal-lines", "none"]) == 0
+    # the growth-rate PCE's usability is the subject here; the why-section's choice of surrogate is
+    # tests/test_report_why.py's
+    assert main(["report", *stores, "--laws", "declared", "noise", "--out", str(out), "--squeal-lines", "none",
+                 "--surrogate", "pce", "--no-vtu"]) == 0
     return out, json.loads((out / "report.json").read_text())
 
 
