@@ -138,7 +138,7 @@ def cmd_table(args) -> int:
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
     rows = [variant_row(v, out) for v in args.variants if (out / v / "coulomb").is_dir()]
-    doc = {"level": args.level, "basis": args.basis, "variants": rows}
+    doc = {"level": args.level, "basis": args.basis, "variants": rows, "note": args.note}
     (results / "robust_instability.json").write_text(json.dumps(doc, indent=2) + "\n")
     (results / "README.md").write_text(readme(doc))
     print(f"{len(rows)} variants -> {results}")
@@ -167,7 +167,8 @@ def readme(doc: dict) -> str:
            "(optimised LHS). Joint tracking of both laws per variant (MAC on the rotor's observation rows, "
            "cluster window and coupled span 0.05), so family numbers are each variant's own. Robust = unstable in "
            f"more than 50 % of the realisations under both laws. Dyno squeal lines [Hz]: "
-           f"{', '.join(f'{s:.0f}' for s in lines_hz)}.", "",
+           f"{', '.join(f'{s:.0f}' for s in lines_hz)}. `specs/VARIANT/` holds the study specs (and the brake "
+           "TOML where it changes) each variant ran." + (f" {doc['note']}" if doc.get("note") else ""), "",
            "| variant | families unstable / robust | the three most frequent families: f [Hz], label, P coulomb / "
            "velocity [%] (distance to the nearest squeal line [Hz]) | robust families [Hz] (distance) |",
            "|:--|:-:|:--|:--|"]
@@ -209,6 +210,7 @@ def main(argv=None) -> int:
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--out", default="runs/robust_instability_coarse")
     ap.add_argument("--results", default="experiments/results/robust_instability_coarse")
+    ap.add_argument("--note", default="", help="table: a sentence for the README (commit, machine load)")
     args = ap.parse_args(argv)
     return cmd_run(args) if args.command == "run" else cmd_table(args)
 

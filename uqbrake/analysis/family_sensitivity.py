@@ -124,6 +124,7 @@ def family_sensitivities(analysis, families, *, names=None, check: bool = True, 
                 "realisation": str(rid), "freq_hz": lam.imag / (2 * np.pi), "sigma": lam.real, "dsigma": ds,
                 "per_percent": pp, "ranked": ranked,
                 "changes": [{"name": c.name, "value": c.value, "delta": c.delta, "relative": c.relative,
-                             "checked_sigma": c.checked_sigma, "text": c.text(spec.units.get(c.name, ""))}
+                             "checked_sigma": c.checked_sigma, "unchecked": c.unchecked,
+                             "text": c.text(spec.units.get(c.name, ""))}
                             for c in chs]}
     return out, notes

@@ -151,6 +151,8 @@ class StabilisingChange:
         :math:`-\\sigma / (d\\sigma/dp)`, in the parameter's unit.
     checked_sigma : float or None [1/s]
         The mode's growth rate from a CEA rerun at ``value + delta`` (None if not checked).
+    unchecked : str
+        Why a check was asked for but not made (the oracle refused the changed value), else "".
     """
 
     mode: int
@@ -161,6 +163,7 @@ class StabilisingChange:
     dsigma: float
     delta: float
     checked_sigma: float | None = None
+    unchecked: str = ""
 
     @property
     def relative(self) -> float:
@@ -168,13 +171,15 @@ class StabilisingChange:
         return self.delta / abs(self.value) if self.value else float("inf")
 
     def text(self, unit: str = "") -> str:
-        u = f" {unit}" if unit else ""
+        u = f" {unit}" if unit and unit not in ("-", "1") else ""
         rel = f" ({100 * self.relative:+.3g} %)" if np.isfinite(self.relative) else ""
         out = (f"to stabilise the {self.freq_hz:.5g} Hz mode (sigma {self.sigma:.4g} 1/s), change {self.name} by "
                f"about {self.delta:+.4g}{u}{rel}")
         if self.checked_sigma is not None:
             holds = "holds" if self.checked_sigma <= 0.5 * self.sigma else "does not hold over that range"
             out += f"; a CEA there gives sigma {self.checked_sigma:.4g} 1/s (the linear step {holds})"
+        elif self.unchecked:
+            out += f" (not checked: {self.unchecked})"
         return out
 
 
@@ -228,8 +233,8 @@ def _checked(ch: StabilisingChange, lam0: complex, params, oracle) -> Stabilisin
 
     try:
         res = oracle({**params, ch.name: ch.value + ch.delta})
-    except ValueError:  # the change leaves the model's range (e.g. a modulus below zero): no check
-        return ch
+    except ValueError as exc:  # the change leaves the model's range (e.g. mu_s below mu_k): no check
+        return replace(ch, unchecked=f"the oracle refuses {ch.name} = {ch.value + ch.delta:.4g}: {exc}")
     lam = np.asarray(res.eigenvalues)
     if not lam.size:
         return ch
