@@ -5,6 +5,28 @@ import numpy as np
 
 from oracle.lumped import hoffmann_qep
 
+#: A study of one of these functions (``fn``) under the name ``name``: 60 LHS realisations of
+#: mu ~ U(0.1, 0.4) and k22 ~ U(1.1, 1.3).
+SPEC = """
+[study]
+name = "{name}"
+seed = 5
+n = 60
+[design]
+method = "lhs"
+[oracle]
+name = "python"
+function = "report_doubles:{fn}"
+[parameters.mu]
+dist = "uniform"
+low = 0.1
+high = 0.4
+[parameters.k22]
+dist = "uniform"
+low = 1.1
+high = 1.3
+"""
+
 
 def declared(params):
     """Damped Hoffmann model at the declared inputs: the growth rate is a smooth function of them."""

@@ -7,27 +7,10 @@ import re
 
 import pytest
 
+from report_doubles import SPEC
+
 from uqbrake.cli import main
 
-SPEC = """
-[study]
-name = "{name}"
-seed = 5
-n = 60
-[design]
-method = "lhs"
-[oracle]
-name = "python"
-function = "report_doubles:{fn}"
-[parameters.mu]
-dist = "uniform"
-low = 0.1
-high = 0.4
-[parameters.k22]
-dist = "uniform"
-low = 1.1
-high = 1.3
-"""
 
 
 @pytest.fixture(scope="module")
