@@ -183,6 +183,7 @@ def main(argv=None) -> int:
                     summary[key] = earlier[key]
             timings.update({k: v for k, v in earlier.get("timings_s", {}).items() if k.endswith("_mc")})
     summary = {**summary, "level": args.level, "basis": args.basis, "n": n, "brake": args.brake,
+               "sensitivities": bool(args.sensitivities), "onsets": int(args.onsets),
                "tracker": {"cluster_rtol": args.cluster_rtol, "coupled_span_rtol": args.coupled_span,
                            "mac_rows": "rotor" if settings.mac_rows is not None else "all"},
                "timings_s": timings, "lhs_computed_now": computed_now}

@@ -40,6 +40,20 @@ def validation_summary(v: dict) -> str:
             + (f"; Q2 from {min(q2):.2f} to {max(q2):.2f}" if q2 else ""))
 
 
+def _why_lines(rep: dict) -> list:
+    """The report's why-section in one sentence: which surrogates passed, the largest explained share."""
+    if not rep.get("why"):
+        return []
+    kept = [ch["kind"] for w in rep["why"] for ch in w["surrogates"].values()]
+    shares = [ch["entry"]["explained_share"] for w in rep["why"] for ch in w["surrogates"].values()
+              if ch["entry"] and ch["entry"].get("explained_share") is not None]
+    counts = ", ".join(f"{k or 'none'} {kept.count(k)}" for k in dict.fromkeys(kept))
+    return ["", f"The report's why-section keeps, per family and law, the surrogate whose own check passes "
+                f"({counts} of {len(kept)}; the classifier's check is held out, 5 folds)"
+            + (f"; by the classifiers, the declared inputs explain at most {100 * max(shares):.0f} % of "
+               "whether a realisation goes unstable" if shares else "") + "."]
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", help="a results folder of experiments/paper_study.py")
@@ -68,7 +82,10 @@ def main(argv=None) -> None:
         "",
         f"    python experiments/paper_study.py --level {summ['level']} --basis {summ['basis']} "
         f"--out {Path(summ['stores'][0]).parent.parent.as_posix()} \\",
-        f"        --results {rel} --workers 2 --n-mc 200000",
+        f"        --results {rel} --workers 2 --n-mc 200000"
+        + (f" --brake {summ['brake']}" if summ.get("brake") else "")
+        + (" --sensitivities" if summ.get("sensitivities") else "")
+        + (f" --onsets {summ['onsets']}" if summ.get("onsets") else ""),
         "",
     ]
     if summ.get("validation"):
@@ -132,6 +149,7 @@ def main(argv=None) -> None:
                           "then no estimator of P. The classifier of the CEA's flag (P = mean of P[unstable | x]) is: "
                           f"see its validation {where} and, with the roughness as a surrogate input (KL field), "
                           "`../kl_roughness_coarse/`.")
+        lines += _why_lines(rep)
         lines.append("")
     if vals:
         lines += ["## Surrogates against direct Monte Carlo", ""]
