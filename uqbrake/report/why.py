@@ -158,8 +158,8 @@ def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
 def _shape_entry(analysis, fam, rid, mode, freq, real, shape_map, label):
     dm, comps = shape_map
     rec = next(r for st in analysis.studies for i, r in zip(st.ids, st.records, strict=True) if i == rid)
-    rows = np.asarray(rec.observation_dofs)
-    sub = dm.subset(rows)
+    obs = rec.observation_dofs
+    sub = dm if obs is None else dm.subset(np.asarray(obs))  # None: the shapes keep every row
     T = sub.translations()
     keep = (T >= 0).any(axis=1)
     x = np.asarray(rec.mode_shapes)[:, int(mode)]
