@@ -299,6 +299,15 @@ def static_basis(model: BrakeModel, fcut: float | None = None, shift_hz: float |
     return bases[key]
 
 
+def _reduced_stiffness_of(model: BrakeModel, sb: StaticBasis, mats: dict) -> np.ndarray:
+    """:math:`T^TKT` of a realisation's matrices (:func:`realisation_matrices`): its lining moduli
+    and closed contact pairs on the static basis."""
+    p = mats["params"]
+    state = mats["contact"]
+    k = np.where(state.active, state.stiffness, 0.0)
+    return reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k)
+
+
 def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh, full_shapes,
                        enrich=ENRICH):
     """Projection CEA on the fixed static basis (:mod:`oracle.fe.static_basis`): no size-n work
@@ -306,10 +315,7 @@ def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tabl
     t0 = time.perf_counter()
     sb = static_basis(model, fcut, shift_hz, enrich=enrich)
     t_basis = time.perf_counter() - t0
-    p = mats["params"]
-    state = mats["contact"]
-    k = np.where(state.active, state.stiffness, 0.0)
-    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k)
+    Kr = _reduced_stiffness_of(model, sb, mats)
     dK = (mats["K"] - sb.K0_sparse).tocsr()
     dK.eliminate_zeros()
     outside = np.setdiff1d(np.flatnonzero(np.diff(dK.indptr)), sb.P)
@@ -411,9 +417,7 @@ def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = N
         raise ValueError("static_reduced_qep: the LuGre law refines its modes beyond the reduced QEP; expected the "
                          "coulomb or velocity law")
     sb = static_basis(model, fcut, s["cea.shift"])
-    p = mats["params"]
-    k = np.where(mats["contact"].active, mats["contact"].stiffness, 0.0)
-    Kr = reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k)
+    Kr = _reduced_stiffness_of(model, sb, mats)
     om2, Zr = sla.eigh(Kr, subset_by_value=(-np.inf, (2 * np.pi * fcut) ** 2))
     q = Zr.shape[1]
     w = np.sqrt(np.clip(om2, 0, None))

@@ -292,9 +292,9 @@ def explained_share(model, marginals, n_samples: int = 20000, seed: int = 0) -> 
     is therefore this share times the Sobol index of :math:`p(x)`; ``1 -`` the share belongs to the
     randomness that is not an input. ``nan`` where :math:`P` is 0 or 1.
     """
-    rng = np.random.default_rng(seed)
-    U = rng.random((int(n_samples), len(marginals)))
-    X = np.column_stack([m.ppf(U[:, j]) for j, m in enumerate(marginals)])
+    from surrogates import InputMap
+
+    X = InputMap(tuple(marginals)).sample(int(n_samples), seed)
     p = np.asarray(model.probability(X), float).ravel()
     P = float(p.mean())
     if not 0.0 < P < 1.0:
@@ -331,9 +331,10 @@ def input_effects(probability, marginals, names, n_samples: int = 20000, seed: i
         Probabilities as fractions; ranges in the input's unit (the 0.5 % and 99.5 % quantiles
         stand in for unbounded ends).
     """
-    rng = np.random.default_rng(seed)
-    U = rng.random((int(n_samples), len(marginals)))
-    X = np.column_stack([m.ppf(U[:, j]) for j, m in enumerate(marginals)])
+    from surrogates import InputMap
+
+    U = np.random.default_rng(seed).random((int(n_samples), len(marginals)))
+    X = InputMap(tuple(marginals)).from_unit(U)
     p = np.asarray(probability(X), float).ravel()
     out = {}
     for j, (nm, m) in enumerate(zip(names, marginals, strict=True)):

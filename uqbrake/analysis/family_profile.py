@@ -18,10 +18,9 @@ __all__ = ["family_profiles", "growth_rates", "share_inputs_of", "QUANTILES"]
 QUANTILES = (0.1, 0.5, 0.9)
 
 
-def growth_rates(tracking, study, family: int) -> tuple[np.ndarray, np.ndarray]:
+def growth_rates(rows, study, family: int) -> tuple[np.ndarray, np.ndarray]:
     """Growth rates [1/s] of ``family`` in ``study``'s realisations where it is present, and the CEA
-    flags, design order; shapes (n_present,)."""
-    rows = tracking.family_rows()
+    flags, design order; shapes (n_present,). ``rows``: the tracking's ``family_rows()``."""
     pos = {rid: i for i, rid in enumerate(study.ids)}
     g = rows[(rows["family"] == family) & rows["realisation"].isin(pos)]
     order = np.argsort([pos[r] for r in g["realisation"]], kind="stable")
@@ -82,7 +81,7 @@ def family_profiles(analysis, families, *, share_inputs: dict | None = None) -> 
     for fam in (int(f) for f in families):
         laws = {}
         for st in analysis.studies:
-            sigma, unstable = growth_rates(analysis.tracking, st, fam)
+            sigma, unstable = growth_rates(rows, st, fam)
             pos = set(st.ids)
             g = rows[(rows["family"] == fam) & rows["realisation"].isin(pos) & rows["unstable"].astype(bool)]
             laws[st.law] = {"n": int(st.n), "n_present": int(sigma.size), "n_unstable": int(unstable.sum()),

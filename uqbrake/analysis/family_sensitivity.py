@@ -1,9 +1,10 @@
 """What to change to stabilise a family: growth-rate sensitivities at its median unstable realisation.
 
 For each family and law, the realisation whose frequency is the median of the family's unstable
-ones (:func:`median_unstable_row`) is assembled again (same parameters, same seed, so the same
-roughness) and the derivatives :math:`d\\sigma/dp` of the family's eigenvalue come from left and right
-eigenvectors (:func:`uqbrake.analysis.growth_sensitivity.growth_rate_sensitivities`):
+ones (:func:`uqbrake.analysis.family_vtu.median_family_rows`) is assembled again (same parameters,
+same seed, so the same roughness) and the derivatives :math:`d\\sigma/dp` of the family's
+eigenvalue come from left and right eigenvectors
+(:func:`uqbrake.analysis.growth_sensitivity.growth_rate_sensitivities`):
 
 * ``matrices`` studies: the oracle's own assembly of its scaled matrix files;
 * ``fe_brake`` studies with ``basis = "static"``: the reduced QEP the oracle solves
@@ -19,19 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["family_sensitivities", "median_unstable_row", "realisation_assembly"]
-
-
-def median_unstable_row(tracking, study, family: int):
-    """``(realisation id, mode)`` of ``family``'s median unstable realisation in ``study`` (the one
-    whose frequency is nearest the median of its unstable frequencies), or ``None``."""
-    fr = tracking.family_rows()
-    g = fr[(fr["family"] == family) & fr["unstable"].astype(bool) & fr["realisation"].isin(set(study.ids))]
-    if g.empty:
-        return None
-    f = g["frequency_hz"].to_numpy(float)
-    row = g.iloc[int(np.argmin(np.abs(f - np.median(f))))]
-    return row["realisation"], int(row["mode"])
+__all__ = ["family_sensitivities", "realisation_assembly"]
 
 
 def realisation_assembly(oracle, params, seed):
@@ -80,11 +69,14 @@ def family_sensitivities(analysis, families, *, names=None, check: bool = True, 
         ``changes`` (list of ``name, value, delta, relative, checked_sigma, text``).
     notes : list of str
     """
+    from uqbrake.analysis.family_vtu import median_family_rows
     from uqbrake.analysis.growth_sensitivity import growth_rate_sensitivities, stabilising_changes
     from uqbrake.oracles import build_oracle
 
     out: dict = {}
     notes: list = []
+    rows = analysis.tracking.family_rows()
+    wanted = {int(f) for f in families}
     for st in analysis.studies:
         spec = analysis.specs.get(st.law)
         if spec is None:
@@ -92,11 +84,9 @@ def family_sensitivities(analysis, families, *, names=None, check: bool = True, 
             continue
         oracle = build_oracle(spec)
         by_id = dict(zip(st.ids, st.records, strict=True))
-        for fam in (int(f) for f in families):
-            hit = median_unstable_row(analysis.tracking, st, fam)
-            if hit is None:
+        for fam, rid, mode, _freq, _real in median_family_rows(analysis.tracking, st.ids, rows):
+            if fam not in wanted:
                 continue
-            rid, mode = hit
             rec = by_id[rid]
             seed = np.random.SeedSequence(rec.seed_entropy, spawn_key=tuple(rec.spawn_key))
             params = {k: float(v) for k, v in rec.params.items()}
@@ -116,10 +106,8 @@ def family_sensitivities(analysis, families, *, names=None, check: bool = True, 
             def rerun(p, s=seed, orc=oracle):
                 return orc(p, seed=s)
 
-            chs = stabilising_changes(sens, params, ranked, oracle=None, max_relative=max_relative)[:max_changes]
-            if check:
-                chs = stabilising_changes(sens, params, [c.name for c in chs], oracle=rerun,
-                                          max_relative=max_relative)
+            chs = stabilising_changes(sens, params, ranked, oracle=rerun if check else None,
+                                      max_relative=max_relative, limit=max_changes)
             out.setdefault(fam, {})[st.law] = {
                 "realisation": str(rid), "freq_hz": lam.imag / (2 * np.pi), "sigma": lam.real, "dsigma": ds,
                 "per_percent": pp, "ranked": ranked,

@@ -17,12 +17,16 @@ import numpy as np
 __all__ = ["median_family_rows", "store_shape_map", "write_family_vtus"]
 
 
-def median_family_rows(tracking) -> list:
+def median_family_rows(tracking, realisations=None, rows=None) -> list:
     """``(family, realisation id, mode, frequency_hz, real_part)`` of each unstable family's median
-    realisation (module docstring), by family."""
-    fr = tracking.family_rows()
+    realisation (module docstring), by family; among ``realisations`` (ids) only, when given.
+    ``rows``: the tracking's :meth:`family_rows`, if already at hand."""
+    fr = tracking.family_rows() if rows is None else rows
+    fr = fr[fr["unstable"].astype(bool)]
+    if realisations is not None:
+        fr = fr[fr["realisation"].isin(set(realisations))]
     out = []
-    for fam, g in fr[fr["unstable"]].groupby("family", sort=True):
+    for fam, g in fr.groupby("family", sort=True):
         f = g["frequency_hz"].to_numpy(float)
         k = int(np.argmin(np.abs(f - np.median(f))))
         row = g.iloc[k]

@@ -184,7 +184,8 @@ class StabilisingChange:
 
 
 def stabilising_changes(sens: EigenvalueSensitivity, params: Mapping[str, float], names: Sequence[str] | None = None,
-                        *, oracle: Callable | None = None, max_relative: float | None = None) -> list:
+                        *, oracle: Callable | None = None, max_relative: float | None = None,
+                        limit: int | None = None) -> list:
     """First-order stabilising change of every parameter for every unstable eigenvalue, smallest first.
 
     Parameters
@@ -199,6 +200,8 @@ def stabilising_changes(sens: EigenvalueSensitivity, params: Mapping[str, float]
         with ``ValueError``, outside the model's range, stays unchecked).
     max_relative : float, optional
         Drop changes larger than this fraction of the parameter's value.
+    limit : int, optional
+        Keep the ``limit`` smallest changes per mode (before checking them).
 
     Returns
     -------
@@ -222,6 +225,7 @@ def stabilising_changes(sens: EigenvalueSensitivity, params: Mapping[str, float]
                 continue
             rows.append(ch)
         rows.sort(key=lambda c: abs(c.relative) if np.isfinite(c.relative) else abs(c.delta))
+        rows = rows[:limit] if limit is not None else rows
         if oracle is not None:
             rows = [_checked(c, lk, params, oracle) for c in rows]
         out += rows

@@ -260,15 +260,6 @@ def write_report(content: ReportContent, out) -> ReportFiles:
     return ReportFiles(html_p, md_p, js_p, tuple(Path(p) for p in content.figures.values()))
 
 
-def _onsets(analysis, request: dict, max_rows: int, max_surrogates: int):
-    """Onsets of the why-section's families (``request``: ``max_realisations``, ``param``)."""
-    from uqbrake.analysis.family_onsets import study_onsets
-
-    fams = [f["family"] for f in select_report_families(analysis.summary, max_rows=max_rows)][:max_surrogates]
-    return study_onsets(analysis, fams, param=request.get("param"),
-                        max_realisations=int(request.get("max_realisations", 2)))
-
-
 def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, baselines: bool = False,
                  measured_hz=None, title: str | None = None, notes: Sequence[str] = (), max_rows: int = 8,
                  max_surrogates: int = 4, surrogate_options: dict | None = None, analysis_options: dict | None = None,
@@ -289,17 +280,21 @@ def build_report(dirs: Sequence, out, *, laws: Sequence[str] | None = None, base
     """
     t0 = time.perf_counter()
     analysis = analyze_stores(dirs, laws, baselines=baselines, measured_hz=measured_hz, **(analysis_options or {}))
-    onset_notes = []
+    # the why-section's families (collect_report picks the same ones)
+    why_fams = [f["family"] for f in select_report_families(analysis.summary, max_rows=max_rows)][:max_surrogates]
+    notes = list(notes)
     if isinstance(onsets, dict) and "max_realisations" in onsets:  # a request, not computed onsets
-        onsets, onset_notes = _onsets(analysis, dict(onsets), max_rows, max_surrogates)
+        from uqbrake.analysis.family_onsets import study_onsets
+
+        onsets, more = study_onsets(analysis, why_fams, param=onsets.get("param"),
+                                    max_realisations=int(onsets.get("max_realisations", 2)))
+        notes += more
     sens = None
     if sensitivities:
         from uqbrake.analysis.family_sensitivity import family_sensitivities
 
-        fams = [f["family"] for f in select_report_families(analysis.summary, max_rows=max_rows)][:max_surrogates]
-        sens, sens_notes = family_sensitivities(analysis, fams)
-        onset_notes = [*onset_notes, *sens_notes]
-    notes = [*notes, *onset_notes]
+        sens, more = family_sensitivities(analysis, why_fams)
+        notes += more
     content = collect_report(analysis, Path(out) / "figures", title=title, max_rows=max_rows,
                              max_surrogates=max_surrogates, surrogate_options=surrogate_options, notes=notes,
                              calibration=calibration, surrogate=surrogate, onsets=onsets, sensitivities=sens,

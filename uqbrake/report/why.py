@@ -27,20 +27,17 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
+
+from uqbrake.modes.labels import COMPONENTS
 
 __all__ = ["collect_why", "indicator_indices", "input_skill", "why_sentences", "COMPONENT_LEGEND"]
 
 
-def _legend() -> dict:
-    from uqbrake.modes.labels import COMPONENTS
-
-    return dict(COMPONENTS)
-
-
 #: Component codes and what each tags (the report's legend).
-COMPONENT_LEGEND = _legend()
+COMPONENT_LEGEND = MappingProxyType(dict(COMPONENTS))
 
 
 def indicator_indices(entry: Mapping) -> dict | None:
@@ -155,9 +152,9 @@ def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
     return out
 
 
-def _shape_entry(analysis, fam, rid, mode, freq, real, shape_map, label):
+def _shape_entry(reals, fam, rid, mode, freq, real, shape_map, label):
     dm, comps = shape_map
-    rec = next(r for st in analysis.studies for i, r in zip(st.ids, st.records, strict=True) if i == rid)
+    rec = reals[rid]
     obs = rec.observation_dofs
     sub = dm if obs is None else dm.subset(np.asarray(obs))  # None: the shapes keep every row
     T = sub.translations()
@@ -241,9 +238,9 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
                         ii, f"{titles[fam]} ({st.law}): instability indicator, {ch['kind']}", folder,
                         f"indicator_{fam}_{st.law}")
                 lo, hi = e["p_ci_surrogate"]
-                direct = next((c for c in ch["checks"] if c["kind"] == "classified" and "p_direct_ci" in c), None)
+                counts = profiles[fam]["laws"][st.law]
                 checks.append({"label": f"{fam} {st.law} ({e['kind']})", "p_direct": e["p_unstable"],
-                               "p_direct_ci": (direct or {}).get("p_direct_ci") or _cp(e["p_unstable"], e["n"]),
+                               "p_direct_ci": _cp(counts["n_unstable"], counts["n"]),
                                "p_surrogate": e["p_unstable_surrogate"], "p_surrogate_ci": [lo, hi],
                                "passes": ch["kind"] is not None})
         ons = {}
@@ -262,7 +259,7 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     t0 = time.perf_counter()
     sigma = {}
     for fam in families:
-        sigma[fam] = {st.law: growth_rates(analysis.tracking, st, fam) for st in analysis.studies}
+        sigma[fam] = {st.law: growth_rates(rows, st, fam) for st in analysis.studies}
     for name, path in (("growth_rates", wf.growth_rate_figure(sigma, laws, folder, titles=titles)),
                        ("energy_shares", wf.energy_share_figure(
                            {f: profiles[f]["energy_unstable"] for f in families},
@@ -278,13 +275,13 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     except (ImportError, ValueError, FileNotFoundError, KeyError):
         shape_map = None
     if shape_map is not None:
-        med = {r[0]: r for r in median_family_rows(analysis.tracking)}
-        shapes = [_shape_entry(analysis, f, *med[f][1:], shape_map, label.get(f, "")) for f in families if f in med]
+        reals = {rid: rec for st in analysis.studies for rid, rec in zip(st.ids, st.records, strict=True)}
+        med = {r[0]: r for r in median_family_rows(analysis.tracking, rows=rows)}
+        shapes = [_shape_entry(reals, f, *med[f][1:], shape_map, label.get(f, "")) for f in families if f in med]
         p = wf.whole_shape_figure(shapes, folder)
         if p is not None:
             figures["whole_shapes"] = p
         if vtu_folder is not None:
-            reals = {rid: rec for st in analysis.studies for rid, rec in zip(st.ids, st.records, strict=True)}
             paths = write_family_vtus(vtu_folder, analysis.tracking, reals, shape_map[0], components=shape_map[1],
                                       families=set(families))
             by_fam = {int(Path(p).stem.split("_")[-1]): p for p in paths}
@@ -295,8 +292,9 @@ def collect_why(analysis, families: Sequence[int], folder, *, surrogate: str = "
     return entries, figures, timings
 
 
-def _cp(p, n) -> list:
+def _cp(k: int, n: int) -> list:
+    """Clopper-Pearson interval of ``k`` unstable in ``n`` realisations (the surrogate check's)."""
     from uqbrake.stats.probability import count_probability
 
-    est = count_probability(int(round(p * n)), int(n), method="clopper-pearson")
+    est = count_probability(int(k), int(n), method="clopper-pearson")
     return [float(est.low[0]), float(est.high[0])]
