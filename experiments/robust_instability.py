@@ -53,6 +53,12 @@ VARIANTS = {
                   '[roughness]\nmodel = "kl"\ncorr_length = 0.03\nn_terms = 8'),)),
     "pressure_0.5MPa": ("brake pressure 0.5 MPa", (), ((_PRESSURE, 'pressure = { value = 0.5, unit = "MPa" }'),)),
     "pressure_2MPa": ("brake pressure 2 MPa", (), ((_PRESSURE, 'pressure = { value = 2.0, unit = "MPa" }'),)),
+    "geometry_calibrated": ("the brake's geometry calibrated against Table 1 (ring radius, cheeks, hat wall)", (), ()),
+}
+
+#: Variants whose brake is not oracle/fe/default_brake.toml.
+BRAKE_SOURCES = {
+    "geometry_calibrated": ROOT / "experiments" / "results" / "calibration_table1_geometry" / "calibrated_brake.toml",
 }
 
 LAWS = ("coulomb", "velocity")
@@ -74,10 +80,10 @@ def variant_specs(variant: str, folder: Path, *, level: str, basis: str, n: dict
     _, brake_subs, spec_subs = VARIANTS[variant]
     folder.mkdir(parents=True, exist_ok=True)
     brake = None
-    if brake_subs:
-        src = ROOT / "oracle" / "fe" / "default_brake.toml"
+    if brake_subs or variant in BRAKE_SOURCES:
+        src = BRAKE_SOURCES.get(variant, ROOT / "oracle" / "fe" / "default_brake.toml")
         brake = folder / "brake.toml"
-        brake.write_text(f"# {variant}: oracle/fe/default_brake.toml with {VARIANTS[variant][0]}\n"
+        brake.write_text(f"# {variant}: {src.relative_to(ROOT).as_posix()} with {VARIANTS[variant][0]}\n"
                          + _sub(src.read_text(), brake_subs, f"{variant} brake"))
     out = []
     for law in LAWS:

@@ -373,7 +373,8 @@ class ReducedQEP:
 
 def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = None, roughness=None, *,
                        align_to: np.ndarray | None = None, fmin: float | None = None,
-                       fmax: float | None = None) -> ReducedQEP:
+                       fmax: float | None = None, design: Mapping[str, float] | None = None,
+                       design_terms: dict | None = None) -> ReducedQEP:
     """The realisation's QEP on the model's static basis (:func:`static_basis`), as dense matrices.
 
     The CEA of ``basis = "static"`` solves this QEP on the span of the realisation's Ritz modes
@@ -396,12 +397,21 @@ def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = N
     fmin, fmax : float, optional [Hz]
         Band of ``eigenvalues`` (default the spec's ``cea.fmin``, ``cea.fmax``); the Ritz cut-off is
         ``cea.cutoff_factor * fmax``, as in :func:`evaluate`.
+    design : mapping of str to float, optional
+        Scales of :data:`oracle.fe.design.DESIGN_PARAMETERS` (missing ones 1): the parts they
+        multiply enter the reduced stiffness and mass (Rayleigh-Ritz on the fixed static basis,
+        the contact state of the realisation held), ``modal_damping`` the damping. With all scales
+        at 1 the QEP is the oracle's.
+    design_terms : dict, optional
+        :func:`oracle.fe.design.reduced_design_terms` on this model's static basis for the names
+        in ``design`` (computed here when not given).
 
     Raises
     ------
     ValueError
         The LuGre law (it refines its modes beyond this QEP), or ``align_to`` whose shape is not
-        (N, q) for this realisation's q Ritz modes (the parameters moved a mode across the cut-off).
+        (N, q) for this realisation's q Ritz modes (the parameters moved a mode across the cut-off),
+        or a design scale that is not positive.
 
     Notes
     -----
@@ -418,7 +428,8 @@ def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = N
                          "coulomb or velocity law")
     sb = static_basis(model, fcut, s["cea.shift"])
     Kr = _reduced_stiffness_of(model, sb, mats)
-    om2, Zr = sla.eigh(Kr, subset_by_value=(-np.inf, (2 * np.pi * fcut) ** 2))
+    Mr, c_scale = _design_terms(model, sb, Kr, design, design_terms)
+    om2, Zr = sla.eigh(Kr, Mr, subset_by_value=(-np.inf, (2 * np.pi * fcut) ** 2))
     q = Zr.shape[1]
     w = np.sqrt(np.clip(om2, 0, None))
     R = np.eye(q)
@@ -427,7 +438,7 @@ def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = N
         if Z0.shape != Zr.shape:
             raise ValueError(f"align_to must have shape {Zr.shape} (the realisation's {q} Ritz modes below "
                              f"{fcut:.6g} Hz), got {Z0.shape}")
-        U, _, Vt = np.linalg.svd(Zr.T @ Z0)
+        U, _, Vt = np.linalg.svd(Zr.T @ (Z0 if Mr is None else Mr @ Z0))
         R = U @ Vt
     Z = Zr @ R
     P = sb.P
@@ -438,16 +449,39 @@ def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = N
     C = ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q))
     dm = s.choice("damping.model")
     if dm == "modal_table":
-        cm = 2.0 * modal_damping_ratios(w / (2 * np.pi), s.table("damping.table_frequency"),
-                                        s.table("damping.table_ratio")) * w
+        cm = 2.0 * c_scale * modal_damping_ratios(w / (2 * np.pi), s.table("damping.table_frequency"),
+                                                  s.table("damping.table_ratio")) * w
         C = C + (R.T * cm[None, :]) @ R
     elif dm == "rayleigh":
-        C = C + s["damping.rayleigh_alpha"] * np.eye(q) + s["damping.rayleigh_beta"] * ((R.T * om2[None, :]) @ R)
+        C = C + c_scale * (s["damping.rayleigh_alpha"] * np.eye(q)
+                           + s["damping.rayleigh_beta"] * ((R.T * om2[None, :]) @ R))
     M = np.eye(q)
     lam, _ = dense_eigenpairs(M, C, K)
     scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
     lam = lam[band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)]
     return ReducedQEP(M=M, C=C, K=K, Z=Z, eigenvalues=lam[np.argsort(lam.imag, kind="stable")])
+
+
+def _design_terms(model: BrakeModel, sb: StaticBasis, Kr: np.ndarray, design, terms):
+    """Add the design scales' stiffness parts to ``Kr`` (in place); the reduced mass (``None``:
+    the identity) and the damping scale."""
+    from oracle.fe.design import reduced_design_terms
+
+    design = {k: float(v) for k, v in (design or {}).items()}
+    bad = {k: v for k, v in design.items() if not v > 0}
+    if bad:
+        raise ValueError(f"design scales must be positive (nominal 1), got {bad}")
+    moved = [k for k, v in design.items() if k != "modal_damping" and v != 1.0]
+    if terms is None or any(k not in terms for k in moved):
+        terms = {**(terms or {}), **reduced_design_terms(model, sb.T, [k for k in moved if k not in (terms or {})])}
+    Mr = None
+    for k in moved:
+        dM, dK = terms[k]
+        if dK is not None:
+            Kr += (design[k] - 1.0) * dK
+        if dM is not None:
+            Mr = (np.eye(Kr.shape[0]) if Mr is None else Mr) + (design[k] - 1.0) * dM
+    return Mr, design.get("modal_damping", 1.0)
 
 
 def _mass_norm(model: BrakeModel) -> float:

@@ -77,7 +77,7 @@ def growth_rate_sensitivities(assemble: Callable, params: Mapping[str, float], l
                                   rng=rng)
 
 
-def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None):
+def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: Sequence[str] = ()):
     """The FE brake's realisation as an assembly ``params -> (M, C, K)`` of its reduced QEP.
 
     The modal damping of the FE brake lives in its projection basis, so the eigenvalue derivatives
@@ -94,11 +94,17 @@ def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None):
         The study's parameters in its units (as passed to the oracle).
     seed : optional
         The realisation's seed.
+    design : sequence of str
+        Design scales (:data:`oracle.fe.design.DESIGN_PARAMETERS`, nominal 1) the assembly also
+        takes: Rayleigh-Ritz on the oracle's static basis with the realisation's contact state held
+        (:func:`oracle.fe.realisation.static_reduced_qep`).
 
     Returns
     -------
-    assemble : callable ``params -> (M, C, K)``
-        Parameters in the study's units.
+    assemble : callable ``(params, aligned=True) -> (M, C, K)``
+        Parameters in the study's units, design scales among them (missing ones 1); ``aligned=False``
+        writes the QEP in its own Ritz modes (for eigenvalues far from ``params``, where a mode may
+        have crossed the cut-off).
     lam : ndarray of complex, shape (k,)
         The eigenvalues at ``params`` in the oracle's band (equal to the oracle's).
 
@@ -124,10 +130,29 @@ def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None):
     def si(p):
         return {k: float(v) * si_factor(oracle.units.get(k, "")) for k, v in p.items() if not k.startswith("rough_")}
 
-    red = static_reduced_qep(model, si(params), heights, fmin=fmin, fmax=fmax)
+    from oracle.fe.design import DESIGN_PARAMETERS, reduced_design_terms
+    from oracle.fe.realisation import static_basis
 
-    def assemble(p):
-        r = static_reduced_qep(model, si(p), heights, align_to=red.Z, fmin=fmin, fmax=fmax)
+    design = [str(d) for d in design]
+    bad = [d for d in design if d not in DESIGN_PARAMETERS]
+    if bad:
+        raise ValueError(f"unknown design parameter(s) {bad}; expected names from {list(DESIGN_PARAMETERS)}")
+    terms = None
+    if design:
+        sb = static_basis(model, model.spec["cea.cutoff_factor"] * fmax, model.spec["cea.shift"])
+        terms = reduced_design_terms(model, sb.T, design)
+
+    def split(p):
+        study = si({k: v for k, v in p.items() if k not in DESIGN_PARAMETERS})
+        return study, {k: float(v) for k, v in p.items() if k in DESIGN_PARAMETERS}
+
+    study0, scales0 = split(params)
+    red = static_reduced_qep(model, study0, heights, fmin=fmin, fmax=fmax, design=scales0, design_terms=terms)
+
+    def assemble(p, aligned=True):
+        study, scales = split(p)
+        r = static_reduced_qep(model, study, heights, align_to=red.Z if aligned else None, fmin=fmin, fmax=fmax,
+                               design=scales, design_terms=terms)
         return r.M, r.C, r.K
 
     return assemble, red.eigenvalues
@@ -153,6 +178,8 @@ class StabilisingChange:
         The mode's growth rate from a CEA rerun at ``value + delta`` (None if not checked).
     unchecked : str
         Why a check was asked for but not made (the oracle refused the changed value), else "".
+    checked_by : str
+        What gave ``checked_sigma`` (in the statement's text).
     """
 
     mode: int
@@ -164,6 +191,7 @@ class StabilisingChange:
     delta: float
     checked_sigma: float | None = None
     unchecked: str = ""
+    checked_by: str = "a CEA"
 
     @property
     def relative(self) -> float:
@@ -177,7 +205,7 @@ class StabilisingChange:
                f"about {self.delta:+.4g}{u}{rel}")
         if self.checked_sigma is not None:
             holds = "holds" if self.checked_sigma <= 0.5 * self.sigma else "does not hold over that range"
-            out += f"; a CEA there gives sigma {self.checked_sigma:.4g} 1/s (the linear step {holds})"
+            out += f"; {self.checked_by} there gives sigma {self.checked_sigma:.4g} 1/s (the linear step {holds})"
         elif self.unchecked:
             out += f" (not checked: {self.unchecked})"
         return out

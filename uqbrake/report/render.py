@@ -354,6 +354,14 @@ def _legend_rows(c: ReportContent):
     return [[k, v] for k, v in COMPONENT_LEGEND.items() if k in used] or [[k, v] for k, v in COMPONENT_LEGEND.items()]
 
 
+def _design_rows(c: ReportContent):
+    """Design scales differentiated in the why-section, with what each scales (none: no table)."""
+    from oracle.fe.design import DESIGN_PARAMETERS
+
+    used = {n for e in c.why for sv in (e.get("sensitivities") or {}).values() for n in sv.get("design_ranked", ())}
+    return [[k, f"scale (nominal 1) of {v}"] for k, v in DESIGN_PARAMETERS.items() if k in used]
+
+
 _WHY_FIGURES = (("growth_rates", "Growth rate of every realisation (filled: unstable), per law."),
                 ("energy_shares", "Kinetic-energy shares of the unstable modes, per component (legend: codes)."),
                 ("whole_shapes", "The whole brake's shape at its observed nodes (rotor faces, hat, pads, calliper "
@@ -368,6 +376,8 @@ def _html_why(c: ReportContent) -> list:
         return []
     p = [f"<h2>{_WHY_TITLE}</h2>", f"<p class='muted'>{_e(_WHY_INTRO)} Surrogate: {_e(c.surrogate)}.</p>",
          "<h3>Component codes</h3>", _html_table(["code", "component"], _legend_rows(c))]
+    if _design_rows(c):
+        p += ["<h3>Design parameters</h3>", _html_table(["name", "what it scales"], _design_rows(c))]
     for key, cap in _WHY_FIGURES:
         if key in c.figures:
             p.append(f"<figure>{_img(c.figures[key], key)}<figcaption>{_e(cap)}</figcaption></figure>")
@@ -458,6 +468,8 @@ def _md_why(c: ReportContent, rel) -> list:
         return []
     out = [f"## {_WHY_TITLE}", "", f"{_WHY_INTRO} Surrogate: {c.surrogate}.", "", "### Component codes", "",
            _md_table(["code", "component"], _legend_rows(c)), ""]
+    if _design_rows(c):
+        out += ["### Design parameters", "", _md_table(["name", "what it scales"], _design_rows(c)), ""]
     for key, cap in _WHY_FIGURES:
         if key in c.figures:
             out += [f"![{key}]({rel(c.figures[key])})", "", f"*{cap}*", ""]

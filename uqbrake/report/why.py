@@ -148,6 +148,10 @@ def why_sentences(fam: Mapping, laws: Sequence[str]) -> list:
         top = ", ".join(f"{n} {sv['per_percent'][n]:+.3g}" for n in sv["ranked"][:4] if sv["per_percent"][n] != 0)
         out.append(f"{lw}: growth-rate sensitivities at realisation {sv['realisation']} ({sv['freq_hz']:.5g} Hz, "
                    f"sigma {sv['sigma']:.3g} 1/s), change of sigma per 1 % increase [1/s]: {top or 'all zero'}.")
+        design = [n for n in sv.get("design_ranked", ())[:4] if sv["per_percent"][n] != 0]
+        if design:
+            out.append(f"{lw}: per 1 % more of the brake's design (scales no study samples) [1/s]: "
+                       + ", ".join(f"{n} {sv['per_percent'][n]:+.3g}" for n in design) + ".")
         out += [f"{lw}: {c['text']}." for c in sv["changes"]]
     return out
 
