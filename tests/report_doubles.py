@@ -49,3 +49,12 @@ def sign_declared(params, seed=None):
     s = np.exp(1.5 * np.random.default_rng(seed).standard_normal())
     c = -(params["mu"] - 0.25) * s * 20.0
     return np.eye(1), np.array([[c]]), np.array([[(2 * np.pi * 50.0) ** 2 * params["k22"]]])
+
+
+def velocity_hoffmann(params):
+    """Hoffmann's undamped model with the kinetic level of a velocity law as its friction:
+    ``mu = mu_k`` (``mu_s >= mu_k`` carried along, as the FE brake's law takes both). Scaling both
+    by ``kappa`` goes unstable at ``kappa mu_k`` = the closed-form onset."""
+    if params["mu_s"] < params["mu_k"]:
+        raise ValueError(f"mu_s = {params['mu_s']} below mu_k = {params['mu_k']}")
+    return hoffmann_qep(params["mu_k"], k22=params["k22"])

@@ -68,3 +68,33 @@ def test_the_sweep_verb_reports_a_familys_onsets_from_its_store(hoffmann_store, 
     assert main(["sweep", str(store.parent / "h.toml"), "--family", "0", "--param", "mu", "--from", "0", "--to", "1",
                  "--json", str(out)]) == 2
     assert "--store and --family go together" in capsys.readouterr().err
+
+
+def test_the_velocity_laws_friction_level_is_swept_to_its_closed_form_onset(tmp_path):
+    """No coefficient of the velocity law starts at 0: ``friction_scale`` scales mu_s and mu_k
+    together, and its critical value times the sampled mu_k is Hoffmann's closed-form onset."""
+    from uqbrake.analysis.family_onsets import FRICTION_SCALE, study_onsets
+    from uqbrake.analysis.study import analyze_stores
+    from uqbrake.cli import main
+
+    spec = tmp_path / "v.toml"
+    spec.write_text('[study]\nname = "v"\nseed = 4\nn = 16\n[design]\nmethod = "mc"\n[oracle]\nname = "python"\n'
+                    'function = "report_doubles:velocity_hoffmann"\n'
+                    '[parameters.mu_s]\ndist = "uniform"\nlow = 0.45\nhigh = 0.5\n'
+                    '[parameters.mu_k]\ndist = "uniform"\nlow = 0.2\nhigh = 0.4\n'
+                    '[parameters.k22]\ndist = "uniform"\nlow = 1.1\nhigh = 1.3\n'
+                    '[output]\nobservation_dofs = "all"\nmode_shapes = true\n')
+    store = tmp_path / "store"
+    assert main(["run", str(spec), "--out", str(store), "--no-progress"]) == 0
+    a = analyze_stores([store], ["v"])
+    modes = a.tracking.modes
+    fam = int(modes[modes["unstable"].astype(bool)]["family"].mode().iloc[0])
+    out, notes = study_onsets(a, [fam], max_realisations=3, n_steps=11, refine=40)
+    res = out[fam]["v"]
+    assert res.param == FRICTION_SCALE and len(res.rows) == 3 and not notes
+    by_id = {rid: rec for st in a.studies for rid, rec in zip(st.ids, st.records, strict=True)}
+    for r in res.rows:
+        p = by_id[r.realisation].params
+        assert r.value == 1.0
+        assert r.critical * p["mu_k"] == pytest.approx(hoffmann_onset_undamped(k22=p["k22"]), abs=1e-6)
+    assert f"unstable from {FRICTION_SCALE} = " in res.text()

@@ -11,6 +11,11 @@ mode of the stored realisation it matches, so the partner is named as a tracked 
 The result is the distribution of the critical friction over the family's unstable realisations
 and how often each partner family appears: "family 48 (4.4 kHz) goes unstable at mu = 0.31
 (median; 0.27-0.36) by coupling with family 47 in 11 of 12 realisations".
+
+The velocity-dependent law has no single coefficient to sweep from 0: its friction *level* is
+swept instead, ``friction_scale`` (:data:`FRICTION_SCALE`) from 0 to 1 multiplying ``mu_s`` and
+``mu_k`` together (the curve's shape, and with it the negative slope's share, kept). Its critical
+value times the sampled ``mu_k`` is the kinetic friction at which the family goes unstable.
 """
 
 from __future__ import annotations
@@ -24,7 +29,22 @@ import numpy as np
 from uqbrake.analysis.sweep import onsets, sweep, track_branches
 from uqbrake.modes.mac import mac_matrix
 
-__all__ = ["FRICTION_PARAMS", "RealisationOnset", "FamilyOnsets", "family_onsets", "study_onsets"]
+__all__ = ["FRICTION_PARAMS", "FRICTION_SCALE", "SCALED_FRICTION", "RealisationOnset", "FamilyOnsets", "family_onsets",
+           "study_onsets"]
+
+#: The pseudo-parameter that scales the velocity law's coefficients together (nominal 1).
+FRICTION_SCALE = "friction_scale"
+#: The coefficients :data:`FRICTION_SCALE` multiplies.
+SCALED_FRICTION = ("mu_s", "mu_k")
+
+
+def _scaled_friction(oracle: Callable, names) -> Callable:
+    """``oracle`` taking :data:`FRICTION_SCALE` in place of a common factor of ``names``."""
+    def call(params, seed=None):
+        k = float(params[FRICTION_SCALE])
+        return oracle({n: (float(v) * k if n in names else v) for n, v in params.items() if n != FRICTION_SCALE},
+                      seed=seed)
+    return call
 
 
 @dataclass(frozen=True)
@@ -114,7 +134,8 @@ def family_onsets(oracle: Callable, study, tracking, family: int, param: str, *,
         A tracking that contains ``study``'s realisations.
     family : int
     param : str
-        The friction parameter to sweep (``mu_c``; ``mu`` for Hoffmann).
+        The friction parameter to sweep (``mu_c``; ``mu`` for Hoffmann; :data:`FRICTION_SCALE` for
+        the velocity-dependent law's ``mu_s`` and ``mu_k`` together, swept to 1).
     start : float
         First value of each sweep.
     n_steps : int
@@ -142,18 +163,27 @@ def family_onsets(oracle: Callable, study, tracking, family: int, param: str, *,
         rows = rows.iloc[: int(max_realisations)]
     out = []
     it = list(rows.itertuples(index=False))
+    base = oracle
     for row in (progress(it) if progress is not None else it):
         rec = by_id[row.realisation]
-        if param not in rec.params:
+        params = dict(rec.params)
+        if param == FRICTION_SCALE:
+            scaled = [n for n in SCALED_FRICTION if n in params]
+            if not scaled:
+                raise ValueError(f"{FRICTION_SCALE} scales {list(SCALED_FRICTION)}, none of which is a parameter of "
+                                 f"the study; its parameters: {sorted(rec.params)}")
+            params[FRICTION_SCALE] = 1.0
+            oracle = _scaled_friction(base, scaled)
+        if param not in params:
             raise ValueError(f"{param!r} is not a parameter of the study; its parameters: {sorted(rec.params)}")
-        value = float(rec.params[param])
+        value = float(params[param])
         if not value > start:
             continue
         seed = np.random.SeedSequence(rec.seed_entropy, spawn_key=tuple(rec.spawn_key))
         values = np.linspace(start, value, n_steps)
-        results = sweep(oracle, rec.params, param, values, seed=seed)
+        results = sweep(oracle, params, param, values, seed=seed)
         br = track_branches(values, results)
-        again = (lambda v, p=rec.params, s=seed: oracle({**p, param: float(v)}, seed=s)) if refine else None
+        again = (lambda v, p=params, s=seed, o=oracle: o({**p, param: float(v)}, seed=s)) if refine else None
         found = onsets(br, rel_tol=rel_tol, refine=again, refine_steps=refine)
         lam_f = rec.eigenvalues[int(row.mode)]
         last = results[-1]
@@ -231,13 +261,16 @@ def study_onsets(analysis, families, *, param: str | None = None, max_realisatio
         if spec is None:
             notes.append(f"{st.law}: study spec not available, no onsets")
             continue
-        if param is not None and param not in st.param_names:
+        if param is not None and param != FRICTION_SCALE and param not in st.param_names:
             raise ValueError(f"onset parameter {param!r} is not an uncertain parameter of {st.law}; its parameters: "
                              f"{', '.join(st.param_names)}")
         name = param or next((p for p in FRICTION_PARAMS if p in st.param_names), None)
+        if name is None and any(p in st.param_names for p in SCALED_FRICTION):
+            name = FRICTION_SCALE  # the velocity law: its friction level
         if name is None:
             notes.append(f"{st.law}: no uncertain friction parameter among {list(st.param_names)} "
-                         f"(expected one of {list(FRICTION_PARAMS)}, or name one), no onsets")
+                         f"(expected one of {list(FRICTION_PARAMS)} or {list(SCALED_FRICTION)}, or name one), "
+                         "no onsets")
             continue
         oracle = build_oracle(spec)
         ids = set(st.ids)
