@@ -7,7 +7,9 @@ at a time against the baseline (the modal-table damping we use, i.i.d. per-node 
 * roughness: Karhunen-Loeve fields of the same marginal with correlation lengths of 10 and 30 mm
   (a 30 um length, the profilometer's step, is far below the lining mesh's node spacing: on any of
   our meshes it is the i.i.d. roughness of the baseline);
-* brake pressure 0.5 and 2 MPa.
+* brake pressure 0.5 and 2 MPa;
+* the contact's penalty stiffness a third and three times the nominal 3e12 N/m^3;
+* the brake's geometry calibrated against the paper's Table 1 (ring radius, cheeks, hat wall).
 
 For each variant the stores are computed (resumable: ``runs/.../VARIANT/LAW``), both laws are tracked
 jointly with the paper study's tracker settings, and the table lists the most frequently unstable
@@ -21,8 +23,18 @@ Usage::
     python experiments/robust_instability.py table --out runs/robust_instability_coarse \\
         --results experiments/results/robust_instability_coarse
 
-The issue asks for the default mesh (``--level default --basis static``, the paper's n = 140 + 180):
-about 30 min of two workers per variant and law.
+On the default mesh (``experiments/results/robust_instability_default``), one in-process worker per
+command so that variants sharing a brake share its warm-up (the static basis, about 7 min per process
+on this machine), two commands side by side::
+
+    python experiments/robust_instability.py run --level default --basis static --workers 1 \
+        --out runs/robust_instability_default --variants baseline kl_30mm pressure_2MPa kl_10mm pressure_0.5MPa
+    python experiments/robust_instability.py run --level default --basis static --workers 1 \
+        --out runs/robust_instability_default --variants damping_none damping_rayleigh geometry_calibrated
+    python experiments/robust_instability.py table --level default --basis static \
+        --out runs/robust_instability_default --results experiments/results/robust_instability_default
+
+about 5 min per variant and law at 60 + 80 realisations (the paper's 140 + 180 would take 2.3 times that).
 """
 
 from __future__ import annotations
@@ -53,6 +65,10 @@ VARIANTS = {
                   '[roughness]\nmodel = "kl"\ncorr_length = 0.03\nn_terms = 8'),)),
     "pressure_0.5MPa": ("brake pressure 0.5 MPa", (), ((_PRESSURE, 'pressure = { value = 0.5, unit = "MPa" }'),)),
     "pressure_2MPa": ("brake pressure 2 MPa", (), ((_PRESSURE, 'pressure = { value = 2.0, unit = "MPa" }'),)),
+    "contact_1e12": ("contact stiffness 1e12 N/m^3 (a third of the nominal penalty)",
+                     ((r'^stiffness_per_area = "3e12 N/m\^3"', 'stiffness_per_area = "1e12 N/m^3"'),), ()),
+    "contact_9e12": ("contact stiffness 9e12 N/m^3 (three times the nominal penalty)",
+                     ((r'^stiffness_per_area = "3e12 N/m\^3"', 'stiffness_per_area = "9e12 N/m^3"'),), ()),
     "geometry_calibrated": ("the brake's geometry calibrated against Table 1 (ring radius, cheeks, hat wall)", (), ()),
 }
 
@@ -139,11 +155,37 @@ def variant_row(variant: str, root: Path, *, n_top: int = 3, cluster_rtol: float
             "squeal_lines_hz": [float(s) for s in lines]}
 
 
+def copy_specs(variant: str, root: Path, results: Path) -> None:
+    """The specs (and brake TOML) ``variant`` ran, into ``results/specs/VARIANT`` with their relative
+    paths rewritten for the new folder."""
+    import os
+
+    src, dest = root / variant / "specs", results / "specs" / variant
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in sorted(src.glob("*.toml")):
+        def fix(m, f=f):
+            target = (f.parent / m.group(2)).resolve()
+            return f'{m.group(1)} = "{Path(os.path.relpath(target, dest.resolve())).as_posix()}"'
+
+        text = f.read_text()
+        if f.name.startswith("spec_"):
+            text = re.sub(r'^(model|file) = "(\.\./[^"]+)"', fix, text, flags=re.M)
+        (dest / f.name).write_text(text)
+
+
 def cmd_table(args) -> int:
     out = Path(args.out)
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
+    for v in args.variants:
+        if (out / v / "specs").is_dir():
+            copy_specs(v, out, results)
     rows = [variant_row(v, out) for v in args.variants if (out / v / "coulomb").is_dir()]
+    if args.keep and (results / "robust_instability.json").is_file():  # rows of variants not recomputed now
+        done = {r["variant"] for r in rows}
+        old = json.loads((results / "robust_instability.json").read_text())["variants"]
+        rows = sorted(rows + [r for r in old if r["variant"] not in done],
+                      key=lambda r: list(VARIANTS).index(r["variant"]))
     doc = {"level": args.level, "basis": args.basis, "variants": rows, "note": args.note}
     (results / "robust_instability.json").write_text(json.dumps(doc, indent=2) + "\n")
     (results / "README.md").write_text(readme(doc))
@@ -155,8 +197,13 @@ def _p(v) -> str:
     return f"{100 * v:.1f}"
 
 
+def _borderline(t: dict) -> bool:
+    """Robust, but the Clopper-Pearson interval of some law reaches down to 50 %."""
+    return bool(t["robust"]) and min(t["ci"][lw][0] for lw in LAWS) <= 0.5
+
+
 def _top_cell(t: dict) -> str:
-    robust = " **robust**" if t["robust"] else ""
+    robust = (" **robust** (interval reaches 50 %)" if _borderline(t) else " **robust**") if t["robust"] else ""
     return (f"{t['freq_hz']:.0f} {t['label']} {_p(t['p']['coulomb'])} / {_p(t['p']['velocity'])}{robust} "
             f"({t['distance_hz']:+.0f} to {t['nearest_line_hz']:.0f})")
 
@@ -180,7 +227,8 @@ def readme(doc: dict) -> str:
            "|:--|:-:|:--|:--|"]
     for r in rows:
         tops = "; ".join(_top_cell(t) for t in r["top"][:3]) or "none unstable"
-        rob = ", ".join(f"{t['freq_hz']:.0f} ({t['distance_hz']:+.0f})" for t in r["top"] if t["robust"]) or "none"
+        rob = ", ".join(f"{t['freq_hz']:.0f} ({t['distance_hz']:+.0f}){'*' if _borderline(t) else ''}"
+                        for t in r["top"] if t["robust"]) or "none"
         out.append(f"| {r['variant']}: {r['what']} | {r['n_unstable_families']} / {r['n_robust']} | {tops} | {rob} |")
     base = next((r for r in rows if r["variant"] == "baseline"), None)
     out += ["", "## Reading", ""]
@@ -197,6 +245,7 @@ def readme(doc: dict) -> str:
                    f"{_p(t['p']['velocity'])} %; {r['n_robust']} robust families, {r['n_unstable_families']} "
                    "unstable in some realisation.")
     robust = [r for r in rows if r["n_robust"] > 0]
+    out += ["", "\\* robust, but the 95 % Clopper-Pearson interval of one law reaches down to 50 %."]
     out.append("")
     out.append("Variants with a robust family: " + (", ".join(r["variant"] for r in robust) or "none") + ".")
     return "\n".join(out) + "\n"
@@ -217,6 +266,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/robust_instability_coarse")
     ap.add_argument("--results", default="experiments/results/robust_instability_coarse")
     ap.add_argument("--note", default="", help="table: a sentence for the README (commit, machine load)")
+    ap.add_argument("--keep", action="store_true", help="table: keep the committed rows of variants not listed")
     args = ap.parse_args(argv)
     return cmd_run(args) if args.command == "run" else cmd_table(args)
 

@@ -150,15 +150,19 @@ def design_matrices(model, names=None) -> dict:
     return out
 
 
-def _project(T, A) -> np.ndarray:
-    """:math:`T^T A T` of a sparse ``A``, through the rows ``A`` touches only."""
+def _project(T, A, block: int = 256) -> np.ndarray:
+    """:math:`T^T A T` of a sparse ``A``, through the rows ``A`` touches only, ``block`` columns of
+    ``T`` at a time (an out-of-core basis is read once, in its rows that matter)."""
     A = sp.csr_matrix(A)
     rows = np.flatnonzero(np.diff(A.indptr))
+    N = T.shape[1]
+    out = np.zeros((N, N))
     if not rows.size:
-        return np.zeros((T.shape[1], T.shape[1]))
+        return out
     Tr = np.asarray(T[rows])
     B = A[rows][:, rows]
-    out = Tr.T @ (B @ Tr)
+    for a in range(0, N, block):
+        out[:, a:a + block] = Tr.T @ (B @ Tr[:, a:a + block])
     return 0.5 * (out + out.T)
 
 
