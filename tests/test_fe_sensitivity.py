@@ -128,22 +128,27 @@ def test_design_parts_add_up_to_the_models_matrices(case):
         design_matrices(model, ["rotor_colour"])
 
 
-def test_design_derivatives_equal_differences_of_the_reduced_qep(case):
-    """Eigenvector derivatives of design scales (mass ones make the reduced mass non-identity)
-    against central differences of the reduced QEP's own eigenvalues."""
-    from oracle.cea.dense import dense_eigenpairs
-
+def _design_sensitivities(case, names):
+    """``(eigenvalues, index of the most unstable, assemble of design scales, its sensitivities)``."""
     model, rough, res, red = case
     lam = red.eigenvalues
     k = int(np.argmax(lam.real))
-    names = ["pad_mass", "rotor_stiffness", "modal_damping"]
 
     def assemble(p):
         r = static_reduced_qep(model, PARAMS, rough, align_to=red.Z, design=p)
         return r.M, r.C, r.K
 
-    sens = growth_rate_sensitivities(assemble, {n: 1.0 for n in names}, lam[[k]], names, rel_step=1e-5)
-    for name in names:
+    return lam, k, assemble, growth_rate_sensitivities(assemble, {n: 1.0 for n in names}, lam[[k]], names,
+                                                       rel_step=1e-5)
+
+
+def test_design_derivatives_equal_differences_of_the_reduced_qep(case):
+    """Eigenvector derivatives of design scales (mass ones make the reduced mass non-identity)
+    against central differences of the reduced QEP's own eigenvalues."""
+    from oracle.cea.dense import dense_eigenpairs
+
+    lam, k, assemble, sens = _design_sensitivities(case, ["pad_mass", "rotor_stiffness", "modal_damping"])
+    for name in sens.dlam:
         h = 1e-4
         ev = [_nearest(dense_eigenpairs(*assemble({name: 1.0 + s * h}))[0], lam[k]) for s in (1, -1)]
         assert sens.dlam[name][0] == pytest.approx((ev[0] - ev[1]) / (2 * h), rel=1e-5), name
@@ -161,15 +166,8 @@ def test_design_derivatives_equal_differences_of_rebuilt_models(case, small_toml
     from oracle.fe.spec import load_spec
 
     model, rough, res, red = case
-    lam = red.eigenvalues
-    k = int(np.argmax(lam.real))
     names = ["shim_stiffness", "backplate_stiffness", "calliper_mass"]
-
-    def assemble(p):
-        r = static_reduced_qep(model, PARAMS, rough, align_to=red.Z, design=p)
-        return r.M, r.C, r.K
-
-    sens = growth_rate_sensitivities(assemble, {n: 1.0 for n in names}, lam[[k]], names, rel_step=1e-5)
+    lam, k, _, sens = _design_sensitivities(case, names)
     spec = load_spec(str(small_toml), level="coarse")
     h = 1e-3
     for name in names:
