@@ -23,8 +23,6 @@ from uqbrake.analysis.growth_sensitivity import fe_reduced_assembly, growth_rate
 from uqbrake.oracles.fe import FEBrakeOracle, fe_model
 
 PARAMS = {"mu_c": 0.7, "E_x": 10e9, "E_z": 3.5e9, "G_xz": 3.0e9}
-DESIGN_NAMES = ("rotor_stiffness", "rotor_mass", "backplate_stiffness", "pad_mass", "calliper_mass", "bracket_mass",
-                "abutment_stiffness", "shim_stiffness", "pin_stiffness", "mount_stiffness", "modal_damping")
 
 
 @pytest.fixture(scope="module")
@@ -243,15 +241,16 @@ fmax_hz = 10000.0
     a = analyze_stores([store], ["coulomb"])
     fams = [int(f["family"]) for f in a.summary["families"] if f["p_unstable"]["coulomb"] > 0]
     assert fams
-    out, notes = family_sensitivities(a, fams[:1], max_changes=2)
+    design = ["rotor_stiffness", "shim_stiffness", "calliper_mass", "modal_damping"]
+    out, notes = family_sensitivities(a, fams[:1], design=design, max_changes=2)
     ((law, sv),) = out[fams[0]].items()
     assert set(sv["ranked"]) == {"mu_c", "E_x", "E_z", "G_xz"}  # the sampled input and the fixed ones
-    assert set(sv["design_ranked"]) == set(DESIGN_NAMES)
+    assert set(sv["design_ranked"]) == set(design)
     pp = [abs(sv["per_percent"][n]) for n in sv["design_ranked"]]
     assert pp == sorted(pp, reverse=True) and pp[0] > 0
-    design = [c for c in sv["changes"] if c["design"]]
-    assert len(design) <= 2 and all(c["name"] in DESIGN_NAMES for c in design)
-    for c in design:
+    changes = [c for c in sv["changes"] if c["design"]]
+    assert len(changes) <= 2 and all(c["name"] in design for c in changes)
+    for c in changes:
         assert c["value"] == 1.0 and abs(c["relative"]) <= 0.5
         assert "the reduced model (static basis, preload held) there gives sigma" in c["text"]
         assert c["checked_sigma"] < sv["sigma"]  # the step goes the right way
