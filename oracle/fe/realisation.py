@@ -47,7 +47,7 @@ from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis
                            static_cea)
 
 __all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP", "resolve_parameters",
-           "static_reduced_qep"]
+           "static_reduced_qep", "static_design_terms"]
 
 #: static-correction blocks of the nominal basis (measured on the coarse mesh: tests/test_fe_static_basis.py)
 NOMINAL_DEPTH = 3
@@ -460,6 +460,17 @@ def static_reduced_qep(model: BrakeModel, params: Mapping[str, float] | None = N
     scale = max(1.0, float(np.max(np.abs(lam), initial=1.0)))
     lam = lam[band_mask(lam, fmin, fmax, imag_tol=1e-10 * scale)]
     return ReducedQEP(M=M, C=C, K=K, Z=Z, eigenvalues=lam[np.argsort(lam.imag, kind="stable")])
+
+
+def static_design_terms(model: BrakeModel, names, fmax: float | None = None) -> dict:
+    """:func:`oracle.fe.design.reduced_design_terms` of ``names`` on the static basis
+    :func:`static_reduced_qep` uses for the band top ``fmax`` [Hz] (default the spec's ``cea.fmax``):
+    computed once, passed as its ``design_terms``."""
+    from oracle.fe.design import reduced_design_terms
+
+    s = model.spec
+    fmax = s["cea.fmax"] if fmax is None else float(fmax)
+    return reduced_design_terms(model, static_basis(model, s["cea.cutoff_factor"] * fmax, s["cea.shift"]).T, names)
 
 
 def _design_terms(model: BrakeModel, sb: StaticBasis, Kr: np.ndarray, design, terms):

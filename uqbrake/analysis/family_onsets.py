@@ -163,17 +163,16 @@ def family_onsets(oracle: Callable, study, tracking, family: int, param: str, *,
         rows = rows.iloc[: int(max_realisations)]
     out = []
     it = list(rows.itertuples(index=False))
-    base = oracle
     for row in (progress(it) if progress is not None else it):
         rec = by_id[row.realisation]
-        params = dict(rec.params)
+        params, call = dict(rec.params), oracle
         if param == FRICTION_SCALE:
             scaled = [n for n in SCALED_FRICTION if n in params]
             if not scaled:
                 raise ValueError(f"{FRICTION_SCALE} scales {list(SCALED_FRICTION)}, none of which is a parameter of "
                                  f"the study; its parameters: {sorted(rec.params)}")
             params[FRICTION_SCALE] = 1.0
-            oracle = _scaled_friction(base, scaled)
+            call = _scaled_friction(oracle, scaled)
         if param not in params:
             raise ValueError(f"{param!r} is not a parameter of the study; its parameters: {sorted(rec.params)}")
         value = float(params[param])
@@ -181,9 +180,9 @@ def family_onsets(oracle: Callable, study, tracking, family: int, param: str, *,
             continue
         seed = np.random.SeedSequence(rec.seed_entropy, spawn_key=tuple(rec.spawn_key))
         values = np.linspace(start, value, n_steps)
-        results = sweep(oracle, params, param, values, seed=seed)
+        results = sweep(call, params, param, values, seed=seed)
         br = track_branches(values, results)
-        again = (lambda v, p=params, s=seed, o=oracle: o({**p, param: float(v)}, seed=s)) if refine else None
+        again = (lambda v, p=params, s=seed, o=call: o({**p, param: float(v)}, seed=s)) if refine else None
         found = onsets(br, rel_tol=rel_tol, refine=again, refine_steps=refine)
         lam_f = rec.eigenvalues[int(row.mode)]
         last = results[-1]

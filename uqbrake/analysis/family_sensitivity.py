@@ -27,17 +27,18 @@ import numpy as np
 __all__ = ["family_sensitivities", "realisation_assembly"]
 
 
-def realisation_assembly(oracle, params, seed, design=()):
+def realisation_assembly(oracle, params, seed, design=(), design_terms=None):
     """``(assemble, eigenvalues or None)`` of one realisation, or a string saying why there is none.
 
     ``assemble(params) -> (M, C, K)``; the eigenvalues are the assembly's own where they differ in
     representation from the stored ones (the FE brake's reduced QEP). ``design``: the FE brake's
-    design scales the assembly also takes."""
+    design scales the assembly also takes (``design_terms``: their reduced parts, computed once per
+    study by :func:`uqbrake.analysis.growth_sensitivity.fe_design_terms`)."""
     from uqbrake.analysis.growth_sensitivity import fe_reduced_assembly
 
     if hasattr(oracle, "heights") and hasattr(oracle, "model_path"):  # the FE brake
         try:
-            return fe_reduced_assembly(oracle, params, seed, design=design)
+            return fe_reduced_assembly(oracle, params, seed, design=design, design_terms=design_terms)
         except ValueError as exc:
             return str(exc)
     if callable(getattr(oracle, "assemble", None)):
@@ -94,7 +95,7 @@ def family_sensitivities(analysis, families, *, names=None, design=True, check: 
     """
     from oracle.fe.design import DESIGN_PARAMETERS
     from uqbrake.analysis.family_vtu import median_family_rows
-    from uqbrake.analysis.growth_sensitivity import growth_rate_sensitivities, stabilising_changes
+    from uqbrake.analysis.growth_sensitivity import fe_design_terms, growth_rate_sensitivities, stabilising_changes
     from uqbrake.oracles import build_oracle
 
     design_all = list(DESIGN_PARAMETERS) if design is True else list(design or ())
@@ -110,6 +111,7 @@ def family_sensitivities(analysis, families, *, names=None, design=True, check: 
             continue
         oracle = build_oracle(spec)
         dnames = design_all if _is_fe(oracle) else []
+        terms = None  # the design parts on the study's basis, once per study
         by_id = dict(zip(st.ids, st.records, strict=True))
         for fam, rid, mode, _freq, _real in median_family_rows(analysis.tracking, st.ids, rows):
             if fam not in wanted:
@@ -117,7 +119,9 @@ def family_sensitivities(analysis, families, *, names=None, design=True, check: 
             rec = by_id[rid]
             seed = np.random.SeedSequence(rec.seed_entropy, spawn_key=tuple(rec.spawn_key))
             params = {k: float(v) for k, v in rec.params.items()}
-            got = realisation_assembly(oracle, params, seed, design=dnames)
+            if dnames and terms is None and getattr(oracle, "basis", None) == "static":
+                terms = fe_design_terms(oracle, dnames)
+            got = realisation_assembly(oracle, params, seed, design=dnames, design_terms=terms)
             if isinstance(got, str):
                 notes.append(f"family {fam}, {st.law}: no sensitivities ({got})")
                 continue

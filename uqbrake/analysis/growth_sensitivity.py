@@ -23,7 +23,8 @@ import numpy as np
 
 from oracle.cea.sensitivity import EigenvalueSensitivity, eigenvalue_derivatives
 
-__all__ = ["matrix_derivatives", "growth_rate_sensitivities", "fe_reduced_assembly", "StabilisingChange",
+__all__ = ["matrix_derivatives", "growth_rate_sensitivities", "fe_design_terms", "fe_reduced_assembly",
+           "StabilisingChange",
            "stabilising_changes"]
 
 
@@ -77,7 +78,18 @@ def growth_rate_sensitivities(assemble: Callable, params: Mapping[str, float], l
                                   rng=rng)
 
 
-def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: Sequence[str] = ()):
+def fe_design_terms(oracle, design: Sequence[str]) -> dict:
+    """The design scales' reduced parts on the study oracle's static basis
+    (:func:`oracle.fe.realisation.static_design_terms`), for :func:`fe_reduced_assembly` of many
+    realisations of one study."""
+    from oracle.fe.realisation import static_design_terms
+    from uqbrake.oracles.fe import fe_model
+
+    return static_design_terms(fe_model(oracle.model_path, oracle.level), [str(d) for d in design], oracle.band[1])
+
+
+def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: Sequence[str] = (),
+                        design_terms: dict | None = None):
     """The FE brake's realisation as an assembly ``params -> (M, C, K)`` of its reduced QEP.
 
     The modal damping of the FE brake lives in its projection basis, so the eigenvalue derivatives
@@ -98,6 +110,8 @@ def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: 
         Design scales (:data:`oracle.fe.design.DESIGN_PARAMETERS`, nominal 1) the assembly also
         takes: Rayleigh-Ritz on the oracle's static basis with the realisation's contact state held
         (:func:`oracle.fe.realisation.static_reduced_qep`).
+    design_terms : dict, optional
+        :func:`fe_design_terms` of ``design`` (computed here when not given).
 
     Returns
     -------
@@ -115,7 +129,8 @@ def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: 
         (the KL field's latents change the contact, not the reduced QEP's coordinates; they may
         still be held fixed).
     """
-    from oracle.fe.realisation import static_reduced_qep
+    from oracle.fe.design import DESIGN_PARAMETERS
+    from oracle.fe.realisation import static_design_terms, static_reduced_qep
     from uqbrake.oracles.fe import fe_model
     from uqbrake.oracles.base import si_factor
 
@@ -130,17 +145,9 @@ def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: 
     def si(p):
         return {k: float(v) * si_factor(oracle.units.get(k, "")) for k, v in p.items() if not k.startswith("rough_")}
 
-    from oracle.fe.design import DESIGN_PARAMETERS, reduced_design_terms
-    from oracle.fe.realisation import static_basis
-
-    design = [str(d) for d in design]
-    bad = [d for d in design if d not in DESIGN_PARAMETERS]
-    if bad:
-        raise ValueError(f"unknown design parameter(s) {bad}; expected names from {list(DESIGN_PARAMETERS)}")
-    terms = None
-    if design:
-        sb = static_basis(model, model.spec["cea.cutoff_factor"] * fmax, model.spec["cea.shift"])
-        terms = reduced_design_terms(model, sb.T, design)
+    terms = design_terms
+    if terms is None and design:
+        terms = static_design_terms(model, [str(d) for d in design], fmax)  # refuses unknown names
 
     def split(p):
         study = si({k: v for k, v in p.items() if k not in DESIGN_PARAMETERS})
