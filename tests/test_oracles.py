@@ -215,9 +215,9 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
 
     monkeypatch.setattr(real, "evaluate", fake_evaluate)
     spec = load_spec(STUDIES / "paper_coulomb.toml")
-    oracle = build_oracle(spec)
+    oracle = build_oracle(spec).with_warm_cache(None)  # a fake model has nothing to warm up
     fake_model = type("M", (), {"pairs": _Pairs(40)})()
-    monkeypatch.setattr(fe_oracle, "fe_model", lambda path, level=None: fake_model)
+    monkeypatch.setattr(fe_oracle, "fe_model", lambda path, level=None, warm_dir=None: fake_model)
     params = {"mu_c": 0.4, "E_x": 10.66, "E_z": 2.99, "G_xz": 2.48, "pressure": 1.0, "speed": 10.0}
     res = oracle(params, seed=np.random.SeedSequence(1, spawn_key=(3,)))
     si, heights, seed = calls[-1]
@@ -235,7 +235,7 @@ def test_fe_brake_adapter_converts_units_and_draws_roughness(monkeypatch):
         'model = "iid"', 'model = "kl"\ncorr_length = 0.02\nn_terms = 4')
     kl = parse_spec(text, source="kl.toml", base_dir=STUDIES)
     assert kl.parameter_names[-4:] == ("rough_1", "rough_2", "rough_3", "rough_4")
-    ko = build_oracle(kl)
+    ko = build_oracle(kl).with_warm_cache(None)
     lat = {"rough_1": 0.5, "rough_2": -1.0, "rough_3": 0.2, "rough_4": 1.5}
     ko({**params, **lat}, seed=np.random.SeedSequence(1, spawn_key=(3,)))
     h1 = calls[-1][1]

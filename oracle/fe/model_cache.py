@@ -11,7 +11,9 @@ model's :class:`ModelCache` (``BrakeModel.cache``), filled by :mod:`oracle.fe.re
 * ``nominal_modes[BasisKey]`` -- :class:`~oracle.fe.ritz.NominalModes` below the cut-off;
 * ``static_bases[StaticBasisKey]`` -- :class:`~oracle.fe.static_basis.StaticBasis`;
 * ``mass_norm`` -- Frobenius norm of ``M`` [kg];
-* ``rotor_schur`` -- the rotor block of the condensed contact stiffness [N/m].
+* ``rotor_schur`` -- the rotor block of the condensed contact stiffness [N/m];
+* ``warm_keys`` -- digests of the warm-up settings (:func:`oracle.fe.realisation.warm_up`) this
+  cache already holds, restored or computed (kept by the on-disk warm cache of ``uqbrake``).
 
 The cache grows by one entry per cut-off and shift asked for (a study uses one), so it is
 bounded by the number of distinct settings of a process. Cached values are never changed in
@@ -111,6 +113,8 @@ class ModelCache:
     rotor_schur : ndarray or None, shape (n_pairs, n_pairs) [N/m]
         The rotor's static stiffness condensed on the rotor contact DOFs
         (:func:`oracle.fe.contact.condensed_stiffness`).
+    warm_keys : set of str
+        Settings digests whose warm-up this cache holds.
     """
 
     start_size: dict[BasisKey, int] = field(default_factory=dict)
@@ -119,26 +123,50 @@ class ModelCache:
     static_bases: dict[StaticBasisKey, StaticBasis] = field(default_factory=dict)
     mass_norm: float | None = None
     rotor_schur: np.ndarray | None = None
+    warm_keys: set[str] = field(default_factory=set)
 
     def clear(self) -> None:
         """Forget every cached value."""
-        for slot in (self.start_size, self.nominal_solve, self.nominal_modes, self.static_bases):
+        for slot in (self.start_size, self.nominal_solve, self.nominal_modes, self.static_bases, self.warm_keys):
             slot.clear()
         self.mass_norm = None
         self.rotor_schur = None
 
     def portable(self) -> dict:
-        """The nominal solves and start sizes in a picklable form (factors left out), for :meth:`restore`.
+        """Every slot in a picklable, realisation-independent form (factors left out), for :meth:`restore`.
+
+        The nominal modes (``nominal_modes``) are left out: they hold a factor, and are rebuilt
+        from ``nominal_solve`` (one factorisation) when a nominal basis needs them. Static bases are
+        kept whole; a caller that writes them to disk may store their ``T`` apart (it is the one
+        tall array) and put it back before :meth:`restore`.
 
         Returns
         -------
         dict
-            ``{"start_size": {BasisKey: int}, "nominal_solve": {BasisKey: NominalSolve}}``.
+            ``{"start_size": {BasisKey: int}, "nominal_solve": {BasisKey: NominalSolve},
+            "static_bases": {StaticBasisKey: StaticBasis}, "mass_norm": float or None,
+            "rotor_schur": ndarray or None}``.
         """
         return {"start_size": dict(self.start_size),
-                "nominal_solve": {k: replace(v, factor=None) for k, v in self.nominal_solve.items()}}
+                "nominal_solve": {k: replace(v, factor=None) for k, v in self.nominal_solve.items()},
+                "static_bases": dict(self.static_bases), "mass_norm": self.mass_norm,
+                "rotor_schur": self.rotor_schur}
 
     def restore(self, portable: dict) -> None:
-        """Take the entries of :meth:`portable` (the same model's): the nominal modes are not recomputed."""
+        """Take the entries of :meth:`portable` (the same model's): nothing in it is recomputed.
+
+        Older portable forms with only ``start_size`` and ``nominal_solve`` are taken as well.
+        """
         self.start_size.update(portable["start_size"])
         self.nominal_solve.update(portable["nominal_solve"])
+        self.static_bases.update(portable.get("static_bases", {}))
+        if portable.get("mass_norm") is not None:
+            self.mass_norm = portable["mass_norm"]
+        if portable.get("rotor_schur") is not None:
+            self.rotor_schur = portable["rotor_schur"]
+
+    def slots(self) -> dict:
+        """How many entries each slot holds (0 or 1 for the scalar ones), for logs and tests."""
+        return {"start_size": len(self.start_size), "nominal_solve": len(self.nominal_solve),
+                "nominal_modes": len(self.nominal_modes), "static_bases": len(self.static_bases),
+                "mass_norm": int(self.mass_norm is not None), "rotor_schur": int(self.rotor_schur is not None)}

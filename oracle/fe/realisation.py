@@ -46,7 +46,7 @@ from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
                            static_cea)
 
-__all__ = ["evaluate", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP", "resolve_parameters",
+__all__ = ["evaluate", "warm_up", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP", "resolve_parameters",
            "static_reduced_qep", "static_design_terms"]
 
 #: static-correction blocks of the nominal basis (measured on the coarse mesh: tests/test_fe_static_basis.py)
@@ -666,6 +666,48 @@ def _lugre_result(model, mats, res: CEAResult, X, fmin, fmax, fcut, shift_hz, me
     out = CEAResult(eigenvalues=lam, mode_shapes=Xn[res.observation_dofs], residuals=resid, method=res.method,
                     observation_dofs=res.observation_dofs, diagnostics=diag, unstable_tol=res.unstable_tol)
     return out, Xn
+
+
+def warm_up(model: BrakeModel, *, method: str = "projection", basis: str = "realisation",
+            fmax: float | None = None) -> dict:
+    """Compute what every realisation of these settings reuses, into ``model.cache``; no CEA is solved.
+
+    The rotor's condensed contact stiffness and ``|M|_F`` for every setting; for ``method =
+    "projection"`` also the nominal modes and start size (``basis = "realisation"`` or
+    ``"nominal"``) or the fixed static basis (``"static"``, ``"static2"``). These are what a
+    study's first realisation would compute on its way (the same calls, so the same bits), and what
+    ``uqbrake`` persists on disk per model and setting.
+
+    Parameters
+    ----------
+    model : BrakeModel
+    method : {"projection", "full"}
+    basis : {"realisation", "nominal", "static", "static2"}
+    fmax : float [Hz], optional
+        Top of the band (default the spec's ``cea.fmax``); the cut-off is ``cea.cutoff_factor * fmax``.
+
+    Returns
+    -------
+    dict
+        Seconds per step: ``contact_s``, ``basis_s``.
+    """
+    if basis not in BASES:
+        raise ValueError(f"basis must be one of {list(BASES)}, got {basis!r}")
+    if method not in ("projection", "full"):
+        raise ValueError(f"method must be 'projection' or 'full', got {method!r}")
+    s = model.spec
+    fmax = s["cea.fmax"] if fmax is None else float(fmax)
+    fcut = s["cea.cutoff_factor"] * fmax
+    shift_hz = s["cea.shift"]
+    t0 = time.perf_counter()
+    realisation_matrices(model, {}, None)  # the nominal contact solve condenses the rotor once
+    _mass_norm(model)
+    t1 = time.perf_counter()
+    if method == "projection" and basis in ("static", "static2"):
+        static_basis(model, fcut, shift_hz, enrich=ENRICH_SECOND if basis == "static2" else ENRICH)
+    elif method == "projection":
+        _start_size(model, fcut, shift_hz)
+    return {"contact_s": t1 - t0, "basis_s": time.perf_counter() - t1}
 
 
 def evaluate(

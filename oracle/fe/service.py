@@ -83,11 +83,12 @@ def model_key(spec: BrakeSpec) -> tuple[str, str]:
 class _Keyed:
     """A spec as an argument of the cached builder: hashed and compared by :func:`model_key`."""
 
-    __slots__ = ("key", "spec")
+    __slots__ = ("key", "spec", "builder")
 
-    def __init__(self, spec: BrakeSpec):
+    def __init__(self, spec: BrakeSpec, builder=None):
         self.key = model_key(spec)
         self.spec = spec
+        self.builder = build_model if builder is None else builder
 
     def __hash__(self) -> int:
         return hash(self.key)
@@ -98,18 +99,26 @@ class _Keyed:
 
 @functools.lru_cache(maxsize=MODEL_CACHE_SIZE)
 def _cached_model(keyed: _Keyed) -> BrakeModel:
-    return build_model(keyed.spec)
+    return keyed.builder(keyed.spec)
 
 
-def load_model(spec: BrakeSpec) -> BrakeModel:
+def load_model(spec: BrakeSpec, builder=None) -> BrakeModel:
     """The model of ``spec``, built once per process: the one FE model cache.
 
     Keyed by :func:`model_key` (the spec's path and a hash of its content and mesh level), it
     holds at most :data:`MODEL_CACHE_SIZE` models, dropping the least recently used; the study
     oracles (``uqbrake.oracles``) take their models from here too. Callers must not modify the
     returned model beyond its own ``cache`` of derived quantities.
+
+    Parameters
+    ----------
+    spec : BrakeSpec
+    builder : callable, optional
+        ``builder(spec) -> BrakeModel`` used on a miss (default :func:`~oracle.fe.model.build_model`;
+        the on-disk warm cache of ``uqbrake`` passes one that loads a stored model). The key does
+        not include it: whichever call misses first decides where the process's model comes from.
     """
-    return _cached_model(_Keyed(spec))
+    return _cached_model(_Keyed(spec, builder))
 
 
 def clear_model_cache() -> None:

@@ -53,10 +53,10 @@ def store_shape_map(root, spec=None):
     if spec is None or spec.oracle.name != "fe_brake":
         return None
     from oracle.dofmap import BRAKE_COMPONENTS, from_brake_model
-    from uqbrake.oracles import build_oracle, fe_model
+    from uqbrake.oracles import build_oracle
 
     orc = build_oracle(spec)
-    return from_brake_model(fe_model(orc.model_path, getattr(orc, "level", None))), list(BRAKE_COMPONENTS)
+    return from_brake_model(orc.model()), list(BRAKE_COMPONENTS)
 
 
 def write_family_vtus(folder, tracking, reals: Mapping, dofmap, *, components=None, families=None) -> list:

@@ -83,9 +83,8 @@ def fe_design_terms(oracle, design: Sequence[str]) -> dict:
     (:func:`oracle.fe.realisation.static_design_terms`), for :func:`fe_reduced_assembly` of many
     realisations of one study."""
     from oracle.fe.realisation import static_design_terms
-    from uqbrake.oracles.fe import fe_model
 
-    return static_design_terms(fe_model(oracle.model_path, oracle.level), [str(d) for d in design], oracle.band[1])
+    return static_design_terms(oracle.model(warm=True), [str(d) for d in design], oracle.band[1])
 
 
 def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: Sequence[str] = (),
@@ -131,14 +130,13 @@ def fe_reduced_assembly(oracle, params: Mapping[str, float], seed=None, design: 
     """
     from oracle.fe.design import DESIGN_PARAMETERS
     from oracle.fe.realisation import static_design_terms, static_reduced_qep
-    from uqbrake.oracles.fe import fe_model
     from uqbrake.oracles.base import si_factor
 
     if getattr(oracle, "basis", None) != "static" or getattr(oracle, "method", "projection") != "projection":
         raise ValueError(f"FE sensitivities need the oracle's basis = 'static' and method = 'projection' (the reduced "
                          f"QEP they differentiate), got basis = {getattr(oracle, 'basis', None)!r}, method = "
                          f"{getattr(oracle, 'method', None)!r}")
-    model = fe_model(oracle.model_path, oracle.level)
+    model = oracle.model(warm=True)  # the study's warm-up, from the warm cache when it holds it
     heights = oracle.heights(model, params, np.random.default_rng(seed))
     fmin, fmax = oracle.band[0], oracle.band[1]
 

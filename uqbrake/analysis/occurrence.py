@@ -532,10 +532,10 @@ def store_mac_rows(root, choice: str, *, note=print):
             raise UqbrakeError(f"--mac-dofs rotor needs an fe_brake study with its spec file; {root} has "
                            f"{'no readable spec' if spec is None else 'oracle ' + repr(spec.oracle.name)}")
         return None
-    from uqbrake.oracles import build_oracle, fe_model
+    from uqbrake.oracles import build_oracle
 
     orc = build_oracle(spec)
-    model = fe_model(orc.model_path, getattr(orc, "level", None))
+    model = orc.model()
     done, _ = store.record_keys()
     if done:
         obs = store.read_record(sorted(done)[0]).observation_dofs

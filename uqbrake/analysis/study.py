@@ -109,10 +109,10 @@ def study_family_labels(tracking, studies, spec, *, rotor_mn: bool = True) -> tu
     if spec is not None and spec.oracle.name == "fe_brake":
         surface = None
         if rotor_mn:
-            from uqbrake.oracles import build_oracle, fe_model
+            from uqbrake.oracles import build_oracle
 
             orc = build_oracle(spec)
-            surface = fe_rotor_surface(fe_model(orc.model_path, getattr(orc, "level", None)))
+            surface = fe_rotor_surface(orc.model())
         return family_labels(tracking, reals, surface=surface), surface, ()
     is_matrices = spec is not None and spec.oracle.name == "matrices"
     if not is_matrices and store_dof_map_settings(root) is None:

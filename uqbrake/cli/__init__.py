@@ -21,7 +21,7 @@ __all__ = ["BLAS_THREADS_VAR", "CLIError", "OneLineParser", "VERBS", "build_pars
 
 #: Sub-command modules, in the order ``uqbrake --help`` lists them.
 VERBS = ("cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "sweep", "calibrate", "model",
-         "report", "demo")
+         "report", "demo", "cache")
 
 #: Environment variable with the BLAS/OpenMP thread count of a ``uqbrake`` process (default 1).
 BLAS_THREADS_VAR = "UQBRAKE_BLAS_THREADS"

@@ -32,6 +32,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--chunk-size", type=int, default=None, help="realisations per task (0: automatic)")
     p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
                    help="wait this long for another run writing DIR to finish (default 0: refuse at once)")
+    p.add_argument("--warm-cache", default="auto", metavar="DIR|off",
+                   help="where the FE brake's model and warm-up (nominal modes, static basis) are kept for later "
+                        "runs and other workers (default: $UQBRAKE_CACHE, else ~/.cache/uqbrake; off: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_option(p, bare=True, what="the run summary")
     p.set_defaults(func=run)
@@ -66,7 +69,7 @@ def run(args) -> int:
     try:
         summary = run_study(spec, args.out, workers=args.workers, scheduler=scheduler, retries=args.retries,
                             n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None,
-                            wait_s=args.wait)
+                            wait_s=args.wait, warm_cache=args.warm_cache)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from None
     if summary.stale_lock:

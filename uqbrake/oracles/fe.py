@@ -12,7 +12,9 @@ The spec keeps the model file's SHA-256 (``model_sha256``), so a changed model c
 hash. Parameters are converted to SI from their declared units; roughness comes from the
 ``[roughness]`` table (i.i.d. heights from the realisation's seed, or a KL field of the ``rough_*``
 latents). FE models are built once per process (:func:`fe_model`), KL bases likewise
-(:func:`pad_kl_basis`); both caches are bounded.
+(:func:`pad_kl_basis`); both caches are bounded. The model and its warm-up (nominal modes, static
+basis) are also kept on disk, once per model and setting, for every later process
+(:mod:`uqbrake.oracles.fe_warm`; the oracle's ``warm_dir``).
 """
 
 from __future__ import annotations
@@ -47,11 +49,13 @@ KL_CACHE_SIZE = 8
 _KL_BASES = LRUCache(KL_CACHE_SIZE)
 
 
-def fe_model(path: str, level: str | None = None):
+def fe_model(path: str, level: str | None = None, warm_dir: str | None = None):
     """The FE brake model of a model spec file at a mesh level (``None``: the file's own).
 
     The model comes from the one per-process FE model cache, :func:`oracle.fe.service.load_model`
-    (keyed by the spec's path and content, the mesh level included, and bounded).
+    (keyed by the spec's path and content, the mesh level included, and bounded); on a miss it is
+    built, or loaded from the on-disk cache at ``warm_dir`` when given
+    (:func:`uqbrake.oracles.fe_warm.stored_model`, which stores it there after building).
 
     Returns
     -------
@@ -60,7 +64,12 @@ def fe_model(path: str, level: str | None = None):
     from oracle.fe.service import load_model
     from oracle.fe.spec import load_spec as load_brake_spec
 
-    return load_model(load_brake_spec(path, level=level))
+    spec = load_brake_spec(path, level=level)
+    if warm_dir is None:
+        return load_model(spec)
+    from uqbrake.oracles.fe_warm import stored_model
+
+    return load_model(spec, builder=lambda s: stored_model(s, warm_dir))
 
 
 def pad_surface_coords(pairs) -> np.ndarray:
@@ -123,6 +132,9 @@ class FEBrakeOracle:
         Mesh level instead of the model spec's own.
     basis : {"realisation", "nominal", "static", "static2"}
         Projection basis (:func:`oracle.fe.realisation.evaluate`).
+    warm_dir : str or None
+        Root of the on-disk warm cache (:mod:`uqbrake.oracles.fe_warm`; ``None``: none). Not part
+        of a record's key: a warm-up loaded from disk gives the same bits as one computed here.
     """
 
     model_path: str
@@ -132,6 +144,33 @@ class FEBrakeOracle:
     band: tuple = (0.0, None)
     level: str | None = None
     basis: str = "realisation"
+    warm_dir: str | None = None
+
+    def with_warm_cache(self, root) -> "FEBrakeOracle":
+        """This oracle with the warm cache at ``root`` (``None``: without one)."""
+        from dataclasses import replace
+
+        return replace(self, warm_dir=None if root is None else str(root))
+
+    def warm_settings(self) -> dict:
+        """The settings of this oracle's warm-up: ``method``, ``basis``, ``fmax`` [Hz] (band top)."""
+        return {"method": self.method, "basis": self.basis, "fmax": self.band[1]}
+
+    def model(self, warm: bool = False):
+        """The brake model of this oracle (:func:`fe_model`), with its warm-up in ``model.cache``
+        when ``warm`` (from memory, the warm cache, or computed: :func:`uqbrake.oracles.fe_warm.ensure_warm`;
+        computed in memory when the oracle has no ``warm_dir``)."""
+        model = fe_model(self.model_path, self.level, self.warm_dir)
+        if warm:
+            self._warm(model)
+        return model
+
+    def _warm(self, model) -> dict:
+        if self.warm_dir is None:
+            return {"origin": "none", "seconds": 0.0, "lock_wait_s": 0.0}
+        from uqbrake.oracles.fe_warm import ensure_warm
+
+        return ensure_warm(model, self.warm_dir, self.warm_settings())
 
     def heights(self, model, params: Mapping[str, float], rng) -> np.ndarray | None:
         """Roughness heights per contact pair, shape (n_pairs,) [m] (``None`` without a roughness model)."""
@@ -165,7 +204,12 @@ class FEBrakeOracle:
 
         from oracle.fe.realisation import evaluate
 
-        model = fe_model(self.model_path, self.level)
+        import time
+
+        t0 = time.perf_counter()
+        model = fe_model(self.model_path, self.level, self.warm_dir)
+        warm = self._warm(model)
+        t_warm = time.perf_counter() - t0
         rng = np.random.default_rng(seed)
         heights = self.heights(model, params, rng)
         si = {k: float(v) * si_factor(self.units.get(k, "")) for k, v in params.items() if not k.startswith("rough_")}
@@ -177,6 +221,8 @@ class FEBrakeOracle:
             diag["energy_fractions"] = np.asarray(extras["energy_fractions"], float).tolist()
         for k, v in dict(extras.get("timings", {})).items():
             diag[f"t_fe_{k}"] = v
+        diag["t_fe_warm_s"] = t_warm  # model and warm-up in this call (0 once the process holds them)
+        diag["t_fe_warm_origin"] = warm["origin"]
         return replace(res, diagnostics={**res.diagnostics, **diag})
 
 
@@ -252,9 +298,13 @@ def fe_brake_oracle(spec, options: Mapping, base_dir: str) -> FEBrakeOracle:
     if r is not None and r.model == "kl" and r.n_terms % 2:
         raise SpecError(f"{where}: roughness.n_terms: expected an even number "
                         f"(one field per pad, latents split between the two pads), got {r.n_terms}")
+    from uqbrake.oracles.fe_warm import default_cache_root
+
+    root = default_cache_root()
     return FEBrakeOracle(model_path=str(Path(base_dir) / model), units=dict(spec.units), roughness=spec.roughness,
                          band=tuple(spec.band), method=options.get("method", "projection"),
-                         level=options.get("level"), basis=options.get("basis", "realisation"))
+                         level=options.get("level"), basis=options.get("basis", "realisation"),
+                         warm_dir=None if root is None else str(root))
 
 
 def build_fe_brake(spec) -> FEBrakeOracle:

@@ -284,6 +284,7 @@ def run_study(
     retry_failed: bool = True,
     on_record: Callable[[RealisationRecord], None] | None = None,
     wait_s: float = 0.0,
+    warm_cache="auto",
 ) -> RunSummary:
     """Run (or resume) ``spec`` into the store at ``out``.
 
@@ -316,6 +317,10 @@ def run_study(
         Called with each record after it is written (for tests and monitors).
     wait_s : float
         Seconds to wait for another writer of the same store to finish (default 0: refuse at once).
+    warm_cache : "auto", path or None
+        Root of the FE brake's on-disk warm cache (:mod:`uqbrake.oracles.fe_warm`): ``"auto"`` its
+        default (``$UQBRAKE_CACHE``, else the user's cache folder), ``None`` or ``"off"`` none.
+        Oracles without a warm-up ignore it.
 
     Returns
     -------
@@ -336,6 +341,15 @@ def run_study(
     workers = int(workers or spec.run.workers)
     scheduler = scheduler if scheduler is not None else spec.run.scheduler
     oracle = build_oracle(spec)
+    if not (isinstance(warm_cache, str) and warm_cache == "auto") and hasattr(oracle, "with_warm_cache"):
+        from uqbrake.oracles.fe_warm import OFF
+
+        off = warm_cache is None or str(warm_cache).strip().lower() in OFF
+        oracle = oracle.with_warm_cache(None if off else warm_cache)
+    if getattr(oracle, "warm_dir", None) is not None:
+        from uqbrake.oracles.fe_warm import check_cache_root
+
+        check_cache_root(oracle.warm_dir)
     root = _store_folder(out)
     client, own_client = _dask_client(scheduler) if scheduler is not None else (None, False)
     try:
