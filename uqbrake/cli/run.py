@@ -27,7 +27,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
     p.add_argument("--scheduler", default=None, metavar="ADDR",
                    help="Dask scheduler address, e.g. tcp://host:8786 (instead of local workers)")
-    p.add_argument("--n", type=int, default=None, help="sample size instead of the spec's study.n")
+    p.add_argument("--n", type=int, default=None,
+                   help="sample size instead of the spec's study.n; on an existing store the design grows to it "
+                        "and every record is kept (Sobol and MC rows are nested, an LHS is augmented)")
+    p.add_argument("--new-design", action="store_true",
+                   help="give an existing store a fresh design of --n rows even if finished records then fall "
+                        "outside it (refused otherwise)")
     p.add_argument("--retries", type=int, default=None, help="extra attempts per failing realisation")
     p.add_argument("--chunk-size", type=int, default=None, help="realisations per task (0: automatic)")
     p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
@@ -69,12 +74,20 @@ def run(args) -> int:
     try:
         summary = run_study(spec, args.out, workers=args.workers, scheduler=scheduler, retries=args.retries,
                             n=args.n, chunk_size=args.chunk_size, progress=False if args.no_progress else None,
-                            wait_s=args.wait, warm_cache=args.warm_cache)
+                            wait_s=args.wait, warm_cache=args.warm_cache, new_design=args.new_design)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError) as exc:
         raise CLIError(str(exc)) from None
     if summary.stale_lock:
         print(f"uqbrake: note: took over {summary.store}/writer.lock from {summary.stale_lock}, which ended "
               f"without releasing it", file=sys.stderr)
+    if summary.grown_from is not None:
+        how = {"lhs": "Latin hypercube augmented in the strata its points left empty",
+               "sobol": "the scrambled Sobol sequence continued", "mc": "more i.i.d. rows"}[spec.design.method]
+        print(f"uqbrake: note: design grown from {summary.grown_from} to {summary.n_design} rows ({how}); the "
+              f"{summary.grown_from} earlier rows and their records kept", file=sys.stderr)
+    if summary.n_orphaned:
+        print(f"uqbrake: note: --new-design: {summary.n_orphaned} finished records of the earlier design fall "
+              f"outside the new one (kept in {summary.store}/records, unused)", file=sys.stderr)
     for q in summary.quarantined:
         print(f"uqbrake: note: damaged record {q['name']} ({q['reason']}) moved to {summary.store}/quarantine "
               f"and computed again", file=sys.stderr)

@@ -4,6 +4,12 @@ A design is first a table of uniforms ``U`` of shape (n, d) in (0, 1) — Latin 
 with scipy's ``random-cd``), scrambled Sobol, plain Monte Carlo, or a full tensor grid of cell
 midpoints — and then ``X[:, j] = F_j^{-1}(U[:, j])`` for the declared marginals. All randomness
 comes from an explicit seed or :class:`numpy.random.Generator`.
+
+Designs grow (:func:`grown_unit_design`): a store's design of ``n`` rows extended to ``N`` keeps
+its ``n`` rows. Scrambled Sobol and Monte Carlo designs are nested by construction (the first rows
+of the longer design are the shorter one); a Latin hypercube is augmented (:func:`augment_lhs`:
+the new points go into the strata the old ones leave empty), so a grown LHS depends on the sizes it
+grew through, which the run store records.
 """
 
 from __future__ import annotations
@@ -15,10 +21,13 @@ from scipy.stats import qmc
 
 from uqbrake.inputs.distributions import Marginal
 
-__all__ = ["DESIGN_METHODS", "unit_design", "map_to_inputs", "grid_size"]
+__all__ = ["DESIGN_METHODS", "GROWABLE", "unit_design", "augment_lhs", "grown_unit_design", "map_to_inputs", "grid_size"]
 
 #: Design names accepted in study specs.
 DESIGN_METHODS = ("lhs", "sobol", "mc", "grid")
+
+#: Designs that can grow keeping their rows (a grid's size is fixed by its levels).
+GROWABLE = ("lhs", "sobol", "mc")
 
 # Uniforms are clipped into [_EPS, 1 - _EPS] so unbounded marginals never map to +-inf.
 _EPS = 2.0**-53
@@ -88,6 +97,84 @@ def unit_design(
     else:
         raise ValueError(f"unknown design method {method!r}; expected one of {list(DESIGN_METHODS)}")
     return np.clip(np.asarray(U, dtype=float), _EPS, 1.0 - _EPS)
+
+
+def augment_lhs(U: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Add ``k`` points to a design ``U`` of ``n`` points, keeping them (LHS augmentation).
+
+    Each axis is cut into ``N = n + k`` equal strata; the new points take, axis by axis, ``k`` of the
+    strata that no old point occupies (chosen at random, at least ``k`` are empty), a uniform
+    position inside each, and a random pairing across axes. When the old points occupy ``n``
+    distinct strata of every axis (an LHS of ``n`` points does unless two of its points sit on
+    either side of a shared boundary) the result is a Latin hypercube of ``N`` points; otherwise no
+    stratum holds more than two points.
+
+    Parameters
+    ----------
+    U : ndarray of float, shape (n, d), values in (0, 1)
+    k : int
+        Points to add, ``>= 0``.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of float, shape (n + k, d)
+        ``U`` first, then the new rows.
+    """
+    U = np.atleast_2d(np.asarray(U, dtype=float))
+    n, d = U.shape
+    k = int(k)
+    if k < 0:
+        raise ValueError(f"points to add must be >= 0, got {k}")
+    if k == 0:
+        return U.copy()
+    N = n + k
+    new = np.empty((k, d))
+    for j in range(d):
+        occupied = np.unique(np.minimum((U[:, j] * N).astype(np.int64), N - 1))
+        empty = np.setdiff1d(np.arange(N), occupied)
+        strata = rng.choice(empty, size=k, replace=False)
+        new[:, j] = rng.permutation((strata + rng.random(k)) / N)
+    return np.vstack([U, np.clip(new, _EPS, 1.0 - _EPS)])
+
+
+def grown_unit_design(method: str, sizes, d: int, seed=None, *, optimization: str | None = "random-cd",
+                      levels: Sequence[int] | None = None) -> np.ndarray:
+    """The design a store holds after growing through ``sizes`` (first size: :func:`unit_design`).
+
+    Parameters
+    ----------
+    method : {"lhs", "sobol", "mc", "grid"}
+        ``sobol`` and ``mc``: the first ``sizes[-1]`` points of the sequence (nested, whatever the
+        history); ``lhs``: an LHS of ``sizes[0]`` points augmented to each later size in turn
+        (:func:`augment_lhs`, its generator seeded by ``(seed, size)``); ``grid``: one size only.
+    sizes : sequence of int
+        Strictly increasing design sizes, the last one the design's.
+    d : int
+    seed : int or None
+        An int (or ``None``: not reproducible) so each augmentation has its own seed.
+    optimization, levels
+        As :func:`unit_design` (the optimisation applies to the first LHS only: augmentation keeps
+        every point it has).
+
+    Returns
+    -------
+    U : ndarray of float, shape (sizes[-1], d)
+    """
+    sizes = [int(s) for s in sizes]
+    if not sizes or any(b <= a for a, b in zip(sizes, sizes[1:])) or sizes[0] < 1:
+        raise ValueError(f"design sizes must be a strictly increasing sequence of ints >= 1, got {sizes}")
+    if len(sizes) == 1 or method in ("sobol", "mc"):
+        return unit_design(method, sizes[-1], d, seed, optimization=optimization, levels=levels)
+    if method not in GROWABLE:
+        raise ValueError(f"a {method!r} design cannot grow (sizes {sizes}); expected one of {list(GROWABLE)}")
+    if seed is not None and not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"a growing LHS needs an int seed (one per augmentation), got {type(seed).__name__}")
+    U = unit_design("lhs", sizes[0], d, seed, optimization=optimization)
+    for s in sizes[1:]:
+        rng = np.random.default_rng(None if seed is None else [int(seed), s])
+        U = augment_lhs(U, s - U.shape[0], rng)
+    return U
 
 
 def map_to_inputs(U: np.ndarray, marginals: Mapping[str, Marginal] | Sequence[Marginal]) -> np.ndarray:

@@ -33,7 +33,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from uqbrake.errors import UqbrakeError
-from uqbrake.inputs.design import map_to_inputs, unit_design
+from uqbrake.inputs.design import grown_unit_design, map_to_inputs
 from uqbrake.oracles import build_oracle
 from uqbrake.run.lock import WriterLock
 from uqbrake.run.store import RealisationRecord, RunStore, jsonable, record_key
@@ -67,6 +67,12 @@ class RunSummary:
         again: ``{name, reason}`` each.
     stale_lock : str or None
         The earlier writer whose lock entry this call found left behind (it had died), if any.
+    design_sizes : tuple of int
+        The sizes the store's design grew through (:mod:`uqbrake.run.growth`).
+    grown_from : int or None
+        The design's size before this call, when this call grew it.
+    n_orphaned : int
+        Finished records left outside the design by ``new_design``.
     """
 
     store: str
@@ -79,6 +85,9 @@ class RunSummary:
     backend: str
     quarantined: tuple = ()
     stale_lock: str | None = None
+    design_sizes: tuple = ()
+    grown_from: int | None = None
+    n_orphaned: int = 0
 
     def to_dict(self) -> dict:
         """The fields as a JSON-ready dictionary (the ``last_run`` entry of the store's manifest)."""
@@ -113,7 +122,7 @@ def _oracle_uses_seed(oracle) -> bool:
     return True
 
 
-def design_table(spec, oracle=None):
+def design_table(spec, oracle=None, sizes=None):
     """The design of ``spec``: one row per realisation.
 
     Parameters
@@ -122,6 +131,9 @@ def design_table(spec, oracle=None):
     oracle : callable, optional
         The study's oracle (default :func:`~uqbrake.oracles.registry.build_oracle` of ``spec``); it
         decides whether the record keys include the seed.
+    sizes : sequence of int, optional
+        The sizes the design grew through, the last one ``spec.n``
+        (:func:`~uqbrake.inputs.design.grown_unit_design`; default ``(spec.n,)``: not grown).
 
     Returns
     -------
@@ -138,8 +150,11 @@ def design_table(spec, oracle=None):
 
     oracle = build_oracle(spec) if oracle is None else oracle
     names = list(spec.parameters)
-    U = unit_design(spec.design.method, spec.n, len(names), seed=spec.seed,
-                    optimization=spec.design.optimization, levels=spec.design.levels)
+    sizes = (spec.n,) if sizes is None else tuple(int(k) for k in sizes)
+    if sizes[-1] != spec.n:
+        raise ValueError(f"design sizes {list(sizes)} must end with the spec's n = {spec.n}")
+    U = grown_unit_design(spec.design.method, sizes, len(names), seed=spec.seed,
+                          optimization=spec.design.optimization, levels=spec.design.levels)
     X = map_to_inputs(U, spec.parameters)
     if spec.friction_law == "velocity":
         cols = {k: (X[:, names.index(k)] if k in names else np.full(spec.n, spec.fixed[k])) for k in ("mu_s", "mu_k")}
@@ -285,6 +300,7 @@ def run_study(
     on_record: Callable[[RealisationRecord], None] | None = None,
     wait_s: float = 0.0,
     warm_cache="auto",
+    new_design: bool = False,
 ) -> RunSummary:
     """Run (or resume) ``spec`` into the store at ``out``.
 
@@ -306,7 +322,8 @@ def run_study(
     retries : int, optional
         Extra attempts of a failing realisation (default ``spec.run.retries``).
     n : int, optional
-        Sample size instead of the spec's.
+        Sample size instead of the spec's. On an existing store the design grows to it keeping every
+        record (:mod:`uqbrake.run.growth`); default: the spec's ``n``, or the store's size if larger.
     chunk_size : int, optional
         Realisations per task (default ``spec.run.chunk_size``, 0: automatic).
     progress : bool, optional
@@ -321,6 +338,9 @@ def run_study(
         Root of the FE brake's on-disk warm cache (:mod:`uqbrake.oracles.fe_warm`): ``"auto"`` its
         default (``$UQBRAKE_CACHE``, else the user's cache folder), ``None`` or ``"off"`` none.
         Oracles without a warm-up ignore it.
+    new_design : bool
+        Give the store a fresh design of ``n`` rows even when that leaves finished records outside
+        it (refused otherwise).
 
     Returns
     -------
@@ -331,13 +351,14 @@ def run_study(
     StoreBusy
         Another process writes the store.
     StoreError
-        The store holds another study, or ``out`` cannot be a store.
+        The store holds another study, ``out`` cannot be a store, or the new design would leave
+        finished records outside it (without ``new_design``).
     SchedulerUnavailable
         No Dask scheduler answers at ``scheduler``.
     """
     t0 = time.perf_counter()
     if n is not None:
-        spec = spec.with_n(n)
+        spec.with_n(n)  # a grid refuses another size before anything starts
     workers = int(workers or spec.run.workers)
     scheduler = scheduler if scheduler is not None else spec.run.scheduler
     oracle = build_oracle(spec)
@@ -356,7 +377,7 @@ def run_study(
         root.mkdir(parents=True, exist_ok=True)
         with WriterLock(root, wait_s=wait_s) as lock:
             summary = _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed,
-                                  on_record, lock)
+                                  on_record, lock, n=n, new_design=new_design)
     finally:
         if own_client:
             client.close()
@@ -371,17 +392,25 @@ def _store_folder(out) -> Path:
 
 
 def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed, on_record,
-                lock) -> RunSummary:
+                lock, n=None, new_design=False) -> RunSummary:
     """:func:`run_study` once the store's writer lock is held."""
+    from uqbrake.run.growth import plan_design
+
     retries = spec.run.retries if retries is None else int(retries)
     chunk_size = spec.run.chunk_size if chunk_size is None else int(chunk_size)
     keep_shapes = spec.output.mode_shapes
 
-    store = RunStore.open(root, spec)
+    manifest = RunStore.check_study(root, spec)
+    stored = None
+    if manifest is not None and (root / "design.parquet").is_file():
+        stored = RunStore(root).read_design()
+    plan = plan_design(spec, oracle, manifest, stored, RunStore(root).record_keys()[0] if stored is not None else set(),
+                       n=n, new_design=new_design, where=str(root))
+    spec, design = plan.spec, plan.design
+    store = RunStore.open(root, spec, design_sizes=plan.sizes)
     healed = store.heal(deep=True)
     if hasattr(oracle, "bind_store"):  # e.g. fe_brake_rom keeps its trained basis in the store
         oracle = oracle.bind_store(store.root)
-    design = design_table(spec, oracle)
     store.write_design(design)
     done, failed = store.record_keys()
 
@@ -420,7 +449,8 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
     summary = RunSummary(store=str(store.root), n_design=spec.n, n_computed=len(work), n_done=st["n_done"],
                          n_failed=st["n_failed"], n_skipped=n_skipped, wall_s=0.0, backend=backend,
                          quarantined=tuple({"name": d.name, "reason": d.reason} for d in healed),
-                         stale_lock=None if lock.stale is None else lock.stale.describe())
+                         stale_lock=None if lock.stale is None else lock.stale.describe(),
+                         design_sizes=tuple(plan.sizes), grown_from=plan.grown_from, n_orphaned=plan.n_orphaned)
     man = store.manifest()
     man["last_run"] = summary.to_dict()
     store.write_manifest(man)

@@ -3,8 +3,8 @@
 Layout::
 
     DIR/spec.toml            the spec as given (its text), for the record
-    DIR/manifest.json        study name, spec hash, study hash (spec without n), n_design, times,
-                             records moved to quarantine
+    DIR/manifest.json        study name, spec hash, study hash (spec without n), n_design, the
+                             sizes the design grew through, times, records moved to quarantine
     DIR/design.parquet       the inputs: index, key, seed spawn key, one column per parameter
     DIR/records/KEY.npz      one finished realisation (RealisationRecord), or
     DIR/records/KEY.failed.npz   one failed realisation, with its error message
@@ -91,11 +91,43 @@ class RunStore:
 
     # --- opening ------------------------------------------------------------------------------
     @classmethod
-    def open(cls, root, spec) -> "RunStore":
+    def check_study(cls, root, spec) -> dict | None:
+        """The manifest of the store at ``root`` if it holds ``spec``'s study (``None``: no store yet).
+
+        The same study is the same spec apart from its sample size ``n``.
+
+        Raises
+        ------
+        StoreError
+            The store holds another study.
+        """
+        store = cls(root)
+        if not (store.root / "manifest.json").exists():
+            return None
+        study_hash = _study_hash(spec)
+        man = store.manifest()
+        if man.get("study_hash") != study_hash:
+            raise StoreError(
+                f"{store.root} holds study {man.get('study')!r} with study hash {man.get('study_hash')}; "
+                f"the spec {spec.source_path or spec.name!r} has study hash {study_hash}. "
+                f"Use another --out folder (or remove this one) for a different study."
+            )
+        return man
+
+    @classmethod
+    def open(cls, root, spec, design_sizes=None) -> "RunStore":
         """Create the store for ``spec`` or open the existing one.
 
-        An existing store must hold the same study: the same spec apart from its sample size
-        ``n`` (changing ``n`` extends or shrinks the design; records are kept by key).
+        An existing store must hold the same study (:meth:`check_study`); its design may have
+        another size (see :mod:`uqbrake.run.growth`: it grows keeping its records).
+
+        Parameters
+        ----------
+        root : path
+        spec : StudySpec
+            With the design's size as ``n``.
+        design_sizes : sequence of int, optional
+            The sizes the design grew through (default ``(spec.n,)``), kept in the manifest.
 
         Raises
         ------
@@ -104,25 +136,18 @@ class RunStore:
         """
         store = cls(root)
         study_hash = _study_hash(spec)
-        if (store.root / "manifest.json").exists():
-            man = store.manifest()
-            if man.get("study_hash") != study_hash:
-                raise StoreError(
-                    f"{store.root} holds study {man.get('study')!r} with study hash {man.get('study_hash')}; "
-                    f"the spec {spec.source_path or spec.name!r} has study hash {study_hash}. "
-                    f"Use another --out folder (or remove this one) for a different study."
-                )
+        existing = cls.check_study(root, spec)
         store.records_dir.mkdir(parents=True, exist_ok=True)
         store.clean()
         atomic_write(store.root / "spec.toml", spec.source_text.encode())
-        man = store.manifest() if (store.root / "manifest.json").exists() else {"created_utc": _utc()}
+        man = existing if existing is not None else {"created_utc": _utc()}
         from uqbrake.version import __version__
 
         man.update({
             "format": STORE_FORMAT, "record_format": RECORD_FORMAT, "study": spec.name, "spec_hash": spec.hash,
             "study_hash": study_hash,
-            "n_design": spec.n, "seed": spec.seed, "oracle": spec.oracle.name,
-            "design_method": spec.design.method, "parameters": list(spec.parameters),
+            "n_design": spec.n, "design_sizes": [int(k) for k in (design_sizes or (spec.n,))], "seed": spec.seed,
+            "oracle": spec.oracle.name, "design_method": spec.design.method, "parameters": list(spec.parameters),
             "spec_source": _absolute_if_file(spec.source_path), "uqbrake_version": __version__,
         })
         store.write_manifest(man)
