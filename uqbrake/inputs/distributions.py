@@ -20,6 +20,7 @@ Distribution names as used in study specs: see :data:`DISTRIBUTIONS`.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, ClassVar
 
@@ -43,6 +44,11 @@ __all__ = [
 #: A truncation interval holding less parent probability than this is refused: the inverse CDF
 #: would be dominated by round-off in :math:`F(b) - F(a)`.
 MIN_TRUNCATED_MASS = 1e-12
+
+#: Arrays per function (ppf, cdf) a marginal remembers, and the smallest array remembered
+#: (:meth:`Marginal._memo`).
+MEMO_ENTRIES = 8
+MEMO_MIN_SIZE = 1024
 
 
 def _finite(name: str, value: float) -> float:
@@ -77,10 +83,22 @@ class Marginal:
     def _frozen(self):  # pragma: no cover - every subclass defines it
         raise TypeError(f"{type(self).__name__} must define _frozen() (the scipy distribution)")
 
+    def _scipy(self, which: str = "_frozen"):
+        """The scipy distribution of ``_frozen`` (or ``_parent``), built once per marginal: freezing
+        a scipy distribution costs about a millisecond (it formats its docstring), and surrogate
+        fits map the same marginals tens of thousands of times. Kept on the instance (a frozen
+        dataclass: ``object.__setattr__``), outside its fields, so equality and hashing ignore it."""
+        slot = f"_scipy{which}"
+        d = self.__dict__.get(slot)
+        if d is None:
+            d = getattr(self, which)()
+            object.__setattr__(self, slot, d)
+        return d
+
     @property
     def support(self) -> tuple[float, float]:
         """Closed interval ``(low, high)`` holding all the probability (may be infinite)."""
-        lo, hi = self._frozen().support()
+        lo, hi = self._scipy().support()
         return float(lo), float(hi)
 
     def ppf(self, u) -> np.ndarray:
@@ -94,12 +112,41 @@ class Marginal:
         -------
         ndarray of float, same shape as ``u``
         """
-        u = _check_unit(u)
-        return np.asarray(self._frozen().ppf(u), dtype=float)
+        return self._memo("ppf", _check_unit(u), self._ppf)
 
     def cdf(self, x) -> np.ndarray:
         """Cumulative distribution function at ``x`` (array_like), same shape."""
-        return np.asarray(self._frozen().cdf(np.asarray(x, dtype=float)), dtype=float)
+        return self._memo("cdf", np.asarray(x, dtype=float), self._cdf)
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.asarray(self._scipy().ppf(u), dtype=float)
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self._scipy().cdf(x), dtype=float)
+
+    def _memo(self, which: str, a: np.ndarray, f) -> np.ndarray:
+        """``f(a)``, remembered for the last :data:`MEMO_ENTRIES` arrays of at least
+        :data:`MEMO_MIN_SIZE` values per function (keyed by their exact bytes; a copy is returned).
+
+        Every family of a study maps the *same* fresh inputs and SALib samples through the same
+        marginals (the surrogates' probabilities, Sobol indices and germ maps use one seed), and an
+        inverse beta CDF of 2e4 points costs milliseconds; the memo makes that once per study."""
+        if a.size < MEMO_MIN_SIZE:
+            return f(a)
+        memo = self.__dict__.get("_memo_" + which)
+        if memo is None:
+            memo = OrderedDict()
+            object.__setattr__(self, "_memo_" + which, memo)
+        key = (a.shape, a.dtype.str, np.ascontiguousarray(a).tobytes())
+        hit = memo.get(key)
+        if hit is None:
+            hit = f(a)
+            memo[key] = hit
+            while len(memo) > MEMO_ENTRIES:
+                memo.popitem(last=False)
+        else:
+            memo.move_to_end(key)
+        return hit.copy()
 
     def median(self) -> float:
         """The median, ``ppf(0.5)``."""
@@ -147,7 +194,7 @@ class _Truncated(Marginal):
     @property
     def mass(self) -> float:
         """Parent probability of ``[low, high]``."""
-        p = self._parent()
+        p = self._scipy("_parent")
         ca, cb = p.cdf(self.low), p.cdf(self.high)
         if ca > 0.5:
             return float(p.sf(self.low) - p.sf(self.high))
@@ -157,9 +204,8 @@ class _Truncated(Marginal):
     def support(self) -> tuple[float, float]:
         return self.low, self.high
 
-    def ppf(self, u) -> np.ndarray:
-        u = _check_unit(u)
-        p = self._parent()
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        p = self._scipy("_parent")
         ca = p.cdf(self.low)
         if ca > 0.5:  # upper tail: work with survival functions to avoid cancellation
             sa, sb = p.sf(self.low), p.sf(self.high)
@@ -169,9 +215,8 @@ class _Truncated(Marginal):
             x = p.ppf(ca + u * (cb - ca))
         return np.clip(np.asarray(x, dtype=float), self.low, self.high)
 
-    def cdf(self, x) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        p = self._parent()
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        p = self._scipy("_parent")
         ca = p.cdf(self.low)
         if ca > 0.5:
             sa, sb = p.sf(self.low), p.sf(self.high)

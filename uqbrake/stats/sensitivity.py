@@ -21,12 +21,16 @@ The bar charts of a :class:`SobolResult` are :func:`uqbrake.report.sobol_plot.pl
 from __future__ import annotations
 
 import fnmatch
+import functools
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["SobolResult", "pce_sobol", "salib_sobol"]
+__all__ = ["SobolResult", "pce_sobol", "salib_sobol", "salib_inputs", "SALIB_SAMPLES_KEPT"]
+
+#: SALib samples (with their inputs) remembered per process by :func:`salib_inputs`.
+SALIB_SAMPLES_KEPT = 4
 
 
 @dataclass(frozen=True)
@@ -136,6 +140,33 @@ def pce_sobol(pce, *, names=None, outputs=None, groups: Mapping[str, Sequence] |
     return SobolResult(names, S1, ST, S1c, STc, outputs, "pce", S2=S2, groups=gi)
 
 
+@functools.lru_cache(maxsize=SALIB_SAMPLES_KEPT)
+def salib_inputs(marginals: tuple, groups: tuple, n_base: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """SALib's Saltelli sample ``U`` (shape (n_base (k + 2), d)) and its inputs ``X`` through the
+    marginals' inverse CDFs, read-only, remembered for the last :data:`SALIB_SAMPLES_KEPT` settings:
+    every family of a study asks for the same sample (one seed), and mapping it costs more than
+    the surrogate's predictions on it.
+
+    Parameters
+    ----------
+    marginals : tuple of marginals (hashable)
+    groups : tuple of str
+        SALib's group label per input (``()``: no groups).
+    n_base, seed : int
+    """
+    from SALib.sample import sobol as sobol_sample
+
+    d = len(marginals)
+    problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
+    if groups:
+        problem["groups"] = list(groups)
+    U = sobol_sample.sample(problem, int(n_base), calc_second_order=False, seed=int(seed))
+    X = np.column_stack([np.asarray(mg.ppf(U[:, j]), dtype=float) for j, mg in enumerate(marginals)])
+    U.setflags(write=False)
+    X.setflags(write=False)
+    return U, X
+
+
 def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None, outputs=None,
                 groups: Mapping[str, Sequence] | None = None, indicator_threshold: float | None = None,
                 n_resamples: int = 200, confidence: float = 0.95, seed=None) -> SobolResult:
@@ -176,8 +207,11 @@ def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None
         problem["groups"] = label
         factor_names = tuple(dict.fromkeys(label))
     seed_int = None if seed is None else int(np.random.default_rng(seed).integers(0, 2**31 - 1))
-    U = sobol_sample.sample(problem, int(n_base), calc_second_order=False, seed=seed_int)
-    X = np.column_stack([np.asarray(mg.ppf(U[:, j]), dtype=float) for j, mg in enumerate(marginals)])
+    if seed_int is None:
+        U = sobol_sample.sample(problem, int(n_base), calc_second_order=False, seed=None)
+        X = np.column_stack([np.asarray(mg.ppf(U[:, j]), dtype=float) for j, mg in enumerate(marginals)])
+    else:
+        U, X = salib_inputs(marginals, tuple(problem.get("groups") or ()), int(n_base), seed_int)
     Y = np.asarray(predict(X), dtype=float).reshape(len(U), -1)
     if indicator_threshold is not None:
         Y = (Y > indicator_threshold).astype(float)
