@@ -9,7 +9,8 @@
 * :mod:`.draws` — joint posterior draws from a multivariate normal;
 * :mod:`.gp` — scikit-learn Matérn GP per output; :mod:`.gp_torch` — all outputs batched in torch;
 * :mod:`.coupling` — remedy for the square-root kink: surrogate of a coupling pair's invariants;
-* :mod:`.classified` — second remedy: stable/unstable classifier plus one regressor per side.
+* :mod:`.classified` — second remedy: stable/unstable classifier plus one regressor per side;
+* :mod:`.gpc_torch` — the Laplace GP classifier in torch, every output batched (large designs).
 """
 
 from surrogates.basis import FAMILIES, design_matrix, multi_indices, univariate_table
@@ -19,6 +20,7 @@ from surrogates.draws import gaussian_draws
 from surrogates.germ import InputMap, germ_family
 from surrogates.gp import GPHyperparameters, GPRegressor
 from surrogates.gp_torch import BatchedGPRegressor
+from surrogates.gpc_torch import LaplaceGPClassifier
 from surrogates.loo import loo_error, loo_residuals, nested_loo
 from surrogates.pce import PCERegressor
 from surrogates.scaling import BoxScaling
@@ -35,6 +37,7 @@ __all__ = [
     "loo_error",
     "nested_loo",
     "PCERegressor",
+    "LaplaceGPClassifier",
     "sobol_from_coefficients",
     "group_sobol_from_coefficients",
     "second_order_from_coefficients",

@@ -26,6 +26,11 @@ __all__ = ["ClassifiedGrowthSurrogate"]
 _MIN_SIDE = 5
 # Upper bound of the default classifier's latent variance (see _default_classifier).
 _MAX_AMPLITUDE = 25.0
+#: Above this many training points the default classifier is the torch Laplace classifier
+#: (:class:`surrogates.gpc_torch.LaplaceGPClassifier`: the same model, hyperparameters learned on a
+#: subset; scikit-learn's took 213 s for 2000 points), at or below it scikit-learn's (faster for one
+#: small fit, and exactly the same model).
+TORCH_CLASSIFIER_ABOVE = 500
 
 
 class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
@@ -37,7 +42,9 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         Cloned for each side (e.g. :class:`~surrogates.gp.GPRegressor`).
     classifier : classifier or None
         Any scikit-learn classifier; ``None`` uses a Gaussian-process classifier with an
-        anisotropic Matérn-5/2 kernel on inputs scaled to the training box.
+        anisotropic Matérn-5/2 kernel on inputs scaled to the training box: scikit-learn's up to
+        :data:`TORCH_CLASSIFIER_ABOVE` training points, :class:`~surrogates.gpc_torch.LaplaceGPClassifier`
+        above.
     threshold : float
         :math:`\\sigma > \\text{threshold}` is unstable [1/s].
 
@@ -52,7 +59,11 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         self.classifier = classifier
         self.threshold = threshold
 
-    def _default_classifier(self, d):
+    def _default_classifier(self, d, n=0):
+        if n > TORCH_CLASSIFIER_ABOVE:
+            from surrogates.gpc_torch import LaplaceGPClassifier
+
+            return LaplaceGPClassifier(random_state=0)
         from sklearn.gaussian_process import GaussianProcessClassifier
         from sklearn.gaussian_process.kernels import ConstantKernel, Matern
         from sklearn.pipeline import make_pipeline
@@ -98,7 +109,7 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         if unstable.all() or not unstable.any():
             self.constant_label_ = bool(unstable[0])
         else:
-            clf = self.classifier if self.classifier is not None else self._default_classifier(X.shape[1])
+            clf = self.classifier if self.classifier is not None else self._default_classifier(*X.shape[::-1])
             self.classifier_ = clone(clf).fit(X, unstable)
         self.unstable_regressor_ = self.stable_regressor_ = None
         stable = ~unstable & known
@@ -128,9 +139,10 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         Positive means unstable (the classifier's ``predict`` is the sign of the latent mean).
         From the Laplace approximation scikit-learn's binary ``GaussianProcessClassifier`` fits
         (Rasmussen & Williams 2006, Algorithm 3.2): mean :math:`K_*^T(t - \\pi)`, covariance
-        :math:`K_{**} - V^T V` with :math:`V = L^{-1} W^{1/2} K_*`. Works for the default classifier
-        or any pipeline ending in a binary ``GaussianProcessClassifier``; with one label in training
-        the draws are that label's sign without spread.
+        :math:`K_{**} - V^T V` with :math:`V = L^{-1} W^{1/2} K_*`. Works for the default classifiers
+        (a pipeline ending in a binary ``GaussianProcessClassifier``, or a classifier with
+        ``latent_posterior(X, full_cov=True)`` such as :class:`~surrogates.gpc_torch.LaplaceGPClassifier`);
+        with one label in training the draws are that label's sign without spread.
 
         Raises
         ------
@@ -143,6 +155,10 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         if self.classifier_ is None:
             return np.full((int(n_draws), X.shape[0]), 1.0 if self.constant_label_ else -1.0)
         clf, Xt = self.classifier_, X
+        if hasattr(clf, "latent_posterior"):
+            mean, cov = clf.latent_posterior(X, full_cov=True)
+            sign = 1.0 if bool(clf.classes_[1]) else -1.0
+            return sign * gaussian_draws(mean, cov, int(n_draws), np.random.default_rng(seed))
         if hasattr(clf, "steps"):
             Xt = clf[:-1].transform(X) if len(clf.steps) > 1 else X
             clf = clf[-1]

@@ -10,7 +10,7 @@ summed negative log marginal likelihood
     -\\log p(y \\mid \\theta) = \\tfrac12 y^T K_\\theta^{-1} y + \\sum_i \\log L_{ii} + \\tfrac n2 \\log 2\\pi
 
 minimised with analytic gradients in float64, by one L-BFGS per batch member (own history, own
-backtracking line search, own stopping test; see :func:`_batched_lbfgs`) or by Adam. The
+backtracking line search, own stopping test; see :func:`batched_lbfgs`) or by Adam. The
 parameters are :math:`u = \\log\\theta`; the bounds :math:`[a, b]` are kept by the penalty
 :math:`w\\,(\\max(0, \\log a - u)^2 + \\max(0, u - \\log b)^2)` and a clip of the kernel's values (a
 sigmoid map into the bounds was tried first: it flattens the likelihood near a bound and stopped
@@ -30,7 +30,7 @@ from surrogates.draws import gaussian_draws
 from surrogates.gp import JITTER, GPHyperparameters
 from surrogates.scaling import BoxScaling
 
-__all__ = ["BatchedGPRegressor", "OPTIMIZERS"]
+__all__ = ["BatchedGPRegressor", "OPTIMIZERS", "matern_kernel", "batched_lbfgs"]
 
 #: Optimisers of the marginal likelihood; ``None`` keeps the given hyperparameters.
 OPTIMIZERS = ("lbfgs", "adam", None)
@@ -45,10 +45,12 @@ def _torch():
     return torch
 
 
-def _kernel(torch, A, B, ls, s2, nu):
-    """s2[b] * kappa_nu(r_b) between A (n1, d) and B (n2, d), batch of length scales ls (Bt, d)."""
-    a = A[None, :, :] / ls[:, None, :]
-    b = B[None, :, :] / ls[:, None, :]
+def matern_kernel(torch, A, B, ls, s2, nu):
+    """Matérn kernels ``s2[b] * kappa_nu(r_b)``, shape (Bt, n1, n2), between A and B for a batch of
+    length scales ``ls`` (Bt, d) and variances ``s2`` (Bt,); A (n1, d) and B (n2, d) are shared by
+    the batch, or given per member as (Bt, n1, d) and (Bt, n2, d)."""
+    a = (A if A.dim() == 3 else A[None, :, :]) / ls[:, None, :]
+    b = (B if B.dim() == 3 else B[None, :, :]) / ls[:, None, :]
     r2 = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :] - 2.0 * a @ b.transpose(1, 2)
     r = torch.sqrt(torch.clamp(r2, min=1e-30))
     if nu == 2.5:
@@ -64,7 +66,7 @@ def _kernel(torch, A, B, ls, s2, nu):
 _PENALTY = 100.0
 
 
-def _batched_lbfgs(torch, fun, x0, max_iter, history=10, gtol=1e-6, ftol=1e-12, c1=1e-4):
+def batched_lbfgs(torch, fun, x0, max_iter, history=10, gtol=1e-6, ftol=1e-12, c1=1e-4):
     """Independent L-BFGS minimisations of B problems stacked as rows of ``x0`` (B, p).
 
     ``fun(x, idx)`` returns the values (k,) and gradients (k, p) of problems ``idx`` at their rows
@@ -186,7 +188,7 @@ class BatchedGPRegressor(BoxScaling, RegressorMixin, BaseEstimator):
     def _nlml(self, torch, X, Y, ls, s2, t2):
         """Negative log marginal likelihood per batch member; Y (Bt, n); returns (Bt,), L, alpha."""
         n = X.shape[0]
-        K = _kernel(torch, X, X, ls, s2, self.nu)
+        K = matern_kernel(torch, X, X, ls, s2, self.nu)
         K = K + (t2 + JITTER)[:, None, None] * torch.eye(n, dtype=X.dtype, device=X.device)
         L, info = torch.linalg.cholesky_ex(K)
         if bool((info != 0).any()):
@@ -296,7 +298,7 @@ class BatchedGPRegressor(BoxScaling, RegressorMixin, BaseEstimator):
 
             with torch.no_grad():
                 if self.optimizer == "lbfgs":
-                    x, self.n_iter_ = _batched_lbfgs(torch, fun, x0, int(self.max_iter))
+                    x, self.n_iter_ = batched_lbfgs(torch, fun, x0, int(self.max_iter))
                 else:
                     x = x0.clone().requires_grad_(True)
                     opt = torch.optim.Adam([x], lr=float(self.lr))
@@ -330,13 +332,13 @@ class BatchedGPRegressor(BoxScaling, RegressorMixin, BaseEstimator):
     def _latent(self, torch, Xs, full_cov=False, mean_only=False):
         ls, s2 = self._params(torch)
         Xq = torch.as_tensor(Xs, dtype=torch.float64, device=self._X_train.device)
-        Ks = _kernel(torch, Xq, self._X_train, ls, s2, self.nu)  # (m, q, n)
+        Ks = matern_kernel(torch, Xq, self._X_train, ls, s2, self.nu)  # (m, q, n)
         mean = (Ks @ self._alpha[:, :, None])[:, :, 0]
         if mean_only:
             return mean, None
         V = torch.linalg.solve_triangular(self._L, Ks.transpose(1, 2), upper=False)  # (m, n, q)
         if full_cov:
-            return mean, _kernel(torch, Xq, Xq, ls, s2, self.nu) - V.transpose(1, 2) @ V
+            return mean, matern_kernel(torch, Xq, Xq, ls, s2, self.nu) - V.transpose(1, 2) @ V
         return mean, torch.clamp(s2[:, None] - (V * V).sum(1), min=0.0)
 
     def predict(self, X, return_std=False, return_cov=False):

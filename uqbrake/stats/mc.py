@@ -103,21 +103,25 @@ def family_statistics(
         else:
             n = int(n_realisations)
         for fam, g in sub.groupby("family", sort=True):
-            if g["realisation"].duplicated().any():
+            real = g["realisation"].to_numpy()
+            if np.unique(real).size != real.size:
                 raise ValueError(f"family {fam} has several rows per realisation; pass family_rows(), not modes")
             if len(g) > n:
                 raise ValueError(f"family {fam} of law {lw!r} is present in {len(g)} realisations but n = {n}")
-            k = int(g["unstable"].sum())
+            f = g["frequency_hz"].to_numpy(dtype=float)
+            r = g["real_part"].to_numpy(dtype=float)
+            u = g["unstable"].to_numpy().astype(bool)
+            k = int(u.sum())
             est = count_probability(k, n, confidence=confidence, method=method)
             rec = {"law": lw, "family": int(fam), "n": n, "n_present": int(len(g)), "k_unstable": k,
                    "p_unstable": float(est.p[0]), "p_lo": float(est.low[0]), "p_hi": float(est.high[0]),
-                   "freq_hz_mean": float(g["frequency_hz"].mean()), "real_mean": float(g["real_part"].mean())}
-            for q in qs:
+                   "freq_hz_mean": float(f.mean()), "real_mean": float(r.mean())}
+            fq, rq = np.quantile(f, qs), np.quantile(r, qs)
+            for q, a, b in zip(qs, fq, rq, strict=True):
                 tag = f"q{round(100 * q):02d}"
-                rec[f"freq_hz_{tag}"] = float(g["frequency_hz"].quantile(q))
-                rec[f"real_{tag}"] = float(g["real_part"].quantile(q))
-            unst = g.loc[g["unstable"].astype(bool), "frequency_hz"]
-            rec["freq_hz_unstable_median"] = float(unst.median()) if len(unst) else float("nan")
+                rec[f"freq_hz_{tag}"] = float(a)
+                rec[f"real_{tag}"] = float(b)
+            rec["freq_hz_unstable_median"] = float(np.median(f[u])) if k else float("nan")
             out.append(rec)
     return pd.DataFrame(out)
 
