@@ -58,15 +58,16 @@ def _sizes(stored: tuple, target: int, new_design: bool) -> tuple:
     return (*(s for s in stored if s < target), target)
 
 
-def plan_design(spec, oracle, manifest: dict | None, stored_design, done: set, *, n: int | None = None,
+def plan_design(spec, table, manifest: dict | None, stored_design, done: set, *, n: int | None = None,
                 new_design: bool = False, where: str = "the store") -> DesignPlan:
     """The design of a run on a store holding ``stored_design`` (``None``: a new store).
 
     Parameters
     ----------
     spec : StudySpec
-    oracle : callable
-        The study's oracle (it decides the record keys).
+    table : callable
+        ``table(spec, sizes) -> DataFrame``: the design table of a spec grown through ``sizes``
+        (:func:`uqbrake.run.runner.design_table` with the study's oracle, which decides the keys).
     manifest : dict or None
         The store's manifest (its ``design_sizes``; older stores have none: one size, their rows).
     stored_design : pandas.DataFrame or None
@@ -84,18 +85,16 @@ def plan_design(spec, oracle, manifest: dict | None, stored_design, done: set, *
     StoreError
         The run would orphan finished records and ``new_design`` is not set.
     """
-    from uqbrake.run.runner import design_table
-
     if stored_design is None:
         target = spec.n if n is None else int(n)
         s = spec.with_n(target)
-        return DesignPlan(spec=s, sizes=(target,), design=design_table(s, oracle))
+        return DesignPlan(spec=s, sizes=(target,), design=table(s, (target,)))
     stored = tuple(int(k) for k in (manifest or {}).get("design_sizes") or (len(stored_design),))
     last = stored[-1]
     target = max(spec.n, last) if n is None else int(n)
     sizes = _sizes(stored, target, new_design)
     s = spec.with_n(target)
-    design = design_table(s, oracle, sizes)
+    design = table(s, sizes)
     old_keys = set(stored_design["key"])
     orphaned = (old_keys & set(done)) - set(design["key"])
     if orphaned and not new_design:
