@@ -62,7 +62,7 @@ def test_lhs_augmentation_keeps_the_points_and_fills_the_empty_strata():
     counts = _strata_counts(W, 19)
     assert all(c.max() <= 2 for c in counts)
     old = _strata_counts(U, 19)
-    for c, o in zip(counts, old):
+    for c, o in zip(counts, old, strict=True):
         assert ((c - o)[o > 0] == 0).all()  # new points only where no old point was
     assert augment_lhs(U, 0, rng).shape == U.shape
     with pytest.raises(ValueError, match="must be >= 0"):

@@ -87,7 +87,13 @@ def test_a_second_study_loads_the_warm_up_and_gives_the_same_bits(cold):
     a, b = _records(store), _records(again)
     assert [r.timings["t_fe_warm_origin"] for r in b] == ["loaded", "memory", "memory", "memory"]
     assert [r.fingerprint() for r in a] == [r.fingerprint() for r in b]
-    # and without the cache: computed in this process, the same bits again
+
+
+@pytest.mark.slow
+def test_without_the_cache_the_same_bits(cold):
+    """--warm-cache off computes the warm-up in the process (another 10 s): the same records."""
+    d, cache, store = cold
+    a = _records(store)
     off = d / "off"
     assert main(["run", str(d / "fe.toml"), "--out", str(off), "--workers", "1", "--no-progress",
                  "--warm-cache", "off"]) == 0

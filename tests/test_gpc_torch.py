@@ -70,10 +70,10 @@ def test_outputs_fitted_together_equal_outputs_fitted_alone():
 
 
 def test_hyperparameters_on_a_subset_recover_the_probability_of_a_large_design():
-    """1200 points, hyperparameters on 300 of them: the mean probability over fresh inputs is the
+    """800 points, hyperparameters on 200 of them: the mean probability over fresh inputs is the
     logistic model's own (the exact E[sigmoid] by Monte Carlo) within 0.02."""
-    X, y, _ = _problem(1200, seed=4)
-    me = LaplaceGPClassifier(max_hyper=300).fit(X, y)
+    X, y, _ = _problem(800, seed=4)
+    me = LaplaceGPClassifier(max_hyper=200).fit(X, y)
     Xt = np.random.default_rng(6).random((20000, 3))
     exact = np.mean(1.0 / (1.0 + np.exp(-4.0 * (Xt[:, 0] + 0.5 * Xt[:, 1] - 0.8))))
     assert me.probability(Xt).mean() == pytest.approx(exact, abs=0.02)

@@ -46,7 +46,8 @@ from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
                            static_cea)
 
-__all__ = ["evaluate", "warm_up", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP", "resolve_parameters",
+__all__ = ["evaluate", "warm_up", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP",
+           "resolve_parameters",
            "static_reduced_qep", "static_design_terms"]
 
 #: static-correction blocks of the nominal basis (measured on the coarse mesh: tests/test_fe_static_basis.py)

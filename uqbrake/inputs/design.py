@@ -21,7 +21,8 @@ from scipy.stats import qmc
 
 from uqbrake.inputs.distributions import Marginal
 
-__all__ = ["DESIGN_METHODS", "GROWABLE", "unit_design", "augment_lhs", "grown_unit_design", "map_to_inputs", "grid_size"]
+__all__ = ["DESIGN_METHODS", "GROWABLE", "unit_design", "augment_lhs", "grown_unit_design",
+           "map_to_inputs", "grid_size"]
 
 #: Design names accepted in study specs.
 DESIGN_METHODS = ("lhs", "sobol", "mc", "grid")
@@ -162,7 +163,7 @@ def grown_unit_design(method: str, sizes, d: int, seed=None, *, optimization: st
     U : ndarray of float, shape (sizes[-1], d)
     """
     sizes = [int(s) for s in sizes]
-    if not sizes or any(b <= a for a, b in zip(sizes, sizes[1:])) or sizes[0] < 1:
+    if not sizes or any(b <= a for a, b in zip(sizes[:-1], sizes[1:], strict=True)) or sizes[0] < 1:
         raise ValueError(f"design sizes must be a strictly increasing sequence of ints >= 1, got {sizes}")
     if len(sizes) == 1 or method in ("sobol", "mc"):
         return unit_design(method, sizes[-1], d, seed, optimization=optimization, levels=levels)

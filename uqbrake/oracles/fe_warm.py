@@ -49,7 +49,8 @@ import numpy as np
 from uqbrake.errors import UqbrakeError
 
 __all__ = ["WarmCacheError", "FORMAT", "default_cache_root", "code_digest", "model_fingerprint",
-           "settings_digest", "check_cache_root", "stored_model", "ensure_warm", "cache_entries", "prune_entries", "OFF"]
+           "settings_digest", "check_cache_root", "stored_model", "ensure_warm", "cache_entries", "prune_entries",
+           "OFF"]
 
 #: Format of the entries' manifests (a change refuses every older entry).
 FORMAT = 1
@@ -350,7 +351,8 @@ def cache_entries(root) -> list[dict]:
     root = Path(root).expanduser()
     current = code_digest()
     out = []
-    for man_path in sorted((root / "fe").glob("*/*/manifest.json")) + sorted((root / "fe").glob("*/refused/*/manifest.json")):
+    paths = sorted((root / "fe").glob("*/*/manifest.json")) + sorted((root / "fe").glob("*/refused/*/manifest.json"))
+    for man_path in paths:
         entry = man_path.parent
         try:
             man = json.loads(man_path.read_text())

@@ -404,7 +404,8 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
     stored = None
     if manifest is not None and (root / "design.parquet").is_file():
         stored = RunStore(root).read_design()
-    plan = plan_design(spec, lambda s, sizes: design_table(s, oracle, sizes), manifest, stored, RunStore(root).record_keys()[0] if stored is not None else set(),
+    done = RunStore(root).record_keys()[0] if stored is not None else set()
+    plan = plan_design(spec, lambda s, sizes: design_table(s, oracle, sizes), manifest, stored, done,
                        n=n, new_design=new_design, where=str(root))
     spec, design = plan.spec, plan.design
     store = RunStore.open(root, spec, design_sizes=plan.sizes)
