@@ -47,6 +47,10 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         above.
     threshold : float
         :math:`\\sigma > \\text{threshold}` is unstable [1/s].
+    prefit : bool
+        ``classifier`` is already fitted to these labels (e.g. one column of a batch fitted for every
+        family of a study, :class:`~surrogates.gpc_torch.OutputClassifier`) and is used as given;
+        its ``labels_``, when it has them, must equal the labels ``fit`` gets.
 
     Attributes
     ----------
@@ -54,10 +58,11 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         with fewer than 5 samples; then ``unstable_constant_`` / ``stable_constant_`` is used).
     """
 
-    def __init__(self, regressor, classifier=None, threshold=0.0):
+    def __init__(self, regressor, classifier=None, threshold=0.0, prefit=False):
         self.regressor = regressor
         self.classifier = classifier
         self.threshold = threshold
+        self.prefit = prefit
 
     def _default_classifier(self, d, n=0):
         if n > TORCH_CLASSIFIER_ABOVE:
@@ -108,6 +113,14 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
         self.constant_label_ = None
         if unstable.all() or not unstable.any():
             self.constant_label_ = bool(unstable[0])
+        elif self.prefit:
+            if self.classifier is None:
+                raise ValueError("prefit=True needs a fitted classifier")
+            given = getattr(self.classifier, "labels_", None)
+            if given is not None and not np.array_equal(np.asarray(given, bool), unstable):
+                raise ValueError(f"the prefit classifier was fitted to other labels ({int(np.sum(given))} unstable of "
+                                 f"{np.size(given)}) than these ({int(unstable.sum())} of {unstable.size})")
+            self.classifier_ = self.classifier
         else:
             clf = self.classifier if self.classifier is not None else self._default_classifier(*X.shape[::-1])
             self.classifier_ = clone(clf).fit(X, unstable)

@@ -34,7 +34,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from surrogates.gp_torch import batched_lbfgs, matern_kernel
 
-__all__ = ["LaplaceGPClassifier", "AMPLITUDE_BOUNDS", "LENGTH_BOUNDS"]
+__all__ = ["LaplaceGPClassifier", "OutputClassifier", "AMPLITUDE_BOUNDS", "LENGTH_BOUNDS"]
 
 #: Bounds of the kernel's amplitude :math:`c` (latent variance) and length scales (training-box units).
 AMPLITUDE_BOUNDS = (1e-2, 25.0)
@@ -250,8 +250,10 @@ class LaplaceGPClassifier(ClassifierMixin, BaseEstimator):
             return _log_evidence(torch, self._T, f, a, L).cpu().numpy()
 
     # -------------------------------------------------------------- predict
-    def latent_posterior(self, X, full_cov: bool = False):
+    def latent_posterior(self, X, full_cov: bool = False, outputs=None):
         """Laplace posterior of the latent functions at ``X`` (q, d).
+
+        ``outputs`` (a sequence of output indices) restricts it to those outputs (a 2-d ``y``).
 
         Returns
         -------
@@ -263,9 +265,11 @@ class LaplaceGPClassifier(ClassifierMixin, BaseEstimator):
         X = np.asarray(X, dtype=float).reshape(-1, self.n_features_in_)
         kw = dict(dtype=torch.float64, device=self._X.device)
         Xq = torch.as_tensor((X - self.x_offset_) / self.x_scale_, **kw)
-        ls = torch.as_tensor(self.length_scale_, **kw)
-        amp = torch.as_tensor(self.amplitude_, **kw)
-        m, n = self._T.shape
+        sel = slice(None) if outputs is None else torch.as_tensor(np.atleast_1d(np.asarray(outputs, dtype=np.int64)))
+        ls = torch.as_tensor(self.length_scale_, **kw)[sel]
+        amp = torch.as_tensor(self.amplitude_, **kw)[sel]
+        T, pi, sw, Lf = self._T[sel], self._pi[sel], self._sw[sel], self._L[sel]
+        m, n = T.shape
         means, covs = [], []
         with torch.no_grad():
             q = Xq.shape[0]
@@ -273,8 +277,8 @@ class LaplaceGPClassifier(ClassifierMixin, BaseEstimator):
             for a0 in range(0, q, rows):
                 xq = Xq[a0:a0 + rows]
                 Ks = self._kernels(torch, self._X, xq, ls, amp)  # (m, n, q)
-                mean = torch.einsum("bnq,bn->bq", Ks, self._T - self._pi)
-                V = torch.linalg.solve_triangular(self._L, self._sw[:, :, None] * Ks, upper=False)
+                mean = torch.einsum("bnq,bn->bq", Ks, T - pi)
+                V = torch.linalg.solve_triangular(Lf, sw[:, :, None] * Ks, upper=False)
                 if full_cov:
                     covs.append(self._kernels(torch, xq, xq, ls, amp) - V.transpose(1, 2) @ V)
                 else:
@@ -282,14 +286,16 @@ class LaplaceGPClassifier(ClassifierMixin, BaseEstimator):
                 means.append(mean)
             mean = torch.cat(means, dim=1).T.cpu().numpy()
             cov = torch.cat(covs, dim=1 if not full_cov else 0).cpu().numpy()
+        one = self._y_1d or outputs is not None and np.ndim(outputs) == 0
         if full_cov:
-            return (mean[:, 0], cov[0]) if self._y_1d else (mean, cov)
+            return (mean[:, 0], cov[0]) if one else (mean, cov)
         cov = cov.T
-        return (mean[:, 0], cov[:, 0]) if self._y_1d else (mean, cov)
+        return (mean[:, 0], cov[:, 0]) if one else (mean, cov)
 
-    def probability(self, X) -> np.ndarray:
-        """:math:`E[\\varsigma(f(x))]` under the Laplace posterior, shape (q,) for a 1-d ``y``, else (q, m)."""
-        mean, var = self.latent_posterior(X)
+    def probability(self, X, outputs=None) -> np.ndarray:
+        """:math:`E[\\varsigma(f(x))]` under the Laplace posterior, shape (q,) for a 1-d ``y`` or one
+        output index in ``outputs``, else (q, m) (or (q, len(outputs)))."""
+        mean, var = self.latent_posterior(X, outputs=outputs)
         z, w = np.polynomial.hermite_e.hermegauss(32)
         f = mean[..., None] + np.sqrt(var)[..., None] * z
         return (1.0 / (1.0 + np.exp(-f))) @ (w / w.sum())
@@ -307,3 +313,54 @@ class LaplaceGPClassifier(ClassifierMixin, BaseEstimator):
         if self._y_1d:
             return self.classes_[(mean > 0).astype(int)]
         return (mean > 0).astype(int)
+
+
+class OutputClassifier(ClassifierMixin, BaseEstimator):
+    """One output of a fitted many-output :class:`LaplaceGPClassifier`, as a fitted binary classifier.
+
+    The families of one study share their realisations, so their classifiers are fitted as one
+    batch and each family's surrogate takes its column through this view
+    (``ClassifiedGrowthSurrogate(..., classifier=view, prefit=True)``). Labels are ``False`` / ``True``.
+
+    Parameters
+    ----------
+    batch : LaplaceGPClassifier
+        Fitted on a 2-d ``y``.
+    output : int
+        The column.
+    """
+
+    def __init__(self, batch=None, output=0):
+        self.batch = batch
+        self.output = output
+
+    @property
+    def classes_(self):
+        return np.array([False, True])
+
+    @property
+    def n_features_in_(self):
+        return self.batch.n_features_in_
+
+    @property
+    def labels_(self) -> np.ndarray:
+        """The training labels of this output, bool, shape (n,)."""
+        return self.batch._T[int(self.output)].cpu().numpy() > 0.5
+
+    def fit(self, X, y):
+        """Refused: the view is fitted with its batch."""
+        raise TypeError("an OutputClassifier is fitted with its batch (LaplaceGPClassifier.fit on all outputs)")
+
+    def latent_posterior(self, X, full_cov: bool = False):
+        return self.batch.latent_posterior(X, full_cov=full_cov, outputs=int(self.output))
+
+    def probability(self, X) -> np.ndarray:
+        return self.batch.probability(X, outputs=int(self.output))
+
+    def predict_proba(self, X) -> np.ndarray:
+        p = self.probability(X)
+        return np.column_stack([1.0 - p, p])
+
+    def predict(self, X) -> np.ndarray:
+        mean, _ = self.latent_posterior(X)
+        return mean > 0

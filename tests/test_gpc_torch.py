@@ -109,3 +109,34 @@ class _LinearStub:
 
     def set_params(self, **params):
         return self
+
+
+def test_a_study_fits_its_families_classifiers_as_one_batch(tmp_path):
+    """Hoffmann, 60 MC realisations (the batch threshold lowered to 10): every family with both
+    labels gets one column of one batch, equal to its own torch fit, and the classified entry built
+    on it gives the probability of the entry that fits scikit-learn's classifier itself."""
+    from uqbrake.analysis.family_fit import fit_family_entry
+    from uqbrake.analysis.store_fit import batched_classifiers
+    from uqbrake.analysis.study import analyze_stores
+    from uqbrake.run.runner import run_study
+    from uqbrake.study.spec import parse_spec
+
+    from test_runner import HOFFMANN
+
+    run_study(parse_spec(HOFFMANN.format(n=60, seed=4), source="h.toml"), tmp_path / "s", progress=False)
+    a = analyze_stores([tmp_path / "s"], None, rotor_mn=False)
+    (st,) = a.studies
+    rows = a.tracking.family_rows()
+    fams = [f["family"] for f in a.summary["families"]]
+    views = batched_classifiers(st, rows, fams, min_points=10)
+    assert views and batched_classifiers(st, rows, fams) == {}  # 60 realisations: below the default threshold
+    X = np.asarray(st.params, float)
+    for fam, view in views.items():
+        own = LaplaceGPClassifier().fit(X, view.labels_)
+        np.testing.assert_allclose(view.probability(X), own.probability(X), atol=1e-6)
+        spec = a.specs[st.law]
+        batched = fit_family_entry(st, rows, spec, fam, "classified", n_mc=4000, sobol=False, classifier=view)
+        alone = fit_family_entry(st, rows, spec, fam, "classified", n_mc=4000, sobol=False)
+        assert batched["p_unstable_surrogate"] == pytest.approx(alone["p_unstable_surrogate"], abs=0.02)
+    with pytest.raises(ValueError, match="fitted to other labels"):
+        ClassifiedGrowthSurrogate(_LinearStub(), classifier=view, prefit=True).fit(X, np.where(view.labels_, -1.0, 1.0))

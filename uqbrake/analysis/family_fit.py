@@ -96,8 +96,10 @@ def family_all_realisations(study, rows, family: int):
     return np.asarray(study.params, float).reshape(study.n, -1), sigma, unstable
 
 
-def make_surrogate(kind: str, marginals, *, seed: int = 0, max_degree: int = 3, n_bootstrap: int = 20):
-    """An unfitted surrogate of ``kind`` (see the module docstring)."""
+def make_surrogate(kind: str, marginals, *, seed: int = 0, max_degree: int = 3, n_bootstrap: int = 20,
+                   classifier=None):
+    """An unfitted surrogate of ``kind`` (see the module docstring); ``classifier`` (classified
+    kind only) is a classifier already fitted to the family's labels (one column of a batch)."""
     from surrogates import ClassifiedGrowthSurrogate, GPRegressor, PCERegressor
 
     if kind == "pce":
@@ -105,7 +107,8 @@ def make_surrogate(kind: str, marginals, *, seed: int = 0, max_degree: int = 3, 
     if kind == "gp":
         return GPRegressor(n_restarts_optimizer=0, random_state=seed)
     if kind == "classified":
-        return ClassifiedGrowthSurrogate(GPRegressor(n_restarts_optimizer=0, random_state=seed))
+        return ClassifiedGrowthSurrogate(GPRegressor(n_restarts_optimizer=0, random_state=seed),
+                                         classifier=classifier, prefit=classifier is not None)
     raise ValueError(f"surrogate kind must be one of {KINDS}, got {kind!r}")
 
 
@@ -197,7 +200,8 @@ def _indicator_indices(kind, model, marginals, names, groups, seed, n_base, conf
 
 def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_degree: int = 3,
                      n_bootstrap: int = 20, n_mc: int = 20000, n_draws: int = 100, seed: int = 0,
-                     confidence: float = 0.95, sobol: bool = True, sobol_n_base: int = 2**10) -> dict | str:
+                     confidence: float = 0.95, sobol: bool = True, sobol_n_base: int = 2**10,
+                     classifier=None) -> dict | str:
     """JSON-ready surrogate entry of ``family`` under ``study``'s law, or a string saying why none was fitted.
 
     Parameters
@@ -222,6 +226,9 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         Compute Sobol indices (SALib for GP kinds: ``sobol_n_base (d + 2)`` predictions, twice with groups).
     sobol_n_base : int
         SALib base sample size (power of 2).
+    classifier : fitted classifier, optional
+        The classified kind's classifier, already fitted to this family's labels over every
+        realisation (:func:`uqbrake.analysis.store_fit.batched_classifiers`); default: fitted here.
 
     Returns
     -------
@@ -257,7 +264,8 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
         return "growth rate constant over the realisations"
     marginals = [spec.parameters[nm] for nm in names]
     if kind == "classified":  # every realisation: the classifier learns absent = stable
-        model = fit_quietly(make_surrogate(kind, marginals, seed=seed), *family_all_realisations(study, rows, family))
+        model = fit_quietly(make_surrogate(kind, marginals, seed=seed, classifier=classifier),
+                            *family_all_realisations(study, rows, family))
     else:
         model = fit_quietly(make_surrogate(kind, marginals, seed=seed), X, y, None)
     q2, q2_method = _q2(kind, model, X, y, unstable)

@@ -9,6 +9,8 @@ surrogate's own error, PCE bootstrap or GP posterior draws), ``q2_loo``, ``degre
 ``n_train`` and ``sobol`` (``S1``, ``ST`` per input, ``groups``). ``uqbrake analyze --surrogate
 KIND`` fits the same entries on its own tracking and merges them into its families. Families
 absent from some realisations count as stable there (see :mod:`uqbrake.analysis.family_fit`).
+The classified kind's classifiers of one law are fitted as one torch batch above 500 realisations
+(:func:`batched_classifiers`).
 """
 
 from __future__ import annotations
@@ -16,12 +18,50 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
+
 from uqbrake.analysis.family_fit import KINDS
 
-__all__ = ["family_surrogate_entries", "fit_store_surrogates", "merge_surrogates", "SURROGATES"]
+__all__ = ["family_surrogate_entries", "fit_store_surrogates", "merge_surrogates", "batched_classifiers", "SURROGATES"]
 
 #: Surrogate kinds ``uqbrake fit --surrogate`` accepts.
 SURROGATES = KINDS
+
+
+def batched_classifiers(study, rows, families, *, seed: int = 0, min_points: int | None = None) -> dict:
+    """The classified kind's classifiers of ``families`` under ``study``'s law, fitted as one batch.
+
+    Every family's classifier learns the same realisations (absent = stable), so the families whose
+    labels hold both classes are fitted together by one :class:`surrogates.gpc_torch.LaplaceGPClassifier`
+    (kernels, factors and L-BFGS batched over the families), when the study has more than
+    ``min_points`` realisations (default :data:`surrogates.classified.TORCH_CLASSIFIER_ABOVE`, where
+    the classified surrogate would take that classifier anyway; below it scikit-learn's is faster
+    family by family).
+
+    Returns
+    -------
+    dict family -> :class:`surrogates.gpc_torch.OutputClassifier`
+        Empty below ``min_points`` or without a family that has both labels.
+    """
+    from surrogates.classified import TORCH_CLASSIFIER_ABOVE
+    from surrogates.gpc_torch import LaplaceGPClassifier, OutputClassifier
+    from uqbrake.analysis.family_fit import family_all_realisations
+
+    limit = TORCH_CLASSIFIER_ABOVE if min_points is None else int(min_points)
+    if study.n <= limit:
+        return {}
+    cols, fams, X = [], [], None
+    for fam in families:
+        Xf, _, unstable = family_all_realisations(study, rows, int(fam))
+        if X is None:
+            X = Xf
+        if 0 < unstable.sum() < unstable.size:
+            cols.append(unstable)
+            fams.append(int(fam))
+    if not fams:
+        return {}
+    batch = LaplaceGPClassifier(random_state=seed).fit(X, np.column_stack(cols).astype(int))
+    return {f: OutputClassifier(batch, j) for j, f in enumerate(fams)}
 
 
 def family_surrogate_entries(studies, specs: dict, rows, families, *, surrogate: str = "pce", max_degree: int = 3,
@@ -53,12 +93,17 @@ def family_surrogate_entries(studies, specs: dict, rows, families, *, surrogate:
     if surrogate not in SURROGATES:
         raise ValueError(f"surrogate must be one of {SURROGATES}, got {surrogate!r}")
     entries, skipped = [], []
+    batches = {st.law: batched_classifiers(st, rows, families, seed=seed) if surrogate == "classified" else {}
+               for st in studies}
     for fam in families:
         for st in studies:
             spec = specs.get(st.law)
+            clf = batches[st.law].get(int(fam))
+            extra = {} if clf is None else {"classifier": clf}
             res = ("study spec not available" if spec is None else
                    fit_family_entry(st, rows, spec, int(fam), surrogate, max_degree=max_degree,
-                                    n_bootstrap=n_bootstrap, n_mc=n_mc, seed=seed, confidence=confidence, **options))
+                                    n_bootstrap=n_bootstrap, n_mc=n_mc, seed=seed, confidence=confidence,
+                                    **options, **extra))
             if isinstance(res, str):
                 skipped.append({"family": int(fam), "law": st.law, "reason": res})
             else:
