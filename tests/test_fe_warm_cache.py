@@ -202,3 +202,20 @@ def test_uqbrake_cache_lists_and_prunes(cold, tmp_path, capsys):
     assert main(["cache", "--root", str(root), "--clear"]) == 0
     assert "2 removed" in capsys.readouterr().out
     assert fe_warm.cache_entries(root) == []
+
+
+def test_a_process_that_cannot_use_the_cache_warms_up_in_memory(cold, tmp_path):
+    """E.g. a Dask worker on a host without the folder: a warning, then the model as without cache."""
+    from oracle.fe.service import clear_model_cache
+    from uqbrake.oracles import build_oracle
+    from uqbrake.study.spec import load_spec
+
+    d, _, _ = cold
+    f = tmp_path / "not-a-folder"
+    f.write_text("")
+    clear_model_cache()
+    orc = build_oracle(load_spec(d / "fe.toml")).with_warm_cache(f)
+    with pytest.warns(RuntimeWarning, match=r"expected a folder, found a file .*; this process warms up in memory"):
+        model = orc.model(warm=True)
+    assert model.n_dof == 6726 and model.cache.slots()["static_bases"] == 0
+    clear_model_cache()

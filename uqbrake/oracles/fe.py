@@ -158,19 +158,37 @@ class FEBrakeOracle:
 
     def model(self, warm: bool = False):
         """The brake model of this oracle (:func:`fe_model`), with its warm-up in ``model.cache``
-        when ``warm`` (from memory, the warm cache, or computed: :func:`uqbrake.oracles.fe_warm.ensure_warm`;
-        computed in memory when the oracle has no ``warm_dir``)."""
-        model = fe_model(self.model_path, self.level, self.warm_dir)
+        when ``warm`` and the oracle has a usable ``warm_dir`` (from memory, or from the warm cache,
+        or computed and stored there: :func:`uqbrake.oracles.fe_warm.ensure_warm`); otherwise the
+        first realisation or reduced model computes it in memory."""
+        root = self._warm_root()
+        model = fe_model(self.model_path, self.level, root)
         if warm:
-            self._warm(model)
+            self._warm(model, root)
         return model
 
-    def _warm(self, model) -> dict:
+    def _warm_root(self) -> str | None:
+        """``warm_dir`` when this process can use it; ``None`` (with a warning) where it cannot, e.g.
+        a Dask worker on a host that does not see the folder: that worker warms up in memory."""
         if self.warm_dir is None:
+            return None
+        import warnings
+
+        from uqbrake.oracles.fe_warm import WarmCacheError, check_cache_root
+
+        try:
+            check_cache_root(self.warm_dir)
+        except WarmCacheError as exc:
+            warnings.warn(f"{exc}; this process warms up in memory", RuntimeWarning, stacklevel=3)
+            return None
+        return self.warm_dir
+
+    def _warm(self, model, root) -> dict:
+        if root is None:
             return {"origin": "none", "seconds": 0.0, "lock_wait_s": 0.0}
         from uqbrake.oracles.fe_warm import ensure_warm
 
-        return ensure_warm(model, self.warm_dir, self.warm_settings())
+        return ensure_warm(model, root, self.warm_settings())
 
     def heights(self, model, params: Mapping[str, float], rng) -> np.ndarray | None:
         """Roughness heights per contact pair, shape (n_pairs,) [m] (``None`` without a roughness model)."""
@@ -207,8 +225,9 @@ class FEBrakeOracle:
         import time
 
         t0 = time.perf_counter()
-        model = fe_model(self.model_path, self.level, self.warm_dir)
-        warm = self._warm(model)
+        root = self._warm_root()
+        model = fe_model(self.model_path, self.level, root)
+        warm = self._warm(model, root)
         t_warm = time.perf_counter() - t0
         rng = np.random.default_rng(seed)
         heights = self.heights(model, params, rng)
