@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import platform
+import subprocess
 import time
 from pathlib import Path
 
@@ -23,6 +24,15 @@ def tub_matrices(W: float = 2 * np.pi, Wref: float = 1.0):
     C = r("BDLL00") + r("BDIWLL00") * (Wref / W) + r("BYLL00") * (W / Wref)
     K = r("BKLL00") + r("BKQLL00") + r("BWLL00") * (W / Wref) ** 2
     return M, C, K
+
+
+def commit() -> str:
+    """The short hash of the repository's HEAD (``"unknown"`` outside a git checkout)."""
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def write_json(name: str, payload: dict) -> Path:

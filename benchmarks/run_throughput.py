@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -25,15 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import ROOT, write_json  # noqa: E402
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+from _common import ROOT, commit, write_json  # noqa: E402
 
 
 def _one(spec, out: Path, **kw) -> dict:
@@ -64,7 +55,7 @@ def main(argv=None) -> None:
 
     from uqbrake.study.spec import load_spec
 
-    out = {"level": args.level, "commit": _commit(), "cpus": os.cpu_count(), "blas_threads": 1,
+    out = {"level": args.level, "commit": commit(), "cpus": os.cpu_count(), "blas_threads": 1,
            "spec": "uqbrake/data/studies/paper_coulomb.toml (static basis)", "n": args.n, "backends": {}}
     with tempfile.TemporaryDirectory(prefix="throughput-") as tmp:
         tmp = Path(tmp)

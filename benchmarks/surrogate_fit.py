@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import time
 import warnings
@@ -27,15 +26,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import ROOT, write_json  # noqa: E402
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+from _common import commit, write_json  # noqa: E402
 
 
 def one_classifier(n: int, d: int, skip_sklearn: bool) -> dict:
@@ -108,7 +99,7 @@ def main(argv=None) -> None:
     from uqbrake.run.threads import pin_blas_threads
 
     pin_blas_threads(1)
-    out = {"commit": _commit(), "cpus": os.cpu_count(), "blas_threads": 1}
+    out = {"commit": commit(), "cpus": os.cpu_count(), "blas_threads": 1}
     out["one_classifier"] = one_classifier(args.n, args.d, args.skip_sklearn)
     print("one classifier", out["one_classifier"], flush=True)
     if args.stores:

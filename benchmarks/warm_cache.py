@@ -31,15 +31,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import ROOT, write_json  # noqa: E402
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+from _common import ROOT, commit, write_json  # noqa: E402
 
 
 def _study(folder: Path, level: str, seed: int) -> Path:
@@ -87,7 +79,7 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory(prefix="warm-bench-") as tmp:
         tmp = Path(tmp)
         cache = tmp / "cache"
-        out = {"level": args.level, "commit": _commit(), "cpus": os.cpu_count(), "blas_threads": 1,
+        out = {"level": args.level, "commit": commit(), "cpus": os.cpu_count(), "blas_threads": 1,
                "spec": "uqbrake/data/studies/paper_coulomb.toml (static basis)"}
         out["first_study"] = _run(_study(tmp / "a", args.level, 1), tmp / "store_a", cache, args.n, 1)
         print("first study", json.dumps(out["first_study"]), flush=True)

@@ -3,6 +3,9 @@ round-off, bounds, structural checks): the coarse level with 30 deg cells around
 pad two cells wide, 15 contact pairs) and 60 mm / 40 mm cells across radii / thicknesses, 6726
 DOFs instead of the coarse mesh's 15834 (same geometry, materials, lining, contact and bodies)."""
 
+import re
+from pathlib import Path
+
 from oracle.fe.spec import load_spec
 
 SMALL_MESH = {"mesh.coarse.n_theta": 12, "mesh.coarse.h_radial": 0.06, "mesh.coarse.h_axial": 0.04}
@@ -14,3 +17,16 @@ SMALL_MESH_SET = ["--set", "mesh.level=coarse", "--set", "mesh.coarse.n_theta=12
 def small_spec(choices=None):
     """The small brake's spec, with ``choices`` (e.g. ``{"damping.model": "none"}``) replaced."""
     return load_spec(level="coarse").replace(values=SMALL_MESH, choices=choices)
+
+
+def write_small_brake(folder) -> Path:
+    """The default brake with :data:`SMALL_MESH` as its coarse level, written to ``folder/brake.toml``
+    (for tests of oracles, which read their model from a file); returns the path."""
+    src = (Path(__file__).resolve().parents[1] / "oracle" / "fe" / "default_brake.toml").read_text()
+    small = '[mesh.coarse]\nn_theta = 12\nh_radial = "60 mm"\nh_axial = "40 mm"\n\n'  # SMALL_MESH in spec units
+    text, k = re.subn(r"\[mesh\.coarse\][^\[]*", small, src, count=1)
+    if k != 1:
+        raise AssertionError("oracle/fe/default_brake.toml has no [mesh.coarse] table")
+    path = Path(folder) / "brake.toml"
+    path.write_text(text)
+    return path

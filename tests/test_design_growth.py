@@ -14,34 +14,14 @@ from uqbrake.run.runner import run_study
 from uqbrake.run.store import RunStore, StoreError
 from uqbrake.study.spec import parse_spec
 
-SPEC = """
-[study]
-name = "grow"
-seed = 5
-n = {n}
-[design]
-method = "{method}"
-[oracle]
-name = "hoffmann"
-[fixed]
-m = 1.0
-k11 = 1.0
-k12 = 0.1
-k21 = 0.1
-k3 = 1.0
-[parameters.mu]
-dist = "uniform"
-low = 0.1
-high = 0.4
-[parameters.k22]
-dist = "uniform"
-low = 1.1
-high = 1.3
-"""
+from test_runner import HOFFMANN
+
+# the Hoffmann study of test_runner.py, its design method and name replaced
+SPEC = HOFFMANN.replace('method = "mc"', 'method = "{method}"').replace('name = "small_hoffmann"', 'name = "grow"')
 
 
 def spec(n, method="lhs"):
-    return parse_spec(SPEC.format(n=n, method=method), source="grow.toml")
+    return parse_spec(SPEC.format(n=n, method=method, seed=5), source="grow.toml")
 
 
 def fingerprints(root):
@@ -119,7 +99,7 @@ def test_a_design_change_that_would_orphan_records_is_refused_or_needs_new_desig
         run_study(spec(20, "mc"), mc, n=12, progress=False)
     assert RunStore.read(root).manifest()["n_design"] == 20  # nothing written
     path = tmp_path / "grow.toml"
-    path.write_text(SPEC.format(n=20, method="lhs"))
+    path.write_text(SPEC.format(n=20, method="lhs", seed=5))
     assert main(["run", str(path), "--out", str(root), "--n", "12", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--new-design" in err[0]
@@ -137,7 +117,7 @@ def test_a_design_change_that_would_orphan_records_is_refused_or_needs_new_desig
 
 def test_a_grown_note_on_the_command_line(tmp_path, capsys):
     path = tmp_path / "grow.toml"
-    path.write_text(SPEC.format(n=8, method="lhs"))
+    path.write_text(SPEC.format(n=8, method="lhs", seed=5))
     assert main(["run", str(path), "--out", str(tmp_path / "s"), "--no-progress"]) == 0
     capsys.readouterr()
     assert main(["run", str(path), "--out", str(tmp_path / "s"), "--n", "16", "--no-progress"]) == 0

@@ -11,8 +11,6 @@ realisation's coordinates frozen, without the alignment, the E_z derivative of t
 came out with the wrong sign on this case).
 """
 
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,13 +27,9 @@ PARAMS = {"mu_c": 0.7, "E_x": 10e9, "E_z": 3.5e9, "G_xz": 3.0e9}
 def small_toml(tmp_path_factory):
     """The default brake with the small mesh of tests/fe_helpers.py as its coarse level, as a file
     (the FE oracle reads its model from a path)."""
-    src = (Path(__file__).resolve().parents[1] / "oracle" / "fe" / "default_brake.toml").read_text()
-    small = '[mesh.coarse]\nn_theta = 12\nh_radial = "60 mm"\nh_axial = "40 mm"\n\n'  # fe_helpers.SMALL_MESH
-    text, k = re.subn(r'\[mesh\.coarse\][^\[]*', small, src, count=1)
-    assert k == 1
-    path = tmp_path_factory.mktemp("small_brake") / "brake.toml"
-    path.write_text(text)
-    return path
+    from fe_helpers import write_small_brake
+
+    return write_small_brake(tmp_path_factory.mktemp("small_brake"))
 
 
 @pytest.fixture(scope="module")

@@ -3,13 +3,13 @@ loaded by a second worker and a second study with the same bits, refused when da
 stale, and listed and pruned by ``uqbrake cache``."""
 
 import json
-import re
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fe_helpers import write_small_brake
 from uqbrake.cli import main
 from uqbrake.oracles import fe_warm
 from uqbrake.run.store import RunStore
@@ -38,22 +38,11 @@ fmax_hz = 10000.0
 """
 
 
-def _small_brake(folder: Path) -> Path:
-    """The default brake with the small mesh of tests/fe_helpers.py as its coarse level."""
-    src = (ROOT / "oracle" / "fe" / "default_brake.toml").read_text()
-    small = '[mesh.coarse]\nn_theta = 12\nh_radial = "60 mm"\nh_axial = "40 mm"\n\n'
-    text, k = re.subn(r'\[mesh\.coarse\][^\[]*', small, src, count=1)
-    assert k == 1
-    path = folder / "brake.toml"
-    path.write_text(text)
-    return path
-
-
 @pytest.fixture(scope="module")
 def cold(tmp_path_factory):
     """A two-worker study on an empty cache: (folder, cache root, store)."""
     d = tmp_path_factory.mktemp("warm")
-    (d / "fe.toml").write_text(STUDY.format(model=_small_brake(d).as_posix()))
+    (d / "fe.toml").write_text(STUDY.format(model=write_small_brake(d).as_posix()))
     cache, store = d / "cache", d / "cold"
     assert main(["run", str(d / "fe.toml"), "--out", str(store), "--workers", "2", "--no-progress",
                  "--warm-cache", str(cache)]) == 0
