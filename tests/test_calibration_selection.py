@@ -96,7 +96,9 @@ def _off_library(model, kind):
     return replace(model, mass_radius=0.5 * (model.inner_radius + model.outer_radius), mass_angle=math.radians(70))
 
 
-@pytest.mark.parametrize("kind", ["stiff sector", "crack", "moved mass"])
+# the crack runs in CI; the stiff sector and the moved mass (26 s together) with -m slow
+@pytest.mark.parametrize("kind", [pytest.param("stiff sector", marks=pytest.mark.slow), "crack",
+                                  pytest.param("moved mass", marks=pytest.mark.slow)])
 def test_symmetry_breaking_changes_outside_the_library_get_no_name(model, kind):
     truth = _declared(model) | ({"added_mass": 0.06} if kind == "moved mass" else {})
     d = _diagnose(model, _off_library(model, kind), truth, 221, True)

@@ -119,6 +119,11 @@ def test_condensed_stiffness_equals_the_dense_schur_complement(small):
         assert np.abs(Sblk - Sref).max() <= 1e-9 * np.abs(Sref).max()
         assert np.abs(fblk - fref).max() <= 1e-9 * max(np.abs(fref).max(), 1e-300) or not np.any(fref)
     assert np.array_equal(S[:nc, nc:], np.zeros((nc, nc)))
+    # from the lining stiffness alone (the fixed part's pad block sliced once per model): the same bits
+    S2, f2 = condensed_stiffness(model, lining=model.lining_stiffness(10.66e9, 2.99e9, 2.48e9))
+    assert np.array_equal(S2, S) and np.array_equal(f2, f)
+    with pytest.raises(ValueError, match="either K_static or lining"):
+        condensed_stiffness(model)
 
 
 def test_chunked_schur_equals_the_dense_one(small, monkeypatch):

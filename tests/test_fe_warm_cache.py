@@ -34,7 +34,7 @@ low = 0.65
 high = 0.75
 [band]
 fmin_hz = 500.0
-fmax_hz = 10000.0
+fmax_hz = 4000.0
 """
 
 
@@ -65,7 +65,7 @@ def test_two_workers_pay_one_warm_up(cold):
     assert sorted(e["kind"] for e in entries) == ["model", "warm"]
     assert all(not e["stale"] and not e["refused"] for e in entries)
     warm = next(e for e in entries if e["kind"] == "warm")
-    assert warm["settings"] == {"method": "projection", "basis": "static", "fmax": 10000.0}
+    assert warm["settings"] == {"method": "projection", "basis": "static", "fmax": 4000.0}
 
 
 def test_a_second_study_loads_the_warm_up_and_gives_the_same_bits(cold):

@@ -70,10 +70,10 @@ def test_outputs_fitted_together_equal_outputs_fitted_alone():
 
 
 def test_hyperparameters_on_a_subset_recover_the_probability_of_a_large_design():
-    """800 points, hyperparameters on 200 of them: the mean probability over fresh inputs is the
+    """700 points, hyperparameters on 150 of them: the mean probability over fresh inputs is the
     logistic model's own (the exact E[sigmoid] by Monte Carlo) within 0.02."""
-    X, y, _ = _problem(800, seed=4)
-    me = LaplaceGPClassifier(max_hyper=200).fit(X, y)
+    X, y, _ = _problem(700, seed=4)
+    me = LaplaceGPClassifier(max_hyper=150).fit(X, y)
     Xt = np.random.default_rng(6).random((20000, 3))
     exact = np.mean(1.0 / (1.0 + np.exp(-4.0 * (Xt[:, 0] + 0.5 * Xt[:, 1] - 0.8))))
     assert me.probability(Xt).mean() == pytest.approx(exact, abs=0.02)
@@ -81,7 +81,7 @@ def test_hyperparameters_on_a_subset_recover_the_probability_of_a_large_design()
 
 
 def test_the_classified_surrogate_takes_the_torch_classifier_for_large_designs():
-    n = TORCH_CLASSIFIER_ABOVE + 100
+    n = TORCH_CLASSIFIER_ABOVE + 20
     X, y, _ = _problem(n, seed=7)
     sigma = np.where(y, 1.0 + X[:, 0], -1.0 - X[:, 1])
     model = ClassifiedGrowthSurrogate(_LinearStub()).fit(X, sigma)

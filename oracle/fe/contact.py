@@ -31,7 +31,8 @@ from oracle.factorize import spd_factor
 
 from oracle.fe.model import LUMPED_BODIES, BrakeModel
 
-__all__ = ["ContactState", "ContactNotConverged", "solve_contact", "condensed_stiffness", "initial_gaps"]
+__all__ = ["ContactState", "ContactNotConverged", "solve_contact", "condensed_stiffness", "initial_gaps",
+           "StaticBlocks", "static_blocks"]
 
 
 class ContactNotConverged(RuntimeError):
@@ -172,14 +173,77 @@ def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None, via: np.n
     return S, fk[:nc]
 
 
-def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
+@dataclass(frozen=True)
+class StaticBlocks:
+    """What the condensation of every realisation shares (:func:`static_blocks`, once per model).
+
+    Attributes
+    ----------
+    rotor, pad : ndarray of int
+        Positions within ``model.static_dofs`` of the rotor's and of the rest's (pads, clips,
+        bracket) static DOFs.
+    pad_dofs : ndarray of int
+        The latter as free-DOF indices (``static_dofs[pad]``).
+    pad_fixed : csr_matrix [N/m]
+        The pad block of ``model.K_static_fixed`` (everything but the lining).
+    pad_pairs : ndarray of int
+        Positions of the pairs' pad DOFs within ``pad``.
+    rotor_pairs : ndarray of int
+        Positions of the pairs' rotor DOFs within ``rotor``.
+    bracket : ndarray of int
+        Positions of the bracket's DOFs within ``pad`` (kept through the sparse elimination).
+    f_pad : ndarray [N/Pa]
+        The unit-pressure load on ``pad``.
+    """
+
+    rotor: np.ndarray
+    pad: np.ndarray
+    pad_dofs: np.ndarray
+    pad_fixed: sp.csr_matrix
+    pad_pairs: np.ndarray
+    rotor_pairs: np.ndarray
+    bracket: np.ndarray
+    f_pad: np.ndarray
+
+
+def static_blocks(model: BrakeModel) -> StaticBlocks:
+    """The model's :class:`StaticBlocks`, built on first use and kept in ``model.cache.static_blocks``."""
+    if model.cache.static_blocks is not None:
+        return model.cache.static_blocks
+    pairs = model.pairs
+    sd = model.static_dofs
+    loc = np.full(model.n_dof, -1, dtype=np.int64)
+    loc[sd] = np.arange(sd.size)
+    comp = model.node_component[model.free[sd] // 3]
+    rotor, pad = np.nonzero(comp == 0)[0], np.nonzero(comp != 0)[0]
+    lr = np.full(sd.size, -1, dtype=np.int64)
+    lr[rotor] = np.arange(rotor.size)
+    lp = np.full(sd.size, -1, dtype=np.int64)
+    lp[pad] = np.arange(pad.size)
+    # the bracket couples the two pads: kept through the sparse elimination so each pad's interior
+    # is eliminated on its own, then condensed densely
+    bracket = np.nonzero(np.isin(comp[pad], LUMPED_BODIES["bracket"]))[0]
+    pad_dofs = sd[pad]
+    blocks = StaticBlocks(rotor=rotor, pad=pad, pad_dofs=pad_dofs,
+                          pad_fixed=model.K_static_fixed.tocsr()[pad_dofs][:, pad_dofs].tocsr(),
+                          pad_pairs=lp[loc[pairs.pad_dof]], rotor_pairs=lr[loc[pairs.rotor_dof]], bracket=bracket,
+                          f_pad=np.asarray(model.f_pressure[pad_dofs], float))
+    model.cache.static_blocks = blocks
+    return blocks
+
+
+def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix | None = None, *, lining: sp.spmatrix | None = None):
     """Condensed static stiffness on the pair DOFs and the condensed unit-pressure load.
 
     Parameters
     ----------
     model : BrakeModel
-    K_static : sparse, shape (n_free, n_free)
+    K_static : sparse, shape (n_free, n_free), optional
         Static stiffness (``model.K_static_fixed`` plus the lining stiffness).
+    lining : sparse, shape (n_free, n_free), optional
+        Instead of ``K_static``: the lining stiffness alone. The fixed part's pad block is then
+        sliced once per model (:func:`static_blocks`), not once per realisation: the same matrix,
+        without the full-size sum and slices (seconds on the fine mesh).
 
     Returns
     -------
@@ -187,31 +251,22 @@ def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
         Unknowns ordered (pad z of every pair, rotor z of every pair).
     f : ndarray, shape (2 n_pairs,) [N/Pa]
     """
-    pairs = model.pairs
-    nc = pairs.n
-    sd = model.static_dofs
-    loc = np.full(model.n_dof, -1, dtype=np.int64)
-    loc[sd] = np.arange(sd.size)
-    Ks = K_static.tocsr()[sd][:, sd]
-    fs = model.f_pressure[sd]
-    rotor_static = np.nonzero(model.node_component[model.free[sd] // 3] == 0)[0]
-    pad_static = np.nonzero(model.node_component[model.free[sd] // 3] != 0)[0]
-    # rotor block: same for every realisation of a spec, cached
+    if (K_static is None) == (lining is None):
+        raise ValueError("give either K_static or lining")
+    nc = model.pairs.n
+    b = static_blocks(model)
+    if lining is not None:
+        Kp = (b.pad_fixed + sp.csr_matrix(lining)[b.pad_dofs][:, b.pad_dofs]).tocsr()
+    else:
+        Kp = K_static.tocsr()[b.pad_dofs][:, b.pad_dofs]
+    # rotor block: the same for every realisation of a spec (the lining is the pads'), cached
     if model.cache.rotor_schur is None:
-        Kr = Ks[rotor_static][:, rotor_static]
-        lr = np.full(sd.size, -1, dtype=np.int64)
-        lr[rotor_static] = np.arange(rotor_static.size)
-        Sr, _ = _schur(Kr, lr[loc[pairs.rotor_dof]])
+        Ks = model.K_static_fixed if K_static is None else K_static
+        rd = model.static_dofs[b.rotor]
+        Sr, _ = _schur(Ks.tocsr()[rd][:, rd], b.rotor_pairs)
         model.cache.rotor_schur = Sr
     Sr = model.cache.rotor_schur
-    Kp = Ks[pad_static][:, pad_static]
-    lp = np.full(sd.size, -1, dtype=np.int64)
-    lp[pad_static] = np.arange(pad_static.size)
-    # the bracket couples the two pads: kept through the sparse elimination so each pad's interior
-    # is eliminated on its own, then condensed densely
-    bracket = np.nonzero(np.isin(model.node_component[model.free[sd[pad_static]] // 3],
-                                 LUMPED_BODIES["bracket"]))[0]
-    Sp, fp = _schur(Kp, lp[loc[pairs.pad_dof]], fs[pad_static], via=bracket)
+    Sp, fp = _schur(Kp, b.pad_pairs, b.f_pad, via=b.bracket)
     S = np.zeros((2 * nc, 2 * nc))
     S[:nc, :nc] = Sp
     S[nc:, nc:] = Sr
@@ -221,8 +276,9 @@ def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix):
 
 def solve_contact(
     model: BrakeModel,
-    K_static: sp.spmatrix,
+    K_static: sp.spmatrix | None = None,
     *,
+    lining: sp.spmatrix | None = None,
     pressure: float,
     roughness=None,
     max_iterations: int | None = None,
@@ -232,8 +288,10 @@ def solve_contact(
     Parameters
     ----------
     model : BrakeModel
-    K_static : sparse, shape (n_free, n_free) [N/m]
+    K_static : sparse, shape (n_free, n_free) [N/m], optional
         Static stiffness of the realisation (``model.K_static_fixed`` + lining stiffness).
+    lining : sparse, shape (n_free, n_free) [N/m], optional
+        Instead of ``K_static``: the realisation's lining stiffness alone (see :func:`condensed_stiffness`).
     pressure : float [Pa]
         Brake pressure on the backplates (> 0).
     roughness : None or array_like, shape (n_pairs,) [m]
@@ -261,7 +319,7 @@ def solve_contact(
     g = initial_gaps(roughness, pairs.pad)
     k = model.spec["contact.stiffness_per_area"] * pairs.area
     max_it = int(model.spec["contact.max_iterations"]) if max_iterations is None else int(max_iterations)
-    S, f1 = condensed_stiffness(model, K_static)
+    S, f1 = condensed_stiffness(model, K_static, lining=lining)
     t_cond = time.perf_counter() - t0
     f = pressure * f1
     # b_i^T u = s_i (u_pad_i - u_rot_i): B = [diag(s), -diag(s)]

@@ -12,6 +12,8 @@ model's :class:`ModelCache` (``BrakeModel.cache``), filled by :mod:`oracle.fe.re
 * ``static_bases[StaticBasisKey]`` -- :class:`~oracle.fe.static_basis.StaticBasis`;
 * ``mass_norm`` -- Frobenius norm of ``M`` [kg];
 * ``rotor_schur`` -- the rotor block of the condensed contact stiffness [N/m];
+* ``static_blocks`` -- :class:`~oracle.fe.contact.StaticBlocks`: the pad block of the static
+  stiffness's fixed part and the index arrays of the condensation (rebuilt after :meth:`ModelCache.restore`);
 * ``warm_keys`` -- digests of the warm-up settings (:func:`oracle.fe.realisation.warm_up`) this
   cache already holds, restored or computed (kept by the on-disk warm cache of ``uqbrake``).
 
@@ -113,6 +115,7 @@ class ModelCache:
     rotor_schur : ndarray or None, shape (n_pairs, n_pairs) [N/m]
         The rotor's static stiffness condensed on the rotor contact DOFs
         (:func:`oracle.fe.contact.condensed_stiffness`).
+    static_blocks : oracle.fe.contact.StaticBlocks or None
     warm_keys : set of str
         Settings digests whose warm-up this cache holds.
     """
@@ -123,6 +126,7 @@ class ModelCache:
     static_bases: dict[StaticBasisKey, StaticBasis] = field(default_factory=dict)
     mass_norm: float | None = None
     rotor_schur: np.ndarray | None = None
+    static_blocks: object | None = None
     warm_keys: set[str] = field(default_factory=set)
 
     def clear(self) -> None:
@@ -131,6 +135,7 @@ class ModelCache:
             slot.clear()
         self.mass_norm = None
         self.rotor_schur = None
+        self.static_blocks = None
 
     def portable(self) -> dict:
         """Every slot in a picklable, realisation-independent form (factors left out), for :meth:`restore`.
