@@ -44,7 +44,7 @@ from oracle.fe.model import ENERGY_GROUPS, BrakeModel
 from oracle.fe.model_cache import BasisKey, NominalSolve, StaticBasisKey
 from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
-                           static_cea)
+                           static_cea, static_dofs)
 
 __all__ = ["evaluate", "warm_up", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP",
            "resolve_parameters",
@@ -119,8 +119,20 @@ def _friction_law(p: dict):
     raise ValueError(f"friction law must be one of {sorted(FRICTION_LAWS)}, got {p['law']!r}")
 
 
-def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None = None, roughness=None) -> dict:
+def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None = None, roughness=None, *,
+                         on_dofs: np.ndarray | None = None) -> dict:
     """The matrices of one realisation (free DOFs).
+
+    Parameters
+    ----------
+    model : BrakeModel
+    params : mapping, optional
+    roughness : array_like, optional
+    on_dofs : ndarray of int, optional
+        The DOFs outside which no realisation changes the stiffness (a static basis's ``P``): the
+        stiffness is then formed on them only (``K_PP``, the rows and columns ``on_dofs`` of ``K``)
+        and ``K`` and ``C`` are ``None``, which saves the full-size sums (18.7 s of the fine mesh's
+        74 s). Not with Rayleigh damping (its ``C`` is full-size).
 
     Returns
     -------
@@ -128,14 +140,18 @@ def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None =
         ``M`` [kg], ``K`` (elastic + springs + contact, symmetric) [N/m], ``K_f`` [N/m], ``C_f``
         [N s/m], ``C`` (Rayleigh or zero; modal damping is applied through the basis) [N s/m],
         ``contact`` (:class:`~oracle.fe.contact.ContactState`), ``params`` (resolved), ``timings`` [s],
-        ``lugre`` (:class:`~oracle.fe.lugre.LuGreTerms`, or ``None`` for the other laws). For LuGre
-        ``C_f`` is the friction damping of the steady characteristic's slope, :math:`C_f(0)`; the
-        frequency-dependent rest enters per mode (:func:`oracle.fe.lugre.refine_modes`).
+        ``lugre`` (:class:`~oracle.fe.lugre.LuGreTerms`, or ``None`` for the other laws), ``K_PP``
+        and ``on_dofs`` (``None`` without ``on_dofs``). For LuGre ``C_f`` is the friction damping of
+        the steady characteristic's slope, :math:`C_f(0)`; the frequency-dependent rest enters per
+        mode (:func:`oracle.fe.lugre.refine_modes`).
     """
     t0 = time.perf_counter()
     p = resolve_parameters(model, params)
+    dm = model.spec.choice("damping.model")
+    if on_dofs is not None and dm == "rayleigh":
+        raise ValueError("on_dofs: Rayleigh damping's C is full-size; form the full matrices (on_dofs=None)")
     K_lin = model.lining_stiffness(p["E_x"], p["E_z"], p["G_xz"])
-    K_el = (model.K_fixed + K_lin).tocsr()
+    K_el = (model.K_fixed + K_lin).tocsr() if on_dofs is None else None
     t1 = time.perf_counter()
     state: ContactState = solve_contact(model, lining=K_lin, pressure=p["pressure"], roughness=roughness)
     t2 = time.perf_counter()
@@ -145,16 +161,20 @@ def realisation_matrices(model: BrakeModel, params: Mapping[str, float] | None =
     dmu = law.dmu_dv(v) if p["law"] in ("velocity", "lugre") else None
     K_f, C_f = friction_matrices(model, state, law.mu(v), dmu)
     lugre = lugre_terms(model, state, law, v) if p["law"] == "lugre" else None
-    K = (K_el + K_c).tocsr()
-    dm = model.spec.choice("damping.model")
-    if dm == "rayleigh":
-        C = rayleigh_damping(model.M, K, model.spec["damping.rayleigh_alpha"], model.spec["damping.rayleigh_beta"])
+    K = C = K_PP = None
+    if on_dofs is None:
+        K = (K_el + K_c).tocsr()
+        if dm == "rayleigh":
+            C = rayleigh_damping(model.M, K, model.spec["damping.rayleigh_alpha"], model.spec["damping.rayleigh_beta"])
+        else:
+            C = sp.csr_matrix(K.shape)
     else:
-        C = sp.csr_matrix(K.shape)
+        P = np.asarray(on_dofs)
+        K_PP = ((model.K_fixed[P][:, P] + K_lin[P][:, P]) + K_c[P][:, P]).tocsr()
     t3 = time.perf_counter()
     return {
         "M": model.M, "K": K, "K_f": K_f, "C_f": C_f, "C": C, "contact": state, "params": p,
-        "sliding_speed": v, "lugre": lugre,
+        "sliding_speed": v, "lugre": lugre, "K_PP": K_PP, "on_dofs": on_dofs,
         "timings": {"assembly_s": (t1 - t0) + (t3 - t2), "contact_s": t2 - t1},
     }
 
@@ -308,6 +328,28 @@ def _reduced_stiffness_of(model: BrakeModel, sb: StaticBasis, mats: dict) -> np.
     return reduced_stiffness(sb, model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"]), k)
 
 
+def _change_on_basis_dofs(sb: StaticBasis, mats: dict) -> tuple[sp.csr_matrix, float]:
+    """The realisation's stiffness change on the basis DOFs, :math:`(K - K_0)_{PP}`, and
+    :math:`\\|K + K_f\\|_F` from the blocks alone: with :math:`E = (K - K_0 + K_f)_{PP}` (zero
+    outside ``P``, as ``static_dofs`` holds every lining row and pair DOF),
+    :math:`\\|K_0 + E\\|^2 = \\|K_0\\|^2 + 2\\langle K_{0,PP}, E\\rangle + \\|E\\|^2`."""
+    P = sb.P
+    if not np.array_equal(mats["on_dofs"], P):
+        raise ValueError("the realisation's stiffness was formed on other DOFs than the static basis's P")
+    K_f = sp.csr_matrix(mats["K_f"])
+    outside = np.setdiff1d(np.flatnonzero(np.diff(K_f.indptr)), P)
+    if outside.size:
+        raise RuntimeError(f"basis='static': friction on {outside.size} DOFs outside the lining and contact DOFs "
+                           "the static basis was built for (expected none)")
+    K0 = sb.K0_sparse
+    K0_PP = K0[P][:, P]
+    dK_PP = (mats["K_PP"] - K0_PP).tocsr()
+    dK_PP.eliminate_zeros()
+    E = (dK_PP + K_f[P][:, P]).tocsr()
+    k2 = float(np.dot(K0.data, K0.data)) + 2.0 * float(K0_PP.multiply(E).sum()) + float(np.dot(E.data, E.data))
+    return dK_PP, float(np.sqrt(max(k2, 0.0)))
+
+
 def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_table, rayleigh, full_shapes,
                        enrich=ENRICH):
     """Projection CEA on the fixed static basis (:mod:`oracle.fe.static_basis`): no size-n work
@@ -316,20 +358,26 @@ def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tabl
     sb = static_basis(model, fcut, shift_hz, enrich=enrich)
     t_basis = time.perf_counter() - t0
     Kr = _reduced_stiffness_of(model, sb, mats)
-    dK = (mats["K"] - sb.K0_sparse).tocsr()
-    dK.eliminate_zeros()
-    outside = np.setdiff1d(np.flatnonzero(np.diff(dK.indptr)), sb.P)
-    if outside.size:
-        raise RuntimeError(f"basis='static': the realisation changes the stiffness on {outside.size} DOFs outside the "
-                           "lining and contact DOFs the static basis was built for (expected none)")
+    if mats["K"] is not None:
+        dK = (mats["K"] - sb.K0_sparse).tocsr()
+        dK.eliminate_zeros()
+        outside = np.setdiff1d(np.flatnonzero(np.diff(dK.indptr)), sb.P)
+        if outside.size:
+            raise RuntimeError(f"basis='static': the realisation changes the stiffness on {outside.size} DOFs outside "
+                               "the lining and contact DOFs the static basis was built for (expected none)")
+        dK_PP = dK[sb.P][:, sb.P]
+        Cs = mats["C"] + mats["C_f"]
+        norms = {"M": _mass_norm(model), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
+                 "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
+    else:  # the stiffness on the basis DOFs only (realisation_matrices(on_dofs=P))
+        dK_PP, k_norm = _change_on_basis_dofs(sb, mats)
+        Cs = sp.csr_matrix(mats["C_f"])
+        norms = {"M": _mass_norm(model), "K_tot": k_norm, "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
     zeta = None
     if ratios_table is not None:
         def zeta(f):
             return modal_damping_ratios(f, *ratios_table)
-    Cs = mats["C"] + mats["C_f"]
-    norms = {"M": _mass_norm(model), "K_tot": float(sp.linalg.norm(mats["K"] + mats["K_f"])),
-             "C_sparse": float(sp.linalg.norm(Cs)) if Cs.nnz else 0.0}
-    out = static_cea(sb, Kr, dK_PP=dK[sb.P][:, sb.P], K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax,
+    out = static_cea(sb, Kr, dK_PP=dK_PP, K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax,
                      fcut_hz=fcut, modal_zeta=zeta, rayleigh=rayleigh, norms=norms)
     lam, a = out.eigenvalues, out.coefficients
     X = (sb.T @ a.real + 1j * (sb.T @ a.imag)) if (full_shapes or mats["lugre"] is not None) else None
@@ -764,10 +812,14 @@ def evaluate(
     fmax = s["cea.fmax"] if fmax is None else float(fmax)
     fcut = s["cea.cutoff_factor"] * fmax
     shift_hz = s["cea.shift"]
-    mats = realisation_matrices(model, params, roughness)
+    dm = s.choice("damping.model")
+    # the static bases need the stiffness on their DOFs only (not with Rayleigh's full-size C, nor
+    # for LuGre, which refines its modes in the full space)
+    blocks = (method == "projection" and basis in ("static", "static2") and dm != "rayleigh"
+              and resolve_parameters(model, params)["law"] != "lugre")
+    mats = realisation_matrices(model, params, roughness, on_dofs=static_dofs(model) if blocks else None)
     obs = model.observation_dofs
     t1 = time.perf_counter()
-    dm = s.choice("damping.model")
     space = rb = None
     if basis not in BASES:
         raise ValueError(f"basis must be one of {list(BASES)}, got {basis!r}")
