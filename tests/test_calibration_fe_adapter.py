@@ -86,7 +86,10 @@ def test_lining_modulus_matches_the_oracle_realisation(model):
     assert abs(K - ref).max() <= 1e-10 * abs(ref).max()
 
 
-@pytest.mark.parametrize("name", NAMES)
+# the rotor's stiffness and density scales (35 s together) run with -m slow; the rotor-scale
+# derivatives of the FE model are also checked against differences in tests/test_fe_sensitivity.py
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n.startswith("rotor_") else n
+                                  for n in NAMES])
 def test_sensitivity_matches_finite_difference_of_eigenvalues(model, name):
     theta = full_theta(model, ALL_ON)
     exact = model.frequency_sensitivities(theta, [name])[:, 0]

@@ -46,7 +46,7 @@ def _diagnose(model, truth_model, truth, seed, shapes, **kw):
 
 
 @pytest.mark.parametrize("pair, seed, shapes", [
-    ({"added_mass": 0.04, "rotation_speed": 350.0}, 201, True),
+    pytest.param({"added_mass": 0.04, "rotation_speed": 350.0}, 201, True, marks=pytest.mark.slow),  # 19 s
     ({"hat_compliance": 0.45, "thermal_gradient": 260.0}, 202, False),
     # (seed 203 gives chi2 49.0 on 26 dof at the global optimum of the right pair, p = 0.004: the
     # chi-square test's own false-alarm rate at alpha = 0.01, so "unexplained" there is by design)
