@@ -122,7 +122,7 @@ class ClassifiedGrowthSurrogate(RegressorMixin, BaseEstimator):
                                  f"{np.size(given)}) than these ({int(unstable.sum())} of {unstable.size})")
             self.classifier_ = self.classifier
         else:
-            clf = self.classifier if self.classifier is not None else self._default_classifier(*X.shape[::-1])
+            clf = self.classifier if self.classifier is not None else self._default_classifier(X.shape[1], X.shape[0])
             self.classifier_ = clone(clf).fit(X, unstable)
         self.unstable_regressor_ = self.stable_regressor_ = None
         stable = ~unstable & known

@@ -154,16 +154,22 @@ def salib_inputs(marginals: tuple, groups: tuple, n_base: int, seed: int) -> tup
         SALib's group label per input (``()``: no groups).
     n_base, seed : int
     """
+    U, X = _salib_sample(marginals, groups, n_base, seed)
+    U.setflags(write=False)
+    X.setflags(write=False)
+    return U, X
+
+
+def _salib_sample(marginals, groups, n_base: int, seed: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`salib_inputs` without the memo (``seed=None``: a fresh sample each call)."""
     from SALib.sample import sobol as sobol_sample
 
     d = len(marginals)
     problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
     if groups:
         problem["groups"] = list(groups)
-    U = sobol_sample.sample(problem, int(n_base), calc_second_order=False, seed=int(seed))
+    U = sobol_sample.sample(problem, int(n_base), calc_second_order=False, seed=None if seed is None else int(seed))
     X = np.column_stack([np.asarray(mg.ppf(U[:, j]), dtype=float) for j, mg in enumerate(marginals)])
-    U.setflags(write=False)
-    X.setflags(write=False)
     return U, X
 
 
@@ -191,7 +197,6 @@ def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None
         Seeds SALib's scrambled Sobol sample and its bootstrap.
     """
     from SALib.analyze import sobol as sobol_analyze
-    from SALib.sample import sobol as sobol_sample
 
     marginals = tuple(getattr(marginals, "marginals", marginals))  # an InputMap or a sequence
     d = len(marginals)
@@ -207,11 +212,8 @@ def salib_sobol(predict, marginals: Sequence, *, n_base: int = 2**12, names=None
         problem["groups"] = label
         factor_names = tuple(dict.fromkeys(label))
     seed_int = None if seed is None else int(np.random.default_rng(seed).integers(0, 2**31 - 1))
-    if seed_int is None:
-        U = sobol_sample.sample(problem, int(n_base), calc_second_order=False, seed=None)
-        X = np.column_stack([np.asarray(mg.ppf(U[:, j]), dtype=float) for j, mg in enumerate(marginals)])
-    else:
-        U, X = salib_inputs(marginals, tuple(problem.get("groups") or ()), int(n_base), seed_int)
+    sample = _salib_sample if seed_int is None else salib_inputs
+    U, X = sample(marginals, tuple(problem.get("groups") or ()), int(n_base), seed_int)
     Y = np.asarray(predict(X), dtype=float).reshape(len(U), -1)
     if indicator_threshold is not None:
         Y = (Y > indicator_threshold).astype(float)
