@@ -119,9 +119,11 @@ def test_condensed_stiffness_equals_the_dense_schur_complement(small):
         assert np.abs(Sblk - Sref).max() <= 1e-9 * np.abs(Sref).max()
         assert np.abs(fblk - fref).max() <= 1e-9 * max(np.abs(fref).max(), 1e-300) or not np.any(fref)
     assert np.array_equal(S[:nc, nc:], np.zeros((nc, nc)))
-    # from the lining stiffness alone (the fixed part's pad block sliced once per model): the same bits
+    # from the lining stiffness alone (the pad block factorised whole, the kept DOFs last, the
+    # condensed stiffness read off the trailing block of the factors): the same to round-off
     S2, f2 = condensed_stiffness(model, lining=model.lining_stiffness(10.66e9, 2.99e9, 2.48e9))
-    assert np.array_equal(S2, S) and np.array_equal(f2, f)
+    assert np.abs(S2 - S).max() <= 1e-12 * np.abs(S).max()
+    assert np.abs(f2 - f).max() <= 1e-12 * np.abs(f).max()
     with pytest.raises(ValueError, match="either K_static or lining"):
         condensed_stiffness(model)
 
@@ -145,3 +147,54 @@ def test_chunked_schur_equals_the_dense_one(small, monkeypatch):
     np.testing.assert_allclose(f1, f0, rtol=1e-12, atol=1e-15 * np.abs(f0).max())
     np.testing.assert_array_equal(st1.active, st0.active)
     np.testing.assert_allclose(st1.normal_force, st0.normal_force, rtol=1e-9, atol=1e-12 * st0.normal_force.max())
+
+
+def test_pad_condensation_by_trailing_block_falls_back_where_superlu_pivots(small, monkeypatch):
+    """Where SuperLU leaves the diagonal (a permuted row order), the trailing block of the factors
+    is not the Schur complement; the condensation then eliminates pad by pad as before: the same
+    result either way."""
+    import scipy.sparse.linalg as spla
+
+    import oracle.fe.contact as C
+
+    model = small[0]
+    K_lin = model.lining_stiffness(10.66e9, 2.99e9, 2.48e9)
+    S0, f0 = C.condensed_stiffness(model, lining=K_lin)
+    real = spla.splu
+
+    class Pivoted:
+        def __init__(self, lu):
+            self.solve, self.perm_c = lu.solve, lu.perm_c
+            self.perm_r = np.roll(lu.perm_r, 1)
+
+    monkeypatch.setattr(spla, "splu", lambda *a, **k: Pivoted(real(*a, **k)))
+    S1, f1 = C.condensed_stiffness(model, lining=K_lin)
+    assert np.abs(S1 - S0).max() <= 1e-12 * np.abs(S0).max()
+    assert np.abs(f1 - f0).max() <= 1e-12 * np.abs(f0).max()
+
+
+def test_active_set_solve_through_the_rotor_compliance_equals_the_coupled_system(setup):
+    """Each active-set iteration solves the pad side only, the rotor eliminated through its
+    compliance (contact springs in series with it): the converged forces equal those of the
+    coupled pad-and-rotor system assembled on the same active set, to round-off."""
+    from oracle.fe.contact import condensed_stiffness
+
+    m, K, rough = setup
+    st = solve_contact(m, K, pressure=1.2e6, roughness=rough)
+    S, f = condensed_stiffness(m, K)
+    nc, s, g = m.pairs.n, m.pairs.sign, st.gap
+    kA = np.where(st.active, st.stiffness, 0.0)
+    i = np.arange(nc)
+    H = S.copy()
+    H[i, i] += kA
+    H[nc + i, nc + i] += kA
+    H[i, nc + i] -= kA
+    H[nc + i, i] -= kA
+    rhs = 1.2e6 * f
+    rhs[:nc] += kA * g * s
+    rhs[nc:] -= kA * g * s
+    u = np.linalg.solve(H, rhs)
+    pen = s * (u[:nc] - u[nc:]) - g
+    N = np.where(st.active, st.stiffness * pen, 0.0)
+    assert np.array_equal(pen > 0, st.active)
+    assert np.linalg.norm(N - st.normal_force) <= 1e-9 * np.linalg.norm(N)

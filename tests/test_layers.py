@@ -22,6 +22,7 @@ LAYERS = (
     ("uqbrake.stats",),
     ("uqbrake.analysis",),
     ("uqbrake.calibration",),
+    ("uqbrake.learn",),
     ("uqbrake.report",),
     ("uqbrake.demo",),
     ("uqbrake.cli",),

@@ -12,11 +12,14 @@ highest asperity; flat lining: :math:`r = 0`). The normal force is
 
 The static model is statically condensed onto the pair DOFs: the rotor block (clamped, fixed for
 a spec, condensed once and cached) and the pad block (pads, abutment clips in the pad plane,
-bracket; condensed per lining realisation). The calliper springs and the axial clip springs are
-left out of the preload (the hydraulic pressure and its calliper reaction are the applied
-backplate pressure; the pads slide axially in their clips), so every pad's total normal contact
-force equals pressure times its loaded area exactly. The active set :math:`A` is iterated,
-:math:`A_{k+1} = \\{i: \\delta_i(u_k) > 0\\}`, from all pairs active until it repeats.
+bracket; condensed per lining realisation by one factorisation whose trailing block is the
+condensed stiffness, in an elimination order found once per model, :func:`pad_elimination`).
+The calliper springs and the axial clip springs are left out of the preload (the hydraulic
+pressure and its calliper reaction are the applied backplate pressure; the pads slide axially in
+their clips), so every pad's total normal contact force equals pressure times its loaded area
+exactly. The active set :math:`A` is iterated, :math:`A_{k+1} = \\{i: \\delta_i(u_k) > 0\\}`,
+from all pairs active until it repeats; each iteration solves the pad side only, the rotor
+eliminated through its compliance (the contact springs in series with it).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from oracle.factorize import spd_factor
@@ -32,7 +36,7 @@ from oracle.factorize import spd_factor
 from oracle.fe.model import LUMPED_BODIES, BrakeModel
 
 __all__ = ["ContactState", "ContactNotConverged", "solve_contact", "condensed_stiffness", "initial_gaps",
-           "StaticBlocks", "static_blocks"]
+           "StaticBlocks", "static_blocks", "PadElimination", "pad_elimination"]
 
 
 class ContactNotConverged(RuntimeError):
@@ -146,9 +150,9 @@ def _schur(K: sp.spmatrix, c: np.ndarray, f: np.ndarray | None = None, via: np.n
             continue
         fac = spd_factor(Kb.tocsc())
         if cols.size and rows.size * cols.size * 8 <= SCHUR_DENSE_BYTES:
-            Cbc = Cb[:, cols].toarray()
-            X = np.asarray(fac.solve(Cbc)).reshape(rows.size, -1)
-            S[np.ix_(cols, cols)] -= Cbc.T @ X
+            Cbs = Cb[:, cols].tocsc()
+            X = np.asarray(fac.solve(Cbs.toarray())).reshape(rows.size, -1)
+            S[np.ix_(cols, cols)] -= np.asarray(Cbs.T @ X)  # the sparse coupling: nnz x cols, not rows x cols^2
         elif cols.size:  # large block (fine mesh rotor): the kept columns in chunks, sparse products
             Cbs = Cb[:, cols].tocsc()
             step = max(1, SCHUR_DENSE_BYTES // (8 * rows.size))
@@ -232,6 +236,99 @@ def static_blocks(model: BrakeModel) -> StaticBlocks:
     return blocks
 
 
+@dataclass(frozen=True)
+class PadElimination:
+    """The order in which a realisation factorises the pad block (:func:`pad_elimination`, once per model).
+
+    The pad block is factorised whole, its interior first in a fill-reducing order and the kept
+    DOFs (pair DOFs, then the bracket's) last, so that the Schur complement on the kept DOFs is
+    the trailing block of the factors, :math:`S = L_{kk} U_{kk}`: one factorisation and no
+    solves with the kept columns (those solves were most of the contact time on the fine mesh).
+    The order depends on the sparsity pattern only, the same for every lining realisation.
+
+    Attributes
+    ----------
+    order : ndarray of int, shape (n_pad,)
+        Positions within ``StaticBlocks.pad``: the interior in elimination order, then
+        ``StaticBlocks.pad_pairs``, then ``StaticBlocks.bracket``.
+    n_keep : int
+        Number of kept DOFs (pairs and bracket) at the end of ``order``.
+    fixed : csr_matrix [N/m]
+        ``StaticBlocks.pad_fixed`` in ``order``.
+    f : ndarray [N/Pa]
+        ``StaticBlocks.f_pad`` in ``order``.
+    """
+
+    order: np.ndarray
+    n_keep: int
+    fixed: sp.csr_matrix
+    f: np.ndarray
+
+
+def pad_elimination(model: BrakeModel) -> PadElimination:
+    """The model's :class:`PadElimination`, built on first use and kept in ``model.cache.pad_elimination``.
+
+    The interior's order is SuperLU's minimum degree on :math:`A^T + A` of the pattern of the
+    fixed part plus every lining matrix (one symbolic-and-numeric factorisation of the interior,
+    once).
+    """
+    import scipy.sparse.linalg as spla
+
+    if model.cache.pad_elimination is not None:
+        return model.cache.pad_elimination
+    b = static_blocks(model)
+    n = b.pad.size
+    P = abs(b.pad_fixed).tocsr()
+    for Kk in model.K_lining:
+        P = P + abs(sp.csr_matrix(Kk)[b.pad_dofs][:, b.pad_dofs])
+    keep = np.concatenate([b.pad_pairs, b.bracket])
+    mask = np.zeros(n, dtype=bool)
+    mask[keep] = True
+    interior = np.flatnonzero(~mask)
+    Pi = P[interior][:, interior].tocsc()
+    Pi = Pi + sp.diags(np.asarray(abs(Pi).sum(axis=1)).ravel() + 1.0)  # diagonally dominant: no pivoting
+    lu = spla.splu(Pi.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    order = np.concatenate([interior[np.argsort(lu.perm_c)], keep])
+    pe = PadElimination(order=order, n_keep=int(keep.size), fixed=b.pad_fixed[order][:, order].tocsr(),
+                        f=np.asarray(b.f_pad[order], float))
+    model.cache.pad_elimination = pe
+    return pe
+
+
+def _pad_schur(model: BrakeModel, lining: sp.spmatrix):
+    """The pad block condensed onto the pair DOFs for a realisation's lining stiffness (:class:`PadElimination`).
+
+    Returns the same ``(S, f)`` as the elimination pad by pad (``_schur`` with the bracket kept
+    through it), to round-off; falls back to it where SuperLU pivots off the diagonal.
+    """
+    import scipy.sparse.linalg as spla
+
+    b = static_blocks(model)
+    pe = pad_elimination(model)
+    od = b.pad_dofs[pe.order]
+    Kp = sp.csr_matrix(lining)[od][:, od] + pe.fixed
+    n, m = Kp.shape[0], pe.n_keep
+    lu = spla.splu(Kp.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    if not (np.array_equal(lu.perm_r, np.arange(n)) and np.array_equal(lu.perm_c, np.arange(n))):
+        Kq = (b.pad_fixed + sp.csr_matrix(lining)[b.pad_dofs][:, b.pad_dofs]).tocsr()
+        return _schur(Kq, b.pad_pairs, b.f_pad, via=b.bracket)
+    Lf = lu.L.tocsr()
+    Lkk = Lf[n - m:, n - m:].toarray()
+    S = Lkk @ lu.U.tocsc()[n - m:, n - m:].toarray()
+    S = 0.5 * (S + S.T)
+    # the condensed load f_k - A_ki A_ii^-1 f_i = L_kk y_k with L y = f (S itself may be singular:
+    # a pad free to slide axially is held by its contact springs only)
+    y = spla.spsolve_triangular(Lf, pe.f, lower=True, unit_diagonal=True)
+    f = Lkk @ y[n - m:]
+    nc = b.pad_pairs.size
+    if m > nc:  # condense the bracket densely
+        Scc, Scv, Svv = S[:nc, :nc], S[:nc, nc:], S[nc:, nc:]
+        Y = np.linalg.solve(Svv, np.column_stack([Scv.T, f[nc:]]))
+        S = Scc - Scv @ Y[:, :nc]
+        f = f[:nc] - Scv @ Y[:, nc]
+    return 0.5 * (S + S.T), f
+
+
 def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix | None = None, *, lining: sp.spmatrix | None = None):
     """Condensed static stiffness on the pair DOFs and the condensed unit-pressure load.
 
@@ -242,8 +339,9 @@ def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix | None = None, 
         Static stiffness (``model.K_static_fixed`` plus the lining stiffness).
     lining : sparse, shape (n_free, n_free), optional
         Instead of ``K_static``: the lining stiffness alone. The fixed part's pad block is then
-        sliced once per model (:func:`static_blocks`), not once per realisation: the same matrix,
-        without the full-size sum and slices (seconds on the fine mesh).
+        sliced once per model (:func:`static_blocks`) and the pad block condensed by one
+        factorisation in the order of :func:`pad_elimination`: the same condensed stiffness to
+        round-off, without a solve per pair DOF (most of the contact time on the fine mesh).
 
     Returns
     -------
@@ -251,27 +349,72 @@ def condensed_stiffness(model: BrakeModel, K_static: sp.spmatrix | None = None, 
         Unknowns ordered (pad z of every pair, rotor z of every pair).
     f : ndarray, shape (2 n_pairs,) [N/Pa]
     """
+    Sp, fp, Sr = _condensed_parts(model, K_static, lining)
+    nc = model.pairs.n
+    S = np.zeros((2 * nc, 2 * nc))
+    S[:nc, :nc] = Sp
+    S[nc:, nc:] = Sr
+    # the rotor carries no applied load (the pressure acts on the backplates only)
+    return S, np.concatenate([fp, np.zeros(nc)])
+
+
+def _condensed_parts(model: BrakeModel, K_static, lining):
+    """Pad block condensed (``Sp``, ``fp``) and the rotor's (``Sr``, cached) on the pair DOFs."""
     if (K_static is None) == (lining is None):
         raise ValueError("give either K_static or lining")
-    nc = model.pairs.n
     b = static_blocks(model)
-    if lining is not None:
-        Kp = (b.pad_fixed + sp.csr_matrix(lining)[b.pad_dofs][:, b.pad_dofs]).tocsr()
-    else:
-        Kp = K_static.tocsr()[b.pad_dofs][:, b.pad_dofs]
     # rotor block: the same for every realisation of a spec (the lining is the pads'), cached
     if model.cache.rotor_schur is None:
         Ks = model.K_static_fixed if K_static is None else K_static
         rd = model.static_dofs[b.rotor]
         Sr, _ = _schur(Ks.tocsr()[rd][:, rd], b.rotor_pairs)
         model.cache.rotor_schur = Sr
-    Sr = model.cache.rotor_schur
-    Sp, fp = _schur(Kp, b.pad_pairs, b.f_pad, via=b.bracket)
-    S = np.zeros((2 * nc, 2 * nc))
-    S[:nc, :nc] = Sp
-    S[nc:, nc:] = Sr
-    # the rotor carries no applied load (the pressure acts on the backplates only)
-    return S, np.concatenate([fp, np.zeros(nc)])
+        model.cache.rotor_compliance = None  # of a previous rotor block, if any
+    if lining is not None:
+        Sp, fp = _pad_schur(model, lining)
+    else:
+        Sp, fp = _schur(K_static.tocsr()[b.pad_dofs][:, b.pad_dofs], b.pad_pairs, b.f_pad, via=b.bracket)
+    return Sp, fp, model.cache.rotor_schur
+
+
+def _rotor_compliance(model: BrakeModel) -> np.ndarray:
+    """:math:`S_r^{-1}` [m/N], shape (n_pairs, n_pairs): the clamped rotor's compliance on the pair DOFs (cached)."""
+    if model.cache.rotor_compliance is None:
+        Sr = model.cache.rotor_schur
+        F = sla.cho_solve(sla.cho_factor(Sr, check_finite=False), np.eye(Sr.shape[0]), check_finite=False)
+        model.cache.rotor_compliance = 0.5 * (F + F.T)
+    return model.cache.rotor_compliance
+
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^{-1} b`` by Cholesky, by LU where ``A`` is not numerically positive definite."""
+    try:
+        return sla.cho_solve(sla.cho_factor(A, check_finite=False), b, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.linalg.solve(A, b)
+
+
+def _active_set_solve(Sp, fp, Fr, k, g, s, act):
+    """Pad and rotor pair displacements for the active set ``act`` (penalty springs ``k`` on it).
+
+    The rotor is eliminated through its compliance ``Fr``: an active pair's spring in series with
+    the rotor's compliance there is :math:`Q^{-1}`, :math:`Q = K_A^{-1} + F_{r,AA}`, so the pad
+    side solves :math:`(S_p + E Q^{-1} E^T) u_p = f_p + E Q^{-1} (g s)_A` and the rotor follows
+    as :math:`u_r = F_r E Q^{-1} (u_{p,A} - (g s)_A)`: the same solution as the coupled system
+    of both sides, on half the unknowns.
+    """
+    A = np.flatnonzero(act)
+    Q = Fr[np.ix_(A, A)] + np.diag(1.0 / k[A])
+    Qinv = _spd_solve(Q, np.eye(A.size))
+    Qinv = 0.5 * (Qinv + Qinv.T)
+    gs = g[A] * s[A]
+    H = Sp.copy()
+    H[np.ix_(A, A)] += Qinv
+    rhs = fp.copy()
+    rhs[A] += Qinv @ gs
+    up = _spd_solve(H, rhs)
+    ur = Fr[:, A] @ (Qinv @ (up[A] - gs))
+    return up, ur
 
 
 def solve_contact(
@@ -319,10 +462,11 @@ def solve_contact(
     g = initial_gaps(roughness, pairs.pad)
     k = model.spec["contact.stiffness_per_area"] * pairs.area
     max_it = int(model.spec["contact.max_iterations"]) if max_iterations is None else int(max_iterations)
-    S, f1 = condensed_stiffness(model, K_static, lining=lining)
+    Sp, fp1, _ = _condensed_parts(model, K_static, lining)
+    Fr = _rotor_compliance(model)
     t_cond = time.perf_counter() - t0
-    f = pressure * f1
-    # b_i^T u = s_i (u_pad_i - u_rot_i): B = [diag(s), -diag(s)]
+    fp = pressure * fp1
+    # b_i^T u = s_i (u_pad_i - u_rot_i)
     s = pairs.sign
     active = np.ones(nc, dtype=bool)
     history = []
@@ -334,17 +478,8 @@ def solve_contact(
             if act[sel].sum() < 3:
                 approach = s[sel] * (u[sel] - u[nc + sel]) - g[sel]
                 act[sel[np.argsort(-approach)[:3]]] = True
-        kA = np.where(act, k, 0.0)
-        H = S.copy()
-        idx = np.arange(nc)
-        H[idx, idx] += kA
-        H[nc + idx, nc + idx] += kA
-        H[idx, nc + idx] -= kA
-        H[nc + idx, idx] -= kA
-        rhs = f.copy()
-        rhs[:nc] += kA * g * s
-        rhs[nc:] -= kA * g * s
-        u = np.linalg.solve(H, rhs)
+        up, ur = _active_set_solve(Sp, fp, Fr, k, g, s, act)
+        u = np.concatenate([up, ur])
         pen = s * (u[:nc] - u[nc:]) - g
         new = pen > 0
         history.append(int(new.sum()))

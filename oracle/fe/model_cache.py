@@ -14,6 +14,9 @@ model's :class:`ModelCache` (``BrakeModel.cache``), filled by :mod:`oracle.fe.re
 * ``rotor_schur`` -- the rotor block of the condensed contact stiffness [N/m];
 * ``static_blocks`` -- :class:`~oracle.fe.contact.StaticBlocks`: the pad block of the static
   stiffness's fixed part and the index arrays of the condensation (rebuilt after :meth:`ModelCache.restore`);
+* ``rotor_compliance`` -- the inverse of ``rotor_schur`` [m/N] (recomputed after a restore);
+* ``pad_elimination`` -- :class:`~oracle.fe.contact.PadElimination`: the elimination order of
+  the pad block's condensation;
 * ``warm_keys`` -- digests of the warm-up settings (:func:`oracle.fe.realisation.warm_up`) this
   cache already holds, restored or computed (kept by the on-disk warm cache of ``uqbrake``).
 
@@ -116,6 +119,8 @@ class ModelCache:
         The rotor's static stiffness condensed on the rotor contact DOFs
         (:func:`oracle.fe.contact.condensed_stiffness`).
     static_blocks : oracle.fe.contact.StaticBlocks or None
+    rotor_compliance : ndarray or None, shape (n_pairs, n_pairs) [m/N]
+    pad_elimination : oracle.fe.contact.PadElimination or None
     warm_keys : set of str
         Settings digests whose warm-up this cache holds.
     """
@@ -127,6 +132,8 @@ class ModelCache:
     mass_norm: float | None = None
     rotor_schur: np.ndarray | None = None
     static_blocks: object | None = None
+    rotor_compliance: np.ndarray | None = None
+    pad_elimination: object | None = None
     warm_keys: set[str] = field(default_factory=set)
 
     def clear(self) -> None:
@@ -136,6 +143,8 @@ class ModelCache:
         self.mass_norm = None
         self.rotor_schur = None
         self.static_blocks = None
+        self.rotor_compliance = None
+        self.pad_elimination = None
 
     def portable(self) -> dict:
         """Every slot in a picklable, realisation-independent form (factors left out), for :meth:`restore`.
@@ -150,12 +159,12 @@ class ModelCache:
         dict
             ``{"start_size": {BasisKey: int}, "nominal_solve": {BasisKey: NominalSolve},
             "static_bases": {StaticBasisKey: StaticBasis}, "mass_norm": float or None,
-            "rotor_schur": ndarray or None}``.
+            "rotor_schur": ndarray or None, "pad_elimination": PadElimination or None}``.
         """
         return {"start_size": dict(self.start_size),
                 "nominal_solve": {k: replace(v, factor=None) for k, v in self.nominal_solve.items()},
                 "static_bases": dict(self.static_bases), "mass_norm": self.mass_norm,
-                "rotor_schur": self.rotor_schur}
+                "rotor_schur": self.rotor_schur, "pad_elimination": self.pad_elimination}
 
     def restore(self, portable: dict) -> None:
         """Take the entries of :meth:`portable` (the same model's): nothing in it is recomputed.
@@ -169,9 +178,12 @@ class ModelCache:
             self.mass_norm = portable["mass_norm"]
         if portable.get("rotor_schur") is not None:
             self.rotor_schur = portable["rotor_schur"]
+        if portable.get("pad_elimination") is not None:
+            self.pad_elimination = portable["pad_elimination"]
 
     def slots(self) -> dict:
         """How many entries each slot holds (0 or 1 for the scalar ones), for logs and tests."""
         return {"start_size": len(self.start_size), "nominal_solve": len(self.nominal_solve),
                 "nominal_modes": len(self.nominal_modes), "static_bases": len(self.static_bases),
-                "mass_norm": int(self.mass_norm is not None), "rotor_schur": int(self.rotor_schur is not None)}
+                "mass_norm": int(self.mass_norm is not None), "rotor_schur": int(self.rotor_schur is not None),
+                "pad_elimination": int(self.pad_elimination is not None)}
