@@ -8,7 +8,7 @@ i.i.d. Beta roughness (the oracle-speed sampling). For each realisation:
 * **pad condensation**: the pad block factorised once with the pair and bracket DOFs last, the
   condensed stiffness read off the trailing block (``condensed_stiffness(model, lining=...)``),
   against the elimination pad by pad with one solve per pair DOF (``condensed_stiffness(model,
-  K_static)``); the relative difference of the two condensed stiffnesses is recorded;
+  K_static)``); the relative difference (Frobenius) of the two pad blocks is recorded;
 * **active-set iterations**: the pad side solved with the rotor eliminated through its compliance
   (``solve_contact``), against the coupled pad-and-rotor system of twice the size solved by LU
   at every iteration (re-implemented here from the replaced code); the relative difference of
@@ -122,7 +122,8 @@ def bench_level(level: str, repeats: int, seed: int, stand_in: bool) -> dict:
         t_it_new = st.timings["total_s"] - st.timings["condense_s"]
         rows.append({
             "pad_condensation_s": t_pad_new, "pad_condensation_replaced_s": t_pad_old,
-            "pad_condensation_rel_diff": float(np.linalg.norm(S_new - S_old) / np.linalg.norm(S_old)),
+            "pad_condensation_rel_diff": float(np.linalg.norm(S_new[:nc, :nc] - S_old[:nc, :nc])
+                                               / np.linalg.norm(S_old[:nc, :nc])),
             "iterations_s": t_it_new, "iterations_replaced_s": t_it_old, "iterations": st.iterations,
             "iterations_replaced": it_old, "contact_s": st.timings["total_s"],
             "contact_replaced_s": t_pad_old + t_it_old,

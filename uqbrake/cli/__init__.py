@@ -20,8 +20,8 @@ from uqbrake.version import __version__
 __all__ = ["BLAS_THREADS_VAR", "CLIError", "OneLineParser", "VERBS", "build_parser", "main"]
 
 #: Sub-command modules, in the order ``uqbrake --help`` lists them.
-VERBS = ("cea", "sample", "run", "status", "track", "fit", "validate", "analyze", "sweep", "calibrate", "model",
-         "report", "demo", "cache")
+VERBS = ("cea", "sample", "run", "learn", "status", "track", "fit", "validate", "analyze", "sweep", "calibrate",
+         "model", "report", "demo", "cache")
 
 #: Environment variable with the BLAS/OpenMP thread count of a ``uqbrake`` process (default 1).
 BLAS_THREADS_VAR = "UQBRAKE_BLAS_THREADS"

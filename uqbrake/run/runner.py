@@ -301,6 +301,7 @@ def run_study(
     wait_s: float = 0.0,
     warm_cache="auto",
     new_design: bool = False,
+    only=None,
 ) -> RunSummary:
     """Run (or resume) ``spec`` into the store at ``out``.
 
@@ -341,6 +342,9 @@ def run_study(
     new_design : bool
         Give the store a fresh design of ``n`` rows even when that leaves finished records outside
         it (refused otherwise).
+    only : sequence of int, optional
+        Design indices to run now (the rest stay pending, as active learning chooses them;
+        :mod:`uqbrake.learn`); default every pending row.
 
     Returns
     -------
@@ -377,7 +381,7 @@ def run_study(
         root.mkdir(parents=True, exist_ok=True)
         with WriterLock(root, wait_s=wait_s) as lock:
             summary = _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed,
-                                  on_record, lock, n=n, new_design=new_design)
+                                  on_record, lock, n=n, new_design=new_design, only=only)
     finally:
         if own_client:
             client.close()
@@ -392,7 +396,7 @@ def _store_folder(out) -> Path:
 
 
 def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed, on_record,
-                lock, n=None, new_design=False) -> RunSummary:
+                lock, n=None, new_design=False, only=None) -> RunSummary:
     """:func:`run_study` once the store's writer lock is held."""
     from uqbrake.run.growth import plan_design
 
@@ -416,10 +420,16 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
     done, failed = store.record_keys()
 
     work = _pending(spec, design, done, failed if not retry_failed else set())
+    if only is not None:
+        chosen = {int(i) for i in only}
+        bad = sorted(i for i in chosen if not 0 <= i < spec.n)
+        if bad:
+            raise ValueError(f"design indices {bad[:5]} are outside the design of {spec.n} rows")
+        work = [w for w in work if w[0] in chosen]
     n_skipped = spec.n - len(work)
 
     cache: dict[str, RealisationRecord] = {}
-    bar = _progress(spec.n, progress, n_skipped)
+    bar = _progress(spec.n, progress, n_skipped) if only is None else _progress(len(work), progress, 0)
 
     def take(records):
         for rec in records:

@@ -1,0 +1,164 @@
+"""Oracle runs to accuracy: active learning (AK-MCS, :mod:`uqbrake.learn`) against a Latin hypercube
+of the same budget with the same Gaussian-process surrogate, on cases with a known P.
+
+Cases:
+
+* ``hoffmann``: the undamped Hoffmann model of ``experiments/hoffmann_mc.toml`` (mu ~ U(0.1, 0.4),
+  k22 ~ U(1.1, 1.3)); exact P = 23/36. Limit states: the coupled pair's invariant, and the raw
+  largest growth rate (the baseline that is flat on the stable side). Population 20,000.
+* ``four_branch``: the series system of four branches (Waarts 2000; Echard, Gayton and Lemaire
+  2011, k = 6) in two standard normal inputs; P_f = 4.416e-3 (10^6 direct MC, Echard et al.).
+  Population 10^5 (its own MC estimate is reported beside).
+
+For every method and budget: the estimate, its error against the exact value, and the runs it
+took to come within (a) the half-width of a 1,000-run direct MC's 95 % interval and (b) 0.01
+(Hoffmann) or 10 % (four-branch) of the exact value, staying there. Not covered here yet: the
+friction-oscillator grid and the FE brake with KL roughness.
+
+Usage: ``python benchmarks/active_learning.py [--cases hoffmann four_branch] [--seeds 3]``; writes
+``benchmarks/results/active_learning.json``. Seconds depend on machine load (recorded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+from scipy.special import ndtri
+from scipy.stats import qmc
+
+from _common import commit, write_json
+from uqbrake.learn.criteria import StopRule, learned_probability
+from uqbrake.learn.loop import active_learning, gp_limit_state
+
+
+def four_branch(x: np.ndarray, k: float = 6.0) -> np.ndarray:
+    """Failure where the returned value is > 0 (the negated four-branch performance function)."""
+    x1, x2 = x[:, 0], x[:, 1]
+    b = np.column_stack([3 + 0.1 * (x1 - x2) ** 2 - (x1 + x2) / np.sqrt(2),
+                         3 + 0.1 * (x1 - x2) ** 2 + (x1 + x2) / np.sqrt(2),
+                         (x1 - x2) + k / np.sqrt(2), (x2 - x1) + k / np.sqrt(2)])
+    return -b.min(axis=1)
+
+
+def hoffmann_g(theta: np.ndarray, kind: str) -> np.ndarray:
+    """The Hoffmann limit state at rows (mu, k22) from its complex eigenvalues."""
+    import pandas as pd
+
+    from oracle.cea.solve import solve_cea
+    from oracle.lumped.hoffmann import hoffmann_qep
+    from uqbrake.learn.margins import realisation_margins
+
+    rows = []
+    for i, (mu, k22) in enumerate(theta):
+        res = solve_cea(*hoffmann_qep(float(mu), k11=1.0, k12=0.1, k21=0.1, k22=float(k22), k3=1.0), method="dense")
+        rows += [{"index": i, "eig_real": lam.real, "eig_imag": lam.imag} for lam in res.eigenvalues]
+    return realisation_margins(pd.DataFrame(rows), kind).to_numpy()
+
+
+def runs_to(history, exact, tol):
+    """Fewest runs from which every later estimate stays within ``tol`` of ``exact`` (None: never)."""
+    n_ok = None
+    for n, est in history:
+        if abs(est.p - exact) <= tol:
+            n_ok = n if n_ok is None else n_ok
+        else:
+            n_ok = None
+    return n_ok
+
+
+def lhs_gp(g_fn, to_space, population, n, rng):
+    """P from a GP fitted on an n-point LHS (scrambled, seeded)."""
+    U = qmc.LatinHypercube(d=population.shape[1], seed=rng).random(n)
+    Xs = to_space(U)
+    y = g_fn(Xs)
+    m, s = gp_limit_state(Xs, y, rng)(population)
+    return learned_probability(m, s)
+
+
+def case_hoffmann(seeds: int, budget: int = 30, n_pop: int = 20000):
+    rng = np.random.default_rng(1)
+    lo, hi = np.array([0.1, 1.1]), np.array([0.4, 1.3])
+    theta = lo + (hi - lo) * rng.random((n_pop, 2))
+    exact = 23 / 36
+    tol_mc = 1.96 * np.sqrt(exact * (1 - exact) / 1000)
+    scale = lambda T: (T - lo) / (hi - lo)  # noqa: E731  (the GP works on the unit square)
+    P = scale(theta)
+    out = {"exact": exact, "population": n_pop, "mc_1000_half_width": tol_mc, "budget": budget, "methods": {}}
+    for kind in ("invariant", "growth"):
+        g_all = hoffmann_g(theta, kind)
+        out["population_mc"] = float(np.mean(hoffmann_g(theta, "growth") > 0)) if kind == "growth" else None
+        rows = []
+        for s in range(seeds):
+            t0 = time.perf_counter()
+            res = active_learning(lambda i, g=g_all: g[i], P, n_initial=6, rule=StopRule(budget=budget, target=0.002),
+                                  rng=np.random.default_rng(100 + s))
+            rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
+                         "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
+                         "runs_to_mc1000": runs_to(res.history, exact, tol_mc), "runs_to_0.01": runs_to(res.history,
+                                                                                                       exact, 0.01),
+                         "seconds": time.perf_counter() - t0})
+        out["methods"][f"ak-mcs {kind}"] = rows
+        lhs = []
+        for n in (10, 20, 30):
+            for s in range(seeds):
+                e = lhs_gp(lambda U, k=kind: hoffmann_g(lo + (hi - lo) * U, k), lambda U: U, P, n,
+                           np.random.default_rng(200 + s))
+                lhs.append({"seed": s, "n_runs": n, "p": e.p, "error": e.p - exact, "interval": [e.low, e.high]})
+        out["methods"][f"lhs-gp {kind}"] = lhs
+    return out
+
+
+def case_four_branch(seeds: int, budget: int = 200, n_pop: int = 100_000):
+    rng = np.random.default_rng(7)
+    X = rng.standard_normal((n_pop, 2))
+    g_all = four_branch(X)
+    exact = 4.416e-3
+    tol_mc = 1.96 * np.sqrt(exact * (1 - exact) / 1000)
+    out = {"exact": exact, "exact_source": "10^6 direct MC, Echard, Gayton and Lemaire 2011",
+           "population": n_pop, "population_mc": float(np.mean(g_all > 0)), "mc_1000_half_width": tol_mc,
+           "budget": budget, "methods": {}}
+    rows = []
+    for s in range(seeds):
+        t0 = time.perf_counter()
+        res = active_learning(lambda i: g_all[i], X, n_initial=12, rule=StopRule(budget=budget, target=2e-4),
+                              rng=np.random.default_rng(300 + s))
+        rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
+                     "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
+                     "runs_to_mc1000": runs_to(res.history, exact, tol_mc),
+                     "runs_to_10pct": runs_to(res.history, exact, 0.1 * exact), "seconds": time.perf_counter() - t0})
+    out["methods"]["ak-mcs"] = rows
+    lhs = []
+    n_ref = int(np.median([r["n_runs"] for r in rows]))
+    for n in sorted({n_ref, 2 * n_ref}):
+        for s in range(seeds):
+            e = lhs_gp(four_branch, lambda U: ndtri(np.clip(U, 1e-12, 1 - 1e-12)), X, n, np.random.default_rng(400 + s))
+            lhs.append({"seed": s, "n_runs": n, "p": e.p, "error": e.p - exact, "interval": [e.low, e.high]})
+    out["methods"]["lhs-gp"] = lhs
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="+", default=["hoffmann", "four_branch"])
+    ap.add_argument("--seeds", type=int, default=3)
+    args = ap.parse_args(argv)
+    payload = {"commit": commit(), "load_average_1min": os.getloadavg()[0], "cases": {}}
+    for c in args.cases:
+        r = {"hoffmann": case_hoffmann, "four_branch": case_four_branch}[c](args.seeds)
+        payload["cases"][c] = r
+        for name, rows in r["methods"].items():
+            for row in rows:
+                extra = "".join(f", {k} {row[k]}" for k in ("runs_to_mc1000", "runs_to_0.01", "runs_to_10pct")
+                                if k in row)
+                print(f"{c:11s} {name:18s} seed {row['seed']}: {row['n_runs']:3d} runs, P {row['p']:.5f} "
+                      f"(exact {r['exact']:.5f}) [{row['interval'][0]:.5f}, {row['interval'][1]:.5f}]{extra}",
+                      flush=True)
+    path = write_json("active_learning", payload)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,147 @@
+"""Active learning of P[unstable]: the criteria, the loop on analytic limit states, the pair
+invariant on Hoffmann's model, and ``uqbrake learn`` into a store."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from uqbrake.learn.criteria import (StopRule, learned_probability, learning_function, misclassification, next_batch,
+                                    stop_reason)
+from uqbrake.learn.loop import active_learning, maximin_subset
+from uqbrake.learn.margins import realisation_margins
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_learning_function_and_misclassification():
+    u = learning_function([1.0, -2.0, 0.5], [0.5, 1.0, 0.0])
+    np.testing.assert_allclose(u, [2.0, 2.0, np.inf])
+    np.testing.assert_allclose(misclassification([0.0], [1.0]), [0.5])
+    assert misclassification([3.0], [1.0])[0] == pytest.approx(1.3498980316301e-3, rel=1e-10)
+
+
+def test_next_batch_takes_least_u_apart_and_skips_runs():
+    P = np.array([[0.0, 0.0], [0.01, 0.0], [1.0, 1.0], [0.5, 0.5]])
+    u = np.array([0.1, 0.2, 0.3, 5.0])
+    np.testing.assert_array_equal(next_batch(u, P, 2, min_distance=0.1), [0, 2])   # 1 is too close to 0
+    np.testing.assert_array_equal(next_batch(u, P, 2, exclude=[0], min_distance=0.1), [1, 2])
+    np.testing.assert_array_equal(next_batch(u, P, 4, min_distance=0.1), [0, 2, 3, 1])  # filled up
+    with pytest.raises(ValueError, match="one value per population point"):
+        next_batch(u[:3], P, 1)
+
+
+def test_learned_probability_brackets_and_wilson_interval():
+    m = np.array([1.0, 0.5, -0.5, -1.0])
+    s = np.array([0.1, 1.0, 1.0, 0.1])
+    e = learned_probability(m, s)
+    assert (e.p, e.surrogate_low, e.surrogate_high) == (0.5, 0.25, 0.75)
+    # Wilson at n = 4, p = 1/2: centre 1/2, half-width z sqrt(1/16 + z^2/64) / (1 + z^2/4)
+    z = 1.96
+    h = z * np.sqrt(1 / 16 + z * z / 64) / (1 + z * z / 4)
+    assert e.sampling_low == pytest.approx(0.5 - h) and e.sampling_high == pytest.approx(0.5 + h)
+    assert e.low <= e.surrogate_low and e.high >= e.surrogate_high
+
+
+def test_no_stop_on_accuracy_before_both_signs_are_seen():
+    e = learned_probability(-np.ones(100), np.full(100, 1e-6))   # P = 0, perfectly sure
+    rule = StopRule(budget=20, target=0.01)
+    assert stop_reason(rule, 8, e, 10.0, seen_both=False, calm_rounds=5) is None
+    assert stop_reason(rule, 8, e, 10.0, seen_both=True, calm_rounds=1).startswith("converged")
+    assert stop_reason(rule, 20, e, 0.0, seen_both=False, calm_rounds=0).startswith("budget")
+
+
+def _linear_case(n=4000, seed=3):
+    rng = np.random.default_rng(seed)
+    X = rng.standard_normal((n, 2))
+    g = X[:, 0] + 0.5 * X[:, 1] - 0.8            # unstable where g > 0
+    return X, g
+
+
+def test_active_learning_finds_the_population_probability_with_few_runs():
+    X, g = _linear_case()
+    p_pop = np.mean(g > 0)
+    calls = []
+
+    def evaluate(idx):
+        calls.append(len(idx))
+        return g[idx]
+
+    res = active_learning(evaluate, X, n_initial=6, rule=StopRule(budget=40, target=0.002),
+                          rng=np.random.default_rng(0), batch=2)
+    assert res.stop.startswith("converged"), res.stop
+    assert res.n_runs < 40 and sum(calls) == res.n_runs and len(set(res.runs.tolist())) == res.n_runs
+    assert abs(res.estimate.p - p_pop) <= 0.003
+    assert res.estimate.surrogate_low <= p_pop <= res.estimate.surrogate_high
+    assert all(len(r.chosen) == 2 for r in res.rounds[1:])
+    # seeded: the same runs again
+    res2 = active_learning(lambda i: g[i], X, n_initial=6, rule=StopRule(budget=40, target=0.002),
+                           rng=np.random.default_rng(0), batch=2)
+    np.testing.assert_array_equal(res2.runs, res.runs)
+
+
+def test_a_start_with_no_unstable_point_does_not_stop_at_zero():
+    X, g = _linear_case()
+    g = g - 1.6                                   # a small unstable corner (P about 2 %)
+    p_pop = np.mean(g > 0)
+    start = np.argsort(g)[:8]                     # the most stable points only
+    res = active_learning(lambda i: g[i], X, n_initial=8, rule=StopRule(budget=60, target=0.002),
+                          rng=np.random.default_rng(1), initial=start)
+    assert np.any(res.g > 0)
+    assert res.estimate.p > 0 and abs(res.estimate.p - p_pop) <= 0.004
+    assert maximin_subset(X, 5, np.random.default_rng(0)).size == 5
+
+
+def test_pair_invariant_changes_sign_at_hoffmanns_flutter_onset():
+    """Undamped Hoffmann model along mu: the invariant is negative below the closed-form onset,
+    positive above, and linear interpolation of its zero crossing lands on mu_c."""
+    from oracle.lumped.hoffmann import hoffmann_onset_undamped, hoffmann_qep
+    from oracle.cea.solve import solve_cea
+
+    fixed = dict(m=1.0, k11=1.0, k12=0.1, k21=0.1, k22=1.2, k3=1.0)
+    mu_c = hoffmann_onset_undamped(**{k: v for k, v in fixed.items() if k != "m"})
+    mus = np.linspace(mu_c - 0.05, mu_c + 0.05, 11) + 1e-4
+    rows = []
+    for i, mu in enumerate(mus):
+        res = solve_cea(*hoffmann_qep(mu, **fixed), method="dense")
+        for lam in res.eigenvalues:
+            rows.append({"index": i, "eig_real": lam.real, "eig_imag": lam.imag})
+    g = realisation_margins(pd.DataFrame(rows), "invariant").to_numpy()
+    assert np.all((g > 0) == (mus > mu_c))
+    j = int(np.flatnonzero(g > 0)[0])
+    mu0 = mus[j - 1] - g[j - 1] * (mus[j] - mus[j - 1]) / (g[j] - g[j - 1])
+    assert mu0 == pytest.approx(mu_c, abs=2e-3)
+    grow = realisation_margins(pd.DataFrame(rows), "growth").to_numpy()
+    assert np.all(grow[mus < mu_c] <= 0) and np.all(grow[mus > mu_c] > 0)
+    with pytest.raises(ValueError, match="margin must be one of"):
+        realisation_margins(pd.DataFrame(rows), "nope")
+
+
+def test_uqbrake_learn_on_hoffmann_within_001_of_the_closed_form_and_resumes(tmp_path, capsys):
+    """The issue's goal: within 0.01 of P = 23/36 in at most 30 oracle runs; the store records
+    every round, holds only the rows run, and resumes."""
+    from uqbrake.cli import main
+
+    out = tmp_path / "learn"
+    rc = main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(out), "--budget", "30",
+               "--population", "20000", "--json", str(tmp_path / "s.json")])
+    assert rc == 0
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert s["n_runs"] <= 30 and abs(s["p"] - 23 / 36) <= 0.01
+    assert s["interval"][0] <= 23 / 36 <= s["interval"][1]
+    lines = [json.loads(x) for x in (out / "learn.jsonl").read_text().splitlines()]
+    assert lines[0]["reason"] == "initial" and "stop" in lines[-1]
+    assert sum(len(x.get("chosen", [])) for x in lines) == s["n_runs"]
+    res = pd.read_parquet(out / "results.parquet")
+    assert res["index"].nunique() == s["n_runs"]
+    rc = main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(out), "--budget", "30",
+               "--population", "20000", "--target", "0.001", "--json", str(tmp_path / "s2.json")])
+    s2 = json.loads((tmp_path / "s2.json").read_text())
+    assert rc == 0 and s2["n_runs"] >= s["n_runs"]
+    assert pd.read_parquet(out / "results.parquet")["index"].nunique() == s2["n_runs"]
+    capsys.readouterr()
+    assert main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(out), "--budget", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--budget must be at least 2" in err[0]

@@ -1,0 +1,91 @@
+"""``uqbrake learn``: active learning of P[any mode unstable] into a run store (over
+:func:`uqbrake.learn.study.learn_study`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from uqbrake.cli import CLIError
+from uqbrake.cli.output import add_json_option, check_json_target, shown, summary_stream, write_json
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register the ``learn`` sub-command."""
+    from uqbrake.learn.margins import MARGINS
+
+    p = subparsers.add_parser(
+        "learn", help="estimate P[any mode unstable] with few oracle runs: the next run where the surrogate is "
+                      "least sure of the sign (AK-MCS)",
+        description="The study's design of study.n rows (or --population) is the Monte Carlo population; only the "
+                    "rows the learner chooses are run, into the ordinary resumable store DIR. Start from a "
+                    "space-filling subset, fit a Gaussian process of the limit state (invariant: the discriminant "
+                    "of the least stable mode and its nearest-frequency partner, smooth through the flutter onset; "
+                    "growth: the raw largest growth rate, the baseline, flat on the stable side of undamped "
+                    "models), run the rows of least U = |mean|/std (one per worker each round), stop when the "
+                    "surrogate's bracket on P is within --target (never before both signs were seen) or at "
+                    "--budget. P comes with its interval: the surrogate bracket and the population's sampling "
+                    "error. DIR/learn.jsonl records every round's choice and why; a later uqbrake run on DIR "
+                    "completes the direct Monte Carlo.")
+    p.add_argument("spec", help="study spec (TOML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="run store folder (resumed if it exists)")
+    p.add_argument("--budget", type=int, required=True, help="oracle runs at most, the initial design included")
+    p.add_argument("--initial", type=int, default=None, metavar="N",
+                   help="space-filling start (default max(2 d + 2, 8) for d uncertain parameters)")
+    p.add_argument("--batch", type=int, default=None, help="runs per round (default: the number of workers)")
+    p.add_argument("--target", type=float, default=0.005,
+                   help="half-width of the surrogate's bracket on P to stop at (default 0.005)")
+    p.add_argument("--margin", choices=MARGINS, default="invariant", help="limit state learned (default invariant)")
+    p.add_argument("--population", type=int, default=None, metavar="N",
+                   help="Monte Carlo population size instead of the spec's study.n")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the start and the surrogate (default: the study's)")
+    add_json_option(p, bare=True, what="the summary")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    """``uqbrake learn``: exit 0, with the estimate and why it stopped on standard output."""
+    from uqbrake.learn.study import learn_study
+    from uqbrake.oracles import OracleUnavailable
+    from uqbrake.run.preflight import check_input_file, check_out_folder
+    from uqbrake.run.store import StoreError
+    from uqbrake.study.spec import SpecError, load_spec
+
+    if args.budget < 2:
+        raise CLIError(f"--budget must be at least 2 oracle runs, got {args.budget}")
+    if args.initial is not None and not 2 <= args.initial <= args.budget:
+        raise CLIError(f"--initial must be between 2 and --budget ({args.budget}), got {args.initial}")
+    if args.batch is not None and args.batch < 1:
+        raise CLIError(f"--batch must be at least 1, got {args.batch}")
+    if not 0 < args.target < 1:
+        raise CLIError(f"--target must be in (0, 1) (a half-width in P), got {args.target}")
+    check_input_file(args.spec, option="spec", what="a study spec (TOML)")
+    try:
+        spec = load_spec(args.spec)
+        if args.population is not None:
+            if args.population < args.budget:
+                raise CLIError(f"--population ({args.population}) must be at least --budget ({args.budget})")
+            spec = spec.with_n(args.population)
+    except (SpecError, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    if spec.n < args.budget:
+        raise CLIError(f"the population ({spec.n} rows: study.n) is smaller than --budget ({args.budget}); "
+                       "raise study.n or give --population")
+    check_out_folder(args.out, option="--out")
+    check_json_target(args.json_out)
+    try:
+        s = learn_study(spec, args.out, budget=args.budget, n_initial=args.initial, batch=args.batch,
+                        target=args.target, margin=args.margin, workers=args.workers, seed=args.seed)
+    except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    if args.json_out is not None:
+        write_json(s.to_dict(), args.json_out)
+    text = summary_stream(args.json_out)
+    print(f"P[unstable] = {s.p:.4f} [{s.interval[0]:.4f}, {s.interval[1]:.4f}] from {s.n_runs} oracle runs on a "
+          f"population of {s.n_population} ({s.margin}); surrogate [{s.surrogate_interval[0]:.4f}, "
+          f"{s.surrogate_interval[1]:.4f}], sampling [{s.sampling_interval[0]:.4f}, {s.sampling_interval[1]:.4f}]; "
+          f"stopped: {s.stop} -> {shown(args.json_out) if args.json_out else s.store + '/learn.json'}", file=text)
+    return 0

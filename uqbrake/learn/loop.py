@@ -1,0 +1,192 @@
+"""Active learning of P[g > 0] on a fixed Monte Carlo population (AK-MCS, batched).
+
+The population is a set of input points in the unit cube; the oracle is asked only at points of it
+the loop chooses. Start from a space-filling subset (greedy maximin), fit a Gaussian process of the
+limit state ``g`` at the points run so far, evaluate its mean and spread at the whole population,
+choose the next batch where the learning function :math:`U = |m|/s` is least
+(:func:`uqbrake.learn.criteria.next_batch`), run it, and repeat until
+:func:`uqbrake.learn.criteria.stop_reason` says why to stop. Every round is kept with the points it
+chose and why, so a store can record them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from uqbrake.learn.criteria import (LearnedProbability, StopRule, learned_probability, learning_function, next_batch,
+                                    stop_reason)
+
+__all__ = ["maximin_subset", "gp_limit_state", "LearnRound", "LearnResult", "active_learning"]
+
+
+def maximin_subset(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """``k`` population indices spread over the cube: a random first point, then each next one the
+    farthest from those taken (greedy maximin), shape (k,)."""
+    P = np.asarray(points, float)
+    n = P.shape[0]
+    if not 1 <= k <= n:
+        raise ValueError(f"initial design size must be between 1 and the population size {n}, got {k}")
+    taken = [int(rng.integers(n))]
+    dist = np.linalg.norm(P - P[taken[0]], axis=1)
+    for _ in range(k - 1):
+        i = int(np.argmax(dist))
+        taken.append(i)
+        dist = np.minimum(dist, np.linalg.norm(P - P[i], axis=1))
+    return np.asarray(taken, dtype=np.int64)
+
+
+def gp_limit_state(X: np.ndarray, y: np.ndarray, rng: np.random.Generator):
+    """A Gaussian process of ``g`` (:class:`surrogates.gp.GPRegressor`, Matérn 5/2 ARD) fitted at
+    ``X`` (n, d), ``y`` (n,); returns ``predict(Xs) -> (mean, std)`` of the latent function."""
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+
+    from surrogates.gp import GPRegressor
+
+    with warnings.catch_warnings():  # a bound reached by a length scale is expected on few points
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        gp = GPRegressor(n_restarts_optimizer=2, random_state=rng).fit(X, y)
+
+    def predict(Xs):
+        m, s = gp.predict(Xs, return_std=True)
+        return np.asarray(m, float).ravel(), np.asarray(s, float).ravel()
+
+    return predict
+
+
+@dataclass(frozen=True)
+class LearnRound:
+    """One round: what was known, what it chose and why.
+
+    Attributes
+    ----------
+    round : int
+        0 for the initial design.
+    n_runs : int
+        Oracle runs before this round's batch.
+    chosen : tuple of int
+        Population indices run in this round.
+    reason : str
+        ``"initial"`` (space-filling) or ``"least U"``.
+    u : tuple of float
+        The learning function at each chosen point when it was chosen (``inf`` for the initial design).
+    estimate : LearnedProbability or None
+        The estimate from the runs before this round (``None`` for the initial design).
+    """
+
+    round: int
+    n_runs: int
+    chosen: tuple
+    reason: str
+    u: tuple
+    estimate: LearnedProbability | None
+
+
+@dataclass(frozen=True)
+class LearnResult:
+    """The outcome of :func:`active_learning`.
+
+    Attributes
+    ----------
+    estimate : LearnedProbability
+        From the surrogate fitted to every run.
+    runs : ndarray of int
+        Population indices run, in order.
+    g : ndarray
+        The limit state at ``runs`` (NaN where the oracle failed).
+    rounds : tuple of LearnRound
+    stop : str
+        Why it stopped.
+    history : tuple of (int, LearnedProbability)
+        The estimate after each round, with the number of runs it used.
+    """
+
+    estimate: LearnedProbability
+    runs: np.ndarray
+    g: np.ndarray
+    rounds: tuple
+    stop: str
+    history: tuple
+
+    @property
+    def n_runs(self) -> int:
+        """Oracle runs made."""
+        return int(self.runs.size)
+
+
+def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.ndarray, *, n_initial: int,
+                    rule: StopRule, rng: np.random.Generator, batch: int = 1,
+                    fit: Callable | None = None, on_round: Callable[[LearnRound], None] | None = None,
+                    initial: Sequence[int] | None = None) -> LearnResult:
+    """Learn P[g > 0] on ``points`` asking ``evaluate`` as few times as the stop rule allows.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(indices) -> g`` at those population indices, shape (k,); NaN marks a failed run
+        (kept out of the fit, never chosen again).
+    points : ndarray, shape (N, d)
+        The population in the unit cube.
+    n_initial : int
+        Size of the space-filling start (ignored when ``initial`` is given).
+    rule : StopRule
+    rng : numpy.random.Generator
+        For the start and the surrogate's optimiser restarts.
+    batch : int
+        Points per round after the start (one per worker).
+    fit : callable, optional
+        ``fit(X, y, rng) -> predict``, ``predict(Xs) -> (mean, std)``; default :func:`gp_limit_state`.
+    on_round : callable, optional
+        Called with each :class:`LearnRound` once its batch has run (a store records it).
+    initial : sequence of int, optional
+        Population indices already run or to run first (a resumed study).
+
+    Returns
+    -------
+    LearnResult
+    """
+    P = np.asarray(points, float)
+    fit = gp_limit_state if fit is None else fit
+    start = (np.asarray(initial, dtype=np.int64) if initial is not None
+             else maximin_subset(P, min(n_initial, rule.budget), rng))
+    runs = start.copy()
+    g = np.asarray(evaluate(start), float)
+    rounds = [LearnRound(0, 0, tuple(int(i) for i in start), "initial", tuple([float("inf")] * start.size), None)]
+    if on_round is not None:
+        on_round(rounds[0])
+    history = []
+    calm = 0
+    while True:
+        ok = np.isfinite(g)
+        if ok.sum() < 2:
+            raise ValueError(f"only {int(ok.sum())} of {g.size} runs gave a limit state: too few to fit a surrogate")
+        predict = fit(P[runs[ok]], g[ok], rng)
+        m, s = predict(P)
+        known = runs[ok]
+        m[known], s[known] = g[ok], 0.0           # the runs are known exactly
+        est = learned_probability(m, s)
+        history.append((int(runs.size), est))
+        u = learning_function(m, s)
+        u[runs] = np.inf
+        u_min = float(u.min()) if np.isfinite(u).any() else float("inf")
+        calm = calm + 1 if est.surrogate_half_width <= rule.target else 0
+        seen_both = bool(np.any(g[ok] > 0) and np.any(g[ok] <= 0))
+        why = stop_reason(rule, int(runs.size), est, u_min, seen_both, calm)
+        if why is not None:
+            return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds), stop=why, history=tuple(history))
+        k = min(batch, rule.budget - runs.size)
+        pick = next_batch(u, P, k, exclude=runs)
+        if pick.size == 0:
+            return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds),
+                               stop="population exhausted: every point has been run", history=tuple(history))
+        rnd = LearnRound(len(rounds), int(runs.size), tuple(int(i) for i in pick), "least U",
+                         tuple(float(x) for x in u[pick]), est)
+        g = np.concatenate([g, np.asarray(evaluate(pick), float)])
+        runs = np.concatenate([runs, pick])
+        rounds.append(rnd)
+        if on_round is not None:
+            on_round(rnd)

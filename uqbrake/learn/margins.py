@@ -1,0 +1,68 @@
+"""Limit states ``g`` of one realisation from its modes (unstable where ``g > 0``).
+
+* ``growth``: the largest growth rate beyond the instability threshold,
+  :math:`\\max_j (\\mathrm{Re}\\,\\lambda_j - \\tau |\\lambda_j|)` [1/s] (the CEA's relative
+  tolerance :math:`\\tau`, :data:`oracle.cea.result.UNSTABLE_TOL`): the raw quantity, flat at
+  zero on the stable side of an undamped model (a surrogate of it cannot tell how far from the
+  boundary a stable point is, so learning on it converges slowly or to a wrong P: the baseline).
+* ``invariant``: the discriminant of the coupled pair. With :math:`\\lambda_a` the least stable
+  mode and :math:`\\lambda_b` its nearest neighbour in frequency (its coupling partner),
+  :math:`g = -\\mathrm{Re}[(\\lambda_a^2 - \\lambda_b^2)^2] / \\bar\\omega^4` with
+  :math:`\\bar\\omega^2 = (|\\lambda_a|^2 + |\\lambda_b|^2)/2`. For an undamped pair the squared
+  frequencies are the roots of one quadratic: real and apart when stable,
+  :math:`g = -(\\omega_a^2 - \\omega_b^2)^2/\\bar\\omega^4 < 0`; merged into a complex pair at
+  flutter, :math:`g = 16\\sigma^2\\omega^2/\\bar\\omega^4 > 0`. A polynomial in the matrix
+  entries, smooth through the onset; with damping it is the same quantity of the damped pair,
+  whose sign then only approximates the growth rate's (the learner's runs use the exact flag).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from oracle.cea.result import UNSTABLE_TOL
+
+__all__ = ["MARGINS", "realisation_margins"]
+
+MARGINS = ("invariant", "growth")
+
+
+def _pair_invariant(lam: np.ndarray) -> float:
+    lam = lam[np.imag(lam) > 0]
+    if lam.size < 2:
+        return float("nan")
+    a = int(np.argmax(lam.real))
+    others = np.delete(np.arange(lam.size), a)
+    b = int(others[np.argmin(np.abs(lam[others].imag - lam[a].imag))])
+    w2 = 0.5 * (abs(lam[a]) ** 2 + abs(lam[b]) ** 2)
+    return float(-np.real((lam[a] ** 2 - lam[b] ** 2) ** 2) / w2 ** 2)
+
+
+def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float = UNSTABLE_TOL) -> pd.Series:
+    """``g`` per realisation of a store's ``results.parquet`` rows (columns ``index``, ``eig_real``,
+    ``eig_imag``, ``unstable``).
+
+    Parameters
+    ----------
+    modes : pandas.DataFrame
+        One row per mode and realisation.
+    kind : {"invariant", "growth"}
+    tol : float
+        Relative growth rate above which a mode counts as unstable (``growth`` only).
+
+    Returns
+    -------
+    pandas.Series
+        Indexed by realisation ``index``; NaN where a realisation has too few modes.
+    """
+    if kind not in MARGINS:
+        raise ValueError(f"margin must be one of {MARGINS}, got {kind!r}")
+    out = {}
+    for idx, grp in modes.groupby("index", sort=True):
+        if kind == "growth":
+            lam = np.abs(grp["eig_real"].to_numpy() + 1j * grp["eig_imag"].to_numpy())
+            out[int(idx)] = float(np.max(grp["eig_real"].to_numpy() - tol * lam))
+        else:
+            out[int(idx)] = _pair_invariant(grp["eig_real"].to_numpy() + 1j * grp["eig_imag"].to_numpy())
+    return pd.Series(out, dtype=float)

@@ -1,0 +1,166 @@
+"""``uqbrake learn``: active learning of P[any mode unstable] for a study, into its run store.
+
+The study's design of ``n`` rows is the Monte Carlo population; the learner runs only the rows it
+chooses (:func:`uqbrake.run.runner.run_study` with ``only=``), so the store is an ordinary,
+resumable store whose other rows stay pending, and a later ``uqbrake run`` on it completes the
+direct Monte Carlo. The surrogate works on the design's parameter columns standardised by the
+population's mean and spread. Every round is appended to ``learn.jsonl`` in the store (what was
+chosen, why, the learning function there and the estimate before it); the outcome goes to
+``learn.json``. The system event is "any mode unstable" through the least stable mode of each
+realisation (:mod:`uqbrake.learn.margins`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from uqbrake.learn.criteria import LearnedProbability, StopRule
+from uqbrake.learn.loop import LearnRound, active_learning
+from uqbrake.learn.margins import realisation_margins
+
+__all__ = ["LearnSummary", "learn_study", "LEDGER"]
+
+#: the rounds' ledger inside the store
+LEDGER = "learn.jsonl"
+
+
+@dataclass(frozen=True)
+class LearnSummary:
+    """What ``uqbrake learn`` reports.
+
+    Attributes
+    ----------
+    store : str
+    n_population : int
+    n_runs : int
+        Oracle runs the learner used (resumed ones included).
+    p : float
+        P[unstable] learned on the population.
+    interval : tuple of float
+        Surrogate and sampling error combined (``LearnedProbability.low, high``).
+    surrogate_interval : tuple of float
+    sampling_interval : tuple of float
+    stop : str
+    margin : str
+    rounds : int
+    history : tuple of dict
+        ``{"n_runs", "p", "low", "high"}`` after each round.
+    p_runs : float
+        Share of the runs themselves that is unstable (biased by the choice: a check, not an estimate).
+    """
+
+    store: str
+    n_population: int
+    n_runs: int
+    p: float
+    interval: tuple
+    surrogate_interval: tuple
+    sampling_interval: tuple
+    stop: str
+    margin: str
+    rounds: int
+    history: tuple
+    p_runs: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _estimate_dict(e: LearnedProbability | None):
+    return None if e is None else {k: (int(v) if k == "n_population" else float(v)) for k, v in asdict(e).items()}
+
+
+def _append(path: Path, entry: dict) -> None:
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(entry, allow_nan=False, default=float) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: int | None = None,
+                target: float = 0.005, margin: str = "invariant", workers: int | None = None,
+                seed: int | None = None, progress: bool | None = False) -> LearnSummary:
+    """Learn the study's P[any mode unstable] with at most ``budget`` oracle runs.
+
+    Parameters
+    ----------
+    spec : StudySpec
+        Its ``n`` is the population size (an MC or LHS design is best; larger is cheaper than it
+        looks: only chosen rows run).
+    out : path
+        The run store (created, or resumed: its finished rows count as runs already made).
+    budget : int
+        Oracle runs at most, the initial design included.
+    n_initial : int, optional
+        Space-filling start; default ``max(2 d + 2, 8)`` with ``d`` uncertain parameters.
+    batch : int, optional
+        Rows per round (default the number of workers).
+    target : float
+        Surrogate half-width in P to stop at (absolute).
+    margin : {"invariant", "growth"}
+    workers : int, optional
+        Local processes per round (default the spec's).
+    seed : int, optional
+        Of the start and the surrogate's restarts (default the study's seed).
+    progress : bool, optional
+
+    Returns
+    -------
+    LearnSummary
+    """
+    from uqbrake.run.runner import design_table, run_study
+
+    if budget < 2:
+        raise ValueError(f"budget must be at least 2 oracle runs, got {budget}")
+    names = list(spec.parameters)
+    d = len(names)
+    workers = int(workers or spec.run.workers)
+    batch = int(batch or workers)
+    n_initial = int(n_initial or max(2 * d + 2, 8))
+    rng = np.random.default_rng(spec.seed if seed is None else seed)
+    design = design_table(spec)
+    X = design[names].to_numpy(float)
+    sd = X.std(axis=0)
+    points = (X - X.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+    root = Path(out)
+    ledger = root / LEDGER
+
+    def evaluate(indices):
+        idx = np.asarray(indices, dtype=np.int64)
+        run_study(spec, root, workers=workers, only=idx.tolist(), progress=progress)
+        res = pd.read_parquet(root / "results.parquet")
+        g = realisation_margins(res[res["index"].isin(idx)], margin)
+        return np.array([g.get(int(i), np.nan) for i in idx], float)
+
+    initial = None
+    if (root / "results.parquet").is_file():
+        done = np.unique(pd.read_parquet(root / "results.parquet", columns=["index"])["index"].to_numpy())
+        if done.size >= 2:
+            initial = done.astype(np.int64)
+
+    def record(r: LearnRound):
+        root.mkdir(parents=True, exist_ok=True)
+        _append(ledger, {"round": r.round, "n_runs": r.n_runs, "reason": r.reason if initial is None or r.round
+                         else "resumed", "chosen": list(r.chosen),
+                         "u": [None if not np.isfinite(x) else x for x in r.u],
+                         "estimate_before": _estimate_dict(r.estimate)})
+
+    res = active_learning(evaluate, points, n_initial=n_initial, rule=StopRule(budget=budget, target=target),
+                          rng=rng, batch=batch, on_round=record, initial=initial)
+    e = res.estimate
+    ok = np.isfinite(res.g)
+    summary = LearnSummary(
+        store=str(root), n_population=int(spec.n), n_runs=res.n_runs, p=e.p, interval=(e.low, e.high),
+        surrogate_interval=(e.surrogate_low, e.surrogate_high), sampling_interval=(e.sampling_low, e.sampling_high),
+        stop=res.stop, margin=margin, rounds=len(res.rounds),
+        history=tuple({"n_runs": n, "p": h.p, "low": h.low, "high": h.high} for n, h in res.history),
+        p_runs=float(np.mean(res.g[ok] > 0)) if ok.any() else float("nan"))
+    _append(ledger, {"stop": res.stop, "n_runs": res.n_runs, "estimate": _estimate_dict(e)})
+    (root / "learn.json").write_text(json.dumps(summary.to_dict(), indent=2, default=float) + "\n")
+    return summary
