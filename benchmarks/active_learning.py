@@ -89,7 +89,8 @@ def case_hoffmann(seeds: int, budget: int = 30, n_pop: int = 20000):
     out = {"exact": exact, "population": n_pop, "mc_1000_half_width": tol_mc, "budget": budget, "methods": {}}
     for kind in ("invariant", "growth"):
         g_all = hoffmann_g(theta, kind)
-        out["population_mc"] = float(np.mean(hoffmann_g(theta, "growth") > 0)) if kind == "growth" else None
+        if kind == "growth":  # the CEA's own flag: the population's direct MC
+            out["population_mc"] = float(np.mean(g_all > 0))
         rows = []
         for s in range(seeds):
             t0 = time.perf_counter()

@@ -119,6 +119,26 @@ def test_pair_invariant_changes_sign_at_hoffmanns_flutter_onset():
         realisation_margins(pd.DataFrame(rows), "nope")
 
 
+def test_margins_in_a_band_look_only_at_its_modes():
+    """Two realisations: a stable pair near 100 Hz and, in the second, an unstable mode at 1 kHz."""
+    w = 2 * np.pi
+    rows = [{"index": 0, "eig_real": 0.0, "eig_imag": w * 100.0}, {"index": 0, "eig_real": 0.0, "eig_imag": w * 120.0},
+            {"index": 1, "eig_real": 0.0, "eig_imag": w * 100.0}, {"index": 1, "eig_real": 0.0, "eig_imag": w * 120.0},
+            {"index": 1, "eig_real": 5.0, "eig_imag": w * 1000.0},
+            {"index": 1, "eig_real": -5.0, "eig_imag": w * 1000.0}]
+    df = pd.DataFrame(rows)
+    g_all = realisation_margins(df, "growth")
+    g_low = realisation_margins(df, "growth", band=(50.0, 200.0))
+    assert g_all[1] > 0 and g_low[1] <= 0 and g_low[0] <= 0
+    inv_low = realisation_margins(df, "invariant", band=(50.0, 200.0))
+    w1, w2 = (w * 100.0) ** 2, (w * 120.0) ** 2
+    assert inv_low[0] == pytest.approx(-((w1 - w2) ** 2) / (0.5 * (w1 + w2)) ** 2)
+    assert realisation_margins(df, "invariant")[1] > 0
+    assert np.isnan(realisation_margins(df, "growth", band=(300.0, 400.0))[0])
+    with pytest.raises(ValueError, match="band must be"):
+        realisation_margins(df, "growth", band=(200.0, 100.0))
+
+
 def test_uqbrake_learn_on_hoffmann_within_001_of_the_closed_form_and_resumes(tmp_path, capsys):
     """The issue's goal: within 0.01 of P = 23/36 in at most 30 oracle runs; the store records
     every round, holds only the rows run, and resumes."""
@@ -145,3 +165,14 @@ def test_uqbrake_learn_on_hoffmann_within_001_of_the_closed_form_and_resumes(tmp
     assert main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(out), "--budget", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--budget must be at least 2" in err[0]
+
+
+def test_classifier_surrogate_learns_from_signs_only():
+    """The GP classifier sees only the signs of g (here of a linear limit state): it explores by
+    regression until both signs are seen, then lands near the population's P."""
+    X, g = _linear_case(n=1500, seed=5)
+    res = active_learning(lambda i: np.sign(g[i]), X, n_initial=6, rule=StopRule(budget=24, target=0.002),
+                          rng=np.random.default_rng(2), fit="classifier")
+    assert np.any(res.g > 0) and np.any(res.g < 0)
+    assert abs(res.estimate.p - np.mean(g > 0)) <= 0.03
+    assert res.estimate.surrogate_low <= np.mean(g > 0) <= res.estimate.surrogate_high

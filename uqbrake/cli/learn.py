@@ -37,6 +37,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--target", type=float, default=0.005,
                    help="half-width of the surrogate's bracket on P to stop at (default 0.005)")
     p.add_argument("--margin", choices=MARGINS, default="invariant", help="limit state learned (default invariant)")
+    p.add_argument("--surrogate", choices=("gp", "classifier"), default="gp",
+                   help="GP regression of the margin, or GP classifier of its sign (default gp)")
+    p.add_argument("--band", default=None, metavar="FMIN:FMAX",
+                   help="the event is an unstable mode between these frequencies [Hz] (default: any mode)")
     p.add_argument("--population", type=int, default=None, metavar="N",
                    help="Monte Carlo population size instead of the spec's study.n")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
@@ -62,6 +66,14 @@ def run(args) -> int:
         raise CLIError(f"--batch must be at least 1, got {args.batch}")
     if not 0 < args.target < 1:
         raise CLIError(f"--target must be in (0, 1) (a half-width in P), got {args.target}")
+    band = None
+    if args.band is not None:
+        try:
+            band = tuple(float(x) for x in args.band.split(":"))
+        except ValueError:
+            band = ()
+        if len(band) != 2 or not 0 <= band[0] < band[1]:
+            raise CLIError(f"--band must be FMIN:FMAX in Hz with 0 <= FMIN < FMAX, got {args.band!r}")
     check_input_file(args.spec, option="spec", what="a study spec (TOML)")
     try:
         spec = load_spec(args.spec)
@@ -78,14 +90,16 @@ def run(args) -> int:
     check_json_target(args.json_out)
     try:
         s = learn_study(spec, args.out, budget=args.budget, n_initial=args.initial, batch=args.batch,
-                        target=args.target, margin=args.margin, workers=args.workers, seed=args.seed)
+                        target=args.target, margin=args.margin, surrogate=args.surrogate, band=band,
+                        workers=args.workers, seed=args.seed)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     if args.json_out is not None:
         write_json(s.to_dict(), args.json_out)
     text = summary_stream(args.json_out)
+    what = f"{s.surrogate} of {s.margin}" + ("" if band is None else f", {band[0]:g}-{band[1]:g} Hz")
     print(f"P[unstable] = {s.p:.4f} [{s.interval[0]:.4f}, {s.interval[1]:.4f}] from {s.n_runs} oracle runs on a "
-          f"population of {s.n_population} ({s.margin}); surrogate [{s.surrogate_interval[0]:.4f}, "
+          f"population of {s.n_population} ({what}); surrogate [{s.surrogate_interval[0]:.4f}, "
           f"{s.surrogate_interval[1]:.4f}], sampling [{s.sampling_interval[0]:.4f}, {s.sampling_interval[1]:.4f}]; "
           f"stopped: {s.stop} -> {shown(args.json_out) if args.json_out else s.store + '/learn.json'}", file=text)
     return 0

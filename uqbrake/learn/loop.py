@@ -19,7 +19,8 @@ import numpy as np
 from uqbrake.learn.criteria import (LearnedProbability, StopRule, learned_probability, learning_function, next_batch,
                                     stop_reason)
 
-__all__ = ["maximin_subset", "gp_limit_state", "LearnRound", "LearnResult", "active_learning"]
+__all__ = ["maximin_subset", "gp_limit_state", "gp_classifier_limit_state", "SURROGATES", "LearnRound", "LearnResult",
+           "active_learning"]
 
 
 def maximin_subset(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -56,6 +57,30 @@ def gp_limit_state(X: np.ndarray, y: np.ndarray, rng: np.random.Generator):
         return np.asarray(m, float).ravel(), np.asarray(s, float).ravel()
 
     return predict
+
+
+def gp_classifier_limit_state(X: np.ndarray, y: np.ndarray, rng: np.random.Generator):
+    """A Gaussian-process classifier of the sign of ``g`` (:class:`surrogates.gpc_torch.LaplaceGPClassifier`,
+    Laplace, logistic link): ``predict(Xs) -> (mean, std)`` of its latent function, positive on the
+    unstable side; only the signs of ``y`` are used, so it serves where no smooth margin exists, and
+    its bracket narrows slowly (labels say less than margins). Until both signs have been seen it is
+    the GP regression of ``y`` (:func:`gp_limit_state`), which explores where it knows least."""
+    labels = np.asarray(y, float) > 0
+    if labels.all() or not labels.any():
+        return gp_limit_state(X, y, rng)
+    from surrogates.gpc_torch import LaplaceGPClassifier
+
+    clf = LaplaceGPClassifier(random_state=int(rng.integers(2**31 - 1))).fit(X, labels)
+
+    def predict(Xs):
+        m, v = clf.latent_posterior(Xs)
+        return np.asarray(m, float).ravel(), np.sqrt(np.maximum(np.asarray(v, float).ravel(), 0.0))
+
+    return predict
+
+
+#: the surrogates of the limit state :func:`active_learning` takes by name
+SURROGATES = {"gp": gp_limit_state, "classifier": gp_classifier_limit_state}
 
 
 @dataclass(frozen=True)
@@ -138,8 +163,9 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         For the start and the surrogate's optimiser restarts.
     batch : int
         Points per round after the start (one per worker).
-    fit : callable, optional
-        ``fit(X, y, rng) -> predict``, ``predict(Xs) -> (mean, std)``; default :func:`gp_limit_state`.
+    fit : callable or str, optional
+        ``fit(X, y, rng) -> predict``, ``predict(Xs) -> (mean, std)``, or a name of :data:`SURROGATES`;
+        default :func:`gp_limit_state`.
     on_round : callable, optional
         Called with each :class:`LearnRound` once its batch has run (a store records it).
     initial : sequence of int, optional
@@ -150,7 +176,7 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
     LearnResult
     """
     P = np.asarray(points, float)
-    fit = gp_limit_state if fit is None else fit
+    fit = gp_limit_state if fit is None else SURROGATES[fit] if isinstance(fit, str) else fit
     start = (np.asarray(initial, dtype=np.int64) if initial is not None
              else maximin_subset(P, min(n_initial, rule.budget), rng))
     runs = start.copy()
@@ -167,7 +193,9 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         predict = fit(P[runs[ok]], g[ok], rng)
         m, s = predict(P)
         known = runs[ok]
-        m[known], s[known] = g[ok], 0.0           # the runs are known exactly
+        # the runs' signs are known exactly (the surrogate's scale need not be g's: a classifier's latent)
+        m[known] = np.where(g[ok] > 0, 1.0, -1.0) * np.maximum(np.abs(m[known]), 1e-300)
+        s[known] = 0.0
         est = learned_probability(m, s)
         history.append((int(runs.size), est))
         u = learning_function(m, s)

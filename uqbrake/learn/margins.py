@@ -28,20 +28,23 @@ __all__ = ["MARGINS", "realisation_margins"]
 MARGINS = ("invariant", "growth")
 
 
-def _pair_invariant(lam: np.ndarray) -> float:
-    lam = lam[np.imag(lam) > 0]
-    if lam.size < 2:
+def _pair_invariant(lam: np.ndarray, in_band: np.ndarray) -> float:
+    up = np.imag(lam) > 0
+    lam, in_band = lam[up], in_band[up]
+    if lam.size < 2 or not in_band.any():
         return float("nan")
-    a = int(np.argmax(lam.real))
+    cand = np.flatnonzero(in_band)
+    a = int(cand[np.argmax(lam[cand].real)])
     others = np.delete(np.arange(lam.size), a)
     b = int(others[np.argmin(np.abs(lam[others].imag - lam[a].imag))])
     w2 = 0.5 * (abs(lam[a]) ** 2 + abs(lam[b]) ** 2)
     return float(-np.real((lam[a] ** 2 - lam[b] ** 2) ** 2) / w2 ** 2)
 
 
-def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float = UNSTABLE_TOL) -> pd.Series:
+def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float = UNSTABLE_TOL,
+                        band: tuple | None = None) -> pd.Series:
     """``g`` per realisation of a store's ``results.parquet`` rows (columns ``index``, ``eig_real``,
-    ``eig_imag``, ``unstable``).
+    ``eig_imag``).
 
     Parameters
     ----------
@@ -50,19 +53,27 @@ def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float
     kind : {"invariant", "growth"}
     tol : float
         Relative growth rate above which a mode counts as unstable (``growth`` only).
+    band : (float, float), optional
+        Frequencies [Hz] of the modes whose instability is the event ("squeal near 9.4 kHz"):
+        the least stable mode is sought among them (its partner among all modes); default every mode.
 
     Returns
     -------
     pandas.Series
-        Indexed by realisation ``index``; NaN where a realisation has too few modes.
+        Indexed by realisation ``index``; NaN where a realisation has too few modes, or none in ``band``.
     """
     if kind not in MARGINS:
         raise ValueError(f"margin must be one of {MARGINS}, got {kind!r}")
+    if band is not None and not (0 <= band[0] < band[1]):
+        raise ValueError(f"band must be (fmin, fmax) with 0 <= fmin < fmax [Hz], got {band}")
     out = {}
     for idx, grp in modes.groupby("index", sort=True):
+        lam = grp["eig_real"].to_numpy() + 1j * grp["eig_imag"].to_numpy()
+        f = np.abs(lam.imag) / (2 * np.pi)
+        in_band = np.ones(lam.size, bool) if band is None else (f >= band[0]) & (f <= band[1])
         if kind == "growth":
-            lam = np.abs(grp["eig_real"].to_numpy() + 1j * grp["eig_imag"].to_numpy())
-            out[int(idx)] = float(np.max(grp["eig_real"].to_numpy() - tol * lam))
+            out[int(idx)] = (float(np.max(lam.real[in_band] - tol * np.abs(lam[in_band]))) if in_band.any()
+                             else float("nan"))
         else:
-            out[int(idx)] = _pair_invariant(grp["eig_real"].to_numpy() + 1j * grp["eig_imag"].to_numpy())
+            out[int(idx)] = _pair_invariant(lam, in_band)
     return pd.Series(out, dtype=float)

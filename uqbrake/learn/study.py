@@ -6,8 +6,8 @@ resumable store whose other rows stay pending, and a later ``uqbrake run`` on it
 direct Monte Carlo. The surrogate works on the design's parameter columns standardised by the
 population's mean and spread. Every round is appended to ``learn.jsonl`` in the store (what was
 chosen, why, the learning function there and the estimate before it); the outcome goes to
-``learn.json``. The system event is "any mode unstable" through the least stable mode of each
-realisation (:mod:`uqbrake.learn.margins`).
+``learn.json``. The event is "any mode unstable", or "a mode in a frequency band unstable", through the
+least stable mode of each realisation (:mod:`uqbrake.learn.margins`).
 """
 
 from __future__ import annotations
@@ -48,6 +48,9 @@ class LearnSummary:
     sampling_interval : tuple of float
     stop : str
     margin : str
+    surrogate : str
+    band : list of float or None
+        [Hz]
     rounds : int
     history : tuple of dict
         ``{"n_runs", "p", "low", "high"}`` after each round.
@@ -64,6 +67,8 @@ class LearnSummary:
     sampling_interval: tuple
     stop: str
     margin: str
+    surrogate: str
+    band: list | None
     rounds: int
     history: tuple
     p_runs: float
@@ -84,8 +89,8 @@ def _append(path: Path, entry: dict) -> None:
 
 
 def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: int | None = None,
-                target: float = 0.005, margin: str = "invariant", workers: int | None = None,
-                seed: int | None = None, progress: bool | None = False) -> LearnSummary:
+                target: float = 0.005, margin: str = "invariant", surrogate: str = "gp", band: tuple | None = None,
+                workers: int | None = None, seed: int | None = None, progress: bool | None = False) -> LearnSummary:
     """Learn the study's P[any mode unstable] with at most ``budget`` oracle runs.
 
     Parameters
@@ -104,6 +109,10 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     target : float
         Surrogate half-width in P to stop at (absolute).
     margin : {"invariant", "growth"}
+    surrogate : {"gp", "classifier"}
+        GP regression of the margin, or GP classifier of its sign (:data:`uqbrake.learn.loop.SURROGATES`).
+    band : (float, float), optional
+        The event is an unstable mode in this band [Hz] (default: any mode).
     workers : int, optional
         Local processes per round (default the spec's).
     seed : int, optional
@@ -116,8 +125,12 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     """
     from uqbrake.run.runner import design_table, run_study
 
+    from uqbrake.learn.loop import SURROGATES
+
     if budget < 2:
         raise ValueError(f"budget must be at least 2 oracle runs, got {budget}")
+    if surrogate not in SURROGATES:
+        raise ValueError(f"surrogate must be one of {tuple(SURROGATES)}, got {surrogate!r}")
     names = list(spec.parameters)
     d = len(names)
     workers = int(workers or spec.run.workers)
@@ -135,7 +148,7 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         idx = np.asarray(indices, dtype=np.int64)
         run_study(spec, root, workers=workers, only=idx.tolist(), progress=progress)
         res = pd.read_parquet(root / "results.parquet")
-        g = realisation_margins(res[res["index"].isin(idx)], margin)
+        g = realisation_margins(res[res["index"].isin(idx)], margin, band=band)
         return np.array([g.get(int(i), np.nan) for i in idx], float)
 
     initial = None
@@ -152,13 +165,14 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
                          "estimate_before": _estimate_dict(r.estimate)})
 
     res = active_learning(evaluate, points, n_initial=n_initial, rule=StopRule(budget=budget, target=target),
-                          rng=rng, batch=batch, on_round=record, initial=initial)
+                          rng=rng, batch=batch, fit=surrogate, on_round=record, initial=initial)
     e = res.estimate
     ok = np.isfinite(res.g)
     summary = LearnSummary(
         store=str(root), n_population=int(spec.n), n_runs=res.n_runs, p=e.p, interval=(e.low, e.high),
         surrogate_interval=(e.surrogate_low, e.surrogate_high), sampling_interval=(e.sampling_low, e.sampling_high),
-        stop=res.stop, margin=margin, rounds=len(res.rounds),
+        stop=res.stop, margin=margin, surrogate=surrogate, band=None if band is None else [float(b) for b in band],
+        rounds=len(res.rounds),
         history=tuple({"n_runs": n, "p": h.p, "low": h.low, "high": h.high} for n, h in res.history),
         p_runs=float(np.mean(res.g[ok] > 0)) if ok.any() else float("nan"))
     _append(ledger, {"stop": res.stop, "n_runs": res.n_runs, "estimate": _estimate_dict(e)})
