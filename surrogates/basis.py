@@ -33,13 +33,17 @@ def univariate_table(z, degree: int, family: str) -> np.ndarray:
         Germ values (in [-1, 1] for Legendre).
     degree : int
         Highest degree, >= 0.
-    family : {"legendre", "hermite"}
+    family : {"legendre", "hermite"} or Recurrence
+        A :class:`surrogates.recurrence.Recurrence` gives the polynomials orthonormal to an
+        input's own distribution (``z`` then is the standardised input).
 
     Returns
     -------
     ndarray of float, shape (n, degree + 1)
         Column ``k`` holds :math:`\\psi_k(z)`, with :math:`E[\\psi_k \\psi_l] = \\delta_{kl}`.
     """
+    if callable(getattr(family, "table", None)):
+        return family.table(z, degree)
     z = np.asarray(z, dtype=float).ravel()
     degree = int(degree)
     if degree < 0:
@@ -122,7 +126,8 @@ def design_matrix(Z, alpha, families) -> np.ndarray:
     alpha : array_like of int, shape (P, d)
         Multi-indices.
     families : sequence of str, length d
-        Polynomial family of each variable (see :data:`FAMILIES`).
+        Polynomial family of each variable (see :data:`FAMILIES`), or its
+        :class:`~surrogates.recurrence.Recurrence`.
 
     Returns
     -------

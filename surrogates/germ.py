@@ -24,7 +24,7 @@ from scipy import special
 
 from surrogates.basis import FAMILIES
 
-__all__ = ["germ_family", "InputMap", "as_input_map"]
+__all__ = ["germ_family", "InputMap", "as_input_map", "native_input_map"]
 
 # Probabilities are clipped into [_EPS, 1 - _EPS] before Phi^{-1}, so no germ value is infinite.
 _EPS = 1e-15
@@ -50,8 +50,10 @@ class InputMap:
     ----------
     marginals : sequence, length d
         Objects with vectorised ``cdf(x)`` and ``ppf(u)``.
-    families : sequence of str, length d, optional
-        Germ family per input; defaults to :func:`germ_family` of each marginal.
+    families : sequence of str or Recurrence, length d, optional
+        Germ family per input; defaults to :func:`germ_family` of each marginal. A
+        :class:`~surrogates.recurrence.Recurrence` makes the germ the standardised input itself
+        (:func:`native_input_map`).
     """
 
     marginals: tuple
@@ -68,8 +70,8 @@ class InputMap:
         if len(families) != len(marginals):
             raise ValueError(f"{len(families)} families given for {len(marginals)} marginals")
         for f in families:
-            if f not in FAMILIES:
-                raise ValueError(f"unknown germ family {f!r}; expected one of {FAMILIES}")
+            if not (_is_recurrence(f) or f in FAMILIES):
+                raise ValueError(f"unknown germ family {f!r}; expected one of {FAMILIES} or a Recurrence")
         object.__setattr__(self, "marginals", marginals)
         object.__setattr__(self, "families", families)
 
@@ -91,6 +93,9 @@ class InputMap:
         X = self._check(X)
         Z = np.empty_like(X)
         for j, (m, f) in enumerate(zip(self.marginals, self.families, strict=True)):
+            if _is_recurrence(f):  # the input's own polynomials: an affine germ
+                Z[:, j] = f.to_germ(X[:, j])
+                continue
             u = np.asarray(m.cdf(X[:, j]), dtype=float)
             if f == "legendre":
                 Z[:, j] = 2.0 * u - 1.0
@@ -103,6 +108,9 @@ class InputMap:
         Z = self._check(Z)
         X = np.empty_like(Z)
         for j, (m, f) in enumerate(zip(self.marginals, self.families, strict=True)):
+            if _is_recurrence(f):
+                X[:, j] = f.from_germ(Z[:, j])
+                continue
             u = (Z[:, j] + 1.0) / 2.0 if f == "legendre" else special.ndtr(Z[:, j])
             X[:, j] = m.ppf(np.clip(u, 0.0, 1.0))
         return X
@@ -116,6 +124,20 @@ class InputMap:
         """``n`` i.i.d. input vectors (shape (n, d)) by inverse CDF of ``default_rng(seed)`` uniforms."""
         rng = np.random.default_rng(seed)
         return self.from_unit(rng.random((int(n), self.d)))
+
+
+def _is_recurrence(f) -> bool:
+    return callable(getattr(f, "table", None)) and callable(getattr(f, "to_germ", None))
+
+
+def native_input_map(marginals: Sequence, degree: int) -> InputMap:
+    """The inputs on polynomials orthonormal to their own distributions, up to ``degree``
+    (:func:`surrogates.recurrence.recurrence_of`): the germ of each input is the input itself,
+    standardised, instead of its iso-probabilistic image."""
+    from surrogates.recurrence import recurrence_of
+
+    marginals = tuple(marginals.marginals if isinstance(marginals, InputMap) else marginals)
+    return InputMap(marginals, tuple(recurrence_of(m, degree) for m in marginals))
 
 
 def as_input_map(marginals: "InputMap | Sequence") -> InputMap:

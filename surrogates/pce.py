@@ -21,13 +21,16 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.linear_model import lars_path, orthogonal_mp
 
 from surrogates.basis import design_matrix, multi_indices, q_norm
-from surrogates.germ import as_input_map
+from surrogates.germ import InputMap, as_input_map, native_input_map
 from surrogates.loo import nested_loo
 
-__all__ = ["PCERegressor", "SOLVERS"]
+__all__ = ["PCERegressor", "SOLVERS", "BASES"]
 
 #: Term-ordering methods: least-angle regression, orthogonal matching pursuit, or all terms (OLS).
 SOLVERS = ("lar", "omp", "ols")
+
+#: polynomial bases: of the iso-probabilistic germ, or orthonormal to each input's own distribution
+BASES = ("isoprobabilistic", "native")
 
 # Rows of the design matrix evaluated at once in predict (memory ~ rows * P * 8 bytes); blocks
 # that stay in cache were measured 1.7x faster than 2**15 rows.
@@ -79,6 +82,10 @@ class PCERegressor(RegressorMixin, BaseEstimator):
         Number of bootstrap refits for :meth:`predict_draws` and ``return_std`` (0: none).
     random_state : int, Generator or None
         Seed of the bootstrap.
+    basis : {"isoprobabilistic", "native"}
+        Legendre/Hermite polynomials of each input's iso-probabilistic germ, or polynomials
+        orthonormal to each input's own distribution (:func:`surrogates.germ.native_input_map`;
+        ignored when ``marginals`` is an :class:`InputMap`, which says it itself).
 
     Attributes
     ----------
@@ -96,7 +103,7 @@ class PCERegressor(RegressorMixin, BaseEstimator):
     """
 
     def __init__(self, marginals, *, max_degree=6, min_degree=1, q_norms=(0.5, 0.75, 1.0), solver="lar",
-                 early_stop=2, n_bootstrap=100, random_state=None):
+                 early_stop=2, n_bootstrap=100, random_state=None, basis="isoprobabilistic"):
         self.marginals = marginals
         self.max_degree = max_degree
         self.min_degree = min_degree
@@ -105,6 +112,7 @@ class PCERegressor(RegressorMixin, BaseEstimator):
         self.early_stop = early_stop
         self.n_bootstrap = n_bootstrap
         self.random_state = random_state
+        self.basis = basis
 
     # ------------------------------------------------------------------ fit
     def _validate(self):
@@ -120,7 +128,12 @@ class PCERegressor(RegressorMixin, BaseEstimator):
     def fit(self, X, y):
         """Fit the expansion of ``y`` (shape (n,) or (n, m)) at inputs ``X`` (shape (n, d))."""
         qs = self._validate()
-        self.input_map_ = as_input_map(self.marginals)
+        if self.basis not in BASES:
+            raise ValueError(f"basis must be one of {BASES}, got {self.basis!r}")
+        if self.basis == "native" and not isinstance(self.marginals, InputMap):
+            self.input_map_ = native_input_map(self.marginals, max(1, int(self.max_degree)))
+        else:
+            self.input_map_ = as_input_map(self.marginals)
         Z = self.input_map_.to_germ(X)
         Y = np.asarray(y, dtype=float)
         self._y_1d = Y.ndim == 1

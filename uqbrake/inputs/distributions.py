@@ -118,6 +118,16 @@ class Marginal:
         """Cumulative distribution function at ``x`` (array_like), same shape."""
         return self._memo("cdf", np.asarray(x, dtype=float), self._cdf)
 
+    def chaospy(self):
+        """The same distribution as a chaospy distribution, or ``None`` where chaospy has no
+        faithful one (truncations: chaospy's ``Trunc`` mishandles the Cauchy, ``../shared/notes/``).
+        :func:`surrogates.recurrence.recurrence_of` then takes its analytic recurrence."""
+        return None
+
+    def pdf(self, x) -> np.ndarray:
+        """Probability density at ``x`` (array_like), same shape [1/unit]."""
+        return np.asarray(self._scipy().pdf(np.asarray(x, dtype=float)), dtype=float)
+
     def _ppf(self, u: np.ndarray) -> np.ndarray:
         return np.asarray(self._scipy().ppf(u), dtype=float)
 
@@ -204,6 +214,12 @@ class _Truncated(Marginal):
     def support(self) -> tuple[float, float]:
         return self.low, self.high
 
+    def pdf(self, x) -> np.ndarray:
+        """The parent's density over the truncated mass inside ``[low, high]``, 0 outside."""
+        x = np.asarray(x, dtype=float)
+        inside = (x >= self.low) & (x <= self.high)
+        return np.where(inside, self._scipy("_parent").pdf(x) / self.mass, 0.0)
+
     def _ppf(self, u: np.ndarray) -> np.ndarray:
         p = self._scipy("_parent")
         ca = p.cdf(self.low)
@@ -243,6 +259,11 @@ class Uniform(Marginal):
     def _frozen(self):
         return stats.uniform(loc=self.low, scale=self.high - self.low)
 
+    def chaospy(self):
+        import chaospy
+
+        return chaospy.Uniform(self.low, self.high)
+
 
 @dataclass(frozen=True)
 class Normal(Marginal):
@@ -258,6 +279,11 @@ class Normal(Marginal):
 
     def _frozen(self):
         return stats.norm(loc=self.mean, scale=self.std)
+
+    def chaospy(self):
+        import chaospy
+
+        return chaospy.Normal(self.mean, self.std)
 
 
 @dataclass(frozen=True)
@@ -359,6 +385,13 @@ class Beta(_Truncated):
     def _frozen(self):
         return self._parent()
 
+    def chaospy(self):
+        if self.low > self.loc or self.high < self.loc + self.scale:
+            return None  # truncated: the recurrence is built from this object's own density
+        import chaospy
+
+        return chaospy.Beta(self.alpha, self.beta, lower=self.loc, upper=self.loc + self.scale)
+
 
 @dataclass(frozen=True)
 class LogNormal(Marginal):
@@ -389,6 +422,11 @@ class LogNormal(Marginal):
 
     def _frozen(self):
         return stats.lognorm(s=self.log_std, scale=math.exp(self.log_mean))
+
+    def chaospy(self):
+        import chaospy
+
+        return chaospy.LogNormal(self.log_mean, self.log_std)
 
 
 #: Spec name -> marginal class.
