@@ -68,3 +68,18 @@ def test_analyze_surrogate_adds_the_fitted_numbers(store, fitted, tmp_path):
 def test_fit_bad_input(tmp_path, capsys):
     assert main(["fit", str(tmp_path), "--json", str(tmp_path / "x.json")]) == 2
     assert "uqbrake: error:" in capsys.readouterr().err
+
+
+def test_fit_pce_basis_best_tries_both_and_says_which(store, fitted, tmp_path):
+    """Uniform inputs: the polynomials orthonormal to each input's own distribution are Legendre's,
+    so both bases give the same Q2, the tie keeps the iso-probabilistic one, and the numbers match
+    the default fit."""
+    out = tmp_path / "best.json"
+    assert main(["fit", str(store), "--json", str(out), "--pce-basis", "best"]) == 0
+    best = json.loads(out.read_text())
+    assert len(best["families"]) == len(fitted["families"])
+    for e, e0 in zip(best["families"], fitted["families"], strict=True):
+        q = e["q2_by_basis"]
+        assert set(q) == {"isoprobabilistic", "native"}
+        assert abs(q["native"] - q["isoprobabilistic"]) <= 1e-8
+        assert e["basis"] == "isoprobabilistic" and e["q2_loo"] == pytest.approx(e0["q2_loo"], abs=1e-12)

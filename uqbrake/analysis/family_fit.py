@@ -201,7 +201,7 @@ def _indicator_indices(kind, model, marginals, names, groups, seed, n_base, conf
 def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_degree: int = 3,
                      n_bootstrap: int = 20, n_mc: int = 20000, n_draws: int = 100, seed: int = 0,
                      confidence: float = 0.95, sobol: bool = True, sobol_n_base: int = 2**10,
-                     classifier=None) -> dict | str:
+                     classifier=None, pce_basis: str = "isoprobabilistic") -> dict | str:
     """JSON-ready surrogate entry of ``family`` under ``study``'s law, or a string saying why none was fitted.
 
     Parameters
@@ -229,6 +229,9 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     classifier : fitted classifier, optional
         The classified kind's classifier, already fitted to this family's labels over every
         realisation (:func:`uqbrake.analysis.store_fit.batched_classifiers`); default: fitted here.
+    pce_basis : {"isoprobabilistic", "native", "best"}
+        The PCE kind's polynomials (:data:`uqbrake.analysis.family_pce.PCE_BASES`); the entry says
+        which it used (``basis``) and the Q2 of each tried (``q2_by_basis``).
 
     Returns
     -------
@@ -245,7 +248,8 @@ def fit_family_entry(study, rows, spec, family: int, kind: str = "pce", *, max_d
     """
     if kind == "pce":
         return _pce_entry(study, rows, spec, family, max_degree=max_degree, n_bootstrap=n_bootstrap, n_mc=n_mc,
-                          seed=seed, confidence=confidence, sobol=sobol, sobol_n_base=sobol_n_base)
+                          seed=seed, confidence=confidence, sobol=sobol, sobol_n_base=sobol_n_base,
+                          basis=pce_basis)
     if kind not in KINDS:
         raise ValueError(f"surrogate kind must be one of {KINDS}, got {kind!r}")
     from uqbrake.analysis.family_pce import inputs_problem
@@ -374,4 +378,4 @@ def _pce_entry(study, rows, spec, family, *, sobol=True, sobol_n_base=2**10, **o
     return {**extra, "family": res.family, "law": res.law, "kind": "pce", "n_train": res.n_train, "n": res.n,
             "q2_loo": res.q2_loo, "q2_method": "loo", "degree": res.degree, "p_unstable": res.p_direct,
             "p_unstable_surrogate": res.p_surrogate, "p_ci_surrogate": [res.p_surrogate_lo, res.p_surrogate_hi],
-            "n_mc": res.n_mc, "sobol": sob}
+            "n_mc": res.n_mc, "sobol": sob, "basis": res.basis, "q2_by_basis": dict(res.q2_by_basis)}

@@ -26,10 +26,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["FamilySurrogate", "MIN_USABLE_Q2", "UNUSABLE_REASON", "fit_family_surrogate", "fit_family_surrogates",
-           "surrogate_usable", "surrogate_verdict"]
+           "surrogate_usable", "surrogate_verdict", "PCE_BASES"]
 
 #: Leave-one-out Q^2 below which a family's surrogate is reported as unusable.
 MIN_USABLE_Q2 = 0.5
+
+#: PCE bases of :func:`fit_family_surrogate`: those of :data:`surrogates.pce.BASES`, or "best" (both
+#: fitted, the larger leave-one-out Q^2 kept)
+PCE_BASES = ("isoprobabilistic", "native", "best")
 
 #: The report's sentence saying why (formatted with the threshold).
 UNUSABLE_REASON = ("A surrogate whose leave-one-out Q² is below {q2_min:g} explains less than half of the "
@@ -78,6 +82,10 @@ class FamilySurrogate:
     n_mc : int
     model : PCERegressor or None
         The fitted PCE (not serialised), e.g. for SALib indices of its instability indicator.
+    basis : str
+        Its polynomial basis (:data:`surrogates.pce.BASES`).
+    q2_by_basis : dict of str -> float
+        LOO :math:`Q^2` of every basis tried (``basis="best"`` tries both and keeps the larger).
     """
 
     family: int
@@ -95,6 +103,8 @@ class FamilySurrogate:
     p_surrogate_hi: float
     n_mc: int
     model: object = field(default=None, repr=False, compare=False)
+    basis: str = "isoprobabilistic"
+    q2_by_basis: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if not (0 < self.n_train <= self.n):
@@ -122,7 +132,8 @@ class FamilySurrogate:
                 "q2_min_usable": MIN_USABLE_Q2, "verdict": surrogate_verdict(self.q2_loo),
                 "degree": self.degree, "p_direct": self.p_direct,
                 "p_surrogate": self.p_surrogate, "p_surrogate_ci": [self.p_surrogate_lo, self.p_surrogate_hi],
-                "n_mc": self.n_mc, "sobol": self.sobol.to_dict()}
+                "n_mc": self.n_mc, "sobol": self.sobol.to_dict(), "basis": self.basis,
+                "q2_by_basis": dict(self.q2_by_basis)}
 
 
 def inputs_problem(study, spec) -> str | None:
@@ -138,7 +149,8 @@ def inputs_problem(study, spec) -> str | None:
 
 
 def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3, n_bootstrap: int = 20,
-                         n_mc: int = 20000, seed: int = 0, confidence: float = 0.95):
+                         n_mc: int = 20000, seed: int = 0, confidence: float = 0.95,
+                         basis: str = "isoprobabilistic"):
     """Fit the PCE of ``family``'s growth rate on ``study`` (see the module docstring).
 
     Parameters
@@ -155,6 +167,9 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
         Fresh inputs for the surrogate probability.
     seed : int
         Seeds the bootstrap and the fresh inputs.
+    basis : {"isoprobabilistic", "native", "best"}
+        The PCE's polynomials: Legendre/Hermite of the iso-probabilistic germ, orthonormal to each
+        input's own distribution, or both fitted and the larger leave-one-out :math:`Q^2` kept.
 
     Returns
     -------
@@ -180,8 +195,15 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
     if np.ptp(y) <= 1e-12 * max(1.0, float(np.abs(y).max())):
         return "growth rate constant over the realisations"
     marginals = [spec.parameters[nm] for nm in names]
-    pce = PCERegressor(marginals, max_degree=max_degree, n_bootstrap=n_bootstrap, random_state=seed)
-    pce.fit(X, y)
+    if basis not in PCE_BASES:
+        raise ValueError(f"PCE basis must be one of {PCE_BASES}, got {basis!r}")
+    fits = {}
+    for b in (("isoprobabilistic", "native") if basis == "best" else (basis,)):
+        fits[b] = PCERegressor(marginals, max_degree=max_degree, n_bootstrap=n_bootstrap, random_state=seed,
+                               basis=b).fit(X, y)
+    q2s = {b: float(1.0 - np.ravel(m.loo_error_)[0]) for b, m in fits.items()}
+    chosen = max(q2s, key=lambda b: (q2s[b], b == "isoprobabilistic"))  # a tie keeps the iso-probabilistic one
+    pce = fits[chosen]
     label = f"family {family} ({study.law})"
     groups = {k: v for k, v in spec.parameter_groups().items() if len(v) > 1}
     sob = pce_sobol(pce, names=names, outputs=[label], groups=groups or None, confidence=confidence)
@@ -194,7 +216,7 @@ def fit_family_surrogate(study, rows, spec, family: int, *, max_degree: int = 3,
         q2_loo=float(1.0 - np.ravel(pce.loo_error_)[0]), degree=int(np.ravel(pce.degree_)[0]), sobol=sob,
         observed=y, fitted=np.asarray(pce.predict(X), float).ravel(), p_direct=float(direct.p[0]),
         p_surrogate=float(pr.p[0]), p_surrogate_lo=float(pr.low[0]), p_surrogate_hi=float(pr.high[0]),
-        n_mc=int(n_mc), model=pce)
+        n_mc=int(n_mc), model=pce, basis=chosen, q2_by_basis=q2s)
 
 
 def fit_family_surrogates(analysis, families, **options):

@@ -36,6 +36,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--n-mc", type=int, default=20000, help="fresh inputs per surrogate probability (default 2e4)")
     p.add_argument("--unstable-only", action="store_true", help="only families unstable in some realisation")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap and the fresh inputs (default 0)")
+    p.add_argument("--pce-basis", choices=("isoprobabilistic", "native", "best"), default="isoprobabilistic",
+                   help="pce: Legendre/Hermite polynomials of the iso-probabilistic germ, polynomials orthonormal to "
+                        "each input's own distribution (three-term recurrence), or both with the larger LOO Q2 "
+                        "kept per family (default isoprobabilistic)")
     p.set_defaults(func=run)
     return p
 
@@ -53,14 +57,17 @@ def run(args) -> int:
         check_run_store(d)
     check_json_target(args.json_out)
     try:
+        extra = {} if args.surrogate != "pce" else {"pce_basis": args.pce_basis}
         res = fit_store_surrogates(args.dirs, args.laws, surrogate=args.surrogate, unstable_only=args.unstable_only,
-                                   max_degree=args.max_degree, n_mc=args.n_mc, seed=args.seed)
+                                   max_degree=args.max_degree, n_mc=args.n_mc, seed=args.seed, **extra)
     except (StoreError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     write_json(res, args.json_out)
     text = summary_stream(args.json_out)
     for e in res["families"]:
-        print(f"family {e['family']:4d} {e['law']}: Q2 {e['q2_loo']:.3f}, P direct {100 * e['p_unstable']:.1f} %, "
+        basis = f" ({e['basis']})" if "basis" in e and args.pce_basis != "isoprobabilistic" else ""
+        print(f"family {e['family']:4d} {e['law']}: Q2 {e['q2_loo']:.3f}{basis}, "
+              f"P direct {100 * e['p_unstable']:.1f} %, "
               f"surrogate {100 * e['p_unstable_surrogate']:.1f} % [{100 * e['p_ci_surrogate'][0]:.1f}, "
               f"{100 * e['p_ci_surrogate'][1]:.1f}]", file=text)
     print(f"{len(res['families'])} surrogates fitted, {len(res['skipped'])} skipped -> {shown(args.json_out)}",
