@@ -6,14 +6,19 @@ Cases:
 * ``hoffmann``: the undamped Hoffmann model of ``experiments/hoffmann_mc.toml`` (mu ~ U(0.1, 0.4),
   k22 ~ U(1.1, 1.3)); exact P = 23/36. Limit states: the coupled pair's invariant, and the raw
   largest growth rate (the baseline that is flat on the stable side). Population 20,000.
+* ``oscillator_grid``: the 3x3 friction-oscillator grid (:mod:`oracle.lumped.oscillator_grid`,
+  Coulomb, undamped) with mu_c ~ U(0.05, 0.6) and k_c ~ U(0.5, 1.5) MN/m: nine coupling pairs, so
+  the least stable pair changes with the inputs; P is the direct MC of the whole population.
+  Limit states: the series system over adjacent pairs (``pairs``), the least stable mode's pair
+  (``invariant``) and the raw growth rate.
 * ``four_branch``: the series system of four branches (Waarts 2000; Echard, Gayton and Lemaire
   2011, k = 6) in two standard normal inputs; P_f = 4.416e-3 (10^6 direct MC, Echard et al.).
   Population 10^5 (its own MC estimate is reported beside).
 
 For every method and budget: the estimate, its error against the exact value, and the runs it
 took to come within (a) the half-width of a 1,000-run direct MC's 95 % interval and (b) 0.01
-(Hoffmann) or 10 % (four-branch) of the exact value, staying there. Not covered here yet: the
-friction-oscillator grid and the FE brake with KL roughness.
+(Hoffmann, grid) or 10 % (four-branch) of the exact value, staying there. The FE brake with KL
+roughness is run by ``uqbrake learn`` against its direct MC store (docs/results/surrogates.md).
 
 Usage: ``python benchmarks/active_learning.py [--cases hoffmann four_branch] [--seeds 3]``; writes
 ``benchmarks/results/active_learning.json``. Seconds depend on machine load (recorded).
@@ -54,6 +59,23 @@ def hoffmann_g(theta: np.ndarray, kind: str) -> np.ndarray:
     rows = []
     for i, (mu, k22) in enumerate(theta):
         res = solve_cea(*hoffmann_qep(float(mu), k11=1.0, k12=0.1, k21=0.1, k22=float(k22), k3=1.0), method="dense")
+        rows += [{"index": i, "eig_real": lam.real, "eig_imag": lam.imag} for lam in res.eigenvalues]
+    return realisation_margins(pd.DataFrame(rows), kind).to_numpy()
+
+
+def grid_g(theta: np.ndarray, kind: str) -> np.ndarray:
+    """The 3x3 friction-oscillator grid's limit state at rows (mu_c, k_c) (Coulomb, undamped)."""
+    import pandas as pd
+
+    from oracle.cea.solve import solve_cea
+    from oracle.friction import CoulombFriction
+    from oracle.lumped import OscillatorGrid, oscillator_grid_qep
+    from uqbrake.learn.margins import realisation_margins
+
+    rows = []
+    for i, (mu, kc) in enumerate(theta):
+        res = solve_cea(*oscillator_grid_qep(CoulombFriction(float(mu)), OscillatorGrid(k_c=float(kc))),
+                        method="dense")
         rows += [{"index": i, "eig_real": lam.real, "eig_imag": lam.imag} for lam in res.eigenvalues]
     return realisation_margins(pd.DataFrame(rows), kind).to_numpy()
 
@@ -141,14 +163,49 @@ def case_four_branch(seeds: int, budget: int = 200, n_pop: int = 100_000):
     return out
 
 
+def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000):
+    rng = np.random.default_rng(11)
+    lo, hi = np.array([0.05, 0.5e6]), np.array([0.6, 1.5e6])
+    theta = lo + (hi - lo) * rng.random((n_pop, 2))
+    P = (theta - lo) / (hi - lo)
+    g = {kind: grid_g(theta, kind) for kind in ("pairs", "invariant", "growth")}
+    exact = float(np.mean(g["growth"] > 0))  # the population's direct MC (the CEA's own flag)
+    tol_mc = 1.96 * np.sqrt(exact * (1 - exact) / 1000)
+    out = {"exact": exact, "exact_source": f"direct MC of the whole population ({n_pop})", "population": n_pop,
+           "mc_1000_half_width": tol_mc, "budget": budget,
+           "sign_agreement": {k: float(np.mean((g[k] > 0) == (g["growth"] > 0))) for k in ("pairs", "invariant")},
+           "methods": {}}
+    for kind in ("pairs", "invariant", "growth"):
+        rows = []
+        for s in range(seeds):
+            t0 = time.perf_counter()
+            res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6, rule=StopRule(budget=budget,
+                                                                                             target=0.005),
+                                  rng=np.random.default_rng(500 + s))
+            rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
+                         "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
+                         "runs_to_mc1000": runs_to(res.history, exact, tol_mc),
+                         "runs_to_0.01": runs_to(res.history, exact, 0.01), "seconds": time.perf_counter() - t0})
+        out["methods"][f"ak-mcs {kind}"] = rows
+    lhs = []
+    for n in (20, 60):
+        for s in range(seeds):
+            e = lhs_gp(lambda U: grid_g(lo + (hi - lo) * U, "pairs"), lambda U: U, P, n,
+                       np.random.default_rng(600 + s))
+            lhs.append({"seed": s, "n_runs": n, "p": e.p, "error": e.p - exact, "interval": [e.low, e.high]})
+    out["methods"]["lhs-gp pairs"] = lhs
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", nargs="+", default=["hoffmann", "four_branch"])
+    ap.add_argument("--cases", nargs="+", default=["hoffmann", "four_branch", "oscillator_grid"])
     ap.add_argument("--seeds", type=int, default=3)
     args = ap.parse_args(argv)
     payload = {"commit": commit(), "load_average_1min": os.getloadavg()[0], "cases": {}}
     for c in args.cases:
-        r = {"hoffmann": case_hoffmann, "four_branch": case_four_branch}[c](args.seeds)
+        r = {"hoffmann": case_hoffmann, "four_branch": case_four_branch,
+             "oscillator_grid": case_oscillator_grid}[c](args.seeds)
         payload["cases"][c] = r
         for name, rows in r["methods"].items():
             for row in rows:

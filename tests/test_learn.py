@@ -176,3 +176,36 @@ def test_classifier_surrogate_learns_from_signs_only():
     assert np.any(res.g > 0) and np.any(res.g < 0)
     assert abs(res.estimate.p - np.mean(g > 0)) <= 0.03
     assert res.estimate.surrogate_low <= np.mean(g > 0) <= res.estimate.surrogate_high
+
+
+def test_pairs_margin_is_the_instability_flag_on_the_oscillator_grid_with_doublets():
+    """The 3x3 grid of friction oscillators (undamped) has degenerate stable doublets by symmetry:
+    their discriminant is zero whatever the inputs, so they are left out, and the largest pair
+    discriminant has the sign of the CEA's flag at every point; below onset it is not flat."""
+    from oracle.cea.solve import solve_cea
+    from oracle.friction import CoulombFriction
+    from oracle.lumped import OscillatorGrid, oscillator_grid_qep
+
+    rows, flags = [], []
+    mus = np.linspace(0.05, 0.6, 23)
+    for i, mu in enumerate(mus):
+        res = solve_cea(*oscillator_grid_qep(CoulombFriction(float(mu)), OscillatorGrid()), method="dense")
+        flags.append(bool(np.any(res.unstable)))
+        rows += [{"index": i, "eig_real": lam.real, "eig_imag": lam.imag} for lam in res.eigenvalues]
+    df = pd.DataFrame(rows)
+    g = realisation_margins(df, "pairs").to_numpy()
+    assert np.array_equal(g > 0, np.array(flags)) and 0 < sum(flags) < len(flags)
+    stable = g[~np.array(flags)]
+    assert np.ptp(stable) > 1e3 * 16e-16          # not a plateau at -16 tau^2
+
+
+def test_warp_only_where_the_two_sides_differ_in_scale():
+    from uqbrake.learn.loop import warp, warp_scale
+
+    assert warp_scale(np.array([-1.0, -2.0, 1.5, 3.0])) is None
+    assert warp_scale(np.array([-1e-4, -2e-4, 1e-2, 3e-2])) == pytest.approx(1.5e-4)
+    assert warp_scale(np.array([-1.0, -2.0])) is None
+    y = np.array([-5.0, -1e-3, 0.0, 2e-3, 40.0])
+    w = warp(y, 1e-3)
+    assert np.array_equal(np.sign(w), np.sign(y)) and np.all(np.diff(w) > 0)
+    assert w[1] == pytest.approx(-np.arcsinh(1.0))

@@ -19,8 +19,8 @@ import numpy as np
 from uqbrake.learn.criteria import (LearnedProbability, StopRule, learned_probability, learning_function, next_batch,
                                     stop_reason)
 
-__all__ = ["maximin_subset", "gp_limit_state", "gp_classifier_limit_state", "SURROGATES", "LearnRound", "LearnResult",
-           "active_learning"]
+__all__ = ["maximin_subset", "warp", "warp_scale", "WARP_RATIO", "gp_limit_state", "gp_classifier_limit_state",
+           "SURROGATES", "LearnRound", "LearnResult", "active_learning"]
 
 
 def maximin_subset(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -39,9 +39,36 @@ def maximin_subset(points: np.ndarray, k: int, rng: np.random.Generator) -> np.n
     return np.asarray(taken, dtype=np.int64)
 
 
+#: ratio of the two sides' median ``|g|`` beyond which the GP learns the warped limit state
+WARP_RATIO = 10.0
+
+
+def warp(y: np.ndarray, scale: float) -> np.ndarray:
+    """:math:`\\operatorname{asinh}(g/s)`: odd, monotone, analytic, linear near zero (so smooth
+    through the boundary) and logarithmic far from it, so that a limit state whose two
+    sides differ in scale by orders of magnitude (a pair's discriminant: gaps squared on the stable
+    side, growth times frequency on the unstable one) does not leave one side flat to the GP."""
+    y = np.asarray(y, float)
+    return np.arcsinh(y / scale)
+
+
+def warp_scale(y: np.ndarray, ratio: float = WARP_RATIO) -> float | None:
+    """The scale of :func:`warp` for the runs ``y``: the median ``|g|`` of the side with the smaller
+    one, where the two sides' medians differ by more than ``ratio``; ``None`` (no warp) otherwise,
+    or while one side has no run."""
+    y = np.asarray(y, float)
+    pos, neg = np.abs(y[y > 0]), np.abs(y[y < 0])
+    if pos.size == 0 or neg.size == 0:
+        return None
+    a, b = float(np.median(pos)), float(np.median(neg))
+    return min(a, b) if max(a, b) > ratio * min(a, b) else None
+
+
 def gp_limit_state(X: np.ndarray, y: np.ndarray, rng: np.random.Generator):
-    """A Gaussian process of ``g`` (:class:`surrogates.gp.GPRegressor`, Matérn 5/2 ARD) fitted at
-    ``X`` (n, d), ``y`` (n,); returns ``predict(Xs) -> (mean, std)`` of the latent function."""
+    """A Gaussian process of the limit state, warped (:func:`warp`, :func:`warp_scale`) where its two
+    sides differ in scale by more than :data:`WARP_RATIO` (:class:`surrogates.gp.GPRegressor`,
+    Matérn 5/2 ARD), fitted at ``X`` (n, d), ``y`` (n,); returns ``predict(Xs) -> (mean, std)`` of
+    its latent function (the sign is ``g``'s)."""
     import warnings
 
     from sklearn.exceptions import ConvergenceWarning
@@ -50,7 +77,8 @@ def gp_limit_state(X: np.ndarray, y: np.ndarray, rng: np.random.Generator):
 
     with warnings.catch_warnings():  # a bound reached by a length scale is expected on few points
         warnings.simplefilter("ignore", ConvergenceWarning)
-        gp = GPRegressor(n_restarts_optimizer=2, random_state=rng).fit(X, y)
+        scale = warp_scale(y)
+        gp = GPRegressor(n_restarts_optimizer=2, random_state=rng).fit(X, y if scale is None else warp(y, scale))
 
     def predict(Xs):
         m, s = gp.predict(Xs, return_std=True)

@@ -12,8 +12,19 @@
   frequencies are the roots of one quadratic: real and apart when stable,
   :math:`g = -(\\omega_a^2 - \\omega_b^2)^2/\\bar\\omega^4 < 0`; merged into a complex pair at
   flutter, :math:`g = 16\\sigma^2\\omega^2/\\bar\\omega^4 > 0`. A polynomial in the matrix
-  entries, smooth through the onset; with damping it is the same quantity of the damped pair,
+  entries, smooth through the onset; :math:`16\\tau^2` is subtracted, so that a flutter pair counts
+  where its growth rate passes the CEA's threshold :math:`\\sigma > \\tau|\\lambda|` (and two
+  degenerate stable modes, whose discriminant is zero to round-off, do not). With damping it is
+  the same quantity of the damped pair,
   whose sign then only approximates the growth rate's (the learner's runs use the exact flag).
+* ``pairs``: the series system over pairs: the largest of the same discriminant over every two
+  modes adjacent in frequency (at least one of them in the band). Where several pairs can couple
+  (a grid of oscillators, a brake) the least stable mode of an undamped model is any of the
+  stable ones, and its partner with it; the largest pair discriminant is the pair closest to
+  merging when all are stable and the merged pair when one flutters, so its sign is the
+  instability's. Degenerate pairs (symmetric doublets with equal frequencies and no growth,
+  :data:`DEGENERATE`) are left out: their discriminant is zero whatever the inputs. It has kinks
+  where the governing pair changes.
 """
 
 from __future__ import annotations
@@ -25,10 +36,16 @@ from oracle.cea.result import UNSTABLE_TOL
 
 __all__ = ["MARGINS", "realisation_margins"]
 
-MARGINS = ("invariant", "growth")
+MARGINS = ("invariant", "pairs", "growth")
+
+#: relative gap :math:`|\\lambda_a^2 - \\lambda_b^2| / \\bar\\omega^2` below which two adjacent modes
+#: count as a degenerate pair (a symmetric doublet) and are left out of ``pairs``; a flutter pair
+#: has the gap :math:`4\\sigma/\\omega`, so only growth rates below 2.5e-7 of the frequency are
+#: left out with them
+DEGENERATE = 1e-6
 
 
-def _pair_invariant(lam: np.ndarray, in_band: np.ndarray) -> float:
+def _pair_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_TOL) -> float:
     up = np.imag(lam) > 0
     lam, in_band = lam[up], in_band[up]
     if lam.size < 2 or not in_band.any():
@@ -38,7 +55,23 @@ def _pair_invariant(lam: np.ndarray, in_band: np.ndarray) -> float:
     others = np.delete(np.arange(lam.size), a)
     b = int(others[np.argmin(np.abs(lam[others].imag - lam[a].imag))])
     w2 = 0.5 * (abs(lam[a]) ** 2 + abs(lam[b]) ** 2)
-    return float(-np.real((lam[a] ** 2 - lam[b] ** 2) ** 2) / w2 ** 2)
+    return float(-np.real((lam[a] ** 2 - lam[b] ** 2) ** 2) / w2 ** 2 - 16.0 * tol**2)
+
+
+def _pairs_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_TOL) -> float:
+    up = np.imag(lam) > 0
+    lam, in_band = lam[up], in_band[up]
+    if lam.size < 2 or not in_band.any():
+        return float("nan")
+    o = np.argsort(lam.imag, kind="stable")
+    lam, in_band = lam[o], in_band[o]
+    a, b = lam[:-1], lam[1:]
+    w2 = 0.5 * (np.abs(a) ** 2 + np.abs(b) ** 2)
+    g = -np.real((a * a - b * b) ** 2) / w2 ** 2 - 16.0 * tol**2
+    # a degenerate pair (equal frequencies by symmetry, no growth) says nothing about coupling
+    degenerate = np.abs(a * a - b * b) <= DEGENERATE * w2
+    near = (in_band[:-1] | in_band[1:]) & ~degenerate
+    return float(np.max(g[near])) if near.any() else float(-16.0 * tol**2)
 
 
 def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float = UNSTABLE_TOL,
@@ -50,9 +83,9 @@ def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float
     ----------
     modes : pandas.DataFrame
         One row per mode and realisation.
-    kind : {"invariant", "growth"}
+    kind : {"invariant", "pairs", "growth"}
     tol : float
-        Relative growth rate above which a mode counts as unstable (``growth`` only).
+        Relative growth rate above which a mode counts as unstable.
     band : (float, float), optional
         Frequencies [Hz] of the modes whose instability is the event ("squeal near 9.4 kHz"):
         the least stable mode is sought among them (its partner among all modes); default every mode.
@@ -74,6 +107,8 @@ def realisation_margins(modes: pd.DataFrame, kind: str = "invariant", tol: float
         if kind == "growth":
             out[int(idx)] = (float(np.max(lam.real[in_band] - tol * np.abs(lam[in_band]))) if in_band.any()
                              else float("nan"))
+        elif kind == "pairs":
+            out[int(idx)] = _pairs_invariant(lam, in_band, tol)
         else:
-            out[int(idx)] = _pair_invariant(lam, in_band)
+            out[int(idx)] = _pair_invariant(lam, in_band, tol)
     return pd.Series(out, dtype=float)
