@@ -1,0 +1,69 @@
+"""``uqbrake learn`` on the FE brake with KL roughness against the study's 300-run direct MC.
+
+Runs nothing itself: it reads the direct Monte Carlo store of
+``experiments/results/kl_roughness_coarse/spec_kl_coulomb_mc.toml`` (300 realisations) and the
+stores ``uqbrake learn`` wrote on the same spec (a population of 20,000 rows whose first 300 are
+the direct MC's), computes the direct MC probability of the learner's event (an unstable mode in
+the band, by the CEA's flag) with its Clopper-Pearson interval, and writes ``summary.json`` beside
+each learner's ``learn.json`` and ``learn.jsonl``.
+
+Made with (coarse mesh, nominal basis, one worker each)::
+
+    uqbrake run experiments/results/kl_roughness_coarse/spec_kl_coulomb_mc.toml --out runs/kl_mc
+    uqbrake learn experiments/results/kl_roughness_coarse/spec_kl_coulomb_mc.toml --out runs/kl_learn2_pairs \\
+        --budget 60 --population 20000 --band 9300:9500 --margin pairs --target 0.01
+    uqbrake learn ... --out runs/kl_learn2_growth ... --margin growth
+    python experiments/learn_kl_compare.py --mc runs/kl_mc --learn runs/kl_learn2_pairs runs/kl_learn2_growth \\
+        --band 9300 9500 --out experiments/results/learn_kl_coarse
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.stats import beta
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mc", required=True, help="the direct MC store")
+    ap.add_argument("--learn", nargs="+", required=True, help="stores written by uqbrake learn")
+    ap.add_argument("--band", nargs=2, type=float, required=True, metavar=("FMIN", "FMAX"))
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    from uqbrake.learn.margins import realisation_margins
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = pd.read_parquet(Path(args.mc) / "results.parquet")
+    g = realisation_margins(res, "growth", band=tuple(args.band))
+    n, k = int(g.size), int(np.sum(g > 0))
+    lo = float(beta.ppf(0.025, k, n - k + 1)) if k else 0.0
+    hi = float(beta.ppf(0.975, k + 1, n - k)) if k < n else 1.0
+    summary = {"band_hz": list(args.band), "direct_mc": {"n": n, "k_unstable": k, "p": k / n, "ci95": [lo, hi]},
+               "learners": []}
+    for d in args.learn:
+        s = json.loads((Path(d) / "learn.json").read_text())
+        name = Path(d).name
+        shutil.copy(Path(d) / "learn.json", out / f"{name}.learn.json")
+        shutil.copy(Path(d) / "learn.jsonl", out / f"{name}.learn.jsonl")
+        summary["learners"].append({"store": name, "margin": s["margin"], "surrogate": s["surrogate"],
+                                    "n_runs": s["n_runs"], "p": s["p"], "interval": s["interval"],
+                                    "surrogate_interval": s["surrogate_interval"], "stop": s["stop"],
+                                    "error_vs_direct": s["p"] - k / n,
+                                    "inside_direct_ci": bool(lo <= s["p"] <= hi)})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"direct MC: P = {k / n:.3f} [{lo:.3f}, {hi:.3f}] ({k} of {n})")
+    for e in summary["learners"]:
+        print(f"{e['store']}: P = {e['p']:.3f} [{e['interval'][0]:.3f}, {e['interval'][1]:.3f}] "
+              f"from {e['n_runs']} runs ({e['margin']}); inside the direct interval: {e['inside_direct_ci']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
