@@ -209,3 +209,41 @@ def test_warp_only_where_the_two_sides_differ_in_scale():
     w = warp(y, 1e-3)
     assert np.array_equal(np.sign(w), np.sign(y)) and np.all(np.diff(w) > 0)
     assert w[1] == pytest.approx(-np.arcsinh(1.0))
+
+
+def test_uqbrake_learn_on_a_matrices_study(tmp_path):
+    """The same learner on the matrices oracle: Hoffmann's model written as M, K and a friction
+    stiffness K_f scaled by mu (onset mu_c = 0.2 for mu ~ U(0.1, 0.4): P = 2/3)."""
+    import scipy.io
+    import scipy.sparse as sp
+
+    from uqbrake.cli import main
+
+    scipy.io.mmwrite(str(tmp_path / "M.mtx"), sp.identity(2, format="coo"))
+    scipy.io.mmwrite(str(tmp_path / "K.mtx"), sp.coo_matrix(np.array([[1.0, 0.1], [0.1, 1.2]])))
+    scipy.io.mmwrite(str(tmp_path / "Kf.mtx"), sp.coo_matrix(np.array([[0.0, -1.0], [0.0, 0.0]])))
+    (tmp_path / "s.toml").write_text("""
+[study]
+name = "hoffmann_matrices"
+seed = 3
+n = 5000
+[design]
+method = "mc"
+[oracle]
+name = "matrices"
+dir = "."
+method = "dense"
+M = [{ file = "M.mtx" }]
+K = [{ file = "K.mtx" }, { file = "Kf.mtx", scale = "mu" }]
+[parameters.mu]
+dist = "uniform"
+low = 0.1
+high = 0.4
+""")
+    out = tmp_path / "learn"
+    assert main(["learn", str(tmp_path / "s.toml"), "--out", str(out), "--budget", "20", "--initial", "4",
+                 "--json", str(tmp_path / "s.json")]) == 0
+    s = json.loads((tmp_path / "s.json").read_text())
+    design = pd.read_parquet(out / "design.parquet")
+    p_pop = float(np.mean(design["mu"] > 0.2))
+    assert s["n_runs"] <= 20 and abs(s["p"] - p_pop) <= 0.005 and abs(s["p"] - 2 / 3) <= 0.03
