@@ -247,3 +247,20 @@ high = 0.4
     design = pd.read_parquet(out / "design.parquet")
     p_pop = float(np.mean(design["mu"] > 0.2))
     assert s["n_runs"] <= 20 and abs(s["p"] - p_pop) <= 0.005 and abs(s["p"] - 2 / 3) <= 0.03
+
+
+def test_pce_surrogate_of_the_pair_invariant_on_hoffmann(tmp_path):
+    """The learner's surrogate as a sparse PCE on the inputs' own polynomials (bootstrap spread):
+    Hoffmann's invariant is a polynomial in (mu, k22), so P lands on the population's."""
+    from uqbrake.learn.study import learn_study
+    from uqbrake.study.spec import load_spec
+
+    spec = load_spec(ROOT / "experiments" / "hoffmann_mc.toml").with_n(5000)
+    s = learn_study(spec, tmp_path / "s", budget=30, surrogate="pce", workers=1)
+    design = pd.read_parquet(tmp_path / "s" / "design.parquet")
+    mu_c = ((1.0 - design["k22"]) ** 2 + 0.04) / 0.4
+    p_pop = float(np.mean(design["mu"] > mu_c))
+    assert s.surrogate == "pce" and s.n_runs <= 30 and abs(s.p - p_pop) <= 0.005
+    assert s.surrogate_interval[0] <= p_pop <= s.surrogate_interval[1] + 0.002
+    with pytest.raises(ValueError, match="surrogate must be one of"):
+        learn_study(spec, tmp_path / "t", budget=10, surrogate="nope")

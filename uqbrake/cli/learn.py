@@ -37,8 +37,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--target", type=float, default=0.005,
                    help="half-width of the surrogate's bracket on P to stop at (default 0.005)")
     p.add_argument("--margin", choices=MARGINS, default="invariant", help="limit state learned (default invariant)")
-    p.add_argument("--surrogate", choices=("gp", "classifier"), default="gp",
-                   help="GP regression of the margin, or GP classifier of its sign (default gp)")
+    p.add_argument("--surrogate", choices=("gp", "pce", "classifier"), default="gp",
+                   help="GP regression of the margin, sparse PCE of it on the inputs' own polynomials (bootstrap "
+                        "spread), or GP classifier of its sign (default gp)")
     p.add_argument("--band", default=None, metavar="FMIN:FMAX",
                    help="the event is an unstable mode between these frequencies [Hz] (default: any mode)")
     p.add_argument("--population", type=int, default=None, metavar="N",

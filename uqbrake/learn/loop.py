@@ -20,7 +20,7 @@ from uqbrake.learn.criteria import (LearnedProbability, StopRule, learned_probab
                                     stop_reason)
 
 __all__ = ["maximin_subset", "warp", "warp_scale", "WARP_RATIO", "gp_limit_state", "gp_classifier_limit_state",
-           "SURROGATES", "LearnRound", "LearnResult", "active_learning"]
+           "pce_limit_state", "SURROGATES", "LearnRound", "LearnResult", "active_learning"]
 
 
 def maximin_subset(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -105,6 +105,37 @@ def gp_classifier_limit_state(X: np.ndarray, y: np.ndarray, rng: np.random.Gener
         return np.asarray(m, float).ravel(), np.sqrt(np.maximum(np.asarray(v, float).ravel(), 0.0))
 
     return predict
+
+
+def pce_limit_state(marginals, to_inputs: Callable[[np.ndarray], np.ndarray], max_degree: int = 4,
+                    n_bootstrap: int = 30):
+    """A factory of sparse-PCE surrogates of the (warped, as :func:`gp_limit_state`) limit state on the
+    inputs' own orthonormal polynomials (:class:`surrogates.pce.PCERegressor`, ``basis="native"``);
+    the spread is that of ``n_bootstrap`` refits. ``to_inputs`` maps the learner's points back to
+    the physical inputs the marginals describe.
+
+    Returns
+    -------
+    callable
+        ``fit(X, y, rng) -> predict``, ``predict(Xs) -> (mean, std)``.
+    """
+    from surrogates.pce import PCERegressor
+
+    def fit(X, y, rng):
+        scale = warp_scale(y)
+        yy = y if scale is None else warp(y, scale)
+        n = len(yy)
+        deg = int(max(1, min(max_degree, n // (2 * X.shape[1]) + 1)))  # no more terms than the runs carry
+        pce = PCERegressor(marginals, max_degree=deg, n_bootstrap=n_bootstrap, basis="native",
+                           random_state=int(rng.integers(2**31 - 1))).fit(to_inputs(X), yy)
+
+        def predict(Xs):
+            m, sd = pce.predict(to_inputs(Xs), return_std=True)
+            return np.asarray(m, float).ravel(), np.asarray(sd, float).ravel()
+
+        return predict
+
+    return fit
 
 
 #: the surrogates of the limit state :func:`active_learning` takes by name

@@ -110,7 +110,9 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         Surrogate half-width in P to stop at (absolute).
     margin : {"invariant", "growth"}
     surrogate : {"gp", "classifier"}
-        GP regression of the margin, or GP classifier of its sign (:data:`uqbrake.learn.loop.SURROGATES`).
+        GP regression of the margin, GP classifier of its sign (:data:`uqbrake.learn.loop.SURROGATES`),
+        or ``"pce"``: a sparse PCE of the margin on the inputs' own polynomials with bootstrap spread
+        (:func:`uqbrake.learn.loop.pce_limit_state`).
     band : (float, float), optional
         The event is an unstable mode in this band [Hz] (default: any mode).
     workers : int, optional
@@ -129,8 +131,8 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
 
     if budget < 2:
         raise ValueError(f"budget must be at least 2 oracle runs, got {budget}")
-    if surrogate not in SURROGATES:
-        raise ValueError(f"surrogate must be one of {tuple(SURROGATES)}, got {surrogate!r}")
+    if surrogate not in (*SURROGATES, "pce"):
+        raise ValueError(f"surrogate must be one of {(*SURROGATES, 'pce')}, got {surrogate!r}")
     names = list(spec.parameters)
     d = len(names)
     workers = int(workers or spec.run.workers)
@@ -140,7 +142,13 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     design = design_table(spec)
     X = design[names].to_numpy(float)
     sd = X.std(axis=0)
-    points = (X - X.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+    mu_x, sd_x = X.mean(axis=0), np.where(sd > 0, sd, 1.0)
+    points = (X - mu_x) / sd_x
+    fit = surrogate
+    if surrogate == "pce":
+        from uqbrake.learn.loop import pce_limit_state
+
+        fit = pce_limit_state([spec.parameters[nm] for nm in names], lambda P: mu_x + sd_x * np.asarray(P))
     root = Path(out)
     ledger = root / LEDGER
 
@@ -165,7 +173,7 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
                          "estimate_before": _estimate_dict(r.estimate)})
 
     res = active_learning(evaluate, points, n_initial=n_initial, rule=StopRule(budget=budget, target=target),
-                          rng=rng, batch=batch, fit=surrogate, on_round=record, initial=initial)
+                          rng=rng, batch=batch, fit=fit, on_round=record, initial=initial)
     e = res.estimate
     ok = np.isfinite(res.g)
     summary = LearnSummary(
