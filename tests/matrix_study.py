@@ -53,13 +53,16 @@ def assert_same_eigenvalues(a, b):
 
 
 def matrices_study_toml(name: str, *, M: str = "M.mtx", K: str = "K.mtx", scale: str = "W", n: int = 3,
-                        extra: str = "", low: float = 1.0, high: float = 1.1) -> str:
-    """A small study spec text: ``M``, ``K`` scaled by ``scale`` (uniform on [low, high]), dense CEA;
-    ``extra`` lines go into ``[oracle]``."""
+                        extra: str = "", low: float = 1.0, high: float = 1.1, K_fixed: str | None = None,
+                        seed: int = 0) -> str:
+    """A small study spec text: ``M``, ``K`` scaled by ``scale`` (uniform on [low, high]) plus the
+    unscaled ``K_fixed`` file when given, dense CEA; ``extra`` lines go into ``[oracle]``."""
+    fixed = "" if K_fixed is None else f', {{ file = "{K_fixed}" }}'
+
     return f"""
 [study]
 name = "{name}"
-seed = 0
+seed = {seed}
 n = {n}
 [design]
 method = "mc"
@@ -68,7 +71,7 @@ name = "matrices"
 dir = "."
 method = "dense"
 M = [{{ file = "{M}" }}]
-K = [{{ file = "{K}", scale = "{scale}" }}]
+K = [{{ file = "{K}", scale = "{scale}" }}{fixed}]
 {extra}
 [parameters.{scale}]
 dist = "uniform"

@@ -216,30 +216,16 @@ def test_uqbrake_learn_on_a_matrices_study(tmp_path):
     stiffness K_f scaled by mu (onset mu_c = 0.2 for mu ~ U(0.1, 0.4): P = 2/3)."""
     import scipy.io
     import scipy.sparse as sp
+    from matrix_study import matrices_study_toml
 
     from uqbrake.cli import main
 
     scipy.io.mmwrite(str(tmp_path / "M.mtx"), sp.identity(2, format="coo"))
     scipy.io.mmwrite(str(tmp_path / "K.mtx"), sp.coo_matrix(np.array([[1.0, 0.1], [0.1, 1.2]])))
     scipy.io.mmwrite(str(tmp_path / "Kf.mtx"), sp.coo_matrix(np.array([[0.0, -1.0], [0.0, 0.0]])))
-    (tmp_path / "s.toml").write_text("""
-[study]
-name = "hoffmann_matrices"
-seed = 3
-n = 5000
-[design]
-method = "mc"
-[oracle]
-name = "matrices"
-dir = "."
-method = "dense"
-M = [{ file = "M.mtx" }]
-K = [{ file = "K.mtx" }, { file = "Kf.mtx", scale = "mu" }]
-[parameters.mu]
-dist = "uniform"
-low = 0.1
-high = 0.4
-""")
+    (tmp_path / "s.toml").write_text(matrices_study_toml("hoffmann_matrices", K="Kf.mtx", K_fixed="K.mtx", scale="mu",
+                                                         n=5000, low=0.1, high=0.4, seed=3))
+
     out = tmp_path / "learn"
     assert main(["learn", str(tmp_path / "s.toml"), "--out", str(out), "--budget", "20", "--initial", "4",
                  "--json", str(tmp_path / "s.json")]) == 0
