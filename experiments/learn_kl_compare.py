@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.stats import beta
 
 
 def main(argv=None) -> int:
@@ -37,14 +36,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     from uqbrake.learn.margins import realisation_margins
+    from uqbrake.stats.probability import clopper_pearson_interval
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     res = pd.read_parquet(Path(args.mc) / "results.parquet")
     g = realisation_margins(res, "growth", band=tuple(args.band))
     n, k = int(g.size), int(np.sum(g > 0))
-    lo = float(beta.ppf(0.025, k, n - k + 1)) if k else 0.0
-    hi = float(beta.ppf(0.975, k + 1, n - k)) if k < n else 1.0
+    lo, hi = (float(v) for v in clopper_pearson_interval(k, n, 0.95))
     summary = {"band_hz": list(args.band), "direct_mc": {"n": n, "k_unstable": k, "p": k / n, "ci95": [lo, hi]},
                "learners": []}
     for d in args.learn:

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr
 
+from uqbrake.stats.probability import wilson_interval
+
 __all__ = ["learning_function", "misclassification", "next_batch", "LearnedProbability", "learned_probability",
            "StopRule", "stop_reason"]
 
@@ -119,13 +121,6 @@ class LearnedProbability:
         return 0.5 * (self.surrogate_high - self.surrogate_low)
 
 
-def _wilson(p: float, n: int, z: float) -> tuple[float, float]:
-    den = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / den
-    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return float(max(0.0, c - h)), float(min(1.0, c + h))
-
-
 def learned_probability(mean, std, z: float = 1.96) -> LearnedProbability:
     """:class:`LearnedProbability` of the surrogate ``(mean, std)`` at the population, shape (N,) each."""
     m = np.asarray(mean, float)
@@ -133,11 +128,11 @@ def learned_probability(mean, std, z: float = 1.96) -> LearnedProbability:
     n = m.size
     if n == 0:
         raise ValueError("the population is empty")
-    p = float(np.mean(m > 0))
-    lo, hi = float(np.mean(m - z * s > 0)), float(np.mean(m + z * s > 0))
-    slo, shi = _wilson(p, n, z)
-    return LearnedProbability(p=p, surrogate_low=lo, surrogate_high=hi, sampling_low=slo, sampling_high=shi,
-                              low=_wilson(lo, n, z)[0], high=_wilson(hi, n, z)[1], n_population=n, z=z)
+    k = np.array([np.sum(m > 0), np.sum(m - z * s > 0), np.sum(m + z * s > 0)])
+    low, high = wilson_interval(k, n, confidence=2.0 * float(ndtr(z)) - 1.0)
+    return LearnedProbability(p=k[0] / n, surrogate_low=k[1] / n, surrogate_high=k[2] / n,
+                              sampling_low=float(low[0]), sampling_high=float(high[0]),
+                              low=float(low[1]), high=float(high[2]), n_population=n, z=z)
 
 
 @dataclass(frozen=True)

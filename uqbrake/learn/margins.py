@@ -45,31 +45,42 @@ MARGINS = ("invariant", "pairs", "growth")
 DEGENERATE = 1e-6
 
 
-def _pair_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_TOL) -> float:
+def _discriminant(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
+    """:math:`-\\mathrm{Re}[(\\lambda_a^2 - \\lambda_b^2)^2]/\\bar\\omega^4 - 16\\tau^2` of pairs ``(a, b)``."""
+    w2 = 0.5 * (np.abs(a) ** 2 + np.abs(b) ** 2)
+    return -np.real((a * a - b * b) ** 2) / w2 ** 2 - 16.0 * tol**2
+
+
+def _upper(lam: np.ndarray, in_band: np.ndarray):
+    """The positive-frequency modes and their band flags, or ``None`` when no pair can be formed."""
     up = np.imag(lam) > 0
     lam, in_band = lam[up], in_band[up]
-    if lam.size < 2 or not in_band.any():
+    return None if lam.size < 2 or not in_band.any() else (lam, in_band)
+
+
+def _pair_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_TOL) -> float:
+    kept = _upper(lam, in_band)
+    if kept is None:
         return float("nan")
+    lam, in_band = kept
     cand = np.flatnonzero(in_band)
     a = int(cand[np.argmax(lam[cand].real)])
     others = np.delete(np.arange(lam.size), a)
     b = int(others[np.argmin(np.abs(lam[others].imag - lam[a].imag))])
-    w2 = 0.5 * (abs(lam[a]) ** 2 + abs(lam[b]) ** 2)
-    return float(-np.real((lam[a] ** 2 - lam[b] ** 2) ** 2) / w2 ** 2 - 16.0 * tol**2)
+    return float(_discriminant(lam[a], lam[b], tol))
 
 
 def _pairs_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_TOL) -> float:
-    up = np.imag(lam) > 0
-    lam, in_band = lam[up], in_band[up]
-    if lam.size < 2 or not in_band.any():
+    kept = _upper(lam, in_band)
+    if kept is None:
         return float("nan")
+    lam, in_band = kept
     o = np.argsort(lam.imag, kind="stable")
     lam, in_band = lam[o], in_band[o]
     a, b = lam[:-1], lam[1:]
-    w2 = 0.5 * (np.abs(a) ** 2 + np.abs(b) ** 2)
-    g = -np.real((a * a - b * b) ** 2) / w2 ** 2 - 16.0 * tol**2
+    g = _discriminant(a, b, tol)
     # a degenerate pair (equal frequencies by symmetry, no growth) says nothing about coupling
-    degenerate = np.abs(a * a - b * b) <= DEGENERATE * w2
+    degenerate = np.abs(a * a - b * b) <= DEGENERATE * 0.5 * (np.abs(a) ** 2 + np.abs(b) ** 2)
     near = (in_band[:-1] | in_band[1:]) & ~degenerate
     return float(np.max(g[near])) if near.any() else float(-16.0 * tol**2)
 
