@@ -250,3 +250,70 @@ def test_pce_surrogate_of_the_pair_invariant_on_hoffmann(tmp_path):
     assert s.surrogate_interval[0] <= p_pop <= s.surrogate_interval[1] + 0.002
     with pytest.raises(ValueError, match="surrogate must be one of"):
         learn_study(spec, tmp_path / "t", budget=10, surrogate="nope")
+
+
+def test_pair_margin_sign_is_the_instability_of_an_equally_damped_pair():
+    """Hoffmann's model with equal viscous damping c on both DOFs: the eigenvalues are the undamped
+    ones shifted by -c/2, so the trace-shifted discriminant changes sign exactly at the damped onset
+    (the growth rate passing zero), and is not flat below it; undamped it is the plain discriminant."""
+    from oracle.cea.solve import solve_cea
+    from oracle.lumped.hoffmann import hoffmann_qep
+    from uqbrake.learn.margins import pair_margin
+
+    fixed = dict(m=1.0, k11=1.0, k12=0.1, k21=0.1, k22=1.2, k3=1.0)
+    mus = np.linspace(0.05, 0.6, 56)
+    g, flag = [], []
+    for mu in mus:
+        lam = solve_cea(*hoffmann_qep(float(mu), c1=0.02, c2=0.02, **fixed), method="dense").eigenvalues
+        lam = lam[lam.imag > 0]
+        g.append(float(pair_margin(lam[0], lam[1], 1e-8)))
+        flag.append(bool(np.any(lam.real > 1e-8 * np.abs(lam))))
+    g, flag = np.array(g), np.array(flag)
+    assert np.array_equal(g > 0, flag) and 0 < flag.sum() < flag.size
+    assert np.ptp(g[~flag]) > 1e-3                       # the stable side is not a plateau
+    a, b = 0.0 + 1.0j, 0.0 + 1.1j
+    w2 = 0.5 * (1.0 + 1.21)
+    assert pair_margin(a, b, 1e-3) == pytest.approx(-((1.0 - 1.21) ** 2) / w2**2 - 16e-6)
+
+
+def _tracked(rows):
+    cols = ["realisation", "mode", "family", "frequency_hz", "real_part", "partner_mode"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def test_family_margins_pick_the_partner_and_skip_degenerate_twins():
+    """Hand-made tracking table: family 0 (one member) next to its symmetric twin (family 1, same
+    frequency and growth) and family 2 at 120 Hz; in realisation "b" family 0 coalesces with family
+    2 (the tracker's partner) and flutters; family 3 is absent from "a"."""
+    from uqbrake.learn.families import closest_families, family_margins, fill_absent
+    from uqbrake.learn.margins import pair_margin
+
+    rows = [("a", 0, 0, 100.0, -1.0, -1), ("a", 1, 1, 100.0, -1.0, -1), ("a", 2, 2, 120.0, -1.0, -1),
+            ("b", 0, 0, 110.0, 5.0, 2), ("b", 1, 1, 100.0, -1.0, -1), ("b", 2, 2, 110.0, -7.0, 0),
+            ("b", 3, 3, 300.0, -2.0, -1)]
+    fm = family_margins(_tracked(rows), tol=1e-8)
+    lam = {(r[0], r[1]): r[4] + 2j * np.pi * r[3] for r in rows}
+    # "a": the twin at equal frequency and growth is skipped, the 120 Hz mode is the partner
+    assert fm.loc["a", 0] == pytest.approx(float(pair_margin(lam["a", 0], lam["a", 2], 1e-8)))
+    assert fm.loc["a", 0] < 0 and np.isnan(fm.loc["a", 3])
+    # "b": the tracker's partner (mode 2), though mode 1 is at 100 Hz as well
+    assert fm.loc["b", 0] == pytest.approx(float(pair_margin(lam["b", 0], lam["b", 2], 1e-8))) and fm.loc["b", 0] > 0
+    assert list(family_margins(_tracked(rows), band=(90.0, 130.0)).columns) == [0, 1, 2]
+    filled = fill_absent(fm)
+    assert filled.loc["a", 3] == pytest.approx(-abs(fm.loc["b", 3])) and filled.notna().all().all()
+    assert closest_families(fm, 1) == [0, 2]              # both unstable in "b": more than k where more flutter
+    assert closest_families(fm, 3)[:2] == [0, 2] and len(closest_families(fm, 3)) == 3
+    with pytest.raises(ValueError, match="lack columns"):
+        family_margins(pd.DataFrame({"realisation": ["a"]}))
+
+
+def test_series_system_takes_the_largest_component_mean():
+    from uqbrake.learn.loop import series_system
+
+    m, s, j = series_system(np.array([[-1.0, 2.0, -3.0], [0.5, -1.0, -4.0]]), np.array([[1.0, 2.0, 3.0],
+                                                                                         [4.0, 5.0, 6.0]]))
+    np.testing.assert_array_equal(m, [0.5, 2.0, -3.0])
+    np.testing.assert_array_equal(s, [4.0, 2.0, 3.0])
+    np.testing.assert_array_equal(j, [1, 0, 0])
+    with pytest.raises(ValueError, match="shape"):
+        series_system(np.ones((2, 3)), np.ones((3, 2)))

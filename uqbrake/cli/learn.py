@@ -13,7 +13,8 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register the ``learn`` sub-command."""
-    from uqbrake.learn.margins import MARGINS
+    from uqbrake.learn.families import MAX_FAMILIES
+    from uqbrake.learn.study import LEARN_MARGINS
 
     p = subparsers.add_parser(
         "learn", help="estimate P[any mode unstable] with few oracle runs: the next run where the surrogate is "
@@ -22,6 +23,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "rows the learner chooses are run, into the ordinary resumable store DIR. Start from a "
                     "space-filling subset, fit a Gaussian process of the limit state (invariant: the discriminant "
                     "of the least stable mode and its nearest-frequency partner, smooth through the flutter onset; "
+                    "pairs: the largest of it over adjacent pairs; families: one GP per tracked mode family, the "
+                    "pair of its least stable mode and the tracker's coupling partner, in a series system; "
                     "growth: the raw largest growth rate, the baseline, flat on the stable side of undamped "
                     "models), run the rows of least U = |mean|/std (one per worker each round), stop when the "
                     "surrogate's bracket on P is within --target (never before both signs were seen) or at "
@@ -36,7 +39,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--batch", type=int, default=None, help="runs per round (default: the number of workers)")
     p.add_argument("--target", type=float, default=0.005,
                    help="half-width of the surrogate's bracket on P to stop at (default 0.005)")
-    p.add_argument("--margin", choices=MARGINS, default="invariant", help="limit state learned (default invariant)")
+    p.add_argument("--margin", choices=LEARN_MARGINS, default="invariant", help="limit state learned (default invariant)")
+    p.add_argument("--max-families", type=int, default=MAX_FAMILIES, metavar="K",
+                   help="with --margin families: families fitted at most, those ever unstable first, then the "
+                        f"closest to it (default {MAX_FAMILIES})")
     p.add_argument("--surrogate", choices=("gp", "pce", "classifier"), default="gp",
                    help="GP regression of the margin, sparse PCE of it on the inputs' own polynomials (bootstrap "
                         "spread), or GP classifier of its sign (default gp)")
@@ -65,6 +71,8 @@ def run(args) -> int:
         raise CLIError(f"--initial must be between 2 and --budget ({args.budget}), got {args.initial}")
     if args.batch is not None and args.batch < 1:
         raise CLIError(f"--batch must be at least 1, got {args.batch}")
+    if args.max_families < 1:
+        raise CLIError(f"--max-families must be at least 1, got {args.max_families}")
     if not 0 < args.target < 1:
         raise CLIError(f"--target must be in (0, 1) (a half-width in P), got {args.target}")
     band = None
@@ -92,7 +100,7 @@ def run(args) -> int:
     try:
         s = learn_study(spec, args.out, budget=args.budget, n_initial=args.initial, batch=args.batch,
                         target=args.target, margin=args.margin, surrogate=args.surrogate, band=band,
-                        workers=args.workers, seed=args.seed)
+                        workers=args.workers, seed=args.seed, max_families=args.max_families)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     if args.json_out is not None:

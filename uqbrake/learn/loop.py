@@ -20,7 +20,7 @@ from uqbrake.learn.criteria import (LearnedProbability, StopRule, learned_probab
                                     stop_reason)
 
 __all__ = ["maximin_subset", "warp", "warp_scale", "WARP_RATIO", "gp_limit_state", "gp_classifier_limit_state",
-           "pce_limit_state", "SURROGATES", "LearnRound", "LearnResult", "active_learning"]
+           "pce_limit_state", "SURROGATES", "series_system", "LearnRound", "LearnResult", "active_learning"]
 
 
 def maximin_subset(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -142,6 +142,30 @@ def pce_limit_state(marginals, to_inputs: Callable[[np.ndarray], np.ndarray], ma
 SURROGATES = {"gp": gp_limit_state, "classifier": gp_classifier_limit_state}
 
 
+def series_system(means: np.ndarray, stds: np.ndarray) -> tuple:
+    """The series system of component surrogates (AK-SYS, Fauriat and Gayton 2014): unstable where any
+    component is, so its mean is the largest component mean and its spread that component's.
+
+    Parameters
+    ----------
+    means, stds : ndarray, shape (c, N)
+        Each component's surrogate mean and standard deviation at the population.
+
+    Returns
+    -------
+    mean, std : ndarray, shape (N,)
+    governing : ndarray of int, shape (N,)
+        The component with the largest mean at each point.
+    """
+    M = np.asarray(means, float)
+    S = np.asarray(stds, float)
+    if M.ndim != 2 or M.shape != S.shape or M.shape[0] == 0:
+        raise ValueError(f"component means and stds must both have shape (c >= 1, N), got {M.shape} and {S.shape}")
+    j = np.argmax(M, axis=0)
+    cols = np.arange(M.shape[1])
+    return M[j, cols], S[j, cols], j
+
+
 @dataclass(frozen=True)
 class LearnRound:
     """One round: what was known, what it chose and why.
@@ -160,6 +184,9 @@ class LearnRound:
         The learning function at each chosen point when it was chosen (``inf`` for the initial design).
     estimate : LearnedProbability or None
         The estimate from the runs before this round (``None`` for the initial design).
+    governing : tuple
+        With component limit states: the component whose surrogate governed each chosen point
+        (its label), else empty.
     """
 
     round: int
@@ -168,6 +195,7 @@ class LearnRound:
     reason: str
     u: tuple
     estimate: LearnedProbability | None
+    governing: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -187,6 +215,8 @@ class LearnResult:
         Why it stopped.
     history : tuple of (int, LearnedProbability)
         The estimate after each round, with the number of runs it used.
+    unstable : ndarray of bool or None
+        The event's exact flag at ``runs`` where ``evaluate`` gave it.
     """
 
     estimate: LearnedProbability
@@ -195,6 +225,7 @@ class LearnResult:
     rounds: tuple
     stop: str
     history: tuple
+    unstable: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -202,17 +233,49 @@ class LearnResult:
         return int(self.runs.size)
 
 
+def _outcome(out) -> tuple:
+    """``evaluate``'s answer as ``(g, unstable or None)``."""
+    if isinstance(out, tuple):
+        g, flag = out
+        return np.asarray(g, float), np.asarray(flag, bool)
+    return np.asarray(out, float), None
+
+
+def _component_surrogate(fit, components, P: np.ndarray, known: np.ndarray, rng: np.random.Generator):
+    """Mean, spread and governing component label at the population from one surrogate per component."""
+    G, labels = components(known)
+    G = np.asarray(G, float)
+    if G.shape != (known.size, len(labels)):
+        raise ValueError(f"components gave margins of shape {G.shape}, expected ({known.size}, {len(labels)}) "
+                         "(one row per run, one column per label)")
+    means, stds, used = [], [], []
+    for c in range(G.shape[1]):
+        fin = np.isfinite(G[:, c])
+        if fin.sum() < 2:
+            continue
+        mc, sc = fit(P[known[fin]], G[fin, c], rng)(P)
+        means.append(mc)
+        stds.append(sc)
+        used.append(labels[c])
+    if not means:
+        return None
+    m, s, j = series_system(np.vstack(means), np.vstack(stds))
+    return m, s, np.asarray(used, dtype=object)[j]
+
+
 def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.ndarray, *, n_initial: int,
                     rule: StopRule, rng: np.random.Generator, batch: int = 1,
                     fit: Callable | None = None, on_round: Callable[[LearnRound], None] | None = None,
-                    initial: Sequence[int] | None = None) -> LearnResult:
+                    initial: Sequence[int] | None = None, components: Callable | None = None) -> LearnResult:
     """Learn P[g > 0] on ``points`` asking ``evaluate`` as few times as the stop rule allows.
 
     Parameters
     ----------
     evaluate : callable
         ``evaluate(indices) -> g`` at those population indices, shape (k,); NaN marks a failed run
-        (kept out of the fit, never chosen again).
+        (kept out of the fit, never chosen again). It may return ``(g, unstable)`` instead, the
+        event's exact flag beside the margin: the runs' signs are then the flags' (a margin whose
+        sign only approximates the event's is still a good thing to fit).
     points : ndarray, shape (N, d)
         The population in the unit cube.
     n_initial : int
@@ -229,6 +292,12 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         Called with each :class:`LearnRound` once its batch has run (a store records it).
     initial : sequence of int, optional
         Population indices already run or to run first (a resumed study).
+    components : callable, optional
+        ``components(runs) -> (G, labels)``: the limit states of the system's components (mode
+        families) at the finished runs, ``G`` of shape (len(runs), c) with NaN where a component is
+        absent, asked anew every round (components may be re-identified as runs are added). One
+        surrogate is fitted per component and the system is their :func:`series_system`; ``g``
+        then only gives the runs' signs.
 
     Returns
     -------
@@ -239,7 +308,7 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
     start = (np.asarray(initial, dtype=np.int64) if initial is not None
              else maximin_subset(P, min(n_initial, rule.budget), rng))
     runs = start.copy()
-    g = np.asarray(evaluate(start), float)
+    g, flag = _outcome(evaluate(start))
     rounds = [LearnRound(0, 0, tuple(int(i) for i in start), "initial", tuple([float("inf")] * start.size), None)]
     if on_round is not None:
         on_round(rounds[0])
@@ -249,11 +318,16 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         ok = np.isfinite(g)
         if ok.sum() < 2:
             raise ValueError(f"only {int(ok.sum())} of {g.size} runs gave a limit state: too few to fit a surrogate")
-        predict = fit(P[runs[ok]], g[ok], rng)
-        m, s = predict(P)
         known = runs[ok]
+        sign = flag[ok] if flag is not None else g[ok] > 0
+        system = None if components is None else _component_surrogate(fit, components, P, known, rng)
+        if system is None:
+            m, s = fit(P[known], g[ok], rng)(P)
+            gov = None
+        else:
+            m, s, gov = system
         # the runs' signs are known exactly (the surrogate's scale need not be g's: a classifier's latent)
-        m[known] = np.where(g[ok] > 0, 1.0, -1.0) * np.maximum(np.abs(m[known]), 1e-300)
+        m[known] = np.where(sign, 1.0, -1.0) * np.maximum(np.abs(m[known]), 1e-300)
         s[known] = 0.0
         est = learned_probability(m, s)
         history.append((int(runs.size), est))
@@ -261,18 +335,23 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         u[runs] = np.inf
         u_min = float(u.min()) if np.isfinite(u).any() else float("inf")
         calm = calm + 1 if est.surrogate_half_width <= rule.target else 0
-        seen_both = bool(np.any(g[ok] > 0) and np.any(g[ok] <= 0))
+        seen_both = bool(np.any(sign) and not np.all(sign))
         why = stop_reason(rule, int(runs.size), est, u_min, seen_both, calm)
         if why is not None:
-            return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds), stop=why, history=tuple(history))
+            return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds), stop=why, history=tuple(history),
+                                unstable=flag)
         k = min(batch, rule.budget - runs.size)
         pick = next_batch(u, P, k, exclude=runs)
         if pick.size == 0:
             return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds),
-                               stop="population exhausted: every point has been run", history=tuple(history))
+                               stop="population exhausted: every point has been run", history=tuple(history),
+                               unstable=flag)
         rnd = LearnRound(len(rounds), int(runs.size), tuple(int(i) for i in pick), "least U",
-                         tuple(float(x) for x in u[pick]), est)
-        g = np.concatenate([g, np.asarray(evaluate(pick), float)])
+                         tuple(float(x) for x in u[pick]), est, () if gov is None else tuple(gov[pick].tolist()))
+        g_new, f_new = _outcome(evaluate(pick))
+        g = np.concatenate([g, g_new])
+        if flag is not None:
+            flag = np.concatenate([flag, f_new if f_new is not None else g_new > 0])
         runs = np.concatenate([runs, pick])
         rounds.append(rnd)
         if on_round is not None:

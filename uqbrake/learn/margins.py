@@ -14,9 +14,17 @@
   flutter, :math:`g = 16\\sigma^2\\omega^2/\\bar\\omega^4 > 0`. A polynomial in the matrix
   entries, smooth through the onset; :math:`16\\tau^2` is subtracted, so that a flutter pair counts
   where its growth rate passes the CEA's threshold :math:`\\sigma > \\tau|\\lambda|` (and two
-  degenerate stable modes, whose discriminant is zero to round-off, do not). With damping it is
-  the same quantity of the damped pair,
-  whose sign then only approximates the growth rate's (the learner's runs use the exact flag).
+  degenerate stable modes, whose discriminant is zero to round-off, do not). With damping the
+  pair is first shifted by its mean real part :math:`\\bar\\sigma = (\\sigma_a + \\sigma_b)/2`
+  (half the trace of the pair's 2 x 2 system, which friction coupling does not change):
+  :math:`\\mu = \\lambda - \\bar\\sigma` is an undamped-like pair, merged into
+  :math:`\\pm s + i\\omega` at flutter, and the pair is unstable where its growth splitting
+  ``s`` passes :math:`s^* = \\tau\\bar\\omega - \\bar\\sigma`; so
+  :math:`g = -\\mathrm{Re}[(\\mu_a^2 - \\mu_b^2)^2]/\\bar\\omega^4 - 16\\,s^*|s^*|/\\bar\\omega^2`
+  (:func:`pair_margin`). Undamped (:math:`\\bar\\sigma = 0`) this is the expression above; its
+  sign is the instability's exactly for a merged pair and for any pair at equal frequencies, and
+  approximately otherwise (a mode unstable on its own, far in frequency from every other, can read
+  stable; the learner's runs use the exact flag).
 * ``pairs``: the series system over pairs: the largest of the same discriminant over every two
   modes adjacent in frequency (at least one of them in the band). Where several pairs can couple
   (a grid of oscillators, a brake) the least stable mode of an undamped model is any of the
@@ -34,7 +42,7 @@ import pandas as pd
 
 from oracle.cea.result import UNSTABLE_TOL
 
-__all__ = ["MARGINS", "realisation_margins"]
+__all__ = ["MARGINS", "realisation_margins", "pair_margin", "DEGENERATE"]
 
 MARGINS = ("invariant", "pairs", "growth")
 
@@ -45,10 +53,17 @@ MARGINS = ("invariant", "pairs", "growth")
 DEGENERATE = 1e-6
 
 
-def _discriminant(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
-    """:math:`-\\mathrm{Re}[(\\lambda_a^2 - \\lambda_b^2)^2]/\\bar\\omega^4 - 16\\tau^2` of pairs ``(a, b)``."""
+def pair_margin(a, b, tol: float = UNSTABLE_TOL) -> np.ndarray:
+    """The damped pair's discriminant margin of pairs ``(a, b)`` of eigenvalues [1/s] (module docstring):
+    :math:`-\\mathrm{Re}[(\\mu_a^2 - \\mu_b^2)^2]/\\bar\\omega^4 - 16\\,s^*|s^*|/\\bar\\omega^2`
+    with :math:`\\mu = \\lambda - \\bar\\sigma`, :math:`s^* = \\tau\\bar\\omega - \\bar\\sigma`;
+    shape of the broadcast."""
+    a, b = np.asarray(a, complex), np.asarray(b, complex)
     w2 = 0.5 * (np.abs(a) ** 2 + np.abs(b) ** 2)
-    return -np.real((a * a - b * b) ** 2) / w2 ** 2 - 16.0 * tol**2
+    sig = 0.5 * (a.real + b.real)       # half the pair's trace: unchanged by the coupling
+    ma, mb = a - sig, b - sig
+    s_star = tol * np.sqrt(w2) - sig    # the growth splitting the pair needs to pass the threshold
+    return -np.real((ma * ma - mb * mb) ** 2) / w2 ** 2 - 16.0 * s_star * np.abs(s_star) / w2
 
 
 def _upper(lam: np.ndarray, in_band: np.ndarray):
@@ -67,7 +82,7 @@ def _pair_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_
     a = int(cand[np.argmax(lam[cand].real)])
     others = np.delete(np.arange(lam.size), a)
     b = int(others[np.argmin(np.abs(lam[others].imag - lam[a].imag))])
-    return float(_discriminant(lam[a], lam[b], tol))
+    return float(pair_margin(lam[a], lam[b], tol))
 
 
 def _pairs_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE_TOL) -> float:
@@ -78,7 +93,7 @@ def _pairs_invariant(lam: np.ndarray, in_band: np.ndarray, tol: float = UNSTABLE
     o = np.argsort(lam.imag, kind="stable")
     lam, in_band = lam[o], in_band[o]
     a, b = lam[:-1], lam[1:]
-    g = _discriminant(a, b, tol)
+    g = pair_margin(a, b, tol)
     # a degenerate pair (equal frequencies by symmetry, no growth) says nothing about coupling
     degenerate = np.abs(a * a - b * b) <= DEGENERATE * 0.5 * (np.abs(a) ** 2 + np.abs(b) ** 2)
     near = (in_band[:-1] | in_band[1:]) & ~degenerate

@@ -5,9 +5,11 @@ chooses (:func:`uqbrake.run.runner.run_study` with ``only=``), so the store is a
 resumable store whose other rows stay pending, and a later ``uqbrake run`` on it completes the
 direct Monte Carlo. The surrogate works on the design's parameter columns standardised by the
 population's mean and spread. Every round is appended to ``learn.jsonl`` in the store (what was
-chosen, why, the learning function there and the estimate before it); the outcome goes to
-``learn.json``. The event is "any mode unstable", or "a mode in a frequency band unstable", through the
-least stable mode of each realisation (:mod:`uqbrake.learn.margins`).
+chosen, why, the learning function there, the family that governed it and the estimate before
+it); the outcome goes to ``learn.json``. The event is "any mode unstable", or "a mode in a
+frequency band unstable"; the runs' signs are that event's exact flag, and the surrogate learns a
+margin of it: one per realisation (:mod:`uqbrake.learn.margins`), or one per tracked mode family in
+a series system (``margin="families"``, :mod:`uqbrake.learn.families`).
 """
 
 from __future__ import annotations
@@ -21,10 +23,16 @@ import numpy as np
 import pandas as pd
 
 from uqbrake.learn.criteria import LearnedProbability, StopRule
+from uqbrake.learn.families import MAX_FAMILIES, closest_families, family_margins
 from uqbrake.learn.loop import LearnRound, active_learning
-from uqbrake.learn.margins import realisation_margins
+from uqbrake.learn.margins import MARGINS, realisation_margins
 
-__all__ = ["LearnSummary", "learn_study", "LEDGER"]
+__all__ = ["LearnSummary", "learn_study", "LEDGER", "LEARN_MARGINS", "store_family_margins"]
+
+#: limit states ``uqbrake learn`` takes: those of :data:`uqbrake.learn.margins.MARGINS`, one per
+#: realisation, or ``"families"``: one per tracked mode family, in a series system
+#: (:mod:`uqbrake.learn.families`)
+LEARN_MARGINS = (*MARGINS, "families")
 
 #: the rounds' ledger inside the store
 LEDGER = "learn.jsonl"
@@ -88,9 +96,39 @@ def _append(path: Path, entry: dict) -> None:
         os.fsync(fh.fileno())
 
 
+def store_family_margins(root, *, band: tuple | None = None, max_families: int = MAX_FAMILIES) -> tuple:
+    """Family limit states of a store's finished realisations, tracked together.
+
+    Parameters
+    ----------
+    root : path
+        The run store (its records keep mode shapes).
+    band : (float, float), optional
+        [Hz] (:func:`uqbrake.learn.families.family_margins`).
+    max_families : int
+        :func:`uqbrake.learn.families.closest_families`.
+
+    Returns
+    -------
+    margins : pandas.DataFrame
+        Rows: design indices; columns: the families kept, most critical first.
+    labels : list of str
+        ``"family F (f Hz)"`` per column, ``f`` its median frequency.
+    """
+    from uqbrake.analysis.occurrence import read_study, track_studies
+
+    tracking = track_studies([read_study(root)])
+    fm = family_margins(tracking.modes, band=band)
+    fm.index = [int(str(r).rsplit(":", 1)[1]) for r in fm.index]
+    cols = closest_families(fm, max_families) if fm.shape[1] else []
+    med = tracking.families.set_index("family")["freq_hz_median"]
+    return fm[cols], [f"family {int(c)} ({float(med[c]):.0f} Hz)" for c in cols]
+
+
 def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: int | None = None,
                 target: float = 0.005, margin: str = "invariant", surrogate: str = "gp", band: tuple | None = None,
-                workers: int | None = None, seed: int | None = None, progress: bool | None = False) -> LearnSummary:
+                workers: int | None = None, seed: int | None = None, progress: bool | None = False,
+                max_families: int = MAX_FAMILIES) -> LearnSummary:
     """Learn the study's P[any mode unstable] with at most ``budget`` oracle runs.
 
     Parameters
@@ -108,7 +146,9 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         Rows per round (default the number of workers).
     target : float
         Surrogate half-width in P to stop at (absolute).
-    margin : {"invariant", "growth"}
+    margin : {"invariant", "pairs", "growth", "families"}
+        :data:`LEARN_MARGINS`; ``"families"`` tracks the runs' modes every round and fits one
+        surrogate per family (at most ``max_families``), the event being their series system.
     surrogate : {"gp", "classifier"}
         GP regression of the margin, GP classifier of its sign (:data:`uqbrake.learn.loop.SURROGATES`),
         or ``"pce"``: a sparse PCE of the margin on the inputs' own polynomials with bootstrap spread
@@ -120,6 +160,8 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     seed : int, optional
         Of the start and the surrogate's restarts (default the study's seed).
     progress : bool, optional
+    max_families : int
+        With ``margin="families"``: families fitted at most (those ever unstable, then the closest).
 
     Returns
     -------
@@ -129,6 +171,8 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
 
     from uqbrake.learn.loop import SURROGATES
 
+    if margin not in LEARN_MARGINS:
+        raise ValueError(f"margin must be one of {LEARN_MARGINS}, got {margin!r}")
     if budget < 2:
         raise ValueError(f"budget must be at least 2 oracle runs, got {budget}")
     if surrogate not in (*SURROGATES, "pce"):
@@ -156,8 +200,16 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         idx = np.asarray(indices, dtype=np.int64)
         run_study(spec, root, workers=workers, only=idx.tolist(), progress=progress)
         res = pd.read_parquet(root / "results.parquet")
-        g = realisation_margins(res[res["index"].isin(idx)], margin, band=band)
-        return np.array([g.get(int(i), np.nan) for i in idx], float)
+        sub = res[res["index"].isin(idx)]
+        g = realisation_margins(sub, "pairs" if margin == "families" else margin, band=band)
+        # the event's exact flag: a mode (in the band) past the CEA's threshold
+        flag = realisation_margins(sub, "growth", band=band) > 0
+        return (np.array([g.get(int(i), np.nan) for i in idx], float),
+                np.array([bool(flag.get(int(i), False)) for i in idx]))
+
+    def components(known):
+        fm, labels = store_family_margins(root, band=band, max_families=max_families)
+        return fm.reindex(np.asarray(known, dtype=np.int64)).to_numpy(float), labels
 
     initial = None
     if (root / "results.parquet").is_file():
@@ -170,10 +222,11 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         _append(ledger, {"round": r.round, "n_runs": r.n_runs, "reason": r.reason if initial is None or r.round
                          else "resumed", "chosen": list(r.chosen),
                          "u": [None if not np.isfinite(x) else x for x in r.u],
-                         "estimate_before": _estimate_dict(r.estimate)})
+                         "governing": list(r.governing), "estimate_before": _estimate_dict(r.estimate)})
 
     res = active_learning(evaluate, points, n_initial=n_initial, rule=StopRule(budget=budget, target=target),
-                          rng=rng, batch=batch, fit=fit, on_round=record, initial=initial)
+                          rng=rng, batch=batch, fit=fit, on_round=record, initial=initial,
+                          components=components if margin == "families" else None)
     e = res.estimate
     ok = np.isfinite(res.g)
     summary = LearnSummary(
@@ -182,7 +235,7 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         stop=res.stop, margin=margin, surrogate=surrogate, band=None if band is None else [float(b) for b in band],
         rounds=len(res.rounds),
         history=tuple({"n_runs": n, "p": h.p, "low": h.low, "high": h.high} for n, h in res.history),
-        p_runs=float(np.mean(res.g[ok] > 0)) if ok.any() else float("nan"))
+        p_runs=float(np.mean(res.unstable[ok])) if ok.any() else float("nan"))
     _append(ledger, {"stop": res.stop, "n_runs": res.n_runs, "estimate": _estimate_dict(e)})
     (root / "learn.json").write_text(json.dumps(summary.to_dict(), indent=2, default=float) + "\n")
     return summary
