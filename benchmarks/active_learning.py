@@ -10,7 +10,8 @@ Cases:
   Coulomb, undamped) with mu_c ~ U(0.05, 0.6) and k_c ~ U(0.5, 1.5) MN/m: nine coupling pairs, so
   the least stable pair changes with the inputs; P is the direct MC of the whole population.
   Limit states: the series system over adjacent pairs (``pairs``), the least stable mode's pair
-  (``invariant``) and the raw growth rate.
+  (``invariant``), the raw growth rate, and one GP per tracked mode family in a series system
+  (``families``, the runs tracked together every round).
 * ``four_branch``: the series system of four branches (Waarts 2000; Echard, Gayton and Lemaire
   2011, k = 6) in two standard normal inputs; P_f = 4.416e-3 (10^6 direct MC, Echard et al.).
   Population 10^5 (its own MC estimate is reported beside).
@@ -78,6 +79,31 @@ def grid_g(theta: np.ndarray, kind: str) -> np.ndarray:
                         method="dense")
         rows += [{"index": i, "eig_real": lam.real, "eig_imag": lam.imag} for lam in res.eigenvalues]
     return realisation_margins(pd.DataFrame(rows), kind).to_numpy()
+
+
+def grid_components(theta: np.ndarray):
+    """``components(runs)`` of the grid's tracked mode families (:mod:`uqbrake.learn.families`): the
+    runs' CEAs (computed once each), tracked together against the first run every round."""
+    from oracle.cea.solve import solve_cea
+    from oracle.friction import CoulombFriction
+    from oracle.lumped import OscillatorGrid, oscillator_grid_qep
+    from uqbrake.learn.families import MAX_FAMILIES, closest_families, family_margins, fill_absent
+    from uqbrake.modes.tracking import track_modes
+
+    cea = {}
+
+    def components(runs):
+        runs = [int(i) for i in runs]
+        for i in runs:
+            if i not in cea:
+                mu, kc = theta[i]
+                cea[i] = solve_cea(*oscillator_grid_qep(CoulombFriction(float(mu)), OscillatorGrid(k_c=float(kc))),
+                                   method="dense")
+        fm = fill_absent(family_margins(track_modes({i: cea[i] for i in runs}, reference=runs[0]).modes))
+        cols = closest_families(fm, MAX_FAMILIES)
+        return fm.reindex(runs)[cols].to_numpy(float), [str(c) for c in cols]
+
+    return components
 
 
 def runs_to(history, exact, tol):
@@ -175,13 +201,17 @@ def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000):
            "mc_1000_half_width": tol_mc, "budget": budget,
            "sign_agreement": {k: float(np.mean((g[k] > 0) == (g["growth"] > 0))) for k in ("pairs", "invariant")},
            "methods": {}}
-    for kind in ("pairs", "invariant", "growth"):
+    for kind in ("pairs", "invariant", "growth", "families"):
         rows = []
         for s in range(seeds):
             t0 = time.perf_counter()
-            res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6, rule=StopRule(budget=budget,
-                                                                                             target=0.005),
-                                  rng=np.random.default_rng(500 + s))
+            if kind == "families":  # one GP per tracked family, the runs' signs the CEA's flag
+                res = active_learning(lambda i: (g["pairs"][i], g["growth"][i] > 0), P, n_initial=6,
+                                      rule=StopRule(budget=budget, target=0.005), rng=np.random.default_rng(500 + s),
+                                      components=grid_components(theta))
+            else:
+                res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6,
+                                      rule=StopRule(budget=budget, target=0.005), rng=np.random.default_rng(500 + s))
             rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
                          "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
                          "runs_to_mc1000": runs_to(res.history, exact, tol_mc),
