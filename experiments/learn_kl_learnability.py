@@ -9,7 +9,8 @@ learner's GP (:func:`uqbrake.learn.loop.gp_limit_state`, asinh-warped where the 
 scale) of each margin, predict the sign at the held-out realisations, and report
 
 * the accuracy against the majority-class rate (a surrogate that has learnt nothing scores that);
-* the error of P on the held-out set (share predicted unstable minus share unstable).
+* the error of P on the held-out set (share predicted unstable minus share unstable), beside the
+  expected error of plain MC with the same n runs (the runs' own unstable share).
 
 Margins: ``growth``, ``pairs``, ``invariant`` (one per realisation, :mod:`uqbrake.learn.margins`)
 and ``families`` (one GP per tracked family, series system, :mod:`uqbrake.learn.families`; the
@@ -32,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.special import ndtr
 
 
 def _fit_predict(Xtr, ytr, Xte, rng):
@@ -106,7 +108,15 @@ def main(argv=None) -> int:
     summary = {}
     for n in args.sizes:
         sel = [r for r in rows if r["n_train"] == n]
-        summary[str(n)] = {"majority_accuracy": float(np.mean([r["majority_accuracy"] for r in sel]))}
+        p0 = float(flag.mean())
+        # plain MC of the same n runs, for comparison: the sample share's expected absolute error
+        # sqrt(2/pi) sqrt(p(1-p)/n) and its chance to fall within the direct MC's own 95 % half-width
+        se = float(np.sqrt(p0 * (1 - p0) / n))
+        half = 1.96 * float(np.sqrt(p0 * (1 - p0) / idx.size))
+        summary[str(n)] = {"majority_accuracy": float(np.mean([r["majority_accuracy"] for r in sel])),
+                           "always_unstable_accuracy": float(np.mean([r["p_test"] for r in sel])),
+                           "mc_expected_abs_p_error": float(np.sqrt(2 / np.pi) * se),
+                           "mc_chance_within_direct_half_width": float(2 * ndtr(half / se) - 1)}
         for k in (*margins, "families"):
             summary[str(n)][k] = {"accuracy": float(np.mean([r[k]["accuracy"] for r in sel])),
                                   "abs_p_error": float(np.mean([abs(r[k]["p_error"]) for r in sel]))}
