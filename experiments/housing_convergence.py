@@ -10,17 +10,15 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse.linalg as sla
 
 
 def main(argv=None) -> int:
+    from _results import write_result
+
     from oracle.fe.geometry import build_geometry
     from oracle.fe.housing import (HOUSING_MATERIALS, bracket_mesh, bracket_tag, calliper_mesh, calliper_tag,
                                    cell_volumes, housing_grid, part_matrices, refined_grid)
@@ -59,12 +57,8 @@ def main(argv=None) -> int:
                 print(f"{level:8s} cut {k} {part:8s} {row['n_dof']:7d} DOF  {row['mass_kg']:.4f} kg "
                       f"(exact {row['mass_exact_kg']:.4f})  rigid |f| <= {np.max(np.abs(f[:6])):.2e} Hz  elastic "
                       + " ".join(f"{x:.1f}" for x in f[6:]) + f" Hz  ({row['seconds']:.1f} s)", flush=True)
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    payload = {"material": args.material, "density": mat.density, "E": mat.E, "nu": mat.nu, "rows": rows,
-               "commit": head or None, "load_average_1min": os.getloadavg()[0]}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(payload, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(args.out, {"material": args.material, "density": mat.density, "E": mat.E, "nu": mat.nu,
+                            "rows": rows})
     return 0
 
 

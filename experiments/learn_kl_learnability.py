@@ -25,8 +25,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import time
 import warnings
 from pathlib import Path
@@ -44,6 +42,8 @@ def _fit_predict(Xtr, ytr, Xte, rng):
 
 
 def main(argv=None) -> int:
+    from _results import write_result
+
     from uqbrake.learn.families import closest_families, fill_absent, family_margins
     from uqbrake.learn.loop import series_system
     from uqbrake.learn.margins import realisation_margins
@@ -120,17 +120,10 @@ def main(argv=None) -> int:
         for k in (*margins, "families"):
             summary[str(n)][k] = {"accuracy": float(np.mean([r[k]["accuracy"] for r in sel])),
                                   "abs_p_error": float(np.mean([abs(r[k]["p_error"]) for r in sel]))}
-    import subprocess
-
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    payload = {"store": args.store, "band_hz": list(band), "n_realisations": int(idx.size),
-               "p_direct": float(flag.mean()), "inputs": names, "families": [int(c) for c in comps],
-               "sizes": args.sizes, "splits": args.splits, "seed": args.seed, "rows": rows, "mean": summary,
-               "seconds": time.perf_counter() - t0, "load_average_1min": os.getloadavg()[0],
-               "commit": head or None}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(payload, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(args.out, {"store": args.store, "band_hz": list(band), "n_realisations": int(idx.size),
+                            "p_direct": float(flag.mean()), "inputs": names, "families": [int(c) for c in comps],
+                            "sizes": args.sizes, "splits": args.splits, "seed": args.seed, "rows": rows,
+                            "mean": summary, "seconds": time.perf_counter() - t0})
     return 0
 
 

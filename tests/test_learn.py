@@ -317,3 +317,25 @@ def test_series_system_takes_the_largest_component_mean():
     np.testing.assert_array_equal(j, [1, 0, 0])
     with pytest.raises(ValueError, match="shape"):
         series_system(np.ones((2, 3)), np.ones((3, 2)))
+
+
+def test_uqbrake_learn_per_family_on_hoffmann(tmp_path):
+    """``--margin families``: the runs tracked every round, one GP per family (Hoffmann's two modes,
+    each the other's partner): P within 0.01 of the population's in at most 30 runs, and the ledger
+    names the family that governed each chosen point."""
+    from uqbrake.cli import main
+
+    out = tmp_path / "learn"
+    assert main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(out), "--budget", "30",
+                 "--population", "5000", "--margin", "families", "--json", str(tmp_path / "s.json")]) == 0
+    s = json.loads((tmp_path / "s.json").read_text())
+    design = pd.read_parquet(out / "design.parquet")
+    mu_c = ((1.0 - design["k22"]) ** 2 + 0.04) / 0.4
+    p_pop = float(np.mean(design["mu"] > mu_c))
+    assert s["margin"] == "families" and s["n_runs"] <= 30 and abs(s["p"] - p_pop) <= 0.01
+    lines = [json.loads(x) for x in (out / "learn.jsonl").read_text().splitlines()]
+    chosen = [x for x in lines if x.get("reason") == "least U"]
+    assert chosen and all(len(x["governing"]) == len(x["chosen"]) for x in chosen)
+    assert all(str(f).startswith("family ") and "Hz" in str(f) for x in chosen for f in x["governing"])
+    assert main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(tmp_path / "x"),
+                 "--budget", "10", "--margin", "families", "--max-families", "0"]) == 2

@@ -39,7 +39,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--batch", type=int, default=None, help="runs per round (default: the number of workers)")
     p.add_argument("--target", type=float, default=0.005,
                    help="half-width of the surrogate's bracket on P to stop at (default 0.005)")
-    p.add_argument("--margin", choices=LEARN_MARGINS, default="invariant", help="limit state learned (default invariant)")
+    p.add_argument("--margin", choices=LEARN_MARGINS, default="invariant",
+                   help="limit state learned (default invariant)")
     p.add_argument("--max-families", type=int, default=MAX_FAMILIES, metavar="K",
                    help="with --margin families: families fitted at most, those ever unstable first, then the "
                         f"closest to it (default {MAX_FAMILIES})")
