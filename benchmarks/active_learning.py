@@ -83,11 +83,13 @@ def grid_g(theta: np.ndarray, kind: str) -> np.ndarray:
 
 def grid_components(theta: np.ndarray):
     """``components(runs)`` of the grid's tracked mode families (:mod:`uqbrake.learn.families`): the
-    runs' CEAs (computed once each), tracked together against the first run every round."""
+    runs' CEAs (computed once each), tracked together every round against the reference that gives
+    the fewest families (:func:`uqbrake.learn.families.best_tracking`)."""
     from oracle.cea.solve import solve_cea
     from oracle.friction import CoulombFriction
     from oracle.lumped import OscillatorGrid, oscillator_grid_qep
-    from uqbrake.learn.families import MAX_FAMILIES, closest_families, family_margins, fill_absent
+    from uqbrake.learn.families import (MAX_FAMILIES, best_tracking, closest_families, family_margins, fill_absent,
+                                        reference_candidates)
     from uqbrake.modes.tracking import track_modes
 
     cea = {}
@@ -99,7 +101,9 @@ def grid_components(theta: np.ndarray):
                 mu, kc = theta[i]
                 cea[i] = solve_cea(*oscillator_grid_qep(CoulombFriction(float(mu)), OscillatorGrid(k_c=float(kc))),
                                    method="dense")
-        fm = fill_absent(family_margins(track_modes({i: cea[i] for i in runs}, reference=runs[0]).modes))
+        reals = {i: cea[i] for i in runs}
+        tracking = best_tracking(lambda ref: track_modes(reals, reference=ref), reference_candidates(runs))
+        fm = fill_absent(family_margins(tracking.modes))
         cols = closest_families(fm, MAX_FAMILIES)
         return fm.reindex(runs)[cols].to_numpy(float), [str(c) for c in cols]
 

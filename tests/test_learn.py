@@ -339,3 +339,43 @@ def test_uqbrake_learn_per_family_on_hoffmann(tmp_path):
     assert all(str(f).startswith("family ") and "Hz" in str(f) for x in chosen for f in x["governing"])
     assert main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(tmp_path / "x"),
                  "--budget", "10", "--margin", "families", "--max-families", "0"]) == 2
+
+
+def test_per_family_surrogates_on_the_oscillator_grid_from_60_runs():
+    """The 3x3 friction-oscillator grid (nine pairs, doublets) over mu_c and k_c: the 60 runs tracked
+    against the reference that gives the fewest families (whole mode branches), one GP per family,
+    their series system: the held-out share of unstable points within 0.02 of the CEA's flags on
+    400 other points (one GP of the single `pairs` margin on the same runs is 0.17 off)."""
+    from oracle.cea.solve import solve_cea
+    from oracle.friction import CoulombFriction
+    from oracle.lumped import OscillatorGrid, oscillator_grid_qep
+    from uqbrake.learn.families import best_tracking, closest_families, family_margins, fill_absent, \
+        reference_candidates
+    from uqbrake.learn.loop import gp_limit_state, series_system
+    from uqbrake.modes.tracking import track_modes
+
+    rng = np.random.default_rng(11)
+    lo, hi = np.array([0.05, 0.5e6]), np.array([0.6, 1.5e6])
+    theta = lo + (hi - lo) * rng.random((460, 2))
+    P = (theta - lo) / (hi - lo)
+    res = {i: solve_cea(*oscillator_grid_qep(CoulombFriction(float(mu)), OscillatorGrid(k_c=float(kc))),
+                        method="dense") for i, (mu, kc) in enumerate(theta)}
+    flag = np.array([bool(np.any(res[i].unstable)) for i in range(460)])
+    runs, test = np.arange(60), np.arange(60, 460)
+    reals = {int(i): res[int(i)] for i in runs}
+    tracking = best_tracking(lambda ref: track_modes(reals, reference=ref), reference_candidates(list(reals)))
+    first = track_modes(reals, reference=0)
+    assert tracking.modes["family"].nunique() <= first.modes["family"].nunique()
+    fm = fill_absent(family_margins(tracking.modes)).reindex(runs)
+    cols = closest_families(fm, 8)
+    means = np.vstack([gp_limit_state(P[runs], fm[c].to_numpy(float), np.random.default_rng(0))(P[test])[0]
+                       for c in cols])
+    m, _s, _j = series_system(means, np.ones_like(means))
+    assert abs(np.mean(m > 0) - flag[test].mean()) <= 0.02
+    rows = [{"index": i, "eig_real": lam.real, "eig_imag": lam.imag} for i in range(460) for lam in res[i].eigenvalues]
+    g = realisation_margins(pd.DataFrame(rows), "pairs").to_numpy()
+    m1, _ = gp_limit_state(P[runs], g[runs], np.random.default_rng(0))(P[test])
+    assert abs(np.mean(m1 > 0) - flag[test].mean()) > 0.1
+    assert reference_candidates(list(range(5)), 3) == [2, 0, 4]
+    with pytest.raises(ValueError, match="at least one reference"):
+        reference_candidates([1, 2], 0)

@@ -13,7 +13,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register the ``learn`` sub-command."""
-    from uqbrake.learn.families import MAX_FAMILIES
+    from uqbrake.learn.families import MAX_FAMILIES, REFERENCES
     from uqbrake.learn.study import LEARN_MARGINS
 
     p = subparsers.add_parser(
@@ -44,6 +44,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-families", type=int, default=MAX_FAMILIES, metavar="K",
                    help="with --margin families: families fitted at most, those ever unstable first, then the "
                         f"closest to it (default {MAX_FAMILIES})")
+    p.add_argument("--references", type=int, default=REFERENCES, metavar="K",
+                   help="with --margin families: reference runs tried when tracking the runs, the one giving the "
+                        f"fewest families kept (default {REFERENCES})")
     p.add_argument("--surrogate", choices=("gp", "pce", "classifier"), default="gp",
                    help="GP regression of the margin, sparse PCE of it on the inputs' own polynomials (bootstrap "
                         "spread), or GP classifier of its sign (default gp)")
@@ -58,20 +61,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def run(args) -> int:
-    """``uqbrake learn``: exit 0, with the estimate and why it stopped on standard output."""
-    from uqbrake.learn.study import learn_study
-    from uqbrake.oracles import OracleUnavailable
-    from uqbrake.run.preflight import check_input_file, check_out_folder
-    from uqbrake.run.store import StoreError
-    from uqbrake.study.spec import SpecError, load_spec
-
+def _checked_band(args):
+    """Refuse out-of-range numeric options (one-line ``CLIError``); the ``--band`` as ``(fmin, fmax)`` or None."""
     if args.budget < 2:
         raise CLIError(f"--budget must be at least 2 oracle runs, got {args.budget}")
     if args.initial is not None and not 2 <= args.initial <= args.budget:
         raise CLIError(f"--initial must be between 2 and --budget ({args.budget}), got {args.initial}")
     if args.batch is not None and args.batch < 1:
         raise CLIError(f"--batch must be at least 1, got {args.batch}")
+    if args.references < 1:
+        raise CLIError(f"--references must be at least 1, got {args.references}")
     if args.max_families < 1:
         raise CLIError(f"--max-families must be at least 1, got {args.max_families}")
     if not 0 < args.target < 1:
@@ -84,6 +83,18 @@ def run(args) -> int:
             band = ()
         if len(band) != 2 or not 0 <= band[0] < band[1]:
             raise CLIError(f"--band must be FMIN:FMAX in Hz with 0 <= FMIN < FMAX, got {args.band!r}")
+    return band
+
+
+def run(args) -> int:
+    """``uqbrake learn``: exit 0, with the estimate and why it stopped on standard output."""
+    from uqbrake.learn.study import learn_study
+    from uqbrake.oracles import OracleUnavailable
+    from uqbrake.run.preflight import check_input_file, check_out_folder
+    from uqbrake.run.store import StoreError
+    from uqbrake.study.spec import SpecError, load_spec
+
+    band = _checked_band(args)
     check_input_file(args.spec, option="spec", what="a study spec (TOML)")
     try:
         spec = load_spec(args.spec)
@@ -101,7 +112,8 @@ def run(args) -> int:
     try:
         s = learn_study(spec, args.out, budget=args.budget, n_initial=args.initial, batch=args.batch,
                         target=args.target, margin=args.margin, surrogate=args.surrogate, band=band,
-                        workers=args.workers, seed=args.seed, max_families=args.max_families)
+                        workers=args.workers, seed=args.seed, max_families=args.max_families,
+                        references=args.references)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     if args.json_out is not None:

@@ -17,6 +17,12 @@ Each family's margin is smooth in the inputs where the family is present (one pa
 the governing pair as in the single ``pairs`` margin), so a surrogate per family and the series
 system over them (:func:`uqbrake.learn.loop.series_system`) place the boundary with fewer runs
 where several pairs take turns. A family absent from a realisation has no margin there (NaN).
+
+Which families the tracker finds among a few tens of runs depends on the reference realisation the
+others are matched to: from some references a mode branch is split into several families, each
+present in only part of the input space, and a surrogate per such part predicts instability
+beyond its runs. :func:`best_tracking` therefore tracks the runs against several references and
+keeps the tracking with the fewest families (whole branches; ties: the larger mean presence).
 """
 
 from __future__ import annotations
@@ -27,10 +33,13 @@ import pandas as pd
 from oracle.cea.result import UNSTABLE_TOL
 from uqbrake.learn.margins import DEGENERATE, pair_margin
 
-__all__ = ["family_margins", "closest_families", "fill_absent", "MAX_FAMILIES"]
+__all__ = ["family_margins", "closest_families", "fill_absent", "best_tracking", "reference_candidates", "MAX_FAMILIES",
+           "REFERENCES"]
 
 #: families the learner fits at most (those ever unstable first, then those closest to it)
 MAX_FAMILIES = 8
+#: reference realisations the learner tries when it tracks its runs (the one giving the fewest families is kept)
+REFERENCES = 16
 
 
 def _partner(i: int, lam: np.ndarray, fam: np.ndarray, partner: np.ndarray, mode: np.ndarray) -> int:
@@ -144,3 +153,46 @@ def fill_absent(margins: pd.DataFrame) -> pd.DataFrame:
     out = margins.fillna(fill)
     out[margins.isna().all(axis=1)] = np.nan
     return out
+
+
+def reference_candidates(ids, k: int = REFERENCES) -> list:
+    """``k`` reference candidates spread evenly through ``ids`` (all of them when fewer), first
+    the middle one."""
+    ids = list(ids)
+    if k < 1:
+        raise ValueError(f"at least one reference candidate is needed, got k = {k}")
+    if len(ids) <= k:
+        pos = list(range(len(ids)))
+    else:
+        pos = sorted({int(round(x)) for x in np.linspace(0, len(ids) - 1, k)})
+    mid = len(ids) // 2
+    order = [mid] + [p for p in pos if p != mid]
+    return [ids[p] for p in order[:max(k, 1)]]
+
+
+def best_tracking(track, candidates):
+    """The tracking with the fewest families among ``track(reference)`` for each candidate
+    (ties: the larger mean share of runs in which a family is present).
+
+    Parameters
+    ----------
+    track : callable
+        ``track(reference) -> TrackingResult``.
+    candidates : sequence
+        Reference ids (:func:`reference_candidates`).
+
+    Returns
+    -------
+    TrackingResult
+    """
+    best, key = None, None
+    for ref in candidates:
+        tr = track(ref)
+        m = tr.modes
+        presence = m.groupby("family")["realisation"].nunique().to_numpy() / max(m["realisation"].nunique(), 1)
+        k = (int(m["family"].nunique()), -float(presence.mean()))
+        if key is None or k < key:
+            best, key = tr, k
+    if best is None:
+        raise ValueError("no reference candidate to track against")
+    return best

@@ -23,7 +23,8 @@ import numpy as np
 import pandas as pd
 
 from uqbrake.learn.criteria import LearnedProbability, StopRule
-from uqbrake.learn.families import MAX_FAMILIES, closest_families, family_margins
+from uqbrake.learn.families import (MAX_FAMILIES, REFERENCES, best_tracking, closest_families, family_margins,
+                                    fill_absent, reference_candidates)
 from uqbrake.learn.loop import LearnRound, active_learning
 from uqbrake.learn.margins import MARGINS, realisation_margins
 
@@ -96,7 +97,8 @@ def _append(path: Path, entry: dict) -> None:
         os.fsync(fh.fileno())
 
 
-def store_family_margins(root, *, band: tuple | None = None, max_families: int = MAX_FAMILIES) -> tuple:
+def store_family_margins(root, *, band: tuple | None = None, max_families: int = MAX_FAMILIES,
+                         references: int = REFERENCES) -> tuple:
     """Family limit states of a store's finished realisations, tracked together.
 
     Parameters
@@ -107,18 +109,23 @@ def store_family_margins(root, *, band: tuple | None = None, max_families: int =
         [Hz] (:func:`uqbrake.learn.families.family_margins`).
     max_families : int
         :func:`uqbrake.learn.families.closest_families`.
+    references : int
+        Reference realisations tried (:func:`uqbrake.learn.families.best_tracking`).
 
     Returns
     -------
     margins : pandas.DataFrame
-        Rows: design indices; columns: the families kept, most critical first.
+        Rows: design indices; columns: the families kept, most critical first; where a family is
+        absent, its most stable margin (:func:`uqbrake.learn.families.fill_absent`).
     labels : list of str
         ``"family F (f Hz)"`` per column, ``f`` its median frequency.
     """
     from uqbrake.analysis.occurrence import read_study, track_studies
 
-    tracking = track_studies([read_study(root)])
-    fm = family_margins(tracking.modes, band=band)
+    study = read_study(root)
+    tracking = best_tracking(lambda ref: track_studies([study], reference=ref), reference_candidates(study.ids,
+                                                                                                     references))
+    fm = fill_absent(family_margins(tracking.modes, band=band))
     fm.index = [int(str(r).rsplit(":", 1)[1]) for r in fm.index]
     cols = closest_families(fm, max_families) if fm.shape[1] else []
     med = tracking.families.set_index("family")["freq_hz_median"]
@@ -128,7 +135,7 @@ def store_family_margins(root, *, band: tuple | None = None, max_families: int =
 def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: int | None = None,
                 target: float = 0.005, margin: str = "invariant", surrogate: str = "gp", band: tuple | None = None,
                 workers: int | None = None, seed: int | None = None, progress: bool | None = False,
-                max_families: int = MAX_FAMILIES) -> LearnSummary:
+                max_families: int = MAX_FAMILIES, references: int = REFERENCES) -> LearnSummary:
     """Learn the study's P[any mode unstable] with at most ``budget`` oracle runs.
 
     Parameters
@@ -162,6 +169,9 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     progress : bool, optional
     max_families : int
         With ``margin="families"``: families fitted at most (those ever unstable, then the closest).
+    references : int
+        With ``margin="families"``: reference realisations tried when tracking the runs (the one
+        giving the fewest families is kept).
 
     Returns
     -------
@@ -208,7 +218,7 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
                 np.array([bool(flag.get(int(i), False)) for i in idx]))
 
     def components(known):
-        fm, labels = store_family_margins(root, band=band, max_families=max_families)
+        fm, labels = store_family_margins(root, band=band, max_families=max_families, references=references)
         return fm.reindex(np.asarray(known, dtype=np.int64)).to_numpy(float), labels
 
     initial = None
