@@ -206,9 +206,11 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     root = Path(out)
     ledger = root / LEDGER
 
+    tables = {(int(spec.n), (int(spec.n),)): design}   # run_study's design tables, by sizes: made once
+
     def evaluate(indices):
         idx = np.asarray(indices, dtype=np.int64)
-        run_study(spec, root, workers=workers, only=idx.tolist(), progress=progress)
+        run_study(spec, root, workers=workers, only=idx.tolist(), progress=progress, design_tables=tables)
         res = pd.read_parquet(root / "results.parquet")
         sub = res[res["index"].isin(idx)]
         g = realisation_margins(sub, "pairs" if margin == "families" else margin, band=band)

@@ -302,6 +302,7 @@ def run_study(
     warm_cache="auto",
     new_design: bool = False,
     only=None,
+    design_tables: dict | None = None,
 ) -> RunSummary:
     """Run (or resume) ``spec`` into the store at ``out``.
 
@@ -345,6 +346,10 @@ def run_study(
     only : sequence of int, optional
         Design indices to run now (the rest stay pending, as active learning chooses them;
         :mod:`uqbrake.learn`); default every pending row.
+    design_tables : dict, optional
+        Kept by a caller that runs the same spec into the same store many times (active learning):
+        the design tables computed, by design sizes, reused by later calls instead of being
+        recomputed (1.4 s for 20,000 rows).
 
     Returns
     -------
@@ -381,7 +386,8 @@ def run_study(
         root.mkdir(parents=True, exist_ok=True)
         with WriterLock(root, wait_s=wait_s) as lock:
             summary = _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed,
-                                  on_record, lock, n=n, new_design=new_design, only=only)
+                                  on_record, lock, n=n, new_design=new_design, only=only,
+                                  design_tables=design_tables)
     finally:
         if own_client:
             client.close()
@@ -396,7 +402,7 @@ def _store_folder(out) -> Path:
 
 
 def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progress, retry_failed, on_record,
-                lock, n=None, new_design=False, only=None) -> RunSummary:
+                lock, n=None, new_design=False, only=None, design_tables=None) -> RunSummary:
     """:func:`run_study` once the store's writer lock is held."""
     from uqbrake.run.growth import plan_design
 
@@ -409,8 +415,15 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
     if manifest is not None and (root / "design.parquet").is_file():
         stored = RunStore(root).read_design()
     done = RunStore(root).record_keys()[0] if stored is not None else set()
-    plan = plan_design(spec, lambda s, sizes: design_table(s, oracle, sizes), manifest, stored, done,
-                       n=n, new_design=new_design, where=str(root))
+    def table(s, sizes):
+        if design_tables is None:
+            return design_table(s, oracle, sizes)
+        k = (int(s.n), tuple(int(x) for x in sizes))
+        if k not in design_tables:
+            design_tables[k] = design_table(s, oracle, sizes)
+        return design_tables[k]
+
+    plan = plan_design(spec, table, manifest, stored, done, n=n, new_design=new_design, where=str(root))
     spec, design = plan.spec, plan.design
     store = RunStore.open(root, spec, design_sizes=plan.sizes)
     healed = store.heal(deep=True)
@@ -419,13 +432,14 @@ def _run_locked(spec, root, oracle, client, workers, retries, chunk_size, progre
     store.write_design(design)
     done, failed = store.record_keys()
 
-    work = _pending(spec, design, done, failed if not retry_failed else set())
+    rows = design
     if only is not None:
         chosen = {int(i) for i in only}
         bad = sorted(i for i in chosen if not 0 <= i < spec.n)
         if bad:
             raise ValueError(f"design indices {bad[:5]} are outside the design of {spec.n} rows")
-        work = [w for w in work if w[0] in chosen]
+        rows = design[design["index"].isin(sorted(chosen))]
+    work = _pending(spec, rows, done, failed if not retry_failed else set())
     n_skipped = spec.n - len(work)
 
     cache: dict[str, RealisationRecord] = {}
