@@ -88,8 +88,7 @@ def grid_components(theta: np.ndarray):
     from oracle.cea.solve import solve_cea
     from oracle.friction import CoulombFriction
     from oracle.lumped import OscillatorGrid, oscillator_grid_qep
-    from uqbrake.learn.families import (MAX_FAMILIES, best_tracking, closest_families, family_margins, fill_absent,
-                                        reference_candidates)
+    from uqbrake.learn.families import family_components, reference_candidates
     from uqbrake.modes.tracking import track_modes
 
     cea = {}
@@ -102,10 +101,8 @@ def grid_components(theta: np.ndarray):
                 cea[i] = solve_cea(*oscillator_grid_qep(CoulombFriction(float(mu)), OscillatorGrid(k_c=float(kc))),
                                    method="dense")
         reals = {i: cea[i] for i in runs}
-        tracking = best_tracking(lambda ref: track_modes(reals, reference=ref), reference_candidates(runs))
-        fm = fill_absent(family_margins(tracking.modes))
-        cols = closest_families(fm, MAX_FAMILIES)
-        return fm.reindex(runs)[cols].to_numpy(float), [str(c) for c in cols]
+        fm, _tracking = family_components(lambda ref: track_modes(reals, reference=ref), reference_candidates(runs))
+        return fm.reindex(runs).to_numpy(float), [str(c) for c in fm.columns]
 
     return components
 

@@ -61,7 +61,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _checked_band(args):
+def _checked_options(args):
     """Refuse out-of-range numeric options (one-line ``CLIError``); the ``--band`` as ``(fmin, fmax)`` or None."""
     if args.budget < 2:
         raise CLIError(f"--budget must be at least 2 oracle runs, got {args.budget}")
@@ -94,7 +94,7 @@ def run(args) -> int:
     from uqbrake.run.store import StoreError
     from uqbrake.study.spec import SpecError, load_spec
 
-    band = _checked_band(args)
+    band = _checked_options(args)
     check_input_file(args.spec, option="spec", what="a study spec (TOML)")
     try:
         spec = load_spec(args.spec)

@@ -33,8 +33,8 @@ import pandas as pd
 from oracle.cea.result import UNSTABLE_TOL
 from uqbrake.learn.margins import DEGENERATE, pair_margin
 
-__all__ = ["family_margins", "closest_families", "fill_absent", "best_tracking", "reference_candidates", "MAX_FAMILIES",
-           "REFERENCES"]
+__all__ = ["family_margins", "closest_families", "fill_absent", "best_tracking", "reference_candidates",
+           "family_components", "MAX_FAMILIES", "REFERENCES"]
 
 #: families the learner fits at most (those ever unstable first, then those closest to it)
 MAX_FAMILIES = 8
@@ -196,3 +196,30 @@ def best_tracking(track, candidates):
     if best is None:
         raise ValueError("no reference candidate to track against")
     return best
+
+
+def family_components(track, candidates, *, band: tuple | None = None, max_families: int = MAX_FAMILIES) -> tuple:
+    """The learner's components from its runs: the best tracking (:func:`best_tracking`), every
+    family's margin (:func:`family_margins`) with absences filled (:func:`fill_absent`), and the
+    families worth a surrogate (:func:`closest_families`).
+
+    Parameters
+    ----------
+    track : callable
+        ``track(reference) -> TrackingResult`` of the runs.
+    candidates : sequence
+        Reference ids.
+    band : (float, float), optional
+        [Hz]
+    max_families : int
+
+    Returns
+    -------
+    margins : pandas.DataFrame
+        Rows: realisation ids; columns: the families kept, most critical first.
+    tracking : TrackingResult
+    """
+    tracking = best_tracking(track, candidates)
+    fm = fill_absent(family_margins(tracking.modes, band=band))
+    cols = closest_families(fm, max_families) if fm.shape[1] else []
+    return fm[cols], tracking

@@ -23,8 +23,7 @@ import numpy as np
 import pandas as pd
 
 from uqbrake.learn.criteria import LearnedProbability, StopRule
-from uqbrake.learn.families import (MAX_FAMILIES, REFERENCES, best_tracking, closest_families, family_margins,
-                                    fill_absent, reference_candidates)
+from uqbrake.learn.families import MAX_FAMILIES, REFERENCES, family_components, reference_candidates
 from uqbrake.learn.loop import LearnRound, active_learning
 from uqbrake.learn.margins import MARGINS, realisation_margins
 
@@ -123,13 +122,12 @@ def store_family_margins(root, *, band: tuple | None = None, max_families: int =
     from uqbrake.analysis.occurrence import read_study, track_studies
 
     study = read_study(root)
-    tracking = best_tracking(lambda ref: track_studies([study], reference=ref), reference_candidates(study.ids,
-                                                                                                     references))
-    fm = fill_absent(family_margins(tracking.modes, band=band))
+    fm, tracking = family_components(lambda ref: track_studies([study], reference=ref),
+                                     reference_candidates(study.ids, references), band=band,
+                                     max_families=max_families)
     fm.index = [int(str(r).rsplit(":", 1)[1]) for r in fm.index]
-    cols = closest_families(fm, max_families) if fm.shape[1] else []
     med = tracking.families.set_index("family")["freq_hz_median"]
-    return fm[cols], [f"family {int(c)} ({float(med[c]):.0f} Hz)" for c in cols]
+    return fm, [f"family {int(c)} ({float(med[c]):.0f} Hz)" for c in fm.columns]
 
 
 def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: int | None = None,
