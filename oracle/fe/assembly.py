@@ -171,7 +171,7 @@ def element_volumes(mesh: SweptMesh) -> np.ndarray:
     return mesh.basis.dx.sum(axis=1)
 
 
-def facet_weights(mesh: SweptMesh, plane_z: float, theta_range=None) -> np.ndarray:
+def facet_weights(mesh: SweptMesh, plane_z: float, theta_range=None, r_range=None) -> np.ndarray:
     """Consistent nodal weights :math:`\\int N_i\\,dA` over the mesh faces on the plane ``z = plane_z``.
 
     Parameters
@@ -180,6 +180,8 @@ def facet_weights(mesh: SweptMesh, plane_z: float, theta_range=None) -> np.ndarr
         Height of the plane (a grid plane of the mesh).
     theta_range : (float, float), optional [rad]
         Keep only faces whose centre angle lies in this range.
+    r_range : (float, float), optional [m]
+        Keep only faces whose centre radius lies in this range.
 
     Returns
     -------
@@ -199,6 +201,9 @@ def facet_weights(mesh: SweptMesh, plane_z: float, theta_range=None) -> np.ndarr
         lo, hi = theta_range
         th = np.where(th < lo - 1e-9, th + 2 * np.pi, th)
         on &= (th >= lo - 1e-9) & (th <= hi + 1e-9)
+    if r_range is not None:
+        rf = np.hypot(fp[0], fp[1])
+        on &= (rf >= r_range[0] - 1e-9) & (rf <= r_range[1] + 1e-9)
     facets = np.nonzero(on)[0]
     if facets.size == 0:
         raise ValueError(f"no boundary faces on the plane z = {plane_z}")

@@ -195,7 +195,8 @@ class StaticBlocks:
     rotor_pairs : ndarray of int
         Positions of the pairs' rotor DOFs within ``rotor``.
     bracket : ndarray of int
-        Positions of the bracket's DOFs within ``pad`` (kept through the sparse elimination).
+        Positions of the rigid bracket's DOFs within ``pad`` (kept through the sparse elimination;
+        empty for the FE bracket).
     f_pad : ndarray [N/Pa]
         The unit-pressure load on ``pad``.
     """
@@ -224,9 +225,13 @@ def static_blocks(model: BrakeModel) -> StaticBlocks:
     lr[rotor] = np.arange(rotor.size)
     lp = np.full(sd.size, -1, dtype=np.int64)
     lp[pad] = np.arange(pad.size)
-    # the bracket couples the two pads: kept through the sparse elimination so each pad's interior
-    # is eliminated on its own, then condensed densely
-    bracket = np.nonzero(np.isin(comp[pad], LUMPED_BODIES["bracket"]))[0]
+    # the rigid bracket couples the two pads: kept through the sparse elimination so each pad's
+    # interior is eliminated on its own, then condensed densely; an FE bracket (thousands of DOFs)
+    # is eliminated with the pads' interiors instead
+    if "bracket" in model.lumped:
+        bracket = np.nonzero(np.isin(comp[pad], LUMPED_BODIES["bracket"]))[0]
+    else:
+        bracket = np.zeros(0, dtype=np.int64)
     pad_dofs = sd[pad]
     blocks = StaticBlocks(rotor=rotor, pad=pad, pad_dofs=pad_dofs,
                           pad_fixed=model.K_static_fixed.tocsr()[pad_dofs][:, pad_dofs].tocsr(),

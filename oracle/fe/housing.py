@@ -41,10 +41,11 @@ from oracle.fe.assembly import mass_matrix, stiffness_matrices
 from oracle.fe.geometry import BrakeGeometry
 from oracle.fe.materials import isotropic_D
 from oracle.fe.mesh import SweptMesh, subdivide, swept_hex_mesh
+from oracle.fe.spec import HOUSING_DEFAULTS, HOUSING_PRESETS, BrakeSpec
 
 __all__ = ["HousingDims", "HousingMaterial", "HOUSING_MATERIALS", "CALLIPER_TAGS", "BRACKET_TAGS", "HousingGrid",
            "housing_grid", "refined_grid", "calliper_tag", "bracket_tag", "calliper_mesh", "bracket_mesh",
-           "part_matrices", "cell_volumes"]
+           "part_matrices", "cell_volumes", "HousingParts", "housing_parts", "housing_material"]
 
 #: element tags of the FE calliper
 CALLIPER_TAGS = {"bridge": 0, "fingers": 1, "housing": 2, "pin_boss": 3}
@@ -68,12 +69,8 @@ class HousingMaterial:
     nu: float
 
 
-#: typical handbook values: ductile cast iron EN-GJS-450 (calliper housings and brackets of
-#: passenger cars and SUVs) and the cast aluminium alloy A356-T6 (light callipers)
-HOUSING_MATERIALS = {
-    "cast_iron": HousingMaterial(density=7100.0, E=169e9, nu=0.275),
-    "aluminium": HousingMaterial(density=2685.0, E=72.4e9, nu=0.33),
-}
+#: the material presets of :data:`oracle.fe.spec.HOUSING_PRESETS` (cast iron, aluminium)
+HOUSING_MATERIALS = {name: HousingMaterial(**v) for name, v in HOUSING_PRESETS.items()}
 
 
 @dataclass(frozen=True)
@@ -100,19 +97,24 @@ class HousingDims:
         Radial depth of the bracket's tie bar below the pads.
     """
 
-    radial_clearance: float = 0.003
-    bridge_thickness: float = 0.014
-    housing_thickness: float = 0.028
-    finger_thickness: float = 0.014
-    finger_inner_radius: float = 0.125
-    side_arc: float = 0.025
-    tie_bar_depth: float = 0.014
+    radial_clearance: float = HOUSING_DEFAULTS["radial_clearance"]
+    bridge_thickness: float = HOUSING_DEFAULTS["bridge_thickness"]
+    housing_thickness: float = HOUSING_DEFAULTS["housing_thickness"]
+    finger_thickness: float = HOUSING_DEFAULTS["finger_thickness"]
+    finger_inner_radius: float = HOUSING_DEFAULTS["finger_inner_radius"]
+    side_arc: float = HOUSING_DEFAULTS["side_arc"]
+    tie_bar_depth: float = HOUSING_DEFAULTS["tie_bar_depth"]
 
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"housing dimension {f.name} must be positive and finite [m], got {v}")
+
+    @classmethod
+    def from_spec(cls, spec: BrakeSpec) -> "HousingDims":
+        """The dimensions of a spec's ``[housing]`` section (:data:`oracle.fe.spec.HOUSING_DEFAULTS`)."""
+        return cls(**{f.name: spec[f"housing.{f.name}"] for f in fields(cls)})
 
 
 @dataclass(frozen=True)
@@ -301,3 +303,39 @@ def part_matrices(mesh: SweptMesh, material: HousingMaterial) -> tuple:
     (K,) = stiffness_matrices(mesh, [isotropic_D(material.E, material.nu)])
     M = mass_matrix(mesh, material.density)
     return sp.csr_matrix(K), sp.csr_matrix(M)
+
+
+@dataclass(frozen=True)
+class HousingParts:
+    """The FE calliper and bracket of a brake spec (``calliper.model = "fe"``).
+
+    Attributes
+    ----------
+    grid : HousingGrid
+    calliper, bracket : SweptMesh
+    calliper_material, bracket_material : HousingMaterial
+    """
+
+    grid: HousingGrid
+    calliper: SweptMesh
+    bracket: SweptMesh
+    calliper_material: HousingMaterial
+    bracket_material: HousingMaterial
+
+
+def housing_parts(spec: BrakeSpec, geom: BrakeGeometry) -> HousingParts:
+    """Mesh the FE calliper and bracket of ``spec`` around the pads of ``geom`` at the spec's mesh level
+    (its ``h_radial``, ``h_axial``), with the dimensions of ``[housing]`` and the materials
+    of ``housing.calliper_material`` and ``housing.bracket_material`` (:func:`housing_material`)."""
+    mp = spec.mesh_params()
+    g = housing_grid(geom, rotor_outer_radius=spec["rotor.outer_radius"], h_radial=mp["h_radial"],
+                     h_axial=mp["h_axial"], dims=HousingDims.from_spec(spec))
+    return HousingParts(grid=g, calliper=calliper_mesh(g), bracket=bracket_mesh(g),
+                        calliper_material=housing_material(spec, "calliper"),
+                        bracket_material=housing_material(spec, "bracket"))
+
+
+def housing_material(spec: BrakeSpec, part: str) -> HousingMaterial:
+    """The material of an FE part (``"calliper"`` or ``"bracket"``): ``housing.<part>_material.*`` of the
+    spec (filled from the ``<part>.material`` preset where the spec does not give them)."""
+    return HousingMaterial(**{q: spec[f"housing.{part}_material.{q}"] for q in ("density", "E", "nu")})

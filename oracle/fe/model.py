@@ -6,6 +6,11 @@ stiffness matrices of :func:`oracle.fe.materials.voigt_basis` (so any lining
 ``E_x, E_z, G_xz`` costs a linear combination), springs (abutment clips, calliper, bracket, hub),
 the pressure load per pascal, the node-to-node contact pairs and the observation DOFs.
 
+``calliper.model = "fe"`` replaces the two lumped bodies by the finite-element calliper and bracket
+of :mod:`oracle.fe.housing` (their nodes are the ``calliper`` and ``bracket`` components, the two
+rotation components are empty) joined by the springs of :mod:`oracle.fe.housing_joints`; what
+follows describes the default, ``"rigid"``.
+
 DOF layout: node ``k`` of the whole model owns DOFs ``3k, 3k+1, 3k+2``. Nodes are numbered rotor,
 inboard pad, outboard pad, calliper, bracket, calliper rotation, bracket rotation. The solid nodes
 and the two lumped *translation* nodes carry displacements (x, y, z) [m]; the two *rotation* nodes
@@ -50,8 +55,10 @@ from scipy.spatial import cKDTree
 from oracle.fe.assembly import element_volumes, facet_weights, mass_matrix, stiffness_matrices
 from oracle.fe.geometry import PAD_TAGS, ROTOR_TAGS, BrakeGeometry, build_geometry, ring_cheek_elements
 from oracle.fe.materials import isotropic_D, transversely_isotropic_D, voigt_basis, voigt_coefficients
+from oracle.fe.housing import HousingParts, housing_parts, part_matrices
+from oracle.fe.housing_joints import housing_spring_matrices
 from oracle.fe.model_cache import ModelCache
-from oracle.fe.observation import observation_nodes
+from oracle.fe.observation import observation_nodes, spread_nodes
 from oracle.fe.rotor_material import rotor_stiffness
 from oracle.fe.spec import BrakeSpec
 from oracle.fe.springs import node_dofs, spring_matrices, unit_radial, unit_tangential
@@ -63,6 +70,8 @@ __all__ = ["BrakeModel", "ContactPairs", "LumpedBody", "build_model", "lining_D"
 COMPONENTS = ("rotor", "inner_pad", "outer_pad", "calliper", "bracket", "calliper_rotation", "bracket_rotation")
 #: the lumped rigid bodies: name -> (translation component, rotation component), indices into COMPONENTS
 LUMPED_BODIES = {"calliper": (3, 5), "bracket": (4, 6)}
+#: observed nodes of each FE part (calliper, bracket) in the mode shapes
+HOUSING_OBSERVED = 24
 #: finer labels for modal energy fractions (DESIGN.md: rotor, in-plane, top hat, pads, calliper, bracket)
 ENERGY_GROUPS = ("rotor_out_of_plane", "rotor_in_plane", "top_hat", "inner_pad", "outer_pad", "calliper", "bracket")
 
@@ -177,7 +186,8 @@ class BrakeModel:
     masses : dict of str -> float [kg]
         Per component of :data:`COMPONENTS` but the rotation nodes, from ``M`` (translations).
     lumped : dict of str -> LumpedBody
-        ``"calliper"`` and ``"bracket"``.
+        ``"calliper"`` and ``"bracket"`` when they are rigid (``calliper.model = "rigid"``), empty
+        when they are finite elements.
     springs : dict of str -> csr_matrix, each (n_free, n_free) [N/m]
         The spring families summed into ``K_fixed`` (dynamic model): ``"abutment"`` (clips),
         ``"piston_finger"``, ``"pins"``, ``"mount"`` (bracket to ground, zero when free) and
@@ -189,6 +199,8 @@ class BrakeModel:
         rotor's condensed contact stiffness, ...): every slot and its key in
         :mod:`oracle.fe.model_cache`. Created empty with the model; not part of its value
         (``repr=False, compare=False``).
+    housing : HousingParts or None
+        The FE calliper and bracket (``calliper.model = "fe"``, :mod:`oracle.fe.housing`), else None.
     """
 
     spec: BrakeSpec
@@ -214,6 +226,7 @@ class BrakeModel:
     springs: dict = field(default_factory=dict, repr=False, compare=False)
     timings: dict = field(default_factory=dict)
     cache: ModelCache = field(default_factory=ModelCache, repr=False, compare=False)
+    housing: HousingParts | None = field(default=None, repr=False, compare=False)
 
     @property
     def n_dof(self) -> int:
@@ -319,10 +332,19 @@ class _Layout:
         return 3 * self.n_nodes
 
 
-def _node_layout(s: BrakeSpec, geo: BrakeGeometry) -> _Layout:
-    """Number the nodes (rotor, pads, then the lumped nodes) and place the lumped rigid bodies."""
+def _node_layout(s: BrakeSpec, geo: BrakeGeometry, housing: HousingParts | None) -> _Layout:
+    """Number the nodes (rotor, pads, then calliper and bracket) and place the lumped rigid bodies.
+
+    With ``housing`` (``calliper.model = "fe"``) the calliper and bracket components are its two
+    meshes' nodes and the rotation components are empty; else each lumped body has one
+    translation and one rotation node.
+    """
     rot, ip, op = geo.rotor, geo.inner_pad, geo.outer_pad
-    off = np.cumsum([0, rot.n_nodes, ip.n_nodes, op.n_nodes, 1, 1, 1, 1])
+    if housing is None:
+        off = np.cumsum([0, rot.n_nodes, ip.n_nodes, op.n_nodes, 1, 1, 1, 1])
+    else:
+        off = np.cumsum([0, rot.n_nodes, ip.n_nodes, op.n_nodes, housing.calliper.n_nodes, housing.bracket.n_nodes,
+                         0, 0])
     n_nodes = int(off[-1])
     coords = np.zeros((n_nodes, 3))
     coords[off[0]:off[1]] = rot.coords
@@ -333,6 +355,12 @@ def _node_layout(s: BrakeSpec, geo: BrakeGeometry) -> _Layout:
     z_mid = 0.5 * s["rotor.ring_thickness"]
     axes = np.column_stack([unit_radial(th_c), unit_tangential(th_c), [0.0, 0.0, 1.0]])  # radial, tangential, axial
     lumped = {}
+    node_component = np.repeat(np.arange(len(COMPONENTS)), np.diff(off))
+    if housing is not None:
+        coords[off[3]:off[4]] = housing.calliper.coords
+        coords[off[4]:off[5]] = housing.bracket.coords
+        return _Layout(off=off, coords=coords, node_component=node_component, lumped=lumped, pad_radius=r_c,
+                       pad_angle=th_c)
     for name, r_ref in (("calliper", r_c), ("bracket", r_c - 0.05)):
         tc, rc = LUMPED_BODIES[name]
         k = np.array([s[f"{name}.gyration_radius_{a}"] for a in ("radial", "tangential", "axial")])
@@ -341,7 +369,6 @@ def _node_layout(s: BrakeSpec, geo: BrakeGeometry) -> _Layout:
                                   position=np.array([r_ref * np.cos(th_c), r_ref * np.sin(th_c), z_mid]),
                                   mass=m_b, inertia=axes @ np.diag(m_b * k**2) @ axes.T)
         coords[off[tc]] = coords[off[rc]] = lumped[name].position
-    node_component = np.repeat(np.arange(len(COMPONENTS)), np.diff(off))
     return _Layout(off=off, coords=coords, node_component=node_component, lumped=lumped, pad_radius=r_c,
                    pad_angle=th_c)
 
@@ -356,13 +383,13 @@ def _part_densities(s: BrakeSpec) -> dict:
             "lining": s["pads.lining.density"], "backplate": s["pads.backplate.density"]}
 
 
-def _elastic_parts(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, rho: dict):
+def _elastic_parts(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, rho: dict, housing: HousingParts | None):
     """Elastic stiffness, lining stiffness per Voigt coefficient and mass of the solid parts.
 
     Returns
     -------
     K_el : csr_matrix, shape (n, n) [N/m]
-        Rotor and backplates (all DOFs).
+        Rotor, backplates and, with ``housing``, the FE calliper and bracket (all DOFs).
     K_lin : list of 5 csr_matrix, shape (n, n) [m]
         Both linings per unit Voigt coefficient (:func:`oracle.fe.materials.voigt_basis`).
     M_all : csr_matrix, shape (n, n) [kg]
@@ -397,6 +424,14 @@ def _elastic_parts(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, rho: dict):
         v = element_volumes(pm)
         vol[f"{name}_lining"] = float(v[lin_el].sum())
         vol[f"{name}_backplate"] = float(v[~lin_el].sum())
+    if housing is not None:
+        for name, mesh, mat, o in (("calliper", housing.calliper, housing.calliper_material, off[3]),
+                                   ("bracket", housing.bracket, housing.bracket_material, off[4])):
+            K_p, M_p = part_matrices(mesh, mat)
+            K_el = K_el + _block(K_p, 3 * o, n)
+            M_all = M_all + _block(M_p, 3 * o, n)
+            vol[name] = float(element_volumes(mesh).sum())
+        return K_el, K_lin, M_all.tocsr(), vol
     md = np.zeros(n)
     rr, cc, vv = [], [], []
     for b in lay.lumped.values():
@@ -480,9 +515,15 @@ def _pressure_and_pairs(geo: BrakeGeometry, lay: _Layout, inv: np.ndarray):
 def _observation_dofs(s: BrakeSpec, geo: BrakeGeometry, lay: _Layout, inv: np.ndarray) -> np.ndarray:
     """Free DOFs of the mode shapes: the nodes of :func:`oracle.fe.observation.observation_nodes` and
     the lumped bodies' translations, not their rotations (observations are displacements: a lumped
-    body is observed at three DOFs, as a point mass), sorted."""
-    obs_nodes = (observation_nodes(s, geo, lay.off, (lay.pad_radius, lay.pad_angle))
-                 + [lay.lumped["calliper"].node, lay.lumped["bracket"].node])
+    body is observed at three DOFs, as a point mass), or, for the FE calliper and bracket,
+    :data:`HOUSING_OBSERVED` nodes spread over each (:func:`oracle.fe.observation.spread_nodes`), sorted."""
+    obs_nodes = observation_nodes(s, geo, lay.off, (lay.pad_radius, lay.pad_angle))
+    if lay.lumped:
+        obs_nodes += [lay.lumped["calliper"].node, lay.lumped["bracket"].node]
+    else:  # FE calliper and bracket: nodes spread over each part
+        for c in (3, 4):
+            part = np.arange(lay.off[c], lay.off[c + 1])
+            obs_nodes += [int(x) for x in spread_nodes(lay.coords, part, HOUSING_OBSERVED)]
     obs_all = (3 * np.asarray(obs_nodes)[:, None] + np.arange(3)).ravel()
     observation_dofs = np.unique(inv[obs_all])
     return observation_dofs[observation_dofs >= 0]
@@ -547,14 +588,20 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     """
     t0 = time.perf_counter()
     geo: BrakeGeometry = build_geometry(spec)
+    housing = housing_parts(spec, geo) if spec.choice("calliper.model") == "fe" else None
     t_mesh = time.perf_counter() - t0
-    lay = _node_layout(spec, geo)
+    lay = _node_layout(spec, geo, housing)
     rho = _part_densities(spec)
     t1 = time.perf_counter()
-    K_el, K_lin, M_all, vol = _elastic_parts(spec, geo, lay, rho)
+    K_el, K_lin, M_all, vol = _elastic_parts(spec, geo, lay, rho, housing)
     t_asm = time.perf_counter() - t1
     on_bolt = _bolt_nodes(spec, geo.rotor)
-    spring_parts, K_stat_springs = spring_matrices(spec, geo, lay.off, lay.coords, lay.lumped, lay.pad_angle, on_bolt)
+    if housing is None:
+        spring_parts, K_stat_springs = spring_matrices(spec, geo, lay.off, lay.coords, lay.lumped, lay.pad_angle,
+                                                       on_bolt)
+    else:
+        spring_parts, K_stat_springs = housing_spring_matrices(spec, geo, lay.off, lay.coords, housing,
+                                                               lay.pad_angle, on_bolt)
     K_dyn_springs = sum(spring_parts.values(), sp.csr_matrix((lay.n, lay.n)))
     free = _free_dofs(spec, on_bolt, lay.n)
     inv = np.full(lay.n, -1, dtype=np.int64)
@@ -564,6 +611,8 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
     static_dofs = np.nonzero(~np.isin(lay.node_component[free // 3], LUMPED_BODIES["calliper"]))[0]
     dens = {"rotor_ring": rho["ring"], "ring_cheeks": rho["hat"], "top_hat": rho["hat"], "inner_lining": rho["lining"],
             "outer_lining": rho["lining"], "inner_backplate": rho["backplate"], "outer_backplate": rho["backplate"]}
+    if housing is not None:
+        dens.update(calliper=housing.calliper_material.density, bracket=housing.bracket_material.density)
     return BrakeModel(
         spec=spec, geometry=geo, n_nodes=lay.n_nodes, coords=lay.coords, node_component=lay.node_component,
         free=free, M=_reduce(M_all, free), K_fixed=_reduce(K_el + K_dyn_springs, free),
@@ -572,6 +621,6 @@ def build_model(spec: BrakeSpec) -> BrakeModel:
         observation_dofs=_observation_dofs(spec, geo, lay, inv),
         dof_group=_energy_groups(geo.rotor, lay.node_component, free),
         volumes=vol, densities=dens, masses=_component_masses(M_all, lay.node_component), lumped=lay.lumped,
-        springs={name: _reduce(K, free) for name, K in spring_parts.items()},
+        springs={name: _reduce(K, free) for name, K in spring_parts.items()}, housing=housing,
         timings={"mesh_s": t_mesh, "assembly_s": t_asm, "total_s": time.perf_counter() - t0},
     )

@@ -2,7 +2,8 @@
 
 Three rings on each friction face of the rotor, one on the top hat and a grid on each pad's
 lining and backplate (:func:`observation_nodes`); :func:`oracle.fe.model.build_model` adds the
-lumped bodies' translations and maps them to free DOFs (``BrakeModel.observation_dofs``).
+lumped bodies' translations, or for the FE calliper and bracket nodes spread over each
+(:func:`spread_nodes`), and maps them to free DOFs (``BrakeModel.observation_dofs``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 from oracle.fe.geometry import BrakeGeometry
 from oracle.fe.spec import BrakeSpec
 
-__all__ = ["observation_nodes"]
+__all__ = ["observation_nodes", "spread_nodes"]
 
 
 def _nearest_on(polar: np.ndarray, cand: np.ndarray, r: float, th: float, r_ref: float) -> int:
@@ -82,3 +83,35 @@ def observation_nodes(s: BrakeSpec, geo: BrakeGeometry, off: np.ndarray, pad_cen
             cand = np.nonzero(np.abs(pm.polar[:, 2] - geo.planes[plane]) < tol)[0]
             nodes.extend(int(o) + _nearest_on(pm.polar, cand, r, t, r_c) for r in radii for t in angles)
     return nodes
+
+
+def spread_nodes(coords: np.ndarray, candidates: np.ndarray, k: int) -> np.ndarray:
+    """``k`` nodes of ``candidates`` spread over their extent (farthest-point sampling).
+
+    The first is the candidate farthest from their centroid; each next the one farthest from
+    those chosen, so extremities and corners come first and the set covers the part evenly.
+
+    Parameters
+    ----------
+    coords : ndarray, shape (n_nodes, 3) [m]
+    candidates : ndarray of int
+    k : int
+        At most the number of candidates.
+
+    Returns
+    -------
+    ndarray of int, shape (k,)
+        Whole-model nodes, in the order chosen.
+    """
+    cand = np.asarray(candidates, dtype=np.int64)
+    if not 1 <= k <= cand.size:
+        raise ValueError(f"cannot spread {k} nodes over {cand.size} candidate(s)")
+    X = coords[cand]
+    d = np.linalg.norm(X - X.mean(axis=0), axis=1)
+    chosen = [int(np.argmax(d))]
+    d = np.linalg.norm(X - X[chosen[0]], axis=1)
+    for _ in range(k - 1):
+        j = int(np.argmax(d))
+        chosen.append(j)
+        d = np.minimum(d, np.linalg.norm(X - X[j], axis=1))
+    return cand[chosen]

@@ -27,8 +27,8 @@ from oracle.fe.realisation import PARAMETERS, evaluate, realisation_matrices
 from oracle.fe.spec import CHOICES, SCHEMA, BrakeSpec, load_spec
 from oracle.fe.units import quantity
 
-__all__ = ["split_overrides", "load_model", "model_key", "clear_model_cache", "model_info", "model_cea", "export_model",
-           "export_modes_vtu", "PARAMETER_DIMENSIONS", "MODEL_CACHE_SIZE"]
+__all__ = ["split_overrides", "load_model", "model_key", "clear_model_cache", "component_dofs", "model_info",
+           "model_cea", "export_model", "export_modes_vtu", "PARAMETER_DIMENSIONS", "MODEL_CACHE_SIZE"]
 
 #: SI dimension of each realisation parameter (for values given with units)
 PARAMETER_DIMENSIONS = {"mu_c": "1", "mu_s": "1", "mu_k": "1", "v_s": "m/s", "sigma0": "1/m", "sigma1": "s/m",
@@ -126,8 +126,18 @@ def clear_model_cache() -> None:
     _cached_model.cache_clear()
 
 
+def component_dofs(m: BrakeModel) -> dict:
+    """Free DOFs per component of :data:`oracle.fe.model.COMPONENTS` (a lumped body's rotations
+    counted with the body; empty components left out)."""
+    comp = np.asarray(COMPONENTS)[m.node_component[m.free // 3]]
+    comp = np.char.replace(np.char.replace(comp, "calliper_rotation", "calliper"), "bracket_rotation", "bracket")
+    names, counts = np.unique(comp, return_counts=True)
+    return {str(n): int(c) for n, c in sorted(zip(names, counts, strict=True), key=lambda t: COMPONENTS.index(t[0]))}
+
+
 def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:
-    """DOFs, elements, nodes, component masses [kg] and volumes [m^3] of a spec's model."""
+    """DOFs (all and per component), elements, nodes, component masses [kg] and volumes [m^3] of a
+    spec's model."""
     spec, _ = split_overrides(load_spec(spec_path), overrides)
     m = load_model(spec)
     g = m.geometry
@@ -137,8 +147,12 @@ def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:
         "n_dof": m.n_dof,
         "n_nodes": m.n_nodes,
         "n_clamped_dof": int(3 * m.n_nodes - m.n_dof),
+        "calliper_model": spec.choice("calliper.model"),
         "elements": {"rotor": g.rotor.n_elements, "inner_pad": g.inner_pad.n_elements,
-                     "outer_pad": g.outer_pad.n_elements},
+                     "outer_pad": g.outer_pad.n_elements,
+                     **({} if m.housing is None else {"calliper": m.housing.calliper.n_elements,
+                                                      "bracket": m.housing.bracket.n_elements})},
+        "dofs": component_dofs(m),
         "element_type": "27-node hexahedron (Hex27), quadratic geometry",
         "contact_pairs": m.pairs.n,
         "observation_dofs": int(m.observation_dofs.size),

@@ -22,9 +22,35 @@ import numpy as np
 
 from oracle.fe.units import quantity
 
-__all__ = ["BrakeSpec", "load_spec", "default_spec_path", "SCHEMA", "LEVELS"]
+__all__ = ["BrakeSpec", "load_spec", "default_spec_path", "SCHEMA", "LEVELS", "CHOICES", "OPTIONAL_CHOICES",
+           "HOUSING_DEFAULTS", "HOUSING_MATERIAL_NAMES", "HOUSING_PRESETS"]
 
 LEVELS = ("coarse", "default", "fine")
+
+#: the FE calliper's and bracket's material presets (``calliper.material``, ``bracket.material``):
+#: typical handbook values [kg/m^3, Pa, -] of ductile cast iron EN-GJS-450 (calliper housings and
+#: brackets of passenger cars and SUVs) and the cast aluminium alloy A356-T6 (light callipers).
+#: A preset fills ``housing.<part>_material.density``, ``.E`` and ``.nu`` where the spec does not
+#: give them (so a spec may name a preset and change one value).
+HOUSING_PRESETS: dict[str, dict[str, float]] = {
+    "cast_iron": {"density": 7100.0, "E": 169e9, "nu": 0.275},
+    "aluminium": {"density": 2685.0, "E": 72.4e9, "nu": 0.33},
+}
+HOUSING_MATERIAL_NAMES = tuple(HOUSING_PRESETS)
+#: the FE parts whose material a preset fills
+HOUSING_PARTS = ("calliper", "bracket")
+
+
+def _housing_material_keys(part: str) -> tuple:
+    return tuple(f"housing.{part}_material.{q}" for q in ("density", "E", "nu"))
+
+#: the FE calliper's and bracket's dimensions [m] (``[housing]``, used when ``calliper.model = "fe"``)
+#: and their defaults; :class:`oracle.fe.housing.HousingDims` documents each. They fix the mesh, so
+#: they are part of :meth:`BrakeSpec.topology_key`.
+HOUSING_DEFAULTS: dict[str, float] = {
+    "radial_clearance": 0.003, "bridge_thickness": 0.014, "housing_thickness": 0.028, "finger_thickness": 0.014,
+    "finger_inner_radius": 0.125, "side_arc": 0.025, "tie_bar_depth": 0.014,
+}
 
 #: section -> field -> SI dimension
 SCHEMA: dict[str, dict[str, str]] = {
@@ -71,7 +97,18 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "bracket.mounting": ("grounded", "free"),
     "friction.law": ("coulomb", "velocity", "lugre"),
     "damping.model": ("modal_table", "rayleigh", "none"),
+    "calliper.model": ("rigid", "fe"),
+    "calliper.material": HOUSING_MATERIAL_NAMES,
+    "bracket.material": HOUSING_MATERIAL_NAMES,
 }
+
+#: optional string fields and their defaults. ``calliper.model``: ``"rigid"`` (the calliper and the
+#: bracket are the lumped rigid bodies of :mod:`oracle.fe.model`, 6 DOFs each) or ``"fe"`` (both are
+#: finite-element parts, :mod:`oracle.fe.housing`, of ``calliper.material`` and ``bracket.material``
+#: with the dimensions of ``[housing]``; the rigid bodies' masses and radii of gyration are then
+#: unused). The choices are part of :meth:`BrakeSpec.topology_key`.
+OPTIONAL_CHOICES: dict[str, str] = {"calliper.model": "rigid", "calliper.material": "cast_iron",
+                                    "bracket.material": "cast_iron"}
 
 #: optional fields and their defaults (SI); the unit of each is in :data:`OPTIONAL_UNITS`.
 #: ``mesh.<level>.start_modes``: the first ARPACK request of the nominal real-mode growth
@@ -94,9 +131,13 @@ CHOICES: dict[str, tuple[str, ...]] = {
 RING_ORTHOTROPY = ("rotor.ring_material.E_circumferential", "rotor.ring_material.G_radial_axial",
                    "rotor.ring_material.G_in_plane")
 OPTIONAL: dict[str, float] = {**{f"mesh.{lv}.start_modes": 40.0 for lv in LEVELS}, "rotor.cheek_thickness": 0.0,
-                              **{k: 0.0 for k in RING_ORTHOTROPY}}
+                              **{k: 0.0 for k in RING_ORTHOTROPY},
+                              **{f"housing.{k}": v for k, v in HOUSING_DEFAULTS.items()}}
 OPTIONAL_UNITS: dict[str, str] = {**{f"mesh.{lv}.start_modes": "1" for lv in LEVELS}, "rotor.cheek_thickness": "m",
-                                  **{k: "Pa" for k in RING_ORTHOTROPY}}
+                                  **{k: "Pa" for k in RING_ORTHOTROPY},
+                                  **{f"housing.{k}": "m" for k in HOUSING_DEFAULTS},
+                                  **{k: u for p in HOUSING_PARTS
+                                     for k, u in zip(_housing_material_keys(p), ("kg/m^3", "Pa", "1"), strict=True)}}
 #: optional solver settings: left out of the topology key
 SOLVER_SETTINGS = frozenset(f"mesh.{lv}.start_modes" for lv in LEVELS)
 
@@ -151,6 +192,14 @@ class BrakeSpec:
             if self.values.get(key, 0.0) < 0:
                 raise ValueError(f"spec {self.source}: {key} must be at least 0 Pa (0: the transversely isotropic "
                                  f"value), got {self.values[key]:g} Pa")
+        object.__setattr__(self, "choices", {**OPTIONAL_CHOICES, **dict(self.choices)})
+        if all(self.choices.get(f"{p}.material") in HOUSING_PRESETS for p in HOUSING_PARTS):
+            vals = dict(self.values)
+            for part in HOUSING_PARTS:
+                preset = HOUSING_PRESETS[self.choices[f"{part}.material"]]
+                for key in _housing_material_keys(part):
+                    vals.setdefault(key, preset[key.rsplit(".", 1)[1]])
+            object.__setattr__(self, "values", vals)
         for key, allowed in CHOICES.items():
             if self.choices.get(key) not in allowed:
                 raise ValueError(f"spec {self.source}: {key} must be one of {allowed}, got {self.choices.get(key)!r}")
@@ -201,13 +250,19 @@ class BrakeSpec:
             if k not in ch:
                 raise KeyError(f"cannot set unknown choice {k!r}")
             ch[k] = v
+        for part in HOUSING_PARTS:  # a new preset refills its part's material, unless given here
+            if ch[f"{part}.material"] != self.choices[f"{part}.material"]:
+                for key in _housing_material_keys(part):
+                    if key not in (values or {}):
+                        vals.pop(key, None)
         if level is not None:
             ch["mesh.level"] = level
         return BrakeSpec(values=vals, choices=ch, tables=self.tables, source=self.source, raw=self.raw)
 
     def topology_key(self) -> str:
         """Hash of everything that fixes the mesh and DOFs (geometry and mesh level)."""
-        keys = sorted(k for k in self.values if k.startswith(("rotor.", "pads.", "mesh.")) and "material" not in k
+        keys = sorted(k for k in self.values
+                      if k.startswith(("rotor.", "pads.", "mesh.", "housing.")) and "material" not in k
                       and not k.startswith("pads.lining") and not k.startswith("pads.backplate")
                       and k not in SOLVER_SETTINGS)
         payload = json.dumps({"v": [(k, self.values[k]) for k in keys], "c": self.choices}, sort_keys=True)

@@ -19,7 +19,8 @@ from oracle.fe.assembly import facet_weights
 from oracle.fe.geometry import PAD_TAGS, BrakeGeometry
 from oracle.fe.spec import BrakeSpec
 
-__all__ = ["SpringSet", "rigid_attachment", "spring_matrices", "node_dofs", "unit_radial", "unit_tangential"]
+__all__ = ["SpringSet", "rigid_attachment", "spring_matrices", "node_dofs", "unit_radial", "unit_tangential",
+           "ear_nodes", "hub_springs", "AXIAL"]
 
 
 def node_dofs(node) -> np.ndarray:
@@ -141,31 +142,38 @@ def spring_matrices(s: BrakeSpec, geo: BrakeGeometry, off: np.ndarray, coords: n
     if s.choice("bracket.mounting") == "grounded":  # "free": no spring to ground (free-free checks)
         _mount_springs(s, bracket, families["mount"], stat)
     if s.choice("rotor.mounting") == "hub_spring":
-        _hub_springs(s, on_bolt, families["hub"], stat)
+        hub_springs(s, on_bolt, families["hub"], stat)
     return {name: f.matrix(n) for name, f in families.items()}, stat.matrix(n)
 
 
-_EZ = np.array([0.0, 0.0, 1.0])
-_EZ.setflags(write=False)
+#: the axial unit vector (the rotor axis), shape (3,)
+AXIAL = np.array([0.0, 0.0, 1.0])
+AXIAL.setflags(write=False)
+
+
+def ear_nodes(pm, th_end: float) -> np.ndarray:
+    """Nodes of a pad mesh on the end face ``theta = th_end`` of its backplate ear (the backplate's
+    axial extent), where the abutment clip bears."""
+    pol = pm.polar
+    zb = pol[pm.element_nodes()[:, pm.element_tags == PAD_TAGS["backplate"]].ravel(), 2]
+    zlo, zhi = zb.min(), zb.max()
+    on_ear = (np.abs(pol[:, 1] - th_end) < 1e-9) & (pol[:, 2] >= zlo - 1e-12) & (pol[:, 2] <= zhi + 1e-12)
+    return np.nonzero(on_ear)[0]
 
 
 def _abutment_springs(s, geo, off, coords, bracket, springs: SpringSet, stat: SpringSet) -> None:
     """Abutment clips: every backplate-ear node to the bracket, tangential, radial and axial; the
     static model keeps the in-plane two."""
     for pm, o in ((geo.inner_pad, off[1]), (geo.outer_pad, off[2])):
-        pol = pm.polar
-        zb = pol[pm.element_nodes()[:, pm.element_tags == PAD_TAGS["backplate"]].ravel(), 2]
-        zlo, zhi = zb.min(), zb.max()
         for th_end in geo.backplate_theta:
-            on_ear = (np.abs(pol[:, 1] - th_end) < 1e-9) & (pol[:, 2] >= zlo - 1e-12) & (pol[:, 2] <= zhi + 1e-12)
-            ear = np.nonzero(on_ear)[0]
+            ear = ear_nodes(pm, th_end)
             w = 1.0 / ear.size
             for nd in ear:
                 a3 = node_dofs(o + nd)
                 b6 = rigid_attachment(bracket, coords[o + nd])
                 for d, k, in_static in ((unit_tangential(th_end), s["abutment.tangential_stiffness"], True),
                                         (unit_radial(th_end), s["abutment.radial_stiffness"], True),
-                                        (_EZ, s["abutment.axial_stiffness"], False)):
+                                        (AXIAL, s["abutment.axial_stiffness"], False)):
                     springs.add(a3, b6, d, k * w)
                     if in_static:
                         stat.add(a3, b6, d, k * w)
@@ -178,7 +186,7 @@ def _piston_finger_springs(s, geo, off, coords, calliper, springs: SpringSet) ->
         w = facet_weights(pm, plane, geo.lining_theta)
         idx = np.nonzero(w > 0)[0]
         for nd, wi in zip(idx, w[idx] / w.sum(), strict=True):
-            springs.add(node_dofs(o + nd), rigid_attachment(calliper, coords[o + nd]), _EZ, s[kname] * wi)
+            springs.add(node_dofs(o + nd), rigid_attachment(calliper, coords[o + nd]), AXIAL, s[kname] * wi)
 
 
 def _pin_springs(s, calliper, bracket, th_c: float, springs: SpringSet) -> None:
@@ -189,7 +197,7 @@ def _pin_springs(s, calliper, bracket, th_c: float, springs: SpringSet) -> None:
         a6, b6 = rigid_attachment(calliper, x_pin), rigid_attachment(bracket, x_pin)
         for d, kname in ((unit_tangential(th_c), "calliper.pin_stiffness"),
                          (unit_radial(th_c), "calliper.pin_stiffness"),
-                         (_EZ, "calliper.pin_axial_stiffness")):
+                         (AXIAL, "calliper.pin_axial_stiffness")):
             springs.add(a6, b6, d, 0.5 * s[kname])
 
 
@@ -204,8 +212,9 @@ def _mount_springs(s, bracket, springs: SpringSet, stat: SpringSet) -> None:
             stat.add(*ends, d, k)
 
 
-def _hub_springs(s, on_bolt, springs: SpringSet, stat: SpringSet) -> None:
-    """The rotor's hub springs to ground, the hub stiffness shared by the bolt-circle nodes."""
+def hub_springs(s, on_bolt, springs: SpringSet, stat: SpringSet) -> None:
+    """The rotor's hub springs to ground, the hub stiffness shared by the bolt-circle nodes ``on_bolt``
+    (added to both spring sets: dynamic and static)."""
     k_node = s["rotor.hub_stiffness"] / on_bolt.size
     for nd in on_bolt:
         for d in np.eye(3):

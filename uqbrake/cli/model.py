@@ -112,7 +112,9 @@ def run_info(args) -> int:
             return 0
     print(f"spec {info['spec']} (level {info['level']}): {info['n_dof']} free DOFs, {info['n_nodes']} nodes, "
           f"{info['contact_pairs']} contact pairs")
+    print(f"calliper and bracket: {info['calliper_model']}")
     print("elements: " + ", ".join(f"{k} {v}" for k, v in info["elements"].items()) + f" ({info['element_type']})")
+    print("free DOFs: " + ", ".join(f"{k} {v}" for k, v in info["dofs"].items()))
     print("masses [kg]: " + ", ".join(f"{k} {v:.4g}" for k, v in info["masses_kg"].items()))
     print("volumes [m^3]: " + ", ".join(f"{k} {v:.4g}" for k, v in info["volumes_m3"].items()))
     return 0
