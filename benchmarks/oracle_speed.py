@@ -14,7 +14,8 @@ With ``--basis static`` the warm-up also builds the model's fixed static basis
 warm-up (default the same), which on the fine mesh is mostly large dense products.
 
 Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 3] [--basis static]
-[--blas-threads 2] [--out FILE] [--trace-every SECONDS]``; writes ``benchmarks/results/oracle_speed.json`` by default.
+[--blas-threads 2] [--calliper fe] [--out FILE] [--trace-every SECONDS]``; writes
+``benchmarks/results/oracle_speed.json`` by default.
 Timings depend on machine load: the JSON records the load average at the start of each level and
 the process's peak resident memory (``peak_rss_gib``, cumulative over the levels of one run).
 """
@@ -33,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import commit
 from oracle.factorize import spd_factor
 from oracle.fe.model import build_model
 from oracle.fe.rotor_material import ring_material_D
@@ -48,11 +50,14 @@ def _sample(rng, n_pairs):
 
 
 def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation", blas_threads: int = 1,
-                warmup_blas_threads: int | None = None, model_path: str | None = None) -> dict:
+                warmup_blas_threads: int | None = None, model_path: str | None = None,
+                calliper: str | None = None) -> dict:
     load = os.getloadavg()[0]
     pin_blas_threads(warmup_blas_threads or blas_threads)
     t0 = time.perf_counter()
     spec = load_spec(model_path, level=level)
+    if calliper is not None:
+        spec = spec.replace(choices={"calliper.model": calliper})
     model = build_model(spec)
     t_build = time.perf_counter() - t0
     rng = np.random.default_rng(seed)
@@ -84,6 +89,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
     return {
         "level": level, "spec": Path(spec.source).name, "ring_cheek_thickness_m": spec["rotor.cheek_thickness"],
         "ring_material_cylindrically_orthotropic": ring_material_D(spec)[1],
+        "calliper_model": spec.choice("calliper.model"), "commit": commit(),
         "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats,
         "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,
@@ -104,6 +110,9 @@ def main(argv=None):
     ap.add_argument("--warmup-blas-threads", type=int, default=None,
                     help="BLAS threads of the model build and the one-off warm-up (default: --blas-threads)")
     ap.add_argument("--model", default=None, help="brake spec TOML (default: the shipped default_brake.toml)")
+    ap.add_argument("--calliper", choices=("rigid", "fe"), default=None,
+                    help="calliper.model of the spec: rigid bodies or the FE calliper and bracket "
+                         "(default: the spec's)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "oracle_speed.json"))
     ap.add_argument("--trace-every", type=float, default=0.0,
                     help="dump the Python stack to stderr every this many seconds (0: never), to follow long runs")
@@ -115,7 +124,7 @@ def main(argv=None):
            "levels": []}
     for lv in args.levels:
         r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads,
-                        args.model)
+                        args.model, args.calliper)
         out["levels"].append(r)
         m = r["median"]
         print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "

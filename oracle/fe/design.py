@@ -31,8 +31,10 @@ DESIGN_PARAMETERS = MappingProxyType({
     "rotor_mass": "the rotor's densities",
     "backplate_stiffness": "both backplates' Young's modulus",
     "pad_mass": "both pads' densities (lining and backplate)",
-    "calliper_mass": "the calliper's mass and rotary inertia",
-    "bracket_mass": "the bracket's mass and rotary inertia",
+    "calliper_mass": "the calliper's mass and rotary inertia (FE calliper: its density)",
+    "bracket_mass": "the bracket's mass and rotary inertia (FE bracket: its density)",
+    "calliper_stiffness": "the FE calliper's Young's modulus (no part of a rigid calliper)",
+    "bracket_stiffness": "the FE bracket's Young's modulus (no part of a rigid bracket)",
     "abutment_stiffness": "the abutment clips' stiffness",
     "shim_stiffness": "the piston and finger springs to the backplates (what a shim softens)",
     "pin_stiffness": "the guide pins' stiffness",
@@ -50,8 +52,10 @@ SPEC_KEYS = MappingProxyType({
     "rotor_mass": ("rotor.ring_material.density", "rotor.hat_material.density"),
     "backplate_stiffness": ("pads.backplate.E",),
     "pad_mass": ("pads.lining.density", "pads.backplate.density"),
-    "calliper_mass": ("calliper.mass",),
-    "bracket_mass": ("bracket.mass",),
+    "calliper_mass": ("calliper.mass", "housing.calliper_material.density"),
+    "bracket_mass": ("bracket.mass", "housing.bracket_material.density"),
+    "calliper_stiffness": ("housing.calliper_material.E",),
+    "bracket_stiffness": ("housing.bracket_material.E",),
     "abutment_stiffness": ("abutment.tangential_stiffness", "abutment.radial_stiffness", "abutment.axial_stiffness"),
     "shim_stiffness": ("calliper.piston_stiffness", "calliper.finger_stiffness"),
     "pin_stiffness": ("calliper.pin_stiffness", "calliper.pin_axial_stiffness"),
@@ -118,7 +122,7 @@ def design_matrices(model, names=None) -> dict:
         ``None`` where the scale leaves that matrix alone. A part the model does not have (the
         mount of a free bracket) is a zero matrix.
     """
-    from oracle.fe.effects import component_block, lumped_mass
+    from oracle.fe.effects import body_mass, component_block
     from oracle.fe.model import COMPONENTS
 
     names = _check(DESIGN_PARAMETERS if names is None else names)
@@ -128,7 +132,8 @@ def design_matrices(model, names=None) -> dict:
     for name in names:
         if name == "modal_damping":
             continue
-        if name in ("rotor_stiffness", "backplate_stiffness") and K_el is None:
+        elastic = ("rotor_stiffness", "backplate_stiffness", "calliper_stiffness", "bracket_stiffness")
+        if name in elastic and K_el is None:
             K_el = (model.K_fixed - sum(springs.values(), sp.csr_matrix(model.K_fixed.shape))).tocsr()
         if name == "rotor_stiffness":
             out[name] = (None, component_block(model, K_el, COMPONENTS.index("rotor")))
@@ -142,7 +147,9 @@ def design_matrices(model, names=None) -> dict:
                           + component_block(model, model.M, COMPONENTS.index("outer_pad"))).tocsr(), None)
         elif name in ("calliper_mass", "bracket_mass"):
             body = name.split("_")[0]
-            out[name] = (model.lumped[body].mass * lumped_mass(model, body), None)
+            out[name] = (body_mass(model, body), None)
+        elif name in ("calliper_stiffness", "bracket_stiffness"):  # zero for a rigid body (no elastic part)
+            out[name] = (None, component_block(model, K_el, COMPONENTS.index(name.split("_")[0])))
         else:
             family = {"abutment_stiffness": "abutment", "shim_stiffness": "piston_finger",
                       "pin_stiffness": "pins", "mount_stiffness": "mount"}[name]

@@ -21,6 +21,7 @@ __all__ = [
     "abutment_springs",
     "calliper_springs",
     "lumped_mass",
+    "body_mass",
     "free_projector",
     "ring_sector_stiffness",
 ]
@@ -89,11 +90,17 @@ def lumped_mass(model, component: str) -> sp.csr_matrix:
 
     ``component`` is ``"calliper"`` or ``"bracket"``: unit mass on its three translations and,
     where the body is rigid with rotations (``model.lumped``), its rotary inertia divided by its
-    mass on the rotation DOFs (the radii of gyration held: a mass error of the whole body).
+    mass on the rotation DOFs (the radii of gyration held: a mass error of the whole body). For
+    the FE calliper or bracket it is the part's consistent mass divided by its mass (the density
+    scaled: the same mass error spread over the part).
     """
     lumped = getattr(model, "lumped", None) or {}
     if component not in ("calliper", "bracket"):
         raise ValueError(f"lumped component must be 'calliper' or 'bracket', got {component!r}")
+    if component not in lumped and getattr(model, "housing", None) is not None:
+        from oracle.fe.model import COMPONENTS
+
+        return component_block(model, model.M, COMPONENTS.index(component)) / model.masses[component]
     if component not in lumped:
         raise ValueError(f"the model exposes no lumped body {component!r} (BrakeModel.lumped has "
                          f"{sorted(lumped)}); expected an oracle.fe BrakeModel with rigid lumped bodies")
@@ -104,6 +111,20 @@ def lumped_mass(model, component: str) -> sp.csr_matrix:
     cols = np.concatenate([t, np.tile(r, 3)])
     vals = np.concatenate([np.ones(3), (np.asarray(b.inertia, float) / b.mass).ravel()])
     return free_projector(model, sp.coo_matrix((vals, (rows, cols)), shape=(n, n)))
+
+
+def body_mass(model, component: str) -> sp.csr_matrix:
+    """The whole mass matrix [kg] of the calliper or the bracket, free DOFs: the rigid body's
+    (``model.lumped[component].mass`` times :func:`lumped_mass`) or the FE part's consistent mass
+    (its block of ``model.M``); ``(s - 1)`` times it is the change of scaling its density by ``s``."""
+    from oracle.fe.model import COMPONENTS
+
+    if component not in ("calliper", "bracket"):
+        raise ValueError(f"component must be 'calliper' or 'bracket', got {component!r}")
+    lumped = getattr(model, "lumped", None) or {}
+    if component in lumped:
+        return lumped[component].mass * lumped_mass(model, component)
+    return component_block(model, model.M, COMPONENTS.index(component))
 
 
 def ring_sector_stiffness(model, *, factor: float, theta_range: tuple[float, float]) -> sp.csr_matrix:

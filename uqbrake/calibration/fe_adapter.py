@@ -49,7 +49,15 @@ name                    symbol                    off  physics
 ``shim_compliance``     :math:`\\eta` [-]         0    shim between backplates and piston/fingers
 ``calliper_mass``       :math:`\\Delta m_c` [kg]  0    calliper mass error
 ``rotor_rotation``      :math:`s` [-]             0    rotor spin :math:`s\\Omega_0`: gyroscopic + spin softening
+``calliper_modulus``    :math:`s_C` [-]           1    FE calliper's modulus factor (``calliper.model = "fe"``)
+``bracket_modulus``     :math:`s_B` [-]           1    FE bracket's modulus factor (idem)
+``pin_stiffness``       :math:`s_p` [-]           1    guide-pin spring factor (idem)
+``knuckle_stiffness``   :math:`s_k` [-]           1    knuckle-mount spring factor (idem)
 ======================  ========================  ===  ==============================================
+
+The last four enter as :math:`(s - 1)` times the FE calliper's or bracket's elastic stiffness, the
+guide-pin springs or the mount springs (:func:`oracle.fe.design.design_matrices`) and are declared
+only for a model with the FE calliper and bracket; the rigid brake's library is the first seven.
 
 Sensitivities are exact, :math:`d\\lambda/d\\theta = \\phi^T(dK/d\\theta - \\lambda\\, dM/d\\theta)\\phi`
 (mass-normalised :math:`\\phi`; with rotation the gyroscopic form of
@@ -79,7 +87,22 @@ import scipy.sparse as sp
 from oracle.fe import effects as fe_effects, rotation as fe_rotation
 from uqbrake.calibration.model import CandidateEffect, ModalPrediction, Parameter, full_theta
 
-__all__ = ["FEBrakeCalibrationModel"]
+__all__ = ["FEBrakeCalibrationModel", "HOUSING_CANDIDATES"]
+
+#: design part -> (matrix name, candidate effect) of the FE calliper and bracket: each a factor
+#: (off 1) on its stiffness, declared only where the model has them (``calliper.model = "fe"``)
+HOUSING_CANDIDATES = {
+    "calliper_stiffness": ("K_cal", "calliper_modulus"),
+    "bracket_stiffness": ("K_brk", "bracket_modulus"),
+    "pin_stiffness": ("K_pin", "pin_stiffness"),
+    "mount_stiffness": ("K_mnt", "knuckle_stiffness"),
+}
+_HOUSING_TEXT = {
+    "calliper_modulus": "factor on the FE calliper's Young's modulus",
+    "bracket_modulus": "factor on the FE bracket's Young's modulus",
+    "pin_stiffness": "factor on the guide-pin springs between calliper and bracket",
+    "knuckle_stiffness": "factor on the bracket's mount to the knuckle",
+}
 
 _TWO_PI = 2.0 * math.pi
 
@@ -156,6 +179,14 @@ class FEBrakeCalibrationModel:
         self._K_ab = fe_effects.abutment_springs(m)
         self._K_pf = fe_effects.calliper_springs(m)
         self._P_c = fe_effects.lumped_mass(m, "calliper")
+        #: the FE calliper's and bracket's parts (``calliper.model = "fe"``): their elastic
+        #: stiffness, the guide pins and the knuckle mount; empty for the rigid bodies
+        self._housing_parts = {}
+        if getattr(m, "housing", None) is not None:
+            from oracle.fe.design import design_matrices
+
+            dm = design_matrices(m, ["calliper_stiffness", "bracket_stiffness", "pin_stiffness", "mount_stiffness"])
+            self._housing_parts = {HOUSING_CANDIDATES[name][0]: K for name, (_, K) in dm.items()}
         #: the study's rotor spin Omega_0 = V / R [rad/s] (signed); rotor_rotation multiplies it
         self.spin_rate = fe_rotation.study_spin_rate(s)
         self._G_1 = fe_rotation.gyroscopic_matrix(m, self._M_r)
@@ -220,7 +251,13 @@ class FEBrakeCalibrationModel:
             CandidateEffect("rotor_rotation", 0.0, 0.0, 400.0, 200.0, "-",
                             f"rotor spin as a factor of the study's {abs(self.spin_rate):.4g} rad/s (V/R): "
                             "gyroscopic coupling and spin softening of the rotor"),
+            *(CandidateEffect(effect, 1.0, 0.2, 5.0, 2.0, "-", _HOUSING_TEXT[effect])
+              for _part, effect in self._housing_effects()),
         )
+
+    def _housing_effects(self) -> list:
+        """``(matrix name, candidate effect)`` of the FE calliper and bracket (empty when rigid)."""
+        return [HOUSING_CANDIDATES[d] for d in HOUSING_CANDIDATES if HOUSING_CANDIDATES[d][0] in self._housing_parts]
 
     def _lining_coefficients(self, E_z: float) -> np.ndarray:
         """Voigt coefficients (5,) [Pa] of the lining at ``E_z`` (the spec's ``E_x``, ``G_xz``, Poisson ratios)."""
@@ -257,6 +294,7 @@ class FEBrakeCalibrationModel:
             (-sK * t["mount_compliance"], "K_fl"),
             (t["abutment_stiffness"] - 1.0, "K_ab"),
             (1.0 / (1.0 + eta) - 1.0, "K_pf"),
+            *((t[effect] - 1.0, part) for part, effect in self._housing_effects()),
         ]
         m_terms = [
             (t["rotor_density_scale"] - 1.0, "M_r"),
@@ -275,7 +313,7 @@ class FEBrakeCalibrationModel:
         """The sparse parts [N/m] or [kg] by name, free DOFs."""
         parts = {"K_r": self._K_r, "K_rxi": self._K_rxi, "K_fl": self._K_fl, "K_ab": self._K_ab,
                  "K_pf": self._K_pf, "M_r": self._M_r, "P_a": self._P_a, "P_c": self._P_c,
-                 "M_xy": self._M_xy, "G_1": self._G_1}
+                 "M_xy": self._M_xy, "G_1": self._G_1, **self._housing_parts}
         parts.update({f"K_lining{k}": Kk for k, Kk in enumerate(self.model.K_lining)})
         return parts
 
@@ -314,6 +352,7 @@ class FEBrakeCalibrationModel:
             "shim_compliance": ([(-1.0 / (1.0 + eta) ** 2, "K_pf")], [], []),
             "calliper_mass": ([], [(1.0, "P_c")], []),
             "rotor_rotation": ([(-2.0 * srho * spin * self.spin_rate, "M_xy")], [], [(srho * self.spin_rate, "G_1")]),
+            **{effect: ([(1.0, part)], [], []) for part, effect in self._housing_effects()},
         }
         if name == "E_z":
             return [(c, f"K_lining{k}") for k, c in enumerate(self._lining_dcoefficients(t["E_z"]))], [], []
@@ -334,7 +373,8 @@ class FEBrakeCalibrationModel:
         X0 = b.vectors
         lu = splu(sp.csc_matrix(K0))
         P = self._parts()
-        directions = ["K_r", "K_rxi", "K_fl", "K_ab", "K_pf", "M_r", "P_a", "P_c", "M_xy", "G_1"]
+        directions = ["K_r", "K_rxi", "K_fl", "K_ab", "K_pf", "M_r", "P_a", "P_c", "M_xy", "G_1",
+                      *(part for part, _ in self._housing_effects())]
         blocks = [X0] + [lu.solve(np.asarray(P[d] @ X0)) for d in directions]
         dK, _, _ = self._derivatives(t0, "E_z")
         blocks.append(lu.solve(np.asarray(sum(c * (P[n] @ X0) for c, n in dK))))
