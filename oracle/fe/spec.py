@@ -260,12 +260,16 @@ class BrakeSpec:
         return BrakeSpec(values=vals, choices=ch, tables=self.tables, source=self.source, raw=self.raw)
 
     def topology_key(self) -> str:
-        """Hash of everything that fixes the mesh and DOFs (geometry and mesh level)."""
+        """Hash of everything that fixes the mesh and DOFs (geometry, mesh level, the choices but the
+        materials, and with ``calliper.model = "fe"`` the ``[housing]`` dimensions)."""
+        parts = ("rotor.", "pads.", "mesh.", "housing.") if self.choices["calliper.model"] == "fe" else (
+            "rotor.", "pads.", "mesh.")
         keys = sorted(k for k in self.values
-                      if k.startswith(("rotor.", "pads.", "mesh.", "housing.")) and "material" not in k
+                      if k.startswith(parts) and "material" not in k
                       and not k.startswith("pads.lining") and not k.startswith("pads.backplate")
                       and k not in SOLVER_SETTINGS)
-        payload = json.dumps({"v": [(k, self.values[k]) for k in keys], "c": self.choices}, sort_keys=True)
+        choices = {k: v for k, v in self.choices.items() if not k.endswith(".material")}
+        payload = json.dumps({"v": [(k, self.values[k]) for k in keys], "c": choices}, sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
