@@ -186,3 +186,16 @@ def test_model_info_lists_the_fe_parts(capsys):
     assert main(["model", "info", "DEFAULT", "--set", "mesh.level=coarse", "--json", "-"]) == 0
     rigid = json.loads(capsys.readouterr().out)
     assert rigid["dofs"]["calliper"] == 6 and "calliper" not in rigid["elements"]
+
+
+def test_shipped_fe_variant_is_current_and_differs_from_the_default_in_the_choice_only():
+    from oracle.fe.spec import default_spec_path
+    from oracle.fe.variants import FE_HOUSING_SPEC_PATH, fe_housing_spec_text
+
+    assert FE_HOUSING_SPEC_PATH.read_text() == fe_housing_spec_text(default_spec_path().read_text()), \
+        "oracle/fe/default_brake_fe_housing.toml is stale: run `python -m oracle.fe.variants`"
+    default, variant = load_spec(), load_spec(FE_HOUSING_SPEC_PATH)
+    assert variant.choice("calliper.model") == "fe"
+    assert variant.values == default.values and variant.tables == default.tables
+    assert {k: v for k, v in variant.choices.items() if k != "calliper.model"} == \
+        {k: v for k, v in default.choices.items() if k != "calliper.model"}

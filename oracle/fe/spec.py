@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -23,7 +24,7 @@ import numpy as np
 from oracle.fe.units import quantity
 
 __all__ = ["BrakeSpec", "load_spec", "default_spec_path", "SCHEMA", "LEVELS", "CHOICES", "OPTIONAL_CHOICES",
-           "HOUSING_DEFAULTS", "HOUSING_MATERIAL_NAMES", "HOUSING_PRESETS"]
+           "HOUSING_DEFAULTS", "HOUSING_MATERIAL_NAMES", "HOUSING_PRESETS", "set_toml_key"]
 
 LEVELS = ("coarse", "default", "fine")
 
@@ -298,6 +299,25 @@ def _from_document(doc: Mapping, source: str) -> BrakeSpec:
         raise ValueError(f"spec {source}: rotor.cheek_thickness must be at least 0 m, "
                          f"got {values['rotor.cheek_thickness']:g} m")
     return BrakeSpec(values=values, choices=choices, tables=tables, source=source, raw=doc)
+
+
+def set_toml_key(text: str, section: str, key: str, value: str) -> str:
+    """``key = value`` in ``[section]`` of a brake spec's TOML text (the line's trailing comment kept),
+    for the shipped variants generated from ``default_brake.toml``.
+
+    Raises
+    ------
+    ValueError
+        Where the section or the key is not in the text.
+    """
+    m = re.search(rf"^\[{re.escape(section)}\][^\n]*$(.*?)(?=^\[|\Z)", text, flags=re.M | re.S)
+    if m is None:
+        raise ValueError(f"no [{section}] section in the brake spec")
+    body, n = re.subn(rf"^({re.escape(key)}\s*=\s*)(\"[^\"]*\"|[^#\n]*?)(\s*(#.*)?)$",
+                      lambda g: g.group(1) + value + g.group(3), m.group(1), count=1, flags=re.M)
+    if n != 1:
+        raise ValueError(f"no {key} in [{section}] of the brake spec")
+    return text[:m.start(1)] + body + text[m.end(1):]
 
 
 def load_spec(path=None, *, level: str | None = None) -> BrakeSpec:
