@@ -158,8 +158,8 @@ def test_design_parts_of_the_fe_model_add_up_to_its_matrices(fe):
 
 
 def test_calibration_candidates_of_the_fe_parts_have_exact_derivatives(fe):
-    """The FE model's calibration library holds the four new candidates; d f / d s of the knuckle and calliper factors equals a central difference of the sparse
-    eigensolve."""
+    """The FE model's calibration library holds the four new candidates; d f / d s of the knuckle
+    and calliper factors equals a central difference of the sparse eigensolve."""
     from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
 
     cm = FEBrakeCalibrationModel(brake_model=fe, n_modes=8)
@@ -199,3 +199,19 @@ def test_shipped_fe_variant_is_current_and_differs_from_the_default_in_the_choic
     assert variant.values == default.values and variant.tables == default.tables
     assert {k: v for k, v in variant.choices.items() if k != "calliper.model"} == \
         {k: v for k, v in default.choices.items() if k != "calliper.model"}
+
+
+def test_exported_cells_include_the_fe_parts(fe, tmp_path):
+    import meshio
+
+    from oracle.fe.export_formats import hexahedron_corners
+    from oracle.fe.service import export_modes_vtu
+
+    cells, comp, _ = hexahedron_corners(fe)
+    for c, mesh in ((3, fe.housing.calliper), (4, fe.housing.bracket)):
+        assert np.count_nonzero(comp == c) == mesh.n_elements
+        assert np.all(fe.node_component[cells[comp == c]] == c)
+    X = fe.rigid_body_motions()[:, :1].astype(complex)
+    out = meshio.read(export_modes_vtu(fe, X, tmp_path / "m.vtu"))
+    assert out.points.shape[0] == fe.n_nodes and len(out.cells_dict["hexahedron"]) == cells.shape[0]
+    np.testing.assert_allclose(out.point_data["mode_0_real"].ravel()[fe.free], X[:, 0].real)

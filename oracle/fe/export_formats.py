@@ -124,21 +124,26 @@ def node_table(model: BrakeModel) -> NodeTable:
 
 
 def hexahedron_corners(model: BrakeModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Corner nodes of the three solids' hexahedra, in VTK_HEXAHEDRON (= ABAQUS C3D8) order.
+    """Corner nodes of the solids' hexahedra, in VTK_HEXAHEDRON (= ABAQUS C3D8) order.
 
     Returns
     -------
     cells : numpy.ndarray of int, shape (n_elements, 8)
-        0-based node indices; rotor, inner pad, outer pad elements in turn.
+        0-based node indices; rotor, inner pad, outer pad elements in turn, then the FE calliper's
+        and bracket's (``calliper.model = "fe"``).
     component : numpy.ndarray of int, shape (n_elements,)
-        Index into :data:`~oracle.fe.model.COMPONENTS` (0, 1, 2).
+        Index into :data:`~oracle.fe.model.COMPONENTS` (0, 1, 2; 3, 4 for the FE parts).
     material : numpy.ndarray of int, shape (n_elements,)
         The mesh's element tag + 10 * component.
     """
     g = model.geometry
-    offs = np.cumsum([0, g.rotor.n_nodes, g.inner_pad.n_nodes])
+    offs = np.cumsum([0, g.rotor.n_nodes, g.inner_pad.n_nodes, g.outer_pad.n_nodes])
+    parts = [(g.rotor, offs[0]), (g.inner_pad, offs[1]), (g.outer_pad, offs[2])]
+    housing = getattr(model, "housing", None)
+    if housing is not None:
+        parts += [(housing.calliper, offs[3]), (housing.bracket, offs[3] + housing.calliper.n_nodes)]
     cells, comp, mat = [], [], []
-    for ci, (mesh, o) in enumerate(((g.rotor, offs[0]), (g.inner_pad, offs[1]), (g.outer_pad, offs[2]))):
+    for ci, (mesh, o) in enumerate(parts):
         en = mesh.element_nodes()[:8].T + o  # vertex nodes in scikit-fem's hex order
         cells.append(en[:, [0, 2, 4, 1, 3, 6, 7, 5]])  # scikit-fem -> VTK_HEXAHEDRON order
         comp.append(np.full(en.shape[0], ci))
@@ -149,7 +154,8 @@ def hexahedron_corners(model: BrakeModel) -> tuple[np.ndarray, np.ndarray, np.nd
 def corner_elements(model: BrakeModel) -> dict:
     """Element set name -> ``("C3D8", element ids (m,), node labels (m, 8))`` per solid.
 
-    Element ids run 1, 2, ... over the rotor, inner pad and outer pad; node labels are node
+    Element ids run 1, 2, ... over the rotor, inner pad and outer pad (and the FE calliper and
+    bracket); node labels are node
     index + 1. Only the corner nodes of our 27-node hexahedra are given (module docstring).
     """
     cells, comp, _ = hexahedron_corners(model)

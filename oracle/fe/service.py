@@ -306,6 +306,8 @@ def export_modes_vtu(model: BrakeModel, X: np.ndarray, path, labels=None) -> str
 
     cells, comp, mat = hexahedron_corners(model)
     n_solid = model.geometry.rotor.n_nodes + model.geometry.inner_pad.n_nodes + model.geometry.outer_pad.n_nodes
+    if model.housing is not None:  # the FE calliper and bracket follow the pads
+        n_solid += model.housing.calliper.n_nodes + model.housing.bracket.n_nodes
     point_data = {}
     labels = labels or [f"mode_{j}" for j in range(X.shape[1])]
     for j, lab in enumerate(labels):
