@@ -53,6 +53,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
                 warmup_blas_threads: int | None = None, model_path: str | None = None,
                 calliper: str | None = None) -> dict:
     load = os.getloadavg()[0]
+    head = commit()  # the code measured: HEAD when the level starts
     pin_blas_threads(warmup_blas_threads or blas_threads)
     t0 = time.perf_counter()
     spec = load_spec(model_path, level=level)
@@ -89,7 +90,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
     return {
         "level": level, "spec": Path(spec.source).name, "ring_cheek_thickness_m": spec["rotor.cheek_thickness"],
         "ring_material_cylindrically_orthotropic": ring_material_D(spec)[1],
-        "calliper_model": spec.choice("calliper.model"), "commit": commit(),
+        "calliper_model": spec.choice("calliper.model"), "commit": head,
         "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats,
         "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,
