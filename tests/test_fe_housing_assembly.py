@@ -215,3 +215,18 @@ def test_exported_cells_include_the_fe_parts(fe, tmp_path):
     out = meshio.read(export_modes_vtu(fe, X, tmp_path / "m.vtu"))
     assert out.points.shape[0] == fe.n_nodes and len(out.cells_dict["hexahedron"]) == cells.shape[0]
     np.testing.assert_allclose(out.point_data["mode_0_real"].ravel()[fe.free], X[:, 0].real)
+
+
+def test_calibration_spec_reads_a_relative_brake_spec_from_its_folder(tmp_path, monkeypatch):
+    """``[model.options] spec`` of an ``fe_brake`` calibration is relative to the calibration spec."""
+    import uqbrake.calibration.fe_adapter as fe_adapter
+    from uqbrake.calibration.spec import build_model as build_calibration_model, load_calibration_spec
+
+    seen = {}
+    monkeypatch.setattr(fe_adapter, "FEBrakeCalibrationModel", lambda **kw: seen.update(kw) or "model")
+    (tmp_path / "cal").mkdir()
+    cfg = tmp_path / "cal" / "c.toml"
+    cfg.write_text('[model]\nkind = "fe_brake"\n[model.options]\nspec = "../brake.toml"\nlevel = "coarse"\n'
+                   '[calibration]\ndeclared = ["E_z"]\n')
+    assert build_calibration_model(load_calibration_spec(cfg)) == "model"
+    assert seen == {"spec": str(tmp_path / "cal" / "../brake.toml"), "level": "coarse"}

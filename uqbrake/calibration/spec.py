@@ -45,9 +45,13 @@ from uqbrake.calibration.report import write_report
 
 __all__ = ["CalibrationSpec", "MODEL_KINDS", "load_calibration_spec", "build_model", "run_calibration"]
 
-def _fe_brake(**options):
+def _fe_brake(base_dir: str = ".", **options):
+    """The FE brake's calibration model; a relative ``spec`` (brake spec TOML) is read from the
+    calibration spec's folder."""
     from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
 
+    if isinstance(options.get("spec"), str) and not Path(options["spec"]).is_absolute():
+        options["spec"] = str(Path(base_dir) / options["spec"])
     return FEBrakeCalibrationModel(**options)
 
 
@@ -65,7 +69,7 @@ def _matrices(**options):
 MODEL_KINDS: dict[str, Callable] = {"annular_rotor": AnnularRotorModel, "fe_brake": _fe_brake, "matrices": _matrices}
 
 #: Kinds whose factory takes ``base_dir`` (the calibration spec's folder) for relative file paths.
-_KINDS_WITH_FILES = ("matrices",)
+_KINDS_WITH_FILES = ("matrices", "fe_brake")
 
 
 @dataclass(frozen=True)
