@@ -31,3 +31,18 @@ def test_hoffmann_mc_instability_probability_matches_closed_form(tmp_path):
     se = math.sqrt(p * (1 - p) / spec.n)
     assert abs(p_hat - p) < 4 * se, (p_hat, p, se)
     assert np.isclose(p, 23 / 36, rtol=1e-12)  # the closed form for this spec, by hand
+
+
+def test_families_of_two_studies_are_matched_one_to_one_by_frequency():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("compare_paper_studies",
+                                                  ROOT / "experiments" / "compare_paper_studies.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    row = lambda f: {"freq_hz": f}  # noqa: E731
+    before = [row(1000.0), row(2000.0), row(2010.0), row(5000.0)]
+    after = [row(2005.0), row(1012.0), row(7000.0)]
+    pairs = mod.match_families(before, after, rtol=0.015)
+    # 2005 is nearer 2010 than 2000 (one to one, nearest first); 1012 is within 1.5 % of 1000
+    assert pairs == [(0, 1), (1, None), (2, 0), (3, None), (None, 2)]
