@@ -54,6 +54,18 @@ def _run_info(text: str) -> dict:
             "evaluations": evals}
 
 
+def _brake(spec_rel: str, opts: dict) -> tuple[str, str]:
+    """The brake spec a calibration spec names (its ``spec`` option, else the shipped default) and how
+    its calliper and bracket are modelled."""
+    from oracle.fe.spec import default_spec_path, load_spec
+
+    path = (ROOT / spec_rel).parent / opts["spec"] if "spec" in opts else default_spec_path()
+    fe = load_spec(path).choice("calliper.model") == "fe"
+    parts = ("calliper and bracket as finite-element parts (`calliper.model = \"fe\"`)" if fe
+             else "calliper and bracket as 6-DOF rigid lumped bodies")
+    return Path(path).name, parts
+
+
 def _fmt_params(params: dict) -> str:
     out = []
     for name, p in params.items():
@@ -91,6 +103,7 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
            "direction, then a dense Rayleigh-Ritz solve per evaluation")
     paper, n_paper = _paper_mean_abs_diff()
     names = [r["name"] for r in rep["ranking"]]
+    brake_file, parts = _brake(rep["spec"], opts)
     lines = [
         f"# `uqbrake calibrate`: the FE brake ({level} mesh) against the paper's Table 1",
         "",
@@ -102,8 +115,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
         "",
         "README written by `experiments/results/calibration_table1/make_readme.py` from `report.json` and `run.txt`.",
         "",
-        f"Model: `oracle.fe` default brake spec on the **{level}** mesh (friction ring of two cast-iron cheeks",
-        "and a radial-vane layer orthotropic in (r, theta, z); calliper and bracket as 6-DOF rigid lumped bodies), "
+        f"Model: `oracle.fe` brake spec `{brake_file}` on the **{level}** mesh (friction ring of two cast-iron cheeks",
+        f"and a radial-vane layer orthotropic in (r, theta, z); {parts}), "
         "real",
         "modes of the assembled brake at rest (friction off, contact at the clamping",
         f"pressure), {how} (`basis = \"{basis}\"`). Declared parameters: "
@@ -153,7 +166,7 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
     if default is not None:
         ds = default["summary"]
         lines.append(
-            f"  The other mesh (`../{other}/`): {ds['mean_abs_error_pct_before']:.2f} % "
+            f"  The run compared (`../{other}/`): {ds['mean_abs_error_pct_before']:.2f} % "
             f"nominal, {ds['mean_abs_error_pct_calibrated']:.2f} % calibrated, "
             f"{ds['heldout_mean_abs_error_pct_calibrated']:.2f} % held-out over its {default['n_paired']} paired modes"
             + _same_modes(rep, default) + ".")
@@ -207,7 +220,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--folder", default=HERE.name, help="folder under experiments/results/")
-    ap.add_argument("--other", default="calibration_table1_default", help="the other mesh's folder, compared")
+    ap.add_argument("--other", default="calibration_table1_default",
+                    help="the folder of the run compared (the other mesh, or the other calliper model)")
     ap.add_argument("--previous", default=PREVIOUS, help="commit of the report this run replaces")
     ap.add_argument("--previous-model", default=PREVIOUS_MODEL, help="what model that report was run on")
     args = ap.parse_args(argv)
