@@ -51,7 +51,7 @@ def _run_info(text: str) -> dict:
     evals = None if ev is None else {"computed": int(ev.group(1)), "seconds": int(ev.group(2)),
                                      "read": int(ev.group(3))}
     return {"commit": commit, "date": date, "wall": wall, "cpu_s": user + system, "peak_mb": rss_kb / 1024.0,
-            "evaluations": evals}
+            "evaluations": evals, "niced": "nice -n" in text}
 
 
 def _brake(spec_rel: str, opts: dict) -> tuple[str, str]:
@@ -107,7 +107,8 @@ def build(rep: dict, run: dict, prev: dict | None, default: dict | None, *, fold
     lines = [
         f"# `uqbrake calibrate`: the FE brake ({level} mesh) against the paper's Table 1",
         "",
-        "Command (`nice -n 5`, one BLAS thread, `/usr/bin/time -v`; output in `run.txt`):",
+        f"Command ({'`nice -n 5`, ' if run.get('niced', True) else ''}one BLAS thread, `/usr/bin/time -v`; "
+        "output in `run.txt`):",
         "",
         f"    uqbrake calibrate {rep['spec']} --measured uqbrake/data/measured/paper_table1_modes.csv \\",
         f"        --holdout {rep['holdout']} --json experiments/results/{folder}/report.json \\",
