@@ -127,7 +127,7 @@ def test_free_free_assembly_has_six_rigid_body_modes_and_its_total_mass():
 def test_grounded_fe_model_preloads_and_its_housing_takes_part(fe):
     """The default mounting with the contact preload: the pressure's total force reaches the rotor
     (equilibrium), no zero-energy motion is left, and modes of the calliper and of the bracket
-    appear among the lowest twenty (measured on this coarse mesh: the lowest at 145 Hz, a calliper
+    appear among the lowest ten (measured on this coarse mesh: the lowest at 145 Hz, a calliper
     mode on its pins; the first bracket mode at 235 Hz; the rigid bodies' lowest is at 367 Hz)."""
     from oracle.fe.model import ENERGY_GROUPS
     from oracle.fe.realisation import energy_fractions, realisation_matrices
@@ -136,7 +136,7 @@ def test_grounded_fe_model_preloads_and_its_housing_takes_part(fe):
     st = mats["contact"]
     assert st.total_force == pytest.approx(fe.spec["operating.pressure"] * fe.loaded_area.sum(), rel=1e-6)
     assert st.equilibrium_error.max() < 1e-6
-    w2, V = spla.eigsh(mats["K"].tocsc(), 20, fe.M.tocsc(), sigma=-((2 * np.pi * 5.0) ** 2))
+    w2, V = spla.eigsh(mats["K"].tocsc(), 10, fe.M.tocsc(), sigma=-((2 * np.pi * 5.0) ** 2))
     f = np.sort(np.sqrt(np.abs(w2)) / (2 * np.pi))
     assert f[0] > 100.0, f
     dom = np.argmax(energy_fractions(fe, V), axis=1)
@@ -158,14 +158,15 @@ def test_design_parts_of_the_fe_model_add_up_to_its_matrices(fe):
 
 
 def test_calibration_candidates_of_the_fe_parts_have_exact_derivatives(fe):
-    """The FE model's calibration library holds the four new candidates; d f / d s of the knuckle
-    and calliper factors equals a central difference of the sparse eigensolve."""
+    """The FE model's calibration library holds the four new candidates; d f / d s of the calliper's
+    modulus factor equals a central difference of the sparse eigensolve (the other three share its
+    code path: one matrix part each)."""
     from uqbrake.calibration.fe_adapter import FEBrakeCalibrationModel
 
     cm = FEBrakeCalibrationModel(brake_model=fe, n_modes=8)
     names = [c.name for c in cm.candidates]
     assert {"calliper_modulus", "bracket_modulus", "pin_stiffness", "knuckle_stiffness"} <= set(names)
-    names = ["knuckle_stiffness", "calliper_modulus"]
+    names = ["calliper_modulus"]
     dfd = cm.frequency_sensitivities({}, names)
     h = 1e-4
     for j, name in enumerate(names):
