@@ -235,10 +235,22 @@ def fe_model():
     return build_model(load_spec(level="coarse").replace(choices={"damping.model": "rayleigh"}))
 
 
-def test_fe_affine_matrices_equal_realisation_matrices(fe_model):
+@pytest.fixture(scope="module")
+def fe_housing_model():
+    """The same Rayleigh-damped coarse brake with the FE calliper and bracket."""
+    from oracle.fe.model import build_model
+    from oracle.fe.spec import load_spec
+
+    return build_model(load_spec(level="coarse").replace(choices={"damping.model": "rayleigh",
+                                                                  "calliper.model": "fe"}))
+
+
+@pytest.mark.parametrize("which", ["fe_model", "fe_housing_model"])
+def test_fe_affine_matrices_equal_realisation_matrices(which, request):
     from oracle.fe.realisation import realisation_matrices
     from oracle.rom.fe import fe_parametric_qep
 
+    fe_model = request.getfixturevalue(which)
     prob = fe_parametric_qep(fe_model)
     s = fe_model.spec
     rng = np.random.default_rng(6)
