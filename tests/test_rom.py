@@ -330,6 +330,42 @@ def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
     assert n_unstable >= 4
 
 
+@pytest.mark.slow
+def test_fe_rom_with_the_fe_calliper_and_bracket_matches_the_full_oracle(fe_housing_model):
+    """The design and band of the test above on the brake with the FE calliper and bracket
+    (``calliper.model = "fe"``, 21,312 DOF). Measured (basis 129, 80 s): 3 of 3 points accepted, 9
+    of 9 modes each (one unstable per point), frequency error <= 7.3e-7, real-part error of the
+    unstable modes <= 1.9e-5 relative, the same stability flags."""
+    from oracle.rom import modes_below
+    from oracle.rom.fe import fe_parametric_qep
+
+    s = fe_housing_model.spec
+    E, G = s["pads.lining.E_x"], s["pads.lining.G_xz"]
+    prob = fe_parametric_qep(fe_housing_model)
+    band = dict(fmin=3000.0, fmax=3800.0)
+    wide = dict(fmin=0.95 * band["fmin"], fmax=1.05 * band["fmax"])
+    train = [{"mu_c": mu, "E_x": e * E, "G_xz": g * G}
+             for mu, e, g in ((0.32, 0.85, 0.8), (0.52, 0.85, 1.2), (0.32, 1.15, 1.2), (0.52, 1.15, 0.8))]
+    held = [{"mu_c": 0.42, "E_x": E, "G_xz": G}, {"mu_c": 0.37, "E_x": 1.08 * E, "G_xz": 0.9 * G}]
+    basis = train_basis(prob, train, left=True, extra_vectors=modes_below(prob, {"mu_c": 0.0}, wide["fmin"]),
+                        **wide)
+    rom = RomOracle(prob, basis, RomSettings(**band))
+    n_unstable = 0
+    for p in train[:1] + held:
+        full = solve_full(*prob.matrices(p), **band)
+        res, rec = rom.solve(p)
+        assert not rec.fell_back, rec.reason
+        assert res.n_modes == full.n_modes
+        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
+        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
+        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-5)
+        un = full.unstable[i]
+        n_unstable += int(un.sum())
+        assert np.all(np.abs(lr.real - lf.real)[un] <= 1e-3 * np.abs(lf.real[un])), (lf[un], lr[un])
+        np.testing.assert_array_equal(res.unstable[j], full.unstable[i])
+    assert n_unstable >= 3
+
+
 def _lhs_points(nominal, n, seed, box=(0.02, 0.98)):
     """mu_c ~ U(0.30, 0.55), E_x, E_z ~ nominal x LogN(0, 0.2), G_xz ~ nominal x LogN(0, 0.47)
     (as benchmarks/rom_speed.py): a Latin hypercube on a quantile box, or i.i.d. with ``box=None``."""
