@@ -111,3 +111,15 @@ def test_two_effects_are_added_one_at_a_time(model):
     # with one effect at most, the same data are not explained: no single name is forced
     one = diagnose(_problem(model, meas), max_effects=1)
     assert one.verdict == VERDICT_UNEXPLAINED and one.effect is None
+
+
+def test_a_declared_candidate_is_calibrated_and_left_out_of_the_library(model):
+    """Declaring a candidate effect makes it a calibrated parameter: it is fitted with the declared
+    ones (the truth's magnitude comes back) and is not ranked as a missing effect."""
+    name = sorted(MAGNITUDES)[0]
+    magnitude = MAGNITUDES[name][1]
+    meas = synthesize(model, {**_truth(model), name: magnitude}, noise_rel=NOISE, seed=3)
+    d = diagnose(_problem(model, meas), declared=["E", "rho", name])
+    assert d.verdict == VERDICT_NOISE
+    assert name not in {r.name for r in d.ranking}
+    assert abs(d.baseline.fit.theta[name] - magnitude) < 4 * d.baseline.fit.std[name]

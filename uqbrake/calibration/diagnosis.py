@@ -440,7 +440,9 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     declared : sequence of str, optional
         Declared parameters to calibrate (default all of ``model.parameters``).
     candidates : sequence of str, optional
-        Candidate effects to consider (default all of ``model.candidates``).
+        Candidate effects to consider (default all of ``model.candidates`` but those in ``declared``:
+        a candidate may be declared, e.g. an FE calliper's modulus factor on a brake whose calliper
+        is known to be uncertain, and is then calibrated with the declared parameters).
     alpha : float
         Significance level of the chi-square tests.
     holdout : int
@@ -475,7 +477,8 @@ def diagnose(problem: CalibrationProblem, *, declared: Sequence[str] | None = No
     model = problem.model
     declared = tuple(p.name for p in model.parameters) if declared is None else tuple(declared)
     by_name = {c.name: c for c in model.candidates}
-    names = tuple(by_name) if candidates is None else tuple(candidates)
+    # a candidate effect declared (calibrated like the declared parameters) is no longer a candidate
+    names = tuple(c for c in by_name if c not in declared) if candidates is None else tuple(candidates)
     unknown = [c for c in names if c not in by_name]
     if unknown:
         raise KeyError(f"unknown candidate effects {unknown}; known: {sorted(by_name)}")
