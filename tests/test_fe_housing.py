@@ -1,5 +1,5 @@
 """The FE calliper and bracket (oracle/fe/housing.py): where the parts sit, the coincident nodes
-their springs will join, total mass against the exact polar volume, six rigid-body modes free-free,
+their springs join, total mass against the exact polar volume, six rigid-body modes free-free,
 and the first elastic frequencies converging under refinement of the same geometry."""
 
 import numpy as np
