@@ -6,6 +6,9 @@ DOFs instead of the coarse mesh's 15834 (same geometry, materials, lining, conta
 import re
 from pathlib import Path
 
+import numpy as np
+import scipy.sparse as sp
+
 from oracle.fe.spec import load_spec
 
 SMALL_MESH = {"mesh.coarse.n_theta": 12, "mesh.coarse.h_radial": 0.06, "mesh.coarse.h_axial": 0.04}
@@ -30,3 +33,18 @@ def write_small_brake(folder) -> Path:
     path = Path(folder) / "brake.toml"
     path.write_text(text)
     return path
+
+
+def tied_contact(model) -> sp.csr_matrix:
+    """Penalty springs ``k_i = stiffness_per_area * area_i`` between every pad node and its rotor node,
+    along x, y and z [N/m], free DOFs: every contact pair tied (the parts form one body, as a
+    free-free assembly check wants)."""
+    p = model.pairs
+    k = model.spec["contact.stiffness_per_area"] * p.area
+    rows, cols, vals = [], [], []
+    for P, R in ((p.pad_dof, p.rotor_dof), (p.pad_xy[:, 0], p.rotor_xy[:, 0]), (p.pad_xy[:, 1], p.rotor_xy[:, 1])):
+        rows += [P, P, R, R]
+        cols += [P, R, P, R]
+        vals += [k, -k, -k, k]
+    n = model.n_dof
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()

@@ -17,6 +17,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from fe_helpers import tied_contact
 from oracle.fe.model import COMPONENTS, build_model
 from oracle.fe.spec import load_spec
 
@@ -54,20 +55,6 @@ def _rigid(model, dofs=None):
     return R
 
 
-def _tied_contact(model):
-    """Penalty springs k_i = stiffness_per_area * area_i between every pad node and its rotor node,
-    along x, y and z [N/m]."""
-    p = model.pairs
-    k = model.spec["contact.stiffness_per_area"] * p.area
-    rows, cols, vals = [], [], []
-    for P, R in ((p.pad_dof, p.rotor_dof), (p.pad_xy[:, 0], p.rotor_xy[:, 0]), (p.pad_xy[:, 1], p.rotor_xy[:, 1])):
-        rows += [P, P, R, R]
-        cols += [P, R, P, R]
-        vals += [k, -k, -k, k]
-    n = model.n_dof
-    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
-
-
 def _lowest(K, M, k=12):
     """Lowest ``k`` eigenvalues omega^2 [rad^2/s^2] of (K, M), shift-invert about -(2 pi 5 Hz)^2."""
     return np.sort(spla.eigsh(K, k, M, sigma=-((2 * np.pi * 5.0) ** 2), return_eigenvectors=False))
@@ -76,7 +63,7 @@ def _lowest(K, M, k=12):
 def _stiffness(model):
     s = model.spec
     return (model.K_fixed + model.lining_stiffness(s["pads.lining.E_x"], s["pads.lining.E_z"], s["pads.lining.G_xz"])
-            + _tied_contact(model)).tocsr()
+            + tied_contact(model)).tocsr()
 
 
 def test_free_free_model_has_no_clamped_dof_and_its_mass_is_density_times_volume(free):

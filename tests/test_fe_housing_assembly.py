@@ -10,6 +10,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from fe_helpers import tied_contact
 from oracle.fe.housing import BRACKET_TAGS, CALLIPER_TAGS, HOUSING_MATERIALS, bracket_tag, calliper_tag, cell_volumes
 from oracle.fe.model import COMPONENTS, build_model
 from oracle.fe.spec import load_spec
@@ -92,19 +93,6 @@ def test_joint_totals_equal_the_spec_stiffnesses(fe):
     assert energy(K_stat_springs, "bracket", 2) == pytest.approx(s["bracket.mount_stiffness"], rel=1e-12)
 
 
-def _tied(model):
-    """Every contact pair tied in x, y and z by its penalty spring (the parts form one body)."""
-    p = model.pairs
-    k = model.spec["contact.stiffness_per_area"] * p.area
-    rows, cols, vals = [], [], []
-    for P, R in ((p.pad_dof, p.rotor_dof), (p.pad_xy[:, 0], p.rotor_xy[:, 0]), (p.pad_xy[:, 1], p.rotor_xy[:, 1])):
-        rows += [P, P, R, R]
-        cols += [P, R, P, R]
-        vals += [k, -k, -k, k]
-    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(model.n_dof, model.n_dof)).tocsr()
-
-
 def test_free_free_assembly_has_six_rigid_body_modes_and_its_total_mass():
     """Rotor, pads, FE calliper and FE bracket, nothing grounded, contact tied: exactly six modes below
     1 Hz (measured below 1e-3 Hz), the seventh elastic (measured 219 Hz; asserted > 100 Hz); a rigid
@@ -113,7 +101,7 @@ def test_free_free_assembly_has_six_rigid_body_modes_and_its_total_mass():
     m = build_model(_fe_spec(**{"rotor.mounting": "free", "bracket.mounting": "free"}))
     s = m.spec
     K = (m.K_fixed + m.lining_stiffness(s["pads.lining.E_x"], s["pads.lining.E_z"], s["pads.lining.G_xz"])
-         + _tied(m)).tocsr()
+         + tied_contact(m)).tocsr()
     w2 = spla.eigsh(K, 8, m.M, sigma=-((2 * np.pi * 5.0) ** 2), return_eigenvectors=False)
     f = np.sort(np.sqrt(np.abs(w2)) / (2 * np.pi))
     assert np.count_nonzero(f < 1.0) == 6 and f[6] > 100.0, f

@@ -278,6 +278,45 @@ def test_fe_adapter_refuses_non_affine_models():
         fe_parametric_qep(build_model(load_spec(level="coarse")))
 
 
+def _rom_against_full(fe_model, *, freq_rtol: float, real_rtol: float, check_bound: bool) -> int:
+    """The slow FE ROM tests' check: band 3.0-3.8 kHz, a 2^(3-1) training design in mu_c, E_x, G_xz
+    (right and left eigenvectors in a 5 % wider band plus the nominal real modes below it), then
+    the first training point and two held-out points against the full oracle: no fallback, the
+    same modes, frequencies within ``freq_rtol``, unstable real parts within ``real_rtol`` of
+    |Re|, the same flags (and the first-order bound covering the error with ``check_bound``).
+    Returns the number of unstable modes judged."""
+    from oracle.rom import modes_below
+    from oracle.rom.fe import fe_parametric_qep
+
+    s = fe_model.spec
+    E, G = s["pads.lining.E_x"], s["pads.lining.G_xz"]
+    prob = fe_parametric_qep(fe_model)
+    band = dict(fmin=3000.0, fmax=3800.0)
+    wide = dict(fmin=0.95 * band["fmin"], fmax=1.05 * band["fmax"])  # 5 % margin (offline docstring)
+    train = [{"mu_c": mu, "E_x": e * E, "G_xz": g * G}
+             for mu, e, g in ((0.32, 0.85, 0.8), (0.52, 0.85, 1.2), (0.32, 1.15, 1.2), (0.52, 1.15, 0.8))]
+    held = [{"mu_c": 0.42, "E_x": E, "G_xz": G}, {"mu_c": 0.37, "E_x": 1.08 * E, "G_xz": 0.9 * G}]
+    low = modes_below(prob, {"mu_c": 0.0}, wide["fmin"])  # no spurious interior Ritz values
+    basis = train_basis(prob, train, left=True, extra_vectors=low, **wide)
+    rom = RomOracle(prob, basis, RomSettings(**band))
+    n_unstable = 0
+    for p in train[:1] + held:
+        full = solve_full(*prob.matrices(p), **band)
+        res, rec = rom.solve(p)
+        assert not rec.fell_back, rec.reason
+        assert res.n_modes == full.n_modes
+        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
+        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
+        np.testing.assert_allclose(lr.imag, lf.imag, rtol=freq_rtol)
+        un = full.unstable[i]
+        n_unstable += int(un.sum())
+        assert np.all(np.abs(lr.real - lf.real)[un] <= real_rtol * np.abs(lf.real[un])), (lf[un], lr[un])
+        np.testing.assert_array_equal(res.unstable[j], full.unstable[i])
+        if check_bound:
+            assert np.all(np.abs(lr - lf) <= np.asarray(res.diagnostics["rom_error_bound"])[j])
+    return n_unstable
+
+
 @pytest.mark.slow
 def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
     """Coarse FE brake, band 3.0-3.8 kHz (8 modes, 1-2 unstable per point), a 2^(3-1) design in mu_c,
@@ -297,34 +336,7 @@ def test_fe_rom_matches_full_oracle_at_training_and_held_out_points(fe_model):
     Measured (basis 91, 77 s at load ~1): 3 of 3 accepted, 8 of 8 modes each, frequency error <= 7.5e-7,
     real-part error of the unstable modes <= 0.68 % (the 3558 Hz one, Re 0.454 1/s at train[0]; the
     others <= 0.035 %), bound / error >= 817, estimate / error >= 2.6; 5 unstable modes judged."""
-    from oracle.rom import modes_below
-    from oracle.rom.fe import fe_parametric_qep
-
-    s = fe_model.spec
-    E, G = s["pads.lining.E_x"], s["pads.lining.G_xz"]
-    prob = fe_parametric_qep(fe_model)
-    band = dict(fmin=3000.0, fmax=3800.0)
-    wide = dict(fmin=0.95 * band["fmin"], fmax=1.05 * band["fmax"])  # 5 % margin (offline docstring)
-    train = [{"mu_c": mu, "E_x": e * E, "G_xz": g * G}
-             for mu, e, g in ((0.32, 0.85, 0.8), (0.52, 0.85, 1.2), (0.32, 1.15, 1.2), (0.52, 1.15, 0.8))]
-    held = [{"mu_c": 0.42, "E_x": E, "G_xz": G}, {"mu_c": 0.37, "E_x": 1.08 * E, "G_xz": 0.9 * G}]
-    low = modes_below(prob, {"mu_c": 0.0}, wide["fmin"])  # no spurious interior Ritz values (docstring)
-    basis = train_basis(prob, train, left=True, extra_vectors=low, **wide)
-    rom = RomOracle(prob, basis, RomSettings(**band))
-    n_unstable = 0
-    for p in train[:1] + held:
-        full = solve_full(*prob.matrices(p), **band)
-        res, rec = rom.solve(p)
-        assert not rec.fell_back, rec.reason
-        assert res.n_modes == full.n_modes
-        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
-        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
-        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-3)
-        un = full.unstable[i]
-        n_unstable += int(un.sum())
-        assert np.all(np.abs(lr.real - lf.real)[un] <= 0.05 * np.abs(lf.real[un])), (lf[un], lr[un])
-        np.testing.assert_array_equal(res.unstable[j], full.unstable[i])
-        assert np.all(np.abs(lr - lf) <= np.asarray(res.diagnostics["rom_error_bound"])[j])
+    n_unstable = _rom_against_full(fe_model, freq_rtol=1e-3, real_rtol=0.05, check_bound=True)
     # 5 measured: the 3.36 kHz one at every point, the 3.56 kHz one at train[0] and held[0]; >= 4
     # makes sure the near-coalescence (ill-conditioned) 3.56 kHz pair is judged too
     assert n_unstable >= 4
@@ -336,33 +348,7 @@ def test_fe_rom_with_the_fe_calliper_and_bracket_matches_the_full_oracle(fe_hous
     (``calliper.model = "fe"``, 21,312 DOF). Measured (basis 129, 80 s): 3 of 3 points accepted, 9
     of 9 modes each (one unstable per point), frequency error <= 7.3e-7, real-part error of the
     unstable modes <= 1.9e-5 relative, the same stability flags."""
-    from oracle.rom import modes_below
-    from oracle.rom.fe import fe_parametric_qep
-
-    s = fe_housing_model.spec
-    E, G = s["pads.lining.E_x"], s["pads.lining.G_xz"]
-    prob = fe_parametric_qep(fe_housing_model)
-    band = dict(fmin=3000.0, fmax=3800.0)
-    wide = dict(fmin=0.95 * band["fmin"], fmax=1.05 * band["fmax"])
-    train = [{"mu_c": mu, "E_x": e * E, "G_xz": g * G}
-             for mu, e, g in ((0.32, 0.85, 0.8), (0.52, 0.85, 1.2), (0.32, 1.15, 1.2), (0.52, 1.15, 0.8))]
-    held = [{"mu_c": 0.42, "E_x": E, "G_xz": G}, {"mu_c": 0.37, "E_x": 1.08 * E, "G_xz": 0.9 * G}]
-    basis = train_basis(prob, train, left=True, extra_vectors=modes_below(prob, {"mu_c": 0.0}, wide["fmin"]),
-                        **wide)
-    rom = RomOracle(prob, basis, RomSettings(**band))
-    n_unstable = 0
-    for p in train[:1] + held:
-        full = solve_full(*prob.matrices(p), **band)
-        res, rec = rom.solve(p)
-        assert not rec.fell_back, rec.reason
-        assert res.n_modes == full.n_modes
-        i, j = match_eigenvalues(full.eigenvalues, res.eigenvalues)
-        lf, lr = full.eigenvalues[i], res.eigenvalues[j]
-        np.testing.assert_allclose(lr.imag, lf.imag, rtol=1e-5)
-        un = full.unstable[i]
-        n_unstable += int(un.sum())
-        assert np.all(np.abs(lr.real - lf.real)[un] <= 1e-3 * np.abs(lf.real[un])), (lf[un], lr[un])
-        np.testing.assert_array_equal(res.unstable[j], full.unstable[i])
+    n_unstable = _rom_against_full(fe_housing_model, freq_rtol=1e-5, real_rtol=1e-3, check_bound=False)
     assert n_unstable >= 3
 
 
