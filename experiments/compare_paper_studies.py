@@ -68,9 +68,10 @@ def match_families(before: list, after: list, rtol: float) -> list:
     return sorted(pairs, key=key)
 
 
-def _side_by_side(sides, laws, rtol: float) -> list:
-    """Markdown: every unstable family of either study beside its counterpart (:func:`match_families`)."""
-    before, after = (_unstable(folder, rows) for folder, _, rows in sides)
+def _side_by_side(sides, unstable, laws, rtol: float) -> list:
+    """Markdown: every unstable family of either study (``unstable``, one list per side) beside its
+    counterpart (:func:`match_families`)."""
+    before, after = unstable
     pairs = match_families(before, after, rtol)
 
     def cell(r):
@@ -127,7 +128,8 @@ def main(argv=None) -> int:
                      + " | ".join(f"{100 * r['p'][law]:.1f} %" for law in laws)
                      + f" | {r['nearest_squeal_hz']:.0f} | {r['squeal_distance_hz']:+.0f} |")
         L.append("")
-    L += _side_by_side(sides, laws, args.match_rtol)
+    unstable = [_unstable(folder, rows) for folder, _, rows in sides]
+    L += _side_by_side(sides, unstable, laws, args.match_rtol)
     # the most frequent families' distance to each squeal line, before and after
     lines = _squeal()
     L += ["## Unstable families near each squeal frequency", "",
@@ -142,8 +144,7 @@ def main(argv=None) -> int:
 
     for s in lines:
         cells = []
-        for folder, _, table in sides:
-            rows = _unstable(folder, table)
+        for rows in unstable:
             near = min(rows, key=lambda r: abs(r["freq_hz"] - s)) if rows else None
             band = [r for r in rows if abs(r["freq_hz"] - s) <= args.near_rtol * s]
             top = max(band, key=lambda r: max(r["p"].values())) if band else None

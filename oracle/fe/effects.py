@@ -98,9 +98,7 @@ def lumped_mass(model, component: str) -> sp.csr_matrix:
     if component not in ("calliper", "bracket"):
         raise ValueError(f"lumped component must be 'calliper' or 'bracket', got {component!r}")
     if component not in lumped and getattr(model, "housing", None) is not None:
-        from oracle.fe.model import COMPONENTS
-
-        return component_block(model, model.M, COMPONENTS.index(component)) / model.masses[component]
+        return body_mass(model, component) / model.masses[component]
     if component not in lumped:
         raise ValueError(f"the model exposes no lumped body {component!r} (BrakeModel.lumped has "
                          f"{sorted(lumped)}); expected an oracle.fe BrakeModel with rigid lumped bodies")

@@ -129,10 +129,12 @@ def clear_model_cache() -> None:
 def component_dofs(m: BrakeModel) -> dict:
     """Free DOFs per component of :data:`oracle.fe.model.COMPONENTS` (a lumped body's rotations
     counted with the body; empty components left out)."""
-    comp = np.asarray(COMPONENTS)[m.node_component[m.free // 3]]
-    comp = np.char.replace(np.char.replace(comp, "calliper_rotation", "calliper"), "bracket_rotation", "bracket")
-    names, counts = np.unique(comp, return_counts=True)
-    return {str(n): int(c) for n, c in sorted(zip(names, counts, strict=True), key=lambda t: COMPONENTS.index(t[0]))}
+    counts = np.bincount(m.node_component[m.free // 3], minlength=len(COMPONENTS))
+    out: dict = {}
+    for name, c in zip(COMPONENTS, counts, strict=True):
+        body = name.removesuffix("_rotation")
+        out[body] = out.get(body, 0) + int(c)
+    return {k: v for k, v in out.items() if v}
 
 
 def model_info(spec_path=None, overrides: Mapping | None = None) -> dict:

@@ -257,7 +257,7 @@ class FEBrakeCalibrationModel:
 
     def _housing_effects(self) -> list:
         """``(matrix name, candidate effect)`` of the FE calliper and bracket (empty when rigid)."""
-        return [HOUSING_CANDIDATES[d] for d in HOUSING_CANDIDATES if HOUSING_CANDIDATES[d][0] in self._housing_parts]
+        return [pair for pair in HOUSING_CANDIDATES.values() if pair[0] in self._housing_parts]
 
     def _lining_coefficients(self, E_z: float) -> np.ndarray:
         """Voigt coefficients (5,) [Pa] of the lining at ``E_z`` (the spec's ``E_x``, ``G_xz``, Poisson ratios)."""
