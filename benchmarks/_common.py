@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import platform
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -49,3 +50,43 @@ def write_json(name: str, payload: dict) -> Path:
     path = RESULTS / f"{name}.json"
     path.write_text(json.dumps(payload, indent=2, default=float) + "\n")
     return path
+
+
+class AnonMemoryPeak:
+    """Peak anonymous resident memory of this process [GiB], sampled every ``every`` seconds.
+
+    ``ru_maxrss`` also counts pages of memory-mapped files the process has touched (page cache the
+    kernel may drop); ``RssAnon`` of ``/proc/self/status`` is the memory the process itself holds.
+    Use as a context manager; ``peak_gib`` is ``None`` where ``/proc`` has no such line.
+    """
+
+    def __init__(self, every: float = 1.0):
+        self.every, self.peak_gib = float(every), None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    @staticmethod
+    def now_gib():
+        try:
+            for line in Path("/proc/self/status").read_text().splitlines():
+                if line.startswith("RssAnon:"):
+                    return int(line.split()[1]) / 2**20
+        except OSError:
+            pass
+        return None
+
+    def _run(self):
+        while not self._stop.is_set():
+            v = self.now_gib()
+            if v is not None:
+                self.peak_gib = v if self.peak_gib is None else max(self.peak_gib, v)
+            self._stop.wait(self.every)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        return False

@@ -17,7 +17,9 @@ Usage: ``python benchmarks/oracle_speed.py [--levels coarse default] [--repeats 
 [--blas-threads 2] [--calliper fe] [--out FILE] [--trace-every SECONDS]``; writes
 ``benchmarks/results/oracle_speed.json`` by default.
 Timings depend on machine load: the JSON records the load average at the start of each level and
-the process's peak resident memory (``peak_rss_gib``, cumulative over the levels of one run).
+the process's peak resident memory (``peak_rss_gib``, cumulative over the levels of one run, counting
+the pages of memory-mapped files it touched) and the peak of the memory it holds itself
+(``peak_anon_gib``, per level, sampled every second).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import commit
+from _common import AnonMemoryPeak, commit
 from oracle.factorize import spd_factor
 from oracle.fe.model import build_model
 from oracle.fe.rotor_material import ring_material_D
@@ -64,8 +66,9 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
     rng = np.random.default_rng(seed)
     p, r = _sample(rng, model.pairs.n)
     t0 = time.perf_counter()
-    evaluate(model, p, r, basis=basis)
+    _res, ex = evaluate(model, p, r, basis=basis)
     t_warm = time.perf_counter() - t0
+    warm_timings = dict(ex["timings"])
     extra = {}
     if basis in ("static", "static2"):
         from oracle.fe.realisation import ENRICH, ENRICH_SECOND, static_basis
@@ -92,7 +95,7 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
         "ring_material_cylindrically_orthotropic": ring_material_D(spec)[1],
         "calliper_model": spec.choice("calliper.model"), "commit": head,
         "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
-        "build_s": t_build, "warmup_realisation_s": t_warm, "repeats": repeats,
+        "build_s": t_build, "warmup_realisation_s": t_warm, "warmup_timings": warm_timings, "repeats": repeats,
         "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,
         "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
         # the process's peak resident memory so far (includes earlier levels of the same run)
@@ -124,8 +127,11 @@ def main(argv=None):
     out = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "blas_threads": args.blas_threads},
            "levels": []}
     for lv in args.levels:
-        r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads,
-                        args.model, args.calliper)
+        with AnonMemoryPeak() as mem:
+            r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads,
+                            args.model, args.calliper)
+        # the memory the process itself held (ru_maxrss also counts pages of mapped files)
+        r["peak_anon_gib"] = mem.peak_gib
         out["levels"].append(r)
         m = r["median"]
         print(f"{lv:8s} {r['n_dof']:7d} DOF  build {r['build_s']:.1f} s  warm-up {r['warmup_realisation_s']:.1f} s  "

@@ -278,6 +278,8 @@ def test_out_of_core_build_equals_the_in_ram_build(small, tmp_path, monkeypatch)
     assert isinstance(ob.T, np.memmap) or isinstance(ob.T.base, np.memmap)
     assert not list(tmp_path.iterdir())
     assert ob.diagnostics["out_of_core"] and not sb.diagnostics["out_of_core"]
+    stages = ("t_solves_s", "t_gram_s", "t_basis_s", "t_forms_s", "t_orthonormal_s")
+    assert all(0.0 <= ob.diagnostics[s] <= ob.diagnostics["t_total_s"] for s in stages)
     assert ob.size == sb.size and ob.n_nominal == sb.n_nominal
     T = np.asarray(ob.T)
     np.testing.assert_allclose(T.T @ (model.M @ T), np.eye(ob.size), atol=1e-10)

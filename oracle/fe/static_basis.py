@@ -203,7 +203,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         return StaticBasis(**f, diagnostics={
             "p": int(P.size), "n_pairs": int(npair), "n_corrections": d["n_corrections"],
             "n_attachment": d["n_attachment"], "n_second_order": 0, "basis_size": N, "fcut_hz": float(fcut_hz),
-            "rank_tol": float(rank_tol), "enrich": [], "t_solves_s": d["t_solves_s"], "t_basis_s": d["t_basis_s"],
+            "rank_tol": float(rank_tol), "enrich": [], **{k: v for k, v in d.items() if k.startswith("t_")},
             "t_total_s": time.perf_counter() - t0, "out_of_core": True})
     F = correction_rhs(model, Phi, c0, 0, n_corr_all)
     S = np.empty_like(F)

@@ -3,26 +3,29 @@ r"""Out-of-core build of the fixed static basis (:mod:`oracle.fe.static_basis`) 
 The in-RAM build holds the right-hand sides ``F``, their solves ``S`` and ``T, MT, K_0T`` (each
 ``n`` x ~``N`` float64) at once: 11 GB apiece on the fine mesh (433k DOFs, 3105 corrections). This
 module computes the same basis with the same algorithm, but streams every tall array through
-float64 memory maps on disk and keeps only ``O(n x chunk) + O(N^2)`` in RAM:
+block-major files on disk (:class:`oracle.fe.block_file.BlockFile`: a row block is one contiguous
+read, a column chunk one run per block) and keeps only ``O(n x chunk) + O(row_block x N) + O(N^2)``
+in RAM:
 
 1. *solves*, per column chunk: right-hand sides, :math:`A^{-1}F`, :math:`\Phi` projected out twice,
-   the chunk and its mass product written to disk (stored transposed, one column per row of the
-   map, so both column chunks and row blocks are contiguous runs);
+   the chunk and its mass product written to disk;
 2. *Gram*, per row block: :math:`G = S^TMS`; the rank cut of the unit-M-norm columns gives
    :math:`W` (``n_corr`` x ``r``) with :math:`S W` M-orthonormal (the rank cut of the in-RAM build);
 3. *basis*, per row block: :math:`T' = [\Phi, SW]`; then per column chunk :math:`MT', K_0T',
    K_{fixed}T'` to disk;
-4. *reduced forms*, per row block: every Gram of ``T'`` (the M-Gram, ``K_fixed``, ``H_MM, H_MK,
-   H_KK, H_TT``, the energy groups) and the rows at ``P``, the pairs and the observation DOFs;
+4. *reduced forms*, per row block: every Gram of ``T'`` (``K_fixed``, ``H_MM, H_MK, H_KK, H_TT``,
+   the M-Gram per energy group, whose sum is the whole M-Gram) and the rows at ``P``, the pairs and
+   the observation DOFs;
 5. the Cholesky factor ``L`` of the M-Gram maps all of them to the M-orthonormal
    :math:`T = T'L^{-T}` (``L`` is close to the identity: ``S W`` is M-orthonormal and
-   M-orthogonal to :math:`\Phi`), and ``T`` itself is written over ``T'`` per row block.
+   M-orthogonal to :math:`\Phi`), and ``T`` is written per row block to a memory map stored one
+   column per row (what full shapes read).
 
 The in-RAM build forms :math:`MT = M(T'L^{-T})`, this one :math:`(MT')L^{-T}`: the two agree to
 round-off (``tests/test_fe_static_basis.py`` compares both builds on a small mesh). The temporary
-files are unlinked as soon as they are mapped (Linux keeps the pages until the map is closed), so
-nothing is left on disk after the process ends; the returned ``StaticBasis.T`` is such a
-read-only map (full shapes on request read it; nothing per realisation does).
+files are unlinked as soon as they are open, so nothing is left on disk after the process ends;
+the returned ``StaticBasis.T`` is a read-only map (full shapes on request read it; nothing per
+realisation does).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from oracle.fe.block_file import BlockFile
 from oracle.fe.static_rhs import correction_rhs, n_corrections
 from oracle.linalg import symmetric_part
 
@@ -59,11 +63,6 @@ def tall_map(shape: tuple, directory: str | None = None) -> np.memmap:
         os.close(fd)
         os.unlink(path)
     return mm
-
-
-def _rows(n: int, block: int):
-    for r0 in range(0, n, block):
-        yield slice(r0, min(r0 + block, n))
 
 
 def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, chunk: int = 128,
@@ -95,7 +94,8 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         Keyword arguments of ``StaticBasis`` but ``diagnostics``.
     counts : dict
         ``n_corrections`` (right-hand sides), ``n_attachment`` (directions kept by the rank cut),
-        ``t_solves_s``, ``t_basis_s`` [s].
+        and the stages' times [s]: ``t_solves_s``, ``t_gram_s``, ``t_basis_s``, ``t_forms_s``,
+        ``t_orthonormal_s``.
     """
     t0 = time.perf_counter()
     say = say or (lambda _s: None)
@@ -106,26 +106,26 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     n, m = Phi.shape
     pairs = model.pairs
     ncol = n_corrections(model, m)
-    # 1. solves (columns of S and MS stored as rows of St, MSt)
-    St = tall_map((ncol, n), directory)
-    MSt = tall_map((ncol, n), directory)
+    times = {}
+    # 1. solves, in column chunks, to block-major files of S and MS
+    S_f, MS_f = BlockFile(n, ncol, row_block, directory), BlockFile(n, ncol, row_block, directory)
     for j0 in range(0, ncol, chunk):
         j1 = min(j0 + chunk, ncol)
         say(f"solves {j0}-{j1} of {ncol}")
         X = np.asarray(nom.factor.solve(correction_rhs(model, Phi, c0, j0, j1))).reshape(n, -1)
         for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice
             X -= Phi @ (MPhi.T @ X)
-        St[j0:j1] = X.T
-        MSt[j0:j1] = np.asarray(M @ X).T
+        S_f.write_columns(j0, X)
+        MS_f.write_columns(j0, np.asarray(M @ X))
         del X
-    t_solve = time.perf_counter() - t0
-    # 2. Gram of S and the rank cut of its unit-M-norm columns
+    times["t_solves_s"] = time.perf_counter() - t0
+    # 2. Gram of S (row blocks) and the rank cut of its unit-M-norm columns
     say("Gram of the corrections")
+    t1 = time.perf_counter()
     G = np.zeros((ncol, ncol))
-    for r in _rows(n, row_block):
-        s, ms = np.array(St[:, r]), np.array(MSt[:, r])
-        G += s @ ms.T
-    del MSt
+    for k in range(S_f.n_blocks):
+        G += S_f.read_block(k).T @ MS_f.read_block(k)
+    MS_f.close()
     cn = np.sqrt(np.maximum(np.diag(G).copy(), 1e-300))
     ev, U = np.linalg.eigh(symmetric_part(G / np.outer(cn, cn)))
     keep = ev > rank_tol * ev.max()
@@ -133,53 +133,61 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     r_kept = W.shape[1]
     N = m + r_kept
     del G, U
-    # 3. T' = [Phi, S W] (rows), then its sparse products (columns)
+    times["t_gram_s"] = time.perf_counter() - t1
+    # 3. T' = [Phi, S W] (row blocks), then its sparse products (column chunks)
     say(f"basis ({N} columns)")
-    Tt = tall_map((N, n), directory)
-    for r in _rows(n, row_block):
-        Tt[:m, r] = Phi[r].T
-        Tt[m:, r] = W.T @ np.array(St[:, r])
-    del St
-    MTt, KTt, KfTt = (tall_map((N, n), directory) for _ in range(3))
+    t1 = time.perf_counter()
+    T_f = BlockFile(n, N, row_block, directory)
+    for k in range(T_f.n_blocks):
+        r = T_f.rows(k)
+        T_f.write_block(k, np.hstack([Phi[r], S_f.read_block(k) @ W]))
+    S_f.close()
+    MT_f, KT_f, KfT_f = (BlockFile(n, N, row_block, directory) for _ in range(3))
     for j0 in range(0, N, chunk):
         j1 = min(j0 + chunk, N)
-        X = np.array(Tt[j0:j1]).T
-        MTt[j0:j1] = np.asarray(M @ X).T
-        KTt[j0:j1] = np.asarray(K0 @ X).T
-        KfTt[j0:j1] = np.asarray(Kfix @ X).T
+        X = T_f.read_columns(j0, j1)
+        MT_f.write_columns(j0, np.asarray(M @ X))
+        KT_f.write_columns(j0, np.asarray(K0 @ X))
+        KfT_f.write_columns(j0, np.asarray(Kfix @ X))
         del X
-    t_basis = time.perf_counter() - t0 - t_solve
+    times["t_basis_s"] = time.perf_counter() - t1
     # 4. Grams and rows of T' (row blocks)
     say("reduced forms")
+    t1 = time.perf_counter()
     groups = np.asarray(model.dof_group)
     ng = int(groups.max()) + 1
-    Gt, Kf_r, H_MM, H_MK, H_KK, H_TT = (np.zeros((N, N)) for _ in range(6))
-    Bg = np.zeros((ng - 1, N, N))
+    Kf_r, H_MM, H_MK, H_KK, H_TT = (np.zeros((N, N)) for _ in range(5))
+    # the M-Gram per energy group; their sum is the whole M-Gram of T'
+    Bg = np.zeros((ng, N, N))
     # rows of T', MT', K_0T' at P, the pairs and the observation DOFs, picked up block by block
     picks = {"T_P": (P, 0), "MT_P": (P, 1), "KT_P": (P, 2), "pad_z": (pairs.pad_dof, 0),
              "rotor_z": (pairs.rotor_dof, 0), "T_obs": (model.observation_dofs, 0)}
     picked = {k: np.empty((np.asarray(idx).size, N)) for k, (idx, _w) in picks.items()}
-    for r in _rows(n, row_block):
-        t, mt, kt, kft = (np.array(A[:, r]).T for A in (Tt, MTt, KTt, KfTt))
-        for k, (idx, w) in picks.items():
+    for k in range(T_f.n_blocks):
+        r = T_f.rows(k)
+        t, mt, kt, kft = (F.read_block(k) for F in (T_f, MT_f, KT_f, KfT_f))
+        for key, (idx, w) in picks.items():
             idx = np.asarray(idx, dtype=np.int64)
             inb = np.flatnonzero((idx >= r.start) & (idx < r.stop))
-            picked[k][inb] = (t, mt, kt)[w][idx[inb] - r.start]
-        Gt += t.T @ mt
+            picked[key][inb] = (t, mt, kt)[w][idx[inb] - r.start]
         Kf_r += t.T @ kft
         H_MM += mt.T @ mt
         H_MK += mt.T @ kt
         H_KK += kt.T @ kt
         H_TT += t.T @ t
         g = groups[r]
-        for gi in range(1, ng):
+        for gi in range(ng):
             sel = np.flatnonzero(g == gi)
             if sel.size:
-                Bg[gi - 1] += t[sel].T @ mt[sel]
+                Bg[gi] += t[sel].T @ mt[sel]
         del t, mt, kt, kft
-    del KfTt, MTt, KTt
+    for F in (MT_f, KT_f, KfT_f):
+        F.close()
+    Gt = Bg.sum(axis=0)
+    Bg = Bg[1:]
     T_P, MT_P, KT_P = picked["T_P"], picked["MT_P"], picked["KT_P"]
     pad_z, rotor_z, T_obs = picked["pad_z"], picked["rotor_z"], picked["T_obs"]
+    times["t_forms_s"] = time.perf_counter() - t1
     # 5. M-orthonormalise: T = T' L^{-T}, every form mapped by L
     L = np.linalg.cholesky(0.5 * (Gt + Gt.T))
 
@@ -189,10 +197,14 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     def both(A):  # L^{-1} A L^{-T}
         return right(right(A).T).T
 
-    for r in _rows(n, row_block):
-        Tt[:, r] = sla.solve_triangular(L, np.array(Tt[:, r]), lower=True)
+    t1 = time.perf_counter()
+    Tt = tall_map((N, n), directory)  # the returned T: one column per row, as full shapes read it
+    for k in range(T_f.n_blocks):
+        Tt[:, T_f.rows(k)] = sla.solve_triangular(L, T_f.read_block(k).T, lower=True)
+    T_f.close()
     Tt.flush()
     T = Tt.T
+    times["t_orthonormal_s"] = time.perf_counter() - t1
     T.setflags(write=False)
     return {
         "T": T, "P": P, "T_P": right(T_P), "K_fixed": symmetric_part(both(Kf_r)),
@@ -203,5 +215,5 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         "H_TT": symmetric_part(both(H_TT)),
         "B_groups": np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32), "T_obs": right(T_obs),
         "n_nominal": m, "K0_sparse": K0,
-    }, {"n_corrections": int(ncol), "n_attachment": int(r_kept), "t_solves_s": t_solve, "t_basis_s": t_basis}
+    }, {"n_corrections": int(ncol), "n_attachment": int(r_kept), **times}
 
