@@ -14,13 +14,14 @@ non-symmetric) matrices always go to SuperLU with that ordering. Every factory r
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["Factor", "spd_factor", "lu_factor", "cholmod_available", "SPD_BACKENDS"]
+__all__ = ["Factor", "spd_factor", "lu_factor", "cholmod_available", "cholmod_blas", "SPD_BACKENDS"]
 
 SPD_BACKENDS = ("auto", "cholmod", "superlu")
 
@@ -32,6 +33,45 @@ def cholmod_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+#: path fragments of optimised BLAS libraries; a ``libblas`` without one is taken as the reference BLAS
+OPTIMISED_BLAS = ("openblas", "mkl", "blis", "atlas", "flexiblas", "accelerate")
+
+
+def cholmod_blas(maps_file: str = "/proc/self/maps") -> dict | None:
+    """The BLAS library CHOLMOD computes with, read from the process's memory map (Linux).
+
+    Debian's CHOLMOD links ``libblas.so.3``, which the system's alternatives resolve to the
+    reference (netlib) BLAS unless an optimised one is installed. On the project machine the
+    reference BLAS made a CHOLMOD factorisation of the default mesh's stiffness (80,922 DOF) 3.7x
+    slower and a solve of 128 right-hand sides 5.7x slower than OpenBLAS
+    (``benchmarks/results/factorization.json``): ``apt-get install libopenblas-dev`` fixes it.
+
+    Parameters
+    ----------
+    maps_file : str
+        The memory map to read (``/proc/self/maps``; another path in tests).
+
+    Returns
+    -------
+    dict or None
+        ``{"library": path, "reference": bool}``; ``None`` without CHOLMOD, or where the map
+        cannot be read or names no ``libblas``.
+    """
+    if not cholmod_available():
+        return None
+    import sksparse.cholmod  # noqa: F401  (loads libcholmod and the BLAS it links)
+
+    try:
+        lines = Path(maps_file).read_text().splitlines()
+    except OSError:
+        return None
+    libs = sorted({ln.split()[-1] for ln in lines if "/libblas.so" in ln})
+    if not libs:
+        return None
+    lib = libs[0]
+    return {"library": lib, "reference": not any(t in lib.lower() for t in OPTIMISED_BLAS)}
 
 
 @dataclass(frozen=True)
@@ -90,7 +130,7 @@ def spd_factor(A, backend: str = "auto") -> Factor:
     if backend == "cholmod":
         if not cholmod_available():
             raise ValueError(
-                "backend 'cholmod' needs scikit-sparse: apt-get install libsuitesparse-dev, then "
+                "backend 'cholmod' needs scikit-sparse: apt-get install libsuitesparse-dev libopenblas-dev, then "
                 "pip install 'uqbrake[fast]'; or use backend='superlu'"
             )
         from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky

@@ -12,7 +12,7 @@ from uqbrake.cli.output import STDOUT, add_json_option, check_json_target, summa
 #: ``--format`` choices of ``model export`` (as :data:`oracle.fe.export_formats.EXPORT_FORMATS`).
 EXPORT_FORMATS = ("mtx", "abaqus", "nastran", "ansys")
 
-__all__ = ["add_parser", "run_info", "run_export", "run_dofmap", "parse_sets"]
+__all__ = ["add_parser", "run_info", "run_export", "run_dofmap", "parse_sets", "factorisation_info"]
 
 _DESCRIPTION = """\
 Facts and matrices of the FE disc-brake model described by a spec (TOML with units; the shipped
@@ -106,6 +106,7 @@ def run_info(args) -> int:
     sets = _check_spec(args)
     check_json_target(args.json_out)
     info = _call(model_info, _spec_path(args.spec), sets)
+    info["factorisation"] = factorisation_info()
     if args.json_out is not None:
         write_json(info, args.json_out)
         if args.json_out == STDOUT:
@@ -117,7 +118,35 @@ def run_info(args) -> int:
     print("free DOFs: " + ", ".join(f"{k} {v}" for k, v in info["dofs"].items()))
     print("masses [kg]: " + ", ".join(f"{k} {v:.4g}" for k, v in info["masses_kg"].items()))
     print("volumes [m^3]: " + ", ".join(f"{k} {v:.4g}" for k, v in info["volumes_m3"].items()))
+    print("sparse factorisation: " + info["factorisation"]["line"])
     return 0
+
+
+def factorisation_info() -> dict:
+    """Which sparse factorisation this machine gives the FE oracle, and with which BLAS.
+
+    Returns
+    -------
+    dict
+        ``backend`` (``"cholmod"`` or ``"superlu"``), ``blas`` (:func:`oracle.factorize.cholmod_blas`)
+        and ``line``, one sentence for the summary (with the fix where CHOLMOD is missing or runs
+        on the reference BLAS).
+    """
+    from oracle.factorize import cholmod_available, cholmod_blas
+
+    if not cholmod_available():
+        return {"backend": "superlu", "blas": None,
+                "line": "SuperLU (CHOLMOD is faster: apt-get install libsuitesparse-dev libopenblas-dev, "
+                        "then pip install 'uqbrake[fast]')"}
+    blas = cholmod_blas()
+    if blas is None:
+        line = "CHOLMOD (its BLAS library not found in the process's memory map)"
+    elif blas["reference"]:
+        line = (f"CHOLMOD with the reference BLAS {blas['library']}: 3-6x slower than with OpenBLAS; "
+                "apt-get install libopenblas-dev")
+    else:
+        line = f"CHOLMOD with {blas['library']}"
+    return {"backend": "cholmod", "blas": blas, "line": line}
 
 
 def _check_spec(args) -> dict:
