@@ -53,7 +53,7 @@ def _sample(rng, n_pairs):
 
 def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation", blas_threads: int = 1,
                 warmup_blas_threads: int | None = None, model_path: str | None = None,
-                calliper: str | None = None) -> dict:
+                calliper: str | None = None, mem: AnonMemoryPeak | None = None) -> dict:
     load = os.getloadavg()[0]
     head = commit()  # the code measured: HEAD when the level starts
     pin_blas_threads(warmup_blas_threads or blas_threads)
@@ -83,6 +83,8 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
         rows.append({**ex["timings"], "n_modes_band": res.n_modes, "basis_size": res.diagnostics["basis_size"],
                      "contact_fraction": ex["contact"].contact_fraction,
                      "contact_iterations": ex["contact"].iterations})
+    # what a study worker holds at most: the warm-up and the realisations, before the floor's own factor
+    peak_study = None if mem is None else mem.peak_gib
     mats = realisation_matrices(model, p, r)
     s = -((2 * np.pi * model.spec["cea.shift"]) ** 2)
     A = (mats["K"] - s * model.M).tocsc()
@@ -97,7 +99,8 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
         "basis": basis, "n_dof": model.n_dof, "contact_pairs": model.pairs.n, "load_average_1min": load,
         "build_s": t_build, "warmup_realisation_s": t_warm, "warmup_timings": warm_timings, "repeats": repeats,
         "blas_threads": blas_threads, "warmup_blas_threads": warmup_blas_threads or blas_threads, "median": med,
-        "realisations": rows, "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
+        "realisations": rows, "peak_anon_gib_warmup_and_realisations": peak_study,
+        "factorisation_floor_s": t_fac, "factorisation_backend": fac.backend, **extra,
         # the process's peak resident memory so far (includes earlier levels of the same run)
         "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
     }
@@ -129,7 +132,7 @@ def main(argv=None):
     for lv in args.levels:
         with AnonMemoryPeak() as mem:
             r = bench_level(lv, args.repeats, args.seed, args.basis, args.blas_threads, args.warmup_blas_threads,
-                            args.model, args.calliper)
+                            args.model, args.calliper, mem)
         # the memory the process itself held (ru_maxrss also counts pages of mapped files)
         r["peak_anon_gib"] = mem.peak_gib
         out["levels"].append(r)

@@ -149,6 +149,32 @@ def test_chunked_schur_equals_the_dense_one(small, monkeypatch):
     np.testing.assert_allclose(st1.normal_force, st0.normal_force, rtol=1e-9, atol=1e-12 * st0.normal_force.max())
 
 
+def _superlu_only(model, monkeypatch):
+    """As on a machine without CHOLMOD: the pad order and the factorisation by SuperLU."""
+    import oracle.fe.contact as C
+
+    monkeypatch.setattr(C, "cholmod_available", lambda: False)
+    model.cache.pad_elimination = None
+
+
+def test_pad_condensation_by_cholmod_and_by_superlu_agree(small, monkeypatch):
+    """The trailing block of CHOLMOD's LL^T (the kept block's diagonal added and taken off again)
+    and of SuperLU's LU, each in its own fill-reducing order: the same condensed stiffness and
+    load (measured 1.8e-15 on the fine mesh)."""
+    pytest.importorskip("sksparse.cholmod")
+    import oracle.fe.contact as C
+
+    model = small[0]
+    K_lin = model.lining_stiffness(10.66e9, 2.99e9, 2.48e9)
+    model.cache.pad_elimination = None
+    S0, f0 = C.condensed_stiffness(model, lining=K_lin)
+    _superlu_only(model, monkeypatch)
+    S1, f1 = C.condensed_stiffness(model, lining=K_lin)
+    model.cache.pad_elimination = None
+    assert np.abs(S1 - S0).max() <= 1e-12 * np.abs(S0).max()
+    assert np.abs(f1 - f0).max() <= 1e-12 * np.abs(f0).max()
+
+
 def test_pad_condensation_by_trailing_block_falls_back_where_superlu_pivots(small, monkeypatch):
     """Where SuperLU leaves the diagonal (a permuted row order), the trailing block of the factors
     is not the Schur complement; the condensation then eliminates pad by pad as before: the same
@@ -158,6 +184,7 @@ def test_pad_condensation_by_trailing_block_falls_back_where_superlu_pivots(smal
     import oracle.fe.contact as C
 
     model = small[0]
+    _superlu_only(model, monkeypatch)
     K_lin = model.lining_stiffness(10.66e9, 2.99e9, 2.48e9)
     S0, f0 = C.condensed_stiffness(model, lining=K_lin)
     real = spla.splu
@@ -169,8 +196,44 @@ def test_pad_condensation_by_trailing_block_falls_back_where_superlu_pivots(smal
 
     monkeypatch.setattr(spla, "splu", lambda *a, **k: Pivoted(real(*a, **k)))
     S1, f1 = C.condensed_stiffness(model, lining=K_lin)
+    model.cache.pad_elimination = None
     assert np.abs(S1 - S0).max() <= 1e-12 * np.abs(S0).max()
     assert np.abs(f1 - f0).max() <= 1e-12 * np.abs(f0).max()
+
+
+def test_pad_condensation_by_cholmod_falls_back_where_it_permutes(small, monkeypatch):
+    """Where CHOLMOD's factor is not in the given order (or the matrix not positive definite), the
+    condensation eliminates pad by pad: the same result."""
+    cm = pytest.importorskip("sksparse.cholmod")
+    import oracle.fe.contact as C
+
+    model = small[0]
+    model.cache.pad_elimination = None
+    K_lin = model.lining_stiffness(10.66e9, 2.99e9, 2.48e9)
+    S0, f0 = C.condensed_stiffness(model, lining=K_lin)
+    real = cm.cholesky
+
+    class Permuted:
+        def __init__(self, fac):
+            self.L, self.solve_L = fac.L, fac.solve_L
+            self.P = lambda: np.roll(fac.P(), 1)
+
+    def indefinite(*a, **k):
+        raise cm.CholmodNotPositiveDefiniteError("not positive definite")
+
+    def only_the_pad_block(fake):  # the pad-by-pad elimination factorises with the real CHOLMOD
+        return lambda *a, **k: fake(*a, **k) if k.get("ordering_method") == "natural" else real(*a, **k)
+
+    fell_back = []
+    schur = C._schur
+    monkeypatch.setattr(C, "_schur", lambda *a, **k: fell_back.append(1) or schur(*a, **k))
+    for i, fake in enumerate((lambda *a, **k: Permuted(real(*a, **k)), indefinite)):
+        monkeypatch.setattr(cm, "cholesky", only_the_pad_block(fake))
+        S1, f1 = C.condensed_stiffness(model, lining=K_lin)
+        assert len(fell_back) == i + 1
+        assert np.abs(S1 - S0).max() <= 1e-12 * np.abs(S0).max()
+        assert np.abs(f1 - f0).max() <= 1e-12 * np.abs(f0).max()
+    model.cache.pad_elimination = None
 
 
 def test_active_set_solve_through_the_rotor_compliance_equals_the_coupled_system(setup):

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from oracle.factorize import spd_factor
+from oracle.factorize import cholmod_available, spd_factor
 
 from oracle.fe.model import LUMPED_BODIES, BrakeModel
 
@@ -273,9 +273,10 @@ class PadElimination:
 def pad_elimination(model: BrakeModel) -> PadElimination:
     """The model's :class:`PadElimination`, built on first use and kept in ``model.cache.pad_elimination``.
 
-    The interior's order is SuperLU's minimum degree on :math:`A^T + A` of the pattern of the
-    fixed part plus every lining matrix (one symbolic-and-numeric factorisation of the interior,
-    once).
+    The interior's order is found on the pattern of the fixed part plus every lining matrix
+    (made diagonally dominant), once: CHOLMOD's approximate minimum degree where CHOLMOD is
+    installed (the realisations then factorise with CHOLMOD, :func:`_pad_schur`), else SuperLU's
+    minimum degree on :math:`A^T + A` (one symbolic-and-numeric factorisation of the interior).
     """
     import scipy.sparse.linalg as spla
 
@@ -292,39 +293,81 @@ def pad_elimination(model: BrakeModel) -> PadElimination:
     interior = np.flatnonzero(~mask)
     Pi = P[interior][:, interior].tocsc()
     Pi = Pi + sp.diags(np.asarray(abs(Pi).sum(axis=1)).ravel() + 1.0)  # diagonally dominant: no pivoting
-    lu = spla.splu(Pi.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-    order = np.concatenate([interior[np.argsort(lu.perm_c)], keep])
+    if cholmod_available():
+        from sksparse.cholmod import analyze
+
+        first = np.asarray(analyze(Pi.tocsc(), ordering_method="amd").P())
+    else:
+        lu = spla.splu(Pi.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        first = np.argsort(lu.perm_c)
+    order = np.concatenate([interior[first], keep])
     pe = PadElimination(order=order, n_keep=int(keep.size), fixed=b.pad_fixed[order][:, order].tocsr(),
                         f=np.asarray(b.f_pad[order], float))
     model.cache.pad_elimination = pe
     return pe
 
 
+def _trailing_superlu(Kp: sp.spmatrix, m: int):
+    """``(S, L_kk, y -> L^{-1} y)`` of SuperLU's LU of ``Kp`` in its given order, or ``None`` where it pivots."""
+    import scipy.sparse.linalg as spla
+
+    n = Kp.shape[0]
+    lu = spla.splu(sp.csc_matrix(Kp), permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    if not (np.array_equal(lu.perm_r, np.arange(n)) and np.array_equal(lu.perm_c, np.arange(n))):
+        return None
+    Lf = lu.L.tocsr()
+    Lkk = Lf[n - m:, n - m:].toarray()
+    S = Lkk @ lu.U.tocsc()[n - m:, n - m:].toarray()
+    return 0.5 * (S + S.T), Lkk, lambda y: spla.spsolve_triangular(Lf, y, lower=True, unit_diagonal=True)
+
+
+def _trailing_cholmod(Kp: sp.spmatrix, m: int):
+    """``(S, L_kk, y -> L^{-1} y)`` of CHOLMOD's LL^T of ``Kp + D`` (``D``: the kept block's diagonal)
+    in its given order, or ``None`` where CHOLMOD permutes it or finds it indefinite."""
+    from sksparse.cholmod import CholmodError, cholesky
+
+    n = Kp.shape[0]
+    Kp = sp.csc_matrix(Kp)
+    dk = np.abs(Kp.diagonal()[n - m:])
+    try:
+        fac = cholesky(Kp + sp.diags(np.concatenate([np.zeros(n - m), dk])).tocsc(), ordering_method="natural",
+                       mode="supernodal")
+    except CholmodError:
+        return None
+    if not np.array_equal(fac.P(), np.arange(n)):
+        return None
+    Lkk = fac.L().tocsc()[n - m:, n - m:].toarray()
+    S = Lkk @ Lkk.T - np.diag(dk)
+    return 0.5 * (S + S.T), Lkk, lambda y: np.asarray(fac.solve_L(y, use_LDLt_decomposition=False)).ravel()
+
+
 def _pad_schur(model: BrakeModel, lining: sp.spmatrix):
     """The pad block condensed onto the pair DOFs for a realisation's lining stiffness (:class:`PadElimination`).
 
     Returns the same ``(S, f)`` as the elimination pad by pad (``_schur`` with the bracket kept
-    through it), to round-off; falls back to it where SuperLU pivots off the diagonal.
+    through it), to round-off. With CHOLMOD the block is factorised as :math:`LL^T` in the given
+    order with the kept block's diagonal ``D`` added (``S`` itself may be singular: a pad free to
+    slide axially is held by its contact springs only), so :math:`S = L_{kk}L_{kk}^T - D`; without
+    it as SuperLU's :math:`LU` (unit lower ``L``), :math:`S = L_{kk}U_{kk}`. Either falls back to
+    the pad-by-pad elimination where the factorisation does not keep the order (SuperLU pivoting
+    off the diagonal, a CHOLMOD permutation). On the fine mesh (pad block 44,556 DOFs, 1,956
+    kept) CHOLMOD took 2.3 s against SuperLU's 7.6 s (OpenBLAS, one thread), the two ``S`` equal
+    to 1.8e-15 relative.
     """
-    import scipy.sparse.linalg as spla
 
     b = static_blocks(model)
     pe = pad_elimination(model)
     od = b.pad_dofs[pe.order]
     Kp = sp.csr_matrix(lining)[od][:, od] + pe.fixed
     n, m = Kp.shape[0], pe.n_keep
-    lu = spla.splu(Kp.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-    if not (np.array_equal(lu.perm_r, np.arange(n)) and np.array_equal(lu.perm_c, np.arange(n))):
+    trailing = _trailing_cholmod(Kp, m) if cholmod_available() else _trailing_superlu(Kp, m)
+    if trailing is None:
         Kq = (b.pad_fixed + sp.csr_matrix(lining)[b.pad_dofs][:, b.pad_dofs]).tocsr()
         return _schur(Kq, b.pad_pairs, b.f_pad, via=b.bracket)
-    Lf = lu.L.tocsr()
-    Lkk = Lf[n - m:, n - m:].toarray()
-    S = Lkk @ lu.U.tocsc()[n - m:, n - m:].toarray()
-    S = 0.5 * (S + S.T)
-    # the condensed load f_k - A_ki A_ii^-1 f_i = L_kk y_k with L y = f (S itself may be singular:
-    # a pad free to slide axially is held by its contact springs only)
-    y = spla.spsolve_triangular(Lf, pe.f, lower=True, unit_diagonal=True)
-    f = Lkk @ y[n - m:]
+    S, Lkk, lower_solve = trailing
+    # the condensed load f_k - A_ki A_ii^-1 f_i = L_kk y_k with L y = f
+    f = Lkk @ lower_solve(pe.f)[n - m:]
     nc = b.pad_pairs.size
     if m > nc:  # condense the bracket densely
         Scc, Scv, Svv = S[:nc, :nc], S[:nc, nc:], S[nc:, nc:]

@@ -417,10 +417,15 @@ def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.s
     w = np.sqrt(np.clip(om2, 0, None))
     Kf = sp.csr_matrix(K_f)[P][:, P]
     Cf = sp.csr_matrix(C_f)[P][:, P]
-    ZP = sb.T_P @ Z
+    # the friction terms in the Ritz modes, from the rows of P they touch (the pairs' DOFs: a third
+    # of P on the fine mesh, whose lining DOFs they leave out)
+    pattern = abs(Kf) + abs(Cf)
+    fr = np.union1d(nonzero_rows(pattern), nonzero_rows(pattern.T))
+    ZF = sb.T_P[fr] @ Z
+    Kff, Cff = Kf[fr][:, fr], Cf[fr][:, fr]
     cm = np.zeros(q) if modal_zeta is None else 2.0 * np.asarray(modal_zeta(w / (2 * np.pi)), float) * w
     alpha, beta = rayleigh if rayleigh is not None else (0.0, 0.0)
-    lam, Q = ritz_qep(om2, ZP.T @ (Kf @ ZP), ZP.T @ (Cf @ ZP) if Cf.nnz else np.zeros((q, q)), fmin=fmin,
+    lam, Q = ritz_qep(om2, ZF.T @ (Kff @ ZF), ZF.T @ (Cff @ ZF) if Cf.nnz else np.zeros((q, q)), fmin=fmin,
                       fmax=fmax, cm=cm, rayleigh=rayleigh)
     k = lam.size
     a = real_times_complex(Z, Q)
@@ -445,8 +450,8 @@ def static_cea(sb: StaticBasis, Kr: np.ndarray, *, dK_PP: sp.spmatrix, K_f: sp.s
     if modal_zeta is not None and q:
         # ||C_s + MV diag(cm) V^T M||_F^2 with MV = MT Z: the cross and low-rank terms from Grams
         G = Z.T @ sb.H_MM @ Z
-        MVP = sb.MT_P @ Z
-        cross = np.sum((MVP.T @ (Cf @ MVP)) * np.diag(cm)) if Cf.nnz else 0.0
+        MVF = sb.MT_P[fr] @ Z  # C_f touches the rows fr of P only
+        cross = np.sum((MVF.T @ (Cff @ MVF)) * np.diag(cm)) if Cf.nnz else 0.0
         nC2 = nC2 + 2 * cross + np.trace((cm[:, None] * G) @ (cm[:, None] * G))
     nC = float(np.sqrt(max(nC2, 0.0)))
     res = np.sqrt(np.maximum(r2, 0.0)) / (np.abs(lam) ** 2 * norms["M"] + np.abs(lam) * nC + norms["K_tot"])
