@@ -185,8 +185,6 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         F.close()
     Gt = Bg.sum(axis=0)
     Bg = Bg[1:]
-    T_P, MT_P, KT_P = picked["T_P"], picked["MT_P"], picked["KT_P"]
-    pad_z, rotor_z, T_obs = picked["pad_z"], picked["rotor_z"], picked["T_obs"]
     times["t_forms_s"] = time.perf_counter() - t1
     # 5. M-orthonormalise: T = T' L^{-T}, every form mapped by L
     L = np.linalg.cholesky(0.5 * (Gt + Gt.T))
@@ -206,14 +204,19 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     T = Tt.T
     times["t_orthonormal_s"] = time.perf_counter() - t1
     T.setflags(write=False)
+    # the picked rows in T's coordinates, one array at a time (each p x N: 0.8 GB apiece on the
+    # fine mesh, so the old one is let go before the next is mapped)
+    for key in list(picked):
+        picked[key] = right(picked[key])
+    T_P = picked["T_P"]
     return {
-        "T": T, "P": P, "T_P": right(T_P), "K_fixed": symmetric_part(both(Kf_r)),
-        "K_lining": np.stack([symmetric_part(both(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P)))
+        "T": T, "P": P, "T_P": T_P, "K_fixed": symmetric_part(both(Kf_r)),
+        "K_lining": np.stack([symmetric_part(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P))
                               for Kk in model.K_lining]),
-        "pad_z": right(pad_z), "rotor_z": right(rotor_z), "H_MM": symmetric_part(both(H_MM)), "H_MK": both(H_MK),
-        "H_KK": symmetric_part(both(H_KK)), "MT_P": right(MT_P), "KT_P": right(KT_P),
+        "pad_z": picked["pad_z"], "rotor_z": picked["rotor_z"], "H_MM": symmetric_part(both(H_MM)),
+        "H_MK": both(H_MK), "H_KK": symmetric_part(both(H_KK)), "MT_P": picked["MT_P"], "KT_P": picked["KT_P"],
         "H_TT": symmetric_part(both(H_TT)),
-        "B_groups": np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32), "T_obs": right(T_obs),
+        "B_groups": np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32), "T_obs": picked["T_obs"],
         "n_nominal": m, "K0_sparse": K0,
     }, {"n_corrections": int(ncol), "n_attachment": int(r_kept), **times}
 
