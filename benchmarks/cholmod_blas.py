@@ -59,7 +59,8 @@ def main(argv=None):
             ts.append(time.perf_counter() - t0)
         solves[str(k)] = {"s": min(ts), "ms_per_rhs": 1e3 * min(ts) / k}
     print(f"{args.level}: n = {A.shape[0]}, BLAS {blas['library'] if blas else None}: factorisation "
-          f"{min(t_fac):.2f} s; solves " + ", ".join(f"{k} rhs {v['ms_per_rhs']:.1f} ms/rhs" for k, v in solves.items()))
+          f"{min(t_fac):.2f} s; solves "
+          + ", ".join(f"{k} rhs {v['ms_per_rhs']:.1f} ms/rhs" for k, v in solves.items()))
     path = write_json(args.out, {"commit": commit(), "load_average_1min": load, "blas_threads": args.threads,
                                  "level": args.level, "n_dof": int(A.shape[0]), "cholmod_blas": blas,
                                  "factorisation_s": min(t_fac), "solves": solves})

@@ -44,9 +44,9 @@ def cholmod_blas(maps_file: str = "/proc/self/maps") -> dict | None:
 
     Debian's CHOLMOD links ``libblas.so.3``, which the system's alternatives resolve to the
     reference (netlib) BLAS unless an optimised one is installed. On the project machine the
-    reference BLAS made a CHOLMOD factorisation of the default mesh's stiffness (80,922 DOF) 3.7x
-    slower and a solve of 128 right-hand sides 5.7x slower than OpenBLAS
-    (``benchmarks/results/factorization.json``): ``apt-get install libopenblas-dev`` fixes it.
+    reference BLAS made a CHOLMOD factorisation of the default mesh's shifted stiffness (80,922 DOF)
+    2.8x slower (8.2 s against 3.0 s) and a solve of 128 right-hand sides 5.8x slower than OpenBLAS
+    (``benchmarks/results/cholmod_blas_{reference,openblas}.json``): ``apt-get install libopenblas-dev`` fixes it.
 
     Parameters
     ----------

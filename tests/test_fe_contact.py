@@ -160,7 +160,7 @@ def _superlu_only(model, monkeypatch):
 def test_pad_condensation_by_cholmod_and_by_superlu_agree(small, monkeypatch):
     """The trailing block of CHOLMOD's LL^T (the kept block's diagonal added and taken off again)
     and of SuperLU's LU, each in its own fill-reducing order: the same condensed stiffness and
-    load (measured 1.8e-15 on the fine mesh)."""
+    load."""
     pytest.importorskip("sksparse.cholmod")
     import oracle.fe.contact as C
 

@@ -351,9 +351,9 @@ def _pad_schur(model: BrakeModel, lining: sp.spmatrix):
     slide axially is held by its contact springs only), so :math:`S = L_{kk}L_{kk}^T - D`; without
     it as SuperLU's :math:`LU` (unit lower ``L``), :math:`S = L_{kk}U_{kk}`. Either falls back to
     the pad-by-pad elimination where the factorisation does not keep the order (SuperLU pivoting
-    off the diagonal, a CHOLMOD permutation). On the fine mesh (pad block 44,556 DOFs, 1,956
-    kept) CHOLMOD took 2.3 s against SuperLU's 7.6 s (OpenBLAS, one thread), the two ``S`` equal
-    to 1.8e-15 relative.
+    off the diagonal, a CHOLMOD permutation, an indefinite block). On the fine mesh a realisation's
+    contact took 3.7 s with CHOLMOD against 10.3 s with SuperLU
+    (``benchmarks/results/oracle_speed_static_fine*.json``).
     """
 
     b = static_blocks(model)
