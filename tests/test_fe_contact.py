@@ -236,6 +236,30 @@ def test_pad_condensation_by_cholmod_falls_back_where_it_permutes(small, monkeyp
     model.cache.pad_elimination = None
 
 
+def test_rotor_condensation_by_one_factorisation_equals_the_elimination(small, monkeypatch):
+    """The rotor block condensed by one CHOLMOD factorisation (pair DOFs last, the complement read off
+    the trailing block) equals the interior's elimination with a solve per pair DOF; without
+    CHOLMOD the elimination itself runs."""
+    pytest.importorskip("sksparse.cholmod")
+    import oracle.fe.contact as C
+
+    model = small[0]
+    b = C.static_blocks(model)
+    rd = model.static_dofs[b.rotor]
+    Kr = model.K_static_fixed.tocsr()[rd][:, rd]
+    ref, _ = C._schur(Kr, b.rotor_pairs)
+    calls = []
+    schur = C._schur
+    monkeypatch.setattr(C, "_schur", lambda *a, **k: calls.append(1) or schur(*a, **k))
+    S1 = C._rotor_schur(Kr, b.rotor_pairs)
+    assert calls == []
+    assert np.abs(S1 - ref).max() <= 1e-12 * np.abs(ref).max()
+    monkeypatch.setattr(C, "cholmod_available", lambda: False)
+    S2 = C._rotor_schur(Kr, b.rotor_pairs)
+    assert calls == [1]
+    assert np.abs(S2 - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
 def test_active_set_solve_through_the_rotor_compliance_equals_the_coupled_system(setup):
     """Each active-set iteration solves the pad side only, the rotor eliminated through its
     compliance (contact springs in series with it): the converged forces equal those of the

@@ -342,6 +342,43 @@ def _trailing_cholmod(Kp: sp.spmatrix, m: int):
     return 0.5 * (S + S.T), Lkk, lambda y: np.asarray(fac.solve_L(y, use_LDLt_decomposition=False)).ravel()
 
 
+def _rotor_schur(K: sp.spmatrix, c: np.ndarray) -> np.ndarray:
+    """The rotor block condensed onto its pair DOFs ``c``: :func:`_schur` by one factorisation.
+
+    With CHOLMOD the block is factorised once with its interior first, in CHOLMOD's default
+    fill-reducing order of the interior's pattern (AMD, or METIS where that fills less), and ``c`` last, and the Schur complement is read off
+    the trailing block of the factor (:func:`_trailing_cholmod`): no solve per pair DOF (on the
+    fine mesh the 1950 solves against the rotor's 300k interior DOFs took most of the 196 s
+    contact set-up). Without CHOLMOD, or where the factorisation does not keep the order, the
+    interior is eliminated by :func:`_schur`. The same complement either way, to round-off.
+
+    Parameters
+    ----------
+    K : sparse, shape (n, n) [N/m]
+        The rotor's static stiffness (symmetric positive definite: the rotor is supported).
+    c : ndarray of int, shape (n_pairs,)
+        Positions of the pairs' rotor DOFs in ``K``.
+
+    Returns
+    -------
+    ndarray, shape (n_pairs, n_pairs) [N/m]
+    """
+    c = np.asarray(c, dtype=np.int64)
+    if cholmod_available():
+        from sksparse.cholmod import analyze
+
+        K = sp.csr_matrix(K)
+        mask = np.zeros(K.shape[0], dtype=bool)
+        mask[c] = True
+        interior = np.flatnonzero(~mask)
+        first = np.asarray(analyze(sp.csc_matrix(K[interior][:, interior]), ordering_method="default").P())
+        order = np.concatenate([interior[first], c])
+        trailing = _trailing_cholmod(K[order][:, order], c.size)
+        if trailing is not None:
+            return trailing[0]
+    return _schur(K, c)[0]
+
+
 def _pad_schur(model: BrakeModel, lining: sp.spmatrix):
     """The pad block condensed onto the pair DOFs for a realisation's lining stiffness (:class:`PadElimination`).
 
@@ -415,7 +452,7 @@ def _condensed_parts(model: BrakeModel, K_static, lining):
     if model.cache.rotor_schur is None:
         Ks = model.K_static_fixed if K_static is None else K_static
         rd = model.static_dofs[b.rotor]
-        Sr, _ = _schur(Ks.tocsr()[rd][:, rd], b.rotor_pairs)
+        Sr = _rotor_schur(Ks.tocsr()[rd][:, rd], b.rotor_pairs)
         model.cache.rotor_schur = Sr
         model.cache.rotor_compliance = None  # of a previous rotor block, if any
     if lining is not None:
