@@ -130,19 +130,21 @@ def test_topology_is_fixed_per_spec_and_level():
 
 
 def test_start_modes_is_an_optional_solver_setting_outside_the_topology(tmp_path):
+    """``mesh.<level>.start_modes`` (the first ARPACK request before the nominal modes came from
+    block Lanczos): specs that set it stay valid, it changes no topology, and 0 is still refused."""
     from oracle.fe.spec import default_spec_path
 
     shipped = {lv: load_spec(level=lv).mesh_params()["start_modes"] for lv in ("coarse", "default", "fine")}
-    assert shipped == {"coarse": 40, "default": 40, "fine": 270}
+    assert shipped == {"coarse": 40, "default": 40, "fine": 40}  # the default of an absent field
     text = default_spec_path().read_text()
-    bare = text.replace("start_modes = 270", "# start_modes removed")
-    assert bare != text
-    (tmp_path / "bare.toml").write_text(bare)
-    s = load_spec(tmp_path / "bare.toml", level="fine")
-    assert s.mesh_params()["start_modes"] == 40  # the default of an absent field
+    assert "start_modes" not in text and "[mesh.fine]\n" in text
+    older = text.replace("[mesh.fine]\n", "[mesh.fine]\nstart_modes = 270\n")
+    (tmp_path / "older.toml").write_text(older)
+    s = load_spec(tmp_path / "older.toml", level="fine")
+    assert s.mesh_params()["start_modes"] == 270
     # a solver setting: the mesh, the DOFs and so the topology key do not depend on it
     assert s.topology_key() == load_spec(level="fine").topology_key()
-    (tmp_path / "bad.toml").write_text(text.replace("start_modes = 270", "start_modes = 0"))
+    (tmp_path / "bad.toml").write_text(older.replace("start_modes = 270", "start_modes = 0"))
     with pytest.raises(ValueError, match=r"mesh.fine.start_modes must be at least 1, got 0"):
         load_spec(tmp_path / "bad.toml")
 

@@ -254,16 +254,19 @@ def test_lugre_friction_on_the_static_basis_matches_the_krylov_basis(case):
 
 def test_out_of_core_build_equals_the_in_ram_build(small, tmp_path, monkeypatch):
     """The disk-streamed build (oracle/fe/static_ooc.py, forced on the small mesh with 7 column
-    chunks and 3 row blocks) gives the in-RAM basis: same size, M-orthonormal, the same span
-    (principal cosines 1 to 1e-8), the same Ritz values of a rough realisation (to 1e-8) and
-    complex modes, backward errors and energy shares; no temporary file is left behind. The
-    reduced pieces equal the in-RAM ones in rotated coordinates to 1e-4 of their largest entry
-    (the directions near the rank cut, 1e-12 of the largest M-Gram eigenvalue, are fixed only to
-    about that). Measured on the coarse mesh (10 column chunks, 2 row blocks): cosines 9e-11, Ritz
-    values 1.7e-10 and 1.1e-9 on two machines, complex modes 5e-10, backward errors and energy
-    shares 6e-8, reduced pieces 1e-6 to 9e-6; on the small mesh (no direction so near the cut)
-    cosines 2e-15, Ritz values 6e-11, complex modes 2e-12, energy shares 2e-8, reduced pieces
-    2e-11. The tolerances are those of the coarse mesh."""
+    chunks and 3 row blocks) gives the in-RAM basis: same size, the same span (principal cosines 1
+    to 1e-8), the same Ritz values of a rough realisation (to 1e-8) and complex modes, backward
+    errors and energy shares; no temporary file is left behind. The reduced pieces equal the
+    in-RAM ones in rotated coordinates to 1e-4 of their largest entry (the directions near the rank
+    cut, 1e-12 of the largest M-Gram eigenvalue, are fixed only to about that). The tall T is
+    M-orthonormal to 1e-5: it is formed once from the corrections, and the directions near the cut
+    carry the round-off of their Gram over their eigenvalue (the in-RAM build re-orthonormalises
+    the formed basis). Measured with this build: small mesh T^T M T - I 4.6e-7, cosines
+    of the re-orthonormalised T 2e-15, Ritz values 1.9e-10, complex modes 1.1e-11, energy shares
+    4.8e-8, reduced pieces 1e-8 and below; coarse mesh (10 column chunks, 2 row blocks) 1.6e-6,
+    Ritz values 9.1e-10 (1.1e-9 on an AMD EPYC CI machine with the earlier build), complex modes
+    5.5e-10, energy shares 5.4e-8, reduced pieces 1.5e-9 to 1.4e-5. The tolerances are those of the
+    coarse mesh."""
     from functools import partial
 
     import oracle.fe.static_basis as SB
@@ -278,12 +281,16 @@ def test_out_of_core_build_equals_the_in_ram_build(small, tmp_path, monkeypatch)
     assert isinstance(ob.T, np.memmap) or isinstance(ob.T.base, np.memmap)
     assert not list(tmp_path.iterdir())
     assert ob.diagnostics["out_of_core"] and not sb.diagnostics["out_of_core"]
-    stages = ("t_solves_s", "t_gram_s", "t_basis_s", "t_forms_s", "t_orthonormal_s")
+    stages = ("t_solves_s", "t_gram_s", "t_forms_s", "t_orthonormal_s")
     assert all(0.0 <= ob.diagnostics[s] <= ob.diagnostics["t_total_s"] for s in stages)
     assert ob.size == sb.size and ob.n_nominal == sb.n_nominal
     T = np.asarray(ob.T)
-    np.testing.assert_allclose(T.T @ (model.M @ T), np.eye(ob.size), atol=1e-10)
-    cos = np.linalg.svd(sb.T.T @ (model.M @ T), compute_uv=False)
+    # M-orthonormal to the rank cut's conditioning (the reduced forms are exact in M-orthonormal
+    # coordinates; the tall T is formed from the corrections once, not re-orthonormalised)
+    E = T.T @ (model.M @ T) - np.eye(ob.size)
+    assert np.abs(E).max() < 1e-5, np.abs(E).max()
+    Tq = sla.solve_triangular(np.linalg.cholesky(np.eye(ob.size) + 0.5 * (E + E.T)), T.T, lower=True).T
+    cos = np.linalg.svd(sb.T.T @ (model.M @ Tq), compute_uv=False)
     assert np.abs(cos - 1).max() < 1e-8, np.abs(cos - 1).max()
     p = mats["params"]
     voigt = model.lining_coefficients(p["E_x"], p["E_z"], p["G_xz"])

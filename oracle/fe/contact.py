@@ -346,11 +346,12 @@ def _rotor_schur(K: sp.spmatrix, c: np.ndarray) -> np.ndarray:
     """The rotor block condensed onto its pair DOFs ``c``: :func:`_schur` by one factorisation.
 
     With CHOLMOD the block is factorised once with its interior first, in CHOLMOD's default
-    fill-reducing order of the interior's pattern (AMD, or METIS where that fills less), and ``c`` last, and the Schur complement is read off
-    the trailing block of the factor (:func:`_trailing_cholmod`): no solve per pair DOF (on the
-    fine mesh the 1950 solves against the rotor's 300k interior DOFs took most of the 196 s
-    contact set-up). Without CHOLMOD, or where the factorisation does not keep the order, the
-    interior is eliminated by :func:`_schur`. The same complement either way, to round-off.
+    fill-reducing order of the interior's pattern (AMD, or METIS where that fills less), and ``c``
+    last, and the Schur complement is read off the trailing block of the factor
+    (:func:`_trailing_cholmod`): no solve per pair DOF (on the fine mesh the 1950 solves against the
+    rotor's 300k interior DOFs took most of the 196 s contact set-up). Without CHOLMOD, or where the
+    factorisation does not keep the order, the interior is eliminated by :func:`_schur`. The same
+    complement either way, to round-off.
 
     Parameters
     ----------

@@ -34,6 +34,7 @@ from oracle import friction as fr
 from oracle.cea import CEAResult, solve_full, solve_projection
 from oracle.cea.dense import dense_eigenpairs
 from oracle.cea.qep import band_mask, normalize_shapes
+from oracle.cea.block_modes import modes_below
 from oracle.cea.realmodes import ModalBasis, real_modes, shifted_factor
 
 from oracle.fe.contact import ContactState, solve_contact
@@ -224,13 +225,17 @@ def _start_size(model: BrakeModel, fcut: float, shift_hz: float) -> int:
 
     Computed once per model and cut-off from the *nominal* realisation (flat lining, nominal
     parameters), so it does not depend on which realisations ran before: the same inputs give the
-    same ARPACK request and the same bits.
+    same ARPACK request and the same bits. The nominal modes themselves come from block
+    shift-invert Lanczos (:func:`oracle.cea.block_modes.modes_below`: every mode below ``fcut``
+    and the first above, no request to guess; on the fine mesh ARPACK's 270 modes took about
+    12 min of the warm-up).
     """
     key = BasisKey.of(fcut, shift_hz)
     cache = model.cache
     if key not in cache.start_size:
         mats = realisation_matrices(model, {}, None)
-        basis, factor = _grow_basis(model, mats["K"], fcut, shift_hz, model.spec.mesh_params()["start_modes"])
+        factor = shifted_factor(mats["K"], model.M, shift_hz)
+        basis = modes_below(mats["K"], model.M, fcut, shift_hz=shift_hz, factor=factor)
         cache.start_size[key] = int(1.25 * np.sum(basis.frequency_hz <= fcut)) + 8
         # reused by the nominal basis; the factor is of sym(K0) - sM (K0 is symmetric to round-off)
         cache.nominal_solve[key] = NominalSolve(K0=mats["K"], modes=basis, factor=factor)

@@ -112,10 +112,10 @@ OPTIONAL_CHOICES: dict[str, str] = {"calliper.model": "rigid", "calliper.materia
                                     "bracket.material": "cast_iron"}
 
 #: optional fields and their defaults (SI); the unit of each is in :data:`OPTIONAL_UNITS`.
-#: ``mesh.<level>.start_modes``: the first ARPACK request of the nominal real-mode growth
-#: (it grows by 1.5x until the last mode is above the cut-off); a start near the final count saves
-#: restarts on a big mesh. It is a solver setting: it leaves the mesh, the DOFs and the converged
-#: modes unchanged, so it is not part of :meth:`BrakeSpec.topology_key`.
+#: ``mesh.<level>.start_modes``: was the first ARPACK request of the nominal real-mode growth; the
+#: nominal modes now come from block Lanczos (:mod:`oracle.cea.block_modes`), which needs no
+#: request, so it is read (specs that set it stay valid) and ignored. A solver setting: it is not
+#: part of :meth:`BrakeSpec.topology_key`.
 #: ``rotor.cheek_thickness``: thickness of each solid cheek of a ventilated friction ring. At 0
 #: (the default) the ring is one homogenised solid of ``rotor.ring_material``; above 0 the ring is
 #: three layers through its thickness: two cheeks of ``rotor.hat_material`` (the rotor is one

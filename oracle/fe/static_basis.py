@@ -72,10 +72,11 @@ class StaticBasis:
     Attributes
     ----------
     T : ndarray, shape (n, N)
-        M-orthonormal basis (``T^T M T = I`` to round-off); the first ``n_nominal`` columns are the
-        nominal modes. A read-only ``numpy.memmap`` (transposed view, on an unlinked temporary
-        file) when the basis was built out of core (``diagnostics["out_of_core"]``); only full
-        shapes on request read it.
+        M-orthonormal basis (``T^T M T = I`` to round-off; built out of core, to about 1e-6 in the
+        directions near the rank cut, :mod:`oracle.fe.static_ooc`); the first ``n_nominal``
+        columns are the nominal modes. A read-only ``numpy.memmap`` (transposed view, on an
+        unlinked temporary file) when the basis was built out of core
+        (``diagnostics["out_of_core"]``); only full shapes on request read it.
     P : ndarray of int, shape (p,)
         The lining and contact-pair DOFs (free-DOF indices, sorted).
     T_P : ndarray, shape (p, N)

@@ -1,31 +1,48 @@
 r"""Out-of-core build of the fixed static basis (:mod:`oracle.fe.static_basis`) for large meshes.
 
 The in-RAM build holds the right-hand sides ``F``, their solves ``S`` and ``T, MT, K_0T`` (each
-``n`` x ~``N`` float64) at once: 11 GB apiece on the fine mesh (433k DOFs, 3105 corrections). This
-module computes the same basis with the same algorithm, but streams every tall array through
-block-major files on disk (:class:`oracle.fe.block_file.BlockFile`: a row block is one contiguous
-read, a column chunk one run per block) and keeps only ``O(n x chunk) + O(row_block x N) + O(N^2)``
-in RAM:
+``n`` x ~``N`` float64) at once: 11 GB apiece on the fine mesh (484k DOFs, 2795 corrections). This
+module computes the same basis and reduced forms, but streams the tall arrays through block-major
+files on disk (:class:`oracle.fe.block_file.BlockFile`: a row block is one contiguous read, a
+column chunk one run per block) and keeps only ``O(n x chunk) + O(row_block x N) + O(N^2)`` in
+RAM. It forms no tall product but ``S`` and ``MS``: every tall array a reduced form needs is a
+combination of six *atoms*,
 
-1. *solves*, per column chunk: right-hand sides, :math:`A^{-1}F`, :math:`\Phi` projected out twice,
-   the chunk and its mass product written to disk;
-2. *Gram*, per row block: :math:`G = S^TMS`; the rank cut of the unit-M-norm columns gives
-   :math:`W` (``n_corr`` x ``r``) with :math:`S W` M-orthonormal (the rank cut of the in-RAM build);
-3. *basis*, per row block: :math:`T' = [\Phi, SW]`; then per column chunk :math:`MT', K_0T',
-   K_{fixed}T'` to disk;
-4. *reduced forms*, per row block: every Gram of ``T'`` (``K_fixed``, ``H_MM, H_MK, H_KK, H_TT``,
-   the M-Gram per energy group, whose sum is the whole M-Gram) and the rows at ``P``, the pairs and
-   the observation DOFs;
-5. the Cholesky factor ``L`` of the M-Gram maps all of them to the M-orthonormal
-   :math:`T = T'L^{-T}` (``L`` is close to the identity: ``S W`` is M-orthonormal and
-   M-orthogonal to :math:`\Phi`), and ``T`` is written per row block to a memory map stored one
-   column per row (what full shapes read).
+.. math::
 
-The in-RAM build forms :math:`MT = M(T'L^{-T})`, this one :math:`(MT')L^{-T}`: the two agree to
-round-off (``tests/test_fe_static_basis.py`` compares both builds on a small mesh). The temporary
-files are unlinked as soon as they are open, so nothing is left on disk after the process ends;
-the returned ``StaticBasis.T`` is a read-only map (full shapes on request read it; nothing per
-realisation does).
+    T' = [\Phi,\; SW], \qquad MT' = [M\Phi,\; MS\,W], \qquad
+    K_0T' = [K_0\Phi,\; (F - A\Phi Y + s\,MS)\,W],
+
+with :math:`A = K_0 - sM` the factorised matrix, :math:`S = A^{-1}F - \Phi Y` the solves with
+the nominal modes projected out (``Y``: the accumulated projection coefficients, so that
+:math:`AS = F - A\Phi Y` exactly) and ``W`` the rank cut of the corrections' M-Gram. ``F`` lives
+on the lining and pair DOFs ``P`` only, so its products are ``p``-row products. Hence
+
+1. *solves*, per column chunk: right-hand sides (their rows ``P`` kept), :math:`A^{-1}F`,
+   :math:`\Phi` projected out twice (``Y`` accumulated), ``S`` and ``MS`` written to disk;
+2. *Gram*, per row block: the Gram of the atoms :math:`U = [\Phi, M\Phi, K_0\Phi, S, MS]` per
+   energy group (one symmetric rank-k update each; their sum is the whole Gram), and the rows of
+   ``S``, ``MS`` at ``P`` and the observation DOFs;
+3. *reduced forms*: with ``F``'s Grams on the rows ``P``, every reduced form is
+   :math:`C_X^T\,\mathcal{G}\,C_Y` for small coefficient matrices ``C`` (``N^2``-sized algebra):
+   the M-Gram of ``T'`` and its Cholesky factor ``L``, ``K_fixed`` (:math:`T'^TK_0T'` less the
+   lining and contact part on ``P``), ``H_MM, H_MK, H_KK, H_TT``, the group Grams and the rows at
+   ``P``, the pairs and the observation DOFs, all mapped to the M-orthonormal :math:`T = T'L^{-T}`;
+4. ``T`` itself, :math:`[\Phi, S]\,\hat W` with :math:`\hat W = \mathrm{diag}(I, W)L^{-T}`, per
+   row block to a memory map stored one column per row (what full shapes read).
+
+The in-RAM build forms :math:`MT`, :math:`K_0T` and their Grams directly and re-orthonormalises the
+formed basis; the two agree to round-off and the rank cut (``tests/test_fe_static_basis.py``
+compares both builds on a small mesh: Ritz values to 2e-10, complex modes to 1e-11). The reduced
+forms here are those of the exact M-orthonormal coordinates; the tall ``T``, formed once from ``S``,
+is M-orthonormal only to about 1e-6 (5e-7 on the small mesh, 1.6e-6 on the coarse one): the
+directions near the rank cut carry the round-off of their Gram divided by their eigenvalue. Full
+shapes and design terms read ``T``; nothing per realisation does. Its dense products are one
+symmetric rank-k update of width ``w = 3m + 2 n_corr`` per row (``n w^2`` flops, about ``4 n
+n_corr^2``) against about ``9 n N^2`` for the six Grams of the formed basis, and it forms no sparse
+product of the basis. The temporary files are unlinked as soon as they are open, so nothing is left
+on disk after the process ends; the returned ``StaticBasis.T`` is a read-only map (full shapes on
+request read it; nothing per realisation does).
 """
 
 from __future__ import annotations
@@ -40,7 +57,7 @@ import scipy.sparse as sp
 
 from oracle.fe.block_file import BlockFile
 from oracle.fe.static_rhs import correction_rhs, n_corrections
-from oracle.linalg import symmetric_part
+from oracle.linalg import nonzero_rows, symmetric_part
 
 __all__ = ["build_static_basis_ooc", "tall_map"]
 
@@ -65,6 +82,13 @@ def tall_map(shape: tuple, directory: str | None = None) -> np.memmap:
     return mm
 
 
+def _quad(Ca: np.ndarray, G: np.ndarray, Cb: np.ndarray) -> np.ndarray:
+    """:math:`C_a^T G C_b` over the rows where ``Ca`` and ``Cb`` are nonzero (the atoms they use)."""
+    ra = np.flatnonzero(np.any(Ca != 0, axis=1))
+    rb = np.flatnonzero(np.any(Cb != 0, axis=1))
+    return Ca[ra].T @ (G[np.ix_(ra, rb)] @ Cb[rb])
+
+
 def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, chunk: int = 128,
                            row_block: int = ROW_BLOCK, directory: str | None = None, say=None):
     r"""The fields of a :class:`~oracle.fe.static_basis.StaticBasis`, built through disk.
@@ -80,11 +104,11 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     rank_tol : float
         Relative M-Gram eigenvalue cut (as the in-RAM build).
     chunk : int
-        Columns per sparse solve / sparse product (RAM: a few ``n x chunk`` arrays).
+        Columns per sparse solve (RAM: a few ``n x chunk`` arrays).
     row_block : int
-        Rows per block of the row passes (RAM: a few ``row_block x N`` arrays).
+        Rows per block of the row passes (RAM: a few ``row_block x (3m + 2 n_corr)`` arrays).
     directory : str, optional
-        Where the (immediately unlinked) temporary maps are created.
+        Where the (immediately unlinked) temporary files are created.
     say : callable, optional
         ``say(stage: str)`` progress callback.
 
@@ -94,38 +118,88 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         Keyword arguments of ``StaticBasis`` but ``diagnostics``.
     counts : dict
         ``n_corrections`` (right-hand sides), ``n_attachment`` (directions kept by the rank cut),
-        and the stages' times [s]: ``t_solves_s``, ``t_gram_s``, ``t_basis_s``, ``t_forms_s``,
-        ``t_orthonormal_s``.
+        and the stages' times [s]: ``t_solves_s``, ``t_gram_s``, ``t_forms_s``, ``t_orthonormal_s``.
+
+    Raises
+    ------
+    ValueError
+        Where the nominal stiffness differs from ``model.K_fixed`` outside the rows and columns
+        ``P``, or a right-hand side has an entry outside ``P`` (the identities above need both).
     """
     t0 = time.perf_counter()
     say = say or (lambda _s: None)
     M = sp.csr_matrix(model.M)
     K0 = sp.csr_matrix(nom.K0)
-    Kfix = sp.csr_matrix(model.K_fixed)
+    P = np.asarray(P, dtype=np.int64)
     Phi, MPhi = nom.Phi, nom.MPhi
     n, m = Phi.shape
+    s = float(nom.s)
     pairs = model.pairs
+    obs = np.asarray(model.observation_dofs, dtype=np.int64)
     ncol = n_corrections(model, m)
+    # the lining and contact part of K0 (what K_fixed leaves out) must live on P x P
+    D = sp.csr_matrix(K0 - sp.csr_matrix(model.K_fixed))
+    D.eliminate_zeros()
+    outside = np.setdiff1d(np.union1d(nonzero_rows(D), nonzero_rows(D.T.tocsr())), P)
+    if outside.size:
+        raise ValueError(f"K0 - K_fixed has {outside.size} rows outside the {P.size} lining and contact DOFs "
+                         f"(first: {outside[0]}); expected none")
+    D_PP = D[P][:, P].tocsr()
+    del D
+    KPhi = np.asarray(K0 @ Phi)
     times = {}
-    # 1. solves, in column chunks, to block-major files of S and MS
+    # 1. solves, in column chunks: S and MS to block-major files, F's rows P and Y in RAM
     S_f, MS_f = BlockFile(n, ncol, row_block, directory), BlockFile(n, ncol, row_block, directory)
+    F_P = np.empty((P.size, ncol))
+    Y = np.zeros((m, ncol))
     for j0 in range(0, ncol, chunk):
         j1 = min(j0 + chunk, ncol)
         say(f"solves {j0}-{j1} of {ncol}")
-        X = np.asarray(nom.factor.solve(correction_rhs(model, Phi, c0, j0, j1))).reshape(n, -1)
-        for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice
-            X -= Phi @ (MPhi.T @ X)
+        F = correction_rhs(model, Phi, c0, j0, j1)
+        F_P[:, j0:j1] = F[P]
+        if np.count_nonzero(F) != np.count_nonzero(F_P[:, j0:j1]):
+            raise ValueError(f"right-hand sides {j0}-{j1}: entries outside the {P.size} lining and contact DOFs; "
+                             "expected none")
+        X = np.asarray(nom.factor.solve(F)).reshape(n, -1)
+        del F
+        for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice; A S = F - A Phi Y exactly
+            C = MPhi.T @ X
+            X -= Phi @ C
+            Y[:, j0:j1] += C
         S_f.write_columns(j0, X)
         MS_f.write_columns(j0, np.asarray(M @ X))
         del X
     times["t_solves_s"] = time.perf_counter() - t0
-    # 2. Gram of S (row blocks) and the rank cut of its unit-M-norm columns
-    say("Gram of the corrections")
+    # 2. the atoms' Gram per energy group, and the rows of S and MS at P and the observations
+    say("Gram of the atoms")
     t1 = time.perf_counter()
-    G = np.zeros((ncol, ncol))
+    groups = np.asarray(model.dof_group)
+    ng = int(groups.max()) + 1
+    w = 3 * m + 2 * ncol
+    iPhi, iMPhi, iKPhi = slice(0, m), slice(m, 2 * m), slice(2 * m, 3 * m)
+    iS, iMS = slice(3 * m, 3 * m + ncol), slice(3 * m + ncol, w)
+    Gg = np.zeros((ng, w, w))
+    S_P, MS_P, S_obs = np.empty((P.size, ncol)), np.empty((P.size, ncol)), np.empty((obs.size, ncol))
     for k in range(S_f.n_blocks):
-        G += S_f.read_block(k).T @ MS_f.read_block(k)
+        r = S_f.rows(k)
+        Ut = np.empty((w, r.stop - r.start))  # the block's atoms, one per row
+        Ut[iPhi], Ut[iMPhi], Ut[iKPhi] = Phi[r].T, MPhi[r].T, KPhi[r].T
+        Ut[iS] = S_f.read_block(k).T
+        Ut[iMS] = MS_f.read_block(k).T
+        for idx, out, src in ((P, S_P, iS), (P, MS_P, iMS), (obs, S_obs, iS)):
+            inb = np.flatnonzero((idx >= r.start) & (idx < r.stop))
+            out[inb] = Ut[src, idx[inb] - r.start].T
+        g = groups[r]
+        for gi in range(ng):
+            sel = np.flatnonzero(g == gi)
+            if sel.size:
+                Ug = Ut[:, sel]
+                Gg[gi] += Ug @ Ug.T
+        del Ut
     MS_f.close()
+    Gu = Gg.sum(axis=0)
+    # the rank cut of the corrections' unit-M-norm columns: W (n_corr x r) with S W M-orthonormal
+    G = Gu[iS, iMS]
     cn = np.sqrt(np.maximum(np.diag(G).copy(), 1e-300))
     ev, U = np.linalg.eigh(symmetric_part(G / np.outer(cn, cn)))
     keep = ev > rank_tol * ev.max()
@@ -134,59 +208,45 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     N = m + r_kept
     del G, U
     times["t_gram_s"] = time.perf_counter() - t1
-    # 3. T' = [Phi, S W] (row blocks), then its sparse products (column chunks)
-    say(f"basis ({N} columns)")
+    # 3. reduced forms: coefficients of T', MT', K0T' on the atoms [U, F]
+    say(f"reduced forms ({N} columns)")
     t1 = time.perf_counter()
-    T_f = BlockFile(n, N, row_block, directory)
-    for k in range(T_f.n_blocks):
-        r = T_f.rows(k)
-        T_f.write_block(k, np.hstack([Phi[r], S_f.read_block(k) @ W]))
-    S_f.close()
-    MT_f, KT_f, KfT_f = (BlockFile(n, N, row_block, directory) for _ in range(3))
-    for j0 in range(0, N, chunk):
-        j1 = min(j0 + chunk, N)
-        X = T_f.read_columns(j0, j1)
-        MT_f.write_columns(j0, np.asarray(M @ X))
-        KT_f.write_columns(j0, np.asarray(K0 @ X))
-        KfT_f.write_columns(j0, np.asarray(Kfix @ X))
-        del X
-    times["t_basis_s"] = time.perf_counter() - t1
-    # 4. Grams and rows of T' (row blocks)
-    say("reduced forms")
-    t1 = time.perf_counter()
-    groups = np.asarray(model.dof_group)
-    ng = int(groups.max()) + 1
-    Kf_r, H_MM, H_MK, H_KK, H_TT = (np.zeros((N, N)) for _ in range(5))
-    # the M-Gram per energy group; their sum is the whole M-Gram of T'
-    Bg = np.zeros((ng, N, N))
-    # rows of T', MT', K_0T' at P, the pairs and the observation DOFs, picked up block by block
-    picks = {"T_P": (P, 0), "MT_P": (P, 1), "KT_P": (P, 2), "pad_z": (pairs.pad_dof, 0),
-             "rotor_z": (pairs.rotor_dof, 0), "T_obs": (model.observation_dofs, 0)}
-    picked = {k: np.empty((np.asarray(idx).size, N)) for k, (idx, _w) in picks.items()}
-    for k in range(T_f.n_blocks):
-        r = T_f.rows(k)
-        t, mt, kt, kft = (F.read_block(k) for F in (T_f, MT_f, KT_f, KfT_f))
-        for key, (idx, w) in picks.items():
-            idx = np.asarray(idx, dtype=np.int64)
-            inb = np.flatnonzero((idx >= r.start) & (idx < r.stop))
-            picked[key][inb] = (t, mt, kt)[w][idx[inb] - r.start]
-        Kf_r += t.T @ kft
-        H_MM += mt.T @ mt
-        H_MK += mt.T @ kt
-        H_KK += kt.T @ kt
-        H_TT += t.T @ t
-        g = groups[r]
-        for gi in range(ng):
-            sel = np.flatnonzero(g == gi)
-            if sel.size:
-                Bg[gi] += t[sel].T @ mt[sel]
-        del t, mt, kt, kft
-    for F in (MT_f, KT_f, KfT_f):
-        F.close()
-    Gt = Bg.sum(axis=0)
-    Bg = Bg[1:]
-    times["t_forms_s"] = time.perf_counter() - t1
-    # 5. M-orthonormalise: T = T' L^{-T}, every form mapped by L
+    iF = slice(w, w + ncol)
+    YW = Y @ W
+    CT, CM, CK = (np.zeros((w + ncol, N)) for _ in range(3))
+    CT[iPhi, :m] = np.eye(m)
+    CT[iS, m:] = W
+    CM[iMPhi, :m] = np.eye(m)
+    CM[iMS, m:] = W
+    CK[iKPhi, :m] = np.eye(m)
+    CK[iKPhi, m:] = -YW
+    CK[iMPhi, m:] = s * YW
+    CK[iMS, m:] = s * W
+    CK[iF, m:] = W
+    # the group Grams of T' (energy shares; the first group's is the total less the rest), then
+    # the atoms' Gram with F's products on the rows P
+    Bg = [_quad(CT[:w], Gg[gi], CM[:w]) for gi in range(1, ng)]
+    del Gg
+    U_P = np.empty((P.size, w))
+    U_P[:, iPhi], U_P[:, iMPhi], U_P[:, iKPhi], U_P[:, iS], U_P[:, iMS] = Phi[P], MPhi[P], KPhi[P], S_P, MS_P
+    Gx = np.empty((w + ncol, w + ncol))
+    Gx[:w, :w] = Gu
+    del Gu
+    Gx[iF, :w] = F_P.T @ U_P
+    Gx[:w, iF] = Gx[iF, :w].T
+    Gx[iF, iF] = F_P.T @ F_P
+    del U_P
+    Gt = _quad(CT, Gx, CM)
+    # rows of T', MT', K0T' at P and of T' at the observation DOFs
+    T_P = np.hstack([Phi[P], S_P @ W])
+    MT_P = np.hstack([MPhi[P], MS_P @ W])
+    KT_P = np.hstack([KPhi[P], F_P @ W - KPhi[P] @ YW + MPhi[P] @ (s * YW) + MS_P @ (s * W)])
+    T_obs = np.hstack([Phi[obs], S_obs @ W])
+    del S_P, MS_P, F_P, S_obs
+    forms = {"K_fixed": _quad(CT, Gx, CK) - T_P.T @ np.asarray(D_PP @ T_P), "H_MM": _quad(CM, Gx, CM),
+             "H_MK": _quad(CM, Gx, CK), "H_KK": _quad(CK, Gx, CK), "H_TT": _quad(CT, Gx, CT)}
+    del Gx, CT, CM, CK
+    # M-orthonormalise: T = T' L^{-T}, every form and row set mapped by L
     L = np.linalg.cholesky(0.5 * (Gt + Gt.T))
 
     def right(A):  # A L^{-T}
@@ -195,28 +255,35 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     def both(A):  # L^{-1} A L^{-T}
         return right(right(A).T).T
 
+    forms = {k: both(v) for k, v in forms.items()}
+    T_P, MT_P, KT_P, T_obs = right(T_P), right(MT_P), right(KT_P), right(T_obs)
+    B_groups = np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32)
+    del Bg
+    times["t_forms_s"] = time.perf_counter() - t1
+    # 4. T = [Phi, S] W_hat, W_hat = diag(I, W) L^{-T}, per row block (one column per row, as full
+    # shapes read it)
+    say("orthonormal basis")
     t1 = time.perf_counter()
-    Tt = tall_map((N, n), directory)  # the returned T: one column per row, as full shapes read it
-    for k in range(T_f.n_blocks):
-        Tt[:, T_f.rows(k)] = sla.solve_triangular(L, T_f.read_block(k).T, lower=True)
-    T_f.close()
+    Wh = np.zeros((m + ncol, N))
+    Wh[:m, :m] = np.eye(m)
+    Wh[m:, m:] = W
+    Wh = right(Wh)
+    Tt = tall_map((N, n), directory)
+    for k in range(S_f.n_blocks):
+        r = S_f.rows(k)
+        Tt[:, r] = Wh[:m].T @ Phi[r].T + Wh[m:].T @ S_f.read_block(k).T
+    S_f.close()
     Tt.flush()
     T = Tt.T
-    times["t_orthonormal_s"] = time.perf_counter() - t1
     T.setflags(write=False)
-    # the picked rows in T's coordinates, one array at a time (each p x N: 0.8 GB apiece on the
-    # fine mesh, so the old one is let go before the next is mapped)
-    for key in list(picked):
-        picked[key] = right(picked[key])
-    T_P = picked["T_P"]
+    times["t_orthonormal_s"] = time.perf_counter() - t1
+    loc = np.searchsorted(P, pairs.pad_dof), np.searchsorted(P, pairs.rotor_dof)
     return {
-        "T": T, "P": P, "T_P": T_P, "K_fixed": symmetric_part(both(Kf_r)),
+        "T": T, "P": P, "T_P": T_P, "K_fixed": symmetric_part(forms["K_fixed"]),
         "K_lining": np.stack([symmetric_part(T_P.T @ np.asarray(sp.csr_matrix(Kk)[P][:, P] @ T_P))
                               for Kk in model.K_lining]),
-        "pad_z": picked["pad_z"], "rotor_z": picked["rotor_z"], "H_MM": symmetric_part(both(H_MM)),
-        "H_MK": both(H_MK), "H_KK": symmetric_part(both(H_KK)), "MT_P": picked["MT_P"], "KT_P": picked["KT_P"],
-        "H_TT": symmetric_part(both(H_TT)),
-        "B_groups": np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32), "T_obs": picked["T_obs"],
-        "n_nominal": m, "K0_sparse": K0,
+        "pad_z": T_P[loc[0]], "rotor_z": T_P[loc[1]], "H_MM": symmetric_part(forms["H_MM"]),
+        "H_MK": forms["H_MK"], "H_KK": symmetric_part(forms["H_KK"]), "MT_P": MT_P, "KT_P": KT_P,
+        "H_TT": symmetric_part(forms["H_TT"]), "B_groups": B_groups, "T_obs": T_obs, "n_nominal": m,
+        "K0_sparse": K0,
     }, {"n_corrections": int(ncol), "n_attachment": int(r_kept), **times}
-
