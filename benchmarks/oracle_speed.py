@@ -8,7 +8,8 @@ matrices, contact, eigen = real modes + projected solve, total). The floor is on
 factorisation (CHOLMOD when installed) of the same shifted stiffness ``K - s M``.
 
 With ``--basis static`` the warm-up also builds the model's fixed static basis
-(:mod:`oracle.fe.static_basis`); its build time is recorded separately (``static_basis``).
+(:mod:`oracle.fe.static_basis`); its build time is recorded separately (``static_basis``), as are
+the nominal modes' solver figures (``nominal_modes``: block Lanczos solves, restarts, seconds).
 ``--blas-threads`` sets the BLAS pool of the timed realisations (default 1, as a study worker runs;
 2 uses both cores for one realisation); ``--warmup-blas-threads`` that of the build and the one-off
 warm-up (default the same), which on the fine mesh is mostly large dense products.
@@ -75,6 +76,12 @@ def bench_level(level: str, repeats: int, seed: int, basis: str = "realisation",
 
         extra["static_basis"] = dict(static_basis(model,
                                                   enrich=ENRICH_SECOND if basis == "static2" else ENRICH).diagnostics)
+    # the nominal modes of the warm-up (block Lanczos: solves, restarts, residuals, seconds)
+    nominal = [ns.modes for ns in model.cache.nominal_solve.values()]
+    if nominal:
+        extra["nominal_modes"] = {"n_modes": int(nominal[0].n_modes),
+                                  **{k: v for k, v in nominal[0].diagnostics.items()
+                                     if isinstance(v, (int, float, str, bool))}}
     pin_blas_threads(blas_threads)  # the timed realisations run as a study worker does
     rows = []
     for _ in range(repeats):
