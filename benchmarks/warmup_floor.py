@@ -1,13 +1,13 @@
 """The dense floor of the out-of-core static-basis warm-up: its products' flops at this machine's BLAS rate.
 
 The out-of-core build (:mod:`oracle.fe.static_ooc`) spends its time outside the sparse solves in
-dense products of tall row blocks: the projection of the nominal modes out of the solves, the
-corrections' Gram, the basis ``S W``, the reduced forms' Grams and the final triangular map.
-Their flop counts follow from the sizes a benchmark recorded (``n`` DOFs, ``m`` nominal modes,
-``c`` corrections, ``r`` kept, ``N = m + r``); this script measures the machine's rate for each kind
-of product at those shapes (row blocks of ``--row-block`` rows, BLAS threads as the warm-up ran)
-and prints, per stage, the time the products alone would take next to the time the benchmark
-measured.
+dense products: the projection of the nominal modes out of the solves, the Gram of the atoms
+``[Phi, M Phi, K0 Phi, S, MS]`` per row block, the reduced forms' ``N^2``-sized algebra with the
+rows at ``P``, and the basis ``T = [Phi, S] W_hat``. Their flop counts follow from the sizes a
+benchmark recorded (``n`` DOFs, ``m`` nominal modes, ``c`` corrections, ``r`` kept, ``N = m + r``,
+``p`` lining and pair DOFs); this script measures the machine's rate for each kind of product at
+those shapes (row blocks of ``--row-block`` rows, BLAS threads as the warm-up ran) and prints, per
+stage, the time the products alone would take next to the time the benchmark measured.
 
 Usage: ``python benchmarks/warmup_floor.py --from benchmarks/results/oracle_speed_static_fine.json
 [--threads 2] [--out warmup_floor_fine]``; writes ``benchmarks/results/<out>.json``.
@@ -21,9 +21,9 @@ import os
 import time
 
 import numpy as np
-import scipy.linalg as sla
 
 from _common import commit, write_json
+from oracle.fe.model import ENERGY_GROUPS
 from uqbrake.run.threads import pin_blas_threads
 
 
@@ -39,33 +39,39 @@ def _rate(fn, flops: float, repeats: int = 3) -> float:
 
 
 def rates(b: int, N: int, c: int, m: int, rng) -> dict:
-    """Measured rates [flop/s] of the build's products on one row block."""
-    A = np.asfortranarray(rng.standard_normal((b, N)))
-    B = np.asfortranarray(rng.standard_normal((b, N)))
-    S = np.asfortranarray(rng.standard_normal((b, c)))
-    W = rng.standard_normal((c, N - m))
+    """Measured rates [flop/s] of the build's products at its shapes (row blocks of ``b`` rows)."""
+    w = 3 * m + 2 * c
+    Ut = rng.standard_normal((w, b))
+    Sb = np.asfortranarray(rng.standard_normal((b, m + c)))
+    Wh = rng.standard_normal((m + c, N))
     Phi = rng.standard_normal((b, m))
-    L = np.tril(rng.standard_normal((N, N))) + N * np.eye(N)
+    S = np.asfortranarray(rng.standard_normal((b, c)))
+    G = rng.standard_normal((m + c, m + c))
+    C = rng.standard_normal((m + c, N))
     return {
-        "gemm_gram": _rate(lambda: A.T @ B, 2.0 * b * N * N),
-        "syrk_gram": _rate(lambda: A.T @ A, 1.0 * b * N * N),
-        "gemm_tall": _rate(lambda: S @ W, 2.0 * b * c * (N - m)),
+        "syrk_atoms": _rate(lambda: Ut @ Ut.T, 1.0 * b * w * w),
+        "gemm_tall": _rate(lambda: Sb @ Wh, 2.0 * b * (m + c) * N),
         "gemm_project": _rate(lambda: Phi @ (Phi.T @ S), 4.0 * b * m * c),
-        "trsm": _rate(lambda: sla.solve_triangular(L, A.T, lower=True), 1.0 * b * N * N),
+        "gemm_small": _rate(lambda: C.T @ (G @ C), 2.0 * (m + c) ** 2 * N + 2.0 * (m + c) * N * N),
     }
 
 
-def stage_flops(n: int, m: int, c: int, r: int) -> dict:
+def stage_flops(n: int, m: int, c: int, r: int, p: int, n_groups: int) -> dict:
     """Dense flops per stage of the out-of-core build and the rate kind each runs at."""
     N = m + r
+    w = 3 * m + 2 * c
+    a, k = m + c, 2 * m + 2 * c  # atoms of T' and MT' (each), of K_0T'
+
+    def quad(x, y):  # C_x^T G C_y over the atoms each uses
+        return 2.0 * x * y * N + 2.0 * x * N * N
+
+    forms = (quad(a, a) * (3 + n_groups - 1) + quad(a, k) * 2 + quad(k, k)  # Gt, H_MM, H_TT, groups; K0, H_MK; H_KK
+             + 6.0 * p * c * r)  # the rows at P (F's products there are sparse: left out)
     return {
         "solves (projection of the nominal modes, twice)": (8.0 * n * m * c, "gemm_project"),
-        "Gram of the corrections": (2.0 * n * c * c, "gemm_gram"),
-        "basis S W": (2.0 * n * c * r, "gemm_tall"),
-        # K_fixed, H_MK and the group Grams (summing to one) as products, H_MM, H_KK, H_TT as syrk
-        "reduced forms (gemm)": (6.0 * n * N * N, "gemm_gram"),
-        "reduced forms (syrk)": (3.0 * n * N * N, "syrk_gram"),
-        "M-orthonormalisation": (1.0 * n * N * N, "trsm"),
+        "Gram of the atoms [Phi, M Phi, K0 Phi, S, MS] (syrk per group)": (1.0 * n * w * w, "syrk_atoms"),
+        "reduced forms (N^2 algebra, rows at P)": (forms, "gemm_small"),
+        "T = [Phi, S] W_hat": (2.0 * n * (m + c) * N, "gemm_tall"),
     }
 
 
@@ -79,23 +85,23 @@ def main(argv=None):
     pin_blas_threads(args.threads)
     level = json.load(open(args.src))["levels"][0]
     sb = level["static_basis"]
-    n, c, r = int(level["n_dof"]), int(sb["n_corrections"]), int(sb["n_attachment"])
+    n, c, r, p = int(level["n_dof"]), int(sb["n_corrections"]), int(sb["n_attachment"]), int(sb["p"])
     N = int(sb["basis_size"])
     m = N - r
     rng = np.random.default_rng(0)
     rate = rates(args.row_block, N, c, m, rng)
     stages = {}
-    for name, (fl, kind) in stage_flops(n, m, c, r).items():
+    for name, (fl, kind) in stage_flops(n, m, c, r, p, len(ENERGY_GROUPS)).items():
         stages[name] = {"gflop": fl / 1e9, "rate_gflop_s": rate[kind] / 1e9, "floor_s": fl / rate[kind]}
         print(f"{name:50s} {fl / 1e12:7.2f} Tflop at {rate[kind] / 1e9:5.1f} Gflop/s: {fl / rate[kind]:7.1f} s")
     total = sum(s["floor_s"] for s in stages.values())
-    measured = {k: sb.get(k) for k in ("t_solves_s", "t_gram_s", "t_basis_s", "t_forms_s", "t_orthonormal_s")}
+    measured = {k: sb.get(k) for k in ("t_solves_s", "t_gram_s", "t_forms_s", "t_orthonormal_s")}
     print(f"dense products alone: {total:.0f} s; measured stages [s]: "
           + ", ".join(f"{k} {v:.0f}" for k, v in measured.items() if v is not None))
     path = write_json(args.out, {
         "commit": commit(), "source": os.path.relpath(args.src), "load_average_1min": os.getloadavg()[0],
         "blas_threads": args.threads, "row_block": args.row_block,
-        "sizes": {"n": n, "m": m, "n_corrections": c, "n_attachment": r, "N": N},
+        "sizes": {"n": n, "m": m, "n_corrections": c, "n_attachment": r, "N": N, "p": p},
         "rates_gflop_s": {k: v / 1e9 for k, v in rate.items()}, "stages": stages,
         "dense_floor_s": total, "measured_stage_s": measured,
     })

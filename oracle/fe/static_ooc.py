@@ -227,22 +227,23 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     # the atoms' Gram with F's products on the rows P
     Bg = [_quad(CT[:w], Gg[gi], CM[:w]) for gi in range(1, ng)]
     del Gg
-    U_P = np.empty((P.size, w))
-    U_P[:, iPhi], U_P[:, iMPhi], U_P[:, iKPhi], U_P[:, iS], U_P[:, iMS] = Phi[P], MPhi[P], KPhi[P], S_P, MS_P
+    # F on the rows P is sparse (a pair load has two entries; a lining term lives on the lining rows)
+    F_Pt = sp.csr_matrix(F_P.T)
+    del F_P
     Gx = np.empty((w + ncol, w + ncol))
     Gx[:w, :w] = Gu
     del Gu
-    Gx[iF, :w] = F_P.T @ U_P
+    for sl, atom in ((iPhi, Phi[P]), (iMPhi, MPhi[P]), (iKPhi, KPhi[P]), (iS, S_P), (iMS, MS_P)):
+        Gx[iF, sl] = np.asarray(F_Pt @ atom)
     Gx[:w, iF] = Gx[iF, :w].T
-    Gx[iF, iF] = F_P.T @ F_P
-    del U_P
+    Gx[iF, iF] = (F_Pt @ F_Pt.T).toarray()
     Gt = _quad(CT, Gx, CM)
     # rows of T', MT', K0T' at P and of T' at the observation DOFs
     T_P = np.hstack([Phi[P], S_P @ W])
     MT_P = np.hstack([MPhi[P], MS_P @ W])
-    KT_P = np.hstack([KPhi[P], F_P @ W - KPhi[P] @ YW + MPhi[P] @ (s * YW) + MS_P @ (s * W)])
+    KT_P = np.hstack([KPhi[P], np.asarray(F_Pt.T @ W) - KPhi[P] @ YW + MPhi[P] @ (s * YW) + MS_P @ (s * W)])
     T_obs = np.hstack([Phi[obs], S_obs @ W])
-    del S_P, MS_P, F_P, S_obs
+    del S_P, MS_P, S_obs
     forms = {"K_fixed": _quad(CT, Gx, CK) - T_P.T @ np.asarray(D_PP @ T_P), "H_MM": _quad(CM, Gx, CM),
              "H_MK": _quad(CM, Gx, CK), "H_KK": _quad(CK, Gx, CK), "H_TT": _quad(CT, Gx, CT)}
     del Gx, CT, CM, CK
