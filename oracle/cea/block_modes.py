@@ -44,7 +44,8 @@ __all__ = ["modes_below", "BLOCK", "TOL", "SPACE"]
 #: right-hand sides per block. Default mesh (80,922 DOF, 2 threads, 167 modes to 20 kHz): a CHOLMOD
 #: solve costs 92.6 ms for one right-hand side and 13-15 ms per right-hand side for 16 to 128; block
 #: Lanczos took 31.8 s (608 solves) with blocks of 16, 37.5 s (992) with 32, 60.9 s (1728) with
-#: 64, against 237-276 s for ARPACK's growing requests
+#: 64, against 237-276 s for ARPACK's growing requests (timed apart); back to back, coarse mesh 8.8 s
+#: against 23.7 s
 BLOCK = 16
 #: relative residual of the operator's Ritz pairs at which a mode counts as converged
 TOL = 1e-12
