@@ -199,9 +199,10 @@ def modes_below(K, M, fcut_hz: float, *, shift_hz: float = 50.0, factor=None, bl
     order = np.argsort(w2[:k])
     w2, V = w2[:k][order], V[:, order]
     MV = np.asarray(M @ V)
-    V /= np.sqrt(np.einsum("ij,ij->j", V, MV))[None, :]
+    nrm = np.sqrt(np.einsum("ij,ij->j", V, MV))[None, :]
+    V /= nrm
+    MV /= nrm
     KV = np.asarray(Ks @ V)
-    MV = np.asarray(M @ V)
     true = np.linalg.norm(KV - MV * w2[None, :], axis=0) / np.maximum(
         np.linalg.norm(KV, axis=0) + (np.abs(w2) + abs(s)) * np.linalg.norm(MV, axis=0), 1e-300)
     return ModalBasis(vectors=np.ascontiguousarray(V), omega2=w2, diagnostics={

@@ -233,17 +233,18 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     Gx = np.empty((w + ncol, w + ncol))
     Gx[:w, :w] = Gu
     del Gu
-    for sl, atom in ((iPhi, Phi[P]), (iMPhi, MPhi[P]), (iKPhi, KPhi[P]), (iS, S_P), (iMS, MS_P)):
+    Phi_P, MPhi_P, KPhi_P = Phi[P], MPhi[P], KPhi[P]
+    for sl, atom in ((iPhi, Phi_P), (iMPhi, MPhi_P), (iKPhi, KPhi_P), (iS, S_P), (iMS, MS_P)):
         Gx[iF, sl] = np.asarray(F_Pt @ atom)
     Gx[:w, iF] = Gx[iF, :w].T
     Gx[iF, iF] = (F_Pt @ F_Pt.T).toarray()
     Gt = _quad(CT, Gx, CM)
     # rows of T', MT', K0T' at P and of T' at the observation DOFs
-    T_P = np.hstack([Phi[P], S_P @ W])
-    MT_P = np.hstack([MPhi[P], MS_P @ W])
-    KT_P = np.hstack([KPhi[P], np.asarray(F_Pt.T @ W) - KPhi[P] @ YW + MPhi[P] @ (s * YW) + MS_P @ (s * W)])
+    T_P = np.hstack([Phi_P, S_P @ W])
+    MT_P = np.hstack([MPhi_P, MS_P @ W])
+    KT_P = np.hstack([KPhi_P, np.asarray(F_Pt.T @ W) - KPhi_P @ YW + MPhi_P @ (s * YW) + MS_P @ (s * W)])
     T_obs = np.hstack([Phi[obs], S_obs @ W])
-    del S_P, MS_P, S_obs
+    del S_P, MS_P, S_obs, Phi_P, MPhi_P, KPhi_P
     forms = {"K_fixed": _quad(CT, Gx, CK) - T_P.T @ np.asarray(D_PP @ T_P), "H_MM": _quad(CM, Gx, CM),
              "H_MK": _quad(CM, Gx, CK), "H_KK": _quad(CK, Gx, CK), "H_TT": _quad(CT, Gx, CT)}
     del Gx, CT, CM, CK
