@@ -3,7 +3,8 @@
 The out-of-core build (:mod:`oracle.fe.static_ooc`) spends its time outside the sparse solves in
 dense products: the projection of the nominal modes out of the solves, the Gram of the atoms
 ``[Phi, M Phi, K0 Phi, S, MS]`` per row block, the reduced forms' ``N^2``-sized algebra with the
-rows at ``P``, and the basis ``T = [Phi, S] W_hat``. Their flop counts follow from the sizes a
+rows at ``P`` (the basis ``T = [Phi, S] W_hat`` is kept as its factors, not formed:
+:mod:`oracle.fe.combined_basis`). Their flop counts follow from the sizes a
 benchmark recorded (``n`` DOFs, ``m`` nominal modes, ``c`` corrections, ``r`` kept, ``N = m + r``,
 ``p`` lining and pair DOFs); this script measures the machine's rate for each kind of product at
 those shapes (row blocks of ``--row-block`` rows, BLAS threads as the warm-up ran) and prints, per
@@ -42,15 +43,12 @@ def rates(b: int, N: int, c: int, m: int, rng) -> dict:
     """Measured rates [flop/s] of the build's products at its shapes (row blocks of ``b`` rows)."""
     w = 3 * m + 2 * c
     Ut = rng.standard_normal((w, b))
-    Sb = np.asfortranarray(rng.standard_normal((b, m + c)))
-    Wh = rng.standard_normal((m + c, N))
     Phi = rng.standard_normal((b, m))
     S = np.asfortranarray(rng.standard_normal((b, c)))
     G = rng.standard_normal((m + c, m + c))
     C = rng.standard_normal((m + c, N))
     return {
         "syrk_atoms": _rate(lambda: Ut @ Ut.T, 1.0 * b * w * w),
-        "gemm_tall": _rate(lambda: Sb @ Wh, 2.0 * b * (m + c) * N),
         "gemm_project": _rate(lambda: Phi @ (Phi.T @ S), 4.0 * b * m * c),
         "gemm_small": _rate(lambda: C.T @ (G @ C), 2.0 * (m + c) ** 2 * N + 2.0 * (m + c) * N * N),
     }
@@ -71,7 +69,6 @@ def stage_flops(n: int, m: int, c: int, r: int, p: int, n_groups: int) -> dict:
         "solves (projection of the nominal modes, twice)": (8.0 * n * m * c, "gemm_project"),
         "Gram of the atoms [Phi, M Phi, K0 Phi, S, MS] (syrk per group)": (1.0 * n * w * w, "syrk_atoms"),
         "reduced forms (N^2 algebra, rows at P)": (forms, "gemm_small"),
-        "T = [Phi, S] W_hat": (2.0 * n * (m + c) * N, "gemm_tall"),
     }
 
 
@@ -95,7 +92,7 @@ def main(argv=None):
         stages[name] = {"gflop": fl / 1e9, "rate_gflop_s": rate[kind] / 1e9, "floor_s": fl / rate[kind]}
         print(f"{name:50s} {fl / 1e12:7.2f} Tflop at {rate[kind] / 1e9:5.1f} Gflop/s: {fl / rate[kind]:7.1f} s")
     total = sum(s["floor_s"] for s in stages.values())
-    measured = {k: sb.get(k) for k in ("t_solves_s", "t_gram_s", "t_forms_s", "t_orthonormal_s")}
+    measured = {k: sb.get(k) for k in ("t_solves_s", "t_gram_s", "t_forms_s")}
     print(f"dense products alone: {total:.0f} s; measured stages [s]: "
           + ", ".join(f"{k} {v:.0f}" for k, v in measured.items() if v is not None))
     path = write_json(args.out, {

@@ -6,10 +6,15 @@ Each is one line of NumPy/SciPy; they live here so that every module computes th
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["real_times_complex", "symmetric_part", "nonzero_rows"]
+__all__ = ["real_times_complex", "symmetric_part", "nonzero_rows", "blas_threads", "sparse_times_dense"]
+
+#: the least work (stored entries x columns) a product is split across threads for
+SPLIT_WORK = 4_000_000
 
 
 def real_times_complex(A, B: np.ndarray) -> np.ndarray:
@@ -44,3 +49,56 @@ def nonzero_rows(A) -> np.ndarray:
     """
     A = sp.csr_matrix(A) if not sp.issparse(A) else A.tocsr()
     return np.flatnonzero(np.diff(A.indptr))
+
+
+def blas_threads() -> int:
+    """Threads the loaded BLAS pools may use now (their largest setting; 1 where none is loaded).
+
+    The caller's BLAS setting stands for how many cores this process may take: a study pins one
+    thread per worker, a warm-up may allow more (:mod:`uqbrake.run.threads`).
+    """
+    from threadpoolctl import threadpool_info
+
+    return max([int(p.get("num_threads", 1)) for p in threadpool_info() if p.get("user_api") == "blas"] or [1])
+
+
+def sparse_times_dense(A, X: np.ndarray, threads: int | None = None) -> np.ndarray:
+    """``A @ X`` of a sparse ``A`` and a dense ``X``, its rows split across ``threads`` threads.
+
+    SciPy's sparse-times-dense kernel runs on one core and releases the GIL, so contiguous row
+    ranges of ``A`` (equal stored entries each) multiply in parallel into one output, with the
+    same bits as ``A @ X`` (each output row is the same sum in the same order).
+
+    Parameters
+    ----------
+    A : sparse matrix, shape (n, p)
+    X : ndarray, shape (p,) or (p, k)
+    threads : int, optional
+        Default :func:`blas_threads`. Products under :data:`SPLIT_WORK` stored entries times
+        columns run on one thread.
+
+    Returns
+    -------
+    ndarray, shape (n,) or (n, k)
+    """
+    A = A if sp.issparse(A) and A.format == "csr" else sp.csr_matrix(A)
+    X = np.asarray(X)
+    k = 1 if X.ndim == 1 else X.shape[1]
+    threads = blas_threads() if threads is None else int(threads)
+    if threads < 2 or A.nnz * k < SPLIT_WORK or A.shape[0] < 2 * threads:
+        return np.asarray(A @ X)
+    Xc = np.ascontiguousarray(X)
+    out = np.empty((A.shape[0],) + X.shape[1:], dtype=np.result_type(A.dtype, X.dtype))
+    cuts = np.searchsorted(A.indptr, np.linspace(0, A.nnz, threads + 1)[1:-1])
+    bounds = np.concatenate([[0], np.clip(cuts, 0, A.shape[0]), [A.shape[0]]])
+
+    def rows(i):
+        r0, r1 = int(bounds[i]), int(bounds[i + 1])
+        if r1 > r0:
+            a, b = A.indptr[r0], A.indptr[r1]
+            part = sp.csr_matrix((A.data[a:b], A.indices[a:b], A.indptr[r0:r1 + 1] - a), shape=(r1 - r0, A.shape[1]))
+            out[r0:r1] = part @ Xc
+
+    with ThreadPoolExecutor(threads) as ex:
+        list(ex.map(rows, range(threads)))
+    return out

@@ -16,6 +16,7 @@ from fe_helpers import small_spec
 from oracle.cea import match_eigenvalues
 from oracle.fe import build_model, evaluate, load_spec
 from oracle.fe import realisation as R
+from oracle.fe.combined_basis import CombinedBasis
 from oracle.fe.damping import modal_damping_ratios
 from oracle.fe.static_basis import reduced_stiffness, static_cea, static_dofs
 
@@ -278,10 +279,10 @@ def test_out_of_core_build_equals_the_in_ram_build(small, tmp_path, monkeypatch)
     # 3 row blocks of the 6726 rows (the default ROW_BLOCK = 8192 makes one)
     monkeypatch.setattr(SB, "build_static_basis_ooc", partial(OOC.build_static_basis_ooc, row_block=2500))
     ob = R.build_static_basis(model, nom, fcut_hz=fcut, out_of_core=True, ooc_chunk=128, workdir=str(tmp_path))
-    assert isinstance(ob.T, np.memmap) or isinstance(ob.T.base, np.memmap)
+    assert isinstance(ob.T, CombinedBasis) and ob.T.shape == sb.T.shape
     assert not list(tmp_path.iterdir())
     assert ob.diagnostics["out_of_core"] and not sb.diagnostics["out_of_core"]
-    stages = ("t_solves_s", "t_gram_s", "t_forms_s", "t_orthonormal_s")
+    stages = ("t_solves_s", "t_gram_s", "t_forms_s")
     assert all(0.0 <= ob.diagnostics[s] <= ob.diagnostics["t_total_s"] for s in stages)
     assert ob.size == sb.size and ob.n_nominal == sb.n_nominal
     T = np.asarray(ob.T)
@@ -322,6 +323,14 @@ def test_out_of_core_build_equals_the_in_ram_build(small, tmp_path, monkeypatch)
     np.testing.assert_allclose(outs[1].eigenvalues, outs[0].eigenvalues, rtol=1e-8)
     np.testing.assert_allclose(outs[1].residuals, outs[0].residuals, rtol=1e-3, atol=1e-11)
     np.testing.assert_allclose(outs[1].energy, outs[0].energy, atol=1e-6)  # float32 group Grams
+    # design terms read the basis by rows: kept as factors, it gives the formed array's terms
+    from oracle.fe.design import reduced_design_terms
+
+    lazy, formed = (reduced_design_terms(model, B, ["pad_mass", "backplate_stiffness"]) for B in (ob.T, T))
+    for name in formed:
+        for a, b in zip(lazy[name], formed[name], strict=True):
+            if b is not None:
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
     with pytest.raises(ValueError, match="out-of-core"):
         R.build_static_basis(model, nom, fcut_hz=fcut, out_of_core=True, enrich=("mass",))
 

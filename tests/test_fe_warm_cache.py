@@ -208,3 +208,25 @@ def test_a_process_that_cannot_use_the_cache_warms_up_in_memory(cold, tmp_path):
         model = orc.model(warm=True)
     assert model.n_dof == 6726 and model.cache.slots()["static_bases"] == 0
     clear_model_cache()
+
+
+def test_an_out_of_core_basis_is_stored_formed_and_loads_with_the_same_bits(tmp_path, monkeypatch):
+    """A basis built out of core (kept as its factors, ``oracle.fe.combined_basis``) is formed into
+    its ``.npy`` file row block by row block; a second model loads it memory-mapped, equal bit for bit."""
+    import oracle.fe.static_basis as SB
+    from fe_helpers import small_spec
+    from oracle.fe import build_model
+    from oracle.fe.combined_basis import CombinedBasis
+
+    monkeypatch.setattr(SB, "IN_RAM_BYTES", 0)
+    settings = {"method": "projection", "basis": "static", "fmax": 4000.0}
+    first = build_model(small_spec())
+    assert fe_warm.ensure_warm(first, tmp_path, settings)["origin"] == "built"
+    (built,) = first.cache.static_bases.values()
+    assert isinstance(built.T, CombinedBasis) and built.diagnostics["out_of_core"]
+    second = build_model(small_spec())
+    assert fe_warm.ensure_warm(second, tmp_path, settings)["origin"] == "loaded"
+    (loaded,) = second.cache.static_bases.values()
+    assert isinstance(loaded.T, np.memmap)
+    np.testing.assert_array_equal(np.asarray(loaded.T), np.asarray(built.T))
+    np.testing.assert_array_equal(loaded.K_fixed, built.K_fixed)

@@ -38,6 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from oracle.cea.realmodes import ModalBasis, shifted_factor, symmetric_part
+from oracle.linalg import sparse_times_dense
 
 __all__ = ["modes_below", "BLOCK", "TOL", "SPACE"]
 
@@ -56,7 +57,7 @@ SPACE = 512
 def _m_orthonormal(X: np.ndarray, M: sp.spmatrix, drop: float = 1e-10):
     """``(Q, B)`` with ``X = Q B`` (columns spanning ``X``'s range, ``Q^T M Q = I``), from the M-Gram's
     eigendecomposition; directions with Gram eigenvalue below ``drop`` times the largest are left out."""
-    MX = np.asarray(M @ X)
+    MX = sparse_times_dense(M, X)
     G = X.T @ MX
     ev, U = np.linalg.eigh(0.5 * (G + G.T))
     keep = ev > drop * ev.max()
@@ -198,11 +199,11 @@ def modes_below(K, M, fcut_hz: float, *, shift_hz: float = 50.0, factor=None, bl
     del Q, MQ
     order = np.argsort(w2[:k])
     w2, V = w2[:k][order], V[:, order]
-    MV = np.asarray(M @ V)
+    MV = sparse_times_dense(M, V)
     nrm = np.sqrt(np.einsum("ij,ij->j", V, MV))[None, :]
     V /= nrm
     MV /= nrm
-    KV = np.asarray(Ks @ V)
+    KV = sparse_times_dense(Ks, V)
     true = np.linalg.norm(KV - MV * w2[None, :], axis=0) / np.maximum(
         np.linalg.norm(KV, axis=0) + (np.abs(w2) + abs(s)) * np.linalg.norm(MV, axis=0), 1e-300)
     return ModalBasis(vectors=np.ascontiguousarray(V), omega2=w2, diagnostics={

@@ -46,6 +46,7 @@ from oracle.fe.model_cache import BasisKey, NominalSolve, StaticBasisKey
 from oracle.fe.ritz import NominalModes, RitzSpace, projected_cea, ritz_space
 from oracle.fe.static_basis import (ENRICH, ENRICH_SECOND, RANK_TOL, StaticBasis, build_static_basis, reduced_stiffness,
                            static_cea, static_dofs)
+from oracle.linalg import real_times_complex, sparse_times_dense
 
 __all__ = ["evaluate", "warm_up", "realisation_matrices", "energy_fractions", "PARAMETERS", "ReducedQEP",
            "resolve_parameters",
@@ -263,7 +264,7 @@ def _nominal_modes(model: BrakeModel, fcut: float, shift_hz: float) -> NominalMo
         Phi = np.ascontiguousarray(grown.vectors[:, keep])
         s = -((2 * np.pi * shift_hz) ** 2)
         cache.nominal_modes[key] = NominalModes(K0=K0, Phi=Phi, omega2=grown.omega2[keep],
-                                                MPhi=np.asarray(model.M @ Phi), factor=F, s=s)
+                                                MPhi=sparse_times_dense(model.M, Phi), factor=F, s=s)
     return cache.nominal_modes[key]
 
 
@@ -385,7 +386,7 @@ def _projection_static(model, mats, fmin, fmax, fcut, shift_hz, obs, ratios_tabl
     out = static_cea(sb, Kr, dK_PP=dK_PP, K_f=mats["K_f"], C_f=mats["C_f"], fmin=fmin, fmax=fmax,
                      fcut_hz=fcut, modal_zeta=zeta, rayleigh=rayleigh, norms=norms)
     lam, a = out.eigenvalues, out.coefficients
-    X = (sb.T @ a.real + 1j * (sb.T @ a.imag)) if (full_shapes or mats["lugre"] is not None) else None
+    X = real_times_complex(sb.T, a) if (full_shapes or mats["lugre"] is not None) else None  # T read once
     result = CEAResult(
         eigenvalues=lam, mode_shapes=sb.T_obs @ a.real + 1j * (sb.T_obs @ a.imag),
         residuals=out.residuals, method="projection", observation_dofs=obs,

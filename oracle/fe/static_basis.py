@@ -43,7 +43,7 @@ import scipy.sparse as sp
 from oracle.fe.ritz import ritz_qep
 from oracle.fe.static_ooc import build_static_basis_ooc
 from oracle.fe.static_rhs import correction_rhs, n_corrections
-from oracle.linalg import nonzero_rows, real_times_complex, symmetric_part
+from oracle.linalg import nonzero_rows, real_times_complex, sparse_times_dense, symmetric_part
 
 __all__ = ["StaticBasis", "build_static_basis", "static_dofs", "reduced_stiffness", "static_cea", "StaticCEA",
            "energy_shares"]
@@ -71,12 +71,13 @@ class StaticBasis:
 
     Attributes
     ----------
-    T : ndarray, shape (n, N)
+    T : ndarray or CombinedBasis, shape (n, N)
         M-orthonormal basis (``T^T M T = I`` to round-off; built out of core, to about 1e-6 in the
         directions near the rank cut, :mod:`oracle.fe.static_ooc`); the first ``n_nominal``
-        columns are the nominal modes. A read-only ``numpy.memmap`` (transposed view, on an
-        unlinked temporary file) when the basis was built out of core
-        (``diagnostics["out_of_core"]``); only full shapes on request read it.
+        columns are the nominal modes. Built out of core (``diagnostics["out_of_core"]``) it is a
+        :class:`~oracle.fe.combined_basis.CombinedBasis` (nominal modes and corrections on disk
+        times coefficients; ``T @ a``, ``T[rows]``, ``np.asarray(T)``); restored from a warm cache,
+        a read-only ``numpy.memmap``. Only full shapes and design terms read it.
     P : ndarray of int, shape (p,)
         The lining and contact-pair DOFs (free-DOF indices, sorted).
     T_P : ndarray, shape (p, N)
@@ -223,7 +224,7 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
                                            model.spec["pads.lining.G_xz"])
             R = np.asarray(Klin0 @ SB)
         elif kind == "mass":
-            R = np.asarray(M @ SB)
+            R = sparse_times_dense(M, SB)
         else:
             raise ValueError(f"enrich: unknown kind {kind!r}; expected 'lining' or 'mass'")
         X = np.asarray(nom.factor.solve(R)).reshape(n, -1)
@@ -241,14 +242,14 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
         # sqrt(enrich_tol) of each term's own M-norm
         X = np.hstack(extra)
         del extra
-        cx = np.sqrt(np.maximum(np.sum(X * np.asarray(M @ X), axis=0), 1e-300))
+        cx = np.sqrt(np.maximum(np.sum(X * sparse_times_dense(M, X), axis=0), 1e-300))
         X /= cx[None, :]
-        MTs = np.asarray(M @ Ts)
+        MTs = sparse_times_dense(M, Ts)
         for _pass in range(2):
             X -= Ts @ (MTs.T @ X)
             X -= Phi @ (MPhi.T @ X)
         del MTs
-        MX = np.asarray(M @ X)
+        MX = sparse_times_dense(M, X)
         ev, U = np.linalg.eigh(symmetric_part(X.T @ MX))
         keep2 = ev > enrich_tol
         Ts = np.hstack([Ts, X @ (U[:, keep2] / np.sqrt(ev[keep2])[None, :])])
@@ -257,11 +258,11 @@ def build_static_basis(model, nom, *, fcut_hz: float, rank_tol: float = RANK_TOL
     T = np.hstack([Phi, Ts])
     del Ts
     # M-orthonormalise the whole basis (Cholesky of the formed Gram; the nominal block stays first)
-    Gt = T.T @ np.asarray(M @ T)
+    Gt = T.T @ sparse_times_dense(M, T)
     L = np.linalg.cholesky(0.5 * (Gt + Gt.T))
     T = np.ascontiguousarray(sla.solve_triangular(L, T.T, lower=True).T)
-    MT = np.asarray(M @ T)
-    K0T = np.asarray(K0 @ T)
+    MT = sparse_times_dense(M, T)
+    K0T = sparse_times_dense(K0, T)
     t_basis = time.perf_counter() - t0 - t_solve
     say("reduced forms")
     Kr_fixed = T.T @ np.asarray(model.K_fixed @ T)
@@ -296,7 +297,7 @@ def _qf(x: np.ndarray, A: np.ndarray, y: np.ndarray) -> np.ndarray:
 def _orthonormal(M, S: np.ndarray, rank_tol: float) -> np.ndarray:
     """M-orthonormal basis of the columns of ``S`` (each scaled to unit M-norm first, so the rank cut
     at ``rank_tol`` times the largest Gram eigenvalue keeps every column's response, however small)."""
-    MS = np.asarray(M @ S)
+    MS = sparse_times_dense(M, S)
     cn = np.sqrt(np.maximum(np.sum(S * MS, axis=0), 1e-300))
     S = S / cn[None, :]
     MS /= cn[None, :]

@@ -28,27 +28,26 @@ on the lining and pair DOFs ``P`` only, so its products are ``p``-row products. 
    the M-Gram of ``T'`` and its Cholesky factor ``L``, ``K_fixed`` (:math:`T'^TK_0T'` less the
    lining and contact part on ``P``), ``H_MM, H_MK, H_KK, H_TT``, the group Grams and the rows at
    ``P``, the pairs and the observation DOFs, all mapped to the M-orthonormal :math:`T = T'L^{-T}`;
-4. ``T`` itself, :math:`[\Phi, S]\,\hat W` with :math:`\hat W = \mathrm{diag}(I, W)L^{-T}`, per
-   row block to a memory map stored one column per row (what full shapes read).
+4. ``T`` itself, :math:`[\Phi, S]\,\hat W` with :math:`\hat W = \mathrm{diag}(I, W)L^{-T}`, kept
+   as its factors (:class:`oracle.fe.combined_basis.CombinedBasis`: ``S`` stays in its block file,
+   and products and rows of ``T`` are formed on request; nothing per realisation asks).
 
 The in-RAM build forms :math:`MT`, :math:`K_0T` and their Grams directly and re-orthonormalises the
 formed basis; the two agree to round-off and the rank cut (``tests/test_fe_static_basis.py``
 compares both builds on a small mesh: Ritz values to 2e-10, complex modes to 1e-11). The reduced
-forms here are those of the exact M-orthonormal coordinates; the tall ``T``, formed once from ``S``,
+forms here are those of the exact M-orthonormal coordinates; the tall ``T``, combined from ``S``,
 is M-orthonormal only to about 1e-6 (5e-7 on the small mesh, 1.6e-6 on the coarse one): the
 directions near the rank cut carry the round-off of their Gram divided by their eigenvalue. Full
 shapes and design terms read ``T``; nothing per realisation does. Its dense products are one
 symmetric rank-k update of width ``w = 3m + 2 n_corr`` per row (``n w^2`` flops, about ``4 n
 n_corr^2``) against about ``9 n N^2`` for the six Grams of the formed basis, and it forms no sparse
-product of the basis. The temporary files are unlinked as soon as they are open, so nothing is left
-on disk after the process ends; the returned ``StaticBasis.T`` is a read-only map (full shapes on
-request read it; nothing per realisation does).
+product of the basis, nor the basis itself. The temporary files are unlinked as soon as they are
+open, so nothing is left on disk after the process ends (``S``'s file lives as long as the returned
+``StaticBasis.T``).
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 
 import numpy as np
@@ -56,30 +55,14 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from oracle.fe.block_file import BlockFile
+from oracle.fe.combined_basis import CombinedBasis
 from oracle.fe.static_rhs import correction_rhs, n_corrections
-from oracle.linalg import nonzero_rows, symmetric_part
+from oracle.linalg import nonzero_rows, sparse_times_dense, symmetric_part
 
-__all__ = ["build_static_basis_ooc", "tall_map"]
+__all__ = ["build_static_basis_ooc"]
 
 #: rows per block of the row passes
 ROW_BLOCK = 8192
-
-
-def tall_map(shape: tuple, directory: str | None = None) -> np.memmap:
-    """A float64 read-write memory map of ``shape`` on an already unlinked temporary file.
-
-    The file lives in ``directory`` (default: the system temp dir) only until it is mapped; its disk
-    space is freed when the map is garbage collected.
-    """
-    fd, path = tempfile.mkstemp(prefix="uqbrake-static-", suffix=".f64", dir=directory)
-    try:
-        nbytes = int(np.prod(shape)) * 8
-        os.ftruncate(fd, max(nbytes, 8))
-        mm = np.memmap(path, dtype=np.float64, mode="r+", shape=tuple(int(s) for s in shape))
-    finally:
-        os.close(fd)
-        os.unlink(path)
-    return mm
 
 
 def _quad(Ca: np.ndarray, G: np.ndarray, Cb: np.ndarray) -> np.ndarray:
@@ -118,7 +101,8 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         Keyword arguments of ``StaticBasis`` but ``diagnostics``.
     counts : dict
         ``n_corrections`` (right-hand sides), ``n_attachment`` (directions kept by the rank cut),
-        and the stages' times [s]: ``t_solves_s``, ``t_gram_s``, ``t_forms_s``, ``t_orthonormal_s``.
+        and the stages' times [s]: ``t_solves_s``, ``t_gram_s``, ``t_forms_s``, and the solves' parts
+        ``t_solves_{rhs,factor,project,mass,write}_s`` and the Gram's reads ``t_gram_read_s``.
 
     Raises
     ------
@@ -146,12 +130,21 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
                          f"(first: {outside[0]}); expected none")
     D_PP = D[P][:, P].tocsr()
     del D
-    KPhi = np.asarray(K0 @ Phi)
+    KPhi = sparse_times_dense(K0, Phi)
     times = {}
     # 1. solves, in column chunks: S and MS to block-major files, F's rows P and Y in RAM
     S_f, MS_f = BlockFile(n, ncol, row_block, directory), BlockFile(n, ncol, row_block, directory)
     F_P = np.empty((P.size, ncol))
     Y = np.zeros((m, ncol))
+    parts = dict.fromkeys(("rhs", "factor", "project", "mass", "write"), 0.0)  # the solves' parts [s]
+    tic = time.perf_counter()
+
+    def lap(part):
+        nonlocal tic
+        toc = time.perf_counter()
+        parts[part] += toc - tic
+        tic = toc
+
     for j0 in range(0, ncol, chunk):
         j1 = min(j0 + chunk, ncol)
         say(f"solves {j0}-{j1} of {ncol}")
@@ -160,15 +153,22 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         if np.count_nonzero(F) != np.count_nonzero(F_P[:, j0:j1]):
             raise ValueError(f"right-hand sides {j0}-{j1}: entries outside the {P.size} lining and contact DOFs; "
                              "expected none")
+        lap("rhs")
         X = np.asarray(nom.factor.solve(F)).reshape(n, -1)
         del F
+        lap("factor")
         for _pass in range(2):  # S <- (I - Phi Phi^T M) S, twice; A S = F - A Phi Y exactly
             C = MPhi.T @ X
             X -= Phi @ C
             Y[:, j0:j1] += C
+        lap("project")
+        MX = sparse_times_dense(M, X)
+        lap("mass")
         S_f.write_columns(j0, X)
-        MS_f.write_columns(j0, np.asarray(M @ X))
-        del X
+        MS_f.write_columns(j0, MX)
+        del X, MX
+        lap("write")
+    times.update({f"t_solves_{k}_s": v for k, v in parts.items()})
     times["t_solves_s"] = time.perf_counter() - t0
     # 2. the atoms' Gram per energy group, and the rows of S and MS at P and the observations
     say("Gram of the atoms")
@@ -180,12 +180,15 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     iS, iMS = slice(3 * m, 3 * m + ncol), slice(3 * m + ncol, w)
     Gg = np.zeros((ng, w, w))
     S_P, MS_P, S_obs = np.empty((P.size, ncol)), np.empty((P.size, ncol)), np.empty((obs.size, ncol))
+    t_read = 0.0
     for k in range(S_f.n_blocks):
         r = S_f.rows(k)
         Ut = np.empty((w, r.stop - r.start))  # the block's atoms, one per row
         Ut[iPhi], Ut[iMPhi], Ut[iKPhi] = Phi[r].T, MPhi[r].T, KPhi[r].T
+        tr = time.perf_counter()
         Ut[iS] = S_f.read_block(k).T
         Ut[iMS] = MS_f.read_block(k).T
+        t_read += time.perf_counter() - tr
         for idx, out, src in ((P, S_P, iS), (P, MS_P, iMS), (obs, S_obs, iS)):
             inb = np.flatnonzero((idx >= r.start) & (idx < r.stop))
             out[inb] = Ut[src, idx[inb] - r.start].T
@@ -208,6 +211,7 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     N = m + r_kept
     del G, U
     times["t_gram_s"] = time.perf_counter() - t1
+    times["t_gram_read_s"] = t_read
     # 3. reduced forms: coefficients of T', MT', K0T' on the atoms [U, F]
     say(f"reduced forms ({N} columns)")
     t1 = time.perf_counter()
@@ -262,23 +266,13 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     B_groups = np.stack([symmetric_part(both(B)) for B in Bg]).astype(np.float32)
     del Bg
     times["t_forms_s"] = time.perf_counter() - t1
-    # 4. T = [Phi, S] W_hat, W_hat = diag(I, W) L^{-T}, per row block (one column per row, as full
-    # shapes read it)
-    say("orthonormal basis")
-    t1 = time.perf_counter()
+    # 4. T = [Phi, S] W_hat, W_hat = diag(I, W) L^{-T}, kept as its factors (S stays on disk; full
+    # shapes and design terms read its products and rows, oracle.fe.combined_basis)
     Wh = np.zeros((m + ncol, N))
     Wh[:m, :m] = np.eye(m)
     Wh[m:, m:] = W
     Wh = right(Wh)
-    Tt = tall_map((N, n), directory)
-    for k in range(S_f.n_blocks):
-        r = S_f.rows(k)
-        Tt[:, r] = Wh[:m].T @ Phi[r].T + Wh[m:].T @ S_f.read_block(k).T
-    S_f.close()
-    Tt.flush()
-    T = Tt.T
-    T.setflags(write=False)
-    times["t_orthonormal_s"] = time.perf_counter() - t1
+    T = CombinedBasis(Phi, Wh[:m], S_f, Wh[m:])
     loc = np.searchsorted(P, pairs.pad_dof), np.searchsorted(P, pairs.rotor_dof)
     return {
         "T": T, "P": P, "T_P": T_P, "K_fixed": symmetric_part(forms["K_fixed"]),

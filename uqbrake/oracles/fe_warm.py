@@ -333,8 +333,8 @@ def ensure_warm(model, root, settings: Mapping) -> dict:
                 pickle.dump({**portable, "static_bases": bases}, fh, protocol=5)
 
         files = {"cache.pkl": write_cache}
-        for name, T in arrays.items():
-            files[name] = lambda p, T=T: np.save(p, T)
+        for name, T in arrays.items():  # an out-of-core basis is formed block by block into its file
+            files[name] = lambda p, T=T: T.write_npy(p) if hasattr(T, "write_npy") else np.save(p, T)
         _write_entry(entry, files, {**expected, "spec_source": model.spec.source, "level": model.spec.level,
                                     "n_dof": int(model.n_dof), "warm_up_s": time.perf_counter() - t1,
                                     "steps_s": steps, "code": code_digest(), "slots": model.cache.slots()})
