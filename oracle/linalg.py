@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["real_times_complex", "symmetric_part", "nonzero_rows", "blas_threads", "sparse_times_dense"]
+__all__ = ["real_times_complex", "symmetric_part", "nonzero_rows", "blas_threads", "sparse_times_dense", "SplitColumns"]
 
 #: the least work (stored entries x columns) a product is split across threads for
 SPLIT_WORK = 4_000_000
@@ -102,3 +102,57 @@ def sparse_times_dense(A, X: np.ndarray, threads: int | None = None) -> np.ndarr
     with ThreadPoolExecutor(threads) as ex:
         list(ex.map(rows, range(threads)))
     return out
+
+
+class SplitColumns:
+    """A dense ``(p, c)`` matrix ``F`` whose columns are either *thin* (a few entries: the pair loads)
+    or *thick* (dense on some rows: the lining loads), multiplied as such: the thin columns as a
+    sparse matrix, the thick ones as a dense block on their nonzero rows (BLAS 3 there; SciPy's
+    sparse-times-dense kernel runs at about 1 Gflop/s on one core, 50-100x under the dense rate).
+
+    Parameters
+    ----------
+    F : ndarray, shape (p, c)
+        The matrix (not kept: the split holds copies of its parts).
+
+    Attributes
+    ----------
+    thin, thick : ndarray of int
+        Column indices of each kind (a column with at most :attr:`THIN` entries is thin).
+    rows : ndarray of int
+        Rows where some thick column is nonzero.
+    """
+
+    THIN = 8  # entries per column at most for the sparse part
+
+    def __init__(self, F: np.ndarray):
+        nnz = np.count_nonzero(F, axis=0)
+        self.shape = F.shape
+        self.thin, self.thick = np.flatnonzero(nnz <= self.THIN), np.flatnonzero(nnz > self.THIN)
+        self.F_thin = sp.csc_matrix(F[:, self.thin])
+        self.rows = np.flatnonzero(np.any(F[:, self.thick] != 0, axis=1))
+        self.F_thick = np.ascontiguousarray(F[np.ix_(self.rows, self.thick)])
+
+    def t_times(self, X: np.ndarray) -> np.ndarray:
+        """:math:`F^T X`, shape ``(c, k)`` for ``X`` of shape ``(p, k)``."""
+        out = np.empty((self.shape[1], X.shape[1]))
+        out[self.thin] = np.asarray(self.F_thin.T @ X)
+        out[self.thick] = self.F_thick.T @ X[self.rows]
+        return out
+
+    def times(self, W: np.ndarray) -> np.ndarray:
+        """:math:`F W`, shape ``(p, k)`` for ``W`` of shape ``(c, k)``."""
+        out = np.asarray(self.F_thin @ W[self.thin])
+        out[self.rows] += self.F_thick @ W[self.thick]
+        return out
+
+    def gram(self) -> np.ndarray:
+        """:math:`F^T F`, shape ``(c, c)``."""
+        out = np.empty((self.shape[1], self.shape[1]))
+        thin, thick = self.thin, self.thick
+        out[np.ix_(thin, thin)] = (self.F_thin.T @ self.F_thin).toarray()
+        cross = np.asarray(self.F_thin[self.rows].T @ self.F_thick)
+        out[np.ix_(thin, thick)] = cross
+        out[np.ix_(thick, thin)] = cross.T
+        out[np.ix_(thick, thick)] = self.F_thick.T @ self.F_thick
+        return out

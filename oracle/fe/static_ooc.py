@@ -57,7 +57,7 @@ import scipy.sparse as sp
 from oracle.fe.block_file import BlockFile
 from oracle.fe.combined_basis import CombinedBasis
 from oracle.fe.static_rhs import correction_rhs, n_corrections
-from oracle.linalg import nonzero_rows, sparse_times_dense, symmetric_part
+from oracle.linalg import SplitColumns, nonzero_rows, sparse_times_dense, symmetric_part
 
 __all__ = ["build_static_basis_ooc"]
 
@@ -231,22 +231,22 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     # the atoms' Gram with F's products on the rows P
     Bg = [_quad(CT[:w], Gg[gi], CM[:w]) for gi in range(1, ng)]
     del Gg
-    # F on the rows P is sparse (a pair load has two entries; a lining term lives on the lining rows)
-    F_Pt = sp.csr_matrix(F_P.T)
+    # F on the rows P: a pair load has two entries, a lining load fills the lining rows
+    Fs = SplitColumns(F_P)
     del F_P
     Gx = np.empty((w + ncol, w + ncol))
     Gx[:w, :w] = Gu
     del Gu
     Phi_P, MPhi_P, KPhi_P = Phi[P], MPhi[P], KPhi[P]
     for sl, atom in ((iPhi, Phi_P), (iMPhi, MPhi_P), (iKPhi, KPhi_P), (iS, S_P), (iMS, MS_P)):
-        Gx[iF, sl] = np.asarray(F_Pt @ atom)
+        Gx[iF, sl] = Fs.t_times(atom)
     Gx[:w, iF] = Gx[iF, :w].T
-    Gx[iF, iF] = (F_Pt @ F_Pt.T).toarray()
+    Gx[iF, iF] = Fs.gram()
     Gt = _quad(CT, Gx, CM)
     # rows of T', MT', K0T' at P and of T' at the observation DOFs
     T_P = np.hstack([Phi_P, S_P @ W])
     MT_P = np.hstack([MPhi_P, MS_P @ W])
-    KT_P = np.hstack([KPhi_P, np.asarray(F_Pt.T @ W) - KPhi_P @ YW + MPhi_P @ (s * YW) + MS_P @ (s * W)])
+    KT_P = np.hstack([KPhi_P, Fs.times(W) - KPhi_P @ YW + MPhi_P @ (s * YW) + MS_P @ (s * W)])
     T_obs = np.hstack([Phi[obs], S_obs @ W])
     del S_P, MS_P, S_obs, Phi_P, MPhi_P, KPhi_P
     forms = {"K_fixed": _quad(CT, Gx, CK) - T_P.T @ np.asarray(D_PP @ T_P), "H_MM": _quad(CM, Gx, CM),
