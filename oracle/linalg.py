@@ -129,7 +129,7 @@ class SplitColumns:
         nnz = np.count_nonzero(F, axis=0)
         self.shape = F.shape
         self.thin, self.thick = np.flatnonzero(nnz <= self.THIN), np.flatnonzero(nnz > self.THIN)
-        self.F_thin = sp.csc_matrix(F[:, self.thin])
+        self.F_thin = sp.csc_matrix(F)[:, self.thin]  # no dense copy of the thin columns
         self.rows = np.flatnonzero(np.any(F[:, self.thick] != 0, axis=1))
         self.F_thick = np.ascontiguousarray(F[np.ix_(self.rows, self.thick)])
 

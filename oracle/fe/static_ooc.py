@@ -169,6 +169,8 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
         del X, MX
         lap("write")
     times.update({f"t_solves_{k}_s": v for k, v in parts.items()})
+    Fs = SplitColumns(F_P)  # F on the rows P: a pair load has two entries, a lining load fills the lining rows
+    del F_P
     times["t_solves_s"] = time.perf_counter() - t0
     # 2. the atoms' Gram per energy group, and the rows of S and MS at P and the observations
     say("Gram of the atoms")
@@ -200,6 +202,8 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
                 Gg[gi] += Ug @ Ug.T
         del Ut
     MS_f.close()
+    Phi_P, MPhi_P, KPhi_P = Phi[P], MPhi[P], KPhi[P]
+    del KPhi  # (n x m) no longer needed: its rows at P stay
     Gu = Gg.sum(axis=0)
     # the rank cut of the corrections' unit-M-norm columns: W (n_corr x r) with S W M-orthonormal
     G = Gu[iS, iMS]
@@ -231,13 +235,9 @@ def build_static_basis_ooc(model, nom, *, P: np.ndarray, c0, rank_tol: float, ch
     # the atoms' Gram with F's products on the rows P
     Bg = [_quad(CT[:w], Gg[gi], CM[:w]) for gi in range(1, ng)]
     del Gg
-    # F on the rows P: a pair load has two entries, a lining load fills the lining rows
-    Fs = SplitColumns(F_P)
-    del F_P
     Gx = np.empty((w + ncol, w + ncol))
     Gx[:w, :w] = Gu
     del Gu
-    Phi_P, MPhi_P, KPhi_P = Phi[P], MPhi[P], KPhi[P]
     for sl, atom in ((iPhi, Phi_P), (iMPhi, MPhi_P), (iKPhi, KPhi_P), (iS, S_P), (iMS, MS_P)):
         Gx[iF, sl] = Fs.t_times(atom)
     Gx[:w, iF] = Gx[iF, :w].T
