@@ -1,6 +1,7 @@
 """Small dense and sparse helpers shared by the FE oracle and the reduced-order oracle.
 
-Each is one line of NumPy/SciPy; they live here so that every module computes them the same way
+Most are one line of NumPy/SciPy; the threaded sparse product and the split of thin and thick
+columns are the two that are not. They live here so that every module computes them the same way
 (same operations, same bits) and none has to import another's private helper.
 """
 
@@ -11,7 +12,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["real_times_complex", "symmetric_part", "nonzero_rows", "blas_threads", "sparse_times_dense", "SplitColumns"]
+__all__ = ["real_times_complex", "symmetric_part", "nonzero_rows", "blas_thread_count", "sparse_times_dense",
+           "SplitColumns"]
 
 #: the least work (stored entries x columns) a product is split across threads for
 SPLIT_WORK = 4_000_000
@@ -51,8 +53,10 @@ def nonzero_rows(A) -> np.ndarray:
     return np.flatnonzero(np.diff(A.indptr))
 
 
-def blas_threads() -> int:
+def blas_thread_count() -> int:
     """Threads the loaded BLAS pools may use now (their largest setting; 1 where none is loaded).
+
+    Not :func:`uqbrake.run.threads.blas_threads`, which sets them for a block of code.
 
     The caller's BLAS setting stands for how many cores this process may take: a study pins one
     thread per worker, a warm-up may allow more (:mod:`uqbrake.run.threads`).
@@ -74,7 +78,7 @@ def sparse_times_dense(A, X: np.ndarray, threads: int | None = None) -> np.ndarr
     A : sparse matrix, shape (n, p)
     X : ndarray, shape (p,) or (p, k)
     threads : int, optional
-        Default :func:`blas_threads`. Products under :data:`SPLIT_WORK` stored entries times
+        Default :func:`blas_thread_count`. Products under :data:`SPLIT_WORK` stored entries times
         columns run on one thread.
 
     Returns
@@ -84,7 +88,7 @@ def sparse_times_dense(A, X: np.ndarray, threads: int | None = None) -> np.ndarr
     A = A if sp.issparse(A) and A.format == "csr" else sp.csr_matrix(A)
     X = np.asarray(X)
     k = 1 if X.ndim == 1 else X.shape[1]
-    threads = blas_threads() if threads is None else int(threads)
+    threads = blas_thread_count() if threads is None else int(threads)
     if threads < 2 or A.nnz * k < SPLIT_WORK or A.shape[0] < 2 * threads:
         return np.asarray(A @ X)
     Xc = np.ascontiguousarray(X)

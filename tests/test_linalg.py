@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from oracle.linalg import blas_threads, real_times_complex, sparse_times_dense
+from oracle.linalg import blas_thread_count, real_times_complex, sparse_times_dense
 
 
 @pytest.fixture
@@ -32,8 +32,8 @@ def test_default_threads_follow_the_blas_setting():
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        assert blas_threads() == 1
-    assert blas_threads() >= 1
+        assert blas_thread_count() == 1
+    assert blas_thread_count() >= 1
 
 
 def test_real_times_complex(banded):
