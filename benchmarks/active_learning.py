@@ -16,12 +16,18 @@ Cases:
   2011, k = 6) in two standard normal inputs; P_f = 4.416e-3 (10^6 direct MC, Echard et al.).
   Population 10^5 (its own MC estimate is reported beside).
 
+Audited variants (``audit K``, :mod:`uqbrake.learn.audit`): the same learner with K of its budget
+kept for random runs held out of the fit, which correct its P and give it an interval that does
+not rest on the surrogate's error model (Hoffmann's invariant with 10 of 30; the grid's ``pairs``
+and ``families`` with 20 of 60; none for the four-branch case, whose P of 4e-3 a few random runs
+cannot bound usefully).
+
 For every method and budget: the estimate, its error against the exact value, and the runs it
 took to come within (a) the half-width of a 1,000-run direct MC's 95 % interval and (b) 0.01
 (Hoffmann, grid) or 10 % (four-branch) of the exact value, staying there. The FE brake with KL
 roughness is run by ``uqbrake learn`` against its direct MC store (docs/results/surrogates.md).
 
-Usage: ``python benchmarks/active_learning.py [--cases hoffmann four_branch] [--seeds 3]``; writes
+Usage: ``python benchmarks/active_learning.py [--cases hoffmann four_branch] [--seeds 3] [--audit K]``; writes
 ``benchmarks/results/active_learning.json``. Seconds depend on machine load (recorded).
 """
 
@@ -118,6 +124,23 @@ def runs_to(history, exact, tol):
     return n_ok
 
 
+def learn_row(seed, res, exact, tol_mc, tol, t0):
+    """One learner run's row: the estimate, its error, runs to accuracy and, with an audit, the
+    audited estimate and whether each interval holds the exact value."""
+    row = {"seed": seed, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
+           "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
+           "runs_to_mc1000": runs_to(res.history, exact, tol_mc), f"runs_to_{tol[0]}": runs_to(res.history, exact,
+                                                                                                  tol[1]),
+           "seconds": time.perf_counter() - t0}
+    if res.audit is not None:
+        a = res.audit
+        row.update(audit_runs=a.n_audit, audited_p=a.p, audited_error=a.p - exact, audited_interval=[a.low, a.high],
+                   audit_misclassified=a.misclassified, audit_consistent=a.consistent,
+                   surrogate_interval_holds=bool(res.estimate.low <= exact <= res.estimate.high),
+                   audited_interval_holds=bool(a.low <= exact <= a.high))
+    return row
+
+
 def lhs_gp(g_fn, to_space, population, n, rng):
     """P from a GP fitted on an n-point LHS (scrambled, seeded)."""
     U = qmc.LatinHypercube(d=population.shape[1], seed=rng).random(n)
@@ -127,7 +150,7 @@ def lhs_gp(g_fn, to_space, population, n, rng):
     return learned_probability(m, s)
 
 
-def case_hoffmann(seeds: int, budget: int = 30, n_pop: int = 20000):
+def case_hoffmann(seeds: int, budget: int = 30, n_pop: int = 20000, audit: int = 10):
     rng = np.random.default_rng(1)
     lo, hi = np.array([0.1, 1.1]), np.array([0.4, 1.3])
     theta = lo + (hi - lo) * rng.random((n_pop, 2))
@@ -140,17 +163,15 @@ def case_hoffmann(seeds: int, budget: int = 30, n_pop: int = 20000):
         g_all = hoffmann_g(theta, kind)
         if kind == "growth":  # the CEA's own flag: the population's direct MC
             out["population_mc"] = float(np.mean(g_all > 0))
-        rows = []
-        for s in range(seeds):
-            t0 = time.perf_counter()
-            res = active_learning(lambda i, g=g_all: g[i], P, n_initial=6, rule=StopRule(budget=budget, target=0.002),
-                                  rng=np.random.default_rng(100 + s))
-            rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
-                         "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
-                         "runs_to_mc1000": runs_to(res.history, exact, tol_mc), "runs_to_0.01": runs_to(res.history,
-                                                                                                       exact, 0.01),
-                         "seconds": time.perf_counter() - t0})
-        out["methods"][f"ak-mcs {kind}"] = rows
+        for k_audit in (0, audit) if kind == "invariant" and audit else (0,):
+            rows = []
+            for s in range(seeds):
+                t0 = time.perf_counter()
+                res = active_learning(lambda i, g=g_all: g[i], P, n_initial=6,
+                                      rule=StopRule(budget=budget, target=0.002), rng=np.random.default_rng(100 + s),
+                                      audit=k_audit)
+                rows.append(learn_row(s, res, exact, tol_mc, ("0.01", 0.01), t0))
+            out["methods"][f"ak-mcs {kind}" + (f", audit {k_audit}" if k_audit else "")] = rows
         lhs = []
         for n in (10, 20, 30):
             for s in range(seeds):
@@ -175,10 +196,7 @@ def case_four_branch(seeds: int, budget: int = 200, n_pop: int = 100_000):
         t0 = time.perf_counter()
         res = active_learning(lambda i: g_all[i], X, n_initial=12, rule=StopRule(budget=budget, target=2e-4),
                               rng=np.random.default_rng(300 + s))
-        rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
-                     "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
-                     "runs_to_mc1000": runs_to(res.history, exact, tol_mc),
-                     "runs_to_10pct": runs_to(res.history, exact, 0.1 * exact), "seconds": time.perf_counter() - t0})
+        rows.append(learn_row(s, res, exact, tol_mc, ("10pct", 0.1 * exact), t0))
     out["methods"]["ak-mcs"] = rows
     lhs = []
     n_ref = int(np.median([r["n_runs"] for r in rows]))
@@ -190,7 +208,7 @@ def case_four_branch(seeds: int, budget: int = 200, n_pop: int = 100_000):
     return out
 
 
-def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000):
+def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000, audit: int = 20):
     rng = np.random.default_rng(11)
     lo, hi = np.array([0.05, 0.5e6]), np.array([0.6, 1.5e6])
     theta = lo + (hi - lo) * rng.random((n_pop, 2))
@@ -202,22 +220,22 @@ def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000):
            "mc_1000_half_width": tol_mc, "budget": budget,
            "sign_agreement": {k: float(np.mean((g[k] > 0) == (g["growth"] > 0))) for k in ("pairs", "invariant")},
            "methods": {}}
-    for kind in ("pairs", "invariant", "growth", "families"):
+    runs = [(kind, 0) for kind in ("pairs", "invariant", "growth", "families")]
+    runs += [(kind, audit) for kind in ("pairs", "families")] if audit else []
+    for kind, k_audit in runs:
         rows = []
         for s in range(seeds):
             t0 = time.perf_counter()
+            rule = StopRule(budget=budget, target=0.005)
             if kind == "families":  # one GP per tracked family, the runs' signs the CEA's flag
-                res = active_learning(lambda i: (g["pairs"][i], g["growth"][i] > 0), P, n_initial=6,
-                                      rule=StopRule(budget=budget, target=0.005), rng=np.random.default_rng(500 + s),
-                                      components=grid_components(theta))
+                res = active_learning(lambda i: (g["pairs"][i], g["growth"][i] > 0), P, n_initial=6, rule=rule,
+                                      rng=np.random.default_rng(500 + s), components=grid_components(theta),
+                                      audit=k_audit)
             else:
-                res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6,
-                                      rule=StopRule(budget=budget, target=0.005), rng=np.random.default_rng(500 + s))
-            rows.append({"seed": s, "n_runs": res.n_runs, "p": res.estimate.p, "error": res.estimate.p - exact,
-                         "interval": [res.estimate.low, res.estimate.high], "stop": res.stop,
-                         "runs_to_mc1000": runs_to(res.history, exact, tol_mc),
-                         "runs_to_0.01": runs_to(res.history, exact, 0.01), "seconds": time.perf_counter() - t0})
-        out["methods"][f"ak-mcs {kind}"] = rows
+                res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6, rule=rule,
+                                      rng=np.random.default_rng(500 + s), audit=k_audit)
+            rows.append(learn_row(s, res, exact, tol_mc, ("0.01", 0.01), t0))
+        out["methods"][f"ak-mcs {kind}" + (f", audit {k_audit}" if k_audit else "")] = rows
     lhs = []
     for n in (20, 60):
         for s in range(seeds):
@@ -232,17 +250,25 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=["hoffmann", "four_branch", "oscillator_grid"])
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--audit", type=int, default=None,
+                    help="audit runs of the audited variants (default 10 for Hoffmann, 20 for the grid; 0: none)")
     args = ap.parse_args(argv)
     payload = {"commit": commit(), "load_average_1min": os.getloadavg()[0], "cases": {}}
     for c in args.cases:
+        kw = {} if args.audit is None or c == "four_branch" else {"audit": args.audit}
         r = {"hoffmann": case_hoffmann, "four_branch": case_four_branch,
-             "oscillator_grid": case_oscillator_grid}[c](args.seeds)
+             "oscillator_grid": case_oscillator_grid}[c](args.seeds, **kw)
         payload["cases"][c] = r
         for name, rows in r["methods"].items():
             for row in rows:
                 extra = "".join(f", {k} {row[k]}" for k in ("runs_to_mc1000", "runs_to_0.01", "runs_to_10pct")
                                 if k in row)
-                print(f"{c:11s} {name:18s} seed {row['seed']}: {row['n_runs']:3d} runs, P {row['p']:.5f} "
+                if "audited_p" in row:
+                    extra += (f"; audited P {row['audited_p']:.4f} [{row['audited_interval'][0]:.4f}, "
+                              f"{row['audited_interval'][1]:.4f}], {row['audit_misclassified']} of "
+                              f"{row['audit_runs']} misclassified, "
+                              f"{'consistent' if row['audit_consistent'] else 'CONTRADICTED'}")
+                print(f"{c:11s} {name:26s} seed {row['seed']}: {row['n_runs']:3d} runs, P {row['p']:.5f} "
                       f"(exact {r['exact']:.5f}) [{row['interval'][0]:.5f}, {row['interval'][1]:.5f}]{extra}",
                       flush=True)
     path = write_json("active_learning", payload)

@@ -52,6 +52,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "spread), or GP classifier of its sign (default gp)")
     p.add_argument("--band", default=None, metavar="FMIN:FMAX",
                    help="the event is an unstable mode between these frequencies [Hz] (default: any mode)")
+    p.add_argument("--audit", type=int, default=0, metavar="K",
+                   help="runs of the budget kept for a final check: K rows not yet run, drawn at random, held "
+                        "out of the fit; P is corrected by them, with an interval that does not rest on the "
+                        "surrogate's error model, and a surrogate bracket outside it is reported as contradicted "
+                        "(default 0: no audit)")
     p.add_argument("--population", type=int, default=None, metavar="N",
                    help="Monte Carlo population size instead of the spec's study.n")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: spec, 1)")
@@ -67,6 +72,8 @@ def _checked_options(args):
         raise CLIError(f"--budget must be at least 2 oracle runs, got {args.budget}")
     if args.initial is not None and not 2 <= args.initial <= args.budget:
         raise CLIError(f"--initial must be between 2 and --budget ({args.budget}), got {args.initial}")
+    if not 0 <= args.audit <= args.budget - 2:
+        raise CLIError(f"--audit must be between 0 and --budget less 2 ({args.budget - 2}), got {args.audit}")
     if args.batch is not None and args.batch < 1:
         raise CLIError(f"--batch must be at least 1, got {args.batch}")
     if args.references < 1:
@@ -113,7 +120,7 @@ def run(args) -> int:
         s = learn_study(spec, args.out, budget=args.budget, n_initial=args.initial, batch=args.batch,
                         target=args.target, margin=args.margin, surrogate=args.surrogate, band=band,
                         workers=args.workers, seed=args.seed, max_families=args.max_families,
-                        references=args.references)
+                        references=args.references, audit=args.audit)
     except (SpecError, StoreError, OracleUnavailable, FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     if args.json_out is not None:
@@ -124,4 +131,11 @@ def run(args) -> int:
           f"population of {s.n_population} ({what}); surrogate [{s.surrogate_interval[0]:.4f}, "
           f"{s.surrogate_interval[1]:.4f}], sampling [{s.sampling_interval[0]:.4f}, {s.sampling_interval[1]:.4f}]; "
           f"stopped: {s.stop} -> {shown(args.json_out) if args.json_out else s.store + '/learn.json'}", file=text)
+    if s.audit is not None:
+        a = s.audit
+        verdict = ("consistent with the surrogate's interval" if a["consistent"]
+                   else "CONTRADICTS the surrogate's interval: do not trust it, raise --budget or change --margin")
+        print(f"audit of {a['n_audit']} random rows held out of the fit: P = {a['p']:.4f} [{a['low']:.4f}, "
+              f"{a['high']:.4f}], surrogate wrong on {a['misclassified']} of them (rate "
+              f"[{a['misclassification_low']:.3f}, {a['misclassification_high']:.3f}]); {verdict}", file=text)
     return 0

@@ -11,11 +11,12 @@ chose and why, so a store can record them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
 
+from uqbrake.learn.audit import AuditedProbability, audit_sample, audited_probability
 from uqbrake.learn.criteria import (LearnedProbability, StopRule, learned_probability, learning_function, next_batch,
                                     stop_reason)
 
@@ -217,6 +218,11 @@ class LearnResult:
         The estimate after each round, with the number of runs it used.
     unstable : ndarray of bool or None
         The event's exact flag at ``runs`` where ``evaluate`` gave it.
+    audit : AuditedProbability or None
+        With ``audit > 0``: ``estimate`` checked on random runs held out of the fit
+        (:mod:`uqbrake.learn.audit`).
+    audit_runs : ndarray of int
+        Population indices of the audit (empty without one); also in ``runs``.
     """
 
     estimate: LearnedProbability
@@ -226,6 +232,8 @@ class LearnResult:
     stop: str
     history: tuple
     unstable: np.ndarray | None = None
+    audit: AuditedProbability | None = None
+    audit_runs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def n_runs(self) -> int:
@@ -266,7 +274,8 @@ def _component_surrogate(fit, components, P: np.ndarray, known: np.ndarray, rng:
 def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.ndarray, *, n_initial: int,
                     rule: StopRule, rng: np.random.Generator, batch: int = 1,
                     fit: Callable | None = None, on_round: Callable[[LearnRound], None] | None = None,
-                    initial: Sequence[int] | None = None, components: Callable | None = None) -> LearnResult:
+                    initial: Sequence[int] | None = None, components: Callable | None = None,
+                    audit: int = 0) -> LearnResult:
     """Learn P[g > 0] on ``points`` asking ``evaluate`` as few times as the stop rule allows.
 
     Parameters
@@ -281,8 +290,9 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
     n_initial : int
         Size of the space-filling start (ignored when ``initial`` is given).
     rule : StopRule
+        Its budget counts every run, the audit's included.
     rng : numpy.random.Generator
-        For the start and the surrogate's optimiser restarts.
+        For the start, the surrogate's optimiser restarts and the audit's draw.
     batch : int
         Points per round after the start (one per worker).
     fit : callable or str, optional
@@ -298,12 +308,20 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         absent, asked anew every round (components may be re-identified as runs are added). One
         surrogate is fitted per component and the system is their :func:`series_system`; ``g``
         then only gives the runs' signs.
+    audit : int
+        Runs kept from the budget for a final check: once learning stops (its own budget is
+        ``rule.budget - audit``), this many points not yet run are drawn at random, run, held out
+        of the fit, and the learned P is checked and corrected on them
+        (:func:`uqbrake.learn.audit.audited_probability`, :attr:`LearnResult.audit`).
 
     Returns
     -------
     LearnResult
     """
     P = np.asarray(points, float)
+    if not 0 <= audit <= rule.budget - 2:
+        raise ValueError(f"audit must be between 0 and the budget less 2 ({rule.budget - 2}) runs, got {audit}")
+    full_rule, rule = rule, replace(rule, budget=rule.budget - audit)
     fit = gp_limit_state if fit is None else SURROGATES[fit] if isinstance(fit, str) else fit
     start = (np.asarray(initial, dtype=np.int64) if initial is not None
              else maximin_subset(P, min(n_initial, rule.budget), rng))
@@ -338,14 +356,12 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         seen_both = bool(np.any(sign) and not np.all(sign))
         why = stop_reason(rule, int(runs.size), est, u_min, seen_both, calm)
         if why is not None:
-            return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds), stop=why, history=tuple(history),
-                                unstable=flag)
+            break
         k = min(batch, rule.budget - runs.size)
         pick = next_batch(u, P, k, exclude=runs)
         if pick.size == 0:
-            return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds),
-                               stop="population exhausted: every point has been run", history=tuple(history),
-                               unstable=flag)
+            why = "population exhausted: every point has been run"
+            break
         rnd = LearnRound(len(rounds), int(runs.size), tuple(int(i) for i in pick), "least U",
                          tuple(float(x) for x in u[pick]), est, () if gov is None else tuple(gov[pick].tolist()))
         g_new, f_new = _outcome(evaluate(pick))
@@ -356,3 +372,25 @@ def active_learning(evaluate: Callable[[np.ndarray], np.ndarray], points: np.nda
         rounds.append(rnd)
         if on_round is not None:
             on_round(rnd)
+    if audit and why.startswith("budget"):
+        why = (f"budget: {runs.size} learning runs of {rule.budget} (the other {audit} of {full_rule.budget} "
+               "kept for the audit)")
+    checked, picked = None, np.zeros(0, dtype=np.int64)
+    if audit:
+        picked = audit_sample(P.shape[0], runs, audit, rng)
+        if picked.size:
+            ga, fa = _outcome(evaluate(picked))
+            fa = fa if fa is not None else ga > 0
+            rnd = LearnRound(len(rounds), int(runs.size), tuple(int(i) for i in picked), "audit",
+                             tuple(float(x) for x in u[picked]), est)
+            rounds.append(rnd)
+            if on_round is not None:
+                on_round(rnd)
+            good = np.isfinite(ga)
+            checked = audited_probability(m > 0, known, sign, picked[good], fa[good], surrogate=est)
+            g = np.concatenate([g, ga])
+            if flag is not None:
+                flag = np.concatenate([flag, fa])
+            runs = np.concatenate([runs, picked])
+    return LearnResult(estimate=est, runs=runs, g=g, rounds=tuple(rounds), stop=why, history=tuple(history),
+                       unstable=flag, audit=checked, audit_runs=picked)

@@ -64,6 +64,9 @@ class LearnSummary:
         ``{"n_runs", "p", "low", "high"}`` after each round.
     p_runs : float
         Share of the runs themselves that is unstable (biased by the choice: a check, not an estimate).
+    audit : dict or None
+        With ``audit > 0``: :class:`uqbrake.learn.audit.AuditedProbability` as a dict, the learned P
+        checked on random runs held out of the fit, and ``"runs"``, their design indices.
     """
 
     store: str
@@ -80,6 +83,7 @@ class LearnSummary:
     rounds: int
     history: tuple
     p_runs: float
+    audit: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -133,7 +137,7 @@ def store_family_margins(root, *, band: tuple | None = None, max_families: int =
 def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: int | None = None,
                 target: float = 0.005, margin: str = "invariant", surrogate: str = "gp", band: tuple | None = None,
                 workers: int | None = None, seed: int | None = None, progress: bool | None = False,
-                max_families: int = MAX_FAMILIES, references: int = REFERENCES) -> LearnSummary:
+                max_families: int = MAX_FAMILIES, references: int = REFERENCES, audit: int = 0) -> LearnSummary:
     """Learn the study's P[any mode unstable] with at most ``budget`` oracle runs.
 
     Parameters
@@ -170,6 +174,11 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
     references : int
         With ``margin="families"``: reference realisations tried when tracking the runs (the one
         giving the fewest families is kept).
+    audit : int
+        Runs of the budget kept for a final check on random rows held out of the fit
+        (:mod:`uqbrake.learn.audit`): the learned P corrected by them, with an interval that does not
+        rest on the surrogate's own error model. On a resumed store an earlier audit's rows count as
+        learning runs and a new audit is drawn.
 
     Returns
     -------
@@ -183,6 +192,8 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         raise ValueError(f"margin must be one of {LEARN_MARGINS}, got {margin!r}")
     if budget < 2:
         raise ValueError(f"budget must be at least 2 oracle runs, got {budget}")
+    if not 0 <= audit <= budget - 2:
+        raise ValueError(f"audit must be between 0 and the budget less 2 ({budget - 2}) runs, got {audit}")
     if surrogate not in (*SURROGATES, "pce"):
         raise ValueError(f"surrogate must be one of {(*SURROGATES, 'pce')}, got {surrogate!r}")
     names = list(spec.parameters)
@@ -236,7 +247,7 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
 
     res = active_learning(evaluate, points, n_initial=n_initial, rule=StopRule(budget=budget, target=target),
                           rng=rng, batch=batch, fit=fit, on_round=record, initial=initial,
-                          components=components if margin == "families" else None)
+                          components=components if margin == "families" else None, audit=audit)
     e = res.estimate
     ok = np.isfinite(res.g)
     summary = LearnSummary(
@@ -245,7 +256,9 @@ def learn_study(spec, out, *, budget: int, n_initial: int | None = None, batch: 
         stop=res.stop, margin=margin, surrogate=surrogate, band=None if band is None else [float(b) for b in band],
         rounds=len(res.rounds),
         history=tuple({"n_runs": n, "p": h.p, "low": h.low, "high": h.high} for n, h in res.history),
-        p_runs=float(np.mean(res.unstable[ok])) if ok.any() else float("nan"))
-    _append(ledger, {"stop": res.stop, "n_runs": res.n_runs, "estimate": _estimate_dict(e)})
+        p_runs=float(np.mean(res.unstable[ok])) if ok.any() else float("nan"),
+        audit=None if res.audit is None else {**res.audit.to_dict(), "runs": [int(i) for i in res.audit_runs]})
+    _append(ledger, {"stop": res.stop, "n_runs": res.n_runs, "estimate": _estimate_dict(e),
+                     **({} if res.audit is None else {"audit": res.audit.to_dict()})})
     (root / "learn.json").write_text(json.dumps(summary.to_dict(), indent=2, default=float) + "\n")
     return summary
