@@ -180,7 +180,7 @@ class LearnRound:
     chosen : tuple of int
         Population indices run in this round.
     reason : str
-        ``"initial"`` (space-filling) or ``"least U"``.
+        ``"initial"`` (space-filling), ``"least U"`` or ``"audit"`` (random, held out of the fit).
     u : tuple of float
         The learning function at each chosen point when it was chosen (``inf`` for the initial design).
     estimate : LearnedProbability or None
