@@ -1,4 +1,5 @@
-"""``uqbrake learn`` on the FE brake with KL roughness against the study's 300-run direct MC.
+"""``uqbrake learn`` on the FE brake with KL roughness against the study's 300-run direct MC
+(and on any FE study against its direct MC store: ``experiments/results/learn_fe_default/``).
 
 Runs nothing itself: it reads the direct Monte Carlo store of
 ``experiments/results/kl_roughness_coarse/spec_kl_coulomb_mc.toml`` (300 realisations) and the
@@ -92,6 +93,13 @@ def main(argv=None) -> int:
                                     "surrogate_interval": s["surrogate_interval"], "stop": s["stop"],
                                     "error_vs_direct": s["p"] - k / n,
                                     "inside_direct_ci": bool(lo <= s["p"] <= hi)})
+        a = s.get("audit")
+        if a is not None:  # uqbrake learn --audit: the learned P checked on random rows held out of the fit
+            summary["learners"][-1]["audit"] = {
+                "n_audit": a["n_audit"], "misclassified": a["misclassified"], "p": a["p"],
+                "interval": [a["low"], a["high"]], "consistent": a["consistent"],
+                "error_vs_direct": a["p"] - k / n, "inside_direct_ci": bool(lo <= a["p"] <= hi),
+                "interval_holds_direct_p": bool(a["low"] <= k / n <= a["high"])}
     if args.lhs is not None:
         summary["lhs"] = _lhs_gp(Path(args.lhs), Path(args.learn[0]), tuple(args.band), (lo, hi), k / n)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -99,6 +107,11 @@ def main(argv=None) -> int:
     for e in summary["learners"]:
         print(f"{e['store']}: P = {e['p']:.3f} [{e['interval'][0]:.3f}, {e['interval'][1]:.3f}] "
               f"from {e['n_runs']} runs ({e['margin']}); inside the direct interval: {e['inside_direct_ci']}")
+        if "audit" in e:
+            a = e["audit"]
+            print(f"  audited on {a['n_audit']} random rows ({a['misclassified']} misclassified): P = {a['p']:.3f} "
+                  f"[{a['interval'][0]:.3f}, {a['interval'][1]:.3f}]; inside the direct interval: "
+                  f"{a['inside_direct_ci']}; its interval holds the direct P: {a['interval_holds_direct_p']}")
     return 0
 
 
