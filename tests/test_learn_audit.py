@@ -31,6 +31,9 @@ def test_a_right_surrogate_keeps_its_estimate_and_a_blind_one_gets_the_audit_sha
     expected = (truth[run].sum() + truth[audit].sum() + (1000 - run.size - audit.size) * share) / 1000
     assert blind.p == pytest.approx(expected) and blind.predicted_stable == (0, 0, 0)
     assert blind.misclassified == int((~truth[audit]).sum())
+    k = int(truth[audit].sum())
+    assert blind.majority_misclassified == min(k, audit.size - k) and blind.no_better_than_majority
+    assert not right.no_better_than_majority and right.to_dict()["no_better_than_majority"] is False
     lo, hi = wilson_interval(blind.misclassified, audit.size, 0.95)
     assert (blind.misclassification_low, blind.misclassification_high) == pytest.approx((float(lo), float(hi)))
 
@@ -124,3 +127,25 @@ def test_uqbrake_learn_with_an_audit_records_it(tmp_path, capsys):
                  "--budget", "10", "--audit", "9"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--audit must be between 0 and --budget less 2 (8), got 9" in err[0]
+
+
+def test_uqbrake_learn_says_when_the_audit_finds_the_surrogate_uninformed(tmp_path, capsys, monkeypatch):
+    import uqbrake.learn.study as study
+    from uqbrake.cli import main
+    from uqbrake.learn.study import LearnSummary
+
+    truth = np.zeros(400, bool)
+    truth[:100] = True
+    audit = np.arange(1, 400, 20)
+    a = audited_probability(np.ones(400, bool), np.array([0, 399]), truth[[0, 399]], audit, truth[audit])
+    assert a.no_better_than_majority
+    fake = LearnSummary(store=str(tmp_path / "s"), n_population=400, n_runs=22, p=1.0, interval=(0.9, 1.0),
+                        surrogate_interval=(0.9, 1.0), sampling_interval=(0.99, 1.0), stop="budget", margin="pairs",
+                        surrogate="gp", band=None, rounds=3, history=(), p_runs=0.5,
+                        audit={**a.to_dict(), "runs": audit.tolist()})
+    monkeypatch.setattr(study, "learn_study", lambda *args, **kw: fake)
+    assert main(["learn", str(ROOT / "experiments" / "hoffmann_mc.toml"), "--out", str(tmp_path / "s"),
+                 "--budget", "30", "--audit", "20", "--population", "400"]) == 0
+    out = capsys.readouterr().out
+    assert f"({a.misclassified} against {a.majority_misclassified} wrong)" in out and "plain Monte Carlo" in out
+    assert "CONTRADICTS" in out                   # its bracket [0.9, 1.0] lies above the audit's

@@ -138,4 +138,9 @@ def run(args) -> int:
         print(f"audit of {a['n_audit']} random rows held out of the fit: P = {a['p']:.4f} [{a['low']:.4f}, "
               f"{a['high']:.4f}], surrogate wrong on {a['misclassified']} of them (rate "
               f"[{a['misclassification_low']:.3f}, {a['misclassification_high']:.3f}]); {verdict}", file=text)
+        if a["no_better_than_majority"]:
+            print(f"the surrogate did no better on the audit than calling every row by its majority sign "
+                  f"({a['misclassified']} against {a['majority_misclassified']} wrong): its P is no better informed "
+                  f"than a share of random runs; plain Monte Carlo (uqbrake run on {s.store}) is the better use "
+                  "of further runs", file=text)
     return 0

@@ -52,6 +52,9 @@ class AuditedProbability:
         Audit runs with a result.
     misclassified : int
         Audit runs whose sign the surrogate predicted wrong.
+    majority_misclassified : int
+        Audit runs a call of every run by the audit's majority sign gets wrong (what a surrogate
+        that has learnt nothing scores); :attr:`no_better_than_majority` compares the two.
     misclassification_low, misclassification_high : float
         Wilson interval of the surrogate's misclassification rate on unrun points.
     predicted_unstable, predicted_stable : tuple of int
@@ -68,6 +71,7 @@ class AuditedProbability:
     high: float
     n_audit: int
     misclassified: int
+    majority_misclassified: int
     misclassification_low: float
     misclassification_high: float
     predicted_unstable: tuple
@@ -78,8 +82,14 @@ class AuditedProbability:
     consistent: bool
     confidence: float
 
+    @property
+    def no_better_than_majority(self) -> bool:
+        """Whether the surrogate got some audit runs wrong and at least as many as calling them all
+        by their majority sign: then its P is no better informed than a share of random runs."""
+        return 0 < self.misclassified >= self.majority_misclassified
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {**asdict(self), "no_better_than_majority": self.no_better_than_majority}
 
 
 def audit_sample(population: int, run: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -164,7 +174,9 @@ def audited_probability(predicted, run, run_unstable, audit, audit_unstable, *, 
         s_lo = s_hi = s_p
     else:
         s_p, s_lo, s_hi = float(surrogate.p), float(surrogate.low), float(surrogate.high)
+    k_a = int(np.sum(y_a))
     return AuditedProbability(p=p, low=low, high=high, n_audit=int(audit.size), misclassified=wrong,
+                              majority_misclassified=min(k_a, int(audit.size) - k_a),
                               misclassification_low=m_lo, misclassification_high=m_hi,
                               predicted_unstable=strata[True], predicted_stable=strata[False],
                               surrogate_p=s_p, surrogate_low=s_lo, surrogate_high=s_hi,
