@@ -208,11 +208,27 @@ def case_four_branch(seeds: int, budget: int = 200, n_pop: int = 100_000):
     return out
 
 
+#: the grid's input box: mu_c [-] and k_c [N/m]
+GRID_LO, GRID_HI = np.array([0.05, 0.5e6]), np.array([0.6, 1.5e6])
+
+
+def grid_population(n_pop: int) -> tuple:
+    """The grid case's seeded population: inputs ``theta`` (n_pop, 2) and their unit-square images."""
+    theta = GRID_LO + (GRID_HI - GRID_LO) * np.random.default_rng(11).random((n_pop, 2))
+    return theta, (theta - GRID_LO) / (GRID_HI - GRID_LO)
+
+
+def grid_families_learner(theta, P, g, seed: int, budget: int, audit: int = 0):
+    """The grid's per-family learner (one GP per tracked family, the runs' signs the CEA's flag) for
+    one seed of the benchmark."""
+    return active_learning(lambda i: (g["pairs"][i], g["growth"][i] > 0), P, n_initial=6,
+                           rule=StopRule(budget=budget, target=0.005), rng=np.random.default_rng(500 + seed),
+                           components=grid_components(theta), audit=audit)
+
+
 def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000, audit: int = 20):
-    rng = np.random.default_rng(11)
-    lo, hi = np.array([0.05, 0.5e6]), np.array([0.6, 1.5e6])
-    theta = lo + (hi - lo) * rng.random((n_pop, 2))
-    P = (theta - lo) / (hi - lo)
+    lo, hi = GRID_LO, GRID_HI
+    theta, P = grid_population(n_pop)
     g = {kind: grid_g(theta, kind) for kind in ("pairs", "invariant", "growth")}
     exact = float(np.mean(g["growth"] > 0))  # the population's direct MC (the CEA's own flag)
     tol_mc = 1.96 * np.sqrt(exact * (1 - exact) / 1000)
@@ -226,14 +242,12 @@ def case_oscillator_grid(seeds: int, budget: int = 60, n_pop: int = 20000, audit
         rows = []
         for s in range(seeds):
             t0 = time.perf_counter()
-            rule = StopRule(budget=budget, target=0.005)
-            if kind == "families":  # one GP per tracked family, the runs' signs the CEA's flag
-                res = active_learning(lambda i: (g["pairs"][i], g["growth"][i] > 0), P, n_initial=6, rule=rule,
-                                      rng=np.random.default_rng(500 + s), components=grid_components(theta),
-                                      audit=k_audit)
+            if kind == "families":
+                res = grid_families_learner(theta, P, g, s, budget, audit=k_audit)
             else:
-                res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6, rule=rule,
-                                      rng=np.random.default_rng(500 + s), audit=k_audit)
+                res = active_learning(lambda i, gg=g[kind]: gg[i], P, n_initial=6,
+                                      rule=StopRule(budget=budget, target=0.005), rng=np.random.default_rng(500 + s),
+                                      audit=k_audit)
             rows.append(learn_row(s, res, exact, tol_mc, ("0.01", 0.01), t0))
         out["methods"][f"ak-mcs {kind}" + (f", audit {k_audit}" if k_audit else "")] = rows
     lhs = []

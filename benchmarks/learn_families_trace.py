@@ -21,9 +21,8 @@ import time
 import numpy as np
 
 from _common import commit, write_json
-from active_learning import grid_components, grid_g
-from uqbrake.learn.criteria import StopRule
-from uqbrake.learn.loop import active_learning, gp_limit_state, series_system
+from active_learning import grid_components, grid_families_learner, grid_g, grid_population
+from uqbrake.learn.loop import gp_limit_state, series_system
 
 
 def main(argv=None):
@@ -33,15 +32,10 @@ def main(argv=None):
     ap.add_argument("--n-pop", type=int, default=20000)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    rng = np.random.default_rng(11)           # the benchmark's population
-    lo, hi = np.array([0.05, 0.5e6]), np.array([0.6, 1.5e6])
-    theta = lo + (hi - lo) * rng.random((args.n_pop, 2))
-    P = (theta - lo) / (hi - lo)
+    theta, P = grid_population(args.n_pop)   # the benchmark's population
     g = {k: grid_g(theta, k) for k in ("pairs", "growth")}
     truth = g["growth"] > 0
-    res = active_learning(lambda i: (g["pairs"][i], g["growth"][i] > 0), P, n_initial=6,
-                          rule=StopRule(budget=args.budget, target=0.005), rng=np.random.default_rng(500 + args.seed),
-                          components=grid_components(theta))
+    res = grid_families_learner(theta, P, g, args.seed, args.budget)
     G, labels = grid_components(theta)(res.runs)
     fit_rng = np.random.default_rng(0)
     means, stds, fams = [], [], []

@@ -140,8 +140,9 @@ def audited_probability(predicted, run, run_unstable, audit, audit_unstable, *, 
                          f"got {y_run.shape} and {y_a.shape}")
     if N == 0:
         raise ValueError("the population is empty")
-    if np.intersect1d(run, audit).size:
-        raise ValueError(f"{np.intersect1d(run, audit).size} audit points were also run for the fit; "
+    both = np.intersect1d(run, audit).size
+    if both:
+        raise ValueError(f"{both} audit points were also run for the fit; "
                          "an audit must be held out of the fit")
     if not 0 < confidence < 1:
         raise ValueError(f"confidence must be in (0, 1), got {confidence}")
